@@ -1,0 +1,283 @@
+"""Fuzzy compensator: the fuzzy basis functions and the FIS output (paper eq. 11-13).
+
+Glossary (paper symbols):
+
+- ``a``      FIS input, ``a = [l, psi, dl, dpsi]`` (eq. 13 text: the follower's
+  relative state and its rate), shape ``(4,)`` or batched ``(N, 4)``.
+- ``mu``     Gaussian membership of one input in one linguistic level (eq. 12):
+  ``mu = exp(-(a_p - c_p)^2 / (2 o_p^2))``, centre ``c_p``, width ``o_p``.
+- ``xi``     fuzzy basis function vector (eq. 11), one entry per rule, sums to 1.
+- ``Theta``  parameter matrix ``M x 2`` (eq. 11, 13); column ``q`` is ``Theta_q``.
+- ``d_hat``  FIS output, the estimate of the uncertainty ``d`` of eq. 8:
+  ``d_hat = Theta^T xi`` (eq. 13).
+
+Rules. With ``m = 4`` inputs and ``K = 5`` levels (NB, NS, ZO, PS, PB) per
+input the rule base is the full grid, ``M = K^m = 625`` rules (eq. 9-10). Rule
+``l`` is the tuple of levels ``(i_1, i_2, i_3, i_4)`` with the **first input
+slowest**: ``l = ((i_1 K + i_2) K + i_3) K + i_4`` (0-based), i.e. the order of
+``itertools.product(range(K), repeat=4)`` and of C-order ``reshape``.
+
+Separable evaluation. With product inference and centre-average
+defuzzification (singleton fuzzifier),
+``xi_l = prod_p mu_p[i_p] / sum_l prod_p mu_p[i_p]``. The denominator factorises,
+``sum_l prod_p mu_p[i_p] = prod_p sum_i mu_p[i]``, so
+``xi = kron(n_1, n_2, n_3, n_4)`` with ``n_p = mu_p / sum(mu_p)`` the
+per-input normalised memberships. That is what is computed here: ``4 x 5``
+exponentials and a Kronecker product instead of 625 products of 4.
+
+Numerics. ``n_p`` is evaluated as a softmax of the Gaussian exponents with
+the largest exponent subtracted first; this is exactly ``mu / sum(mu)``
+mathematically, but stays finite when every ``mu`` underflows (an input far
+outside the centres, e.g. ``|a_p| > 40``), where the naive quotient is 0/0.
+Far outside, ``n_p`` saturates to the nearest outer level.
+
+Two implementations, which must agree (``tests/test_fuzzy.py`` checks it to
+1e-12): the NumPy functions :func:`basis` / :func:`basis_batch`, used by the
+NumPy runtime, and :func:`basis_sx`, a CasADi SX builder of the very same
+expression, so the whole controller step can be put into one CasADi Function
+(and exported to C). Change one, change the other.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from runtime.errors import InputFileError
+
+#: Paper §4: centres of the five levels NB, NS, ZO, PS, PB of every input.
+PAPER_CENTRES: tuple[float, ...] = (-math.pi / 2, -math.pi / 4, 0.0, math.pi / 4, math.pi / 2)
+#: Paper §4: "All the widths in (12) are set by sqrt(2) pi / 8".
+PAPER_WIDTH: float = math.sqrt(2.0) * math.pi / 8.0
+#: Names of the FIS inputs, in order (eq. 13 text).
+INPUT_NAMES: tuple[str, ...] = ("l", "psi", "dl", "dpsi")
+#: Names of the linguistic levels for five levels.
+LEVEL_NAMES: tuple[str, ...] = ("NB", "NS", "ZO", "PS", "PB")
+
+
+def _default_centres() -> tuple[tuple[float, ...], ...]:
+    return tuple(PAPER_CENTRES for _ in INPUT_NAMES)
+
+
+def _default_widths() -> tuple[tuple[float, ...], ...]:
+    return tuple(tuple(PAPER_WIDTH for _ in PAPER_CENTRES) for _ in INPUT_NAMES)
+
+
+@dataclass(frozen=True)
+class FuzzyConfig:
+    """Membership functions of the FIS (eq. 12): one row of centres/widths per input.
+
+    ``centres[p][j]`` and ``widths[p][j]`` are ``c`` and ``o`` of level ``j`` of
+    input ``p``. Every input has the same number ``K`` of levels; the rule count
+    is ``K ** n_inputs`` (625 for the paper). Defaults are the paper's §4 values.
+    """
+
+    centres: tuple[tuple[float, ...], ...] = field(default_factory=_default_centres)
+    widths: tuple[tuple[float, ...], ...] = field(default_factory=_default_widths)
+
+    def __post_init__(self) -> None:
+        c = np.asarray(self.centres, dtype=float)
+        o = np.asarray(self.widths, dtype=float)
+        if c.ndim != 2 or c.shape[0] < 1 or c.shape[1] < 1:
+            raise ValueError(f"centres must be a non-empty (inputs x levels) table, got {c.shape}")
+        if o.shape != c.shape:
+            raise ValueError(f"widths shape {o.shape} differs from centres shape {c.shape}")
+        if not (np.all(np.isfinite(c)) and np.all(np.isfinite(o))):
+            raise ValueError("centres and widths must be finite")
+        if np.any(o <= 0.0):
+            raise ValueError("widths must be > 0")
+
+    @property
+    def n_inputs(self) -> int:
+        """Number of FIS inputs ``m`` (4 for the paper)."""
+        return len(self.centres)
+
+    @property
+    def n_levels(self) -> int:
+        """Levels per input ``K`` (5 for the paper)."""
+        return len(self.centres[0])
+
+    @property
+    def n_rules(self) -> int:
+        """Rule count ``M = K ** m`` (625 for the paper)."""
+        return self.n_levels**self.n_inputs
+
+    def centre_array(self) -> np.ndarray:
+        """Centres as a float array ``(m, K)``."""
+        return np.asarray(self.centres, dtype=float)
+
+    def width_array(self) -> np.ndarray:
+        """Widths as a float array ``(m, K)``."""
+        return np.asarray(self.widths, dtype=float)
+
+    @classmethod
+    def from_mapping(
+        cls, data: Mapping[str, object], *, source: object = "<mapping>", prefix: str = "fuzzy"
+    ) -> FuzzyConfig:
+        """Build from a TOML table ``{centres = ..., widths = ...}``.
+
+        ``centres``: one list of K numbers (used for every input) or a list of
+        ``n_inputs`` such lists. ``widths``: a number (every level of every
+        input), a list of K numbers (every input), or a list of lists. Errors
+        are :class:`InputFileError` naming ``source`` and the dotted key.
+        """
+        allowed = ("centres", "widths")
+        for key in data:
+            if key not in allowed:
+                raise InputFileError(
+                    source, f"{prefix}.{key}", f"unknown key; allowed: {', '.join(allowed)}"
+                )
+        m = len(INPUT_NAMES)
+        centres = _table(data.get("centres", list(PAPER_CENTRES)), m, source, f"{prefix}.centres")
+        k = len(centres[0])
+        raw_w = data.get("widths", PAPER_WIDTH)
+        if _is_number(raw_w):
+            widths = tuple(tuple(float(raw_w) for _ in range(k)) for _ in range(m))
+        else:
+            widths = _table(raw_w, m, source, f"{prefix}.widths")
+        try:
+            return cls(centres=centres, widths=widths)
+        except ValueError as exc:
+            raise InputFileError(source, prefix, str(exc)) from None
+
+
+def _is_number(x: object) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool)
+
+
+def _table(raw: object, m: int, source: object, key: str) -> tuple[tuple[float, ...], ...]:
+    """A list of numbers (repeated for every input) or a list of ``m`` lists of numbers."""
+    what = f"a list of numbers or a list of {m} lists of numbers (one per input {INPUT_NAMES})"
+    if not isinstance(raw, list) or not raw:
+        raise InputFileError(source, key, f"expected {what}")
+    if all(_is_number(x) for x in raw):
+        row = tuple(float(x) for x in raw)
+        return tuple(row for _ in range(m))
+    if len(raw) != m or not all(
+        isinstance(r, list) and r and all(_is_number(x) for x in r) for r in raw
+    ):
+        raise InputFileError(source, key, f"expected {what}")
+    rows = tuple(tuple(float(x) for x in r) for r in raw)
+    if len({len(r) for r in rows}) != 1:
+        raise InputFileError(source, key, "every input needs the same number of levels")
+    return rows
+
+
+# --------------------------------------------------------------------------- NumPy
+
+
+def normalised_memberships(a: np.ndarray, cfg: FuzzyConfig) -> np.ndarray:
+    """Per-input normalised memberships ``n_p = mu_p / sum(mu_p)`` (eq. 12).
+
+    ``a``: ``(..., m)``. Returns ``(..., m, K)``; each row sums to 1.
+    Computed as a max-shifted softmax of the exponents (see module docstring).
+    """
+    a = np.asarray(a, dtype=float)
+    c = cfg.centre_array()
+    o = cfg.width_array()
+    z = -((a[..., :, None] - c) ** 2) / (2.0 * o**2)
+    z = z - np.max(z, axis=-1, keepdims=True)
+    e = np.exp(z)
+    return e / np.sum(e, axis=-1, keepdims=True)
+
+
+def memberships(a: np.ndarray, cfg: FuzzyConfig) -> np.ndarray:
+    """Raw Gaussian memberships ``mu`` (eq. 12), ``(..., m) -> (..., m, K)``."""
+    a = np.asarray(a, dtype=float)
+    c = cfg.centre_array()
+    o = cfg.width_array()
+    return np.exp(-((a[..., :, None] - c) ** 2) / (2.0 * o**2))
+
+
+def basis_batch(a: np.ndarray, cfg: FuzzyConfig | None = None) -> np.ndarray:
+    """Fuzzy basis vectors ``xi`` (eq. 11) for many inputs: ``(N, m) -> (N, M)``.
+
+    Rule order: first input slowest (module docstring).
+    """
+    cfg = cfg or FuzzyConfig()
+    a = np.asarray(a, dtype=float)
+    if a.ndim != 2 or a.shape[1] != cfg.n_inputs:
+        raise ValueError(f"expected inputs of shape (N, {cfg.n_inputs}), got {a.shape}")
+    n = normalised_memberships(a, cfg)  # (N, m, K)
+    xi = n[:, 0, :]
+    for p in range(1, cfg.n_inputs):
+        # outer product, earlier inputs slower: (N, A) x (N, K) -> (N, A*K)
+        xi = (xi[:, :, None] * n[:, p, None, :]).reshape(a.shape[0], -1)
+    return xi
+
+
+def basis(a: np.ndarray, cfg: FuzzyConfig | None = None) -> np.ndarray:
+    """Fuzzy basis vector ``xi(a)`` (eq. 11) of one input ``a = [l, psi, dl, dpsi]``.
+
+    ``(m,) -> (M,)``, the same numbers as one row of :func:`basis_batch`.
+    """
+    a = np.asarray(a, dtype=float)
+    if a.ndim != 1:
+        raise ValueError(f"expected a 1-D input, got shape {a.shape}")
+    return basis_batch(a[None, :], cfg)[0]
+
+
+def d_hat(theta: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    """FIS output ``d_hat = Theta^T xi`` (eq. 11, 13).
+
+    ``theta``: ``(M, 2)`` or batched ``(N, M, 2)``; ``xi``: ``(M,)`` or ``(N, M)``.
+    Returns ``(2,)`` or ``(N, 2)``.
+    """
+    return np.einsum("...mq,...m->...q", np.asarray(theta, float), np.asarray(xi, float))
+
+
+def initial_theta(
+    cfg: FuzzyConfig | None = None, n_outputs: int = 2, n: int | None = None
+) -> np.ndarray:
+    """Zero parameter matrix ``Theta(0)``: ``(M, n_outputs)`` or ``(n, M, n_outputs)``.
+
+    The paper does not state ``Theta(0)``; zero (no prior compensation) is used.
+    """
+    cfg = cfg or FuzzyConfig()
+    shape = (cfg.n_rules, n_outputs) if n is None else (n, cfg.n_rules, n_outputs)
+    return np.zeros(shape)
+
+
+def rule_levels(cfg: FuzzyConfig | None = None) -> np.ndarray:
+    """The level index of every input in every rule, ``(M, m)``, rule order as in ``xi``."""
+    cfg = cfg or FuzzyConfig()
+    grids = np.indices((cfg.n_levels,) * cfg.n_inputs)
+    return grids.reshape(cfg.n_inputs, -1).T
+
+
+# --------------------------------------------------------------------------- CasADi
+
+
+def basis_sx(a: ca.SX, cfg: FuzzyConfig | None = None) -> ca.SX:
+    """CasADi SX expression of ``xi(a)``, identical to :func:`basis` (eq. 11-12).
+
+    ``a``: an SX column of length ``m``; returns an SX column of length ``M``
+    with the same rule order (first input slowest) and the same max-shifted
+    normalisation. Wrap it in a ``casadi.Function`` to evaluate or export it.
+    """
+    cfg = cfg or FuzzyConfig()
+    a = ca.SX(a)
+    if a.shape != (cfg.n_inputs, 1):
+        raise ValueError(f"expected an SX column of length {cfg.n_inputs}, got {a.shape}")
+    c = cfg.centre_array()
+    o = cfg.width_array()
+    xi = None
+    for p in range(cfg.n_inputs):
+        z = ca.vertcat(
+            *[-((a[p] - c[p, j]) ** 2) / (2.0 * o[p, j] ** 2) for j in range(cfg.n_levels)]
+        )
+        e = ca.exp(z - ca.mmax(z))
+        n_p = e / ca.sum1(e)
+        xi = n_p if xi is None else ca.kron(xi, n_p)
+    return xi
+
+
+def basis_function(cfg: FuzzyConfig | None = None) -> ca.Function:
+    """``casadi.Function('fuzzy_basis', [a[m]], [xi[M]])`` built from :func:`basis_sx`."""
+    cfg = cfg or FuzzyConfig()
+    a = ca.SX.sym("a", cfg.n_inputs)
+    return ca.Function("fuzzy_basis", [a], [basis_sx(a, cfg)], ["a"], ["xi"])

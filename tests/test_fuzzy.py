@@ -1,0 +1,177 @@
+"""Fuzzy compensator (eq. 11-13): separable xi vs a direct 625-rule evaluation."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from runtime import fuzzy
+from runtime.errors import InputFileError
+from runtime.fuzzy import FuzzyConfig
+
+
+def direct_xi(a, centres, widths):
+    """Independent reference: loop over every rule, product inference, centre average."""
+    m = len(centres)
+    k = len(centres[0])
+    w = []
+    for levels in itertools.product(range(k), repeat=m):
+        prod = 1.0
+        for p, j in enumerate(levels):
+            prod *= math.exp(-((a[p] - centres[p][j]) ** 2) / (2.0 * widths[p][j] ** 2))
+        w.append(prod)
+    total = sum(w)
+    return np.array([x / total for x in w])
+
+
+finite_inputs = arrays(
+    np.float64, 4, elements=st.floats(-4.0, 4.0, allow_nan=False, allow_infinity=False)
+)
+
+
+def test_paper_defaults():
+    cfg = FuzzyConfig()
+    assert cfg.n_inputs == 4 and cfg.n_levels == 5 and cfg.n_rules == 625
+    assert cfg.centres[1] == pytest.approx(
+        [-math.pi / 2, -math.pi / 4, 0, math.pi / 4, math.pi / 2]
+    )
+    assert np.allclose(cfg.width_array(), math.sqrt(2) * math.pi / 8)
+
+
+def test_matches_direct_rule_evaluation():
+    cfg = FuzzyConfig()
+    rng = np.random.default_rng(0)
+    for a in rng.uniform(-2.5, 2.5, size=(5, 4)):
+        np.testing.assert_allclose(
+            fuzzy.basis(a, cfg), direct_xi(a, cfg.centres, cfg.widths), rtol=1e-12, atol=1e-15
+        )
+
+
+def test_matches_direct_with_per_input_config():
+    centres = [[-1.0, 0.0, 1.0], [-2.0, 0.5, 3.0], [0.0, 0.1, 0.2], [-0.3, 0.0, 0.3]]
+    widths = [[0.5, 0.6, 0.7], [1.0, 1.0, 1.0], [0.05, 0.1, 0.2], [0.3, 0.2, 0.1]]
+    cfg = FuzzyConfig(centres=tuple(map(tuple, centres)), widths=tuple(map(tuple, widths)))
+    assert cfg.n_rules == 81
+    a = np.array([0.3, -1.0, 0.12, 0.05])
+    np.testing.assert_allclose(fuzzy.basis(a, cfg), direct_xi(a, centres, widths), rtol=1e-12)
+
+
+def test_rule_order_first_input_slowest():
+    cfg = FuzzyConfig()
+    levels = fuzzy.rule_levels(cfg)
+    assert levels.shape == (625, 4)
+    assert [tuple(r) for r in levels] == list(itertools.product(range(5), repeat=4))
+    # the rule (PB, NB, ZO, NS) is index 4*125 + 0*25 + 2*5 + 1
+    a = np.array([10.0, -10.0, 0.0, -math.pi / 4])  # sharply in PB, NB, ZO, NS
+    xi = fuzzy.basis(a, cfg)
+    assert int(np.argmax(xi)) == 4 * 125 + 0 * 25 + 2 * 5 + 1
+
+
+@settings(max_examples=60, deadline=None)
+@given(finite_inputs)
+def test_xi_is_a_partition_of_unity(a):
+    xi = fuzzy.basis(a)
+    assert xi.shape == (625,)
+    assert np.all(xi >= 0.0)
+    assert xi.sum() == pytest.approx(1.0, abs=1e-12)
+
+
+@settings(max_examples=30, deadline=None)
+@given(finite_inputs)
+def test_property_matches_direct(a):
+    cfg = FuzzyConfig()
+    np.testing.assert_allclose(
+        fuzzy.basis(a, cfg), direct_xi(a, cfg.centres, cfg.widths), rtol=1e-9, atol=1e-300
+    )
+
+
+@settings(max_examples=30, deadline=None)
+@given(arrays(np.float64, (7, 4), elements=st.floats(-5, 5, allow_nan=False)))
+def test_batch_equals_single(a):
+    xb = fuzzy.basis_batch(a)
+    assert xb.shape == (7, 625)
+    for n in range(7):
+        np.testing.assert_array_equal(xb[n], fuzzy.basis(a[n]))
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    arrays(np.float64, 4, elements=st.floats(-1e6, 1e6, allow_nan=False)),
+)
+def test_far_inputs_stay_finite(a):
+    xi = fuzzy.basis(a)
+    assert np.all(np.isfinite(xi))
+    assert xi.sum() == pytest.approx(1.0)
+
+
+def test_symmetry_under_input_negation():
+    # centres are symmetric, so negating every input mirrors every level index
+    a = np.array([0.3, -0.7, 1.1, 0.05])
+    xi = fuzzy.basis(a).reshape(5, 5, 5, 5)
+    xm = fuzzy.basis(-a).reshape(5, 5, 5, 5)
+    np.testing.assert_allclose(xm, xi[::-1, ::-1, ::-1, ::-1], rtol=1e-12)
+
+
+def test_d_hat_single_and_batched():
+    rng = np.random.default_rng(1)
+    theta = rng.normal(size=(3, 625, 2))
+    a = rng.uniform(-1, 1, size=(3, 4))
+    xi = fuzzy.basis_batch(a)
+    dh = fuzzy.d_hat(theta, xi)
+    assert dh.shape == (3, 2)
+    for n in range(3):
+        np.testing.assert_allclose(dh[n], theta[n].T @ xi[n], rtol=1e-12)
+        np.testing.assert_allclose(fuzzy.d_hat(theta[n], xi[n]), theta[n].T @ xi[n], rtol=1e-12)
+    # constant Theta rows reproduce the constant (partition of unity)
+    const = np.tile([0.7, -0.2], (625, 1))
+    np.testing.assert_allclose(fuzzy.d_hat(const, xi[0]), [0.7, -0.2], rtol=1e-12)
+    assert fuzzy.initial_theta().shape == (625, 2)
+    assert fuzzy.initial_theta(n=4).shape == (4, 625, 2)
+
+
+@settings(max_examples=40, deadline=None)
+@given(arrays(np.float64, 4, elements=st.floats(-50, 50, allow_nan=False)))
+def test_casadi_builder_agrees_with_numpy(a):
+    f = _BASIS_FN
+    np.testing.assert_allclose(np.asarray(f(a)).ravel(), fuzzy.basis(a), rtol=1e-12, atol=1e-15)
+
+
+_BASIS_FN = fuzzy.basis_function()
+
+
+def test_casadi_builder_shape_and_symbolic_use():
+    a = ca.SX.sym("a", 4)
+    xi = fuzzy.basis_sx(a)
+    assert xi.shape == (625, 1)
+    theta = ca.DM(np.random.default_rng(2).normal(size=(625, 2)))
+    f = ca.Function("dh", [a], [ca.mtimes(theta.T, xi)])
+    x = np.array([0.2, 1.0, -0.1, 0.3])
+    np.testing.assert_allclose(
+        np.asarray(f(x)).ravel(), fuzzy.d_hat(np.asarray(theta), fuzzy.basis(x)), rtol=1e-12
+    )
+    with pytest.raises(ValueError):
+        fuzzy.basis_sx(ca.SX.sym("b", 3))
+
+
+def test_config_validation_and_from_mapping():
+    with pytest.raises(ValueError):
+        FuzzyConfig(centres=((0.0, 1.0),), widths=((0.0, 1.0),))
+    with pytest.raises(ValueError):
+        FuzzyConfig(centres=((0.0, 1.0),), widths=((1.0,),))
+    cfg = FuzzyConfig.from_mapping({"centres": [-1.0, 0.0, 1.0], "widths": 0.5})
+    assert cfg.n_levels == 3 and cfg.n_rules == 81
+    assert np.all(cfg.width_array() == 0.5)
+    assert FuzzyConfig.from_mapping({}) == FuzzyConfig()
+    with pytest.raises(InputFileError, match="fuzzy.center"):
+        FuzzyConfig.from_mapping({"center": [1.0]}, source="x.toml")
+    with pytest.raises(InputFileError, match="fuzzy.widths"):
+        FuzzyConfig.from_mapping({"widths": "wide"})
+    with pytest.raises(InputFileError, match="fuzzy"):
+        FuzzyConfig.from_mapping({"widths": -1.0})
