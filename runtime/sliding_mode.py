@@ -1,0 +1,329 @@
+"""Sliding mode formation controller with adaptive fuzzy compensator (paper eq. 16-21).
+
+Glossary (paper symbols, per leader-follower pair ``ik``):
+
+- ``x = [l, psi]``, ``dx``    relative state of the follower and its rate (eq. 8).
+- ``x_d``                    desired state ``[l^d, psi^d]``, **constant** per follower
+  in every scenario of §4, so ``dx^d = 0`` and ``ddx^d = 0`` here.
+- ``x_e = x - x_d``          tracking error; its ``psi`` entry is wrapped to
+  ``(-pi, pi]`` (eq. 16 text). ``dx_e = dx`` since ``x_d`` is constant.
+- ``s``                      sliding surface ``s = dx_e + lambda x_e`` (eq. 16).
+- ``delta``                  reference vector ``delta = dx_d - lambda x_e`` (eq. 19), so
+  ``ddelta = -lambda dx_e`` for constant ``x_d``.
+- ``G_inv``                  inverse of the input matrix ``G_ik`` of eq. 7 (generated).
+- ``d_hat``                  FIS estimate of ``d`` (eq. 13), see :mod:`runtime.fuzzy`.
+- ``u``                      follower input ``u_k = [alpha_k, beta_k]`` (eq. 20):
+  ``u = -G^{-1} [d_hat - ddelta + kappa s + eta sign(s)]``.
+- ``Theta``, ``xi``          FIS parameters ``(M, 2)`` and basis ``(M,)``; adaptive law
+  (eq. 21) ``dTheta_q/dt = Gamma_q^{-1} s_q xi``.
+
+Variants (``ControllerConfig.variant``):
+
+- ``"ra-smc"``      the paper's robust adaptive SMC: eq. 20 with ``d_hat`` and eq. 21.
+- ``"smc"``         the paper's comparison "sole SMC": eq. 20 with ``d_hat = 0`` and
+  no adaptation, other gains unchanged (§4.1).
+- ``"ra-smc-sat"``  ``ra-smc`` with ``sign(s)`` replaced by ``sat(s / phi_b)``, the
+  boundary layer the paper suggests against chattering (§4.1, Fig. 7 text).
+
+Adaptive law scale. The paper prints (21) as ``dTheta_q/dt = Gamma_q^{-1} s_q xi``
+and chooses ``Gamma_1 = Gamma_2 = 0.00005`` (§4), i.e. an adaptation gain
+``1/Gamma = 2e4``. This is implemented **exactly as printed**:
+``ControllerConfig.gamma`` holds ``Gamma`` (default 5e-5) and the update divides by it.
+
+Discretisation of (21) at the controller period ``T`` (forward Euler, causal):
+the control ``u_n`` is computed with ``Theta_n``; then
+``Theta_{n+1} = Theta_n + T * xi_n s_n^T diag(1/Gamma)`` (column ``q`` scaled by
+``1/Gamma_q``).
+
+Every function works on one follower (vectors ``(2,)``, ``G_inv (2, 2)``,
+``Theta (M, 2)``) or batched over followers with a leading axis ``N``
+(``(N, 2)``, ``(N, 2, 2)``, ``(N, M, 2)``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import casadi as ca
+import numpy as np
+
+from runtime import fuzzy
+from runtime.errors import InputFileError
+
+#: Controller variants by name (module docstring).
+VARIANTS: tuple[str, ...] = ("ra-smc", "smc", "ra-smc-sat")
+
+_TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Gains of eq. 16, 20, 21; defaults are the paper's §4 values.
+
+    ``lam`` = diag of ``lambda`` (eq. 16), ``kappa`` and ``eta`` = diags of eq. 20,
+    ``gamma`` = ``(Gamma_1, Gamma_2)`` of eq. 21 (the update divides by them, see
+    module docstring), ``boundary`` = boundary-layer width ``phi_b`` of
+    ``ra-smc-sat`` (ignored by the other variants).
+    """
+
+    variant: str = "ra-smc"
+    lam: tuple[float, float] = (2.3, 2.0)
+    kappa: tuple[float, float] = (5.0, 15.0)
+    eta: tuple[float, float] = (0.5, 0.5)
+    gamma: tuple[float, float] = (5e-5, 5e-5)
+    boundary: float = 0.05
+
+    def __post_init__(self) -> None:
+        if self.variant not in VARIANTS:
+            raise ValueError(f"variant {self.variant!r} is not one of {', '.join(VARIANTS)}")
+        for name in ("lam", "kappa", "eta", "gamma"):
+            v = getattr(self, name)
+            if len(v) != 2 or not all(math.isfinite(x) and x > 0 for x in v):
+                raise ValueError(f"{name} must be two finite numbers > 0, got {v!r}")
+        if not (math.isfinite(self.boundary) and self.boundary > 0):
+            raise ValueError(f"boundary must be a finite number > 0, got {self.boundary!r}")
+
+    @property
+    def compensated(self) -> bool:
+        """Whether ``d_hat`` enters the law and ``Theta`` adapts (not for ``smc``)."""
+        return self.variant != "smc"
+
+    @property
+    def saturated(self) -> bool:
+        """Whether ``sign`` is replaced by ``sat(s / boundary)``."""
+        return self.variant == "ra-smc-sat"
+
+    def with_variant(self, variant: str) -> ControllerConfig:
+        """The same gains under another variant (the paper's comparisons keep gains)."""
+        return ControllerConfig(variant, self.lam, self.kappa, self.eta, self.gamma, self.boundary)
+
+    @classmethod
+    def from_mapping(
+        cls,
+        data: Mapping[str, object],
+        *,
+        source: object = "<mapping>",
+        prefix: str = "controller",
+    ) -> ControllerConfig:
+        """Build from a TOML table; keys ``variant``, ``lambda``, ``kappa``, ``eta``,
+        ``gamma``, ``boundary`` (all optional). Diagonal gains are a number (both
+        entries) or a list of two numbers. Errors are :class:`InputFileError`
+        naming ``source`` and the dotted key."""
+        keys = {"variant": "variant", "lambda": "lam", "kappa": "kappa", "eta": "eta"}
+        keys |= {"gamma": "gamma", "boundary": "boundary"}
+        kwargs: dict[str, object] = {}
+        for key, value in data.items():
+            where = f"{prefix}.{key}"
+            if key not in keys:
+                raise InputFileError(source, where, f"unknown key; allowed: {', '.join(keys)}")
+            if key == "variant":
+                if value not in VARIANTS:
+                    raise InputFileError(source, where, f"expected one of {', '.join(VARIANTS)}")
+                kwargs["variant"] = value
+            elif key == "boundary":
+                if not _is_number(value) or not value > 0:
+                    raise InputFileError(source, where, "expected a number > 0")
+                kwargs["boundary"] = float(value)
+            else:
+                if _is_number(value):
+                    pair = (float(value), float(value))
+                elif isinstance(value, list) and len(value) == 2 and all(map(_is_number, value)):
+                    pair = (float(value[0]), float(value[1]))
+                else:
+                    raise InputFileError(
+                        source, where, "expected a number or a list of two numbers (> 0)"
+                    )
+                if not all(x > 0 for x in pair):
+                    raise InputFileError(source, where, "gains must be > 0")
+                kwargs[keys[key]] = pair
+        return cls(**kwargs)
+
+
+def _is_number(x: object) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+
+
+# --------------------------------------------------------------------------- NumPy
+
+
+def wrap_angle(a: np.ndarray) -> np.ndarray:
+    """Wrap angles to ``(-pi, pi]`` (``pi`` stays ``pi``, ``-pi`` becomes ``pi``)."""
+    return math.pi - np.mod(math.pi - np.asarray(a, dtype=float), _TWO_PI)
+
+
+def tracking_error(x: np.ndarray, dx: np.ndarray, x_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``x_e = x - x_d`` (psi entry wrapped) and ``dx_e = dx`` (constant ``x_d``), eq. 16."""
+    x_e = np.asarray(x, dtype=float) - np.asarray(x_d, dtype=float)
+    x_e = np.stack([x_e[..., 0], wrap_angle(x_e[..., 1])], axis=-1)
+    return x_e, np.asarray(dx, dtype=float)
+
+
+def sliding_surface(x_e: np.ndarray, dx_e: np.ndarray, cfg: ControllerConfig) -> np.ndarray:
+    """``s = dx_e + lambda x_e`` (eq. 16); ``(..., 2)``."""
+    return np.asarray(dx_e, float) + np.asarray(cfg.lam) * np.asarray(x_e, float)
+
+
+def reference_vector(x_e: np.ndarray, cfg: ControllerConfig) -> np.ndarray:
+    """``delta = dx_d - lambda x_e`` with ``dx_d = 0`` (eq. 19)."""
+    return -np.asarray(cfg.lam) * np.asarray(x_e, float)
+
+
+def reference_rate(dx_e: np.ndarray, cfg: ControllerConfig) -> np.ndarray:
+    """``ddelta = ddx_d - lambda dx_e = -lambda dx_e`` (derivative of eq. 19)."""
+    return -np.asarray(cfg.lam) * np.asarray(dx_e, float)
+
+
+def switching(s: np.ndarray, cfg: ControllerConfig) -> np.ndarray:
+    """``sign(s)`` (eq. 20), or ``sat(s / phi_b)`` for ``ra-smc-sat``."""
+    s = np.asarray(s, dtype=float)
+    if cfg.saturated:
+        return np.clip(s / cfg.boundary, -1.0, 1.0)
+    return np.sign(s)
+
+
+def control_law(
+    G_inv: np.ndarray,
+    d_hat: np.ndarray,
+    s: np.ndarray,
+    dx_e: np.ndarray,
+    cfg: ControllerConfig,
+) -> np.ndarray:
+    """``u = -G^{-1} [d_hat - ddelta + kappa s + eta sign(s)]`` (eq. 20).
+
+    ``ddelta = -lambda dx_e`` (constant ``x_d``). For ``smc`` ``d_hat`` is ignored
+    (taken as 0). ``G_inv``: ``(..., 2, 2)``; the others ``(..., 2)``.
+    """
+    s = np.asarray(s, dtype=float)
+    comp = np.asarray(d_hat, dtype=float) if cfg.compensated else np.zeros_like(s)
+    bracket = (
+        comp
+        - reference_rate(dx_e, cfg)
+        + np.asarray(cfg.kappa) * s
+        + np.asarray(cfg.eta) * switching(s, cfg)
+    )
+    return -np.einsum("...ij,...j->...i", np.asarray(G_inv, dtype=float), bracket)
+
+
+def adapt(
+    Theta: np.ndarray,
+    xi: np.ndarray,
+    s: np.ndarray,
+    T: float,
+    cfg: ControllerConfig,
+) -> np.ndarray:
+    """One forward-Euler step of eq. 21: ``Theta + T xi s^T diag(1/Gamma)``.
+
+    ``Theta``: ``(..., M, 2)``; ``xi``: ``(..., M)``; ``s``: ``(..., 2)``. Returns a
+    new array; ``smc`` returns ``Theta`` unchanged (a copy).
+    """
+    theta = np.asarray(Theta, dtype=float)
+    if not cfg.compensated:
+        return theta.copy()
+    rate = (
+        np.asarray(xi, float)[..., :, None]
+        * (np.asarray(s, float) / np.asarray(cfg.gamma))[..., None, :]
+    )
+    return theta + T * rate
+
+
+class ControllerOutput(NamedTuple):
+    """One controller step: the input and what the figures and metrics log."""
+
+    u: np.ndarray  # (..., 2) follower input [alpha, beta] (eq. 20)
+    s: np.ndarray  # (..., 2) sliding surface (eq. 16)
+    d_hat: np.ndarray  # (..., 2) FIS output used in u (zeros for smc) (eq. 13)
+    xi: np.ndarray  # (..., M) fuzzy basis (eq. 11)
+    Theta_next: np.ndarray  # (..., M, 2) parameters for the next step (eq. 21)
+    x_e: np.ndarray  # (..., 2) tracking error, psi wrapped
+
+
+def controller_step(
+    x: np.ndarray,
+    dx: np.ndarray,
+    x_d: np.ndarray,
+    G_inv: np.ndarray,
+    Theta: np.ndarray,
+    T: float,
+    cfg: ControllerConfig,
+    fuzzy_cfg: fuzzy.FuzzyConfig | None = None,
+) -> ControllerOutput:
+    """Eq. 13, 16, 19, 20, 21 in order for one follower ``(2,)`` or many ``(N, 2)``.
+
+    The FIS input is ``a = [l, psi, dl, dpsi]`` (the relative state itself, §3.1).
+    """
+    x = np.asarray(x, dtype=float)
+    dx = np.asarray(dx, dtype=float)
+    single = x.ndim == 1
+    a = np.concatenate([x, dx], axis=-1)
+    xi = fuzzy.basis_batch(np.atleast_2d(a), fuzzy_cfg)
+    if single:
+        xi = xi[0]
+    x_e, dx_e = tracking_error(x, dx, x_d)
+    s = sliding_surface(x_e, dx_e, cfg)
+    dh = fuzzy.d_hat(Theta, xi) if cfg.compensated else np.zeros_like(s)
+    u = control_law(G_inv, dh, s, dx_e, cfg)
+    return ControllerOutput(u, s, dh, xi, adapt(Theta, xi, s, T, cfg), x_e)
+
+
+# --------------------------------------------------------------------------- CasADi
+
+
+def wrap_angle_mx(a: ca.MX | ca.SX) -> ca.MX | ca.SX:
+    """CasADi twin of :func:`wrap_angle` (floor-based, the same ``(-pi, pi]``)."""
+    b = math.pi - a
+    return math.pi - (b - _TWO_PI * ca.floor(b / _TWO_PI))
+
+
+def controller_step_function(
+    relative_state: ca.Function,
+    G_inv: ca.Function,
+    T: float,
+    cfg: ControllerConfig,
+    fuzzy_cfg: fuzzy.FuzzyConfig | None = None,
+) -> ca.Function:
+    """One follower's controller step as a single CasADi Function.
+
+    ``relative_state`` and ``G_inv`` are the generated functions (signatures
+    ``(q_i, dq_i, q_k, dq_k, r) -> l, psi, dl, dpsi, phi`` and
+    ``(q_i, dq_i, q_k, dq_k, r) -> G_inv``). The result is
+    ``controller_step(q_i, dq_i, q_k, dq_k, x_d[2], Theta[M x 2], r)
+    -> u[2], s[2], d_hat[2], Theta_next[M x 2]``, the same numbers as
+    :func:`controller_step` (tested), with ``T`` and the gains baked in.
+    """
+    fuzzy_cfg = fuzzy_cfg or fuzzy.FuzzyConfig()
+    basis_fn = fuzzy.basis_function(fuzzy_cfg)
+    q_i, dq_i, q_k, dq_k = (ca.MX.sym(n, 3) for n in ("q_i", "dq_i", "q_k", "dq_k"))
+    x_d = ca.MX.sym("x_d", 2)
+    theta = ca.MX.sym("Theta", fuzzy_cfg.n_rules, 2)
+    r = ca.MX.sym("r")
+    rel = relative_state(q_i, dq_i, q_k, dq_k, r)
+    l, psi, dl, dpsi = rel[0], rel[1], rel[2], rel[3]
+    ginv = G_inv(q_i, dq_i, q_k, dq_k, r)
+    ginv = ginv[0] if isinstance(ginv, list | tuple) else ginv
+    lam, kappa, eta = (ca.DM(list(v)) for v in (cfg.lam, cfg.kappa, cfg.eta))
+    x_e = ca.vertcat(l - x_d[0], wrap_angle_mx(psi - x_d[1]))
+    dx_e = ca.vertcat(dl, dpsi)
+    s = dx_e + lam * x_e
+    xi = basis_fn(ca.vertcat(l, psi, dl, dpsi))
+    if cfg.saturated:
+        sw = ca.fmin(ca.fmax(s / cfg.boundary, -1.0), 1.0)
+    else:
+        sw = ca.sign(s)
+    if cfg.compensated:
+        dh = ca.mtimes(theta.T, xi)
+        inv_gamma = ca.DM([[1.0 / cfg.gamma[0], 0.0], [0.0, 1.0 / cfg.gamma[1]]])
+        theta_next = theta + T * ca.mtimes(ca.mtimes(xi, s.T), inv_gamma)
+    else:
+        dh = ca.MX.zeros(2, 1)
+        theta_next = theta
+    u = -ca.mtimes(ginv, dh + lam * dx_e + kappa * s + eta * sw)
+    return ca.Function(
+        "controller_step",
+        [q_i, dq_i, q_k, dq_k, x_d, theta, r],
+        [u, s, dh, theta_next],
+        ["q_i", "dq_i", "q_k", "dq_k", "x_d", "Theta", "r"],
+        ["u", "s", "d_hat", "Theta_next"],
+    )
