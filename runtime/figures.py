@@ -1,0 +1,285 @@
+"""PNG figures in the style of the paper's Fig. 5-12, rendered without a display.
+
+Input is the plain log dict documented in :mod:`runtime.metrics` (``t``, ``q``,
+``dq``, per-follower ``l``, ``psi``, ``s``, ``u``, ``d``, ``d_hat``, ``desired``,
+...), optionally with ``radius`` (robot radius for the discs, default 0.05 m).
+Comparisons take a mapping ``{controller name: log}`` whose logs share the
+scenario (same followers, same time grid not required).
+
+Figures (each function writes one PNG and returns its path):
+
+- :func:`trajectory_figure`        Fig. 5, 10, 11, 12: paths, robots as oriented discs
+  at ``snapshots`` instants, dashed formation links (follower to its leader) at those
+  instants, squares at the start positions.
+- :func:`formation_states_figure`  Fig. 6: ``l`` and ``psi`` of every follower vs time
+  for each controller, with the desired values dashed. ``psi`` is drawn as
+  ``psi^d + wrap(psi - psi^d)`` so that a desired angle of ``pi`` (pentagon
+  follower 3) does not show the (-pi, pi] wrap as a jump.
+- :func:`controls_figure`          Fig. 7: ``alpha`` and ``beta`` of every follower.
+- :func:`sliding_surfaces_figure`  Fig. 8: ``s_1``, ``s_2`` vs time and the 3-D
+  trajectory ``(t, s_1, s_2)``.
+- :func:`compensator_figure`       Fig. 9: ``d`` and ``d_hat`` per component.
+
+Rendering uses :class:`matplotlib.figure.Figure` with the Agg canvas (no pyplot,
+no global state, no display) under a fixed style, and PNG metadata without the
+``Software`` entry, so the same log gives byte-identical files.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle
+
+#: Colours per robot (index 0 the leader) and per controller.
+ROBOT_COLOURS = ("#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2")
+CONTROLLER_COLOURS = {"ra-smc": "#1f77b4", "smc": "#d62728", "ra-smc-sat": "#2ca02c"}
+_FALLBACK = ("#9467bd", "#ff7f0e", "#8c564b", "#17becf")
+#: Labels used in legends (the paper's names).
+CONTROLLER_LABELS = {"ra-smc": "R-A SMC", "smc": "SMC", "ra-smc-sat": "R-A SMC (sat)"}
+
+_STYLE = {
+    "font.family": "DejaVu Sans",
+    "font.size": 8,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "lines.linewidth": 1.0,
+    "legend.fontsize": 7,
+    "savefig.dpi": 100,
+    "path.simplify": False,
+    "svg.hashsalt": "formation-smc",
+}
+_METADATA = {"Software": None}
+
+
+def _need(log: Mapping[str, object], *keys: str) -> None:
+    for k in keys:
+        if k not in log:
+            raise ValueError(f"log has no {k!r}")
+
+
+def _colour(name: str, j: int) -> str:
+    return CONTROLLER_COLOURS.get(name, _FALLBACK[j % len(_FALLBACK)])
+
+
+def _label(name: str) -> str:
+    return CONTROLLER_LABELS.get(name, name)
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    return math.pi - np.mod(math.pi - np.asarray(a, dtype=float), 2.0 * math.pi)
+
+
+def _save(fig: Figure, path: Path | str) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    FigureCanvasAgg(fig)
+    fig.savefig(path, format="png", metadata=_METADATA)
+    return path
+
+
+def _new(rows: int, cols: int, width: float, height: float) -> Figure:
+    return Figure(figsize=(width, height), layout="constrained")
+
+
+def _follower_names(log: Mapping[str, object]) -> list[str]:
+    return [str(int(n)) for n in np.asarray(log["follower_ids"]).tolist()]
+
+
+def trajectory_figure(
+    log: Mapping[str, np.ndarray],
+    path: Path | str,
+    *,
+    snapshots: int = 6,
+    title: str | None = None,
+) -> Path:
+    """Fig. 5/10/11/12: paths, oriented discs and dashed links at ``snapshots`` instants."""
+    _need(log, "t", "q", "robot_ids", "leader_index")
+    with matplotlib.rc_context(_STYLE):
+        t = np.asarray(log["t"], dtype=float)
+        q = np.asarray(log["q"], dtype=float)
+        ids = np.asarray(log["robot_ids"]).tolist()
+        lead = np.asarray(log["leader_index"]).tolist()
+        r = float(log.get("radius", 0.05))
+        fig = _new(1, 1, 6.0, 5.0)
+        ax = fig.add_subplot(1, 1, 1)
+        times = np.linspace(t[0], t[-1], snapshots + 1)[1:] if snapshots > 0 else []
+        idx = sorted({int(np.searchsorted(t, x).clip(0, t.size - 1)) for x in times})
+        for n, rid in enumerate(ids):
+            c = ROBOT_COLOURS[n % len(ROBOT_COLOURS)]
+            name = "Leader" if n == 0 else "Follower"
+            ax.plot(q[:, n, 0], q[:, n, 1], color=c, label=f"{name} {rid}")
+            ax.plot(q[0, n, 0], q[0, n, 1], marker="s", ms=7, mfc="none", mec=c, mew=1.5)
+            th0 = q[0, n, 2]
+            ax.plot(
+                [q[0, n, 0], q[0, n, 0] + 1.6 * r * math.cos(th0)],
+                [q[0, n, 1], q[0, n, 1] + 1.6 * r * math.sin(th0)],
+                color=c,
+                lw=1.5,
+            )
+        for k in idx:
+            for f, li in enumerate(lead):
+                a, b = q[k, li], q[k, f + 1]
+                ax.plot([a[0], b[0]], [a[1], b[1]], "k--", lw=0.8)
+            for n in range(len(ids)):
+                c = ROBOT_COLOURS[n % len(ROBOT_COLOURS)]
+                x, y, th = q[k, n]
+                ax.add_patch(Circle((x, y), r, fill=False, ec=c, lw=1.2))
+                ax.plot([x, x + r * math.cos(th)], [y, y + r * math.sin(th)], color=c, lw=1.2)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ctl = log.get("controller")
+        ax.set_title(title or (f"Formation trajectories ({_label(str(ctl))})" if ctl else ""))
+        ax.legend(loc="best")
+        return _save(fig, path)
+
+
+def formation_states_figure(logs: Mapping[str, Mapping[str, np.ndarray]], path: Path | str) -> Path:
+    """Fig. 6: ``l_1k`` and ``psi_1k`` vs time for every controller, desired dashed."""
+    first = next(iter(logs.values()))
+    _need(first, "t", "l", "psi", "desired", "follower_ids")
+    names = _follower_names(first)
+    desired = np.asarray(first["desired"], dtype=float)
+    with matplotlib.rc_context(_STYLE):
+        fig = _new(len(names), 2, 8.0, 2.0 * len(names) + 0.5)
+        axes = fig.subplots(len(names), 2, squeeze=False)
+        for j, (name, log) in enumerate(logs.items()):
+            _need(log, "t", "l", "psi")
+            t = np.asarray(log["t"], dtype=float)
+            l = np.asarray(log["l"], dtype=float)
+            psi = np.asarray(log["psi"], dtype=float)
+            for f in range(len(names)):
+                c = _colour(name, j)
+                axes[f, 0].plot(t, l[:, f], color=c, label=_label(name))
+                shown = desired[f, 1] + _wrap(psi[:, f] - desired[f, 1])
+                axes[f, 1].plot(t, shown, color=c, label=_label(name))
+        t = np.asarray(first["t"], dtype=float)
+        for f, n in enumerate(names):
+            axes[f, 0].axhline(desired[f, 0], color="k", ls="--", lw=0.8, label="desired")
+            axes[f, 1].axhline(desired[f, 1], color="k", ls="--", lw=0.8, label="desired")
+            axes[f, 0].set_ylabel(f"$l_{{1{n}}}$ [m]")
+            axes[f, 1].set_ylabel(f"$\\psi_{{1{n}}}$ [rad]")
+            for ax in axes[f]:
+                ax.set_xlim(t[0], t[-1])
+        for ax in axes[-1]:
+            ax.set_xlabel("t [s]")
+        axes[0, 0].legend(loc="best")
+        return _save(fig, path)
+
+
+def controls_figure(logs: Mapping[str, Mapping[str, np.ndarray]], path: Path | str) -> Path:
+    """Fig. 7: ``alpha_k`` and ``beta_k`` of every follower for every controller."""
+    first = next(iter(logs.values()))
+    _need(first, "t", "u", "follower_ids")
+    names = _follower_names(first)
+    with matplotlib.rc_context(_STYLE):
+        fig = _new(len(names), 2, 8.0, 2.0 * len(names) + 0.5)
+        axes = fig.subplots(len(names), 2, squeeze=False)
+        for j, (name, log) in enumerate(logs.items()):
+            _need(log, "t", "u")
+            t = np.asarray(log["t"], dtype=float)
+            u = np.asarray(log["u"], dtype=float)
+            for f in range(len(names)):
+                for q in range(2):
+                    axes[f, q].plot(t, u[:, f, q], color=_colour(name, j), label=_label(name))
+        for f, n in enumerate(names):
+            axes[f, 0].set_ylabel(f"$\\alpha_{{{n}}}$ [m/s$^2$]")
+            axes[f, 1].set_ylabel(f"$\\beta_{{{n}}}$ [rad/s$^2$]")
+        for ax in axes[-1]:
+            ax.set_xlabel("t [s]")
+        axes[0, 0].legend(loc="best")
+        return _save(fig, path)
+
+
+def sliding_surfaces_figure(logs: Mapping[str, Mapping[str, np.ndarray]], path: Path | str) -> Path:
+    """Fig. 8: ``s_1k,1``, ``s_1k,2`` vs time and the 3-D curve ``(t, s_1, s_2)``."""
+    first = next(iter(logs.values()))
+    _need(first, "t", "s", "follower_ids")
+    names = _follower_names(first)
+    with matplotlib.rc_context(_STYLE):
+        fig = _new(len(names), 3, 11.0, 2.6 * len(names) + 0.5)
+        axes = []
+        for f in range(len(names)):
+            row = [
+                fig.add_subplot(len(names), 3, 3 * f + 1),
+                fig.add_subplot(len(names), 3, 3 * f + 2),
+            ]
+            row.append(fig.add_subplot(len(names), 3, 3 * f + 3, projection="3d"))
+            axes.append(row)
+        for j, (name, log) in enumerate(logs.items()):
+            _need(log, "t", "s")
+            t = np.asarray(log["t"], dtype=float)
+            s = np.asarray(log["s"], dtype=float)
+            c = _colour(name, j)
+            for f in range(len(names)):
+                axes[f][0].plot(t, s[:, f, 0], color=c, label=_label(name))
+                axes[f][1].plot(t, s[:, f, 1], color=c, label=_label(name))
+                axes[f][2].plot(t, s[:, f, 0], s[:, f, 1], color=c, label=_label(name))
+        for f, n in enumerate(names):
+            axes[f][0].set_ylabel(f"$s_{{1{n},1}}$")
+            axes[f][1].set_ylabel(f"$s_{{1{n},2}}$")
+            ax3 = axes[f][2]
+            ax3.set_box_aspect(None, zoom=0.85)
+            ax3.set_xlabel("t [s]")
+            ax3.set_ylabel(f"$s_{{1{n},1}}$")
+            ax3.set_zlabel(f"$s_{{1{n},2}}$")
+        for ax in axes[-1][:2]:
+            ax.set_xlabel("t [s]")
+        axes[0][0].legend(loc="best")
+        return _save(fig, path)
+
+
+def compensator_figure(log: Mapping[str, np.ndarray], path: Path | str) -> Path:
+    """Fig. 9: the uncertainty ``d_1k`` and the FIS output ``d_hat_1k``, per component."""
+    _need(log, "t", "d", "d_hat", "follower_ids")
+    names = _follower_names(log)
+    with matplotlib.rc_context(_STYLE):
+        t = np.asarray(log["t"], dtype=float)
+        d = np.asarray(log["d"], dtype=float)
+        dh = np.asarray(log["d_hat"], dtype=float)
+        fig = _new(len(names), 2, 8.0, 2.0 * len(names) + 0.5)
+        axes = fig.subplots(len(names), 2, squeeze=False)
+        for f, n in enumerate(names):
+            for q in range(2):
+                ax = axes[f, q]
+                ax.plot(t, d[:, f, q], color="#d62728", label=f"$d_{{1{n},{q + 1}}}$")
+                ax.plot(
+                    t, dh[:, f, q], color="#1f77b4", ls="--", label=f"$\\hat d_{{1{n},{q + 1}}}$"
+                )
+                ax.legend(loc="upper right")
+                ax.set_xlim(t[0], t[-1])
+        for ax in axes[-1]:
+            ax.set_xlabel("t [s]")
+        return _save(fig, path)
+
+
+def render_all(
+    logs: Mapping[str, Mapping[str, np.ndarray]],
+    outdir: Path | str,
+    *,
+    prefix: str = "scenario",
+    snapshots: int = 6,
+) -> list[Path]:
+    """Every figure of one scenario into ``outdir/<prefix>_<figure>.png``.
+
+    The trajectory and compensator figures use the ``ra-smc`` log when present
+    (else the first); the others overlay every controller.
+    """
+    if not logs:
+        raise ValueError("no logs to plot")
+    outdir = Path(outdir)
+    main = logs.get("ra-smc", next(iter(logs.values())))
+    return [
+        trajectory_figure(main, outdir / f"{prefix}_trajectory.png", snapshots=snapshots),
+        formation_states_figure(logs, outdir / f"{prefix}_formation_states.png"),
+        controls_figure(logs, outdir / f"{prefix}_controls.png"),
+        sliding_surfaces_figure(logs, outdir / f"{prefix}_sliding_surfaces.png"),
+        compensator_figure(main, outdir / f"{prefix}_compensator.png"),
+    ]
