@@ -1,0 +1,130 @@
+"""Write a model's generated folder: CasADi files, C library, self-test, API.md, manifest.
+
+Layout of ``out_dir``::
+
+    casadi/<function>.casadi       Function.save of each function
+    c/formation_<m>_casadi.c/.h    CasADi's C of all functions (polished)
+    c/formation_<m>.h/.c           plain fixed-size-array API (wrappers)
+    c/selftest.c                   self-test main at the stored test vectors
+    c/Makefile, c/CMakeLists.txt   static library lib formation_<m>
+    API.md                         documentation of every function
+    manifest.json                  source hash, tool versions, functions, file hashes
+
+Everything is written into a temporary folder next to ``out_dir`` and swapped
+in only when complete (:mod:`derive.codegen.atomic_dir`): a failure leaves an
+existing ``out_dir`` untouched. All text is written with ``\\n`` line ends.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import casadi as ca
+
+from derive.codegen.atomic_dir import replacing_dir
+from derive.codegen.c_polish import C_REALS
+from derive.codegen.casadi_c import casadi_c_sources
+from derive.codegen.context import ModelNames, function_context, model_context
+from derive.codegen.functions import SpecError, validate_specs
+from derive.codegen.manifest import MANIFEST_NAME, file_hashes, manifest_text
+from derive.codegen.render import banner, banner_lines, environment, render, template_label
+from derive.codegen.selftest_data import PointsByFunction, evaluate_points
+from derive.function_spec import FunctionSpec
+
+__all__ = ["write_artifacts"]
+
+# file in c/ (MODEL stands for the model prefix) -> (template, comment style of its banner)
+_C_TEMPLATES = {
+    "MODEL.h": ("formation_MODEL.h.jinja", "c"),
+    "MODEL.c": ("formation_MODEL.c.jinja", "c"),
+    "selftest.c": ("selftest.c.jinja", "c"),
+    "Makefile": ("Makefile.jinja", "hash"),
+    "CMakeLists.txt": ("CMakeLists.txt.jinja", "hash"),
+}
+
+
+def _check_functions(specs: Sequence[FunctionSpec], functions: Mapping[str, ca.Function]) -> None:
+    """The CasADi Functions must be the ones the specs describe (names and sizes)."""
+    if set(functions) != {s.name for s in specs}:
+        raise SpecError(
+            f"functions {sorted(functions)} do not match specs {sorted(s.name for s in specs)}"
+        )
+    for spec in specs:
+        f = functions[spec.name]
+        want_in = [(a.name, (a.size, 1)) for a in spec.inputs]
+        want_out = [(o.name, o.shape) for o in spec.outputs]
+        got_in = [(f.name_in(i), f.size_in(i)) for i in range(f.n_in())]
+        got_out = [(f.name_out(i), f.size_out(i)) for i in range(f.n_out())]
+        if got_in != want_in or got_out != want_out:
+            raise SpecError(f"function {spec.name!r}: CasADi signature differs from its spec")
+
+
+def _write(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", encoding="utf-8", newline="\n") as handle:
+        handle.write(text)
+
+
+def write_artifacts(
+    specs: Sequence[FunctionSpec],
+    functions: Mapping[str, ca.Function],
+    out_dir: Path,
+    *,
+    model_name: str,
+    model_source_text: str,
+    test_points: PointsByFunction,
+    real: str = "double",
+    model_source: str | None = None,
+) -> Path:
+    """Generate the folder ``out_dir`` for one model and return its path.
+
+    ``functions`` come from :func:`~derive.codegen.functions.build_functions`
+    of the same ``specs``; ``test_points[name]`` lists input dicts at which
+    the self-test checks function ``name`` (expected values are computed here
+    with CasADi). ``real`` is the C type, ``"double"`` or ``"float"``.
+    ``model_source`` names the model file in the banners (default: the model name).
+    """
+    if real not in C_REALS:
+        raise SpecError(f"real type must be one of {', '.join(C_REALS)}, not {real!r}")
+    validate_specs(specs)
+    _check_functions(specs, functions)
+    source = f"model {model_name!r}" + (f" ({model_source})" if model_source else "")
+    names = ModelNames(model_name)
+    points = evaluate_points(specs, functions, test_points, real)
+    contexts = [function_context(s, functions[s.name], names, points[s.name], real) for s in specs]
+    context = model_context(names, contexts, real, source)
+    env = environment()
+    out_dir = Path(out_dir)
+
+    with replacing_dir(out_dir) as tmp:
+        for spec in specs:
+            (tmp / "casadi").mkdir(exist_ok=True)
+            functions[spec.name].save(str(tmp / "casadi" / f"{spec.name}.casadi"))
+        casadi_banner = banner(
+            "c", source, f"casadi.CodeGenerator {ca.__version__} and derive/codegen/c_polish.py"
+        )
+        order = [s.name for s in specs]
+        for name, text in casadi_c_sources(
+            functions, order, names, real=real, banner=casadi_banner
+        ).items():
+            _write(tmp / "c" / name, text)
+        for pattern, (template, style) in _C_TEMPLATES.items():
+            file_name = pattern.replace("MODEL", names.prefix)
+            text = render(
+                env, template, banner=banner(style, source, template_label(template)), **context
+            )
+            _write(tmp / "c" / file_name, text)
+        api_banner = banner("markdown", source, template_label("API.md.jinja"))
+        _write(tmp / "API.md", render(env, "API.md.jinja", banner=api_banner, **context))
+        manifest = manifest_text(
+            notice=" ".join(banner_lines(source, "derive/codegen/manifest.py")),
+            model_name=model_name,
+            model_source_text=model_source_text,
+            real=real,
+            specs=specs,
+            c_functions={s.name: names.wrapper(s.name) for s in specs},
+            files=file_hashes(tmp),
+        )
+        _write(tmp / MANIFEST_NAME, manifest)
+    return out_dir
