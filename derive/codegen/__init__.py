@@ -8,7 +8,7 @@ Modules, one concept each:
 - :mod:`~derive.codegen.c_polish`: that C made ``-Wextra``-clean and, for float, float-only;
 - :mod:`~derive.codegen.context`: names, prototypes and docs the templates print;
 - :mod:`~derive.codegen.selftest_data`: test vectors and CasADi's expected outputs;
-- :mod:`~derive.codegen.render`: Jinja2 environment and banners;
+- :mod:`~derive.codegen.banner`: the do-not-edit banners (templates: :mod:`derive.templating`);
 - :mod:`~derive.codegen.manifest`: manifest.json;
 - :mod:`~derive.codegen.atomic_dir`: all-or-nothing replacement of the folder.
 """

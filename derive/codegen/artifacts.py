@@ -23,14 +23,15 @@ from pathlib import Path
 import casadi as ca
 
 from derive.codegen.atomic_dir import replacing_dir
+from derive.codegen.banner import banner, banner_lines, template_label
 from derive.codegen.c_polish import C_REALS
 from derive.codegen.casadi_c import casadi_c_sources
 from derive.codegen.context import ModelNames, function_context, model_context
 from derive.codegen.functions import SpecError, validate_specs
 from derive.codegen.manifest import MANIFEST_NAME, file_hashes, manifest_text
-from derive.codegen.render import banner, banner_lines, environment, render, template_label
 from derive.codegen.selftest_data import PointsByFunction, evaluate_points
 from derive.function_spec import FunctionSpec
+from derive.templating import render
 
 __all__ = ["write_artifacts"]
 
@@ -66,6 +67,16 @@ def _write(path: Path, text: str) -> None:
         handle.write(text)
 
 
+def _check_extra_files(extra_files: Mapping[str, str]) -> None:
+    reserved = {"API.md", MANIFEST_NAME}
+    for name in extra_files:
+        path = Path(name)
+        if path.is_absolute() or ".." in path.parts or not path.parts:
+            raise SpecError(f"extra file {name!r} must be a relative path inside the folder")
+        if name in reserved or path.parts[0] in ("c", "casadi"):
+            raise SpecError(f"extra file {name!r} would replace a generated file")
+
+
 def write_artifacts(
     specs: Sequence[FunctionSpec],
     functions: Mapping[str, ca.Function],
@@ -76,6 +87,7 @@ def write_artifacts(
     test_points: PointsByFunction,
     real: str = "double",
     model_source: str | None = None,
+    extra_files: Mapping[str, str] | None = None,
 ) -> Path:
     """Generate the folder ``out_dir`` for one model and return its path.
 
@@ -84,39 +96,40 @@ def write_artifacts(
     the self-test checks function ``name`` (expected values are computed here
     with CasADi). ``real`` is the C type, ``"double"`` or ``"float"``.
     ``model_source`` names the model file in the banners (default: the model name).
+    ``extra_files`` (relative path -> text, e.g. ``{"REPORT.md": ...}``) are
+    written into the same folder, in the same swap, and hashed in the manifest;
+    their banners are the caller's.
     """
     if real not in C_REALS:
         raise SpecError(f"real type must be one of {', '.join(C_REALS)}, not {real!r}")
     validate_specs(specs)
     _check_functions(specs, functions)
+    extra_files = dict(extra_files or {})
+    _check_extra_files(extra_files)
     source = f"model {model_name!r}" + (f" ({model_source})" if model_source else "")
     names = ModelNames(model_name)
     points = evaluate_points(specs, functions, test_points, real)
     contexts = [function_context(s, functions[s.name], names, points[s.name], real) for s in specs]
     context = model_context(names, contexts, real, source)
-    env = environment()
-    out_dir = Path(out_dir)
 
-    with replacing_dir(out_dir) as tmp:
-        for spec in specs:
-            (tmp / "casadi").mkdir(exist_ok=True)
-            functions[spec.name].save(str(tmp / "casadi" / f"{spec.name}.casadi"))
+    with replacing_dir(Path(out_dir)) as tmp:
+        _write_casadi_files(tmp, specs, functions)
         casadi_banner = banner(
             "c", source, f"casadi.CodeGenerator {ca.__version__} and derive/codegen/c_polish.py"
         )
         order = [s.name for s in specs]
-        for name, text in casadi_c_sources(
-            functions, order, names, real=real, banner=casadi_banner
-        ).items():
+        c_sources = casadi_c_sources(functions, order, names, real=real, banner=casadi_banner)
+        for name, text in c_sources.items():
             _write(tmp / "c" / name, text)
         for pattern, (template, style) in _C_TEMPLATES.items():
-            file_name = pattern.replace("MODEL", names.prefix)
             text = render(
-                env, template, banner=banner(style, source, template_label(template)), **context
+                template, banner=banner(style, source, template_label(template)), **context
             )
-            _write(tmp / "c" / file_name, text)
+            _write(tmp / "c" / pattern.replace("MODEL", names.prefix), text)
         api_banner = banner("markdown", source, template_label("API.md.jinja"))
-        _write(tmp / "API.md", render(env, "API.md.jinja", banner=api_banner, **context))
+        _write(tmp / "API.md", render("API.md.jinja", banner=api_banner, **context))
+        for name, text in sorted(extra_files.items()):
+            _write(tmp / name, text)
         manifest = manifest_text(
             notice=" ".join(banner_lines(source, "derive/codegen/manifest.py")),
             model_name=model_name,
@@ -127,4 +140,13 @@ def write_artifacts(
             files=file_hashes(tmp),
         )
         _write(tmp / MANIFEST_NAME, manifest)
-    return out_dir
+    return Path(out_dir)
+
+
+def _write_casadi_files(
+    folder: Path, specs: Sequence[FunctionSpec], functions: Mapping[str, ca.Function]
+) -> None:
+    """``casadi/<name>.casadi`` of every function (CasADi's serialization, no banner possible)."""
+    (folder / "casadi").mkdir()
+    for spec in specs:
+        functions[spec.name].save(str(folder / "casadi" / f"{spec.name}.casadi"))
