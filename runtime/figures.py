@@ -84,7 +84,7 @@ def _save(fig: Figure, path: Path | str) -> Path:
     return path
 
 
-def _new(rows: int, cols: int, width: float, height: float) -> Figure:
+def _new(width: float, height: float) -> Figure:
     return Figure(figsize=(width, height), layout="constrained")
 
 
@@ -107,7 +107,7 @@ def trajectory_figure(
         ids = np.asarray(log["robot_ids"]).tolist()
         lead = np.asarray(log["leader_index"]).tolist()
         r = float(log.get("radius", 0.05))
-        fig = _new(1, 1, 6.0, 5.0)
+        fig = _new(6.0, 5.0)
         ax = fig.add_subplot(1, 1, 1)
         times = np.linspace(t[0], t[-1], snapshots + 1)[1:] if snapshots > 0 else []
         idx = sorted({int(np.searchsorted(t, x).clip(0, t.size - 1)) for x in times})
@@ -148,7 +148,7 @@ def formation_states_figure(logs: Mapping[str, Mapping[str, np.ndarray]], path: 
     names = _follower_names(first)
     desired = np.asarray(first["desired"], dtype=float)
     with matplotlib.rc_context(_STYLE):
-        fig = _new(len(names), 2, 8.0, 2.0 * len(names) + 0.5)
+        fig = _new(8.0, 2.0 * len(names) + 0.5)
         axes = fig.subplots(len(names), 2, squeeze=False)
         for j, (name, log) in enumerate(logs.items()):
             _need(log, "t", "l", "psi")
@@ -180,7 +180,7 @@ def controls_figure(logs: Mapping[str, Mapping[str, np.ndarray]], path: Path | s
     _need(first, "t", "u", "follower_ids")
     names = _follower_names(first)
     with matplotlib.rc_context(_STYLE):
-        fig = _new(len(names), 2, 8.0, 2.0 * len(names) + 0.5)
+        fig = _new(8.0, 2.0 * len(names) + 0.5)
         axes = fig.subplots(len(names), 2, squeeze=False)
         for j, (name, log) in enumerate(logs.items()):
             _need(log, "t", "u")
@@ -204,7 +204,7 @@ def sliding_surfaces_figure(logs: Mapping[str, Mapping[str, np.ndarray]], path: 
     _need(first, "t", "s", "follower_ids")
     names = _follower_names(first)
     with matplotlib.rc_context(_STYLE):
-        fig = _new(len(names), 3, 11.0, 2.6 * len(names) + 0.5)
+        fig = _new(11.0, 2.6 * len(names) + 0.5)
         axes = []
         for f in range(len(names)):
             row = [
@@ -244,7 +244,7 @@ def compensator_figure(log: Mapping[str, np.ndarray], path: Path | str) -> Path:
         t = np.asarray(log["t"], dtype=float)
         d = np.asarray(log["d"], dtype=float)
         dh = np.asarray(log["d_hat"], dtype=float)
-        fig = _new(len(names), 2, 8.0, 2.0 * len(names) + 0.5)
+        fig = _new(8.0, 2.0 * len(names) + 0.5)
         axes = fig.subplots(len(names), 2, squeeze=False)
         for f, n in enumerate(names):
             for q in range(2):

@@ -131,13 +131,15 @@ class LeaderConfig:
     den_min: float = 0.5
 
     def __post_init__(self) -> None:
+        if len(self.q) != 2 or len(self.p) != 2:
+            raise ValueError("q and p need two entries each")
         vals = {"k0": self.k0, "k_v": self.k_v, "k_w": self.k_w, "den_min": self.den_min}
         vals |= {"q[0]": self.q[0], "q[1]": self.q[1]}
         for name, v in vals.items():
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
-        if len(self.q) != 2 or len(self.p) != 2 or min(self.p) < 0 or self.phi < 0:
-            raise ValueError("q, p need two entries, p >= 0, phi >= 0")
+        if min(self.p) < 0 or not (math.isfinite(self.phi) and self.phi >= 0):
+            raise ValueError("p must be >= 0 and phi a finite number >= 0")
 
 
 # --------------------------------------------------------------------------- reference

@@ -378,3 +378,15 @@ def test_parse_scenario_from_string():
     assert s.name == "inline" and s.source == "inline"
     with pytest.raises(InputFileError, match="inline"):
         parse_scenario("[leader\n", source="inline")
+
+
+def test_runtime_modules_stay_light():
+    """The runtime never imports SymPy or Jinja2 (ARCHITECTURE.md), nor pyplot."""
+    import subprocess
+    import sys
+
+    mods = "fuzzy sliding_mode leader scenario disturbances metrics figures".split()
+    code = "import sys\n" + "".join(f"import runtime.{m}\n" for m in mods)
+    code += "print(sorted(m for m in ('sympy', 'jinja2', 'matplotlib.pyplot') if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

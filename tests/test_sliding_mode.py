@@ -309,3 +309,51 @@ def test_casadi_wrap_twin():
     f = ca.Function("w", [a], [sm.wrap_angle_mx(a)])
     for v in (-7.0, -math.pi, -1.0, 0.0, math.pi, 3.5, 12.0):
         assert float(f(v)) == pytest.approx(float(sm.wrap_angle(v)), abs=1e-12)
+
+
+def _follower_rhs(state, u, eps, pi):
+    """Eq. 3 for one robot: ddq = [-ydot thetadot, xdot thetadot, 0] + B (I + Delta) u + pi."""
+    x, y, th, xd, yd, thd = state
+    a = (1.0 + eps[0]) * u[0]
+    b = (1.0 + eps[1]) * u[1]
+    return np.array(
+        [xd, yd, thd, -yd * thd + math.cos(th) * a + pi[0], xd * thd + math.sin(th) * a + pi[1],
+         b + pi[2]]
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize("variant", sm.VARIANTS)
+def test_closed_loop_formation_with_paper_G(variant):
+    """§4.1 follower 2 behind an ideal circling leader, with Delta and pi (eq. 30, 31).
+
+    The relative state and G_inv come from the hand-built stand-ins of the generated
+    functions; the follower plant is eq. 3. The formation error must settle.
+    """
+    rel, G_inv = stub_functions()
+    cfg = ControllerConfig(variant=variant)
+    r, dt, T_end = 0.05, 1e-3, 4.0
+    x_d = np.array([0.13, math.pi / 2])
+    state = np.array([0.8, -0.4, 0.0, 0.0, 0.0, 0.0])
+    eps = np.array([0.1, -0.12])
+    theta = fuzzy.initial_theta()
+    errs = []
+    for n in range(int(T_end / dt)):
+        t = n * dt
+        q_i = np.array([0.5 * math.cos(t), 0.5 * math.sin(t), t + math.pi / 2])
+        dq_i = np.array([-0.5 * math.sin(t), 0.5 * math.cos(t), 1.0])
+        q_k, dq_k = state[:3], state[3:]
+        l, psi, dl, dpsi, _ = (float(v) for v in rel(q_i, dq_i, q_k, dq_k, r))
+        gi = np.asarray(G_inv(q_i, dq_i, q_k, dq_k, r))
+        out = sm.controller_step([l, psi], [dl, dpsi], x_d, gi, theta, dt, cfg)
+        theta = out.Theta_next
+        errs.append(out.x_e)
+        pi = np.full(3, 0.2 * math.sin(math.pi * t))
+        k1 = _follower_rhs(state, out.u, eps, pi)
+        k2 = _follower_rhs(state + 0.5 * dt * k1, out.u, eps, pi)
+        k3 = _follower_rhs(state + 0.5 * dt * k2, out.u, eps, pi)
+        k4 = _follower_rhs(state + dt * k3, out.u, eps, pi)
+        state = state + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    errs = np.array(errs)
+    assert np.max(np.abs(errs[0])) > 1.0  # starts far from the formation
+    assert np.max(np.abs(errs[-1000:, 0])) < 5e-3
+    assert np.max(np.abs(errs[-1000:, 1])) < 5e-2
