@@ -27,6 +27,7 @@ key                 shape        meaning
 ``u_leader``        ``(T,2)``    optional: the leader's input
 ``controller``      ``str``      optional: variant name (``ra-smc``, ``smc``, ...)
 ``scenario``        ``str``      optional: scenario name
+``radius``          scalar       optional: robot radius r [m] (figures; default 0.05)
 ==================  ===========  =====================================================
 
 Conventions:
