@@ -158,7 +158,7 @@ def test_shared_subexpressions_are_computed_once() -> None:
         (lambda s: [FunctionSpec("int", s[0].inputs, s[0].outputs, "")], "reserved"),
         (
             lambda s: [FunctionSpec("f", s[0].inputs, (Output("theta", sp.Matrix([th]), ""),), "")],
-            "duplicate function 'f': name 'theta'",
+            "function 'f': 'theta' names both an input and an output",
         ),
         (
             lambda s: [FunctionSpec("f", s[0].inputs, (Output("o", sp.Matrix([th + x]), ""),), "")],

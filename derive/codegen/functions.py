@@ -84,7 +84,14 @@ def validate_specs(specs: Sequence[FunctionSpec]) -> None:
             _check_name(out.name, f"{where}: output")
             if not isinstance(out.expr, sp.MatrixBase) or 0 in out.shape:
                 raise SpecError(f"{where}: output {out.name!r} must be a non-empty SymPy Matrix")
-        _unique([a.name for a in spec.inputs] + [o.name for o in spec.outputs], f"{where}: name")
+        _unique([a.name for a in spec.inputs], f"{where}: input name")
+        _unique([o.name for o in spec.outputs], f"{where}: output name")
+        shared = sorted({a.name for a in spec.inputs} & {o.name for o in spec.outputs})
+        if shared:
+            raise SpecError(
+                f"{where}: {', '.join(map(repr, shared))} names both an input and an output"
+                " (CasADi rejects duplicate I/O names and C parameters must differ)"
+            )
         _unique((str(s) for a in spec.inputs for s in a.symbols), f"{where}: input symbol")
         try:
             spec.free_symbol_check()
