@@ -533,6 +533,7 @@ def test_make_float_rewrites_code_only() -> None:
     assert "casadi_fabs(casadi_real x) { return fabsf(x); }" in out
     assert '"1.5 and pow("' in out
     assert "a1=sinf(a0); a2=0.1f; a3=(1.0f/a2); a4=powf (a0,a2); a5=a[2];" in out
+    assert make_float(out) == out  # idempotent: nothing is suffixed twice
 
 
 def test_make_float_refuses_leftover_double() -> None:

@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 import re
 import struct
+from collections.abc import Callable
 
 from runtime.errors import FormationError
 
@@ -73,14 +74,16 @@ def mask_non_code(text: str) -> str:
     return _NON_CODE.sub(lambda m: re.sub(r"[^\n]", " ", m.group(0)), text)
 
 
-def _replace_in_code(text: str, pattern: re.Pattern[str], repl: object) -> str:
-    """``pattern.sub(repl, ...)`` applied to the code parts of ``text`` only."""
+def _replace_in_code(
+    text: str, pattern: re.Pattern[str], repl: Callable[[re.Match[str]], str]
+) -> str:
+    """``pattern.sub(repl, text)`` restricted to the code parts of ``text``."""
     masked = mask_non_code(text)
     pieces: list[str] = []
     last = 0
     for m in pattern.finditer(masked):
         pieces.append(text[last : m.start()])
-        pieces.append(repl(m) if callable(repl) else str(repl))
+        pieces.append(repl(m))
         last = m.end()
     pieces.append(text[last:])
     return "".join(pieces)
