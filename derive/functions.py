@@ -9,12 +9,12 @@ scheme of order 2 (the paper):
 - ``G_inv(q_i, dq_i, q_k, dq_k, r) -> G_inv`` (Remark 4, closed form)
 - ``formation_accel(q_i, dq_i, q_k, dq_k, u_i, u_k, Delta_i, Delta_k, pi_i, pi_k, r)
   -> accel`` (eq. 7) and ``uncertainty_d(...) -> d`` (eq. 8)
-- ``robot_dynamics(q, dq, u, Delta, pi) -> dq, ddq`` (eq. 3)
+- ``robot_dynamics(q, dq, u, Delta, pi) -> qdot, ddq`` (eq. 3; ``qdot = dq``)
 
 The l-l scheme has the same functions with the second reference robot ``j``
 (``q_j, dq_j, u_j, Delta_j, pi_j``) after ``i``. Order 1 models drop the rates
 from the state (``dq`` is eq. (1)'s output) and name the rate function
-``formation_rate``; their plant is ``robot_kinematics(q, u, Delta, pi) -> dq``.
+``formation_rate``; their plant is ``robot_kinematics(q, u, Delta, pi) -> qdot``.
 """
 
 from __future__ import annotations
@@ -166,12 +166,12 @@ def _plant_spec(spec: ModelSpec) -> FunctionSpec:
         dq = Arg("dq", tuple(n.dq), DQ_DOC)
         return FunctionSpec(
             "robot_dynamics", (q, dq, u, delta, pi),
-            (Output("dq", n.dq, "the rates (state derivative, first half)"),
+            (Output("qdot", n.dq, "the pose rates dq/dt, equal to the input dq"),
              Output("ddq", n.highest_derivative(2), "the accelerations of eq. (3)")),
             "One robot's dynamics, eq. (3): the time derivative of the state [q, dq].",
         )
     return FunctionSpec(
         "robot_kinematics", (q, u, delta, pi),
-        (Output("dq", n.highest_derivative(1), "the rates of eq. (1) with uncertainty"),),
+        (Output("qdot", n.highest_derivative(1), "the rates of eq. (1) with uncertainty"),),
         "One robot's kinematics, eq. (1), with parameter variation and disturbance.",
     )

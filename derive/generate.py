@@ -1,0 +1,142 @@
+"""``formation generate``: a model file's CasADi functions, C sources and report.
+
+The folder ``generated/<model>/`` is written in one piece: everything goes to a
+temporary folder first, the C is compiled and its self-test run there, and
+only then is the folder swapped in, so a failing derivation, conversion or
+compiler leaves the existing artifacts untouched.
+"""
+
+from __future__ import annotations
+
+import difflib
+import filecmp
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from derive.c_build import compile_and_run_selftest
+from derive.check import CheckResult, run_check
+from derive.codegen import build_functions, write_artifacts
+from derive.codegen.atomic_dir import replacing_dir
+from derive.function_spec import FunctionSpec
+from derive.functions import function_specs
+from derive.model_file import ModelSpec, available_models, load_model
+from derive.report import report_text
+from runtime.paths import generated_dir
+
+N_TEST_POINTS = 3
+TEST_POINT_SEED = 7
+
+
+@dataclass(frozen=True)
+class Generated:
+    """What one generation produced."""
+
+    model: str
+    out_dir: Path
+    functions: tuple[str, ...]
+    compiled: bool
+
+
+def test_points(specs: list[FunctionSpec], seed: int = TEST_POINT_SEED) -> dict[str, list[dict]]:
+    """Seeded inputs for the C self-test, robots 0.3-1.2 m apart (away from l = r)."""
+    rng = np.random.default_rng(seed)
+    out: dict[str, list[dict]] = {}
+    for spec in specs:
+        points = []
+        for _ in range(N_TEST_POINTS):
+            base = np.array([rng.uniform(-1, 1), rng.uniform(-1, 1), 0.0])
+            point: dict[str, list[float]] = {}
+            for arg in spec.inputs:
+                name = arg.name
+                if name.startswith("q"):
+                    dist, ang = rng.uniform(0.3, 1.2), rng.uniform(-np.pi, np.pi)
+                    pose = base + [dist * np.cos(ang), dist * np.sin(ang), 0.0]
+                    pose[2] = rng.uniform(-np.pi, np.pi)
+                    point[name] = [float(v) for v in pose]
+                elif name.startswith("Delta"):
+                    point[name] = [float(v) for v in rng.uniform(-0.15, 0.15, arg.size)]
+                elif name == "r":
+                    point[name] = [0.05]
+                else:
+                    point[name] = [float(v) for v in rng.normal(size=arg.size)]
+            points.append(point)
+        out[spec.name] = points
+    return out
+
+
+def build_model_artifacts(
+    spec: ModelSpec, out_dir: Path, *, real: str = "double", compile_c: bool = True
+) -> Generated:
+    """Derive, audit, generate and (optionally) compile one model into ``out_dir``."""
+    result: CheckResult = run_check(spec)
+    specs = function_specs(result.model, result.remark4)
+    functions = build_functions(specs)
+    with replacing_dir(out_dir) as staging:
+        write_artifacts(
+            specs,
+            functions,
+            staging,
+            model_name=spec.name,
+            model_source_text=spec.text,
+            model_source=Path(spec.source).name,
+            test_points=test_points(specs),
+            real=real,
+            extra_files={"REPORT.md": report_text(result)},
+        )
+        if compile_c:
+            with tempfile.TemporaryDirectory(prefix="formation-build-") as build:
+                compile_and_run_selftest(staging / "c", real=real, build_dir=Path(build))
+    return Generated(spec.name, Path(out_dir), tuple(s.name for s in specs), compile_c)
+
+
+@dataclass(frozen=True)
+class StaleFile:
+    """A generated file that differs from what derive/ produces now."""
+
+    model: str
+    path: str
+    diff: str
+
+
+def _diff_text(old: Path, new: Path, limit: int = 12) -> str:
+    if not old.exists():
+        return "missing from generated/"
+    if not new.exists():
+        return "no longer generated (extra file in generated/)"
+    try:
+        a = old.read_text(encoding="utf-8").splitlines()
+        b = new.read_text(encoding="utf-8").splitlines()
+    except UnicodeDecodeError:
+        return "binary file differs"
+    lines = list(difflib.unified_diff(a, b, "checked-in", "regenerated", lineterm="", n=1))
+    if len(lines) > limit:
+        lines = [*lines[:limit], f"... ({len(lines) - limit} more diff lines)"]
+    return "\n".join(lines)
+
+
+def _compare_trees(model: str, old: Path, new: Path) -> list[StaleFile]:
+    def files(root: Path) -> set[str]:
+        return {str(p.relative_to(root)) for p in root.rglob("*") if p.is_file()} if root.exists() else set()
+
+    stale = []
+    for rel in sorted(files(old) | files(new)):
+        a, b = old / rel, new / rel
+        if a.exists() and b.exists() and filecmp.cmp(a, b, shallow=False):
+            continue
+        stale.append(StaleFile(model, rel, _diff_text(a, b)))
+    return stale
+
+
+def check_generated(models: list[str] | None = None) -> list[StaleFile]:
+    """Regenerate every checked-in model into a temporary folder and list stale files."""
+    stale: list[StaleFile] = []
+    with tempfile.TemporaryDirectory(prefix="formation-check-") as tmp:
+        for name in models or available_models():
+            spec = load_model(name)
+            fresh = Path(tmp) / spec.name
+            build_model_artifacts(spec, fresh, compile_c=False)
+            stale += _compare_trees(spec.name, generated_dir(spec.name), fresh)
+    return stale
