@@ -119,7 +119,9 @@ def _diff_text(old: Path, new: Path, limit: int = 12) -> str:
 
 def _compare_trees(model: str, old: Path, new: Path) -> list[StaleFile]:
     def files(root: Path) -> set[str]:
-        return {str(p.relative_to(root)) for p in root.rglob("*") if p.is_file()} if root.exists() else set()
+        if not root.exists():
+            return set()
+        return {str(p.relative_to(root)) for p in root.rglob("*") if p.is_file()}
 
     stale = []
     for rel in sorted(files(old) | files(new)):
