@@ -109,13 +109,23 @@ def _model_symbols(model: FormationModel) -> list[sp.Symbol]:
 
 
 def _random_states(model: FormationModel, constrained: bool) -> np.ndarray:
-    """Seeded random states (rows over :func:`_model_symbols`), separations > 0.3 m."""
+    """Seeded random states (rows over :func:`_model_symbols`): robots 0.3-2 m from the follower.
+
+    The follower is the last robot; every other robot is placed at a distance of
+    0.3-2 m from it, so separations stay well away from l = 0.
+    """
     rng = np.random.default_rng(SEED + int(constrained))
     rows = []
     while len(rows) < N_SAMPLES:
         row = [rng.uniform(0.03, 0.2)]
-        for _ in model.robots:
-            q = [rng.uniform(-2, 2), rng.uniform(-2, 2), rng.uniform(-np.pi, np.pi)]
+        follower_xy = rng.uniform(-2, 2, size=2)
+        for n in model.robots:
+            if n is model.follower:
+                xy = follower_xy
+            else:
+                dist, ang = rng.uniform(0.3, 2.0), rng.uniform(-np.pi, np.pi)
+                xy = follower_xy + dist * np.array([np.cos(ang), np.sin(ang)])
+            q = [xy[0], xy[1], rng.uniform(-np.pi, np.pi)]
             if constrained:
                 v = rng.normal()
                 dq = [v * np.cos(q[2]), v * np.sin(q[2]), rng.normal()]

@@ -10,6 +10,7 @@ from derive.initial_states import InitialStateCheck, check_all
 from derive.model_file import ModelSpec
 from derive.paper import TRANSCRIPTION_FINDINGS
 from derive.remark4 import Remark4, analyse, det_display
+from runtime.paths import display_path
 
 
 @dataclass(frozen=True)
@@ -37,7 +38,7 @@ class CheckResult:
         r4 = self.remark4
         return {
             "model": self.spec.name,
-            "model_file": self.spec.source,
+            "model_file": display_path(self.spec.source),
             "scheme": self.spec.scheme,
             "order": self.spec.order,
             "residual_zero": self.model.residual_zero,
@@ -75,7 +76,8 @@ def summary_lines(result: CheckResult) -> list[str]:
     """The human-readable verdict table."""
     r4 = result.remark4
     out = [
-        f"model {result.spec.name} ({result.spec.source}): scheme {result.spec.scheme}, "
+        f"model {result.spec.name} ({display_path(result.spec.source)}): "
+        f"scheme {result.spec.scheme}, "
         f"order {result.spec.order}",
         f"identity of eq. (7), residual zero: {'yes' if result.model.residual_zero else 'NO'}",
         "",

@@ -31,13 +31,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     spec = load_model(args.model)
-    result = run_check(spec)
-    if args.report:
+    if args.report:  # fail before the derivation, not after it
         try:
             args.report.parent.mkdir(parents=True, exist_ok=True)
-            args.report.write_text(report_text(result), encoding="utf-8")
+            with open(args.report, "a", encoding="utf-8"):
+                pass
         except OSError as exc:
             raise FormationError(f"cannot write report {args.report}: {exc.strerror}") from None
+    result = run_check(spec)
+    if args.report:
+        args.report.write_text(report_text(result), encoding="utf-8")
     if args.json:
         json.dump(result.to_json(), sys.stdout, indent=2, sort_keys=True)
         sys.stdout.write("\n")

@@ -107,7 +107,8 @@ def derive(spec: ModelSpec) -> FormationModel:
     L = tuple(nominal.jacobian(m.u).applyfunc(_expand_top) for m in leaders)
     unforced = _zero_at(accel, inputs)
     F = _zero_at(unforced, pis).applyfunc(_expand_top)
-    P = (unforced - F).applyfunc(_expand_top)
+    # accel is linear in pi: read P off its Jacobian, so no cancelling rate terms remain.
+    P = (unforced.jacobian(pis) * sp.Matrix(pis)).applyfunc(_expand_top)
 
     model = FormationModel(
         spec=spec, r=r, d=d, follower=k, leaders=leaders, outputs=outputs, rate=rate,

@@ -83,11 +83,23 @@ class CanonicalForm:
         """Rewrite ``expr`` in the canonical variables (no reduction yet)."""
         e = expr.xreplace(self.shift)
         e = sp.expand_trig(e) if e.has(sp.cos, sp.sin) else e
-        e = e.replace(
-            lambda a: a.is_Pow and sp.expand(a.base) in self.norms,
-            lambda a: self.norms[sp.expand(a.base)] ** (2 * a.exp),
-        )
+        e = e.replace(lambda a: a.is_Pow and self._norm_of(a.base) is not None, self._norm_power)
         return e.xreplace(self.trig)
+
+    def _norm_of(self, base: sp.Expr) -> tuple[sp.Expr, sp.Symbol] | None:
+        """``(c, l_m)`` when ``base == c * (e_xm**2 + e_ym**2)`` for a number ``c > 0``."""
+        if not base.is_Add:
+            return None
+        expanded = sp.expand(base)
+        for norm, lm in self.norms.items():
+            ratio = sp.cancel(expanded / norm)
+            if ratio.is_number and ratio.is_positive:
+                return ratio, lm
+        return None
+
+    def _norm_power(self, a: sp.Pow) -> sp.Expr:
+        scale, lm = self._norm_of(a.base)  # type: ignore[misc]
+        return scale**a.exp * lm ** (2 * a.exp)
 
     def reduce(self, expr: sp.Expr, extra: dict[sp.Symbol, sp.Expr] | None = None) -> Canonical:
         """Canonical numerator (reduced modulo the relations) and denominator."""

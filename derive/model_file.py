@@ -113,7 +113,7 @@ def parse_model(text: str, path: Path | str = "<string>") -> ModelSpec:
     if scheme not in SCHEMES:
         raise fail("scheme", f"must be one of {', '.join(map(repr, SCHEMES))}, got {scheme!r}")
     order = data["order"]
-    if isinstance(order, bool) or order not in ORDERS:
+    if not isinstance(order, int) or isinstance(order, bool) or order not in ORDERS:
         raise fail(
             "order", f"must be 1 (velocity inputs) or 2 (acceleration inputs), got {order!r}"
         )

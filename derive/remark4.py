@@ -59,13 +59,14 @@ def analyse(model: FormationModel) -> Remark4:
                 "beta_k does not enter l_ik, psi_ik)"
             )
         else:
-            d = sp.latex(model.d)
+            d = "r" if model.d == model.r else f"{float(model.d):g} m"
             conditions.append(f"det(G) = {d}/l_ik: G is invertible for every l_ik > 0")
             conditions.append(f"det(G) < 1 if and only if l_ik > {d}")
-            conditions.append(
-                "no collisions (centres at least 2r apart) give l_ik >= r for castor offset r, "
-                "so det(G) <= 1 with equality when the robots touch"
-            )
+            if model.d == model.r:
+                conditions.append(
+                    "no collisions (centres at least 2r apart) give l_ik >= r for castor "
+                    "offset r, so det(G) <= 1 with equality when the robots touch"
+                )
             if not claim:
                 conditions.append(
                     "the paper's det(G) = r/l_ik does not hold for this castor offset"

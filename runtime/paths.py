@@ -8,6 +8,15 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 GENERATED_DIR = REPO_ROOT / "generated"
 
 
+def display_path(path: str | Path) -> str:
+    """``path`` relative to the repository when it is inside it (stable across machines)."""
+    p = Path(path).resolve()
+    try:
+        return str(p.relative_to(REPO_ROOT))
+    except ValueError:
+        return str(path)
+
+
 def generated_dir(model: str) -> Path:
     """``generated/<model>/``."""
     return GENERATED_DIR / model

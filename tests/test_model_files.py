@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import secrets
 from pathlib import Path
@@ -122,9 +121,9 @@ def test_robot_must_be_a_table(tmp_path):
     assert isinstance(err, InputFileError) and err.key == "robot"
 
 
-@pytest.mark.xfail(strict=True, reason="derive accepts order = 2.0 (a float) as 2: reported")
 def test_float_order_is_a_wrong_type(tmp_path):
-    load_error(tmp_path, replaced("order = 2", "order = 2.0"))
+    err = load_error(tmp_path, replaced("order = 2", "order = 2.0"))
+    assert isinstance(err, InputFileError) and err.key == "order"
 
 
 def test_toml_syntax_error_names_the_file(tmp_path):
@@ -227,11 +226,6 @@ def test_zero_castor_offset_is_reported_singular(zero_offset_file):
     assert any("singular" in c for c in data["remark4"]["conditions"])
 
 
-@pytest.mark.xfail(
-    importlib.util.find_spec("derive.generate_cmd") is None,
-    reason="codegen not yet wired",
-    strict=True,
-)
 def test_generate_refuses_a_singular_model(zero_offset_file, capsys):
     generated = Path(__file__).resolve().parents[1] / "generated" / "zero-offset"
     existed = generated.exists()
