@@ -55,6 +55,7 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
+import casadi as ca
 import numpy as np
 
 _TWO_PI = 2.0 * math.pi
@@ -270,3 +271,70 @@ def leader_control(
     return np.array(
         [ff * ref_state.dv + cfg.k_v * (v_c - v), ff * ref_state.dw + cfg.k_w * (w_c - w)]
     )
+
+
+# --------------------------------------------------------------------------- CasADi
+
+
+def _signal_sx(sig: Signal, t: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """``(value, rate)`` of a :class:`Signal` at the symbolic time ``t``."""
+    arg = sig.omega * t + sig.phase
+    return sig.offset + sig.amplitude * ca.sin(arg), sig.amplitude * sig.omega * ca.cos(arg)
+
+
+def _sw_sx(z: ca.SX, phi: float) -> ca.SX:
+    if phi == 0.0:
+        return ca.sign(z)
+    return ca.fmin(1.0, ca.fmax(-1.0, z / phi))
+
+
+def leader_control_function(ref: Reference, cfg: LeaderConfig) -> ca.Function:
+    """CasADi twin of :func:`leader_control` with the reference signals built in.
+
+    ``leader_control(t, q[3], dq[3], ref_pose[3]) -> u[2]``: the same law and gains
+    (module docstring); the NumPy version stays the readable reference and the
+    tests hold the two to 1e-12.
+    """
+    t = ca.SX.sym("t")
+    q, dq, pose = ca.SX.sym("q", 3), ca.SX.sym("dq", 3), ca.SX.sym("ref_pose", 3)
+    v_r, dv_r = _signal_sx(ref.v, t)
+    w_r, dw_r = _signal_sx(ref.w, t)
+    c, s = ca.cos(q[2]), ca.sin(q[2])
+    ddx, ddy = pose[0] - q[0], pose[1] - q[1]
+    e_x, e_y = c * ddx + s * ddy, -s * ddx + c * ddy
+    b = math.pi - (pose[2] - q[2])
+    e_th = math.pi - (b - _TWO_PI * ca.floor(b / _TWO_PI))  # wrap to (-pi, pi]
+    v = dq[0] * c + dq[1] * s
+    w = dq[2]
+    g = cfg.k0 * v_r * e_y
+    sigma1 = e_x
+    sigma2 = e_th + ca.atan(g)
+    a_y = cfg.k0 * v_r / (1.0 + g * g)
+    a_v = cfg.k0 * e_y / (1.0 + g * g)
+    v_c = v_r * ca.cos(e_th) + w * e_y + cfg.q[0] * sigma1 + cfg.p[0] * _sw_sx(sigma1, cfg.phi)
+    num = w_r + a_y * v_r * ca.sin(e_th) + a_v * dv_r + cfg.q[1] * sigma2
+    num += cfg.p[1] * _sw_sx(sigma2, cfg.phi)
+    w_c = num / ca.fmax(1.0 + a_y * e_x, cfg.den_min)
+    ff = 1.0 if cfg.feedforward else 0.0
+    u = ca.vertcat(ff * dv_r + cfg.k_v * (v_c - v), ff * dw_r + cfg.k_w * (w_c - w))
+    return ca.Function(
+        "leader_control", [t, q, dq, pose], [u], ["t", "q", "dq", "ref_pose"], ["u"]
+    )
+
+
+def reference_step_function(ref: Reference, dt: float) -> ca.Function:
+    """CasADi twin of :func:`reference_step`: ``(t, pose[3]) -> pose_next[3]`` over ``dt``."""
+    t, pose = ca.SX.sym("t"), ca.SX.sym("pose", 3)
+
+    def f(p: ca.SX, tau: ca.SX) -> ca.SX:
+        v, _ = _signal_sx(ref.v, tau)
+        w, _ = _signal_sx(ref.w, tau)
+        return ca.vertcat(v * ca.cos(p[2]), v * ca.sin(p[2]), w)
+
+    h = 0.5 * dt
+    k1 = f(pose, t)
+    k2 = f(pose + h * k1, t + h)
+    k3 = f(pose + h * k2, t + h)
+    k4 = f(pose + dt * k3, t + dt)
+    nxt = pose + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return ca.Function("reference_step", [t, pose], [nxt], ["t", "pose"], ["pose_next"])

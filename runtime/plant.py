@@ -1,0 +1,52 @@
+"""The multi-robot plant: every robot follows eq. (3), integrated with RK4.
+
+Each robot ``n`` has its own parameter variation ``Delta_n`` (eq. 30, constant
+over a run) and disturbance ``pi_n(t)`` (eq. 31); the inputs are held constant
+over a controller period (zero-order hold) while the plant takes ``substeps``
+RK4 steps of ``dt``. The dynamics are the generated ``robot_dynamics``.
+
+Glossary: ``X`` the team state, a ``6 x N`` matrix whose column ``n`` is
+``[x, y, theta, xdot, ydot, thetadot]`` of robot ``n``; ``U`` the ``2 x N`` inputs.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from runtime.disturbances import ExternalDisturbance, disturbance_arrays
+
+
+def disturbance_mx(t: ca.MX, specs: tuple[ExternalDisturbance, ...]) -> ca.MX:
+    """``pi_n(t)`` of eq. (31) for every robot, ``3 x N`` (amplitude * sin(omega t + phase))."""
+    amp, omega, phase = disturbance_arrays(specs)
+    wave = ca.sin(ca.DM(omega).T * t + ca.DM(phase).T)  # 1 x N
+    return ca.DM(amp.T) * ca.repmat(wave, 3, 1)
+
+
+def team_rk4_function(
+    robot_dynamics: ca.Function,
+    specs: tuple[ExternalDisturbance, ...],
+    delta: np.ndarray,
+    dt: float,
+    substeps: int,
+) -> ca.Function:
+    """``plant_step(t, X[6 x N], U[2 x N]) -> X_next``: ``substeps`` RK4 steps of ``dt``."""
+    n = len(specs)
+    dyn = robot_dynamics.map(n)
+    Delta = ca.DM(np.asarray(delta, dtype=float).T)  # 2 x N
+    t, X, U = ca.MX.sym("t"), ca.MX.sym("X", 6, n), ca.MX.sym("U", 2, n)
+
+    def f(x: ca.MX, tau: ca.MX) -> ca.MX:
+        qdot, ddq = dyn(x[0:3, :], x[3:6, :], U, Delta, disturbance_mx(tau, specs))
+        return ca.vertcat(qdot, ddq)
+
+    x = X
+    for j in range(substeps):
+        tj = t + j * dt
+        k1 = f(x, tj)
+        k2 = f(x + 0.5 * dt * k1, tj + 0.5 * dt)
+        k3 = f(x + 0.5 * dt * k2, tj + 0.5 * dt)
+        k4 = f(x + dt * k3, tj + dt)
+        x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return ca.Function("plant_step", [t, X, U], [x], ["t", "X", "U"], ["X_next"])

@@ -1,0 +1,209 @@
+"""The scenario runner: a team of robots under one controller variant, logged.
+
+Robots start at rest at the scenario's poses; Theta starts at zero (eq. 13);
+``Delta`` is drawn per eq. (30) from the scenario's seed (the same draws for
+every controller of a comparison). The loop advances in chunks of ``K``
+controller periods (:func:`runtime.step.chunk_function`); after each chunk the
+log is checked, and a non-finite state or a follower reaching ``l <= r``
+(where G is singular, Remark 4) stops the run with the reason, the time and
+the follower, keeping the log up to there.
+
+The log layout is the one of :mod:`runtime.metrics`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from runtime.disturbances import DeltaSpec
+from runtime.errors import FormationError
+from runtime.model_functions import ModelFunctions, load_model_functions
+from runtime.progress import Progress
+from runtime.scenario import Scenario
+from runtime.step import LOG_ROWS, chunk_function, layout, team_step_function
+
+DEFAULT_CHUNK = 100
+
+
+@dataclass(frozen=True)
+class Stop:
+    """Why a run ended early."""
+
+    reason: str
+    time: float
+    follower: int | None  # the paper's robot number, when one follower is the cause
+
+    def to_json(self) -> dict:
+        return {"reason": self.reason, "time": self.time, "follower": self.follower}
+
+
+@dataclass
+class Run:
+    """One simulated run: its log (runtime.metrics layout), how it ended, its cost."""
+
+    scenario: str
+    controller: str
+    log: dict
+    stop: Stop | None
+    seconds: float
+    delta: np.ndarray  # (N, 2) the drawn parameter variations
+
+    @property
+    def completed(self) -> bool:
+        return self.stop is None
+
+
+def with_overrides(
+    scenario: Scenario,
+    *,
+    duration: float | None = None,
+    dt: float | None = None,
+    seed: int | None = None,
+) -> Scenario:
+    """The scenario with the command line's ``--duration``, ``--dt``, ``--seed`` applied."""
+    changes: dict = {}
+    if duration is not None:
+        if not duration > 0:
+            raise FormationError(f"--duration must be > 0, got {duration}")
+        changes["duration"] = float(duration)
+    if dt is not None:
+        if not dt > 0:
+            raise FormationError(f"--dt must be > 0, got {dt}")
+        ratio = scenario.controller_period / dt
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise FormationError(
+                f"--dt {dt}: the controller period {scenario.controller_period} s must be a "
+                "whole multiple of the plant step"
+            )
+        changes["dt"] = float(dt)
+    if seed is not None:
+        if seed < 0:
+            raise FormationError(f"--seed must be >= 0, got {seed}")
+        d = scenario.delta
+        changes["delta"] = DeltaSpec(d.low, d.high, int(seed))
+    return dataclasses.replace(scenario, **changes) if changes else scenario
+
+
+def initial_state(scenario: Scenario) -> np.ndarray:
+    """``X0`` (6 x N): the scenario's poses, at rest."""
+    poses = scenario.initial_poses()
+    return np.vstack([poses.T, np.zeros((3, poses.shape[0]))])
+
+
+def _first_bad(rows: dict[str, np.ndarray], radius: float) -> tuple[int, str, int | None] | None:
+    """First period (index in the chunk) with a non-finite value or ``l <= r``."""
+    K = rows["l"].shape[1]
+    finite = np.ones(K, dtype=bool)
+    for arr in rows.values():
+        finite &= np.all(np.isfinite(arr), axis=0)
+    close = np.any(rows["l"] <= radius, axis=0) & finite
+    bad_nf = int(np.argmin(finite)) if not finite.all() else K
+    bad_close = int(np.argmax(close)) if close.any() else K
+    if bad_nf == K and bad_close == K:
+        return None
+    if bad_close <= bad_nf:
+        f = int(np.argmax(rows["l"][:, bad_close] <= radius))
+        return bad_close, "close", f
+    return bad_nf, "nonfinite", None
+
+
+def simulate(
+    scenario: Scenario,
+    variant: str,
+    funcs: ModelFunctions | None = None,
+    *,
+    chunk: int = DEFAULT_CHUNK,
+    progress: bool = True,
+) -> Run:
+    """Run ``scenario`` under controller ``variant`` and return the logged :class:`Run`."""
+    funcs = funcs or load_model_functions(scenario.model)
+    cfg = scenario.controller.with_variant(variant)
+    lay = layout(scenario)
+    N, F = lay.n_robots, lay.n_followers
+    T = scenario.controller_period
+    n_periods = max(int(round(scenario.duration / T)), 1)
+    delta = scenario.draw_delta()
+    step = team_step_function(scenario, cfg, funcs, delta)
+    K = max(1, min(chunk, n_periods))
+    chunks = {K: chunk_function(step, K, T)}
+
+    X = initial_state(scenario)
+    ref = np.array(scenario.leader.pose, dtype=float)
+    Theta = np.zeros((lay.n_rules, 2 * F))
+    names = [*LOG_ROWS, "u_leader", "X_log"]
+    store = {n: np.empty((step.size1_out(3 + j), n_periods)) for j, n in enumerate(names)}
+    bar = Progress(n_periods, f"{scenario.name} {variant}") if progress else None
+    start = time.perf_counter()
+    done = 0
+    stop: Stop | None = None
+    while done < n_periods:
+        k = min(K, n_periods - done)
+        if k not in chunks:
+            chunks[k] = chunk_function(step, k, T)
+        out = chunks[k](done * T, X, ref, Theta)
+        rows = {n: np.array(out[3 + j]) for j, n in enumerate(names)}
+        bad = _first_bad(rows, scenario.radius)
+        if bad is not None:
+            j, kind, f = bad
+            keep = j + 1 if kind == "close" else j
+            for n in names:
+                store[n][:, done : done + keep] = rows[n][:, :keep]
+            t_bad = (done + j) * T
+            if kind == "close":
+                fid = scenario.followers[f].id
+                l_val = rows["l"][f, j]
+                stop = Stop(
+                    f"follower {fid}: l = {l_val:.4g} m <= r = {scenario.radius} m, "
+                    "G is singular there (Remark 4)", t_bad, fid,
+                )
+            else:
+                stop = Stop("non-finite state or control", t_bad, None)
+            done += keep
+            break
+        for n in names:
+            store[n][:, done : done + k] = rows[n]
+        X, ref, Theta = (np.array(out[i]) for i in range(3))
+        done += k
+        if not np.all(np.isfinite(X)):
+            stop = Stop("non-finite state", done * T, None)
+            break
+        if bar:
+            bar.update(done)
+    if bar:
+        bar.close()
+    seconds = time.perf_counter() - start
+    log = _log(scenario, variant, {n: a[:, :done] for n, a in store.items()}, N, F, T)
+    return Run(scenario.name, variant, log, stop, seconds, delta)
+
+
+def _log(
+    scenario: Scenario, variant: str, rows: dict[str, np.ndarray], N: int, F: int, T: float
+) -> dict:
+    n = rows["l"].shape[1]
+    X = rows["X_log"].T.reshape(n, N, 6)
+    return {
+        "t": np.arange(n) * T,
+        "robot_ids": np.array(scenario.robot_ids),
+        "q": X[:, :, 0:3].copy(),
+        "dq": X[:, :, 3:6].copy(),
+        "follower_ids": np.array(scenario.follower_ids),
+        "leader_index": np.array(layout(scenario).leader_index),
+        "desired": scenario.desired(),
+        "l": rows["l"].T.copy(),
+        "psi": rows["psi"].T.copy(),
+        "s": rows["s"].T.reshape(n, F, 2),
+        "u": rows["u"].T.reshape(n, F, 2),
+        "d": rows["d"].T.reshape(n, F, 2),
+        "d_hat": rows["d_hat"].T.reshape(n, F, 2),
+        "u_leader": rows["u_leader"].T.copy(),
+        "controller": variant,
+        "scenario": scenario.name,
+        "radius": scenario.radius,
+    }
+
+
+__all__ = ["Run", "Stop", "initial_state", "simulate", "with_overrides"]

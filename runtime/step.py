@@ -1,0 +1,132 @@
+"""One controller period of the whole team as a CasADi Function, and chunks of them.
+
+Per period ``T`` (eq. 16-21 per follower, then eq. 3 for every robot):
+
+1. the leader's input from its tracker (:mod:`runtime.leader`);
+2. every follower's relative state, sliding surface, fuzzy estimate ``d_hat``,
+   input ``u_k`` (eq. 20) with ``Theta_n``, and ``Theta_{n+1}`` (eq. 21) — one
+   mapped call of :func:`runtime.sliding_mode.controller_step_function`;
+3. the true ``d`` of eq. (8) for the log (generated ``uncertainty_d`` with the
+   true Delta and pi);
+4. the plant over ``T`` with the inputs held (:mod:`runtime.plant`), and the
+   leader's reference unicycle.
+
+:func:`chunk_function` unrolls ``K`` periods into one Function, so Python is
+entered once per ``K`` periods; the intermediate ``Theta`` stay inside CasADi.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from runtime.leader import leader_control_function, reference_step_function
+from runtime.model_functions import ModelFunctions
+from runtime.plant import disturbance_mx, team_rk4_function
+from runtime.scenario import Scenario
+from runtime.sliding_mode import ControllerConfig, controller_step_function
+
+#: Per-period log outputs of the step function and their rows per follower.
+LOG_ROWS: dict[str, int] = {"l": 1, "psi": 1, "s": 2, "u": 2, "d": 2, "d_hat": 2}
+
+
+@dataclass(frozen=True)
+class TeamLayout:
+    """Sizes of a scenario's team: N robots (leader first), F followers, M fuzzy rules."""
+
+    n_robots: int
+    n_followers: int
+    n_rules: int
+    leader_index: tuple[int, ...]
+
+
+def layout(scenario: Scenario) -> TeamLayout:
+    """The team's sizes and each follower's leader (robot index)."""
+    return TeamLayout(
+        n_robots=len(scenario.robot_ids),
+        n_followers=len(scenario.followers),
+        n_rules=scenario.fuzzy.n_rules,
+        leader_index=tuple(int(j) for j in scenario.leader_indices()),
+    )
+
+
+def team_step_function(
+    scenario: Scenario,
+    cfg: ControllerConfig,
+    funcs: ModelFunctions,
+    delta: np.ndarray,
+) -> ca.Function:
+    """``team_step(t, X[6 x N], ref[3], Theta[M x 2F]) -> X_next, ref_next, Theta_next, logs``.
+
+    The logs (``l, psi [F]``, ``s, u, d, d_hat [2F]``, ``u_leader [2]``, ``X [6N]``)
+    are columns, follower-major (entry ``2f + j`` is component ``j`` of follower ``f``),
+    taken at the start of the period.
+    """
+    lay = layout(scenario)
+    N, F, M = lay.n_robots, lay.n_followers, lay.n_rules
+    T = scenario.controller_period
+    lidx = list(lay.leader_index)
+    specs = scenario.disturbances()
+
+    ctrl = controller_step_function(funcs.relative_state, funcs.G_inv, T, cfg, scenario.fuzzy)
+    ctrl_map = ctrl.expand().map(F)
+    rel_map = funcs.relative_state.map(F)
+    d_map = funcs.uncertainty_d.map(F)
+    lead = leader_control_function(scenario.leader.reference, scenario.leader_controller)
+    ref_step = reference_step_function(scenario.leader.reference, T)
+    plant = team_rk4_function(
+        funcs.robot_dynamics, specs, delta, scenario.dt, scenario.controller_every
+    )
+
+    t, X = ca.MX.sym("t"), ca.MX.sym("X", 6, N)
+    ref, Theta = ca.MX.sym("ref", 3), ca.MX.sym("Theta", M, 2 * F)
+    r = scenario.radius
+    q, dq = X[0:3, :], X[3:6, :]
+    q_i, dq_i = q[:, lidx], dq[:, lidx]
+    q_k, dq_k = q[:, 1:], dq[:, 1:]
+    x_d = ca.DM(scenario.desired().T)  # 2 x F
+    u_lead = lead(t, q[:, 0], dq[:, 0], ref)
+    u_f, s, d_hat, theta_next = ctrl_map(q_i, dq_i, q_k, dq_k, x_d, Theta, r)
+    U = ca.horzcat(u_lead, u_f)
+    rel = rel_map(q_i, dq_i, q_k, dq_k, r)
+    Delta = ca.DM(np.asarray(delta, dtype=float).T)
+    pi_t = disturbance_mx(t, specs)
+    d = d_map(q_i, dq_i, q_k, dq_k, U[:, lidx], u_f, Delta[:, lidx], Delta[:, 1:],
+              pi_t[:, lidx], pi_t[:, 1:], r)
+    outputs = [
+        plant(t, X, U), ref_step(t, ref), theta_next,
+        rel[0].T, rel[1].T, ca.vec(s), ca.vec(u_f), ca.vec(d), ca.vec(d_hat),
+        u_lead, ca.vec(X),
+    ]
+    names_out = ["X_next", "ref_next", "Theta_next", *LOG_ROWS, "u_leader", "X_log"]
+    return ca.Function(
+        "team_step", [t, X, ref, Theta], outputs, ["t", "X", "ref", "Theta"], names_out
+    )
+
+
+def chunk_function(step: ca.Function, K: int, T: float) -> ca.Function:
+    """``K`` periods of ``step`` unrolled: ``(t0, X, ref, Theta) -> X_K, ref_K, Theta_K, logs``.
+
+    Each log output is the step's log column for period ``k`` in column ``k``.
+    """
+    t0 = ca.MX.sym("t0")
+    X = ca.MX.sym("X", step.size_in(1))
+    ref = ca.MX.sym("ref", step.size_in(2))
+    Theta = ca.MX.sym("Theta", step.size_in(3))
+    x, rf, th = X, ref, Theta
+    n_logs = step.n_out() - 3
+    logs: list[list[ca.MX]] = [[] for _ in range(n_logs)]
+    for k in range(K):
+        out = step(t0 + k * T, x, rf, th)
+        x, rf, th = out[0], out[1], out[2]
+        for j in range(n_logs):
+            logs[j].append(out[3 + j])
+    return ca.Function(
+        f"team_chunk_{K}",
+        [t0, X, ref, Theta],
+        [x, rf, th, *(ca.horzcat(*col) for col in logs)],
+        ["t0", "X", "ref", "Theta"],
+        ["X_K", "ref_K", "Theta_K", *(step.name_out()[3:])],
+    )
