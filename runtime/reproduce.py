@@ -1,0 +1,123 @@
+"""``formation reproduce``: the audit, the paper's four scenarios, one report.
+
+The report sets the paper's claims (§4) beside our numbers:
+
+- R-A SMC beats the sole SMC (Fig. 6): second-half RMS formation error of
+  R-A SMC below SMC's, for l and for psi, for every follower;
+- the fuzzy compensator tracks d (Fig. 9): ``RMS(d_hat - d) / RMS(d)`` over the
+  second half, per component (0 perfect, 1 no compensation); we call it
+  tracking below :data:`TRACKS_BELOW`;
+- the formation is reached (Fig. 5, 10-12): second-half peak errors of R-A SMC
+  below :data:`REACHED_L` and :data:`REACHED_PSI`.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from runtime.errors import FormationError
+from runtime.model_functions import load_model_functions
+from runtime.results import write_results
+from runtime.scenario import Scenario, load_scenario
+from runtime.simulate import Run, simulate, with_overrides
+from runtime.sliding_mode import VARIANTS
+
+PAPER_SCENARIOS: tuple[tuple[str, str], ...] = (
+    ("line-circle", "Fig. 5-9"),
+    ("triangle-circle", "Fig. 10"),
+    ("line-sine", "Fig. 11"),
+    ("pentagon-line", "Fig. 12"),
+)
+TRACKS_BELOW = 0.5
+REACHED_L = 0.01  # m
+REACHED_PSI = 0.05  # rad
+
+
+@dataclass(frozen=True)
+class FollowerClaims:
+    """The paper's claims for one follower of one scenario, with our numbers."""
+
+    follower: int
+    rms_l: dict[str, float]  # controller -> second-half RMS of e_l
+    rms_psi: dict[str, float]
+    beats_l: bool | None  # R-A SMC below SMC (None when a run is missing)
+    beats_psi: bool | None
+    d_ratio: tuple[float, float] | None  # R-A SMC's RMS(d_hat - d)/RMS(d)
+    reached: bool | None
+
+    def to_json(self) -> dict:
+        return {
+            "follower": self.follower,
+            "rms_l": self.rms_l,
+            "rms_psi": self.rms_psi,
+            "ra_smc_beats_smc_l": self.beats_l,
+            "ra_smc_beats_smc_psi": self.beats_psi,
+            "d_ratio": list(self.d_ratio) if self.d_ratio else None,
+            "d_hat_tracks_d": [x < TRACKS_BELOW for x in self.d_ratio] if self.d_ratio else None,
+            "formation_reached": self.reached,
+        }
+
+
+def follower_claims(metrics_rows: list[dict]) -> list[FollowerClaims]:
+    """Evaluate the claims from the rows of :func:`runtime.metrics.metrics_table`."""
+    by: dict[int, dict[str, dict]] = {}
+    for row in metrics_rows:
+        by.setdefault(int(row["follower"]), {})[row["controller"]] = row
+    out = []
+    for fid in sorted(by):
+        rows = by[fid]
+        ra, smc = rows.get("ra-smc"), rows.get("smc")
+        both = ra is not None and smc is not None
+        out.append(
+            FollowerClaims(
+                follower=fid,
+                rms_l={c: r["rms_l"] for c, r in sorted(rows.items())},
+                rms_psi={c: r["rms_psi"] for c, r in sorted(rows.items())},
+                beats_l=bool(ra["rms_l"] < smc["rms_l"]) if both else None,
+                beats_psi=bool(ra["rms_psi"] < smc["rms_psi"]) if both else None,
+                d_ratio=(ra["d_ratio_1"], ra["d_ratio_2"]) if ra else None,
+                reached=bool(ra["peak_l"] < REACHED_L and ra["peak_psi"] < REACHED_PSI)
+                if ra
+                else None,
+            )
+        )
+    return out
+
+
+def run_audit(model: str = "paper") -> dict:
+    """``formation check --model MODEL --json`` in a separate process (SymPy stays out of here)."""
+    cmd = [sys.executable, "-m", "runtime.cli", "check", "--model", model, "--json"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if proc.returncode not in (0, 1) or not proc.stdout.strip():
+        raise FormationError(f"the audit failed: {proc.stderr.strip() or 'no output'}")
+    return json.loads(proc.stdout)
+
+
+@dataclass
+class ScenarioResult:
+    """One scenario's runs, metrics and claims."""
+
+    scenario: Scenario
+    figures_of_paper: str
+    runs: dict[str, Run]
+    metrics: dict
+    claims: list[FollowerClaims]
+    out: Path
+
+
+def run_scenario(
+    name: str, figs: str, out: Path, *, duration: float | None, seed: int | None,
+    progress: bool,
+) -> ScenarioResult:
+    """Simulate one paper scenario under every controller and write its results."""
+    scenario = with_overrides(load_scenario(name), duration=duration, seed=seed)
+    funcs = load_model_functions(scenario.model)
+    runs = {v: simulate(scenario, v, funcs, progress=progress) for v in VARIANTS}
+    folder = out / scenario.name
+    metrics = write_results(runs, folder)
+    return ScenarioResult(scenario, figs, runs, metrics, follower_claims(metrics["metrics"]),
+                          folder)
