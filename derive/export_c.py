@@ -111,8 +111,9 @@ CODES: dict[str, tuple[int, str]] = {
     "FSMC_ERR_SINGULAR": (6, "G^-1 not finite or singular, or the computed u not finite"),
     "FSMC_ERR_OVERFLOW": (
         7,
-        "finite inputs whose relative state (l, psi, dl, dpsi) overflows the real type, "
-        "or an adaptive update that would overflow Theta",
+        "finite inputs whose relative state (l, psi, dl, dpsi) or fuzzy basis (an input "
+        "beyond ~sqrt of the largest real) overflows the real type, or an adaptive update "
+        "that would take |Theta| beyond half the largest real",
     ),
 }
 
@@ -348,8 +349,9 @@ def reference_step(
     :func:`runtime.sliding_mode.controller_step` with the relative state and
     ``G^{-1}`` of the CasADi functions. The checks, in the C's order: non-finite
     input; ``l`` not finite (overflow); ``l <= r``; ``psi, dl, dpsi`` not finite;
-    ``G^{-1}`` not finite or ``det = 0``; ``u`` not finite; the update of Theta
-    beyond half the largest double."""
+    ``G^{-1}`` not finite or ``det = 0``; ``d_hat`` not finite (the basis
+    overflowed); ``u`` not finite; the update of Theta beyond half the largest
+    double."""
     code = CODES
     cfg = defaults.controller
     r = defaults.radius
@@ -380,6 +382,8 @@ def reference_step(
             rel[:2], rel[2:], np.asarray(desired, float), g, theta, defaults.period, cfg,
             defaults.fuzzy,
         )
+        if cfg.compensated and not np.all(np.isfinite(out.d_hat)):
+            return fail("FSMC_ERR_OVERFLOW")
         if not np.all(np.isfinite(out.u)):
             return fail("FSMC_ERR_SINGULAR")
         if cfg.compensated:
@@ -877,3 +881,29 @@ def make(
         lines = [ln for ln in out.splitlines() if "error" in ln or "warning" in ln]
         raise CompileError(f"make {' '.join(targets)} failed: {(lines or [out.strip()])[0]}")
     return proc.stdout
+
+
+#: Flags of the Cortex-M4F build (float export): Debian's arm-none-eabi-gcc.
+CORTEX_M4_CFLAGS = (
+    "-Os -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard "
+    "-ffunction-sections -fdata-sections"
+)
+#: Link flags of a bare-metal image (newlib-nano, no syscalls, unused sections dropped).
+CORTEX_M4_LDFLAGS = "--specs=nano.specs --specs=nosys.specs -Wl,--gc-sections"
+
+
+def section_sizes(path: Path, size_tool: str = "size") -> dict[str, dict[str, int]]:
+    """``{object or file: {"text", "data", "bss"}}`` from Berkeley-format ``size`` output."""
+    exe = shutil.which(size_tool)
+    if exe is None:
+        raise FormationError(f"{size_tool!r} not found on PATH")
+    proc = subprocess.run([exe, str(path)], capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        raise FormationError(f"{size_tool} {path}: {proc.stderr.strip()}")
+    out: dict[str, dict[str, int]] = {}
+    for line in proc.stdout.splitlines()[1:]:
+        parts = line.split(None, 5)
+        if len(parts) == 6:
+            name = parts[5].split(" (ex ")[0]
+            out[name] = {"text": int(parts[0]), "data": int(parts[1]), "bss": int(parts[2])}
+    return out

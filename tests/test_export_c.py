@@ -1,0 +1,518 @@
+"""``formation export-c``: the exported C against the Python runtime, on the host.
+
+The export is written and compiled once per module (both real types); the
+host tools of the export do the rest: ``fsmc_selftest`` (its own golden
+vectors and return codes), ``fsmc_replay`` (any input sequence, printing u,
+s, d_hat, the codes and the final Theta) and ``fsmc_example``.
+
+- equivalence: golden vectors of 2000 steps (open loop, every variant) through
+  :func:`derive.export_c.reference_step` (runtime.sliding_mode.controller_step
+  with the CasADi functions) and through the C: double within 1e-9, float
+  within the documented tolerance;
+- fuzz: random and extreme inputs never crash the C and give the documented
+  codes (in double the same codes as the Python mirror), u and the
+  controller unchanged on every error;
+- memory: AddressSanitizer + UBSan and Valgrind memcheck runs are clean, the
+  library has no writable static data and calls no allocator.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from derive import export_c as ex
+from runtime import cli
+from runtime.scenario import load_scenario
+
+HAVE_CC = shutil.which("gcc") is not None and shutil.which("make") is not None
+pytestmark = pytest.mark.skipif(not HAVE_CC, reason="gcc and make are needed to build the export")
+
+REALS = ("double", "float")
+GOLDEN_STEPS = 2000
+CODE = {name: value for name, (value, _) in ex.CODES.items()}
+SANITIZE = "-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
+
+
+@pytest.fixture(scope="module")
+def fns() -> ex.ModelFunctions:
+    return ex.load_model_functions("paper")
+
+
+@pytest.fixture(scope="module")
+def defaults() -> ex.ControllerDefaults:
+    return ex.controller_defaults(load_scenario("line-circle"))
+
+
+@pytest.fixture(scope="module")
+def exports(tmp_path_factory) -> dict[str, Path]:
+    """Both exports, each with build/ holding the library and every host tool."""
+    out = {}
+    root = tmp_path_factory.mktemp("export")
+    for real in REALS:
+        result = ex.export_c(root / real, real=real, verify=False)
+        ex.make(result.out_dir, "lib", "selftest", "replay", "example")
+        out[real] = result.out_dir
+    return out
+
+
+def replay(folder: Path, text: str, variant: str | None = None, build: str = "build"):
+    exe = folder / build / "fsmc_replay"
+    args = [str(exe)] + ([variant] if variant else [])
+    proc = subprocess.run(args, input=text, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert "runtime error" not in proc.stderr, proc.stderr
+    return ex.parse_replay(proc.stdout, 625), proc
+
+
+def rel_err(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.max(np.abs(a - b) / (1.0 + np.abs(b)))) if a.size else 0.0
+
+
+# --------------------------------------------------------------------------- self-test
+
+
+@pytest.mark.parametrize("real", REALS)
+def test_selftest_passes_and_prints_documented_sizes(exports, real):
+    proc = subprocess.run(
+        [str(exports[real] / "build" / "fsmc_selftest")], capture_output=True, text=True
+    )
+    assert proc.returncode == 0, proc.stdout
+    assert re.search(r"^selftest: \d+ passed, 0 failed$", proc.stdout, re.M)
+    sizes = ex.struct_sizes(real, 5)
+    assert f"sizeof(fsmc_controller) = {sizes['fsmc_controller']}\n" in proc.stdout
+    assert f"sizeof(fsmc_config) = {sizes['fsmc_config']}\n" in proc.stdout
+    readme = (exports[real] / "README.md").read_text()
+    assert f"**{sizes['fsmc_controller']} bytes**" in readme
+    assert str(sizes["fsmc_controller"]) in (exports[real] / "fsmc_controller.h").read_text()
+
+
+def test_example_runs(exports):
+    for real in REALS:
+        exe = exports[real] / "build" / "fsmc_example"
+        assert subprocess.run([str(exe)], timeout=30).returncode == 0
+
+
+# --------------------------------------------------------------------------- equivalence
+
+
+@pytest.fixture(scope="module")
+def goldens(fns, defaults) -> dict[str, ex.Golden]:
+    return {
+        v: ex.golden_vectors(defaults, fns, GOLDEN_STEPS, variant=v)
+        for v in ("ra-smc", "smc", "ra-smc-sat")
+    }
+
+
+@pytest.mark.parametrize("variant", ["ra-smc", "smc", "ra-smc-sat"])
+@pytest.mark.parametrize("real", REALS)
+def test_golden_vectors(exports, goldens, variant, real):
+    g = goldens[variant]
+    assert np.all(g.codes == 0)
+    out, _ = replay(
+        exports[real], ex.replay_text(g.inputs.leader, g.inputs.follower, g.inputs.desired),
+        variant,
+    )
+    assert out.codes.shape == (GOLDEN_STEPS,) and np.all(out.codes == 0)
+    check = g.check(real)
+    tol = ex.TOLERANCE[real]
+    if real == "double":
+        assert check.sum() >= GOLDEN_STEPS - 2  # no |s_q| within 1e-12 of 0
+    else:
+        assert check.sum() >= 0.95 * GOLDEN_STEPS
+    assert rel_err(out.u[check], g.u[check]) <= tol
+    assert rel_err(out.s, g.s) <= tol
+    assert rel_err(out.d_hat, g.d_hat) <= tol
+    scale = 1.0 + np.max(np.abs(g.theta))
+    assert np.max(np.abs(out.theta - g.theta)) / scale <= tol
+    if variant == "smc":
+        assert np.all(out.theta == 0) and np.all(out.d_hat == 0)
+    else:
+        assert np.max(np.abs(g.theta)) > 1.0  # Theta really adapted
+
+
+def test_double_is_equivalent_to_rounding(exports, goldens):
+    """Not just 1e-9: the double C follows NumPy's order of operations."""
+    g = goldens["ra-smc"]
+    out, _ = replay(
+        exports["double"], ex.replay_text(g.inputs.leader, g.inputs.follower, g.inputs.desired)
+    )
+    check = g.check("double")
+    assert rel_err(out.u[check], g.u[check]) < 1e-11
+    assert np.max(np.abs(out.theta - g.theta)) / (1 + np.max(np.abs(g.theta))) < 1e-13
+
+
+def test_golden_inputs_have_the_designed_relative_state(fns, defaults):
+    inp = ex.open_loop_inputs(defaults.scenario, 400)
+    t = np.arange(400) * defaults.period
+    l_d, psi_d = defaults.scenario.followers[0].desired
+    for k in (0, 57, 199, 399):
+        rel = fns.relative(inp.leader[k], inp.follower[k], defaults.radius)
+        want_l = l_d + 0.12 + 0.06 * math.sin(1.7 * t[k] + 0.2)
+        want_psi = psi_d + 0.5 * math.cos(1.1 * t[k])
+        assert rel[0] == pytest.approx(want_l, abs=1e-12)
+        assert math.remainder(rel[1] - want_psi, 2 * math.pi) == pytest.approx(0, abs=1e-12)
+        assert rel[2] == pytest.approx(0.06 * 1.7 * math.cos(1.7 * t[k] + 0.2), abs=1e-12)
+        assert rel[3] == pytest.approx(-0.55 * math.sin(1.1 * t[k]), abs=1e-12)
+    assert np.all(inp.desired[200:, 1] > inp.desired[0, 1] + 2.9)  # psi^d turned by pi - 0.2
+
+
+def test_golden_source_is_one_function(fns, defaults):
+    calls = []
+
+    def still(scenario, n):
+        calls.append(n)
+        base = ex.open_loop_inputs(scenario, 2)
+        return ex.GoldenInputs(
+            np.repeat(base.leader[:1], n, 0), np.repeat(base.follower[:1], n, 0),
+            np.repeat(base.desired[:1], n, 0), "still",
+        )
+
+    g = ex.golden_vectors(defaults, fns, 5, source=still)
+    assert calls == [5] and g.inputs.description == "still"
+    assert np.all(g.inputs.follower == g.inputs.follower[0]) and np.all(g.codes == 0)
+
+
+def test_reference_step_is_the_runtime(fns, defaults):
+    from runtime import fuzzy
+    from runtime.sliding_mode import controller_step
+
+    inp = ex.open_loop_inputs(defaults.scenario, 3)
+    theta = np.random.default_rng(3).normal(size=(625, 2))
+    res = ex.reference_step(
+        inp.leader[2], inp.follower[2], inp.desired[2], theta, defaults, fns
+    )
+    rel = fns.relative(inp.leader[2], inp.follower[2], defaults.radius)
+    g = fns.g_inv(inp.leader[2], inp.follower[2], defaults.radius)
+    out = controller_step(rel[:2], rel[2:], inp.desired[2], g, theta, defaults.period,
+                          defaults.controller, fuzzy.FuzzyConfig())
+    assert res.code == 0
+    np.testing.assert_array_equal(res.u, out.u)
+    np.testing.assert_array_equal(res.theta, out.Theta_next)
+
+
+# --------------------------------------------------------------------------- fuzz
+
+
+def fuzz_cases(defaults, seed: int = 11, n_random: int = 240) -> tuple[np.ndarray, list[str]]:
+    """(N, 14) inputs and a label per row: random states and every extreme of the brief."""
+    rng = np.random.default_rng(seed)
+    base = ex.open_loop_inputs(defaults.scenario, 2)
+    row0 = np.concatenate([base.leader[0], base.follower[0], base.desired[0]])
+    r = defaults.radius
+    rows, labels = [], []
+
+    def add(row, label):
+        rows.append(np.asarray(row, dtype=float))
+        labels.append(label)
+
+    for _ in range(n_random):
+        row = row0.copy()
+        row[:12] += rng.normal(scale=[0.5, 0.5, 3, 2, 2, 5] * 2)
+        row[12:] = [rng.uniform(0.05, 1.0), rng.uniform(-4, 4)]
+        add(row, "random")
+    specials = [np.nan, np.inf, -np.inf]
+    for i in range(14):
+        row = row0.copy()
+        row[i] = specials[i % 3]
+        add(row, "nonfinite")
+    for scale in (1e30, -1e30, 1e150, 1e300, 1e306, 1e307, 1e308):
+        for idx in ([3, 4, 5], [9, 10, 11], [3, 10]):
+            row = row0.copy()
+            row[idx] = scale
+            add(row, f"rate {scale:g}")
+    for scale in (1e30, 1e155, 1e200, 1e300):
+        row = row0.copy()
+        row[[0, 6]] = scale, -scale
+        add(row, f"position {scale:g}")
+    th_k = row0[8]
+    for factor in (0.0, 0.5, 1 - 1e-6, 1 + 1e-6, 1.001, 2.0):
+        row = row0.copy()
+        # follower castor at distance factor * r from the leader's centre
+        row[6] = row0[0] + factor * r - r * math.cos(th_k)
+        row[7] = row0[1] - r * math.sin(th_k)
+        add(row, f"l = {factor} r")
+    row = row0.copy()
+    row[6:12] = row0[0:6]
+    add(row, "follower centre on the leader's")
+    row = row0.copy()
+    row[6] = row0[0] - r * math.cos(th_k)
+    row[7] = row0[1] - r * math.sin(th_k)
+    row[9:12] = row0[3:6]
+    add(row, "coincident, same velocity")
+    add(np.zeros(14), "all zero")
+    for _ in range(40):  # good steps in between, so Theta is not zero
+        add(row0 + rng.normal(scale=0.01, size=14), "near nominal")
+    order = rng.permutation(len(rows))
+    return np.array(rows)[order], [labels[i] for i in order]
+
+
+@pytest.fixture(scope="module")
+def fuzz(defaults):
+    return fuzz_cases(defaults)
+
+
+def python_codes(rows: np.ndarray, defaults, fns) -> tuple[np.ndarray, np.ndarray, list]:
+    theta = np.zeros((625, 2))
+    codes, ls = [], []
+    for row in rows:
+        res = ex.reference_step(row[:6], row[6:12], row[12:], theta, defaults, fns)
+        codes.append(res.code)
+        with np.errstate(all="ignore"):
+            ls.append(fns.relative(row[:6], row[6:12], defaults.radius)[0]
+                      if np.all(np.isfinite(row)) else np.nan)
+        theta = res.theta
+    return np.array(codes), theta, ls
+
+
+@pytest.mark.parametrize("real", REALS)
+def test_fuzz_codes(exports, fuzz, defaults, fns, real):
+    rows, labels = fuzz
+    text = ex.replay_text(rows[:, :6], rows[:, 6:12], rows[:, 12:])
+    out, _ = replay(exports[real], text)
+    assert out.codes.shape == (len(rows),)
+    ok = out.codes == 0
+    documented = {v for v, _ in ex.CODES.values()}
+    assert set(out.codes) <= documented
+    # on an error: u is the sentinel and the controller byte-identical
+    assert np.all(out.unchanged[~ok])
+    assert np.all(out.u[~ok] == [12345.0, -12345.0])
+    assert np.all(~out.unchanged[ok])
+    assert np.all(np.isfinite(out.u[ok])) and np.all(np.isfinite(out.theta))
+    big = 1e300 if real == "double" else 1e30  # squares overflow; above: inf in float
+    for label, code, row in zip(labels, out.codes, rows, strict=True):
+        if label == "nonfinite" or (real == "float" and np.max(np.abs(row)) > 3.4e38):
+            assert code == CODE["FSMC_ERR_NONFINITE_INPUT"], label
+        elif label in ("l = 0.0 r", "l = 0.5 r", "coincident, same velocity"):
+            assert code == CODE["FSMC_ERR_TOO_CLOSE"], label
+        elif label in ("l = 1.001 r", "l = 2.0 r", "near nominal"):
+            assert code == 0, label
+        elif label == f"position {big:g}":
+            assert code == CODE["FSMC_ERR_OVERFLOW"], label
+        elif label == "rate 1e+30" and real == "float":  # (dl - c)^2 overflows in xi
+            assert code == CODE["FSMC_ERR_OVERFLOW"], label
+    if real == "double":
+        want, theta, ls = python_codes(rows, defaults, fns)
+        borderline = np.array([abs(l_ - defaults.radius) < 1e-12 for l_ in ls])
+        assert np.array_equal(out.codes[~borderline], want[~borderline])
+        assert np.max(np.abs(out.theta - theta)) <= 1e-9 * (1 + np.max(np.abs(theta)))
+        # every input-reachable code occurs (G^-1 is finite for every l > r, and the basis
+        # overflows long before u: FSMC_ERR_SINGULAR needs extreme gains, see the self-test)
+        seen = set(out.codes)
+        for name in ("FSMC_OK", "FSMC_ERR_NONFINITE_INPUT", "FSMC_ERR_TOO_CLOSE",
+                     "FSMC_ERR_OVERFLOW"):
+            assert CODE[name] in seen, name
+
+
+WHITE_BOX = r"""
+#include <stdio.h>
+#include <string.h>
+#include "fsmc_controller.h"
+#include "fsmc_selftest_data.h"
+/* theta_bound only bounds max |Theta|: a bound at the limit must make fsmc_step
+ * take the exact maximum and go on with the same numbers */
+int main(void)
+{
+  static fsmc_controller a, b;
+  fsmc_config cfg;
+  fsmc_real ua[2], ub[2];
+  int n, bad = 0;
+  fsmc_default_config(&cfg);
+  fsmc_init(&a, &cfg);
+  fsmc_init(&b, &cfg);
+  for (n = 0; n < 50; ++n) {
+    const fsmc_real *row = fsmc_golden_in[n];
+    b.theta_bound[n % 2] = FSMC_REAL_MAX_FOR_TEST;
+    bad += fsmc_step(&a, row, row + 6, row + 12, ua) != 0;
+    bad += fsmc_step(&b, row, row + 6, row + 12, ub) != 0;
+    bad += ua[0] != ub[0] || ua[1] != ub[1];
+  }
+  bad += memcmp(a.theta, b.theta, sizeof a.theta) != 0;
+  printf("bad %d\n", bad);
+  return bad != 0;
+}
+"""
+
+
+@pytest.mark.parametrize("real", REALS)
+def test_theta_bound_rescan_white_box(exports, real, tmp_path):
+    src = tmp_path / "white_box.c"
+    src.write_text(WHITE_BOX)
+    exe = tmp_path / "white_box"
+    limit = "(FLT_MAX / 2)" if real == "float" else "(DBL_MAX / 2)"
+    cmd = ["gcc", *ex.warning_flags(real), "-include", "float.h",
+           f"-DFSMC_REAL_MAX_FOR_TEST={limit}", "-I", str(exports[real]), str(src),
+           str(exports[real] / "build" / "libfsmc.a"), "-lm", "-o", str(exe)]
+    subprocess.run(cmd, check=True)
+    proc = subprocess.run([str(exe)], capture_output=True, text=True)
+    assert proc.returncode == 0 and proc.stdout == "bad 0\n"
+
+
+# --------------------------------------------------------------------------- memory
+
+
+@pytest.fixture(scope="module")
+def sanitized(exports) -> Path:
+    folder = exports["double"]
+    try:
+        ex.make(folder, "selftest", "replay", build="build-asan",
+                variables={"CFLAGS": f"-O1 -g {SANITIZE}", "LDFLAGS": SANITIZE})
+    except ex.CompileError as exc:  # e.g. no libasan for this compiler
+        pytest.skip(f"sanitizer build unavailable: {exc}")
+    return folder
+
+
+def test_sanitizers_selftest_and_fuzz(sanitized, fuzz):
+    proc = subprocess.run(
+        [str(sanitized / "build-asan" / "fsmc_selftest")], capture_output=True, text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "runtime error" not in proc.stderr and "AddressSanitizer" not in proc.stderr
+    rows, _ = fuzz
+    out, proc = replay(sanitized, ex.replay_text(rows[:, :6], rows[:, 6:12], rows[:, 12:]),
+                       build="build-asan")
+    assert "AddressSanitizer" not in proc.stderr
+    assert len(out.codes) == len(rows)
+
+
+def test_valgrind_memcheck(exports, fuzz):
+    if shutil.which("valgrind") is None:
+        pytest.skip("valgrind not installed (apt-get install valgrind)")
+    for real in REALS:
+        cmd = ["valgrind", "-q", "--error-exitcode=99", "--leak-check=full"]
+        proc = subprocess.run(
+            [*cmd, str(exports[real] / "build" / "fsmc_selftest")],
+            capture_output=True, text=True, timeout=120,
+        )
+        assert proc.returncode == 0, proc.stderr[-2000:]
+    rows, _ = fuzz
+    proc = subprocess.run(
+        [*cmd, str(exports["double"] / "build" / "fsmc_replay")],
+        input=ex.replay_text(rows[:60, :6], rows[:60, 6:12], rows[:60, 12:]),
+        capture_output=True, text=True, timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+
+
+@pytest.mark.parametrize("real", REALS)
+def test_no_mutable_static_data_no_allocator(exports, real):
+    if shutil.which("nm") is None:
+        pytest.skip("nm not installed")
+    lib = exports[real] / "build" / "libfsmc.a"
+    symbols = subprocess.run(["nm", str(lib)], capture_output=True, text=True).stdout
+    kinds = [(m.group(2), m.group(3)) for m in re.finditer(r"^(\S*)\s+(\w) (\S+)$", symbols,
+                                                           re.M)]
+    writable = [name for kind, name in kinds if kind in "BbDdCGgSs"]
+    assert writable == []
+    defined = {name for kind, name in kinds if kind in "TtRr"}
+    external = {name for kind, name in kinds if kind == "U"} - defined
+    libm = {"exp", "fabs", "fmod", "sin", "cos", "sincos", "atan2", "sqrt"}
+    if real == "float":
+        libm = {f + "f" for f in libm}
+    assert external <= libm | {"memset", "memcpy", "memmove"}
+
+
+def test_stack_usage_is_static_and_small(exports):
+    ex.make(exports["double"], "lib", build="build-su",
+            variables={"CFLAGS": "-O2 -fstack-usage"})
+    usage = {}
+    for su in (exports["double"] / "build-su").glob("*.su"):
+        for line in su.read_text().splitlines():
+            where, size, kind = line.split("\t")
+            usage[where.rsplit(":", 1)[-1]] = (int(size), kind)
+    assert usage["fsmc_step"][1] == "static"  # no VLA, no alloca
+    assert usage["fsmc_step"][0] < 4096
+    assert all(kind == "static" for _, kind in usage.values())
+
+
+# --------------------------------------------------------------------------- the export itself
+
+
+def test_export_is_deterministic_bannered_and_thin(fns, defaults):
+    a = ex.export_files(fns, defaults, "double")
+    b = ex.export_files(fns, defaults, "double")
+    assert a == b
+    for name, text in a.items():
+        assert "DO NOT EDIT BY HAND" in "\n".join(text.splitlines()[:6]), name
+    c_text = a["fsmc_controller.c"]
+    # loops over fixed-size arrays, not 625 unrolled rules
+    assert len(c_text.splitlines()) < 600 and not re.search(r"theta\[\d{2,}\]", c_text)
+    assert "for (k = 0; k < FSMC_N_HEAD; ++k)" in c_text
+    assert "malloc" not in c_text
+    assert "fsmc_paper_casadi_relative_state(arg, res, iw, w, 0)" in c_text
+    assert "fsmc_paper_casadi_G_inv(arg, res, iw, w, 0)" in c_text
+    assert "fsmc_paper_casadi_relative_state_SZ_W" in c_text
+
+
+def test_float_export_is_float_only(fns, defaults):
+    files = ex.export_files(fns, defaults, "float")
+    for name in ("fsmc_controller.c", "fsmc_controller.h", "fsmc_paper_casadi.c"):
+        ex.check_float_only(files[name], name)
+    assert "sinf(" in files["fsmc_paper_casadi.c"] and "expf(" in files["fsmc_controller.c"]
+    with pytest.raises(ex.FormationError, match="not float-only"):
+        ex.check_float_only("double x = sin(1.0);", "x.c")
+
+
+def test_model_c_is_the_generators_output(fns):
+    """The export's CasADi C is what derive.codegen makes of the checked-in functions."""
+    files = ex.model_c_sources(fns, "double", "src")
+    text = files["fsmc_paper_casadi.c"]
+    assert "#define casadi_f0 CASADI_PREFIX(f0)" in text and "fsmc_paper_casadi_" in text
+    body = text.split("/* fsmc_paper_casadi_relative_state:")[1].split("CASADI_SYMBOL")[0]
+    generated = Path("generated/paper/c/formation_paper_casadi.c").read_text()
+    assert body.split("\n", 1)[1].replace("casadi_f0", "casadi_fX") in generated.replace(
+        "casadi_f3", "casadi_fX"
+    )
+
+
+def test_scenario_defaults_are_baked_in(tmp_path):
+    scen = tmp_path / "mine.toml"
+    text = Path("runtime/scenarios/line-circle.toml").read_text()
+    text = text.replace("controller_period = 1e-3", "controller_period = 2e-3")
+    text += '\n[controller]\nvariant = "ra-smc-sat"\nkappa = [4.0, 9.0]\nboundary = 0.1\n'
+    scen.write_text(text)
+    result = ex.export_c(tmp_path / "out", scenario=scen, verify=False)
+    c_text = (result.out_dir / "fsmc_controller.c").read_text()
+    assert "cfg->period = 0.002;" in c_text
+    assert "cfg->kappa[1] = 9.0;" in c_text and "cfg->boundary = 0.1;" in c_text
+    assert "cfg->variant = FSMC_VARIANT_RA_SMC_SAT;" in c_text
+    data = (result.out_dir / "fsmc_selftest_data.h").read_text()
+    assert 'variant "ra-smc-sat"' in data
+
+
+def test_model_checks(tmp_path):
+    with pytest.raises(ex.FormationError, match="l-psi scheme of order 2"):
+        ex.load_model_functions("l-l")
+    with pytest.raises(ex.FormationError, match="l-psi scheme of order 2"):
+        ex.load_model_functions("kinematic")
+    with pytest.raises(ex.FormationError, match="not found"):
+        ex.load_model_functions("no-such-model")
+    with pytest.raises(ex.FormationError, match="is for model 'paper'"):
+        ex.export_c(tmp_path / "x", model="l-l", scenario="line-circle", verify=False)
+    assert not (tmp_path / "x").exists()
+
+
+def test_cli(tmp_path, capsys):
+    out = tmp_path / "lib"
+    assert cli.main(["export-c", "--out", str(out), "--real", "float", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["verified"] and report["real"] == "float"
+    assert report["sizeof"]["fsmc_controller"] == ex.struct_sizes("float", 5)["fsmc_controller"]
+    assert (out / "fsmc_controller.h").is_file() and not (out / "build").exists()
+    assert "typedef float fsmc_real;" in (out / "fsmc_controller.h").read_text()
+    assert "formation export-c --real float --out DIR" in (out / "README.md").read_text()
+
+    assert cli.main(["export-c", "--out", str(tmp_path / "b"), "--model", "l-l"]) == 2
+    assert "l-psi scheme of order 2" in capsys.readouterr().err
+    assert cli.main(["export-c", "--out", str(tmp_path / "c"), "--scenario", "nope"]) == 2
+    assert "no scenario of that name" in capsys.readouterr().err
+    assert cli.main(["export-c", "--out", str(tmp_path / "d"), "--no-verify"]) == 0
+    assert "not verified" in capsys.readouterr().out
