@@ -75,6 +75,7 @@ __all__ = [
     "ModelFunctions",
     "StepResult",
     "check_float_only",
+    "closed_loop_inputs",
     "controller_defaults",
     "export_c",
     "export_files",
@@ -463,8 +464,36 @@ def open_loop_inputs(scenario: Scenario, n_steps: int) -> GoldenInputs:
     )
 
 
+def closed_loop_inputs(scenario: Scenario, n_steps: int, follower: int = 0) -> GoldenInputs:
+    """The states a closed-loop run of :func:`runtime.simulate.simulate` logged (the
+    scenario's variant, uncertainties and disturbances) for follower index ``follower``
+    and its leader, ``n_steps`` controller periods. The logged states are the
+    controller's inputs of each period: :func:`reference_step` on them gives the
+    simulator's logged ``u`` (tested)."""
+    from runtime.simulate import simulate, with_overrides  # the simulator only when asked
+
+    T = float(scenario.controller_period)
+    run = simulate(
+        with_overrides(scenario, duration=n_steps * T), scenario.controller.variant,
+        progress=False,
+    )
+    log = run.log
+    if log["q"].shape[0] < n_steps:
+        raise FormationError(f"the closed-loop run stopped early: {run.stop}")
+    lead = int(log["leader_index"][follower])
+    states = np.concatenate([log["q"], log["dq"]], axis=2)[:n_steps]
+    desired = np.tile(np.asarray(log["desired"][follower], dtype=float), (n_steps, 1))
+    return GoldenInputs(
+        states[:, lead].copy(), states[:, follower + 1].copy(), desired,
+        f"closed loop {scenario.name}, follower {scenario.followers[follower].id}, "
+        f"{n_steps} steps",
+    )
+
+
 #: The source of the golden inputs: ``(scenario, n_steps) -> GoldenInputs``.
-#: Swap it for a closed-loop simulator's run to record closed-loop vectors.
+#: :func:`closed_loop_inputs` (the simulator's closed-loop run) is the drop-in
+#: alternative; the default stays open loop: independent of the simulator, and its
+#: psi error crosses +-pi.
 GOLDEN_SOURCE: Callable[[Scenario, int], GoldenInputs] = open_loop_inputs
 
 

@@ -149,6 +149,28 @@ def test_double_is_equivalent_to_rounding(exports, goldens):
     assert np.max(np.abs(out.theta - g.theta)) / (1 + np.max(np.abs(g.theta))) < 1e-13
 
 
+@pytest.mark.parametrize("follower", [0, 1])
+def test_closed_loop_vectors(exports, fns, defaults, follower):
+    """The simulator's closed-loop line-circle run (the other golden source): its logged
+    states give its logged u through reference_step, and the C reproduces them."""
+    from runtime.simulate import simulate, with_overrides
+
+    n = 1000
+    inputs = ex.closed_loop_inputs(defaults.scenario, n, follower)
+    g = ex.golden_vectors(defaults, fns, n, source=lambda sc, k: inputs)
+    run = simulate(with_overrides(defaults.scenario, duration=n * defaults.period),
+                   defaults.controller.variant, progress=False)
+    assert rel_err(g.u, run.log["u"][:n, follower]) < 1e-9
+    text = ex.replay_text(inputs.leader, inputs.follower, inputs.desired)
+    for real in REALS:
+        out, _ = replay(exports[real], text)
+        check = g.check(real)
+        assert np.all(out.codes == 0) and check.sum() > 0.8 * n  # sliding: |s| ~ 0
+        assert rel_err(out.u[check], g.u[check]) <= ex.TOLERANCE[real]
+        scale = 1 + np.max(np.abs(g.theta))
+        assert np.max(np.abs(out.theta - g.theta)) / scale <= ex.TOLERANCE[real]
+
+
 def test_golden_inputs_have_the_designed_relative_state(fns, defaults):
     inp = ex.open_loop_inputs(defaults.scenario, 400)
     t = np.arange(400) * defaults.period
