@@ -100,7 +100,7 @@ CODES: dict[str, tuple[int, str]] = {
         2,
         "fsmc_init: a config field is out of range (unknown variant, a gain, width, period, "
         "radius or boundary not finite and > 0, a centre not finite); the controller is "
-        "left uninitialised",
+        "cleared and left uninitialised",
     ),
     "FSMC_ERR_NOT_INITIALISED": (3, "fsmc_step on a controller that fsmc_init did not accept"),
     "FSMC_ERR_NONFINITE_INPUT": (4, "a leader, follower or desired entry is NaN or +-inf"),
@@ -109,7 +109,11 @@ CODES: dict[str, tuple[int, str]] = {
         "l <= r: the follower's castor is within one radius of the leader's centre "
         "(coincident robots included); eq. (4)-(6) and G^-1 are not usable there",
     ),
-    "FSMC_ERR_SINGULAR": (6, "G^-1 not finite or singular, or the computed u not finite"),
+    "FSMC_ERR_SINGULAR": (
+        6,
+        "G^-1 not finite or singular, or the computed u not finite (det G = r / l, so "
+        "for l > r only overflow, e.g. of kappa s with extreme gains, gets here)",
+    ),
     "FSMC_ERR_OVERFLOW": (
         7,
         "finite inputs whose relative state (l, psi, dl, dpsi) or fuzzy basis (an input "

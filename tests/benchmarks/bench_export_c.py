@@ -1,0 +1,173 @@
+"""Embedded C export benchmark: ``fsmc_step`` per follower against the Python runtime.
+
+1. C: ``formation export-c`` (double and float) built with the export's own
+   Makefile, ``-O2`` and the strict flags, x86-64; ``fsmc_bench`` times
+   ``fsmc_step`` in a C loop over the self-test's golden inputs (one follower,
+   ra-smc, 200 000 steps per run, the best and the median of 7 runs). Target:
+   at most 2 us per step (double).
+2. Python: one follower's step of the runtime, as the simulator's per-step
+   building blocks: the CasADi ``relative_state`` and ``G_inv`` (Function.load of
+   generated/paper/casadi, called the ordinary way) and
+   ``runtime.sliding_mode.controller_step``; the best of 3 runs of 2000 steps of
+   the same inputs. The ratio Python / C is reported.
+3. Footprint (when arm-none-eabi-gcc is installed): ``arm-none-eabi-size`` of the
+   float library built for Cortex-M4F (``-Os``), of a linked bare-metal image of
+   ``fsmc_example.c`` (newlib-nano, ``--gc-sections``), and the stack of
+   ``fsmc_step`` (``-fstack-usage``) there and on x86-64.
+
+``main() -> dict`` (called by tests/benchmarks/run.py); run directly to print JSON.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from derive import export_c as ex
+from runtime import fuzzy
+from runtime.paths import generated_dir
+from runtime.scenario import load_scenario
+from runtime.sliding_mode import controller_step
+
+C_STEPS = 200_000
+PY_STEPS = 2000
+PY_REPEAT = 3
+TARGET_NS = 2000.0
+
+
+def _cpu() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def _compiler_version(cc: str) -> str | None:
+    if shutil.which(cc) is None:
+        return None
+    out = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout
+    return out.splitlines()[0] if out else None
+
+
+def _c_timing(folder: Path) -> dict:
+    ex.make(folder, "bench", build="build-bench", variables={"CFLAGS": "-O2"})
+    proc = subprocess.run(
+        [str(folder / "build-bench" / "fsmc_bench"), str(C_STEPS)],
+        capture_output=True, text=True, timeout=300, check=True,
+    )
+    values = dict(line.split() for line in proc.stdout.splitlines() if line.strip())
+    return {
+        "ns_per_step_min": float(values["ns_per_step_min"]),
+        "ns_per_step_median": float(values["ns_per_step_median"]),
+        "steps_per_run": int(values["steps"]),
+        "errors": int(values["errors"]),
+    }
+
+
+def _python_timing() -> dict:
+    """Seconds per follower step of the Python runtime (CasADi calls + controller_step)."""
+    scenario = load_scenario("line-circle")
+    defaults = ex.controller_defaults(scenario)
+    folder = generated_dir("paper") / "casadi"
+    rel_f = ca.Function.load(str(folder / "relative_state.casadi"))
+    ginv_f = ca.Function.load(str(folder / "G_inv.casadi"))
+    inputs = ex.open_loop_inputs(scenario, PY_STEPS)
+    r = np.array([defaults.radius])
+    cfg, fz, T = defaults.controller, defaults.fuzzy, defaults.period
+    best = float("inf")
+    for _ in range(PY_REPEAT):
+        theta = fuzzy.initial_theta(fz)
+        start = time.perf_counter()
+        for k in range(PY_STEPS):
+            lead, fol = inputs.leader[k], inputs.follower[k]
+            args = (lead[:3], lead[3:], fol[:3], fol[3:], r)
+            rel = rel_f(*args)
+            g = np.array(ginv_f(*args))
+            x = np.array([float(rel[0]), float(rel[1])])
+            dx = np.array([float(rel[2]), float(rel[3])])
+            theta = controller_step(x, dx, inputs.desired[k], g, theta, T, cfg, fz).Theta_next
+        best = min(best, (time.perf_counter() - start) / PY_STEPS)
+    return {"us_per_step": best * 1e6, "steps_per_run": PY_STEPS, "runs": PY_REPEAT}
+
+
+def _stack_of_step(folder: Path, build: str, variables: dict) -> int | None:
+    cflags = variables.get("CFLAGS", "-O2") + " -fstack-usage"
+    ex.make(folder, "lib", build=build, variables={**variables, "CFLAGS": cflags})
+    for su in (folder / build).glob("fsmc_controller.su"):
+        for line in su.read_text().splitlines():
+            where, size, _kind = line.split("\t")
+            if where.endswith(":fsmc_step"):
+                return int(size)
+    return None
+
+
+def _footprint(float_dir: Path) -> dict:
+    if shutil.which("arm-none-eabi-gcc") is None or shutil.which("arm-none-eabi-size") is None:
+        return {"skipped": "arm-none-eabi-gcc not installed (see 'make toolchains')"}
+    m4 = {"CROSS_COMPILE": "arm-none-eabi-", "CFLAGS": ex.CORTEX_M4_CFLAGS}
+    ex.make(float_dir, "lib", build="build-m4", variables=m4)
+    lib = ex.section_sizes(float_dir / "build-m4" / "libfsmc.a", "arm-none-eabi-size")
+    ex.make(float_dir, "example", build="build-m4-elf",
+            variables={**m4, "LDFLAGS": ex.CORTEX_M4_LDFLAGS})
+    elf = float_dir / "build-m4-elf" / "fsmc_example"
+    image = ex.section_sizes(elf, "arm-none-eabi-size")[str(elf)]
+    return {
+        "compiler": _compiler_version("arm-none-eabi-gcc"),
+        "cflags": ex.CORTEX_M4_CFLAGS,
+        "library_objects": lib,
+        "library_total": {k: sum(o[k] for o in lib.values()) for k in ("text", "data", "bss")},
+        "example_image": image,
+        "example_ldflags": ex.CORTEX_M4_LDFLAGS,
+        "fsmc_step_stack_bytes": _stack_of_step(float_dir, "build-m4-su", m4),
+    }
+
+
+def main() -> dict:
+    with tempfile.TemporaryDirectory(prefix="bench-export-c-") as tmp:
+        dirs = {
+            real: ex.export_c(Path(tmp) / real, real=real, verify=False).out_dir
+            for real in ("double", "float")
+        }
+        c_double = _c_timing(dirs["double"])
+        c_float = _c_timing(dirs["float"])
+        stack_x86 = _stack_of_step(dirs["double"], "build-su", {"CFLAGS": "-O2"})
+        footprint = _footprint(dirs["float"])
+    py = _python_timing()
+    c_us = c_double["ns_per_step_min"] / 1000.0
+    return {
+        "machine": {"cpu": _cpu(), "cores": _cores(), "python": sys.version.split()[0],
+                    "gcc": _compiler_version("gcc")},
+        "c_double_x86_64_O2": c_double,
+        "c_float_x86_64_O2": c_float,
+        "python_runtime_per_follower": py,
+        "ratio_python_over_c": py["us_per_step"] / c_us,
+        "target_ns": TARGET_NS,
+        "target_met": c_double["ns_per_step_min"] <= TARGET_NS,
+        "fsmc_step_stack_bytes_x86_64_O2": stack_x86,
+        "sizeof": {real: ex.struct_sizes(real, 5) for real in ("double", "float")},
+        "cortex_m4_float": footprint,
+    }
+
+
+def _cores() -> int:
+    return os.cpu_count() or 1
+
+
+if __name__ == "__main__":
+    result = main()
+    print(json.dumps(result, indent=2))
+    sys.exit(0 if result["target_met"] else 1)
+
