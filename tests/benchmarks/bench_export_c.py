@@ -3,8 +3,8 @@
 1. C: ``formation export-c`` (double and float) built with the export's own
    Makefile, ``-O2`` and the strict flags, x86-64; ``fsmc_bench`` times
    ``fsmc_step`` in a C loop over the self-test's golden inputs (one follower,
-   ra-smc, 200 000 steps per run, the best and the median of 7 runs). Target:
-   at most 2 us per step (double).
+   ra-smc, 200 000 steps per run, the best and the median of 7 runs); also the
+   ``smc`` variant (no fuzzy part). Target: at most 2 us per step (double, ra-smc).
 2. Python: one follower's step of the runtime, as the simulator's per-step
    building blocks: the CasADi ``relative_state`` and ``G_inv`` (Function.load of
    generated/paper/casadi, called the ordinary way) and
@@ -62,10 +62,10 @@ def _compiler_version(cc: str) -> str | None:
     return out.splitlines()[0] if out else None
 
 
-def _c_timing(folder: Path) -> dict:
+def _c_timing(folder: Path, variant: str = "ra-smc") -> dict:
     ex.make(folder, "bench", build="build-bench", variables={"CFLAGS": "-O2"})
     proc = subprocess.run(
-        [str(folder / "build-bench" / "fsmc_bench"), str(C_STEPS)],
+        [str(folder / "build-bench" / "fsmc_bench"), str(C_STEPS), variant],
         capture_output=True, text=True, timeout=300, check=True,
     )
     values = dict(line.split() for line in proc.stdout.splitlines() if line.strip())
@@ -143,6 +143,7 @@ def main() -> dict:
         }
         c_double = _c_timing(dirs["double"])
         c_float = _c_timing(dirs["float"])
+        c_smc = _c_timing(dirs["double"], "smc")
         stack_x86 = _stack_of_step(dirs["double"], "build-su", {"CFLAGS": "-O2"})
         footprint = _footprint(dirs["float"])
     py = _python_timing()
@@ -152,6 +153,7 @@ def main() -> dict:
                     "gcc": _compiler_version("gcc")},
         "c_double_x86_64_O2": c_double,
         "c_float_x86_64_O2": c_float,
+        "c_double_x86_64_O2_smc_variant": c_smc,
         "python_runtime_per_follower": py,
         "ratio_python_over_c": py["us_per_step"] / c_us,
         "target_ns": TARGET_NS,
