@@ -339,7 +339,8 @@ WHITE_BOX = r"""
 #include "fsmc_controller.h"
 #include "fsmc_selftest_data.h"
 /* theta_bound only bounds max |Theta|: a bound at the limit must make fsmc_step
- * take the exact maximum and go on with the same numbers */
+ * take the exact maximum (and then the one-pass path), a bound just below it the
+ * two-pass path (u not provably finite); both give the same numbers */
 int main(void)
 {
   static fsmc_controller a, b;
@@ -351,7 +352,11 @@ int main(void)
   fsmc_init(&b, &cfg);
   for (n = 0; n < 50; ++n) {
     const fsmc_real *row = fsmc_golden_in[n];
-    b.theta_bound[n % 2] = FSMC_REAL_MAX_FOR_TEST;
+    if (n % 3 == 0) {
+      b.theta_bound[n % 2] = FSMC_REAL_MAX_FOR_TEST;
+    } else if (n % 3 == 1) {
+      b.theta_bound[n % 2] = FSMC_REAL_MAX_FOR_TEST / 2 - FSMC_REAL_MAX_FOR_TEST / 20;
+    }
     bad += fsmc_step(&a, row, row + 6, row + 12, ua) != 0;
     bad += fsmc_step(&b, row, row + 6, row + 12, ub) != 0;
     bad += ua[0] != ub[0] || ua[1] != ub[1];
@@ -368,7 +373,7 @@ def test_theta_bound_rescan_white_box(exports, real, tmp_path):
     src = tmp_path / "white_box.c"
     src.write_text(WHITE_BOX)
     exe = tmp_path / "white_box"
-    limit = "(FLT_MAX / 2)" if real == "float" else "(DBL_MAX / 2)"
+    limit = "FLT_MAX" if real == "float" else "DBL_MAX"
     cmd = ["gcc", *ex.warning_flags(real), "-include", "float.h",
            f"-DFSMC_REAL_MAX_FOR_TEST={limit}", "-I", str(exports[real]), str(src),
            str(exports[real] / "build" / "libfsmc.a"), "-lm", "-o", str(exe)]
