@@ -857,6 +857,7 @@ def export_c(
         model = sc.model
     elif scenario is not None and model != sc.model:
         raise FormationError(f"scenario {sc.name!r} is for model {sc.model!r}, not {model!r}")
+    _check_out_dir(Path(out_dir))
     fns = load_model_functions(model)
     defaults = controller_defaults(sc)
     files = export_files(fns, defaults, real, command=command)
@@ -873,6 +874,23 @@ def export_c(
     return ExportResult(
         Path(out_dir), model, sc.name, real, tuple(sorted(files)), sizes, verify, output
     )
+
+
+def _check_out_dir(out: Path) -> None:
+    """The export replaces ``out`` as a whole: refuse a folder that is not an earlier export."""
+    if not out.exists():
+        return
+    if not out.is_dir():
+        raise FormationError(f"{display_path(out)} exists and is not a folder")
+    if not any(out.iterdir()):
+        return
+    header = out / "fsmc_controller.h"
+    head = header.read_text(encoding="utf-8", errors="replace")[:400] if header.is_file() else ""
+    if "DO NOT EDIT BY HAND" not in head:
+        raise FormationError(
+            f"{display_path(out)} is not empty and holds no earlier export (it would be "
+            "replaced as a whole): choose a new or empty folder"
+        )
 
 
 def _run_selftest(exe: Path) -> str:

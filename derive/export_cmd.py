@@ -28,7 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="C floating-point type (default: double; float for a single-precision FPU)",
     )
     p.add_argument("--out", type=Path, required=True, metavar="DIR",
-                   help="output folder (replaced as a whole)")
+                   help="output folder: new, empty or an earlier export (replaced as a whole)")
     p.add_argument(
         "--no-verify", action="store_true",
         help="do not build the export and run its self-test before writing it",
