@@ -1,0 +1,230 @@
+"""The closed loop of :func:`runtime.simulate.simulate`, one controller period at a time.
+
+A second, independent implementation of the same simulated team, used as the
+baseline of ``bench_runtime.py`` and as the oracle of ``tests/test_simulation.py``.
+It shares with the runtime only
+
+- the generated functions (``relative_state``, ``G_inv``, ``uncertainty_d``,
+  ``robot_dynamics``), called one leader-follower pair or one robot at a time
+  with NumPy arguments;
+- the NumPy reference code: :func:`runtime.sliding_mode.controller_step`
+  (eq. 13, 16, 19-21, batched over the followers, as NumPy naturally is),
+  :func:`runtime.leader.leader_control` / :func:`runtime.leader.reference_step`
+  and :func:`runtime.disturbances.external_disturbance` (eq. 31);
+- the scenario data (``Scenario.draw_delta()`` for eq. 30).
+
+Nothing of ``runtime/step.py``, ``runtime/plant.py``, the CasADi twins of the
+controller and the leader, or ``runtime/simulate.py`` is used: the loop over
+periods, the zero-order hold, the RK4 of eq. 3, the log and the stop rules are
+written here again. Per period ``n`` (``t = n T``), like ``runtime.step``:
+
+1. leader input from its tracker at the reference pose of ``t``;
+2. per follower ``k`` of leader ``i``: ``x, dx`` and ``G^{-1}`` (generated), then
+   ``u_k``, ``s``, ``d_hat``, ``Theta_{n+1}`` for all followers at once;
+3. the true ``d`` of eq. (8) per follower (generated ``uncertainty_d``) for the log;
+4. RK4 of every robot's eq. (3), ``T / dt`` steps of ``dt``, inputs held; the
+   reference unicycle by one RK4 step of ``T``.
+
+The log (``runtime.metrics`` layout) holds the values at the start of each
+period. A period whose logged values are not all finite ends the run before
+that row; a follower with ``l <= r`` ends it after that row (as in the runtime).
+
+``calls`` chooses how the generated functions are called: ``"plain"`` is the
+ordinary ``f.call([...])`` a user writes (about 80 us per call on this
+machine, most of it argument conversion), ``"buffer"`` CasADi's zero-copy
+``Function.buffer()`` (well under 1 us per call): the fastest a Python loop
+can call them, to show what a per-period loop costs when the calls are free.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from runtime.disturbances import external_disturbance
+from runtime.leader import leader_control, reference_state, reference_step
+from runtime.model_functions import ModelFunctions, load_model_functions
+from runtime.scenario import Scenario
+from runtime.sliding_mode import controller_step
+
+CALLS = ("plain", "buffer")
+
+
+class _Generated:
+    """A generated function called with NumPy vectors; returns NumPy arrays (copies)."""
+
+    def __init__(self, fn: ca.Function, calls: str) -> None:
+        if calls not in CALLS:
+            raise ValueError(f"calls must be one of {CALLS}, got {calls!r}")
+        self.fn = fn
+        self.calls = calls
+        self.shapes = [fn.size_out(j) for j in range(fn.n_out())]
+        if calls == "buffer":
+            for j in range(fn.n_out()):
+                if not fn.sparsity_out(j).is_dense():
+                    raise ValueError(f"{fn.name()}: output {j} is sparse")
+            self.buf, self.eval = fn.buffer()
+            self.res = [np.zeros(s[0] * s[1]) for s in self.shapes]
+            for j, a in enumerate(self.res):
+                self.buf.set_res(j, memoryview(a))
+
+    def __call__(self, *args: object) -> list[np.ndarray]:
+        if self.calls == "plain":
+            return [np.array(o) for o in self.fn.call(list(args))]
+        keep = [np.ascontiguousarray(a, dtype=float).reshape(-1) for a in args]
+        for j, a in enumerate(keep):
+            self.buf.set_arg(j, memoryview(a))
+        self.eval()
+        # CasADi writes column-major
+        return [a.reshape(s[1], s[0]).T.copy() for a, s in zip(self.res, self.shapes, strict=True)]
+
+
+@dataclass
+class NumpyRun:
+    """The same fields as :class:`runtime.simulate.Run` that the tests compare."""
+
+    log: dict
+    stop: tuple[str, float, int | None] | None  # (kind "close"/"nonfinite", time, follower id)
+    seconds: float
+    delta: np.ndarray
+
+
+def simulate_numpy(
+    scenario: Scenario,
+    variant: str,
+    funcs: ModelFunctions | None = None,
+    *,
+    calls: str = "plain",
+) -> NumpyRun:
+    """Run ``scenario`` under ``variant`` period by period (module docstring)."""
+    funcs = funcs or load_model_functions(scenario.model)
+    cfg = scenario.controller.with_variant(variant)
+    rel = _Generated(funcs.relative_state, calls)
+    ginv = _Generated(funcs.G_inv, calls)
+    d_fn = _Generated(funcs.uncertainty_d, calls)
+    dyn = _Generated(funcs.robot_dynamics, calls)
+
+    N, F = len(scenario.robot_ids), len(scenario.followers)
+    M = scenario.fuzzy.n_rules
+    lidx = [int(j) for j in scenario.leader_indices()]
+    T, dt, sub = scenario.controller_period, scenario.dt, scenario.controller_every
+    n_periods = max(int(round(scenario.duration / T)), 1)
+    r = np.array([scenario.radius])
+    delta = scenario.draw_delta()
+    specs = scenario.disturbances()
+    x_d = scenario.desired()
+    reference, lcfg = scenario.leader.reference, scenario.leader_controller
+
+    # robots at rest at their poses, Theta = 0 (eq. 13), reference at the leader's pose
+    X = np.hstack([scenario.initial_poses(), np.zeros((N, 3))])  # (N, 6), one row per robot
+    ref_pose = np.array(scenario.leader.pose, dtype=float)
+    Theta = np.zeros((F, M, 2))
+
+    log = {
+        "q": np.empty((n_periods, N, 3)), "dq": np.empty((n_periods, N, 3)),
+        "l": np.empty((n_periods, F)), "psi": np.empty((n_periods, F)),
+        "s": np.empty((n_periods, F, 2)), "u": np.empty((n_periods, F, 2)),
+        "d": np.empty((n_periods, F, 2)), "d_hat": np.empty((n_periods, F, 2)),
+        "u_leader": np.empty((n_periods, 2)),
+    }  # fmt: skip
+    x, dx = np.empty((F, 2)), np.empty((F, 2))
+    G_inv, d = np.empty((F, 2, 2)), np.empty((F, 2))
+    stop = None
+    done = 0
+    start = time.perf_counter()
+    for n in range(n_periods):
+        t = n * T
+        q, dq = X[:, :3], X[:, 3:]
+        u_lead = leader_control(t, q[0], dq[0], reference_state(t, ref_pose, reference), lcfg)
+        for f in range(F):
+            i, k = lidx[f], f + 1
+            args = (q[i], dq[i], q[k], dq[k], r)
+            l_, psi_, dl_, dpsi_, _ = rel(*args)
+            x[f] = (l_.item(), psi_.item())
+            dx[f] = (dl_.item(), dpsi_.item())
+            G_inv[f] = ginv(*args)[0]
+        out = controller_step(x, dx, x_d, G_inv, Theta, T, cfg, scenario.fuzzy)
+        U = np.vstack([u_lead, out.u])  # (N, 2)
+        pi_t = external_disturbance(t, specs)
+        for f in range(F):
+            i, k = lidx[f], f + 1
+            d[f] = d_fn(q[i], dq[i], q[k], dq[k], U[i], U[k], delta[i], delta[k],
+                        pi_t[i], pi_t[k], r)[0].ravel()  # fmt: skip
+        row = {"q": q, "dq": dq, "l": x[:, 0], "psi": x[:, 1], "s": out.s, "u": out.u,
+               "d": d, "d_hat": out.d_hat, "u_leader": u_lead}  # fmt: skip
+        if not all(np.all(np.isfinite(v)) for v in row.values()):
+            stop = ("nonfinite", t, None)
+            break
+        for key, v in row.items():
+            log[key][n] = v
+        done = n + 1
+        close = x[:, 0] <= scenario.radius
+        if close.any():
+            stop = ("close", t, scenario.followers[int(np.argmax(close))].id)
+            break
+        X = _plant(dyn, X, U, delta, specs, t, dt, sub)
+        ref_pose = reference_step(ref_pose, t, T, reference)
+        Theta = out.Theta_next
+    seconds = time.perf_counter() - start
+    out_log = {key: v[:done].copy() for key, v in log.items()}
+    out_log |= {
+        "t": np.arange(done) * T,
+        "robot_ids": np.array(scenario.robot_ids),
+        "follower_ids": np.array(scenario.follower_ids),
+        "leader_index": np.array(lidx),
+        "desired": x_d,
+        "controller": variant,
+        "scenario": scenario.name,
+        "radius": scenario.radius,
+    }
+    return NumpyRun(out_log, stop, seconds, delta)
+
+
+def _plant(
+    dyn: _Generated,
+    X: np.ndarray,
+    U: np.ndarray,
+    delta: np.ndarray,
+    specs: tuple,
+    t: float,
+    dt: float,
+    substeps: int,
+) -> np.ndarray:
+    """``substeps`` RK4 steps of eq. (3) for every robot, inputs held (rows of ``X``)."""
+
+    def rhs(state: np.ndarray, tau: float) -> np.ndarray:
+        pi_t = external_disturbance(tau, specs)
+        out = np.empty_like(state)
+        for n in range(state.shape[0]):
+            qdot, ddq = dyn(state[n, :3], state[n, 3:], U[n], delta[n], pi_t[n])
+            out[n, :3], out[n, 3:] = qdot.ravel(), ddq.ravel()
+        return out
+
+    for j in range(substeps):
+        tj = t + j * dt
+        k1 = rhs(X, tj)
+        k2 = rhs(X + 0.5 * dt * k1, tj + 0.5 * dt)
+        k3 = rhs(X + 0.5 * dt * k2, tj + 0.5 * dt)
+        k4 = rhs(X + dt * k3, tj + dt)
+        X = X + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return X
+
+
+def max_difference(a: dict, b: dict, keys: tuple[str, ...] | None = None) -> dict[str, float]:
+    """Per log key, ``max |a - b| / (1 + max |b|)`` (a relative-absolute mix, see tests)."""
+    keys = keys or ("q", "dq", "l", "psi", "s", "u", "d", "d_hat", "u_leader")
+    out = {}
+    for key in keys:
+        x, y = np.asarray(a[key], float), np.asarray(b[key], float)
+        if x.shape != y.shape:
+            out[key] = math.inf
+            continue
+        out[key] = float(np.max(np.abs(x - y)) / (1.0 + np.max(np.abs(y)))) if y.size else 0.0
+    return out
+
+
+__all__ = ["CALLS", "NumpyRun", "max_difference", "simulate_numpy"]
