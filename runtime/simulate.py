@@ -17,6 +17,7 @@ import dataclasses
 import time
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
 
 from runtime.disturbances import DeltaSpec
@@ -27,6 +28,7 @@ from runtime.scenario import Scenario
 from runtime.step import LOG_ROWS, chunk_function, layout, team_step_function
 
 DEFAULT_CHUNK = 100
+BACKENDS = ("python", "c")
 
 
 @dataclass(frozen=True)
@@ -111,35 +113,37 @@ def _first_bad(rows: dict[str, np.ndarray], radius: float) -> tuple[int, str, in
     return bad_nf, "nonfinite", None
 
 
-def simulate(
-    scenario: Scenario,
-    variant: str,
-    funcs: ModelFunctions | None = None,
-    *,
-    chunk: int = DEFAULT_CHUNK,
-    progress: bool = True,
-) -> Run:
-    """Run ``scenario`` under controller ``variant`` and return the logged :class:`Run`."""
-    funcs = funcs or load_model_functions(scenario.model)
-    cfg = scenario.controller.with_variant(variant)
-    lay = layout(scenario)
-    N, F = lay.n_robots, lay.n_followers
+@dataclass(frozen=True)
+class _Problem:
+    """Where a run went wrong: period index, ``"close"`` or ``"nonfinite"``, follower index."""
+
+    period: int
+    kind: str
+    follower: int | None
+
+
+def _stop_of(problem: _Problem, scenario: Scenario, l_val: float | None) -> Stop:
+    t_bad = problem.period * scenario.controller_period
+    if problem.kind == "close":
+        fid = scenario.followers[problem.follower].id
+        return Stop(
+            f"follower {fid}: l = {l_val:.4g} m <= r = {scenario.radius} m, "
+            "G is singular there (Remark 4)", t_bad, fid,
+        )
+    return Stop("non-finite state or control", t_bad, None)
+
+
+def _run_python(
+    step: ca.Function, scenario: Scenario, n_periods: int, chunk: int,
+    X: np.ndarray, ref: np.ndarray, Theta: np.ndarray, store: dict[str, np.ndarray],
+    bar: Progress | None,
+) -> tuple[int, _Problem | None]:
+    """The CasADi VM loop: chunks of ``chunk`` periods; returns (periods logged, problem)."""
     T = scenario.controller_period
-    n_periods = max(int(round(scenario.duration / T)), 1)
-    delta = scenario.draw_delta()
-    step = team_step_function(scenario, cfg, funcs, delta)
     K = max(1, min(chunk, n_periods))
     chunks = {K: chunk_function(step, K, T)}
-
-    X = initial_state(scenario)
-    ref = np.array(scenario.leader.pose, dtype=float)
-    Theta = np.zeros((lay.n_rules, 2 * F))
-    names = [*LOG_ROWS, "u_leader", "X_log"]
-    store = {n: np.empty((step.size1_out(3 + j), n_periods)) for j, n in enumerate(names)}
-    bar = Progress(n_periods, f"{scenario.name} {variant}") if progress else None
-    start = time.perf_counter()
+    names = list(store)
     done = 0
-    stop: Stop | None = None
     while done < n_periods:
         k = min(K, n_periods - done)
         if k not in chunks:
@@ -152,30 +156,65 @@ def simulate(
             keep = j + 1 if kind == "close" else j
             for n in names:
                 store[n][:, done : done + keep] = rows[n][:, :keep]
-            t_bad = (done + j) * T
-            if kind == "close":
-                fid = scenario.followers[f].id
-                l_val = rows["l"][f, j]
-                stop = Stop(
-                    f"follower {fid}: l = {l_val:.4g} m <= r = {scenario.radius} m, "
-                    "G is singular there (Remark 4)", t_bad, fid,
-                )
-            else:
-                stop = Stop("non-finite state or control", t_bad, None)
-            done += keep
-            break
+            return done + keep, _Problem(done + j, kind, f)
         for n in names:
             store[n][:, done : done + k] = rows[n]
         X, ref, Theta = (np.array(out[i]) for i in range(3))
         done += k
         if not np.all(np.isfinite(X)):
-            stop = Stop("non-finite state", done * T, None)
-            break
+            return done, _Problem(done, "nonfinite", None)
         if bar:
             bar.update(done)
+    return done, None
+
+
+def simulate(
+    scenario: Scenario,
+    variant: str,
+    funcs: ModelFunctions | None = None,
+    *,
+    chunk: int = DEFAULT_CHUNK,
+    progress: bool = True,
+    backend: str = "python",
+) -> Run:
+    """Run ``scenario`` under controller ``variant`` and return the logged :class:`Run`.
+
+    ``backend="python"`` evaluates the team step in CasADi's virtual machine;
+    ``backend="c"`` runs the whole loop in C compiled from the same step
+    Function (:mod:`runtime.c_backend`).
+    """
+    if backend not in BACKENDS:
+        raise FormationError(f"unknown backend {backend!r} (choose from {', '.join(BACKENDS)})")
+    funcs = funcs or load_model_functions(scenario.model)
+    cfg = scenario.controller.with_variant(variant)
+    lay = layout(scenario)
+    N, F = lay.n_robots, lay.n_followers
+    T = scenario.controller_period
+    n_periods = max(int(round(scenario.duration / T)), 1)
+    delta = scenario.draw_delta()
+    step = team_step_function(scenario, cfg, funcs, delta)
+    X = initial_state(scenario)
+    ref = np.array(scenario.leader.pose, dtype=float)
+    Theta = np.zeros((lay.n_rules, 2 * F))
+    names = [*LOG_ROWS, "u_leader", "X_log"]
+    store = {n: np.zeros((step.size1_out(3 + j), n_periods)) for j, n in enumerate(names)}
+    bar = Progress(n_periods, f"{scenario.name} {variant}") if progress else None
+    start = time.perf_counter()
+    if backend == "c":
+        from runtime import c_backend  # compiles on first use
+
+        done, problem = c_backend.run(step, scenario, n_periods, X, ref, Theta, store)
+    else:
+        done, problem = _run_python(step, scenario, n_periods, chunk, X, ref, Theta, store, bar)
     if bar:
         bar.close()
     seconds = time.perf_counter() - start
+    stop = None
+    if problem is not None:
+        l_val = None
+        if problem.kind == "close":
+            l_val = float(store["l"][problem.follower, problem.period])
+        stop = _stop_of(problem, scenario, l_val)
     log = _log(scenario, variant, {n: a[:, :done] for n, a in store.items()}, N, F, T)
     return Run(scenario.name, variant, log, stop, seconds, delta)
 

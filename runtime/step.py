@@ -96,9 +96,12 @@ def team_step_function(
     d = d_map(q_i, dq_i, q_k, dq_k, U[:, lidx], u_f, Delta[:, lidx], Delta[:, 1:],
               pi_t[:, lidx], pi_t[:, 1:], r)
     outputs = [
-        plant(t, X, U), ref_step(t, ref), theta_next,
-        rel[0].T, rel[1].T, ca.vec(s), ca.vec(u_f), ca.vec(d), ca.vec(d_hat),
-        u_lead, ca.vec(X),
+        ca.densify(o)  # dense, so the C backend writes every entry (smc's d_hat is 0)
+        for o in (
+            plant(t, X, U), ref_step(t, ref), theta_next,
+            rel[0].T, rel[1].T, ca.vec(s), ca.vec(u_f), ca.vec(d), ca.vec(d_hat),
+            u_lead, ca.vec(X),
+        )
     ]
     names_out = ["X_next", "ref_next", "Theta_next", *LOG_ROWS, "u_leader", "X_log"]
     return ca.Function(

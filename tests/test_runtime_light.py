@@ -12,8 +12,6 @@ import json
 import subprocess
 import sys
 
-import pytest
-
 HEAVY = ("sympy", "jinja2")
 
 RUN = """
@@ -61,12 +59,6 @@ def test_simulate_subcommand_never_imports_sympy_or_jinja2(tmp_path):
     assert result["pyplot"] is False  # --no-figures: not even matplotlib's pyplot
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="defect: runtime.cli.build_parser imports every sub-command module (derive.check_cmd, "
-    "derive.generate_cmd, ...) to register its arguments, which loads SymPy and Jinja2 for "
-    "`formation simulate` too",
-)
 def test_formation_simulate_cli_never_imports_sympy_or_jinja2(tmp_path):
     result = _run(CLI, tmp_path)
     assert result["heavy"] == []
