@@ -148,7 +148,7 @@ def _run_python(
         k = min(K, n_periods - done)
         if k not in chunks:
             chunks[k] = chunk_function(step, k, T)
-        out = chunks[k](done * T, X, ref, Theta)
+        out = chunks[k](done, X, ref, Theta)
         rows = {n: np.array(out[3 + j]) for j, n in enumerate(names)}
         bad = _first_bad(rows, scenario.radius)
         if bad is not None:

@@ -10,7 +10,7 @@ from pathlib import Path
 from runtime.model_functions import load_model_functions
 from runtime.results import write_results
 from runtime.scenario import load_scenario
-from runtime.simulate import simulate, with_overrides
+from runtime.simulate import BACKENDS, simulate, with_overrides
 from runtime.sliding_mode import VARIANTS
 
 
@@ -24,6 +24,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, metavar="N", help="seed of the Delta draws (eq. 30)")
     p.add_argument("--out", type=Path, metavar="DIR",
                    help="output folder (default: results/<scenario>/)")
+    p.add_argument("--backend", choices=BACKENDS, default="python",
+                   help="python: CasADi's virtual machine (default); c: the whole loop in C, "
+                   "compiled on first use into a cache")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
 
@@ -34,7 +37,10 @@ def run(args: argparse.Namespace) -> int:
     )
     funcs = load_model_functions(scenario.model)
     variants = VARIANTS if args.controller == "all" else (args.controller,)
-    runs = {v: simulate(scenario, v, funcs, progress=not args.json) for v in variants}
+    runs = {
+        v: simulate(scenario, v, funcs, progress=not args.json, backend=args.backend)
+        for v in variants
+    }
     out = args.out or Path("results") / scenario.name
     metrics = write_results(runs, out, figures_too=not args.no_figures)
     if args.json:

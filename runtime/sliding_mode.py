@@ -314,8 +314,9 @@ def controller_step_function(
         sw = ca.sign(s)
     if cfg.compensated:
         dh = ca.mtimes(theta.T, xi)
-        inv_gamma = ca.DM([[1.0 / cfg.gamma[0], 0.0], [0.0, 1.0 / cfg.gamma[1]]])
-        theta_next = theta + T * ca.mtimes(ca.mtimes(xi, s.T), inv_gamma)
+        # the order of :func:`adapt`: Theta + T * (xi * (s_q / Gamma_q)), column by column
+        rate = ca.horzcat(xi * (s[0] / cfg.gamma[0]), xi * (s[1] / cfg.gamma[1]))
+        theta_next = theta + T * rate
     else:
         dh = ca.MX.zeros(2, 1)
         theta_next = theta

@@ -71,7 +71,7 @@ def team_step_function(
     specs = scenario.disturbances()
 
     ctrl = controller_step_function(funcs.relative_state, funcs.G_inv, T, cfg, scenario.fuzzy)
-    ctrl_map = ctrl.expand().map(F)
+    ctrl_map = ctrl.map(F)
     rel_map = funcs.relative_state.map(F)
     d_map = funcs.uncertainty_d.map(F)
     lead = leader_control_function(scenario.leader.reference, scenario.leader_controller)
@@ -110,11 +110,13 @@ def team_step_function(
 
 
 def chunk_function(step: ca.Function, K: int, T: float) -> ca.Function:
-    """``K`` periods of ``step`` unrolled: ``(t0, X, ref, Theta) -> X_K, ref_K, Theta_K, logs``.
+    """``K`` periods of ``step`` unrolled: ``(n0, X, ref, Theta) -> X_K, ref_K, Theta_K, logs``.
 
+    ``n0`` is the index of the chunk's first period; period ``n`` starts at
+    ``t = n * T`` (the product, rounded once, exactly as the C backend computes it).
     Each log output is the step's log column for period ``k`` in column ``k``.
     """
-    t0 = ca.MX.sym("t0")
+    n0 = ca.MX.sym("n0")
     X = ca.MX.sym("X", step.size_in(1))
     ref = ca.MX.sym("ref", step.size_in(2))
     Theta = ca.MX.sym("Theta", step.size_in(3))
@@ -122,14 +124,14 @@ def chunk_function(step: ca.Function, K: int, T: float) -> ca.Function:
     n_logs = step.n_out() - 3
     logs: list[list[ca.MX]] = [[] for _ in range(n_logs)]
     for k in range(K):
-        out = step(t0 + k * T, x, rf, th)
+        out = step((n0 + k) * T, x, rf, th)
         x, rf, th = out[0], out[1], out[2]
         for j in range(n_logs):
             logs[j].append(out[3 + j])
     return ca.Function(
         f"team_chunk_{K}",
-        [t0, X, ref, Theta],
+        [n0, X, ref, Theta],
         [x, rf, th, *(ca.horzcat(*col) for col in logs)],
-        ["t0", "X", "ref", "Theta"],
+        ["n0", "X", "ref", "Theta"],
         ["X_K", "ref_K", "Theta_K", *(step.name_out()[3:])],
     )

@@ -1,0 +1,126 @@
+"""The C simulation backend (``formation simulate --backend c``) against the Python backend.
+
+The C backend compiles the same team-step Function (runtime/step.py) and runs
+the loop in C; both compute period n's time as n*T, so the logs must agree to
+1e-9 (in practice bit for bit) on every paper scenario, stop at the same period
+for the same reason, and reuse the compiled library from the cache.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from runtime import c_backend
+from runtime.cli import main
+from runtime.errors import FormationError
+from runtime.model_functions import load_model_functions
+from runtime.scenario import load_scenario
+from runtime.simulate import simulate
+
+KEYS = ("q", "dq", "l", "psi", "s", "u", "d", "d_hat", "u_leader")
+
+
+@pytest.fixture(scope="module")
+def funcs():
+    return load_model_functions("paper")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def cache(tmp_path_factory):
+    """A fresh cache for this module: the first run in it really compiles."""
+    mp = pytest.MonkeyPatch()
+    folder = tmp_path_factory.mktemp("formation-cache")
+    mp.setenv("FORMATION_CACHE", str(folder))
+    yield folder
+    mp.undo()
+
+
+def _short(name: str, duration: float):
+    return dataclasses.replace(load_scenario(name), duration=duration)
+
+
+def _max_rel(a: dict, b: dict) -> float:
+    worst = 0.0
+    for k in KEYS:
+        x, y = np.asarray(a[k]), np.asarray(b[k])
+        assert x.shape == y.shape, k
+        worst = max(worst, float(np.max(np.abs(x - y)) / (1.0 + np.max(np.abs(y)))))
+    return worst
+
+
+CASES = [
+    ("line-circle", "ra-smc"), ("line-circle", "smc"), ("line-circle", "ra-smc-sat"),
+    ("triangle-circle", "ra-smc"), ("line-sine", "ra-smc"), ("pentagon-line", "ra-smc"),
+]
+
+
+@pytest.mark.parametrize(("name", "variant"), CASES)
+def test_c_backend_equals_python_backend(funcs, name, variant):
+    sc = _short(name, 1.5)
+    py = simulate(sc, variant, funcs, progress=False)
+    c = simulate(sc, variant, funcs, progress=False, backend="c")
+    assert py.completed and c.completed
+    assert _max_rel(py.log, c.log) <= 1e-9
+    assert np.array_equal(py.log["t"], c.log["t"])
+
+
+def test_the_library_is_cached_by_content(funcs, cache):
+    sc = _short("line-circle", 0.2)
+    simulate(sc, "smc", funcs, progress=False, backend="c")
+    entries = sorted(p.name for p in Path(cache).iterdir())
+    c_backend._loaded.clear()  # forget the loaded handle: the cache on disk must serve
+    simulate(sc, "smc", funcs, progress=False, backend="c")
+    assert sorted(p.name for p in Path(cache).iterdir()) == entries
+    # a different scenario (other constants in the step) is another entry
+    simulate(dataclasses.replace(sc, radius=0.04), "smc", funcs, progress=False, backend="c")
+    assert len(list(Path(cache).iterdir())) == len(entries) + 1
+
+
+def _singular(tmp_path: Path) -> Path:
+    path = tmp_path / "singular.toml"
+    path.write_text(
+        'name = "singular"\nduration = 3.0\n[leader]\npose = [0.0, 0.0, 0.0]\nv = 0.0\n'
+        "w = 0.0\n[[followers]]\nid = 7\npose = [0.3, 0.0, 3.14159]\ndesired = [0.052, 0.5]\n"
+    )
+    return path
+
+
+def test_singular_stop_matches_the_python_backend(funcs, tmp_path):
+    sc = load_scenario(_singular(tmp_path))
+    py = simulate(sc, "smc", funcs, progress=False)
+    c = simulate(sc, "smc", funcs, progress=False, backend="c")
+    assert py.stop is not None and c.stop is not None
+    assert (c.stop.time, c.stop.follower, c.stop.reason) == (
+        py.stop.time, py.stop.follower, py.stop.reason
+    )
+    assert "singular" in c.stop.reason and c.stop.follower == 7
+    assert c.log["t"].size == py.log["t"].size and _max_rel(py.log, c.log) <= 1e-9
+    assert np.all(np.isfinite(c.log["u"]))
+
+
+def test_cli_backend_c_writes_the_same_metrics(tmp_path, capsys):
+    outs = {}
+    for backend in ("python", "c"):
+        out = tmp_path / backend
+        rc = main(["simulate", "line-circle", "--controller", "ra-smc", "--duration", "0.5",
+                   "--backend", backend, "--no-figures", "--json", "--out", str(out)])
+        assert rc == 0
+        outs[backend] = json.loads(capsys.readouterr().out)["metrics"]
+    for a, b in zip(outs["python"], outs["c"], strict=True):
+        for k, v in a.items():
+            if isinstance(v, float):
+                assert abs(v - b[k]) <= 1e-9 * (1 + abs(v)), k
+
+
+def test_missing_compiler_is_a_clear_error(funcs, monkeypatch):
+    monkeypatch.setenv("CC", "no-such-compiler-xyz")
+    c_backend._loaded.clear()
+    sc = _short("line-circle", 0.1)
+    sc = dataclasses.replace(sc, radius=0.0499)  # not in the cache yet
+    with pytest.raises(FormationError, match="C compiler"):
+        simulate(sc, "smc", funcs, progress=False, backend="c")
