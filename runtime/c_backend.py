@@ -105,6 +105,7 @@ def run(
     ref: np.ndarray,
     Theta: np.ndarray,
     store: dict[str, np.ndarray],
+    every: int = 1,
 ) -> tuple[int, object]:
     """The whole run in C; fills ``store`` like the Python loop and returns (done, problem)."""
     from runtime.simulate import _Problem  # the shared stop record
@@ -114,7 +115,8 @@ def run(
     fn.restype = ctypes.c_int
     names = list(store)
     rows = np.array([store[n].shape[0] for n in names], dtype=np.int64)
-    buffers = [np.zeros((n_periods, int(r))) for r in rows]
+    n_logged = store[names[0]].shape[1]
+    buffers = [np.zeros((n_logged, int(r))) for r in rows]
     X = np.asfortranarray(X, dtype=float).copy(order="F")
     ref = np.array(ref, dtype=float)
     Theta = np.asfortranarray(Theta, dtype=float).copy(order="F")
@@ -123,14 +125,15 @@ def run(
     )
     done = ctypes.c_longlong(0)
     who = ctypes.c_int(-1)
+    l_bad = ctypes.c_double(0.0)
     dbl = ctypes.POINTER(ctypes.c_double)
     code = fn(
         ctypes.c_longlong(n_periods), ctypes.c_double(scenario.controller_period),
-        ctypes.c_double(scenario.radius), ctypes.c_int(len(names)),
+        ctypes.c_double(scenario.radius), ctypes.c_longlong(every), ctypes.c_int(len(names)),
         rows.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong)),
         ctypes.c_longlong(X.size), ctypes.c_longlong(ref.size), ctypes.c_longlong(Theta.size),
         X.ctypes.data_as(dbl), ref.ctypes.data_as(dbl), Theta.ctypes.data_as(dbl),
-        ptrs, ctypes.byref(done), ctypes.byref(who),
+        ptrs, ctypes.byref(done), ctypes.byref(who), ctypes.byref(l_bad),
     )
     kind = _CODES.get(code, "memory")
     if kind == "memory":
@@ -139,7 +142,7 @@ def run(
         store[n][:, :] = buf.T
     problem = None
     if kind == "close":
-        problem = _Problem(done.value - 1, "close", who.value)
+        problem = _Problem(done.value - 1, "close", who.value, l_bad.value)
     elif kind == "nonfinite":
         problem = _Problem(done.value, "nonfinite", None)
     return done.value, problem

@@ -120,25 +120,35 @@ class _Problem:
     period: int
     kind: str
     follower: int | None
+    l_value: float | None = None
 
 
-def _stop_of(problem: _Problem, scenario: Scenario, l_val: float | None) -> Stop:
+def _stop_of(problem: _Problem, scenario: Scenario) -> Stop:
     t_bad = problem.period * scenario.controller_period
     if problem.kind == "close":
         fid = scenario.followers[problem.follower].id
         return Stop(
-            f"follower {fid}: l = {l_val:.4g} m <= r = {scenario.radius} m, "
+            f"follower {fid}: l = {problem.l_value:.4g} m <= r = {scenario.radius} m, "
             "G is singular there (Remark 4)", t_bad, fid,
         )
     return Stop("non-finite state or control", t_bad, None)
 
 
+def _keep(store: dict[str, np.ndarray], rows: dict[str, np.ndarray], first: int, count: int,
+          every: int) -> None:
+    """Copy periods ``first .. first + count - 1`` of a chunk into the (decimated) log."""
+    periods = np.arange(first, first + count)
+    sel = periods[periods % every == 0]
+    for n, arr in store.items():
+        arr[:, sel // every] = rows[n][:, sel - first]
+
+
 def _run_python(
     step: ca.Function, scenario: Scenario, n_periods: int, chunk: int,
     X: np.ndarray, ref: np.ndarray, Theta: np.ndarray, store: dict[str, np.ndarray],
-    bar: Progress | None,
+    bar: Progress | None, every: int,
 ) -> tuple[int, _Problem | None]:
-    """The CasADi VM loop: chunks of ``chunk`` periods; returns (periods logged, problem)."""
+    """The CasADi VM loop: chunks of ``chunk`` periods; returns (periods run, problem)."""
     T = scenario.controller_period
     K = max(1, min(chunk, n_periods))
     chunks = {K: chunk_function(step, K, T)}
@@ -154,11 +164,10 @@ def _run_python(
         if bad is not None:
             j, kind, f = bad
             keep = j + 1 if kind == "close" else j
-            for n in names:
-                store[n][:, done : done + keep] = rows[n][:, :keep]
-            return done + keep, _Problem(done + j, kind, f)
-        for n in names:
-            store[n][:, done : done + k] = rows[n]
+            _keep(store, rows, done, keep, every)
+            l_val = float(rows["l"][f, j]) if kind == "close" else None
+            return done + keep, _Problem(done + j, kind, f, l_val)
+        _keep(store, rows, done, k, every)
         X, ref, Theta = (np.array(out[i]) for i in range(3))
         done += k
         if not np.all(np.isfinite(X)):
@@ -176,13 +185,18 @@ def simulate(
     chunk: int = DEFAULT_CHUNK,
     progress: bool = True,
     backend: str = "python",
+    log_every: int = 1,
 ) -> Run:
     """Run ``scenario`` under controller ``variant`` and return the logged :class:`Run`.
 
     ``backend="python"`` evaluates the team step in CasADi's virtual machine;
     ``backend="c"`` runs the whole loop in C compiled from the same step
-    Function (:mod:`runtime.c_backend`).
+    Function (:mod:`runtime.c_backend`). ``log_every = k`` keeps every k-th
+    period in the log (large teams); the stop checks still see every period.
     """
+    if int(log_every) != log_every or log_every < 1:
+        raise FormationError(f"log_every must be a whole number >= 1, got {log_every}")
+    every = int(log_every)
     if backend not in BACKENDS:
         raise FormationError(f"unknown backend {backend!r} (choose from {', '.join(BACKENDS)})")
     funcs = funcs or load_model_functions(scenario.model)
@@ -197,25 +211,24 @@ def simulate(
     ref = np.array(scenario.leader.pose, dtype=float)
     Theta = np.zeros((lay.n_rules, 2 * F))
     names = [*LOG_ROWS, "u_leader", "X_log"]
-    store = {n: np.zeros((step.size1_out(3 + j), n_periods)) for j, n in enumerate(names)}
+    n_rows = -(-n_periods // every)
+    store = {n: np.zeros((step.size1_out(3 + j), n_rows)) for j, n in enumerate(names)}
     bar = Progress(n_periods, f"{scenario.name} {variant}") if progress else None
     start = time.perf_counter()
     if backend == "c":
         from runtime import c_backend  # compiles on first use
 
-        done, problem = c_backend.run(step, scenario, n_periods, X, ref, Theta, store)
+        done, problem = c_backend.run(step, scenario, n_periods, X, ref, Theta, store, every)
     else:
-        done, problem = _run_python(step, scenario, n_periods, chunk, X, ref, Theta, store, bar)
+        done, problem = _run_python(
+            step, scenario, n_periods, chunk, X, ref, Theta, store, bar, every
+        )
     if bar:
         bar.close()
     seconds = time.perf_counter() - start
-    stop = None
-    if problem is not None:
-        l_val = None
-        if problem.kind == "close":
-            l_val = float(store["l"][problem.follower, problem.period])
-        stop = _stop_of(problem, scenario, l_val)
-    log = _log(scenario, variant, {n: a[:, :done] for n, a in store.items()}, N, F, T)
+    stop = _stop_of(problem, scenario) if problem is not None else None
+    logged = -(-done // every)
+    log = _log(scenario, variant, {n: a[:, :logged] for n, a in store.items()}, N, F, T * every)
     return Run(scenario.name, variant, log, stop, seconds, delta)
 
 

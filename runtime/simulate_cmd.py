@@ -27,6 +27,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--backend", choices=BACKENDS, default="python",
                    help="python: CasADi's virtual machine (default); c: the whole loop in C, "
                    "compiled on first use into a cache")
+    p.add_argument("--log-every", type=int, default=1, metavar="K",
+                   help="keep every K-th controller period in the log (default: 1, all)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
 
@@ -38,7 +40,8 @@ def run(args: argparse.Namespace) -> int:
     funcs = load_model_functions(scenario.model)
     variants = VARIANTS if args.controller == "all" else (args.controller,)
     runs = {
-        v: simulate(scenario, v, funcs, progress=not args.json, backend=args.backend)
+        v: simulate(scenario, v, funcs, progress=not args.json, backend=args.backend,
+                    log_every=args.log_every)
         for v in variants
     }
     out = args.out or Path("results") / scenario.name

@@ -26,20 +26,22 @@ static int all_finite(const double *v, long long n) {
   return 1;
 }
 
-/* logs[j] is a (n_periods x log_rows[j]) row-major array: period n at logs[j] + n*log_rows[j].
- * The first log is l (F rows). X, ref and Theta hold the initial values and
- * receive the final ones. Returns an FSIM_* code; *done = periods logged,
- * *who = follower index for FSIM_TOO_CLOSE. */
-int formation_sim_run(long long n_periods, double T, double radius, int n_logs,
-                      const long long *log_rows, long long n_x, long long n_ref,
+/* logs[j] is a row-major array of log_rows[j] values per logged period: period n
+ * (n % log_every == 0) at logs[j] + (n / log_every) * log_rows[j]; the other
+ * periods go to a scratch column (still checked). The first log is l (F rows).
+ * X, ref and Theta hold the initial values and receive the final ones. Returns
+ * an FSIM_* code; *done = periods run, *who and *l_bad = the follower and its l
+ * for FSIM_TOO_CLOSE. */
+int formation_sim_run(long long n_periods, double T, double radius, long long log_every,
+                      int n_logs, const long long *log_rows, long long n_x, long long n_ref,
                       long long n_theta, double *X, double *ref, double *Theta,
-                      double **logs, long long *done, int *who) {
+                      double **logs, long long *done, int *who, double *l_bad) {
   casadi_int sz_arg, sz_res, sz_iw, sz_w;
   const casadi_real **arg;
   casadi_real **res;
   casadi_int *iw;
-  casadi_real *w, *x_next, *ref_next, *theta_next;
-  long long n, f;
+  casadi_real *w, *x_next, *ref_next, *theta_next, *scratch;
+  long long n, f, total_rows = 0, offset;
   int j, code = FSIM_OK;
   double t;
 
@@ -51,9 +53,11 @@ int formation_sim_run(long long n_periods, double T, double radius, int n_logs,
   x_next = (casadi_real *)malloc(sizeof(double) * (size_t)n_x);
   ref_next = (casadi_real *)malloc(sizeof(double) * (size_t)n_ref);
   theta_next = (casadi_real *)malloc(sizeof(double) * (size_t)n_theta);
+  for (j = 0; j < n_logs; ++j) total_rows += log_rows[j];
+  scratch = (casadi_real *)malloc(sizeof(double) * (size_t)(total_rows > 0 ? total_rows : 1));
   *done = 0;
   *who = -1;
-  if (!arg || !res || !iw || !w || !x_next || !ref_next || !theta_next) {
+  if (!arg || !res || !iw || !w || !x_next || !ref_next || !theta_next || !scratch) {
     code = FSIM_NO_MEMORY;
     goto cleanup;
   }
@@ -66,7 +70,12 @@ int formation_sim_run(long long n_periods, double T, double radius, int n_logs,
     res[0] = x_next;
     res[1] = ref_next;
     res[2] = theta_next;
-    for (j = 0; j < n_logs; ++j) res[3 + j] = logs[j] + n * log_rows[j];
+    offset = 0;
+    for (j = 0; j < n_logs; ++j) {
+      res[3 + j] = (n % log_every == 0) ? logs[j] + (n / log_every) * log_rows[j]
+                                        : scratch + offset;
+      offset += log_rows[j];
+    }
     team_step(arg, res, iw, w, 0);
     for (j = 0; j < n_logs; ++j) {
       if (!all_finite(res[3 + j], log_rows[j])) {
@@ -79,6 +88,7 @@ int formation_sim_run(long long n_periods, double T, double radius, int n_logs,
       if (res[3][f] <= radius) {
         *done = n + 1;
         *who = (int)f;
+        *l_bad = res[3][f];
         code = FSIM_TOO_CLOSE;
         goto cleanup;
       }
@@ -97,5 +107,6 @@ cleanup:
   free(x_next);
   free(ref_next);
   free(theta_next);
+  free(scratch);
   return code;
 }
