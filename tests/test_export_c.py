@@ -447,9 +447,9 @@ def test_no_mutable_static_data_no_allocator(exports, real):
     assert external <= libm | {"memset", "memcpy", "memmove"}
 
 
-def test_stack_usage_is_static_and_small(exports):
+def test_stack_usage_is_static_and_small_and_nothing_recurses(exports):
     ex.make(exports["double"], "lib", build="build-su",
-            variables={"CFLAGS": "-O2 -fstack-usage"})
+            variables={"CFLAGS": "-O2 -fstack-usage -fcallgraph-info"})
     usage = {}
     for su in (exports["double"] / "build-su").glob("*.su"):
         for line in su.read_text().splitlines():
@@ -458,6 +458,22 @@ def test_stack_usage_is_static_and_small(exports):
     assert usage["fsmc_step"][1] == "static"  # no VLA, no alloca
     assert usage["fsmc_step"][0] < 4096
     assert all(kind == "static" for _, kind in usage.values())
+    # the call graph (gcc -fcallgraph-info) of the library has no cycle
+    graph: dict[str, set[str]] = {}
+    for ci in (exports["double"] / "build-su").glob("*.ci"):
+        for m in re.finditer(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"',
+                             ci.read_text()):
+            graph.setdefault(m.group(1).rsplit(":", 1)[-1], set()).add(
+                m.group(2).rsplit(":", 1)[-1])
+    def reaches(node: str, target: str, seen: set[str]) -> bool:
+        for nxt in graph.get(node, ()):
+            if nxt == target or (nxt not in seen and reaches(nxt, target, seen | {nxt})):
+                return True
+        return False
+
+    assert reaches("fsmc_step", "fsmc_paper_casadi_relative_state", {"fsmc_step"})
+    assert reaches("fsmc_step", "fsmc_paper_casadi_G_inv", {"fsmc_step"})
+    assert [f for f in graph if reaches(f, f, {f})] == []
 
 
 # --------------------------------------------------------------------------- the export itself
