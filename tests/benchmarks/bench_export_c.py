@@ -136,6 +136,9 @@ def _footprint(float_dir: Path) -> dict:
 
 
 def main() -> dict:
+    missing = [t for t in ("gcc", "make") if shutil.which(t) is None]
+    if missing:
+        return {"skipped": f"{', '.join(missing)} not installed"}
     with tempfile.TemporaryDirectory(prefix="bench-export-c-") as tmp:
         dirs = {
             real: ex.export_c(Path(tmp) / real, real=real, verify=False).out_dir
@@ -156,8 +159,12 @@ def main() -> dict:
         "c_double_x86_64_O2_smc_variant": c_smc,
         "python_runtime_per_follower": py,
         "ratio_python_over_c": py["us_per_step"] / c_us,
-        "target_ns": TARGET_NS,
-        "target_met": c_double["ns_per_step_min"] <= TARGET_NS,
+        "targets": {
+            "fsmc_step_double_ns": {
+                "value": c_double["ns_per_step_min"], "target": TARGET_NS,
+                "met": c_double["ns_per_step_min"] <= TARGET_NS,
+            },
+        },
         "fsmc_step_stack_bytes_x86_64_O2": stack_x86,
         "sizeof": {real: ex.struct_sizes(real, 5) for real in ("double", "float")},
         "cortex_m4_float": footprint,
@@ -171,5 +178,5 @@ def _cores() -> int:
 if __name__ == "__main__":
     result = main()
     print(json.dumps(result, indent=2))
-    sys.exit(0 if result["target_met"] else 1)
+    sys.exit(0 if all(t["met"] for t in result.get("targets", {}).values()) else 1)
 
