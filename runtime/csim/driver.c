@@ -40,7 +40,7 @@ int formation_sim_run(long long n_periods, double T, double radius, long long lo
   const casadi_real **arg;
   casadi_real **res;
   casadi_int *iw;
-  casadi_real *w, *x_next, *ref_next, *theta_next, *scratch;
+  casadi_real *w, *x_next, *ref_next, *theta_next, *scratch, *theta_cur, *swap;
   long long n, f, total_rows = 0, offset;
   int j, code = FSIM_OK;
   double t;
@@ -55,6 +55,7 @@ int formation_sim_run(long long n_periods, double T, double radius, long long lo
   theta_next = (casadi_real *)malloc(sizeof(double) * (size_t)n_theta);
   for (j = 0; j < n_logs; ++j) total_rows += log_rows[j];
   scratch = (casadi_real *)malloc(sizeof(double) * (size_t)(total_rows > 0 ? total_rows : 1));
+  theta_cur = Theta;
   *done = 0;
   *who = -1;
   if (!arg || !res || !iw || !w || !x_next || !ref_next || !theta_next || !scratch) {
@@ -66,7 +67,7 @@ int formation_sim_run(long long n_periods, double T, double radius, long long lo
     arg[0] = &t;
     arg[1] = X;
     arg[2] = ref;
-    arg[3] = Theta;
+    arg[3] = theta_cur;
     res[0] = x_next;
     res[1] = ref_next;
     res[2] = theta_next;
@@ -95,11 +96,19 @@ int formation_sim_run(long long n_periods, double T, double radius, long long lo
     }
     memcpy(X, x_next, sizeof(double) * (size_t)n_x);
     memcpy(ref, ref_next, sizeof(double) * (size_t)n_ref);
-    memcpy(Theta, theta_next, sizeof(double) * (size_t)n_theta);
+    /* Theta is the large part of the state (M x 2F): swap buffers, don't copy */
+    swap = theta_cur;
+    theta_cur = theta_next;
+    theta_next = swap;
   }
   *done = n_periods;
   if (!all_finite(X, n_x)) code = FSIM_NONFINITE;
 cleanup:
+  if (theta_cur != Theta && theta_cur != NULL) {
+    /* the latest Theta lives in the work buffer: hand it back, free the caller's twin */
+    memcpy(Theta, theta_cur, sizeof(double) * (size_t)n_theta);
+    theta_next = theta_cur;
+  }
   free((void *)arg);
   free(res);
   free(iw);

@@ -1,0 +1,105 @@
+"""The C simulation backend (``formation simulate --backend c``) against the Python backend.
+
+1. ``formation simulate line-circle --controller all --no-figures`` with
+   ``--backend c`` and ``--backend python`` in the same run (subprocesses, best
+   of 3; the C library is compiled once beforehand, so the timed runs load it
+   from the cache), wall time and the loops' own time (``metrics.json``).
+2. Cost vs followers with the C backend: a straight-line leader and 10, 100,
+   1000 followers on a ray behind it, ra-smc, 20 s at 1 kHz, every 100th
+   period logged (memory), compile time reported apart.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from runtime import c_backend
+from runtime.model_functions import load_model_functions
+from runtime.scenario import load_scenario
+from runtime.simulate import simulate
+from runtime.sliding_mode import VARIANTS
+
+REPEAT = 3
+FOLLOWERS = (10, 100, 1000)
+DURATION = 20.0
+
+
+def _bench_runtime():
+    path = Path(__file__).with_name("bench_runtime.py")
+    spec = importlib.util.spec_from_file_location("bench_runtime_for_c", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _formation() -> list[str]:
+    exe = Path(sys.executable).with_name("formation")
+    return [str(exe)] if exe.is_file() else [sys.executable, "-m", "runtime.cli"]
+
+
+def bench_cli() -> dict:
+    out: dict = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for backend in ("c", "python"):
+            cmd = [*_formation(), "simulate", "line-circle", "--controller", "all",
+                   "--no-figures", "--backend", backend, "--out", tmp]  # fmt: skip
+            if backend == "c":  # compile into the cache first, timed apart
+                start = time.perf_counter()
+                subprocess.run(cmd, check=True, capture_output=True)
+                out["c_first_run_wall_s"] = round(time.perf_counter() - start, 3)
+            walls, loops = [], []
+            for _ in range(REPEAT):
+                start = time.perf_counter()
+                subprocess.run(cmd, check=True, capture_output=True)
+                walls.append(time.perf_counter() - start)
+                runs = json.loads((Path(tmp) / "metrics.json").read_text())["runs"]
+                loops.append(sum(runs[v]["seconds"] for v in VARIANTS))
+            out[backend] = {"wall_s": round(min(walls), 3), "loops_s": round(min(loops), 3)}
+    out["speedup_loops"] = round(out["python"]["loops_s"] / out["c"]["loops_s"], 1)
+    out["speedup_wall"] = round(out["python"]["wall_s"] / out["c"]["wall_s"], 1)
+    out["command"] = "formation simulate line-circle --controller all --no-figures --backend c"
+    return out
+
+
+def bench_followers() -> dict:
+    line = _bench_runtime().line_scenario_toml
+    funcs = load_model_functions("paper")
+    rows = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in FOLLOWERS:
+            path = Path(tmp) / f"line-{n}.toml"
+            path.write_text(line(n, duration=DURATION))
+            sc = load_scenario(path)
+            start = time.perf_counter()
+            warm = simulate(
+                sc.__class__(**{**sc.__dict__, "duration": 0.01}), "ra-smc", funcs,
+                progress=False, backend="c",
+            )
+            compile_s = time.perf_counter() - start - warm.seconds
+            run = simulate(sc, "ra-smc", funcs, progress=False, backend="c", log_every=100)
+            rows[n] = {
+                "compile_and_build_s": round(compile_s, 2),
+                "run_s": round(run.seconds, 2),
+                "per_follower_period_us": round(run.seconds / n / 20000 * 1e6, 3),
+                "completed": run.completed,
+            }
+    ratios = {
+        f"{b}/{a}": round(rows[b]["run_s"] / rows[a]["run_s"], 2)
+        for a, b in zip(FOLLOWERS, FOLLOWERS[1:], strict=False)
+    }
+    return {"simulated": f"{DURATION} s at 1 kHz, ra-smc, C backend, log every 100th period",
+            "followers": rows, "ratios": ratios, "cache": str(c_backend.cache_dir())}
+
+
+def main() -> dict:
+    return {"cli": bench_cli(), "followers": bench_followers()}
+
+
+if __name__ == "__main__":
+    print(json.dumps(main(), indent=2))
