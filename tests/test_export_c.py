@@ -30,7 +30,8 @@ import pytest
 
 from derive import export_c as ex
 from runtime import cli
-from runtime.scenario import load_scenario
+from runtime.paths import generated_dir
+from runtime.scenario import SCENARIO_DIR, load_scenario
 
 HAVE_CC = shutil.which("gcc") is not None and shutil.which("make") is not None
 pytestmark = pytest.mark.skipif(not HAVE_CC, reason="gcc and make are needed to build the export")
@@ -510,7 +511,7 @@ def test_model_c_is_the_generators_output(fns):
     text = files["fsmc_paper_casadi.c"]
     assert "#define casadi_f0 CASADI_PREFIX(f0)" in text and "fsmc_paper_casadi_" in text
     body = text.split("/* fsmc_paper_casadi_relative_state:")[1].split("CASADI_SYMBOL")[0]
-    generated = Path("generated/paper/c/formation_paper_casadi.c").read_text()
+    generated = (generated_dir("paper") / "c" / "formation_paper_casadi.c").read_text()
     assert body.split("\n", 1)[1].replace("casadi_f0", "casadi_fX") in generated.replace(
         "casadi_f3", "casadi_fX"
     )
@@ -518,7 +519,7 @@ def test_model_c_is_the_generators_output(fns):
 
 def test_scenario_defaults_are_baked_in(tmp_path):
     scen = tmp_path / "mine.toml"
-    text = Path("runtime/scenarios/line-circle.toml").read_text()
+    text = (SCENARIO_DIR / "line-circle.toml").read_text()
     text = text.replace("controller_period = 1e-3", "controller_period = 2e-3")
     text += '\n[controller]\nvariant = "ra-smc-sat"\nkappa = [4.0, 9.0]\nboundary = 0.1\n'
     scen.write_text(text)
