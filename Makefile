@@ -7,13 +7,20 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= results
 
-.PHONY: demo test lint bench generate check clean help
+.PHONY: demo test lint bench generate check clean help toolchains
+
+# Cross toolchains and checkers for the embedded-C tests (tool:Debian package), installed
+# with apt-get when missing and possible (root); otherwise those tests are skipped.
+TOOLCHAIN_PKGS = arm-none-eabi-gcc:gcc-arm-none-eabi arm-none-eabi-gcc:libnewlib-arm-none-eabi \
+  arm-linux-gnueabihf-gcc:gcc-arm-linux-gnueabihf arm-linux-gnueabihf-gcc:libc6-dev-armhf-cross \
+  qemu-arm:qemu-user valgrind:valgrind cmake:cmake
 
 help:
 	@echo "make demo     - install into .venv and run 'formation reproduce' (results in $(OUT)/)"
 	@echo "make test     - install into .venv, lint, and run the whole test suite"
 	@echo "make bench    - run the benchmarks and print their numbers (see docs/benchmarks.md)"
 	@echo "make generate - regenerate generated/ from derive/models/*.toml"
+	@echo "make toolchains - install the ARM cross toolchains, qemu-user, valgrind (apt-get)"
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -27,9 +34,19 @@ demo: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check .
 
-test: $(STAMP)
+test: $(STAMP) toolchains
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest
+
+toolchains:
+	@missing=""; for pair in $(TOOLCHAIN_PKGS); do tool=$${pair%%:*}; pkg=$${pair#*:}; \
+	  command -v $$tool >/dev/null 2>&1 || missing="$$missing $$pkg"; done; \
+	if [ -z "$$missing" ]; then echo "toolchains: all present"; exit 0; fi; \
+	echo "toolchains: installing$$missing"; \
+	if command -v apt-get >/dev/null 2>&1 && [ "$$(id -u)" = 0 ]; then \
+	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $$missing) \
+	  || echo "toolchains: apt-get failed; the cross-toolchain tests will be skipped"; \
+	else echo "toolchains: need root and apt-get; the cross-toolchain tests will be skipped"; fi
 
 bench: $(STAMP)
 	$(BIN)/python tests/benchmarks/run.py
