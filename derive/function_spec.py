@@ -36,6 +36,7 @@ class Output:
     name: str
     expr: sp.Matrix
     doc: str
+    angle: bool = False  # an atan2 angle: the generated code maps -pi to pi, range (-pi, pi]
 
     @property
     def shape(self) -> tuple[int, int]:

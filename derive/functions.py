@@ -70,12 +70,15 @@ def _geometry(model: FormationModel) -> list[Output]:
         psi = _wrapped_angle_of(-(ex * ci + ey * si), -(ey * ci - ex * si))
         phi = _wrapped_angle_of(-(ex * ck + ey * sk), -(ey * ck - ex * sk))
         outs.append(Output("l", sp.Matrix([model.outputs.exprs[0]]), "l_ik of eq. (4) (m)"))
-        outs.append(Output("psi", sp.Matrix([psi]), "psi_ik of eq. (5)-(6), in (-pi, pi] (rad)"))
+        outs.append(
+            Output("psi", sp.Matrix([psi]), "psi_ik of eq. (5)-(6), in (-pi, pi] (rad)", angle=True)
+        )
         if model.spec.order == 2:
             outs.append(Output("dl", sp.Matrix([model.rate[0]]), "dl_ik/dt (m/s)"))
             outs.append(Output("dpsi", sp.Matrix([model.rate[1]]), "dpsi_ik/dt (rad/s)"))
         outs.append(
-            Output("phi", sp.Matrix([phi]), "phi_ik = psi_ik + theta_i - theta_k, in (-pi, pi]")
+            Output("phi", sp.Matrix([phi]), "phi_ik = psi_ik + theta_i - theta_k, in (-pi, pi]",
+                   angle=True)
         )
         return outs
     for row, m in enumerate(model.leaders):

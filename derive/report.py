@@ -66,7 +66,7 @@ def report_text(result: CheckResult) -> str:
                 }
             )
     r4 = result.remark4
-    det_latex = sp.latex(readable(m, m.G.det())) if not r4.singular_everywhere else "0"
+    det_latex = sp.latex(readable(m, r4.det_G_state)) if not r4.singular_everywhere else "0"
     g_inv = latex_matrix(m, r4.G_inv) if not r4.singular_everywhere else ""
     terms = [
         {

@@ -56,8 +56,8 @@ def test_a_modified_generated_file_is_reported_stale_with_a_diff(
     shutil.copytree(generated_dir("kinematic"), tree / "kinematic")
     c_file = tree / "kinematic" / "c" / "formation_kinematic.c"
     text = c_file.read_text()
-    c_file.write_text(text.replace("return formation_kinematic_casadi_G_inv(",
-                                   "return 1 + formation_kinematic_casadi_G_inv(", 1))
+    c_file.write_text(text.replace("if (formation_kinematic_casadi_G_inv(",
+                                   "if (1 + formation_kinematic_casadi_G_inv(", 1))
     (tree / "kinematic" / "API.md").unlink()
     (tree / "kinematic" / "casadi" / "leftover.casadi").write_text("old\n")
     monkeypatch.setattr(derive.generate, "generated_dir", lambda model: tree / model)
@@ -68,8 +68,8 @@ def test_a_modified_generated_file_is_reported_stale_with_a_diff(
     captured = capsys.readouterr()
     out = captured.out
     assert "stale: generated/kinematic/c/formation_kinematic.c" in out
-    assert "-  return 1 + formation_kinematic_casadi_G_inv(arg, res, iw, w, 0);" in out
-    assert "+  return formation_kinematic_casadi_G_inv(arg, res, iw, w, 0);" in out
+    assert "-  if (1 + formation_kinematic_casadi_G_inv(arg, res, iw, w, 0)) return 1;" in out
+    assert "+  if (formation_kinematic_casadi_G_inv(arg, res, iw, w, 0)) return 1;" in out
     assert "stale: generated/kinematic/API.md" in out and "missing from generated/" in out
     assert "stale: generated/kinematic/casadi/leftover.casadi" in out
     assert "no longer generated" in out

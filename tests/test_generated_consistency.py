@@ -224,7 +224,9 @@ class CLibrary:
             assert a.shape == (arg.size,), arg.name
         outs = [np.full(o.shape[0] * o.shape[1], np.nan, dtype=dtype) for o in spec.outputs]
         rc = fn(*(a.ctypes.data_as(ptr) for a in (*args, *outs)))
-        assert rc == 0, f"{self.prefix}_{spec.name} returned {rc}"
+        finite = all(np.all(np.isfinite(o)) for o in outs)
+        # the wrapper's documented codes: 0 success, 2 an output is not finite (singular state)
+        assert rc == (0 if finite else 2), f"{self.prefix}_{spec.name} returned {rc}"
         return [o.reshape(out.shape, order="F") for o, out in zip(outs, spec.outputs, strict=True)]
 
 
@@ -471,17 +473,19 @@ def test_float_c_agrees_with_double_to_float_precision(
     assert not problems, "\n".join(problems)
 
 
-@pytest.mark.xfail(strict=True, reason="psi, phi = atan2(-0.0, -c) = -pi at theta = pi; "
-                   "API.md and the header promise (-pi, pi]")
 @pytest.mark.parametrize("model", ["paper", "kinematic"])
 def test_psi_and_phi_lie_in_the_documented_half_open_range(models: Models, model: str) -> None:
-    """Leader and follower in column, both heading theta = pi (west), 1 m apart."""
+    """Leader and follower in column, both heading theta = pi (west), 1 m apart.
+
+    atan2 gives -pi there (a rounding of pi); the generated code (not the SymPy
+    definition, whose lambdify is plain atan2) maps it to pi as documented.
+    """
     g = models[model]
     r = 0.05
     v = {"q_i": np.array([-1.0, 0.0, np.pi]), "q_k": np.array([r, 0.0, np.pi]),
          "dq_i": np.zeros(3), "dq_k": np.zeros(3), "r": np.array([r])}
     spec = g.specs["relative_state"]
-    for out in g.sympy("relative_state", v), g.ca("relative_state", v), g.c_double(spec, v):
+    for out in g.ca("relative_state", v), g.c_double(spec, v):
         for k, o in enumerate(spec.outputs):
             if o.name in ANGLE_OUTPUTS:
                 assert -np.pi < out[k].item() <= np.pi, f"{o.name} = {out[k].item()!r}"

@@ -13,6 +13,7 @@ C parameters, CasADi I/O names and file names.
 from __future__ import annotations
 
 import keyword
+import math
 import re
 from collections.abc import Iterable, Sequence
 
@@ -112,6 +113,12 @@ def _build_one(spec: FunctionSpec) -> ca.Function:
         for out in spec.outputs
     ]
     sx_out = [ca.densify(e) for e in ca.cse(sx_out)]
+    # atan2 returns -pi for a vanishing negative sine (rounding of an angle at pi):
+    # angles are documented in (-pi, pi], so -pi is mapped to pi, explicitly.
+    sx_out = [
+        ca.if_else(e <= -math.pi, e + 2.0 * math.pi, e) if out.angle else e
+        for e, out in zip(sx_out, spec.outputs, strict=True)
+    ]
     return ca.Function(
         spec.name,
         sx_in,

@@ -4,6 +4,8 @@
  */
 
 /* Wrappers of formation_kinematic_casadi.c: fixed-size arrays in, CasADi's calling convention inside. */
+#include <math.h>
+
 #include "formation_kinematic.h"
 #include "formation_kinematic_casadi.h"
 
@@ -12,6 +14,15 @@ typedef char formation_kinematic_real_matches[(sizeof(formation_real) == sizeof(
 
 /* A work array of n elements, at least one (ISO C has no zero-length arrays). */
 #define FORMATION_KINEMATIC_LEN(n) ((n) > 0 ? (n) : 1)
+
+/* 1 if the n values are all finite: a singular state gives inf or NaN, reported as 2. */
+static int formation_kinematic_all_finite(const formation_real* v, int n) {
+  int i;
+  for (i = 0; i < n; ++i) {
+    if (!isfinite(v[i])) return 0;
+  }
+  return 1;
+}
 
 int formation_kinematic_G_inv(const formation_real q_i[3], const formation_real q_k[3], const formation_real r[1], formation_real G_inv[4]) {
   const casadi_real* arg[FORMATION_KINEMATIC_LEN(formation_kinematic_casadi_G_inv_SZ_ARG)] = {0};
@@ -22,7 +33,9 @@ int formation_kinematic_G_inv(const formation_real q_i[3], const formation_real 
   arg[1] = q_k;
   arg[2] = r;
   res[0] = G_inv;
-  return formation_kinematic_casadi_G_inv(arg, res, iw, w, 0);
+  if (formation_kinematic_casadi_G_inv(arg, res, iw, w, 0)) return 1;
+  if (!formation_kinematic_all_finite(G_inv, 4)) return 2;
+  return 0;
 }
 
 int formation_kinematic_formation_rate(const formation_real q_i[3], const formation_real q_k[3], const formation_real u_i[2], const formation_real u_k[2], const formation_real Delta_i[2], const formation_real Delta_k[2], const formation_real pi_i[3], const formation_real pi_k[3], const formation_real r[1], formation_real rate[2]) {
@@ -40,7 +53,9 @@ int formation_kinematic_formation_rate(const formation_real q_i[3], const format
   arg[7] = pi_k;
   arg[8] = r;
   res[0] = rate;
-  return formation_kinematic_casadi_formation_rate(arg, res, iw, w, 0);
+  if (formation_kinematic_casadi_formation_rate(arg, res, iw, w, 0)) return 1;
+  if (!formation_kinematic_all_finite(rate, 2)) return 2;
+  return 0;
 }
 
 int formation_kinematic_formation_terms(const formation_real q_i[3], const formation_real q_k[3], const formation_real pi_i[3], const formation_real pi_k[3], const formation_real r[1], formation_real G[4], formation_real L[4], formation_real P[2]) {
@@ -56,7 +71,11 @@ int formation_kinematic_formation_terms(const formation_real q_i[3], const forma
   res[0] = G;
   res[1] = L;
   res[2] = P;
-  return formation_kinematic_casadi_formation_terms(arg, res, iw, w, 0);
+  if (formation_kinematic_casadi_formation_terms(arg, res, iw, w, 0)) return 1;
+  if (!formation_kinematic_all_finite(G, 4)) return 2;
+  if (!formation_kinematic_all_finite(L, 4)) return 2;
+  if (!formation_kinematic_all_finite(P, 2)) return 2;
+  return 0;
 }
 
 int formation_kinematic_relative_state(const formation_real q_i[3], const formation_real q_k[3], const formation_real r[1], formation_real l[1], formation_real psi[1], formation_real phi[1]) {
@@ -70,7 +89,11 @@ int formation_kinematic_relative_state(const formation_real q_i[3], const format
   res[0] = l;
   res[1] = psi;
   res[2] = phi;
-  return formation_kinematic_casadi_relative_state(arg, res, iw, w, 0);
+  if (formation_kinematic_casadi_relative_state(arg, res, iw, w, 0)) return 1;
+  if (!formation_kinematic_all_finite(l, 1)) return 2;
+  if (!formation_kinematic_all_finite(psi, 1)) return 2;
+  if (!formation_kinematic_all_finite(phi, 1)) return 2;
+  return 0;
 }
 
 int formation_kinematic_robot_kinematics(const formation_real q[3], const formation_real u[2], const formation_real Delta[2], const formation_real pi[3], formation_real qdot[3]) {
@@ -83,7 +106,9 @@ int formation_kinematic_robot_kinematics(const formation_real q[3], const format
   arg[2] = Delta;
   arg[3] = pi;
   res[0] = qdot;
-  return formation_kinematic_casadi_robot_kinematics(arg, res, iw, w, 0);
+  if (formation_kinematic_casadi_robot_kinematics(arg, res, iw, w, 0)) return 1;
+  if (!formation_kinematic_all_finite(qdot, 3)) return 2;
+  return 0;
 }
 
 int formation_kinematic_uncertainty_d(const formation_real q_i[3], const formation_real q_k[3], const formation_real u_i[2], const formation_real u_k[2], const formation_real Delta_i[2], const formation_real Delta_k[2], const formation_real pi_i[3], const formation_real pi_k[3], const formation_real r[1], formation_real d[2]) {
@@ -101,5 +126,7 @@ int formation_kinematic_uncertainty_d(const formation_real q_i[3], const formati
   arg[7] = pi_k;
   arg[8] = r;
   res[0] = d;
-  return formation_kinematic_casadi_uncertainty_d(arg, res, iw, w, 0);
+  if (formation_kinematic_casadi_uncertainty_d(arg, res, iw, w, 0)) return 1;
+  if (!formation_kinematic_all_finite(d, 2)) return 2;
+  return 0;
 }

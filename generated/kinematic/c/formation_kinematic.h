@@ -8,6 +8,9 @@
  * over fixed-size arrays of formation_real (double). No malloc: the CasADi
  * work arrays live on the stack of each call, sized by CasADi's *_SZ_* macros.
  * Matrices are column-major: element (r, c) of an R-by-C output is at [r + R*c].
+ * Every function returns 0 on success, 1 if CasADi's evaluation failed, and
+ * 2 if an output is not finite: a singular state, such as G of the l-l scheme
+ * with the castor collinear with both reference robots (Remark 4), or l = 0.
  * Documentation of every function: API.md next to the c/ folder.
  */
 #ifndef FORMATION_KINEMATIC_H

@@ -604,7 +604,7 @@ CASADI_SYMBOL_EXPORT int formation_kinematic_casadi_formation_terms_work_bytes(c
 
 /* formation_kinematic_casadi_relative_state:(q_i[3],q_k[3],r)->(l,psi,phi) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
+  casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
   (void)iw;
   (void)w;
   (void)mem;
@@ -638,16 +638,30 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a4=(a4+a1);
   a4=(-a4);
   a6=atan2(a6,a4);
-  if (res[1]!=0) res[1][0]=a6;
-  a6=(a0*a2);
-  a4=(a5*a3);
-  a6=(a6-a4);
+  a4=-3.1415926535897931e+00;
+  a1=(a6<=a4);
+  a7=6.2831853071795862e+00;
+  a8=(a6+a7);
+  a8=(a1?a8:0);
+  a1=(!a1);
+  a1=(a1?a6:0);
+  a8=(a8+a1);
+  if (res[1]!=0) res[1][0]=a8;
+  a8=(a0*a2);
+  a1=(a5*a3);
+  a8=(a8-a1);
   a0=(a0*a3);
   a5=(a5*a2);
   a0=(a0+a5);
   a0=(-a0);
-  a6=atan2(a6,a0);
-  if (res[2]!=0) res[2][0]=a6;
+  a8=atan2(a8,a0);
+  a4=(a8<=a4);
+  a7=(a8+a7);
+  a7=(a4?a7:0);
+  a4=(!a4);
+  a4=(a4?a8:0);
+  a7=(a7+a4);
+  if (res[2]!=0) res[2][0]=a7;
   return 0;
 }
 

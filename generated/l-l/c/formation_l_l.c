@@ -4,6 +4,8 @@
  */
 
 /* Wrappers of formation_l_l_casadi.c: fixed-size arrays in, CasADi's calling convention inside. */
+#include <math.h>
+
 #include "formation_l_l.h"
 #include "formation_l_l_casadi.h"
 
@@ -12,6 +14,15 @@ typedef char formation_l_l_real_matches[(sizeof(formation_real) == sizeof(casadi
 
 /* A work array of n elements, at least one (ISO C has no zero-length arrays). */
 #define FORMATION_L_L_LEN(n) ((n) > 0 ? (n) : 1)
+
+/* 1 if the n values are all finite: a singular state gives inf or NaN, reported as 2. */
+static int formation_l_l_all_finite(const formation_real* v, int n) {
+  int i;
+  for (i = 0; i < n; ++i) {
+    if (!isfinite(v[i])) return 0;
+  }
+  return 1;
+}
 
 int formation_l_l_G_inv(const formation_real q_i[3], const formation_real dq_i[3], const formation_real q_j[3], const formation_real dq_j[3], const formation_real q_k[3], const formation_real dq_k[3], const formation_real r[1], formation_real G_inv[4]) {
   const casadi_real* arg[FORMATION_L_L_LEN(formation_l_l_casadi_G_inv_SZ_ARG)] = {0};
@@ -26,7 +37,9 @@ int formation_l_l_G_inv(const formation_real q_i[3], const formation_real dq_i[3
   arg[5] = dq_k;
   arg[6] = r;
   res[0] = G_inv;
-  return formation_l_l_casadi_G_inv(arg, res, iw, w, 0);
+  if (formation_l_l_casadi_G_inv(arg, res, iw, w, 0)) return 1;
+  if (!formation_l_l_all_finite(G_inv, 4)) return 2;
+  return 0;
 }
 
 int formation_l_l_formation_accel(const formation_real q_i[3], const formation_real dq_i[3], const formation_real q_j[3], const formation_real dq_j[3], const formation_real q_k[3], const formation_real dq_k[3], const formation_real u_i[2], const formation_real u_j[2], const formation_real u_k[2], const formation_real Delta_i[2], const formation_real Delta_j[2], const formation_real Delta_k[2], const formation_real pi_i[3], const formation_real pi_j[3], const formation_real pi_k[3], const formation_real r[1], formation_real accel[2]) {
@@ -51,7 +64,9 @@ int formation_l_l_formation_accel(const formation_real q_i[3], const formation_r
   arg[14] = pi_k;
   arg[15] = r;
   res[0] = accel;
-  return formation_l_l_casadi_formation_accel(arg, res, iw, w, 0);
+  if (formation_l_l_casadi_formation_accel(arg, res, iw, w, 0)) return 1;
+  if (!formation_l_l_all_finite(accel, 2)) return 2;
+  return 0;
 }
 
 int formation_l_l_formation_terms(const formation_real q_i[3], const formation_real dq_i[3], const formation_real q_j[3], const formation_real dq_j[3], const formation_real q_k[3], const formation_real dq_k[3], const formation_real pi_i[3], const formation_real pi_j[3], const formation_real pi_k[3], const formation_real r[1], formation_real G[4], formation_real L_i[4], formation_real L_j[4], formation_real F[2], formation_real P[2]) {
@@ -74,7 +89,13 @@ int formation_l_l_formation_terms(const formation_real q_i[3], const formation_r
   res[2] = L_j;
   res[3] = F;
   res[4] = P;
-  return formation_l_l_casadi_formation_terms(arg, res, iw, w, 0);
+  if (formation_l_l_casadi_formation_terms(arg, res, iw, w, 0)) return 1;
+  if (!formation_l_l_all_finite(G, 4)) return 2;
+  if (!formation_l_l_all_finite(L_i, 4)) return 2;
+  if (!formation_l_l_all_finite(L_j, 4)) return 2;
+  if (!formation_l_l_all_finite(F, 2)) return 2;
+  if (!formation_l_l_all_finite(P, 2)) return 2;
+  return 0;
 }
 
 int formation_l_l_relative_state(const formation_real q_i[3], const formation_real dq_i[3], const formation_real q_j[3], const formation_real dq_j[3], const formation_real q_k[3], const formation_real dq_k[3], const formation_real r[1], formation_real l_ik[1], formation_real l_jk[1], formation_real dl_ik[1], formation_real dl_jk[1]) {
@@ -93,7 +114,12 @@ int formation_l_l_relative_state(const formation_real q_i[3], const formation_re
   res[1] = l_jk;
   res[2] = dl_ik;
   res[3] = dl_jk;
-  return formation_l_l_casadi_relative_state(arg, res, iw, w, 0);
+  if (formation_l_l_casadi_relative_state(arg, res, iw, w, 0)) return 1;
+  if (!formation_l_l_all_finite(l_ik, 1)) return 2;
+  if (!formation_l_l_all_finite(l_jk, 1)) return 2;
+  if (!formation_l_l_all_finite(dl_ik, 1)) return 2;
+  if (!formation_l_l_all_finite(dl_jk, 1)) return 2;
+  return 0;
 }
 
 int formation_l_l_robot_dynamics(const formation_real q[3], const formation_real dq[3], const formation_real u[2], const formation_real Delta[2], const formation_real pi[3], formation_real qdot[3], formation_real ddq[3]) {
@@ -108,7 +134,10 @@ int formation_l_l_robot_dynamics(const formation_real q[3], const formation_real
   arg[4] = pi;
   res[0] = qdot;
   res[1] = ddq;
-  return formation_l_l_casadi_robot_dynamics(arg, res, iw, w, 0);
+  if (formation_l_l_casadi_robot_dynamics(arg, res, iw, w, 0)) return 1;
+  if (!formation_l_l_all_finite(qdot, 3)) return 2;
+  if (!formation_l_l_all_finite(ddq, 3)) return 2;
+  return 0;
 }
 
 int formation_l_l_uncertainty_d(const formation_real q_i[3], const formation_real dq_i[3], const formation_real q_j[3], const formation_real dq_j[3], const formation_real q_k[3], const formation_real dq_k[3], const formation_real u_i[2], const formation_real u_j[2], const formation_real u_k[2], const formation_real Delta_i[2], const formation_real Delta_j[2], const formation_real Delta_k[2], const formation_real pi_i[3], const formation_real pi_j[3], const formation_real pi_k[3], const formation_real r[1], formation_real d[2]) {
@@ -133,5 +162,7 @@ int formation_l_l_uncertainty_d(const formation_real q_i[3], const formation_rea
   arg[14] = pi_k;
   arg[15] = r;
   res[0] = d;
-  return formation_l_l_casadi_uncertainty_d(arg, res, iw, w, 0);
+  if (formation_l_l_casadi_uncertainty_d(arg, res, iw, w, 0)) return 1;
+  if (!formation_l_l_all_finite(d, 2)) return 2;
+  return 0;
 }

@@ -4,6 +4,8 @@
  */
 
 /* Wrappers of formation_paper_casadi.c: fixed-size arrays in, CasADi's calling convention inside. */
+#include <math.h>
+
 #include "formation_paper.h"
 #include "formation_paper_casadi.h"
 
@@ -12,6 +14,15 @@ typedef char formation_paper_real_matches[(sizeof(formation_real) == sizeof(casa
 
 /* A work array of n elements, at least one (ISO C has no zero-length arrays). */
 #define FORMATION_PAPER_LEN(n) ((n) > 0 ? (n) : 1)
+
+/* 1 if the n values are all finite: a singular state gives inf or NaN, reported as 2. */
+static int formation_paper_all_finite(const formation_real* v, int n) {
+  int i;
+  for (i = 0; i < n; ++i) {
+    if (!isfinite(v[i])) return 0;
+  }
+  return 1;
+}
 
 int formation_paper_G_inv(const formation_real q_i[3], const formation_real dq_i[3], const formation_real q_k[3], const formation_real dq_k[3], const formation_real r[1], formation_real G_inv[4]) {
   const casadi_real* arg[FORMATION_PAPER_LEN(formation_paper_casadi_G_inv_SZ_ARG)] = {0};
@@ -24,7 +35,9 @@ int formation_paper_G_inv(const formation_real q_i[3], const formation_real dq_i
   arg[3] = dq_k;
   arg[4] = r;
   res[0] = G_inv;
-  return formation_paper_casadi_G_inv(arg, res, iw, w, 0);
+  if (formation_paper_casadi_G_inv(arg, res, iw, w, 0)) return 1;
+  if (!formation_paper_all_finite(G_inv, 4)) return 2;
+  return 0;
 }
 
 int formation_paper_formation_accel(const formation_real q_i[3], const formation_real dq_i[3], const formation_real q_k[3], const formation_real dq_k[3], const formation_real u_i[2], const formation_real u_k[2], const formation_real Delta_i[2], const formation_real Delta_k[2], const formation_real pi_i[3], const formation_real pi_k[3], const formation_real r[1], formation_real accel[2]) {
@@ -44,7 +57,9 @@ int formation_paper_formation_accel(const formation_real q_i[3], const formation
   arg[9] = pi_k;
   arg[10] = r;
   res[0] = accel;
-  return formation_paper_casadi_formation_accel(arg, res, iw, w, 0);
+  if (formation_paper_casadi_formation_accel(arg, res, iw, w, 0)) return 1;
+  if (!formation_paper_all_finite(accel, 2)) return 2;
+  return 0;
 }
 
 int formation_paper_formation_terms(const formation_real q_i[3], const formation_real dq_i[3], const formation_real q_k[3], const formation_real dq_k[3], const formation_real pi_i[3], const formation_real pi_k[3], const formation_real r[1], formation_real G[4], formation_real L[4], formation_real F[2], formation_real P[2]) {
@@ -63,7 +78,12 @@ int formation_paper_formation_terms(const formation_real q_i[3], const formation
   res[1] = L;
   res[2] = F;
   res[3] = P;
-  return formation_paper_casadi_formation_terms(arg, res, iw, w, 0);
+  if (formation_paper_casadi_formation_terms(arg, res, iw, w, 0)) return 1;
+  if (!formation_paper_all_finite(G, 4)) return 2;
+  if (!formation_paper_all_finite(L, 4)) return 2;
+  if (!formation_paper_all_finite(F, 2)) return 2;
+  if (!formation_paper_all_finite(P, 2)) return 2;
+  return 0;
 }
 
 int formation_paper_relative_state(const formation_real q_i[3], const formation_real dq_i[3], const formation_real q_k[3], const formation_real dq_k[3], const formation_real r[1], formation_real l[1], formation_real psi[1], formation_real dl[1], formation_real dpsi[1], formation_real phi[1]) {
@@ -81,7 +101,13 @@ int formation_paper_relative_state(const formation_real q_i[3], const formation_
   res[2] = dl;
   res[3] = dpsi;
   res[4] = phi;
-  return formation_paper_casadi_relative_state(arg, res, iw, w, 0);
+  if (formation_paper_casadi_relative_state(arg, res, iw, w, 0)) return 1;
+  if (!formation_paper_all_finite(l, 1)) return 2;
+  if (!formation_paper_all_finite(psi, 1)) return 2;
+  if (!formation_paper_all_finite(dl, 1)) return 2;
+  if (!formation_paper_all_finite(dpsi, 1)) return 2;
+  if (!formation_paper_all_finite(phi, 1)) return 2;
+  return 0;
 }
 
 int formation_paper_robot_dynamics(const formation_real q[3], const formation_real dq[3], const formation_real u[2], const formation_real Delta[2], const formation_real pi[3], formation_real qdot[3], formation_real ddq[3]) {
@@ -96,7 +122,10 @@ int formation_paper_robot_dynamics(const formation_real q[3], const formation_re
   arg[4] = pi;
   res[0] = qdot;
   res[1] = ddq;
-  return formation_paper_casadi_robot_dynamics(arg, res, iw, w, 0);
+  if (formation_paper_casadi_robot_dynamics(arg, res, iw, w, 0)) return 1;
+  if (!formation_paper_all_finite(qdot, 3)) return 2;
+  if (!formation_paper_all_finite(ddq, 3)) return 2;
+  return 0;
 }
 
 int formation_paper_uncertainty_d(const formation_real q_i[3], const formation_real dq_i[3], const formation_real q_k[3], const formation_real dq_k[3], const formation_real u_i[2], const formation_real u_k[2], const formation_real Delta_i[2], const formation_real Delta_k[2], const formation_real pi_i[3], const formation_real pi_k[3], const formation_real r[1], formation_real d[2]) {
@@ -116,5 +145,7 @@ int formation_paper_uncertainty_d(const formation_real q_i[3], const formation_r
   arg[9] = pi_k;
   arg[10] = r;
   res[0] = d;
-  return formation_paper_casadi_uncertainty_d(arg, res, iw, w, 0);
+  if (formation_paper_casadi_uncertainty_d(arg, res, iw, w, 0)) return 1;
+  if (!formation_paper_all_finite(d, 2)) return 2;
+  return 0;
 }
