@@ -1,0 +1,93 @@
+"""Embedded C export of the complete follower controller (paper eq. 11-21).
+
+``formation export-c`` writes a self-contained C99 library for one model of
+``generated/<model>/``: the leader-relative state (eq. 4-6) and ``G^{-1}`` (eq. 7)
+as CasADi-generated C, and the controller of :mod:`runtime.sliding_mode` and
+:mod:`runtime.fuzzy` rendered from ``templates/fsmc_*.jinja``:
+
+- fuzzy basis ``xi`` (eq. 11-12): the per-input max-shifted softmax of the
+  Gaussian exponents, then the Kronecker product of the per-input vectors,
+  first input slowest, as loops over fixed-size arrays. The last factor is
+  applied on the fly (``xi_l = head[l / K] * n_4[l % K]``), so only
+  ``K^3`` partial products are stored, on the stack;
+- ``d_hat = Theta^T xi`` (eq. 13), the sliding surface (eq. 16, psi error
+  wrapped to ``(-pi, pi]``), the law (eq. 20) with ``sign`` or ``sat``;
+- the adaptive law (eq. 21) discretised exactly as
+  :func:`runtime.sliding_mode.controller_step`: ``u_n`` with ``Theta_n``, then
+  ``Theta_{n+1} = Theta_n + T * (xi * (s_q / Gamma_q))``.
+
+Every operation is written in the order NumPy evaluates it, so the double
+build reproduces the Python runtime to rounding (tested to 1e-9).
+
+One module per concept:
+
+- :mod:`~derive.export_c.reals`: the two real types, their strict flags and
+  tolerances, the float-only check;
+- :mod:`~derive.export_c.codes`: the return codes of ``fsmc_init`` / ``fsmc_step``;
+- :mod:`~derive.export_c.model`: ``relative_state`` and ``G_inv`` (eq. 4-7),
+  loaded and checked, and their CasADi C;
+- :mod:`~derive.export_c.defaults`: what ``fsmc_default_config`` returns;
+- :mod:`~derive.export_c.reference`: ``fsmc_step`` in Python;
+- :mod:`~derive.export_c.golden`: the golden vectors and where their inputs
+  come from;
+- :mod:`~derive.export_c.replay`: the text I/O of ``fsmc_replay``;
+- :mod:`~derive.export_c.layout`: the ``sizeof`` of the public structs;
+- :mod:`~derive.export_c.render`: the files, from ``templates/fsmc_*.jinja``;
+- :mod:`~derive.export_c.export`: :func:`export_c`, writing them into a folder;
+- :mod:`~derive.export_c.build`: the export's Makefile, the Cortex-M4F flags,
+  section sizes.
+"""
+
+from derive.c_build import CompileError
+from derive.export_c.build import CORTEX_M4_CFLAGS, CORTEX_M4_LDFLAGS, make, section_sizes
+from derive.export_c.codes import CODES
+from derive.export_c.defaults import ControllerDefaults, controller_defaults
+from derive.export_c.export import ExportResult, export_c
+from derive.export_c.golden import (
+    GOLDEN_SOURCE,
+    Golden,
+    GoldenInputs,
+    closed_loop_inputs,
+    golden_vectors,
+    open_loop_inputs,
+)
+from derive.export_c.layout import struct_sizes
+from derive.export_c.model import ModelFunctions, load_model_functions, model_c_sources
+from derive.export_c.reals import REALS, TOLERANCE, check_float_only, warning_flags
+from derive.export_c.reference import StepResult, reference_step
+from derive.export_c.render import export_files
+from derive.export_c.replay import parse_replay, replay_text
+from runtime.errors import FormationError
+
+__all__ = [
+    "CODES",
+    "CORTEX_M4_CFLAGS",
+    "CORTEX_M4_LDFLAGS",
+    "GOLDEN_SOURCE",
+    "REALS",
+    "TOLERANCE",
+    "CompileError",
+    "ControllerDefaults",
+    "ExportResult",
+    "FormationError",
+    "Golden",
+    "GoldenInputs",
+    "ModelFunctions",
+    "StepResult",
+    "check_float_only",
+    "closed_loop_inputs",
+    "controller_defaults",
+    "export_c",
+    "export_files",
+    "golden_vectors",
+    "load_model_functions",
+    "make",
+    "model_c_sources",
+    "open_loop_inputs",
+    "parse_replay",
+    "reference_step",
+    "replay_text",
+    "section_sizes",
+    "struct_sizes",
+    "warning_flags",
+]
