@@ -168,6 +168,11 @@ def test_closed_loop_vectors(exports, fns, defaults, follower):
         check = g.check(real)
         assert np.all(out.codes == 0) and check.sum() > 0.8 * n  # sliding: |s| ~ 0
         assert rel_err(out.u[check], g.u[check]) <= ex.TOLERANCE[real]
+        scale = 1.0 + np.max(np.abs(g.theta))
+        assert np.max(np.abs(out.theta - g.theta)) / scale <= ex.TOLERANCE[real]  # final Theta
+        if real == "double":  # every step compared, and the same final Theta
+            assert check.all() and rel_err(out.u, g.u) <= 1e-9
+            assert np.max(np.abs(out.theta - g.theta)) / scale < 1e-13
         scale = 1 + np.max(np.abs(g.theta))
         assert np.max(np.abs(out.theta - g.theta)) / scale <= ex.TOLERANCE[real]
 
