@@ -139,7 +139,6 @@ def _random_states(model: FormationModel, constrained: bool) -> np.ndarray:
 
 def _pairs(model: FormationModel, name: str) -> list[_Pair] | str:
     """What to compare for term ``name``, or why the printed term does not apply."""
-    k = model.follower
     P = paper.PRINTED_TERMS
     two_orders = model.spec.order == 2
     if model.spec.scheme == "l-psi":
@@ -173,7 +172,6 @@ def _pairs(model: FormationModel, name: str) -> list[_Pair] | str:
             pairs.append(_Pair(model.F[row], P["F1"].expr[0], m))
         elif name == "P1":
             pairs.append(_Pair(model.P[row], P["P1"].expr[0], m))
-    del k
     return pairs
 
 

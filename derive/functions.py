@@ -100,7 +100,6 @@ def function_specs(model: FormationModel, remark4: Remark4) -> list[FunctionSpec
             f"(det G = 0, castor offset {spec.castor_offset}); see Remark 4"
         )
     order = spec.order
-    k = model.follower
     robots = model.robots
     state_args: list[Arg] = []
     for n in robots:
@@ -154,7 +153,6 @@ def function_specs(model: FormationModel, remark4: Remark4) -> list[FunctionSpec
     ]
     for s in specs:
         s.free_symbol_check()
-    del k
     return sorted(specs, key=lambda s: s.name)
 
 

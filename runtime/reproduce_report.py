@@ -67,7 +67,7 @@ def _pair(v: list[float]) -> str:
     return f"[{v[0]:.4f}, {v[1]:+.4f}]"
 
 
-def _scenario_blocks(res: ScenarioResult, report_dir: Path) -> list[Block]:
+def _scenario_blocks(res: ScenarioResult) -> list[Block]:
     sc = res.scenario
     blocks: list[Block] = [
         Heading(f"{sc.name} (§{sc.section}, {res.figures_of_paper}): {sc.title}", 3)
@@ -114,7 +114,6 @@ def _scenario_blocks(res: ScenarioResult, report_dir: Path) -> list[Block]:
         path = res.out / f"{sc.name}_{key}.png"
         if path.exists():
             blocks.append(Image(path, f"{sc.name}: {caption}"))
-    del report_dir
     return blocks
 
 
@@ -219,7 +218,7 @@ def build_report(audit: dict, results: list[ScenarioResult], out: Path) -> list[
         tuple(summary),
     ))
     for res in results:
-        blocks += _scenario_blocks(res, out)
+        blocks += _scenario_blocks(res)
     blocks += [Heading("3. Where our results differ from the paper, and why"),
                Bullets(tuple(_differences(audit, results)))]
     md, page = out / "report.md", out / "report.html"
