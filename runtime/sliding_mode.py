@@ -290,7 +290,8 @@ def controller_step_function(
     ``(q_i, dq_i, q_k, dq_k, r) -> l, psi, dl, dpsi, phi`` and
     ``(q_i, dq_i, q_k, dq_k, r) -> G_inv``). The result is
     ``controller_step(q_i, dq_i, q_k, dq_k, x_d[2], Theta[M x 2], r)
-    -> u[2], s[2], d_hat[2], Theta_next[M x 2]``, the same numbers as
+    -> u[2], s[2], d_hat[2], Theta_next[M x 2], x[2]`` (``x = [l, psi]``, for the log),
+    the same numbers as
     :func:`controller_step` (tested), with ``T`` and the gains baked in.
     """
     fuzzy_cfg = fuzzy_cfg or fuzzy.FuzzyConfig()
@@ -324,7 +325,7 @@ def controller_step_function(
     return ca.Function(
         "controller_step",
         [q_i, dq_i, q_k, dq_k, x_d, theta, r],
-        [u, s, dh, theta_next],
+        [u, s, dh, theta_next, ca.vertcat(l, psi)],
         ["q_i", "dq_i", "q_k", "dq_k", "x_d", "Theta", "r"],
-        ["u", "s", "d_hat", "Theta_next"],
+        ["u", "s", "d_hat", "Theta_next", "x"],
     )

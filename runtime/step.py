@@ -72,7 +72,6 @@ def team_step_function(
 
     ctrl = controller_step_function(funcs.relative_state, funcs.G_inv, T, cfg, scenario.fuzzy)
     ctrl_map = ctrl.map(F)
-    rel_map = funcs.relative_state.map(F)
     d_map = funcs.uncertainty_d.map(F)
     lead = leader_control_function(scenario.leader.reference, scenario.leader_controller)
     ref_step = reference_step_function(scenario.leader.reference, T)
@@ -88,9 +87,8 @@ def team_step_function(
     q_k, dq_k = q[:, 1:], dq[:, 1:]
     x_d = ca.DM(scenario.desired().T)  # 2 x F
     u_lead = lead(t, q[:, 0], dq[:, 0], ref)
-    u_f, s, d_hat, theta_next = ctrl_map(q_i, dq_i, q_k, dq_k, x_d, Theta, r)
+    u_f, s, d_hat, theta_next, x_rel = ctrl_map(q_i, dq_i, q_k, dq_k, x_d, Theta, r)
     U = ca.horzcat(u_lead, u_f)
-    rel = rel_map(q_i, dq_i, q_k, dq_k, r)
     Delta = ca.DM(np.asarray(delta, dtype=float).T)
     pi_t = disturbance_mx(t, specs)
     d = d_map(q_i, dq_i, q_k, dq_k, U[:, lidx], u_f, Delta[:, lidx], Delta[:, 1:],
@@ -99,7 +97,7 @@ def team_step_function(
         ca.densify(o)  # dense, so the C backend writes every entry (smc's d_hat is 0)
         for o in (
             plant(t, X, U), ref_step(t, ref), theta_next,
-            rel[0].T, rel[1].T, ca.vec(s), ca.vec(u_f), ca.vec(d), ca.vec(d_hat),
+            x_rel[0, :].T, x_rel[1, :].T, ca.vec(s), ca.vec(u_f), ca.vec(d), ca.vec(d_hat),
             u_lead, ca.vec(X),
         )
     ]
