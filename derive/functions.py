@@ -41,11 +41,6 @@ class SingularModelError(FormationError):
     """The model's G is singular everywhere: no controller of the form (20) exists."""
 
 
-def _wrapped_angle_of(c: sp.Expr, s: sp.Expr) -> sp.Expr:
-    """The angle with cosine ~ c and sine ~ s (any common positive scale), in (-pi, pi]."""
-    return sp.atan2(s, c)
-
-
 def _robot_args(n: Robot, order: int, role: str) -> tuple[Arg, ...]:
     args = [Arg(f"q_{n.label}", tuple(n.q), f"{role}: {Q_DOC}")]
     if order == 2:
@@ -67,8 +62,8 @@ def _geometry(model: FormationModel) -> list[Output]:
         ey = i.q[1] - k.q[1] - model.d * sp.sin(k.theta)
         ci, si, ck, sk = sp.cos(i.theta), sp.sin(i.theta), sp.cos(k.theta), sp.sin(k.theta)
         # psi = pi + zeta - theta_i (5): cos psi ~ -(e . heading_i), sin psi ~ -(heading_i x e)
-        psi = _wrapped_angle_of(-(ex * ci + ey * si), -(ey * ci - ex * si))
-        phi = _wrapped_angle_of(-(ex * ck + ey * sk), -(ey * ck - ex * sk))
+        psi = sp.atan2(-(ey * ci - ex * si), -(ex * ci + ey * si))
+        phi = sp.atan2(-(ey * ck - ex * sk), -(ex * ck + ey * sk))
         outs.append(Output("l", sp.Matrix([model.outputs.exprs[0]]), "l_ik of eq. (4) (m)"))
         outs.append(
             Output("psi", sp.Matrix([psi]), "psi_ik of eq. (5)-(6), in (-pi, pi] (rad)", angle=True)

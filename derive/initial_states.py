@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 
 from derive.paper import PRINTED_INITIAL_STATES, ROBOT_RADIUS, PrintedInitialState
+from runtime.angles import wrap_angle
 
 TOLERANCE = 1e-3
 
@@ -43,12 +44,6 @@ class InitialStateCheck:
         }
 
 
-def wrap(angle: float) -> float:
-    """Wrap to (-pi, pi]."""
-    a = math.remainder(angle, 2 * math.pi)
-    return math.pi if a == -math.pi else a
-
-
 def relative_state(
     leader: tuple[float, float, float],
     follower: tuple[float, float, float],
@@ -65,11 +60,11 @@ def relative_state(
         zeta = math.atan2(ey, ex)
     else:
         zeta = math.atan(ey / ex) if ex != 0 else math.copysign(math.pi / 2, ey)
-    return l_ik, wrap(math.pi + zeta - thi)
+    return l_ik, float(wrap_angle(math.pi + zeta - thi))
 
 
 def _same(a: tuple[float, float], b: tuple[float, float]) -> bool:
-    return abs(a[0] - b[0]) <= TOLERANCE and abs(wrap(a[1] - b[1])) <= TOLERANCE
+    return abs(a[0] - b[0]) <= TOLERANCE and abs(float(wrap_angle(a[1] - b[1]))) <= TOLERANCE
 
 
 def check_one(p: PrintedInitialState, radius: float = ROBOT_RADIUS) -> InitialStateCheck:

@@ -50,51 +50,59 @@ def _compiler() -> str:
     return cc
 
 
-def step_source(step: ca.Function) -> str:
-    """CasADi's C of the step Function (with its header), deterministic text."""
+def _generate(step: ca.Function, folder: Path) -> str:
+    """CasADi's C of the step Function (``team_step.c`` and its header) into ``folder``."""
     gen = ca.CodeGenerator("team_step.c", {"with_header": True, "casadi_real": "double"})
     gen.add(step)
-    return gen.dump()
+    gen.generate(str(folder) + os.sep)
+    return (folder / "team_step.c").read_text(encoding="utf-8")
 
 
 def library(step: ca.Function) -> ctypes.CDLL:
-    """The compiled library of ``step``: from the cache, or built now."""
-    source = step_source(step)
+    """The compiled library of ``step``: from the cache, or built now.
+
+    The C is generated once into a staging folder next to the cache; its text,
+    the driver's and the compiler command make the key. A new entry is compiled
+    there and renamed into place (a half-built entry is never seen).
+    """
     driver = DRIVER.read_text(encoding="utf-8")
     cc = _compiler()
-    key = hashlib.sha256("\0".join([source, driver, cc, *CFLAGS]).encode()).hexdigest()[:24]
-    if key in _loaded:
-        return _loaded[key]
-    folder = cache_dir() / key
-    lib = folder / "libteam_step.so"
-    if not lib.is_file():
-        _build(step, source, driver, cc, folder, lib)
+    root = cache_dir()
+    root.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=root) as tmp:
+        work = Path(tmp)
+        source = _generate(step, work)
+        key = hashlib.sha256("\0".join([source, driver, cc, *CFLAGS]).encode()).hexdigest()[:24]
+        if key in _loaded:
+            return _loaded[key]
+        folder = root / key
+        lib = folder / "libteam_step.so"
+        if not lib.is_file():
+            _build(work, driver, cc, folder, lib)
     _loaded[key] = ctypes.CDLL(str(lib))
     return _loaded[key]
 
 
-def _build(step: ca.Function, source: str, driver: str, cc: str, folder: Path, lib: Path) -> None:
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=folder.parent) as tmp:
-        work = Path(tmp)
-        gen = ca.CodeGenerator("team_step.c", {"with_header": True, "casadi_real": "double"})
-        gen.add(step)
-        gen.generate(str(work) + os.sep)
-        (work / "driver.c").write_text(driver, encoding="utf-8")
-        out = work / lib.name
-        cmd = [cc, *CFLAGS, "-I", str(work), str(work / "team_step.c"), str(work / "driver.c"),
-               "-o", str(out), "-lm"]
-        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-        if proc.returncode != 0:
-            first = (proc.stderr or proc.stdout).strip().splitlines()
-            raise FormationError(
-                f"compiling the C backend failed: {first[0] if first else 'no output'}"
-            )
-        try:
-            os.replace(work, folder)  # atomic: a half-built cache entry is never seen
-        except OSError:
-            if not lib.is_file():
-                raise
+def _build(work: Path, driver: str, cc: str, folder: Path, lib: Path) -> None:
+    (work / "driver.c").write_text(driver, encoding="utf-8")
+    out = work / lib.name
+    cmd = [cc, *CFLAGS, "-I", str(work), str(work / "team_step.c"), str(work / "driver.c"),
+           "-o", str(out), "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        first = (proc.stderr or proc.stdout).strip().splitlines()
+        raise FormationError(
+            f"compiling the C backend failed: {first[0] if first else 'no output'}"
+        )
+    staged = Path(tempfile.mkdtemp(dir=folder.parent))
+    for name in ("team_step.c", "team_step.h", "driver.c", lib.name):
+        shutil.copy2(work / name, staged / name)
+    try:
+        os.replace(staged, folder)  # atomic: a half-built cache entry is never seen
+    except OSError:
+        shutil.rmtree(staged, ignore_errors=True)
+        if not lib.is_file():
+            raise
 
 
 def run(

@@ -37,6 +37,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
+from runtime.angles import wrap_angle
+
 #: Colours per robot (index 0 the leader) and per controller.
 ROBOT_COLOURS = ("#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2")
 CONTROLLER_COLOURS = {"ra-smc": "#1f77b4", "smc": "#d62728", "ra-smc-sat": "#2ca02c"}
@@ -70,10 +72,6 @@ def _colour(name: str, j: int) -> str:
 
 def _label(name: str) -> str:
     return CONTROLLER_LABELS.get(name, name)
-
-
-def _wrap(a: np.ndarray) -> np.ndarray:
-    return math.pi - np.mod(math.pi - np.asarray(a, dtype=float), 2.0 * math.pi)
 
 
 def _save(fig: Figure, path: Path | str) -> Path:
@@ -158,7 +156,7 @@ def formation_states_figure(logs: Mapping[str, Mapping[str, np.ndarray]], path: 
             for f in range(len(names)):
                 c = _colour(name, j)
                 axes[f, 0].plot(t, l[:, f], color=c, label=_label(name))
-                shown = desired[f, 1] + _wrap(psi[:, f] - desired[f, 1])
+                shown = desired[f, 1] + wrap_angle(psi[:, f] - desired[f, 1])
                 axes[f, 1].plot(t, shown, color=c, label=_label(name))
         t = np.asarray(first["t"], dtype=float)
         for f, n in enumerate(names):

@@ -58,12 +58,7 @@ from typing import NamedTuple
 import casadi as ca
 import numpy as np
 
-_TWO_PI = 2.0 * math.pi
-
-
-def _wrap(a: float) -> float:
-    """Wrap to ``(-pi, pi]``."""
-    return math.pi - (math.pi - a) % _TWO_PI
+from runtime.angles import wrap_angle, wrap_angle_mx
 
 
 @dataclass(frozen=True)
@@ -216,7 +211,7 @@ def tracking_error(q: np.ndarray, ref_pose: np.ndarray) -> np.ndarray:
     dx = float(ref_pose[0]) - x
     dy = float(ref_pose[1]) - y
     c, s = math.cos(th), math.sin(th)
-    return np.array([c * dx + s * dy, -s * dx + c * dy, _wrap(float(ref_pose[2]) - th)])
+    return np.array([c * dx + s * dy, -s * dx + c * dy, float(wrap_angle(float(ref_pose[2]) - th))])
 
 
 def body_velocity(q: np.ndarray, dq: np.ndarray) -> tuple[float, float]:
@@ -302,8 +297,7 @@ def leader_control_function(ref: Reference, cfg: LeaderConfig) -> ca.Function:
     c, s = ca.cos(q[2]), ca.sin(q[2])
     ddx, ddy = pose[0] - q[0], pose[1] - q[1]
     e_x, e_y = c * ddx + s * ddy, -s * ddx + c * ddy
-    b = math.pi - (pose[2] - q[2])
-    e_th = math.pi - (b - _TWO_PI * ca.floor(b / _TWO_PI))  # wrap to (-pi, pi]
+    e_th = wrap_angle_mx(pose[2] - q[2])
     v = dq[0] * c + dq[1] * s
     w = dq[2]
     g = cfg.k0 * v_r * e_y

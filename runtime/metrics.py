@@ -51,10 +51,11 @@ Conventions:
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 
 import numpy as np
+
+from runtime.angles import wrap_angle
 
 #: Keys every log must have, with the number of dimensions of each array.
 LOG_KEYS: dict[str, int] = {
@@ -115,15 +116,11 @@ def window_mask(t: np.ndarray, window: str = "second-half") -> np.ndarray:
     raise ValueError(f"window must be 'second-half' or 'all', got {window!r}")
 
 
-def _wrap(a: np.ndarray) -> np.ndarray:
-    return math.pi - np.mod(math.pi - np.asarray(a, dtype=float), 2.0 * math.pi)
-
-
 def formation_error(l: np.ndarray, psi: np.ndarray, desired: np.ndarray) -> np.ndarray:
     """``e = [l - l^d, wrap(psi - psi^d)]``: ``(T, F), (T, F), (F, 2) -> (T, F, 2)``."""
     desired = np.asarray(desired, dtype=float)
     e_l = np.asarray(l, dtype=float) - desired[..., 0]
-    e_psi = _wrap(np.asarray(psi, dtype=float) - desired[..., 1])
+    e_psi = wrap_angle(np.asarray(psi, dtype=float) - desired[..., 1])
     return np.stack([e_l, e_psi], axis=-1)
 
 

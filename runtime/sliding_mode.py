@@ -51,12 +51,11 @@ import casadi as ca
 import numpy as np
 
 from runtime import fuzzy
+from runtime.angles import wrap_angle, wrap_angle_mx
 from runtime.errors import InputFileError
 
 #: Controller variants by name (module docstring).
 VARIANTS: tuple[str, ...] = ("ra-smc", "smc", "ra-smc-sat")
-
-_TWO_PI = 2.0 * math.pi
 
 
 @dataclass(frozen=True)
@@ -147,11 +146,6 @@ def _is_number(x: object) -> bool:
 
 
 # --------------------------------------------------------------------------- NumPy
-
-
-def wrap_angle(a: np.ndarray) -> np.ndarray:
-    """Wrap angles to ``(-pi, pi]`` (``pi`` stays ``pi``, ``-pi`` becomes ``pi``)."""
-    return math.pi - np.mod(math.pi - np.asarray(a, dtype=float), _TWO_PI)
 
 
 def tracking_error(x: np.ndarray, dx: np.ndarray, x_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -269,12 +263,6 @@ def controller_step(
 
 
 # --------------------------------------------------------------------------- CasADi
-
-
-def wrap_angle_mx(a: ca.MX | ca.SX) -> ca.MX | ca.SX:
-    """CasADi twin of :func:`wrap_angle` (floor-based, the same ``(-pi, pi]``)."""
-    b = math.pi - a
-    return math.pi - (b - _TWO_PI * ca.floor(b / _TWO_PI))
 
 
 def controller_step_function(

@@ -1,0 +1,26 @@
+"""Angle wrapping to ``(-pi, pi]``, in NumPy and as a CasADi expression.
+
+The one place the project wraps angles: the psi error of eq. (16), the
+leader's heading error, the metrics' formation error and the figures.
+``pi`` stays ``pi`` and ``-pi`` becomes ``pi``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+
+TWO_PI = 2.0 * math.pi
+
+
+def wrap_angle(a: float | np.ndarray) -> np.ndarray:
+    """Wrap angles (a number or an array) to ``(-pi, pi]``."""
+    return math.pi - np.mod(math.pi - np.asarray(a, dtype=float), TWO_PI)
+
+
+def wrap_angle_mx(a: ca.MX | ca.SX) -> ca.MX | ca.SX:
+    """CasADi twin of :func:`wrap_angle` (floor-based, the same ``(-pi, pi]``)."""
+    b = math.pi - a
+    return math.pi - (b - TWO_PI * ca.floor(b / TWO_PI))
