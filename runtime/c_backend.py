@@ -1,16 +1,26 @@
-"""The C simulation backend: the team step compiled to C, the whole loop in C.
+"""The C simulation backend: the whole closed loop of a scenario in C.
 
-The step Function of :mod:`runtime.step` (leader tracker, every follower's
-controller of eq. 16-21, the true d of eq. 8, RK4 of eq. 3) is turned into C by
-CasADi's code generator, compiled with the loop of ``runtime/csim/driver.c``
-into a shared library on first use, and called once per run through
-:mod:`ctypes`. The library is cached in a folder keyed by the SHA-256 of its
-sources and compiler command (``$FORMATION_CACHE``, default
-``~/.cache/formation-smc``), so a scenario's second run compiles nothing.
+The C is the exported follower controller (``fsmc_controller.{h,c}`` and the
+model's ``relative_state`` / ``G_inv`` of eq. 4-7, rendered from
+``templates/fsmc_*.jinja`` by :mod:`derive.export_c`, with the scenario's gains and
+memberships as its defaults), CasADi's C of :func:`runtime.step.team_plant_function`
+(leader tracker, the true d of eq. 8, RK4 of eq. 3) and the loop of
+``templates/csim_driver.c.jinja``, which steps ``fsmc_step`` for every follower and
+then the plant. It is compiled into a shared library on first use and called once
+per run through :mod:`ctypes`.
 
-Same graph, same operation order, IEEE double without contraction: the C
-backend reproduces the CasADi virtual machine of the Python backend to
-rounding (tested to 1e-9 on every scenario).
+Same numbers as the Python backend. The Python backend's controller
+(:func:`runtime.sliding_mode.controller_step_function`) evaluates every sum in the
+order of the template, and the plant is the same CasADi Function; with IEEE double
+and no contraction (``-ffp-contract=off``) the two backends agree bit for bit
+(tested to 1e-9 on every scenario over the whole horizon).
+
+Cache. A library is kept in a folder named by the SHA-256 of what determines its C
+(the generator's sources and templates, the controller defaults, the serialised
+model and plant Functions, the CasADi version) and of the compiler command, under
+``$FORMATION_CACHE`` (default ``~/.cache/formation-smc``). A hit renders and
+compiles nothing; a miss renders the C (which loads Jinja2), compiles it in a
+staging folder and renames it into place, so a half-built entry is never seen.
 """
 
 from __future__ import annotations
@@ -27,16 +37,34 @@ import casadi as ca
 import numpy as np
 
 from runtime.errors import FormationError
+from runtime.model_functions import ModelFunctions
 from runtime.scenario import Scenario
+from runtime.sliding_mode import VARIANTS
+from runtime.step import layout
 
-DRIVER = Path(__file__).resolve().parent / "csim" / "driver.c"
-CFLAGS = ("-O3", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off")
-_CODES = {0: None, 1: "close", 2: "nonfinite", 3: "memory"}
+_ROOT = Path(__file__).resolve().parent.parent
+#: Sources that decide the C text besides the Functions: hashed into the cache key.
+GENERATOR_SOURCES = (
+    "derive/export_c/*.py",
+    "derive/codegen/*.py",
+    "derive/templating.py",
+    "runtime/c_backend.py",
+    "templates/fsmc_controller.c.jinja",
+    "templates/fsmc_controller.h.jinja",
+    "templates/csim_driver.c.jinja",
+)
+CFLAGS = ("-O3", "-march=native", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off")
+PLANT = "team_plant"
+LIBRARY = "libformation_sim.so"
+#: formation_sim_run's codes (templates/csim_driver.c.jinja).
+_CODES = {0: None, 1: "close", 2: "nonfinite", 3: "memory", 4: "config"}
+#: Order of the logs the driver writes (its FSIM_* enum).
+LOG_ORDER = ("l", "psi", "s", "u", "d", "d_hat", "u_leader", "X_log")
 _loaded: dict[str, ctypes.CDLL] = {}
 
 
 def cache_dir() -> Path:
-    """Where compiled step libraries are kept (``$FORMATION_CACHE`` overrides)."""
+    """Where compiled libraries are kept (``$FORMATION_CACHE`` overrides)."""
     env = os.environ.get("FORMATION_CACHE")
     if env:
         return Path(env)
@@ -50,107 +78,137 @@ def _compiler() -> str:
     return cc
 
 
-def _generate(step: ca.Function, folder: Path) -> str:
-    """CasADi's C of the step Function (``team_step.c`` and its header) into ``folder``."""
-    gen = ca.CodeGenerator("team_step.c", {"with_header": True, "casadi_real": "double"})
-    gen.add(step)
-    gen.generate(str(folder) + os.sep)
-    return (folder / "team_step.c").read_text(encoding="utf-8")
+def _controller_key(scenario: Scenario, model: str) -> str:
+    """What the controller's C takes from the scenario (its defaults, eq. 12, 16, 20, 21)."""
+    return repr((model, scenario.name, scenario.controller, scenario.fuzzy,
+                 float(scenario.controller_period), float(scenario.radius)))
 
 
-def library(step: ca.Function) -> ctypes.CDLL:
-    """The compiled library of ``step``: from the cache, or built now.
+def cache_key(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function, cc: str) -> str:
+    """The SHA-256 (24 hex digits) of everything the library's C and build depend on."""
+    h = hashlib.sha256()
+    for pattern in GENERATOR_SOURCES:
+        for path in sorted(_ROOT.glob(pattern)):
+            h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    for part in (ca.__version__, cc, *CFLAGS, _controller_key(scenario, funcs.name),
+                 funcs.relative_state.serialize(), funcs.G_inv.serialize(), plant.serialize()):
+        h.update(part.encode() + b"\0")
+    return h.hexdigest()[:24]
 
-    The C is generated once into a staging folder next to the cache; its text,
-    the driver's and the compiler command make the key. A new entry is compiled
-    there and renamed into place (a half-built entry is never seen).
-    """
-    driver = DRIVER.read_text(encoding="utf-8")
+
+def sources(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function) -> dict[str, str]:
+    """``{file name: text}`` of the library: controller, model C, plant C, loop."""
+    from derive.codegen.banner import banner, template_label
+    from derive.export_c.defaults import controller_defaults
+    from derive.export_c.model import ModelFunctions as ControllerModel
+    from derive.export_c.render import controller_files
+    from derive.templating import render
+
+    command = f"formation simulate {scenario.name} --backend c"
+    files = controller_files(
+        ControllerModel(funcs.name, funcs.relative_state, funcs.G_inv),
+        controller_defaults(scenario), "double", command=command,
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        gen = ca.CodeGenerator(f"{PLANT}.c", {"with_header": True, "casadi_real": "double"})
+        gen.add(plant)
+        gen.generate(str(Path(tmp)) + os.sep)
+        for ext in ("c", "h"):
+            files[f"{PLANT}.{ext}"] = (Path(tmp) / f"{PLANT}.{ext}").read_text(encoding="utf-8")
+    template = "csim_driver.c.jinja"
+    files["csim_driver.c"] = render(
+        template, banner=banner("c", f"scenario {scenario.name!r}", template_label(template)),
+        plant_header=f"{PLANT}.h",
+    )
+    return files
+
+
+def library(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function) -> ctypes.CDLL:
+    """The compiled library for this scenario's controller and plant: cached or built now."""
     cc = _compiler()
+    key = cache_key(scenario, funcs, plant, cc)
+    if key in _loaded:
+        return _loaded[key]
     root = cache_dir()
-    root.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=root) as tmp:
-        work = Path(tmp)
-        source = _generate(step, work)
-        key = hashlib.sha256("\0".join([source, driver, cc, *CFLAGS]).encode()).hexdigest()[:24]
-        if key in _loaded:
-            return _loaded[key]
-        folder = root / key
-        lib = folder / "libteam_step.so"
-        if not lib.is_file():
-            _build(work, driver, cc, folder, lib)
+    folder = root / key
+    lib = folder / LIBRARY
+    if not lib.is_file():
+        root.mkdir(parents=True, exist_ok=True)
+        _build(sources(scenario, funcs, plant), cc, folder)
     _loaded[key] = ctypes.CDLL(str(lib))
     return _loaded[key]
 
 
-def _build(work: Path, driver: str, cc: str, folder: Path, lib: Path) -> None:
-    (work / "driver.c").write_text(driver, encoding="utf-8")
-    out = work / lib.name
-    cmd = [cc, *CFLAGS, "-I", str(work), str(work / "team_step.c"), str(work / "driver.c"),
-           "-o", str(out), "-lm"]
-    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-    if proc.returncode != 0:
-        first = (proc.stderr or proc.stdout).strip().splitlines()
-        raise FormationError(
-            f"compiling the C backend failed: {first[0] if first else 'no output'}"
-        )
-    staged = Path(tempfile.mkdtemp(dir=folder.parent))
-    for name in ("team_step.c", "team_step.h", "driver.c", lib.name):
-        shutil.copy2(work / name, staged / name)
+def _build(files: dict[str, str], cc: str, folder: Path) -> None:
+    """Compile ``files`` in a staging folder next to ``folder``, then rename it into place."""
+    staged = Path(tempfile.mkdtemp(dir=folder.parent, prefix=".build-"))
     try:
-        os.replace(staged, folder)  # atomic: a half-built cache entry is never seen
-    except OSError:
-        shutil.rmtree(staged, ignore_errors=True)
-        if not lib.is_file():
-            raise
+        for name, text in files.items():
+            (staged / name).write_text(text, encoding="utf-8")
+        units = ["csim_driver.c", *(n for n in sorted(files) if n.endswith(".c")
+                                    and n not in ("csim_driver.c", "fsmc_controller.c"))]
+        cmd = [cc, *CFLAGS, "-I", str(staged), *(str(staged / u) for u in units),
+               "-o", str(staged / LIBRARY), "-lm"]
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        if proc.returncode != 0:
+            first = (proc.stderr or proc.stdout).strip().splitlines()
+            raise FormationError(
+                f"compiling the C backend failed: {first[0] if first else 'no output'}"
+            )
+        try:
+            os.replace(staged, folder)  # atomic: a half-built cache entry is never seen
+        except OSError:
+            if not (folder / LIBRARY).is_file():
+                raise
+    finally:
+        if staged.exists():
+            shutil.rmtree(staged, ignore_errors=True)
 
 
 def run(
-    step: ca.Function,
     scenario: Scenario,
+    variant: str,
+    funcs: ModelFunctions,
+    plant: ca.Function,
     n_periods: int,
     X: np.ndarray,
     ref: np.ndarray,
-    Theta: np.ndarray,
     store: dict[str, np.ndarray],
     every: int = 1,
 ) -> tuple[int, object]:
-    """The whole run in C; fills ``store`` like the Python loop and returns (done, problem)."""
+    """The whole run in C; fills ``store`` like the Python loop, returns (done, problem)."""
     from runtime.simulate import _Problem  # the shared stop record
 
-    lib = library(step)
+    lib = library(scenario, funcs, plant)
     fn = lib.formation_sim_run
     fn.restype = ctypes.c_int
-    names = list(store)
-    rows = np.array([store[n].shape[0] for n in names], dtype=np.int64)
-    n_logged = store[names[0]].shape[1]
-    buffers = [np.zeros((n_logged, int(r))) for r in rows]
+    lay = layout(scenario)
+    buffers = [store[n].T for n in LOG_ORDER]  # period-major, written in place
+    if not all(b.flags.c_contiguous and b.dtype == np.float64 for b in buffers):
+        raise FormationError("internal: the C backend needs period-major float64 log arrays")
     X = np.asfortranarray(X, dtype=float).copy(order="F")
     ref = np.array(ref, dtype=float)
-    Theta = np.asfortranarray(Theta, dtype=float).copy(order="F")
-    ptrs = (ctypes.POINTER(ctypes.c_double) * len(buffers))(
-        *(b.ctypes.data_as(ctypes.POINTER(ctypes.c_double)) for b in buffers)
-    )
-    done = ctypes.c_longlong(0)
-    who = ctypes.c_int(-1)
-    l_bad = ctypes.c_double(0.0)
+    leader = np.array(lay.leader_index, dtype=np.intc)
+    desired = np.ascontiguousarray(scenario.desired(), dtype=float)
     dbl = ctypes.POINTER(ctypes.c_double)
+    ptrs = (dbl * len(buffers))(*(b.ctypes.data_as(dbl) for b in buffers))
+    done, who, l_bad = ctypes.c_longlong(0), ctypes.c_int(-1), ctypes.c_double(0.0)
     code = fn(
         ctypes.c_longlong(n_periods), ctypes.c_double(scenario.controller_period),
-        ctypes.c_double(scenario.radius), ctypes.c_longlong(every), ctypes.c_int(len(names)),
-        rows.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong)),
-        ctypes.c_longlong(X.size), ctypes.c_longlong(ref.size), ctypes.c_longlong(Theta.size),
-        X.ctypes.data_as(dbl), ref.ctypes.data_as(dbl), Theta.ctypes.data_as(dbl),
-        ptrs, ctypes.byref(done), ctypes.byref(who), ctypes.byref(l_bad),
+        ctypes.c_int(VARIANTS.index(variant)), ctypes.c_int(lay.n_robots),
+        ctypes.c_int(lay.n_followers), leader.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
+        desired.ctypes.data_as(dbl), ctypes.c_longlong(every), X.ctypes.data_as(dbl),
+        ref.ctypes.data_as(dbl), ptrs,
+        ctypes.byref(done), ctypes.byref(who), ctypes.byref(l_bad),
     )
     kind = _CODES.get(code, "memory")
     if kind == "memory":
         raise FormationError("the C backend could not allocate its work arrays")
-    for n, buf in zip(names, buffers, strict=True):
-        store[n][:, :] = buf.T
+    if kind == "config":
+        raise FormationError("the C backend's controller refused the scenario's gains")
     problem = None
     if kind == "close":
-        problem = _Problem(done.value - 1, "close", who.value, l_bad.value)
+        problem = _Problem(done.value, "close", who.value, l_bad.value)
     elif kind == "nonfinite":
         problem = _Problem(done.value, "nonfinite", None)
     return done.value, problem

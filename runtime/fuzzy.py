@@ -259,21 +259,44 @@ def basis_sx(a: ca.SX, cfg: FuzzyConfig | None = None) -> ca.SX:
     with the same rule order (first input slowest) and the same max-shifted
     normalisation. Wrap it in a ``casadi.Function`` to evaluate or export it.
     """
+    head, last = basis_parts_sx(a, cfg)
+    return ca.kron(head, last)
+
+
+def basis_parts_sx(a: ca.SX, cfg: FuzzyConfig | None = None) -> tuple[ca.SX, ca.SX]:
+    """``xi = kron(head, last)`` (eq. 11) in two factors: ``head = kron(n_1, ..., n_{m-1})``
+    (length ``K^(m-1)``, first input slowest) and ``last = n_m`` (length ``K``).
+
+    The controller contracts ``Theta`` with the two factors one after the other
+    (:func:`runtime.sliding_mode.controller_step_function`), which never forms the
+    ``M`` entries of ``xi``; for one input ``head = [1]``.
+    """
     cfg = cfg or FuzzyConfig()
     a = ca.SX(a)
     if a.shape != (cfg.n_inputs, 1):
         raise ValueError(f"expected an SX column of length {cfg.n_inputs}, got {a.shape}")
     c = cfg.centre_array()
     o = cfg.width_array()
-    xi = None
+    parts = []
     for p in range(cfg.n_inputs):
         z = ca.vertcat(
             *[-((a[p] - c[p, j]) ** 2) / (2.0 * o[p, j] ** 2) for j in range(cfg.n_levels)]
         )
         e = ca.exp(z - ca.mmax(z))
-        n_p = e / ca.sum1(e)
-        xi = n_p if xi is None else ca.kron(xi, n_p)
-    return xi
+        parts.append(e / ca.sum1(e))
+    head = ca.SX.ones(1, 1) if len(parts) == 1 else parts[0]
+    for n_p in parts[1:-1]:
+        head = ca.kron(head, n_p)
+    return head, parts[-1]
+
+
+def basis_parts_function(cfg: FuzzyConfig | None = None) -> ca.Function:
+    """``casadi.Function('fuzzy_basis_parts', [a[m]], [head[K^(m-1)], last[K]])``
+    built from :func:`basis_parts_sx`."""
+    cfg = cfg or FuzzyConfig()
+    a = ca.SX.sym("a", cfg.n_inputs)
+    head, last = basis_parts_sx(a, cfg)
+    return ca.Function("fuzzy_basis_parts", [a], [head, last], ["a"], ["head", "last"])
 
 
 def basis_function(cfg: FuzzyConfig | None = None) -> ca.Function:

@@ -25,7 +25,13 @@ from runtime.errors import FormationError
 from runtime.model_functions import ModelFunctions, load_model_functions
 from runtime.progress import Progress
 from runtime.scenario import Scenario
-from runtime.step import LOG_ROWS, chunk_function, layout, team_step_function
+from runtime.step import (
+    LOG_ROWS,
+    chunk_function,
+    layout,
+    team_plant_function,
+    team_step_function,
+)
 
 DEFAULT_CHUNK = 100
 BACKENDS = ("python", "c")
@@ -102,7 +108,7 @@ def _first_bad(rows: dict[str, np.ndarray], radius: float) -> tuple[int, str, in
     finite = np.ones(K, dtype=bool)
     for arr in rows.values():
         finite &= np.all(np.isfinite(arr), axis=0)
-    close = np.any(rows["l"] <= radius, axis=0) & finite
+    close = np.any(rows["l"] <= radius, axis=0)  # the controller refuses l <= r first
     bad_nf = int(np.argmin(finite)) if not finite.all() else K
     bad_close = int(np.argmax(close)) if close.any() else K
     if bad_nf == K and bad_close == K:
@@ -161,12 +167,11 @@ def _run_python(
         out = chunks[k](done, X, ref, Theta)
         rows = {n: np.array(out[3 + j]) for j, n in enumerate(names)}
         bad = _first_bad(rows, scenario.radius)
-        if bad is not None:
+        if bad is not None:  # the log keeps the periods before the bad one
             j, kind, f = bad
-            keep = j + 1 if kind == "close" else j
-            _keep(store, rows, done, keep, every)
+            _keep(store, rows, done, j, every)
             l_val = float(rows["l"][f, j]) if kind == "close" else None
-            return done + keep, _Problem(done + j, kind, f, l_val)
+            return done + j, _Problem(done + j, kind, f, l_val)
         _keep(store, rows, done, k, every)
         X, ref, Theta = (np.array(out[i]) for i in range(3))
         done += k
@@ -206,20 +211,25 @@ def simulate(
     T = scenario.controller_period
     n_periods = max(int(round(scenario.duration / T)), 1)
     delta = scenario.draw_delta()
-    step = team_step_function(scenario, cfg, funcs, delta)
     X = initial_state(scenario)
     ref = np.array(scenario.leader.pose, dtype=float)
-    Theta = np.zeros((lay.n_rules, 2 * F))
-    names = [*LOG_ROWS, "u_leader", "X_log"]
     n_rows = -(-n_periods // every)
-    store = {n: np.zeros((step.size1_out(3 + j), n_rows)) for j, n in enumerate(names)}
+    rows = {**{n: k * F for n, k in LOG_ROWS.items()}, "u_leader": 2, "X_log": 6 * N}
+    # (rows, periods) views of period-major arrays: the C backend writes a period's rows
+    # contiguously, straight into them
+    store = {n: np.zeros((n_rows, k)).T for n, k in rows.items()}
     bar = Progress(n_periods, f"{scenario.name} {variant}") if progress else None
     start = time.perf_counter()
     if backend == "c":
         from runtime import c_backend  # compiles on first use
 
-        done, problem = c_backend.run(step, scenario, n_periods, X, ref, Theta, store, every)
+        plant = team_plant_function(scenario, funcs, delta)
+        done, problem = c_backend.run(
+            scenario, variant, funcs, plant, n_periods, X, ref, store, every
+        )
     else:
+        step = team_step_function(scenario, cfg, funcs, delta)
+        Theta = np.zeros((lay.n_rules, 2 * F))
         done, problem = _run_python(
             step, scenario, n_periods, chunk, X, ref, Theta, store, bar, every
         )

@@ -283,7 +283,8 @@ def controller_step_function(
     :func:`controller_step` (tested), with ``T`` and the gains baked in.
     """
     fuzzy_cfg = fuzzy_cfg or fuzzy.FuzzyConfig()
-    basis_fn = fuzzy.basis_function(fuzzy_cfg)
+    parts_fn = fuzzy.basis_parts_function(fuzzy_cfg)
+    K, H = fuzzy_cfg.n_levels, fuzzy_cfg.n_rules // fuzzy_cfg.n_levels
     q_i, dq_i, q_k, dq_k = (ca.MX.sym(n, 3) for n in ("q_i", "dq_i", "q_k", "dq_k"))
     x_d = ca.MX.sym("x_d", 2)
     theta = ca.MX.sym("Theta", fuzzy_cfg.n_rules, 2)
@@ -296,16 +297,25 @@ def controller_step_function(
     x_e = ca.vertcat(l - x_d[0], wrap_angle_mx(psi - x_d[1]))
     dx_e = ca.vertcat(dl, dpsi)
     s = dx_e + lam * x_e
-    xi = basis_fn(ca.vertcat(l, psi, dl, dpsi))
     if cfg.saturated:
         sw = ca.fmin(ca.fmax(s / cfg.boundary, -1.0), 1.0)
     else:
         sw = ca.sign(s)
     if cfg.compensated:
-        dh = ca.mtimes(theta.T, xi)
-        # the order of :func:`adapt`: Theta + T * (xi * (s_q / Gamma_q)), column by column
-        rate = ca.horzcat(xi * (s[0] / cfg.gamma[0]), xi * (s[1] / cfg.gamma[1]))
-        theta_next = theta + T * rate
+        # xi = kron(head, last) is never formed (fuzzy.basis_parts_sx). Rule
+        # l = k K + j: d_hat_q = sum_j last_j (sum_k head_k Theta[l, q]) (eq. 13), each sum
+        # in ascending index; Theta_{n+1}[l, q] = Theta[l, q] + head_k (last_j (T s_q /
+        # Gamma_q)) (eq. 21, forward Euler). The order of templates/fsmc_controller.c.jinja,
+        # so the C backend and the export compute these very numbers.
+        head, last = parts_fn(ca.vertcat(l, psi, dl, dpsi))
+        dh_q, next_q = [], []
+        for q in range(2):
+            acc = ca.mtimes(ca.reshape(theta[:, q], K, H), head)
+            dh_q.append(ca.mtimes(last.T, acc))
+            tg = T * (s[q] / cfg.gamma[q])
+            next_q.append(theta[:, q] + ca.kron(head, last * tg))
+        dh = ca.vertcat(*dh_q)
+        theta_next = ca.horzcat(*next_q)
     else:
         dh = ca.MX.zeros(2, 1)
         theta_next = theta

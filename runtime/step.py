@@ -52,6 +52,49 @@ def layout(scenario: Scenario) -> TeamLayout:
     )
 
 
+def team_plant_function(
+    scenario: Scenario,
+    funcs: ModelFunctions,
+    delta: np.ndarray,
+) -> ca.Function:
+    """Everything of a period but the followers' controllers:
+    ``team_plant(t, X[6 x N], ref[3], u_f[2 x F]) -> X_next, ref_next, u_leader[2], d[2F]``.
+
+    The leader's input from its tracker, the true ``d`` of eq. (8) of every
+    follower (for the log) and RK4 of eq. (3) for the whole team with the inputs
+    held. The Python backend calls it after the mapped controller step; the C
+    backend calls its CasADi C after ``fsmc_step`` of every follower.
+    """
+    lay = layout(scenario)
+    N, F = lay.n_robots, lay.n_followers
+    T = scenario.controller_period
+    lidx = list(lay.leader_index)
+    specs = scenario.disturbances()
+    d_map = funcs.uncertainty_d.map(F)
+    lead = leader_control_function(scenario.leader.reference, scenario.leader_controller)
+    ref_step = reference_step_function(scenario.leader.reference, T)
+    plant = team_rk4_function(
+        funcs.robot_dynamics, specs, delta, scenario.dt, scenario.controller_every
+    )
+    t, X = ca.MX.sym("t"), ca.MX.sym("X", 6, N)
+    ref, u_f = ca.MX.sym("ref", 3), ca.MX.sym("u_f", 2, F)
+    r = scenario.radius
+    q, dq = X[0:3, :], X[3:6, :]
+    q_i, dq_i = q[:, lidx], dq[:, lidx]
+    u_lead = lead(t, q[:, 0], dq[:, 0], ref)
+    U = ca.horzcat(u_lead, u_f)
+    Delta = ca.DM(np.asarray(delta, dtype=float).T)
+    pi_t = disturbance_mx(t, specs)
+    d = d_map(q_i, dq_i, q[:, 1:], dq[:, 1:], U[:, lidx], u_f, Delta[:, lidx], Delta[:, 1:],
+              pi_t[:, lidx], pi_t[:, 1:], r)
+    outputs = [ca.densify(o) for o in (plant(t, X, U), ref_step(t, ref), u_lead, ca.vec(d))]
+    names_in, names_out = ["t", "X", "ref", "u_f"], ["X_next", "ref_next", "u_leader", "d"]
+    graph = ca.Function("team_plant_mx", [t, X, ref, u_f], outputs, names_in, names_out)
+    sx_in = graph.sx_in()
+    return ca.Function("team_plant", sx_in, graph.expand().call(sx_in), names_in, names_out,
+                       {"cse": True})
+
+
 def team_step_function(
     scenario: Scenario,
     cfg: ControllerConfig,
@@ -60,6 +103,7 @@ def team_step_function(
 ) -> ca.Function:
     """``team_step(t, X[6 x N], ref[3], Theta[M x 2F]) -> X_next, ref_next, Theta_next, logs``.
 
+    The mapped controller step of every follower, then :func:`team_plant_function`.
     The logs (``l, psi [F]``, ``s, u, d, d_hat [2F]``, ``u_leader [2]``, ``X [6N]``)
     are columns, follower-major (entry ``2f + j`` is component ``j`` of follower ``f``),
     taken at the start of the period.
@@ -68,36 +112,23 @@ def team_step_function(
     N, F, M = lay.n_robots, lay.n_followers, lay.n_rules
     T = scenario.controller_period
     lidx = list(lay.leader_index)
-    specs = scenario.disturbances()
-
     ctrl = controller_step_function(funcs.relative_state, funcs.G_inv, T, cfg, scenario.fuzzy)
     ctrl_map = ctrl.map(F)
-    d_map = funcs.uncertainty_d.map(F)
-    lead = leader_control_function(scenario.leader.reference, scenario.leader_controller)
-    ref_step = reference_step_function(scenario.leader.reference, T)
-    plant = team_rk4_function(
-        funcs.robot_dynamics, specs, delta, scenario.dt, scenario.controller_every
-    )
+    plant = team_plant_function(scenario, funcs, delta)
 
     t, X = ca.MX.sym("t"), ca.MX.sym("X", 6, N)
     ref, Theta = ca.MX.sym("ref", 3), ca.MX.sym("Theta", M, 2 * F)
-    r = scenario.radius
     q, dq = X[0:3, :], X[3:6, :]
-    q_i, dq_i = q[:, lidx], dq[:, lidx]
-    q_k, dq_k = q[:, 1:], dq[:, 1:]
     x_d = ca.DM(scenario.desired().T)  # 2 x F
-    u_lead = lead(t, q[:, 0], dq[:, 0], ref)
-    u_f, s, d_hat, theta_next, x_rel = ctrl_map(q_i, dq_i, q_k, dq_k, x_d, Theta, r)
-    U = ca.horzcat(u_lead, u_f)
-    Delta = ca.DM(np.asarray(delta, dtype=float).T)
-    pi_t = disturbance_mx(t, specs)
-    d = d_map(q_i, dq_i, q_k, dq_k, U[:, lidx], u_f, Delta[:, lidx], Delta[:, 1:],
-              pi_t[:, lidx], pi_t[:, 1:], r)
+    u_f, s, d_hat, theta_next, x_rel = ctrl_map(
+        q[:, lidx], dq[:, lidx], q[:, 1:], dq[:, 1:], x_d, Theta, scenario.radius
+    )
+    x_next, ref_next, u_lead, d = plant(t, X, ref, u_f)
     outputs = [
-        ca.densify(o)  # dense, so the C backend writes every entry (smc's d_hat is 0)
+        ca.densify(o)  # dense, so every entry is written (smc's d_hat is 0)
         for o in (
-            plant(t, X, U), ref_step(t, ref), theta_next,
-            x_rel[0, :].T, x_rel[1, :].T, ca.vec(s), ca.vec(u_f), ca.vec(d), ca.vec(d_hat),
+            x_next, ref_next, theta_next,
+            x_rel[0, :].T, x_rel[1, :].T, ca.vec(s), ca.vec(u_f), d, ca.vec(d_hat),
             u_lead, ca.vec(X),
         )
     ]

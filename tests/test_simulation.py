@@ -364,14 +364,17 @@ def test_singular_state_stops_cleanly(funcs, tmp_path, case):
     assert "follower 7" in run.stop.reason and "singular" in run.stop.reason
     log = run.log
     n = log["t"].size
-    assert n >= 1 and log["t"][-1] == pytest.approx(run.stop.time)
-    assert log["l"][-1, 0] <= R and np.all(log["l"][:-1, 0] > R)  # rows up to there, kept
+    # the rows before the period where l <= r, kept; the stop names that period and its l
+    assert n * sc.controller_period == pytest.approx(run.stop.time)
+    assert np.all(log["l"][:, 0] > R)
+    l_stop = float(run.stop.reason.split("l = ")[1].split(" m")[0])
+    assert l_stop <= R
     for key in ARRAY_KEYS:
         assert log[key].shape[0] == n and np.all(np.isfinite(log[key]))
     if case == "overshoot":
-        assert run.stop.time > 1.0
+        assert run.stop.time > 1.0 and n > 1000
     else:
-        assert run.stop.time == 0.0 and n == 1
+        assert run.stop.time == 0.0 and n == 0
     # the oracle stops at the same period for the same follower
     ref = nl.simulate_numpy(sc, c["variant"], funcs, calls="buffer")
     assert ref.stop == ("close", pytest.approx(run.stop.time), 7)
@@ -394,7 +397,8 @@ def test_singular_stop_through_the_cli(tmp_path, capsys):
     assert f"t = {run['stop']['time']:.3f} s" in err and run["stop"]["time"] > 1.0
     assert metrics["metrics"] and metrics["metrics"][0]["follower"] == 7
     with np.load(out / "log-smc.npz") as z:
-        assert z["t"][-1] == pytest.approx(run["stop"]["time"]) and z["l"][-1, 0] <= R
+        # the log ends one period before the stop, where l <= r
+        assert z["t"][-1] + 1e-3 == pytest.approx(run["stop"]["time"]) and z["l"][-1, 0] > R
         assert np.all(np.isfinite(z["q"]))
 
 

@@ -15,7 +15,22 @@ Modules, one concept each:
 
 from __future__ import annotations
 
-from derive.codegen.artifacts import write_artifacts
-from derive.codegen.functions import SpecError, build_functions, c_identifier
+from typing import Any
 
 __all__ = ["SpecError", "build_functions", "c_identifier", "write_artifacts"]
+
+_HOMES = {
+    "write_artifacts": "derive.codegen.artifacts",
+    "SpecError": "derive.codegen.functions",
+    "build_functions": "derive.codegen.functions",
+    "c_identifier": "derive.codegen.functions",
+}
+
+
+def __getattr__(name: str) -> Any:
+    """Lazy: ``import derive.codegen.c_polish`` (the C backend) must not load SymPy."""
+    if name in _HOMES:
+        import importlib
+
+        return getattr(importlib.import_module(_HOMES[name]), name)
+    raise AttributeError(f"module 'derive.codegen' has no attribute {name!r}")

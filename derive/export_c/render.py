@@ -122,6 +122,32 @@ def export_context(
     fns: ModelFunctions, defaults: ControllerDefaults, real: str, golden: Golden, command: str
 ) -> dict[str, object]:
     """Everything the fsmc templates print, decided here."""
+    context = controller_context(fns, defaults, real, command)
+    check = golden.check(real)
+    context["selftest"] = {
+        "n": golden.inputs.n_steps,
+        "source": golden.inputs.description,
+        "variant": golden.variant,
+        "inputs": _rows(
+            np.column_stack([golden.inputs.leader, golden.inputs.follower, golden.inputs.desired]),
+            real,
+            per_line=6,
+        ),
+        "u": _rows(np.where(np.isfinite(golden.u), golden.u, 0.0), real),
+        "check": [
+            ", ".join("1" if c else "0" for c in check[i : i + 25]) + ","
+            for i in range(0, len(check), 25)
+        ],
+        "n_checked": int(np.sum(check)),
+        "theta": _rows(golden.theta, real),
+    }
+    return context
+
+
+def controller_context(
+    fns: ModelFunctions, defaults: ControllerDefaults, real: str, command: str
+) -> dict[str, object]:
+    """What ``fsmc_controller.h`` and ``fsmc_controller.c`` print (no golden vectors needed)."""
     check_real(real)
     names = ExportNames(fns.model)
     fz = defaults.fuzzy
@@ -131,7 +157,6 @@ def export_context(
     lit = lambda v: _lit(v, real)  # noqa: E731
     rel_slots = {n: f"&rel[{i}]" for i, n in enumerate(REL_OUTPUTS)}
     sizes = struct_sizes(real, k)
-    check = golden.check(real)
     huge = 1e200 if real == "double" else 1e30
     sc = defaults.scenario
     return {
@@ -214,25 +239,6 @@ def export_context(
             ],
             "desired": [", ".join(lit(v) for v in f.desired) for f in sc.followers],
         },
-        "selftest": {
-            "n": golden.inputs.n_steps,
-            "source": golden.inputs.description,
-            "variant": golden.variant,
-            "inputs": _rows(
-                np.column_stack(
-                    [golden.inputs.leader, golden.inputs.follower, golden.inputs.desired]
-                ),
-                real,
-                per_line=6,
-            ),
-            "u": _rows(np.where(np.isfinite(golden.u), golden.u, 0.0), real),
-            "check": [
-                ", ".join("1" if c else "0" for c in check[i : i + 25]) + ","
-                for i in range(0, len(check), 25)
-            ],
-            "n_checked": int(np.sum(check)),
-            "theta": _rows(golden.theta, real),
-        },
     }
 
 
@@ -256,4 +262,23 @@ def export_files(
     if real == "float":  # the target's code; the host tools print through double
         for name in (*model_c_sources_names(fns), *FLOAT_ONLY_FILES):
             check_float_only(files[name], name)
+    return files
+
+
+#: The controller's own files (those the C simulation backend compiles).
+CONTROLLER_FILES = ("fsmc_controller.h", "fsmc_controller.c")
+
+
+def controller_files(
+    fns: ModelFunctions, defaults: ControllerDefaults, real: str, *, command: str
+) -> dict[str, str]:
+    """``{file name: text}`` of the controller alone: ``fsmc_controller.{h,c}`` and the
+    model's CasADi C, rendered exactly as in :func:`export_files`."""
+    source = f"model {fns.model!r} and {defaults.source}"
+    files = model_c_sources(fns, real, source)
+    context = controller_context(fns, defaults, real, command)
+    for name in CONTROLLER_FILES:
+        template, style = _FILES_TEMPLATES[name]
+        files[name] = render(template, banner=banner(style, source, template_label(template)),
+                             **context)
     return files

@@ -156,16 +156,16 @@ def simulate_numpy(
                         pi_t[i], pi_t[k], r)[0].ravel()  # fmt: skip
         row = {"q": q, "dq": dq, "l": x[:, 0], "psi": x[:, 1], "s": out.s, "u": out.u,
                "d": d, "d_hat": out.d_hat, "u_leader": u_lead}  # fmt: skip
+        close = x[:, 0] <= scenario.radius  # the controller refuses l <= r: not logged
+        if close.any():
+            stop = ("close", t, scenario.followers[int(np.argmax(close))].id)
+            break
         if not all(np.all(np.isfinite(v)) for v in row.values()):
             stop = ("nonfinite", t, None)
             break
         for key, v in row.items():
             log[key][n] = v
         done = n + 1
-        close = x[:, 0] <= scenario.radius
-        if close.any():
-            stop = ("close", t, scenario.followers[int(np.argmax(close))].id)
-            break
         X = _plant(dyn, X, U, delta, specs, t, dt, sub)
         ref_pose = reference_step(ref_pose, t, T, reference)
         Theta = out.Theta_next
