@@ -17,7 +17,8 @@ and no contraction (``-ffp-contract=off``) the two backends agree bit for bit
 
 Cache. A library is kept in a folder named by the SHA-256 of what determines its C
 (the generator's sources and templates, the controller defaults, the serialised
-model and plant Functions, the CasADi version) and of the compiler command, under
+model and plant Functions, the CasADi version), of the compiler command and of the
+CPU (the library is built with ``-march=native``), under
 ``$FORMATION_CACHE`` (default ``~/.cache/formation-smc``). A hit renders and
 compiles nothing; a miss renders the C (which loads Jinja2), compiles it in a
 staging folder and renames it into place, so a half-built entry is never seen.
@@ -78,6 +79,19 @@ def _compiler() -> str:
     return cc
 
 
+def _cpu_tag() -> str:
+    """The CPU the library is built for (``-march=native``): a shared cache folder must
+    not hand one machine's library to another."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as handle:
+            lines = [ln for ln in handle if ln.startswith(("model name", "flags", "Features"))]
+        return "".join(sorted(set(lines)))
+    except OSError:
+        import platform
+
+        return f"{platform.machine()} {platform.processor()}"
+
+
 def _controller_key(scenario: Scenario, model: str) -> str:
     """What the controller's C takes from the scenario (its defaults, eq. 12, 16, 20, 21)."""
     return repr((model, scenario.name, scenario.controller, scenario.fuzzy,
@@ -90,7 +104,7 @@ def cache_key(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function, cc:
     for pattern in GENERATOR_SOURCES:
         for path in sorted(_ROOT.glob(pattern)):
             h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
-    for part in (ca.__version__, cc, *CFLAGS, _controller_key(scenario, funcs.name),
+    for part in (ca.__version__, cc, *CFLAGS, _cpu_tag(), _controller_key(scenario, funcs.name),
                  funcs.relative_state.serialize(), funcs.G_inv.serialize(), plant.serialize()):
         h.update(part.encode() + b"\0")
     return h.hexdigest()[:24]

@@ -31,6 +31,10 @@ mathematically, but stays finite when every ``mu`` underflows (an input far
 outside the centres, e.g. ``|a_p| > 40``), where the naive quotient is 0/0.
 Far outside, ``n_p`` saturates to the nearest outer level.
 
+The controller never needs ``xi`` itself: :func:`basis_parts_sx` gives its two
+factors ``xi = kron(head, n_m)``, ``head = kron(n_1, ..., n_{m-1})``, and the
+controller contracts ``Theta`` with them in turn (:mod:`runtime.sliding_mode`).
+
 Two implementations, which must agree (``tests/test_fuzzy.py`` checks it to
 1e-12): the NumPy functions :func:`basis` / :func:`basis_batch`, used by the
 NumPy runtime, and :func:`basis_sx`, a CasADi SX builder of the very same

@@ -24,24 +24,21 @@ def disturbance_mx(t: ca.MX, specs: tuple[ExternalDisturbance, ...]) -> ca.MX:
     return ca.DM(amp.T) * ca.repmat(wave, 3, 1)
 
 
-def team_rk4_function(
-    robot_dynamics: ca.Function,
-    specs: tuple[ExternalDisturbance, ...],
-    delta: np.ndarray,
-    dt: float,
-    substeps: int,
-) -> ca.Function:
-    """``plant_step(t, X[6 x N], U[2 x N]) -> X_next``: ``substeps`` RK4 steps of ``dt``."""
-    n = len(specs)
-    dyn = robot_dynamics.map(n)
-    Delta = ca.DM(np.asarray(delta, dtype=float).T)  # 2 x N
-    t, X, U = ca.MX.sym("t"), ca.MX.sym("X", 6, n), ca.MX.sym("U", 2, n)
+def robot_rk4_function(robot_dynamics: ca.Function, dt: float, substeps: int) -> ca.Function:
+    """One robot over a controller period, as straight-line SX:
+    ``robot_rk4(t, x[6], u[2], Delta[2], amp[3], omega, phase) -> x_next``,
+    ``substeps`` RK4 steps of ``dt`` of eq. (3) with ``pi(tau) = amp sin(omega tau + phase)``
+    (eq. 31) and ``u`` held."""
+    t, x0, u = ca.SX.sym("t"), ca.SX.sym("x", 6), ca.SX.sym("u", 2)
+    delta, amp = ca.SX.sym("Delta", 2), ca.SX.sym("amp", 3)
+    omega, phase = ca.SX.sym("omega"), ca.SX.sym("phase")
 
-    def f(x: ca.MX, tau: ca.MX) -> ca.MX:
-        qdot, ddq = dyn(x[0:3, :], x[3:6, :], U, Delta, disturbance_mx(tau, specs))
+    def f(x: ca.SX, tau: ca.SX) -> ca.SX:
+        pi = amp * ca.sin(omega * tau + phase)
+        qdot, ddq = robot_dynamics(x[0:3], x[3:6], u, delta, pi)
         return ca.vertcat(qdot, ddq)
 
-    x = X
+    x = x0
     for j in range(substeps):
         tj = t + j * dt
         k1 = f(x, tj)
@@ -49,4 +46,25 @@ def team_rk4_function(
         k3 = f(x + 0.5 * dt * k2, tj + 0.5 * dt)
         k4 = f(x + dt * k3, tj + dt)
         x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return ca.Function("plant_step", [t, X, U], [x], ["t", "X", "U"], ["X_next"])
+    return ca.Function(
+        "robot_rk4", [t, x0, u, delta, amp, omega, phase], [x],
+        ["t", "x", "u", "Delta", "amp", "omega", "phase"], ["x_next"], {"cse": True},
+    )
+
+
+def team_rk4_function(
+    robot_dynamics: ca.Function,
+    specs: tuple[ExternalDisturbance, ...],
+    delta: np.ndarray,
+    dt: float,
+    substeps: int,
+) -> ca.Function:
+    """``plant_step(t, X[6 x N], U[2 x N]) -> X_next``: every robot's
+    :func:`robot_rk4_function`, mapped over the team (the C of a large team stays a loop)."""
+    n = len(specs)
+    rk4 = robot_rk4_function(robot_dynamics, dt, substeps).map(n)
+    amp, omega, phase = disturbance_arrays(specs)
+    t, X, U = ca.MX.sym("t"), ca.MX.sym("X", 6, n), ca.MX.sym("U", 2, n)
+    x_next = rk4(t, X, U, ca.DM(np.asarray(delta, dtype=float).T), ca.DM(amp.T),
+                 ca.DM(omega).T, ca.DM(phase).T)
+    return ca.Function("plant_step", [t, X, U], [x_next], ["t", "X", "U"], ["X_next"])

@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 
-from runtime import figures
 from runtime.errors import FormationError
 from runtime.metrics import metrics_table
 from runtime.paths import display_path
@@ -15,10 +14,18 @@ from runtime.simulate import Run
 
 
 def save_log(run: Run, path: Path) -> Path:
-    """The run's log as NPZ (arrays as logged; strings as 0-d arrays)."""
+    """The run's log as NPZ, ``numpy.load``-able (arrays as logged; strings as 0-d arrays).
+
+    Stored, not deflated: doubles of a 20 s log deflate by about 10 % at a cost of
+    half a second per run. Written under a temporary name and renamed, so a log file
+    is never half-written.
+    """
     arrays = {k: np.asarray(v) for k, v in run.log.items()}
     arrays["delta"] = run.delta
-    np.savez_compressed(path, **arrays)
+    tmp = path.with_name(path.name + ".part")
+    with open(tmp, "wb") as handle:
+        np.savez(handle, **arrays)
+    tmp.replace(path)
     return path
 
 
@@ -54,6 +61,8 @@ def write_results(runs: dict[str, Run], out: Path, *, figures_too: bool = True) 
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n")
     logs = {name: run.log for name, run in runs.items() if run.log["t"].size > 1}
     if figures_too and logs:
+        from runtime import figures  # matplotlib, only when drawing
+
         prefix = next(iter(runs.values())).scenario
         files += figures.render_all(logs, out, prefix=prefix)
     metrics["files"] = [display_path(p) for p in [*files, out / "metrics.json"]]

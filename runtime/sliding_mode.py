@@ -35,6 +35,14 @@ the control ``u_n`` is computed with ``Theta_n``; then
 ``Theta_{n+1} = Theta_n + T * xi_n s_n^T diag(1/Gamma)`` (column ``q`` scaled by
 ``1/Gamma_q``).
 
+Order of operations. The CasADi step (:func:`controller_step_function`, which the
+Python simulation backend evaluates) computes ``d_hat`` and ``Theta_{n+1}`` from
+the two factors of ``xi = kron(head, last)`` (:func:`runtime.fuzzy.basis_parts_sx`)
+with every sum in ascending index, exactly as the exported C controller
+(``templates/fsmc_controller.c.jinja``) does, so the C simulation backend gives
+the same numbers bit for bit. The NumPy functions below form ``xi`` and use
+NumPy's sums: the same values to rounding (tested).
+
 Every function works on one follower (vectors ``(2,)``, ``G_inv (2, 2)``,
 ``Theta (M, 2)``) or batched over followers with a leading axis ``N``
 (``(N, 2)``, ``(N, 2, 2)``, ``(N, M, 2)``).

@@ -88,11 +88,11 @@ def team_plant_function(
     d = d_map(q_i, dq_i, q[:, 1:], dq[:, 1:], U[:, lidx], u_f, Delta[:, lidx], Delta[:, 1:],
               pi_t[:, lidx], pi_t[:, 1:], r)
     outputs = [ca.densify(o) for o in (plant(t, X, U), ref_step(t, ref), u_lead, ca.vec(d))]
-    names_in, names_out = ["t", "X", "ref", "u_f"], ["X_next", "ref_next", "u_leader", "d"]
-    graph = ca.Function("team_plant_mx", [t, X, ref, u_f], outputs, names_in, names_out)
-    sx_in = graph.sx_in()
-    return ca.Function("team_plant", sx_in, graph.expand().call(sx_in), names_in, names_out,
-                       {"cse": True})
+    # MX with mapped calls, not expanded: the C of a 1000-robot team stays small
+    return ca.Function(
+        "team_plant", [t, X, ref, u_f], outputs, ["t", "X", "ref", "u_f"],
+        ["X_next", "ref_next", "u_leader", "d"],
+    )
 
 
 def team_step_function(

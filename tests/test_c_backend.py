@@ -1,9 +1,12 @@
 """The C simulation backend (``formation simulate --backend c``) against the Python backend.
 
-The C backend compiles the same team-step Function (runtime/step.py) and runs
-the loop in C; both compute period n's time as n*T, so the logs must agree to
-1e-9 (in practice bit for bit) on every paper scenario, stop at the same period
-for the same reason, and reuse the compiled library from the cache.
+The C backend compiles the exported controller (templates/fsmc_controller.c.jinja),
+CasADi's C of the team plant and the loop of templates/csim_driver.c.jinja; the
+Python backend evaluates the team step (the same plant Function, the controller
+with the template's order of operations) in CasADi's virtual machine. Both compute
+period n's time as n*T, so the logs must agree to 1e-9 (in practice bit for bit)
+on every paper scenario over the whole 20 s, stop at the same period for the same
+reason, and reuse the compiled library from the cache.
 """
 
 from __future__ import annotations
@@ -61,12 +64,56 @@ CASES = [
 
 @pytest.mark.parametrize(("name", "variant"), CASES)
 def test_c_backend_equals_python_backend(funcs, name, variant):
-    sc = _short(name, 1.5)
+    """The whole 20 s of the paper's scenario (§4), 20 000 periods: with the sign law a
+    difference of one rounding grows by orders of magnitude over that horizon, so 1e-9
+    holds only because both backends do the same operations in the same order."""
+    sc = load_scenario(name)
+    assert sc.duration == 20.0
     py = simulate(sc, variant, funcs, progress=False)
     c = simulate(sc, variant, funcs, progress=False, backend="c")
     assert py.completed and c.completed
+    assert c.log["t"].size == 20000
     assert _max_rel(py.log, c.log) <= 1e-9
     assert np.array_equal(py.log["t"], c.log["t"])
+    if variant != "smc":
+        assert np.max(np.abs(c.log["d_hat"])) > 0.1  # the fuzzy part really ran
+
+
+def test_c_backend_compiles_the_exported_controller(funcs):
+    """The controller in the library is the file formation export-c writes for the same
+    scenario, byte for byte apart from the banner's command line."""
+    from derive.export_c.defaults import controller_defaults
+    from derive.export_c.model import load_model_functions as export_functions
+    from derive.export_c.render import export_files
+    from runtime.step import team_plant_function
+
+    sc = load_scenario("triangle-circle")
+    ours = c_backend.sources(sc, funcs, team_plant_function(sc, funcs, sc.draw_delta()))
+    exported = export_files(export_functions("paper"), controller_defaults(sc), "double")
+
+    def body(text: str) -> str:
+        return text[text.index("*/") :]  # after the banner
+
+    for name in ("fsmc_controller.c", "fsmc_controller.h", "fsmc_paper_casadi.c"):
+        assert body(ours[name]) == body(exported[name]), name
+    assert '#include "fsmc_controller.c"' in ours["csim_driver.c"]
+    assert "fsmc_step(&ctrl[f]" in ours["csim_driver.c"]
+
+
+@pytest.mark.parametrize("gains", ["kappa = [1e300, 1e300]", "eta = 1e300"])
+def test_non_finite_stop_matches_the_python_backend(funcs, tmp_path, gains):
+    path = tmp_path / "absurd.toml"
+    path.write_text(
+        'name = "absurd"\nduration = 3.0\n[leader]\npose = [0.0, 0.0, 0.0]\nv = 0.0\n'
+        "w = 0.0\n[[followers]]\nid = 7\npose = [0.6, 0.0, 0.0]\ndesired = [0.3, 0.5]\n"
+        f"[controller]\n{gains}\n"
+    )
+    sc = load_scenario(path)
+    py = simulate(sc, "ra-smc", funcs, progress=False)
+    c = simulate(sc, "ra-smc", funcs, progress=False, backend="c")
+    assert py.stop is not None and c.stop is not None and "non-finite" in c.stop.reason
+    assert (c.stop.time, c.stop.follower) == (py.stop.time, py.stop.follower)
+    assert c.log["t"].size == py.log["t"].size and _max_rel(py.log, c.log) <= 1e-9
 
 
 def test_the_library_is_cached_by_content(funcs, cache):

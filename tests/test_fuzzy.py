@@ -160,6 +160,27 @@ def test_casadi_builder_shape_and_symbolic_use():
         fuzzy.basis_sx(ca.SX.sym("b", 3))
 
 
+@pytest.mark.parametrize("levels", [5, 3])
+def test_basis_parts_are_the_two_factors_of_xi(levels):
+    """head (K^3) and last (K): xi = kron(head, last), each a partition of unity, and the
+    controller's contraction sum_j last_j sum_k head_k Theta[kK + j] is Theta^T xi."""
+    centres = np.linspace(-1.5, 1.5, levels).tolist()
+    cfg = FuzzyConfig.from_mapping({"centres": centres, "widths": 0.6})
+    parts = fuzzy.basis_parts_function(cfg)
+    rng = np.random.default_rng(11)
+    for a in rng.normal(scale=1.5, size=(20, 4)):
+        head, last = (np.asarray(v).ravel() for v in parts(a))
+        assert head.shape == (levels**3,) and last.shape == (levels,)
+        assert head.sum() == pytest.approx(1.0, abs=1e-14)
+        assert last.sum() == pytest.approx(1.0, abs=1e-14)
+        xi = fuzzy.basis(a, cfg)
+        np.testing.assert_allclose(np.kron(head, last), xi, rtol=1e-13, atol=1e-16)
+        theta = rng.normal(size=(levels**4, 2))
+        blocks = theta.reshape(levels**3, levels, 2)  # [k, j, q] = Theta[k K + j, q]
+        contracted = np.einsum("j,kjq,k->q", last, blocks, head)
+        np.testing.assert_allclose(contracted, fuzzy.d_hat(theta, xi), rtol=1e-12)
+
+
 def test_config_validation_and_from_mapping():
     with pytest.raises(ValueError):
         FuzzyConfig(centres=((0.0, 1.0),), widths=((0.0, 1.0),))

@@ -6,18 +6,21 @@ as CasADi-generated C, and the controller of :mod:`runtime.sliding_mode` and
 :mod:`runtime.fuzzy` rendered from ``templates/fsmc_*.jinja``:
 
 - fuzzy basis ``xi`` (eq. 11-12): the per-input max-shifted softmax of the
-  Gaussian exponents, then the Kronecker product of the per-input vectors,
-  first input slowest, as loops over fixed-size arrays. The last factor is
-  applied on the fly (``xi_l = head[l / K] * n_4[l % K]``), so only
-  ``K^3`` partial products are stored, on the stack;
-- ``d_hat = Theta^T xi`` (eq. 13), the sliding surface (eq. 16, psi error
-  wrapped to ``(-pi, pi]``), the law (eq. 20) with ``sign`` or ``sat``;
-- the adaptive law (eq. 21) discretised exactly as
-  :func:`runtime.sliding_mode.controller_step`: ``u_n`` with ``Theta_n``, then
-  ``Theta_{n+1} = Theta_n + T * (xi * (s_q / Gamma_q))``.
+  Gaussian exponents, and the Kronecker product ``head`` of all but the last
+  per-input vector, first input slowest, as loops over fixed-size arrays.
+  ``xi = kron(head, n_4)`` itself is never formed: only ``K^3`` partial
+  products are stored, on the stack;
+- ``d_hat = Theta^T xi`` (eq. 13) as ``d_hat_q = sum_j n_4[j] sum_k head[k]
+  Theta[k K + j][q]``, the sliding surface (eq. 16, psi error wrapped to
+  ``(-pi, pi]``), the law (eq. 20) with ``sign`` or ``sat``;
+- the adaptive law (eq. 21), forward Euler: ``u_n`` with ``Theta_n``, then
+  ``Theta_{n+1}[k K + j][q] = Theta_n[k K + j][q] + head[k] (n_4[j] (T s_q / Gamma_q))``.
 
-Every operation is written in the order NumPy evaluates it, so the double
-build reproduces the Python runtime to rounding (tested to 1e-9).
+Every sum runs in ascending index, in the order of the runtime's CasADi step
+(:func:`runtime.sliding_mode.controller_step_function`), so the double build
+computes the Python backend's numbers bit for bit (the C simulation backend,
+:mod:`runtime.c_backend`, runs this very controller), and NumPy's
+:func:`runtime.sliding_mode.controller_step` to rounding (tested to 1e-9).
 
 One module per concept:
 

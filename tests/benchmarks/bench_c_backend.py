@@ -3,7 +3,9 @@
 1. ``formation simulate line-circle --controller all --no-figures`` with
    ``--backend c`` and ``--backend python`` in the same run (subprocesses, best
    of 3; the C library is compiled once beforehand, so the timed runs load it
-   from the cache), wall time and the loops' own time (``metrics.json``).
+   from the cache), wall time and the runs' own time (``metrics.json``: building
+   the Functions and the loop). Targets of the issue: under 0.5 s, and at least
+   50x faster than the Python backend.
 2. Cost vs followers with the C backend: a straight-line leader and 10, 100,
    1000 followers on a ray behind it, ra-smc, 20 s at 1 kHz, every 100th
    period logged (memory), compile time reported apart.
@@ -64,6 +66,13 @@ def bench_cli() -> dict:
     out["speedup_loops"] = round(out["python"]["loops_s"] / out["c"]["loops_s"], 1)
     out["speedup_wall"] = round(out["python"]["wall_s"] / out["c"]["wall_s"], 1)
     out["command"] = "formation simulate line-circle --controller all --no-figures --backend c"
+    out["targets"] = {
+        "c_loops_under_0.5_s": {"value": out["c"]["loops_s"], "met": out["c"]["loops_s"] < 0.5},
+        "c_wall_under_0.5_s": {"value": out["c"]["wall_s"], "met": out["c"]["wall_s"] < 0.5},
+        "speedup_loops_at_least_50x": {
+            "value": out["speedup_loops"], "met": out["speedup_loops"] >= 50.0
+        },
+    }
     return out
 
 
