@@ -6,7 +6,9 @@ every controller of a comparison). The loop advances in chunks of ``K``
 controller periods (:func:`runtime.step.chunk_function`); after each chunk the
 log is checked, and a non-finite state or a follower reaching ``l <= r``
 (where G is singular, Remark 4) stops the run with the reason, the time and
-the follower, keeping the log up to there.
+the follower, keeping the log of the periods before (the controller refuses
+the period where ``l <= r``: the exported ``fsmc_step`` returns
+``FSMC_ERR_TOO_CLOSE``, and the C backend stops there too).
 
 The log layout is the one of :mod:`runtime.metrics`.
 """

@@ -8,13 +8,16 @@
    50x faster than the Python backend.
 2. Cost vs followers with the C backend: a straight-line leader and 10, 100,
    1000 followers on a ray behind it, ra-smc, 20 s at 1 kHz, every 100th
-   period logged (memory), compile time reported apart.
+   period logged (memory); the compile time of each team's library (a fresh cache)
+   reported apart: a 0.01 s run that compiles minus the same run from the cache.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -80,30 +83,40 @@ def bench_followers() -> dict:
     line = _bench_runtime().line_scenario_toml
     funcs = load_model_functions("paper")
     rows = {}
+    saved = os.environ.get("FORMATION_CACHE")
     with tempfile.TemporaryDirectory() as tmp:
-        for n in FOLLOWERS:
-            path = Path(tmp) / f"line-{n}.toml"
-            path.write_text(line(n, duration=DURATION))
-            sc = load_scenario(path)
-            start = time.perf_counter()
-            warm = simulate(
-                sc.__class__(**{**sc.__dict__, "duration": 0.01}), "ra-smc", funcs,
-                progress=False, backend="c",
-            )
-            compile_s = time.perf_counter() - start - warm.seconds
-            run = simulate(sc, "ra-smc", funcs, progress=False, backend="c", log_every=100)
-            rows[n] = {
-                "compile_and_build_s": round(compile_s, 2),
-                "run_s": round(run.seconds, 2),
-                "per_follower_period_us": round(run.seconds / n / 20000 * 1e6, 3),
-                "completed": run.completed,
-            }
+        os.environ["FORMATION_CACHE"] = str(Path(tmp) / "cache")  # really compile
+        c_backend._loaded.clear()
+        try:
+            for n in FOLLOWERS:
+                path = Path(tmp) / f"line-{n}.toml"
+                path.write_text(line(n, duration=DURATION))
+                sc = load_scenario(path)
+                short = dataclasses.replace(sc, duration=0.01)
+                first = simulate(short, "ra-smc", funcs, progress=False, backend="c").seconds
+                again = simulate(short, "ra-smc", funcs, progress=False, backend="c").seconds
+                run = simulate(sc, "ra-smc", funcs, progress=False, backend="c", log_every=100)
+                rows[n] = _row(first - again, run, n)
+        finally:
+            if saved is None:
+                os.environ.pop("FORMATION_CACHE", None)
+            else:
+                os.environ["FORMATION_CACHE"] = saved
     ratios = {
         f"{b}/{a}": round(rows[b]["run_s"] / rows[a]["run_s"], 2)
         for a, b in zip(FOLLOWERS, FOLLOWERS[1:], strict=False)
     }
     return {"simulated": f"{DURATION} s at 1 kHz, ra-smc, C backend, log every 100th period",
-            "followers": rows, "ratios": ratios, "cache": str(c_backend.cache_dir())}
+            "followers": rows, "ratios": ratios}
+
+
+def _row(compile_s: float, run, n: int) -> dict:
+    return {
+        "compile_s": round(compile_s, 2),
+        "run_s": round(run.seconds, 2),
+        "per_follower_period_us": round(run.seconds / n / (DURATION * 1000) * 1e6, 3),
+        "completed": run.completed,
+    }
 
 
 def main() -> dict:
