@@ -20,8 +20,10 @@ Cache. A library is kept in a folder named by the SHA-256 of what determines its
 model and plant Functions, the CasADi version), of the compiler command and of the
 CPU (the library is built with ``-march=native``), under
 ``$FORMATION_CACHE`` (default ``~/.cache/formation-smc``). A hit renders and
-compiles nothing; a miss renders the C (which loads Jinja2), compiles it in a
-staging folder and renames it into place, so a half-built entry is never seen.
+compiles nothing and loads neither Jinja2 nor SymPy; a miss renders the C with
+:mod:`derive.export_c` (which loads both, ~0.5 s, next to ~1 s of compiling),
+compiles it in a staging folder and renames it into place, so a half-built entry is
+never seen.
 """
 
 from __future__ import annotations

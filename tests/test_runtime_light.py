@@ -40,6 +40,7 @@ rc = main(["simulate", "line-circle", "--duration", "0.1", "--no-figures", "--ou
 
 
 def _run(call: str, out) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
     code = RUN.format(call=call.strip(), heavy=HEAVY)
     proc = subprocess.run(
         [sys.executable, "-c", code, str(out)], capture_output=True, text=True, timeout=120
@@ -62,3 +63,22 @@ def test_simulate_subcommand_never_imports_sympy_or_jinja2(tmp_path):
 def test_formation_simulate_cli_never_imports_sympy_or_jinja2(tmp_path):
     result = _run(CLI, tmp_path)
     assert result["heavy"] == []
+
+
+#: ``--backend c`` twice into one fresh cache: the first run renders and compiles.
+C_BACKEND = """
+from runtime.cli import main
+rc = main(["simulate", "line-circle", "--duration", "0.1", "--no-figures", "--backend", "c",
+           "--out", str(out)])
+"""
+
+
+def test_c_backend_from_the_cache_never_imports_sympy_or_jinja2(tmp_path, monkeypatch):
+    """A cache miss renders the exported controller (derive.export_c: Jinja2, SymPy); a hit
+    loads the compiled library and nothing of the derive side."""
+    monkeypatch.setenv("FORMATION_CACHE", str(tmp_path / "cache"))
+    first = _run(C_BACKEND, tmp_path / "first")
+    assert "jinja2" in first["heavy"]  # it really rendered
+    again = _run(C_BACKEND, tmp_path / "again")
+    assert again["heavy"] == [] and again["pyplot"] is False
+    assert len(list((tmp_path / "cache").iterdir())) == 1
