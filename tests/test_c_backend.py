@@ -171,3 +171,18 @@ def test_missing_compiler_is_a_clear_error(funcs, monkeypatch):
     sc = dataclasses.replace(sc, radius=0.0499)  # not in the cache yet
     with pytest.raises(FormationError, match="C compiler"):
         simulate(sc, "smc", funcs, progress=False, backend="c")
+
+
+@pytest.mark.parametrize("every", [7, 100])
+def test_decimated_log_and_stop_match_the_python_backend(funcs, tmp_path, every):
+    """--log-every K keeps periods 0, K, 2K, ... in both backends, also up to a stop."""
+    sc = _short("pentagon-line", 2.0)
+    py = simulate(sc, "ra-smc", funcs, progress=False, log_every=every)
+    c = simulate(sc, "ra-smc", funcs, progress=False, backend="c", log_every=every)
+    assert c.log["t"].size == py.log["t"].size == -(-2000 // every)
+    assert _max_rel(py.log, c.log) <= 1e-9 and np.array_equal(py.log["t"], c.log["t"])
+    sc = load_scenario(_singular(tmp_path))
+    py = simulate(sc, "smc", funcs, progress=False, log_every=every)
+    c = simulate(sc, "smc", funcs, progress=False, backend="c", log_every=every)
+    assert py.stop is not None and c.stop == py.stop
+    assert c.log["t"].size == py.log["t"].size and _max_rel(py.log, c.log) <= 1e-9
