@@ -10,6 +10,8 @@
    1000 followers on a ray behind it, ra-smc, 20 s at 1 kHz, every 100th
    period logged (memory); the compile time of each team's library (a fresh cache)
    reported apart: a 0.01 s run that compiles minus the same run from the cache.
+3. Equality: the largest difference between the two backends' logs over the whole
+   20 s of every paper scenario and controller.
 """
 
 from __future__ import annotations
@@ -119,8 +121,27 @@ def _row(compile_s: float, run, n: int) -> dict:
     }
 
 
+SCENARIOS = ("line-circle", "triangle-circle", "line-sine", "pentagon-line")
+LOG_KEYS = ("q", "dq", "l", "psi", "s", "u", "d", "d_hat", "u_leader")
+
+
+def bench_equality() -> dict:
+    """Max |python - c| over every logged array, whole 20 s, every scenario and controller
+    (not a timing: the record of the claim that the backends agree bit for bit)."""
+    funcs = load_model_functions("paper")
+    rows = {}
+    for name in SCENARIOS:
+        sc = load_scenario(name)
+        for v in VARIANTS:
+            py = simulate(sc, v, funcs, progress=False)
+            c = simulate(sc, v, funcs, progress=False, backend="c")
+            diff = max(float(abs(py.log[k] - c.log[k]).max()) for k in LOG_KEYS)
+            rows[f"{name}.{v}"] = {"max_abs_difference": diff, "periods": int(c.log["t"].size)}
+    return rows
+
+
 def main() -> dict:
-    return {"cli": bench_cli(), "followers": bench_followers()}
+    return {"cli": bench_cli(), "followers": bench_followers(), "equality": bench_equality()}
 
 
 if __name__ == "__main__":
