@@ -22,7 +22,7 @@ from runtime import c_backend
 from runtime.cli import main
 from runtime.errors import FormationError
 from runtime.model_functions import load_model_functions
-from runtime.scenario import load_scenario
+from runtime.scenario import SCENARIO_DIR, load_scenario
 from runtime.simulate import simulate
 
 KEYS = ("q", "dq", "l", "psi", "s", "u", "d", "d_hat", "u_leader")
@@ -186,3 +186,18 @@ def test_decimated_log_and_stop_match_the_python_backend(funcs, tmp_path, every)
     c = simulate(sc, "smc", funcs, progress=False, backend="c", log_every=every)
     assert py.stop is not None and c.stop == py.stop
     assert c.log["t"].size == py.log["t"].size and _max_rel(py.log, c.log) <= 1e-9
+
+
+def test_other_fuzzy_grids_match_too(funcs, tmp_path):
+    """The template is generic in the levels per input: 3 levels (81 rules), 5 s."""
+    text = (SCENARIO_DIR / "line-circle.toml").read_text().replace(
+        'name = "line-circle"', 'name = "line-circle-k3"'
+    )
+    path = tmp_path / "k3.toml"
+    path.write_text(text + "\n[fuzzy]\ncentres = [-1.0, 0.0, 1.0]\nwidths = 0.7\n")
+    sc = dataclasses.replace(load_scenario(path), duration=5.0)
+    assert sc.fuzzy.n_rules == 81
+    py = simulate(sc, "ra-smc", funcs, progress=False)
+    c = simulate(sc, "ra-smc", funcs, progress=False, backend="c")
+    assert py.completed and c.completed and _max_rel(py.log, c.log) <= 1e-9
+    assert np.max(np.abs(c.log["d_hat"])) > 0.1
