@@ -167,10 +167,9 @@ def _build(files: dict[str, str], cc: str, folder: Path) -> None:
                "-o", str(staged / LIBRARY), "-lm"]
         proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
         if proc.returncode != 0:
-            first = (proc.stderr or proc.stdout).strip().splitlines()
-            raise FormationError(
-                f"compiling the C backend failed: {first[0] if first else 'no output'}"
-            )
+            lines = (proc.stderr or proc.stdout).strip().splitlines()
+            errors = [ln for ln in lines if "error" in ln] or lines or ["no output"]
+            raise FormationError(f"compiling the C backend failed ({cc}): {errors[0].strip()}")
         try:
             os.replace(staged, folder)  # atomic: a half-built cache entry is never seen
         except OSError:

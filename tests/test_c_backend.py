@@ -173,6 +173,23 @@ def test_missing_compiler_is_a_clear_error(funcs, monkeypatch):
         simulate(sc, "smc", funcs, progress=False, backend="c")
 
 
+def test_failing_compiler_is_a_readable_cli_error(tmp_path, monkeypatch, capsys, cache):
+    """A compiler that fails: one line naming it and its error, exit 1, nothing cached."""
+    cc = tmp_path / "bad-cc"
+    cc.write_text("#!/bin/sh\necho 'In file included from x.c:1:' >&2\n"
+                  "echo 'x.c:2:3: error: no such luck' >&2\nexit 1\n")
+    cc.chmod(0o755)
+    monkeypatch.setenv("CC", str(cc))
+    before = sorted(p.name for p in Path(cache).iterdir())
+    rc = main(["simulate", "line-circle", "--duration", "0.1", "--controller", "smc",
+               "--backend", "c", "--no-figures", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert rc != 0 and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert "compiling the C backend failed" in err and "error: no such luck" in err
+    assert str(cc) in err
+    assert sorted(p.name for p in Path(cache).iterdir()) == before  # no half-built entry
+
+
 @pytest.mark.parametrize("every", [7, 100])
 def test_decimated_log_and_stop_match_the_python_backend(funcs, tmp_path, every):
     """--log-every K keeps periods 0, K, 2K, ... in both backends, also up to a stop."""
