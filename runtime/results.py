@@ -17,7 +17,7 @@ def save_log(run: Run, path: Path) -> Path:
     """The run's log as NPZ, ``numpy.load``-able (arrays as logged; strings as 0-d arrays).
 
     Stored, not deflated: doubles of a 20 s log deflate by about 10 % at a cost of
-    half a second per run. Written under a temporary name and renamed, so a log file
+    about 0.2 s per run. Written under a temporary name and renamed, so a log file
     is never half-written.
     """
     arrays = {k: np.asarray(v) for k, v in run.log.items()}

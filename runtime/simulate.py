@@ -197,8 +197,9 @@ def simulate(
     """Run ``scenario`` under controller ``variant`` and return the logged :class:`Run`.
 
     ``backend="python"`` evaluates the team step in CasADi's virtual machine;
-    ``backend="c"`` runs the whole loop in C compiled from the same step
-    Function (:mod:`runtime.c_backend`). ``log_every = k`` keeps every k-th
+    ``backend="c"`` runs the whole loop in C: the exported controller
+    (``fsmc_step``) and the same plant Function (:mod:`runtime.c_backend`), the
+    same numbers bit for bit. ``log_every = k`` keeps every k-th
     period in the log (large teams); the stop checks still see every period.
     """
     if int(log_every) != log_every or log_every < 1:
