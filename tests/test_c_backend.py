@@ -100,14 +100,24 @@ def test_c_backend_compiles_the_exported_controller(funcs):
     assert "fsmc_step(&ctrl[f]" in ours["csim_driver.c"]
 
 
+def _single(tmp_path: Path, name: str, pose: list, desired: list, extra: str = "") -> Path:
+    """A leader at rest at the origin and follower 7 (3 s)."""
+    path = tmp_path / f"{name}.toml"
+    path.write_text(
+        f'name = "{name}"\nduration = 3.0\n[leader]\npose = [0.0, 0.0, 0.0]\nv = 0.0\n'
+        f"w = 0.0\n[[followers]]\nid = 7\npose = {pose}\ndesired = {desired}\n{extra}"
+    )
+    return path
+
+
+def _singular(tmp_path: Path) -> Path:
+    """The sole SMC undershoots l^d = 0.052 m through l = r."""
+    return _single(tmp_path, "singular", [0.3, 0.0, 3.14159], [0.052, 0.5])
+
+
 @pytest.mark.parametrize("gains", ["kappa = [1e300, 1e300]", "eta = 1e300"])
 def test_non_finite_stop_matches_the_python_backend(funcs, tmp_path, gains):
-    path = tmp_path / "absurd.toml"
-    path.write_text(
-        'name = "absurd"\nduration = 3.0\n[leader]\npose = [0.0, 0.0, 0.0]\nv = 0.0\n'
-        "w = 0.0\n[[followers]]\nid = 7\npose = [0.6, 0.0, 0.0]\ndesired = [0.3, 0.5]\n"
-        f"[controller]\n{gains}\n"
-    )
+    path = _single(tmp_path, "absurd", [0.6, 0.0, 0.0], [0.3, 0.5], f"[controller]\n{gains}\n")
     sc = load_scenario(path)
     py = simulate(sc, "ra-smc", funcs, progress=False)
     c = simulate(sc, "ra-smc", funcs, progress=False, backend="c")
@@ -126,15 +136,6 @@ def test_the_library_is_cached_by_content(funcs, cache):
     # a different scenario (other constants in the step) is another entry
     simulate(dataclasses.replace(sc, radius=0.04), "smc", funcs, progress=False, backend="c")
     assert len(list(Path(cache).iterdir())) == len(entries) + 1
-
-
-def _singular(tmp_path: Path) -> Path:
-    path = tmp_path / "singular.toml"
-    path.write_text(
-        'name = "singular"\nduration = 3.0\n[leader]\npose = [0.0, 0.0, 0.0]\nv = 0.0\n'
-        "w = 0.0\n[[followers]]\nid = 7\npose = [0.3, 0.0, 3.14159]\ndesired = [0.052, 0.5]\n"
-    )
-    return path
 
 
 def test_singular_stop_matches_the_python_backend(funcs, tmp_path):
