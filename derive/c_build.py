@@ -83,7 +83,8 @@ def _first_error(output: str) -> str:
     return lines[0] if lines else "(no output)"
 
 
-def _run_compiler(command: Sequence[str], what: str) -> None:
+def run_compiler(command: Sequence[str], what: str) -> None:
+    """Run a compiler command; :class:`CompileError` naming ``what`` and the first error line."""
     try:
         proc = subprocess.run(
             list(command), capture_output=True, text=True, timeout=_TIMEOUT_S, check=False
@@ -117,7 +118,7 @@ def _compile(
         str(output),
         "-lm",
     ]
-    _run_compiler(command, what)
+    run_compiler(command, what)
     return output
 
 

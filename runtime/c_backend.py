@@ -21,9 +21,9 @@ model and plant Functions, the CasADi version), of the compiler command and of t
 CPU (the library is built with ``-march=native``), under
 ``$FORMATION_CACHE`` (default ``~/.cache/formation-smc``). A hit renders and
 compiles nothing and loads neither Jinja2 nor SymPy; a miss renders the C with
-:mod:`derive.export_c` (which loads both, ~0.5 s, next to ~1 s of compiling),
-compiles it in a staging folder and renames it into place, so a half-built entry is
-never seen.
+:mod:`derive.export_c` (Jinja2, no SymPy) and compiles it with
+:mod:`derive.c_build` in a staging folder, then renames it into place, so a
+half-built entry is never seen.
 """
 
 from __future__ import annotations
@@ -32,13 +32,13 @@ import ctypes
 import hashlib
 import os
 import shutil
-import subprocess
 import tempfile
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
+from derive.c_build import find_compiler, run_compiler
 from runtime.errors import FormationError
 from runtime.model_functions import ModelFunctions
 from runtime.scenario import Scenario
@@ -72,13 +72,6 @@ def cache_dir() -> Path:
     if env:
         return Path(env)
     return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "formation-smc"
-
-
-def _compiler() -> str:
-    cc = shutil.which(os.environ.get("CC", "gcc"))
-    if cc is None:
-        raise FormationError("--backend c needs a C compiler: 'gcc' not found on PATH")
-    return cc
 
 
 def _cpu_tag() -> str:
@@ -141,7 +134,7 @@ def sources(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function) -> di
 
 def library(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function) -> ctypes.CDLL:
     """The compiled library for this scenario's controller and plant: cached or built now."""
-    cc = _compiler()
+    cc = find_compiler(os.environ.get("CC", "gcc"))
     key = cache_key(scenario, funcs, plant, cc)
     if key in _loaded:
         return _loaded[key]
@@ -165,11 +158,7 @@ def _build(files: dict[str, str], cc: str, folder: Path) -> None:
                                     and n not in ("csim_driver.c", "fsmc_controller.c"))]
         cmd = [cc, *CFLAGS, "-I", str(staged), *(str(staged / u) for u in units),
                "-o", str(staged / LIBRARY), "-lm"]
-        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-        if proc.returncode != 0:
-            lines = (proc.stderr or proc.stdout).strip().splitlines()
-            errors = [ln for ln in lines if "error" in ln] or lines or ["no output"]
-            raise FormationError(f"compiling the C backend failed ({cc}): {errors[0].strip()}")
+        run_compiler(cmd, f"{cc}: compiling the C backend")
         try:
             os.replace(staged, folder)  # atomic: a half-built cache entry is never seen
         except OSError:

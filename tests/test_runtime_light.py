@@ -74,11 +74,11 @@ rc = main(["simulate", "line-circle", "--duration", "0.1", "--no-figures", "--ba
 
 
 def test_c_backend_from_the_cache_never_imports_sympy_or_jinja2(tmp_path, monkeypatch):
-    """A cache miss renders the exported controller (derive.export_c: Jinja2, SymPy); a hit
+    """A cache miss renders the exported controller (derive.export_c: Jinja2); a hit
     loads the compiled library and nothing of the derive side."""
     monkeypatch.setenv("FORMATION_CACHE", str(tmp_path / "cache"))
     first = _run(C_BACKEND, tmp_path / "first")
-    assert "jinja2" in first["heavy"]  # it really rendered
+    assert first["heavy"] == ["jinja2"]  # it really rendered, and derived nothing
     again = _run(C_BACKEND, tmp_path / "again")
     assert again["heavy"] == [] and again["pyplot"] is False
     assert len(list((tmp_path / "cache").iterdir())) == 1

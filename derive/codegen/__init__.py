@@ -21,9 +21,9 @@ __all__ = ["SpecError", "build_functions", "c_identifier", "write_artifacts"]
 
 _HOMES = {
     "write_artifacts": "derive.codegen.artifacts",
-    "SpecError": "derive.codegen.functions",
+    "SpecError": "derive.codegen.names",
     "build_functions": "derive.codegen.functions",
-    "c_identifier": "derive.codegen.functions",
+    "c_identifier": "derive.codegen.names",
 }
 
 

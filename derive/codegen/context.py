@@ -12,19 +12,21 @@ from __future__ import annotations
 import textwrap
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 
 from derive.c_build import warning_flags
 from derive.codegen.c_polish import c_real_literal
-from derive.codegen.functions import SpecError, c_identifier
+from derive.codegen.names import SpecError, c_identifier
 from derive.codegen.selftest_data import TOLERANCES, SelftestPoint
-from derive.function_spec import FunctionSpec
 
 __all__ = ["ModelNames", "function_context", "model_context"]
 
 _WIDTH = 76
+
+if TYPE_CHECKING:  # annotations only: importing it loads SymPy
+    from derive.function_spec import FunctionSpec
 
 
 @dataclass(frozen=True)

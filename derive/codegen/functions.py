@@ -20,9 +20,9 @@ from collections.abc import Iterable, Sequence
 import casadi as ca
 import sympy as sp
 
+from derive.codegen.names import SpecError, c_identifier
 from derive.function_spec import FunctionSpec
 from derive.sympy_to_casadi import Converter
-from runtime.errors import FormationError
 
 __all__ = ["SpecError", "build_functions", "c_identifier", "validate_specs"]
 
@@ -35,18 +35,6 @@ _RESERVED = frozenset(
     switch typedef union unsigned void volatile while _Bool _Complex _Imaginary
     arg res iw w mem main""".split()
 )
-
-
-class SpecError(FormationError):
-    """A FunctionSpec (or its test points) that cannot be generated: the message says why."""
-
-
-def c_identifier(name: str) -> str:
-    """``name`` made a C identifier: other characters become ``_`` (``l-l`` -> ``l_l``)."""
-    ident = re.sub(r"[^A-Za-z0-9_]", "_", name)
-    if not ident or ident[0].isdigit():
-        ident = "m_" + ident
-    return ident
 
 
 def _check_name(name: str, what: str) -> None:

@@ -13,12 +13,12 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import casadi as ca
 
 from derive.codegen.c_polish import to_float32
-from derive.codegen.functions import SpecError
-from derive.function_spec import FunctionSpec
+from derive.codegen.names import SpecError
 
 __all__ = ["TOLERANCES", "PointsByFunction", "SelftestPoint", "evaluate_points", "round_to_real"]
 
@@ -26,6 +26,9 @@ __all__ = ["TOLERANCES", "PointsByFunction", "SelftestPoint", "evaluate_points",
 TOLERANCES: dict[str, tuple[float, float]] = {"double": (1e-12, 1e-12), "float": (1e-4, 1e-5)}
 
 PointsByFunction = Mapping[str, Sequence[Mapping[str, Sequence[float]]]]
+
+if TYPE_CHECKING:  # annotations only: importing it loads SymPy
+    from derive.function_spec import FunctionSpec
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,7 @@ import numpy as np
 from derive.codegen.banner import banner
 from derive.codegen.casadi_c import casadi_c_sources
 from derive.codegen.context import ModelNames
-from derive.codegen.functions import c_identifier
+from derive.codegen.names import c_identifier
 from runtime.errors import FormationError
 from runtime.paths import display_path, generated_dir
 

@@ -9,7 +9,8 @@
 2. Cost vs followers with the C backend: a straight-line leader and 10, 100,
    1000 followers on a ray behind it, ra-smc, 20 s at 1 kHz, every 100th
    period logged (memory); the compile time of each team's library (a fresh cache)
-   reported apart: a 0.01 s run that compiles minus the same run from the cache.
+   reported apart: a 0.01 s run that compiles minus the same run from the cache;
+   then 100, 500, 1000, 2000 followers for 5 s (cost per follower and period).
 3. Equality: the largest difference between the two backends' logs over the whole
    20 s of every paper scenario and controller.
 """
@@ -34,6 +35,8 @@ from runtime.sliding_mode import VARIANTS
 
 REPEAT = 3
 FOLLOWERS = (10, 100, 1000)
+SWEEP = (100, 500, 1000, 2000)
+SWEEP_DURATION = 5.0
 DURATION = 20.0
 
 
@@ -84,7 +87,7 @@ def bench_cli() -> dict:
 def bench_followers() -> dict:
     line = _bench_runtime().line_scenario_toml
     funcs = load_model_functions("paper")
-    rows = {}
+    rows, sweep = {}, {}
     saved = os.environ.get("FORMATION_CACHE")
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["FORMATION_CACHE"] = str(Path(tmp) / "cache")  # really compile
@@ -99,6 +102,14 @@ def bench_followers() -> dict:
                 again = simulate(short, "ra-smc", funcs, progress=False, backend="c").seconds
                 run = simulate(sc, "ra-smc", funcs, progress=False, backend="c", log_every=100)
                 rows[n] = _row(first - again, run, n)
+            for n in SWEEP:  # past the caches: shorter runs, more team sizes
+                path = Path(tmp) / f"sweep-{n}.toml"
+                path.write_text(line(n, duration=SWEEP_DURATION))
+                sc = load_scenario(path)
+                short = dataclasses.replace(sc, duration=0.01)
+                simulate(short, "ra-smc", funcs, progress=False, backend="c")  # compile
+                run = simulate(sc, "ra-smc", funcs, progress=False, backend="c", log_every=100)
+                sweep[str(n)] = round(run.seconds / n / (SWEEP_DURATION * 1000) * 1e6, 3)
         finally:
             if saved is None:
                 os.environ.pop("FORMATION_CACHE", None)
@@ -109,7 +120,8 @@ def bench_followers() -> dict:
         for a, b in zip(FOLLOWERS, FOLLOWERS[1:], strict=False)
     }
     return {"simulated": f"{DURATION} s at 1 kHz, ra-smc, C backend, log every 100th period",
-            "followers": rows, "ratios": ratios}
+            "followers": rows, "ratios": ratios,
+            "sweep_us_per_follower_period": {"simulated": f"{SWEEP_DURATION} s", **sweep}}
 
 
 def _row(compile_s: float, run, n: int) -> dict:

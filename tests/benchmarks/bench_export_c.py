@@ -4,7 +4,9 @@
    Makefile, ``-O2`` and the strict flags, x86-64; ``fsmc_bench`` times
    ``fsmc_step`` in a C loop over the self-test's golden inputs (one follower,
    ra-smc, 200 000 steps per run, the best and the median of 7 runs); also the
-   ``smc`` variant (no fuzzy part). Target: at most 2 us per step (double, ra-smc).
+   ``smc`` variant (no fuzzy part), and the double build with the C simulation
+   backend's flags (``-O3 -march=native -ffp-contract=off``). Target: at most 2 us
+   per step (double, ra-smc, ``-O2``).
 2. Python: one follower's step of the runtime, as the simulator's per-step
    building blocks: the CasADi ``relative_state`` and ``G_inv`` (Function.load of
    generated/paper/casadi, called the ordinary way) and
@@ -14,6 +16,9 @@
    float library built for Cortex-M4F (``-Os``), of a linked bare-metal image of
    ``fsmc_example.c`` (newlib-nano, ``--gc-sections``), and the stack of
    ``fsmc_step`` (``-fstack-usage``) there and on x86-64.
+4. Equivalence (not a timing): ``fsmc_replay`` of both exports against the NumPy
+   reference (``derive.export_c.reference_step``) on 2000-step golden vectors, open
+   loop for every variant and closed loop (line-circle) for both followers.
 
 ``main() -> dict`` (called by tests/benchmarks/run.py); run directly to print JSON.
 """
@@ -34,7 +39,7 @@ import casadi as ca
 import numpy as np
 
 from derive import export_c as ex
-from runtime import fuzzy
+from runtime import c_backend, fuzzy
 from runtime.paths import generated_dir
 from runtime.scenario import load_scenario
 from runtime.sliding_mode import controller_step
@@ -62,10 +67,17 @@ def _compiler_version(cc: str) -> str | None:
     return out.splitlines()[0] if out else None
 
 
-def _c_timing(folder: Path, variant: str = "ra-smc") -> dict:
-    ex.make(folder, "bench", build="build-bench", variables={"CFLAGS": "-O2"})
+#: The optimisation flags the C simulation backend compiles the same file with.
+C_BACKEND_CFLAGS = " ".join(
+    f for f in c_backend.CFLAGS if f not in ("-shared", "-fPIC") and not f.startswith("-std")
+)
+
+
+def _c_timing(folder: Path, variant: str = "ra-smc", cflags: str = "-O2") -> dict:
+    build = "build-bench" + "".join(c if c.isalnum() else "_" for c in cflags)
+    ex.make(folder, "bench", build=build, variables={"CFLAGS": cflags})
     proc = subprocess.run(
-        [str(folder / "build-bench" / "fsmc_bench"), str(C_STEPS), variant],
+        [str(folder / build / "fsmc_bench"), str(C_STEPS), variant],
         capture_output=True, text=True, timeout=300, check=True,
     )
     values = dict(line.split() for line in proc.stdout.splitlines() if line.strip())
@@ -114,6 +126,49 @@ def _stack_of_step(folder: Path, build: str, variables: dict) -> int | None:
     return None
 
 
+GOLDEN_STEPS = 2000
+
+
+def _replay(folder: Path, golden: ex.Golden, real: str, variant: str) -> dict:
+    """Max error of u (relative to 1 + |u|, over the compared steps) and of the final
+    Theta (relative to 1 + max |Theta|): the export against the NumPy reference."""
+    inputs = golden.inputs
+    proc = subprocess.run(
+        [str(folder / "build" / "fsmc_replay"), variant], check=True, capture_output=True,
+        input=ex.replay_text(inputs.leader, inputs.follower, inputs.desired), text=True,
+    )
+    out = ex.parse_replay(proc.stdout, golden.theta.shape[0])
+    check = golden.check(real)
+    u_err = np.abs(out.u[check] - golden.u[check]) / (1.0 + np.abs(golden.u[check]))
+    scale = 1.0 + np.max(np.abs(golden.theta))
+    return {
+        "u": float(u_err.max()) if u_err.size else 0.0,
+        "theta": float(np.max(np.abs(out.theta - golden.theta)) / scale),
+        "steps_compared": int(check.sum()),
+    }
+
+
+def _equivalence(dirs: dict[str, Path]) -> dict:
+    """The table of docs/benchmarks.md: open-loop golden vectors for every variant and the
+    closed-loop line-circle states of both followers, through both exports."""
+    fns = ex.load_model_functions("paper")
+    sc = load_scenario("line-circle")
+    defaults = ex.controller_defaults(sc)
+    for folder in dirs.values():
+        ex.make(folder, "replay")
+    rows: dict = {}
+    for variant in ("ra-smc", "smc", "ra-smc-sat"):
+        g = ex.golden_vectors(defaults, fns, GOLDEN_STEPS, variant=variant)
+        for real, folder in dirs.items():
+            rows[f"open_loop.{variant}.{real}"] = _replay(folder, g, real, variant)
+    for f in (0, 1):
+        inputs = ex.closed_loop_inputs(sc, GOLDEN_STEPS, f)
+        g = ex.golden_vectors(defaults, fns, GOLDEN_STEPS, source=lambda _s, _n, i=inputs: i)
+        for real, folder in dirs.items():
+            rows[f"closed_loop.follower_{f + 2}.{real}"] = _replay(folder, g, real, "ra-smc")
+    return rows
+
+
 def _footprint(float_dir: Path) -> dict:
     if shutil.which("arm-none-eabi-gcc") is None or shutil.which("arm-none-eabi-size") is None:
         return {"skipped": "arm-none-eabi-gcc not installed (see 'make toolchains')"}
@@ -147,8 +202,10 @@ def main() -> dict:
         c_double = _c_timing(dirs["double"])
         c_float = _c_timing(dirs["float"])
         c_smc = _c_timing(dirs["double"], "smc")
+        c_native = _c_timing(dirs["double"], cflags=C_BACKEND_CFLAGS)
         stack_x86 = _stack_of_step(dirs["double"], "build-su", {"CFLAGS": "-O2"})
         footprint = _footprint(dirs["float"])
+        equivalence = _equivalence(dirs)
     py = _python_timing()
     c_us = c_double["ns_per_step_min"] / 1000.0
     return {
@@ -157,6 +214,7 @@ def main() -> dict:
         "c_double_x86_64_O2": c_double,
         "c_float_x86_64_O2": c_float,
         "c_double_x86_64_O2_smc_variant": c_smc,
+        "c_double_as_the_c_backend_builds_it": {**c_native, "cflags": C_BACKEND_CFLAGS},
         "python_runtime_per_follower": py,
         "ratio_python_over_c": py["us_per_step"] / c_us,
         "targets": {
@@ -168,6 +226,7 @@ def main() -> dict:
         "fsmc_step_stack_bytes_x86_64_O2": stack_x86,
         "sizeof": {real: ex.struct_sizes(real, 5) for real in ("double", "float")},
         "cortex_m4_float": footprint,
+        "equivalence_with_numpy_reference": equivalence,
     }
 
 
