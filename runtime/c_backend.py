@@ -43,7 +43,7 @@ from runtime.errors import FormationError
 from runtime.model_functions import ModelFunctions
 from runtime.scenario import Scenario
 from runtime.sliding_mode import VARIANTS
-from runtime.step import layout
+from runtime.step import LOG_NAMES, layout
 
 _ROOT = Path(__file__).resolve().parent.parent
 #: Sources that decide the C text besides the Functions: hashed into the cache key.
@@ -61,8 +61,6 @@ PLANT = "team_plant"
 LIBRARY = "libformation_sim.so"
 #: formation_sim_run's codes (templates/csim_driver.c.jinja).
 _CODES = {0: None, 1: "close", 2: "nonfinite", 3: "memory", 4: "config"}
-#: Order of the logs the driver writes (its FSIM_* enum).
-LOG_ORDER = ("l", "psi", "s", "u", "d", "d_hat", "u_leader", "X_log")
 _loaded: dict[str, ctypes.CDLL] = {}
 
 
@@ -187,7 +185,7 @@ def run(
     fn = lib.formation_sim_run
     fn.restype = ctypes.c_int
     lay = layout(scenario)
-    buffers = [store[n].T for n in LOG_ORDER]  # period-major, written in place
+    buffers = [store[n].T for n in LOG_NAMES]  # period-major, written in place
     if not all(b.flags.c_contiguous and b.dtype == np.float64 for b in buffers):
         raise FormationError("internal: the C backend needs period-major float64 log arrays")
     X = np.asfortranarray(X, dtype=float).copy(order="F")

@@ -30,6 +30,8 @@ from runtime.sliding_mode import ControllerConfig, controller_step_function
 
 #: Per-period log outputs of the step function and their rows per follower.
 LOG_ROWS: dict[str, int] = {"l": 1, "psi": 1, "s": 2, "u": 2, "d": 2, "d_hat": 2}
+#: Every log output of the step, in order (the C backend's loop writes the same order).
+LOG_NAMES: tuple[str, ...] = (*LOG_ROWS, "u_leader", "X_log")
 
 
 @dataclass(frozen=True)
@@ -132,7 +134,7 @@ def team_step_function(
             u_lead, ca.vec(X),
         )
     ]
-    names_out = ["X_next", "ref_next", "Theta_next", *LOG_ROWS, "u_leader", "X_log"]
+    names_out = ["X_next", "ref_next", "Theta_next", *LOG_NAMES]
     return ca.Function(
         "team_step", [t, X, ref, Theta], outputs, ["t", "X", "ref", "Theta"], names_out
     )
