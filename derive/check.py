@@ -10,7 +10,7 @@ from derive.initial_states import InitialStateCheck, check_all
 from derive.model_file import ModelSpec
 from derive.paper import TRANSCRIPTION_FINDINGS
 from derive.remark4 import Remark4, analyse, det_display
-from runtime.paths import display_path
+from runtime.base.paths import display_path
 
 
 @dataclass(frozen=True)

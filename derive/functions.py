@@ -26,7 +26,7 @@ from derive.function_spec import Arg, FunctionSpec, Output
 from derive.model_file import ModelSpec
 from derive.remark4 import Remark4
 from derive.robot import Robot, make_robot
-from runtime.errors import FormationError
+from runtime.base.errors import FormationError
 
 Q_DOC = "pose [x (m), y (m), theta (rad)]"
 DQ_DOC = "rates [dx/dt (m/s), dy/dt (m/s), dtheta/dt (rad/s)]"

@@ -16,15 +16,16 @@ from pathlib import Path
 
 import numpy as np
 
-from derive.c_build import compile_and_run_selftest
 from derive.check import CheckResult, run_check
-from derive.codegen import build_functions, write_artifacts
-from derive.codegen.atomic_dir import replacing_dir
+from derive.codegen.artifacts import write_artifacts
+from derive.codegen.functions import build_functions
 from derive.function_spec import FunctionSpec
 from derive.functions import function_specs
 from derive.model_file import ModelSpec, available_models, load_model
 from derive.report import report_text
-from runtime.paths import generated_dir
+from runtime.base.atomic_dir import replacing_dir
+from runtime.base.paths import generated_dir
+from runtime.ccode.compiler import compile_and_run_selftest
 
 N_TEST_POINTS = 3
 TEST_POINT_SEED = 7

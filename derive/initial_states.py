@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 
 from derive.paper import PRINTED_INITIAL_STATES, ROBOT_RADIUS, PrintedInitialState
-from runtime.angles import wrap_angle
+from runtime.base.angles import wrap_angle
 
 TOLERANCE = 1e-3
 

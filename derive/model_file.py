@@ -23,7 +23,7 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from runtime.errors import FormationError, InputFileError
+from runtime.base.errors import FormationError, InputFileError
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
 

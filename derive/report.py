@@ -14,7 +14,7 @@ from derive.audit import N_SAMPLES
 from derive.check import CheckResult
 from derive.display import latex_matrix, latex_printed, readable
 from derive.initial_states import TOLERANCE
-from derive.templating import render
+from runtime.base.templating import render
 
 _GLOSSARY = (
     "Variables: `l`, `psi`, `phi = psi + theta_i - theta_k` as in eq. (7); where an entry "

@@ -29,7 +29,7 @@ import casadi as ca
 import sympy as sp
 from sympy.core.function import AppliedUndef
 
-from runtime.errors import FormationError
+from runtime.base.errors import FormationError
 
 __all__ = ["ConversionError", "Converter", "to_casadi"]
 

@@ -2,7 +2,7 @@
 
 The C is the exported follower controller (``fsmc_controller.{h,c}`` and the
 model's ``relative_state`` / ``G_inv`` of eq. 4-7, rendered from
-``templates/fsmc_*.jinja`` by :mod:`derive.export_c`, with the scenario's gains and
+``templates/fsmc_*.jinja`` by :mod:`runtime.export`, with the scenario's gains and
 memberships as its defaults), CasADi's C of :func:`runtime.step.team_plant_function`
 (leader tracker, the true d of eq. 8, RK4 of eq. 3) and the loop of
 ``templates/csim_driver.c.jinja``, which steps ``fsmc_step`` for every follower and
@@ -21,8 +21,8 @@ model and plant Functions, the CasADi version), of the compiler command and of t
 CPU (the library is built with ``-march=native``), under
 ``$FORMATION_CACHE`` (default ``~/.cache/formation-smc``). A hit renders and
 compiles nothing and loads neither Jinja2 nor SymPy; a miss renders the C with
-:mod:`derive.export_c` (Jinja2, no SymPy) and compiles it with
-:mod:`derive.c_build` in a staging folder, then renames it into place, so a
+:mod:`runtime.export` (Jinja2, no SymPy) and compiles it with
+:mod:`runtime.ccode.compiler` in a staging folder, then renames it into place, so a
 half-built entry is never seen.
 """
 
@@ -38,19 +38,25 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from derive.c_build import find_compiler, run_compiler
-from runtime.errors import FormationError
+from runtime.base.errors import FormationError
+from runtime.base.paths import REPO_ROOT
+from runtime.ccode.compiler import find_compiler, run_compiler
 from runtime.model_functions import ModelFunctions
+from runtime.outcome import Problem
 from runtime.scenario import Scenario
 from runtime.sliding_mode import VARIANTS
 from runtime.step import LOG_NAMES, layout
 
-_ROOT = Path(__file__).resolve().parent.parent
-#: Sources that decide the C text besides the Functions: hashed into the cache key.
+#: Sources whose text or constants reach the library's C besides the Functions (the
+#: controller's rendering and defaults, the fuzzy grid and the variants of eq. 11-21,
+#: the C helpers, the templates): hashed into the cache key.
 GENERATOR_SOURCES = (
-    "derive/export_c/*.py",
-    "derive/codegen/*.py",
-    "derive/templating.py",
+    "runtime/base/*.py",
+    "runtime/ccode/*.py",
+    "runtime/fsmc/*.py",
+    "runtime/fuzzy.py",
+    "runtime/sliding_mode.py",
+    "runtime/scenario.py",
     "runtime/c_backend.py",
     "templates/fsmc_controller.c.jinja",
     "templates/fsmc_controller.h.jinja",
@@ -95,7 +101,7 @@ def cache_key(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function, cc:
     """The SHA-256 (24 hex digits) of everything the library's C and build depend on."""
     h = hashlib.sha256()
     for pattern in GENERATOR_SOURCES:
-        for path in sorted(_ROOT.glob(pattern)):
+        for path in sorted(REPO_ROOT.glob(pattern)):
             h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     for part in (ca.__version__, cc, *CFLAGS, _cpu_tag(), _controller_key(scenario, funcs.name),
                  funcs.relative_state.serialize(), funcs.G_inv.serialize(), plant.serialize()):
@@ -105,11 +111,11 @@ def cache_key(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function, cc:
 
 def sources(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function) -> dict[str, str]:
     """``{file name: text}`` of the library: controller, model C, plant C, loop."""
-    from derive.codegen.banner import banner, template_label
-    from derive.export_c.defaults import controller_defaults
-    from derive.export_c.model import ModelFunctions as ControllerModel
-    from derive.export_c.render import controller_files
-    from derive.templating import render
+    from runtime.base.banner import banner, template_label
+    from runtime.base.templating import render
+    from runtime.fsmc.defaults import controller_defaults
+    from runtime.fsmc.model import ModelFunctions as ControllerModel
+    from runtime.fsmc.render import controller_files
 
     command = f"formation simulate {scenario.name} --backend c"
     files = controller_files(
@@ -177,10 +183,8 @@ def run(
     ref: np.ndarray,
     store: dict[str, np.ndarray],
     every: int = 1,
-) -> tuple[int, object]:
+) -> tuple[int, Problem | None]:
     """The whole run in C; fills ``store`` like the Python loop, returns (done, problem)."""
-    from runtime.simulate import _Problem  # the shared stop record
-
     lib = library(scenario, funcs, plant)
     fn = lib.formation_sim_run
     fn.restype = ctypes.c_int
@@ -210,7 +214,7 @@ def run(
         raise FormationError("the C backend's controller refused the scenario's gains")
     problem = None
     if kind == "close":
-        problem = _Problem(done.value, "close", who.value, l_bad.value)
+        problem = Problem(done.value, "close", who.value, l_bad.value)
     elif kind == "nonfinite":
-        problem = _Problem(done.value, "nonfinite", None)
+        problem = Problem(done.value, "nonfinite", None)
     return done.value, problem

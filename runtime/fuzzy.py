@@ -51,7 +51,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from runtime.errors import InputFileError
+from runtime.base.errors import InputFileError
 
 #: Paper §4: centres of the five levels NB, NS, ZO, PS, PB of every input.
 PAPER_CENTRES: tuple[float, ...] = (-math.pi / 2, -math.pi / 4, 0.0, math.pi / 4, math.pi / 2)

@@ -58,7 +58,7 @@ from typing import NamedTuple
 import casadi as ca
 import numpy as np
 
-from runtime.angles import wrap_angle, wrap_angle_mx
+from runtime.base.angles import wrap_angle, wrap_angle_mx
 
 
 @dataclass(frozen=True)

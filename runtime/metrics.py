@@ -55,7 +55,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from runtime.angles import wrap_angle
+from runtime.base.angles import wrap_angle
 
 #: Keys every log must have, with the number of dimensions of each array.
 LOG_KEYS: dict[str, int] = {

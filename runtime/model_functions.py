@@ -12,8 +12,8 @@ from pathlib import Path
 
 import casadi as ca
 
-from runtime.errors import FormationError
-from runtime.paths import GENERATED_DIR
+from runtime.base.errors import FormationError
+from runtime.base.paths import GENERATED_DIR
 
 #: The functions the simulator needs, with the output names it relies on.
 REQUIRED: dict[str, tuple[str, ...]] = {

@@ -13,13 +13,9 @@ The report sets the paper's claims (§4) beside our numbers:
 
 from __future__ import annotations
 
-import json
-import subprocess
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from runtime.errors import FormationError
 from runtime.model_functions import load_model_functions
 from runtime.results import write_results
 from runtime.scenario import Scenario, load_scenario
@@ -86,15 +82,6 @@ def follower_claims(metrics_rows: list[dict]) -> list[FollowerClaims]:
             )
         )
     return out
-
-
-def run_audit(model: str = "paper") -> dict:
-    """``formation check --model MODEL --json`` in a separate process (SymPy stays out of here)."""
-    cmd = [sys.executable, "-m", "runtime.cli", "check", "--model", model, "--json"]
-    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-    if proc.returncode not in (0, 1) or not proc.stdout.strip():
-        raise FormationError(f"the audit failed: {proc.stderr.strip() or 'no output'}")
-    return json.loads(proc.stdout)
 
 
 @dataclass

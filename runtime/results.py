@@ -7,9 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from runtime.errors import FormationError
+from runtime.base.errors import FormationError
+from runtime.base.paths import display_path
 from runtime.metrics import metrics_table
-from runtime.paths import display_path
 from runtime.simulate import Run
 
 

@@ -5,7 +5,7 @@ A scenario fixes the robots (the leader's initial pose and reference velocities
 ``x_1k^d = [l^d, psi^d]`` and leader), the uncertainties (eq. 30, 31), the
 timing and, optionally, controller gains. :func:`load_scenario` validates a
 file into the frozen dataclass :class:`Scenario`; every problem is an
-:class:`~runtime.errors.InputFileError` naming the file, the dotted key
+:class:`~runtime.base.errors.InputFileError` naming the file, the dotted key
 (``followers[1].desired``, 0-based indices) and what is allowed. Nothing is
 ever evaluated: values are TOML data.
 
@@ -70,6 +70,7 @@ from pathlib import Path
 
 import numpy as np
 
+from runtime.base.errors import InputFileError
 from runtime.disturbances import (
     PAPER_FOLLOWER_PI,
     PAPER_LEADER_PI,
@@ -77,7 +78,6 @@ from runtime.disturbances import (
     ExternalDisturbance,
     draw_delta,
 )
-from runtime.errors import InputFileError
 from runtime.fuzzy import FuzzyConfig
 from runtime.leader import LeaderConfig, Reference, Signal
 from runtime.sliding_mode import ControllerConfig

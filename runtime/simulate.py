@@ -22,9 +22,10 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from runtime.base.errors import FormationError
 from runtime.disturbances import DeltaSpec
-from runtime.errors import FormationError
 from runtime.model_functions import ModelFunctions, load_model_functions
+from runtime.outcome import Problem, Stop, first_bad, stop_of
 from runtime.progress import Progress
 from runtime.scenario import Scenario
 from runtime.step import (
@@ -37,18 +38,6 @@ from runtime.step import (
 
 DEFAULT_CHUNK = 100
 BACKENDS = ("python", "c")
-
-
-@dataclass(frozen=True)
-class Stop:
-    """Why a run ended early."""
-
-    reason: str
-    time: float
-    follower: int | None  # the paper's robot number, when one follower is the cause
-
-    def to_json(self) -> dict:
-        return {"reason": self.reason, "time": self.time, "follower": self.follower}
 
 
 @dataclass
@@ -104,44 +93,6 @@ def initial_state(scenario: Scenario) -> np.ndarray:
     return np.vstack([poses.T, np.zeros((3, poses.shape[0]))])
 
 
-def _first_bad(rows: dict[str, np.ndarray], radius: float) -> tuple[int, str, int | None] | None:
-    """First period (index in the chunk) with a non-finite value or ``l <= r``."""
-    K = rows["l"].shape[1]
-    finite = np.ones(K, dtype=bool)
-    for arr in rows.values():
-        finite &= np.all(np.isfinite(arr), axis=0)
-    close = np.any(rows["l"] <= radius, axis=0)  # the controller refuses l <= r first
-    bad_nf = int(np.argmin(finite)) if not finite.all() else K
-    bad_close = int(np.argmax(close)) if close.any() else K
-    if bad_nf == K and bad_close == K:
-        return None
-    if bad_close <= bad_nf:
-        f = int(np.argmax(rows["l"][:, bad_close] <= radius))
-        return bad_close, "close", f
-    return bad_nf, "nonfinite", None
-
-
-@dataclass(frozen=True)
-class _Problem:
-    """Where a run went wrong: period index, ``"close"`` or ``"nonfinite"``, follower index."""
-
-    period: int
-    kind: str
-    follower: int | None
-    l_value: float | None = None
-
-
-def _stop_of(problem: _Problem, scenario: Scenario) -> Stop:
-    t_bad = problem.period * scenario.controller_period
-    if problem.kind == "close":
-        fid = scenario.followers[problem.follower].id
-        return Stop(
-            f"follower {fid}: l = {problem.l_value:.4g} m <= r = {scenario.radius} m, "
-            "G is singular there (Remark 4)", t_bad, fid,
-        )
-    return Stop("non-finite state or control", t_bad, None)
-
-
 def _keep(store: dict[str, np.ndarray], rows: dict[str, np.ndarray], first: int, count: int,
           every: int) -> None:
     """Copy periods ``first .. first + count - 1`` of a chunk into the (decimated) log."""
@@ -155,7 +106,7 @@ def _run_python(
     step: ca.Function, scenario: Scenario, n_periods: int, chunk: int,
     X: np.ndarray, ref: np.ndarray, Theta: np.ndarray, store: dict[str, np.ndarray],
     bar: Progress | None, every: int,
-) -> tuple[int, _Problem | None]:
+) -> tuple[int, Problem | None]:
     """The CasADi VM loop: chunks of ``chunk`` periods; returns (periods run, problem)."""
     T = scenario.controller_period
     K = max(1, min(chunk, n_periods))
@@ -168,17 +119,17 @@ def _run_python(
             chunks[k] = chunk_function(step, k, T)
         out = chunks[k](done, X, ref, Theta)
         rows = {n: np.array(out[3 + j]) for j, n in enumerate(names)}
-        bad = _first_bad(rows, scenario.radius)
+        bad = first_bad(rows, scenario.radius)
         if bad is not None:  # the log keeps the periods before the bad one
             j, kind, f = bad
             _keep(store, rows, done, j, every)
             l_val = float(rows["l"][f, j]) if kind == "close" else None
-            return done + j, _Problem(done + j, kind, f, l_val)
+            return done + j, Problem(done + j, kind, f, l_val)
         _keep(store, rows, done, k, every)
         X, ref, Theta = (np.array(out[i]) for i in range(3))
         done += k
         if not np.all(np.isfinite(X)):
-            return done, _Problem(done, "nonfinite", None)
+            return done, Problem(done, "nonfinite", None)
         if bar:
             bar.update(done)
     return done, None
@@ -239,7 +190,7 @@ def simulate(
     if bar:
         bar.close()
     seconds = time.perf_counter() - start
-    stop = _stop_of(problem, scenario) if problem is not None else None
+    stop = stop_of(problem, scenario) if problem is not None else None
     logged = -(-done // every)
     log = _log(scenario, variant, {n: a[:, :logged] for n, a in store.items()}, N, F, T * every)
     return Run(scenario.name, variant, log, stop, seconds, delta)

@@ -59,8 +59,8 @@ import casadi as ca
 import numpy as np
 
 from runtime import fuzzy
-from runtime.angles import wrap_angle, wrap_angle_mx
-from runtime.errors import InputFileError
+from runtime.base.angles import wrap_angle, wrap_angle_mx
+from runtime.base.errors import InputFileError
 
 #: Controller variants by name (module docstring).
 VARIANTS: tuple[str, ...] = ("ra-smc", "smc", "ra-smc-sat")

@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 
 from runtime import c_backend
+from runtime.base.errors import FormationError
 from runtime.cli import main
-from runtime.errors import FormationError
 from runtime.model_functions import load_model_functions
 from runtime.scenario import SCENARIO_DIR, load_scenario
 from runtime.simulate import simulate
@@ -82,9 +82,9 @@ def test_c_backend_equals_python_backend(funcs, name, variant):
 def test_c_backend_compiles_the_exported_controller(funcs):
     """The controller in the library is the file formation export-c writes for the same
     scenario, byte for byte apart from the banner's command line."""
-    from derive.export_c.defaults import controller_defaults
-    from derive.export_c.model import load_model_functions as export_functions
-    from derive.export_c.render import export_files
+    from runtime.export.render import export_files
+    from runtime.fsmc.defaults import controller_defaults
+    from runtime.fsmc.model import load_model_functions as export_functions
     from runtime.step import team_plant_function
 
     sc = load_scenario("triangle-circle")

@@ -3,7 +3,7 @@
 The toy model has a rotation matrix, an atan2 bearing with a sqrt norm, and a
 2x3 matrix with a structural zero, integer powers of signed differences and
 subexpressions shared between outputs -- enough to exercise every path of
-derive/codegen and derive/c_build without the formation model itself.
+derive/codegen and runtime/ccode/compiler without the formation model itself.
 """
 
 from __future__ import annotations
@@ -21,13 +21,15 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from derive import c_build
-from derive.codegen import SpecError, build_functions, c_identifier, write_artifacts
+from runtime.ccode import compiler as c_build
 from derive.codegen import artifacts as artifacts_module
-from derive.codegen.c_polish import c_real_literal, make_float, silence_unused_parameters
+from derive.codegen.artifacts import write_artifacts
+from derive.codegen.functions import build_functions
 from derive.codegen.manifest import sha256_hex
 from derive.function_spec import Arg, FunctionSpec, Output
-from runtime.errors import FormationError
+from runtime.base.errors import FormationError
+from runtime.base.names import SpecError, c_identifier
+from runtime.ccode.c_polish import c_real_literal, make_float, silence_unused_parameters
 
 MODEL = "toy-ll"
 PREFIX = "formation_toy_ll"

@@ -6,7 +6,7 @@ vectors and return codes), ``fsmc_replay`` (any input sequence, printing u,
 s, d_hat, the codes and the final Theta) and ``fsmc_example``.
 
 - equivalence: golden vectors of 2000 steps (open loop, every variant) through
-  :func:`derive.export_c.reference_step` (runtime.sliding_mode.controller_step
+  :func:`runtime.export.reference_step` (runtime.sliding_mode.controller_step
   with the CasADi functions) and through the C: double within 1e-9, float
   within the documented tolerance;
 - fuzz: random and extreme inputs never crash the C and give the documented
@@ -28,9 +28,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from derive import export_c as ex
+from runtime import export as ex
 from runtime import cli
-from runtime.paths import generated_dir
+from runtime.base.paths import generated_dir
 from runtime.scenario import SCENARIO_DIR, load_scenario
 
 HAVE_CC = shutil.which("gcc") is not None and shutil.which("make") is not None

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from derive import export_c as ex
+from runtime import export as ex
 from runtime.scenario import load_scenario
 
 REALS = ("double", "float")

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from runtime import fuzzy
-from runtime.errors import InputFileError
+from runtime.base.errors import InputFileError
 from runtime.fuzzy import FuzzyConfig
 
 

@@ -18,10 +18,10 @@ import pytest
 import sympy as sp
 
 import derive.generate
-from derive import c_build
+from runtime.ccode import compiler as c_build
 from derive.function_spec import Arg, FunctionSpec, Output
+from runtime.base.paths import generated_dir
 from runtime.cli import main
-from runtime.paths import generated_dir
 
 
 def snapshot(root: Path) -> dict[str, bytes]:

@@ -80,15 +80,15 @@ import sympy as sp
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from derive import c_build
-from derive.codegen import c_identifier
+from runtime.ccode import compiler as c_build
 from derive.formation import derive
 from derive.function_spec import FunctionSpec
 from derive.functions import function_specs
 from derive.generate import build_model_artifacts
 from derive.model_file import ModelSpec, load_model
 from derive.remark4 import analyse
-from runtime.paths import generated_dir
+from runtime.base.names import c_identifier
+from runtime.base.paths import generated_dir
 
 MODELS = ("paper", "l-l", "kinematic")
 ANGLE_OUTPUTS = ("psi", "phi")

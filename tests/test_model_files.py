@@ -11,7 +11,7 @@ import pytest
 from derive.check import run_check
 from derive.model_file import available_models, load_model, parse_model
 from runtime import cli
-from runtime.errors import FormationError, InputFileError
+from runtime.base.errors import FormationError, InputFileError
 
 PV = "uncertainty.parameter_variation"
 GOOD = """\

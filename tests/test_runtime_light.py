@@ -17,7 +17,7 @@ HEAVY = ("sympy", "jinja2")
 RUN = """
 import argparse, json, sys
 from pathlib import Path
-import runtime.simulate, runtime.simulate_cmd, runtime.results
+import runtime.simulate, runtime.cli.simulate, runtime.results
 out = Path(sys.argv[1])
 {call}
 print(json.dumps({{"rc": rc, "heavy": sorted(m for m in {heavy!r} if m in sys.modules),
@@ -27,9 +27,9 @@ print(json.dumps({{"rc": rc, "heavy": sorted(m for m in {heavy!r} if m in sys.mo
 #: ``formation simulate`` through the sub-command module itself.
 SUBCOMMAND = """
 p = argparse.ArgumentParser()
-runtime.simulate_cmd.add_arguments(p)
+runtime.cli.simulate.add_arguments(p)
 args = p.parse_args(["line-circle", "--duration", "0.1", "--no-figures", "--out", str(out)])
-rc = runtime.simulate_cmd.run(args)
+rc = runtime.cli.simulate.run(args)
 """
 
 #: ``formation simulate`` through the CLI entry point (what the console script runs).
@@ -74,7 +74,7 @@ rc = main(["simulate", "line-circle", "--duration", "0.1", "--no-figures", "--ba
 
 
 def test_c_backend_from_the_cache_never_imports_sympy_or_jinja2(tmp_path, monkeypatch):
-    """A cache miss renders the exported controller (derive.export_c: Jinja2); a hit
+    """A cache miss renders the exported controller (runtime.export: Jinja2); a hit
     loads the compiled library and nothing of the derive side."""
     monkeypatch.setenv("FORMATION_CACHE", str(tmp_path / "cache"))
     first = _run(C_BACKEND, tmp_path / "first")

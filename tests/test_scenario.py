@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from runtime import disturbances as dist
-from runtime.errors import InputFileError
+from runtime.base.errors import InputFileError
 from runtime.leader import Signal
 from runtime.scenario import SCENARIO_DIR, load_scenario, parse_scenario, scenario_names
 

@@ -18,10 +18,10 @@ import pytest
 
 from runtime import fuzzy
 from runtime import sliding_mode as sm
+from runtime.base.paths import GENERATED_DIR
 from runtime.cli import main
 from runtime.metrics import follower_metrics, formation_error
 from runtime.model_functions import load_model_functions
-from runtime.paths import GENERATED_DIR
 from runtime.scenario import load_scenario, scenario_names
 from runtime.simulate import initial_state, simulate, with_overrides
 from runtime.sliding_mode import VARIANTS, ControllerConfig

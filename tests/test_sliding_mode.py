@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from runtime import fuzzy
 from runtime import sliding_mode as sm
-from runtime.errors import InputFileError
+from runtime.base.errors import InputFileError
 from runtime.sliding_mode import ControllerConfig
 
 # ----------------------------------------------------------------- stand-ins for generated/

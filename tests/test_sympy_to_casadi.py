@@ -11,7 +11,7 @@ import pytest
 import sympy as sp
 
 from derive.sympy_to_casadi import ConversionError, Converter, to_casadi
-from runtime.errors import FormationError
+from runtime.base.errors import FormationError
 
 X, Y, Z = sp.symbols("x y z", real=True)
 SYMS = (X, Y, Z)

@@ -11,7 +11,7 @@ Layout of ``out_dir``::
     manifest.json                  source hash, tool versions, functions, file hashes
 
 Everything is written into a temporary folder next to ``out_dir`` and swapped
-in only when complete (:mod:`derive.codegen.atomic_dir`): a failure leaves an
+in only when complete (:mod:`runtime.base.atomic_dir`): a failure leaves an
 existing ``out_dir`` untouched. All text is written with ``\\n`` line ends.
 """
 
@@ -22,16 +22,16 @@ from pathlib import Path
 
 import casadi as ca
 
-from derive.codegen.atomic_dir import replacing_dir
-from derive.codegen.banner import banner, banner_lines, template_label
-from derive.codegen.c_polish import C_REALS
-from derive.codegen.casadi_c import casadi_c_sources
-from derive.codegen.context import ModelNames, function_context, model_context
 from derive.codegen.functions import SpecError, validate_specs
 from derive.codegen.manifest import MANIFEST_NAME, file_hashes, manifest_text
-from derive.codegen.selftest_data import PointsByFunction, evaluate_points
 from derive.function_spec import FunctionSpec
-from derive.templating import render
+from runtime.base.atomic_dir import replacing_dir
+from runtime.base.banner import banner, banner_lines, template_label
+from runtime.base.templating import render
+from runtime.ccode.c_polish import C_REALS
+from runtime.ccode.casadi_c import casadi_c_sources
+from runtime.ccode.context import ModelNames, function_context, model_context
+from runtime.ccode.selftest_data import PointsByFunction, evaluate_points
 
 __all__ = ["write_artifacts"]
 
@@ -115,7 +115,7 @@ def write_artifacts(
     with replacing_dir(Path(out_dir)) as tmp:
         _write_casadi_files(tmp, specs, functions)
         casadi_banner = banner(
-            "c", source, f"casadi.CodeGenerator {ca.__version__} and derive/codegen/c_polish.py"
+            "c", source, f"casadi.CodeGenerator {ca.__version__} and runtime/ccode/c_polish.py"
         )
         order = [s.name for s in specs]
         c_sources = casadi_c_sources(functions, order, names, real=real, banner=casadi_banner)

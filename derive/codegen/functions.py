@@ -20,9 +20,9 @@ from collections.abc import Iterable, Sequence
 import casadi as ca
 import sympy as sp
 
-from derive.codegen.names import SpecError, c_identifier
 from derive.function_spec import FunctionSpec
 from derive.sympy_to_casadi import Converter
+from runtime.base.names import SpecError, c_identifier
 
 __all__ = ["SpecError", "build_functions", "c_identifier", "validate_specs"]
 

@@ -37,12 +37,12 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from derive.c_build import compile_shared, find_compiler, library_sources, warning_flags
 from derive.formation import derive
 from derive.functions import function_specs
 from derive.model_file import load_model
 from derive.remark4 import analyse
-from runtime.paths import REPO_ROOT, generated_dir
+from runtime.base.paths import REPO_ROOT, generated_dir
+from runtime.ccode.compiler import compile_shared, find_compiler, library_sources, warning_flags
 
 MODEL = "paper"
 FUNCTION = "formation_terms"

@@ -17,7 +17,7 @@
    ``fsmc_example.c`` (newlib-nano, ``--gc-sections``), and the stack of
    ``fsmc_step`` (``-fstack-usage``) there and on x86-64.
 4. Equivalence (not a timing): ``fsmc_replay`` of both exports against the NumPy
-   reference (``derive.export_c.reference_step``) on 2000-step golden vectors, open
+   reference (``runtime.export.reference_step``) on 2000-step golden vectors, open
    loop for every variant and closed loop (line-circle) for both followers.
 
 ``main() -> dict`` (called by tests/benchmarks/run.py); run directly to print JSON.
@@ -38,9 +38,9 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from derive import export_c as ex
+from runtime import export as ex
 from runtime import c_backend, fuzzy
-from runtime.paths import generated_dir
+from runtime.base.paths import generated_dir
 from runtime.scenario import load_scenario
 from runtime.sliding_mode import controller_step
 

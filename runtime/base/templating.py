@@ -1,0 +1,24 @@
+"""The Jinja2 environment for every generated text file (thin templates, strict)."""
+
+from __future__ import annotations
+
+import jinja2
+
+from runtime.base.paths import TEMPLATES_DIR
+
+
+def environment() -> jinja2.Environment:
+    """StrictUndefined, trim_blocks, lstrip_blocks, keep_trailing_newline (ARCHITECTURE.md)."""
+    return jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(TEMPLATES_DIR)),
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+        autoescape=False,
+    )
+
+
+def render(template: str, **context: object) -> str:
+    """Render ``templates/<template>`` with ``context``."""
+    return environment().get_template(template).render(**context)

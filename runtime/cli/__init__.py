@@ -1,0 +1,106 @@
+"""The ``formation`` command line: the one composition point of the derivation
+(:mod:`derive`, SymPy) and the runtime, one module per sub-command.
+
+Sub-commands import their modules only when they run, so ``formation simulate``
+never loads SymPy (the runtime stays light; see docs/ARCHITECTURE.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable
+from types import ModuleType
+
+from runtime.base.errors import FormationError
+
+
+def _check() -> ModuleType:
+    from runtime.cli import check
+
+    return check
+
+
+def _generate() -> ModuleType:
+    from runtime.cli import generate
+
+    return generate
+
+
+def _simulate() -> ModuleType:
+    from runtime.cli import simulate
+
+    return simulate
+
+
+def _reproduce() -> ModuleType:
+    from runtime.cli import reproduce
+
+    return reproduce
+
+
+def _export_c() -> ModuleType:
+    from runtime.cli import export_c
+
+    return export_c
+
+
+#: sub-command -> (its module, imported only when that command runs; one-line help).
+#: Each module defines ``add_arguments(parser)`` and ``run(args) -> int``.
+COMMANDS: dict[str, tuple[Callable[[], ModuleType], str]] = {
+    "check": (_check, "re-derive the formation dynamics and audit the paper"),
+    "generate": (_generate, "generate CasADi functions and C sources"),
+    "simulate": (_simulate, "simulate a scenario with one or all controllers"),
+    "reproduce": (_reproduce, "audit + the paper's four scenarios + report"),
+    "export-c": (_export_c, "export the follower controller as embedded C"),
+}
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser; only ``command``'s module is imported (the others stay unloaded)."""
+    parser = argparse.ArgumentParser(
+        prog="formation",
+        description="Robust leader-follower formations: derivation, code generation, "
+        "simulation (Qian, Tong, Xu: SMC with fuzzy compensator).",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (load, help_text) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        if name != command:
+            continue
+        mod = load()
+        mod.add_arguments(p)
+        p.set_defaults(_run=mod.run)
+    return parser
+
+
+def _command_of(argv: list[str]) -> str | None:
+    """The sub-command named in ``argv`` (the first word that is one), if any."""
+    for word in argv:
+        if word in COMMANDS:
+            return word
+        if not word.startswith("-"):
+            return None
+    return None
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the CLI; user mistakes print one line on stderr and exit non-zero."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(_command_of(argv))
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(args._run(args) or 0)
+    except FormationError as exc:
+        print(f"formation {args.command}: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print(f"formation {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

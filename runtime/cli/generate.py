@@ -1,0 +1,79 @@
+"""``formation generate``: write generated/<model>/, or check that it is up to date."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from derive.generate import build_model_artifacts, check_generated
+from derive.model_file import load_model
+from runtime.base.paths import generated_dir
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--model", default="paper", metavar="NAME|PATH",
+        help="model name in derive/models/ or a path to a model file (default: paper)",
+    )
+    p.add_argument(
+        "--out", type=Path, metavar="DIR",
+        help="output folder (default: generated/<model name>/)",
+    )
+    p.add_argument(
+        "--real", choices=("double", "float"), default="double",
+        help="C floating-point type of the generated sources (default: double)",
+    )
+    p.add_argument(
+        "--no-compile", action="store_true",
+        help="skip compiling the C sources and running their self-test",
+    )
+    p.add_argument(
+        "--check", action="store_true",
+        help="regenerate every checked-in model into a temporary folder and fail "
+        "if generated/ differs (lists each stale file with a short diff)",
+    )
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.check:
+        stale = check_generated()
+        if args.json:
+            rows = [{"model": s.model, "path": s.path, "diff": s.diff} for s in stale]
+            print(json.dumps({"up_to_date": not stale, "stale": rows}, indent=2))
+        elif stale:
+            for s in stale:
+                print(f"stale: generated/{s.model}/{s.path}")
+                for line in s.diff.splitlines():
+                    print(f"    {line}")
+        else:
+            print("generated/ is up to date")
+        if stale:
+            print(
+                f"formation generate --check: {len(stale)} stale file(s); "
+                "run `make generate` to update generated/",
+                file=sys.stderr,
+            )
+            return 1
+        return 0
+    spec = load_model(args.model)
+    out = args.out or generated_dir(spec.name)
+    start = time.perf_counter()
+    result = build_model_artifacts(spec, out, real=args.real, compile_c=not args.no_compile)
+    elapsed = time.perf_counter() - start
+    if args.json:
+        print(json.dumps({
+            "model": result.model, "out": str(result.out_dir), "real": args.real,
+            "functions": list(result.functions), "compiled": result.compiled,
+            "seconds": round(elapsed, 2),
+        }, indent=2))
+    else:
+        what = "compiled and self-tested" if result.compiled else "not compiled"
+        print(
+            f"generated {result.out_dir} ({len(result.functions)} functions, {args.real}, "
+            f"C {what}) in {elapsed:.1f} s"
+        )
+    return 0

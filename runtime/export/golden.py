@@ -1,0 +1,179 @@
+"""Golden vectors: controller inputs and the reference's outputs, step by step.
+
+Golden vectors. :func:`golden_vectors` feeds a sequence of (leader, follower,
+desired) states through :func:`~runtime.export.reference.reference_step` (the
+Python runtime, eq. 11-21, plus the error checks of ``fsmc_step``). Where the
+sequence comes from is one function, :data:`GOLDEN_SOURCE` (today
+:func:`open_loop_inputs`, a smooth synthetic trajectory pair on the line-circle
+reference whose relative state (eq. 4-6) is designed; a closed-loop simulator
+can replace it without touching anything else).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from runtime import fuzzy
+from runtime.base.errors import FormationError
+from runtime.ccode.reals import SIGN_MARGIN
+from runtime.export.reference import reference_step
+from runtime.fsmc.defaults import ControllerDefaults
+from runtime.fsmc.model import ModelFunctions
+from runtime.leader import Reference, reference_trajectory
+from runtime.scenario import Scenario
+
+
+@dataclass(frozen=True)
+class GoldenInputs:
+    """A sequence of controller inputs: ``leader`` and ``follower`` ``(N, 6)`` states
+    ``[x, y, theta, xdot, ydot, thetadot]``, ``desired`` ``(N, 2)`` ``[l^d, psi^d]``."""
+
+    leader: np.ndarray
+    follower: np.ndarray
+    desired: np.ndarray
+    description: str
+
+    @property
+    def n_steps(self) -> int:
+        return int(self.leader.shape[0])
+
+
+def open_loop_inputs(scenario: Scenario, n_steps: int) -> GoldenInputs:
+    """A smooth synthetic (leader, follower) pair, no feedback (the golden source for now).
+
+    The leader moves on the scenario's reference unicycle (line-circle: v = 0.5,
+    w = 1), its rates those of eq. (1). The follower is placed by the relative
+    state it should show, ``l(t) = l^d + 0.12 + 0.06 sin(1.7 t + 0.2)``,
+    ``psi(t) = psi^d + 0.5 cos(1.1 t)``, heading ``theta_1 + 0.3 sin(0.9 t + 0.4)``,
+    with its rates by the chain rule (so the relative rates are exact). The
+    desired state is the scenario's first follower's; from step ``N / 2`` on
+    ``psi^d`` is turned by ``pi - 0.2`` (and ``l^d`` raised by 0.05), so the
+    wrapped psi error crosses ``+-pi``.
+    """
+    if n_steps < 2:
+        raise ValueError("need at least 2 steps")
+    T = float(scenario.controller_period)
+    r = float(scenario.radius)
+    ref: Reference = scenario.leader.reference
+    t = np.arange(n_steps) * T
+    pose = reference_trajectory(t, ref)
+    v = np.asarray(ref.v.value(t), dtype=float) * np.ones_like(t)
+    w = np.asarray(ref.w.value(t), dtype=float) * np.ones_like(t)
+    th_i = pose[:, 2]
+    leader = np.column_stack([pose, v * np.cos(th_i), v * np.sin(th_i), w])
+
+    l_d, psi_d = scenario.followers[0].desired
+    desired = np.tile([l_d, psi_d], (n_steps, 1))
+    half = n_steps // 2
+    desired[half:] = [l_d + 0.05, psi_d + math.pi - 0.2]
+
+    ell = l_d + 0.12 + 0.06 * np.sin(1.7 * t + 0.2)
+    dell = 0.06 * 1.7 * np.cos(1.7 * t + 0.2)
+    psi = psi_d + 0.5 * np.cos(1.1 * t)
+    dpsi = -0.5 * 1.1 * np.sin(1.1 * t)
+    th_k = th_i + 0.3 * np.sin(0.9 * t + 0.4)
+    dth_k = w + 0.3 * 0.9 * np.cos(0.9 * t + 0.4)
+    phi = psi + th_i
+    dphi = dpsi + w
+    castor = leader[:, :2] + ell[:, None] * np.column_stack([np.cos(phi), np.sin(phi)])
+    dcastor = (
+        leader[:, 3:5]
+        + dell[:, None] * np.column_stack([np.cos(phi), np.sin(phi)])
+        + (ell * dphi)[:, None] * np.column_stack([-np.sin(phi), np.cos(phi)])
+    )
+    centre = castor - r * np.column_stack([np.cos(th_k), np.sin(th_k)])
+    dcentre = dcastor - (r * dth_k)[:, None] * np.column_stack([-np.sin(th_k), np.cos(th_k)])
+    follower = np.column_stack([centre, th_k, dcentre, dth_k])
+    return GoldenInputs(
+        leader, follower, desired, f"open loop on the {scenario.name} reference, {n_steps} steps"
+    )
+
+
+def closed_loop_inputs(scenario: Scenario, n_steps: int, follower: int = 0) -> GoldenInputs:
+    """The states a closed-loop run of :func:`runtime.simulate.simulate` logged (the
+    scenario's variant, uncertainties and disturbances) for follower index ``follower``
+    and its leader, ``n_steps`` controller periods. The logged states are the
+    controller's inputs of each period: :func:`reference_step` on them gives the
+    simulator's logged ``u`` (tested)."""
+    from runtime.simulate import simulate, with_overrides  # the simulator only when asked
+
+    T = float(scenario.controller_period)
+    run = simulate(
+        with_overrides(scenario, duration=n_steps * T), scenario.controller.variant,
+        progress=False,
+    )
+    log = run.log
+    if log["q"].shape[0] < n_steps:
+        raise FormationError(f"the closed-loop run stopped early: {run.stop}")
+    lead = int(log["leader_index"][follower])
+    states = np.concatenate([log["q"], log["dq"]], axis=2)[:n_steps]
+    desired = np.tile(np.asarray(log["desired"][follower], dtype=float), (n_steps, 1))
+    return GoldenInputs(
+        states[:, lead].copy(), states[:, follower + 1].copy(), desired,
+        f"closed loop {scenario.name}, follower {scenario.followers[follower].id}, "
+        f"{n_steps} steps",
+    )
+
+
+#: The source of the golden inputs: ``(scenario, n_steps) -> GoldenInputs``.
+#: :func:`closed_loop_inputs` (the simulator's closed-loop run) is the drop-in
+#: alternative; the default stays open loop: independent of the simulator, and its
+#: psi error crosses +-pi.
+GOLDEN_SOURCE: Callable[[Scenario, int], GoldenInputs] = open_loop_inputs
+
+
+@dataclass(frozen=True)
+class Golden:
+    """Golden vectors: the inputs and, per step, the code, ``u``, ``s``, ``d_hat``; the
+    final Theta; ``check[n]`` is False where a sign variant's ``|s_q|`` is under the
+    margin of ``real`` (u is then left to rounding and not compared)."""
+
+    inputs: GoldenInputs
+    variant: str
+    codes: np.ndarray
+    u: np.ndarray
+    s: np.ndarray
+    d_hat: np.ndarray
+    theta: np.ndarray
+
+    def check(self, real: str) -> np.ndarray:
+        if self.variant == "ra-smc-sat":
+            return self.codes == 0
+        return (self.codes == 0) & (np.min(np.abs(self.s), axis=1) > SIGN_MARGIN[real])
+
+
+def golden_vectors(
+    defaults: ControllerDefaults,
+    fns: ModelFunctions,
+    n_steps: int,
+    *,
+    variant: str | None = None,
+    source: Callable[[Scenario, int], GoldenInputs] | None = None,
+) -> Golden:
+    """Run :func:`reference_step` over ``source(scenario, n_steps)`` from Theta = 0."""
+    if variant is not None:
+        defaults = ControllerDefaults(
+            defaults.controller.with_variant(variant),
+            defaults.fuzzy,
+            defaults.period,
+            defaults.radius,
+            defaults.scenario,
+        )
+    inputs = (source or GOLDEN_SOURCE)(defaults.scenario, n_steps)
+    n = inputs.n_steps
+    theta = fuzzy.initial_theta(defaults.fuzzy)
+    codes = np.zeros(n, dtype=int)
+    u, s, dh = np.full((n, 2), np.nan), np.full((n, 2), np.nan), np.full((n, 2), np.nan)
+    for k in range(n):
+        res = reference_step(
+            inputs.leader[k], inputs.follower[k], inputs.desired[k], theta, defaults, fns
+        )
+        codes[k] = res.code
+        if res.code == 0:
+            u[k], s[k], dh[k] = res.u, res.s, res.d_hat
+        theta = res.theta
+    return Golden(inputs, defaults.controller.variant, codes, u, s, dh, theta)

@@ -1,0 +1,99 @@
+"""The export's files, rendered from ``templates/fsmc_*.jinja``.
+
+:func:`export_context` adds to the controller's context
+(:func:`runtime.fsmc.render.controller_context`) the golden vectors of the
+self-test; :func:`export_files` renders every file of the export with the model's
+CasADi C (eq. 4-7) and checks that a float export is float-only.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from runtime.base.banner import banner, template_label
+from runtime.base.errors import FormationError
+from runtime.base.templating import render
+from runtime.ccode.c_polish import c_real_literal, to_float32
+from runtime.ccode.reals import FLOAT_ONLY_FILES, check_float_only
+from runtime.export.golden import Golden, golden_vectors
+from runtime.fsmc.defaults import ControllerDefaults
+from runtime.fsmc.model import ModelFunctions, model_c_sources, model_c_sources_names
+from runtime.fsmc.render import FILES_TEMPLATES, controller_context
+
+#: Steps of the golden sequence embedded in the self-test.
+SELFTEST_STEPS = 250
+#: Smallest magnitude written into data tables (below: 0, far under any tolerance).
+_DATA_FLOOR = {"double": 1e-290, "float": 1e-30}
+
+
+def _data_lit(value: float, real: str) -> str:
+    """A data-table literal: exact round trip, magnitudes under the floor written as 0."""
+    value = float(value)
+    if abs(value) < _DATA_FLOOR[real]:
+        value = 0.0
+    if real == "float" and math.isinf(to_float32(value)):
+        raise FormationError(f"the value {value!r} is out of the range of float")
+    return c_real_literal(value, real)
+
+
+def rows(table: np.ndarray, real: str, per_line: int = 4) -> list[str]:
+    """A 2-D table as C initialiser lines ``{a, b, ...},`` (long rows wrapped)."""
+    lines = []
+    for row in np.atleast_2d(table):
+        items = [_data_lit(v, real) for v in row]
+        chunks = [", ".join(items[i : i + per_line]) for i in range(0, len(items), per_line)]
+        lines.append("{" + ",\n   ".join(chunks) + "},")
+    return lines
+
+
+
+
+def export_context(
+    fns: ModelFunctions, defaults: ControllerDefaults, real: str, golden: Golden, command: str
+) -> dict[str, object]:
+    """Everything the fsmc templates print, decided here."""
+    context = controller_context(fns, defaults, real, command)
+    check = golden.check(real)
+    context["selftest"] = {
+        "n": golden.inputs.n_steps,
+        "source": golden.inputs.description,
+        "variant": golden.variant,
+        "inputs": rows(
+            np.column_stack([golden.inputs.leader, golden.inputs.follower, golden.inputs.desired]),
+            real,
+            per_line=6,
+        ),
+        "u": rows(np.where(np.isfinite(golden.u), golden.u, 0.0), real),
+        "check": [
+            ", ".join("1" if c else "0" for c in check[i : i + 25]) + ","
+            for i in range(0, len(check), 25)
+        ],
+        "n_checked": int(np.sum(check)),
+        "theta": rows(golden.theta, real),
+    }
+    return context
+
+
+def export_files(
+    fns: ModelFunctions,
+    defaults: ControllerDefaults,
+    real: str,
+    *,
+    command: str = "formation export-c",
+) -> dict[str, str]:
+    """``{file name: text}`` of the whole export (deterministic)."""
+    golden = golden_vectors(defaults, fns, SELFTEST_STEPS)
+    if np.any(golden.codes != 0):
+        raise FormationError("the self-test's golden run hit an error code")
+    source = f"model {fns.model!r} and {defaults.source}"
+    files = model_c_sources(fns, real, source)
+    context = export_context(fns, defaults, real, golden, command)
+    for name, (template, style) in FILES_TEMPLATES.items():
+        text = render(template, banner=banner(style, source, template_label(template)), **context)
+        files[name] = text
+    if real == "float":  # the target's code; the host tools print through double
+        for name in (*model_c_sources_names(fns), *FLOAT_ONLY_FILES):
+            check_float_only(files[name], name)
+    return files

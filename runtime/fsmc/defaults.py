@@ -1,0 +1,43 @@
+"""What ``fsmc_default_config`` returns, taken from a scenario.
+
+The gains ``lambda, kappa, eta, Gamma`` and the variant of the law (eq. 16,
+20, 21), the Gaussian memberships of the fuzzy system (eq. 11-12: centres and
+widths per input), the controller period ``T`` and the radius ``r`` (eq. 4-7).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from runtime import fuzzy
+from runtime.base.errors import FormationError
+from runtime.scenario import Scenario
+from runtime.sliding_mode import ControllerConfig
+
+
+@dataclass(frozen=True)
+class ControllerDefaults:
+    """What ``fsmc_default_config`` returns: gains, memberships, period, radius, variant."""
+
+    controller: ControllerConfig
+    fuzzy: fuzzy.FuzzyConfig
+    period: float
+    radius: float
+    scenario: Scenario
+
+    @property
+    def source(self) -> str:
+        return f"scenario {self.scenario.name!r}"
+
+
+def controller_defaults(scenario: Scenario) -> ControllerDefaults:
+    """The scenario's controller and fuzzy config, controller period and radius."""
+    if scenario.fuzzy.n_inputs != len(fuzzy.INPUT_NAMES):
+        raise FormationError(f"the FIS needs {len(fuzzy.INPUT_NAMES)} inputs")
+    return ControllerDefaults(
+        scenario.controller,
+        scenario.fuzzy,
+        float(scenario.controller_period),
+        float(scenario.radius),
+        scenario,
+    )

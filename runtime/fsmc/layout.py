@@ -1,0 +1,40 @@
+"""``sizeof`` of the export's public structs, computed without a compiler.
+
+``fsmc_config`` holds the gains of eq. (16), (20), (21), period, radius and the
+memberships of eq. (12); ``fsmc_telemetry`` the last step's relative state
+(eq. 4-6), tracking error, ``s`` (eq. 16) and ``d_hat`` (eq. 13);
+``fsmc_controller`` Theta (eq. 11, 13: ``K^m x 2``), a copy of the config, the
+telemetry and its own bookkeeping. The README and the header print these
+sizes, the self-test prints the real ones (the tests compare).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from runtime import fuzzy
+from runtime.ccode.reals import check_real
+
+
+def struct_sizes(real: str, n_levels: int) -> dict[str, int]:
+    """``sizeof`` of the public structs on the usual ABIs (x86-64, AArch64, ARM EABI):
+    reals aligned to their size, ``int`` and ``uint32_t`` 4 bytes (no pointers inside)."""
+    check_real(real)
+    rs = 8 if real == "double" else 4
+    m = len(fuzzy.INPUT_NAMES)
+    n_rules = n_levels**m
+
+    def layout(fields: Sequence[tuple[int, int]]) -> int:
+        size, align = 0, 1
+        for fsize, falign in fields:
+            size = -(-size // falign) * falign + fsize
+            align = max(align, falign)
+        return -(-size // align) * align
+
+    config = layout([(rs * (8 + 3 + 2 * m * n_levels), rs), (4, 4)])
+    telemetry = layout([(rs * 10, rs)])
+    controller = layout(
+        [(rs * 2 * n_rules, rs), (config, rs), (rs * m * n_levels, rs), (telemetry, rs),
+         (rs * 2, rs), (4, 4), (4, 4)]
+    )
+    return {"fsmc_config": config, "fsmc_telemetry": telemetry, "fsmc_controller": controller}

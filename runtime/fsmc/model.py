@@ -1,0 +1,133 @@
+"""The model functions the controller calls: ``relative_state`` (eq. 4-6) and ``G_inv`` (eq. 7).
+
+Both are loaded from ``generated/<model>/casadi/*.casadi`` with their
+signatures checked (the l-psi scheme of order 2), evaluated in Python by
+:func:`~runtime.export.reference.reference_step`, and exported as C. Not
+through :mod:`runtime.model_functions`: that loader needs the simulator's four
+functions (``uncertainty_d`` and ``robot_dynamics`` too) with exact output names
+and words its errors for the simulator; the export needs these two only.
+
+Model C. CasADi's C of the two functions the controller needs is regenerated,
+for either real type, from ``generated/<model>/casadi/*.casadi`` through the
+project's generator (:func:`runtime.ccode.casadi_c.casadi_c_sources`: CasADi's
+CodeGenerator, then :func:`runtime.ccode.c_polish.polish`, which makes the
+float build compute in float). Its symbols carry the prefix ``fsmc_<model>_casadi``
+so the export links next to ``generated/<model>/c``. It compiles clean with
+``-Wconversion -Wdouble-promotion`` as it is;
+:func:`~runtime.ccode.reals.check_float_only` proves the float sources use no
+double.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from runtime.base.banner import banner
+from runtime.base.errors import FormationError
+from runtime.base.names import c_identifier
+from runtime.base.paths import display_path, generated_dir
+from runtime.ccode.casadi_c import casadi_c_sources
+from runtime.ccode.context import ModelNames
+
+#: Inputs of both functions, in order: name -> length.
+MODEL_INPUTS = (("q_i", 3), ("dq_i", 3), ("q_k", 3), ("dq_k", 3), ("r", 1))
+#: Outputs of ``relative_state`` the controller uses, in the order of ``rel[]``.
+REL_OUTPUTS = ("l", "psi", "dl", "dpsi")
+
+
+class ExportNames(ModelNames):
+    """C names of the export's copy of CasADi's code: ``fsmc_<model>_casadi``."""
+
+    @property
+    def casadi_base(self) -> str:
+        return f"fsmc_{c_identifier(self.model)}_casadi"
+
+
+@dataclass(frozen=True)
+class ModelFunctions:
+    """The two generated functions the controller calls, loaded from ``generated/<model>/``."""
+
+    model: str
+    relative_state: ca.Function
+    G_inv: ca.Function
+
+    def relative(self, leader: np.ndarray, follower: np.ndarray, r: float) -> np.ndarray:
+        """``[l, psi, dl, dpsi]`` (eq. 4-6) of states ``[x, y, theta, xdot, ydot, thetadot]``."""
+        out = self.relative_state(*_model_args(leader, follower, r))
+        names = [self.relative_state.name_out(i) for i in range(self.relative_state.n_out())]
+        return np.array([float(out[names.index(n)]) for n in REL_OUTPUTS])
+
+    def g_inv(self, leader: np.ndarray, follower: np.ndarray, r: float) -> np.ndarray:
+        """``G^{-1}`` (2 x 2) of eq. (7)."""
+        out = self.G_inv(*_model_args(leader, follower, r))
+        return np.array(out if not isinstance(out, list | tuple) else out[0], dtype=float)
+
+
+def _model_args(leader: np.ndarray, follower: np.ndarray, r: float) -> list[np.ndarray]:
+    leader = np.asarray(leader, dtype=float)
+    follower = np.asarray(follower, dtype=float)
+    return [leader[:3], leader[3:], follower[:3], follower[3:], np.array([r])]
+
+
+def load_model_functions(model: str) -> ModelFunctions:
+    """``relative_state`` and ``G_inv`` of ``generated/<model>/casadi``, signatures checked.
+
+    The controller needs the l-psi scheme of order 2: both functions of
+    ``(q_i[3], dq_i[3], q_k[3], dq_k[3], r)``, ``relative_state`` giving at least
+    ``l, psi, dl, dpsi`` and ``G_inv`` one 2 x 2 matrix. Anything else (the l-l
+    scheme, the kinematic model) is a :class:`FormationError`.
+    """
+    folder = generated_dir(model) / "casadi"
+    if not folder.is_dir():
+        raise FormationError(
+            f"model {model!r}: {display_path(folder)} not found (run 'formation generate')"
+        )
+    loaded = {}
+    for name in ("relative_state", "G_inv"):
+        path = folder / f"{name}.casadi"
+        if not path.is_file():
+            raise FormationError(f"model {model!r}: {display_path(path)} not found")
+        loaded[name] = ca.Function.load(str(path))
+    for name, f in loaded.items():
+        got = [(f.name_in(i), f.size_in(i)) for i in range(f.n_in())]
+        want = [(n, (k, 1)) for n, k in MODEL_INPUTS]
+        if got != want:
+            raise FormationError(
+                f"model {model!r} does not fit the follower controller: {name} takes "
+                f"{', '.join(n for n, _ in got)}, not q_i, dq_i, q_k, dq_k, r "
+                "(the export needs the l-psi scheme of order 2)"
+            )
+    rs = loaded["relative_state"]
+    outs = {rs.name_out(i): rs.size_out(i) for i in range(rs.n_out())}
+    if any(outs.get(n) != (1, 1) for n in REL_OUTPUTS):
+        raise FormationError(
+            f"model {model!r} does not fit the follower controller: relative_state gives "
+            f"{', '.join(outs)}, not l, psi, dl, dpsi"
+        )
+    g = loaded["G_inv"]
+    if g.n_out() != 1 or g.size_out(0) != (2, 2):
+        raise FormationError(f"model {model!r}: G_inv must give one 2 x 2 matrix")
+    return ModelFunctions(model, rs, g)
+
+
+def model_c_sources(fns: ModelFunctions, real: str, source: str) -> dict[str, str]:
+    """CasADi's C (file name -> text) of ``relative_state`` and ``G_inv`` for ``real``."""
+    names = ExportNames(fns.model)
+    tool = f"casadi.CodeGenerator {ca.__version__} and runtime/ccode/c_polish.py"
+    return casadi_c_sources(
+        {"relative_state": fns.relative_state, "G_inv": fns.G_inv},
+        ["relative_state", "G_inv"],
+        names,
+        real=real,
+        banner=banner("c", source, tool),
+    )
+
+
+def model_c_sources_names(fns: ModelFunctions) -> tuple[str, str]:
+    """The file names of :func:`model_c_sources`."""
+    base = ExportNames(fns.model).casadi_base
+    return f"{base}.c", f"{base}.h"
+

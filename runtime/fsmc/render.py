@@ -1,0 +1,204 @@
+"""The controller's C, rendered from ``templates/fsmc_controller.{h,c}.jinja``.
+
+:func:`controller_context` decides everything the fsmc templates print about the
+controller: the fuzzy basis ``xi`` of eq. 11-12, ``d_hat`` of eq. 13, the surface of
+eq. 16, the law of eq. 20, the adaptive law of eq. 21, the defaults and the struct
+sizes. :func:`controller_files` renders ``fsmc_controller.{h,c}`` with the model's
+CasADi C (eq. 4-7); the export (:mod:`runtime.export.render`) adds the rest.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import casadi as ca
+
+from runtime import fuzzy
+from runtime.base.banner import banner, template_label
+from runtime.base.templating import render
+from runtime.ccode.c_polish import c_real_literal
+from runtime.ccode.reals import (
+    SIGN_MARGIN,
+    TOLERANCE,
+    check_real,
+    warning_flags,
+)
+from runtime.fsmc.codes import CODES
+from runtime.fsmc.defaults import ControllerDefaults
+from runtime.fsmc.layout import struct_sizes
+from runtime.fsmc.model import (
+    REL_OUTPUTS,
+    ExportNames,
+    ModelFunctions,
+    model_c_sources,
+)
+from runtime.sliding_mode import VARIANTS
+
+#: Variant names (runtime.sliding_mode.VARIANTS) -> C macro.
+VARIANT_MACROS: dict[str, str] = {
+    "ra-smc": "FSMC_VARIANT_RA_SMC",
+    "smc": "FSMC_VARIANT_SMC",
+    "ra-smc-sat": "FSMC_VARIANT_RA_SMC_SAT",
+}
+
+
+#: The C expression ``fsmc_step`` passes for each model input.
+_ARG_EXPR = {
+    "q_i": "leader",
+    "dq_i": "leader + 3",
+    "q_k": "follower",
+    "dq_k": "follower + 3",
+    "r": "&r",
+}
+#: File of the export -> (its template, banner style).
+FILES_TEMPLATES = {
+    "fsmc_controller.h": ("fsmc_controller.h.jinja", "c"),
+    "fsmc_controller.c": ("fsmc_controller.c.jinja", "c"),
+    "fsmc_selftest.c": ("fsmc_selftest.c.jinja", "c"),
+    "fsmc_selftest_data.h": ("fsmc_selftest_data.h.jinja", "c"),
+    "fsmc_replay.c": ("fsmc_replay.c.jinja", "c"),
+    "fsmc_bench.c": ("fsmc_bench.c.jinja", "c"),
+    "fsmc_example.c": ("fsmc_example.c.jinja", "c"),
+    "Makefile": ("fsmc_Makefile.jinja", "hash"),
+    "CMakeLists.txt": ("fsmc_CMakeLists.txt.jinja", "hash"),
+    "arm-none-eabi.cmake": ("fsmc_arm-none-eabi.cmake.jinja", "hash"),
+    "README.md": ("fsmc_README.md.jinja", "markdown"),
+}
+
+
+def _lit(value: float, real: str) -> str:
+    return c_real_literal(float(value), real)
+
+
+def _model_call(f: ca.Function, names: ExportNames, name: str, out_slots: Mapping[str, str]):
+    c_name = names.casadi_function(name)
+    return {
+        "c_function": c_name,
+        "sz": {k: f"{c_name}_SZ_{k.upper()}" for k in ("arg", "res", "iw", "w")},
+        "args": [(i, _ARG_EXPR[f.name_in(i)]) for i in range(f.n_in())],
+        "res": [(i, out_slots.get(f.name_out(i), "0")) for i in range(f.n_out())],
+        "doc": f"{f.name()}: ({', '.join(f.name_in())}) -> ({', '.join(f.name_out())})",
+    }
+
+
+def _math(real: str) -> dict[str, str]:
+    suffix = "f" if real == "float" else ""
+    return {k: k + suffix for k in ("exp", "fabs", "fmod", "sin", "cos")}
+
+
+def controller_context(
+    fns: ModelFunctions, defaults: ControllerDefaults, real: str, command: str
+) -> dict[str, object]:
+    """What ``fsmc_controller.h`` and ``fsmc_controller.c`` print (no golden vectors needed)."""
+    check_real(real)
+    names = ExportNames(fns.model)
+    fz = defaults.fuzzy
+    cc = defaults.controller
+    k = fz.n_levels
+    m = fz.n_inputs
+    lit = lambda v: _lit(v, real)  # noqa: E731
+    rel_slots = {n: f"&rel[{i}]" for i, n in enumerate(REL_OUTPUTS)}
+    sizes = struct_sizes(real, k)
+    huge = 1e200 if real == "double" else 1e30
+    sc = defaults.scenario
+    return {
+        "real": real,
+        "is_float": real == "float",
+        "model": fns.model,
+        "scenario": sc.name,
+        "scenario_title": sc.title,
+        "scenario_followers": [
+            {"id": f.id, "leader": f.leader, "l_d": f.desired[0], "psi_d": f.desired[1]}
+            for f in sc.followers
+        ],
+        "command": command,
+        "math": _math(real),
+        "real_max": "FLT_MAX" if real == "float" else "DBL_MAX",
+        "scanf_format": "%lf",
+        "print_format": "%.9g" if real == "float" else "%.17g",
+        "casadi_header": f"{names.casadi_base}.h",
+        "casadi_source": f"{names.casadi_base}.c",
+        "relative_state": _model_call(fns.relative_state, names, "relative_state", rel_slots),
+        "g_inv": _model_call(fns.G_inv, names, "G_inv", {"G_inv": "g_inv"}),
+        "n_inputs": m,
+        "n_levels": k,
+        "n_rules": fz.n_rules,
+        "n_head": k ** (m - 1),
+        "input_names": list(fuzzy.INPUT_NAMES),
+        "level_names": list(fuzzy.LEVEL_NAMES) if k == 5 else [f"L{j}" for j in range(k)],
+        "codes": [{"name": n, "value": v, "doc": d} for n, (v, d) in CODES.items()],
+        "variants": [
+            {"name": VARIANT_MACROS[v], "value": i, "label": v} for i, v in enumerate(VARIANTS)
+        ],
+        "lit": {
+            "zero": lit(0.0),
+            "one": lit(1.0),
+            "minus_one": lit(-1.0),
+            "two": lit(2.0),
+            "pi": lit(math.pi),
+            "two_pi": lit(2.0 * math.pi),
+            "sentinel": lit(12345.0),
+            "huge": lit(huge),
+            "tol": lit(TOLERANCE[real]),
+        },
+        "defaults": {
+            "variant": VARIANT_MACROS[cc.variant],
+            "variant_label": cc.variant,
+            "lambda": [lit(v) for v in cc.lam],
+            "kappa": [lit(v) for v in cc.kappa],
+            "eta": [lit(v) for v in cc.eta],
+            "gamma": [lit(v) for v in cc.gamma],
+            "boundary": lit(cc.boundary),
+            "period": lit(defaults.period),
+            "radius": lit(defaults.radius),
+            "centres": [", ".join(lit(v) for v in row) for row in fz.centre_array()],
+            "widths": [", ".join(lit(v) for v in row) for row in fz.width_array()],
+            "text": {
+                "lambda": list(cc.lam),
+                "kappa": list(cc.kappa),
+                "eta": list(cc.eta),
+                "gamma": list(cc.gamma),
+                "boundary": cc.boundary,
+                "period": defaults.period,
+                "radius": defaults.radius,
+                "centres": [list(r) for r in fz.centres],
+                "widths": [list(r) for r in fz.widths],
+            },
+        },
+        "sizes": sizes,
+        "sizes_other": struct_sizes("float" if real == "double" else "double", k),
+        "real_size": 8 if real == "double" else 4,
+        "theta_bytes": 2 * fz.n_rules * (8 if real == "double" else 4),
+        "warning_flags": " ".join(warning_flags(real)),
+        "tolerance": TOLERANCE[real],
+        "float_tolerance": TOLERANCE["float"],
+        "float_sign_margin": SIGN_MARGIN["float"],
+        "sign_margin": SIGN_MARGIN[real],
+        "example": {
+            "leader": ", ".join(lit(v) for v in (*sc.leader.pose, 0.0, 0.0, 0.0)),
+            "followers": [
+                ", ".join(lit(v) for v in (*f.pose, 0.0, 0.0, 0.0)) for f in sc.followers
+            ],
+            "desired": [", ".join(lit(v) for v in f.desired) for f in sc.followers],
+        },
+    }
+
+
+#: The controller's own files (those the C simulation backend compiles).
+CONTROLLER_FILES = ("fsmc_controller.h", "fsmc_controller.c")
+
+
+def controller_files(
+    fns: ModelFunctions, defaults: ControllerDefaults, real: str, *, command: str
+) -> dict[str, str]:
+    """``{file name: text}`` of the controller alone: ``fsmc_controller.{h,c}`` and the
+    model's CasADi C, rendered exactly as in :func:`export_files`."""
+    source = f"model {fns.model!r} and {defaults.source}"
+    files = model_c_sources(fns, real, source)
+    context = controller_context(fns, defaults, real, command)
+    for name in CONTROLLER_FILES:
+        template, style = FILES_TEMPLATES[name]
+        files[name] = render(template, banner=banner(style, source, template_label(template)),
+                             **context)
+    return files
