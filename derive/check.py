@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from derive.audit import TermVerdict, audit_terms
 from derive.formation import FormationModel, derive
 from derive.initial_states import InitialStateCheck, check_all
+from derive.lateral_slip import LateralSlip, lateral_slip
 from derive.model_file import ModelSpec
 from derive.paper import TRANSCRIPTION_FINDINGS
 from derive.remark4 import Remark4, analyse, det_display
@@ -22,6 +23,7 @@ class CheckResult:
     terms: list[TermVerdict]
     remark4: Remark4
     initial_states: list[InitialStateCheck]
+    lateral_slip: LateralSlip
 
     @property
     def self_consistent(self) -> bool:
@@ -57,6 +59,7 @@ class CheckResult:
                 for f in TRANSCRIPTION_FINDINGS
             ],
             "initial_states": [c.to_json() for c in self.initial_states],
+            "lateral_slip": self.lateral_slip.to_json(),
         }
 
 
@@ -69,6 +72,7 @@ def run_check(spec: ModelSpec) -> CheckResult:
         terms=audit_terms(model),
         remark4=analyse(model),
         initial_states=check_all(),
+        lateral_slip=lateral_slip(spec),
     )
 
 
@@ -102,6 +106,8 @@ def summary_lines(result: CheckResult) -> list[str]:
             f"{fmt(c.computed_castor)} centre {fmt(c.computed_centre)} -> "
             f"{', '.join(c.matches) if c.matches else 'no convention reproduces it'}"
         )
+    slip = result.lateral_slip
+    out += ["", f"lateral slip (eq. {'3' if slip.order == 2 else '1'}): {slip.finding}"]
     out += ["", "transcription findings:"]
     out += [f"  - {f.equation}: {f.finding}" for f in TRANSCRIPTION_FINDINGS]
     return out

@@ -118,4 +118,10 @@ def report_text(result: CheckResult) -> str:
         initial_states=states,
         tolerance=TOLERANCE,
         findings=list(paper.TRANSCRIPTION_FINDINGS),
+        slip={
+            "equation": "3" if result.lateral_slip.order == 2 else "1",
+            "lhs": r"\frac{d}{dt} v_\perp" if result.lateral_slip.order == 2 else r"v_\perp",
+            "latex": sp.latex(result.lateral_slip.expression),
+            "finding": result.lateral_slip.finding,
+        },
     )
