@@ -1,0 +1,76 @@
+"""The import-layer contract of derive/ and runtime/, as data (docs/ARCHITECTURE.md).
+
+Each layer names its modules (dotted patterns: ``runtime.ccode.*`` is that package and
+everything in it, ``runtime.*`` every module of ``runtime`` that no more specific pattern
+claims) and the layers it may import; a module may always import modules of its own
+layer. ``tests/test_architecture.py`` checks every module of the tree against it.
+
+The runtime layers stack as base < ccode < core < fsmc < backends < results, export;
+derive sits beside them on base and ccode only; cli, the one composition point, sits on
+everything.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Layer:
+    """One layer: its name, the module patterns it owns, the layers beneath it."""
+
+    name: str
+    modules: tuple[str, ...]
+    may_import: tuple[str, ...]
+    what: str
+
+
+LAYERS: tuple[Layer, ...] = (
+    Layer(
+        "base",
+        ("runtime", "runtime.base.*"),
+        (),
+        "errors, paths, angles, C names, atomic folders, banners, Jinja2 environment",
+    ),
+    Layer("ccode", ("runtime.ccode.*",), ("base",), "C from CasADi Functions, the compiler"),
+    Layer(
+        "core",
+        ("runtime.*",),
+        ("base", "ccode"),
+        "the paper's runtime: model functions, fuzzy, sliding mode, leader, plant, step",
+    ),
+    Layer("fsmc", ("runtime.fsmc.*",), ("base", "ccode", "core"), "the controller's C"),
+    Layer(
+        "backends",
+        ("runtime.c_backend", "runtime.simulate"),
+        ("base", "ccode", "core", "fsmc"),
+        "the runner and its Python and C backends",
+    ),
+    Layer(
+        "results",
+        ("runtime.results", "runtime.reproduce", "runtime.reproduce_report"),
+        ("base", "ccode", "core", "fsmc", "backends"),
+        "runs written to disk: logs, metrics, figures, the reproduction and its report",
+    ),
+    Layer(
+        "export",
+        ("runtime.export.*",),
+        ("base", "ccode", "core", "fsmc", "backends"),
+        "formation export-c",
+    ),
+    Layer("derive", ("derive.*",), ("base", "ccode"), "the SymPy derivation and generation"),
+    Layer(
+        "cli",
+        ("runtime.cli.*",),
+        ("base", "ccode", "core", "fsmc", "backends", "results", "export", "derive"),
+        "the formation command: the one composition point",
+    ),
+)
+
+#: third-party packages -> the layers that may import them (every other layer may not).
+RESTRICTED: dict[str, tuple[str, ...]] = {
+    "sympy": ("derive", "cli"),
+}
+
+#: the top-level packages of the project.
+PROJECT = ("derive", "runtime")
