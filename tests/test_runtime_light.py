@@ -2,8 +2,11 @@
 
 tests/test_scenario.py checks that importing the runtime's leaf modules stays light; this
 goes further: the runner, the sub-command, the results writer, and a real 0.1 s run of
-line-circle (all controllers, logs and metrics written). Each case runs in a fresh
-interpreter, so nothing imported by other tests can hide an import.
+line-circle (all controllers, logs and metrics written), the C backend from a cold and a
+warm cache, and ``simulate --backend python``, ``simulate --backend c`` and ``export-c`` one
+after the other. Each case runs in a fresh interpreter, so nothing imported by other tests
+can hide an import. tests/test_architecture.py checks the same on the source: no module
+outside derive/ and runtime/cli imports SymPy.
 """
 
 from __future__ import annotations
@@ -82,3 +85,42 @@ def test_c_backend_from_the_cache_never_imports_sympy_or_jinja2(tmp_path, monkey
     again = _run(C_BACKEND, tmp_path / "again")
     assert again["heavy"] == [] and again["pyplot"] is False
     assert len(list((tmp_path / "cache").iterdir())) == 1
+
+
+#: the three product commands, one after the other, in one interpreter: which heavy
+#: modules each has loaded once it returns.
+PRODUCT = """
+import json, sys
+from pathlib import Path
+from runtime.cli import main
+out = Path(sys.argv[1])
+seen = {{}}
+for name, argv in [
+    ("python", ["simulate", "line-circle", "--duration", "0.1", "--no-figures",
+                "--backend", "python", "--out", str(out / "python")]),
+    ("c", ["simulate", "line-circle", "--duration", "0.1", "--no-figures",
+           "--backend", "c", "--out", str(out / "c")]),
+    ("export-c", ["export-c", "--out", str(out / "export")]),
+]:
+    rc = main(argv)
+    seen[name] = {{"rc": rc, "heavy": sorted(m for m in sys.modules
+                                             if m.split(".")[0] in {heavy!r})}}
+print(json.dumps(seen))
+"""
+
+
+def test_the_product_never_reaches_sympy_at_run_time(tmp_path, monkeypatch):
+    """``formation simulate`` on both backends and ``formation export-c`` in one fresh
+    interpreter, through :func:`runtime.cli.main`: no SymPy module is ever loaded (the
+    static side of this is tests/test_architecture.py)."""
+    monkeypatch.setenv("FORMATION_CACHE", str(tmp_path / "cache"))
+    code = PRODUCT.format(heavy=("sympy",))
+    proc = subprocess.run(
+        [sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True, timeout=300
+    )
+    assert proc.returncode == 0, proc.stderr
+    seen = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert seen == {name: {"rc": 0, "heavy": []} for name in ("python", "c", "export-c")}
+    assert (tmp_path / "python" / "log-ra-smc.npz").is_file()
+    assert (tmp_path / "c" / "log-ra-smc.npz").is_file()
+    assert (tmp_path / "export" / "fsmc_controller.c").is_file()
