@@ -1,4 +1,4 @@
-"""The generated functions of a model (issue contract), as SymPy specifications.
+"""The generated functions of a model (the API of ``generated/<model>/``), as SymPy specs.
 
 Each :class:`~derive.function_spec.FunctionSpec` names its inputs and outputs;
 :mod:`derive.codegen` turns them into CasADi Functions and C. For the l-psi

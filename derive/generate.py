@@ -95,7 +95,7 @@ def build_model_artifacts(
 
 @dataclass(frozen=True)
 class StaleFile:
-    """A generated file that differs from what derive/ produces now."""
+    """A checked-in generated file that differs from what derive/ produces for its model."""
 
     model: str
     path: str

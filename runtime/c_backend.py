@@ -137,7 +137,7 @@ def sources(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function) -> di
 
 
 def library(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function) -> ctypes.CDLL:
-    """The compiled library for this scenario's controller and plant: cached or built now."""
+    """The compiled library for this scenario's controller and plant: from the cache, or built."""
     cc = find_compiler(os.environ.get("CC", "gcc"))
     key = cache_key(scenario, funcs, plant, cc)
     if key in _loaded:

@@ -1,7 +1,8 @@
 """A small document model rendered to Markdown and to self-contained HTML.
 
-The runtime never imports Jinja2 (ARCHITECTURE.md), so the reproduction
-report is built from a few block types and printed by two tiny writers.
+The reproduction report is built from a few block types and printed by two
+tiny writers, with no template engine: writing results loads no Jinja2
+(docs/ARCHITECTURE.md).
 Images are embedded in the HTML as base64 data URIs.
 """
 

@@ -381,7 +381,8 @@ def test_parse_scenario_from_string():
 
 
 def test_runtime_modules_stay_light():
-    """The runtime never imports SymPy or Jinja2 (ARCHITECTURE.md), nor pyplot."""
+    """The runtime's leaf modules load neither SymPy nor Jinja2 nor pyplot
+    (docs/ARCHITECTURE.md)."""
     import subprocess
     import sys
 

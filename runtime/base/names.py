@@ -1,7 +1,8 @@
 """C names and the error of a spec that cannot be generated (no SymPy here).
 
-Split from :mod:`derive.codegen.functions` so that what renders C without deriving
-anything (the export's model C, the C simulation backend) loads no SymPy.
+In the base layer, beneath both the derivation and the runtime, so that what renders
+C without deriving anything (the export's model C, the C simulation backend) loads no
+SymPy; :mod:`derive.codegen.functions` validates specs with them.
 """
 
 from __future__ import annotations

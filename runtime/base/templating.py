@@ -8,7 +8,7 @@ from runtime.base.paths import TEMPLATES_DIR
 
 
 def environment() -> jinja2.Environment:
-    """StrictUndefined, trim_blocks, lstrip_blocks, keep_trailing_newline (ARCHITECTURE.md)."""
+    """StrictUndefined, trim_blocks, lstrip_blocks, keep_trailing_newline (docs/ARCHITECTURE.md)."""
     return jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(TEMPLATES_DIR)),
         undefined=jinja2.StrictUndefined,

@@ -3,10 +3,10 @@
 Golden vectors. :func:`golden_vectors` feeds a sequence of (leader, follower,
 desired) states through :func:`~runtime.export.reference.reference_step` (the
 Python runtime, eq. 11-21, plus the error checks of ``fsmc_step``). Where the
-sequence comes from is one function, :data:`GOLDEN_SOURCE` (today
+sequence comes from is one function, :data:`GOLDEN_SOURCE`:
 :func:`open_loop_inputs`, a smooth synthetic trajectory pair on the line-circle
-reference whose relative state (eq. 4-6) is designed; a closed-loop simulator
-can replace it without touching anything else).
+reference whose relative state (eq. 4-6) is designed. :func:`closed_loop_inputs`
+gives the same form from a closed-loop run (the replay tests use it).
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ class GoldenInputs:
 
 
 def open_loop_inputs(scenario: Scenario, n_steps: int) -> GoldenInputs:
-    """A smooth synthetic (leader, follower) pair, no feedback (the golden source for now).
+    """A smooth synthetic (leader, follower) pair, no feedback (:data:`GOLDEN_SOURCE`).
 
     The leader moves on the scenario's reference unicycle (line-circle: v = 0.5,
     w = 1), its rates those of eq. (1). The follower is placed by the relative

@@ -1,4 +1,4 @@
-"""``formation check --model paper`` (the derivation and audit of issue 2), wall time.
+"""``formation check --model paper`` (the derivation of eq. 7 and the audit), wall time.
 
 Target: under 30 s on the project's 2-core machine. Best of 3 subprocess runs;
 also ``--model l-l`` and ``formation generate --check`` (all three models,
