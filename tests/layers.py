@@ -72,5 +72,10 @@ RESTRICTED: dict[str, tuple[str, ...]] = {
     "sympy": ("derive", "cli"),
 }
 
+#: third-party packages -> the only modules that may import them.
+ONLY_IN: dict[str, tuple[str, ...]] = {
+    "jinja2": ("runtime.base.templating",),
+}
+
 #: the top-level packages of the project.
 PROJECT = ("derive", "runtime")

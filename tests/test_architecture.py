@@ -324,6 +324,9 @@ def test_the_contract_is_the_documented_one():
     assert set(by_name["cli"].may_import) == set(by_name) - {"cli"}
     assert [n for n, layer in by_name.items() if "derive" in layer.may_import] == ["cli"]
     assert set(layers.RESTRICTED["sympy"]) == {"derive", "cli"}
+    # a layer may import only layers listed before it: the contract itself has no cycle
+    for i, layer in enumerate(layers.LAYERS):
+        assert set(layer.may_import) <= {below.name for below in layers.LAYERS[:i]}, layer.name
 
 
 def test_no_import_cycle():
@@ -337,6 +340,11 @@ def test_each_layer_imports_only_the_layers_beneath_it():
 def test_sympy_only_in_derive_and_the_cli():
     assert restricted_imports(EDGES) == []
     assert any(e.target.startswith("sympy") for e in EDGES if e.source.startswith("derive"))
+
+
+def test_jinja2_only_in_the_templating_module():
+    importers = {e.source for e in EDGES if e.target.split(".")[0] == "jinja2"}
+    assert importers == set(layers.ONLY_IN["jinja2"])
 
 
 def test_base_imports_no_other_project_module():
