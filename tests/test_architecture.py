@@ -330,15 +330,18 @@ def test_the_contract_is_the_documented_one():
 
 
 def test_no_import_cycle():
-    assert cycles(GRAPH) == []
+    found = cycles(GRAPH)
+    assert found == [], "import cycles:\n" + "\n".join(found)
 
 
 def test_each_layer_imports_only_the_layers_beneath_it():
-    assert layer_violations(GRAPH) == []
+    found = layer_violations(GRAPH)
+    assert found == [], "imports the layer contract forbids:\n" + "\n".join(found)
 
 
 def test_sympy_only_in_derive_and_the_cli():
-    assert restricted_imports(EDGES) == []
+    found = restricted_imports(EDGES)
+    assert found == [], "\n".join(found)
     assert any(e.target.startswith("sympy") for e in EDGES if e.source.startswith("derive"))
 
 
