@@ -329,6 +329,24 @@ def test_the_contract_is_the_documented_one():
         assert set(layer.may_import) <= {below.name for below in layers.LAYERS[:i]}, layer.name
 
 
+def test_the_documented_table_is_the_contract():
+    """docs/ARCHITECTURE.md's layer table says what tests/layers.py enforces."""
+    doc = (ROOT / "docs" / "ARCHITECTURE.md").read_text(encoding="utf-8")
+    names = [layer.name for layer in layers.LAYERS]
+    table = {}
+    for row in doc.splitlines():
+        cells = [c.strip() for c in row.strip().strip("|").split("|")]
+        if row.startswith("| **") and len(cells) == 4:
+            may = cells[2]
+            if may.startswith("—"):
+                table[cells[0].strip("*")] = set()
+            elif may == "every layer":
+                table[cells[0].strip("*")] = set(names) - {cells[0].strip("*")}
+            else:
+                table[cells[0].strip("*")] = {n.strip() for n in may.split(",")}
+    assert table == {layer.name: set(layer.may_import) for layer in layers.LAYERS}
+
+
 def test_no_import_cycle():
     found = cycles(GRAPH)
     assert found == [], "import cycles:\n" + "\n".join(found)
