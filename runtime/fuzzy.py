@@ -51,7 +51,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from runtime.base.errors import InputFileError
+from runtime.base.config import Table
 
 #: Paper §4: centres of the five levels NB, NS, ZO, PS, PB of every input.
 PAPER_CENTRES: tuple[float, ...] = (-math.pi / 2, -math.pi / 4, 0.0, math.pi / 4, math.pi / 2)
@@ -129,46 +129,20 @@ class FuzzyConfig:
         input), a list of K numbers (every input), or a list of lists. Errors
         are :class:`InputFileError` naming ``source`` and the dotted key.
         """
-        allowed = ("centres", "widths")
-        for key in data:
-            if key not in allowed:
-                raise InputFileError(
-                    source, f"{prefix}.{key}", f"unknown key; allowed: {', '.join(allowed)}"
-                )
+        t = Table(data, source, prefix, allowed=("centres", "widths"), pi_multiples=True)
         m = len(INPUT_NAMES)
-        centres = _table(data.get("centres", list(PAPER_CENTRES)), m, source, f"{prefix}.centres")
+        what = f" (one per input {INPUT_NAMES})"
+        centres = t.rows("centres", m, _default_centres(), what=what)
         k = len(centres[0])
-        raw_w = data.get("widths", PAPER_WIDTH)
-        if _is_number(raw_w):
-            widths = tuple(tuple(float(raw_w) for _ in range(k)) for _ in range(m))
+        raw_w = t.raw("widths", PAPER_WIDTH)
+        if isinstance(raw_w, int | float) and not isinstance(raw_w, bool):
+            widths = (t.vector("widths", k, (PAPER_WIDTH,) * k, broadcast=True, above=0.0),) * m
         else:
-            widths = _table(raw_w, m, source, f"{prefix}.widths")
+            widths = t.rows("widths", m, what=f"{what} or one number", above=0.0)
         try:
             return cls(centres=centres, widths=widths)
         except ValueError as exc:
-            raise InputFileError(source, prefix, str(exc)) from None
-
-
-def _is_number(x: object) -> bool:
-    return isinstance(x, int | float) and not isinstance(x, bool)
-
-
-def _table(raw: object, m: int, source: object, key: str) -> tuple[tuple[float, ...], ...]:
-    """A list of numbers (repeated for every input) or a list of ``m`` lists of numbers."""
-    what = f"a list of numbers or a list of {m} lists of numbers (one per input {INPUT_NAMES})"
-    if not isinstance(raw, list) or not raw:
-        raise InputFileError(source, key, f"expected {what}")
-    if all(_is_number(x) for x in raw):
-        row = tuple(float(x) for x in raw)
-        return tuple(row for _ in range(m))
-    if len(raw) != m or not all(
-        isinstance(r, list) and r and all(_is_number(x) for x in r) for r in raw
-    ):
-        raise InputFileError(source, key, f"expected {what}")
-    rows = tuple(tuple(float(x) for x in r) for r in raw)
-    if len({len(r) for r in rows}) != 1:
-        raise InputFileError(source, key, "every input needs the same number of levels")
-    return rows
+            raise t.error(None, str(exc)) from None
 
 
 # --------------------------------------------------------------------------- NumPy

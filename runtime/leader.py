@@ -52,6 +52,7 @@ Default gains (``LeaderConfig``): ``k0 = 4 s/m^2``, ``q = (2, 4) 1/s``,
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -59,6 +60,7 @@ import casadi as ca
 import numpy as np
 
 from runtime.base.angles import wrap_angle, wrap_angle_mx
+from runtime.base.config import Table
 
 
 @dataclass(frozen=True)
@@ -136,6 +138,36 @@ class LeaderConfig:
                 raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
         if min(self.p) < 0 or not (math.isfinite(self.phi) and self.phi >= 0):
             raise ValueError("p must be >= 0 and phi a finite number >= 0")
+
+    @classmethod
+    def from_mapping(
+        cls,
+        data: Mapping[str, object],
+        *,
+        source: object = "<mapping>",
+        prefix: str = "leader_controller",
+    ) -> LeaderConfig:
+        """Build from a TOML table of the fields (all optional): ``k0``, ``k_v``, ``k_w``,
+        ``den_min`` numbers > 0, ``q``, ``p`` lists of two numbers, ``phi`` a number,
+        ``feedforward`` true or false. Errors are :class:`InputFileError` naming
+        ``source`` and the dotted key."""
+        keys = ("k0", "q", "p", "phi", "k_v", "k_w", "feedforward", "den_min")
+        t = Table(data, source, prefix, allowed=keys, pi_multiples=True)
+        kw: dict[str, object] = {}
+        for k in ("k0", "k_v", "k_w", "den_min"):
+            if k in t:
+                kw[k] = t.number(k, above=0.0)
+        for k in ("q", "p"):
+            if k in t:
+                kw[k] = t.vector(k, 2, what=f"[{k}_1, {k}_2]")
+        if "phi" in t:
+            kw["phi"] = t.number("phi")
+        if "feedforward" in t:
+            kw["feedforward"] = t.boolean("feedforward")
+        try:
+            return cls(**kw)
+        except ValueError as exc:
+            raise t.error(None, str(exc)) from None
 
 
 # --------------------------------------------------------------------------- reference

@@ -62,14 +62,13 @@ robot's role (``disturbance.leader`` / ``disturbance.follower``).
 
 from __future__ import annotations
 
-import math
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from runtime.base.config import REQUIRED, Table, describe, parse_toml, read_toml
 from runtime.base.errors import InputFileError
 from runtime.disturbances import (
     PAPER_FOLLOWER_PI,
@@ -84,8 +83,6 @@ from runtime.sliding_mode import ControllerConfig
 
 #: Folder of the scenario files shipped with the runtime.
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
-
-_NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 
 @dataclass(frozen=True)
@@ -203,324 +200,188 @@ def scenario_path(name_or_path: str | Path) -> Path:
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """Load and validate a scenario by bare name or by path (module docstring)."""
     path = scenario_path(name_or_path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise InputFileError(path, "<file>", f"cannot read: {exc.strerror or exc}") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise InputFileError(path, "<file>", f"not UTF-8 text ({exc.reason})") from None
-    return parse_scenario(text, source=path)
+    _, data = read_toml(path)
+    return _scenario(data, str(path))
 
 
 def parse_scenario(text: str, source: str | Path = "<string>") -> Scenario:
     """Parse TOML text into a :class:`Scenario`; ``source`` names it in errors."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        msg = str(exc)
-        m = re.search(r"\(at line (\d+), column (\d+)\)", msg)
-        if m:
-            line, where = int(m.group(1)), f"line {m.group(1)}, column {m.group(2)}"
-        else:  # "(at end of document)"
-            line = max(1, len(text.splitlines()))
-            where = f"line {line} (end of file)"
-        reason = re.sub(r"\s*\(at [^)]*\)", "", msg) or "syntax error"
-        err = InputFileError(source, "<syntax>", f"invalid TOML at {where}: {reason}")
-        err.line = line
-        raise err from None
-    return _Parser(source).scenario(data)
+    return _scenario(parse_toml(text, source), str(source))
 
 
 # --------------------------------------------------------------------------- validation
 
-
-def _typename(v: object) -> str:
-    if isinstance(v, bool):
-        return "a boolean"
-    if isinstance(v, int | float):
-        return f"the number {v!r}"
-    if isinstance(v, str):
-        return f"the string {v!r}"
-    if isinstance(v, list):
-        return f"a list of {len(v)}"
-    if isinstance(v, dict):
-        return "a table"
-    return type(v).__name__
+_TOP_KEYS = (
+    "name", "section", "title", "model", "radius", "duration", "dt",
+    "controller_period", "leader", "followers", "disturbance", "delta",
+    "controller", "fuzzy", "leader_controller",
+)  # fmt: skip
+_NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
+_MODEL_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]*")
 
 
-_REAL = "a number or {pi = k} (k times pi)"
+def _scenario(data: dict, source: str) -> Scenario:
+    top = Table(data, source, allowed=_TOP_KEYS, required=("leader", "followers"),
+                pi_multiples=True)  # fmt: skip
+    name = top.string(
+        "name", Path(source).stem, pattern=_NAME_RE, what="letters, digits, '-', '_' or '.'"
+    )
+    model = top.string(
+        "model", "paper", pattern=_MODEL_RE,
+        what="a model folder name (letters, digits, '-', '_')",
+    )  # fmt: skip
+    radius = top.number("radius", 0.05, above=0.0)
+    duration = top.number("duration", 20.0, above=0.0)
+    dt = top.number("dt", 1e-3, above=0.0)
+    period = top.number("controller_period", 1e-3, above=0.0)
+    ratio = period / dt
+    if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6 * ratio:
+        raise top.error(
+            "controller_period", f"must be a whole multiple of dt = {dt!r}, got {period!r}"
+        )
+    if duration < period:
+        raise top.error("duration", "must be at least one controller period")
+
+    dist = top.table("disturbance", allowed=("leader", "follower"))
+    pi_leader = _pi(dist.table("leader", allowed=_PI_KEYS), PAPER_LEADER_PI)
+    pi_follower = _pi(dist.table("follower", allowed=_PI_KEYS), PAPER_FOLLOWER_PI)
+    leader = _leader(top, pi_leader)
+    followers = _followers(top, pi_follower, leader.id, radius)
+
+    d = top.table("delta", allowed=("low", "high", "seed"))
+    low = d.number("low", -0.15, above=-1.0)
+    high = d.number("high", 0.15)
+    if high < low:
+        raise d.error("high", f"must be >= delta.low = {low!r}")
+    delta = DeltaSpec(low, high, d.integer("seed", 0, minimum=0))
+    return Scenario(
+        name=name,
+        leader=leader,
+        followers=followers,
+        section=top.string("section", ""),
+        title=top.string("title", ""),
+        model=model,
+        radius=radius,
+        duration=duration,
+        dt=dt,
+        controller_period=period,
+        delta=delta,
+        controller=ControllerConfig.from_mapping(
+            top.raw("controller", {}), source=source, prefix="controller"
+        ),
+        fuzzy=FuzzyConfig.from_mapping(top.raw("fuzzy", {}), source=source, prefix="fuzzy"),
+        leader_controller=LeaderConfig.from_mapping(
+            top.raw("leader_controller", {}), source=source, prefix="leader_controller"
+        ),
+        source=source,
+    )
 
 
-class _Parser:
-    """Validation of the TOML data; every error names ``source`` and a dotted key."""
+_PI_KEYS = ("amplitude", "omega", "phase")
+_SIGNAL_KEYS = ("offset", "amplitude", "omega", "phase")
 
-    def __init__(self, source: str | Path) -> None:
-        self.source = str(source)
 
-    def err(self, key: str, problem: str) -> InputFileError:
-        return InputFileError(self.source, key, problem)
+def _pi(t: Table, base: ExternalDisturbance) -> ExternalDisturbance:
+    """Eq. 31 ``pi`` of a ``disturbance`` table; absent keys come from ``base``."""
+    return ExternalDisturbance(
+        t.vector("amplitude", 3, base.amplitude, what="[a_x, a_y, a_theta]", broadcast=True),
+        t.number("omega", base.omega),
+        t.number("phase", base.phase),
+    )
 
-    def keys(
-        self, table: object, prefix: str, allowed: tuple[str, ...], required: tuple[str, ...] = ()
-    ) -> dict:
-        if not isinstance(table, dict):
-            raise self.err(prefix or "<top>", f"expected a table, got {_typename(table)}")
-        for k in table:
-            if k not in allowed:
-                raise self.err(
-                    f"{prefix}.{k}" if prefix else k,
-                    f"unknown key; allowed here: {', '.join(allowed)}",
+
+def _signal(t: Table, name: str) -> Signal:
+    """A velocity reference: a constant, or ``{offset, amplitude, omega, phase}``."""
+    v = t.raw(name)
+    if isinstance(v, dict) and set(v) != {"pi"}:
+        s = t.table(name, allowed=_SIGNAL_KEYS, required=("amplitude", "omega"))
+        return Signal(
+            offset=s.number("offset", 0.0),
+            amplitude=s.number("amplitude"),
+            omega=s.number("omega"),
+            phase=s.number("phase", 0.0),
+        )
+    if not isinstance(v, int | float | dict) or isinstance(v, bool):
+        raise t.error(
+            name,
+            "expected a number or {pi = k} (k times pi) (a constant) or a table "
+            f"{{offset, amplitude, omega, phase}}, got {describe(v)}",
+        )
+    return Signal.constant(t.number(name))
+
+
+def _delta_pair(t: Table) -> tuple[float, float] | None:
+    """A fixed ``[eps, eps']`` (eq. 30) instead of a draw, or None."""
+    if "delta" not in t:
+        return None
+    pair = t.vector("delta", 2, what="[eps, eps'] (eq. 30)")
+    if min(pair) <= -1.0:
+        raise t.error("delta", "entries must be > -1 (I + Delta must stay positive)")
+    return pair
+
+
+def _pose(t: Table) -> tuple[float, float, float]:
+    return t.vector("pose", 3, what="a pose [x, y, theta]")
+
+
+def _leader(top: Table, pi: ExternalDisturbance) -> LeaderSpec:
+    allowed = ("id", "pose", "v", "w", "disturbance", "delta")
+    t = top.table("leader", allowed=allowed, required=("pose", "v", "w"), default=REQUIRED)
+    pose = _pose(t)
+    return LeaderSpec(
+        id=t.integer("id", 1, minimum=1),
+        pose=pose,
+        reference=Reference(pose, _signal(t, "v"), _signal(t, "w")),
+        disturbance=_pi(t.table("disturbance", allowed=_PI_KEYS), pi),
+        delta=_delta_pair(t),
+    )
+
+
+def _followers(
+    top: Table, pi: ExternalDisturbance, leader_id: int, radius: float
+) -> tuple[FollowerSpec, ...]:
+    allowed = ("id", "pose", "desired", "leader", "disturbance", "delta", "paper_x0")
+    out: list[FollowerSpec] = []
+    seen = {leader_id: "leader.id"}
+    for t in top.tables("followers", allowed=allowed, required=("id", "pose", "desired")):
+        fid = t.integer("id", minimum=1)
+        if fid in seen:
+            raise t.error("id", f"robot number {fid} is already used by {seen[fid]}")
+        seen[fid] = t.key("id")
+        desired = t.vector("desired", 2, what="[l^d, psi^d]")
+        if desired[0] <= radius:
+            raise t.error(
+                "desired[0]",
+                f"l^d must exceed the robot radius {radius!r} (Remark 4: det G = r / l)",
+            )
+        out.append(
+            FollowerSpec(
+                id=fid,
+                pose=_pose(t),
+                desired=desired,
+                leader=t.integer("leader", leader_id, minimum=1),
+                disturbance=_pi(t.table("disturbance", allowed=_PI_KEYS), pi),
+                delta=_delta_pair(t),
+                paper_x0=t.vector("paper_x0", 2, what="[l^0, psi^0]")
+                if "paper_x0" in t
+                else None,
+            )
+        )
+    # every leader exists, and following the chain always ends at the leader
+    ids = {f.id: f for f in out}
+    for j, f in enumerate(out):
+        key = f"followers[{j}].leader"
+        if f.leader == f.id:
+            raise InputFileError(top.source, key, "a follower cannot follow itself")
+        if f.leader != leader_id and f.leader not in ids:
+            known = ", ".join(str(n) for n in (leader_id, *ids))
+            raise InputFileError(top.source, key, f"no robot number {f.leader}; robots: {known}")
+        chain, cur = {f.id}, f
+        while cur.leader != leader_id:
+            if cur.leader in chain:
+                raise InputFileError(
+                    top.source, key, "leader chain has a cycle (never reaches the leader)"
                 )
-        for k in required:
-            if k not in table:
-                raise self.err(f"{prefix}.{k}" if prefix else k, "required key is missing")
-        return table
-
-    def real(self, v: object, key: str) -> float:
-        if isinstance(v, int | float) and not isinstance(v, bool):
-            x = float(v)
-        elif isinstance(v, dict):
-            if set(v) != {"pi"}:
-                bad = ", ".join(sorted(set(v) - {"pi"})) or "nothing"
-                raise self.err(key, f"expected {_REAL}; the table has {bad}")
-            k = v["pi"]
-            if not isinstance(k, int | float) or isinstance(k, bool):
-                raise self.err(f"{key}.pi", f"expected a number, got {_typename(k)}")
-            x = float(k) * math.pi
-        else:
-            raise self.err(key, f"expected {_REAL}, got {_typename(v)}")
-        if not math.isfinite(x):
-            raise self.err(key, "expected a finite number")
-        return x
-
-    def positive(self, v: object, key: str) -> float:
-        x = self.real(v, key)
-        if x <= 0:
-            raise self.err(key, f"expected {_REAL} > 0, got {x!r}")
-        return x
-
-    def integer(self, v: object, key: str, minimum: int | None = None) -> int:
-        if not isinstance(v, int) or isinstance(v, bool):
-            raise self.err(key, f"expected an integer, got {_typename(v)}")
-        if minimum is not None and v < minimum:
-            raise self.err(key, f"expected an integer >= {minimum}, got {v}")
-        return v
-
-    def string(self, v: object, key: str) -> str:
-        if not isinstance(v, str):
-            raise self.err(key, f"expected a string, got {_typename(v)}")
-        return v
-
-    def vector(self, v: object, key: str, n: int, what: str) -> tuple[float, ...]:
-        if not isinstance(v, list) or len(v) != n:
-            raise self.err(key, f"expected {what}: a list of {n} values, got {_typename(v)}")
-        return tuple(self.real(x, f"{key}[{j}]") for j, x in enumerate(v))
-
-    def signal(self, v: object, key: str) -> Signal:
-        if isinstance(v, dict) and set(v) != {"pi"}:
-            t = self.keys(v, key, ("offset", "amplitude", "omega", "phase"), ("amplitude", "omega"))
-            return Signal(
-                offset=self.real(t.get("offset", 0.0), f"{key}.offset"),
-                amplitude=self.real(t["amplitude"], f"{key}.amplitude"),
-                omega=self.real(t["omega"], f"{key}.omega"),
-                phase=self.real(t.get("phase", 0.0), f"{key}.phase"),
-            )
-        if not isinstance(v, int | float | dict) or isinstance(v, bool):
-            raise self.err(
-                key,
-                f"expected {_REAL} (a constant) or a table "
-                f"{{offset, amplitude, omega, phase}}, got {_typename(v)}",
-            )
-        return Signal.constant(self.real(v, key))
-
-    def pi_table(self, v: object, key: str, base: ExternalDisturbance) -> ExternalDisturbance:
-        t = self.keys(v, key, ("amplitude", "omega", "phase"))
-        amp = base.amplitude
-        if "amplitude" in t:
-            a = t["amplitude"]
-            if isinstance(a, list):
-                amp = self.vector(a, f"{key}.amplitude", 3, "[a_x, a_y, a_theta]")
-            else:
-                amp = (self.real(a, f"{key}.amplitude"),) * 3
-        omega = self.real(t["omega"], f"{key}.omega") if "omega" in t else base.omega
-        phase = self.real(t["phase"], f"{key}.phase") if "phase" in t else base.phase
-        return ExternalDisturbance(tuple(amp), omega, phase)
-
-    def delta_pair(self, v: object, key: str) -> tuple[float, float]:
-        pair = self.vector(v, key, 2, "[eps, eps'] (eq. 30)")
-        if min(pair) <= -1.0:
-            raise self.err(key, "entries must be > -1 (I + Delta must stay positive)")
-        return pair
-
-    def pose(self, v: object, key: str) -> tuple[float, float, float]:
-        return self.vector(v, key, 3, "a pose [x, y, theta]")
-
-    # ----------------------------------------------------------------- sections
-
-    def scenario(self, data: dict) -> Scenario:
-        top = (
-            "name", "section", "title", "model", "radius", "duration", "dt",
-            "controller_period", "leader", "followers", "disturbance", "delta",
-            "controller", "fuzzy", "leader_controller",
-        )  # fmt: skip
-        self.keys(data, "", top, ("leader", "followers"))
-        name = self.string(data.get("name", Path(self.source).stem), "name")
-        if not _NAME_RE.match(name):
-            raise self.err("name", "expected letters, digits, '-', '_' or '.'")
-        model = self.string(data.get("model", "paper"), "model")
-        if not _NAME_RE.match(model):
-            raise self.err("model", "expected a model folder name (letters, digits, '-', '_')")
-        radius = self.positive(data.get("radius", 0.05), "radius")
-        duration = self.positive(data.get("duration", 20.0), "duration")
-        dt = self.positive(data.get("dt", 1e-3), "dt")
-        period = self.positive(data.get("controller_period", 1e-3), "controller_period")
-        ratio = period / dt
-        if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6 * ratio:
-            raise self.err(
-                "controller_period", f"must be a whole multiple of dt = {dt!r}, got {period!r}"
-            )
-        if duration < period:
-            raise self.err("duration", "must be at least one controller period")
-
-        dist = self.keys(data.get("disturbance", {}), "disturbance", ("leader", "follower"))
-        pi_leader = PAPER_LEADER_PI
-        pi_follower = PAPER_FOLLOWER_PI
-        if "leader" in dist:
-            pi_leader = self.pi_table(dist["leader"], "disturbance.leader", PAPER_LEADER_PI)
-        if "follower" in dist:
-            pi_follower = self.pi_table(dist["follower"], "disturbance.follower", PAPER_FOLLOWER_PI)
-
-        leader = self.leader(data["leader"], pi_leader)
-        followers = self.followers(data["followers"], pi_follower, leader.id, radius)
-
-        d = self.keys(data.get("delta", {}), "delta", ("low", "high", "seed"))
-        low = self.real(d.get("low", -0.15), "delta.low")
-        high = self.real(d.get("high", 0.15), "delta.high")
-        if low <= -1.0:
-            raise self.err("delta.low", "must be > -1 (I + Delta must stay positive)")
-        if high < low:
-            raise self.err("delta.high", f"must be >= delta.low = {low!r}")
-        delta = DeltaSpec(low, high, self.integer(d.get("seed", 0), "delta.seed", 0))
-
-        controller = ControllerConfig.from_mapping(
-            self.keys(data.get("controller", {}), "controller", _CONTROLLER_KEYS),
-            source=self.source,
-        )
-        fuzzy = FuzzyConfig.from_mapping(
-            self.keys(data.get("fuzzy", {}), "fuzzy", ("centres", "widths")), source=self.source
-        )
-        leader_ctl = self.leader_controller(data.get("leader_controller", {}))
-        return Scenario(
-            name=name,
-            leader=leader,
-            followers=followers,
-            section=self.string(data.get("section", ""), "section"),
-            title=self.string(data.get("title", ""), "title"),
-            model=model,
-            radius=radius,
-            duration=duration,
-            dt=dt,
-            controller_period=period,
-            delta=delta,
-            controller=controller,
-            fuzzy=fuzzy,
-            leader_controller=leader_ctl,
-            source=self.source,
-        )
-
-    def leader(self, v: object, pi: ExternalDisturbance) -> LeaderSpec:
-        allowed = ("id", "pose", "v", "w", "disturbance", "delta")
-        t = self.keys(v, "leader", allowed, ("pose", "v", "w"))
-        pose = self.pose(t["pose"], "leader.pose")
-        return LeaderSpec(
-            id=self.integer(t.get("id", 1), "leader.id", 1),
-            pose=pose,
-            reference=Reference(
-                pose, self.signal(t["v"], "leader.v"), self.signal(t["w"], "leader.w")
-            ),
-            disturbance=self.pi_table(t["disturbance"], "leader.disturbance", pi)
-            if "disturbance" in t
-            else pi,
-            delta=self.delta_pair(t["delta"], "leader.delta") if "delta" in t else None,
-        )
-
-    def followers(
-        self, v: object, pi: ExternalDisturbance, leader_id: int, radius: float
-    ) -> tuple[FollowerSpec, ...]:
-        if not isinstance(v, list) or not v:
-            raise self.err(
-                "followers", f"expected one or more [[followers]] tables, got {_typename(v)}"
-            )
-        allowed = ("id", "pose", "desired", "leader", "disturbance", "delta", "paper_x0")
-        out: list[FollowerSpec] = []
-        seen = {leader_id: "leader.id"}
-        for j, item in enumerate(v):
-            p = f"followers[{j}]"
-            t = self.keys(item, p, allowed, ("id", "pose", "desired"))
-            fid = self.integer(t["id"], f"{p}.id", 1)
-            if fid in seen:
-                raise self.err(f"{p}.id", f"robot number {fid} is already used by {seen[fid]}")
-            seen[fid] = f"{p}.id"
-            desired = self.vector(t["desired"], f"{p}.desired", 2, "[l^d, psi^d]")
-            if desired[0] <= radius:
-                raise self.err(
-                    f"{p}.desired[0]",
-                    f"l^d must exceed the robot radius {radius!r} (Remark 4: det G = r / l)",
-                )
-            out.append(
-                FollowerSpec(
-                    id=fid,
-                    pose=self.pose(t["pose"], f"{p}.pose"),
-                    desired=desired,
-                    leader=self.integer(t.get("leader", leader_id), f"{p}.leader", 1),
-                    disturbance=self.pi_table(t["disturbance"], f"{p}.disturbance", pi)
-                    if "disturbance" in t
-                    else pi,
-                    delta=self.delta_pair(t["delta"], f"{p}.delta") if "delta" in t else None,
-                    paper_x0=self.vector(t["paper_x0"], f"{p}.paper_x0", 2, "[l^0, psi^0]")
-                    if "paper_x0" in t
-                    else None,
-                )
-            )
-        # every leader exists, and following the chain always ends at the leader
-        ids = {f.id: f for f in out}
-        for j, f in enumerate(out):
-            key = f"followers[{j}].leader"
-            if f.leader == f.id:
-                raise self.err(key, "a follower cannot follow itself")
-            if f.leader != leader_id and f.leader not in ids:
-                known = ", ".join(str(n) for n in (leader_id, *ids))
-                raise self.err(key, f"no robot number {f.leader}; robots: {known}")
-            chain, cur = {f.id}, f
-            while cur.leader != leader_id:
-                if cur.leader in chain:
-                    raise self.err(key, "leader chain has a cycle (never reaches the leader)")
-                chain.add(cur.leader)
-                cur = ids[cur.leader]
-        return tuple(out)
-
-    def leader_controller(self, v: object) -> LeaderConfig:
-        p = "leader_controller"
-        t = self.keys(v, p, ("k0", "q", "p", "phi", "k_v", "k_w", "feedforward", "den_min"))
-        kw: dict[str, object] = {}
-        for k in ("k0", "k_v", "k_w", "den_min"):
-            if k in t:
-                kw[k] = self.positive(t[k], f"{p}.{k}")
-        for k in ("q", "p"):
-            if k in t:
-                kw[k] = self.vector(t[k], f"{p}.{k}", 2, f"[{k}_1, {k}_2]")
-        if "phi" in t:
-            kw["phi"] = self.real(t["phi"], f"{p}.phi")
-        if "feedforward" in t:
-            if not isinstance(t["feedforward"], bool):
-                raise self.err(f"{p}.feedforward", "expected true or false")
-            kw["feedforward"] = t["feedforward"]
-        try:
-            return LeaderConfig(**kw)
-        except ValueError as exc:
-            raise self.err(p, str(exc)) from None
-
-
-_CONTROLLER_KEYS = ("variant", "lambda", "kappa", "eta", "gamma", "boundary")
+            chain.add(cur.leader)
+            cur = ids[cur.leader]
+    return tuple(out)

@@ -60,7 +60,7 @@ import numpy as np
 
 from runtime import fuzzy
 from runtime.base.angles import wrap_angle, wrap_angle_mx
-from runtime.base.errors import InputFileError
+from runtime.base.config import Table
 
 #: Controller variants by name (module docstring).
 VARIANTS: tuple[str, ...] = ("ra-smc", "smc", "ra-smc-sat")
@@ -119,38 +119,20 @@ class ControllerConfig:
         ``gamma``, ``boundary`` (all optional). Diagonal gains are a number (both
         entries) or a list of two numbers. Errors are :class:`InputFileError`
         naming ``source`` and the dotted key."""
-        keys = {"variant": "variant", "lambda": "lam", "kappa": "kappa", "eta": "eta"}
-        keys |= {"gamma": "gamma", "boundary": "boundary"}
+        fields = {"variant": "variant", "lambda": "lam", "kappa": "kappa", "eta": "eta"}
+        fields |= {"gamma": "gamma", "boundary": "boundary"}
+        t = Table(data, source, prefix, allowed=tuple(fields), pi_multiples=True)
         kwargs: dict[str, object] = {}
-        for key, value in data.items():
-            where = f"{prefix}.{key}"
-            if key not in keys:
-                raise InputFileError(source, where, f"unknown key; allowed: {', '.join(keys)}")
+        for key, attr in fields.items():
+            if key not in t:
+                continue
             if key == "variant":
-                if value not in VARIANTS:
-                    raise InputFileError(source, where, f"expected one of {', '.join(VARIANTS)}")
-                kwargs["variant"] = value
+                kwargs[attr] = t.choice(key, VARIANTS)
             elif key == "boundary":
-                if not _is_number(value) or not value > 0:
-                    raise InputFileError(source, where, "expected a number > 0")
-                kwargs["boundary"] = float(value)
+                kwargs[attr] = t.number(key, above=0.0)
             else:
-                if _is_number(value):
-                    pair = (float(value), float(value))
-                elif isinstance(value, list) and len(value) == 2 and all(map(_is_number, value)):
-                    pair = (float(value[0]), float(value[1]))
-                else:
-                    raise InputFileError(
-                        source, where, "expected a number or a list of two numbers (> 0)"
-                    )
-                if not all(x > 0 for x in pair):
-                    raise InputFileError(source, where, "gains must be > 0")
-                kwargs[keys[key]] = pair
+                kwargs[attr] = t.vector(key, 2, broadcast=True, above=0.0)
         return cls(**kwargs)
-
-
-def _is_number(x: object) -> bool:
-    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
 
 
 # --------------------------------------------------------------------------- NumPy

@@ -10,10 +10,14 @@ class FormationError(Exception):
 
 
 class InputFileError(FormationError):
-    """A malformed model or scenario file: the message names the file and the key."""
+    """A malformed model or scenario file: the message names the file and the key.
 
-    def __init__(self, path: object, key: str, problem: str) -> None:
+    ``line`` is the line of a TOML syntax error (``None`` otherwise).
+    """
+
+    def __init__(self, path: object, key: str, problem: str, *, line: int | None = None) -> None:
         self.path = str(path)
         self.key = key
         self.problem = problem
+        self.line = line
         super().__init__(f"{self.path}: key {key!r}: {problem}")
