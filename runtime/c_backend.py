@@ -45,7 +45,7 @@ from runtime.model_functions import ModelFunctions
 from runtime.outcome import Problem
 from runtime.scenario import Scenario
 from runtime.sliding_mode import VARIANTS
-from runtime.step import LOG_NAMES, layout
+from runtime.step import LOG_NAMES, team_layout
 
 #: Sources whose text or constants reach the library's C besides the Functions (the
 #: controller's rendering and defaults, the fuzzy grid and the variants of eq. 11-21,
@@ -114,7 +114,7 @@ def sources(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function) -> di
     from runtime.base.banner import banner, template_label
     from runtime.base.templating import render
     from runtime.fsmc.defaults import controller_defaults
-    from runtime.fsmc.model import ModelFunctions as ControllerModel
+    from runtime.fsmc.model import ControllerModel
     from runtime.fsmc.render import controller_files
 
     command = f"formation simulate {scenario.name} --backend c"
@@ -188,7 +188,7 @@ def run(
     lib = library(scenario, funcs, plant)
     fn = lib.formation_sim_run
     fn.restype = ctypes.c_int
-    lay = layout(scenario)
+    lay = team_layout(scenario)
     buffers = [store[n].T for n in LOG_NAMES]  # period-major, written in place
     if not all(b.flags.c_contiguous and b.dtype == np.float64 for b in buffers):
         raise FormationError("internal: the C backend needs period-major float64 log arrays")

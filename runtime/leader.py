@@ -237,7 +237,7 @@ def reference_state(t: float, pose: np.ndarray, ref: Reference) -> ReferenceStat
 # --------------------------------------------------------------------------- law
 
 
-def tracking_error(q: np.ndarray, ref_pose: np.ndarray) -> np.ndarray:
+def leader_tracking_error(q: np.ndarray, ref_pose: np.ndarray) -> np.ndarray:
     """Kanayama error ``[e_x, e_y, e_theta]`` in the robot frame (module docstring)."""
     x, y, th = (float(v) for v in q)
     dx = float(ref_pose[0]) - x
@@ -262,7 +262,7 @@ def velocity_commands(
     q: np.ndarray, dq: np.ndarray, ref_state: ReferenceState, cfg: LeaderConfig
 ) -> tuple[float, float, np.ndarray]:
     """Outer kinematic sliding mode loop: ``(v_c, w_c, e)`` (module docstring)."""
-    e_x, e_y, e_th = e = tracking_error(q, ref_state.pose)
+    e_x, e_y, e_th = e = leader_tracking_error(q, ref_state.pose)
     _, w = body_velocity(q, dq)
     v_r, w_r = ref_state.v, ref_state.w
     g = cfg.k0 * v_r * e_y

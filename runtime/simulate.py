@@ -31,7 +31,7 @@ from runtime.scenario import Scenario
 from runtime.step import (
     LOG_ROWS,
     chunk_function,
-    layout,
+    team_layout,
     team_plant_function,
     team_step_function,
 )
@@ -160,7 +160,7 @@ def simulate(
         raise FormationError(f"unknown backend {backend!r} (choose from {', '.join(BACKENDS)})")
     funcs = funcs or load_model_functions(scenario.model)
     cfg = scenario.controller.with_variant(variant)
-    lay = layout(scenario)
+    lay = team_layout(scenario)
     N, F = lay.n_robots, lay.n_followers
     T = scenario.controller_period
     n_periods = max(int(round(scenario.duration / T)), 1)
@@ -207,7 +207,7 @@ def _log(
         "q": X[:, :, 0:3].copy(),
         "dq": X[:, :, 3:6].copy(),
         "follower_ids": np.array(scenario.follower_ids),
-        "leader_index": np.array(layout(scenario).leader_index),
+        "leader_index": np.array(team_layout(scenario).leader_index),
         "desired": scenario.desired(),
         "l": rows["l"].T.copy(),
         "psi": rows["psi"].T.copy(),

@@ -138,7 +138,9 @@ class ControllerConfig:
 # --------------------------------------------------------------------------- NumPy
 
 
-def tracking_error(x: np.ndarray, dx: np.ndarray, x_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def formation_error(
+    x: np.ndarray, dx: np.ndarray, x_d: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """``x_e = x - x_d`` (psi entry wrapped) and ``dx_e = dx`` (constant ``x_d``), eq. 16."""
     x_e = np.asarray(x, dtype=float) - np.asarray(x_d, dtype=float)
     x_e = np.stack([x_e[..., 0], wrap_angle(x_e[..., 1])], axis=-1)
@@ -245,7 +247,7 @@ def controller_step(
     xi = fuzzy.basis_batch(np.atleast_2d(a), fuzzy_cfg)
     if single:
         xi = xi[0]
-    x_e, dx_e = tracking_error(x, dx, x_d)
+    x_e, dx_e = formation_error(x, dx, x_d)
     s = sliding_surface(x_e, dx_e, cfg)
     dh = fuzzy.d_hat(Theta, xi) if cfg.compensated else np.zeros_like(s)
     u = control_law(G_inv, dh, s, dx_e, cfg)

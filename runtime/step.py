@@ -44,7 +44,7 @@ class TeamLayout:
     leader_index: tuple[int, ...]
 
 
-def layout(scenario: Scenario) -> TeamLayout:
+def team_layout(scenario: Scenario) -> TeamLayout:
     """The team's sizes and each follower's leader (robot index)."""
     return TeamLayout(
         n_robots=len(scenario.robot_ids),
@@ -67,7 +67,7 @@ def team_plant_function(
     held. The Python backend calls it after the mapped controller step; the C
     backend calls its CasADi C after ``fsmc_step`` of every follower.
     """
-    lay = layout(scenario)
+    lay = team_layout(scenario)
     N, F = lay.n_robots, lay.n_followers
     T = scenario.controller_period
     lidx = list(lay.leader_index)
@@ -110,7 +110,7 @@ def team_step_function(
     are columns, follower-major (entry ``2f + j`` is component ``j`` of follower ``f``),
     taken at the start of the period.
     """
-    lay = layout(scenario)
+    lay = team_layout(scenario)
     N, F, M = lay.n_robots, lay.n_followers, lay.n_rules
     T = scenario.controller_period
     lidx = list(lay.leader_index)

@@ -84,12 +84,12 @@ def test_c_backend_compiles_the_exported_controller(funcs):
     scenario, byte for byte apart from the banner's command line."""
     from runtime.export.render import export_files
     from runtime.fsmc.defaults import controller_defaults
-    from runtime.fsmc.model import load_model_functions as export_functions
+    from runtime.fsmc.model import load_controller_model
     from runtime.step import team_plant_function
 
     sc = load_scenario("triangle-circle")
     ours = c_backend.sources(sc, funcs, team_plant_function(sc, funcs, sc.draw_delta()))
-    exported = export_files(export_functions("paper"), controller_defaults(sc), "double")
+    exported = export_files(load_controller_model("paper"), controller_defaults(sc), "double")
 
     def body(text: str) -> str:
         return text[text.index("*/") :]  # after the banner

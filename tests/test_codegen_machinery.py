@@ -21,7 +21,6 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from runtime.ccode import compiler as c_build
 from derive.codegen import artifacts as artifacts_module
 from derive.codegen.artifacts import write_artifacts
 from derive.codegen.functions import build_functions
@@ -29,7 +28,9 @@ from derive.codegen.manifest import sha256_hex
 from derive.function_spec import Arg, FunctionSpec, Output
 from runtime.base.errors import FormationError
 from runtime.base.names import SpecError, c_identifier
+from runtime.ccode import compiler as c_build
 from runtime.ccode.c_polish import c_real_literal, make_float, silence_unused_parameters
+from runtime.ccode.reals import model_flags
 
 MODEL = "toy-ll"
 PREFIX = "formation_toy_ll"
@@ -464,7 +465,7 @@ def test_two_models_link_into_one_library(tmp_path: Path) -> None:
         )
         dirs.append(out / "c")
     sources = [str(s) for d in dirs for s in c_build.library_sources(d)]
-    cmd = [c_build.find_compiler(), *c_build.warning_flags("double"), "-shared", "-fPIC"]
+    cmd = [c_build.find_compiler(), *model_flags("double"), "-shared", "-fPIC"]
     cmd += [f"-I{d}" for d in dirs] + sources + ["-o", str(tmp_path / "both.so"), "-lm"]
     subprocess.run(cmd, check=True, capture_output=True)
     lib = ctypes.CDLL(str(tmp_path / "both.so"))

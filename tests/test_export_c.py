@@ -6,7 +6,7 @@ vectors and return codes), ``fsmc_replay`` (any input sequence, printing u,
 s, d_hat, the codes and the final Theta) and ``fsmc_example``.
 
 - equivalence: golden vectors of 2000 steps (open loop, every variant) through
-  :func:`runtime.export.reference_step` (runtime.sliding_mode.controller_step
+  :func:`runtime.export.fsmc_reference_step` (runtime.sliding_mode.controller_step
   with the CasADi functions) and through the C: double within 1e-9, float
   within the documented tolerance;
 - fuzz: random and extreme inputs never crash the C and give the documented
@@ -28,23 +28,23 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from runtime import export as ex
 from runtime import cli
+from runtime import export as ex
 from runtime.base.paths import generated_dir
 from runtime.scenario import SCENARIO_DIR, load_scenario
 
 HAVE_CC = shutil.which("gcc") is not None and shutil.which("make") is not None
 pytestmark = pytest.mark.skipif(not HAVE_CC, reason="gcc and make are needed to build the export")
 
-REALS = ("double", "float")
+REALS = ex.REALS
 GOLDEN_STEPS = 2000
 CODE = {name: value for name, (value, _) in ex.CODES.items()}
 SANITIZE = "-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
 
 
 @pytest.fixture(scope="module")
-def fns() -> ex.ModelFunctions:
-    return ex.load_model_functions("paper")
+def fns() -> ex.ControllerModel:
+    return ex.load_controller_model("paper")
 
 
 @pytest.fixture(scope="module")
@@ -153,7 +153,7 @@ def test_double_is_equivalent_to_rounding(exports, goldens):
 @pytest.mark.parametrize("follower", [0, 1])
 def test_closed_loop_vectors(exports, fns, defaults, follower):
     """The simulator's closed-loop line-circle run (the other golden source): its logged
-    states give its logged u through reference_step, and the C reproduces them."""
+    states give its logged u through fsmc_reference_step, and the C reproduces them."""
     from runtime.simulate import simulate, with_overrides
 
     n = 1000
@@ -208,13 +208,13 @@ def test_golden_source_is_one_function(fns, defaults):
     assert np.all(g.inputs.follower == g.inputs.follower[0]) and np.all(g.codes == 0)
 
 
-def test_reference_step_is_the_runtime(fns, defaults):
+def test_fsmc_reference_step_is_the_runtime(fns, defaults):
     from runtime import fuzzy
     from runtime.sliding_mode import controller_step
 
     inp = ex.open_loop_inputs(defaults.scenario, 3)
     theta = np.random.default_rng(3).normal(size=(625, 2))
-    res = ex.reference_step(
+    res = ex.fsmc_reference_step(
         inp.leader[2], inp.follower[2], inp.desired[2], theta, defaults, fns
     )
     rel = fns.relative(inp.leader[2], inp.follower[2], defaults.radius)
@@ -291,7 +291,7 @@ def python_codes(rows: np.ndarray, defaults, fns) -> tuple[np.ndarray, np.ndarra
     theta = np.zeros((625, 2))
     codes, ls = [], []
     for row in rows:
-        res = ex.reference_step(row[:6], row[6:12], row[12:], theta, defaults, fns)
+        res = ex.fsmc_reference_step(row[:6], row[6:12], row[12:], theta, defaults, fns)
         codes.append(res.code)
         with np.errstate(all="ignore"):
             ls.append(fns.relative(row[:6], row[6:12], defaults.radius)[0]
@@ -380,7 +380,7 @@ def test_theta_bound_rescan_white_box(exports, real, tmp_path):
     src.write_text(WHITE_BOX)
     exe = tmp_path / "white_box"
     limit = "FLT_MAX" if real == "float" else "DBL_MAX"
-    cmd = ["gcc", *ex.warning_flags(real), "-include", "float.h",
+    cmd = ["gcc", *ex.strict_flags(real), "-include", "float.h",
            f"-DFSMC_REAL_MAX_FOR_TEST={limit}", "-I", str(exports[real]), str(src),
            str(exports[real] / "build" / "libfsmc.a"), "-lm", "-o", str(exe)]
     subprocess.run(cmd, check=True)
@@ -539,11 +539,11 @@ def test_scenario_defaults_are_baked_in(tmp_path):
 
 def test_model_checks(tmp_path):
     with pytest.raises(ex.FormationError, match="l-psi scheme of order 2"):
-        ex.load_model_functions("l-l")
+        ex.load_controller_model("l-l")
     with pytest.raises(ex.FormationError, match="l-psi scheme of order 2"):
-        ex.load_model_functions("kinematic")
+        ex.load_controller_model("kinematic")
     with pytest.raises(ex.FormationError, match="not found"):
-        ex.load_model_functions("no-such-model")
+        ex.load_controller_model("no-such-model")
     with pytest.raises(ex.FormationError, match="is for model 'paper'"):
         ex.export_c(tmp_path / "x", model="l-l", scenario="line-circle", verify=False)
     assert not (tmp_path / "x").exists()

@@ -30,7 +30,7 @@ import pytest
 from runtime import export as ex
 from runtime.scenario import load_scenario
 
-REALS = ("double", "float")
+REALS = ex.REALS
 M4 = {"CROSS_COMPILE": "arm-none-eabi-", "CFLAGS": ex.CORTEX_M4_CFLAGS}
 ARMHF = {"CROSS_COMPILE": "arm-linux-gnueabihf-", "LDFLAGS": "-static", "RUN": "qemu-arm"}
 
@@ -104,7 +104,7 @@ def test_armhf_float_reproduces_the_golden_vectors(exports):
     need("arm-linux-gnueabihf-gcc", "qemu-arm")
     folder = exports["float"]
     ex.make(folder, "replay", build="build-armhf", variables=ARMHF, timeout=180)
-    fns = ex.load_model_functions("paper")
+    fns = ex.load_controller_model("paper")
     g = ex.golden_vectors(ex.controller_defaults(load_scenario("line-circle")), fns, 600)
     proc = subprocess.run(
         ["qemu-arm", str(folder / "build-armhf" / "fsmc_replay")],

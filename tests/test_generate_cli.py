@@ -18,9 +18,9 @@ import pytest
 import sympy as sp
 
 import derive.generate
-from runtime.ccode import compiler as c_build
 from derive.function_spec import Arg, FunctionSpec, Output
 from runtime.base.paths import generated_dir
+from runtime.ccode import compiler as c_build
 from runtime.cli import main
 
 
@@ -169,8 +169,8 @@ def test_missing_compiler_is_refused(
 def test_failing_compiler_is_refused(
     existing: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    strict = c_build.warning_flags
-    monkeypatch.setattr(c_build, "warning_flags",
+    strict = c_build.model_flags
+    monkeypatch.setattr(c_build, "model_flags",
                         lambda real: [*strict(real), "-fno-such-option-formation"])
     before = snapshot(existing)
     assert _generate_into(existing, "--real", "float") != 0

@@ -80,7 +80,6 @@ import sympy as sp
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from runtime.ccode import compiler as c_build
 from derive.formation import derive
 from derive.function_spec import FunctionSpec
 from derive.functions import function_specs
@@ -89,6 +88,8 @@ from derive.model_file import ModelSpec, load_model
 from derive.remark4 import analyse
 from runtime.base.names import c_identifier
 from runtime.base.paths import generated_dir
+from runtime.ccode import compiler as c_build
+from runtime.ccode.reals import model_flags, strict_flags
 
 MODELS = ("paper", "l-l", "kinematic")
 ANGLE_OUTPUTS = ("psi", "phi")
@@ -737,11 +738,12 @@ def test_generated_plant_is_eq_3(models: Models, model: str) -> None:
 # --- the checked-in C builds with strict warnings; the float variant too -----------------
 
 
-def test_strict_flags_are_casadis() -> None:
-    assert c_build.warning_flags("double") == [
-        "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror"
+def test_model_flags_are_casadis() -> None:
+    assert model_flags("double") == ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror"]
+    assert model_flags("float")[5:] == ["-Wdouble-promotion", "-Wfloat-conversion"]
+    assert strict_flags("double") == strict_flags("float") == [
+        *model_flags("double"), "-Wdouble-promotion", "-Wconversion", "-Wvla"
     ]
-    assert "-Wdouble-promotion" in c_build.warning_flags("float")
 
 
 @pytest.mark.parametrize("model", MODELS)

@@ -36,7 +36,7 @@ def closed_loop(ref, pose0, duration, dt=2e-3, cfg=None, dq0=(0.0, 0.0, 0.0)):
     us = np.empty((t.size, 2))
     for n, tn in enumerate(t):
         rs = leader.reference_state(tn, poses[n], ref)
-        errs[n] = leader.tracking_error(state[:3], poses[n])
+        errs[n] = leader.leader_tracking_error(state[:3], poses[n])
         us[n] = leader.leader_control(tn, state[:3], state[3:], rs, cfg)
         state = rk4(state, us[n], dt)
     return t, errs, us, state
@@ -92,10 +92,10 @@ def test_reference_sine_heading_is_exact():
 
 def test_kanayama_error():
     q = np.array([1.0, 2.0, math.pi / 2])
-    e = leader.tracking_error(q, [1.0, 3.0, math.pi / 2 + 0.2])
+    e = leader.leader_tracking_error(q, [1.0, 3.0, math.pi / 2 + 0.2])
     # reference 1 m straight ahead (the robot faces +y)
     np.testing.assert_allclose(e, [1.0, 0.0, 0.2], atol=1e-12)
-    e = leader.tracking_error(q, [0.0, 2.0, -math.pi])
+    e = leader.leader_tracking_error(q, [0.0, 2.0, -math.pi])
     np.testing.assert_allclose(e, [0.0, 1.0, math.pi / 2], atol=1e-12)  # left of the robot
     v, w = leader.body_velocity(q, [0.0, 0.7, 0.3])
     assert v == pytest.approx(0.7) and w == 0.3

@@ -25,7 +25,7 @@ from runtime.model_functions import load_model_functions
 from runtime.scenario import load_scenario, scenario_names
 from runtime.simulate import initial_state, simulate, with_overrides
 from runtime.sliding_mode import VARIANTS, ControllerConfig
-from runtime.step import chunk_function, layout, team_step_function
+from runtime.step import chunk_function, team_layout, team_step_function
 
 
 def _numpy_loop():
@@ -259,7 +259,7 @@ def test_discretised_adaptive_law_in_the_step_function(funcs, variant):
     """
     sc = load_scenario("line-circle")
     cfg = sc.controller.with_variant(variant)
-    lay = layout(sc)
+    lay = team_layout(sc)
     M, F, T = lay.n_rules, lay.n_followers, sc.controller_period
     step = team_step_function(sc, cfg, funcs, sc.draw_delta())
     rng = np.random.default_rng(5)
@@ -273,7 +273,7 @@ def test_discretised_adaptive_law_in_the_step_function(funcs, variant):
     def by_hand(theta, l, psi, s):
         theta = theta.copy()
         for f in range(F):
-            x_e = sm.tracking_error(np.array([l[f], psi[f]]), np.zeros(2), x_d[f])[0]
+            x_e = sm.formation_error(np.array([l[f], psi[f]]), np.zeros(2), x_d[f])[0]
             dx = s[f] - lam * x_e
             xi = fuzzy.basis(np.array([l[f], psi[f], *dx]), sc.fuzzy)
             if cfg.compensated:

@@ -102,18 +102,18 @@ def test_wrap_angle_boundaries():
     assert sm.wrap_angle(0.0) == 0.0
 
 
-def test_tracking_error_wraps_psi_only():
+def test_formation_error_wraps_psi_only():
     # pentagon follower 3: psi^d = pi, measured psi just across the wrap
     x = np.array([0.5, -math.pi + 0.1])
-    x_e, dx_e = sm.tracking_error(x, [0.2, -0.3], [0.32, math.pi])
+    x_e, dx_e = sm.formation_error(x, [0.2, -0.3], [0.32, math.pi])
     np.testing.assert_allclose(x_e, [0.18, 0.1], atol=1e-12)
     np.testing.assert_array_equal(dx_e, [0.2, -0.3])
     # l is never wrapped
-    x_e, _ = sm.tracking_error([10.0, 0.0], [0, 0], [0.1, 0.0])
+    x_e, _ = sm.formation_error([10.0, 0.0], [0, 0], [0.1, 0.0])
     assert x_e[0] == pytest.approx(9.9)
     # batched
     xb = np.array([[0.5, 3.0], [0.1, -3.0]])
-    x_e, _ = sm.tracking_error(xb, np.zeros((2, 2)), np.array([[0.4, -3.0], [0.2, 3.0]]))
+    x_e, _ = sm.formation_error(xb, np.zeros((2, 2)), np.array([[0.4, -3.0], [0.2, 3.0]]))
     np.testing.assert_allclose(x_e, [[0.1, 6.0 - 2 * math.pi], [-0.1, 2 * math.pi - 6.0]])
 
 

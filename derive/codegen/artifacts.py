@@ -28,9 +28,9 @@ from derive.function_spec import FunctionSpec
 from runtime.base.atomic_dir import replacing_dir
 from runtime.base.banner import banner, banner_lines, template_label
 from runtime.base.templating import render
-from runtime.ccode.c_polish import C_REALS
 from runtime.ccode.casadi_c import casadi_c_sources
 from runtime.ccode.context import ModelNames, function_context, model_context
+from runtime.ccode.reals import REALS
 from runtime.ccode.selftest_data import PointsByFunction, evaluate_points
 
 __all__ = ["write_artifacts"]
@@ -100,8 +100,8 @@ def write_artifacts(
     written into the same folder, in the same swap, and hashed in the manifest;
     their banners are the caller's.
     """
-    if real not in C_REALS:
-        raise SpecError(f"real type must be one of {', '.join(C_REALS)}, not {real!r}")
+    if real not in REALS:
+        raise SpecError(f"real type must be one of {', '.join(REALS)}, not {real!r}")
     validate_specs(specs)
     _check_functions(specs, functions)
     extra_files = dict(extra_files or {})

@@ -27,19 +27,18 @@ import struct
 from collections.abc import Callable
 
 from runtime.base.errors import FormationError
+from runtime.ccode.reals import check_real
 
 __all__ = [
-    "C_REALS",
     "MATH_FUNCTIONS",
     "c_real_literal",
+    "check_float_only",
     "make_float",
     "mask_non_code",
     "polish",
     "silence_unused_parameters",
     "to_float32",
 ]
-
-C_REALS = ("double", "float")
 
 # C99 <math.h> functions taking/returning double that have an ``f`` variant.
 MATH_FUNCTIONS = frozenset(
@@ -149,8 +148,7 @@ def c_real_literal(value: float, real: str) -> str:
     Raises :class:`FormationError` for non-finite values and for values that
     overflow or flush to zero in float.
     """
-    if real not in C_REALS:
-        raise FormationError(f"real type must be one of {', '.join(C_REALS)}, not {real!r}")
+    check_real(real)
     value = float(value)
     if not math.isfinite(value):
         raise FormationError(f"cannot write the non-finite number {value!r} as a C literal")
@@ -187,9 +185,17 @@ def make_float(text: str) -> str:
     return text
 
 
+def check_float_only(text: str, what: str) -> None:
+    """FormationError unless ``text`` (C) has no double type, literal or math call."""
+    try:
+        if make_float(text) != text:
+            raise FormationError("an unsuffixed literal or a double math call is left")
+    except FormationError as exc:
+        raise FormationError(f"{what}: not float-only: {exc}") from None
+
+
 def polish(text: str, real: str) -> str:
     """CasADi C made clean for ``-Wextra -Werror``; for ``real='float'`` float only."""
-    if real not in C_REALS:
-        raise FormationError(f"real type must be one of {', '.join(C_REALS)}, not {real!r}")
+    check_real(real)
     text = silence_unused_parameters(text)
     return make_float(text) if real == "float" else text

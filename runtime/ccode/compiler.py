@@ -1,9 +1,9 @@
 """Compile and run the generated C: the strict-warnings build, the self-test, a .so for ctypes.
 
-CasADi's own tests compile generated C with ``-std=c99 -pedantic -Wall
--Wextra -Werror``; a float build adds ``-Wdouble-promotion`` and
-``-Wfloat-conversion``, so any arithmetic still done in double (a double
-literal, ``sin`` instead of ``sinf``) fails the build. A failing compile is
+Every build uses :func:`runtime.ccode.reals.model_flags`: CasADi's own test
+flags ``-std=c99 -pedantic -Wall -Wextra -Werror``; a float build adds
+``-Wdouble-promotion`` and ``-Wfloat-conversion``, so any arithmetic still done
+in double (a double literal, ``sin`` instead of ``sinf``) fails the build. A failing compile is
 reported as one line: the compiler's first error with its file and line.
 
 The generated ``c/`` folder holds the library sources (every ``*.c`` but
@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from runtime.base.errors import FormationError
+from runtime.ccode.reals import model_flags
 
 __all__ = [
     "CompileError",
@@ -29,12 +30,9 @@ __all__ = [
     "compile_shared",
     "find_compiler",
     "library_sources",
-    "warning_flags",
 ]
 
 SELFTEST_SOURCE = "selftest.c"
-STRICT_FLAGS = ("-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror")
-FLOAT_FLAGS = ("-Wdouble-promotion", "-Wfloat-conversion")
 _TIMEOUT_S = 120
 
 
@@ -48,13 +46,6 @@ class SelftestResult:
 
     executable: Path
     stdout: str
-
-
-def warning_flags(real: str) -> list[str]:
-    """The strict warning flags for a ``real`` (``"double"`` or ``"float"``) build."""
-    if real not in ("double", "float"):
-        raise FormationError(f"real type must be 'double' or 'float', not {real!r}")
-    return [*STRICT_FLAGS, *(FLOAT_FLAGS if real == "float" else ())]
 
 
 def find_compiler(name: str = "gcc") -> str:
@@ -108,7 +99,7 @@ def _compile(
     cc = find_compiler(compiler)
     command = [
         cc,
-        *warning_flags(real),
+        *model_flags(real),
         "-O2",
         *extra_flags,
         "-I",

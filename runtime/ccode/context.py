@@ -18,7 +18,7 @@ import casadi as ca
 
 from runtime.base.names import SpecError, c_identifier
 from runtime.ccode.c_polish import c_real_literal
-from runtime.ccode.compiler import warning_flags
+from runtime.ccode.reals import model_flags
 from runtime.ccode.selftest_data import TOLERANCES, SelftestPoint
 from runtime.ccode.signature import FunctionSignature
 
@@ -227,10 +227,10 @@ def model_context(
         "atol": c_real_literal(atol, real),
         "rtol_text": f"{rtol:g}",
         "atol_text": f"{atol:g}",
-        "warning_flags": " ".join(warning_flags(real)),
+        "model_flags": " ".join(model_flags(real)),
         # CMake sets the standard itself; -Werror is left to the parent project.
-        "cmake_warning_flags": " ".join(
-            f for f in warning_flags(real) if not f.startswith("-std=") and f != "-Werror"
+        "cmake_model_flags": " ".join(
+            f for f in model_flags(real) if not f.startswith("-std=") and f != "-Werror"
         ),
         "functions": list(functions),
         "n_points": sum(f["n_points"] for f in functions),

@@ -11,6 +11,7 @@ from pathlib import Path
 from derive.generate import build_model_artifacts, check_generated
 from derive.model_file import load_model
 from runtime.base.paths import generated_dir
+from runtime.ccode.reals import REALS
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -23,7 +24,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="output folder (default: generated/<model name>/)",
     )
     p.add_argument(
-        "--real", choices=("double", "float"), default="double",
+        "--real", choices=REALS, default="double",
         help="C floating-point type of the generated sources (default: double)",
     )
     p.add_argument(

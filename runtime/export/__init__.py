@@ -25,16 +25,16 @@ computes the Python backend's numbers bit for bit (the C simulation backend,
 One module per concept:
 
 - :mod:`~runtime.ccode.reals`: the two real types, their strict flags and
-  tolerances, the float-only check;
+  tolerances; :func:`~runtime.ccode.c_polish.check_float_only`, the float-only check;
 - :mod:`~runtime.fsmc.codes`: the return codes of ``fsmc_init`` / ``fsmc_step``;
 - :mod:`~runtime.fsmc.model`: ``relative_state`` and ``G_inv`` (eq. 4-7),
   loaded and checked, and their CasADi C;
 - :mod:`~runtime.fsmc.defaults`: what ``fsmc_default_config`` returns;
-- :mod:`~runtime.export.reference`: ``fsmc_step`` in Python;
+- :mod:`~runtime.export.reference`: ``fsmc_step`` in Python (:func:`fsmc_reference_step`);
 - :mod:`~runtime.export.golden`: the golden vectors and where their inputs
   come from;
 - :mod:`~runtime.export.replay`: the text I/O of ``fsmc_replay``;
-- :mod:`~runtime.fsmc.layout`: the ``sizeof`` of the public structs;
+- :mod:`~runtime.fsmc.struct_sizes`: the ``sizeof`` of the public structs;
 - :mod:`~runtime.export.render`: the files, from ``templates/fsmc_*.jinja``;
 - :mod:`~runtime.export.export`: :func:`export_c`, writing them into a folder;
 - :mod:`~runtime.export.build`: the export's Makefile, the Cortex-M4F flags,
@@ -42,8 +42,9 @@ One module per concept:
 """
 
 from runtime.base.errors import FormationError
+from runtime.ccode.c_polish import check_float_only
 from runtime.ccode.compiler import CompileError
-from runtime.ccode.reals import REALS, TOLERANCE, check_float_only, warning_flags
+from runtime.ccode.reals import REALS, TOLERANCE, strict_flags
 from runtime.export.build import CORTEX_M4_CFLAGS, CORTEX_M4_LDFLAGS, make, section_sizes
 from runtime.export.export import ExportResult, export_c
 from runtime.export.golden import (
@@ -54,13 +55,13 @@ from runtime.export.golden import (
     golden_vectors,
     open_loop_inputs,
 )
-from runtime.export.reference import StepResult, reference_step
+from runtime.export.reference import StepResult, fsmc_reference_step
 from runtime.export.render import export_files
 from runtime.export.replay import parse_replay, replay_text
 from runtime.fsmc.codes import CODES
 from runtime.fsmc.defaults import ControllerDefaults, controller_defaults
-from runtime.fsmc.layout import struct_sizes
-from runtime.fsmc.model import ModelFunctions, load_model_functions, model_c_sources
+from runtime.fsmc.model import ControllerModel, load_controller_model, model_c_sources
+from runtime.fsmc.struct_sizes import struct_sizes
 
 __all__ = [
     "CODES",
@@ -71,26 +72,26 @@ __all__ = [
     "TOLERANCE",
     "CompileError",
     "ControllerDefaults",
+    "ControllerModel",
     "ExportResult",
     "FormationError",
     "Golden",
     "GoldenInputs",
-    "ModelFunctions",
     "StepResult",
     "check_float_only",
     "closed_loop_inputs",
     "controller_defaults",
     "export_c",
     "export_files",
+    "fsmc_reference_step",
     "golden_vectors",
-    "load_model_functions",
+    "load_controller_model",
     "make",
     "model_c_sources",
     "open_loop_inputs",
     "parse_replay",
-    "reference_step",
     "replay_text",
     "section_sizes",
+    "strict_flags",
     "struct_sizes",
-    "warning_flags",
 ]

@@ -1,7 +1,7 @@
 """Building the export: its own Makefile, the Cortex-M4F flags, section sizes.
 
 The export compiles with the strict flags of
-:func:`~runtime.ccode.reals.warning_flags` on the host and, for a
+:func:`~runtime.ccode.reals.strict_flags` on the host and, for a
 single-precision FPU, with :data:`CORTEX_M4_CFLAGS`; :func:`section_sizes`
 reads the footprint (text, data, bss) of a build.
 """

@@ -20,8 +20,8 @@ from runtime.ccode.reals import check_real
 from runtime.export.build import make
 from runtime.export.render import export_files
 from runtime.fsmc.defaults import controller_defaults
-from runtime.fsmc.layout import struct_sizes
-from runtime.fsmc.model import load_model_functions
+from runtime.fsmc.model import load_controller_model
+from runtime.fsmc.struct_sizes import struct_sizes
 from runtime.scenario import load_scenario
 
 
@@ -62,7 +62,7 @@ def export_c(
     elif scenario is not None and model != sc.model:
         raise FormationError(f"scenario {sc.name!r} is for model {sc.model!r}, not {model!r}")
     _check_out_dir(Path(out_dir))
-    fns = load_model_functions(model)
+    fns = load_controller_model(model)
     defaults = controller_defaults(sc)
     files = export_files(fns, defaults, real, command=command)
     output = ""

@@ -1,7 +1,7 @@
 """Golden vectors: controller inputs and the reference's outputs, step by step.
 
 Golden vectors. :func:`golden_vectors` feeds a sequence of (leader, follower,
-desired) states through :func:`~runtime.export.reference.reference_step` (the
+desired) states through :func:`~runtime.export.reference.fsmc_reference_step` (the
 Python runtime, eq. 11-21, plus the error checks of ``fsmc_step``). Where the
 sequence comes from is one function, :data:`GOLDEN_SOURCE` (today
 :func:`open_loop_inputs`, a smooth synthetic trajectory pair on the line-circle
@@ -20,9 +20,9 @@ import numpy as np
 from runtime import fuzzy
 from runtime.base.errors import FormationError
 from runtime.ccode.reals import SIGN_MARGIN
-from runtime.export.reference import reference_step
+from runtime.export.reference import fsmc_reference_step
 from runtime.fsmc.defaults import ControllerDefaults
-from runtime.fsmc.model import ModelFunctions
+from runtime.fsmc.model import ControllerModel
 from runtime.leader import Reference, reference_trajectory
 from runtime.scenario import Scenario
 
@@ -97,7 +97,7 @@ def closed_loop_inputs(scenario: Scenario, n_steps: int, follower: int = 0) -> G
     """The states a closed-loop run of :func:`runtime.simulate.simulate` logged (the
     scenario's variant, uncertainties and disturbances) for follower index ``follower``
     and its leader, ``n_steps`` controller periods. The logged states are the
-    controller's inputs of each period: :func:`reference_step` on them gives the
+    controller's inputs of each period: :func:`fsmc_reference_step` on them gives the
     simulator's logged ``u`` (tested)."""
     from runtime.simulate import simulate, with_overrides  # the simulator only when asked
 
@@ -148,13 +148,13 @@ class Golden:
 
 def golden_vectors(
     defaults: ControllerDefaults,
-    fns: ModelFunctions,
+    fns: ControllerModel,
     n_steps: int,
     *,
     variant: str | None = None,
     source: Callable[[Scenario, int], GoldenInputs] | None = None,
 ) -> Golden:
-    """Run :func:`reference_step` over ``source(scenario, n_steps)`` from Theta = 0."""
+    """Run :func:`fsmc_reference_step` over ``source(scenario, n_steps)`` from Theta = 0."""
     if variant is not None:
         defaults = ControllerDefaults(
             defaults.controller.with_variant(variant),
@@ -169,7 +169,7 @@ def golden_vectors(
     codes = np.zeros(n, dtype=int)
     u, s, dh = np.full((n, 2), np.nan), np.full((n, 2), np.nan), np.full((n, 2), np.nan)
     for k in range(n):
-        res = reference_step(
+        res = fsmc_reference_step(
             inputs.leader[k], inputs.follower[k], inputs.desired[k], theta, defaults, fns
         )
         codes[k] = res.code

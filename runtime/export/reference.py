@@ -16,13 +16,13 @@ import numpy as np
 
 from runtime.fsmc.codes import CODES
 from runtime.fsmc.defaults import ControllerDefaults
-from runtime.fsmc.model import ModelFunctions
+from runtime.fsmc.model import ControllerModel
 from runtime.sliding_mode import controller_step
 
 
 @dataclass(frozen=True)
 class StepResult:
-    """One step of :func:`reference_step`: the code ``fsmc_step`` returns, and on success
+    """One step of :func:`fsmc_reference_step`: the code ``fsmc_step`` returns, and on success
     ``u``, ``s``, ``d_hat`` and ``Theta_{n+1}`` (on an error ``theta`` is ``Theta_n``)."""
 
     code: int
@@ -32,13 +32,13 @@ class StepResult:
     theta: np.ndarray
 
 
-def reference_step(
+def fsmc_reference_step(
     leader: np.ndarray,
     follower: np.ndarray,
     desired: np.ndarray,
     theta: np.ndarray,
     defaults: ControllerDefaults,
-    fns: ModelFunctions,
+    fns: ControllerModel,
 ) -> StepResult:
     """``fsmc_step`` in Python (double): the checks of the C, then
     :func:`runtime.sliding_mode.controller_step` with the relative state and

@@ -15,11 +15,11 @@ import numpy as np
 from runtime.base.banner import banner, template_label
 from runtime.base.errors import FormationError
 from runtime.base.templating import render
-from runtime.ccode.c_polish import c_real_literal, to_float32
-from runtime.ccode.reals import FLOAT_ONLY_FILES, check_float_only
+from runtime.ccode.c_polish import c_real_literal, check_float_only, to_float32
+from runtime.ccode.reals import FLOAT_ONLY_FILES
 from runtime.export.golden import Golden, golden_vectors
 from runtime.fsmc.defaults import ControllerDefaults
-from runtime.fsmc.model import ModelFunctions, model_c_sources, model_c_sources_names
+from runtime.fsmc.model import ControllerModel, model_c_sources, model_c_sources_names
 from runtime.fsmc.render import FILES_TEMPLATES, controller_context
 
 #: Steps of the golden sequence embedded in the self-test.
@@ -51,7 +51,7 @@ def rows(table: np.ndarray, real: str, per_line: int = 4) -> list[str]:
 
 
 def export_context(
-    fns: ModelFunctions, defaults: ControllerDefaults, real: str, golden: Golden, command: str
+    fns: ControllerModel, defaults: ControllerDefaults, real: str, golden: Golden, command: str
 ) -> dict[str, object]:
     """Everything the fsmc templates print, decided here."""
     context = controller_context(fns, defaults, real, command)
@@ -77,7 +77,7 @@ def export_context(
 
 
 def export_files(
-    fns: ModelFunctions,
+    fns: ControllerModel,
     defaults: ControllerDefaults,
     real: str,
     *,

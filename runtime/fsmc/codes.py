@@ -4,7 +4,7 @@
 use: non-finite inputs, ``l <= r`` (G^{-1} of eq. 7 needs ``l > r``), a singular
 or non-finite G^{-1} or u, and overflow of the relative state, the fuzzy basis
 (eq. 11-12) or the adaptive update (eq. 21).
-:func:`~runtime.export.reference.reference_step` mirrors the checks in Python;
+:func:`~runtime.export.reference.fsmc_reference_step` mirrors the checks in Python;
 the templates print the table into the header.
 """
 

@@ -2,7 +2,7 @@
 
 Both are loaded from ``generated/<model>/casadi/*.casadi`` with their
 signatures checked (the l-psi scheme of order 2), evaluated in Python by
-:func:`~runtime.export.reference.reference_step`, and exported as C. Not
+:func:`~runtime.export.reference.fsmc_reference_step`, and exported as C. Not
 through :mod:`runtime.model_functions`: that loader needs the simulator's four
 functions (``uncertainty_d`` and ``robot_dynamics`` too) with exact output names
 and words its errors for the simulator; the export needs these two only.
@@ -14,7 +14,7 @@ CodeGenerator, then :func:`runtime.ccode.c_polish.polish`, which makes the
 float build compute in float). Its symbols carry the prefix ``fsmc_<model>_casadi``
 so the export links next to ``generated/<model>/c``. It compiles clean with
 ``-Wconversion -Wdouble-promotion`` as it is;
-:func:`~runtime.ccode.reals.check_float_only` proves the float sources use no
+:func:`~runtime.ccode.c_polish.check_float_only` proves the float sources use no
 double.
 """
 
@@ -47,7 +47,7 @@ class ExportNames(ModelNames):
 
 
 @dataclass(frozen=True)
-class ModelFunctions:
+class ControllerModel:
     """The two generated functions the controller calls, loaded from ``generated/<model>/``."""
 
     model: str
@@ -72,7 +72,7 @@ def _model_args(leader: np.ndarray, follower: np.ndarray, r: float) -> list[np.n
     return [leader[:3], leader[3:], follower[:3], follower[3:], np.array([r])]
 
 
-def load_model_functions(model: str) -> ModelFunctions:
+def load_controller_model(model: str) -> ControllerModel:
     """``relative_state`` and ``G_inv`` of ``generated/<model>/casadi``, signatures checked.
 
     The controller needs the l-psi scheme of order 2: both functions of
@@ -110,10 +110,10 @@ def load_model_functions(model: str) -> ModelFunctions:
     g = loaded["G_inv"]
     if g.n_out() != 1 or g.size_out(0) != (2, 2):
         raise FormationError(f"model {model!r}: G_inv must give one 2 x 2 matrix")
-    return ModelFunctions(model, rs, g)
+    return ControllerModel(model, rs, g)
 
 
-def model_c_sources(fns: ModelFunctions, real: str, source: str) -> dict[str, str]:
+def model_c_sources(fns: ControllerModel, real: str, source: str) -> dict[str, str]:
     """CasADi's C (file name -> text) of ``relative_state`` and ``G_inv`` for ``real``."""
     names = ExportNames(fns.model)
     tool = f"casadi.CodeGenerator {ca.__version__} and runtime/ccode/c_polish.py"
@@ -126,7 +126,7 @@ def model_c_sources(fns: ModelFunctions, real: str, source: str) -> dict[str, st
     )
 
 
-def model_c_sources_names(fns: ModelFunctions) -> tuple[str, str]:
+def model_c_sources_names(fns: ControllerModel) -> tuple[str, str]:
     """The file names of :func:`model_c_sources`."""
     base = ExportNames(fns.model).casadi_base
     return f"{base}.c", f"{base}.h"

@@ -22,17 +22,17 @@ from runtime.ccode.reals import (
     SIGN_MARGIN,
     TOLERANCE,
     check_real,
-    warning_flags,
+    strict_flags,
 )
 from runtime.fsmc.codes import CODES
 from runtime.fsmc.defaults import ControllerDefaults
-from runtime.fsmc.layout import struct_sizes
 from runtime.fsmc.model import (
     REL_OUTPUTS,
+    ControllerModel,
     ExportNames,
-    ModelFunctions,
     model_c_sources,
 )
+from runtime.fsmc.struct_sizes import struct_sizes
 from runtime.sliding_mode import VARIANTS
 
 #: Variant names (runtime.sliding_mode.VARIANTS) -> C macro.
@@ -88,7 +88,7 @@ def _math(real: str) -> dict[str, str]:
 
 
 def controller_context(
-    fns: ModelFunctions, defaults: ControllerDefaults, real: str, command: str
+    fns: ControllerModel, defaults: ControllerDefaults, real: str, command: str
 ) -> dict[str, object]:
     """What ``fsmc_controller.h`` and ``fsmc_controller.c`` print (no golden vectors needed)."""
     check_real(real)
@@ -170,7 +170,7 @@ def controller_context(
         "sizes_other": struct_sizes("float" if real == "double" else "double", k),
         "real_size": 8 if real == "double" else 4,
         "theta_bytes": 2 * fz.n_rules * (8 if real == "double" else 4),
-        "warning_flags": " ".join(warning_flags(real)),
+        "strict_flags": " ".join(strict_flags(real)),
         "tolerance": TOLERANCE[real],
         "float_tolerance": TOLERANCE["float"],
         "float_sign_margin": SIGN_MARGIN["float"],
@@ -190,7 +190,7 @@ CONTROLLER_FILES = ("fsmc_controller.h", "fsmc_controller.c")
 
 
 def controller_files(
-    fns: ModelFunctions, defaults: ControllerDefaults, real: str, *, command: str
+    fns: ControllerModel, defaults: ControllerDefaults, real: str, *, command: str
 ) -> dict[str, str]:
     """``{file name: text}`` of the controller alone: ``fsmc_controller.{h,c}`` and the
     model's CasADi C, rendered exactly as in :func:`export_files`."""

@@ -42,7 +42,8 @@ from derive.functions import function_specs
 from derive.model_file import load_model
 from derive.remark4 import analyse
 from runtime.base.paths import REPO_ROOT, generated_dir
-from runtime.ccode.compiler import compile_shared, find_compiler, library_sources, warning_flags
+from runtime.ccode.compiler import compile_shared, find_compiler, library_sources
+from runtime.ccode.reals import model_flags
 
 MODEL = "paper"
 FUNCTION = "formation_terms"
@@ -134,7 +135,7 @@ def _c_loop(states: np.ndarray, f: ca.Function, work: Path) -> dict:
     src.write_text(HARNESS % {"n_states": len(states), "n_calls": N_C_CALLS, "n_in": 19,
                               "repeats": REPEATS, "states": body})
     exe = work / "bench_formation_terms"
-    cmd = [find_compiler(), *warning_flags("double"), "-O2", "-I", str(c_dir), str(src),
+    cmd = [find_compiler(), *model_flags("double"), "-O2", "-I", str(c_dir), str(src),
            *(str(s) for s in library_sources(c_dir)), "-o", str(exe), "-lm"]
     build = subprocess.run(cmd, capture_output=True, text=True)
     if build.returncode != 0:

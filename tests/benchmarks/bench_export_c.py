@@ -17,7 +17,7 @@
    ``fsmc_example.c`` (newlib-nano, ``--gc-sections``), and the stack of
    ``fsmc_step`` (``-fstack-usage``) there and on x86-64.
 4. Equivalence (not a timing): ``fsmc_replay`` of both exports against the NumPy
-   reference (``runtime.export.reference_step``) on 2000-step golden vectors, open
+   reference (``runtime.export.fsmc_reference_step``) on 2000-step golden vectors, open
    loop for every variant and closed loop (line-circle) for both followers.
 
 ``main() -> dict`` (called by tests/benchmarks/run.py); run directly to print JSON.
@@ -38,8 +38,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from runtime import export as ex
 from runtime import c_backend, fuzzy
+from runtime import export as ex
 from runtime.base.paths import generated_dir
 from runtime.scenario import load_scenario
 from runtime.sliding_mode import controller_step
@@ -151,7 +151,7 @@ def _replay(folder: Path, golden: ex.Golden, real: str, variant: str) -> dict:
 def _equivalence(dirs: dict[str, Path]) -> dict:
     """The table of docs/benchmarks.md: open-loop golden vectors for every variant and the
     closed-loop line-circle states of both followers, through both exports."""
-    fns = ex.load_model_functions("paper")
+    fns = ex.load_controller_model("paper")
     sc = load_scenario("line-circle")
     defaults = ex.controller_defaults(sc)
     for folder in dirs.values():
@@ -197,7 +197,7 @@ def main() -> dict:
     with tempfile.TemporaryDirectory(prefix="bench-export-c-") as tmp:
         dirs = {
             real: ex.export_c(Path(tmp) / real, real=real, verify=False).out_dir
-            for real in ("double", "float")
+            for real in ex.REALS
         }
         c_double = _c_timing(dirs["double"])
         c_float = _c_timing(dirs["float"])
@@ -224,7 +224,7 @@ def main() -> dict:
             },
         },
         "fsmc_step_stack_bytes_x86_64_O2": stack_x86,
-        "sizeof": {real: ex.struct_sizes(real, 5) for real in ("double", "float")},
+        "sizeof": {real: ex.struct_sizes(real, 5) for real in ex.REALS},
         "cortex_m4_float": footprint,
         "equivalence_with_numpy_reference": equivalence,
     }

@@ -24,16 +24,16 @@ def struct_sizes(real: str, n_levels: int) -> dict[str, int]:
     m = len(fuzzy.INPUT_NAMES)
     n_rules = n_levels**m
 
-    def layout(fields: Sequence[tuple[int, int]]) -> int:
+    def _packed(fields: Sequence[tuple[int, int]]) -> int:
         size, align = 0, 1
         for fsize, falign in fields:
             size = -(-size // falign) * falign + fsize
             align = max(align, falign)
         return -(-size // align) * align
 
-    config = layout([(rs * (8 + 3 + 2 * m * n_levels), rs), (4, 4)])
-    telemetry = layout([(rs * 10, rs)])
-    controller = layout(
+    config = _packed([(rs * (8 + 3 + 2 * m * n_levels), rs), (4, 4)])
+    telemetry = _packed([(rs * 10, rs)])
+    controller = _packed(
         [(rs * 2 * n_rules, rs), (config, rs), (rs * m * n_levels, rs), (telemetry, rs),
          (rs * 2, rs), (4, 4), (4, 4)]
     )
