@@ -4,7 +4,8 @@ A scenario fixes the robots (the leader's initial pose and reference velocities
 ``v_1^d``, ``w_1^d``; each follower's initial pose ``tau_k``, desired state
 ``x_1k^d = [l^d, psi^d]`` and leader), the uncertainties (eq. 30, 31), the
 timing and, optionally, controller gains. :func:`load_scenario` validates a
-file into the frozen dataclass :class:`Scenario`; every problem is an
+file into the frozen dataclass :class:`Scenario` (through
+:mod:`runtime.base.config`, as every configuration file); every problem is an
 :class:`~runtime.base.errors.InputFileError` naming the file, the dotted key
 (``followers[1].desired``, 0-based indices) and what is allowed. Nothing is
 ever evaluated: values are TOML data.
@@ -52,7 +53,7 @@ File layout (``runtime/scenarios/line-circle.toml`` is a complete example)::
 
     [controller]                  # optional: ControllerConfig.from_mapping keys
     [fuzzy]                       # optional: FuzzyConfig.from_mapping keys
-    [leader_controller]           # optional: LeaderConfig fields
+    [leader_controller]           # optional: LeaderConfig.from_mapping keys
 
 Numbers: wherever a real number is expected, ``{pi = k}`` means ``k * pi``
 (so ``{pi = 0.75}`` is 3 pi / 4); integers are accepted as reals. A per-robot

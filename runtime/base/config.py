@@ -315,7 +315,8 @@ class Table:
 
         One list of numbers stands for every row. Entries are checked as by
         :meth:`number`; errors name ``key[i][j]`` (``key[j]`` for a single list).
-        An absent key gives ``default`` as it is.
+        An absent key gives ``default`` as it is. ``what`` is appended to the expected
+        form in errors (e.g. which input each row belongs to).
         """
         if name not in self.data and default is not REQUIRED:
             return default  # type: ignore[return-value]
