@@ -60,7 +60,7 @@ import numpy as np
 
 from runtime import fuzzy
 from runtime.base.angles import wrap_angle, wrap_angle_mx
-from runtime.base.errors import InputFileError
+from runtime.base.config import Table
 
 #: Controller variants by name (module docstring).
 VARIANTS: tuple[str, ...] = ("ra-smc", "smc", "ra-smc-sat")
@@ -119,44 +119,28 @@ class ControllerConfig:
         ``gamma``, ``boundary`` (all optional). Diagonal gains are a number (both
         entries) or a list of two numbers. Errors are :class:`InputFileError`
         naming ``source`` and the dotted key."""
-        keys = {"variant": "variant", "lambda": "lam", "kappa": "kappa", "eta": "eta"}
-        keys |= {"gamma": "gamma", "boundary": "boundary"}
+        fields = {"variant": "variant", "lambda": "lam", "kappa": "kappa", "eta": "eta"}
+        fields |= {"gamma": "gamma", "boundary": "boundary"}
+        t = Table(data, source, prefix, allowed=tuple(fields), pi_multiples=True)
         kwargs: dict[str, object] = {}
-        for key, value in data.items():
-            where = f"{prefix}.{key}"
-            if key not in keys:
-                raise InputFileError(source, where, f"unknown key; allowed: {', '.join(keys)}")
+        for key, attr in fields.items():
+            if key not in t:
+                continue
             if key == "variant":
-                if value not in VARIANTS:
-                    raise InputFileError(source, where, f"expected one of {', '.join(VARIANTS)}")
-                kwargs["variant"] = value
+                kwargs[attr] = t.choice(key, VARIANTS)
             elif key == "boundary":
-                if not _is_number(value) or not value > 0:
-                    raise InputFileError(source, where, "expected a number > 0")
-                kwargs["boundary"] = float(value)
+                kwargs[attr] = t.number(key, above=0.0)
             else:
-                if _is_number(value):
-                    pair = (float(value), float(value))
-                elif isinstance(value, list) and len(value) == 2 and all(map(_is_number, value)):
-                    pair = (float(value[0]), float(value[1]))
-                else:
-                    raise InputFileError(
-                        source, where, "expected a number or a list of two numbers (> 0)"
-                    )
-                if not all(x > 0 for x in pair):
-                    raise InputFileError(source, where, "gains must be > 0")
-                kwargs[keys[key]] = pair
+                kwargs[attr] = t.vector(key, 2, broadcast=True, above=0.0)
         return cls(**kwargs)
-
-
-def _is_number(x: object) -> bool:
-    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
 
 
 # --------------------------------------------------------------------------- NumPy
 
 
-def tracking_error(x: np.ndarray, dx: np.ndarray, x_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def formation_error(
+    x: np.ndarray, dx: np.ndarray, x_d: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """``x_e = x - x_d`` (psi entry wrapped) and ``dx_e = dx`` (constant ``x_d``), eq. 16."""
     x_e = np.asarray(x, dtype=float) - np.asarray(x_d, dtype=float)
     x_e = np.stack([x_e[..., 0], wrap_angle(x_e[..., 1])], axis=-1)
@@ -263,7 +247,7 @@ def controller_step(
     xi = fuzzy.basis_batch(np.atleast_2d(a), fuzzy_cfg)
     if single:
         xi = xi[0]
-    x_e, dx_e = tracking_error(x, dx, x_d)
+    x_e, dx_e = formation_error(x, dx, x_d)
     s = sliding_surface(x_e, dx_e, cfg)
     dh = fuzzy.d_hat(Theta, xi) if cfg.compensated else np.zeros_like(s)
     u = control_law(G_inv, dh, s, dx_e, cfg)
