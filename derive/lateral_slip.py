@@ -17,7 +17,10 @@ component across the wheels has a non-zero mean along the motion (the sinusoids 
 eq. 31 beating against the heading's rotation) makes the robots slide sideways
 without bound.
 For the order-1 model (eq. 1 with ``pi``) ``v_perp = pi_perp`` itself: a bounded
-slip. Without ``pi`` the constraint (2) is preserved: ``v_perp`` stays zero.
+slip. Without ``pi``, or with a matched ``pi`` (``disturbance = "matched"``), the
+constraint (2) is preserved: ``v_perp`` stays zero. A lateral damping ``c``
+(``[robot] lateral_damping``) adds ``-c v_perp``: a first-order lag, bounded by
+``max|pi_perp| / c``.
 """
 
 from __future__ import annotations
@@ -40,6 +43,8 @@ class LateralSlip:
     depends_on_input: bool  # u or Delta appears: the slip is controllable
     damped: bool  # a v_perp term appears (order 2): the slip decays by itself
     driven: bool  # pi appears: the disturbance drives the slip
+    disturbance: str  # the model file's uncertainty.disturbance
+    damping: float  # the model file's robot.lateral_damping c [1/s]
 
     @property
     def finding(self) -> str:
@@ -52,12 +57,19 @@ class LateralSlip:
                 )
             return "v_perp = 0: the nonholonomic constraint (2) holds"
         if not self.driven:
+            why = "pi is matched (it acts only where the inputs act)" if (
+                self.disturbance == "matched") else "without pi"
             return (
-                "d/dt v_perp = 0: without pi the constraint (2) is preserved "
-                "(v_perp stays zero from rest)"
+                f"d/dt v_perp = {'-c v_perp' if self.damped else '0'}: {why}, the constraint "
+                "(2) is preserved (v_perp stays zero from rest)"
             )
         if self.damped:
-            return "the lateral slip is driven by pi and damped: it stays bounded for bounded pi"
+            return (
+                f"d/dt v_perp = -{self.damping:g} v_perp + pi_y cos(theta) - pi_x sin(theta): "
+                f"the lateral damping makes the slip a first-order lag (time constant "
+                f"{1.0 / self.damping:.3g} s), bounded by max|pi_perp| / c = "
+                f"{1.0 / self.damping:.3g} max|pi_perp|; no input reaches it"
+            )
         return (
             "d/dt v_perp = pi_y cos(theta) - pi_x sin(theta): no input reaches the lateral "
             "velocity and nothing damps it, so the additive pi of eq. (31) drives a pure "
@@ -81,7 +93,7 @@ def lateral_slip(spec: ModelSpec) -> LateralSlip:
     robot = make_robot("k", spec)
     th = robot.theta
     dx, dy, _ = robot.dq
-    v_perp = -dx * sp.sin(th) + dy * sp.cos(th)
+    v_perp = robot.lateral_velocity()
     highest = robot.highest_derivative(spec.order)
     if spec.order == 2:
         rates = {dx: highest[0], dy: highest[1]}
@@ -102,6 +114,8 @@ def lateral_slip(spec: ModelSpec) -> LateralSlip:
         depends_on_input=bool(free & inputs),
         damped=damped,
         driven=bool(free & set(robot.pi_symbols)),
+        disturbance=spec.disturbance,
+        damping=spec.lateral_damping,
     )
 
 

@@ -11,8 +11,13 @@ is allowed. Keys (README, "Model files"):
 - ``[robot] castor_offset``: ``"r"`` (the paper: the measured point is the
   front castor on the rim, eq. 4) or a number of metres in
   ``[0, MAX_CASTOR_OFFSET]``;
+- ``[robot] lateral_damping``: a viscous acceleration ``-c v_perp`` across the
+  wheels (``c`` in 1/s, ``[0, MAX_LATERAL_DAMPING]``, default 0: the paper's
+  model), order 2 only;
 - ``[uncertainty] parameter_variation``: the Delta_n term of eq. (3);
-- ``[uncertainty] disturbance``: pi_n of eq. (3), ``"additive"`` or ``"none"``.
+- ``[uncertainty] disturbance``: pi_n of eq. (3): ``"additive"`` (the paper: all
+  three components added to the accelerations), ``"matched"`` (only the parts
+  along the heading and on the rotation, where the inputs act) or ``"none"``.
 """
 
 from __future__ import annotations
@@ -29,14 +34,17 @@ MODELS_DIR = Path(__file__).resolve().parent / "models"
 
 SCHEMES = ("l-psi", "l-l")
 ORDERS = (1, 2)
-DISTURBANCES = ("additive", "none")
+DISTURBANCES = ("additive", "matched", "none")
 #: Largest castor offset [m]: far beyond any wheeled robot, and small enough that
 #: the offset's powers in eq. (4)-(7) stay finite in float.
 MAX_CASTOR_OFFSET = 10.0
+#: Largest lateral damping [1/s]: a time constant of 1 ms across the wheels, stiffer
+#: than any tyre and still resolved by the plant's RK4 at the paper's 1 ms step.
+MAX_LATERAL_DAMPING = 1000.0
 _NAME_RE = re.compile(r"[A-Za-z][A-Za-z0-9_-]*")
 
 _TOP_KEYS = ("name", "scheme", "order", "robot", "uncertainty", "description")
-_ROBOT_KEYS = ("castor_offset",)
+_ROBOT_KEYS = ("castor_offset", "lateral_damping")
 _UNCERTAINTY_KEYS = ("parameter_variation", "disturbance")
 
 
@@ -45,7 +53,8 @@ class ModelSpec:
     """The validated assumptions of one model file.
 
     ``castor_offset`` is ``None`` for the paper's convention (offset = robot
-    radius ``r``, a symbol) or a float in metres.
+    radius ``r``, a symbol) or a float in metres; ``lateral_damping`` is the
+    viscous coefficient ``c`` [1/s] across the wheels (0: the paper's eq. 3).
     """
 
     name: str
@@ -57,6 +66,7 @@ class ModelSpec:
     description: str
     source: str  # path of the file it came from
     text: str  # the file's exact text (hashed into manifests)
+    lateral_damping: float = 0.0
 
     @property
     def sha256(self) -> str:
@@ -119,6 +129,14 @@ def _model(data: dict, text: str, path: Path | str) -> ModelSpec:
         castor_offset = robot.number(
             "castor_offset", at_least=0.0, at_most=MAX_CASTOR_OFFSET, what="a number in metres"
         )
+    lateral_damping = robot.number(
+        "lateral_damping", 0.0, at_least=0.0, at_most=MAX_LATERAL_DAMPING,
+        what="a damping coefficient in 1/s",
+    )
+    if lateral_damping and int(order) != 2:
+        raise robot.error(
+            "lateral_damping", "acts on accelerations: it needs order = 2 (eq. 3)"
+        )
     unc = top.table("uncertainty", allowed=_UNCERTAINTY_KEYS)
     return ModelSpec(
         name=name,
@@ -130,4 +148,5 @@ def _model(data: dict, text: str, path: Path | str) -> ModelSpec:
         description=description,
         source=str(path),
         text=text,
+        lateral_damping=lateral_damping,
     )

@@ -4,7 +4,14 @@ Glossary (per robot n): ``q = [x, y, theta]`` the pose (eq. 1's tau_n),
 ``dq`` its rates, ``u = [alpha, beta]`` the inputs (order 2: accelerations,
 eq. 3; order 1: ``[v, w]``, eq. 1), ``Delta = diag(eps, eps')`` the parameter
 variation, ``pi = [pi_x, pi_y, pi_theta]`` the mixed model uncertainty and
-disturbance.
+disturbance, ``c`` the lateral damping and ``v_perp = -xdot sin(theta) + ydot
+cos(theta)`` the velocity across the wheels.
+
+Model-file options beyond the paper: ``[robot] lateral_damping = c`` adds the
+viscous acceleration ``-c v_perp [-sin(theta), cos(theta), 0]`` to eq. (3) (a known
+drift: it enters F of eq. 7); ``disturbance = "matched"`` keeps only the parts of
+``pi`` that act where the inputs act, ``B(theta) [pi_x cos(theta) + pi_y sin(theta),
+pi_theta]`` (no disturbance across the wheels).
 
 Eq. (3) as printed multiplies ``Delta_n u_n`` by a matrix with four rows
 (``[cos, 0; sin, 0; sin, 0; 0, 1]``), which cannot be added to 3-vectors; the
@@ -30,9 +37,10 @@ class Robot:
     dq: sp.Matrix  # [xdot, ydot, thetadot]
     u: sp.Matrix  # [alpha, beta] (order 2) or [v, w] (order 1)
     Delta: sp.Matrix  # [eps, eps'] (the diagonal of Delta_n), zeros when not modelled
-    pi: sp.Matrix  # [pi_x, pi_y, pi_theta], zeros when not modelled
+    pi: sp.Matrix  # the disturbance as it enters eq. (3); zeros when not modelled
     delta_symbols: tuple[sp.Symbol, ...]  # the declared Delta symbols (always present)
     pi_symbols: tuple[sp.Symbol, ...]  # the declared pi symbols (always present)
+    lateral_damping: sp.Expr = sp.S.Zero  # c [1/s] of the viscous force across the wheels
 
     @property
     def theta(self) -> sp.Symbol:
@@ -43,9 +51,20 @@ class Robot:
         th = self.theta
         return sp.Matrix([[sp.cos(th), 0], [sp.sin(th), 0], [0, 1]])
 
+    def lateral_velocity(self) -> sp.Expr:
+        """``v_perp = -xdot sin(theta) + ydot cos(theta)``: zero under constraint (2)."""
+        th = self.theta
+        return -self.dq[0] * sp.sin(th) + self.dq[1] * sp.cos(th)
+
     def drift(self) -> sp.Matrix:
-        """The velocity-product term of eq. (3): ``[-ydot*thetadot, xdot*thetadot, 0]``."""
-        return sp.Matrix([-self.dq[1] * self.dq[2], self.dq[0] * self.dq[2], 0])
+        """The velocity-product term of eq. (3), ``[-ydot*thetadot, xdot*thetadot, 0]``,
+        plus the lateral damping ``-c v_perp [-sin(theta), cos(theta), 0]`` when modelled."""
+        out = sp.Matrix([-self.dq[1] * self.dq[2], self.dq[0] * self.dq[2], 0])
+        if self.lateral_damping != 0:
+            th = self.theta
+            across = sp.Matrix([-sp.sin(th), sp.cos(th), 0])
+            out += -self.lateral_damping * self.lateral_velocity() * across
+        return out
 
     def effective_input(self) -> sp.Matrix:
         """``(I_2 + Delta_n) u_n``: the input as the plant receives it (eq. 3, 7)."""
@@ -70,7 +89,13 @@ def make_robot(label: str, spec: ModelSpec) -> Robot:
     eps = sp.symbols(f"epsilon_{label} epsilonp_{label}", real=True)
     pis = sp.symbols(f"pi_{label}x pi_{label}y pi_{label}theta", real=True)
     Delta = sp.Matrix(eps) if spec.parameter_variation else sp.zeros(2, 1)
-    pi = sp.Matrix(pis) if spec.disturbance == "additive" else sp.zeros(3, 1)
+    if spec.disturbance == "additive":
+        pi = sp.Matrix(pis)
+    elif spec.disturbance == "matched":
+        along = pis[0] * sp.cos(th) + pis[1] * sp.sin(th)
+        pi = sp.Matrix([sp.cos(th) * along, sp.sin(th) * along, pis[2]])
+    else:
+        pi = sp.zeros(3, 1)
     return Robot(
         label=label,
         q=sp.Matrix([x, y, th]),
@@ -80,6 +105,7 @@ def make_robot(label: str, spec: ModelSpec) -> Robot:
         pi=pi,
         delta_symbols=tuple(eps),
         pi_symbols=tuple(pis),
+        lateral_damping=sp.nsimplify(spec.lateral_damping, rational=True),
     )
 
 

@@ -128,3 +128,52 @@ def test_inputs_do_not_change_the_lateral_velocity(scale: float):
 
     expected = 5.0 * (-0.2 * math.cos(0.7) - 0.1 * math.sin(0.7))
     assert run(scale) == pytest.approx(expected, abs=1e-9)
+
+
+def test_lateral_damping_makes_the_slip_a_first_order_lag(tmp_path):
+    spec = _model_file(
+        tmp_path, **{'castor_offset = "r"': 'castor_offset = "r"\nlateral_damping = 2.5'}
+    )
+    slip = lateral_slip(spec)
+    th = sp.Symbol("theta_k", real=True)
+    dx, dy = sp.symbols("dx_k dy_k", real=True)
+    px, py = sp.symbols("pi_kx pi_ky", real=True)
+    v_perp = -dx * sp.sin(th) + dy * sp.cos(th)
+    expected = sp.Rational(5, 2) * -v_perp + py * sp.cos(th) - px * sp.sin(th)
+    assert sp.simplify(slip.expression - expected) == 0
+    assert (slip.depends_on_input, slip.damped, slip.driven) == (False, True, True)
+    assert "time constant 0.4 s" in slip.finding
+
+
+def test_matched_disturbance_leaves_the_constraint_intact(tmp_path):
+    spec = _model_file(tmp_path, **{'disturbance = "additive"': 'disturbance = "matched"'})
+    slip = lateral_slip(spec)
+    assert slip.expression == 0
+    assert "matched" in slip.finding and not slip.driven
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ("lateral_damping = -1.0", "'robot.lateral_damping': expected a damping coefficient in 1/s >= 0"),
+        ("lateral_damping = 1e9", "<= 1000"),
+        ('lateral_damping = "high"', "lateral_damping"),
+    ],
+)
+def test_bad_lateral_damping_is_one_line(tmp_path, change: str, message: str):
+    from runtime.base.errors import FormationError
+
+    with pytest.raises(FormationError) as err:
+        _model_file(tmp_path, **{'castor_offset = "r"': f'castor_offset = "r"\n{change}'})
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_lateral_damping_needs_order_two(tmp_path):
+    from runtime.base.errors import FormationError
+
+    text = Path(load_model("kinematic").source).read_text(encoding="utf-8")
+    path = tmp_path / "k.toml"
+    path.write_text(text.replace("[robot]", "[robot]\nlateral_damping = 1.0", 1)
+                    .replace('name = "kinematic"', 'name = "k2"'), encoding="utf-8")
+    with pytest.raises(FormationError, match="needs order = 2"):
+        load_model(str(path))
