@@ -41,11 +41,12 @@ import numpy as np
 from runtime.base.errors import FormationError
 from runtime.base.paths import REPO_ROOT
 from runtime.ccode.compiler import find_compiler, run_compiler
+from runtime.log import LOG_NAMES
 from runtime.model_functions import ModelFunctions
 from runtime.outcome import Problem
 from runtime.scenario import Scenario
 from runtime.sliding_mode import VARIANTS
-from runtime.step import LOG_NAMES, layout
+from runtime.step import layout
 
 #: Sources whose text or constants reach the library's C besides the Functions (the
 #: controller's rendering and defaults, the fuzzy grid and the variants of eq. 11-21,
@@ -184,7 +185,8 @@ def run(
     store: dict[str, np.ndarray],
     every: int = 1,
 ) -> tuple[int, Problem | None]:
-    """The whole run in C; fills ``store`` like the Python loop, returns (done, problem)."""
+    """The whole run in C; fills ``store`` (:func:`runtime.log.row_buffers`) like the
+    Python loop, returns (done, problem)."""
     lib = library(scenario, funcs, plant)
     fn = lib.formation_sim_run
     fn.restype = ctypes.c_int

@@ -1,10 +1,8 @@
 """PNG figures in the style of the paper's Fig. 5-12, rendered without a display.
 
-Input is the plain log dict documented in :mod:`runtime.metrics` (``t``, ``q``,
-``dq``, per-follower ``l``, ``psi``, ``s``, ``u``, ``d``, ``d_hat``, ``desired``,
-...), optionally with ``radius`` (robot radius for the discs, default 0.05 m).
-Comparisons take a mapping ``{controller name: log}`` whose logs share the
-scenario (same followers, same time grid not required).
+Input is a :class:`runtime.log.SimulationLog` (its ``radius`` sizes the robots'
+discs). Comparisons take a mapping ``{controller name: log}`` whose logs share
+the scenario (same followers, same time grid not required).
 
 Figures (each function writes one PNG and returns its path):
 
@@ -38,6 +36,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
 from runtime.base.angles import wrap_angle
+from runtime.log import SimulationLog
 
 #: Colours per robot (index 0 the leader) and per controller.
 ROBOT_COLOURS = ("#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2")
@@ -60,12 +59,6 @@ _STYLE = {
 _METADATA = {"Software": None}
 
 
-def _need(log: Mapping[str, object], *keys: str) -> None:
-    for k in keys:
-        if k not in log:
-            raise ValueError(f"log has no {k!r}")
-
-
 def _colour(name: str, j: int) -> str:
     return CONTROLLER_COLOURS.get(name, _FALLBACK[j % len(_FALLBACK)])
 
@@ -86,25 +79,23 @@ def _new(width: float, height: float) -> Figure:
     return Figure(figsize=(width, height), layout="constrained")
 
 
-def _follower_names(log: Mapping[str, object]) -> list[str]:
-    return [str(int(n)) for n in np.asarray(log["follower_ids"]).tolist()]
+def _follower_names(log: SimulationLog) -> list[str]:
+    return [str(int(n)) for n in log.follower_ids.tolist()]
 
 
 def trajectory_figure(
-    log: Mapping[str, np.ndarray],
+    log: SimulationLog,
     path: Path | str,
     *,
     snapshots: int = 6,
     title: str | None = None,
 ) -> Path:
     """Fig. 5/10/11/12: paths, oriented discs and dashed links at ``snapshots`` instants."""
-    _need(log, "t", "q", "robot_ids", "leader_index")
     with matplotlib.rc_context(_STYLE):
-        t = np.asarray(log["t"], dtype=float)
-        q = np.asarray(log["q"], dtype=float)
-        ids = np.asarray(log["robot_ids"]).tolist()
-        lead = np.asarray(log["leader_index"]).tolist()
-        r = float(log.get("radius", 0.05))
+        t, q = log.t, log.q
+        ids = log.robot_ids.tolist()
+        lead = log.leader_index.tolist()
+        r = log.radius
         fig = _new(6.0, 5.0)
         ax = fig.add_subplot(1, 1, 1)
         times = np.linspace(t[0], t[-1], snapshots + 1)[1:] if snapshots > 0 else []
@@ -133,32 +124,28 @@ def trajectory_figure(
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
-        ctl = log.get("controller")
+        ctl = log.controller
         ax.set_title(title or (f"Formation trajectories ({_label(str(ctl))})" if ctl else ""))
         ax.legend(loc="best")
         return _save(fig, path)
 
 
-def formation_states_figure(logs: Mapping[str, Mapping[str, np.ndarray]], path: Path | str) -> Path:
+def formation_states_figure(logs: Mapping[str, SimulationLog], path: Path | str) -> Path:
     """Fig. 6: ``l_1k`` and ``psi_1k`` vs time for every controller, desired dashed."""
     first = next(iter(logs.values()))
-    _need(first, "t", "l", "psi", "desired", "follower_ids")
     names = _follower_names(first)
-    desired = np.asarray(first["desired"], dtype=float)
+    desired = first.desired
     with matplotlib.rc_context(_STYLE):
         fig = _new(8.0, 2.0 * len(names) + 0.5)
         axes = fig.subplots(len(names), 2, squeeze=False)
         for j, (name, log) in enumerate(logs.items()):
-            _need(log, "t", "l", "psi")
-            t = np.asarray(log["t"], dtype=float)
-            l = np.asarray(log["l"], dtype=float)
-            psi = np.asarray(log["psi"], dtype=float)
+            t, l, psi = log.t, log.l, log.psi
             for f in range(len(names)):
                 c = _colour(name, j)
                 axes[f, 0].plot(t, l[:, f], color=c, label=_label(name))
                 shown = desired[f, 1] + wrap_angle(psi[:, f] - desired[f, 1])
                 axes[f, 1].plot(t, shown, color=c, label=_label(name))
-        t = np.asarray(first["t"], dtype=float)
+        t = first.t
         for f, n in enumerate(names):
             axes[f, 0].axhline(desired[f, 0], color="k", ls="--", lw=0.8, label="desired")
             axes[f, 1].axhline(desired[f, 1], color="k", ls="--", lw=0.8, label="desired")
@@ -172,18 +159,15 @@ def formation_states_figure(logs: Mapping[str, Mapping[str, np.ndarray]], path: 
         return _save(fig, path)
 
 
-def controls_figure(logs: Mapping[str, Mapping[str, np.ndarray]], path: Path | str) -> Path:
+def controls_figure(logs: Mapping[str, SimulationLog], path: Path | str) -> Path:
     """Fig. 7: ``alpha_k`` and ``beta_k`` of every follower for every controller."""
     first = next(iter(logs.values()))
-    _need(first, "t", "u", "follower_ids")
     names = _follower_names(first)
     with matplotlib.rc_context(_STYLE):
         fig = _new(8.0, 2.0 * len(names) + 0.5)
         axes = fig.subplots(len(names), 2, squeeze=False)
         for j, (name, log) in enumerate(logs.items()):
-            _need(log, "t", "u")
-            t = np.asarray(log["t"], dtype=float)
-            u = np.asarray(log["u"], dtype=float)
+            t, u = log.t, log.u
             for f in range(len(names)):
                 for q in range(2):
                     axes[f, q].plot(t, u[:, f, q], color=_colour(name, j), label=_label(name))
@@ -196,10 +180,9 @@ def controls_figure(logs: Mapping[str, Mapping[str, np.ndarray]], path: Path | s
         return _save(fig, path)
 
 
-def sliding_surfaces_figure(logs: Mapping[str, Mapping[str, np.ndarray]], path: Path | str) -> Path:
+def sliding_surfaces_figure(logs: Mapping[str, SimulationLog], path: Path | str) -> Path:
     """Fig. 8: ``s_1k,1``, ``s_1k,2`` vs time and the 3-D curve ``(t, s_1, s_2)``."""
     first = next(iter(logs.values()))
-    _need(first, "t", "s", "follower_ids")
     names = _follower_names(first)
     with matplotlib.rc_context(_STYLE):
         fig = _new(11.0, 2.6 * len(names) + 0.5)
@@ -212,9 +195,7 @@ def sliding_surfaces_figure(logs: Mapping[str, Mapping[str, np.ndarray]], path: 
             row.append(fig.add_subplot(len(names), 3, 3 * f + 3, projection="3d"))
             axes.append(row)
         for j, (name, log) in enumerate(logs.items()):
-            _need(log, "t", "s")
-            t = np.asarray(log["t"], dtype=float)
-            s = np.asarray(log["s"], dtype=float)
+            t, s = log.t, log.s
             c = _colour(name, j)
             for f in range(len(names)):
                 axes[f][0].plot(t, s[:, f, 0], color=c, label=_label(name))
@@ -234,14 +215,11 @@ def sliding_surfaces_figure(logs: Mapping[str, Mapping[str, np.ndarray]], path: 
         return _save(fig, path)
 
 
-def compensator_figure(log: Mapping[str, np.ndarray], path: Path | str) -> Path:
+def compensator_figure(log: SimulationLog, path: Path | str) -> Path:
     """Fig. 9: the uncertainty ``d_1k`` and the FIS output ``d_hat_1k``, per component."""
-    _need(log, "t", "d", "d_hat", "follower_ids")
     names = _follower_names(log)
     with matplotlib.rc_context(_STYLE):
-        t = np.asarray(log["t"], dtype=float)
-        d = np.asarray(log["d"], dtype=float)
-        dh = np.asarray(log["d_hat"], dtype=float)
+        t, d, dh = log.t, log.d, log.d_hat
         fig = _new(8.0, 2.0 * len(names) + 0.5)
         axes = fig.subplots(len(names), 2, squeeze=False)
         for f, n in enumerate(names):
@@ -259,7 +237,7 @@ def compensator_figure(log: Mapping[str, np.ndarray], path: Path | str) -> Path:
 
 
 def render_all(
-    logs: Mapping[str, Mapping[str, np.ndarray]],
+    logs: Mapping[str, SimulationLog],
     outdir: Path | str,
     *,
     prefix: str = "scenario",

@@ -5,30 +5,8 @@ numbers make the comparison checkable: formation error (eq. 16's ``x_e``),
 control effort and chattering of ``u`` (eq. 20), and how well the fuzzy
 compensator's ``d_hat`` (eq. 13) tracks the true uncertainty ``d`` (eq. 8).
 
-Log layout (one run of one controller; ``T`` samples, ``N`` robots, ``F = N - 1``
-followers). A plain ``dict`` of NumPy arrays:
-
-==================  ===========  =====================================================
-key                 shape        meaning
-==================  ===========  =====================================================
-``t``               ``(T,)``     sample times [s], increasing
-``robot_ids``       ``(N,)``     paper's robot numbers, leader first, then followers
-``q``               ``(T,N,3)``  poses ``[x, y, theta]`` (eq. 1)
-``dq``              ``(T,N,3)``  velocities ``[xdot, ydot, thetadot]``
-``follower_ids``    ``(F,)``     robot numbers of the followers; follower ``f`` is robot
-                                 index ``f + 1``
-``leader_index``    ``(F,)``     robot index of each follower's leader (0 = the leader)
-``desired``         ``(F,2)``    ``x^d = [l^d, psi^d]`` per follower
-``l``, ``psi``      ``(T,F)``    relative state (eq. 4, 5), ``psi`` in ``(-pi, pi]``
-``s``               ``(T,F,2)``  sliding surface (eq. 16)
-``u``               ``(T,F,2)``  follower input ``[alpha, beta]`` (eq. 20)
-``d``               ``(T,F,2)``  true uncertainty ``d`` (eq. 8)
-``d_hat``           ``(T,F,2)``  FIS output (eq. 13); zeros for the sole SMC
-``u_leader``        ``(T,2)``    optional: the leader's input
-``controller``      ``str``      optional: variant name (``ra-smc``, ``smc``, ...)
-``scenario``        ``str``      optional: scenario name
-``radius``          scalar       optional: robot radius r [m] (figures; default 0.05)
-==================  ===========  =====================================================
+Input is one :class:`runtime.log.SimulationLog` per controller (its docstring lists
+the fields, shapes and units).
 
 Conventions:
 
@@ -56,54 +34,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from runtime.base.angles import wrap_angle
-
-#: Keys every log must have, with the number of dimensions of each array.
-LOG_KEYS: dict[str, int] = {
-    "t": 1,
-    "robot_ids": 1,
-    "q": 3,
-    "dq": 3,
-    "follower_ids": 1,
-    "leader_index": 1,
-    "desired": 2,
-    "l": 2,
-    "psi": 2,
-    "s": 3,
-    "u": 3,
-    "d": 3,
-    "d_hat": 3,
-}
-
-
-def check_log(log: Mapping[str, object]) -> None:
-    """Raise ``ValueError`` naming the first missing or misshapen entry of a log."""
-    for key, ndim in LOG_KEYS.items():
-        if key not in log:
-            raise ValueError(f"log has no {key!r}")
-        if np.ndim(log[key]) != ndim:
-            raise ValueError(f"log[{key!r}] must have {ndim} dimensions, got {np.shape(log[key])}")
-    n_t = np.shape(log["t"])[0]
-    n_r = np.shape(log["robot_ids"])[0]
-    n_f = np.shape(log["follower_ids"])[0]
-    expect = {
-        "q": (n_t, n_r, 3),
-        "dq": (n_t, n_r, 3),
-        "leader_index": (n_f,),
-        "desired": (n_f, 2),
-        "l": (n_t, n_f),
-        "psi": (n_t, n_f),
-        "s": (n_t, n_f, 2),
-        "u": (n_t, n_f, 2),
-        "d": (n_t, n_f, 2),
-        "d_hat": (n_t, n_f, 2),
-    }
-    if n_r != n_f + 1:
-        raise ValueError(f"{n_r} robots but {n_f} followers (expected one leader)")
-    for key, shape in expect.items():
-        if np.shape(log[key]) != shape:
-            raise ValueError(f"log[{key!r}] has shape {np.shape(log[key])}, expected {shape}")
-    if "u_leader" in log and np.shape(log["u_leader"]) != (n_t, 2):
-        raise ValueError(f"log['u_leader'] must have shape {(n_t, 2)}")
+from runtime.log import SimulationLog
 
 
 def window_mask(t: np.ndarray, window: str = "second-half") -> np.ndarray:
@@ -172,7 +103,7 @@ def compensation_ratio(t: np.ndarray, d_hat: np.ndarray, d: np.ndarray) -> np.nd
         return np.where(den > 0, num / np.where(den > 0, den, 1.0), np.nan)
 
 
-def follower_metrics(log: Mapping[str, np.ndarray], window: str = "second-half") -> dict:
+def follower_metrics(log: SimulationLog, window: str = "second-half") -> dict:
     """All metrics of one run, each an array ``(F,)`` in follower order.
 
     Keys: ``rms_l``, ``rms_psi``, ``iae_l``, ``iae_psi``, ``peak_l``, ``peak_psi``
@@ -181,12 +112,11 @@ def follower_metrics(log: Mapping[str, np.ndarray], window: str = "second-half")
     ``chatter_beta`` (over ``window``), ``d_ratio_1``, ``d_ratio_2`` (over
     ``window``).
     """
-    check_log(log)
-    t = np.asarray(log["t"], dtype=float)
-    e = formation_error(log["l"], log["psi"], log["desired"])
+    t = log.t
+    e = formation_error(log.l, log.psi, log.desired)
     m = window_mask(t, window)
     tw, ew = t[m], e[m]
-    u = np.asarray(log["u"], dtype=float)
+    u = log.u
     out = {
         "rms_l": rms(tw, ew[..., 0]),
         "rms_psi": rms(tw, ew[..., 1]),
@@ -202,19 +132,17 @@ def follower_metrics(log: Mapping[str, np.ndarray], window: str = "second-half")
     out["rms_u"] = np.sqrt(out["effort"] / span) if span > 0 else np.sqrt(np.sum(u[0] ** 2, -1))
     chat = chattering_index(tw, u[m])
     out["chatter_alpha"], out["chatter_beta"] = chat[..., 0], chat[..., 1]
-    ratio = compensation_ratio(tw, np.asarray(log["d_hat"])[m], np.asarray(log["d"])[m])
+    ratio = compensation_ratio(tw, log.d_hat[m], log.d[m])
     out["d_ratio_1"], out["d_ratio_2"] = ratio[..., 0], ratio[..., 1]
     return out
 
 
-def metrics_table(
-    logs: Mapping[str, Mapping[str, np.ndarray]], window: str = "second-half"
-) -> list[dict]:
+def metrics_table(logs: Mapping[str, SimulationLog], window: str = "second-half") -> list[dict]:
     """One row per (controller, follower): ``{"controller", "follower", <metric>: float}``."""
     rows = []
     for name, log in logs.items():
         m = follower_metrics(log, window)
-        for f, fid in enumerate(np.asarray(log["follower_ids"]).tolist()):
+        for f, fid in enumerate(log.follower_ids.tolist()):
             rows.append(
                 {"controller": name, "follower": int(fid)} | {k: float(v[f]) for k, v in m.items()}
             )

@@ -1,11 +1,10 @@
-"""Writing a scenario's results: logs (NPZ), metrics.json, figures (PNG)."""
+"""Writing a scenario's results: logs (NPZ, :meth:`runtime.log.SimulationLog.to_npz`),
+metrics.json, figures (PNG)."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
-
-import numpy as np
 
 from runtime.base.errors import FormationError
 from runtime.base.paths import display_path
@@ -13,25 +12,9 @@ from runtime.metrics import metrics_table
 from runtime.simulate import Run
 
 
-def save_log(run: Run, path: Path) -> Path:
-    """The run's log as NPZ, ``numpy.load``-able (arrays as logged; strings as 0-d arrays).
-
-    Stored, not deflated: doubles of a 20 s log deflate by about 10 % at a cost of
-    about 0.2 s per run. Written under a temporary name and renamed, so a log file
-    is never half-written.
-    """
-    arrays = {k: np.asarray(v) for k, v in run.log.items()}
-    arrays["delta"] = run.delta
-    tmp = path.with_name(path.name + ".part")
-    with open(tmp, "wb") as handle:
-        np.savez(handle, **arrays)
-    tmp.replace(path)
-    return path
-
-
 def scenario_metrics(runs: dict[str, Run]) -> dict:
     """metrics.json content: per controller and follower, plus how each run ended."""
-    logs = {name: run.log for name, run in runs.items() if run.log["t"].size > 1}
+    logs = {name: run.log for name, run in runs.items() if run.log.n_samples > 1}
     return {
         "scenario": next(iter(runs.values())).scenario,
         "runs": {
@@ -39,7 +22,7 @@ def scenario_metrics(runs: dict[str, Run]) -> dict:
                 "completed": run.completed,
                 "stop": run.stop.to_json() if run.stop else None,
                 "seconds": round(run.seconds, 3),
-                "simulated_time": float(run.log["t"][-1]) if run.log["t"].size else 0.0,
+                "simulated_time": float(run.log.t[-1]) if run.log.n_samples else 0.0,
                 "delta": run.delta.tolist(),
             }
             for name, run in runs.items()
@@ -56,10 +39,10 @@ def write_results(runs: dict[str, Run], out: Path, *, figures_too: bool = True) 
         raise FormationError(f"cannot create output folder {out}: {exc.strerror}") from None
     files = []
     for name, run in runs.items():
-        files.append(save_log(run, out / f"log-{name}.npz"))
+        files.append(run.log.to_npz(out / f"log-{name}.npz"))
     metrics = scenario_metrics(runs)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n")
-    logs = {name: run.log for name, run in runs.items() if run.log["t"].size > 1}
+    logs = {name: run.log for name, run in runs.items() if run.log.n_samples > 1}
     if figures_too and logs:
         from runtime import figures  # matplotlib, only when drawing
 

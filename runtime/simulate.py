@@ -10,7 +10,7 @@ the follower, keeping the log of the periods before (the controller refuses
 the period where ``l <= r``: the exported ``fsmc_step`` returns
 ``FSMC_ERR_TOO_CLOSE``, and the C backend stops there too).
 
-The log layout is the one of :mod:`runtime.metrics`.
+The log is a :class:`runtime.log.SimulationLog`.
 """
 
 from __future__ import annotations
@@ -24,17 +24,12 @@ import numpy as np
 
 from runtime.base.errors import FormationError
 from runtime.disturbances import DeltaSpec
+from runtime.log import SimulationLog, row_buffers
 from runtime.model_functions import ModelFunctions, load_model_functions
 from runtime.outcome import Problem, Stop, first_bad, stop_of
 from runtime.progress import Progress
 from runtime.scenario import Scenario
-from runtime.step import (
-    LOG_ROWS,
-    chunk_function,
-    layout,
-    team_plant_function,
-    team_step_function,
-)
+from runtime.step import chunk_function, layout, team_plant_function, team_step_function
 
 DEFAULT_CHUNK = 100
 BACKENDS = ("python", "c")
@@ -42,18 +37,22 @@ BACKENDS = ("python", "c")
 
 @dataclass
 class Run:
-    """One simulated run: its log (runtime.metrics layout), how it ended, its cost."""
+    """One simulated run: its log, how it ended, its cost."""
 
     scenario: str
     controller: str
-    log: dict
+    log: SimulationLog
     stop: Stop | None
     seconds: float
-    delta: np.ndarray  # (N, 2) the drawn parameter variations
 
     @property
     def completed(self) -> bool:
         return self.stop is None
+
+    @property
+    def delta(self) -> np.ndarray:
+        """``(N, 2)`` the drawn parameter variations (eq. 30), as logged."""
+        return self.log.delta
 
 
 def with_overrides(
@@ -167,11 +166,7 @@ def simulate(
     delta = scenario.draw_delta()
     X = initial_state(scenario)
     ref = np.array(scenario.leader.pose, dtype=float)
-    n_rows = -(-n_periods // every)
-    rows = {**{n: k * F for n, k in LOG_ROWS.items()}, "u_leader": 2, "X_log": 6 * N}
-    # (rows, periods) views of period-major arrays: the C backend writes a period's rows
-    # contiguously, straight into them
-    store = {n: np.zeros((n_rows, k)).T for n, k in rows.items()}
+    store = row_buffers(-(-n_periods // every), N, F)
     bar = Progress(n_periods, f"{scenario.name} {variant}") if progress else None
     start = time.perf_counter()
     if backend == "c":
@@ -192,34 +187,19 @@ def simulate(
     seconds = time.perf_counter() - start
     stop = stop_of(problem, scenario) if problem is not None else None
     logged = -(-done // every)
-    log = _log(scenario, variant, {n: a[:, :logged] for n, a in store.items()}, N, F, T * every)
-    return Run(scenario.name, variant, log, stop, seconds, delta)
-
-
-def _log(
-    scenario: Scenario, variant: str, rows: dict[str, np.ndarray], N: int, F: int, T: float
-) -> dict:
-    n = rows["l"].shape[1]
-    X = rows["X_log"].T.reshape(n, N, 6)
-    return {
-        "t": np.arange(n) * T,
-        "robot_ids": np.array(scenario.robot_ids),
-        "q": X[:, :, 0:3].copy(),
-        "dq": X[:, :, 3:6].copy(),
-        "follower_ids": np.array(scenario.follower_ids),
-        "leader_index": np.array(layout(scenario).leader_index),
-        "desired": scenario.desired(),
-        "l": rows["l"].T.copy(),
-        "psi": rows["psi"].T.copy(),
-        "s": rows["s"].T.reshape(n, F, 2),
-        "u": rows["u"].T.reshape(n, F, 2),
-        "d": rows["d"].T.reshape(n, F, 2),
-        "d_hat": rows["d_hat"].T.reshape(n, F, 2),
-        "u_leader": rows["u_leader"].T.copy(),
-        "controller": variant,
-        "scenario": scenario.name,
-        "radius": scenario.radius,
-    }
+    log = SimulationLog.from_rows(
+        {n: a[:, :logged] for n, a in store.items()},
+        period=T * every,
+        robot_ids=scenario.robot_ids,
+        follower_ids=scenario.follower_ids,
+        leader_index=lay.leader_index,
+        desired=scenario.desired(),
+        controller=variant,
+        scenario=scenario.name,
+        radius=scenario.radius,
+        delta=delta,
+    )
+    return Run(scenario.name, variant, log, stop, seconds)
 
 
 __all__ = ["Run", "Stop", "initial_state", "simulate", "with_overrides"]

@@ -23,15 +23,11 @@ import casadi as ca
 import numpy as np
 
 from runtime.leader import leader_control_function, reference_step_function
+from runtime.log import LOG_NAMES
 from runtime.model_functions import ModelFunctions
 from runtime.plant import disturbance_mx, team_rk4_function
 from runtime.scenario import Scenario
 from runtime.sliding_mode import ControllerConfig, controller_step_function
-
-#: Per-period log outputs of the step function and their rows per follower.
-LOG_ROWS: dict[str, int] = {"l": 1, "psi": 1, "s": 2, "u": 2, "d": 2, "d_hat": 2}
-#: Every log output of the step, in order (the C backend's loop writes the same order).
-LOG_NAMES: tuple[str, ...] = (*LOG_ROWS, "u_leader", "X_log")
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ import pytest
 from runtime import c_backend
 from runtime.base.errors import FormationError
 from runtime.cli import main
+from runtime.log import SimulationLog
 from runtime.model_functions import load_model_functions
 from runtime.scenario import SCENARIO_DIR, load_scenario
 from runtime.simulate import simulate
@@ -47,10 +48,10 @@ def _short(name: str, duration: float):
     return dataclasses.replace(load_scenario(name), duration=duration)
 
 
-def _max_rel(a: dict, b: dict) -> float:
+def _max_rel(a: SimulationLog, b: SimulationLog) -> float:
     worst = 0.0
     for k in KEYS:
-        x, y = np.asarray(a[k]), np.asarray(b[k])
+        x, y = getattr(a, k), getattr(b, k)
         assert x.shape == y.shape, k
         worst = max(worst, float(np.max(np.abs(x - y)) / (1.0 + np.max(np.abs(y)))))
     return worst
@@ -72,11 +73,11 @@ def test_c_backend_equals_python_backend(funcs, name, variant):
     py = simulate(sc, variant, funcs, progress=False)
     c = simulate(sc, variant, funcs, progress=False, backend="c")
     assert py.completed and c.completed
-    assert c.log["t"].size == 20000
+    assert c.log.t.size == 20000
     assert _max_rel(py.log, c.log) <= 1e-9
-    assert np.array_equal(py.log["t"], c.log["t"])
+    assert np.array_equal(py.log.t, c.log.t)
     if variant != "smc":
-        assert np.max(np.abs(c.log["d_hat"])) > 0.1  # the fuzzy part really ran
+        assert np.max(np.abs(c.log.d_hat)) > 0.1  # the fuzzy part really ran
 
 
 def test_c_backend_compiles_the_exported_controller(funcs):
@@ -123,7 +124,7 @@ def test_non_finite_stop_matches_the_python_backend(funcs, tmp_path, gains):
     c = simulate(sc, "ra-smc", funcs, progress=False, backend="c")
     assert py.stop is not None and c.stop is not None and "non-finite" in c.stop.reason
     assert (c.stop.time, c.stop.follower) == (py.stop.time, py.stop.follower)
-    assert c.log["t"].size == py.log["t"].size and _max_rel(py.log, c.log) <= 1e-9
+    assert c.log.t.size == py.log.t.size and _max_rel(py.log, c.log) <= 1e-9
 
 
 def test_the_library_is_cached_by_content(funcs, cache):
@@ -147,8 +148,8 @@ def test_singular_stop_matches_the_python_backend(funcs, tmp_path):
         py.stop.time, py.stop.follower, py.stop.reason
     )
     assert "singular" in c.stop.reason and c.stop.follower == 7
-    assert c.log["t"].size == py.log["t"].size and _max_rel(py.log, c.log) <= 1e-9
-    assert np.all(np.isfinite(c.log["u"]))
+    assert c.log.t.size == py.log.t.size and _max_rel(py.log, c.log) <= 1e-9
+    assert np.all(np.isfinite(c.log.u))
 
 
 def test_cli_backend_c_writes_the_same_metrics(tmp_path, capsys):
@@ -197,13 +198,13 @@ def test_decimated_log_and_stop_match_the_python_backend(funcs, tmp_path, every)
     sc = _short("pentagon-line", 2.0)
     py = simulate(sc, "ra-smc", funcs, progress=False, log_every=every)
     c = simulate(sc, "ra-smc", funcs, progress=False, backend="c", log_every=every)
-    assert c.log["t"].size == py.log["t"].size == -(-2000 // every)
-    assert _max_rel(py.log, c.log) <= 1e-9 and np.array_equal(py.log["t"], c.log["t"])
+    assert c.log.t.size == py.log.t.size == -(-2000 // every)
+    assert _max_rel(py.log, c.log) <= 1e-9 and np.array_equal(py.log.t, c.log.t)
     sc = load_scenario(_singular(tmp_path))
     py = simulate(sc, "smc", funcs, progress=False, log_every=every)
     c = simulate(sc, "smc", funcs, progress=False, backend="c", log_every=every)
     assert py.stop is not None and c.stop == py.stop
-    assert c.log["t"].size == py.log["t"].size and _max_rel(py.log, c.log) <= 1e-9
+    assert c.log.t.size == py.log.t.size and _max_rel(py.log, c.log) <= 1e-9
 
 
 def test_other_fuzzy_grids_match_too(funcs, tmp_path):
@@ -218,4 +219,4 @@ def test_other_fuzzy_grids_match_too(funcs, tmp_path):
     py = simulate(sc, "ra-smc", funcs, progress=False)
     c = simulate(sc, "ra-smc", funcs, progress=False, backend="c")
     assert py.completed and c.completed and _max_rel(py.log, c.log) <= 1e-9
-    assert np.max(np.abs(c.log["d_hat"])) > 0.1
+    assert np.max(np.abs(c.log.d_hat)) > 0.1

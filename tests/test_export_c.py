@@ -161,7 +161,7 @@ def test_closed_loop_vectors(exports, fns, defaults, follower):
     g = ex.golden_vectors(defaults, fns, n, source=lambda sc, k: inputs)
     run = simulate(with_overrides(defaults.scenario, duration=n * defaults.period),
                    defaults.controller.variant, progress=False)
-    assert rel_err(g.u, run.log["u"][:n, follower]) < 1e-9
+    assert rel_err(g.u, run.log.u[:n, follower]) < 1e-9
     text = ex.replay_text(inputs.leader, inputs.follower, inputs.desired)
     for real in REALS:
         out, _ = replay(exports[real], text)

@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
 from runtime import metrics
+from runtime.log import SimulationLog
 
 
 def synthetic_log(n_t=401, n_f=2, duration=4.0, variant="ra-smc", seed=0):
-    """A log in the documented layout: a leader on a circle, followers at an offset."""
+    """A :class:`SimulationLog`: a leader on a circle, followers at an offset."""
     rng = np.random.default_rng(seed)
     t = np.linspace(0.0, duration, n_t)
     n = n_f + 1
@@ -33,24 +35,26 @@ def synthetic_log(n_t=401, n_f=2, duration=4.0, variant="ra-smc", seed=0):
     u = np.sign(s) + 0.1 * rng.normal(size=s.shape)
     d = np.stack([np.sin(2 * np.pi * t), np.cos(np.pi * t)], -1)[:, None, :].repeat(n_f, 1)
     d_hat = d * (1 - decay[..., None]) if variant != "smc" else np.zeros_like(d)
-    return {
-        "t": t,
-        "robot_ids": np.arange(1, n + 1),
-        "q": q,
-        "dq": dq,
-        "follower_ids": np.arange(2, n + 1),
-        "leader_index": np.zeros(n_f, dtype=int),
-        "desired": desired,
-        "l": l,
-        "psi": psi,
-        "s": s,
-        "u": u,
-        "d": d,
-        "d_hat": d_hat,
-        "u_leader": np.zeros((n_t, 2)),
-        "controller": variant,
-        "scenario": "synthetic",
-    }
+    return SimulationLog(
+        t=t,
+        robot_ids=np.arange(1, n + 1),
+        q=q,
+        dq=dq,
+        follower_ids=np.arange(2, n + 1),
+        leader_index=np.zeros(n_f, dtype=int),
+        desired=desired,
+        l=l,
+        psi=psi,
+        s=s,
+        u=u,
+        d=d,
+        d_hat=d_hat,
+        u_leader=np.zeros((n_t, 2)),
+        controller=variant,
+        scenario="synthetic",
+        radius=0.05,
+        delta=np.zeros((n, 2)),
+    )
 
 
 # ----------------------------------------------------------------- primitives
@@ -114,30 +118,17 @@ def test_compensation_ratio_by_hand():
 # ----------------------------------------------------------------- on a log
 
 
-def test_check_log():
-    log = synthetic_log()
-    metrics.check_log(log)
-    bad = dict(log)
-    del bad["d_hat"]
-    with pytest.raises(ValueError, match="d_hat"):
-        metrics.check_log(bad)
-    bad = dict(log, u=log["u"][:, :1])
-    with pytest.raises(ValueError, match="'u'"):
-        metrics.check_log(bad)
-    bad = dict(log, l=log["l"][:, 0])
-    with pytest.raises(ValueError, match="dimensions"):
-        metrics.check_log(bad)
-
-
 def test_follower_metrics_by_hand_on_a_simple_log():
     # two samples per half: t = 0, 1, 2, 3, 4; errors constant in the second half
     t = np.arange(5.0)
-    log = synthetic_log(n_t=5, n_f=1, duration=4.0)
-    log["l"] = np.array([[1.0], [1.0], [0.23], [0.03], [0.23]])  # l^d = 0.13
-    log["psi"] = np.full((5, 1), math.pi / 2 - 0.2)
-    log["u"] = np.array([[[9.0, 9.0]], [[1.0, 0.0]], [[1.0, 0.0]], [[-1.0, 0.0]], [[1.0, 0.0]]])
-    log["d"] = np.ones((5, 1, 2))
-    log["d_hat"] = np.full((5, 1, 2), 0.75)
+    log = dataclasses.replace(
+        synthetic_log(n_t=5, n_f=1, duration=4.0),
+        l=np.array([[1.0], [1.0], [0.23], [0.03], [0.23]]),  # l^d = 0.13
+        psi=np.full((5, 1), math.pi / 2 - 0.2),
+        u=np.array([[[9.0, 9.0]], [[1.0, 0.0]], [[1.0, 0.0]], [[-1.0, 0.0]], [[1.0, 0.0]]]),
+        d=np.ones((5, 1, 2)),
+        d_hat=np.full((5, 1, 2), 0.75),
+    )
     m = metrics.follower_metrics(log)
     # second half: t = 2, 3, 4; e_l = 0.1, -0.1, 0.1 -> e^2 = 0.01 -> rms 0.1
     assert m["rms_l"][0] == pytest.approx(0.1)
@@ -153,7 +144,7 @@ def test_follower_metrics_by_hand_on_a_simple_log():
     assert m["chatter_alpha"][0] == pytest.approx(2.0)
     assert m["chatter_beta"][0] == 0.0
     assert m["d_ratio_1"][0] == pytest.approx(0.25) and m["d_ratio_2"][0] == pytest.approx(0.25)
-    assert t.tolist() == log["t"].tolist()
+    assert t.tolist() == log.t.tolist()
 
 
 def test_metrics_table_compares_controllers():
@@ -206,5 +197,11 @@ def test_each_figure_function(tmp_path):
     ]
     for p in out:
         assert p.is_file() and p.stat().st_size > 5000
-    with pytest.raises(ValueError, match="no 'q'"):
-        figures.trajectory_figure({"t": log["t"]}, tmp_path / "bad.png")
+    # the log's radius sizes the robots' discs: another radius, another picture
+    big = figures.trajectory_figure(
+        dataclasses.replace(log, radius=0.2), tmp_path / "big.png", snapshots=4,
+        title="five robots",
+    )
+    assert big.read_bytes() != out[0].read_bytes()
+    again = figures.trajectory_figure(log, tmp_path / "again.png", snapshots=4, title="five robots")
+    assert again.read_bytes() == out[0].read_bytes()

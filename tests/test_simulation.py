@@ -20,6 +20,7 @@ from runtime import fuzzy
 from runtime import sliding_mode as sm
 from runtime.base.paths import GENERATED_DIR
 from runtime.cli import main
+from runtime.log import SimulationLog
 from runtime.metrics import follower_metrics, formation_error
 from runtime.model_functions import load_model_functions
 from runtime.scenario import load_scenario, scenario_names
@@ -94,18 +95,17 @@ def test_runtime_equals_numpy_loop(funcs, name, variant):
     ref = nl.simulate_numpy(sc, variant, funcs, calls="buffer")
     assert run.stop is None and ref.stop is None
     np.testing.assert_array_equal(run.delta, ref.delta)
-    assert set(run.log) == set(ref.log)
     for key in ("robot_ids", "follower_ids", "leader_index", "desired"):
-        np.testing.assert_array_equal(run.log[key], ref.log[key])
+        np.testing.assert_array_equal(getattr(run.log, key), getattr(ref.log, key))
     for key in ("controller", "scenario", "radius"):
-        assert run.log[key] == ref.log[key]
-    np.testing.assert_allclose(run.log["t"], ref.log["t"], rtol=0, atol=1e-12)
-    assert run.log["t"].size == 500
+        assert getattr(run.log, key) == getattr(ref.log, key)
+    np.testing.assert_allclose(run.log.t, ref.log.t, rtol=0, atol=1e-12)
+    assert run.log.t.size == 500
     diff = nl.max_difference(run.log, ref.log, ARRAY_KEYS)
     assert max(diff.values()) < EQUIV_TOL, diff
     # the horizon is not trivial: the followers moved and the leader is tracking
-    assert np.ptp(run.log["l"], axis=0).min() > 1e-3
-    assert np.abs(run.log["u_leader"]).max() > 0.1
+    assert np.ptp(run.log.l, axis=0).min() > 1e-3
+    assert np.abs(run.log.u_leader).max() > 0.1
 
 
 def test_oracle_detects_a_modelling_difference(funcs):
@@ -121,7 +121,7 @@ def test_oracle_call_modes_agree(funcs):
     a = nl.simulate_numpy(sc, "ra-smc", funcs, calls="plain")
     b = nl.simulate_numpy(sc, "ra-smc", funcs, calls="buffer")
     for key in ARRAY_KEYS:
-        np.testing.assert_array_equal(a.log[key], b.log[key])
+        np.testing.assert_array_equal(getattr(a.log, key), getattr(b.log, key))
 
 
 # ----------------------------------------------------------------- (a) eq. 20 with the plant
@@ -204,9 +204,9 @@ S_ZERO = 0.01
 
 def _surface_window(log: dict) -> tuple[np.ndarray, np.ndarray, float]:
     """Times and x_e over the first second after s stays within S_ZERO, and t1."""
-    t = log["t"]
-    e = formation_error(log["l"], log["psi"], log["desired"])[:, 0]
-    off = np.nonzero(np.abs(log["s"][:, 0]).max(axis=1) > S_ZERO)[0]
+    t = log.t
+    e = formation_error(log.l, log.psi, log.desired)[:, 0]
+    off = np.nonzero(np.abs(log.s[:, 0]).max(axis=1) > S_ZERO)[0]
     start = int(off[-1]) + 1 if off.size else 0
     assert start < t.size - 1000, "s never settled"
     w = slice(start, start + 1000)
@@ -243,7 +243,7 @@ def test_sliding_mode_invariance_to_matched_uncertainty(funcs, tmp_path, v):
         rates.append(rate)
     np.testing.assert_allclose(rates[0], rates[1], rtol=0.005)
     # Delta did change the motion (the reaching phase), so the agreement is invariance
-    assert np.abs(runs[0].log["l"] - runs[1].log["l"]).max() > 1e-3
+    assert np.abs(runs[0].log.l - runs[1].log.l).max() > 1e-3
 
 
 # ----------------------------------------------------------------- (c) adaptive law (eq. 21)
@@ -316,10 +316,10 @@ def test_paper_scenarios_reach_their_formation(funcs, name):
     assert name in scenario_names()
     sc = with_overrides(load_scenario(name), duration=6.0)
     run = simulate(sc, "ra-smc", funcs, progress=False)
-    assert run.completed and run.log["t"].size == 6000
-    e = formation_error(run.log["l"], run.log["psi"], run.log["desired"])
+    assert run.completed and run.log.t.size == 6000
+    e = formation_error(run.log.l, run.log.psi, run.log.desired)
     assert np.all((np.abs(e[0, :, 0]) > 0.1) | (np.abs(e[0, :, 1]) > 0.5))
-    last = run.log["t"] >= 5.0
+    last = run.log.t >= 5.0
     assert np.abs(e[last, :, 0]).max() < E_L_MAX
     assert np.abs(e[last, :, 1]).max() < E_PSI_MAX
 
@@ -363,14 +363,14 @@ def test_singular_state_stops_cleanly(funcs, tmp_path, case):
     assert run.stop.follower == 7
     assert "follower 7" in run.stop.reason and "singular" in run.stop.reason
     log = run.log
-    n = log["t"].size
+    n = log.t.size
     # the rows before the period where l <= r, kept; the stop names that period and its l
     assert n * sc.controller_period == pytest.approx(run.stop.time)
-    assert np.all(log["l"][:, 0] > R)
+    assert np.all(log.l[:, 0] > R)
     l_stop = float(run.stop.reason.split("l = ")[1].split(" m")[0])
     assert l_stop <= R
     for key in ARRAY_KEYS:
-        assert log[key].shape[0] == n and np.all(np.isfinite(log[key]))
+        assert getattr(log, key).shape[0] == n and np.all(np.isfinite(getattr(log, key)))
     if case == "overshoot":
         assert run.stop.time > 1.0 and n > 1000
     else:
@@ -411,8 +411,8 @@ def test_non_finite_state_stops_cleanly(funcs, tmp_path, gains):
     assert run.stop.follower is None
     log = run.log
     for key in ARRAY_KEYS:
-        assert np.all(np.isfinite(log[key]))
-    assert log["t"].size >= 1 and run.stop.time == pytest.approx(log["t"].size * 1e-3)
+        assert np.all(np.isfinite(getattr(log, key)))
+    assert log.t.size >= 1 and run.stop.time == pytest.approx(log.t.size * 1e-3)
     with np.errstate(all="ignore"):
         ref = nl.simulate_numpy(sc, "ra-smc", funcs, calls="buffer")
     assert ref.stop == ("nonfinite", pytest.approx(run.stop.time), None)
@@ -460,12 +460,14 @@ def test_json_metrics(tmp_path, capsys):
     rc = main([*args, "--no-figures", "--out", str(tmp_path)])
     assert rc == 0
     data = json.loads(capsys.readouterr().out)
-    keys = set(follower_metrics(np.load(tmp_path / "log-smc.npz")))
+    m = follower_metrics(SimulationLog.from_npz(tmp_path / "log-smc.npz"))
     rows = data["metrics"]
     assert [row["follower"] for row in rows] == [2, 3]
-    for row in rows:
-        assert keys <= set(row) and row["controller"] == "smc"
-        assert all(isinstance(row[k], float) for k in keys)
+    for f, row in enumerate(rows):
+        assert set(m) <= set(row) and row["controller"] == "smc"
+        assert all(isinstance(row[k], float) for k in m)
+        # the metrics of the log read back from its file are the printed ones
+        assert all(row[k] == float(m[k][f]) or math.isnan(row[k]) for k in m)
     assert data["runs"]["smc"]["completed"] is True
     assert data["scenario"] == "line-circle"
 

@@ -107,11 +107,11 @@ def closed_loop_inputs(scenario: Scenario, n_steps: int, follower: int = 0) -> G
         progress=False,
     )
     log = run.log
-    if log["q"].shape[0] < n_steps:
+    if log.n_samples < n_steps:
         raise FormationError(f"the closed-loop run stopped early: {run.stop}")
-    lead = int(log["leader_index"][follower])
-    states = np.concatenate([log["q"], log["dq"]], axis=2)[:n_steps]
-    desired = np.tile(np.asarray(log["desired"][follower], dtype=float), (n_steps, 1))
+    lead = int(log.leader_index[follower])
+    states = log.states[:n_steps]
+    desired = np.tile(log.desired[follower], (n_steps, 1))
     return GoldenInputs(
         states[:, lead].copy(), states[:, follower + 1].copy(), desired,
         f"closed loop {scenario.name}, follower {scenario.followers[follower].id}, "

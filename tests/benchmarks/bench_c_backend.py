@@ -147,8 +147,8 @@ def bench_equality() -> dict:
         for v in VARIANTS:
             py = simulate(sc, v, funcs, progress=False)
             c = simulate(sc, v, funcs, progress=False, backend="c")
-            diff = max(float(abs(py.log[k] - c.log[k]).max()) for k in LOG_KEYS)
-            rows[f"{name}.{v}"] = {"max_abs_difference": diff, "periods": int(c.log["t"].size)}
+            diff = max(float(abs(getattr(py.log, k) - getattr(c.log, k)).max()) for k in LOG_KEYS)
+            rows[f"{name}.{v}"] = {"max_abs_difference": diff, "periods": c.log.n_samples}
     return rows
 
 

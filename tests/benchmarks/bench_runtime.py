@@ -161,7 +161,7 @@ def bench_followers(counts: tuple[int, ...] = FOLLOWERS) -> dict:
             rows[n] = {
                 "build_s": round(wall - run.seconds, 3),
                 "run_s": round(run.seconds, 3),
-                "per_follower_period_us": round(run.seconds / n / run.log["t"].size * 1e6, 2),
+                "per_follower_period_us": round(run.seconds / n / run.log.n_samples * 1e6, 2),
                 "completed": run.completed,
             }
     ratios = {

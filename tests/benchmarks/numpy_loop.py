@@ -25,9 +25,10 @@ written here again. Per period ``n`` (``t = n T``), like ``runtime.step``:
 4. RK4 of every robot's eq. (3), ``T / dt`` steps of ``dt``, inputs held; the
    reference unicycle by one RK4 step of ``T``.
 
-The log (``runtime.metrics`` layout) holds the values at the start of each
-period. A period whose logged values are not all finite ends the run before
-that row; a follower with ``l <= r`` ends it after that row (as in the runtime).
+The log (a :class:`runtime.log.SimulationLog`, the container only) holds the
+values at the start of each period. A period whose logged values are not all
+finite ends the run before that row; a follower with ``l <= r`` ends it after that
+row (as in the runtime).
 
 ``calls`` chooses how the generated functions are called: ``"plain"`` is the
 ordinary ``f.call([...])`` a user writes (about 80 us per call on this
@@ -47,6 +48,7 @@ import numpy as np
 
 from runtime.disturbances import external_disturbance
 from runtime.leader import leader_control, reference_state, reference_step
+from runtime.log import SimulationLog
 from runtime.model_functions import ModelFunctions, load_model_functions
 from runtime.scenario import Scenario
 from runtime.sliding_mode import controller_step
@@ -87,7 +89,7 @@ class _Generated:
 class NumpyRun:
     """The same fields as :class:`runtime.simulate.Run` that the tests compare."""
 
-    log: dict
+    log: SimulationLog
     stop: tuple[str, float, int | None] | None  # (kind "close"/"nonfinite", time, follower id)
     seconds: float
     delta: np.ndarray
@@ -170,17 +172,18 @@ def simulate_numpy(
         ref_pose = reference_step(ref_pose, t, T, reference)
         Theta = out.Theta_next
     seconds = time.perf_counter() - start
-    out_log = {key: v[:done].copy() for key, v in log.items()}
-    out_log |= {
-        "t": np.arange(done) * T,
-        "robot_ids": np.array(scenario.robot_ids),
-        "follower_ids": np.array(scenario.follower_ids),
-        "leader_index": np.array(lidx),
-        "desired": x_d,
-        "controller": variant,
-        "scenario": scenario.name,
-        "radius": scenario.radius,
-    }
+    out_log = SimulationLog(
+        **{key: v[:done].copy() for key, v in log.items()},
+        t=np.arange(done) * T,
+        robot_ids=np.array(scenario.robot_ids),
+        follower_ids=np.array(scenario.follower_ids),
+        leader_index=np.array(lidx),
+        desired=x_d,
+        controller=variant,
+        scenario=scenario.name,
+        radius=scenario.radius,
+        delta=delta,
+    )
     return NumpyRun(out_log, stop, seconds, delta)
 
 
@@ -214,12 +217,14 @@ def _plant(
     return X
 
 
-def max_difference(a: dict, b: dict, keys: tuple[str, ...] | None = None) -> dict[str, float]:
-    """Per log key, ``max |a - b| / (1 + max |b|)`` (a relative-absolute mix, see tests)."""
+def max_difference(
+    a: SimulationLog, b: SimulationLog, keys: tuple[str, ...] | None = None
+) -> dict[str, float]:
+    """Per log field, ``max |a - b| / (1 + max |b|)`` (a relative-absolute mix, see tests)."""
     keys = keys or ("q", "dq", "l", "psi", "s", "u", "d", "d_hat", "u_leader")
     out = {}
     for key in keys:
-        x, y = np.asarray(a[key], float), np.asarray(b[key], float)
+        x, y = getattr(a, key), getattr(b, key)
         if x.shape != y.shape:
             out[key] = math.inf
             continue

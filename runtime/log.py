@@ -1,0 +1,307 @@
+"""The simulation log: one run of one controller, one sample per logged controller period.
+
+:class:`SimulationLog` is what :func:`runtime.simulate.simulate` returns in
+``Run.log`` and what :mod:`runtime.metrics`, :mod:`runtime.figures` and
+:mod:`runtime.results` read. It is built from the backends' row buffers
+(:func:`row_buffers`, :meth:`SimulationLog.from_rows`) and stored as one NPZ file
+per run (:meth:`SimulationLog.to_npz`, :meth:`SimulationLog.from_npz`): one
+``numpy.load``-able entry per field, named after it, strings and ``radius`` as
+0-d arrays, nothing pickled.
+
+Row buffers. Both backends write, per logged period, the columns of the team step
+(:func:`runtime.step.team_step_function`) into ``(rows, n)`` arrays, one per name of
+:data:`LOG_NAMES`: per follower :data:`LOG_ROWS` rows (follower-major: row
+``2 f + j`` is component ``j`` of follower ``f``), ``u_leader`` two rows and
+``X_log`` six rows per robot (``[x, y, theta, xdot, ydot, thetadot]`` of robot 0,
+then robot 1, ...).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import zipfile
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from runtime.base.errors import FormationError
+
+#: Per-period log rows of each follower in the backends' row buffers.
+LOG_ROWS: dict[str, int] = {"l": 1, "psi": 1, "s": 2, "u": 2, "d": 2, "d_hat": 2}
+#: Every row buffer, in the order of the team step's log outputs (the C backend's loop
+#: writes the same order).
+LOG_NAMES: tuple[str, ...] = (*LOG_ROWS, "u_leader", "X_log")
+
+#: Shape of every array field: ``n`` samples, ``N`` robots, ``F`` followers.
+_SHAPES: dict[str, tuple[str | int, ...]] = {
+    "t": ("n",),
+    "robot_ids": ("N",),
+    "q": ("n", "N", 3),
+    "dq": ("n", "N", 3),
+    "follower_ids": ("F",),
+    "leader_index": ("F",),
+    "desired": ("F", 2),
+    "l": ("n", "F"),
+    "psi": ("n", "F"),
+    "s": ("n", "F", 2),
+    "u": ("n", "F", 2),
+    "d": ("n", "F", 2),
+    "d_hat": ("n", "F", 2),
+    "u_leader": ("n", 2),
+    "delta": ("N", 2),
+}
+_INTEGER_FIELDS = ("robot_ids", "follower_ids", "leader_index")
+_TEXT_FIELDS = ("controller", "scenario")
+
+
+def row_buffers(n_samples: int, n_robots: int, n_followers: int) -> dict[str, np.ndarray]:
+    """Zeroed row buffers ``{name: (rows, n_samples)}`` in the order of :data:`LOG_NAMES`.
+
+    Each is the transposed view of a period-major float64 array, so the C backend
+    writes one period's rows contiguously, straight into it.
+    """
+    rows = {n: k * n_followers for n, k in LOG_ROWS.items()}
+    rows |= {"u_leader": 2, "X_log": 6 * n_robots}
+    return {n: np.zeros((n_samples, k)).T for n, k in rows.items()}
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationLog:
+    """One run of one controller: ``n`` samples, ``N`` robots (leader first), ``F = N - 1``
+    followers. Sample ``m`` holds the values at the start of a logged controller period.
+
+    ==================  ===========  ======================================================
+    field               shape        meaning
+    ==================  ===========  ======================================================
+    ``t``               ``(n,)``     sample times [s], increasing
+    ``robot_ids``       ``(N,)``     paper's robot numbers, leader first, then followers
+    ``q``               ``(n,N,3)``  poses ``[x, y, theta]`` [m, m, rad] (eq. 1)
+    ``dq``              ``(n,N,3)``  velocities ``[xdot, ydot, thetadot]`` [m/s, m/s, rad/s]
+    ``follower_ids``    ``(F,)``     robot numbers of the followers; follower ``f`` is
+                                     robot index ``f + 1``
+    ``leader_index``    ``(F,)``     robot index of each follower's leader (0 = the leader)
+    ``desired``         ``(F,2)``    ``x^d = [l^d, psi^d]`` per follower [m, rad]
+    ``l``               ``(n,F)``    distance to the leader's castor (eq. 4) [m]
+    ``psi``             ``(n,F)``    relative angle (eq. 5) [rad], in ``(-pi, pi]``
+    ``s``               ``(n,F,2)``  sliding surface (eq. 16) [m/s, rad/s]
+    ``u``               ``(n,F,2)``  follower input ``[alpha, beta]`` (eq. 20) [m/s², rad/s²]
+    ``d``               ``(n,F,2)``  true uncertainty ``d`` (eq. 8) [m/s², rad/s²]
+    ``d_hat``           ``(n,F,2)``  FIS output (eq. 13) [m/s², rad/s²]; zeros for the
+                                     sole SMC
+    ``u_leader``        ``(n,2)``    the leader's input ``[alpha, beta]`` [m/s², rad/s²]
+    ``controller``      ``str``      variant name (``ra-smc``, ``smc``, ``ra-smc-sat``)
+    ``scenario``        ``str``      scenario name
+    ``radius``          ``float``    robot radius r [m] (Remark 4: G is singular at l = r)
+    ``delta``           ``(N,2)``    drawn parameter variations ``[eps, eps']`` per robot
+                                     (eq. 3, 30) [1]
+    ==================  ===========  ======================================================
+
+    Floating fields are float64 arrays, the id fields integer arrays. A misshapen or
+    mistyped field raises :class:`~runtime.base.errors.FormationError` naming it.
+    """
+
+    t: np.ndarray
+    robot_ids: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    follower_ids: np.ndarray
+    leader_index: np.ndarray
+    desired: np.ndarray
+    l: np.ndarray  # noqa: E741 -- the paper's symbol (eq. 4)
+    psi: np.ndarray
+    s: np.ndarray
+    u: np.ndarray
+    d: np.ndarray
+    d_hat: np.ndarray
+    u_leader: np.ndarray
+    controller: str
+    scenario: str
+    radius: float
+    delta: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name in _SHAPES:
+            object.__setattr__(self, name, _array(name, getattr(self, name)))
+        for name in _TEXT_FIELDS:
+            if not isinstance(getattr(self, name), str):
+                raise FormationError(
+                    f"simulation log: {name} must be a string, got {type(getattr(self, name))}"
+                )
+        try:
+            radius = float(self.radius)
+        except (TypeError, ValueError):
+            raise FormationError(
+                f"simulation log: radius must be a number, got {self.radius!r}"
+            ) from None
+        object.__setattr__(self, "radius", radius)
+        for name in ("t", "robot_ids", "follower_ids"):
+            if getattr(self, name).ndim != 1:
+                raise FormationError(
+                    f"simulation log: {name} must have 1 dimension, "
+                    f"got shape {getattr(self, name).shape}"
+                )
+        dims = {"n": self.t.shape[0], "N": self.robot_ids.shape[0],
+                "F": self.follower_ids.shape[0]}
+        if dims["N"] != dims["F"] + 1:
+            raise FormationError(
+                f"simulation log: {dims['N']} robots but {dims['F']} followers "
+                "(expected one leader)"
+            )
+        for name, symbolic in _SHAPES.items():
+            expected = tuple(dims[k] if isinstance(k, str) else k for k in symbolic)
+            shape = getattr(self, name).shape
+            if shape != expected:
+                text = ", ".join(str(k) for k in symbolic)
+                raise FormationError(
+                    f"simulation log: {name} has shape {shape}, expected ({text}) = {expected}"
+                )
+        if np.any(self.leader_index < 0) or np.any(self.leader_index >= dims["N"]):
+            raise FormationError(
+                f"simulation log: leader_index {self.leader_index.tolist()} must be robot "
+                f"indices 0 .. {dims['N'] - 1}"
+            )
+
+    def __repr__(self) -> str:
+        return (
+            f"SimulationLog(scenario={self.scenario!r}, controller={self.controller!r}, "
+            f"n_samples={self.n_samples}, n_robots={self.n_robots})"
+        )
+
+    @property
+    def n_samples(self) -> int:
+        """Number of logged samples ``n`` (periods run / ``log_every``, rounded up)."""
+        return int(self.t.shape[0])
+
+    @property
+    def n_robots(self) -> int:
+        """Number of robots ``N``, the leader included."""
+        return int(self.robot_ids.shape[0])
+
+    @property
+    def n_followers(self) -> int:
+        """Number of followers ``F = N - 1``."""
+        return int(self.follower_ids.shape[0])
+
+    @property
+    def states(self) -> np.ndarray:
+        """``(n, N, 6)`` robot states ``[x, y, theta, xdot, ydot, thetadot]`` (q, then dq)."""
+        return np.concatenate([self.q, self.dq], axis=2)
+
+    @classmethod
+    def from_rows(
+        cls,
+        rows: Mapping[str, np.ndarray],
+        *,
+        period: float,
+        robot_ids: tuple[int, ...],
+        follower_ids: tuple[int, ...],
+        leader_index: tuple[int, ...],
+        desired: np.ndarray,
+        controller: str,
+        scenario: str,
+        radius: float,
+        delta: np.ndarray,
+    ) -> SimulationLog:
+        """The log of the backends' row buffers (module docstring), ``(rows, n)`` each.
+
+        Sample ``m`` is taken at ``t = m * period`` (``period`` is the controller
+        period times ``log_every``).
+        """
+        if set(rows) != set(LOG_NAMES):
+            raise FormationError(
+                f"simulation log: row buffers {sorted(rows)}, expected {sorted(LOG_NAMES)}"
+            )
+        n = rows["l"].shape[1]
+        N, F = len(robot_ids), len(follower_ids)
+        X = rows["X_log"].T.reshape(n, N, 6)
+        return cls(
+            t=np.arange(n) * period,
+            robot_ids=np.array(robot_ids),
+            q=X[:, :, 0:3].copy(),
+            dq=X[:, :, 3:6].copy(),
+            follower_ids=np.array(follower_ids),
+            leader_index=np.array(leader_index),
+            desired=desired,
+            l=rows["l"].T.copy(),
+            psi=rows["psi"].T.copy(),
+            s=rows["s"].T.reshape(n, F, 2),
+            u=rows["u"].T.reshape(n, F, 2),
+            d=rows["d"].T.reshape(n, F, 2),
+            d_hat=rows["d_hat"].T.reshape(n, F, 2),
+            u_leader=rows["u_leader"].T.copy(),
+            controller=controller,
+            scenario=scenario,
+            radius=radius,
+            delta=delta,
+        )
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The NPZ entries: every field as an array, in field order (scalars 0-d)."""
+        return {f.name: np.asarray(getattr(self, f.name)) for f in dataclasses.fields(self)}
+
+    def to_npz(self, path: Path | str) -> Path:
+        """Write the log to ``path`` as NPZ (``np.savez``: stored, not deflated).
+
+        Doubles of a 20 s log deflate by about 10 % at a cost of about 0.2 s per run.
+        Written under a temporary name and renamed, so a log file is never half-written.
+        """
+        path = Path(path)
+        tmp = path.with_name(path.name + ".part")
+        try:
+            with open(tmp, "wb") as handle:
+                np.savez(handle, **self.arrays())
+            tmp.replace(path)
+        except OSError as exc:
+            tmp.unlink(missing_ok=True)
+            raise FormationError(f"cannot write {path}: {exc.strerror}") from None
+        return path
+
+    @classmethod
+    def from_npz(cls, path: Path | str) -> SimulationLog:
+        """Read a log written by :meth:`to_npz` (``allow_pickle=False``), validated."""
+        path = Path(path)
+        names = [f.name for f in dataclasses.fields(cls)]
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                files = set(z.files)
+                missing = [n for n in names if n not in files]
+                if missing:
+                    raise FormationError(f"{path}: not a simulation log: no {', '.join(missing)}")
+                extra = sorted(files - set(names))
+                if extra:
+                    raise FormationError(
+                        f"{path}: not a simulation log: unknown {', '.join(extra)}"
+                    )
+                data = {n: z[n] for n in names}
+        except FileNotFoundError:
+            raise FormationError(f"{path}: no such file") from None
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile, AttributeError) as exc:
+            raise FormationError(f"{path}: not a simulation log NPZ file ({exc})") from None
+        for name in (*_TEXT_FIELDS, "radius"):
+            if data[name].ndim != 0:
+                raise FormationError(f"{path}: {name} must be a scalar, got shape "
+                                     f"{data[name].shape}")
+            data[name] = data[name].item()
+        try:
+            return cls(**data)
+        except FormationError as exc:
+            raise FormationError(f"{path}: {exc}") from None
+
+
+def _array(name: str, value: object) -> np.ndarray:
+    """``value`` as the field's array: float64, or an integer array for the id fields."""
+    arr = np.asarray(value)
+    if name in _INTEGER_FIELDS:
+        if arr.size == 0:
+            return arr.astype(np.int64)
+        if not np.issubdtype(arr.dtype, np.integer):
+            raise FormationError(f"simulation log: {name} must be integers, got {arr.dtype}")
+        return arr
+    if not (np.issubdtype(arr.dtype, np.integer) or np.issubdtype(arr.dtype, np.floating)):
+        raise FormationError(f"simulation log: {name} must be real numbers, got {arr.dtype}")
+    return np.asarray(arr, dtype=np.float64)
+
+
+__all__ = ["LOG_NAMES", "LOG_ROWS", "SimulationLog", "row_buffers"]
