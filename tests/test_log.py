@@ -14,9 +14,9 @@ from runtime.log import LOG_NAMES, SimulationLog, row_buffers
 from runtime.scenario import load_scenario
 from runtime.simulate import simulate, with_overrides
 
-#: The NPZ entries of a log file of the paper's line-circle team (3 robots), as the
-#: runtime wrote them before the log had a type: name, dtype, shape (``n`` samples).
-#: Read from ``formation simulate line-circle --controller smc --duration 0.5``.
+#: The NPZ entries of a log file of the paper's line-circle team (3 robots), in file
+#: order: name, dtype, shape (``n`` samples). The on-disk format of every log file
+#: (read from ``formation simulate line-circle --controller smc --duration 0.5``).
 NPZ_ENTRIES = (
     ("t", "<f8", ("n",)),
     ("robot_ids", "<i8", (3,)),
@@ -252,3 +252,20 @@ def test_the_run_log_is_the_team_of_the_scenario(run):
     assert not log.dq[0].any()  # at rest
     assert run.delta is log.delta and log.delta.shape == (3, 2)
     assert np.all(np.abs(log.delta) <= 0.15)  # eq. (30)
+
+
+def test_reading_a_log_needs_numpy_only(run, tmp_path):
+    """``runtime.log`` loads no CasADi, SymPy, Jinja2 or matplotlib: a log file is read
+    with NumPy alone."""
+    import subprocess
+    import sys
+
+    path = run.log.to_npz(tmp_path / "log.npz")
+    code = (
+        "import sys\nfrom runtime.log import SimulationLog\n"
+        f"log = SimulationLog.from_npz({str(path)!r})\n"
+        "print(log.n_samples, sorted(m for m in ('casadi', 'sympy', 'jinja2', 'matplotlib')"
+        " if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "50 []"
