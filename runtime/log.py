@@ -83,7 +83,7 @@ class SimulationLog:
                                      robot index ``f + 1``
     ``leader_index``    ``(F,)``     robot index of each follower's leader (0 = the leader)
     ``desired``         ``(F,2)``    ``x^d = [l^d, psi^d]`` per follower [m, rad]
-    ``l``               ``(n,F)``    distance to the leader's castor (eq. 4) [m]
+    ``l``               ``(n,F)``    leader's centre to the follower's castor (eq. 4) [m]
     ``psi``             ``(n,F)``    relative angle (eq. 5) [rad], in ``(-pi, pi]``
     ``s``               ``(n,F,2)``  sliding surface (eq. 16) [m/s, rad/s]
     ``u``               ``(n,F,2)``  follower input ``[alpha, beta]`` (eq. 20) [m/s², rad/s²]
