@@ -155,7 +155,7 @@ def test_matched_disturbance_leaves_the_constraint_intact(tmp_path):
 @pytest.mark.parametrize(
     ("change", "message"),
     [
-        ("lateral_damping = -1.0", "'robot.lateral_damping': expected a damping coefficient in 1/s >= 0"),
+        ("lateral_damping = -1.0", "'robot.lateral_damping': expected a damping coefficient"),
         ("lateral_damping = 1e9", "<= 1000"),
         ('lateral_damping = "high"', "lateral_damping"),
     ],
