@@ -23,9 +23,10 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from runtime.base import paths
 from runtime.base.errors import FormationError, InputFileError
 
-MODELS_DIR = Path(__file__).resolve().parent / "models"
+MODELS_DIR = paths.MODELS_DIR
 
 SCHEMES = ("l-psi", "l-l")
 ORDERS = (1, 2)

@@ -39,7 +39,7 @@ import casadi as ca
 import numpy as np
 
 from runtime.base.errors import FormationError
-from runtime.base.paths import REPO_ROOT
+from runtime.base.paths import project_files
 from runtime.ccode.compiler import find_compiler, run_compiler
 from runtime.model_functions import ModelFunctions
 from runtime.outcome import Problem
@@ -101,7 +101,7 @@ def cache_key(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function, cc:
     """The SHA-256 (24 hex digits) of everything the library's C and build depend on."""
     h = hashlib.sha256()
     for pattern in GENERATOR_SOURCES:
-        for path in sorted(REPO_ROOT.glob(pattern)):
+        for path in project_files(pattern):
             h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     for part in (ca.__version__, cc, *CFLAGS, _cpu_tag(), _controller_key(scenario, funcs.name),
                  funcs.relative_state.serialize(), funcs.G_inv.serialize(), plant.serialize()):

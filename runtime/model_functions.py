@@ -13,7 +13,7 @@ from pathlib import Path
 import casadi as ca
 
 from runtime.base.errors import FormationError
-from runtime.base.paths import GENERATED_DIR
+from runtime.base.paths import display_path, model_dir
 
 #: The functions the simulator needs, with the output names it relies on.
 REQUIRED: dict[str, tuple[str, ...]] = {
@@ -35,12 +35,13 @@ class ModelFunctions:
     robot_dynamics: ca.Function
 
 
-def load_model_functions(model: str, root: Path = GENERATED_DIR) -> ModelFunctions:
-    """Load ``generated/<model>/casadi/*.casadi``; a clear error when missing or unsuitable."""
-    folder = Path(root) / model / "casadi"
+def load_model_functions(model: str, root: Path | None = None) -> ModelFunctions:
+    """Load ``<root>/<model>/casadi/*.casadi`` (``root`` defaults to where the model's generated
+    files are, :func:`runtime.base.paths.model_dir`); a clear error when missing or unsuitable."""
+    folder = (model_dir(model) if root is None else Path(root) / model) / "casadi"
     if not folder.is_dir():
         raise FormationError(
-            f"no generated functions for model {model!r} ({folder} missing): "
+            f"no generated functions for model {model!r} ({display_path(folder)} missing): "
             f"run `formation generate --model {model}`"
         )
     loaded: dict[str, ca.Function] = {}

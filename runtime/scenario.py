@@ -70,6 +70,7 @@ from pathlib import Path
 
 import numpy as np
 
+from runtime.base import paths
 from runtime.base.errors import InputFileError
 from runtime.disturbances import (
     PAPER_FOLLOWER_PI,
@@ -83,7 +84,7 @@ from runtime.leader import LeaderConfig, Reference, Signal
 from runtime.sliding_mode import ControllerConfig
 
 #: Folder of the scenario files shipped with the runtime.
-SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
+SCENARIO_DIR = paths.SCENARIOS_DIR
 
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 

@@ -1,23 +1,119 @@
-"""Where the project's data lives (a source-tree tool: installed editable)."""
+"""Where the project's data lives: the one module that knows.
+
+Two layouts hold the same data:
+
+- an installed wheel (``pip install .``): everything is package data, found through
+  :mod:`importlib.resources`: ``runtime/templates/`` (the Jinja2 templates),
+  ``runtime/generated/<model>/`` (the shipped models' CasADi Functions, C, reports and
+  manifests), ``runtime/scenarios/`` and ``derive/models/``;
+- a source checkout (an editable install, or the repository on ``sys.path``): the
+  templates and the generated models are the repository's top-level ``templates/`` and
+  ``generated/``, which ``pyproject.toml`` maps into the wheel as ``runtime.templates``
+  and ``runtime.generated``.
+
+The installed package is read-only. What a user generates goes to user folders:
+``formation generate`` of a model that is not shipped writes
+``$FORMATION_DATA/generated/<model>/`` (default ``$XDG_DATA_HOME/formation-smc``, i.e.
+``~/.local/share/formation-smc``), where the simulator finds it; the C backend's
+compiled libraries go to ``$FORMATION_CACHE`` (``runtime/c_backend.py``).
+"""
 
 from __future__ import annotations
 
+import importlib.util
+import os
+from importlib.resources import files
 from pathlib import Path
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
-GENERATED_DIR = REPO_ROOT / "generated"
-TEMPLATES_DIR = REPO_ROOT / "templates"
+from runtime.base.errors import FormationError
+
+
+def _package_dir(package: str) -> Path:
+    """The folder of an importable top-level package, without executing it."""
+    spec = importlib.util.find_spec(package)
+    if spec is None or not spec.submodule_search_locations:
+        raise FormationError(f"package {package!r} is not installed")
+    return Path(next(iter(spec.submodule_search_locations))).resolve()
+
+
+#: The ``runtime`` and ``derive`` packages' folders (in site-packages or the checkout).
+RUNTIME_DIR = Path(str(files("runtime"))).resolve()
+DERIVE_DIR = _package_dir("derive")
+#: The folder holding both packages: the repository's root in a source checkout.
+REPO_ROOT = RUNTIME_DIR.parent
+#: True when the data is the package's own (an installed wheel), False in a checkout.
+INSTALLED = (RUNTIME_DIR / "templates").is_dir()
+_DATA_ROOT = RUNTIME_DIR if INSTALLED else REPO_ROOT
+TEMPLATES_DIR = _DATA_ROOT / "templates"
+GENERATED_DIR = _DATA_ROOT / "generated"
+SCENARIOS_DIR = RUNTIME_DIR / "scenarios"
+MODELS_DIR = DERIVE_DIR / "models"
+
+#: Project-relative names (as in the repository) of the folders above, for display and
+#: for :func:`project_files`; the generated/templates entries come first (they sit inside
+#: ``runtime/`` when installed).
+_NAMED = (("generated", GENERATED_DIR), ("templates", TEMPLATES_DIR),
+          ("runtime", RUNTIME_DIR), ("derive", DERIVE_DIR))
 
 
 def display_path(path: str | Path) -> str:
-    """``path`` relative to the repository when it is inside it (stable across machines)."""
+    """``path`` as the project names it (``generated/paper/casadi``, ``derive/models/x.toml``)
+    when it is inside the project's data or, in a checkout, the repository; else as given.
+
+    The same name in a checkout and in an installed package: stable across machines."""
     p = Path(path).resolve()
-    try:
+    for name, root in _NAMED:
+        if p.is_relative_to(root):
+            return str(Path(name, p.relative_to(root)))
+    if not INSTALLED and p.is_relative_to(REPO_ROOT):
         return str(p.relative_to(REPO_ROOT))
-    except ValueError:
-        return str(path)
+    return str(path)
+
+
+def project_files(pattern: str) -> list[Path]:
+    """The installed files matching a project-relative glob (``runtime/fsmc/*.py``,
+    ``templates/csim_driver.c.jinja``), sorted; the first part names a folder of
+    :data:`_NAMED`."""
+    head, _, rest = pattern.partition("/")
+    roots = dict(_NAMED)
+    if head not in roots or not rest:
+        raise ValueError(f"{pattern!r}: not under {', '.join(roots)}")
+    return sorted(roots[head].glob(rest))
+
+
+def user_data_dir() -> Path:
+    """The user's data folder (``$FORMATION_DATA``, else ``$XDG_DATA_HOME/formation-smc``,
+    else ``~/.local/share/formation-smc``)."""
+    env = os.environ.get("FORMATION_DATA")
+    if env:
+        return Path(env)
+    xdg = os.environ.get("XDG_DATA_HOME")
+    return Path(xdg if xdg else Path.home() / ".local" / "share") / "formation-smc"
 
 
 def generated_dir(model: str) -> Path:
-    """``generated/<model>/``."""
+    """The shipped ``generated/<model>/`` (the repository's, or the installed package's)."""
     return GENERATED_DIR / model
+
+
+def model_dir(model: str) -> Path:
+    """Where ``model``'s generated files are read: the shipped ``generated/<model>/``, else
+    the user's ``$FORMATION_DATA/generated/<model>/`` (the shipped path when neither exists)."""
+    shipped = generated_dir(model)
+    user = user_data_dir() / "generated" / model
+    return user if not shipped.is_dir() and user.is_dir() else shipped
+
+
+def generate_target(model: str) -> Path:
+    """Where ``formation generate`` writes ``model`` without ``--out``: the repository's
+    ``generated/<model>/`` in a checkout; from an installed package, the user's
+    ``$FORMATION_DATA/generated/<model>/`` (a FormationError for a shipped model, whose
+    files are the installed package's)."""
+    if not INSTALLED:
+        return generated_dir(model)
+    if generated_dir(model).exists():
+        raise FormationError(
+            f"generated/{model} is part of the installed package ({generated_dir(model)}); "
+            f"write it elsewhere with --out DIR"
+        )
+    return user_data_dir() / "generated" / model

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from derive.generate import build_model_artifacts, check_generated
 from derive.model_file import load_model
-from runtime.base.paths import generated_dir
+from runtime.base.paths import generate_target
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -20,7 +20,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--out", type=Path, metavar="DIR",
-        help="output folder (default: generated/<model name>/)",
+        help="output folder (default: generated/<model name>/ in a source checkout; from an "
+        "installed package, $FORMATION_DATA/generated/<model name>/ for a model it does not ship)",
     )
     p.add_argument(
         "--real", choices=("double", "float"), default="double",
@@ -60,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
             return 1
         return 0
     spec = load_model(args.model)
-    out = args.out or generated_dir(spec.name)
+    out = args.out or generate_target(spec.name)
     start = time.perf_counter()
     result = build_model_artifacts(spec, out, real=args.real, compile_c=not args.no_compile)
     elapsed = time.perf_counter() - start

@@ -28,7 +28,7 @@ import numpy as np
 from runtime.base.banner import banner
 from runtime.base.errors import FormationError
 from runtime.base.names import c_identifier
-from runtime.base.paths import display_path, generated_dir
+from runtime.base.paths import display_path, model_dir
 from runtime.ccode.casadi_c import casadi_c_sources
 from runtime.ccode.context import ModelNames
 
@@ -80,7 +80,7 @@ def load_model_functions(model: str) -> ModelFunctions:
     ``l, psi, dl, dpsi`` and ``G_inv`` one 2 x 2 matrix. Anything else (the l-l
     scheme, the kinematic model) is a :class:`FormationError`.
     """
-    folder = generated_dir(model) / "casadi"
+    folder = model_dir(model) / "casadi"
     if not folder.is_dir():
         raise FormationError(
             f"model {model!r}: {display_path(folder)} not found (run 'formation generate')"
