@@ -219,5 +219,19 @@ def test_every_command_runs_from_the_installed_wheel_in_any_folder(installed, tm
     assert (work / "W" / "report.md").is_file()
     assert (work / "W" / "line-circle" / "metrics.json").is_file()
     assert list((tmp_path / "cache").iterdir()), "the C backend caches in $FORMATION_CACHE"
+
+    # the simulator finds the user's model in $FORMATION_DATA (the same equations as paper)
+    scenario = tmp_path / "mine.toml"
+    scenario.write_text((paths.SCENARIOS_DIR / "line-circle.toml").read_text().replace(
+        'model = "paper"', 'model = "mine"', 1))
+    run = subprocess.run([str(formation), "simulate", str(scenario), "--duration", "0.2",
+                          "--no-figures", "--controller", "ra-smc", "--json", "--out", "M"],
+                         cwd=work, env=env, capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    def ra_smc(out: str) -> list[dict]:
+        rows = json.loads((work / out / "metrics.json").read_text())["metrics"]
+        return [row for row in rows if row["controller"] == "ra-smc"]
+
+    assert ra_smc("M") and ra_smc("M") == ra_smc("Y")
     assert _files(site) == before, "a command wrote into the installed package"
     shutil.rmtree(work)
