@@ -27,10 +27,11 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
+from runtime.base import paths
 from runtime.base.config import Table, describe, parse_toml, read_toml
 from runtime.base.errors import FormationError
 
-MODELS_DIR = Path(__file__).resolve().parent / "models"
+MODELS_DIR = paths.MODELS_DIR
 
 SCHEMES = ("l-psi", "l-l")
 ORDERS = (1, 2)

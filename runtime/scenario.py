@@ -69,6 +69,7 @@ from pathlib import Path
 
 import numpy as np
 
+from runtime.base import paths
 from runtime.base.config import REQUIRED, Table, describe, parse_toml, read_toml
 from runtime.base.errors import InputFileError
 from runtime.disturbances import (
@@ -83,7 +84,7 @@ from runtime.leader import LeaderConfig, Reference, Signal
 from runtime.sliding_mode import ControllerConfig
 
 #: Folder of the scenario files shipped with the runtime.
-SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
+SCENARIO_DIR = paths.SCENARIOS_DIR
 
 
 @dataclass(frozen=True)
