@@ -41,8 +41,9 @@ import numpy as np
 from runtime.base.errors import FormationError
 from runtime.base.paths import REPO_ROOT
 from runtime.ccode.compiler import find_compiler, run_compiler
+from runtime.fsmc.codes import SIM_CODES
 from runtime.model_functions import ModelFunctions
-from runtime.outcome import Problem
+from runtime.outcome import CLOSE, NONFINITE, Problem
 from runtime.scenario import Scenario
 from runtime.sliding_mode import VARIANTS
 from runtime.step import LOG_NAMES, layout
@@ -65,8 +66,6 @@ GENERATOR_SOURCES = (
 CFLAGS = ("-O3", "-march=native", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off")
 PLANT = "team_plant"
 LIBRARY = "libformation_sim.so"
-#: formation_sim_run's codes (templates/csim_driver.c.jinja).
-_CODES = {0: None, 1: "close", 2: "nonfinite", 3: "memory", 4: "config"}
 _loaded: dict[str, ctypes.CDLL] = {}
 
 
@@ -131,7 +130,7 @@ def sources(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function) -> di
     template = "csim_driver.c.jinja"
     files["csim_driver.c"] = render(
         template, banner=banner("c", f"scenario {scenario.name!r}", template_label(template)),
-        plant_header=f"{PLANT}.h",
+        plant_header=f"{PLANT}.h", sim_codes=SIM_CODES,
     )
     return files
 
@@ -207,14 +206,14 @@ def run(
         ref.ctypes.data_as(dbl), ptrs,
         ctypes.byref(done), ctypes.byref(who), ctypes.byref(l_bad),
     )
-    kind = _CODES.get(code, "memory")
-    if kind == "memory":
-        raise FormationError("the C backend could not allocate its work arrays")
-    if kind == "config":
-        raise FormationError("the C backend's controller refused the scenario's gains")
+    sim = next((c for c in SIM_CODES if c.value == code), None)
+    if sim is None:
+        raise FormationError(f"the C backend's loop returned the unknown code {code}")
+    if sim.error is not None:
+        raise FormationError(sim.error)
     problem = None
-    if kind == "close":
-        problem = Problem(done.value, "close", who.value, l_bad.value)
-    elif kind == "nonfinite":
-        problem = Problem(done.value, "nonfinite", None)
+    if sim.stop == CLOSE:
+        problem = Problem(done.value, CLOSE, who.value, l_bad.value)
+    elif sim.stop == NONFINITE:
+        problem = Problem(done.value, NONFINITE, None)
     return done.value, problem

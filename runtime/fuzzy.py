@@ -32,14 +32,11 @@ outside the centres, e.g. ``|a_p| > 40``), where the naive quotient is 0/0.
 Far outside, ``n_p`` saturates to the nearest outer level.
 
 The controller never needs ``xi`` itself: :func:`basis_parts_sx` gives its two
-factors ``xi = kron(head, n_m)``, ``head = kron(n_1, ..., n_{m-1})``, and the
-controller contracts ``Theta`` with them in turn (:mod:`runtime.sliding_mode`).
-
-Two implementations, which must agree (``tests/test_fuzzy.py`` checks it to
-1e-12): the NumPy functions :func:`basis` / :func:`basis_batch`, used by the
-NumPy runtime, and :func:`basis_sx`, a CasADi SX builder of the very same
-expression, so the whole controller step can be put into one CasADi Function
-(and exported to C). Change one, change the other.
+factors ``xi = kron(head, n_m)``, ``head = kron(n_1, ..., n_{m-1})``, as CasADi SX,
+and the controller contracts ``Theta`` with them in turn
+(:func:`runtime.sliding_mode.controller_step_function`, exported to C).
+``tests/oracles/fuzzy.py`` computes ``xi`` again in NumPy; ``tests/test_fuzzy.py``
+holds that oracle to a direct 625-rule evaluation and these factors to it (1e-12).
 """
 
 from __future__ import annotations
@@ -171,69 +168,6 @@ def _table(raw: object, m: int, source: object, key: str) -> tuple[tuple[float, 
     return rows
 
 
-# --------------------------------------------------------------------------- NumPy
-
-
-def normalised_memberships(a: np.ndarray, cfg: FuzzyConfig) -> np.ndarray:
-    """Per-input normalised memberships ``n_p = mu_p / sum(mu_p)`` (eq. 12).
-
-    ``a``: ``(..., m)``. Returns ``(..., m, K)``; each row sums to 1.
-    Computed as a max-shifted softmax of the exponents (see module docstring).
-    """
-    a = np.asarray(a, dtype=float)
-    c = cfg.centre_array()
-    o = cfg.width_array()
-    z = -((a[..., :, None] - c) ** 2) / (2.0 * o**2)
-    z = z - np.max(z, axis=-1, keepdims=True)
-    e = np.exp(z)
-    return e / np.sum(e, axis=-1, keepdims=True)
-
-
-def memberships(a: np.ndarray, cfg: FuzzyConfig) -> np.ndarray:
-    """Raw Gaussian memberships ``mu`` (eq. 12), ``(..., m) -> (..., m, K)``."""
-    a = np.asarray(a, dtype=float)
-    c = cfg.centre_array()
-    o = cfg.width_array()
-    return np.exp(-((a[..., :, None] - c) ** 2) / (2.0 * o**2))
-
-
-def basis_batch(a: np.ndarray, cfg: FuzzyConfig | None = None) -> np.ndarray:
-    """Fuzzy basis vectors ``xi`` (eq. 11) for many inputs: ``(N, m) -> (N, M)``.
-
-    Rule order: first input slowest (module docstring).
-    """
-    cfg = cfg or FuzzyConfig()
-    a = np.asarray(a, dtype=float)
-    if a.ndim != 2 or a.shape[1] != cfg.n_inputs:
-        raise ValueError(f"expected inputs of shape (N, {cfg.n_inputs}), got {a.shape}")
-    n = normalised_memberships(a, cfg)  # (N, m, K)
-    xi = n[:, 0, :]
-    for p in range(1, cfg.n_inputs):
-        # outer product, earlier inputs slower: (N, A) x (N, K) -> (N, A*K)
-        xi = (xi[:, :, None] * n[:, p, None, :]).reshape(a.shape[0], -1)
-    return xi
-
-
-def basis(a: np.ndarray, cfg: FuzzyConfig | None = None) -> np.ndarray:
-    """Fuzzy basis vector ``xi(a)`` (eq. 11) of one input ``a = [l, psi, dl, dpsi]``.
-
-    ``(m,) -> (M,)``, the same numbers as one row of :func:`basis_batch`.
-    """
-    a = np.asarray(a, dtype=float)
-    if a.ndim != 1:
-        raise ValueError(f"expected a 1-D input, got shape {a.shape}")
-    return basis_batch(a[None, :], cfg)[0]
-
-
-def d_hat(theta: np.ndarray, xi: np.ndarray) -> np.ndarray:
-    """FIS output ``d_hat = Theta^T xi`` (eq. 11, 13).
-
-    ``theta``: ``(M, 2)`` or batched ``(N, M, 2)``; ``xi``: ``(M,)`` or ``(N, M)``.
-    Returns ``(2,)`` or ``(N, 2)``.
-    """
-    return np.einsum("...mq,...m->...q", np.asarray(theta, float), np.asarray(xi, float))
-
-
 def initial_theta(
     cfg: FuzzyConfig | None = None, n_outputs: int = 2, n: int | None = None
 ) -> np.ndarray:
@@ -246,25 +180,7 @@ def initial_theta(
     return np.zeros(shape)
 
 
-def rule_levels(cfg: FuzzyConfig | None = None) -> np.ndarray:
-    """The level index of every input in every rule, ``(M, m)``, rule order as in ``xi``."""
-    cfg = cfg or FuzzyConfig()
-    grids = np.indices((cfg.n_levels,) * cfg.n_inputs)
-    return grids.reshape(cfg.n_inputs, -1).T
-
-
 # --------------------------------------------------------------------------- CasADi
-
-
-def basis_sx(a: ca.SX, cfg: FuzzyConfig | None = None) -> ca.SX:
-    """CasADi SX expression of ``xi(a)``, identical to :func:`basis` (eq. 11-12).
-
-    ``a``: an SX column of length ``m``; returns an SX column of length ``M``
-    with the same rule order (first input slowest) and the same max-shifted
-    normalisation. Wrap it in a ``casadi.Function`` to evaluate or export it.
-    """
-    head, last = basis_parts_sx(a, cfg)
-    return ca.kron(head, last)
 
 
 def basis_parts_sx(a: ca.SX, cfg: FuzzyConfig | None = None) -> tuple[ca.SX, ca.SX]:
@@ -301,10 +217,3 @@ def basis_parts_function(cfg: FuzzyConfig | None = None) -> ca.Function:
     a = ca.SX.sym("a", cfg.n_inputs)
     head, last = basis_parts_sx(a, cfg)
     return ca.Function("fuzzy_basis_parts", [a], [head, last], ["a"], ["head", "last"])
-
-
-def basis_function(cfg: FuzzyConfig | None = None) -> ca.Function:
-    """``casadi.Function('fuzzy_basis', [a[m]], [xi[M]])`` built from :func:`basis_sx`."""
-    cfg = cfg or FuzzyConfig()
-    a = ca.SX.sym("a", cfg.n_inputs)
-    return ca.Function("fuzzy_basis", [a], [basis_sx(a, cfg)], ["a"], ["xi"])

@@ -13,6 +13,15 @@ import numpy as np
 
 from runtime.scenario import Scenario
 
+#: A follower reached ``l <= r``.
+CLOSE = "close"
+#: A logged value is not finite.
+NONFINITE = "nonfinite"
+#: The kinds of stop, ranked: when both happen in one period, the first wins (``fsmc_step``
+#: refuses ``l <= r`` before it computes G^-1 or u, and the C backend's loop,
+#: ``formation_sim_run``, reports it before any other refusal: tests/test_fsmc_contract.py).
+STOP_KINDS: tuple[str, ...] = (CLOSE, NONFINITE)
+
 
 @dataclass(frozen=True)
 class Stop:
@@ -28,7 +37,7 @@ class Stop:
 
 @dataclass(frozen=True)
 class Problem:
-    """Where a run went wrong: period index, ``"close"`` or ``"nonfinite"``, follower index."""
+    """Where a run went wrong: period index, :data:`CLOSE` or :data:`NONFINITE`, follower index."""
 
     period: int
     kind: str
@@ -38,7 +47,7 @@ class Problem:
 
 def stop_of(problem: Problem, scenario: Scenario) -> Stop:
     t_bad = problem.period * scenario.controller_period
-    if problem.kind == "close":
+    if problem.kind == CLOSE:
         fid = scenario.followers[problem.follower].id
         return Stop(
             f"follower {fid}: l = {problem.l_value:.4g} m <= r = {scenario.radius} m, "
@@ -48,17 +57,21 @@ def stop_of(problem: Problem, scenario: Scenario) -> Stop:
 
 
 def first_bad(rows: dict[str, np.ndarray], radius: float) -> tuple[int, str, int | None] | None:
-    """First period (index in the chunk) with a non-finite value or ``l <= r``."""
+    """First period (index in the chunk) with ``l <= r`` or a non-finite value, its kind
+    (ties ranked by :data:`STOP_KINDS`) and, for :data:`CLOSE`, the first such follower."""
     K = rows["l"].shape[1]
     finite = np.ones(K, dtype=bool)
     for arr in rows.values():
         finite &= np.all(np.isfinite(arr), axis=0)
-    close = np.any(rows["l"] <= radius, axis=0)  # the controller refuses l <= r first
-    bad_nf = int(np.argmin(finite)) if not finite.all() else K
-    bad_close = int(np.argmax(close)) if close.any() else K
-    if bad_nf == K and bad_close == K:
+    close = np.any(rows["l"] <= radius, axis=0)
+    first = {
+        CLOSE: int(np.argmax(close)) if close.any() else K,
+        NONFINITE: int(np.argmin(finite)) if not finite.all() else K,
+    }
+    kind = min(STOP_KINDS, key=lambda k: (first[k], STOP_KINDS.index(k)))
+    if first[kind] == K:
         return None
-    if bad_close <= bad_nf:
-        f = int(np.argmax(rows["l"][:, bad_close] <= radius))
-        return bad_close, "close", f
-    return bad_nf, "nonfinite", None
+    if kind == CLOSE:
+        f = int(np.argmax(rows["l"][:, first[kind]] <= radius))
+        return first[kind], CLOSE, f
+    return first[kind], NONFINITE, None

@@ -25,7 +25,7 @@ import numpy as np
 from runtime.base.errors import FormationError
 from runtime.disturbances import DeltaSpec
 from runtime.model_functions import ModelFunctions, load_model_functions
-from runtime.outcome import Problem, Stop, first_bad, stop_of
+from runtime.outcome import CLOSE, NONFINITE, Problem, Stop, first_bad, stop_of
 from runtime.progress import Progress
 from runtime.scenario import Scenario
 from runtime.step import (
@@ -123,13 +123,13 @@ def _run_python(
         if bad is not None:  # the log keeps the periods before the bad one
             j, kind, f = bad
             _keep(store, rows, done, j, every)
-            l_val = float(rows["l"][f, j]) if kind == "close" else None
+            l_val = float(rows["l"][f, j]) if kind == CLOSE else None
             return done + j, Problem(done + j, kind, f, l_val)
         _keep(store, rows, done, k, every)
         X, ref, Theta = (np.array(out[i]) for i in range(3))
         done += k
         if not np.all(np.isfinite(X)):
-            return done, Problem(done, "nonfinite", None)
+            return done, Problem(done, NONFINITE, None)
         if bar:
             bar.update(done)
     return done, None

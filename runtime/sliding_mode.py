@@ -35,17 +35,14 @@ the control ``u_n`` is computed with ``Theta_n``; then
 ``Theta_{n+1} = Theta_n + T * xi_n s_n^T diag(1/Gamma)`` (column ``q`` scaled by
 ``1/Gamma_q``).
 
-Order of operations. The CasADi step (:func:`controller_step_function`, which the
-Python simulation backend evaluates) computes ``d_hat`` and ``Theta_{n+1}`` from
-the two factors of ``xi = kron(head, last)`` (:func:`runtime.fuzzy.basis_parts_sx`)
-with every sum in ascending index, exactly as the exported C controller
+Order of operations. The step (:func:`controller_step_function`, which the Python
+simulation backend evaluates and the export's Python reference of ``fsmc_step``
+calls) computes ``d_hat`` and ``Theta_{n+1}`` from the two factors of
+``xi = kron(head, last)`` (:func:`runtime.fuzzy.basis_parts_sx`) with every sum in
+ascending index, exactly as the exported C controller
 (``templates/fsmc_controller.c.jinja``) does, so the C simulation backend gives
-the same numbers bit for bit. The NumPy functions below form ``xi`` and use
-NumPy's sums: the same values to rounding (tested).
-
-Every function works on one follower (vectors ``(2,)``, ``G_inv (2, 2)``,
-``Theta (M, 2)``) or batched over followers with a leading axis ``N``
-(``(N, 2)``, ``(N, 2, 2)``, ``(N, M, 2)``).
+the same numbers bit for bit. ``tests/oracles/controller.py`` writes the same laws
+again in NumPy (forming ``xi``, NumPy's sums) and the tests hold the two to rounding.
 """
 
 from __future__ import annotations
@@ -53,13 +50,11 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import casadi as ca
-import numpy as np
 
 from runtime import fuzzy
-from runtime.base.angles import wrap_angle, wrap_angle_mx
+from runtime.base.angles import wrap_angle_mx
 from runtime.base.errors import InputFileError
 
 #: Controller variants by name (module docstring).
@@ -153,123 +148,6 @@ def _is_number(x: object) -> bool:
     return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
 
 
-# --------------------------------------------------------------------------- NumPy
-
-
-def tracking_error(x: np.ndarray, dx: np.ndarray, x_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``x_e = x - x_d`` (psi entry wrapped) and ``dx_e = dx`` (constant ``x_d``), eq. 16."""
-    x_e = np.asarray(x, dtype=float) - np.asarray(x_d, dtype=float)
-    x_e = np.stack([x_e[..., 0], wrap_angle(x_e[..., 1])], axis=-1)
-    return x_e, np.asarray(dx, dtype=float)
-
-
-def sliding_surface(x_e: np.ndarray, dx_e: np.ndarray, cfg: ControllerConfig) -> np.ndarray:
-    """``s = dx_e + lambda x_e`` (eq. 16); ``(..., 2)``."""
-    return np.asarray(dx_e, float) + np.asarray(cfg.lam) * np.asarray(x_e, float)
-
-
-def reference_vector(x_e: np.ndarray, cfg: ControllerConfig) -> np.ndarray:
-    """``delta = dx_d - lambda x_e`` with ``dx_d = 0`` (eq. 19)."""
-    return -np.asarray(cfg.lam) * np.asarray(x_e, float)
-
-
-def reference_rate(dx_e: np.ndarray, cfg: ControllerConfig) -> np.ndarray:
-    """``ddelta = ddx_d - lambda dx_e = -lambda dx_e`` (derivative of eq. 19)."""
-    return -np.asarray(cfg.lam) * np.asarray(dx_e, float)
-
-
-def switching(s: np.ndarray, cfg: ControllerConfig) -> np.ndarray:
-    """``sign(s)`` (eq. 20), or ``sat(s / phi_b)`` for ``ra-smc-sat``."""
-    s = np.asarray(s, dtype=float)
-    if cfg.saturated:
-        return np.clip(s / cfg.boundary, -1.0, 1.0)
-    return np.sign(s)
-
-
-def control_law(
-    G_inv: np.ndarray,
-    d_hat: np.ndarray,
-    s: np.ndarray,
-    dx_e: np.ndarray,
-    cfg: ControllerConfig,
-) -> np.ndarray:
-    """``u = -G^{-1} [d_hat - ddelta + kappa s + eta sign(s)]`` (eq. 20).
-
-    ``ddelta = -lambda dx_e`` (constant ``x_d``). For ``smc`` ``d_hat`` is ignored
-    (taken as 0). ``G_inv``: ``(..., 2, 2)``; the others ``(..., 2)``.
-    """
-    s = np.asarray(s, dtype=float)
-    comp = np.asarray(d_hat, dtype=float) if cfg.compensated else np.zeros_like(s)
-    bracket = (
-        comp
-        - reference_rate(dx_e, cfg)
-        + np.asarray(cfg.kappa) * s
-        + np.asarray(cfg.eta) * switching(s, cfg)
-    )
-    return -np.einsum("...ij,...j->...i", np.asarray(G_inv, dtype=float), bracket)
-
-
-def adapt(
-    Theta: np.ndarray,
-    xi: np.ndarray,
-    s: np.ndarray,
-    T: float,
-    cfg: ControllerConfig,
-) -> np.ndarray:
-    """One forward-Euler step of eq. 21: ``Theta + T xi s^T diag(1/Gamma)``.
-
-    ``Theta``: ``(..., M, 2)``; ``xi``: ``(..., M)``; ``s``: ``(..., 2)``. Returns a
-    new array; ``smc`` returns ``Theta`` unchanged (a copy).
-    """
-    theta = np.asarray(Theta, dtype=float)
-    if not cfg.compensated:
-        return theta.copy()
-    rate = (
-        np.asarray(xi, float)[..., :, None]
-        * (np.asarray(s, float) / np.asarray(cfg.gamma))[..., None, :]
-    )
-    return theta + T * rate
-
-
-class ControllerOutput(NamedTuple):
-    """One controller step: the input and what the figures and metrics log."""
-
-    u: np.ndarray  # (..., 2) follower input [alpha, beta] (eq. 20)
-    s: np.ndarray  # (..., 2) sliding surface (eq. 16)
-    d_hat: np.ndarray  # (..., 2) FIS output used in u (zeros for smc) (eq. 13)
-    xi: np.ndarray  # (..., M) fuzzy basis (eq. 11)
-    Theta_next: np.ndarray  # (..., M, 2) parameters for the next step (eq. 21)
-    x_e: np.ndarray  # (..., 2) tracking error, psi wrapped
-
-
-def controller_step(
-    x: np.ndarray,
-    dx: np.ndarray,
-    x_d: np.ndarray,
-    G_inv: np.ndarray,
-    Theta: np.ndarray,
-    T: float,
-    cfg: ControllerConfig,
-    fuzzy_cfg: fuzzy.FuzzyConfig | None = None,
-) -> ControllerOutput:
-    """Eq. 13, 16, 19, 20, 21 in order for one follower ``(2,)`` or many ``(N, 2)``.
-
-    The FIS input is ``a = [l, psi, dl, dpsi]`` (the relative state itself, §3.1).
-    """
-    x = np.asarray(x, dtype=float)
-    dx = np.asarray(dx, dtype=float)
-    single = x.ndim == 1
-    a = np.concatenate([x, dx], axis=-1)
-    xi = fuzzy.basis_batch(np.atleast_2d(a), fuzzy_cfg)
-    if single:
-        xi = xi[0]
-    x_e, dx_e = tracking_error(x, dx, x_d)
-    s = sliding_surface(x_e, dx_e, cfg)
-    dh = fuzzy.d_hat(Theta, xi) if cfg.compensated else np.zeros_like(s)
-    u = control_law(G_inv, dh, s, dx_e, cfg)
-    return ControllerOutput(u, s, dh, xi, adapt(Theta, xi, s, T, cfg), x_e)
-
-
 # --------------------------------------------------------------------------- CasADi
 
 
@@ -284,11 +162,10 @@ def controller_step_function(
 
     ``relative_state`` and ``G_inv`` are the generated functions (signatures
     ``(q_i, dq_i, q_k, dq_k, r) -> l, psi, dl, dpsi, phi`` and
-    ``(q_i, dq_i, q_k, dq_k, r) -> G_inv``). The result is
-    ``controller_step(q_i, dq_i, q_k, dq_k, x_d[2], Theta[M x 2], r)
-    -> u[2], s[2], d_hat[2], Theta_next[M x 2], x[2]`` (``x = [l, psi]``, for the log),
-    the same numbers as
-    :func:`controller_step` (tested), with ``T`` and the gains baked in.
+    ``(q_i, dq_i, q_k, dq_k, r) -> G_inv``). The result, named ``controller_step``, maps
+    ``(q_i, dq_i, q_k, dq_k, x_d[2], Theta[M x 2], r)
+    -> u[2], s[2], d_hat[2], Theta_next[M x 2], x[2]`` (``x = [l, psi]``, for the log):
+    eq. 13, 16, 19, 20, 21 in order with ``T`` and the gains baked in.
     """
     fuzzy_cfg = fuzzy_cfg or fuzzy.FuzzyConfig()
     parts_fn = fuzzy.basis_parts_function(fuzzy_cfg)

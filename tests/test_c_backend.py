@@ -219,3 +219,53 @@ def test_other_fuzzy_grids_match_too(funcs, tmp_path):
     c = simulate(sc, "ra-smc", funcs, progress=False, backend="c")
     assert py.completed and c.completed and _max_rel(py.log, c.log) <= 1e-9
     assert np.max(np.abs(c.log["d_hat"])) > 0.1
+
+
+def _source_tree(root: Path) -> None:
+    """A copy of every file GENERATOR_SOURCES names, at the same paths under ``root``."""
+    for pattern in c_backend.GENERATOR_SOURCES:
+        for path in c_backend.REPO_ROOT.glob(pattern):
+            target = root / path.relative_to(c_backend.REPO_ROOT)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            target.write_bytes(path.read_bytes())
+
+
+#: (file, text, replacement): constants of the controller's C, each in another source.
+EDITS = [
+    ("runtime/fuzzy.py", 'LEVEL_NAMES: tuple[str, ...] = ("NB", "NS", "ZO", "PS", "PB")',
+     'LEVEL_NAMES: tuple[str, ...] = ("NB", "NS", "Z0", "PS", "PB")'),
+    ("runtime/sliding_mode.py", 'VARIANTS: tuple[str, ...] = ("ra-smc", "smc", "ra-smc-sat")',
+     'VARIANTS: tuple[str, ...] = ("smc", "ra-smc", "ra-smc-sat")'),
+    ("runtime/fsmc/codes.py", 'Code("FSMC_ERR_NULL", 1,', 'Code("FSMC_ERR_NULL", 11,'),
+    ("templates/fsmc_controller.c.jinja", "#define FSMC_MAGIC 0x46534D43u",
+     "#define FSMC_MAGIC 0x46534D44u"),
+]
+
+
+@pytest.mark.parametrize(("name", "text", "edit"), EDITS, ids=[e[0] for e in EDITS])
+def test_cache_key_follows_the_generator_sources(funcs, tmp_path, monkeypatch, name, text, edit):
+    """The key of a copy of the sources is the key of the tree; changing a constant that
+    reaches the C in one of them (the fuzzy levels, the order of the variants, a code,
+    the template) gives a new key; a file outside GENERATOR_SOURCES does not count."""
+    import casadi as ca
+
+    sc = load_scenario("line-circle")
+    x = ca.SX.sym("x")
+    plant = ca.Function("plant", [x], [2 * x])
+    key = c_backend.cache_key(sc, funcs, plant, "gcc")
+    repo = c_backend.REPO_ROOT
+    _source_tree(tmp_path)
+    monkeypatch.setattr(c_backend, "REPO_ROOT", tmp_path)
+    assert c_backend.cache_key(sc, funcs, plant, "gcc") == key
+    (tmp_path / "runtime" / "metrics.py").write_text("# not a source of the library's C\n")
+    assert c_backend.cache_key(sc, funcs, plant, "gcc") == key
+    path = tmp_path / name  # (copied again: the edit must count even if it were no source)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    original = (repo / name).read_text()
+    path.write_text(original)
+    assert original.count(text) == 1
+    path.write_text(original.replace(text, edit))
+    changed = c_backend.cache_key(sc, funcs, plant, "gcc")
+    assert changed != key
+    path.write_text(original)
+    assert c_backend.cache_key(sc, funcs, plant, "gcc") == key

@@ -6,9 +6,10 @@ vectors and return codes), ``fsmc_replay`` (any input sequence, printing u,
 s, d_hat, the codes and the final Theta) and ``fsmc_example``.
 
 - equivalence: golden vectors of 2000 steps (open loop, every variant) through
-  :func:`runtime.export.reference_step` (runtime.sliding_mode.controller_step
-  with the CasADi functions) and through the C: double within 1e-9, float
-  within the documented tolerance;
+  :func:`runtime.export.reference_step` (the Python backend's controller step,
+  runtime.sliding_mode.controller_step_function) and through the C: double within
+  1e-9, float within the documented tolerance; the reference against the NumPy
+  oracle (tests/oracles/controller.py);
 - fuzz: random and extreme inputs never crash the C and give the documented
   codes (in double the same codes as the Python mirror), u and the
   controller unchanged on every error;
@@ -28,8 +29,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from runtime import export as ex
 from runtime import cli
+from runtime import export as ex
 from runtime.base.paths import generated_dir
 from runtime.scenario import SCENARIO_DIR, load_scenario
 
@@ -38,7 +39,7 @@ pytestmark = pytest.mark.skipif(not HAVE_CC, reason="gcc and make are needed to 
 
 REALS = ("double", "float")
 GOLDEN_STEPS = 2000
-CODE = {name: value for name, (value, _) in ex.CODES.items()}
+CODE = {c.name: c.value for c in ex.CODES}
 SANITIZE = "-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
 
 
@@ -140,7 +141,7 @@ def test_golden_vectors(exports, goldens, variant, real):
 
 
 def test_double_is_equivalent_to_rounding(exports, goldens):
-    """Not just 1e-9: the double C follows NumPy's order of operations."""
+    """Not just 1e-9: the double C follows the CasADi step's order of operations."""
     g = goldens["ra-smc"]
     out, _ = replay(
         exports["double"], ex.replay_text(g.inputs.leader, g.inputs.follower, g.inputs.desired)
@@ -161,7 +162,7 @@ def test_closed_loop_vectors(exports, fns, defaults, follower):
     g = ex.golden_vectors(defaults, fns, n, source=lambda sc, k: inputs)
     run = simulate(with_overrides(defaults.scenario, duration=n * defaults.period),
                    defaults.controller.variant, progress=False)
-    assert rel_err(g.u, run.log["u"][:n, follower]) < 1e-9
+    np.testing.assert_array_equal(g.u, run.log["u"][:n, follower])  # the very same step
     text = ex.replay_text(inputs.leader, inputs.follower, inputs.desired)
     for real in REALS:
         out, _ = replay(exports[real], text)
@@ -208,22 +209,40 @@ def test_golden_source_is_one_function(fns, defaults):
     assert np.all(g.inputs.follower == g.inputs.follower[0]) and np.all(g.codes == 0)
 
 
-def test_reference_step_is_the_runtime(fns, defaults):
-    from runtime import fuzzy
-    from runtime.sliding_mode import controller_step
+@pytest.mark.parametrize("variant", ["ra-smc", "smc", "ra-smc-sat"])
+def test_reference_step_is_the_runtime(fns, defaults, variant):
+    """The reference is the Python backend's step bit for bit (runtime.step's team step,
+    follower 0 of line-circle, a moving team, a random Theta), and the NumPy oracle's
+    numbers to rounding."""
+    from runtime.model_functions import load_model_functions
+    from runtime.simulate import initial_state
+    from runtime.step import team_step_function
+    from tests.oracles.controller import controller_step
 
-    inp = ex.open_loop_inputs(defaults.scenario, 3)
-    theta = np.random.default_rng(3).normal(size=(625, 2))
-    res = ex.reference_step(
-        inp.leader[2], inp.follower[2], inp.desired[2], theta, defaults, fns
-    )
-    rel = fns.relative(inp.leader[2], inp.follower[2], defaults.radius)
-    g = fns.g_inv(inp.leader[2], inp.follower[2], defaults.radius)
-    out = controller_step(rel[:2], rel[2:], inp.desired[2], g, theta, defaults.period,
-                          defaults.controller, fuzzy.FuzzyConfig())
+    sc = defaults.scenario
+    cfg = defaults.controller.with_variant(variant)
+    d = ex.ControllerDefaults(cfg, defaults.fuzzy, defaults.period, defaults.radius, sc)
+    rng = np.random.default_rng(3)
+    X = initial_state(sc)
+    X[3:, :] = rng.normal(scale=0.3, size=(3, X.shape[1]))
+    theta = rng.normal(size=(625, 2 * len(sc.followers)))
+    team = team_step_function(sc, cfg, load_model_functions(sc.model), sc.draw_delta())
+    out = dict(zip(team.name_out(), team(0.0, X, np.array(sc.leader.pose), theta), strict=True))
+    leader, follower, desired = X[:, sc.leader_indices()[0]], X[:, 1], sc.desired()[0]
+    res = ex.reference_step(leader, follower, desired, theta[:, :2], d, fns)
     assert res.code == 0
-    np.testing.assert_array_equal(res.u, out.u)
-    np.testing.assert_array_equal(res.theta, out.Theta_next)
+    np.testing.assert_array_equal(res.u, out["u"].full().ravel()[:2])
+    np.testing.assert_array_equal(res.s, out["s"].full().ravel()[:2])
+    np.testing.assert_array_equal(res.d_hat, out["d_hat"].full().ravel()[:2])
+    np.testing.assert_array_equal(res.theta, out["Theta_next"].full()[:, :2])
+    rel = fns.relative(leader, follower, d.radius)
+    g = fns.g_inv(leader, follower, d.radius)
+    oracle = controller_step(rel[:2], rel[2:], desired, g, theta[:, :2], d.period, cfg, d.fuzzy)
+    for got, want in ((res.u, oracle.u), (res.s, oracle.s), (res.d_hat, oracle.d_hat),
+                      (res.theta, oracle.Theta_next)):
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+    assert np.abs(res.u).max() > 0.1
+    assert (np.abs(res.theta - theta[:, :2]).max() > 1e-3) == cfg.compensated
 
 
 # --------------------------------------------------------------------------- fuzz
@@ -307,7 +326,7 @@ def test_fuzz_codes(exports, fuzz, defaults, fns, real):
     out, _ = replay(exports[real], text)
     assert out.codes.shape == (len(rows),)
     ok = out.codes == 0
-    documented = {v for v, _ in ex.CODES.values()}
+    documented = {c.value for c in ex.CODES}
     assert set(out.codes) <= documented
     # on an error: u is the sentinel and the controller byte-identical
     assert np.all(out.unchanged[~ok])

@@ -1,4 +1,5 @@
-"""Fuzzy compensator (eq. 11-13): separable xi vs a direct 625-rule evaluation."""
+"""Fuzzy compensator (eq. 11-13): the NumPy oracle's separable xi (tests/oracles/fuzzy.py)
+against a direct 625-rule evaluation, and the product's CasADi factors of xi against it."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from hypothesis.extra.numpy import arrays
 from runtime import fuzzy
 from runtime.base.errors import InputFileError
 from runtime.fuzzy import FuzzyConfig
+from tests.oracles import fuzzy as ofz
 
 
 def direct_xi(a, centres, widths):
@@ -50,7 +52,7 @@ def test_matches_direct_rule_evaluation():
     rng = np.random.default_rng(0)
     for a in rng.uniform(-2.5, 2.5, size=(5, 4)):
         np.testing.assert_allclose(
-            fuzzy.basis(a, cfg), direct_xi(a, cfg.centres, cfg.widths), rtol=1e-12, atol=1e-15
+            ofz.basis(a, cfg), direct_xi(a, cfg.centres, cfg.widths), rtol=1e-12, atol=1e-15
         )
 
 
@@ -60,24 +62,24 @@ def test_matches_direct_with_per_input_config():
     cfg = FuzzyConfig(centres=tuple(map(tuple, centres)), widths=tuple(map(tuple, widths)))
     assert cfg.n_rules == 81
     a = np.array([0.3, -1.0, 0.12, 0.05])
-    np.testing.assert_allclose(fuzzy.basis(a, cfg), direct_xi(a, centres, widths), rtol=1e-12)
+    np.testing.assert_allclose(ofz.basis(a, cfg), direct_xi(a, centres, widths), rtol=1e-12)
 
 
 def test_rule_order_first_input_slowest():
     cfg = FuzzyConfig()
-    levels = fuzzy.rule_levels(cfg)
+    levels = ofz.rule_levels(cfg)
     assert levels.shape == (625, 4)
     assert [tuple(r) for r in levels] == list(itertools.product(range(5), repeat=4))
     # the rule (PB, NB, ZO, NS) is index 4*125 + 0*25 + 2*5 + 1
     a = np.array([10.0, -10.0, 0.0, -math.pi / 4])  # sharply in PB, NB, ZO, NS
-    xi = fuzzy.basis(a, cfg)
+    xi = ofz.basis(a, cfg)
     assert int(np.argmax(xi)) == 4 * 125 + 0 * 25 + 2 * 5 + 1
 
 
 @settings(max_examples=60, deadline=None)
 @given(finite_inputs)
 def test_xi_is_a_partition_of_unity(a):
-    xi = fuzzy.basis(a)
+    xi = ofz.basis(a)
     assert xi.shape == (625,)
     assert np.all(xi >= 0.0)
     assert xi.sum() == pytest.approx(1.0, abs=1e-12)
@@ -88,17 +90,17 @@ def test_xi_is_a_partition_of_unity(a):
 def test_property_matches_direct(a):
     cfg = FuzzyConfig()
     np.testing.assert_allclose(
-        fuzzy.basis(a, cfg), direct_xi(a, cfg.centres, cfg.widths), rtol=1e-9, atol=1e-300
+        ofz.basis(a, cfg), direct_xi(a, cfg.centres, cfg.widths), rtol=1e-9, atol=1e-300
     )
 
 
 @settings(max_examples=30, deadline=None)
 @given(arrays(np.float64, (7, 4), elements=st.floats(-5, 5, allow_nan=False)))
 def test_batch_equals_single(a):
-    xb = fuzzy.basis_batch(a)
+    xb = ofz.basis_batch(a)
     assert xb.shape == (7, 625)
     for n in range(7):
-        np.testing.assert_array_equal(xb[n], fuzzy.basis(a[n]))
+        np.testing.assert_array_equal(xb[n], ofz.basis(a[n]))
 
 
 @settings(max_examples=30, deadline=None)
@@ -106,7 +108,7 @@ def test_batch_equals_single(a):
     arrays(np.float64, 4, elements=st.floats(-1e6, 1e6, allow_nan=False)),
 )
 def test_far_inputs_stay_finite(a):
-    xi = fuzzy.basis(a)
+    xi = ofz.basis(a)
     assert np.all(np.isfinite(xi))
     assert xi.sum() == pytest.approx(1.0)
 
@@ -114,8 +116,8 @@ def test_far_inputs_stay_finite(a):
 def test_symmetry_under_input_negation():
     # centres are symmetric, so negating every input mirrors every level index
     a = np.array([0.3, -0.7, 1.1, 0.05])
-    xi = fuzzy.basis(a).reshape(5, 5, 5, 5)
-    xm = fuzzy.basis(-a).reshape(5, 5, 5, 5)
+    xi = ofz.basis(a).reshape(5, 5, 5, 5)
+    xm = ofz.basis(-a).reshape(5, 5, 5, 5)
     np.testing.assert_allclose(xm, xi[::-1, ::-1, ::-1, ::-1], rtol=1e-12)
 
 
@@ -123,41 +125,47 @@ def test_d_hat_single_and_batched():
     rng = np.random.default_rng(1)
     theta = rng.normal(size=(3, 625, 2))
     a = rng.uniform(-1, 1, size=(3, 4))
-    xi = fuzzy.basis_batch(a)
-    dh = fuzzy.d_hat(theta, xi)
+    xi = ofz.basis_batch(a)
+    dh = ofz.d_hat(theta, xi)
     assert dh.shape == (3, 2)
     for n in range(3):
         np.testing.assert_allclose(dh[n], theta[n].T @ xi[n], rtol=1e-12)
-        np.testing.assert_allclose(fuzzy.d_hat(theta[n], xi[n]), theta[n].T @ xi[n], rtol=1e-12)
+        np.testing.assert_allclose(ofz.d_hat(theta[n], xi[n]), theta[n].T @ xi[n], rtol=1e-12)
     # constant Theta rows reproduce the constant (partition of unity)
     const = np.tile([0.7, -0.2], (625, 1))
-    np.testing.assert_allclose(fuzzy.d_hat(const, xi[0]), [0.7, -0.2], rtol=1e-12)
+    np.testing.assert_allclose(ofz.d_hat(const, xi[0]), [0.7, -0.2], rtol=1e-12)
     assert fuzzy.initial_theta().shape == (625, 2)
     assert fuzzy.initial_theta(n=4).shape == (4, 625, 2)
+
+
+def _xi_sx(a: ca.SX, cfg: FuzzyConfig | None = None) -> ca.SX:
+    """xi = kron(head, last) from the product's two factors (eq. 11)."""
+    return ca.kron(*fuzzy.basis_parts_sx(a, cfg))
+
+
+_A = ca.SX.sym("a", 4)
+_BASIS_FN = ca.Function("xi", [_A], [_xi_sx(_A)])
 
 
 @settings(max_examples=40, deadline=None)
 @given(arrays(np.float64, 4, elements=st.floats(-50, 50, allow_nan=False)))
 def test_casadi_builder_agrees_with_numpy(a):
     f = _BASIS_FN
-    np.testing.assert_allclose(np.asarray(f(a)).ravel(), fuzzy.basis(a), rtol=1e-12, atol=1e-15)
-
-
-_BASIS_FN = fuzzy.basis_function()
+    np.testing.assert_allclose(np.asarray(f(a)).ravel(), ofz.basis(a), rtol=1e-12, atol=1e-15)
 
 
 def test_casadi_builder_shape_and_symbolic_use():
     a = ca.SX.sym("a", 4)
-    xi = fuzzy.basis_sx(a)
+    xi = _xi_sx(a)
     assert xi.shape == (625, 1)
     theta = ca.DM(np.random.default_rng(2).normal(size=(625, 2)))
     f = ca.Function("dh", [a], [ca.mtimes(theta.T, xi)])
     x = np.array([0.2, 1.0, -0.1, 0.3])
     np.testing.assert_allclose(
-        np.asarray(f(x)).ravel(), fuzzy.d_hat(np.asarray(theta), fuzzy.basis(x)), rtol=1e-12
+        np.asarray(f(x)).ravel(), ofz.d_hat(np.asarray(theta), ofz.basis(x)), rtol=1e-12
     )
     with pytest.raises(ValueError):
-        fuzzy.basis_sx(ca.SX.sym("b", 3))
+        fuzzy.basis_parts_sx(ca.SX.sym("b", 3))
 
 
 @pytest.mark.parametrize("levels", [5, 3])
@@ -173,12 +181,12 @@ def test_basis_parts_are_the_two_factors_of_xi(levels):
         assert head.shape == (levels**3,) and last.shape == (levels,)
         assert head.sum() == pytest.approx(1.0, abs=1e-14)
         assert last.sum() == pytest.approx(1.0, abs=1e-14)
-        xi = fuzzy.basis(a, cfg)
+        xi = ofz.basis(a, cfg)
         np.testing.assert_allclose(np.kron(head, last), xi, rtol=1e-13, atol=1e-16)
         theta = rng.normal(size=(levels**4, 2))
         blocks = theta.reshape(levels**3, levels, 2)  # [k, j, q] = Theta[k K + j, q]
         contracted = np.einsum("j,kjq,k->q", last, blocks, head)
-        np.testing.assert_allclose(contracted, fuzzy.d_hat(theta, xi), rtol=1e-12)
+        np.testing.assert_allclose(contracted, ofz.d_hat(theta, xi), rtol=1e-12)
 
 
 def test_config_validation_and_from_mapping():

@@ -80,7 +80,6 @@ import sympy as sp
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from runtime.ccode import compiler as c_build
 from derive.formation import derive
 from derive.function_spec import FunctionSpec
 from derive.functions import function_specs
@@ -89,6 +88,7 @@ from derive.model_file import ModelSpec, load_model
 from derive.remark4 import analyse
 from runtime.base.names import c_identifier
 from runtime.base.paths import generated_dir
+from runtime.ccode import compiler as c_build
 
 MODELS = ("paper", "l-l", "kinematic")
 ANGLE_OUTPUTS = ("psi", "phi")

@@ -1,4 +1,8 @@
-"""Leader tracker: reference unicycle, Kanayama error, closed loop on a perfect plant."""
+"""Leader tracker: reference unicycle, Kanayama error, closed loop on a perfect plant.
+
+The NumPy oracle (tests/oracles/leader.py) against closed forms and in closed loop, and
+the product's CasADi law and reference step against the oracle.
+"""
 
 from __future__ import annotations
 
@@ -7,23 +11,15 @@ import math
 import numpy as np
 import pytest
 
-from runtime import leader
-from runtime.leader import LeaderConfig, Reference, Signal
-
-
-def plant_rhs(state, u):
-    """Eq. 3 without uncertainty: ddq = [-ydot thetadot, xdot thetadot, 0] + B u."""
-    x, y, th, xd, yd, thd = state
-    a, b = u
-    return np.array([xd, yd, thd, -yd * thd + math.cos(th) * a, xd * thd + math.sin(th) * a, b])
-
-
-def rk4(state, u, dt):
-    k1 = plant_rhs(state, u)
-    k2 = plant_rhs(state + 0.5 * dt * k1, u)
-    k3 = plant_rhs(state + 0.5 * dt * k2, u)
-    k4 = plant_rhs(state + dt * k3, u)
-    return state + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+from runtime.leader import (
+    LeaderConfig,
+    Reference,
+    Signal,
+    leader_control_function,
+    reference_step_function,
+)
+from tests.oracles import leader
+from tests.oracles.plant import rk4, robot_rhs
 
 
 def closed_loop(ref, pose0, duration, dt=2e-3, cfg=None, dq0=(0.0, 0.0, 0.0)):
@@ -38,7 +34,7 @@ def closed_loop(ref, pose0, duration, dt=2e-3, cfg=None, dq0=(0.0, 0.0, 0.0)):
         rs = leader.reference_state(tn, poses[n], ref)
         errs[n] = leader.tracking_error(state[:3], poses[n])
         us[n] = leader.leader_control(tn, state[:3], state[3:], rs, cfg)
-        state = rk4(state, us[n], dt)
+        state = rk4(lambda x, u=us[n]: robot_rhs(x, u), state, dt)
     return t, errs, us, state
 
 
@@ -148,3 +144,38 @@ def test_config_validation():
         LeaderConfig(p=(-1.0, 0.0))
     with pytest.raises(ValueError):
         leader.reference_trajectory(np.array([1.0, 0.5]), Reference((0, 0, 0), Signal(), Signal()))
+
+
+@pytest.mark.parametrize(
+    "ref",
+    [
+        Reference((0.5, 0.0, math.pi / 2), Signal.constant(0.5), Signal.constant(1.0)),
+        Reference((0.0, 0.0, 0.0), Signal.constant(1.0), Signal(amplitude=1.0, omega=1.0)),
+        Reference((0.1, -0.2, 0.3), Signal(0.6, 0.2, 2.0, 0.4), Signal(0.1, 0.5, 1.3, -0.2)),
+    ],
+    ids=["circle", "sine", "both-varying"],
+)
+@pytest.mark.parametrize("phi", [0.02, 0.0], ids=["sat", "sign"])
+def test_casadi_law_and_reference_step_agree_with_the_oracle(ref, phi):
+    """The product's leader_control_function and reference_step_function (what the
+    simulator runs) against the oracle, at random states and times, to 1e-12."""
+    cfg = LeaderConfig(phi=phi)
+    law = leader_control_function(ref, cfg)
+    T = 1e-3
+    step = reference_step_function(ref, T)
+    rng = np.random.default_rng(12)
+    worst_u = 0.0
+    for _ in range(50):
+        t = float(rng.uniform(0.0, 20.0))
+        pose = np.array(ref.pose0) + rng.normal(scale=[0.5, 0.5, 2.0])
+        q = pose + rng.normal(scale=[0.3, 0.3, 0.5])
+        dq = rng.normal(scale=0.5, size=3)
+        want = leader.leader_control(t, q, dq, leader.reference_state(t, pose, ref), cfg)
+        got = np.asarray(law(t, q, dq, pose)).ravel()
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+        worst_u = max(worst_u, float(np.abs(want).max()))
+        np.testing.assert_allclose(
+            np.asarray(step(t, pose)).ravel(), leader.reference_step(pose, t, T, ref),
+            rtol=1e-12, atol=1e-14,
+        )
+    assert worst_u > 1.0  # the law really acted

@@ -5,10 +5,8 @@ the paper's four scenarios, clean stops, and ``formation simulate`` on the comma
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
-import sys
 import textwrap
 from pathlib import Path
 
@@ -26,20 +24,9 @@ from runtime.scenario import load_scenario, scenario_names
 from runtime.simulate import initial_state, simulate, with_overrides
 from runtime.sliding_mode import VARIANTS, ControllerConfig
 from runtime.step import chunk_function, layout, team_step_function
-
-
-def _numpy_loop():
-    """tests/benchmarks/numpy_loop.py, loaded by path (tests/ is not a package)."""
-    if "numpy_loop" not in sys.modules:
-        path = Path(__file__).parent / "benchmarks" / "numpy_loop.py"
-        spec = importlib.util.spec_from_file_location("numpy_loop", path)
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules["numpy_loop"] = mod
-        spec.loader.exec_module(mod)
-    return sys.modules["numpy_loop"]
-
-
-nl = _numpy_loop()
+from tests.oracles import controller as oc
+from tests.oracles import fuzzy as ofz
+from tests.oracles import loop as nl
 
 R = 0.05  # the paper's robot radius
 
@@ -69,7 +56,7 @@ def pose_at(l: float, psi: float, theta_k: float, leader=(0.0, 0.0, 0.0)) -> lis
 
 # ----------------------------------------------------------------- runtime == NumPy oracle
 
-#: Agreement of runtime.simulate with tests/benchmarks/numpy_loop.py, per log key
+#: Agreement of runtime.simulate with tests/oracles/loop.py, per log key
 #: ``max |a - b| / (1 + max |b|)``. Both evaluate the same expressions, in a different
 #: order (CasADi's virtual machine vs NumPy), so they differ by rounding: ~1e-16 per
 #: operation, grown by the loop (gains up to 15 1/s, adaptation 2e4) to a measured
@@ -134,12 +121,14 @@ def test_surface_dynamics_with_the_plants_true_acceleration(funcs, formation_acc
     ``ds/dt = ddx - ddelta`` with ``ddelta = -lambda dx_e`` (constant x_d); ``ddx`` is the
     generated full output acceleration (true Delta_i, Delta_k, pi_i, pi_k, u_i), ``d`` the
     generated eq. (8) uncertainty: this ties relative_state, G_inv, uncertainty_d,
-    formation_accel and the NumPy controller together. Velocities are generic (slipping):
+    formation_accel and the product's controller step (its d_hat against the NumPy
+    oracle's basis) together. Velocities are generic (slipping):
     eq. (7) is exact for them too (generated/paper/REPORT.md).
     """
     cfg = ControllerConfig(variant=variant)
     fz = fuzzy.FuzzyConfig()
     lam, kappa, eta = (np.array(v) for v in (cfg.lam, cfg.kappa, cfg.eta))
+    step = sm.controller_step_function(funcs.relative_state, funcs.G_inv, 1e-3, cfg, fz)
     rng = np.random.default_rng(20)
     worst = 0.0
     for _ in range(40):
@@ -152,27 +141,26 @@ def test_surface_dynamics_with_the_plants_true_acceleration(funcs, formation_acc
         args = (q_i, dq_i, q_k, dq_k, R)
         l, psi, dl, dpsi, _ = (float(v) for v in funcs.relative_state(*args))
         assert l == pytest.approx(dist, abs=1e-12) and l > 2 * R
-        G_inv = np.array(funcs.G_inv(*args))
         x_d = np.array([rng.uniform(2 * R, 1.0), rng.uniform(-math.pi, math.pi)])
         Theta = rng.normal(scale=0.5, size=(fz.n_rules, 2))
-        out = sm.controller_step([l, psi], [dl, dpsi], x_d, G_inv, Theta, 1e-3, cfg, fz)
+        u, s, dh, _, _ = (o.full().ravel() for o in step(*args[:4], x_d, Theta, R))
         u_i, D_i, D_k = rng.normal(size=2), rng.uniform(-0.15, 0.15, 2), rng.uniform(-0.15, 0.15, 2)
         pi_i, pi_k = rng.normal(scale=0.5, size=3), rng.normal(scale=0.2, size=3)
-        full = (*args[:4], u_i, out.u, D_i, D_k, pi_i, pi_k, R)
+        full = (*args[:4], u_i, u, D_i, D_k, pi_i, pi_k, R)
         ddx = np.array(formation_accel(*full)).ravel()
         d = np.array(funcs.uncertainty_d(*full)).ravel()
         ds = ddx - (-lam * np.array([dl, dpsi]))
-        sw = np.clip(out.s / cfg.boundary, -1, 1) if cfg.saturated else np.sign(out.s)
-        d_hat = Theta.T @ fuzzy.basis(np.array([l, psi, dl, dpsi]), fz)
+        sw = np.clip(s / cfg.boundary, -1, 1) if cfg.saturated else np.sign(s)
+        d_hat = Theta.T @ ofz.basis(np.array([l, psi, dl, dpsi]), fz)
         if cfg.compensated:
-            np.testing.assert_allclose(out.d_hat, d_hat, rtol=1e-12, atol=1e-12)
+            np.testing.assert_allclose(dh, d_hat, rtol=1e-12, atol=1e-12)
         else:
-            assert np.all(out.d_hat == 0)
-        expected = d - out.d_hat - kappa * out.s - eta * sw
+            assert np.all(dh == 0)
+        expected = d - dh - kappa * s - eta * sw
         scale = 1.0 + np.abs(ddx).max() + np.abs(d).max()
         worst = max(worst, float(np.abs(ds - expected).max() / scale))
         assert np.abs(ds - expected).max() <= 1e-9 * scale
-        assert np.abs(out.u).max() > 0.0
+        assert np.abs(u).max() > 0.0
     assert worst < 1e-12  # measured 5e-16 (rounding only)
 
 
@@ -254,7 +242,7 @@ def test_discretised_adaptive_law_in_the_step_function(funcs, variant):
     """Theta_{n+1} = Theta_n + T xi_n s_n^T diag(1/Gamma) from the logged s and own xi.
 
     One period of runtime.step.team_step_function and three of chunk_function, from a
-    moving team (random velocities) and a random Theta_0; xi from runtime.fuzzy.basis of
+    moving team (random velocities) and a random Theta_0; xi from tests.oracles.fuzzy.basis of
     [l, psi, dl, dpsi] with dx = s - lambda x_e recovered from the log.
     """
     sc = load_scenario("line-circle")
@@ -273,9 +261,9 @@ def test_discretised_adaptive_law_in_the_step_function(funcs, variant):
     def by_hand(theta, l, psi, s):
         theta = theta.copy()
         for f in range(F):
-            x_e = sm.tracking_error(np.array([l[f], psi[f]]), np.zeros(2), x_d[f])[0]
+            x_e = oc.tracking_error(np.array([l[f], psi[f]]), np.zeros(2), x_d[f])[0]
             dx = s[f] - lam * x_e
-            xi = fuzzy.basis(np.array([l[f], psi[f], *dx]), sc.fuzzy)
+            xi = ofz.basis(np.array([l[f], psi[f], *dx]), sc.fuzzy)
             if cfg.compensated:
                 theta[:, 2 * f : 2 * f + 2] += T * np.outer(xi, s[f] / gamma)
         return theta

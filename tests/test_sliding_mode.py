@@ -1,4 +1,6 @@
-"""Sliding mode law (eq. 16, 19, 20) and adaptive law (eq. 21)."""
+"""Sliding mode law (eq. 16, 19, 20) and adaptive law (eq. 21): the NumPy oracle
+(tests/oracles/controller.py) against hand computations and closed loops, and the
+product's CasADi step against the oracle."""
 
 from __future__ import annotations
 
@@ -12,8 +14,12 @@ from hypothesis import strategies as st
 
 from runtime import fuzzy
 from runtime import sliding_mode as sm
+from runtime.base.angles import wrap_angle, wrap_angle_mx
 from runtime.base.errors import InputFileError
 from runtime.sliding_mode import ControllerConfig
+from tests.oracles import controller as oc
+from tests.oracles import fuzzy as ofz
+from tests.oracles.plant import rk4, robot_rhs
 
 # ----------------------------------------------------------------- stand-ins for generated/
 
@@ -89,31 +95,31 @@ def test_from_mapping():
 @settings(max_examples=100, deadline=None)
 @given(st.floats(-50, 50, allow_nan=False))
 def test_wrap_angle_range_and_equivalence(a):
-    w = float(sm.wrap_angle(a))
+    w = float(wrap_angle(a))
     assert -math.pi < w <= math.pi
     assert math.isclose(math.cos(w), math.cos(a), abs_tol=1e-9)
     assert math.isclose(math.sin(w), math.sin(a), abs_tol=1e-9)
 
 
 def test_wrap_angle_boundaries():
-    assert sm.wrap_angle(math.pi) == pytest.approx(math.pi)
-    assert sm.wrap_angle(-math.pi) == pytest.approx(math.pi)
-    assert sm.wrap_angle(3 * math.pi) == pytest.approx(math.pi)
-    assert sm.wrap_angle(0.0) == 0.0
+    assert wrap_angle(math.pi) == pytest.approx(math.pi)
+    assert wrap_angle(-math.pi) == pytest.approx(math.pi)
+    assert wrap_angle(3 * math.pi) == pytest.approx(math.pi)
+    assert wrap_angle(0.0) == 0.0
 
 
 def test_tracking_error_wraps_psi_only():
     # pentagon follower 3: psi^d = pi, measured psi just across the wrap
     x = np.array([0.5, -math.pi + 0.1])
-    x_e, dx_e = sm.tracking_error(x, [0.2, -0.3], [0.32, math.pi])
+    x_e, dx_e = oc.tracking_error(x, [0.2, -0.3], [0.32, math.pi])
     np.testing.assert_allclose(x_e, [0.18, 0.1], atol=1e-12)
     np.testing.assert_array_equal(dx_e, [0.2, -0.3])
     # l is never wrapped
-    x_e, _ = sm.tracking_error([10.0, 0.0], [0, 0], [0.1, 0.0])
+    x_e, _ = oc.tracking_error([10.0, 0.0], [0, 0], [0.1, 0.0])
     assert x_e[0] == pytest.approx(9.9)
     # batched
     xb = np.array([[0.5, 3.0], [0.1, -3.0]])
-    x_e, _ = sm.tracking_error(xb, np.zeros((2, 2)), np.array([[0.4, -3.0], [0.2, 3.0]]))
+    x_e, _ = oc.tracking_error(xb, np.zeros((2, 2)), np.array([[0.4, -3.0], [0.2, 3.0]]))
     np.testing.assert_allclose(x_e, [[0.1, 6.0 - 2 * math.pi], [-0.1, 2 * math.pi - 6.0]])
 
 
@@ -121,12 +127,12 @@ def test_surface_and_reference_vector():
     cfg = ControllerConfig()
     x_e = np.array([0.1, -0.2])
     dx_e = np.array([0.3, 0.4])
-    s = sm.sliding_surface(x_e, dx_e, cfg)
+    s = oc.sliding_surface(x_e, dx_e, cfg)
     np.testing.assert_allclose(s, [0.3 + 2.3 * 0.1, 0.4 - 2.0 * 0.2])
-    delta = sm.reference_vector(x_e, cfg)
+    delta = oc.reference_vector(x_e, cfg)
     # eq. 24: s = dx - delta (dx = dx_e for constant x_d)
     np.testing.assert_allclose(s, dx_e - delta)
-    np.testing.assert_allclose(sm.reference_rate(dx_e, cfg), [-2.3 * 0.3, -2.0 * 0.4])
+    np.testing.assert_allclose(oc.reference_rate(dx_e, cfg), [-2.3 * 0.3, -2.0 * 0.4])
 
 
 # ----------------------------------------------------------------- eq. 20
@@ -152,9 +158,9 @@ def test_closed_loop_surface_dynamics(variant):
         d_hat = rng.normal(size=2)
         s = rng.normal(scale=0.2, size=2)
         dx_e = rng.normal(size=2)
-        u = sm.control_law(np.linalg.inv(G), d_hat, s, dx_e, cfg)
+        u = oc.control_law(np.linalg.inv(G), d_hat, s, dx_e, cfg)
         ddx = G @ u + d
-        ds = ddx - sm.reference_rate(dx_e, cfg)
+        ds = ddx - oc.reference_rate(dx_e, cfg)
         sw = np.clip(s / cfg.boundary, -1, 1) if cfg.saturated else np.sign(s)
         dh = d_hat if cfg.compensated else 0.0
         expected = d - dh - np.array(cfg.kappa) * s - np.array(cfg.eta) * sw
@@ -166,11 +172,11 @@ def test_smc_equals_ra_smc_without_d_hat():
     G_inv = np.linalg.inv(_random_G(rng))
     s, dx_e, d_hat = rng.normal(size=(3, 2))
     ra = ControllerConfig()
-    u_smc = sm.control_law(G_inv, d_hat, s, dx_e, ra.with_variant("smc"))
-    np.testing.assert_allclose(u_smc, sm.control_law(G_inv, np.zeros(2), s, dx_e, ra))
+    u_smc = oc.control_law(G_inv, d_hat, s, dx_e, ra.with_variant("smc"))
+    np.testing.assert_allclose(u_smc, oc.control_law(G_inv, np.zeros(2), s, dx_e, ra))
     theta = rng.normal(size=(625, 2))
     np.testing.assert_array_equal(
-        sm.adapt(theta, np.ones(625) / 625, s, 1e-3, ra.with_variant("smc")), theta
+        oc.adapt(theta, np.ones(625) / 625, s, 1e-3, ra.with_variant("smc")), theta
     )
 
 
@@ -182,11 +188,11 @@ def test_sat_equals_sign_outside_boundary_layer():
     dx_e, d_hat = rng.normal(size=(2, 2))
     for s in ([0.06, -0.3], [-0.051, 2.0], [1.0, -1.0]):
         np.testing.assert_allclose(
-            sm.control_law(G_inv, d_hat, s, dx_e, sat), sm.control_law(G_inv, d_hat, s, dx_e, ra)
+            oc.control_law(G_inv, d_hat, s, dx_e, sat), oc.control_law(G_inv, d_hat, s, dx_e, ra)
         )
     # inside: linear
-    np.testing.assert_allclose(sm.switching([0.025, -0.01], sat), [0.5, -0.2])
-    np.testing.assert_array_equal(sm.switching([0.025, -0.01], ra), [1.0, -1.0])
+    np.testing.assert_allclose(oc.switching([0.025, -0.01], sat), [0.5, -0.2])
+    np.testing.assert_array_equal(oc.switching([0.025, -0.01], ra), [1.0, -1.0])
 
 
 def test_control_law_batched_equals_single():
@@ -195,10 +201,10 @@ def test_control_law_batched_equals_single():
     n = 4
     G_inv = np.stack([np.linalg.inv(_random_G(rng)) for _ in range(n)])
     d_hat, s, dx_e = rng.normal(size=(3, n, 2))
-    ub = sm.control_law(G_inv, d_hat, s, dx_e, cfg)
+    ub = oc.control_law(G_inv, d_hat, s, dx_e, cfg)
     assert ub.shape == (n, 2)
     for k in range(n):
-        np.testing.assert_allclose(ub[k], sm.control_law(G_inv[k], d_hat[k], s[k], dx_e[k], cfg))
+        np.testing.assert_allclose(ub[k], oc.control_law(G_inv[k], d_hat[k], s[k], dx_e[k], cfg))
 
 
 # ----------------------------------------------------------------- eq. 21
@@ -212,7 +218,7 @@ def test_adapt_against_hand_computation():
     xi[300] = 0.25
     s = np.array([0.02, -0.01])
     T = 1e-3
-    nxt = sm.adapt(theta, xi, s, T, cfg)
+    nxt = oc.adapt(theta, xi, s, T, cfg)
     # column q += T * xi * s_q / Gamma_q: 1e-3 * 0.75 * 0.02 / 5e-5 = 0.3
     assert nxt[7, 0] == pytest.approx(0.3)
     assert nxt[300, 0] == pytest.approx(1e-3 * 0.25 * 0.02 / 5e-5)
@@ -220,8 +226,8 @@ def test_adapt_against_hand_computation():
     assert np.count_nonzero(nxt) == 4
     assert np.all(theta == 0.0)  # pure: input untouched
     # the estimate moves toward the sign of s (d - d_hat > 0 drives s up, so d_hat rises)
-    dh0 = fuzzy.d_hat(theta, xi)
-    dh1 = fuzzy.d_hat(nxt, xi)
+    dh0 = ofz.d_hat(theta, xi)
+    dh1 = ofz.d_hat(nxt, xi)
     assert dh1[0] > dh0[0] and dh1[1] < dh0[1]
 
 
@@ -229,11 +235,11 @@ def test_adapt_batched():
     rng = np.random.default_rng(7)
     cfg = ControllerConfig()
     theta = rng.normal(size=(3, 625, 2))
-    xi = fuzzy.basis_batch(rng.normal(size=(3, 4)))
+    xi = ofz.basis_batch(rng.normal(size=(3, 4)))
     s = rng.normal(size=(3, 2))
-    nb = sm.adapt(theta, xi, s, 1e-3, cfg)
+    nb = oc.adapt(theta, xi, s, 1e-3, cfg)
     for k in range(3):
-        np.testing.assert_allclose(nb[k], sm.adapt(theta[k], xi[k], s[k], 1e-3, cfg))
+        np.testing.assert_allclose(nb[k], oc.adapt(theta[k], xi[k], s[k], 1e-3, cfg))
         np.testing.assert_allclose(
             nb[k], theta[k] + 1e-3 * np.outer(xi[k], s[k]) @ np.diag(1 / np.array(cfg.gamma))
         )
@@ -252,7 +258,7 @@ def test_adaptation_drives_estimate_to_constant_disturbance():
     theta = fuzzy.initial_theta()
     T = 1e-3
     for _ in range(4000):
-        out = sm.controller_step(x, dx, x_d, G_inv, theta, T, cfg)
+        out = oc.controller_step(x, dx, x_d, G_inv, theta, T, cfg)
         ddx = G @ out.u + d
         x = x + T * dx
         dx = dx + T * ddx
@@ -272,13 +278,13 @@ def test_controller_step_single_and_batched():
     x_d = np.array([[0.13, 1.5], [0.26, 1.5], [0.4, -1.5]])
     G_inv = np.stack([np.linalg.inv(_random_G(rng)) for _ in range(3)])
     theta = rng.normal(size=(3, 625, 2))
-    ob = sm.controller_step(x, dx, x_d, G_inv, theta, 1e-3, cfg)
+    ob = oc.controller_step(x, dx, x_d, G_inv, theta, 1e-3, cfg)
     for k in range(3):
-        o = sm.controller_step(x[k], dx[k], x_d[k], G_inv[k], theta[k], 1e-3, cfg)
+        o = oc.controller_step(x[k], dx[k], x_d[k], G_inv[k], theta[k], 1e-3, cfg)
         for a, b in zip(o, ob, strict=True):
             np.testing.assert_allclose(a, b[k], rtol=1e-12)
     # smc: d_hat logged as zero, Theta frozen
-    o = sm.controller_step(x[0], dx[0], x_d[0], G_inv[0], theta[0], 1e-3, cfg.with_variant("smc"))
+    o = oc.controller_step(x[0], dx[0], x_d[0], G_inv[0], theta[0], 1e-3, cfg.with_variant("smc"))
     assert np.all(o.d_hat == 0) and np.all(o.Theta_next == theta[0])
 
 
@@ -296,7 +302,7 @@ def test_casadi_controller_step_agrees_with_numpy(variant):
         theta = rng.normal(size=(625, 2))
         l, psi, dl, dpsi, _phi = (float(v) for v in rel(q_i, dq_i, q_k, dq_k, r))
         gi = np.asarray(G_inv(q_i, dq_i, q_k, dq_k, r))
-        ref = sm.controller_step([l, psi], [dl, dpsi], x_d, gi, theta, 1e-3, cfg)
+        ref = oc.controller_step([l, psi], [dl, dpsi], x_d, gi, theta, 1e-3, cfg)
         u, s, dh, tn, x = (np.asarray(v) for v in f(q_i, dq_i, q_k, dq_k, x_d, theta, r))
         np.testing.assert_allclose(x.ravel(), [l, psi], rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(u.ravel(), ref.u, rtol=1e-10, atol=1e-12)
@@ -307,32 +313,23 @@ def test_casadi_controller_step_agrees_with_numpy(variant):
 
 def test_casadi_wrap_twin():
     a = ca.SX.sym("a")
-    f = ca.Function("w", [a], [sm.wrap_angle_mx(a)])
+    f = ca.Function("w", [a], [wrap_angle_mx(a)])
     for v in (-7.0, -math.pi, -1.0, 0.0, math.pi, 3.5, 12.0):
-        assert float(f(v)) == pytest.approx(float(sm.wrap_angle(v)), abs=1e-12)
-
-
-def _follower_rhs(state, u, eps, pi):
-    """Eq. 3 for one robot: ddq = [-ydot thetadot, xdot thetadot, 0] + B (I + Delta) u + pi."""
-    x, y, th, xd, yd, thd = state
-    a = (1.0 + eps[0]) * u[0]
-    b = (1.0 + eps[1]) * u[1]
-    return np.array(
-        [xd, yd, thd, -yd * thd + math.cos(th) * a + pi[0], xd * thd + math.sin(th) * a + pi[1],
-         b + pi[2]]
-    )  # fmt: skip
+        assert float(f(v)) == pytest.approx(float(wrap_angle(v)), abs=1e-12)
 
 
 @pytest.mark.parametrize("variant", sm.VARIANTS)
 def test_closed_loop_formation_with_paper_G(variant):
     """§4.1 follower 2 behind an ideal circling leader, with Delta and pi (eq. 30, 31).
 
-    The relative state and G_inv come from the hand-built stand-ins of the generated
-    functions; the follower plant is eq. 3. The formation error must settle.
+    The product's controller step on the hand-built stand-ins of the generated
+    relative state and G_inv; the follower plant is eq. 3 (tests/oracles/plant.py).
+    The formation error must settle.
     """
     rel, G_inv = stub_functions()
     cfg = ControllerConfig(variant=variant)
     r, dt, T_end = 0.05, 1e-3, 4.0
+    step = sm.controller_step_function(rel, G_inv, dt, cfg)
     x_d = np.array([0.13, math.pi / 2])
     state = np.array([0.8, -0.4, 0.0, 0.0, 0.0, 0.0])
     eps = np.array([0.1, -0.12])
@@ -343,17 +340,11 @@ def test_closed_loop_formation_with_paper_G(variant):
         q_i = np.array([0.5 * math.cos(t), 0.5 * math.sin(t), t + math.pi / 2])
         dq_i = np.array([-0.5 * math.sin(t), 0.5 * math.cos(t), 1.0])
         q_k, dq_k = state[:3], state[3:]
-        l, psi, dl, dpsi, _ = (float(v) for v in rel(q_i, dq_i, q_k, dq_k, r))
-        gi = np.asarray(G_inv(q_i, dq_i, q_k, dq_k, r))
-        out = sm.controller_step([l, psi], [dl, dpsi], x_d, gi, theta, dt, cfg)
-        theta = out.Theta_next
-        errs.append(out.x_e)
+        u, _s, _dh, theta, x = step(q_i, dq_i, q_k, dq_k, x_d, theta, r)
+        u, x = u.full().ravel(), x.full().ravel()
+        errs.append([x[0] - x_d[0], wrap_angle(x[1] - x_d[1])])
         pi = np.full(3, 0.2 * math.sin(math.pi * t))
-        k1 = _follower_rhs(state, out.u, eps, pi)
-        k2 = _follower_rhs(state + 0.5 * dt * k1, out.u, eps, pi)
-        k3 = _follower_rhs(state + 0.5 * dt * k2, out.u, eps, pi)
-        k4 = _follower_rhs(state + dt * k3, out.u, eps, pi)
-        state = state + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        state = rk4(lambda z, u=u, pi=pi: robot_rhs(z, u, eps, pi), state, dt)
     errs = np.array(errs)
     assert np.max(np.abs(errs[0])) > 1.0  # starts far from the formation
     assert np.max(np.abs(errs[-1000:, 0])) < 5e-3

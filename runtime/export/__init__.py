@@ -19,14 +19,15 @@ as CasADi-generated C, and the controller of :mod:`runtime.sliding_mode` and
 Every sum runs in ascending index, in the order of the runtime's CasADi step
 (:func:`runtime.sliding_mode.controller_step_function`), so the double build
 computes the Python backend's numbers bit for bit (the C simulation backend,
-:mod:`runtime.c_backend`, runs this very controller), and NumPy's
-:func:`runtime.sliding_mode.controller_step` to rounding (tested to 1e-9).
+:mod:`runtime.c_backend`, runs this very controller); the golden vectors are that
+step's numbers (tested to 1e-9 in double, to the documented tolerance in float).
 
 One module per concept:
 
 - :mod:`~runtime.ccode.reals`: the two real types, their strict flags and
   tolerances, the float-only check;
-- :mod:`~runtime.fsmc.codes`: the return codes of ``fsmc_init`` / ``fsmc_step``;
+- :mod:`~runtime.fsmc.codes`: the error contract: the return codes of ``fsmc_init`` /
+  ``fsmc_step``, the order of their checks, the codes of the C backend's loop;
 - :mod:`~runtime.fsmc.model`: ``relative_state`` and ``G_inv`` (eq. 4-7),
   loaded and checked, and their CasADi C;
 - :mod:`~runtime.fsmc.defaults`: what ``fsmc_default_config`` returns;
@@ -57,12 +58,13 @@ from runtime.export.golden import (
 from runtime.export.reference import StepResult, reference_step
 from runtime.export.render import export_files
 from runtime.export.replay import parse_replay, replay_text
-from runtime.fsmc.codes import CODES
+from runtime.fsmc.codes import CODE, CODES, STEP_CHECKS
 from runtime.fsmc.defaults import ControllerDefaults, controller_defaults
 from runtime.fsmc.layout import struct_sizes
 from runtime.fsmc.model import ModelFunctions, load_model_functions, model_c_sources
 
 __all__ = [
+    "CODE",
     "CODES",
     "CORTEX_M4_CFLAGS",
     "CORTEX_M4_LDFLAGS",
@@ -76,6 +78,7 @@ __all__ = [
     "Golden",
     "GoldenInputs",
     "ModelFunctions",
+    "STEP_CHECKS",
     "StepResult",
     "check_float_only",
     "closed_loop_inputs",

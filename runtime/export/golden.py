@@ -2,7 +2,7 @@
 
 Golden vectors. :func:`golden_vectors` feeds a sequence of (leader, follower,
 desired) states through :func:`~runtime.export.reference.reference_step` (the
-Python runtime, eq. 11-21, plus the error checks of ``fsmc_step``). Where the
+Python backend's controller step, eq. 11-21, behind the error checks of ``fsmc_step``). Where the
 sequence comes from is one function, :data:`GOLDEN_SOURCE` (today
 :func:`open_loop_inputs`, a smooth synthetic trajectory pair on the line-circle
 reference whose relative state (eq. 4-6) is designed; a closed-loop simulator
@@ -23,7 +23,7 @@ from runtime.ccode.reals import SIGN_MARGIN
 from runtime.export.reference import reference_step
 from runtime.fsmc.defaults import ControllerDefaults
 from runtime.fsmc.model import ModelFunctions
-from runtime.leader import Reference, reference_trajectory
+from runtime.leader import Reference, reference_step_function
 from runtime.scenario import Scenario
 
 
@@ -46,8 +46,9 @@ def open_loop_inputs(scenario: Scenario, n_steps: int) -> GoldenInputs:
     """A smooth synthetic (leader, follower) pair, no feedback (the golden source for now).
 
     The leader moves on the scenario's reference unicycle (line-circle: v = 0.5,
-    w = 1), its rates those of eq. (1). The follower is placed by the relative
-    state it should show, ``l(t) = l^d + 0.12 + 0.06 sin(1.7 t + 0.2)``,
+    w = 1) as the simulator integrates it (:func:`runtime.leader.reference_step_function`,
+    one RK4 step of eq. 1 per period), its rates those of eq. (1). The follower is placed
+    by the relative state it should show, ``l(t) = l^d + 0.12 + 0.06 sin(1.7 t + 0.2)``,
     ``psi(t) = psi^d + 0.5 cos(1.1 t)``, heading ``theta_1 + 0.3 sin(0.9 t + 0.4)``,
     with its rates by the chain rule (so the relative rates are exact). The
     desired state is the scenario's first follower's; from step ``N / 2`` on
@@ -60,7 +61,7 @@ def open_loop_inputs(scenario: Scenario, n_steps: int) -> GoldenInputs:
     r = float(scenario.radius)
     ref: Reference = scenario.leader.reference
     t = np.arange(n_steps) * T
-    pose = reference_trajectory(t, ref)
+    pose = _reference_poses(ref, T, n_steps)
     v = np.asarray(ref.v.value(t), dtype=float) * np.ones_like(t)
     w = np.asarray(ref.w.value(t), dtype=float) * np.ones_like(t)
     th_i = pose[:, 2]
@@ -91,6 +92,17 @@ def open_loop_inputs(scenario: Scenario, n_steps: int) -> GoldenInputs:
     return GoldenInputs(
         leader, follower, desired, f"open loop on the {scenario.name} reference, {n_steps} steps"
     )
+
+
+def _reference_poses(ref: Reference, T: float, n_steps: int) -> np.ndarray:
+    """The reference pose at ``t = n T`` for ``n < n_steps``, from ``ref.pose0`` at 0."""
+    step = reference_step_function(ref, T)
+    poses = np.empty((n_steps, 3))
+    pose = np.array(ref.pose0, dtype=float)
+    for n in range(n_steps):
+        poses[n] = pose
+        pose = np.asarray(step(n * T, pose), dtype=float).ravel()
+    return poses
 
 
 def closed_loop_inputs(scenario: Scenario, n_steps: int, follower: int = 0) -> GoldenInputs:

@@ -24,7 +24,7 @@ from runtime.ccode.reals import (
     check_real,
     warning_flags,
 )
-from runtime.fsmc.codes import CODES
+from runtime.fsmc.codes import CODES, INIT_CHECKS, STEP_CHECKS
 from runtime.fsmc.defaults import ControllerDefaults
 from runtime.fsmc.layout import struct_sizes
 from runtime.fsmc.model import (
@@ -90,7 +90,12 @@ def _math(real: str) -> dict[str, str]:
 def controller_context(
     fns: ModelFunctions, defaults: ControllerDefaults, real: str, command: str
 ) -> dict[str, object]:
-    """What ``fsmc_controller.h`` and ``fsmc_controller.c`` print (no golden vectors needed)."""
+    """What ``fsmc_controller.h`` and ``fsmc_controller.c`` print (no golden vectors needed).
+
+    ``fail.step.<check>`` / ``fail.init.<check>`` is the code each check of
+    :data:`~runtime.fsmc.codes.STEP_CHECKS` / :data:`~runtime.fsmc.codes.INIT_CHECKS`
+    returns; the template runs them in that order (tested on the rendered C).
+    """
     check_real(real)
     names = ExportNames(fns.model)
     fz = defaults.fuzzy
@@ -127,7 +132,13 @@ def controller_context(
         "n_head": k ** (m - 1),
         "input_names": list(fuzzy.INPUT_NAMES),
         "level_names": list(fuzzy.LEVEL_NAMES) if k == 5 else [f"L{j}" for j in range(k)],
-        "codes": [{"name": n, "value": v, "doc": d} for n, (v, d) in CODES.items()],
+        "codes": [{"name": c.name, "value": c.value, "doc": c.doc} for c in CODES],
+        "step_checks": [
+            {"what": c.what + (" (not for smc)" if c.adaptive else ""), "code": c.code}
+            for c in STEP_CHECKS
+        ],
+        "fail": {"step": {c.name: c.code for c in STEP_CHECKS},
+                 "init": {c.name: c.code for c in INIT_CHECKS}},
         "variants": [
             {"name": VARIANT_MACROS[v], "value": i, "label": v} for i, v in enumerate(VARIANTS)
         ],

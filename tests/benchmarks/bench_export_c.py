@@ -7,18 +7,19 @@
    ``smc`` variant (no fuzzy part), and the double build with the C simulation
    backend's flags (``-O3 -march=native -ffp-contract=off``). Target: at most 2 us
    per step (double, ra-smc, ``-O2``).
-2. Python: one follower's step of the runtime, as the simulator's per-step
-   building blocks: the CasADi ``relative_state`` and ``G_inv`` (Function.load of
-   generated/paper/casadi, called the ordinary way) and
-   ``runtime.sliding_mode.controller_step``; the best of 3 runs of 2000 steps of
-   the same inputs. The ratio Python / C is reported.
+2. Python: one follower's step of the Python backend,
+   ``runtime.sliding_mode.controller_step_function`` of the generated
+   ``relative_state`` and ``G_inv`` (Function.load of generated/paper/casadi), one
+   ordinary call per step; the best of 3 runs of 2000 steps of the same inputs. The
+   ratio Python / C is reported.
 3. Footprint (when arm-none-eabi-gcc is installed): ``arm-none-eabi-size`` of the
    float library built for Cortex-M4F (``-Os``), of a linked bare-metal image of
    ``fsmc_example.c`` (newlib-nano, ``--gc-sections``), and the stack of
    ``fsmc_step`` (``-fstack-usage``) there and on x86-64.
-4. Equivalence (not a timing): ``fsmc_replay`` of both exports against the NumPy
-   reference (``runtime.export.reference_step``) on 2000-step golden vectors, open
-   loop for every variant and closed loop (line-circle) for both followers.
+4. Equivalence (not a timing): ``fsmc_replay`` of both exports against the Python
+   reference (``runtime.export.reference_step``, the Python backend's step) on 2000-step
+   golden vectors, open loop for every variant and closed loop (line-circle) for both
+   followers.
 
 ``main() -> dict`` (called by tests/benchmarks/run.py); run directly to print JSON.
 """
@@ -38,11 +39,11 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from runtime import export as ex
 from runtime import c_backend, fuzzy
+from runtime import export as ex
 from runtime.base.paths import generated_dir
 from runtime.scenario import load_scenario
-from runtime.sliding_mode import controller_step
+from runtime.sliding_mode import controller_step_function
 
 C_STEPS = 200_000
 PY_STEPS = 2000
@@ -90,7 +91,7 @@ def _c_timing(folder: Path, variant: str = "ra-smc", cflags: str = "-O2") -> dic
 
 
 def _python_timing() -> dict:
-    """Seconds per follower step of the Python runtime (CasADi calls + controller_step)."""
+    """Seconds per follower step of the Python backend's controller step (one CasADi call)."""
     scenario = load_scenario("line-circle")
     defaults = ex.controller_defaults(scenario)
     folder = generated_dir("paper") / "casadi"
@@ -99,18 +100,15 @@ def _python_timing() -> dict:
     inputs = ex.open_loop_inputs(scenario, PY_STEPS)
     r = np.array([defaults.radius])
     cfg, fz, T = defaults.controller, defaults.fuzzy, defaults.period
+    step = controller_step_function(rel_f, ginv_f, T, cfg, fz)
     best = float("inf")
     for _ in range(PY_REPEAT):
         theta = fuzzy.initial_theta(fz)
         start = time.perf_counter()
         for k in range(PY_STEPS):
             lead, fol = inputs.leader[k], inputs.follower[k]
-            args = (lead[:3], lead[3:], fol[:3], fol[3:], r)
-            rel = rel_f(*args)
-            g = np.array(ginv_f(*args))
-            x = np.array([float(rel[0]), float(rel[1])])
-            dx = np.array([float(rel[2]), float(rel[3])])
-            theta = controller_step(x, dx, inputs.desired[k], g, theta, T, cfg, fz).Theta_next
+            out = step(lead[:3], lead[3:], fol[:3], fol[3:], inputs.desired[k], theta, r)
+            theta = out[3]
         best = min(best, (time.perf_counter() - start) / PY_STEPS)
     return {"us_per_step": best * 1e6, "steps_per_run": PY_STEPS, "runs": PY_REPEAT}
 
@@ -131,7 +129,7 @@ GOLDEN_STEPS = 2000
 
 def _replay(folder: Path, golden: ex.Golden, real: str, variant: str) -> dict:
     """Max error of u (relative to 1 + |u|, over the compared steps) and of the final
-    Theta (relative to 1 + max |Theta|): the export against the NumPy reference."""
+    Theta (relative to 1 + max |Theta|): the export against the Python reference."""
     inputs = golden.inputs
     proc = subprocess.run(
         [str(folder / "build" / "fsmc_replay"), variant], check=True, capture_output=True,
@@ -226,7 +224,7 @@ def main() -> dict:
         "fsmc_step_stack_bytes_x86_64_O2": stack_x86,
         "sizeof": {real: ex.struct_sizes(real, 5) for real in ("double", "float")},
         "cortex_m4_float": footprint,
-        "equivalence_with_numpy_reference": equivalence,
+        "equivalence_with_python_reference": equivalence,
     }
 
 

@@ -3,7 +3,7 @@
 1. ``formation simulate line-circle --controller all --no-figures --out <tmp>`` as a
    subprocess (20 s at 1 kHz, three robots, three controllers: wall time including
    interpreter start, imports, building the CasADi functions, NPZ and metrics.json),
-   against ``numpy_loop.simulate_numpy`` for the same three runs in this process
+   against ``tests.oracles.loop.simulate_numpy`` for the same three runs in this process
    (loop time only), with the generated functions called the ordinary way
    (``plain``) and through CasADi's zero-copy buffers (``buffer``). The runtime's
    own loop times (from metrics.json) are reported too, and the logs of the two
@@ -20,7 +20,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 import os
@@ -38,21 +37,11 @@ from runtime.model_functions import load_model_functions
 from runtime.scenario import load_scenario
 from runtime.simulate import simulate
 from runtime.sliding_mode import VARIANTS
+from tests.oracles import loop as nl
 
 FOLLOWERS = (10, 100, 1000)
 REPEAT = 3  # subprocess timings: the best of REPEAT (the NumPy baseline runs once)
 SCALING_DURATION = 1.0
-
-
-def _numpy_loop():
-    """numpy_loop.py beside this file, loaded by path (tests/ is not a package)."""
-    if "numpy_loop" not in sys.modules:
-        path = Path(__file__).with_name("numpy_loop.py")
-        spec = importlib.util.spec_from_file_location("numpy_loop", path)
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules["numpy_loop"] = mod
-        spec.loader.exec_module(mod)
-    return sys.modules["numpy_loop"]
 
 
 def _formation() -> list[str]:
@@ -82,7 +71,6 @@ def machine() -> dict:
 
 def bench_cli_vs_numpy() -> dict:
     """Part 1 of the module docstring."""
-    nl = _numpy_loop()
     walls, loops = [], []
     with tempfile.TemporaryDirectory() as tmp:
         cmd = [*_formation(), "simulate", "line-circle", "--controller", "all",

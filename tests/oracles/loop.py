@@ -1,22 +1,23 @@
 """The closed loop of :func:`runtime.simulate.simulate`, one controller period at a time.
 
 A second, independent implementation of the same simulated team, used as the
-baseline of ``bench_runtime.py`` and as the oracle of ``tests/test_simulation.py``.
-It shares with the runtime only
+baseline of ``tests/benchmarks/bench_runtime.py`` and as the oracle of
+``tests/test_simulation.py``. It shares with the runtime only
 
 - the generated functions (``relative_state``, ``G_inv``, ``uncertainty_d``,
   ``robot_dynamics``), called one leader-follower pair or one robot at a time
   with NumPy arguments;
-- the NumPy reference code: :func:`runtime.sliding_mode.controller_step`
-  (eq. 13, 16, 19-21, batched over the followers, as NumPy naturally is),
-  :func:`runtime.leader.leader_control` / :func:`runtime.leader.reference_step`
-  and :func:`runtime.disturbances.external_disturbance` (eq. 31);
-- the scenario data (``Scenario.draw_delta()`` for eq. 30).
+- :func:`runtime.disturbances.external_disturbance` (eq. 31) and the scenario
+  data (``Scenario.draw_delta()`` for eq. 30).
 
-Nothing of ``runtime/step.py``, ``runtime/plant.py``, the CasADi twins of the
-controller and the leader, or ``runtime/simulate.py`` is used: the loop over
-periods, the zero-order hold, the RK4 of eq. 3, the log and the stop rules are
-written here again. Per period ``n`` (``t = n T``), like ``runtime.step``:
+The controller (eq. 13, 16, 19-21, batched over the followers, as NumPy naturally
+is), the leader's tracker and reference unicycle and the RK4 of eq. 3 are the
+oracles beside this module (:mod:`tests.oracles.controller`,
+:mod:`tests.oracles.leader`, :mod:`tests.oracles.plant`). Nothing of
+``runtime/step.py``, ``runtime/plant.py``, ``runtime/sliding_mode.py``'s step, the
+leader's CasADi law or ``runtime/simulate.py`` is used: the loop over periods, the
+zero-order hold, the log and the stop rules are written here again. Per period ``n``
+(``t = n T``), like ``runtime.step``:
 
 1. leader input from its tracker at the reference pose of ``t``;
 2. per follower ``k`` of leader ``i``: ``x, dx`` and ``G^{-1}`` (generated), then
@@ -46,10 +47,11 @@ import casadi as ca
 import numpy as np
 
 from runtime.disturbances import external_disturbance
-from runtime.leader import leader_control, reference_state, reference_step
 from runtime.model_functions import ModelFunctions, load_model_functions
 from runtime.scenario import Scenario
-from runtime.sliding_mode import controller_step
+from tests.oracles.controller import controller_step
+from tests.oracles.leader import leader_control, reference_state, reference_step
+from tests.oracles.plant import team_rk4
 
 CALLS = ("plain", "buffer")
 
@@ -166,7 +168,7 @@ def simulate_numpy(
         for key, v in row.items():
             log[key][n] = v
         done = n + 1
-        X = _plant(dyn, X, U, delta, specs, t, dt, sub)
+        X = team_rk4(dyn, X, U, delta, specs, t, dt, sub)
         ref_pose = reference_step(ref_pose, t, T, reference)
         Theta = out.Theta_next
     seconds = time.perf_counter() - start
@@ -182,36 +184,6 @@ def simulate_numpy(
         "radius": scenario.radius,
     }
     return NumpyRun(out_log, stop, seconds, delta)
-
-
-def _plant(
-    dyn: _Generated,
-    X: np.ndarray,
-    U: np.ndarray,
-    delta: np.ndarray,
-    specs: tuple,
-    t: float,
-    dt: float,
-    substeps: int,
-) -> np.ndarray:
-    """``substeps`` RK4 steps of eq. (3) for every robot, inputs held (rows of ``X``)."""
-
-    def rhs(state: np.ndarray, tau: float) -> np.ndarray:
-        pi_t = external_disturbance(tau, specs)
-        out = np.empty_like(state)
-        for n in range(state.shape[0]):
-            qdot, ddq = dyn(state[n, :3], state[n, 3:], U[n], delta[n], pi_t[n])
-            out[n, :3], out[n, 3:] = qdot.ravel(), ddq.ravel()
-        return out
-
-    for j in range(substeps):
-        tj = t + j * dt
-        k1 = rhs(X, tj)
-        k2 = rhs(X + 0.5 * dt * k1, tj + 0.5 * dt)
-        k3 = rhs(X + 0.5 * dt * k2, tj + 0.5 * dt)
-        k4 = rhs(X + dt * k3, tj + dt)
-        X = X + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return X
 
 
 def max_difference(a: dict, b: dict, keys: tuple[str, ...] | None = None) -> dict[str, float]:

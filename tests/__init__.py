@@ -1,0 +1,1 @@
+"""The test suite; :mod:`tests.oracles` holds the independent NumPy re-implementations."""
