@@ -93,21 +93,6 @@ def draw_delta(
     return out
 
 
-def delta_matrix(eps: np.ndarray) -> np.ndarray:
-    """``Delta = diag(eps, eps')`` (eq. 3): ``(2,) -> (2, 2)`` or ``(N, 2) -> (N, 2, 2)``."""
-    eps = np.asarray(eps, dtype=float)
-    out = np.zeros((*eps.shape[:-1], 2, 2))
-    out[..., 0, 0] = eps[..., 0]
-    out[..., 1, 1] = eps[..., 1]
-    return out
-
-
-def external_disturbance(t: float, specs: Sequence[ExternalDisturbance]) -> np.ndarray:
-    """``pi_n(t)`` of every robot at one time, ``(N, 3)``, in the order of ``specs``."""
-    amp, omega, phase = disturbance_arrays(specs)
-    return np.sin(omega * float(t) + phase)[:, None] * amp
-
-
 def disturbance_arrays(
     specs: Sequence[ExternalDisturbance],
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -7,12 +7,12 @@ baseline of ``tests/benchmarks/bench_runtime.py`` and as the oracle of
 - the generated functions (``relative_state``, ``G_inv``, ``uncertainty_d``,
   ``robot_dynamics``), called one leader-follower pair or one robot at a time
   with NumPy arguments;
-- :func:`runtime.disturbances.external_disturbance` (eq. 31) and the scenario
-  data (``Scenario.draw_delta()`` for eq. 30).
+- the scenario data (``Scenario.draw_delta()`` for eq. 30, ``Scenario.disturbances()``
+  for eq. 31).
 
 The controller (eq. 13, 16, 19-21, batched over the followers, as NumPy naturally
-is), the leader's tracker and reference unicycle and the RK4 of eq. 3 are the
-oracles beside this module (:mod:`tests.oracles.controller`,
+is), the leader's tracker and reference unicycle, ``pi(t)`` of eq. 31 and the RK4 of
+eq. 3 are the oracles beside this module (:mod:`tests.oracles.controller`,
 :mod:`tests.oracles.leader`, :mod:`tests.oracles.plant`). Nothing of
 ``runtime/step.py``, ``runtime/plant.py``, ``runtime/sliding_mode.py``'s step, the
 leader's CasADi law or ``runtime/simulate.py`` is used: the loop over periods, the
@@ -46,12 +46,11 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from runtime.disturbances import external_disturbance
 from runtime.model_functions import ModelFunctions, load_model_functions
 from runtime.scenario import Scenario
 from tests.oracles.controller import controller_step
 from tests.oracles.leader import leader_control, reference_state, reference_step
-from tests.oracles.plant import team_rk4
+from tests.oracles.plant import external_disturbance, team_rk4
 
 CALLS = ("plain", "buffer")
 

@@ -3,7 +3,10 @@
 ``robot_rhs`` is eq. (3) of one robot written out, ``ddq = [-ydot thetadot, xdot
 thetadot, 0] + B (I + Delta) u + pi`` with ``B = [[cos theta, 0], [sin theta, 0],
 [0, 1]]``; :func:`team_rk4` integrates a whole team with any per-robot dynamics
-(the generated ``robot_dynamics`` in :mod:`tests.oracles.loop`).
+(the generated ``robot_dynamics`` in :mod:`tests.oracles.loop`);
+:func:`external_disturbance` is ``pi_n(t)`` of eq. (31) and :func:`delta_matrix`
+``Delta_n`` of eq. (3) as NumPy arrays (the product builds both in CasADi,
+:func:`runtime.plant.disturbance_mx`).
 """
 
 from __future__ import annotations
@@ -13,7 +16,24 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from runtime.disturbances import external_disturbance
+from runtime.disturbances import ExternalDisturbance
+
+
+def external_disturbance(t: float, specs: Sequence[ExternalDisturbance]) -> np.ndarray:
+    """``pi_n(t) = amplitude_n sin(omega_n t + phase_n)`` (eq. 31) of every robot, ``(N, 3)``."""
+    amp = np.array([s.amplitude for s in specs], dtype=float).reshape(len(specs), 3)
+    omega = np.array([s.omega for s in specs], dtype=float)
+    phase = np.array([s.phase for s in specs], dtype=float)
+    return np.sin(omega * float(t) + phase)[:, None] * amp
+
+
+def delta_matrix(eps: np.ndarray) -> np.ndarray:
+    """``Delta = diag(eps, eps')`` (eq. 3): ``(2,) -> (2, 2)`` or ``(N, 2) -> (N, 2, 2)``."""
+    eps = np.asarray(eps, dtype=float)
+    out = np.zeros((*eps.shape[:-1], 2, 2))
+    out[..., 0, 0] = eps[..., 0]
+    out[..., 1, 1] = eps[..., 1]
+    return out
 
 
 def robot_rhs(
