@@ -15,14 +15,14 @@ from runtime.base.templating import render
 from runtime.export import reference
 from runtime.fsmc import codes
 from runtime.fsmc.defaults import controller_defaults
-from runtime.fsmc.model import load_model_functions
+from runtime.fsmc.model import load_controller_model
 from runtime.fsmc.render import controller_context, controller_files
 from runtime.scenario import load_scenario
 
 
 @pytest.fixture(scope="module")
 def fns():
-    return load_model_functions("paper")
+    return load_controller_model("paper")
 
 
 @pytest.fixture(scope="module")
@@ -130,7 +130,7 @@ def test_reference_runs_the_checks_in_the_declared_order(fns, defaults, monkeypa
     for order in (codes.STEP_CHECKS, tuple(reversed(codes.STEP_CHECKS))):
         seen.clear()
         monkeypatch.setattr(reference, "STEP_CHECKS", order)
-        res = reference.reference_step(inp.leader[1], inp.follower[1], inp.desired[1],
+        res = reference.fsmc_reference_step(inp.leader[1], inp.follower[1], inp.desired[1],
                                        np.zeros((625, 2)), d, fns)
         assert res.code == 0
         assert seen == [c.name for c in order
@@ -146,12 +146,12 @@ def test_reference_returns_the_first_failing_checks_code(fns, defaults, monkeypa
     leader = inp.leader[0].copy()
     leader[0] = np.nan
     args = (leader, inp.follower[0], inp.desired[0], np.zeros((625, 2)), defaults, fns)
-    assert reference.reference_step(*args).code == codes.CODE["FSMC_ERR_NONFINITE_INPUT"].value
+    assert reference.fsmc_reference_step(*args).code == codes.CODE["FSMC_ERR_NONFINITE_INPUT"].value
     swapped = list(codes.STEP_CHECKS)
     i, j = (next(k for k, c in enumerate(swapped) if c.name == n) for n in ("inputs", "l"))
     swapped[i], swapped[j] = swapped[j], swapped[i]
     monkeypatch.setattr(reference, "STEP_CHECKS", tuple(swapped))
-    assert reference.reference_step(*args).code == codes.CODE["FSMC_ERR_OVERFLOW"].value
+    assert reference.fsmc_reference_step(*args).code == codes.CODE["FSMC_ERR_OVERFLOW"].value
 
 
 def test_sim_driver_prints_the_declared_codes_and_ranks_stops_as_outcome():
