@@ -148,7 +148,7 @@ def test_trailing_newline_in_a_name_is_rejected_by_the_full_match(tmp_path):
 def test_unknown_key_names_the_allowed_ones(tmp_path):
     path = write(tmp_path, MODEL + "radius = 0.05\n")
     assert message(load_model, str(path)) == (
-        f"{path}: key 'robot.radius': unknown key; allowed here: castor_offset"
+        f"{path}: key 'robot.radius': unknown key; allowed here: castor_offset, lateral_damping"
     )
     spath = write(tmp_path, SCENARIO + "speed = 1\n", "s.toml")
     assert message(load_scenario, spath) == (
