@@ -1,9 +1,13 @@
 """``formation generate``: a model file's CasADi functions, C sources and report.
 
-The folder ``generated/<model>/`` is written in one piece: everything goes to a
-temporary folder first, the C is compiled and its self-test run there, and
-only then is the folder swapped in, so a failing derivation, conversion or
-compiler leaves the existing artifacts untouched.
+The folder ``generated/<model>/`` is written in one piece
+(:mod:`runtime.base.owned_dir`): the output folder is checked first (the tool
+replaces only a folder its manifest.json describes, unless ``force``), then
+everything goes to a private folder, the C is compiled and its self-test run
+there, and only then is the folder swapped in, so a failing derivation,
+conversion or compiler leaves the existing artifacts untouched.
+:func:`check_generated` also lists folders of ``generated/`` that no model file
+produces.
 """
 
 from __future__ import annotations
@@ -19,11 +23,12 @@ import numpy as np
 from derive.check import CheckResult, run_check
 from derive.codegen.artifacts import write_artifacts
 from derive.codegen.functions import build_functions
+from derive.codegen.manifest import MANIFEST_NAME
 from derive.function_spec import FunctionSpec
 from derive.functions import function_specs
 from derive.model_file import ModelSpec, available_models, load_model
 from derive.report import report_text
-from runtime.base.atomic_dir import replacing_dir
+from runtime.base.owned_dir import owned_dir
 from runtime.base.paths import generated_dir
 from runtime.ccode.compiler import compile_and_run_selftest
 
@@ -68,14 +73,28 @@ def test_points(specs: list[FunctionSpec], seed: int = TEST_POINT_SEED) -> dict[
     return out
 
 
+def generate_command(model: str, real: str = "double") -> str:
+    """The command a generated folder's manifest records (independent of ``--out``)."""
+    return f"formation generate --model {model}" + (" --real float" if real == "float" else "")
+
+
 def build_model_artifacts(
-    spec: ModelSpec, out_dir: Path, *, real: str = "double", compile_c: bool = True
+    spec: ModelSpec, out_dir: Path, *, real: str = "double", compile_c: bool = True,
+    force: bool = False,
 ) -> Generated:
-    """Derive, audit, generate and (optionally) compile one model into ``out_dir``."""
-    result: CheckResult = run_check(spec)
-    specs = function_specs(result.model, result.remark4)
-    functions = build_functions(specs)
-    with replacing_dir(out_dir) as staging:
+    """Derive, audit, generate and (optionally) compile one model into ``out_dir``.
+
+    ``out_dir`` is checked before the derivation starts; ``force`` replaces it
+    even when it holds files the tool did not write.
+    """
+    command = generate_command(spec.name, real)
+    with owned_dir(
+        Path(out_dir), command=command, force=force, manifest_name=MANIFEST_NAME,
+        generated_ok=True,
+    ) as staging:
+        result: CheckResult = run_check(spec)
+        specs = function_specs(result.model, result.remark4)
+        functions = build_functions(specs)
         write_artifacts(
             specs,
             functions,
@@ -86,6 +105,7 @@ def build_model_artifacts(
             test_points=test_points(specs),
             real=real,
             extra_files={"REPORT.md": report_text(result)},
+            command=command,
         )
         if compile_c:
             with tempfile.TemporaryDirectory(prefix="formation-build-") as build:
@@ -133,13 +153,33 @@ def _compare_trees(model: str, old: Path, new: Path) -> list[StaleFile]:
     return stale
 
 
+def _orphans(names: set[str]) -> list[StaleFile]:
+    """Folders of ``generated/`` that no model file produces."""
+    root = generated_dir("_").parent
+    if not root.is_dir():
+        return []
+    return [
+        StaleFile(p.name, "", "no model file produces it (derive/models/ has no such model)")
+        for p in sorted(root.iterdir())
+        if p.is_dir() and not p.name.startswith(".") and p.name not in names
+    ]
+
+
 def check_generated(models: list[str] | None = None) -> list[StaleFile]:
-    """Regenerate every checked-in model into a temporary folder and list stale files."""
+    """Regenerate the models into a temporary folder and list stale files.
+
+    Without ``models``, every model of ``derive/models/`` is checked and folders
+    of ``generated/`` without a model file are listed too (path ``""``).
+    """
     stale: list[StaleFile] = []
+    names = set()
     with tempfile.TemporaryDirectory(prefix="formation-check-") as tmp:
         for name in models or available_models():
             spec = load_model(name)
+            names.add(spec.name)
             fresh = Path(tmp) / spec.name
             build_model_artifacts(spec, fresh, compile_c=False)
             stale += _compare_trees(spec.name, generated_dir(spec.name), fresh)
+    if not models:
+        stale += _orphans(names)
     return stale

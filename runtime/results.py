@@ -48,8 +48,14 @@ def scenario_metrics(runs: dict[str, Run]) -> dict:
     }
 
 
-def write_results(runs: dict[str, Run], out: Path, *, figures_too: bool = True) -> dict:
-    """Logs, metrics.json and (optionally) the figures of one scenario into ``out``."""
+def write_results(
+    runs: dict[str, Run], out: Path, *, figures_too: bool = True, shown_as: Path | None = None
+) -> dict:
+    """Logs, metrics.json and (optionally) the figures of one scenario into ``out``.
+
+    ``out`` is usually the private folder of :func:`runtime.base.owned_dir.owned_dir`;
+    ``shown_as`` is where it ends up, the folder ``metrics["files"]`` names.
+    """
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -65,5 +71,8 @@ def write_results(runs: dict[str, Run], out: Path, *, figures_too: bool = True) 
 
         prefix = next(iter(runs.values())).scenario
         files += figures.render_all(logs, out, prefix=prefix)
-    metrics["files"] = [display_path(p) for p in [*files, out / "metrics.json"]]
+    final = out if shown_as is None else shown_as
+    metrics["files"] = [
+        display_path(final / p.relative_to(out)) for p in [*files, out / "metrics.json"]
+    ]
     return metrics

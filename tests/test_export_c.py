@@ -565,11 +565,11 @@ def test_cli(tmp_path, capsys):
     assert "no scenario of that name" in capsys.readouterr().err
     assert cli.main(["export-c", "--out", str(tmp_path / "d"), "--no-verify"]) == 0
     assert "not verified" in capsys.readouterr().out
-    # an earlier export is replaced; any other non-empty folder is refused, untouched
+    # an earlier export is replaced; a folder with files formation did not write is refused
     assert cli.main(["export-c", "--out", str(tmp_path / "d"), "--no-verify"]) == 0
     mine = tmp_path / "firmware"
     mine.mkdir()
     (mine / "main.c").write_text("int main(void) { return 0; }\n")
     assert cli.main(["export-c", "--out", str(mine), "--no-verify"]) == 2
-    assert "holds no earlier export" in capsys.readouterr().err
+    assert "main.c" in capsys.readouterr().err
     assert [p.name for p in mine.iterdir()] == ["main.c"]

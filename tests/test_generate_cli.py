@@ -125,10 +125,13 @@ def test_output_is_byte_identical_across_runs(
 
 @pytest.fixture
 def existing(tmp_path: Path) -> Path:
-    """An output folder that already holds a generation (a copy of generated/kinematic)."""
+    """An output folder that already holds a generation (a copy of generated/kinematic).
+
+    Only its manifest's files: a folder with other files is refused before any
+    derivation (tests/test_output_safety.py).
+    """
     out = tmp_path / "existing"
     shutil.copytree(generated_dir("kinematic"), out)
-    (out / "note.txt").write_text("not generated: must survive a failed run\n")
     return out
 
 

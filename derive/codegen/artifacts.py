@@ -10,9 +10,10 @@ Layout of ``out_dir``::
     API.md                         documentation of every function
     manifest.json                  source hash, tool versions, functions, file hashes
 
-Everything is written into a temporary folder next to ``out_dir`` and swapped
-in only when complete (:mod:`runtime.base.atomic_dir`): a failure leaves an
-existing ``out_dir`` untouched. All text is written with ``\\n`` line ends.
+Everything is written into a private folder next to ``out_dir`` and swapped
+in only when complete (:mod:`runtime.base.owned_dir`): a failure leaves an
+existing ``out_dir`` untouched, and a folder holding files the manifest does not
+list is refused unless ``force``. All text is written with ``\\n`` line ends.
 """
 
 from __future__ import annotations
@@ -25,8 +26,8 @@ import casadi as ca
 from derive.codegen.functions import SpecError, validate_specs
 from derive.codegen.manifest import MANIFEST_NAME, file_hashes, manifest_text
 from derive.function_spec import FunctionSpec
-from runtime.base.atomic_dir import replacing_dir
 from runtime.base.banner import banner, banner_lines, template_label
+from runtime.base.owned_dir import owned_dir
 from runtime.base.templating import render
 from runtime.ccode.c_polish import C_REALS
 from runtime.ccode.casadi_c import casadi_c_sources
@@ -88,6 +89,8 @@ def write_artifacts(
     real: str = "double",
     model_source: str | None = None,
     extra_files: Mapping[str, str] | None = None,
+    command: str | None = None,
+    force: bool = False,
 ) -> Path:
     """Generate the folder ``out_dir`` for one model and return its path.
 
@@ -98,7 +101,9 @@ def write_artifacts(
     ``model_source`` names the model file in the banners (default: the model name).
     ``extra_files`` (relative path -> text, e.g. ``{"REPORT.md": ...}``) are
     written into the same folder, in the same swap, and hashed in the manifest;
-    their banners are the caller's.
+    their banners are the caller's. ``command`` is recorded in the manifest
+    (default ``formation generate --model <model_name>``, with ``--real float``);
+    ``force`` replaces a folder that holds files the tool did not write.
     """
     if real not in C_REALS:
         raise SpecError(f"real type must be one of {', '.join(C_REALS)}, not {real!r}")
@@ -112,7 +117,14 @@ def write_artifacts(
     contexts = [function_context(s, functions[s.name], names, points[s.name], real) for s in specs]
     context = model_context(names, contexts, real, source)
 
-    with replacing_dir(Path(out_dir)) as tmp:
+    if command is None:
+        command = f"formation generate --model {model_name}" + (
+            " --real float" if real == "float" else ""
+        )
+    with owned_dir(
+        Path(out_dir), command=command, force=force, manifest_name=MANIFEST_NAME,
+        generated_ok=True,
+    ) as tmp:
         _write_casadi_files(tmp, specs, functions)
         casadi_banner = banner(
             "c", source, f"casadi.CodeGenerator {ca.__version__} and runtime/ccode/c_polish.py"
@@ -138,6 +150,7 @@ def write_artifacts(
             specs=specs,
             c_functions={s.name: names.wrapper(s.name) for s in specs},
             files=file_hashes(tmp),
+            command=command,
         )
         _write(tmp / MANIFEST_NAME, manifest)
     return Path(out_dir)

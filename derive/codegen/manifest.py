@@ -2,7 +2,10 @@
 
 Records the sha256 of the model source, the tool versions that shape the
 output (CasADi, SymPy, Jinja2, Python major.minor), each function's input and
-output names and shapes, and the sha256 of every other generated file. JSON
+output names and shapes, and, under the keys of every output folder's manifest
+(:func:`runtime.base.owned_dir.manifest_document`: ``tool``, ``command``,
+``files``), the sha256 of every other generated file: the manifest is what makes
+the folder the tool's to replace. JSON
 with sorted keys, two-space indent, no timestamps, trailing newline: the same
 inputs give the same bytes. JSON has no comments, so the do-not-edit notice
 is the ``_generated`` key (sorted first).
@@ -21,6 +24,7 @@ from typing import Any
 import casadi as ca
 
 from derive.function_spec import FunctionSpec
+from runtime.base.owned_dir import manifest_document, tree_hashes
 
 __all__ = ["MANIFEST_NAME", "file_hashes", "manifest_text", "sha256_hex", "tool_versions"]
 
@@ -46,11 +50,7 @@ def tool_versions() -> dict[str, str]:
 
 def file_hashes(root: Path) -> dict[str, str]:
     """``{posix relative path: sha256}`` of every file under ``root`` but the manifest."""
-    return {
-        path.relative_to(root).as_posix(): sha256_hex(path.read_bytes())
-        for path in sorted(Path(root).rglob("*"))
-        if path.is_file() and path.relative_to(root).as_posix() != MANIFEST_NAME
-    }
+    return tree_hashes(Path(root), skip=MANIFEST_NAME)
 
 
 def _function_entry(spec: FunctionSpec, c_function: str) -> dict[str, Any]:
@@ -71,6 +71,7 @@ def manifest_text(
     specs: Sequence[FunctionSpec],
     c_functions: Mapping[str, str],
     files: Mapping[str, str],
+    command: str,
 ) -> str:
     """The manifest as JSON text (sorted keys, trailing newline)."""
     manifest = {
@@ -79,6 +80,6 @@ def manifest_text(
         "real": real,
         "tools": tool_versions(),
         "functions": {s.name: _function_entry(s, c_functions[s.name]) for s in specs},
-        "files": dict(files),
+        **manifest_document(command, dict(files)),
     }
     return json.dumps(manifest, sort_keys=True, indent=2, ensure_ascii=False) + "\n"

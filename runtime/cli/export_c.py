@@ -28,7 +28,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="C floating-point type (default: double; float for a single-precision FPU)",
     )
     p.add_argument("--out", type=Path, required=True, metavar="DIR",
-                   help="output folder: new, empty or an earlier export (replaced as a whole)")
+                   help="output folder: new, empty or an earlier export left as formation "
+                   "wrote it (replaced as a whole)")
+    p.add_argument("--force", action="store_true",
+                   help="replace --out even when it holds files formation did not write")
     p.add_argument(
         "--no-verify", action="store_true",
         help="do not build the export and run its self-test before writing it",
@@ -55,6 +58,7 @@ def run(args: argparse.Namespace) -> int:
         real=args.real,
         verify=not args.no_verify,
         command=_command(args),
+        force=args.force,
     )
     seconds = time.perf_counter() - start
     if args.json:

@@ -10,17 +10,24 @@ from pathlib import Path
 
 from derive.generate import build_model_artifacts, check_generated
 from derive.model_file import load_model
+from runtime.base.errors import FormationError
 from runtime.base.paths import generated_dir
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "--model", default="paper", metavar="NAME|PATH",
-        help="model name in derive/models/ or a path to a model file (default: paper)",
+        "--model", metavar="NAME|PATH",
+        help="model name in derive/models/ or a path to a model file (default: paper; "
+        "with --check: every model)",
     )
     p.add_argument(
         "--out", type=Path, metavar="DIR",
-        help="output folder (default: generated/<model name>/)",
+        help="output folder (default: generated/<model name>/); replaced as a whole, "
+        "only if formation wrote everything in it",
+    )
+    p.add_argument(
+        "--force", action="store_true",
+        help="replace --out even when it holds files formation did not write",
     )
     p.add_argument(
         "--real", choices=("double", "float"), default="double",
@@ -32,15 +39,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--check", action="store_true",
-        help="regenerate every checked-in model into a temporary folder and fail "
-        "if generated/ differs (lists each stale file with a short diff)",
+        help="regenerate every model (or --model) into a temporary folder and fail "
+        "if generated/ differs (lists each stale file with a short diff, and folders "
+        "of generated/ without a model file)",
     )
     p.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
 def run(args: argparse.Namespace) -> int:
     if args.check:
-        stale = check_generated()
+        if args.out is not None or args.force:
+            raise FormationError("--check compares generated/; --out and --force do not apply")
+        stale = check_generated([args.model] if args.model else None)
         if args.json:
             rows = [{"model": s.model, "path": s.path, "diff": s.diff} for s in stale]
             print(json.dumps({"up_to_date": not stale, "stale": rows}, indent=2))
@@ -59,10 +69,12 @@ def run(args: argparse.Namespace) -> int:
             )
             return 1
         return 0
-    spec = load_model(args.model)
+    spec = load_model(args.model or "paper")
     out = args.out or generated_dir(spec.name)
     start = time.perf_counter()
-    result = build_model_artifacts(spec, out, real=args.real, compile_c=not args.no_compile)
+    result = build_model_artifacts(
+        spec, out, real=args.real, compile_c=not args.no_compile, force=args.force
+    )
     elapsed = time.perf_counter() - start
     if args.json:
         print(json.dumps({

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import sys
 from pathlib import Path
 
-from runtime.base.errors import FormationError
+from runtime.base.owned_dir import owned_dir
 from runtime.reproduce import PAPER_SCENARIOS, run_scenario
 from runtime.reproduce_report import build_report
 
@@ -22,41 +23,28 @@ def run_audit(model: str = "paper") -> dict:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("results"), metavar="DIR",
-                   help="output folder (default: results/)")
+                   help="output folder (default: results/); replaced as a whole, only if "
+                   "formation wrote everything in it")
+    p.add_argument("--force", action="store_true",
+                   help="replace --out even when it holds files formation did not write")
     p.add_argument("--duration", type=float, metavar="S",
                    help="simulated time per scenario [s] (default: the scenario's, 20 s)")
     p.add_argument("--seed", type=int, metavar="N", help="seed of the Delta draws (eq. 30)")
     p.add_argument("--json", action="store_true", help="print the claims as JSON")
 
 
+def _command(args: argparse.Namespace) -> str:
+    """The command recorded in the output folder's manifest."""
+    parts = ["formation", "reproduce"]
+    for flag, value in (("--duration", args.duration), ("--seed", args.seed)):
+        if value is not None:
+            parts += [flag, str(value)]
+    return shlex.join(parts)
+
+
 def run(args: argparse.Namespace) -> int:
-    try:
-        args.out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise FormationError(f"cannot create {args.out}: {exc.strerror}") from None
-    progress = not args.json
-    if progress:
-        print("audit: formation check --model paper", file=sys.stderr)
-    audit = run_audit("paper")
-    results = [
-        run_scenario(name, figs, args.out, duration=args.duration, seed=args.seed,
-                     progress=progress)
-        for name, figs in PAPER_SCENARIOS
-    ]
-    files = build_report(audit, results, args.out)
-    summary = {
-        "audit": {"residual_zero": audit["residual_zero"],
-                  "terms": {k: v["verdict"] for k, v in audit["terms"].items()}},
-        "scenarios": {
-            r.scenario.name: {
-                "completed": all(run.completed for run in r.runs.values()),
-                "claims": [c.to_json() for c in r.claims],
-            }
-            for r in results
-        },
-        "report": [str(f) for f in files],
-    }
-    (args.out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+    with owned_dir(args.out, command=_command(args), force=args.force) as staging:
+        audit, results, files, summary = _reproduce(args, staging)
     if args.json:
         print(json.dumps(summary, indent=2, sort_keys=True))
     else:
@@ -69,3 +57,31 @@ def run(args: argparse.Namespace) -> int:
         run.completed for r in results for run in r.runs.values()
     )
     return 0 if ok else 1
+
+
+def _reproduce(args: argparse.Namespace, staging: Path) -> tuple[dict, list, list[Path], dict]:
+    """Audit, scenarios and report into ``staging`` (which becomes ``args.out``)."""
+    progress = not args.json
+    if progress:
+        print("audit: formation check --model paper", file=sys.stderr)
+    audit = run_audit("paper")
+    results = [
+        run_scenario(name, figs, staging, duration=args.duration, seed=args.seed,
+                     progress=progress)
+        for name, figs in PAPER_SCENARIOS
+    ]
+    files = [args.out / f.relative_to(staging) for f in build_report(audit, results, staging)]
+    summary = {
+        "audit": {"residual_zero": audit["residual_zero"],
+                  "terms": {k: v["verdict"] for k, v in audit["terms"].items()}},
+        "scenarios": {
+            r.scenario.name: {
+                "completed": all(run.completed for run in r.runs.values()),
+                "claims": [c.to_json() for c in r.claims],
+            }
+            for r in results
+        },
+        "report": [str(f) for f in files],
+    }
+    (staging / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+    return audit, results, files, summary

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import sys
 from pathlib import Path
 
+from runtime.base.owned_dir import owned_dir
 from runtime.model_functions import load_model_functions
 from runtime.results import write_results
 from runtime.scenario import load_scenario
@@ -23,7 +25,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--dt", type=float, metavar="S", help="plant integration step [s]")
     p.add_argument("--seed", type=int, metavar="N", help="seed of the Delta draws (eq. 30)")
     p.add_argument("--out", type=Path, metavar="DIR",
-                   help="output folder (default: results/<scenario>/)")
+                   help="output folder (default: results/<scenario>/); replaced as a whole, "
+                   "only if formation wrote everything in it")
+    p.add_argument("--force", action="store_true",
+                   help="replace --out even when it holds files formation did not write")
     p.add_argument("--backend", choices=BACKENDS, default="python",
                    help="python: CasADi's virtual machine (default); c: the whole loop in C, "
                    "compiled on first use into a cache")
@@ -33,19 +38,34 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
 
 
+def _command(args: argparse.Namespace) -> str:
+    """The command recorded in the output folder's manifest."""
+    parts = ["formation", "simulate", str(args.scenario), "--controller", args.controller,
+             "--backend", args.backend]
+    for flag, value in (("--duration", args.duration), ("--dt", args.dt), ("--seed", args.seed)):
+        if value is not None:
+            parts += [flag, str(value)]
+    if args.log_every != 1:
+        parts += ["--log-every", str(args.log_every)]
+    if args.no_figures:
+        parts.append("--no-figures")
+    return shlex.join(parts)
+
+
 def run(args: argparse.Namespace) -> int:
     scenario = with_overrides(
         load_scenario(args.scenario), duration=args.duration, dt=args.dt, seed=args.seed
     )
     funcs = load_model_functions(scenario.model)
     variants = VARIANTS if args.controller == "all" else (args.controller,)
-    runs = {
-        v: simulate(scenario, v, funcs, progress=not args.json, backend=args.backend,
-                    log_every=args.log_every)
-        for v in variants
-    }
     out = args.out or Path("results") / scenario.name
-    metrics = write_results(runs, out, figures_too=not args.no_figures)
+    with owned_dir(out, command=_command(args), force=args.force) as staging:
+        runs = {
+            v: simulate(scenario, v, funcs, progress=not args.json, backend=args.backend,
+                        log_every=args.log_every)
+            for v in variants
+        }
+        metrics = write_results(runs, staging, figures_too=not args.no_figures, shown_as=out)
     if args.json:
         print(json.dumps(metrics, indent=2, sort_keys=True))
     else:
@@ -61,6 +81,3 @@ def run(args: argparse.Namespace) -> int:
         print(f"formation simulate: {v} stopped at t = {stop.time:.3f} s: {stop.reason}; "
               f"log kept up to there in {out}/", file=sys.stderr)
     return 1 if stopped else 0
-
-
-

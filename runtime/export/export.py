@@ -2,8 +2,10 @@
 
 The scenario gives ``fsmc_default_config`` (eq. 16, 20, 21 gains, eq. 12
 memberships); the model, ``relative_state`` (eq. 4-6) and ``G^{-1}`` (eq. 7).
-The folder is replaced as a whole, only once complete and, with ``verify``,
-once the export's own Makefile built it and its self-test passed.
+The folder is replaced as a whole (:mod:`runtime.base.owned_dir`): only when
+its manifest says the tool wrote everything in it (or ``force``), only once
+complete and, with ``verify``, once the export's own Makefile built it and its
+self-test passed.
 """
 
 from __future__ import annotations
@@ -13,9 +15,8 @@ import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
-from runtime.base.atomic_dir import replacing_dir
 from runtime.base.errors import FormationError
-from runtime.base.paths import display_path
+from runtime.base.owned_dir import owned_dir
 from runtime.ccode.reals import check_real
 from runtime.export.build import make
 from runtime.export.render import export_files
@@ -47,8 +48,12 @@ def export_c(
     real: str = "double",
     verify: bool = True,
     command: str = "formation export-c",
+    force: bool = False,
 ) -> ExportResult:
     """Write the export into ``out_dir`` (replaced as a whole, only when complete).
+
+    ``out_dir`` must be new, empty or the tool's own (its manifest lists every
+    file, unchanged); ``force`` replaces it anyway.
 
     ``scenario`` (name or path, default ``line-circle``) gives the defaults of
     ``fsmc_default_config``; ``model`` defaults to the scenario's and must agree
@@ -61,12 +66,11 @@ def export_c(
         model = sc.model
     elif scenario is not None and model != sc.model:
         raise FormationError(f"scenario {sc.name!r} is for model {sc.model!r}, not {model!r}")
-    _check_out_dir(Path(out_dir))
     fns = load_model_functions(model)
     defaults = controller_defaults(sc)
-    files = export_files(fns, defaults, real, command=command)
     output = ""
-    with replacing_dir(Path(out_dir)) as tmp:
+    with owned_dir(Path(out_dir), command=command, force=force) as tmp:
+        files = export_files(fns, defaults, real, command=command)
         for name, text in files.items():
             with open(tmp / name, "w", encoding="utf-8", newline="\n") as handle:
                 handle.write(text)
@@ -78,23 +82,6 @@ def export_c(
     return ExportResult(
         Path(out_dir), model, sc.name, real, tuple(sorted(files)), sizes, verify, output
     )
-
-
-def _check_out_dir(out: Path) -> None:
-    """The export replaces ``out`` as a whole: refuse a folder that is not an earlier export."""
-    if not out.exists():
-        return
-    if not out.is_dir():
-        raise FormationError(f"{display_path(out)} exists and is not a folder")
-    if not any(out.iterdir()):
-        return
-    header = out / "fsmc_controller.h"
-    head = header.read_text(encoding="utf-8", errors="replace")[:400] if header.is_file() else ""
-    if "DO NOT EDIT BY HAND" not in head:
-        raise FormationError(
-            f"{display_path(out)} is not empty and holds no earlier export (it would be "
-            "replaced as a whole): choose a new or empty folder"
-        )
 
 
 def _run_selftest(exe: Path) -> str:
