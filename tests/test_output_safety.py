@@ -208,7 +208,8 @@ def test_simulate_interrupted_while_writing_leaves_the_old_folder(tmp_path, monk
         raise KeyboardInterrupt
 
     monkeypatch.setattr(runtime.results, "scenario_metrics", interrupted)  # after the logs
-    assert simulate(out) == 130
+    assert cli.main(["simulate", "line-circle", "--duration", "0.3", "--no-figures",
+                     "--out", str(out)]) == 130  # other logs than the old folder's
     assert tree(out) == before
     assert siblings(out) == ["run"]
 
