@@ -7,7 +7,7 @@ Usage (``make bench`` runs all of them)::
 
 Each module's ``main()`` returns a JSON-serialisable dict (nested dicts allowed).
 The numbers are printed as one table per module (nested keys joined with ``.``)
-and written to ``results/benchmarks.json`` under the module's name, together with
+and written to ``out/benchmarks.json`` under the module's name, together with
 the machine and tool versions; modules not run this time keep their previous
 entry in that file. Benchmarks make no assertions: ``targets`` entries carry a
 ``met`` flag, and the run exits 1 only if a module raises.
@@ -28,7 +28,7 @@ from types import ModuleType
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]
-RESULTS = REPO / "results" / "benchmarks.json"
+RESULTS = REPO / "out" / "benchmarks.json"  # results/ is formation reproduce's folder
 
 if str(REPO) not in sys.path:  # run as a script: make derive/ and runtime/ importable
     sys.path.insert(0, str(REPO))
@@ -93,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("names", nargs="*", metavar="NAME",
                         help=f"benchmarks to run (default: all of {', '.join(benches)})")
     parser.add_argument("--out", type=Path, default=RESULTS,
-                        help="JSON file to update (default: results/benchmarks.json)")
+                        help="JSON file to update (default: out/benchmarks.json)")
     args = parser.parse_args(argv)
     names = [n.removeprefix("bench_").removesuffix(".py") for n in args.names] or list(benches)
     unknown = [n for n in names if n not in benches]
