@@ -6,8 +6,10 @@ model's ``relative_state`` / ``G_inv`` of eq. 4-7, rendered from
 memberships as its defaults), CasADi's C of :func:`runtime.step.team_plant_function`
 (leader tracker, the true d of eq. 8, RK4 of eq. 3) and the loop of
 ``templates/csim_driver.c.jinja``, which steps ``fsmc_step`` for every follower and
-then the plant. It is compiled into a shared library on first use and called once
-per run through :mod:`ctypes`.
+then the plant. It is compiled into a shared library on first use and called through
+:mod:`ctypes` in chunks of periods of about :data:`CHUNK_SECONDS` each on one context
+(the controllers' states), so Ctrl-C stops a run between two chunks and the run
+keeps its log up to there, as in the Python backend.
 
 Same numbers as the Python backend. The Python backend's controller
 (:func:`runtime.sliding_mode.controller_step_function`) evaluates every sum in the
@@ -23,16 +25,25 @@ CPU (the library is built with ``-march=native``), under
 compiles nothing and loads neither Jinja2 nor SymPy; a miss renders the C with
 :mod:`runtime.export` (Jinja2, no SymPy) and compiles it with
 :mod:`runtime.ccode.compiler` in a staging folder, then renames it into place, so a
-half-built entry is never seen.
+half-built entry is never seen. Every entry holds ``entry.json``: the SHA-256 of its
+library and the layout it is built for (model, team size, followers, leader indices,
+fuzzy grid, variants), which the library also returns (``formation_sim_layout``).
+Both are checked before the library is loaded and before its first call; a
+corrupt, foreign or half-built entry is rebuilt (one line on stderr), and a cache
+that cannot be written gives way to a private temporary one (one line on stderr).
 """
 
 from __future__ import annotations
 
+import atexit
 import ctypes
 import hashlib
+import json
 import os
 import shutil
+import sys
 import tempfile
+import time
 from pathlib import Path
 
 import casadi as ca
@@ -43,6 +54,7 @@ from runtime.base.paths import REPO_ROOT
 from runtime.ccode.compiler import find_compiler, run_compiler
 from runtime.model_functions import ModelFunctions
 from runtime.outcome import Problem
+from runtime.progress import Progress
 from runtime.scenario import Scenario
 from runtime.sliding_mode import VARIANTS
 from runtime.step import LOG_NAMES, layout
@@ -65,6 +77,9 @@ GENERATOR_SOURCES = (
 CFLAGS = ("-O3", "-march=native", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off")
 PLANT = "team_plant"
 LIBRARY = "libformation_sim.so"
+ENTRY = "entry.json"
+#: Wall-clock seconds of one C call: the longest Ctrl-C waits for a run to stop.
+CHUNK_SECONDS = 0.02
 #: formation_sim_run's codes (templates/csim_driver.c.jinja).
 _CODES = {0: None, 1: "close", 2: "nonfinite", 3: "memory", 4: "config"}
 _loaded: dict[str, ctypes.CDLL] = {}
@@ -95,6 +110,21 @@ def _controller_key(scenario: Scenario, model: str) -> str:
     """What the controller's C takes from the scenario (its defaults, eq. 12, 16, 20, 21)."""
     return repr((model, scenario.name, scenario.controller, scenario.fuzzy,
                  float(scenario.controller_period), float(scenario.radius)))
+
+
+def layout_of(scenario: Scenario, model: str) -> dict:
+    """The layout a library is built for: model, team size, followers, each follower's
+    leader (robot index), the fuzzy grid of eq. 12 and the controller variants."""
+    lay = layout(scenario)
+    return {
+        "model": model,
+        "n_robots": lay.n_robots,
+        "n_followers": lay.n_followers,
+        "leader_index": list(lay.leader_index),
+        "fuzzy": {"centres": [list(map(float, r)) for r in scenario.fuzzy.centres],
+                  "widths": [list(map(float, r)) for r in scenario.fuzzy.widths]},
+        "variants": list(VARIANTS),
+    }
 
 
 def cache_key(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function, cc: str) -> str:
@@ -129,32 +159,116 @@ def sources(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function) -> di
         for ext in ("c", "h"):
             files[f"{PLANT}.{ext}"] = (Path(tmp) / f"{PLANT}.{ext}").read_text(encoding="utf-8")
     template = "csim_driver.c.jinja"
+    text = json.dumps(layout_of(scenario, funcs.name), sort_keys=True)
     files["csim_driver.c"] = render(
         template, banner=banner("c", f"scenario {scenario.name!r}", template_label(template)),
-        plant_header=f"{PLANT}.h",
+        plant_header=f"{PLANT}.h", layout=text.replace("\\", "\\\\").replace('"', '\\"'),
     )
     return files
 
 
+def _say(message: str) -> None:
+    print(f"formation: {message}", file=sys.stderr)
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def entry_problem(folder: Path, want: dict) -> str | None:
+    """What is wrong with the cache entry ``folder`` for layout ``want`` (None: sound)."""
+    if not folder.is_dir():
+        return "not a folder"
+    try:
+        record = json.loads((folder / ENTRY).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        return f"half-built (no {ENTRY})"
+    except (OSError, ValueError):
+        return f"corrupt (unreadable {ENTRY})"
+    if not isinstance(record, dict) or record.get("layout") != want:
+        return "built for another layout"
+    lib = folder / LIBRARY
+    try:
+        digest = _sha256(lib)
+    except OSError:
+        return f"missing its {LIBRARY}"
+    if digest != record.get("sha256"):
+        return f"corrupt ({LIBRARY} does not match its SHA-256)"
+    return None
+
+
+_private: list[Path] = []
+
+
+def _private_cache() -> Path:
+    """A temporary cache of this process alone (removed at exit)."""
+    if not _private:
+        _private.append(Path(tempfile.mkdtemp(prefix="formation-cache-")))
+        atexit.register(shutil.rmtree, _private[0], True)
+    return _private[0]
+
+
 def library(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function) -> ctypes.CDLL:
-    """The compiled library for this scenario's controller and plant: cached or built now."""
+    """The compiled library for this scenario's controller and plant: cached or built now,
+    its checksum and layout verified before it is loaded and before it is used."""
     cc = find_compiler(os.environ.get("CC", "gcc"))
     key = cache_key(scenario, funcs, plant, cc)
     if key in _loaded:
         return _loaded[key]
-    root = cache_dir()
-    folder = root / key
-    lib = folder / LIBRARY
-    if not lib.is_file():
-        root.mkdir(parents=True, exist_ok=True)
-        _build(sources(scenario, funcs, plant), cc, folder)
-    _loaded[key] = ctypes.CDLL(str(lib))
-    return _loaded[key]
+    want = layout_of(scenario, funcs.name)
+    folder = cache_dir() / key
+    problem = entry_problem(folder, want) if os.path.lexists(folder) else "absent"
+    for _ in range(2):
+        if problem is not None:
+            if problem != "absent":
+                _say(f"the C backend's cache entry {folder} is {problem}; rebuilding it")
+            folder = _build_entry(sources(scenario, funcs, plant), cc, folder, want)
+        lib = ctypes.CDLL(str(folder / LIBRARY))
+        try:
+            fn = lib.formation_sim_layout
+            fn.restype = ctypes.c_char_p
+            built = json.loads(fn().decode())
+        except (AttributeError, ValueError):
+            built = None
+        if built == want:
+            _loaded[key] = lib
+            return lib
+        _unload(lib)  # else dlopen of the same path hands back this library
+        problem = "a library of another layout"
+    raise FormationError(f"internal: the C backend's library in {folder} is not the one built")
 
 
-def _build(files: dict[str, str], cc: str, folder: Path) -> None:
-    """Compile ``files`` in a staging folder next to ``folder``, then rename it into place."""
-    staged = Path(tempfile.mkdtemp(dir=folder.parent, prefix=".build-"))
+def _unload(lib: ctypes.CDLL) -> None:
+    import _ctypes
+
+    _ctypes.dlclose(lib._handle)
+
+
+def _build_entry(files: dict[str, str], cc: str, folder: Path, want: dict) -> Path:
+    """Build the entry ``folder`` (replacing what is there); in a private temporary cache
+    when the cache cannot be written. Returns the entry's folder."""
+    try:
+        folder.parent.mkdir(parents=True, exist_ok=True)
+        staged = Path(tempfile.mkdtemp(dir=folder.parent, prefix=".build-"))
+    except OSError as exc:
+        private = _private_cache() / folder.name
+        _say(f"cannot write the C backend's cache {folder.parent} "
+             f"({exc.strerror or exc}); using a private temporary cache {private.parent}")
+        if entry_problem(private, want) is None:
+            return private
+        staged = Path(tempfile.mkdtemp(dir=private.parent, prefix=".build-"))
+        folder = private
+    _build(files, cc, staged, folder, want)
+    return folder
+
+
+def _build(files: dict[str, str], cc: str, staged: Path, folder: Path, want: dict) -> None:
+    """Compile ``files`` in the staging folder ``staged``, record the library's SHA-256
+    and layout, then rename it into place as ``folder`` (replacing a broken entry)."""
     try:
         for name, text in files.items():
             (staged / name).write_text(text, encoding="utf-8")
@@ -163,14 +277,37 @@ def _build(files: dict[str, str], cc: str, folder: Path) -> None:
         cmd = [cc, *CFLAGS, "-I", str(staged), *(str(staged / u) for u in units),
                "-o", str(staged / LIBRARY), "-lm"]
         run_compiler(cmd, f"{cc}: compiling the C backend")
+        record = {"library": LIBRARY, "sha256": _sha256(staged / LIBRARY), "layout": want}
+        (staged / ENTRY).write_text(json.dumps(record, indent=1, sort_keys=True) + "\n",
+                                    encoding="utf-8")
+        if os.path.lexists(folder):  # a broken entry: out of the way first
+            stale = Path(tempfile.mkdtemp(dir=folder.parent, prefix=".stale-"))
+            os.replace(folder, stale / "entry")
+            shutil.rmtree(stale, ignore_errors=True)
         try:
             os.replace(staged, folder)  # atomic: a half-built cache entry is never seen
         except OSError:
-            if not (folder / LIBRARY).is_file():
+            if entry_problem(folder, want) is not None:  # not another process's good entry
                 raise
     finally:
         if staged.exists():
             shutil.rmtree(staged, ignore_errors=True)
+
+
+def _functions(lib: ctypes.CDLL) -> tuple:
+    dbl = ctypes.POINTER(ctypes.c_double)
+    open_, steps, close = lib.formation_sim_open, lib.formation_sim_steps, lib.formation_sim_close
+    open_.restype = ctypes.c_void_p
+    open_.argtypes = [ctypes.c_double, ctypes.c_int, ctypes.c_int, ctypes.c_int,
+                      ctypes.POINTER(ctypes.c_int), dbl, ctypes.c_longlong,
+                      ctypes.POINTER(ctypes.c_int)]
+    steps.restype = ctypes.c_int
+    steps.argtypes = [ctypes.c_void_p, ctypes.c_longlong, ctypes.c_longlong, dbl, dbl,
+                      ctypes.POINTER(dbl), ctypes.POINTER(ctypes.c_longlong),
+                      ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_double)]
+    close.restype = None
+    close.argtypes = [ctypes.c_void_p]
+    return open_, steps, close
 
 
 def run(
@@ -183,11 +320,13 @@ def run(
     ref: np.ndarray,
     store: dict[str, np.ndarray],
     every: int = 1,
+    bar: Progress | None = None,
 ) -> tuple[int, Problem | None]:
-    """The whole run in C; fills ``store`` like the Python loop, returns (done, problem)."""
+    """The run in C, in chunks of periods; fills ``store`` like the Python loop and
+    returns (periods run, problem). Ctrl-C ends it with the problem ``"interrupted"``
+    and the log of the periods run."""
     lib = library(scenario, funcs, plant)
-    fn = lib.formation_sim_run
-    fn.restype = ctypes.c_int
+    open_, steps, close = _functions(lib)
     lay = layout(scenario)
     buffers = [store[n].T for n in LOG_NAMES]  # period-major, written in place
     if not all(b.flags.c_contiguous and b.dtype == np.float64 for b in buffers):
@@ -199,22 +338,38 @@ def run(
     dbl = ctypes.POINTER(ctypes.c_double)
     ptrs = (dbl * len(buffers))(*(b.ctypes.data_as(dbl) for b in buffers))
     done, who, l_bad = ctypes.c_longlong(0), ctypes.c_int(-1), ctypes.c_double(0.0)
-    code = fn(
-        ctypes.c_longlong(n_periods), ctypes.c_double(scenario.controller_period),
-        ctypes.c_int(VARIANTS.index(variant)), ctypes.c_int(lay.n_robots),
-        ctypes.c_int(lay.n_followers), leader.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
-        desired.ctypes.data_as(dbl), ctypes.c_longlong(every), X.ctypes.data_as(dbl),
-        ref.ctypes.data_as(dbl), ptrs,
-        ctypes.byref(done), ctypes.byref(who), ctypes.byref(l_bad),
-    )
-    kind = _CODES.get(code, "memory")
-    if kind == "memory":
+    opened = ctypes.c_int(0)
+    ctx = open_(scenario.controller_period, VARIANTS.index(variant), lay.n_robots,
+                lay.n_followers, leader.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
+                desired.ctypes.data_as(dbl), every, ctypes.byref(opened))
+    if not ctx:
+        if _CODES.get(opened.value) == "config":
+            raise FormationError("the C backend's controller refused the scenario's gains")
         raise FormationError("the C backend could not allocate its work arrays")
-    if kind == "config":
-        raise FormationError("the C backend's controller refused the scenario's gains")
-    problem = None
+    code, chunk = 0, 16
+    x_ptr, ref_ptr = X.ctypes.data_as(dbl), ref.ctypes.data_as(dbl)
+    try:
+        while code == 0 and done.value < n_periods:
+            k = min(chunk, n_periods - done.value)
+            start = time.perf_counter()
+            code = steps(ctx, done.value, k, x_ptr, ref_ptr, ptrs, ctypes.byref(done),
+                         ctypes.byref(who), ctypes.byref(l_bad))
+            seconds = time.perf_counter() - start
+            if seconds < CHUNK_SECONDS / 2:  # aim at CHUNK_SECONDS per call
+                chunk *= 2
+            elif seconds > CHUNK_SECONDS and chunk > 1:
+                chunk //= 2
+            if bar:
+                bar.update(done.value)
+    except KeyboardInterrupt:
+        return done.value, Problem(done.value, "interrupted", None)
+    finally:
+        close(ctx)
+    kind = _CODES.get(code, "memory")
     if kind == "close":
-        problem = Problem(done.value, "close", who.value, l_bad.value)
-    elif kind == "nonfinite":
-        problem = Problem(done.value, "nonfinite", None)
-    return done.value, problem
+        return done.value, Problem(done.value, "close", who.value, l_bad.value)
+    if kind == "nonfinite":
+        return done.value, Problem(done.value, "nonfinite", who.value if who.value >= 0 else None)
+    if not np.all(np.isfinite(X)):
+        return done.value, Problem(done.value, "nonfinite", None)
+    return done.value, None

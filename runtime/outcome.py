@@ -2,7 +2,9 @@
 
 A run stops, keeping the log of the periods before, at the first controller period
 where a follower reaches ``l <= r`` (G is singular there, Remark 4; the exported
-``fsmc_step`` returns ``FSMC_ERR_TOO_CLOSE``) or where a logged value is not finite.
+``fsmc_step`` returns ``FSMC_ERR_TOO_CLOSE``) or where a logged value is not finite
+(naming the follower when its values alone are the non-finite ones), or at Ctrl-C
+(:data:`INTERRUPTED`).
 """
 
 from __future__ import annotations
@@ -12,6 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from runtime.scenario import Scenario
+
+#: The stop reason of a run ended by Ctrl-C.
+INTERRUPTED = "interrupted"
 
 
 @dataclass(frozen=True)
@@ -28,7 +33,8 @@ class Stop:
 
 @dataclass(frozen=True)
 class Problem:
-    """Where a run went wrong: period index, ``"close"`` or ``"nonfinite"``, follower index."""
+    """Where a run went wrong: period index, ``"close"``, ``"nonfinite"`` or
+    ``"interrupted"``, follower index."""
 
     period: int
     kind: str
@@ -44,6 +50,11 @@ def stop_of(problem: Problem, scenario: Scenario) -> Stop:
             f"follower {fid}: l = {problem.l_value:.4g} m <= r = {scenario.radius} m, "
             "G is singular there (Remark 4)", t_bad, fid,
         )
+    if problem.kind == INTERRUPTED:
+        return Stop(INTERRUPTED, t_bad, None)
+    if problem.follower is not None:
+        fid = scenario.followers[problem.follower].id
+        return Stop(f"follower {fid}: non-finite state or control", t_bad, fid)
     return Stop("non-finite state or control", t_bad, None)
 
 
@@ -61,4 +72,25 @@ def first_bad(rows: dict[str, np.ndarray], radius: float) -> tuple[int, str, int
     if bad_close <= bad_nf:
         f = int(np.argmax(rows["l"][:, bad_close] <= radius))
         return bad_close, "close", f
-    return bad_nf, "nonfinite", None
+    return bad_nf, "nonfinite", _culprit(rows, bad_nf)
+
+
+def _culprit(rows: dict[str, np.ndarray], j: int) -> int | None:
+    """The follower (index) whose values alone are non-finite in period ``j`` of the
+    chunk, if the leader's are finite; else None. Rows per follower f: ``l``, ``psi``
+    (row f), ``s``, ``u``, ``d``, ``d_hat`` (rows 2f, 2f+1), ``X_log`` (robot f + 1)."""
+    F = rows["l"].shape[0]
+    bad = np.zeros(F, dtype=bool)
+    for name, arr in rows.items():
+        col = ~np.isfinite(arr[:, j])
+        if name == "X_log":
+            if col[:6].any():
+                return None
+            bad |= col[6:].reshape(-1, 6).any(axis=1)[:F]
+        elif name == "u_leader":
+            if col.any():
+                return None
+        else:
+            bad |= col.reshape(F, -1).any(axis=1)
+    hits = np.flatnonzero(bad)
+    return int(hits[0]) if hits.size == 1 else None

@@ -103,7 +103,11 @@ def run_scenario(
     """Simulate one paper scenario under every controller and write its results."""
     scenario = with_overrides(load_scenario(name), duration=duration, seed=seed)
     funcs = load_model_functions(scenario.model)
-    runs = {v: simulate(scenario, v, funcs, progress=progress) for v in VARIANTS}
+    runs = {}
+    for v in VARIANTS:
+        runs[v] = simulate(scenario, v, funcs, progress=progress)
+        if runs[v].interrupted:  # a partial run is no reproduction: Ctrl-C ends the command
+            raise KeyboardInterrupt
     folder = out / scenario.name
     metrics = write_results(runs, folder)
     return ScenarioResult(scenario, figs, runs, metrics, follower_claims(metrics["metrics"]),

@@ -6,7 +6,8 @@ every controller of a comparison). The loop advances in chunks of ``K``
 controller periods (:func:`runtime.step.chunk_function`); after each chunk the
 log is checked, and a non-finite state or a follower reaching ``l <= r``
 (where G is singular, Remark 4) stops the run with the reason, the time and
-the follower, keeping the log of the periods before (the controller refuses
+the follower, keeping the log of the periods before; so does Ctrl-C (reason
+``"interrupted"``, in both backends) (the controller refuses
 the period where ``l <= r``: the exported ``fsmc_step`` returns
 ``FSMC_ERR_TOO_CLOSE``, and the C backend stops there too).
 
@@ -25,7 +26,7 @@ import numpy as np
 from runtime.base.errors import FormationError
 from runtime.disturbances import DeltaSpec
 from runtime.model_functions import ModelFunctions, load_model_functions
-from runtime.outcome import Problem, Stop, first_bad, stop_of
+from runtime.outcome import INTERRUPTED, Problem, Stop, first_bad, stop_of
 from runtime.progress import Progress
 from runtime.scenario import Scenario
 from runtime.step import (
@@ -54,6 +55,11 @@ class Run:
     @property
     def completed(self) -> bool:
         return self.stop is None
+
+    @property
+    def interrupted(self) -> bool:
+        """Ctrl-C ended the run (its log holds the periods before)."""
+        return self.stop is not None and self.stop.reason == INTERRUPTED
 
 
 def with_overrides(
@@ -113,25 +119,28 @@ def _run_python(
     chunks = {K: chunk_function(step, K, T)}
     names = list(store)
     done = 0
-    while done < n_periods:
-        k = min(K, n_periods - done)
-        if k not in chunks:
-            chunks[k] = chunk_function(step, k, T)
-        out = chunks[k](done, X, ref, Theta)
-        rows = {n: np.array(out[3 + j]) for j, n in enumerate(names)}
-        bad = first_bad(rows, scenario.radius)
-        if bad is not None:  # the log keeps the periods before the bad one
-            j, kind, f = bad
-            _keep(store, rows, done, j, every)
-            l_val = float(rows["l"][f, j]) if kind == "close" else None
-            return done + j, Problem(done + j, kind, f, l_val)
-        _keep(store, rows, done, k, every)
-        X, ref, Theta = (np.array(out[i]) for i in range(3))
-        done += k
-        if not np.all(np.isfinite(X)):
-            return done, Problem(done, "nonfinite", None)
-        if bar:
-            bar.update(done)
+    try:
+        while done < n_periods:
+            k = min(K, n_periods - done)
+            if k not in chunks:
+                chunks[k] = chunk_function(step, k, T)
+            out = chunks[k](done, X, ref, Theta)
+            rows = {n: np.array(out[3 + j]) for j, n in enumerate(names)}
+            bad = first_bad(rows, scenario.radius)
+            if bad is not None:  # the log keeps the periods before the bad one
+                j, kind, f = bad
+                _keep(store, rows, done, j, every)
+                l_val = float(rows["l"][f, j]) if kind == "close" else None
+                return done + j, Problem(done + j, kind, f, l_val)
+            _keep(store, rows, done, k, every)
+            X, ref, Theta = (np.array(out[i]) for i in range(3))
+            done += k
+            if not np.all(np.isfinite(X)):
+                return done, Problem(done, "nonfinite", None)
+            if bar:
+                bar.update(done)
+    except KeyboardInterrupt:  # Ctrl-C: the periods logged so far are the run
+        return done, Problem(done, "interrupted", None)
     return done, None
 
 
@@ -179,7 +188,7 @@ def simulate(
 
         plant = team_plant_function(scenario, funcs, delta)
         done, problem = c_backend.run(
-            scenario, variant, funcs, plant, n_periods, X, ref, store, every
+            scenario, variant, funcs, plant, n_periods, X, ref, store, every, bar
         )
     else:
         step = team_step_function(scenario, cfg, funcs, delta)

@@ -97,7 +97,7 @@ def test_c_backend_compiles_the_exported_controller(funcs):
     for name in ("fsmc_controller.c", "fsmc_controller.h", "fsmc_paper_casadi.c"):
         assert body(ours[name]) == body(exported[name]), name
     assert '#include "fsmc_controller.c"' in ours["csim_driver.c"]
-    assert "fsmc_step(&ctrl[f]" in ours["csim_driver.c"]
+    assert "fsmc_step(&c->ctrl[f]" in ours["csim_driver.c"]
 
 
 def _single(tmp_path: Path, name: str, pose: list, desired: list, extra: str = "") -> Path:

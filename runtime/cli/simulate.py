@@ -39,11 +39,12 @@ def run(args: argparse.Namespace) -> int:
     )
     funcs = load_model_functions(scenario.model)
     variants = VARIANTS if args.controller == "all" else (args.controller,)
-    runs = {
-        v: simulate(scenario, v, funcs, progress=not args.json, backend=args.backend,
-                    log_every=args.log_every)
-        for v in variants
-    }
+    runs = {}
+    for v in variants:
+        runs[v] = simulate(scenario, v, funcs, progress=not args.json, backend=args.backend,
+                           log_every=args.log_every)
+        if runs[v].interrupted:  # Ctrl-C: write what ran, then stop
+            break
     out = args.out or Path("results") / scenario.name
     metrics = write_results(runs, out, figures_too=not args.no_figures)
     if args.json:
@@ -60,6 +61,9 @@ def run(args: argparse.Namespace) -> int:
     for v, stop in stopped:
         print(f"formation simulate: {v} stopped at t = {stop.time:.3f} s: {stop.reason}; "
               f"log kept up to there in {out}/", file=sys.stderr)
+    if any(r.interrupted for r in runs.values()):
+        print("formation simulate: interrupted", file=sys.stderr)
+        return 130
     return 1 if stopped else 0
 
 
