@@ -70,7 +70,7 @@ from pathlib import Path
 
 import numpy as np
 
-from runtime.base.errors import InputFileError
+from runtime.base.errors import FormationError, InputFileError
 from runtime.disturbances import (
     PAPER_FOLLOWER_PI,
     PAPER_LEADER_PI,
@@ -85,7 +85,9 @@ from runtime.sliding_mode import ControllerConfig
 #: Folder of the scenario files shipped with the runtime.
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 
-_NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+_NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*\Z")
+#: The largest robot number: a C ``int`` and an int64 in the NPZ logs.
+MAX_ROBOT_ID = 2**31 - 1
 
 
 @dataclass(frozen=True)
@@ -366,6 +368,11 @@ class _Parser:
             "controller", "fuzzy", "leader_controller",
         )  # fmt: skip
         self.keys(data, "", top, ("leader", "followers"))
+        if "name" not in data and not _NAME_RE.match(Path(self.source).stem):
+            raise FormationError(
+                f"{self.source}: no 'name' key, and the file name {Path(self.source).stem!r} "
+                "is no scenario name (letters, digits, '-', '_' or '.'): add a 'name' key"
+            )
         name = self.string(data.get("name", Path(self.source).stem), "name")
         if not _NAME_RE.match(name):
             raise self.err("name", "expected letters, digits, '-', '_' or '.'")
@@ -394,6 +401,10 @@ class _Parser:
 
         leader = self.leader(data["leader"], pi_leader)
         followers = self.followers(data["followers"], pi_follower, leader.id, radius)
+        for key, rid in (("leader.id", leader.id),
+                         *((f"followers[{j}].id", f.id) for j, f in enumerate(followers))):
+            if rid > MAX_ROBOT_ID:
+                raise self.err(key, f"robot numbers go up to {MAX_ROBOT_ID}, got {rid}")
 
         d = self.keys(data.get("delta", {}), "delta", ("low", "high", "seed"))
         low = self.real(d.get("low", -0.15), "delta.low")

@@ -17,6 +17,8 @@ The log layout is the one of :mod:`runtime.metrics`.
 from __future__ import annotations
 
 import dataclasses
+import math
+import os
 import time
 from dataclasses import dataclass
 
@@ -39,6 +41,71 @@ from runtime.step import (
 
 DEFAULT_CHUNK = 100
 BACKENDS = ("python", "c")
+#: Most RK4 steps of the plant per controller period (``T / dt``; the plant Function
+#: unrolls them).
+MAX_SUBSTEPS = 10_000
+
+
+def log_rows(scenario: Scenario) -> dict[str, int]:
+    """Rows per logged period of every log output (:data:`runtime.step.LOG_NAMES`)."""
+    lay = layout(scenario)
+    F = lay.n_followers
+    return {**{n: k * F for n, k in LOG_ROWS.items()}, "u_leader": 2, "X_log": 6 * lay.n_robots}
+
+
+def n_periods_of(scenario: Scenario) -> int:
+    """Controller periods of the run: ``duration / T`` rounded, at least one."""
+    return max(int(round(scenario.duration / scenario.controller_period)), 1)
+
+
+def log_bytes(scenario: Scenario, every: int) -> int:
+    """Bytes of the run's log arrays (float64, every ``every``-th period)."""
+    n_rows = -(-n_periods_of(scenario) // every)
+    return 8 * n_rows * sum(log_rows(scenario).values())
+
+
+def available_memory() -> int:
+    """Bytes of memory available now (``MemAvailable``, else the physical memory)."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as handle:
+            for line in handle:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+
+
+def _size(n: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if n < 1024 or unit == "PiB":
+            return f"{n:.3g} {unit}"
+        n /= 1024
+    return f"{n:.3g} EiB"
+
+
+def check_resources(scenario: Scenario, every: int) -> None:
+    """Refuse, in one line, a run whose numbers cannot be run: a non-finite duration or
+    step, more than :data:`MAX_SUBSTEPS` plant steps per period, or a log (and the copy
+    the run returns: twice :func:`log_bytes`) larger than the memory available."""
+    where = f"scenario {scenario.name!r}"
+    for what, value in (("duration", scenario.duration), ("dt", scenario.dt),
+                        ("controller_period", scenario.controller_period)):
+        if not 0 < value < math.inf:
+            raise FormationError(f"{where}: {what} must be a finite number > 0, got {value}")
+    substeps = scenario.controller_period / scenario.dt
+    if substeps > MAX_SUBSTEPS:
+        raise FormationError(
+            f"{where}: dt = {scenario.dt:g} s gives {substeps:.3g} plant steps per controller "
+            f"period of {scenario.controller_period:g} s; at most {MAX_SUBSTEPS}"
+        )
+    need, have = 2 * log_bytes(scenario, every), available_memory()
+    if need > have:
+        raise FormationError(
+            f"{where}: the log of {n_periods_of(scenario)} periods every {every} needs "
+            f"{_size(need)} ({need} bytes) of memory, {_size(have)} ({have} bytes) are "
+            "available: shorten the duration or keep fewer periods (--log-every)"
+        )
 
 
 @dataclass
@@ -72,12 +139,12 @@ def with_overrides(
     """The scenario with the command line's ``--duration``, ``--dt``, ``--seed`` applied."""
     changes: dict = {}
     if duration is not None:
-        if not duration > 0:
-            raise FormationError(f"--duration must be > 0, got {duration}")
+        if not 0 < duration < math.inf:
+            raise FormationError(f"--duration must be a finite number > 0, got {duration}")
         changes["duration"] = float(duration)
     if dt is not None:
-        if not dt > 0:
-            raise FormationError(f"--dt must be > 0, got {dt}")
+        if not 0 < dt < math.inf:
+            raise FormationError(f"--dt must be a finite number > 0, got {dt}")
         ratio = scenario.controller_period / dt
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise FormationError(
@@ -167,17 +234,18 @@ def simulate(
     every = int(log_every)
     if backend not in BACKENDS:
         raise FormationError(f"unknown backend {backend!r} (choose from {', '.join(BACKENDS)})")
+    check_resources(scenario, every)
     funcs = funcs or load_model_functions(scenario.model)
     cfg = scenario.controller.with_variant(variant)
     lay = layout(scenario)
     N, F = lay.n_robots, lay.n_followers
     T = scenario.controller_period
-    n_periods = max(int(round(scenario.duration / T)), 1)
+    n_periods = n_periods_of(scenario)
     delta = scenario.draw_delta()
     X = initial_state(scenario)
     ref = np.array(scenario.leader.pose, dtype=float)
     n_rows = -(-n_periods // every)
-    rows = {**{n: k * F for n, k in LOG_ROWS.items()}, "u_leader": 2, "X_log": 6 * N}
+    rows = log_rows(scenario)
     # (rows, periods) views of period-major arrays: the C backend writes a period's rows
     # contiguously, straight into them
     store = {n: np.zeros((n_rows, k)).T for n, k in rows.items()}
