@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import difflib
 import filecmp
+import re
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,10 +25,12 @@ from derive.functions import function_specs
 from derive.model_file import ModelSpec, available_models, load_model
 from derive.report import report_text
 from runtime.base.atomic_dir import replacing_dir
+from runtime.base.errors import FormationError
 from runtime.base.paths import generated_dir
 from runtime.ccode.compiler import compile_and_run_selftest
 
 N_TEST_POINTS = 3
+_FILE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")  # fullmatch
 TEST_POINT_SEED = 7
 
 
@@ -71,7 +74,16 @@ def test_points(specs: list[FunctionSpec], seed: int = TEST_POINT_SEED) -> dict[
 def build_model_artifacts(
     spec: ModelSpec, out_dir: Path, *, real: str = "double", compile_c: bool = True
 ) -> Generated:
-    """Derive, audit, generate and (optionally) compile one model into ``out_dir``."""
+    """Derive, audit, generate and (optionally) compile one model into ``out_dir``.
+
+    The model file's name is written into the generated files' banners: it must be
+    letters, digits, ``-``, ``_`` and ``.`` (no newline, quote or shell syntax)."""
+    file_name = Path(spec.source).name
+    if not _FILE_NAME.fullmatch(file_name):
+        raise FormationError(
+            f"model file name {file_name!r}: expected letters, digits, '-', '_' or '.' "
+            "(it is written into the generated files)"
+        )
     result: CheckResult = run_check(spec)
     specs = function_specs(result.model, result.remark4)
     functions = build_functions(specs)

@@ -30,7 +30,7 @@ MODELS_DIR = Path(__file__).resolve().parent / "models"
 SCHEMES = ("l-psi", "l-l")
 ORDERS = (1, 2)
 DISTURBANCES = ("additive", "none")
-_NAME_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_-]*$")
+_NAME_RE = re.compile(r"[A-Za-z][A-Za-z0-9_-]*\Z")
 
 _TOP_KEYS = {"name", "scheme", "order", "robot", "uncertainty", "description"}
 _ROBOT_KEYS = {"castor_offset"}

@@ -369,8 +369,9 @@ class _Parser:
         )  # fmt: skip
         self.keys(data, "", top, ("leader", "followers"))
         if "name" not in data and not _NAME_RE.match(Path(self.source).stem):
+            where = self.source if self.source.isprintable() else repr(self.source)
             raise FormationError(
-                f"{self.source}: no 'name' key, and the file name {Path(self.source).stem!r} "
+                f"{where}: no 'name' key, and the file name {Path(self.source).stem!r} "
                 "is no scenario name (letters, digits, '-', '_' or '.'): add a 'name' key"
             )
         name = self.string(data.get("name", Path(self.source).stem), "name")

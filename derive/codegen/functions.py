@@ -26,7 +26,7 @@ from runtime.base.names import SpecError, c_identifier
 
 __all__ = ["SpecError", "build_functions", "c_identifier", "validate_specs"]
 
-_IDENTIFIER = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+_IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
 
 # C keywords and the names the C wrapper uses for its own locals.
 _RESERVED = frozenset(

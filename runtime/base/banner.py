@@ -3,11 +3,20 @@
 It names the generator, the model source and the template (or tool) that
 made the file, in the comment syntax of the file's language. Templates are
 rendered with :func:`runtime.base.templating.render` (strict, whitespace-exact).
+
+Names and paths reach these files' text, so every piece of text is escaped for
+where it lands: :func:`comment_text` for one comment line (C ``/* */``, ``#`` of
+Makefile and CMake, Markdown's ``<!-- -->``), :func:`markdown_code` for a Markdown
+code span and :func:`markdown_text` for Markdown prose. Each leaves text of
+printable characters without the language's special marks as it is.
 """
 
 from __future__ import annotations
 
-__all__ = ["GENERATOR", "banner", "banner_lines", "template_label"]
+__all__ = [
+    "GENERATOR", "banner", "banner_lines", "comment_text", "markdown_code", "markdown_text",
+    "template_label",
+]
 
 GENERATOR = "formation-smc derive.codegen"
 
@@ -17,6 +26,54 @@ _COMMENT_STYLES = {
     "hash": ("# ", "# ", None),
     "markdown": ("<!-- ", "     ", "-->"),
 }
+
+
+_ESCAPES = {"\n": "\\n", "\r": "\\r", "\t": "\\t"}
+
+
+def _visible(text: str) -> str:
+    """``text`` on one line: control and other unprintable characters as backslash
+    escapes (a newline as ``\\n``)."""
+    return "".join(
+        ch if ch.isprintable() else _ESCAPES.get(ch, f"\\x{ord(ch):02x}" if ord(ch) < 256
+                                                 else f"\\u{ord(ch):04x}")
+        for ch in text
+    )
+
+
+def comment_text(text: str, style: str) -> str:
+    """``text`` safe inside one comment line of ``style`` (``"c"``, ``"hash"`` or
+    ``"markdown"``): on one line, and the comment cannot be closed or continued by it
+    (``*/`` in C, a trailing backslash in a Makefile, ``-->`` in HTML/Markdown)."""
+    out = _visible(text)
+    if style == "c":
+        return out.replace("*/", "*\\/")
+    if style == "hash":
+        return out + " " if out.endswith("\\") else out
+    if style == "markdown":
+        return out.replace("--", "-\\-")
+    raise ValueError(f"unknown comment style {style!r}")
+
+
+def markdown_code(text: str) -> str:
+    """``text`` as one Markdown code span, backticks included: on one line, fenced by
+    one backtick more than its longest run of them (CommonMark)."""
+    out = _visible(text)
+    run = longest = 0
+    for ch in out:
+        run = run + 1 if ch == "`" else 0
+        longest = max(longest, run)
+    fence = "`" * (longest + 1)
+    pad = " " if out.startswith("`") or out.endswith("`") else ""
+    return f"{fence}{pad}{out}{pad}{fence}"
+
+
+_MARKDOWN_SPECIAL = "\\`*_[]<>#|"
+
+
+def markdown_text(text: str) -> str:
+    """``text`` as literal Markdown prose: on one line, its special marks backslash-escaped."""
+    return _visible("".join("\\" + ch if ch in _MARKDOWN_SPECIAL else ch for ch in text))
 
 
 def banner_lines(source: str, tool: str) -> list[str]:
@@ -31,10 +88,11 @@ def banner_lines(source: str, tool: str) -> list[str]:
 def banner(style: str, source: str, tool: str) -> str:
     """The do-not-edit banner (ending in a newline) for a file made by ``tool`` from ``source``.
 
-    ``style`` is ``"c"``, ``"hash"`` (Makefile, CMake) or ``"markdown"``.
+    ``style`` is ``"c"``, ``"hash"`` (Makefile, CMake) or ``"markdown"``; ``source``
+    and ``tool`` are escaped for it (:func:`comment_text`).
     """
     first, rest, close = _COMMENT_STYLES[style]
-    lines = banner_lines(source, tool)
+    lines = banner_lines(comment_text(source, style), comment_text(tool, style))
     text = "\n".join((first if i == 0 else rest) + line for i, line in enumerate(lines))
     if close is not None:
         text += "\n" + close

@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import jinja2
 
+from runtime.base.banner import comment_text, markdown_code, markdown_text
 from runtime.base.paths import TEMPLATES_DIR
 
 
 def environment() -> jinja2.Environment:
-    """StrictUndefined, trim_blocks, lstrip_blocks, keep_trailing_newline (ARCHITECTURE.md)."""
-    return jinja2.Environment(
+    """StrictUndefined, trim_blocks, lstrip_blocks, keep_trailing_newline (ARCHITECTURE.md);
+    the escaping filters of :mod:`runtime.base.banner`: ``comment(style)``, ``md_code``,
+    ``md_text``."""
+    env = jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(TEMPLATES_DIR)),
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,
@@ -17,6 +20,8 @@ def environment() -> jinja2.Environment:
         keep_trailing_newline=True,
         autoescape=False,
     )
+    env.filters.update(comment=comment_text, md_code=markdown_code, md_text=markdown_text)
+    return env
 
 
 def render(template: str, **context: object) -> str:
