@@ -265,7 +265,10 @@ def test_cli_sigint_writes_the_partial_log_and_exits_130(funcs, cache, tmp_path)
         while b"%" not in seen and time.monotonic() < deadline:
             ready, _, _ = select.select([master], [], [], 1.0)
             if ready:
-                seen += os.read(master, 4096)
+                try:
+                    seen += os.read(master, 4096)
+                except OSError:  # the process is gone
+                    break
         assert b"%" in seen, seen
         sent = time.monotonic()
         proc.send_signal(signal.SIGINT)

@@ -145,7 +145,7 @@ def test_generate_refuses_a_model_file_with_such_a_name(tmp_path, capsys):
 def test_generated_builds_stay_inert_even_for_such_a_name(tmp_path, monkeypatch):
     """Past the refusal (the escaping on its own): the banners of every generated file
     hold the name escaped, and make / cmake run nothing of it."""
-    monkeypatch.setattr(generate_module, "_FILE_NAME", re.compile(r".*", re.S))
+    monkeypatch.setattr(generate_module, "_FILE_NAME", re.compile(r".*", re.S), raising=False)
     path = _evil_path(tmp_path, (MODELS_DIR / "paper.toml").read_text())
     out = tmp_path / "out"
     assert main(["generate", "--model", str(path), "--out", str(out), "--no-compile"]) == 0
