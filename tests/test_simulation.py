@@ -408,7 +408,7 @@ def test_non_finite_state_stops_cleanly(funcs, tmp_path, gains):
     sc = load_scenario(path)
     run = simulate(sc, "ra-smc", funcs, progress=False)
     assert run.stop is not None and "non-finite" in run.stop.reason
-    assert run.stop.follower is None
+    assert run.stop.follower == 7  # the only follower's values are the non-finite ones
     log = run.log
     for key in ARRAY_KEYS:
         assert np.all(np.isfinite(log[key]))
