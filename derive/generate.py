@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import difflib
 import filecmp
+import re
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,11 +29,13 @@ from derive.function_spec import FunctionSpec
 from derive.functions import function_specs
 from derive.model_file import ModelSpec, available_models, load_model
 from derive.report import report_text
+from runtime.base.errors import FormationError
 from runtime.base.owned_dir import owned_dir
 from runtime.base.paths import generated_dir
 from runtime.ccode.compiler import compile_and_run_selftest
 
 N_TEST_POINTS = 3
+_FILE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")  # fullmatch
 TEST_POINT_SEED = 7
 
 
@@ -85,8 +88,16 @@ def build_model_artifacts(
     """Derive, audit, generate and (optionally) compile one model into ``out_dir``.
 
     ``out_dir`` is checked before the derivation starts; ``force`` replaces it
-    even when it holds files the tool did not write.
+    even when it holds files the tool did not write. The model file's name is written
+    into the generated files' banners: it must be letters, digits, ``-``, ``_`` and
+    ``.`` (no newline, quote or shell syntax).
     """
+    file_name = Path(spec.source).name
+    if not _FILE_NAME.fullmatch(file_name):
+        raise FormationError(
+            f"model file name {file_name!r}: expected letters, digits, '-', '_' or '.' "
+            "(it is written into the generated files)"
+        )
     command = generate_command(spec.name, real)
     with owned_dir(
         Path(out_dir), command=command, force=force, manifest_name=MANIFEST_NAME,

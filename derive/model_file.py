@@ -42,7 +42,7 @@ MAX_CASTOR_OFFSET = 10.0
 #: Largest lateral damping [1/s]: a time constant of 1 ms across the wheels, stiffer
 #: than any tyre and still resolved by the plant's RK4 at the paper's 1 ms step.
 MAX_LATERAL_DAMPING = 1000.0
-_NAME_RE = re.compile(r"[A-Za-z][A-Za-z0-9_-]*")
+_NAME_RE = re.compile(r"[A-Za-z][A-Za-z0-9_-]*\Z")
 
 _TOP_KEYS = ("name", "scheme", "order", "robot", "uncertainty", "description")
 _ROBOT_KEYS = ("castor_offset", "lateral_damping")

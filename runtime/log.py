@@ -56,15 +56,19 @@ _INTEGER_FIELDS = ("robot_ids", "follower_ids", "leader_index")
 _TEXT_FIELDS = ("controller", "scenario")
 
 
+def row_counts(n_robots: int, n_followers: int) -> dict[str, int]:
+    """Rows per logged period of every buffer, in the order of :data:`LOG_NAMES`."""
+    rows = {n: k * n_followers for n, k in LOG_ROWS.items()}
+    return rows | {"u_leader": 2, "X_log": 6 * n_robots}
+
+
 def row_buffers(n_samples: int, n_robots: int, n_followers: int) -> dict[str, np.ndarray]:
     """Zeroed row buffers ``{name: (rows, n_samples)}`` in the order of :data:`LOG_NAMES`.
 
     Each is the transposed view of a period-major float64 array, so the C backend
     writes one period's rows contiguously, straight into it.
     """
-    rows = {n: k * n_followers for n, k in LOG_ROWS.items()}
-    rows |= {"u_leader": 2, "X_log": 6 * n_robots}
-    return {n: np.zeros((n_samples, k)).T for n, k in rows.items()}
+    return {n: np.zeros((n_samples, k)).T for n, k in row_counts(n_robots, n_followers).items()}
 
 
 @dataclass(frozen=True, eq=False)

@@ -2,7 +2,9 @@
 
 A run stops, keeping the log of the periods before, at the first controller period
 where a follower reaches ``l <= r`` (G is singular there, Remark 4; the exported
-``fsmc_step`` returns ``FSMC_ERR_TOO_CLOSE``) or where a logged value is not finite.
+``fsmc_step`` returns ``FSMC_ERR_TOO_CLOSE``) or where a logged value is not finite
+(naming the follower when its values alone are the non-finite ones), or at Ctrl-C
+(:data:`INTERRUPTED`).
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ NONFINITE = "nonfinite"
 #: refuses ``l <= r`` before it computes G^-1 or u, and the C backend's loop,
 #: ``formation_sim_run``, reports it before any other refusal: tests/test_fsmc_contract.py).
 STOP_KINDS: tuple[str, ...] = (CLOSE, NONFINITE)
+#: The stop reason of a run ended by Ctrl-C.
+INTERRUPTED = "interrupted"
 
 
 @dataclass(frozen=True)
@@ -37,7 +41,8 @@ class Stop:
 
 @dataclass(frozen=True)
 class Problem:
-    """Where a run went wrong: period index, :data:`CLOSE` or :data:`NONFINITE`, follower index."""
+    """Where a run went wrong: period index, :data:`CLOSE`, :data:`NONFINITE` or
+    :data:`INTERRUPTED`, follower index."""
 
     period: int
     kind: str
@@ -53,6 +58,11 @@ def stop_of(problem: Problem, scenario: Scenario) -> Stop:
             f"follower {fid}: l = {problem.l_value:.4g} m <= r = {scenario.radius} m, "
             "G is singular there (Remark 4)", t_bad, fid,
         )
+    if problem.kind == INTERRUPTED:
+        return Stop(INTERRUPTED, t_bad, None)
+    if problem.follower is not None:
+        fid = scenario.followers[problem.follower].id
+        return Stop(f"follower {fid}: non-finite state or control", t_bad, fid)
     return Stop("non-finite state or control", t_bad, None)
 
 
@@ -74,4 +84,25 @@ def first_bad(rows: dict[str, np.ndarray], radius: float) -> tuple[int, str, int
     if kind == CLOSE:
         f = int(np.argmax(rows["l"][:, first[kind]] <= radius))
         return first[kind], CLOSE, f
-    return first[kind], NONFINITE, None
+    return first[kind], NONFINITE, _culprit(rows, first[kind])
+
+
+def _culprit(rows: dict[str, np.ndarray], j: int) -> int | None:
+    """The follower (index) whose values alone are non-finite in period ``j`` of the
+    chunk, if the leader's are finite; else None. Rows per follower f: ``l``, ``psi``
+    (row f), ``s``, ``u``, ``d``, ``d_hat`` (rows 2f, 2f+1), ``X_log`` (robot f + 1)."""
+    F = rows["l"].shape[0]
+    bad = np.zeros(F, dtype=bool)
+    for name, arr in rows.items():
+        col = ~np.isfinite(arr[:, j])
+        if name == "X_log":
+            if col[:6].any():
+                return None
+            bad |= col[6:].reshape(-1, 6).any(axis=1)[:F]
+        elif name == "u_leader":
+            if col.any():
+                return None
+        else:
+            bad |= col.reshape(F, -1).any(axis=1)
+    hits = np.flatnonzero(bad)
+    return int(hits[0]) if hits.size == 1 else None

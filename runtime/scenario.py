@@ -71,7 +71,7 @@ import numpy as np
 
 from runtime.base import paths
 from runtime.base.config import REQUIRED, Table, describe, parse_toml, read_toml
-from runtime.base.errors import InputFileError
+from runtime.base.errors import FormationError, InputFileError
 from runtime.disturbances import (
     PAPER_FOLLOWER_PI,
     PAPER_LEADER_PI,
@@ -85,6 +85,8 @@ from runtime.sliding_mode import ControllerConfig
 
 #: Folder of the scenario files shipped with the runtime.
 SCENARIO_DIR = paths.SCENARIOS_DIR
+#: The largest robot number: a C ``int`` and an int64 in the NPZ logs.
+MAX_ROBOT_ID = 2**31 - 1
 
 
 @dataclass(frozen=True)
@@ -225,6 +227,12 @@ _MODEL_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]*")
 def _scenario(data: dict, source: str) -> Scenario:
     top = Table(data, source, allowed=_TOP_KEYS, required=("leader", "followers"),
                 pi_multiples=True)  # fmt: skip
+    if "name" not in data and not _NAME_RE.fullmatch(Path(source).stem):
+        where = source if source.isprintable() else repr(source)
+        raise FormationError(
+            f"{where}: no 'name' key, and the file name {Path(source).stem!r} "
+            "is no scenario name (letters, digits, '-', '_' or '.'): add a 'name' key"
+        )
     name = top.string(
         "name", Path(source).stem, pattern=_NAME_RE, what="letters, digits, '-', '_' or '.'"
     )
@@ -249,6 +257,10 @@ def _scenario(data: dict, source: str) -> Scenario:
     pi_follower = _pi(dist.table("follower", allowed=_PI_KEYS), PAPER_FOLLOWER_PI)
     leader = _leader(top, pi_leader)
     followers = _followers(top, pi_follower, leader.id, radius)
+    for key, rid in (("leader.id", leader.id),
+                     *((f"followers[{j}].id", f.id) for j, f in enumerate(followers))):
+        if rid > MAX_ROBOT_ID:
+            raise top.error(key, f"robot numbers go up to {MAX_ROBOT_ID}, got {rid}")
 
     d = top.table("delta", allowed=("low", "high", "seed"))
     low = d.number("low", -0.15, above=-1.0)

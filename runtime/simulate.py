@@ -6,7 +6,8 @@ every controller of a comparison). The loop advances in chunks of ``K``
 controller periods (:func:`runtime.step.chunk_function`); after each chunk the
 log is checked, and a non-finite state or a follower reaching ``l <= r``
 (where G is singular, Remark 4) stops the run with the reason, the time and
-the follower, keeping the log of the periods before (the controller refuses
+the follower, keeping the log of the periods before; so does Ctrl-C (reason
+``"interrupted"``, in both backends) (the controller refuses
 the period where ``l <= r``: the exported ``fsmc_step`` returns
 ``FSMC_ERR_TOO_CLOSE``, and the C backend stops there too).
 
@@ -16,6 +17,8 @@ The log is a :class:`runtime.log.SimulationLog`.
 from __future__ import annotations
 
 import dataclasses
+import math
+import os
 import time
 from dataclasses import dataclass
 
@@ -24,15 +27,74 @@ import numpy as np
 
 from runtime.base.errors import FormationError
 from runtime.disturbances import DeltaSpec
-from runtime.log import SimulationLog, row_buffers
+from runtime.log import SimulationLog, row_buffers, row_counts
 from runtime.model_functions import ModelFunctions, load_model_functions
-from runtime.outcome import CLOSE, NONFINITE, Problem, Stop, first_bad, stop_of
+from runtime.outcome import CLOSE, INTERRUPTED, NONFINITE, Problem, Stop, first_bad, stop_of
 from runtime.progress import Progress
 from runtime.scenario import Scenario
 from runtime.step import chunk_function, team_layout, team_plant_function, team_step_function
 
 DEFAULT_CHUNK = 100
 BACKENDS = ("python", "c")
+#: Most RK4 steps of the plant per controller period (``T / dt``; the plant Function
+#: unrolls them).
+MAX_SUBSTEPS = 10_000
+
+
+def n_periods_of(scenario: Scenario) -> int:
+    """Controller periods of the run: ``duration / T`` rounded, at least one."""
+    return max(int(round(scenario.duration / scenario.controller_period)), 1)
+
+
+def log_bytes(scenario: Scenario, every: int) -> int:
+    """Bytes of the run's log arrays (float64, every ``every``-th period)."""
+    n_rows = -(-n_periods_of(scenario) // every)
+    lay = team_layout(scenario)
+    return 8 * n_rows * sum(row_counts(lay.n_robots, lay.n_followers).values())
+
+
+def available_memory() -> int:
+    """Bytes of memory available now (``MemAvailable``, else the physical memory)."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as handle:
+            for line in handle:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+
+
+def _size(n: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if n < 1024 or unit == "PiB":
+            return f"{n:.3g} {unit}"
+        n /= 1024
+    return f"{n:.3g} EiB"
+
+
+def check_resources(scenario: Scenario, every: int) -> None:
+    """Refuse, in one line, a run whose numbers cannot be run: a non-finite duration or
+    step, more than :data:`MAX_SUBSTEPS` plant steps per period, or a log (and the copy
+    the run returns: twice :func:`log_bytes`) larger than the memory available."""
+    where = f"scenario {scenario.name!r}"
+    for what, value in (("duration", scenario.duration), ("dt", scenario.dt),
+                        ("controller_period", scenario.controller_period)):
+        if not 0 < value < math.inf:
+            raise FormationError(f"{where}: {what} must be a finite number > 0, got {value}")
+    substeps = scenario.controller_period / scenario.dt
+    if substeps > MAX_SUBSTEPS:
+        raise FormationError(
+            f"{where}: dt = {scenario.dt:g} s gives {substeps:.3g} plant steps per controller "
+            f"period of {scenario.controller_period:g} s; at most {MAX_SUBSTEPS}"
+        )
+    need, have = 2 * log_bytes(scenario, every), available_memory()
+    if need > have:
+        raise FormationError(
+            f"{where}: the log of {n_periods_of(scenario)} periods every {every} needs "
+            f"{_size(need)} ({need} bytes) of memory, {_size(have)} ({have} bytes) are "
+            "available: shorten the duration or keep fewer periods (--log-every)"
+        )
 
 
 @dataclass
@@ -54,6 +116,11 @@ class Run:
         """``(N, 2)`` the drawn parameter variations (eq. 30), as logged."""
         return self.log.delta
 
+    @property
+    def interrupted(self) -> bool:
+        """Ctrl-C ended the run (its log holds the periods before)."""
+        return self.stop is not None and self.stop.reason == INTERRUPTED
+
 
 def with_overrides(
     scenario: Scenario,
@@ -65,12 +132,12 @@ def with_overrides(
     """The scenario with the command line's ``--duration``, ``--dt``, ``--seed`` applied."""
     changes: dict = {}
     if duration is not None:
-        if not duration > 0:
-            raise FormationError(f"--duration must be > 0, got {duration}")
+        if not 0 < duration < math.inf:
+            raise FormationError(f"--duration must be a finite number > 0, got {duration}")
         changes["duration"] = float(duration)
     if dt is not None:
-        if not dt > 0:
-            raise FormationError(f"--dt must be > 0, got {dt}")
+        if not 0 < dt < math.inf:
+            raise FormationError(f"--dt must be a finite number > 0, got {dt}")
         ratio = scenario.controller_period / dt
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise FormationError(
@@ -112,25 +179,28 @@ def _run_python(
     chunks = {K: chunk_function(step, K, T)}
     names = list(store)
     done = 0
-    while done < n_periods:
-        k = min(K, n_periods - done)
-        if k not in chunks:
-            chunks[k] = chunk_function(step, k, T)
-        out = chunks[k](done, X, ref, Theta)
-        rows = {n: np.array(out[3 + j]) for j, n in enumerate(names)}
-        bad = first_bad(rows, scenario.radius)
-        if bad is not None:  # the log keeps the periods before the bad one
-            j, kind, f = bad
-            _keep(store, rows, done, j, every)
-            l_val = float(rows["l"][f, j]) if kind == CLOSE else None
-            return done + j, Problem(done + j, kind, f, l_val)
-        _keep(store, rows, done, k, every)
-        X, ref, Theta = (np.array(out[i]) for i in range(3))
-        done += k
-        if not np.all(np.isfinite(X)):
-            return done, Problem(done, NONFINITE, None)
-        if bar:
-            bar.update(done)
+    try:
+        while done < n_periods:
+            k = min(K, n_periods - done)
+            if k not in chunks:
+                chunks[k] = chunk_function(step, k, T)
+            out = chunks[k](done, X, ref, Theta)
+            rows = {n: np.array(out[3 + j]) for j, n in enumerate(names)}
+            bad = first_bad(rows, scenario.radius)
+            if bad is not None:  # the log keeps the periods before the bad one
+                j, kind, f = bad
+                _keep(store, rows, done, j, every)
+                l_val = float(rows["l"][f, j]) if kind == CLOSE else None
+                return done + j, Problem(done + j, kind, f, l_val)
+            _keep(store, rows, done, k, every)
+            X, ref, Theta = (np.array(out[i]) for i in range(3))
+            done += k
+            if not np.all(np.isfinite(X)):
+                return done, Problem(done, NONFINITE, None)
+            if bar:
+                bar.update(done)
+    except KeyboardInterrupt:  # Ctrl-C: the periods logged so far are the run
+        return done, Problem(done, INTERRUPTED, None)
     return done, None
 
 
@@ -157,12 +227,13 @@ def simulate(
     every = int(log_every)
     if backend not in BACKENDS:
         raise FormationError(f"unknown backend {backend!r} (choose from {', '.join(BACKENDS)})")
+    check_resources(scenario, every)
     funcs = funcs or load_model_functions(scenario.model)
     cfg = scenario.controller.with_variant(variant)
     lay = team_layout(scenario)
     N, F = lay.n_robots, lay.n_followers
     T = scenario.controller_period
-    n_periods = max(int(round(scenario.duration / T)), 1)
+    n_periods = n_periods_of(scenario)
     delta = scenario.draw_delta()
     X = initial_state(scenario)
     ref = np.array(scenario.leader.pose, dtype=float)
@@ -174,7 +245,7 @@ def simulate(
 
         plant = team_plant_function(scenario, funcs, delta)
         done, problem = c_backend.run(
-            scenario, variant, funcs, plant, n_periods, X, ref, store, every
+            scenario, variant, funcs, plant, n_periods, X, ref, store, every, bar
         )
     else:
         step = team_step_function(scenario, cfg, funcs, delta)

@@ -232,7 +232,10 @@ def test_simulate_sigint_leaves_the_old_folder(tmp_path) -> None:
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     assert tree(out) == before
-    assert siblings(out) == ["run"]
+    # the periods run are kept beside it, in a folder of their own
+    assert siblings(out) == ["run", "run.interrupted"]
+    manifest_matches(tmp_path / "run.interrupted")
+    assert "interrupted" in err and "run.interrupted" in err
 
 
 def test_concurrent_simulate_runs_end_consistent(tmp_path) -> None:

@@ -12,7 +12,7 @@ from runtime.base.owned_dir import owned_dir
 from runtime.model_functions import load_model_functions
 from runtime.results import write_results
 from runtime.scenario import load_scenario
-from runtime.simulate import BACKENDS, simulate, with_overrides
+from runtime.simulate import BACKENDS, Run, simulate, with_overrides
 from runtime.sliding_mode import VARIANTS
 
 
@@ -38,6 +38,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
 
 
+class _Interrupted(Exception):
+    """Ctrl-C ended a run: the runs so far, to be written beside ``--out``."""
+
+    def __init__(self, runs: dict[str, Run]) -> None:
+        super().__init__("interrupted")
+        self.runs = runs
+
+
+def interrupted_dir(out: Path) -> Path:
+    """Where an interrupted run's results go: ``<out>.interrupted`` beside ``--out``, which
+    an interrupted run leaves as it was."""
+    return out.with_name(out.name + ".interrupted")
+
+
 def _command(args: argparse.Namespace) -> str:
     """The command recorded in the output folder's manifest."""
     parts = ["formation", "simulate", str(args.scenario), "--controller", args.controller,
@@ -59,13 +73,20 @@ def run(args: argparse.Namespace) -> int:
     funcs = load_model_functions(scenario.model)
     variants = VARIANTS if args.controller == "all" else (args.controller,)
     out = args.out or Path("results") / scenario.name
-    with owned_dir(out, command=_command(args), force=args.force) as staging:
-        runs = {
-            v: simulate(scenario, v, funcs, progress=not args.json, backend=args.backend,
-                        log_every=args.log_every)
-            for v in variants
-        }
-        metrics = write_results(runs, staging, figures_too=not args.no_figures, shown_as=out)
+    try:
+        with owned_dir(out, command=_command(args), force=args.force) as staging:
+            runs: dict[str, Run] = {}
+            for v in variants:
+                runs[v] = simulate(scenario, v, funcs, progress=not args.json,
+                                   backend=args.backend, log_every=args.log_every)
+                if runs[v].interrupted:  # Ctrl-C: --out stays as it was
+                    raise _Interrupted(runs)
+            metrics = write_results(runs, staging, figures_too=not args.no_figures, shown_as=out)
+    except _Interrupted as exc:
+        runs = exc.runs
+        out = interrupted_dir(out)
+        with owned_dir(out, command=_command(args), force=args.force) as staging:
+            metrics = write_results(runs, staging, figures_too=not args.no_figures, shown_as=out)
     if args.json:
         print(json.dumps(metrics, indent=2, sort_keys=True))
     else:
@@ -80,4 +101,8 @@ def run(args: argparse.Namespace) -> int:
     for v, stop in stopped:
         print(f"formation simulate: {v} stopped at t = {stop.time:.3f} s: {stop.reason}; "
               f"log kept up to there in {out}/", file=sys.stderr)
+    if any(r.interrupted for r in runs.values()):
+        print(f"formation simulate: interrupted; {args.out or 'the output folder'} is left as it "
+              f"was, the periods run are in {out}/", file=sys.stderr)
+        return 130
     return 1 if stopped else 0
