@@ -71,7 +71,7 @@ def _put(path: Path, data: bytes) -> None:
 
 def _same(a, b) -> None:
     for k in ("q", "l", "psi", "s", "u", "d_hat"):
-        assert np.array_equal(a.log[k], b.log[k]), k
+        assert np.array_equal(getattr(a.log, k), getattr(b.log, k)), k
 
 
 def _rerun(sc, funcs, capsys, reference):
@@ -160,7 +160,7 @@ def test_a_record_forged_for_a_foreign_library_is_caught_after_loading(funcs, ca
     assert res.returncode == 0 and "Traceback" not in res.stderr, res.stderr
     assert "a library of another layout" in res.stderr and res.stderr.count("\n") == 1
     with np.load(tmp_path / "out" / "log-ra-smc.npz") as log:
-        assert np.array_equal(log["l"], py.log["l"]) and np.array_equal(log["u"], py.log["u"])
+        assert np.array_equal(log["l"], py.log.l) and np.array_equal(log["u"], py.log.u)
     assert c_backend.entry_problem(mine, c_backend.layout_of(small, "paper")) is None
 
 
@@ -238,11 +238,11 @@ def test_sigint_stops_a_c_run_within_0_2_s_and_keeps_its_log(funcs, cache, monke
     latency = returned[0] - sent[0]
     assert latency < 0.2, f"the C loop ran on {latency:.3f} s after SIGINT"
     assert run.interrupted and run.stop.follower is None
-    n = run.log["t"].size
+    n = run.log.t.size
     assert 0 < n < 1_000_000 and run.stop.time == pytest.approx(n * sc.controller_period)
     py = simulate(dataclasses.replace(sc, duration=n * sc.controller_period), "ra-smc", funcs,
                   progress=False)
-    assert py.log["t"].size == n
+    assert py.log.t.size == n
     _same(run, py)
 
 

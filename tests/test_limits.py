@@ -57,10 +57,10 @@ def _variant(tmp_path: Path, old: str, new: str, name: str = "variant.toml") -> 
 
 def test_infinite_duration_is_one_line(tmp_path, capsys):
     line = _cli_error(["simulate", "line-circle", "--duration", "inf", "--no-figures",
-                       "--out", str(tmp_path)], capsys)
+                       "--out", str(tmp_path / "out")], capsys)
     assert "--duration must be a finite number > 0, got inf" in line
     path = _variant(tmp_path, "duration = 20.0", "duration = inf")
-    line = _cli_error(["simulate", str(path), "--no-figures", "--out", str(tmp_path)], capsys)
+    line = _cli_error(["simulate", str(path), "--no-figures", "--out", str(tmp_path / "out")], capsys)
     assert "'duration'" in line and "finite" in line
 
 
@@ -70,7 +70,7 @@ def test_a_log_larger_than_memory_is_refused_with_the_numbers(tmp_path, capsys):
     sc = load_scenario(path)
     rows = 2 * (1 + 1 + 2 + 2 + 2 + 2) + 2 + 6 * 3  # F = 2 followers, N = 3 robots
     assert log_bytes(sc, 1) == 8 * 10**15 * rows
-    line = _cli_error(["simulate", str(path), "--no-figures", "--out", str(tmp_path)], capsys)
+    line = _cli_error(["simulate", str(path), "--no-figures", "--out", str(tmp_path / "out")], capsys)
     assert f"needs 568 PiB ({2 * 8 * 10**15 * rows} bytes)" in line
     assert "available" in line and "--log-every" in line
     have = int(line.split("PiB (")[1].split(" bytes) are available")[0].split("(")[-1])
@@ -104,10 +104,10 @@ def test_the_memory_estimate_is_what_a_run_allocates(funcs, monkeypatch):
 
 def test_a_tiny_plant_step_is_one_line(tmp_path, capsys):
     path = _variant(tmp_path, "dt = 1e-3", "dt = 1e-300")
-    line = _cli_error(["simulate", str(path), "--no-figures", "--out", str(tmp_path)], capsys)
+    line = _cli_error(["simulate", str(path), "--no-figures", "--out", str(tmp_path / "out")], capsys)
     assert "dt = 1e-300 s gives 1e+297 plant steps per controller period" in line
     line = _cli_error(["simulate", "line-circle", "--dt", "1e-300", "--no-figures",
-                       "--out", str(tmp_path)], capsys)
+                       "--out", str(tmp_path / "out")], capsys)
     assert "at most 10000" in line
 
 
@@ -122,7 +122,7 @@ def test_robot_numbers_fit_an_int(tmp_path, capsys, key):
     assert text != LINE_CIRCLE
     path = tmp_path / "big-ids.toml"
     path.write_text(text)
-    line = _cli_error(["simulate", str(path), "--no-figures", "--out", str(tmp_path)], capsys)
+    line = _cli_error(["simulate", str(path), "--no-figures", "--out", str(tmp_path / "out")], capsys)
     assert f"key '{where}'" in line and "robot numbers go up to 2147483647" in line
     # the largest allowed number runs and its log opens without pickle
     top = text.replace(str(2**63 + 5), str(2**31 - 1))
@@ -138,7 +138,7 @@ def test_a_file_stem_that_is_no_name_says_so(tmp_path, capsys):
     assert "name =" not in body.split("[leader]")[0]
     path = tmp_path / "my scenario.toml"
     path.write_text(body)
-    line = _cli_error(["simulate", str(path), "--no-figures", "--out", str(tmp_path)], capsys)
+    line = _cli_error(["simulate", str(path), "--no-figures", "--out", str(tmp_path / "out")], capsys)
     assert "no 'name' key" in line and "'my scenario'" in line and "key 'name'" not in line
     # with a name key the stem does not matter
     path.write_text('name = "mine"\n' + body)
@@ -169,7 +169,7 @@ def test_a_non_finite_stop_names_its_follower(funcs, tmp_path, monkeypatch, back
     run = simulate(sc, "ra-smc", funcs, progress=False, backend=backend)
     assert run.stop is not None and run.stop.follower == 9, run.stop
     assert run.stop.reason == "follower 9: non-finite state or control"
-    assert run.stop.time == 0.0 and run.log["t"].size == 0
+    assert run.stop.time == 0.0 and run.log.t.size == 0
 
 
 @pytest.mark.parametrize("backend", ["python", "c"])
@@ -196,5 +196,5 @@ def test_sigint_keeps_the_log_in_both_backends(funcs, tmp_path, monkeypatch, bac
         timer.cancel()
     assert time.perf_counter() - sent[0] < 1.0
     assert run.interrupted and run.stop.reason == "interrupted" and run.stop.follower is None
-    assert 0 < run.log["t"].size < 500_000
-    assert run.stop.time == pytest.approx(run.log["t"].size * sc.controller_period)
+    assert 0 < run.log.t.size < 500_000
+    assert run.stop.time == pytest.approx(run.log.t.size * sc.controller_period)
