@@ -56,11 +56,23 @@ def _variant(tmp_path: Path, old: str, new: str, name: str = "variant.toml") -> 
 
 
 def test_infinite_duration_is_one_line(tmp_path, capsys):
-    line = _cli_error(["simulate", "line-circle", "--duration", "inf", "--no-figures",
-                       "--out", str(tmp_path / "out")], capsys)
+    line = _cli_error(
+        [
+            "simulate",
+            "line-circle",
+            "--duration",
+            "inf",
+            "--no-figures",
+            "--out",
+            str(tmp_path / "out"),
+        ],
+        capsys,
+    )
     assert "--duration must be a finite number > 0, got inf" in line
     path = _variant(tmp_path, "duration = 20.0", "duration = inf")
-    line = _cli_error(["simulate", str(path), "--no-figures", "--out", str(tmp_path / "out")], capsys)
+    line = _cli_error(
+        ["simulate", str(path), "--no-figures", "--out", str(tmp_path / "out")], capsys
+    )
     assert "'duration'" in line and "finite" in line
 
 
@@ -70,7 +82,9 @@ def test_a_log_larger_than_memory_is_refused_with_the_numbers(tmp_path, capsys):
     sc = load_scenario(path)
     rows = 2 * (1 + 1 + 2 + 2 + 2 + 2) + 2 + 6 * 3  # F = 2 followers, N = 3 robots
     assert log_bytes(sc, 1) == 8 * 10**15 * rows
-    line = _cli_error(["simulate", str(path), "--no-figures", "--out", str(tmp_path / "out")], capsys)
+    line = _cli_error(
+        ["simulate", str(path), "--no-figures", "--out", str(tmp_path / "out")], capsys
+    )
     assert f"needs 568 PiB ({2 * 8 * 10**15 * rows} bytes)" in line
     assert "available" in line and "--log-every" in line
     have = int(line.split("PiB (")[1].split(" bytes) are available")[0].split("(")[-1])
@@ -104,10 +118,22 @@ def test_the_memory_estimate_is_what_a_run_allocates(funcs, monkeypatch):
 
 def test_a_tiny_plant_step_is_one_line(tmp_path, capsys):
     path = _variant(tmp_path, "dt = 1e-3", "dt = 1e-300")
-    line = _cli_error(["simulate", str(path), "--no-figures", "--out", str(tmp_path / "out")], capsys)
+    line = _cli_error(
+        ["simulate", str(path), "--no-figures", "--out", str(tmp_path / "out")], capsys
+    )
     assert "dt = 1e-300 s gives 1e+297 plant steps per controller period" in line
-    line = _cli_error(["simulate", "line-circle", "--dt", "1e-300", "--no-figures",
-                       "--out", str(tmp_path / "out")], capsys)
+    line = _cli_error(
+        [
+            "simulate",
+            "line-circle",
+            "--dt",
+            "1e-300",
+            "--no-figures",
+            "--out",
+            str(tmp_path / "out"),
+        ],
+        capsys,
+    )
     assert "at most 10000" in line
 
 
@@ -122,13 +148,27 @@ def test_robot_numbers_fit_an_int(tmp_path, capsys, key):
     assert text != LINE_CIRCLE
     path = tmp_path / "big-ids.toml"
     path.write_text(text)
-    line = _cli_error(["simulate", str(path), "--no-figures", "--out", str(tmp_path / "out")], capsys)
+    line = _cli_error(
+        ["simulate", str(path), "--no-figures", "--out", str(tmp_path / "out")], capsys
+    )
     assert f"key '{where}'" in line and "robot numbers go up to 2147483647" in line
     # the largest allowed number runs and its log opens without pickle
     top = text.replace(str(2**63 + 5), str(2**31 - 1))
     path.write_text(top.replace("duration = 20.0", "duration = 0.01"))
-    assert main(["simulate", str(path), "--controller", "smc", "--no-figures",
-                 "--out", str(tmp_path / "ok")]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                str(path),
+                "--controller",
+                "smc",
+                "--no-figures",
+                "--out",
+                str(tmp_path / "ok"),
+            ]
+        )
+        == 0
+    )
     with np.load(tmp_path / "ok" / "log-smc.npz") as log:
         assert (2**31 - 1) in log["robot_ids"].tolist() and log["robot_ids"].dtype == np.int64
 
@@ -138,7 +178,9 @@ def test_a_file_stem_that_is_no_name_says_so(tmp_path, capsys):
     assert "name =" not in body.split("[leader]")[0]
     path = tmp_path / "my scenario.toml"
     path.write_text(body)
-    line = _cli_error(["simulate", str(path), "--no-figures", "--out", str(tmp_path / "out")], capsys)
+    line = _cli_error(
+        ["simulate", str(path), "--no-figures", "--out", str(tmp_path / "out")], capsys
+    )
     assert "no 'name' key" in line and "'my scenario'" in line and "key 'name'" not in line
     # with a name key the stem does not matter
     path.write_text('name = "mine"\n' + body)
@@ -177,8 +219,9 @@ def test_sigint_keeps_the_log_in_both_backends(funcs, tmp_path, monkeypatch, bac
     """Ctrl-C half a second into a long run: ``interrupted``, periods > 0, within 1 s."""
     monkeypatch.setenv("FORMATION_CACHE", str(tmp_path / "cache"))
     sc = load_scenario("line-circle")
-    simulate(dataclasses.replace(sc, duration=0.01), "ra-smc", funcs, progress=False,
-             backend=backend)  # compiles the C once
+    simulate(
+        dataclasses.replace(sc, duration=0.01), "ra-smc", funcs, progress=False, backend=backend
+    )  # compiles the C once
     long = dataclasses.replace(sc, duration=500.0)
     sent: list[float] = []
 
