@@ -21,7 +21,6 @@ import pytest
 from runtime import c_backend
 from runtime.base.errors import FormationError
 from runtime.cli import main
-from runtime.model_functions import load_model_functions
 from runtime.scenario import SCENARIO_DIR, load_scenario
 from runtime.simulate import simulate
 
@@ -29,8 +28,8 @@ KEYS = ("q", "dq", "l", "psi", "s", "u", "d", "d_hat", "u_leader")
 
 
 @pytest.fixture(scope="module")
-def funcs():
-    return load_model_functions("paper")
+def funcs(paper_functions):
+    return paper_functions
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -63,13 +62,13 @@ CASES = [
 
 
 @pytest.mark.parametrize(("name", "variant"), CASES)
-def test_c_backend_equals_python_backend(funcs, name, variant):
+def test_c_backend_equals_python_backend(funcs, paper_run, name, variant):
     """The whole 20 s of the paper's scenario (§4), 20 000 periods: with the sign law a
     difference of one rounding grows by orders of magnitude over that horizon, so 1e-9
     holds only because both backends do the same operations in the same order."""
     sc = load_scenario(name)
     assert sc.duration == 20.0
-    py = simulate(sc, variant, funcs, progress=False)
+    py = paper_run(name, variant)
     c = simulate(sc, variant, funcs, progress=False, backend="c")
     assert py.completed and c.completed
     assert c.log["t"].size == 20000

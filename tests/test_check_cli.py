@@ -16,7 +16,9 @@ import pytest
 import sympy as sp
 
 from derive import paper
+from derive.check import summary_lines
 from derive.model_file import MODELS_DIR
+from derive.report import report_text
 from runtime import cli
 
 TERMS = {"G", "L", "F1", "F2", "P1", "P2"}
@@ -33,26 +35,23 @@ def run(argv: list[str]) -> tuple[int, str, str]:
 
 
 @pytest.fixture(scope="module")
-def paper_runs(tmp_path_factory):
-    """Two identical runs of `check --json --strict --report` for the paper model."""
-    d = tmp_path_factory.mktemp("reports")
-    first = run(["check", "--json", "--strict", "--report", str(d / "a" / "nested" / "r.md")])
-    second = run(["check", "--json", "--strict", "--report", str(d / "r2.md")])
-    return first, second, d / "a" / "nested" / "r.md", d / "r2.md"
+def paper_run(tmp_path_factory):
+    """`check --json --strict --report` for the paper model, and the report's path."""
+    report = tmp_path_factory.mktemp("reports") / "a" / "nested" / "r.md"
+    return run(["check", "--json", "--strict", "--report", str(report)]), report
 
 
 @pytest.fixture(scope="module")
-def paper_json(paper_runs):
-    (rc, out, err), *_ = paper_runs
+def paper_json(paper_run):
+    (rc, out, err), _ = paper_run
     assert rc == 0, err
     return json.loads(out)
 
 
 @pytest.fixture(scope="module")
-def ll_json():
-    rc, out, err = run(["check", "--model", "l-l", "--json"])
-    assert rc == 0, err
-    return json.loads(out)
+def ll_json(derivations):
+    """The document `check --model l-l --json` prints (the JSON the paper's run tests)."""
+    return json.loads(json.dumps(derivations.check("l-l").to_json()))
 
 
 def _check_shape(data: dict, name: str) -> None:
@@ -139,13 +138,16 @@ def test_l_l_json(ll_json):
         assert _eval_det(r4["det_G"], values) == pytest.approx(expect, rel=1e-12)
 
 
-def test_report_written_and_reproducible(paper_runs):
-    (rc1, out1, _), (rc2, out2, _), report1, report2 = paper_runs
-    assert rc1 == rc2 == 0
-    assert report1.is_file() and report2.is_file()  # parent folders created
-    b1, b2 = report1.read_bytes(), report2.read_bytes()
-    assert b1 == b2
-    assert out1 == out2  # the JSON too
+def test_report_written_and_reproducible(paper_run, derivations):
+    """The command's report and JSON are byte-identical to those of a second, independent
+    derivation and audit of the same model file (the session's)."""
+    (rc, out, _), report = paper_run
+    assert rc == 0
+    assert report.is_file()  # parent folders created
+    again = derivations.check("paper")
+    b1 = report.read_bytes()
+    assert b1 == report_text(again).encode("utf-8")
+    assert out == json.dumps(again.to_json(), indent=2, sort_keys=True) + "\n"  # the JSON too
     text = b1.decode("utf-8")
     assert "do not edit" in text.lower()
     sha = hashlib.sha256((MODELS_DIR / "paper.toml").read_bytes()).hexdigest()
@@ -244,10 +246,9 @@ def test_help(capsys):
     assert "check" in capsys.readouterr().out
 
 
-def test_text_output_kinematic(capsys):
-    rc = cli.main(["check", "--model", "kinematic"])
-    out = capsys.readouterr().out
-    assert rc == 0
+def test_text_output_kinematic(derivations):
+    """The table `check --model kinematic` prints (the CLI prints summary_lines)."""
+    out = "\n".join(summary_lines(derivations.check("kinematic")))
     assert "scheme l-psi, order 1" in out
     assert "residual zero: yes" in out
     rows = {ln.split()[0]: ln.split()[1] for ln in out.splitlines() if ln[:3].strip() in TERMS}

@@ -21,7 +21,6 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from runtime.ccode import compiler as c_build
 from derive.codegen import artifacts as artifacts_module
 from derive.codegen.artifacts import write_artifacts
 from derive.codegen.functions import build_functions
@@ -29,6 +28,7 @@ from derive.codegen.manifest import sha256_hex
 from derive.function_spec import Arg, FunctionSpec, Output
 from runtime.base.errors import FormationError
 from runtime.base.names import SpecError, c_identifier
+from runtime.ccode import compiler as c_build
 from runtime.ccode.c_polish import c_real_literal, make_float, silence_unused_parameters
 
 MODEL = "toy-ll"

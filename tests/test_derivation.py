@@ -29,13 +29,13 @@ NUM_TOL = 1e-9  # double-precision evaluation of expressions of ~1e3 operations
 
 
 @pytest.fixture(scope="module")
-def models():
-    return {name: derive(load_model(name)) for name in ("paper", "l-l", "kinematic")}
+def models(derivations):
+    return {name: derivations.model(name) for name in ("paper", "l-l", "kinematic")}
 
 
 @pytest.fixture(scope="module")
-def remarks(models):
-    return {name: analyse(m) for name, m in models.items()}
+def remarks(derivations):
+    return {name: derivations.remark4(name) for name in ("paper", "l-l", "kinematic")}
 
 
 def _paper_text(**changes: str) -> str:

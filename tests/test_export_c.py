@@ -28,8 +28,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from runtime import export as ex
 from runtime import cli
+from runtime import export as ex
 from runtime.base.paths import generated_dir
 from runtime.scenario import SCENARIO_DIR, load_scenario
 

@@ -18,9 +18,9 @@ import pytest
 import sympy as sp
 
 import derive.generate
-from runtime.ccode import compiler as c_build
 from derive.function_spec import Arg, FunctionSpec, Output
 from runtime.base.paths import generated_dir
+from runtime.ccode import compiler as c_build
 from runtime.cli import main
 
 

@@ -72,6 +72,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -80,15 +81,16 @@ import sympy as sp
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from runtime.ccode import compiler as c_build
-from derive.formation import derive
 from derive.function_spec import FunctionSpec
 from derive.functions import function_specs
 from derive.generate import build_model_artifacts
 from derive.model_file import ModelSpec, load_model
-from derive.remark4 import analyse
 from runtime.base.names import c_identifier
 from runtime.base.paths import generated_dir
+from runtime.ccode import compiler as c_build
+
+if TYPE_CHECKING:
+    from conftest import Derivations
 
 MODELS = ("paper", "l-l", "kinematic")
 ANGLE_OUTPUTS = ("psi", "phi")
@@ -272,8 +274,9 @@ def stacked(spec: FunctionSpec, inputs: dict[str, np.ndarray]) -> np.ndarray:
 class Models:
     """The models under test, each built on first use (derived once per module)."""
 
-    def __init__(self, tmp: Path) -> None:
+    def __init__(self, tmp: Path, derivations: Derivations) -> None:
         self.tmp = tmp
+        self.derivations = derivations
         self._built: dict[str, Generated] = {}
 
     def __getitem__(self, name: str) -> Generated:
@@ -282,9 +285,9 @@ class Models:
         return self._built[name]
 
     def _build(self, name: str) -> Generated:
-        spec = load_model(name)
-        model = derive(spec)
-        specs = {s.name: s for s in function_specs(model, analyse(model))}
+        model = self.derivations.model(name)
+        spec = model.spec
+        specs = {s.name: s for s in function_specs(model, self.derivations.remark4(name))}
         lambdified, running_error = {}, {}
         for n, s in specs.items():
             symbols = [x for a in s.inputs for x in a.symbols]
@@ -310,8 +313,8 @@ class Models:
 
 
 @pytest.fixture(scope="module")
-def models(tmp_path_factory: pytest.TempPathFactory) -> Models:
-    return Models(tmp_path_factory.mktemp("generated-consistency"))
+def models(tmp_path_factory: pytest.TempPathFactory, derivations: Derivations) -> Models:
+    return Models(tmp_path_factory.mktemp("generated-consistency"), derivations)
 
 
 # --- states, near-singular ones included -------------------------------------------------

@@ -39,9 +39,6 @@ import pytest
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from derive.formation import derive
-from derive.model_file import load_model
-
 R_CASTOR = 0.05  # §4: "Each robot is 0.05 m in radius"; eq. (4): castor at offset r
 H = 0.02  # finite-difference step (s)
 REL_TOL = 1e-5
@@ -183,8 +180,8 @@ def derived_rhs(model):
 
 
 @pytest.fixture(scope="module")
-def models():
-    return {name: derive(load_model(name)) for name in ("paper", "l-l", "kinematic")}
+def models(derivations):
+    return {name: derivations.model(name) for name in ("paper", "l-l", "kinematic")}
 
 
 # --- scenario set-up ---------------------------------------------------------------------

@@ -21,7 +21,6 @@ from runtime import sliding_mode as sm
 from runtime.base.paths import GENERATED_DIR
 from runtime.cli import main
 from runtime.metrics import follower_metrics, formation_error
-from runtime.model_functions import load_model_functions
 from runtime.scenario import load_scenario, scenario_names
 from runtime.simulate import initial_state, simulate, with_overrides
 from runtime.sliding_mode import VARIANTS, ControllerConfig
@@ -45,8 +44,8 @@ R = 0.05  # the paper's robot radius
 
 
 @pytest.fixture(scope="module")
-def funcs():
-    return load_model_functions("paper")
+def funcs(paper_functions):
+    return paper_functions
 
 
 @pytest.fixture(scope="module")
@@ -88,9 +87,9 @@ ARRAY_KEYS = ("q", "dq", "l", "psi", "s", "u", "d", "d_hat", "u_leader")
     ("name", "variant"),
     [*(("line-circle", v) for v in VARIANTS), ("pentagon-line", "ra-smc")],
 )
-def test_runtime_equals_numpy_loop(funcs, name, variant):
+def test_runtime_equals_numpy_loop(funcs, paper_run, name, variant):
     sc = with_overrides(load_scenario(name), duration=0.5)
-    run = simulate(sc, variant, funcs, progress=False)
+    run = paper_run(name, variant, 0.5)
     ref = nl.simulate_numpy(sc, variant, funcs, calls="buffer")
     assert run.stop is None and ref.stop is None
     np.testing.assert_array_equal(run.delta, ref.delta)
@@ -108,10 +107,10 @@ def test_runtime_equals_numpy_loop(funcs, name, variant):
     assert np.abs(run.log["u_leader"]).max() > 0.1
 
 
-def test_oracle_detects_a_modelling_difference(funcs):
+def test_oracle_detects_a_modelling_difference(funcs, paper_run):
     """Another Delta draw (eq. 30) moves the logs far beyond EQUIV_TOL."""
     sc = with_overrides(load_scenario("line-circle"), duration=0.5)
-    run = simulate(sc, "ra-smc", funcs, progress=False)
+    run = paper_run("line-circle", "ra-smc", 0.5)
     other = nl.simulate_numpy(with_overrides(sc, seed=2), "ra-smc", funcs, calls="buffer")
     assert max(nl.max_difference(run.log, other.log, ARRAY_KEYS).values()) > 1e-6
 
@@ -312,14 +311,17 @@ E_L_MAX, E_PSI_MAX = 2e-3, 0.02
 
 
 @pytest.mark.parametrize("name", ["line-circle", "triangle-circle", "line-sine", "pentagon-line"])
-def test_paper_scenarios_reach_their_formation(funcs, name):
+def test_paper_scenarios_reach_their_formation(paper_run, name):
+    """The first 6 s of the 20 s run (the same periods a 6 s run computes)."""
     assert name in scenario_names()
-    sc = with_overrides(load_scenario(name), duration=6.0)
-    run = simulate(sc, "ra-smc", funcs, progress=False)
-    assert run.completed and run.log["t"].size == 6000
-    e = formation_error(run.log["l"], run.log["psi"], run.log["desired"])
+    run = paper_run(name, "ra-smc")
+    assert run.completed and run.log["t"].size == 20000
+    n = 6000
+    t = run.log["t"][:n]
+    assert t[-1] == pytest.approx(6.0 - 1e-3)
+    e = formation_error(run.log["l"][:n], run.log["psi"][:n], run.log["desired"])
     assert np.all((np.abs(e[0, :, 0]) > 0.1) | (np.abs(e[0, :, 1]) > 0.5))
-    last = run.log["t"] >= 5.0
+    last = t >= 5.0
     assert np.abs(e[last, :, 0]).max() < E_L_MAX
     assert np.abs(e[last, :, 1]).max() < E_PSI_MAX
 
@@ -473,7 +475,7 @@ def test_json_metrics(tmp_path, capsys):
 # ----------------------------------------------------------------- (g) R-A SMC vs SMC, §4.1
 
 
-def test_ra_smc_beats_smc_on_line_circle(funcs):
+def test_ra_smc_beats_smc_on_line_circle(paper_run):
     """Second-half RMS of l and psi errors, 20 s at 1 kHz (§4.1, Fig. 6).
 
     Measured (seed 1), R-A SMC vs SMC, followers 2 and 3: RMS e_l 4.1e-5 / 1.5e-4 m vs
@@ -483,7 +485,7 @@ def test_ra_smc_beats_smc_on_line_circle(funcs):
     assert sc.duration == 20.0 and sc.controller_period == 1e-3
     m = {}
     for v in ("ra-smc", "smc"):
-        run = simulate(sc, v, funcs, progress=False)
+        run = paper_run("line-circle", v)
         assert run.completed
         m[v] = follower_metrics(run.log)
     for key in ("rms_l", "rms_psi"):

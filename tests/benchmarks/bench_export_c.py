@@ -38,8 +38,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from runtime import export as ex
 from runtime import c_backend, fuzzy
+from runtime import export as ex
 from runtime.base.paths import generated_dir
 from runtime.scenario import load_scenario
 from runtime.sliding_mode import controller_step
