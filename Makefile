@@ -1,13 +1,13 @@
 # formation-smc: two commands on a fresh machine (Python 3.11, pip, gcc):
 #   make demo   creates .venv, installs, runs `formation reproduce`
-#   make test   creates .venv, installs, runs lint + the whole test suite
+#   make test   creates .venv, installs, runs lint, format check, mypy + the whole test suite
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= results
 
-.PHONY: demo test lint bench generate check clean help toolchains
+.PHONY: demo test test-fast lint format bench generate check clean help toolchains
 
 # Cross toolchains and checkers for the embedded-C tests (tool:Debian package), installed
 # with apt-get when missing and possible (root); otherwise those tests are skipped.
@@ -17,7 +17,9 @@ TOOLCHAIN_PKGS = arm-none-eabi-gcc:gcc-arm-none-eabi arm-none-eabi-gcc:libnewlib
 
 help:
 	@echo "make demo     - install into .venv and run 'formation reproduce' (results in $(OUT)/)"
-	@echo "make test     - install into .venv, lint, and run the whole test suite"
+	@echo "make test     - install into .venv, lint, check formatting and types (mypy), run every test"
+	@echo "make test-fast - the tests not marked slow (under a minute), for the edit-test loop"
+	@echo "make format   - format the tree with ruff format"
 	@echo "make bench    - run the benchmarks and print their numbers (see docs/benchmarks.md)"
 	@echo "make generate - regenerate generated/ from derive/models/*.toml"
 	@echo "make toolchains - install the ARM cross toolchains, qemu-user, valgrind (apt-get)"
@@ -36,7 +38,15 @@ lint: $(STAMP)
 
 test: $(STAMP) toolchains
 	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(BIN)/mypy
 	$(BIN)/python -m pytest
+
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -m "not slow"
+
+format: $(STAMP)
+	$(BIN)/ruff format .
 
 toolchains:
 	@missing=""; for pair in $(TOOLCHAIN_PKGS); do tool=$${pair%%:*}; pkg=$${pair#*:}; \
@@ -58,4 +68,4 @@ check: $(STAMP)
 	$(BIN)/formation check --model paper
 
 clean:
-	rm -rf $(VENV) *.egg-info .pytest_cache .ruff_cache $(OUT)
+	rm -rf $(VENV) *.egg-info .pytest_cache .ruff_cache .mypy_cache $(OUT)

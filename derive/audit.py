@@ -115,7 +115,7 @@ def _random_states(model: FormationModel, constrained: bool) -> np.ndarray:
     0.3-2 m from it, so separations stay well away from l = 0.
     """
     rng = np.random.default_rng(SEED + int(constrained))
-    rows = []
+    rows: list[list[float]] = []
     while len(rows) < N_SAMPLES:
         row = [rng.uniform(0.03, 0.2)]
         follower_xy = rng.uniform(-2, 2, size=2)

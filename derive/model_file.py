@@ -20,6 +20,7 @@ import hashlib
 import math
 import re
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -166,7 +167,9 @@ def parse_model(text: str, path: Path | str = "<string>") -> ModelSpec:
     )
 
 
-def _reject_unknown(table: dict, allowed: set[str], prefix: str, fail) -> None:  # noqa: ANN001
+def _reject_unknown(
+    table: dict, allowed: set[str], prefix: str, fail: Callable[[str, str], InputFileError]
+) -> None:
     for key in sorted(table):
         if key not in allowed:
             raise fail(

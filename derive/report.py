@@ -54,15 +54,14 @@ def report_text(result: CheckResult) -> str:
         for row_i in range(vec.rows):
             label = f"{name}{row_i + 1}"
             printed = P.get(label)
-            show_printed = spec.scheme == "l-psi" and printed is not None and (
-                name != "F" or spec.order == 2
-            )
+            if spec.scheme != "l-psi" or (name == "F" and spec.order != 2):
+                printed = None  # the paper prints no such term for this model
             matrices.append(
                 {
                     "name": label,
                     "derived": sp.latex(readable(m, vec[row_i])),
-                    "printed": latex_printed(printed.expr) if show_printed else "",
-                    "equation": printed.equation if show_printed else "",
+                    "printed": latex_printed(printed.expr) if printed is not None else "",
+                    "equation": printed.equation if printed is not None else "",
                 }
             )
     r4 = result.remark4

@@ -40,6 +40,7 @@ import numpy as np
 
 from runtime.base.errors import FormationError
 from runtime.base.paths import REPO_ROOT
+from runtime.ccode.casadi_c import CASADI_VERSION
 from runtime.ccode.compiler import find_compiler, run_compiler
 from runtime.model_functions import ModelFunctions
 from runtime.outcome import Problem
@@ -103,7 +104,7 @@ def cache_key(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function, cc:
     for pattern in GENERATOR_SOURCES:
         for path in sorted(REPO_ROOT.glob(pattern)):
             h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
-    for part in (ca.__version__, cc, *CFLAGS, _cpu_tag(), _controller_key(scenario, funcs.name),
+    for part in (CASADI_VERSION, cc, *CFLAGS, _cpu_tag(), _controller_key(scenario, funcs.name),
                  funcs.relative_state.serialize(), funcs.G_inv.serialize(), plant.serialize()):
         h.update(part.encode() + b"\0")
     return h.hexdigest()[:24]

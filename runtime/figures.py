@@ -30,12 +30,15 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
+from matplotlib.typing import RcKeyType
+from mpl_toolkits.mplot3d.axes3d import Axes3D
 
 from runtime.base.angles import wrap_angle
 
@@ -46,7 +49,7 @@ _FALLBACK = ("#9467bd", "#ff7f0e", "#8c564b", "#17becf")
 #: Labels used in legends (the paper's names).
 CONTROLLER_LABELS = {"ra-smc": "R-A SMC", "smc": "SMC", "ra-smc-sat": "R-A SMC (sat)"}
 
-_STYLE = {
+_STYLE: dict[RcKeyType, Any] = {
     "font.family": "DejaVu Sans",
     "font.size": 8,
     "axes.grid": True,
@@ -107,7 +110,7 @@ def trajectory_figure(
         r = float(log.get("radius", 0.05))
         fig = _new(6.0, 5.0)
         ax = fig.add_subplot(1, 1, 1)
-        times = np.linspace(t[0], t[-1], snapshots + 1)[1:] if snapshots > 0 else []
+        times = np.linspace(t[0], t[-1], snapshots + 1)[1:] if snapshots > 0 else np.empty(0)
         idx = sorted({int(np.searchsorted(t, x).clip(0, t.size - 1)) for x in times})
         for n, rid in enumerate(ids):
             c = ROBOT_COLOURS[n % len(ROBOT_COLOURS)]
@@ -224,6 +227,7 @@ def sliding_surfaces_figure(logs: Mapping[str, Mapping[str, np.ndarray]], path: 
             axes[f][0].set_ylabel(f"$s_{{1{n},1}}$")
             axes[f][1].set_ylabel(f"$s_{{1{n},2}}$")
             ax3 = axes[f][2]
+            assert isinstance(ax3, Axes3D)  # projection="3d" above
             ax3.set_box_aspect(None, zoom=0.85)
             ax3.set_xlabel("t [s]")
             ax3.set_ylabel(f"$s_{{1{n},1}}$")

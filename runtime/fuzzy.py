@@ -47,6 +47,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import TypeGuard
 
 import casadi as ca
 import numpy as np
@@ -149,7 +150,7 @@ class FuzzyConfig:
             raise InputFileError(source, prefix, str(exc)) from None
 
 
-def _is_number(x: object) -> bool:
+def _is_number(x: object) -> TypeGuard[float]:
     return isinstance(x, int | float) and not isinstance(x, bool)
 
 

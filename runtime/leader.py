@@ -53,7 +53,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import NamedTuple, overload
 
 import casadi as ca
 import numpy as np
@@ -85,6 +85,10 @@ class Signal:
         """True when the value never changes."""
         return self.amplitude == 0.0 or self.omega == 0.0
 
+    @overload
+    def value(self, t: float) -> float: ...
+    @overload
+    def value(self, t: np.ndarray) -> np.ndarray: ...
     def value(self, t: float | np.ndarray) -> float | np.ndarray:
         """The signal at ``t``."""
         return self.offset + self.amplitude * np.sin(self.omega * np.asarray(t) + self.phase)

@@ -54,6 +54,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from runtime.base.angles import wrap_angle
 
@@ -75,7 +76,7 @@ LOG_KEYS: dict[str, int] = {
 }
 
 
-def check_log(log: Mapping[str, object]) -> None:
+def check_log(log: Mapping[str, ArrayLike]) -> None:
     """Raise ``ValueError`` naming the first missing or misshapen entry of a log."""
     for key, ndim in LOG_KEYS.items():
         if key not in log:

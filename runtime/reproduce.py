@@ -67,14 +67,18 @@ def follower_claims(metrics_rows: list[dict]) -> list[FollowerClaims]:
     for fid in sorted(by):
         rows = by[fid]
         ra, smc = rows.get("ra-smc"), rows.get("smc")
-        both = ra is not None and smc is not None
+        beats_l: bool | None = None
+        beats_psi: bool | None = None
+        if ra is not None and smc is not None:
+            beats_l = bool(ra["rms_l"] < smc["rms_l"])
+            beats_psi = bool(ra["rms_psi"] < smc["rms_psi"])
         out.append(
             FollowerClaims(
                 follower=fid,
                 rms_l={c: r["rms_l"] for c, r in sorted(rows.items())},
                 rms_psi={c: r["rms_psi"] for c, r in sorted(rows.items())},
-                beats_l=bool(ra["rms_l"] < smc["rms_l"]) if both else None,
-                beats_psi=bool(ra["rms_psi"] < smc["rms_psi"]) if both else None,
+                beats_l=beats_l,
+                beats_psi=beats_psi,
                 d_ratio=(ra["d_ratio_1"], ra["d_ratio_2"]) if ra else None,
                 reached=bool(ra["peak_l"] < REACHED_L and ra["peak_psi"] < REACHED_PSI)
                 if ra

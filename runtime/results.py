@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -20,7 +21,7 @@ def save_log(run: Run, path: Path) -> Path:
     about 0.2 s per run. Written under a temporary name and renamed, so a log file
     is never half-written.
     """
-    arrays = {k: np.asarray(v) for k, v in run.log.items()}
+    arrays: dict[str, Any] = {k: np.asarray(v) for k, v in run.log.items()}
     arrays["delta"] = run.delta
     tmp = path.with_name(path.name + ".part")
     with open(tmp, "wb") as handle:

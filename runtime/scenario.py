@@ -67,6 +67,7 @@ import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, Literal, overload
 
 import numpy as np
 
@@ -313,6 +314,12 @@ class _Parser:
             raise self.err(key, f"expected a string, got {_typename(v)}")
         return v
 
+    @overload
+    def vector(self, v: object, key: str, n: Literal[2], what: str) -> tuple[float, float]: ...
+    @overload
+    def vector(
+        self, v: object, key: str, n: Literal[3], what: str
+    ) -> tuple[float, float, float]: ...
     def vector(self, v: object, key: str, n: int, what: str) -> tuple[float, ...]:
         if not isinstance(v, list) or len(v) != n:
             raise self.err(key, f"expected {what}: a list of {n} values, got {_typename(v)}")
@@ -346,7 +353,7 @@ class _Parser:
                 amp = (self.real(a, f"{key}.amplitude"),) * 3
         omega = self.real(t["omega"], f"{key}.omega") if "omega" in t else base.omega
         phase = self.real(t["phase"], f"{key}.phase") if "phase" in t else base.phase
-        return ExternalDisturbance(tuple(amp), omega, phase)
+        return ExternalDisturbance(amp, omega, phase)
 
     def delta_pair(self, v: object, key: str) -> tuple[float, float]:
         pair = self.vector(v, key, 2, "[eps, eps'] (eq. 30)")
@@ -504,7 +511,7 @@ class _Parser:
     def leader_controller(self, v: object) -> LeaderConfig:
         p = "leader_controller"
         t = self.keys(v, p, ("k0", "q", "p", "phi", "k_v", "k_w", "feedforward", "den_min"))
-        kw: dict[str, object] = {}
+        kw: dict[str, Any] = {}  # each value checked against its field below
         for k in ("k0", "k_v", "k_w", "den_min"):
             if k in t:
                 kw[k] = self.positive(t[k], f"{p}.{k}")

@@ -53,7 +53,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple, TypeGuard
 
 import casadi as ca
 import numpy as np
@@ -121,7 +121,7 @@ class ControllerConfig:
         naming ``source`` and the dotted key."""
         keys = {"variant": "variant", "lambda": "lam", "kappa": "kappa", "eta": "eta"}
         keys |= {"gamma": "gamma", "boundary": "boundary"}
-        kwargs: dict[str, object] = {}
+        kwargs: dict[str, Any] = {}  # each value checked against its field below
         for key, value in data.items():
             where = f"{prefix}.{key}"
             if key not in keys:
@@ -149,7 +149,7 @@ class ControllerConfig:
         return cls(**kwargs)
 
 
-def _is_number(x: object) -> bool:
+def _is_number(x: object) -> TypeGuard[float]:
     return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
 
 

@@ -29,7 +29,7 @@ from runtime.base.atomic_dir import replacing_dir
 from runtime.base.banner import banner, banner_lines, template_label
 from runtime.base.templating import render
 from runtime.ccode.c_polish import C_REALS
-from runtime.ccode.casadi_c import casadi_c_sources
+from runtime.ccode.casadi_c import CASADI_VERSION, casadi_c_sources
 from runtime.ccode.context import ModelNames, function_context, model_context
 from runtime.ccode.selftest_data import PointsByFunction, evaluate_points
 
@@ -115,7 +115,7 @@ def write_artifacts(
     with replacing_dir(Path(out_dir)) as tmp:
         _write_casadi_files(tmp, specs, functions)
         casadi_banner = banner(
-            "c", source, f"casadi.CodeGenerator {ca.__version__} and runtime/ccode/c_polish.py"
+            "c", source, f"casadi.CodeGenerator {CASADI_VERSION} and runtime/ccode/c_polish.py"
         )
         order = [s.name for s in specs]
         c_sources = casadi_c_sources(functions, order, names, real=real, banner=casadi_banner)

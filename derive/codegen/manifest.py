@@ -18,9 +18,8 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-import casadi as ca
-
 from derive.function_spec import FunctionSpec
+from runtime.ccode.casadi_c import CASADI_VERSION
 
 __all__ = ["MANIFEST_NAME", "file_hashes", "manifest_text", "sha256_hex", "tool_versions"]
 
@@ -37,7 +36,7 @@ def tool_versions() -> dict[str, str]:
     """Versions of the tools whose output ends up in the generated files."""
     major, minor, _ = platform.python_version_tuple()
     return {
-        "casadi": ca.__version__,
+        "casadi": CASADI_VERSION,
         "sympy": metadata.version("sympy"),
         "jinja2": metadata.version("jinja2"),
         "python": f"{major}.{minor}",

@@ -10,10 +10,12 @@ class FormationError(Exception):
 
 
 class InputFileError(FormationError):
-    """A malformed model or scenario file: the message names the file and the key."""
+    """A malformed model or scenario file: the message names the file and the key
+    (and ``line`` is the line of a TOML syntax error, where the parser names one)."""
 
     def __init__(self, path: object, key: str, problem: str) -> None:
         self.path = str(path)
         self.key = key
         self.problem = problem
+        self.line: int | None = None
         super().__init__(f"{self.path}: key {key!r}: {problem}")

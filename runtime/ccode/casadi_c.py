@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import tempfile
 from collections.abc import Mapping, Sequence
+from importlib import metadata
 from pathlib import Path
 
 import casadi as ca
@@ -21,10 +22,13 @@ import casadi as ca
 from runtime.ccode.c_polish import polish
 from runtime.ccode.context import ModelNames
 
-__all__ = ["CODEGEN_OPTIONS", "casadi_c_sources"]
+__all__ = ["CASADI_VERSION", "CODEGEN_OPTIONS", "casadi_c_sources"]
+
+#: The installed CasADi's version (banners, manifests and cache keys name it).
+CASADI_VERSION: str = metadata.version("casadi")
 
 # Options passed to casadi.CodeGenerator (CasADi 3.8); casadi_real is added per build.
-CODEGEN_OPTIONS: dict[str, object] = {
+CODEGEN_OPTIONS: dict[str, bool] = {
     "with_header": True,
     "mex": False,
     "main": False,

@@ -29,7 +29,7 @@ from runtime.base.banner import banner
 from runtime.base.errors import FormationError
 from runtime.base.names import c_identifier
 from runtime.base.paths import display_path, generated_dir
-from runtime.ccode.casadi_c import casadi_c_sources
+from runtime.ccode.casadi_c import CASADI_VERSION, casadi_c_sources
 from runtime.ccode.context import ModelNames
 
 #: Inputs of both functions, in order: name -> length.
@@ -116,7 +116,7 @@ def load_model_functions(model: str) -> ModelFunctions:
 def model_c_sources(fns: ModelFunctions, real: str, source: str) -> dict[str, str]:
     """CasADi's C (file name -> text) of ``relative_state`` and ``G_inv`` for ``real``."""
     names = ExportNames(fns.model)
-    tool = f"casadi.CodeGenerator {ca.__version__} and runtime/ccode/c_polish.py"
+    tool = f"casadi.CodeGenerator {CASADI_VERSION} and runtime/ccode/c_polish.py"
     return casadi_c_sources(
         {"relative_state": fns.relative_state, "G_inv": fns.G_inv},
         ["relative_state", "G_inv"],

@@ -71,7 +71,9 @@ def _lit(value: float, real: str) -> str:
     return c_real_literal(float(value), real)
 
 
-def _model_call(f: ca.Function, names: ExportNames, name: str, out_slots: Mapping[str, str]):
+def _model_call(
+    f: ca.Function, names: ExportNames, name: str, out_slots: Mapping[str, str]
+) -> dict[str, object]:
     c_name = names.casadi_function(name)
     return {
         "c_function": c_name,
