@@ -192,6 +192,7 @@ def test_output_is_byte_identical_across_runs(tmp_path: Path, real: str) -> None
     assert tree_bytes(generate(tmp_path / "a" / MODEL, real)) == first
 
 
+@pytest.mark.slow
 def test_output_is_identical_across_processes(tmp_path: Path) -> None:
     """Other hash seeds (set iteration order in SymPy) give the same bytes."""
     script = (
@@ -486,6 +487,7 @@ def test_makefile_builds_library_and_runs_check(generated: Path, tmp_path: Path)
 @pytest.mark.skipif(
     shutil.which("cmake") is None or shutil.which("gcc") is None, reason="cmake or gcc missing"
 )
+@pytest.mark.slow
 def test_cmake_builds_library_and_selftest(generated: Path, tmp_path: Path) -> None:
     build = tmp_path / "build"
     env = {**os.environ, "CC": "gcc"}

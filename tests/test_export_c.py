@@ -80,6 +80,7 @@ def rel_err(a: np.ndarray, b: np.ndarray) -> float:
 # --------------------------------------------------------------------------- self-test
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("real", REALS)
 def test_selftest_passes_and_prints_documented_sizes(exports, real):
     proc = subprocess.run(
@@ -95,6 +96,7 @@ def test_selftest_passes_and_prints_documented_sizes(exports, real):
     assert str(sizes["fsmc_controller"]) in (exports[real] / "fsmc_controller.h").read_text()
 
 
+@pytest.mark.slow
 def test_example_runs(exports):
     for real in REALS:
         exe = exports[real] / "build" / "fsmc_example"
@@ -112,6 +114,7 @@ def goldens(fns, defaults) -> dict[str, ex.Golden]:
     }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variant", ["ra-smc", "smc", "ra-smc-sat"])
 @pytest.mark.parametrize("real", REALS)
 def test_golden_vectors(exports, goldens, variant, real):
@@ -139,6 +142,7 @@ def test_golden_vectors(exports, goldens, variant, real):
         assert np.max(np.abs(g.theta)) > 1.0  # Theta really adapted
 
 
+@pytest.mark.slow
 def test_double_is_equivalent_to_rounding(exports, goldens):
     """Not just 1e-9: the double C follows NumPy's order of operations."""
     g = goldens["ra-smc"]
@@ -150,6 +154,7 @@ def test_double_is_equivalent_to_rounding(exports, goldens):
     assert np.max(np.abs(out.theta - g.theta)) / (1 + np.max(np.abs(g.theta))) < 1e-13
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("follower", [0, 1])
 def test_closed_loop_vectors(exports, fns, defaults, follower):
     """The simulator's closed-loop line-circle run (the other golden source): its logged
@@ -300,6 +305,7 @@ def python_codes(rows: np.ndarray, defaults, fns) -> tuple[np.ndarray, np.ndarra
     return np.array(codes), theta, ls
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("real", REALS)
 def test_fuzz_codes(exports, fuzz, defaults, fns, real):
     rows, labels = fuzz
@@ -374,6 +380,7 @@ int main(void)
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("real", REALS)
 def test_theta_bound_rescan_white_box(exports, real, tmp_path):
     src = tmp_path / "white_box.c"
@@ -402,6 +409,7 @@ def sanitized(exports) -> Path:
     return folder
 
 
+@pytest.mark.slow
 def test_sanitizers_selftest_and_fuzz(sanitized, fuzz):
     proc = subprocess.run(
         [str(sanitized / "build-asan" / "fsmc_selftest")], capture_output=True, text=True,
@@ -416,6 +424,7 @@ def test_sanitizers_selftest_and_fuzz(sanitized, fuzz):
     assert len(out.codes) == len(rows)
 
 
+@pytest.mark.slow
 def test_valgrind_memcheck(exports, fuzz):
     if shutil.which("valgrind") is None:
         pytest.skip("valgrind not installed (apt-get install valgrind)")
@@ -435,6 +444,7 @@ def test_valgrind_memcheck(exports, fuzz):
     assert proc.returncode == 0, proc.stderr[-2000:]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("real", REALS)
 def test_no_mutable_static_data_no_allocator(exports, real):
     if shutil.which("nm") is None:
@@ -453,6 +463,7 @@ def test_no_mutable_static_data_no_allocator(exports, real):
     assert external <= libm | {"memset", "memcpy", "memmove"}
 
 
+@pytest.mark.slow
 def test_stack_usage_is_static_and_small_and_nothing_recurses(exports):
     ex.make(exports["double"], "lib", build="build-su",
             variables={"CFLAGS": "-O2 -fstack-usage -fcallgraph-info"})
@@ -549,6 +560,7 @@ def test_model_checks(tmp_path):
     assert not (tmp_path / "x").exists()
 
 
+@pytest.mark.slow
 def test_cli(tmp_path, capsys):
     out = tmp_path / "lib"
     assert cli.main(["export-c", "--out", str(out), "--real", "float", "--json"]) == 0

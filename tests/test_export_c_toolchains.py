@@ -30,6 +30,8 @@ import pytest
 from runtime import export as ex
 from runtime.scenario import load_scenario
 
+pytestmark = pytest.mark.slow  # cross builds and qemu runs
+
 REALS = ("double", "float")
 M4 = {"CROSS_COMPILE": "arm-none-eabi-", "CFLAGS": ex.CORTEX_M4_CFLAGS}
 ARMHF = {"CROSS_COMPILE": "arm-linux-gnueabihf-", "LDFLAGS": "-static", "RUN": "qemu-arm"}

@@ -92,6 +92,8 @@ from runtime.ccode import compiler as c_build
 if TYPE_CHECKING:
     from conftest import Derivations
 
+pytestmark = pytest.mark.slow  # the three models' C built in double and float, compared at length
+
 MODELS = ("paper", "l-l", "kinematic")
 ANGLE_OUTPUTS = ("psi", "phi")
 U = {"double": 2.0**-53, "float": 2.0**-24}

@@ -380,6 +380,7 @@ def test_parse_scenario_from_string():
         parse_scenario("[leader\n", source="inline")
 
 
+@pytest.mark.slow
 def test_runtime_modules_stay_light():
     """The runtime never imports SymPy or Jinja2 (ARCHITECTURE.md), nor pyplot."""
     import subprocess

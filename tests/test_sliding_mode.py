@@ -323,6 +323,7 @@ def _follower_rhs(state, u, eps, pi):
     )  # fmt: skip
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variant", sm.VARIANTS)
 def test_closed_loop_formation_with_paper_G(variant):
     """§4.1 follower 2 behind an ideal circling leader, with Delta and pi (eq. 30, 31).
