@@ -51,6 +51,7 @@ import numpy as np
 
 from runtime.base.errors import FormationError
 from runtime.base.paths import project_files
+from runtime.ccode.casadi_c import CASADI_VERSION
 from runtime.ccode.compiler import find_compiler, run_compiler
 from runtime.fsmc.codes import SIM_CODES, SimCode
 from runtime.log import LOG_NAMES
@@ -133,7 +134,7 @@ def cache_key(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function, cc:
     for pattern in GENERATOR_SOURCES:
         for path in project_files(pattern):
             h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
-    for part in (ca.__version__, cc, *CFLAGS, _cpu_tag(), _controller_key(scenario, funcs.name),
+    for part in (CASADI_VERSION, cc, *CFLAGS, _cpu_tag(), _controller_key(scenario, funcs.name),
                  funcs.relative_state.serialize(), funcs.G_inv.serialize(), plant.serialize()):
         h.update(part.encode() + b"\0")
     return h.hexdigest()[:24]

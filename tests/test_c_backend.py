@@ -23,7 +23,6 @@ from runtime.base.errors import FormationError
 from runtime.base.paths import REPO_ROOT, display_path, project_files
 from runtime.cli import main
 from runtime.log import SimulationLog
-from runtime.model_functions import load_model_functions
 from runtime.scenario import SCENARIO_DIR, load_scenario
 from runtime.simulate import simulate
 
@@ -31,8 +30,8 @@ KEYS = ("q", "dq", "l", "psi", "s", "u", "d", "d_hat", "u_leader")
 
 
 @pytest.fixture(scope="module")
-def funcs():
-    return load_model_functions("paper")
+def funcs(paper_functions):
+    return paper_functions
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -64,14 +63,15 @@ CASES = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("name", "variant"), CASES)
-def test_c_backend_equals_python_backend(funcs, name, variant):
+def test_c_backend_equals_python_backend(funcs, paper_run, name, variant):
     """The whole 20 s of the paper's scenario (§4), 20 000 periods: with the sign law a
     difference of one rounding grows by orders of magnitude over that horizon, so 1e-9
     holds only because both backends do the same operations in the same order."""
     sc = load_scenario(name)
     assert sc.duration == 20.0
-    py = simulate(sc, variant, funcs, progress=False)
+    py = paper_run(name, variant)
     c = simulate(sc, variant, funcs, progress=False, backend="c")
     assert py.completed and c.completed
     assert c.log.t.size == 20000
@@ -117,6 +117,7 @@ def _singular(tmp_path: Path) -> Path:
     return _single(tmp_path, "singular", [0.3, 0.0, 3.14159], [0.052, 0.5])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("gains", ["kappa = [1e300, 1e300]", "eta = 1e300"])
 def test_non_finite_stop_matches_the_python_backend(funcs, tmp_path, gains):
     path = _single(tmp_path, "absurd", [0.6, 0.0, 0.0], [0.3, 0.5], f"[controller]\n{gains}\n")
@@ -128,6 +129,7 @@ def test_non_finite_stop_matches_the_python_backend(funcs, tmp_path, gains):
     assert c.log.t.size == py.log.t.size and _max_rel(py.log, c.log) <= 1e-9
 
 
+@pytest.mark.slow
 def test_the_library_is_cached_by_content(funcs, cache):
     sc = _short("line-circle", 0.2)
     simulate(sc, "smc", funcs, progress=False, backend="c")
@@ -140,6 +142,7 @@ def test_the_library_is_cached_by_content(funcs, cache):
     assert len(list(Path(cache).iterdir())) == len(entries) + 1
 
 
+@pytest.mark.slow
 def test_singular_stop_matches_the_python_backend(funcs, tmp_path):
     sc = load_scenario(_singular(tmp_path))
     py = simulate(sc, "smc", funcs, progress=False)
@@ -153,6 +156,7 @@ def test_singular_stop_matches_the_python_backend(funcs, tmp_path):
     assert np.all(np.isfinite(c.log.u))
 
 
+@pytest.mark.slow
 def test_cli_backend_c_writes_the_same_metrics(tmp_path, capsys):
     outs = {}
     for backend in ("python", "c"):
@@ -193,6 +197,7 @@ def test_failing_compiler_is_a_readable_cli_error(tmp_path, monkeypatch, capsys,
     assert sorted(p.name for p in Path(cache).iterdir()) == before  # no half-built entry
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("every", [7, 100])
 def test_decimated_log_and_stop_match_the_python_backend(funcs, tmp_path, every):
     """--log-every K keeps periods 0, K, 2K, ... in both backends, also up to a stop."""
@@ -208,6 +213,7 @@ def test_decimated_log_and_stop_match_the_python_backend(funcs, tmp_path, every)
     assert c.log.t.size == py.log.t.size and _max_rel(py.log, c.log) <= 1e-9
 
 
+@pytest.mark.slow
 def test_other_fuzzy_grids_match_too(funcs, tmp_path):
     """The template is generic in the levels per input: 3 levels (81 rules), 5 s."""
     text = (SCENARIO_DIR / "line-circle.toml").read_text().replace(
