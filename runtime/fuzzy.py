@@ -42,7 +42,6 @@ holds that oracle to a direct 625-rule evaluation and these factors to it (1e-12
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -117,7 +116,7 @@ class FuzzyConfig:
 
     @classmethod
     def from_mapping(
-        cls, data: Mapping[str, object], *, source: object = "<mapping>", prefix: str = "fuzzy"
+        cls, data: object, *, source: object = "<mapping>", prefix: str = "fuzzy"
     ) -> FuzzyConfig:
         """Build from a TOML table ``{centres = ..., widths = ...}``.
 

@@ -50,9 +50,8 @@ Default gains (``LeaderConfig``): ``k0 = 4 s/m^2``, ``q = (2, 4) 1/s``,
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import overload
+from typing import Any, overload
 
 import casadi as ca
 import numpy as np
@@ -134,7 +133,7 @@ class LeaderConfig:
     @classmethod
     def from_mapping(
         cls,
-        data: Mapping[str, object],
+        data: object,
         *,
         source: object = "<mapping>",
         prefix: str = "leader_controller",
@@ -145,7 +144,7 @@ class LeaderConfig:
         ``source`` and the dotted key."""
         keys = ("k0", "q", "p", "phi", "k_v", "k_w", "feedforward", "den_min")
         t = Table(data, source, prefix, allowed=keys, pi_multiples=True)
-        kw: dict[str, object] = {}
+        kw: dict[str, Any] = {}
         for k in ("k0", "k_v", "k_w", "den_min"):
             if k in t:
                 kw[k] = t.number(k, above=0.0)

@@ -22,6 +22,7 @@ import dataclasses
 import zipfile
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 from pathlib import Path
 
 import numpy as np
@@ -255,7 +256,8 @@ class SimulationLog:
         tmp = path.with_name(path.name + ".part")
         try:
             with open(tmp, "wb") as handle:
-                np.savez(handle, **self.arrays())
+                arrays: dict[str, Any] = self.arrays()
+                np.savez(handle, **arrays)
             tmp.replace(path)
         except OSError as exc:
             tmp.unlink(missing_ok=True)

@@ -53,6 +53,7 @@ class Problem:
 def stop_of(problem: Problem, scenario: Scenario) -> Stop:
     t_bad = problem.period * scenario.controller_period
     if problem.kind == CLOSE:
+        assert problem.follower is not None  # a close stop names its follower
         fid = scenario.followers[problem.follower].id
         return Stop(
             f"follower {fid}: l = {problem.l_value:.4g} m <= r = {scenario.radius} m, "

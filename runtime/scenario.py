@@ -298,7 +298,8 @@ _SIGNAL_KEYS = ("offset", "amplitude", "omega", "phase")
 def _pi(t: Table, base: ExternalDisturbance) -> ExternalDisturbance:
     """Eq. 31 ``pi`` of a ``disturbance`` table; absent keys come from ``base``."""
     return ExternalDisturbance(
-        t.vector("amplitude", 3, base.amplitude, what="[a_x, a_y, a_theta]", broadcast=True),
+        _triple(t.vector("amplitude", 3, base.amplitude, what="[a_x, a_y, a_theta]",
+                         broadcast=True)),
         t.number("omega", base.omega),
         t.number("phase", base.phase),
     )
@@ -331,11 +332,21 @@ def _delta_pair(t: Table) -> tuple[float, float] | None:
     pair = t.vector("delta", 2, what="[eps, eps'] (eq. 30)")
     if min(pair) <= -1.0:
         raise t.error("delta", "entries must be > -1 (I + Delta must stay positive)")
-    return pair
+    return _pair(pair)
+
+
+def _pair(v: tuple[float, ...]) -> tuple[float, float]:
+    """A checked two-vector as a pair (for the type checker)."""
+    return v[0], v[1]
+
+
+def _triple(v: tuple[float, ...]) -> tuple[float, float, float]:
+    """A checked three-vector as a triple (for the type checker)."""
+    return v[0], v[1], v[2]
 
 
 def _pose(t: Table) -> tuple[float, float, float]:
-    return t.vector("pose", 3, what="a pose [x, y, theta]")
+    return _triple(t.vector("pose", 3, what="a pose [x, y, theta]"))
 
 
 def _leader(top: Table, pi: ExternalDisturbance) -> LeaderSpec:
@@ -362,7 +373,7 @@ def _followers(
         if fid in seen:
             raise t.error("id", f"robot number {fid} is already used by {seen[fid]}")
         seen[fid] = t.key("id")
-        desired = t.vector("desired", 2, what="[l^d, psi^d]")
+        desired = _pair(t.vector("desired", 2, what="[l^d, psi^d]"))
         if desired[0] <= radius:
             raise t.error(
                 "desired[0]",
@@ -376,7 +387,7 @@ def _followers(
                 leader=t.integer("leader", leader_id, minimum=1),
                 disturbance=_pi(t.table("disturbance", allowed=_PI_KEYS), pi),
                 delta=_delta_pair(t),
-                paper_x0=t.vector("paper_x0", 2, what="[l^0, psi^0]")
+                paper_x0=_pair(t.vector("paper_x0", 2, what="[l^0, psi^0]"))
                 if "paper_x0" in t
                 else None,
             )

@@ -48,8 +48,8 @@ again in NumPy (forming ``xi``, NumPy's sums) and the tests hold the two to roun
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 
@@ -105,7 +105,7 @@ class ControllerConfig:
     @classmethod
     def from_mapping(
         cls,
-        data: Mapping[str, object],
+        data: object,
         *,
         source: object = "<mapping>",
         prefix: str = "controller",
@@ -117,7 +117,7 @@ class ControllerConfig:
         fields = {"variant": "variant", "lambda": "lam", "kappa": "kappa", "eta": "eta"}
         fields |= {"gamma": "gamma", "boundary": "boundary"}
         t = Table(data, source, prefix, allowed=tuple(fields), pi_multiples=True)
-        kwargs: dict[str, object] = {}
+        kwargs: dict[str, Any] = {}
         for key, attr in fields.items():
             if key not in t:
                 continue

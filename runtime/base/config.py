@@ -26,10 +26,13 @@ from __future__ import annotations
 import math
 import re
 import tomllib
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
+from typing import Any, TypeGuard, TypeVar, cast
 
 from runtime.base.errors import InputFileError
+
+T = TypeVar("T")
 
 __all__ = ["MAX_DEPTH", "REQUIRED", "Table", "describe", "parse_toml", "read_toml"]
 
@@ -108,6 +111,7 @@ def _depth(data: object) -> int:
     deepest, stack = 0, [(data, 1)]
     while stack:
         value, level = stack.pop()
+        children: Iterable[Any]
         if isinstance(value, dict):
             children = value.values()
         elif isinstance(value, list):
@@ -136,7 +140,7 @@ def describe(value: object) -> str:
     return type(value).__name__
 
 
-def _is_number(value: object) -> bool:
+def _is_number(value: object) -> TypeGuard[int | float]:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
@@ -261,13 +265,13 @@ class Table:
             raise self.error(name, f"expected {what}, got {value!r}")
         return value
 
-    def choice(self, name: str, options: Sequence[object], default: object = REQUIRED) -> object:
+    def choice(self, name: str, options: Sequence[T], default: object = REQUIRED) -> T:
         """One of ``options`` (compared by value and type: ``true`` is not ``1``)."""
         value = self.raw(name, default)
         if not any(type(value) is type(o) and value == o for o in options):
             allowed = ", ".join(repr(o) for o in options)
             raise self.error(name, f"expected one of {allowed}, got {describe(value)}")
-        return value
+        return cast(T, value)
 
     # ----------------------------------------------------------------- vectors
 
