@@ -22,8 +22,8 @@ import dataclasses
 import zipfile
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
