@@ -125,9 +125,14 @@ def installed(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("wheel")
     env = {**os.environ, "PIP_DISABLE_PIP_VERSION_CHECK": "1"}
     start = time.perf_counter()
+    # from a copy without build products: setuptools would reuse a stale build/ folder
+    source = tmp / "source"
+    shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(
+        ".git", ".venv", "build", "results", "out", "*.egg-info", "__pycache__", ".*_cache",
+        ".hypothesis"))
     subprocess.run(
         [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation",
-         "-w", str(tmp / "dist"), str(ROOT)], check=True, env=env, capture_output=True,
+         "-w", str(tmp / "dist"), str(source)], check=True, env=env, capture_output=True,
     )
     (wheel,) = (tmp / "dist").glob("formation_smc-*.whl")
     venv = tmp / "venv"

@@ -55,7 +55,7 @@ def test_the_template_is_valid(tmp_path):
 
 
 def test_shipped_models_load():
-    assert available_models() == ["kinematic", "l-l", "paper"]
+    assert available_models() == ["kinematic", "l-l", "paper", "paper-damped"]
     specs = {n: load_model(n) for n in available_models()}
     assert (specs["paper"].scheme, specs["paper"].order) == ("l-psi", 2)
     assert (specs["l-l"].scheme, specs["l-l"].n_leaders) == ("l-l", 2)
