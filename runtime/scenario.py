@@ -52,6 +52,8 @@ File layout (``runtime/scenarios/line-circle.toml`` is a complete example)::
     seed = 0
 
     [controller]                  # optional: ControllerConfig.from_mapping keys
+    [controller.adaptation]       # optional: law = "paper" | "sigma" | "projection",
+                                  # sigma >= 0 (sigma * controller_period < 1), bound >= 0
     [fuzzy]                       # optional: FuzzyConfig.from_mapping keys
     [leader_controller]           # optional: LeaderConfig.from_mapping keys
 
@@ -268,6 +270,15 @@ def _scenario(data: dict, source: str) -> Scenario:
     if high < low:
         raise d.error("high", f"must be >= delta.low = {low!r}")
     delta = DeltaSpec(low, high, d.integer("seed", 0, minimum=0))
+    controller = ControllerConfig.from_mapping(
+        top.raw("controller", {}), source=source, prefix="controller"
+    )
+    if not controller.sigma * period < 1.0:
+        # the leak factor 1 - T sigma of the sigma-modification must stay in (0, 1]
+        raise top.error(
+            "controller.adaptation.sigma",
+            f"sigma * controller_period must be < 1, got {controller.sigma!r} * {period!r}",
+        )
     return Scenario(
         name=name,
         leader=leader,
@@ -280,9 +291,7 @@ def _scenario(data: dict, source: str) -> Scenario:
         dt=dt,
         controller_period=period,
         delta=delta,
-        controller=ControllerConfig.from_mapping(
-            top.raw("controller", {}), source=source, prefix="controller"
-        ),
+        controller=controller,
         fuzzy=FuzzyConfig.from_mapping(top.raw("fuzzy", {}), source=source, prefix="fuzzy"),
         leader_controller=LeaderConfig.from_mapping(
             top.raw("leader_controller", {}), source=source, prefix="leader_controller"

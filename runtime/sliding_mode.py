@@ -35,6 +35,12 @@ the control ``u_n`` is computed with ``Theta_n``; then
 ``Theta_{n+1} = Theta_n + T * xi_n s_n^T diag(1/Gamma)`` (column ``q`` scaled by
 ``1/Gamma_q``).
 
+Robust laws (``ControllerConfig.adaptation``, docs/adaptation.md). ``"sigma"``:
+``Theta_{n+1} = Theta_n (1 - T sigma) + T xi_n s_n^T diag(1/Gamma)`` (forward Euler of
+``dTheta_q/dt = Gamma_q^{-1} s_q xi - sigma Theta_q``); ``"projection"``: the update of
+eq. 21, then each column ``q`` whose norm exceeds ``bound`` is scaled onto the ball
+``|Theta_q| = bound`` (the Euclidean projection).
+
 Order of operations. The step (:func:`controller_step_function`, which the Python
 simulation backend evaluates and the export's Python reference of ``fsmc_step``
 calls) computes ``d_hat`` and ``Theta_{n+1}`` from the two factors of
@@ -49,6 +55,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+import dataclasses
 from dataclasses import dataclass
 
 import casadi as ca
@@ -59,6 +66,9 @@ from runtime.base.config import Table
 
 #: Controller variants by name (module docstring).
 VARIANTS: tuple[str, ...] = ("ra-smc", "smc", "ra-smc-sat")
+#: Adaptive laws by name (``ControllerConfig.adaptation``, docs/adaptation.md): eq. 21
+#: as printed, its sigma-modification, its projection onto ``|Theta_q| <= bound``.
+ADAPTATION_LAWS: tuple[str, ...] = ("paper", "sigma", "projection")
 
 
 @dataclass(frozen=True)
@@ -68,7 +78,12 @@ class ControllerConfig:
     ``lam`` = diag of ``lambda`` (eq. 16), ``kappa`` and ``eta`` = diags of eq. 20,
     ``gamma`` = ``(Gamma_1, Gamma_2)`` of eq. 21 (the update divides by them, see
     module docstring), ``boundary`` = boundary-layer width ``phi_b`` of
-    ``ra-smc-sat`` (ignored by the other variants).
+    ``ra-smc-sat`` (ignored by the other variants). ``adaptation`` is the law of
+    ``Theta`` (:data:`ADAPTATION_LAWS`, docs/adaptation.md): ``"paper"`` is eq. 21,
+    ``"sigma"`` adds the leakage ``-sigma Theta`` (``sigma > 0``), ``"projection"`` keeps
+    every column in ``|Theta_q| <= bound`` (``bound > 0``); ``sigma`` and ``bound`` are
+    ignored by the laws that do not use them. The controller period ``T`` must also
+    satisfy ``sigma T < 1`` (checked where ``T`` is known, :mod:`runtime.scenario`).
     """
 
     variant: str = "ra-smc"
@@ -77,6 +92,9 @@ class ControllerConfig:
     eta: tuple[float, float] = (0.5, 0.5)
     gamma: tuple[float, float] = (5e-5, 5e-5)
     boundary: float = 0.05
+    adaptation: str = "paper"
+    sigma: float = 0.0
+    bound: float = 0.0
 
     def __post_init__(self) -> None:
         if self.variant not in VARIANTS:
@@ -87,6 +105,18 @@ class ControllerConfig:
                 raise ValueError(f"{name} must be two finite numbers > 0, got {v!r}")
         if not (math.isfinite(self.boundary) and self.boundary > 0):
             raise ValueError(f"boundary must be a finite number > 0, got {self.boundary!r}")
+        if self.adaptation not in ADAPTATION_LAWS:
+            raise ValueError(
+                f"adaptation {self.adaptation!r} is not one of {', '.join(ADAPTATION_LAWS)}"
+            )
+        for name in ("sigma", "bound"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+        if self.adaptation == "sigma" and self.sigma == 0:
+            raise ValueError("adaptation 'sigma' needs sigma > 0")
+        if self.adaptation == "projection" and self.bound == 0:
+            raise ValueError("adaptation 'projection' needs bound > 0")
 
     @property
     def compensated(self) -> bool:
@@ -100,7 +130,7 @@ class ControllerConfig:
 
     def with_variant(self, variant: str) -> ControllerConfig:
         """The same gains under another variant (the paper's comparisons keep gains)."""
-        return ControllerConfig(variant, self.lam, self.kappa, self.eta, self.gamma, self.boundary)
+        return dataclasses.replace(self, variant=variant)
 
     @classmethod
     def from_mapping(
@@ -111,13 +141,23 @@ class ControllerConfig:
         prefix: str = "controller",
     ) -> ControllerConfig:
         """Build from a TOML table; keys ``variant``, ``lambda``, ``kappa``, ``eta``,
-        ``gamma``, ``boundary`` (all optional). Diagonal gains are a number (both
+        ``gamma``, ``boundary`` and the sub-table ``adaptation`` (keys ``law``,
+        ``sigma``, ``bound``), all optional. Diagonal gains are a number (both
         entries) or a list of two numbers. Errors are :class:`InputFileError`
         naming ``source`` and the dotted key."""
         fields = {"variant": "variant", "lambda": "lam", "kappa": "kappa", "eta": "eta"}
         fields |= {"gamma": "gamma", "boundary": "boundary"}
-        t = Table(data, source, prefix, allowed=tuple(fields), pi_multiples=True)
+        t = Table(data, source, prefix, allowed=(*fields, "adaptation"), pi_multiples=True)
         kwargs: dict[str, object] = {}
+        a = t.table("adaptation", allowed=("law", "sigma", "bound"))
+        law = a.choice("law", ADAPTATION_LAWS, "paper")
+        kwargs["adaptation"] = law
+        kwargs["sigma"] = a.number("sigma", 0.0, at_least=0.0)
+        kwargs["bound"] = a.number("bound", 0.0, at_least=0.0)
+        if law == "sigma" and kwargs["sigma"] == 0:
+            raise a.error("sigma", "law 'sigma' needs sigma > 0")
+        if law == "projection" and kwargs["bound"] == 0:
+            raise a.error("bound", "law 'projection' needs bound > 0")
         for key, attr in fields.items():
             if key not in t:
                 continue
@@ -176,13 +216,27 @@ def controller_step_function(
         # in ascending index; Theta_{n+1}[l, q] = Theta[l, q] + head_k (last_j (T s_q /
         # Gamma_q)) (eq. 21, forward Euler). The order of templates/fsmc_controller.c.jinja,
         # so the C backend and the export compute these very numbers.
+        #
+        # The robust laws (docs/adaptation.md), forward Euler as eq. 21: "sigma" is
+        # Theta_{n+1}[l, q] = Theta[l, q] leak + head_k (last_j tg), leak = 1 - T sigma
+        # (one constant); "projection" takes the paper's Theta_{n+1} and scales a column
+        # whose norm n_q = sqrt(sum_l Theta_{n+1}[l, q]^2) (ascending l) exceeds the
+        # bound M by M / n_q (M / max(n_q, M) = 1 exactly inside the ball).
         head, last = parts_fn(ca.vertcat(l, psi, dl, dpsi))
         dh_q, next_q = [], []
+        leak = 1.0 - T * cfg.sigma
         for q in range(2):
             acc = ca.mtimes(ca.reshape(theta[:, q], K, H), head)
             dh_q.append(ca.mtimes(last.T, acc))
             tg = T * (s[q] / cfg.gamma[q])
-            next_q.append(theta[:, q] + ca.kron(head, last * tg))
+            if cfg.adaptation == "sigma":
+                col = theta[:, q] * leak + ca.kron(head, last * tg)
+            else:
+                col = theta[:, q] + ca.kron(head, last * tg)
+            if cfg.adaptation == "projection":
+                n_q = ca.sqrt(ca.dot(col, col))
+                col = col * (cfg.bound / ca.fmax(n_q, cfg.bound))
+            next_q.append(col)
         dh = ca.vertcat(*dh_q)
         theta_next = ca.horzcat(*next_q)
     else:

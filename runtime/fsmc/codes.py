@@ -42,7 +42,9 @@ CODES: tuple[Code, ...] = (
     Code(
         "FSMC_ERR_BAD_CONFIG", 2,
         "fsmc_init: a config field is out of range (unknown variant, a gain, width, period, "
-        "radius or boundary not finite and > 0, a centre not finite); the controller is "
+        "radius or boundary not finite and > 0, a centre not finite, unknown adaptation, "
+        "sigma or bound not finite and >= 0, sigma period >= 1, sigma = 0 for "
+        "FSMC_ADAPT_SIGMA, bound = 0 for FSMC_ADAPT_PROJECTION); the controller is "
         "cleared and left uninitialised",
     ),
     Code("FSMC_ERR_NOT_INITIALISED", 3, "fsmc_step on a controller that fsmc_init did not accept"),
@@ -101,7 +103,13 @@ STEP_CHECKS: tuple[Check, ...] = (
 #: The checks of ``fsmc_init``, in the order they run.
 INIT_CHECKS: tuple[Check, ...] = (
     Check("null", "both pointer arguments non-NULL", "FSMC_ERR_NULL", c_only=True),
-    Check("config", "every config field in range", "FSMC_ERR_BAD_CONFIG", c_only=True),
+    Check("config", "variant, gains, boundary, period, radius, memberships in range",
+          "FSMC_ERR_BAD_CONFIG", c_only=True),
+    Check("law", "adaptation one of FSMC_ADAPT_*", "FSMC_ERR_BAD_CONFIG", c_only=True),
+    Check("sigma", "sigma finite, >= 0, sigma period < 1, > 0 for FSMC_ADAPT_SIGMA",
+          "FSMC_ERR_BAD_CONFIG", c_only=True),
+    Check("bound", "bound finite, >= 0, > 0 for FSMC_ADAPT_PROJECTION",
+          "FSMC_ERR_BAD_CONFIG", c_only=True),
 )
 
 

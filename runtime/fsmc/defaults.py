@@ -1,6 +1,6 @@
 """What ``fsmc_default_config`` returns, taken from a scenario.
 
-The gains ``lambda, kappa, eta, Gamma`` and the variant of the law (eq. 16,
+The gains ``lambda, kappa, eta, Gamma``, the variant and the adaptive law (eq. 16,
 20, 21), the Gaussian memberships of the fuzzy system (eq. 11-12: centres and
 widths per input), the controller period ``T`` and the radius ``r`` (eq. 4-7).
 """

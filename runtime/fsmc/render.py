@@ -33,13 +33,24 @@ from runtime.fsmc.model import (
     model_c_sources,
 )
 from runtime.fsmc.struct_sizes import struct_sizes
-from runtime.sliding_mode import VARIANTS
+from runtime.sliding_mode import ADAPTATION_LAWS, VARIANTS
 
 #: Variant names (runtime.sliding_mode.VARIANTS) -> C macro.
 VARIANT_MACROS: dict[str, str] = {
     "ra-smc": "FSMC_VARIANT_RA_SMC",
     "smc": "FSMC_VARIANT_SMC",
     "ra-smc-sat": "FSMC_VARIANT_RA_SMC_SAT",
+}
+#: Adaptive laws (runtime.sliding_mode.ADAPTATION_LAWS) -> C macro, and what each is.
+ADAPT_MACROS: dict[str, str] = {
+    "paper": "FSMC_ADAPT_PAPER",
+    "sigma": "FSMC_ADAPT_SIGMA",
+    "projection": "FSMC_ADAPT_PROJECTION",
+}
+ADAPT_DOCS: dict[str, str] = {
+    "paper": "eq. 21 as printed, dTheta_q = xi s_q / Gamma_q",
+    "sigma": "sigma-modification, dTheta_q = xi s_q / Gamma_q - sigma Theta_q",
+    "projection": "eq. 21, then each column projected onto |Theta_q| <= bound",
 }
 
 
@@ -84,7 +95,7 @@ def _model_call(f: ca.Function, names: ExportNames, name: str, out_slots: Mappin
 
 def _math(real: str) -> dict[str, str]:
     suffix = "f" if real == "float" else ""
-    return {k: k + suffix for k in ("exp", "fabs", "fmod", "sin", "cos")}
+    return {k: k + suffix for k in ("exp", "fabs", "fmod", "sin", "cos", "sqrt")}
 
 
 def controller_context(
@@ -142,6 +153,10 @@ def controller_context(
         "variants": [
             {"name": VARIANT_MACROS[v], "value": i, "label": v} for i, v in enumerate(VARIANTS)
         ],
+        "adaptations": [
+            {"name": ADAPT_MACROS[a], "value": i, "label": a, "doc": ADAPT_DOCS[a]}
+            for i, a in enumerate(ADAPTATION_LAWS)
+        ],
         "lit": {
             "zero": lit(0.0),
             "one": lit(1.0),
@@ -161,6 +176,10 @@ def controller_context(
             "eta": [lit(v) for v in cc.eta],
             "gamma": [lit(v) for v in cc.gamma],
             "boundary": lit(cc.boundary),
+            "adaptation": ADAPT_MACROS[cc.adaptation],
+            "adaptation_label": cc.adaptation,
+            "sigma": lit(cc.sigma),
+            "bound": lit(cc.bound),
             "period": lit(defaults.period),
             "radius": lit(defaults.radius),
             "centres": [", ".join(lit(v) for v in row) for row in fz.centre_array()],
@@ -171,6 +190,8 @@ def controller_context(
                 "eta": list(cc.eta),
                 "gamma": list(cc.gamma),
                 "boundary": cc.boundary,
+                "sigma": cc.sigma,
+                "bound": cc.bound,
                 "period": defaults.period,
                 "radius": defaults.radius,
                 "centres": [list(r) for r in fz.centres],

@@ -1,7 +1,8 @@
 """``sizeof`` of the export's public structs, computed without a compiler.
 
-``fsmc_config`` holds the gains of eq. (16), (20), (21), period, radius and the
-memberships of eq. (12); ``fsmc_telemetry`` the last step's relative state
+``fsmc_config`` holds the gains of eq. (16), (20), (21), the robust adaptation's
+``sigma`` and ``bound``, period, radius, the memberships of eq. (12), the variant and
+the adaptive law; ``fsmc_telemetry`` the last step's relative state
 (eq. 4-6), tracking error, ``s`` (eq. 16) and ``d_hat`` (eq. 13);
 ``fsmc_controller`` Theta (eq. 11, 13: ``K^m x 2``), a copy of the config, the
 telemetry and its own bookkeeping. The README and the header print these
@@ -31,7 +32,8 @@ def struct_sizes(real: str, n_levels: int) -> dict[str, int]:
             align = max(align, falign)
         return -(-size // align) * align
 
-    config = _packed([(rs * (8 + 3 + 2 * m * n_levels), rs), (4, 4)])
+    # 8 gains, boundary, sigma, bound, period, radius, memberships; variant, adaptation
+    config = _packed([(rs * (8 + 5 + 2 * m * n_levels), rs), (4, 4), (4, 4)])
     telemetry = _packed([(rs * 10, rs)])
     controller = _packed(
         [(rs * 2 * n_rules, rs), (config, rs), (rs * m * n_levels, rs), (telemetry, rs),
