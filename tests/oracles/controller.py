@@ -90,8 +90,11 @@ def adapt(
     T: float,
     cfg: ControllerConfig,
 ) -> np.ndarray:
-    """One forward-Euler step of eq. 21: ``Theta + T xi s^T diag(1/Gamma)``.
+    """One forward-Euler step of the adaptive law ``cfg.adaptation`` (docs/adaptation.md).
 
+    ``"paper"`` (eq. 21): ``Theta + T xi s^T diag(1/Gamma)``; ``"sigma"``: the same
+    minus ``T sigma Theta``; ``"projection"``: the paper's step, then every column
+    outside the ball ``|Theta_q| <= bound`` replaced by its nearest point on the ball.
     ``Theta``: ``(..., M, 2)``; ``xi``: ``(..., M)``; ``s``: ``(..., 2)``. Returns a
     new array; ``smc`` returns ``Theta`` unchanged (a copy).
     """
@@ -102,7 +105,13 @@ def adapt(
         np.asarray(xi, float)[..., :, None]
         * (np.asarray(s, float) / np.asarray(cfg.gamma))[..., None, :]
     )
-    return theta + T * rate
+    nxt = theta + T * rate
+    if cfg.adaptation == "sigma":
+        nxt = nxt - T * cfg.sigma * theta
+    elif cfg.adaptation == "projection":
+        norm = np.linalg.norm(nxt, axis=-2, keepdims=True)
+        nxt = np.where(norm > cfg.bound, nxt * (cfg.bound / np.maximum(norm, cfg.bound)), nxt)
+    return nxt
 
 
 class ControllerOutput(NamedTuple):
