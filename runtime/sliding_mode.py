@@ -53,9 +53,9 @@ again in NumPy (forming ``xi``, NumPy's sums) and the tests hold the two to roun
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
-import dataclasses
 from dataclasses import dataclass
 
 import casadi as ca

@@ -129,7 +129,7 @@ def test_sigma_with_s_zero_decays_as_a_power(fns):
     theta = theta0.copy()
     leak = 1.0 - T * sigma
     expected = theta0.copy()
-    for n in range(1, 201):
+    for _ in range(200):
         out = fn(q_i, zero, q_k, zero, x_d, theta, r)
         assert np.all(np.asarray(out[1]) == 0.0)  # s held zero
         theta = np.asarray(out[3])
@@ -179,19 +179,26 @@ def test_default_law_gives_the_numbers_of_eq_21():
     """The default (law "paper") is eq. (21) as before the robust laws existed: the final
     u, d_hat and l of a 2 s line-circle run (Python backend) as computed then, and an
     explicit ``law = "paper"`` with sigma and bound set (both ignored) gives the same log."""
-    run = simulate(with_overrides(load_scenario("line-circle"), duration=2.0), "ra-smc",
-                   progress=False)
+    run = simulate(
+        with_overrides(load_scenario("line-circle"), duration=2.0), "ra-smc", progress=False
+    )
     np.testing.assert_allclose(
-        run.log.u[-1], [[-0.433181217398809, 5.9129810050915],
-                        [0.0543337897205803, 0.5115362738975253]], rtol=1e-9, atol=1e-12)
+        run.log.u[-1],
+        [[-0.433181217398809, 5.9129810050915], [0.0543337897205803, 0.5115362738975253]],
+        rtol=1e-9,
+        atol=1e-12,
+    )
     np.testing.assert_allclose(
-        run.log.d_hat[-1], [[0.11047612513787144, -1.7500519740641083],
-                            [-0.4577129870855894, -0.4769985730499609]], rtol=1e-9, atol=1e-12)
-    np.testing.assert_allclose(run.log.l[-1], [0.13416518883552864, 0.2640717430805457],
-                               rtol=1e-12)
+        run.log.d_hat[-1],
+        [[0.11047612513787144, -1.7500519740641083], [-0.4577129870855894, -0.4769985730499609]],
+        rtol=1e-9,
+        atol=1e-12,
+    )
+    np.testing.assert_allclose(run.log.l[-1], [0.13416518883552864, 0.2640717430805457], rtol=1e-12)
     text = BASE + '\n[controller.adaptation]\nlaw = "paper"\nsigma = 0.3\nbound = 7.0\n'
-    explicit = simulate(with_overrides(parse_scenario(text, "lc.toml"), duration=2.0),
-                        "ra-smc", progress=False)
+    explicit = simulate(
+        with_overrides(parse_scenario(text, "lc.toml"), duration=2.0), "ra-smc", progress=False
+    )
     for name in ("u", "s", "d_hat", "l", "psi", "q", "dq"):
         np.testing.assert_array_equal(getattr(explicit.log, name), getattr(run.log, name))
 
@@ -207,8 +214,9 @@ def test_python_and_c_backends_agree_bit_for_bit(law, tmp_path, monkeypatch):
     for name in ("t", "q", "dq", "l", "psi", "s", "u", "d", "d_hat", "u_leader"):
         assert np.array_equal(getattr(py.log, name), getattr(c.log, name)), name
     if law != "paper":  # the law changes the run
-        base = simulate(with_overrides(load_scenario("line-circle"), duration=2.0), "ra-smc",
-                        progress=False)
+        base = simulate(
+            with_overrides(load_scenario("line-circle"), duration=2.0), "ra-smc", progress=False
+        )
         assert np.max(np.abs(base.log.d_hat - py.log.d_hat)) > 1e-3
 
 
@@ -226,8 +234,11 @@ def test_export_replays_its_closed_loop_with_each_law(law, fns, tmp_path, capsys
     header = (out / "fsmc_controller.h").read_text()
     assert "#define FSMC_ADAPT_SIGMA 1" in header and "int adaptation;" in header
     source = (out / "fsmc_controller.c").read_text()
-    macro = {"paper": "FSMC_ADAPT_PAPER", "sigma": "FSMC_ADAPT_SIGMA",
-             "projection": "FSMC_ADAPT_PROJECTION"}[law]
+    macro = {
+        "paper": "FSMC_ADAPT_PAPER",
+        "sigma": "FSMC_ADAPT_SIGMA",
+        "projection": "FSMC_ADAPT_PROJECTION",
+    }[law]
     assert f"cfg->adaptation = {macro};" in source
     readme = (out / "README.md").read_text()
     assert "| `sigma` |" in readme and "| `bound` |" in readme and "| `adaptation` |" in readme
@@ -237,8 +248,9 @@ def test_export_replays_its_closed_loop_with_each_law(law, fns, tmp_path, capsys
     inputs = ex.closed_loop_inputs(defaults.scenario, n, 0)
     g = ex.golden_vectors(defaults, fns, n, source=lambda sc, k: inputs)
     text = ex.replay_text(inputs.leader, inputs.follower, inputs.desired)
-    proc = subprocess.run([str(out / "build" / "fsmc_replay")], input=text,
-                          capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(
+        [str(out / "build" / "fsmc_replay")], input=text, capture_output=True, text=True, timeout=60
+    )
     assert proc.returncode == 0, proc.stderr
     got = ex.parse_replay(proc.stdout, 625)
     assert np.all(got.codes == 0)
