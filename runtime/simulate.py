@@ -164,6 +164,7 @@ def simulate(
     N, F = lay.n_robots, lay.n_followers
     T = scenario.controller_period
     n_periods = max(int(round(scenario.duration / T)), 1)
+    every = min(every, n_periods)  # keeps period 0 only either way; fits the C long long
     delta = scenario.draw_delta()
     X = initial_state(scenario)
     ref = np.array(scenario.leader.pose, dtype=float)

@@ -49,7 +49,11 @@ def _swap_in(new: Path, target: Path) -> None:
 def replacing_dir(target: Path) -> Iterator[Path]:
     """Yield a temporary folder that replaces ``target`` if the block succeeds."""
     target = Path(target)
-    if target.exists() and not target.is_dir():
+    try:
+        exists = target.exists()
+    except OSError as exc:  # e.g. a file name too long for the file system
+        raise FormationError(f"cannot use {target}: {exc.strerror}") from None
+    if exists and not target.is_dir():
         raise FormationError(f"{target} exists and is not a folder")
     target.parent.mkdir(parents=True, exist_ok=True)
     new = Path(tempfile.mkdtemp(prefix=f".{target.name}.new-", dir=target.parent))

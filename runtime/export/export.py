@@ -82,7 +82,11 @@ def export_c(
 
 def _check_out_dir(out: Path) -> None:
     """The export replaces ``out`` as a whole: refuse a folder that is not an earlier export."""
-    if not out.exists():
+    try:
+        exists = out.exists()
+    except OSError as exc:  # e.g. a file name too long for the file system
+        raise FormationError(f"cannot use {display_path(out)}: {exc.strerror}") from None
+    if not exists:
         return
     if not out.is_dir():
         raise FormationError(f"{display_path(out)} exists and is not a folder")
