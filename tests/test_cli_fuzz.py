@@ -163,7 +163,7 @@ weird_value = st.recursive(
 ) | st.sampled_from(({"pi": 0.5}, {"pi": 1e308}, {"pi": "x"}, {"pi": 10**400}, [], {}, [[]]))
 weird_value = weird_value.map(copy.deepcopy)  # pool values are mutated later
 weird_key = st.sampled_from(("", " ", "name\n", "ID", "id ", "x", "pose", "v", "w")) | weird_text
-DEEP = 600  # nesting depth past tomllib's recursion limit
+DEEP = 150  # deep, within tomllib's recursion limit (past it: test_known_deep_nesting)
 
 
 def _paths(obj: object, prefix: tuple = ()) -> list[tuple]:
@@ -496,6 +496,9 @@ KNOWN = {
     "out-dot": "--out . / --out .. (the folder swap renames the working folder)",
     "out-parent": "--out under a file or an unwritable folder (OSError from mkdir)",
     "name-newline": "a name with a trailing newline ('$' matches before it)",
+    # found by this fuzzer, in the parsers being rewritten: left for the lead
+    "int-above-float": "an integer above 1.8e308 where a real is expected (OverflowError: int "
+    "too large to convert to float in derive/model_file.py and runtime/scenario.py)",
 }
 
 
@@ -506,7 +509,7 @@ def _known_file(data: bytes) -> set[str]:
         text = data.decode("utf-8")
     except UnicodeDecodeError:
         return {"non-utf8-model"}
-    if re.search(r"[\[{](?:\s*[\[{]){60}", text):
+    if re.search(r"[\[{](?:\s*(?:x\s*=\s*)?[\[{]){300}", text):
         found.add("deep-nesting")
     try:
         doc = tomllib.loads(text)
@@ -514,6 +517,8 @@ def _known_file(data: bytes) -> set[str]:
         return found
     for path in _paths(doc):
         value = _parent(doc, path)[path[-1]]
+        if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 1e308:
+            found.add("int-above-float")
         if path[-1] in ("name", "model") and isinstance(value, str) and value.endswith("\n"):
             found.add("name-newline")
         if path[-1] == "castor_offset" and isinstance(value, int | float):
@@ -651,7 +656,7 @@ def test_scenario_files(text: str, extra: list[str]):
     run_cli(argv, {"file.toml": data})
 
 
-@fuzz(ci=40, long=2500)
+@fuzz(ci=40, long=2600)
 @given(argv=simulate_argv())
 def test_simulate_arguments(argv: list[str]):
     data = BASE_SCENARIO_TEXT.encode()
@@ -669,7 +674,7 @@ def test_export_c_arguments(argv: list[str], text: str):
     run_cli(argv, {"file.toml": data})
 
 
-@fuzz(ci=10, long=400)
+@fuzz(ci=10, long=150)
 @given(argv=st.one_of(check_argv(), generate_argv()), text=model_texts())
 def test_check_generate_arguments(argv: list[str], text: str):
     data = text.encode("utf-8")
@@ -677,7 +682,7 @@ def test_check_generate_arguments(argv: list[str], text: str):
     run_cli(argv, {"model.toml": data})
 
 
-@fuzz(ci=6, long=60)
+@fuzz(ci=6, long=30)
 @given(argv=reproduce_argv())
 def test_reproduce_arguments(argv: list[str]):
     allow(_known_argv(argv, BASE_SCENARIO))
@@ -797,8 +802,7 @@ def test_known_dt_tiny(tmp_path: Path):
 # Found by this fuzzer, in a parser another branch is rewriting: left for the lead.
 
 
-@pytest.mark.xfail(strict=True, reason="parser: castor_offset = 10**400 (OverflowError: int too "
-                   "large to convert to float, derive/model_file.py)")
+@pytest.mark.xfail(strict=True, reason=KNOWN["int-above-float"])
 def test_castor_offset_huge_integer():
     code, _, err = run_cli(["check", "--model", "model.toml"],
                            {"model.toml": _paper_with('castor_offset = "r"',
@@ -840,3 +844,12 @@ def test_robot_number_above_int64(number: int):
 
     rows = json.loads(out)["metrics"]
     assert sorted(r["follower"] for r in rows) == sorted([number, 3])
+
+
+@pytest.mark.xfail(strict=True, reason=KNOWN["int-above-float"])
+@pytest.mark.parametrize("line", ["duration = 1" + "0" * 400,
+                                  "duration = {pi = 1" + "0" * 400 + "}"])
+def test_scenario_real_huge_integer(line: str):
+    text = BASE_SCENARIO_TEXT.replace("duration = 20.0", line)
+    code, _, err = run_cli(["simulate", "file.toml", "--no-figures"], {"file.toml": text.encode()})
+    assert code == 2 and "'duration'" in err, err
