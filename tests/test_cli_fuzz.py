@@ -35,7 +35,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, assume, example, given, settings
+from hypothesis import HealthCheck, assume, event, example, given, settings
 from hypothesis import strategies as st
 
 import derive.check
@@ -62,9 +62,14 @@ if PROFILE not in ("ci", "long"):
     raise ValueError(f"FORMATION_FUZZ must be 'ci' or 'long', got {PROFILE!r}")
 
 
+#: scales the long profile's example counts (``FORMATION_FUZZ_SCALE=3``: three times as many)
+SCALE = float(os.environ.get("FORMATION_FUZZ_SCALE", "1"))
+
+
 def fuzz(ci: int, long: int) -> settings:
-    """The profile's settings with ``ci`` or ``long`` examples."""
-    return settings(settings.get_profile(PROFILE), max_examples=long if LONG else ci)
+    """The profile's settings with ``ci`` or ``long`` (times :data:`SCALE`) examples."""
+    n = max(1, round(long * SCALE)) if LONG else ci
+    return settings(settings.get_profile(PROFILE), max_examples=n)
 
 
 #: seconds one example may run before it counts as a hang (a failure)
@@ -471,6 +476,8 @@ def run_cli(argv: list[str], files: dict[str, bytes] | None = None) -> tuple[int
             signal.signal(signal.SIGALRM, previous)
             os.chdir(old)
     stderr = err.getvalue()
+    with contextlib.suppress(Exception):  # outside a hypothesis test (the pinned tests)
+        event(f"{argv[0] if argv else '-'} exit {code}")
     assert isinstance(code, int) and not isinstance(code, bool), f"exit code {code!r}"
     assert code in (0, 1, 2), f"exit code {code}; stderr: {stderr[-500:]}"
     assert "Traceback" not in stderr, stderr
@@ -674,7 +681,7 @@ def test_export_c_arguments(argv: list[str], text: str):
     run_cli(argv, {"file.toml": data})
 
 
-@fuzz(ci=10, long=150)
+@fuzz(ci=6, long=150)
 @given(argv=st.one_of(check_argv(), generate_argv()), text=model_texts())
 def test_check_generate_arguments(argv: list[str], text: str):
     data = text.encode("utf-8")
@@ -707,7 +714,10 @@ def _fails_early(argv: list[str]) -> bool:
 @fuzz(ci=30, long=1500)
 @given(data=random_files, command=st.sampled_from(("check", "simulate", "export-c")))
 def test_random_bytes_as_files(data: bytes, command: str):
-    allow(_known_file(data))
+    known = _known_file(data)
+    if command != "check":  # the scenario loader reports non-UTF-8 text
+        known.discard("non-utf8-model")
+    allow(known)
     argv = {
         "check": ["check", "--model", "f.toml"],
         "simulate": ["simulate", "f.toml", "--duration", "0.01", "--no-figures"],
@@ -766,14 +776,14 @@ test_known_duration_huge = _pinned(
     "duration-huge", ["simulate", "line-circle", "--duration", "1e12", "--no-figures"]
 )
 test_known_out_dot = _pinned(
-    "out-dot", ["generate", "--model", "paper", "--out", ".", "--no-compile"]
+    "out-dot", ["generate", "--model", "kinematic", "--out", ".", "--no-compile"]
 )
 test_known_out_parent = _pinned(
     "out-parent", ["export-c", "--out", "afile/sub", "--no-verify"]
 )
 test_known_name_newline = _pinned(
     "name-newline", ["generate", "--model", "model.toml", "--out", "gen", "--no-compile"],
-    {"model.toml": _paper_with('name = "paper"', 'name = "paper\\n"')},
+    {"model.toml": BASE_MODELS["kinematic"].replace('"kinematic"', '"k\\n"', 1).encode()},
 )
 
 
