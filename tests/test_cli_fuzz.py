@@ -27,6 +27,7 @@ import io
 import math
 import os
 import re
+import shutil
 import signal
 import subprocess
 import tempfile
@@ -863,3 +864,16 @@ def test_scenario_real_huge_integer(line: str):
     text = BASE_SCENARIO_TEXT.replace("duration = 20.0", line)
     code, _, err = run_cli(["simulate", "file.toml", "--no-figures"], {"file.toml": text.encode()})
     assert code == 2 and "'duration'" in err, err
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="the C backend needs gcc")
+def test_log_every_beyond_long_long_c_backend():
+    """ctypes wraps 2**70 to 0 in a C long long: the C driver computed ``n % 0`` (SIGFPE)."""
+    import json
+
+    argv = ["simulate", "line-circle", "--backend", "c", "--log-every", str(2**70),
+            "--duration", "0.01", "--controller", "smc", "--no-figures", "--json"]
+    code, out, err = run_cli(argv)
+    assert code == 0, err
+    run = json.loads(out)["runs"]["smc"]
+    assert run["completed"] and run["simulated_time"] == 0.0  # period 0 only is kept
