@@ -234,6 +234,7 @@ def simulate(
     N, F = lay.n_robots, lay.n_followers
     T = scenario.controller_period
     n_periods = n_periods_of(scenario)
+    every = min(every, n_periods)  # keeps period 0 only either way; fits the C long long
     delta = scenario.draw_delta()
     X = initial_state(scenario)
     ref = np.array(scenario.leader.pose, dtype=float)
