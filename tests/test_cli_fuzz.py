@@ -493,7 +493,7 @@ def run_cli(argv: list[str], files: dict[str, bytes] | None = None) -> tuple[int
 
 # --------------------------------------------------------------------------- known crashes
 
-#: Crashes found by this fuzzer and fixed on other branches (pinned by the xfail tests below).
+#: Crashes this fuzzer found, each pinned by a regression test below (one-line errors now).
 KNOWN = {
     "non-utf8-model": "a model file that is not UTF-8 (UnicodeDecodeError in load_model)",
     "deep-nesting": "TOML nested hundreds deep (RecursionError in tomllib)",
@@ -504,67 +504,9 @@ KNOWN = {
     "out-dot": "--out . / --out .. (the folder swap renames the working folder)",
     "out-parent": "--out under a file or an unwritable folder (OSError from mkdir)",
     "name-newline": "a name with a trailing newline ('$' matches before it)",
-    # found by this fuzzer, in the parsers being rewritten: left for the lead
-    "int-above-float": "an integer above 1.8e308 where a real is expected (OverflowError: int "
-    "too large to convert to float in derive/model_file.py and runtime/scenario.py)",
+        "int-above-float": "an integer above 1.8e308 where a real is expected (OverflowError: int "
+    "too large to convert to float in the configuration validator)",
 }
-
-
-def _known_file(data: bytes) -> set[str]:
-    """Known crashes a model or scenario file's bytes may hit."""
-    found = set()
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError:
-        return {"non-utf8-model"}
-    if re.search(r"[\[{](?:\s*(?:x\s*=\s*)?[\[{]){300}", text):
-        found.add("deep-nesting")
-    try:
-        doc = tomllib.loads(text)
-    except (tomllib.TOMLDecodeError, RecursionError):
-        return found
-    for path in _paths(doc):
-        value = _parent(doc, path)[path[-1]]
-        if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 1e308:
-            found.add("int-above-float")
-        if path[-1] in ("name", "model") and isinstance(value, str) and value.endswith("\n"):
-            found.add("name-newline")
-        if path[-1] == "castor_offset" and isinstance(value, int | float):
-            if not isinstance(value, bool) and 1e100 < value <= 1e308:
-                found.add("castor-1e308")
-    return found
-
-
-def _known_argv(argv: list[str], scenario_doc: dict | None) -> set[str]:
-    """Known crashes an argument vector may hit (``scenario_doc``: the scenario it names)."""
-    found = set()
-    opts = dict(zip(argv, [*argv[1:], None], strict=True))
-
-    def num(flag: str) -> float | None:
-        try:
-            return float(opts[flag]) if flag in opts else None
-        except (TypeError, ValueError):
-            return None
-
-    out = opts.get("--out")
-    if argv[0] == "generate" and out is not None and Path(out).name in ("", ".", ".."):
-        found.add("out-dot")
-    if argv[0] in ("generate", "export-c") and out is not None and out.startswith("afile/"):
-        found.add("out-parent")
-    dur = num("--duration")
-    if dur is not None and math.isinf(dur) and dur > 0:
-        found.add("duration-inf")
-    doc = scenario_doc or {}
-    if argv[0] in ("simulate", "reproduce"):
-        duration = dur if dur is not None and dur > 0 else _number(doc.get("duration"), 20.0)
-        dt = num("--dt") if num("--dt") is not None and num("--dt") > 0 else None
-        dt = dt or _number(doc.get("dt"), 1e-3)
-        period = _number(doc.get("controller_period"), 1e-3)
-        if math.isfinite(duration) and duration > 1e6:
-            found.add("duration-huge")
-        if 0 < dt < 1e-9 or 0 < period < 1e-9:
-            found.add("dt-tiny")
-    return found
 
 
 def _number(v: object, default: float) -> float:
@@ -595,11 +537,6 @@ def _too_costly(argv: list[str], doc: dict | None) -> bool:
     except ValueError:
         return False
     return dt > 0 and duration / dt > MAX_PLANT_STEPS
-
-
-def allow(*known: set[str]) -> None:
-    """Filter out of the fuzzing the inputs that hit a crash fixed on another branch."""
-    assume(not set().union(*known))
 
 
 def _doc(data: bytes) -> dict | None:
@@ -645,7 +582,6 @@ def _isolated(tmp_path_factory: pytest.TempPathFactory):
        json=st.booleans())
 def test_model_files(text: str, command: str, json: bool):
     data = text.encode("utf-8")
-    allow(_known_file(data))
     argv = [command, "--model", "model.toml"]
     if command == "generate":
         argv += ["--out", "gen", "--no-compile"]
@@ -659,7 +595,6 @@ def test_scenario_files(text: str, extra: list[str]):
     data = text.encode("utf-8")
     argv = ["simulate", "file.toml", *extra[2:]]
     doc = _doc(data)
-    allow(_known_file(data), _known_argv(argv, doc))
     assume(not _too_costly(argv, doc))
     run_cli(argv, {"file.toml": data})
 
@@ -669,7 +604,6 @@ def test_scenario_files(text: str, extra: list[str]):
 def test_simulate_arguments(argv: list[str]):
     data = BASE_SCENARIO_TEXT.encode()
     doc = BASE_SCENARIO if argv[1] != "pentagon-line" else None
-    allow(_known_argv(argv, doc))
     assume(not _too_costly(argv, doc))
     run_cli(argv, {"file.toml": data})
 
@@ -678,7 +612,6 @@ def test_simulate_arguments(argv: list[str]):
 @given(argv=export_argv(), text=scenario_texts())
 def test_export_c_arguments(argv: list[str], text: str):
     data = text.encode("utf-8")
-    allow(_known_argv(argv, None), _known_file(data) if "file.toml" in argv else set())
     run_cli(argv, {"file.toml": data})
 
 
@@ -686,14 +619,12 @@ def test_export_c_arguments(argv: list[str], text: str):
 @given(argv=st.one_of(check_argv(), generate_argv()), text=model_texts())
 def test_check_generate_arguments(argv: list[str], text: str):
     data = text.encode("utf-8")
-    allow(_known_argv(argv, None), _known_file(data) if "model.toml" in argv else set())
     run_cli(argv, {"model.toml": data})
 
 
 @fuzz(ci=6, long=30)
 @given(argv=reproduce_argv())
 def test_reproduce_arguments(argv: list[str]):
-    allow(_known_argv(argv, BASE_SCENARIO))
     assume(not _too_costly(argv, BASE_SCENARIO))
     if not LONG:  # a valid reproduce runs four scenarios and their figures (~20 s)
         assume(_fails_early(argv))
@@ -715,10 +646,6 @@ def _fails_early(argv: list[str]) -> bool:
 @fuzz(ci=30, long=1500)
 @given(data=random_files, command=st.sampled_from(("check", "simulate", "export-c")))
 def test_random_bytes_as_files(data: bytes, command: str):
-    known = _known_file(data)
-    if command != "check":  # the scenario loader reports non-UTF-8 text
-        known.discard("non-utf8-model")
-    allow(known)
     argv = {
         "check": ["check", "--model", "f.toml"],
         "simulate": ["simulate", "f.toml", "--duration", "0.01", "--no-figures"],
@@ -738,11 +665,6 @@ def _paper_with(old: str, new: str) -> bytes:
     return PAPER_MODEL.replace(old, new).encode()
 
 
-def _known(key: str):  # noqa: ANN202
-    return pytest.mark.xfail(strict=True, reason=f"fixed on another branch: {KNOWN[key]}")
-
-
-@_known("non-utf8-model")
 @given(argv=st.just(["check", "--model", "model.toml"]))
 @example(argv=["check", "--model", "model.toml"])
 @settings(max_examples=1, database=None, deadline=None)
@@ -753,7 +675,6 @@ def test_known_non_utf8_model(argv: list[str]):
 def _pinned(key: str, argv: list[str], files: dict[str, bytes] | None = None):  # noqa: ANN202
     """A regression test of one known crash: ``main(argv)`` must end as a one-line error."""
 
-    @_known(key)
     def test() -> None:
         code, _, err = run_cli(argv, files)
         assert code == 2 and err.startswith(f"formation {argv[0]}: error: "), err
@@ -788,7 +709,6 @@ test_known_name_newline = _pinned(
 )
 
 
-@_known("dt-tiny")
 def test_known_dt_tiny(tmp_path: Path):
     """In a subprocess with 2 GB of address space and 8 s: it runs out of either today."""
     import resource
@@ -810,10 +730,9 @@ def test_known_dt_tiny(tmp_path: Path):
     assert len(proc.stderr.splitlines()) == 1
 
 
-# Found by this fuzzer, in a parser another branch is rewriting: left for the lead.
+# Found by this fuzzer in the configuration validator.
 
 
-@pytest.mark.xfail(strict=True, reason=KNOWN["int-above-float"])
 def test_castor_offset_huge_integer():
     code, _, err = run_cli(["check", "--model", "model.toml"],
                            {"model.toml": _paper_with('castor_offset = "r"',
@@ -824,47 +743,47 @@ def test_castor_offset_huge_integer():
 # Found by this fuzzer and fixed here.
 
 
-def test_out_name_too_long():
-    argv = ["export-c", "--out", "a" * 300, "--no-verify"]
-    code, _, err = run_cli(argv)
+@pytest.mark.parametrize("command", [["export-c", "--no-verify"],
+                                     ["reproduce", "--duration", "0.05"],
+                                     ["simulate", "line-circle", "--no-figures"]])
+def test_out_name_too_long(command: list[str]):
+    code, _, err = run_cli([*command, "--out", "a" * 300])
     assert code == 2, err
-    assert err.startswith("formation export-c: error: cannot use a") and err.endswith(
-        ": File name too long\n"
+    assert err.startswith(f"formation {command[0]}: error: --out a") and (
+        "the folder name is 300 bytes; at most 215 here" in err
     ), err
+    assert err.count("\n") == 1
 
 
-def test_replacing_dir_name_too_long(tmp_path: Path):
-    """``formation generate --out`` swaps its folder in with replacing_dir."""
-    from runtime.base.atomic_dir import replacing_dir
-
+def test_owned_dir_name_too_long(tmp_path: Path):
+    """Every output folder goes through owned_dir: a name with no room for its private
+    siblings is refused before anything is written."""
     from runtime.base.errors import FormationError
+    from runtime.base.owned_dir import owned_dir
 
-    with pytest.raises(FormationError, match="cannot use .*: File name too long"):
-        with replacing_dir(tmp_path / ("a" * 300)):
+    with pytest.raises(FormationError, match="the folder name is 230 bytes"):
+        with owned_dir(tmp_path / ("a" * 230), command="test"):
             pass
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize("number", [2**63, 2**64, 10**30])
-def test_robot_number_above_int64(number: int):
-    """Robot numbers are TOML integers of any size: they are names, never array indices."""
+@pytest.mark.parametrize("number", [2**31, 2**63, 2**64, 10**30])
+def test_robot_number_above_int(number: int):
+    """Robot numbers reach the C backend as C ints and the logs as int64: above 2**31 - 1
+    they are one line naming the key."""
     text = BASE_SCENARIO_TEXT.replace("id = 2", f"id = {number}")
-    code, out, err = run_cli(["simulate", "file.toml", "--duration", "0.01", "--no-figures",
-                              "--controller", "smc", "--json"], {"file.toml": text.encode()})
-    assert code == 0, err
-    import json
-
-    rows = json.loads(out)["metrics"]
-    assert sorted(r["follower"] for r in rows) == sorted([number, 3])
+    code, _, err = run_cli(["simulate", "file.toml", "--duration", "0.01", "--no-figures",
+                            "--controller", "smc", "--json"], {"file.toml": text.encode()})
+    assert code == 2 and "followers[0].id" in err and "go up to 2147483647" in err, err
 
 
-@pytest.mark.xfail(strict=True, reason=KNOWN["int-above-float"])
 @pytest.mark.parametrize("line", ["duration = 1" + "0" * 400,
                                   "duration = {pi = 1" + "0" * 400 + "}"])
 def test_scenario_real_huge_integer(line: str):
     text = BASE_SCENARIO_TEXT.replace("duration = 20.0", line)
     code, _, err = run_cli(["simulate", "file.toml", "--no-figures"], {"file.toml": text.encode()})
-    assert code == 2 and "'duration'" in err, err
+    assert code == 2 and ("'duration'" in err or "'duration.pi'" in err), err
+    assert "an integer of 401 digits" in err and err.count("\n") == 1
 
 
 @pytest.mark.skipif(shutil.which("gcc") is None, reason="the C backend needs gcc")

@@ -140,6 +140,17 @@ def describe(value: object) -> str:
     return type(value).__name__
 
 
+def _float(value: int | float, source: object, key: str) -> float:
+    """``value`` as a float; an integer beyond the largest double is one error line."""
+    try:
+        return float(value)
+    except OverflowError:
+        digits = len(str(abs(int(value))))
+        raise InputFileError(
+            source, key, f"expected a finite number, got an integer of {digits} digits"
+        ) from None
+
+
 def _is_number(value: object) -> TypeGuard[int | float]:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
@@ -389,7 +400,7 @@ class Table:
     ) -> float:
         kind = what or (_PI_REAL if self.pi_multiples else "a number")
         if _is_number(value):
-            x = float(value)
+            x = _float(value, self.source, key)
         elif self.pi_multiples and isinstance(value, dict):
             if set(value) != {"pi"}:
                 bad = ", ".join(sorted(set(value) - {"pi"})) or "nothing"
@@ -399,7 +410,7 @@ class Table:
                 raise InputFileError(
                     self.source, f"{key}.pi", f"expected a number, got {describe(k)}"
                 )
-            x = float(k) * math.pi
+            x = _float(k, self.source, f"{key}.pi") * math.pi
         else:
             raise InputFileError(self.source, key, f"expected {kind}, got {describe(value)}")
         if not math.isfinite(x):

@@ -214,6 +214,24 @@ def _make_parent(parent: Path, shown: str) -> None:
         raise FormationError(f"cannot create {shown}: {exc.strerror}") from None
 
 
+#: Bytes the private siblings add to the folder's name (``.<name>.new-<pid>-<hex>``).
+_SIBLING_EXTRA = 40
+
+
+def _check_name_length(path: Path, shown: str) -> None:
+    """The folder's name must leave room for its private siblings (lock, staging)."""
+    try:
+        limit = os.pathconf(path.parent, "PC_NAME_MAX")
+    except (OSError, ValueError):
+        limit = 255
+    size = len(os.fsencode(path.name))
+    if size + _SIBLING_EXTRA > limit:
+        raise FormationError(
+            f"--out {shown[:60]}...: the folder name is {size} bytes; at most "
+            f"{limit - _SIBLING_EXTRA} here (the tool writes beside it)"
+        )
+
+
 def _lock(path: Path, shown: str) -> tuple[int, Path]:
     """Take the sibling lock of ``path`` without waiting; (fd, lock path)."""
     lock = path.with_name(f".{path.name}.lock")
@@ -304,6 +322,7 @@ def owned_dir(
     shown = str(target)
     path = _resolve(Path(target), shown, generated_ok)
     _make_parent(path.parent, shown)
+    _check_name_length(path, shown)
     if path.exists() and not path.is_dir():
         raise FormationError(f"{shown} exists and is not a folder")
     fd, lock = _lock(path, shown)

@@ -11,6 +11,8 @@ from pathlib import Path
 from runtime.base.owned_dir import owned_dir
 from runtime.reproduce import PAPER_SCENARIOS, run_scenario
 from runtime.reproduce_report import build_report
+from runtime.scenario import load_scenario
+from runtime.simulate import check_resources, with_overrides
 
 
 def run_audit(model: str = "paper") -> dict:
@@ -43,6 +45,9 @@ def _command(args: argparse.Namespace) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    for name, _ in PAPER_SCENARIOS:  # the overrides are checked before the audit runs
+        check_resources(with_overrides(load_scenario(name), duration=args.duration,
+                                       seed=args.seed), 1)
     with owned_dir(args.out, command=_command(args), force=args.force) as staging:
         audit, results, files, summary = _reproduce(args, staging)
     if args.json:
