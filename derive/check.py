@@ -65,14 +65,19 @@ class CheckResult:
 
 def run_check(spec: ModelSpec) -> CheckResult:
     """Derive the model of ``spec`` and audit the paper against it."""
-    model = derive(spec)
+    return check_model(derive(spec))
+
+
+def check_model(model: FormationModel, remark4: Remark4 | None = None) -> CheckResult:
+    """Everything ``formation check`` reports for a derived model (``remark4``: its
+    :func:`~derive.remark4.analyse`, when already computed)."""
     return CheckResult(
-        spec=spec,
+        spec=model.spec,
         model=model,
         terms=audit_terms(model),
-        remark4=analyse(model),
+        remark4=remark4 if remark4 is not None else analyse(model),
         initial_states=check_all(),
-        lateral_slip=lateral_slip(spec),
+        lateral_slip=lateral_slip(model.spec),
     )
 
 
@@ -113,4 +118,4 @@ def summary_lines(result: CheckResult) -> list[str]:
     return out
 
 
-__all__ = ["CheckResult", "run_check", "summary_lines"]
+__all__ = ["CheckResult", "check_model", "run_check", "summary_lines"]

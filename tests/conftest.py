@@ -19,10 +19,8 @@ from collections.abc import Callable
 
 import pytest
 
-from derive.audit import audit_terms
-from derive.check import CheckResult
+from derive.check import CheckResult, check_model
 from derive.formation import FormationModel, derive
-from derive.initial_states import check_all
 from derive.model_file import load_model
 from derive.remark4 import Remark4, analyse
 from runtime.model_functions import ModelFunctions, load_model_functions
@@ -56,14 +54,7 @@ class Derivations:
         """What :func:`derive.check.run_check` returns, from the cached derivation and
         Remark 4 (test_check_cli compares it with the output of ``formation check``)."""
         if name not in self._checks:
-            model = self.model(name)
-            self._checks[name] = CheckResult(
-                spec=model.spec,
-                model=model,
-                terms=audit_terms(model),
-                remark4=self.remark4(name),
-                initial_states=check_all(),
-            )
+            self._checks[name] = check_model(self.model(name), self.remark4(name))
         return self._checks[name]
 
 
