@@ -90,6 +90,12 @@ class FuzzyConfig:
             raise ValueError("centres and widths must be finite")
         if np.any(o <= 0.0):
             raise ValueError("widths must be > 0")
+        tiny = float(np.finfo(float).tiny)  # fsmc_init's isnormal on o and on 2 o^2 (eq. 12)
+        with np.errstate(over="ignore"):
+            den = 2.0 * (o * o)
+        if np.any(o < tiny) or not np.all((den >= tiny) & np.isfinite(den)):
+            raise ValueError(f"widths must be normal numbers whose 2 o^2 is normal too "
+                             f"({tiny!r} <= 2 o^2 < inf)")
 
     @property
     def n_inputs(self) -> int:

@@ -64,6 +64,7 @@ robot's role (``disturbance.leader`` / ``disturbance.follower``).
 from __future__ import annotations
 
 import re
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -244,6 +245,9 @@ def _scenario(data: dict, source: str) -> Scenario:
     duration = top.number("duration", 20.0, above=0.0)
     dt = top.number("dt", 1e-3, above=0.0)
     period = top.number("controller_period", 1e-3, above=0.0)
+    for key, x in (("radius", radius), ("controller_period", period)):
+        if x < sys.float_info.min:  # fsmc_init's isnormal
+            raise top.error(key, f"must be a normal number, got the subnormal {x!r}")
     ratio = period / dt
     if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6 * ratio:
         raise top.error(

@@ -48,6 +48,7 @@ again in NumPy (forming ``xi``, NumPy's sums) and the tests hold the two to roun
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 from typing import Any
 
@@ -87,6 +88,12 @@ class ControllerConfig:
                 raise ValueError(f"{name} must be two finite numbers > 0, got {v!r}")
         if not (math.isfinite(self.boundary) and self.boundary > 0):
             raise ValueError(f"boundary must be a finite number > 0, got {self.boundary!r}")
+        for name in ("lam", "kappa", "eta", "gamma", "boundary"):  # fsmc_init's isnormal
+            v = getattr(self, name)
+            if any(x < sys.float_info.min for x in ((v,) if name == "boundary" else v)):
+                label = "lambda" if name == "lam" else name
+                raise ValueError(f"{label} must be normal numbers (>= {sys.float_info.min!r}), "
+                                 f"got the subnormal {v!r}")
 
     @property
     def compensated(self) -> bool:
@@ -127,7 +134,10 @@ class ControllerConfig:
                 kwargs[attr] = t.number(key, above=0.0)
             else:
                 kwargs[attr] = t.vector(key, 2, broadcast=True, above=0.0)
-        return cls(**kwargs)
+        try:
+            return cls(**kwargs)
+        except ValueError as exc:
+            raise t.error(None, str(exc)) from None
 
 
 

@@ -103,10 +103,8 @@ def _theta_bad(st: _Step) -> bool:
 #: Check name (:data:`~runtime.fsmc.codes.STEP_CHECKS`) -> "does it fail?", for every
 #: check but those of the C arguments.
 FAILS: dict[str, Callable[[_Step], bool]] = {
-    "inputs": lambda st: not (
-        np.all(np.isfinite(st.leader)) and np.all(np.isfinite(st.follower))
-        and np.all(np.isfinite(st.desired))
-    ),
+    "inputs": lambda st: not (np.all(np.isfinite(st.leader)) and np.all(np.isfinite(st.follower))),
+    "desired": lambda st: not (np.all(np.isfinite(st.desired)) and st.desired[0] > st.r),
     "l": lambda st: not math.isfinite(st.rel[0]),
     "too_close": lambda st: st.rel[0] <= st.r,
     "rates": lambda st: not np.all(np.isfinite(st.rel[1:])),

@@ -1,9 +1,14 @@
 """The C controller's error contract: codes, the order of the checks, the loop's codes.
 
 ``fsmc_step`` refuses what eq. (4)-(7) and the laws (eq. 13, 20, 21) cannot
-use: non-finite inputs, ``l <= r`` (G^{-1} of eq. 7 needs ``l > r``), a singular
-or non-finite G^{-1} or u, and overflow of the relative state, the fuzzy basis
-(eq. 11-12) or the adaptive update (eq. 21).
+use: non-finite states, a desired state ``[l^d, psi^d]`` that is not finite or has
+``l^d <= r`` (Remark 4: ``det G = r / l`` needs ``l > r``, so the target itself must
+lie beyond one radius), ``l <= r`` (G^{-1} of eq. 7 needs ``l > r``), a singular or
+non-finite G^{-1}, and overflow of the relative state, the fuzzy basis (eq. 11-12),
+``u`` (eq. 20) or the adaptive update (eq. 21). ``fsmc_init`` refuses a config that
+is out of range or has a subnormal entry (a gain, width, period, radius or boundary
+below the smallest normal real, or a width whose ``2 o^2`` is not normal): with such
+values every step divides by or multiplies with a number that has lost its precision.
 
 - :data:`CODES`: every return code of ``fsmc_init`` / ``fsmc_step`` (name, value,
   meaning), printed into ``fsmc_controller.h`` and the export's README;
@@ -42,11 +47,12 @@ CODES: tuple[Code, ...] = (
     Code(
         "FSMC_ERR_BAD_CONFIG", 2,
         "fsmc_init: a config field is out of range (unknown variant, a gain, width, period, "
-        "radius or boundary not finite and > 0, a centre not finite); the controller is "
-        "cleared and left uninitialised",
+        "radius or boundary not finite and > 0, a centre not finite) or subnormal (a gain, "
+        "width, period, radius or boundary, or a width's 2 o^2, not a normal number); the "
+        "controller is cleared and left uninitialised",
     ),
     Code("FSMC_ERR_NOT_INITIALISED", 3, "fsmc_step on a controller that fsmc_init did not accept"),
-    Code("FSMC_ERR_NONFINITE_INPUT", 4, "a leader, follower or desired entry is NaN or +-inf"),
+    Code("FSMC_ERR_NONFINITE_INPUT", 4, "a leader or follower entry is NaN or +-inf"),
     Code(
         "FSMC_ERR_TOO_CLOSE", 5,
         "l <= r: the follower's castor is within one radius of the leader's centre "
@@ -54,14 +60,20 @@ CODES: tuple[Code, ...] = (
     ),
     Code(
         "FSMC_ERR_SINGULAR", 6,
-        "G^-1 not finite or singular, or the computed u not finite (det G = r / l, so "
-        "for l > r only overflow, e.g. of kappa s with extreme gains, gets here)",
+        "G^-1 not finite or singular (det G^-1 = 0 or not finite; det G = r / l, so for "
+        "finite l > r only rounding of extreme states gets here)",
     ),
     Code(
         "FSMC_ERR_OVERFLOW", 7,
-        "finite inputs whose relative state (l, psi, dl, dpsi) or fuzzy basis (an input "
-        "beyond ~sqrt of the largest real) overflows the real type, or an adaptive update "
-        "that would take |Theta| beyond half the largest real",
+        "finite inputs whose relative state (l, psi, dl, dpsi), fuzzy basis (an input "
+        "beyond ~sqrt of the largest real) or u (e.g. kappa s with extreme gains) overflows "
+        "the real type, or an adaptive update that would take |Theta| beyond half the "
+        "largest real",
+    ),
+    Code(
+        "FSMC_ERR_BAD_DESIRED", 8,
+        "the desired state [l^d, psi^d] is not finite, or l^d <= r (Remark 4: G is "
+        "singular at l = r, and the law would drive the follower into l <= r)",
     ),
 )
 #: The codes by name.
@@ -87,14 +99,16 @@ STEP_CHECKS: tuple[Check, ...] = (
     Check("null", "every pointer argument non-NULL", "FSMC_ERR_NULL", c_only=True),
     Check("initialised", "the controller accepted by fsmc_init", "FSMC_ERR_NOT_INITIALISED",
           c_only=True),
-    Check("inputs", "every leader, follower and desired entry finite",
-          "FSMC_ERR_NONFINITE_INPUT"),
+    Check("inputs", "every leader and follower entry finite", "FSMC_ERR_NONFINITE_INPUT"),
+    # the command after the states (a NaN sensor value is reported as such) and before
+    # anything computed from the states (a refused command whatever the robots' l is)
+    Check("desired", "l^d and psi^d finite, l^d > r (Remark 4)", "FSMC_ERR_BAD_DESIRED"),
     Check("l", "l of the relative state (eq. 4) finite", "FSMC_ERR_OVERFLOW"),
     Check("too_close", "l > r (eq. 4-7)", "FSMC_ERR_TOO_CLOSE"),
     Check("rates", "psi, dl, dpsi of the relative state (eq. 5-6) finite", "FSMC_ERR_OVERFLOW"),
     Check("g_inv", "G^-1 (eq. 7) finite, det G^-1 finite and non-zero", "FSMC_ERR_SINGULAR"),
     Check("basis", "the fuzzy basis (eq. 11-12) finite", "FSMC_ERR_OVERFLOW", adaptive=True),
-    Check("u", "u (eq. 20) finite", "FSMC_ERR_SINGULAR"),
+    Check("u", "u (eq. 20) finite", "FSMC_ERR_OVERFLOW"),
     Check("theta", "max |Theta_q| + |T s_q / Gamma_q| (eq. 21) within half the largest real",
           "FSMC_ERR_OVERFLOW", adaptive=True),
 )
@@ -102,6 +116,8 @@ STEP_CHECKS: tuple[Check, ...] = (
 INIT_CHECKS: tuple[Check, ...] = (
     Check("null", "both pointer arguments non-NULL", "FSMC_ERR_NULL", c_only=True),
     Check("config", "every config field in range", "FSMC_ERR_BAD_CONFIG", c_only=True),
+    Check("normal", "every gain, width, period, radius, boundary and 2 o^2 a normal number",
+          "FSMC_ERR_BAD_CONFIG", c_only=True),
 )
 
 

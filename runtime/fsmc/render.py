@@ -13,9 +13,11 @@ import math
 from collections.abc import Mapping
 
 import casadi as ca
+import numpy as np
 
 from runtime import fuzzy
 from runtime.base.banner import banner, template_label
+from runtime.base.errors import FormationError
 from runtime.base.templating import render
 from runtime.ccode.c_polish import c_real_literal
 from runtime.ccode.reals import (
@@ -89,6 +91,29 @@ def _math(real: str) -> dict[str, str]:
     return {k: k + suffix for k in ("exp", "fabs", "fmod", "sin", "cos")}
 
 
+def check_config_normal(defaults: ControllerDefaults, real: str) -> None:
+    """Raise :class:`FormationError` unless ``fsmc_init`` accepts the defaults in ``real``:
+    every gain, the boundary, period, radius and every width, and ``2 o^2`` of each width
+    (eq. 12), a normal number of that type (C99 ``isnormal``)."""
+    dtype = np.float32 if real == "float" else np.float64
+    cc = defaults.controller
+    o = np.asarray(defaults.fuzzy.width_array(), dtype=dtype)
+    with np.errstate(all="ignore"):
+        den = dtype(2.0) * (o * o)
+    values = {"lambda": cc.lam, "kappa": cc.kappa, "eta": cc.eta, "gamma": cc.gamma,
+              "boundary": cc.boundary, "controller_period": defaults.period,
+              "radius": defaults.radius, "fuzzy.widths": o, "2 o^2 of fuzzy.widths": den}
+    tiny = np.finfo(dtype).tiny
+    for name, v in values.items():
+        with np.errstate(all="ignore"):
+            x = np.asarray(v, dtype=float).astype(dtype)
+        if not np.all(np.isfinite(x) & (np.abs(x) >= tiny)):
+            raise FormationError(
+                f"{defaults.source}: {name} = {np.asarray(v).tolist()!r} is not a normal {real} "
+                f"(fsmc_init would refuse it)"
+            )
+
+
 def controller_context(
     fns: ControllerModel, defaults: ControllerDefaults, real: str, command: str
 ) -> dict[str, object]:
@@ -99,6 +124,7 @@ def controller_context(
     returns; the template runs them in that order (tested on the rendered C).
     """
     check_real(real)
+    check_config_normal(defaults, real)
     names = ExportNames(fns.model)
     fz = defaults.fuzzy
     cc = defaults.controller
@@ -122,6 +148,7 @@ def controller_context(
         "command": command,
         "math": _math(real),
         "real_max": "FLT_MAX" if real == "float" else "DBL_MAX",
+        "real_min": "FLT_MIN" if real == "float" else "DBL_MIN",
         "scanf_format": "%lf",
         "print_format": "%.9g" if real == "float" else "%.17g",
         "casadi_header": f"{names.casadi_base}.h",
@@ -153,6 +180,9 @@ def controller_context(
             "two_pi": lit(2.0 * math.pi),
             "sentinel": lit(12345.0),
             "huge": lit(huge),
+            # a normal width whose 2 o^2 is subnormal, one whose 2 o^2 overflows
+            "tiny_width": lit(1e-160 if real == "double" else 1e-20),
+            "huge_width": lit(1e160 if real == "double" else 1e20),
             "tol": lit(TOLERANCE[real]),
         },
         "defaults": {
