@@ -274,7 +274,7 @@ def fuzz_cases(defaults, seed: int = 11, n_random: int = 240) -> tuple[np.ndarra
     for i in range(14):
         row = row0.copy()
         row[i] = specials[i % 3]
-        add(row, "nonfinite")
+        add(row, "nonfinite" if i < 12 else "nonfinite desired")
     for scale in (1e30, -1e30, 1e150, 1e300, 1e306, 1e307, 1e308):
         for idx in ([3, 4, 5], [9, 10, 11], [3, 10]):
             row = row0.copy()
@@ -341,8 +341,10 @@ def test_fuzz_codes(exports, fuzz, defaults, fns, real):
     assert np.all(np.isfinite(out.u[ok])) and np.all(np.isfinite(out.theta))
     big = 1e300 if real == "double" else 1e30  # squares overflow; above: inf in float
     for label, code, row in zip(labels, out.codes, rows, strict=True):
-        if label == "nonfinite" or (real == "float" and np.max(np.abs(row)) > 3.4e38):
+        if label == "nonfinite" or (real == "float" and np.max(np.abs(row[:12])) > 3.4e38):
             assert code == CODE["FSMC_ERR_NONFINITE_INPUT"], label
+        elif label == "nonfinite desired" or (real == "float" and np.max(np.abs(row)) > 3.4e38):
+            assert code == CODE["FSMC_ERR_BAD_DESIRED"], label
         elif label in ("l = 0.0 r", "l = 0.5 r", "coincident, same velocity"):
             assert code == CODE["FSMC_ERR_TOO_CLOSE"], label
         elif label in ("l = 1.001 r", "l = 2.0 r", "near nominal"):
@@ -356,11 +358,12 @@ def test_fuzz_codes(exports, fuzz, defaults, fns, real):
         borderline = np.array([abs(l_ - defaults.radius) < 1e-12 for l_ in ls])
         assert np.array_equal(out.codes[~borderline], want[~borderline])
         assert np.max(np.abs(out.theta - theta)) <= 1e-9 * (1 + np.max(np.abs(theta)))
-        # every input-reachable code occurs (G^-1 is finite for every l > r, and the basis
-        # overflows long before u: FSMC_ERR_SINGULAR needs extreme gains, see the self-test)
+        # every input-reachable code occurs (G^-1 is finite for every l > r, so
+        # FSMC_ERR_SINGULAR is not reached by these inputs; the basis overflows long before
+        # u does: overflow of u needs extreme gains, see the config fuzz and the self-test)
         seen = set(out.codes)
         for name in ("FSMC_OK", "FSMC_ERR_NONFINITE_INPUT", "FSMC_ERR_TOO_CLOSE",
-                     "FSMC_ERR_OVERFLOW"):
+                     "FSMC_ERR_OVERFLOW", "FSMC_ERR_BAD_DESIRED"):
             assert CODE[name] in seen, name
 
 
@@ -604,3 +607,360 @@ def test_cli(tmp_path, capsys):
     assert cli.main(["export-c", "--out", str(mine), "--no-verify"]) == 2
     assert "main.c" in capsys.readouterr().err
     assert [p.name for p in mine.iterdir()] == ["main.c"]
+
+
+# --------------------------------------------------------------------------- config fuzz
+
+CONFIG_HARNESS = r"""
+#include <stdio.h>
+#include <string.h>
+#include "fsmc_controller.h"
+/* stdin: "C variant lambda[2] kappa[2] eta[2] gamma[2] boundary period radius centres widths"
+ * (fsmc_init), "S alias leader[6] follower[6] desired[2]" (fsmc_step). alias: where u
+ * points: 0 its own array, 1 leader, 2 leader + 4, 3 follower + 2, 4 follower + 4,
+ * 5 desired. Each step is also run on a copy of the controller with a separate u: the
+ * aliased call must give the same code, u and controller, and write nothing else.
+ * stdout: "init RC", "step RC U0 U1 UNCHANGED ALIAS_OK" (U of the separate call). */
+#define NCFG (11 + 2 * FSMC_N_INPUTS * FSMC_N_LEVELS)
+#define S 12345.0
+int main(void)
+{
+  static fsmc_controller c, twin, before;
+  fsmc_config cfg;
+  double v[NCFG];
+  fsmc_real buf[14], orig[14], usep[2], own[2], *u;
+  char tag;
+  int i, p, j, variant, alias, rc, rc1, ok;
+  static const int offset[6] = {-1, 0, 4, 8, 10, 12};
+  while (scanf(" %c", &tag) == 1) {
+    if (tag == 'C') {
+      if (scanf("%d", &variant) != 1) return 2;
+      for (i = 0; i < NCFG; ++i) if (scanf("%lf", &v[i]) != 1) return 2;
+      for (i = 0; i < 2; ++i) {
+        cfg.lambda[i] = (fsmc_real)v[i]; cfg.kappa[i] = (fsmc_real)v[2 + i];
+        cfg.eta[i] = (fsmc_real)v[4 + i]; cfg.gamma[i] = (fsmc_real)v[6 + i];
+      }
+      cfg.boundary = (fsmc_real)v[8]; cfg.period = (fsmc_real)v[9];
+      cfg.radius = (fsmc_real)v[10];
+      for (p = 0; p < FSMC_N_INPUTS; ++p) {
+        for (j = 0; j < FSMC_N_LEVELS; ++j) {
+          cfg.centres[p][j] = (fsmc_real)v[11 + p * FSMC_N_LEVELS + j];
+          cfg.widths[p][j] = (fsmc_real)v[11 + (FSMC_N_INPUTS + p) * FSMC_N_LEVELS + j];
+        }
+      }
+      cfg.variant = variant;
+      printf("init %d\n", fsmc_init(&c, &cfg));
+    } else if (tag == 'S') {
+      if (scanf("%d", &alias) != 1 || alias < 0 || alias > 5) return 2;
+      for (i = 0; i < 14; ++i) {
+        if (scanf("%lf", &v[i]) != 1) return 2;
+        buf[i] = (fsmc_real)v[i];
+      }
+      memcpy(orig, buf, sizeof buf);
+      memcpy(&twin, &c, sizeof c);
+      memcpy(&before, &c, sizeof c);
+      usep[0] = (fsmc_real)S; usep[1] = (fsmc_real)-S;
+      rc1 = fsmc_step(&twin, orig, orig + 6, orig + 12, usep);
+      own[0] = (fsmc_real)S; own[1] = (fsmc_real)-S;
+      u = alias == 0 ? own : buf + offset[alias];
+      rc = fsmc_step(&c, buf, buf + 6, buf + 12, u);
+      ok = rc == rc1 && memcmp(&c, &twin, sizeof c) == 0;
+      if (rc == FSMC_OK) {
+        ok = ok && memcmp(u, usep, sizeof usep) == 0;
+        for (i = 0; i < 14; ++i) {
+          if (alias == 0 || i < offset[alias] || i > offset[alias] + 1) {
+            ok = ok && memcmp(&buf[i], &orig[i], sizeof buf[i]) == 0;
+          }
+        }
+      } else {
+        ok = ok && memcmp(buf, orig, sizeof buf) == 0 &&
+             (alias != 0 || (own[0] == (fsmc_real)S && own[1] == (fsmc_real)-S));
+      }
+      printf("step %d %.17g %.17g %d %d\n", rc, (double)usep[0], (double)usep[1],
+             memcmp(&before, &c, sizeof c) == 0, ok);
+    } else {
+      return 2;
+    }
+  }
+  return 0;
+}
+"""
+
+#: Values a config field is set to: zero, negative, NaN/inf, subnormal, the smallest
+#: normal, huge finite, a 2 o^2 that underflows or overflows, ordinary.
+CONFIG_SPECIALS = {
+    "double": (0.0, -0.0, -1.0, np.nan, np.inf, -np.inf, 5e-324, 1e-310, 2.2250738585072014e-308,
+               1e-300, 1e-160, 1e-150, 1e150, 1e160, 1e300, 1.7976931348623157e308, 0.7, 3.0),
+    "float": (0.0, -0.0, -1.0, np.nan, np.inf, -np.inf, 1.401298464324817e-45, 1e-40,
+              1.1754943508222875e-38, 1e-30, 1e-20, 1e-18, 1e18, 1e20, 1e30,
+              3.4028234663852886e38, 0.7, 3.0),
+}
+#: Entries of a state or desired state: subnormal, finite extremes, ordinary.
+INPUT_SPECIALS = {
+    "double": (5e-324, -5e-324, 1e-310, 0.0, -0.0, 1.7976931348623157e308,
+               -1.7976931348623157e308, 1e154, 1e200),
+    "float": (1.401298464324817e-45, -1e-40, 0.0, 3.4028234663852886e38,
+              -3.4028234663852886e38, 1e19, 1e30),
+}
+N_CONFIG = 11 + 2 * 4 * 5
+
+
+def config_values(defaults) -> np.ndarray:
+    cc, fz = defaults.controller, defaults.fuzzy
+    return np.concatenate([cc.lam, cc.kappa, cc.eta, cc.gamma,
+                           [cc.boundary, defaults.period, defaults.radius],
+                           fz.centre_array().ravel(), fz.width_array().ravel()])
+
+
+def expected_init_ok(values: np.ndarray, variant: int, real: str) -> bool:
+    """fsmc_init's verdict, computed here: a known variant; every gain, boundary, period,
+    radius and width positive and normal in ``real`` (>= the smallest normal, finite),
+    and so 2 o^2 of each width; every centre finite."""
+    dt = np.float32 if real == "float" else np.float64
+    with np.errstate(all="ignore"):
+        x = values.astype(dt)
+        den = dt(2) * (x[31:] * x[31:])
+    tiny = np.finfo(dt).tiny
+    positive = np.concatenate([x[:11], x[31:], den])
+    return (variant in (0, 1, 2) and bool(np.all(np.isfinite(x[11:31])))
+            and bool(np.all(np.isfinite(positive) & (positive >= tiny))))
+
+
+def python_defaults(values: np.ndarray, variant: int, defaults, real: str):
+    """The Python side's ControllerDefaults of these values, or None if the Python configs
+    (ControllerConfig, FuzzyConfig, the export's check_config_normal) refuse them."""
+    from runtime.fsmc.render import check_config_normal
+    from runtime.fuzzy import FuzzyConfig
+    from runtime.sliding_mode import VARIANTS, ControllerConfig
+
+    if variant not in (0, 1, 2):
+        return None
+    v = [float(x) for x in values]
+    try:
+        cc = ControllerConfig(VARIANTS[variant], tuple(v[0:2]), tuple(v[2:4]), tuple(v[4:6]),
+                              tuple(v[6:8]), v[8])
+        fz = FuzzyConfig(tuple(tuple(v[11 + 5 * p: 16 + 5 * p]) for p in range(4)),
+                         tuple(tuple(v[31 + 5 * p: 36 + 5 * p]) for p in range(4)))
+        d = ex.ControllerDefaults(cc, fz, v[9], v[10], defaults.scenario)
+        check_config_normal(d, real)
+    except (ValueError, ex.FormationError):
+        return None
+    return d
+
+
+def config_fuzz_cases(defaults, real: str, seed: int = 5, n_configs: int = 260, n_steps: int = 5):
+    """[(variant, config values, [(alias, 14 inputs), ...]), ...]: random configs (0 to 3
+    fields set to a special value) and steps (nominal, random, subnormal and finite
+    extreme entries, a bad desired state), u aliased into the inputs at random."""
+    rng = np.random.default_rng(seed)
+    base = ex.open_loop_inputs(defaults.scenario, 2)
+    row0 = np.concatenate([base.leader[0], base.follower[0], base.desired[0]])
+    good = config_values(defaults)
+    cs, ins = CONFIG_SPECIALS[real], INPUT_SPECIALS[real]
+    cases = []
+    for _ in range(n_configs):
+        values = good.copy()
+        for i in rng.choice(N_CONFIG, size=rng.integers(0, 4), replace=False):
+            values[i] = cs[rng.integers(len(cs))]
+        variant = int(rng.choice([0, 1, 2, 0, 1, 2, 3, -1]))
+        steps = []
+        for _ in range(n_steps):
+            row = row0 + rng.normal(scale=0.01, size=14)
+            kind = rng.integers(7)  # 0, 6: nominal
+            if kind == 1:
+                row[:12] += rng.normal(scale=[0.5, 0.5, 3, 2, 2, 5] * 2)
+            elif kind in (2, 3):
+                idx = rng.choice(14, size=rng.integers(1, 4), replace=False)
+                row[idx] = [ins[k] for k in rng.integers(len(ins), size=len(idx))]
+            elif kind == 4:
+                row[12] = rng.choice([-1.0, 0.0, 0.5 * good[10], good[10], 5e-324, np.nan,
+                                      np.inf])
+            elif kind == 5:
+                row[rng.integers(12)] = rng.choice([np.nan, np.inf, -np.inf])
+            steps.append((int(rng.integers(6)), row))
+        cases.append((variant, values, steps))
+    return cases
+
+
+def config_harness_text(cases) -> str:
+    lines = []
+    for variant, values, steps in cases:
+        lines.append(f"C {variant} " + " ".join(repr(float(x)) for x in values))
+        lines += [f"S {alias} " + " ".join(repr(float(x)) for x in row) for alias, row in steps]
+    return "\n".join(lines) + "\n"
+
+
+def build_config_harness(folder: Path, real: str, build: str, out: Path,
+                         extra: tuple[str, ...] = ()) -> Path:
+    src = out / "config_harness.c"
+    src.write_text(CONFIG_HARNESS)
+    exe = out / f"config_harness_{real}_{build}"
+    cmd = ["gcc", *ex.strict_flags(real), *extra, "-Wno-double-promotion", "-I", str(folder),
+           str(src), str(folder / build / "libfsmc.a"), "-lm", "-o", str(exe)]
+    subprocess.run(cmd, check=True)
+    return exe
+
+
+def run_config_harness(exe: Path, text: str):
+    proc = subprocess.run([str(exe)], input=text, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "runtime error" not in proc.stderr and "AddressSanitizer" not in proc.stderr
+    inits, steps = [], []
+    for line in proc.stdout.splitlines():
+        parts = line.split()
+        if parts[0] == "init":
+            inits.append(int(parts[1]))
+            steps.append([])
+        else:
+            steps[-1].append((int(parts[1]), float(parts[2]), float(parts[3]),
+                              parts[4] == "1", parts[5] == "1"))
+    return inits, steps
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("real", REALS)
+def test_config_fuzz_init_verdict_steps_and_aliasing(exports, defaults, fns, real, tmp_path):
+    """Random configs (zero, negative, NaN/inf, subnormal, huge finite fields) and steps
+    (subnormal and finite extreme entries, bad desired states), u aliased into the inputs:
+    fsmc_init accepts exactly the configs of expected_init_ok and of the Python configs;
+    every step gives the code of fsmc_reference_step and, on FSMC_OK, its u to 1e-9
+    (double); the aliased call equals the separate one and writes nothing else."""
+    cases = config_fuzz_cases(defaults, real)
+    exe = build_config_harness(exports[real], real, "build", tmp_path)
+    inits, steps = run_config_harness(exe, config_harness_text(cases))
+    assert len(inits) == len(cases)
+    documented = {c.value for c in ex.CODES}
+    n_ok = n_compared = 0
+    seen: set[int] = set()
+    for (variant, values, rows), rc, got in zip(cases, inits, steps, strict=True):
+        want_ok = expected_init_ok(values, variant, real)
+        d = python_defaults(values, variant, defaults, real)
+        assert rc == (CODE["FSMC_OK"] if want_ok else CODE["FSMC_ERR_BAD_CONFIG"]), values
+        assert (d is not None) == want_ok, values
+        assert len(got) == len(rows)
+        assert all(alias_ok for *_, alias_ok in got)
+        if not want_ok:
+            assert all(g[0] == CODE["FSMC_ERR_NOT_INITIALISED"] and g[3] for g in got)
+            continue
+        n_ok += 1
+        theta = np.zeros((625, 2))
+        for (_, row), (code, u0, u1, unchanged, _) in zip(rows, got, strict=True):
+            assert code in documented and code != CODE["FSMC_ERR_NOT_INITIALISED"]
+            seen.add(code)
+            assert unchanged == (code != 0)
+            if code == 0:
+                assert math.isfinite(u0) and math.isfinite(u1)
+            else:
+                assert (u0, u1) == (12345.0, -12345.0)
+            if real != "double":
+                continue
+            res = ex.fsmc_reference_step(row[:6], row[6:12], row[12:], theta, d, fns)
+            with np.errstate(all="ignore"):
+                l_ = (fns.relative(row[:6], row[6:12], d.radius)[0]
+                      if np.all(np.isfinite(row)) else np.nan)
+            if abs(l_ - d.radius) < 1e-12 * (1 + d.radius):
+                theta = None if code != res.code else res.theta
+                if theta is None:
+                    break  # borderline l = r: the two may round apart; Theta then differs
+                continue
+            assert code == res.code, (values, row)
+            if abs(row[13]) > 1e6:
+                # |psi^d| > 1e6, far beyond any heading (1e154 ... 1e308 here): the C's exact
+                # fmod and the runtime's floor-based wrap_angle_mx to different x_e; the
+                # codes agree, u and Theta need not (no further step of this case compared)
+                break
+            if code == 0:
+                n_compared += 1
+                np.testing.assert_allclose([u0, u1], res.u, rtol=1e-9, atol=1e-9)
+            theta = res.theta
+    assert n_ok >= len(cases) // 4
+    assert len(cases) - n_ok >= len(cases) // 4
+    if real == "double":
+        assert n_compared >= 100
+        for name in ("FSMC_OK", "FSMC_ERR_NONFINITE_INPUT", "FSMC_ERR_BAD_DESIRED",
+                     "FSMC_ERR_OVERFLOW"):
+            assert CODE[name] in seen, name
+
+
+@pytest.mark.slow
+def test_config_fuzz_under_sanitizers(sanitized, defaults, tmp_path):
+    cases = config_fuzz_cases(defaults, "double", seed=6, n_configs=120)
+    exe = build_config_harness(sanitized, "double", "build-asan", tmp_path,
+                               extra=tuple(SANITIZE.split()))
+    inits, steps = run_config_harness(exe, config_harness_text(cases))
+    assert len(inits) == len(cases) and all(ok for s in steps for *_, ok in s)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("real", REALS)
+def test_bad_desired_and_u_overflow_codes(exports, defaults, real, tmp_path):
+    """l^d <= r, l^d = 0, NaN and inf l^d or psi^d: FSMC_ERR_BAD_DESIRED, also at l <= r
+    (the command is checked before the state); NaN states stay FSMC_ERR_NONFINITE_INPUT;
+    kappa = the largest real: u overflows, FSMC_ERR_OVERFLOW (G^-1 is fine there)."""
+    base = ex.open_loop_inputs(defaults.scenario, 2)
+    row0 = np.concatenate([base.leader[0], base.follower[0], base.desired[0]])
+    r = defaults.radius
+    rows, want = [], []
+    for l_d in (r, 0.5 * r, 0.0, -1.0, np.nan, np.inf, -np.inf):
+        row = row0.copy()
+        row[12] = l_d
+        rows.append(row)
+        want.append("FSMC_ERR_BAD_DESIRED")
+    for psi_d in (np.nan, np.inf):
+        row = row0.copy()
+        row[13] = psi_d
+        rows.append(row)
+        want.append("FSMC_ERR_BAD_DESIRED")
+    row = row0.copy()  # follower on the leader (l = 0) and l^d = r
+    row[6:12] = row0[0:6]
+    row[12] = r
+    rows.append(row)
+    want.append("FSMC_ERR_BAD_DESIRED")
+    row = row0.copy()
+    row[3], row[12] = np.nan, r
+    rows.append(row)
+    want.append("FSMC_ERR_NONFINITE_INPUT")
+    row = row0.copy()
+    row[12] = r * (1 + 1e-6)  # just beyond r: accepted
+    rows.append(row)
+    want.append("FSMC_OK")
+    arr = np.array(rows)
+    out, _ = replay(exports[real], ex.replay_text(arr[:, :6], arr[:, 6:12], arr[:, 12:]))
+    assert [int(c) for c in out.codes] == [CODE[w] for w in want]
+    values = config_values(defaults)
+    values[2] = np.finfo(np.float32 if real == "float" else np.float64).max
+    cases = [(0, values, [(0, row0)]), (1, values, [(0, row0)])]
+    exe = build_config_harness(exports[real], real, "build", tmp_path)
+    inits, steps = run_config_harness(exe, config_harness_text(cases))
+    assert inits == [0, 0]
+    assert [s[0][0] for s in steps] == [CODE["FSMC_ERR_OVERFLOW"]] * 2
+
+
+@pytest.mark.parametrize("real", REALS)
+def test_fsmc_init_refuses_subnormal_config_entries(exports, defaults, real, tmp_path):
+    """Each gain, the boundary, period, radius and one width set to half the smallest
+    normal real (subnormal), a width whose 2 o^2 is subnormal or overflows: all refused
+    (FSMC_ERR_BAD_CONFIG); the smallest normal value and a zero centre are accepted."""
+    dt = np.float32 if real == "float" else np.float64
+    tiny = float(np.finfo(dt).tiny)
+    good = config_values(defaults)
+    cases, want = [], []
+    for i in list(range(11)) + [31, 50]:
+        for x, ok in ((tiny / 2, False), (tiny, i < 31)):  # a width tiny: 2 o^2 underflows
+            values = good.copy()
+            values[i] = x
+            cases.append((0, values, []))
+            want.append(ok)
+    for w in ((1e-160, 1e160) if real == "double" else (1e-20, 1e20)):
+        values = good.copy()
+        values[40] = w
+        cases.append((0, values, []))
+        want.append(False)
+    values = good.copy()
+    values[11:31] = 0.0
+    cases.append((0, values, []))
+    want.append(True)
+    exe = build_config_harness(exports[real], real, "build", tmp_path)
+    inits, _ = run_config_harness(exe, config_harness_text(cases))
+    assert inits == [CODE["FSMC_OK"] if ok else CODE["FSMC_ERR_BAD_CONFIG"] for ok in want]
+    assert [expected_init_ok(v, 0, real) for _, v, _ in cases] == want

@@ -177,3 +177,94 @@ def test_first_bad_ranks_a_tie_by_stop_kinds(monkeypatch):
     rows["l"][0, 1] = 0.3
     rows["u"][0, 1] = 0.0
     assert outcome.first_bad(rows, 0.05) is None
+
+
+def test_singular_is_g_inv_alone_overflow_of_u_and_desired_before_the_state():
+    by_code: dict[str, list[str]] = {}
+    for c in codes.STEP_CHECKS:
+        by_code.setdefault(c.code, []).append(c.name)
+    assert by_code["FSMC_ERR_SINGULAR"] == ["g_inv"]
+    assert by_code["FSMC_ERR_BAD_DESIRED"] == ["desired"]
+    assert "u" in by_code["FSMC_ERR_OVERFLOW"]
+    names = [c.name for c in codes.STEP_CHECKS]
+    assert names.index("inputs") < names.index("desired") < names.index("l")
+    assert [c.name for c in codes.INIT_CHECKS] == ["null", "config", "normal"]
+
+
+def test_reference_refuses_a_bad_desired_state(fns, defaults):
+    """l^d <= r (Remark 4) or a non-finite desired entry: FSMC_ERR_BAD_DESIRED, whatever
+    the state's l; a NaN state entry is reported first (FSMC_ERR_NONFINITE_INPUT)."""
+    from runtime.export.golden import open_loop_inputs
+
+    inp = open_loop_inputs(defaults.scenario, 2)
+    theta = np.zeros((625, 2))
+    r = defaults.radius
+    bad = codes.CODE["FSMC_ERR_BAD_DESIRED"].value
+    step = reference.fsmc_reference_step
+    for l_d, psi_d in ((r, 0.5), (0.5 * r, 0.5), (-1.0, 0.5), (np.nan, 0.5), (0.3, np.inf)):
+        res = step(inp.leader[0], inp.follower[0], [l_d, psi_d], theta, defaults, fns)
+        assert res.code == bad and res.u is None and res.theta is theta
+    assert step(inp.leader[0], inp.follower[0], [r * (1 + 1e-9), 0.5], theta, defaults,
+                fns).code == 0
+    on_leader = inp.leader[0].copy()  # the follower's centre on the leader's: l = r
+    assert step(inp.leader[0], on_leader, [r, 0.5], theta, defaults, fns).code == bad
+    nan_leader = inp.leader[0].copy()
+    nan_leader[4] = np.nan
+    assert step(nan_leader, inp.follower[0], [r, 0.5], theta, defaults, fns).code == (
+        codes.CODE["FSMC_ERR_NONFINITE_INPUT"].value)
+
+
+def test_reference_reports_overflow_of_u_as_overflow(fns, defaults):
+    """kappa = the largest double: kappa s overflows, G^-1 is finite: FSMC_ERR_OVERFLOW."""
+    from runtime.export.golden import open_loop_inputs
+    from runtime.sliding_mode import ControllerConfig
+
+    inp = open_loop_inputs(defaults.scenario, 2)
+    for variant in ("ra-smc", "smc"):
+        cc = ControllerConfig(variant, kappa=(1.7976931348623157e308, 15.0))
+        d = type(defaults)(cc, defaults.fuzzy, defaults.period, defaults.radius,
+                           defaults.scenario)
+        res = reference.fsmc_reference_step(inp.leader[0], inp.follower[0], inp.desired[0],
+                                            np.zeros((625, 2)), d, fns)
+        assert res.code == codes.CODE["FSMC_ERR_OVERFLOW"].value, variant
+        assert np.all(np.isfinite(fns.g_inv(inp.leader[0], inp.follower[0], d.radius)))
+
+
+def test_python_configs_refuse_subnormal_values(fns, defaults, tmp_path):
+    """The rule of fsmc_init's isnormal check on the Python side: ControllerConfig,
+    FuzzyConfig (o and 2 o^2), the scenario's radius and period (one-line errors), and the
+    export of a float controller whose defaults are subnormal in float."""
+    from runtime.base.errors import FormationError
+    from runtime.export.render import export_files
+    from runtime.fuzzy import FuzzyConfig
+    from runtime.scenario import SCENARIO_DIR
+    from runtime.sliding_mode import ControllerConfig
+
+    tiny = 2.2250738585072014e-308
+    for kw in ({"lam": (tiny / 2, 2.0)}, {"kappa": (5.0, 5e-324)}, {"eta": (1e-310, 0.5)},
+               {"gamma": (5e-5, tiny / 4)}, {"boundary": 1e-320}):
+        with pytest.raises(ValueError, match="subnormal"):
+            ControllerConfig(**kw)
+    ControllerConfig(lam=(tiny, tiny), boundary=tiny)  # the smallest normal is fine
+    for w in (1e-310, 1e-160, 1e160):  # o subnormal; 2 o^2 subnormal; 2 o^2 overflows
+        with pytest.raises(ValueError, match="normal"):
+            FuzzyConfig(widths=((w,) * 5,) * 4)
+    FuzzyConfig(centres=((0.0,) * 5,) * 4, widths=((1e-150,) * 5,) * 4)
+    text = (SCENARIO_DIR / "line-circle.toml").read_text()
+    for old, new, key in (("radius = 0.05", "radius = 1e-310", "radius"),
+                          ("controller_period = 1e-3", "controller_period = 1e-320",
+                           "controller_period")):
+        assert old in text
+        path = tmp_path / "s.toml"
+        path.write_text(text.replace(old, new))
+        with pytest.raises(FormationError, match=f"key '{key}': must be a normal number"):
+            load_scenario(str(path))
+    path.write_text(text + "\n[controller]\ngamma = [5e-320, 1.0]\n")
+    with pytest.raises(FormationError, match="subnormal") as info:
+        load_scenario(str(path))
+    assert "\n" not in str(info.value)
+    d = type(defaults)(ControllerConfig(gamma=(1e-40, 1e-40)), defaults.fuzzy,
+                       defaults.period, defaults.radius, defaults.scenario)
+    export_files(fns, d, "double")
+    with pytest.raises(FormationError, match="gamma .* is not a normal float"):
+        export_files(fns, d, "float")

@@ -94,7 +94,7 @@ def _math(real: str) -> dict[str, str]:
 def check_config_normal(defaults: ControllerDefaults, real: str) -> None:
     """Raise :class:`FormationError` unless ``fsmc_init`` accepts the defaults in ``real``:
     every gain, the boundary, period, radius and every width, and ``2 o^2`` of each width
-    (eq. 12), a normal number of that type (C99 ``isnormal``)."""
+    (eq. 12), a positive normal number of that type (C99 ``isnormal``)."""
     dtype = np.float32 if real == "float" else np.float64
     cc = defaults.controller
     o = np.asarray(defaults.fuzzy.width_array(), dtype=dtype)
@@ -107,7 +107,7 @@ def check_config_normal(defaults: ControllerDefaults, real: str) -> None:
     for name, v in values.items():
         with np.errstate(all="ignore"):
             x = np.asarray(v, dtype=float).astype(dtype)
-        if not np.all(np.isfinite(x) & (np.abs(x) >= tiny)):
+        if not np.all(np.isfinite(x) & (x >= tiny)):
             raise FormationError(
                 f"{defaults.source}: {name} = {np.asarray(v).tolist()!r} is not a normal {real} "
                 f"(fsmc_init would refuse it)"
