@@ -95,11 +95,11 @@ def check_config_normal(defaults: ControllerDefaults, real: str) -> None:
     """Raise :class:`FormationError` unless ``fsmc_init`` accepts the defaults in ``real``:
     every gain, the boundary, period, radius and every width, and ``2 o^2`` of each width
     (eq. 12), a positive normal number of that type (C99 ``isnormal``)."""
-    dtype = np.float32 if real == "float" else np.float64
+    dtype: type[np.floating] = np.float32 if real == "float" else np.float64
     cc = defaults.controller
-    o = np.asarray(defaults.fuzzy.width_array(), dtype=dtype)
     with np.errstate(all="ignore"):
-        den = dtype(2.0) * (o * o)
+        o = defaults.fuzzy.width_array().astype(dtype)
+        den = np.multiply(np.multiply(o, o), 2.0, dtype=dtype)
     values = {"lambda": cc.lam, "kappa": cc.kappa, "eta": cc.eta, "gamma": cc.gamma,
               "boundary": cc.boundary, "controller_period": defaults.period,
               "radius": defaults.radius, "fuzzy.widths": o, "2 o^2 of fuzzy.widths": den}
