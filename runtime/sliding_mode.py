@@ -55,6 +55,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 from dataclasses import dataclass
 from typing import Any
 
@@ -117,6 +118,12 @@ class ControllerConfig:
             raise ValueError("adaptation 'sigma' needs sigma > 0")
         if self.adaptation == "projection" and self.bound == 0:
             raise ValueError("adaptation 'projection' needs bound > 0")
+        for name in ("lam", "kappa", "eta", "gamma", "boundary"):  # fsmc_init's isnormal
+            v = getattr(self, name)
+            if any(x < sys.float_info.min for x in ((v,) if name == "boundary" else v)):
+                label = "lambda" if name == "lam" else name
+                raise ValueError(f"{label} must be normal numbers (>= {sys.float_info.min!r}), "
+                                 f"got the subnormal {v!r}")
 
     @property
     def compensated(self) -> bool:
@@ -167,7 +174,10 @@ class ControllerConfig:
                 kwargs[attr] = t.number(key, above=0.0)
             else:
                 kwargs[attr] = t.vector(key, 2, broadcast=True, above=0.0)
-        return cls(**kwargs)
+        try:
+            return cls(**kwargs)
+        except ValueError as exc:
+            raise t.error(None, str(exc)) from None
 
 
 
