@@ -188,7 +188,9 @@ def test_singular_is_g_inv_alone_overflow_of_u_and_desired_before_the_state():
     assert "u" in by_code["FSMC_ERR_OVERFLOW"]
     names = [c.name for c in codes.STEP_CHECKS]
     assert names.index("inputs") < names.index("desired") < names.index("l")
-    assert [c.name for c in codes.INIT_CHECKS] == ["null", "config", "normal"]
+    assert [c.name for c in codes.INIT_CHECKS] == [
+        "null", "config", "law", "sigma", "bound", "normal"
+    ]
 
 
 def test_reference_refuses_a_bad_desired_state(fns, defaults):
