@@ -19,7 +19,11 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import signal
+import threading
 import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import casadi as ca
@@ -179,7 +183,7 @@ def _run_python(
     chunks = {K: chunk_function(step, K, T)}
     names = list(store)
     done = 0
-    try:
+    with _sigint_flag() as interrupted:
         while done < n_periods:
             k = min(K, n_periods - done)
             if k not in chunks:
@@ -199,9 +203,25 @@ def _run_python(
                 return done, Problem(done, NONFINITE, None)
             if bar:
                 bar.update(done)
-    except KeyboardInterrupt:  # Ctrl-C: the periods logged so far are the run
-        return done, Problem(done, INTERRUPTED, None)
+            if interrupted():  # Ctrl-C: the periods logged so far are the run
+                return done, Problem(done, INTERRUPTED, None)
     return done, None
+
+
+@contextmanager
+def _sigint_flag() -> Iterator[Callable[[], bool]]:
+    """Ctrl-C as a flag the loop polls between chunks: a KeyboardInterrupt raised inside
+    a CasADi call would surface as a SystemError from deep inside it. Outside the main
+    thread (where no signal handler can be set) Ctrl-C is left to the caller."""
+    hit: list[bool] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield lambda: False
+        return
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: hit.append(True))
+    try:
+        yield lambda: bool(hit)
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def simulate(
