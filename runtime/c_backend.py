@@ -39,6 +39,7 @@ import atexit
 import ctypes
 import hashlib
 import json
+import math
 import os
 import shutil
 import sys
@@ -55,7 +56,7 @@ from runtime.ccode.compiler import find_compiler, run_compiler
 from runtime.fsmc.codes import SIM_CODES, SimCode
 from runtime.log import LOG_NAMES
 from runtime.model_functions import ModelFunctions
-from runtime.outcome import CLOSE, INTERRUPTED, NONFINITE, Problem
+from runtime.outcome import CLOSE, INTERRUPTED, NONFINITE, SPEED, Problem
 from runtime.progress import Progress
 from runtime.scenario import Scenario
 from runtime.sliding_mode import VARIANTS
@@ -300,7 +301,7 @@ def _functions(lib: ctypes.CDLL) -> tuple:
     open_, steps, close = lib.formation_sim_open, lib.formation_sim_steps, lib.formation_sim_close
     open_.restype = ctypes.c_void_p
     open_.argtypes = [ctypes.c_double, ctypes.c_int, ctypes.c_int, ctypes.c_int,
-                      ctypes.POINTER(ctypes.c_int), dbl, ctypes.c_longlong,
+                      ctypes.POINTER(ctypes.c_int), dbl, ctypes.c_longlong, ctypes.c_double,
                       ctypes.POINTER(ctypes.c_int)]
     steps.restype = ctypes.c_int
     steps.argtypes = [ctypes.c_void_p, ctypes.c_longlong, ctypes.c_longlong, dbl, dbl,
@@ -340,9 +341,10 @@ def run(
     ptrs = (dbl * len(buffers))(*(b.ctypes.data_as(dbl) for b in buffers))
     done, who, l_bad = ctypes.c_longlong(0), ctypes.c_int(-1), ctypes.c_double(0.0)
     opened = ctypes.c_int(0)
+    limit = math.inf if scenario.speed_limit is None else float(scenario.speed_limit)
     ctx = open_(scenario.controller_period, VARIANTS.index(variant), lay.n_robots,
                 lay.n_followers, leader.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
-                desired.ctypes.data_as(dbl), every, ctypes.byref(opened))
+                desired.ctypes.data_as(dbl), every, limit, ctypes.byref(opened))
     if not ctx:
         raise FormationError(_sim_code(opened.value).error or "the C backend could not start")
     code, chunk = 0, 16
@@ -369,6 +371,8 @@ def run(
         raise FormationError(sim.error)
     if sim.stop == CLOSE:
         return done.value, Problem(done.value, CLOSE, who.value, l_bad.value)
+    if sim.stop == SPEED:
+        return done.value, Problem(done.value, SPEED, who.value, speed=l_bad.value)
     if sim.stop == NONFINITE:
         return done.value, Problem(done.value, NONFINITE, who.value if who.value >= 0 else None)
     if not np.all(np.isfinite(X)):

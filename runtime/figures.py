@@ -259,3 +259,47 @@ def render_all(
         sliding_surfaces_figure(logs, outdir / f"{prefix}_sliding_surfaces.png"),
         compensator_figure(main, outdir / f"{prefix}_compensator.png"),
     ]
+
+
+def long_horizon_figure(
+    logs: Mapping[str, Mapping[str, SimulationLog]], path: Path | str, window: float
+) -> Path:
+    """The long horizon of one scenario: a column per remedy (``{remedy: {controller:
+    log}}``), rows: the RMS of ``e_l`` and of ``e_psi`` over consecutive windows of
+    ``window`` s (log scale), ``||Theta_q||`` of every follower and ``v_perp`` of every
+    robot against time; colour per controller."""
+    from runtime.metrics import formation_error, windowed_rms
+
+    names = list(logs)
+    with matplotlib.rc_context(_STYLE):
+        fig = _new(4.0 * len(names) + 1.0, 9.0)
+        axes = fig.subplots(4, len(names), squeeze=False, sharex="col")
+        for c, remedy in enumerate(names):
+            axes[0, c].set_title(remedy)
+            for j, (name, log) in enumerate(logs[remedy].items()):
+                col = _colour(name, j)
+                if log.n_samples < 2:
+                    continue
+                e = formation_error(log.l, log.psi, log.desired)
+                starts, r_l = windowed_rms(log.t, e[..., 0], window)
+                _, r_psi = windowed_rms(log.t, e[..., 1], window)
+                for f in range(log.n_followers):
+                    lab = _label(name) if f == 0 else None
+                    if starts.size:
+                        axes[0, c].step(starts, r_l[:, f], where="post", color=col, label=lab)
+                        axes[1, c].step(starts, r_psi[:, f], where="post", color=col)
+                    for q in range(2):
+                        axes[2, c].plot(log.t, log.theta_norm[:, f, q], color=col,
+                                        ls=("-", "--")[q], lw=0.7)
+                for k in range(log.n_robots):
+                    axes[3, c].plot(log.t, log.v_perp[:, k], color=col, lw=0.5)
+            axes[0, c].set_yscale("log")
+            axes[1, c].set_yscale("log")
+            axes[3, c].set_xlabel("t [s]")
+        axes[0, 0].set_ylabel(f"RMS $e_l$ per {window:g} s [m]")
+        axes[1, 0].set_ylabel(f"RMS $e_\\psi$ per {window:g} s [rad]")
+        axes[2, 0].set_ylabel("$\\|\\Theta_q\\|$ (q = 1 solid, 2 dashed)")
+        axes[3, 0].set_ylabel("$v_\\perp$ [m/s]")
+        if any(ax.get_legend_handles_labels()[0] for ax in axes[0]):
+            axes[0, 0].legend(loc="best")
+        return _save(fig, path)

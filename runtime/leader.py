@@ -36,6 +36,13 @@ Kinematic sliding mode law (outer loop, velocity commands ``v_c``, ``w_c``):
   denominator is bounded below by ``den_min`` (an explicit guard: it vanishes
   only far from the reference, ``e_x ~ -1/(k0 v_r)``).
 
+Command bounds: the inner loop tracks ``sat(v_c, v_max)`` and ``sat(w_c, w_max)``
+(``sat(z, b) = min(b, max(-b, z))``), so a tracker far from its reference (a
+disturbed leader that has lost it) commands at most ``v_max`` [m/s] and ``w_max``
+[rad/s] and cannot run away. The defaults (``v_max = 2 m/s``, ``w_max = 4 rad/s``)
+do not bind in the paper's scenarios over their 20 s: there ``|v_c| <= 1.13 m/s``
+and ``|w_c| <= 1.24 rad/s`` (line-sine and line-circle, every controller).
+
 Inner loop (the plant of eq. 3 takes accelerations ``u = [alpha, beta]``):
 ``alpha = ff * dv_r + k_v (v_c - v)``, ``beta = ff * dw_r + k_w (w_c - w)`` with the
 measured ``v = xdot cos theta + ydot sin theta`` and ``w = thetadot``. The
@@ -44,7 +51,8 @@ acceleration, which equals ``dv_c/dt``, ``dw_c/dt`` once the errors vanish.
 
 Default gains (``LeaderConfig``): ``k0 = 4 s/m^2``, ``q = (2, 4) 1/s``,
 ``p = (0.05 m/s, 0.1 rad/s)``, ``phi = 0.02``, ``k_v = k_w = 20 1/s``
-(inner loop 5x faster than the fastest outer pole), ``den_min = 0.5``.
+(inner loop 5x faster than the fastest outer pole), ``den_min = 0.5``,
+``v_max = 2 m/s``, ``w_max = 4 rad/s``.
 """
 
 from __future__ import annotations
@@ -114,11 +122,14 @@ class LeaderConfig:
     k_w: float = 20.0
     feedforward: bool = True
     den_min: float = 0.5
+    v_max: float = 2.0  # bound of |v_c| [m/s]
+    w_max: float = 4.0  # bound of |w_c| [rad/s]
 
     def __post_init__(self) -> None:
         if len(self.q) != 2 or len(self.p) != 2:
             raise ValueError("q and p need two entries each")
-        vals = {"k0": self.k0, "k_v": self.k_v, "k_w": self.k_w, "den_min": self.den_min}
+        vals = {"k0": self.k0, "k_v": self.k_v, "k_w": self.k_w, "den_min": self.den_min,
+                "v_max": self.v_max, "w_max": self.w_max}
         vals |= {"q[0]": self.q[0], "q[1]": self.q[1]}
         for name, v in vals.items():
             if not (math.isfinite(v) and v > 0):
@@ -135,13 +146,13 @@ class LeaderConfig:
         prefix: str = "leader_controller",
     ) -> LeaderConfig:
         """Build from a TOML table of the fields (all optional): ``k0``, ``k_v``, ``k_w``,
-        ``den_min`` numbers > 0, ``q``, ``p`` lists of two numbers, ``phi`` a number,
-        ``feedforward`` true or false. Errors are :class:`InputFileError` naming
-        ``source`` and the dotted key."""
-        keys = ("k0", "q", "p", "phi", "k_v", "k_w", "feedforward", "den_min")
+        ``den_min``, ``v_max`` [m/s], ``w_max`` [rad/s] numbers > 0, ``q``, ``p`` lists
+        of two numbers, ``phi`` a number, ``feedforward`` true or false. Errors are
+        :class:`InputFileError` naming ``source`` and the dotted key."""
+        keys = ("k0", "q", "p", "phi", "k_v", "k_w", "feedforward", "den_min", "v_max", "w_max")
         t = Table(data, source, prefix, allowed=keys, pi_multiples=True)
         kw: dict[str, object] = {}
-        for k in ("k0", "k_v", "k_w", "den_min"):
+        for k in ("k0", "k_v", "k_w", "den_min", "v_max", "w_max"):
             if k in t:
                 kw[k] = t.number(k, above=0.0)
         for k in ("q", "p"):
@@ -176,8 +187,8 @@ def leader_control_function(ref: Reference, cfg: LeaderConfig) -> ca.Function:
     """The leader's input ``u = [alpha, beta]`` for eq. 3, with the reference signals built in.
 
     ``leader_control(t, q[3], dq[3], ref_pose[3]) -> u[2]``: the outer kinematic
-    sliding mode loop and the inner loop of the module docstring, ``v_r``, ``w_r``
-    and their rates evaluated at ``t``. ``tests/oracles/leader.py`` writes the law
+    sliding mode loop, the command bounds and the inner loop of the module docstring,
+    ``v_r``, ``w_r`` and their rates evaluated at ``t``. ``tests/oracles/leader.py`` writes the law
     again in NumPy; the tests hold the two to 1e-12.
     """
     t = ca.SX.sym("t")
@@ -199,6 +210,8 @@ def leader_control_function(ref: Reference, cfg: LeaderConfig) -> ca.Function:
     num = w_r + a_y * v_r * ca.sin(e_th) + a_v * dv_r + cfg.q[1] * sigma2
     num += cfg.p[1] * _sw_sx(sigma2, cfg.phi)
     w_c = num / ca.fmax(1.0 + a_y * e_x, cfg.den_min)
+    v_c = ca.fmin(cfg.v_max, ca.fmax(-cfg.v_max, v_c))
+    w_c = ca.fmin(cfg.w_max, ca.fmax(-cfg.w_max, w_c))
     ff = 1.0 if cfg.feedforward else 0.0
     u = ca.vertcat(ff * dv_r + cfg.k_v * (v_c - v), ff * dw_r + cfg.k_w * (w_c - w))
     return ca.Function(

@@ -29,7 +29,9 @@ import numpy as np
 from runtime.base.errors import FormationError
 
 #: Per-period log rows of each follower in the backends' row buffers.
-LOG_ROWS: dict[str, int] = {"l": 1, "psi": 1, "s": 2, "u": 2, "d": 2, "d_hat": 2}
+LOG_ROWS: dict[str, int] = {
+    "l": 1, "psi": 1, "s": 2, "u": 2, "d": 2, "d_hat": 2, "theta_norm": 2,
+}
 #: Every row buffer, in the order of the team step's log outputs (the C backend's loop
 #: writes the same order).
 LOG_NAMES: tuple[str, ...] = (*LOG_ROWS, "u_leader", "X_log")
@@ -49,11 +51,15 @@ _SHAPES: dict[str, tuple[str | int, ...]] = {
     "u": ("n", "F", 2),
     "d": ("n", "F", 2),
     "d_hat": ("n", "F", 2),
+    "theta_norm": ("n", "F", 2),
     "u_leader": ("n", 2),
     "delta": ("N", 2),
 }
 _INTEGER_FIELDS = ("robot_ids", "follower_ids", "leader_index")
 _TEXT_FIELDS = ("controller", "scenario")
+#: NPZ entries derived from the fields (written for ``numpy.load`` users, recomputed on
+#: reading).
+DERIVED = ("v_perp",)
 
 
 def row_counts(n_robots: int, n_followers: int) -> dict[str, int]:
@@ -94,6 +100,9 @@ class SimulationLog:
     ``d``               ``(n,F,2)``  true uncertainty ``d`` (eq. 8) [m/s², rad/s²]
     ``d_hat``           ``(n,F,2)``  FIS output (eq. 13) [m/s², rad/s²]; zeros for the
                                      sole SMC
+    ``theta_norm``      ``(n,F,2)``  ``||Theta_q||``, Euclidean norm of column ``q`` of the
+                                     follower's Theta (eq. 13) after the period's update
+                                     (eq. 21); zeros for the sole SMC
     ``u_leader``        ``(n,2)``    the leader's input ``[alpha, beta]`` [m/s², rad/s²]
     ``controller``      ``str``      variant name (``ra-smc``, ``smc``, ``ra-smc-sat``)
     ``scenario``        ``str``      scenario name
@@ -104,6 +113,11 @@ class SimulationLog:
 
     Floating fields are float64 arrays, the id fields integer arrays. A misshapen or
     mistyped field raises :class:`~runtime.base.errors.FormationError` naming it.
+
+    Derived (a property, not a field, so it always agrees with ``q`` and ``dq``; the NPZ
+    file carries it as an entry too, :data:`DERIVED`): ``v_perp`` ``(n, N)``, the lateral
+    velocity ``-xdot sin theta + ydot cos theta`` [m/s] of every robot, which eq. (3)
+    leaves undamped (``derive/lateral_slip.py``).
     """
 
     t: np.ndarray
@@ -119,6 +133,7 @@ class SimulationLog:
     u: np.ndarray
     d: np.ndarray
     d_hat: np.ndarray
+    theta_norm: np.ndarray
     u_leader: np.ndarray
     controller: str
     scenario: str
@@ -189,6 +204,12 @@ class SimulationLog:
         return int(self.follower_ids.shape[0])
 
     @property
+    def v_perp(self) -> np.ndarray:
+        """``(n, N)`` lateral velocity ``-xdot sin theta + ydot cos theta`` [m/s] per robot."""
+        th = self.q[..., 2]
+        return -self.dq[..., 0] * np.sin(th) + self.dq[..., 1] * np.cos(th)
+
+    @property
     def states(self) -> np.ndarray:
         """``(n, N, 6)`` robot states ``[x, y, theta, xdot, ydot, thetadot]`` (q, then dq)."""
         return np.concatenate([self.q, self.dq], axis=2)
@@ -234,6 +255,7 @@ class SimulationLog:
             u=rows["u"].T.reshape(n, F, 2),
             d=rows["d"].T.reshape(n, F, 2),
             d_hat=rows["d_hat"].T.reshape(n, F, 2),
+            theta_norm=rows["theta_norm"].T.reshape(n, F, 2),
             u_leader=rows["u_leader"].T.copy(),
             controller=controller,
             scenario=scenario,
@@ -242,8 +264,10 @@ class SimulationLog:
         )
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The NPZ entries: every field as an array, in field order (scalars 0-d)."""
-        return {f.name: np.asarray(getattr(self, f.name)) for f in dataclasses.fields(self)}
+        """The NPZ entries: every field as an array, in field order (scalars 0-d), then the
+        :data:`DERIVED` arrays."""
+        out = {f.name: np.asarray(getattr(self, f.name)) for f in dataclasses.fields(self)}
+        return out | {name: getattr(self, name) for name in DERIVED}
 
     def to_npz(self, path: Path | str) -> Path:
         """Write the log to ``path`` as NPZ (``np.savez``: stored, not deflated).
@@ -264,7 +288,8 @@ class SimulationLog:
 
     @classmethod
     def from_npz(cls, path: Path | str) -> SimulationLog:
-        """Read a log written by :meth:`to_npz` (``allow_pickle=False``), validated."""
+        """Read a log written by :meth:`to_npz` (``allow_pickle=False``), validated; the
+        :data:`DERIVED` entries are recomputed, not read."""
         path = Path(path)
         names = [f.name for f in dataclasses.fields(cls)]
         try:
@@ -273,7 +298,7 @@ class SimulationLog:
                 missing = [n for n in names if n not in files]
                 if missing:
                     raise FormationError(f"{path}: not a simulation log: no {', '.join(missing)}")
-                extra = sorted(files - set(names))
+                extra = sorted(files - set(names) - set(DERIVED))
                 if extra:
                     raise FormationError(
                         f"{path}: not a simulation log: unknown {', '.join(extra)}"
@@ -308,4 +333,4 @@ def _array(name: str, value: object) -> np.ndarray:
     return np.asarray(arr, dtype=np.float64)
 
 
-__all__ = ["LOG_NAMES", "LOG_ROWS", "SimulationLog", "row_buffers"]
+__all__ = ["DERIVED", "LOG_NAMES", "LOG_ROWS", "SimulationLog", "row_buffers"]

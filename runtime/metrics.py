@@ -25,6 +25,11 @@ Conventions:
   controller period only.
 - Compensation ratio ``rms(d_hat - d) / rms(d)`` per component over the window:
   0 is perfect, 1 is "no compensation" (the sole SMC has ``d_hat = 0``).
+- Windowed RMS (the trend of a long run): the formation error's ``rms`` over
+  consecutive windows ``[t_0 + k L, t_0 + (k + 1) L)`` (the last one closed), of
+  length ``L`` = :func:`default_window` (10 % of the run, at most
+  :data:`LONGEST_WINDOW` = 60 s) unless given; the run's span ``t_end - t_0`` holds
+  ``floor(span / L)`` of them (a shorter rest is left out).
 """
 
 from __future__ import annotations
@@ -101,6 +106,61 @@ def compensation_ratio(t: np.ndarray, d_hat: np.ndarray, d: np.ndarray) -> np.nd
     den = rms(t, d)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(den > 0, num / np.where(den > 0, den, 1.0), np.nan)
+
+
+#: The longest default window of :func:`windowed_rms` [s].
+LONGEST_WINDOW = 60.0
+
+
+def default_window(t: np.ndarray) -> float:
+    """The default window length: 10 % of the span of ``t``, at most :data:`LONGEST_WINDOW`."""
+    return min(0.1 * _span(np.asarray(t, dtype=float)), LONGEST_WINDOW)
+
+
+def rms_between(t: np.ndarray, y: np.ndarray, start: float, stop: float,
+                closed: bool = False) -> np.ndarray:
+    """:func:`rms` of the samples with ``start <= t < stop`` (``<= stop`` if ``closed``);
+    ``nan`` when there are none."""
+    t = np.asarray(t, dtype=float)
+    m = (t >= start) & ((t <= stop) if closed else (t < stop))
+    y = np.asarray(y, dtype=float)
+    if not m.any():
+        return np.full(y.shape[1:], np.nan)
+    return rms(t[m], y[m])
+
+
+def windowed_rms(
+    t: np.ndarray, y: np.ndarray, length: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(starts (k,), rms (k, ...))``: :func:`rms` of ``y`` over the consecutive windows
+    of the module docstring (``length`` [s], default :func:`default_window`)."""
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if t.size < 2 or _span(t) == 0.0:
+        return np.zeros(0), np.zeros((0, *y.shape[1:]))
+    L = default_window(t) if length is None else float(length)
+    if not L > 0:
+        raise ValueError(f"window length must be > 0, got {L}")
+    k = int(np.floor(_span(t) / L * (1 + 1e-12)))
+    starts = t[0] + L * np.arange(k)
+    values = [rms_between(t, y, a, a + L, closed=(j == k - 1)) for j, a in enumerate(starts)]
+    return starts, (np.array(values) if values else np.zeros((0, *y.shape[1:])))
+
+
+def windowed_metrics(log: SimulationLog, length: float | None = None) -> dict:
+    """The windowed RMS of ``e_l`` and ``e_psi`` of one run, as JSON-ready lists:
+    ``{"window": L, "t_start": [k], "rms_l": [k][F], "rms_psi": [k][F], "followers": [F]}``."""
+    L = (default_window(log.t) if log.n_samples > 1 else 0.0) if length is None else length
+    e = formation_error(log.l, log.psi, log.desired)
+    starts, r_l = windowed_rms(log.t, e[..., 0], L) if L > 0 else (np.zeros(0), np.zeros(0))
+    _, r_psi = windowed_rms(log.t, e[..., 1], L) if L > 0 else (None, np.zeros(0))
+    return {
+        "window": float(L),
+        "followers": log.follower_ids.tolist(),
+        "t_start": starts.tolist(),
+        "rms_l": np.asarray(r_l).tolist(),
+        "rms_psi": np.asarray(r_psi).tolist(),
+    }
 
 
 def follower_metrics(log: SimulationLog, window: str = "second-half") -> dict:

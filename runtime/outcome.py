@@ -3,7 +3,9 @@
 A run stops, keeping the log of the periods before, at the first controller period
 where a follower reaches ``l <= r`` (G is singular there, Remark 4; the exported
 ``fsmc_step`` returns ``FSMC_ERR_TOO_CLOSE``) or where a logged value is not finite
-(naming the follower when its values alone are the non-finite ones), or at Ctrl-C
+(naming the follower when its values alone are the non-finite ones), or where a
+robot's speed ``sqrt(xdot^2 + ydot^2)`` at the start of the period exceeds the
+scenario's ``speed_limit`` (:data:`SPEED`, naming the robot), or at Ctrl-C
 (:data:`INTERRUPTED`).
 """
 
@@ -19,10 +21,13 @@ from runtime.scenario import Scenario
 CLOSE = "close"
 #: A logged value is not finite.
 NONFINITE = "nonfinite"
-#: The kinds of stop, ranked: when both happen in one period, the first wins (``fsmc_step``
+#: A robot is faster than the scenario's ``speed_limit``.
+SPEED = "speed"
+#: The kinds of stop, ranked: when two happen in one period, the first wins (``fsmc_step``
 #: refuses ``l <= r`` before it computes G^-1 or u, and the C backend's loop,
-#: ``formation_sim_run``, reports it before any other refusal: tests/test_fsmc_contract.py).
-STOP_KINDS: tuple[str, ...] = (CLOSE, NONFINITE)
+#: ``formation_sim_run``, reports it before any other refusal: tests/test_fsmc_contract.py;
+#: the loop checks the speeds last, after the plant's values are known finite).
+STOP_KINDS: tuple[str, ...] = (CLOSE, NONFINITE, SPEED)
 #: The stop reason of a run ended by Ctrl-C.
 INTERRUPTED = "interrupted"
 
@@ -41,13 +46,15 @@ class Stop:
 
 @dataclass(frozen=True)
 class Problem:
-    """Where a run went wrong: period index, :data:`CLOSE`, :data:`NONFINITE` or
-    :data:`INTERRUPTED`, follower index."""
+    """Where a run went wrong: period index, :data:`CLOSE`, :data:`NONFINITE`,
+    :data:`SPEED` or :data:`INTERRUPTED`, follower index (for :data:`SPEED` the robot
+    index, 0 the leader), and the offending ``l`` or speed."""
 
     period: int
     kind: str
     follower: int | None
     l_value: float | None = None
+    speed: float | None = None
 
 
 def stop_of(problem: Problem, scenario: Scenario) -> Stop:
@@ -58,6 +65,14 @@ def stop_of(problem: Problem, scenario: Scenario) -> Stop:
             f"follower {fid}: l = {problem.l_value:.4g} m <= r = {scenario.radius} m, "
             "G is singular there (Remark 4)", t_bad, fid,
         )
+    if problem.kind == SPEED:
+        robot = problem.follower
+        rid = scenario.robot_ids[robot]
+        role = "the leader" if robot == 0 else "a follower"
+        return Stop(
+            f"robot {rid} ({role}): speed {problem.speed:.4g} m/s > speed_limit = "
+            f"{scenario.speed_limit:g} m/s", t_bad, rid if robot > 0 else None,
+        )
     if problem.kind == INTERRUPTED:
         return Stop(INTERRUPTED, t_bad, None)
     if problem.follower is not None:
@@ -66,9 +81,20 @@ def stop_of(problem: Problem, scenario: Scenario) -> Stop:
     return Stop("non-finite state or control", t_bad, None)
 
 
-def first_bad(rows: dict[str, np.ndarray], radius: float) -> tuple[int, str, int | None] | None:
-    """First period (index in the chunk) with ``l <= r`` or a non-finite value, its kind
-    (ties ranked by :data:`STOP_KINDS`) and, for :data:`CLOSE`, the first such follower."""
+def speeds(x_rows: np.ndarray) -> np.ndarray:
+    """``sqrt(xdot^2 + ydot^2)`` per robot of ``X_log`` rows ``(6 N, K) -> (N, K)``,
+    computed as the C loop computes it (``sqrt(a * a + b * b)``, not ``hypot``)."""
+    xd, yd = x_rows[3::6], x_rows[4::6]
+    return np.sqrt(xd * xd + yd * yd)
+
+
+def first_bad(
+    rows: dict[str, np.ndarray], radius: float, speed_limit: float | None = None
+) -> tuple[int, str, int | None] | None:
+    """First period (index in the chunk) with ``l <= r``, a non-finite value or (with a
+    ``speed_limit``) a robot faster than it, its kind (ties ranked by :data:`STOP_KINDS`)
+    and, for :data:`CLOSE`, the first such follower, for :data:`SPEED` the first such
+    robot (index, 0 the leader)."""
     K = rows["l"].shape[1]
     finite = np.ones(K, dtype=bool)
     for arr in rows.values():
@@ -77,20 +103,28 @@ def first_bad(rows: dict[str, np.ndarray], radius: float) -> tuple[int, str, int
     first = {
         CLOSE: int(np.argmax(close)) if close.any() else K,
         NONFINITE: int(np.argmin(finite)) if not finite.all() else K,
+        SPEED: K,
     }
+    if speed_limit is not None:
+        fast = speeds(rows["X_log"]) > speed_limit
+        if fast.any():
+            first[SPEED] = int(np.argmax(np.any(fast, axis=0)))
     kind = min(STOP_KINDS, key=lambda k: (first[k], STOP_KINDS.index(k)))
     if first[kind] == K:
         return None
     if kind == CLOSE:
         f = int(np.argmax(rows["l"][:, first[kind]] <= radius))
         return first[kind], CLOSE, f
+    if kind == SPEED:
+        return first[kind], SPEED, int(np.argmax(fast[:, first[kind]]))
     return first[kind], NONFINITE, _culprit(rows, first[kind])
 
 
 def _culprit(rows: dict[str, np.ndarray], j: int) -> int | None:
     """The follower (index) whose values alone are non-finite in period ``j`` of the
     chunk, if the leader's are finite; else None. Rows per follower f: ``l``, ``psi``
-    (row f), ``s``, ``u``, ``d``, ``d_hat`` (rows 2f, 2f+1), ``X_log`` (robot f + 1)."""
+    (row f), ``s``, ``u``, ``d``, ``d_hat``, ``theta_norm`` (rows 2f, 2f+1), ``X_log``
+    (robot f + 1)."""
     F = rows["l"].shape[0]
     bad = np.zeros(F, dtype=bool)
     for name, arr in rows.items():

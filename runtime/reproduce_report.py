@@ -189,8 +189,73 @@ def _differences(audit: dict, results: list[ScenarioResult]) -> list[str]:
     return out
 
 
-def build_report(audit: dict, results: list[ScenarioResult], out: Path) -> list[Path]:
-    """Write ``out/report.md`` and ``out/report.html``; return their paths."""
+#: Folder (in the output folder) of the long-horizon section's metrics.json and figures.
+LONG_HORIZON_DIR = "long-horizon"
+
+
+def _rms_pair(values: list[float]) -> str:
+    return " / ".join(f"{v:.2e}" for v in values) if values else "-"
+
+
+def _long_horizon_blocks(long_runs: dict, out: Path) -> list[Block]:
+    """Section 4: the runs of :func:`runtime.long_horizon.run_long_horizon`."""
+    from runtime.long_horizon import (
+        DURATION,
+        EARLY_WINDOW,
+        LAST_WINDOW,
+        LOG_EVERY,
+        REMEDIES,
+        SPEED_LIMIT,
+        WINDOW,
+    )
+
+    blocks: list[Block] = [
+        Heading("4. The long horizon"),
+        Paragraph(
+            f"The paper simulates 20 s; robots run for hours. Each scenario for {DURATION:g} s "
+            f"on the C backend (a sample every {LOG_EVERY} periods; the stop checks see every "
+            f"period; speed limit {SPEED_LIMIT:g} m/s), with the paper's settings and with "
+            "each remedy: "
+            + "; ".join(f"{r.name}: {r.what}" for r in REMEDIES)
+            + ". Eq. (3) leaves the lateral velocity v_perp = -xdot sin(theta) + ydot "
+            "cos(theta) an undamped integrator of the disturbance pi (derive/lateral_slip.py), "
+            f"so it wanders. RMS per follower (follower order), over the last {LAST_WINDOW:g} s "
+            f"of the logged part and over {EARLY_WINDOW[0]:g}-{EARLY_WINDOW[1]:g} s; the "
+            f"figures show the RMS over consecutive {WINDOW:g} s windows, ||Theta_q|| and v_perp."
+        ),
+    ]
+    rows = []
+    for name, by in long_runs.items():
+        for remedy, runs in by.items():
+            for v, r in runs.items():
+                end = ("completed" if r["completed"] else
+                       f"**stopped at {r['stop']['time']:.1f} s**: {r['stop']['reason']}")
+                rows.append((
+                    name, remedy, v, end, _rms_pair(r["rms_l_last"]),
+                    _rms_pair(r["rms_l_early"]), _rms_pair(r["rms_psi_last"]),
+                    _rms_pair(r["rms_psi_early"]),
+                    f"{max(r['peak_v_perp']):.3g}" if r["peak_v_perp"] else "-",
+                ))
+    blocks.append(Table(
+        ("scenario", "model", "controller", "end", "RMS e_l last [m]",
+         f"RMS e_l {EARLY_WINDOW[0]:g}-{EARLY_WINDOW[1]:g} s [m]", "RMS e_psi last [rad]",
+         f"RMS e_psi {EARLY_WINDOW[0]:g}-{EARLY_WINDOW[1]:g} s [rad]", "peak |v_perp| [m/s]"),
+        tuple(rows),
+    ))
+    for name in long_runs:
+        path = out / LONG_HORIZON_DIR / f"{name}_long_horizon.png"
+        if path.exists():
+            blocks.append(Image(path, f"{name} over {DURATION:g} s: windowed RMS, "
+                                      "||Theta||, v_perp; a column per model"))
+    return blocks
+
+
+def build_report(
+    audit: dict, results: list[ScenarioResult], out: Path, *, long_horizon: dict | None = None
+) -> list[Path]:
+    """Write ``out/report.md`` and ``out/report.html``; return their paths. With
+    ``long_horizon`` (the result of :func:`runtime.long_horizon.run_long_horizon`) the
+    report gains section 4, the long horizon."""
     blocks: list[Block] = [
         Heading("formation-smc: reproducing Qian, Tong, Xu", 1),
         Paragraph(
@@ -221,6 +286,8 @@ def build_report(audit: dict, results: list[ScenarioResult], out: Path) -> list[
         blocks += _scenario_blocks(res)
     blocks += [Heading("3. Where our results differ from the paper, and why"),
                Bullets(tuple(_differences(audit, results)))]
+    if long_horizon is not None:
+        blocks += _long_horizon_blocks(long_horizon, out)
     md, page = out / "report.md", out / "report.html"
     md.write_text(to_markdown(blocks, out), encoding="utf-8")
     page.write_text(to_html(blocks, "formation-smc: reproduction report"), encoding="utf-8")

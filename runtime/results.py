@@ -8,12 +8,14 @@ from pathlib import Path
 
 from runtime.base.errors import FormationError
 from runtime.base.paths import display_path
-from runtime.metrics import metrics_table
+from runtime.metrics import metrics_table, windowed_metrics
 from runtime.simulate import Run
 
 
 def scenario_metrics(runs: dict[str, Run]) -> dict:
-    """metrics.json content: per controller and follower, plus how each run ended."""
+    """metrics.json content: per controller and follower, how each run ended, and
+    (``windowed``) the RMS formation error over consecutive windows per controller
+    (:func:`runtime.metrics.windowed_metrics`)."""
     logs = {name: run.log for name, run in runs.items() if run.log.n_samples > 1}
     return {
         "scenario": next(iter(runs.values())).scenario,
@@ -28,6 +30,7 @@ def scenario_metrics(runs: dict[str, Run]) -> dict:
             for name, run in runs.items()
         },
         "metrics": metrics_table(logs) if logs else [],
+        "windowed": {name: windowed_metrics(log) for name, log in logs.items()},
     }
 
 

@@ -20,6 +20,7 @@ File layout (``runtime/scenarios/line-circle.toml`` is a complete example)::
     duration = 20.0               # [s]; default 20
     dt = 1e-3                     # plant step [s]; default 1e-3
     controller_period = 1e-3      # T [s], a multiple of dt; default 1e-3
+    speed_limit = 20.0            # optional [m/s]: a robot faster than this stops the run
 
     [leader]                      # required
     id = 1                        # paper's robot number; default 1
@@ -127,6 +128,9 @@ class Scenario:
     duration: float = 20.0
     dt: float = 1e-3
     controller_period: float = 1e-3
+    #: A run stops at the first period where a robot's speed ``sqrt(xdot^2 + ydot^2)``
+    #: exceeds it [m/s] (:mod:`runtime.outcome`); None: no limit.
+    speed_limit: float | None = None
     delta: DeltaSpec = field(default_factory=DeltaSpec)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     fuzzy: FuzzyConfig = field(default_factory=FuzzyConfig)
@@ -217,7 +221,7 @@ def parse_scenario(text: str, source: str | Path = "<string>") -> Scenario:
 
 _TOP_KEYS = (
     "name", "section", "title", "model", "radius", "duration", "dt",
-    "controller_period", "leader", "followers", "disturbance", "delta",
+    "controller_period", "speed_limit", "leader", "followers", "disturbance", "delta",
     "controller", "fuzzy", "leader_controller",
 )  # fmt: skip
 _NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
@@ -251,6 +255,7 @@ def _scenario(data: dict, source: str) -> Scenario:
         )
     if duration < period:
         raise top.error("duration", "must be at least one controller period")
+    speed_limit = top.number("speed_limit", above=0.0) if "speed_limit" in top else None
 
     dist = top.table("disturbance", allowed=("leader", "follower"))
     pi_leader = _pi(dist.table("leader", allowed=_PI_KEYS), PAPER_LEADER_PI)
@@ -279,6 +284,7 @@ def _scenario(data: dict, source: str) -> Scenario:
         duration=duration,
         dt=dt,
         controller_period=period,
+        speed_limit=speed_limit,
         delta=delta,
         controller=ControllerConfig.from_mapping(
             top.raw("controller", {}), source=source, prefix="controller"

@@ -6,7 +6,8 @@ every controller of a comparison). The loop advances in chunks of ``K``
 controller periods (:func:`runtime.step.chunk_function`); after each chunk the
 log is checked, and a non-finite state or a follower reaching ``l <= r``
 (where G is singular, Remark 4) stops the run with the reason, the time and
-the follower, keeping the log of the periods before; so does Ctrl-C (reason
+the follower, keeping the log of the periods before; so does a robot faster than
+the scenario's ``speed_limit``, and Ctrl-C (reason
 ``"interrupted"``, in both backends) (the controller refuses
 the period where ``l <= r``: the exported ``fsmc_step`` returns
 ``FSMC_ERR_TOO_CLOSE``, and the C backend stops there too).
@@ -29,7 +30,17 @@ from runtime.base.errors import FormationError
 from runtime.disturbances import DeltaSpec
 from runtime.log import SimulationLog, row_buffers, row_counts
 from runtime.model_functions import ModelFunctions, load_model_functions
-from runtime.outcome import CLOSE, INTERRUPTED, NONFINITE, Problem, Stop, first_bad, stop_of
+from runtime.outcome import (
+    CLOSE,
+    INTERRUPTED,
+    NONFINITE,
+    SPEED,
+    Problem,
+    Stop,
+    first_bad,
+    speeds,
+    stop_of,
+)
 from runtime.progress import Progress
 from runtime.scenario import Scenario
 from runtime.step import chunk_function, team_layout, team_plant_function, team_step_function
@@ -186,12 +197,13 @@ def _run_python(
                 chunks[k] = chunk_function(step, k, T)
             out = chunks[k](done, X, ref, Theta)
             rows = {n: np.array(out[3 + j]) for j, n in enumerate(names)}
-            bad = first_bad(rows, scenario.radius)
+            bad = first_bad(rows, scenario.radius, scenario.speed_limit)
             if bad is not None:  # the log keeps the periods before the bad one
                 j, kind, f = bad
                 _keep(store, rows, done, j, every)
                 l_val = float(rows["l"][f, j]) if kind == CLOSE else None
-                return done + j, Problem(done + j, kind, f, l_val)
+                speed = float(speeds(rows["X_log"])[f, j]) if kind == SPEED else None
+                return done + j, Problem(done + j, kind, f, l_val, speed)
             _keep(store, rows, done, k, every)
             X, ref, Theta = (np.array(out[i]) for i in range(3))
             done += k

@@ -9,7 +9,9 @@ Per period ``T`` (eq. 16-21 per follower, then eq. 3 for every robot):
 3. the true ``d`` of eq. (8) for the log (generated ``uncertainty_d`` with the
    true Delta and pi);
 4. the plant over ``T`` with the inputs held (:mod:`runtime.plant`), and the
-   leader's reference unicycle.
+   leader's reference unicycle;
+5. for the log, ``||Theta_q||`` of every column of ``Theta_{n+1}``
+   (:func:`theta_norm_function`).
 
 :func:`chunk_function` unrolls ``K`` periods into one Function, so Python is
 entered once per ``K`` periods; the intermediate ``Theta`` stay inside CasADi.
@@ -93,6 +95,17 @@ def team_plant_function(
     )
 
 
+def theta_norm_function(n_rules: int) -> ca.Function:
+    """``theta_norm(theta[M]) -> sqrt(theta_0^2 + theta_1^2 + ... + theta_{M-1}^2)``: the
+    Euclidean norm of one column of Theta (eq. 13), the squares added in rule order
+    (as the C backend's loop adds them, so both give the same bits)."""
+    col = ca.SX.sym("theta", n_rules)
+    acc = col[0] * col[0]
+    for i in range(1, n_rules):
+        acc = acc + col[i] * col[i]
+    return ca.Function("theta_norm", [col], [ca.sqrt(acc)], ["theta"], ["norm"])
+
+
 def team_step_function(
     scenario: Scenario,
     cfg: ControllerConfig,
@@ -102,7 +115,8 @@ def team_step_function(
     """``team_step(t, X[6 x N], ref[3], Theta[M x 2F]) -> X_next, ref_next, Theta_next, logs``.
 
     The mapped controller step of every follower, then :func:`team_plant_function`.
-    The logs (``l, psi [F]``, ``s, u, d, d_hat [2F]``, ``u_leader [2]``, ``X [6N]``)
+    The logs (``l, psi [F]``, ``s, u, d, d_hat [2F]``, ``theta_norm [2F]``: the norm of
+    each column of ``Theta_next``, ``u_leader [2]``, ``X [6N]``)
     are columns, follower-major (entry ``2f + j`` is component ``j`` of follower ``f``),
     taken at the start of the period.
     """
@@ -122,12 +136,13 @@ def team_step_function(
         q[:, lidx], dq[:, lidx], q[:, 1:], dq[:, 1:], x_d, Theta, scenario.radius
     )
     x_next, ref_next, u_lead, d = plant(t, X, ref, u_f)
+    theta_norm = theta_norm_function(M).map(2 * F)(theta_next)
     outputs = [
         ca.densify(o)  # dense, so every entry is written (smc's d_hat is 0)
         for o in (
             x_next, ref_next, theta_next,
             x_rel[0, :].T, x_rel[1, :].T, ca.vec(s), ca.vec(u_f), d, ca.vec(d_hat),
-            u_lead, ca.vec(X),
+            ca.vec(theta_norm), u_lead, ca.vec(X),
         )
     ]
     names_out = ["X_next", "ref_next", "Theta_next", *LOG_NAMES]

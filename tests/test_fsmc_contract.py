@@ -156,11 +156,11 @@ def test_reference_returns_the_first_failing_checks_code(fns, defaults, monkeypa
 
 def test_sim_driver_prints_the_declared_codes_and_ranks_stops_as_outcome():
     text = render("csim_driver.c.jinja", banner="", plant_header="plant.h",
-                  sim_codes=codes.SIM_CODES)
+                  sim_codes=codes.SIM_CODES, layout="")
     for c in codes.SIM_CODES:
         assert re.search(rf"^#define {c.name} {c.value} /\* ", text, re.M), c.name
-    loop = text[text.index("for (n = 0; n < n_periods; ++n)") :]
-    assigned = _collapse(re.findall(r"code = (FSIM_\w+);", loop))
+    loop = text[text.index("for (n = start; n < start + count; ++n)") :]
+    assigned = _collapse(re.findall(r"return (FSIM_\w+);", loop))
     by_name = {c.name: c for c in codes.SIM_CODES}
     kinds = [by_name[n].stop for n in assigned if by_name[n].stop]
     assert _collapse(kinds) == list(outcome.STOP_KINDS)
@@ -172,7 +172,7 @@ def test_first_bad_ranks_a_tie_by_stop_kinds(monkeypatch):
             "u": np.array([[0.0, np.nan, 0.0], [0.0, 0.0, 0.0]])}
     assert outcome.first_bad(rows, 0.05) == (1, outcome.CLOSE, 0)
     monkeypatch.setattr(outcome, "STOP_KINDS", (outcome.NONFINITE, outcome.CLOSE))
-    assert outcome.first_bad(rows, 0.05) == (1, outcome.NONFINITE, None)
+    assert outcome.first_bad(rows, 0.05) == (1, outcome.NONFINITE, 0)  # follower 0's u alone
     rows["l"][0, 1] = 0.3
     rows["u"][0, 1] = 0.0
     assert outcome.first_bad(rows, 0.05) is None

@@ -92,8 +92,9 @@ def test_the_memory_estimate_is_what_a_run_allocates(funcs, monkeypatch):
     for every in (1, 3):
         simulate(sc, "smc", funcs, progress=False, log_every=every)
         assert log_bytes(sc, every) == sum(a.nbytes for a in stores[-1].values())
-        # 4 followers: l, psi 1 row, s, u, d, d_hat 2 rows each; u_leader 2; X 6 x 5
-        assert log_bytes(sc, every) == 8 * (-(-50 // every)) * (4 * 10 + 2 + 30)
+        # 4 followers: l, psi 1 row, s, u, d, d_hat, theta_norm 2 rows each; u_leader 2;
+        # X 6 x 5
+        assert log_bytes(sc, every) == 8 * (-(-50 // every)) * (4 * 12 + 2 + 30)
     need = 2 * log_bytes(sc, 1)
     monkeypatch.setattr(simulate_module, "available_memory", lambda: need - 1)
     with pytest.raises(FormationError, match=f"needs .* \\({need} bytes\\)"):

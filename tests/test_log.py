@@ -31,11 +31,13 @@ NPZ_ENTRIES = (
     ("u", "<f8", ("n", 2, 2)),
     ("d", "<f8", ("n", 2, 2)),
     ("d_hat", "<f8", ("n", 2, 2)),
+    ("theta_norm", "<f8", ("n", 2, 2)),
     ("u_leader", "<f8", ("n", 2)),
     ("controller", "<U3", ()),
     ("scenario", "<U11", ()),
     ("radius", "<f8", ()),
     ("delta", "<f8", (3, 2)),
+    ("v_perp", "<f8", ("n", 3)),
 )
 NAMES = tuple(name for name, _, _ in NPZ_ENTRIES)
 
@@ -89,8 +91,9 @@ def test_npz_is_what_np_savez_writes(run, tmp_path):
         independent, t=log.t, robot_ids=log.robot_ids, q=log.q, dq=log.dq,
         follower_ids=log.follower_ids, leader_index=log.leader_index, desired=log.desired,
         l=log.l, psi=log.psi, s=log.s, u=log.u, d=log.d, d_hat=log.d_hat,
-        u_leader=log.u_leader, controller=np.array("smc"), scenario=np.array("line-circle"),
-        radius=np.array(0.05), delta=run.delta,
+        theta_norm=log.theta_norm, u_leader=log.u_leader, controller=np.array("smc"),
+        scenario=np.array("line-circle"), radius=np.array(0.05), delta=run.delta,
+        v_perp=-log.dq[..., 0] * np.sin(log.q[..., 2]) + log.dq[..., 1] * np.cos(log.q[..., 2]),
     )  # fmt: skip
     assert path.read_bytes() == independent.read_bytes()
     with zipfile.ZipFile(path) as z:
@@ -122,6 +125,7 @@ def test_empty_log_round_trips(run, tmp_path):
     empty = dataclasses.replace(
         log, t=log.t[:0], q=log.q[:0], dq=log.dq[:0], l=log.l[:0], psi=log.psi[:0],
         s=log.s[:0], u=log.u[:0], d=log.d[:0], d_hat=log.d_hat[:0], u_leader=log.u_leader[:0],
+        theta_norm=log.theta_norm[:0],
     )  # fmt: skip
     back = SimulationLog.from_npz(empty.to_npz(tmp_path / "empty.npz"))
     assert back.n_samples == 0 and back.q.shape == (0, 3, 3)
@@ -202,7 +206,8 @@ def test_fields_are_float64_and_attribute_access_only(run):
 def test_row_buffers_are_period_major_views():
     store = row_buffers(7, 4, 3)
     assert tuple(store) == LOG_NAMES
-    rows = {"l": 3, "psi": 3, "s": 6, "u": 6, "d": 6, "d_hat": 6, "u_leader": 2, "X_log": 24}
+    rows = {"l": 3, "psi": 3, "s": 6, "u": 6, "d": 6, "d_hat": 6, "theta_norm": 6, "u_leader": 2,
+            "X_log": 24}
     for name, buf in store.items():
         assert buf.shape == (rows[name], 7) and buf.dtype == np.float64
         assert buf.T.flags.c_contiguous  # one period's rows are contiguous

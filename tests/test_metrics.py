@@ -49,6 +49,7 @@ def synthetic_log(n_t=401, n_f=2, duration=4.0, variant="ra-smc", seed=0):
         u=u,
         d=d,
         d_hat=d_hat,
+        theta_norm=np.zeros((n_t, n_f, 2)),
         u_leader=np.zeros((n_t, 2)),
         controller=variant,
         scenario="synthetic",

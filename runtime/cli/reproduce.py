@@ -10,7 +10,7 @@ from pathlib import Path
 
 from runtime.base.owned_dir import owned_dir
 from runtime.reproduce import PAPER_SCENARIOS, run_scenario
-from runtime.reproduce_report import build_report
+from runtime.reproduce_report import LONG_HORIZON_DIR, build_report
 
 
 def run_audit(model: str = "paper") -> dict:
@@ -31,6 +31,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="simulated time per scenario [s] (default: the scenario's, 20 s)")
     p.add_argument("--seed", type=int, metavar="N", help="seed of the Delta draws (eq. 30)")
     p.add_argument("--json", action="store_true", help="print the claims as JSON")
+    p.add_argument("--long-horizon", action=argparse.BooleanOptionalAction, default=False,
+                   help="also run the section 'the long horizon': the four scenarios for an "
+                   "hour on the C backend, with the paper's settings and with each remedy "
+                   "(default: off; about a minute on a warm C cache)")
 
 
 def _command(args: argparse.Namespace) -> str:
@@ -39,6 +43,8 @@ def _command(args: argparse.Namespace) -> str:
     for flag, value in (("--duration", args.duration), ("--seed", args.seed)):
         if value is not None:
             parts += [flag, str(value)]
+    if args.long_horizon:
+        parts.append("--long-horizon")
     return shlex.join(parts)
 
 
@@ -70,7 +76,19 @@ def _reproduce(args: argparse.Namespace, staging: Path) -> tuple[dict, list, lis
                      progress=progress)
         for name, figs in PAPER_SCENARIOS
     ]
-    files = [args.out / f.relative_to(staging) for f in build_report(audit, results, staging)]
+    long_runs = None
+    if args.long_horizon:
+        from runtime.long_horizon import run_long_horizon
+
+        if progress:
+            print("the long horizon: 1 h per run on the C backend", file=sys.stderr)
+        folder = staging / LONG_HORIZON_DIR
+        long_runs = run_long_horizon(tuple(n for n, _ in PAPER_SCENARIOS), folder,
+                                     progress=progress)
+        (folder / "metrics.json").write_text(json.dumps(long_runs, indent=2, sort_keys=True)
+                                             + "\n")
+    built = build_report(audit, results, staging, long_horizon=long_runs)
+    files = [args.out / f.relative_to(staging) for f in built]
     summary = {
         "audit": {"residual_zero": audit["residual_zero"],
                   "terms": {k: v["verdict"] for k, v in audit["terms"].items()}},
@@ -83,5 +101,11 @@ def _reproduce(args: argparse.Namespace, staging: Path) -> tuple[dict, list, lis
         },
         "report": [str(f) for f in files],
     }
+    if long_runs is not None:
+        summary["long_horizon"] = {
+            name: {remedy: {v: {"completed": r["completed"], "stop": r["stop"]}
+                            for v, r in runs.items()} for remedy, runs in by.items()}
+            for name, by in long_runs.items()
+        }
     (staging / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
     return audit, results, files, summary

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from runtime.outcome import CLOSE, NONFINITE
+from runtime.outcome import CLOSE, NONFINITE, SPEED
 
 
 @dataclass(frozen=True)
@@ -128,4 +128,6 @@ SIM_CODES: tuple[SimCode, ...] = (
             error="the C backend could not allocate its work arrays"),
     SimCode("FSIM_BAD_CONFIG", 4, "fsmc_init refused the controller's defaults",
             error="the C backend's controller refused the scenario's gains"),
+    SimCode("FSIM_SPEED", 5, "a robot's speed sqrt(xdot^2 + ydot^2) exceeds the speed limit",
+            stop=SPEED),
 )

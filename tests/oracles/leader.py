@@ -117,7 +117,8 @@ def _sw(z: float, phi: float) -> float:
 def velocity_commands(
     q: np.ndarray, dq: np.ndarray, ref_state: ReferenceState, cfg: LeaderConfig
 ) -> tuple[float, float, np.ndarray]:
-    """Outer kinematic sliding mode loop: ``(v_c, w_c, e)`` (runtime/leader.py docstring)."""
+    """Outer kinematic sliding mode loop: ``(v_c, w_c, e)`` (runtime/leader.py docstring),
+    the commands bounded by ``v_max``, ``w_max``."""
     e_x, e_y, e_th = e = leader_tracking_error(q, ref_state.pose)
     _, w = body_velocity(q, dq)
     v_r, w_r = ref_state.v, ref_state.w
@@ -135,6 +136,8 @@ def velocity_commands(
         + cfg.p[1] * _sw(sigma2, cfg.phi)
     )
     w_c = num / max(1.0 + a_y * e_x, cfg.den_min)
+    v_c = min(cfg.v_max, max(-cfg.v_max, v_c))
+    w_c = min(cfg.w_max, max(-cfg.w_max, w_c))
     return v_c, w_c, e
 
 

@@ -132,7 +132,7 @@ def simulate_numpy(
         "l": np.empty((n_periods, F)), "psi": np.empty((n_periods, F)),
         "s": np.empty((n_periods, F, 2)), "u": np.empty((n_periods, F, 2)),
         "d": np.empty((n_periods, F, 2)), "d_hat": np.empty((n_periods, F, 2)),
-        "u_leader": np.empty((n_periods, 2)),
+        "theta_norm": np.empty((n_periods, F, 2)), "u_leader": np.empty((n_periods, 2)),
     }  # fmt: skip
     x, dx = np.empty((F, 2)), np.empty((F, 2))
     G_inv, d = np.empty((F, 2, 2)), np.empty((F, 2))
@@ -158,7 +158,8 @@ def simulate_numpy(
             d[f] = d_fn(q[i], dq[i], q[k], dq[k], U[i], U[k], delta[i], delta[k],
                         pi_t[i], pi_t[k], r)[0].ravel()  # fmt: skip
         row = {"q": q, "dq": dq, "l": x[:, 0], "psi": x[:, 1], "s": out.s, "u": out.u,
-               "d": d, "d_hat": out.d_hat, "u_leader": u_lead}  # fmt: skip
+               "d": d, "d_hat": out.d_hat, "u_leader": u_lead,
+               "theta_norm": np.linalg.norm(out.Theta_next, axis=-2)}  # fmt: skip
         close = x[:, 0] <= scenario.radius  # the controller refuses l <= r: not logged
         if close.any():
             stop = ("close", t, scenario.followers[int(np.argmax(close))].id)
