@@ -27,7 +27,7 @@ from runtime.model_functions import load_model_functions
 from runtime.scenario import SCENARIO_DIR, load_scenario
 from runtime.simulate import simulate
 
-KEYS = ("q", "dq", "l", "psi", "s", "u", "d", "d_hat", "u_leader")
+KEYS = ("q", "dq", "l", "psi", "s", "u", "d", "d_hat", "theta_norm", "u_leader", "v_perp")
 
 
 @pytest.fixture(scope="module")
