@@ -221,7 +221,9 @@ def _long_horizon_blocks(long_runs: dict, out: Path) -> list[Block]:
             "cos(theta) an undamped integrator of the disturbance pi (derive/lateral_slip.py), "
             f"so it wanders. RMS per follower (follower order), over the last {LAST_WINDOW:g} s "
             f"of the logged part and over {EARLY_WINDOW[0]:g}-{EARLY_WINDOW[1]:g} s; the "
-            f"figures show the RMS over consecutive {WINDOW:g} s windows, ||Theta_q|| and v_perp."
+            f"figures show the RMS over consecutive {WINDOW:g} s windows, ||Theta_q|| and v_perp; "
+            "the last column is the largest ||Theta_q|| of the last sample (0 for the sole SMC), "
+            "which shows a drift of eq. (21) that lateral damping does not remove."
         ),
     ]
     rows = []
@@ -235,11 +237,14 @@ def _long_horizon_blocks(long_runs: dict, out: Path) -> list[Block]:
                     _rms_pair(r["rms_l_early"]), _rms_pair(r["rms_psi_last"]),
                     _rms_pair(r["rms_psi_early"]),
                     f"{max(r['peak_v_perp']):.3g}" if r["peak_v_perp"] else "-",
+                    f"{max(max(p) for p in r['final_theta_norm']):.3g}"
+                    if r["final_theta_norm"] else "-",
                 ))
     blocks.append(Table(
         ("scenario", "model", "controller", "end", "RMS e_l last [m]",
          f"RMS e_l {EARLY_WINDOW[0]:g}-{EARLY_WINDOW[1]:g} s [m]", "RMS e_psi last [rad]",
-         f"RMS e_psi {EARLY_WINDOW[0]:g}-{EARLY_WINDOW[1]:g} s [rad]", "peak |v_perp| [m/s]"),
+         f"RMS e_psi {EARLY_WINDOW[0]:g}-{EARLY_WINDOW[1]:g} s [rad]", "peak |v_perp| [m/s]",
+         "last max ||Theta_q||"),
         tuple(rows),
     ))
     for name in long_runs:
