@@ -65,13 +65,13 @@ def test_infinite_duration_is_one_line(tmp_path, capsys):
 
 
 def test_a_log_larger_than_memory_is_refused_with_the_numbers(tmp_path, capsys):
-    """1e12 s of line-circle: 1e15 periods x (2 robots ... 40 rows) x 8 B, twice."""
+    """1e12 s of line-circle: 1e15 periods x (2 followers ... 44 rows) x 8 B, twice."""
     path = _variant(tmp_path, "duration = 20.0", "duration = 1e12")
     sc = load_scenario(path)
-    rows = 2 * (1 + 1 + 2 + 2 + 2 + 2) + 2 + 6 * 3  # F = 2 followers, N = 3 robots
+    rows = 2 * (1 + 1 + 2 + 2 + 2 + 2 + 2) + 2 + 6 * 3  # F = 2 followers, N = 3 robots
     assert log_bytes(sc, 1) == 8 * 10**15 * rows
     line = _cli_error(["simulate", str(path), "--no-figures", "--out", str(tmp_path)], capsys)
-    assert f"needs 568 PiB ({2 * 8 * 10**15 * rows} bytes)" in line
+    assert f"needs 625 PiB ({2 * 8 * 10**15 * rows} bytes)" in line
     assert "available" in line and "--log-every" in line
     have = int(line.split("PiB (")[1].split(" bytes) are available")[0].split("(")[-1])
     assert have == simulate_module.available_memory()
