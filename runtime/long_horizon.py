@@ -67,6 +67,14 @@ class Remedy:
 REMEDIES: tuple[Remedy, ...] = (
     Remedy("paper", "paper", "the paper's settings (eq. 3 as printed)"),
     Remedy("paper-damped", "paper-damped", "lateral damping c = 10 1/s (model paper-damped)"),
+    Remedy("damped-projection", "paper-damped",
+           "lateral damping and the projection of eq. (21) onto |Theta_q| <= 50 "
+           "(docs/adaptation.md)",
+           controller=(("adaptation", {"law": "projection", "bound": 50.0}),)),
+    Remedy("damped-sigma", "paper-damped",
+           "lateral damping and the sigma-modification of eq. (21), sigma = 0.1 1/s "
+           "(docs/adaptation.md)",
+           controller=(("adaptation", {"law": "sigma", "sigma": 0.1}),)),
 )
 
 

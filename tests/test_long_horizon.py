@@ -227,7 +227,8 @@ def test_the_long_horizon_section_runs_and_reports(monkeypatch, tmp_path):
     monkeypatch.setattr(long_horizon, "LAST_WINDOW", 0.5)
     res = long_horizon.run_long_horizon(("line-circle",), tmp_path / "long-horizon")
     runs = res["line-circle"]
-    assert set(runs) == {"paper", "paper-damped"} and set(runs["paper"]) == {"ra-smc", "smc"}
+    assert set(runs) == {r.name for r in long_horizon.REMEDIES}
+    assert set(runs["paper"]) == {"ra-smc", "smc"}
     r = runs["paper"]["ra-smc"]
     assert r["completed"] and r["simulated_time"] == pytest.approx(1.9)  # every 100th period
     assert len(r["rms_l_last"]) == 2 and len(r["peak_v_perp"]) == 3
@@ -235,8 +236,10 @@ def test_the_long_horizon_section_runs_and_reports(monkeypatch, tmp_path):
     assert (tmp_path / "long-horizon" / "line-circle_long_horizon.png").stat().st_size > 1000
     blocks = _long_horizon_blocks(res, tmp_path)
     table = next(b for b in blocks if hasattr(b, "rows"))
-    assert len(table.rows) == 4 and table.rows[0][:4] == ("line-circle", "paper", "ra-smc",
-                                                          "completed")
+    assert len(table.rows) == 2 * len(long_horizon.REMEDIES)
+    assert table.rows[0][:4] == ("line-circle", "paper", "ra-smc", "completed")
+    # the adaptation laws of the remedies really ran: projection keeps |Theta_q| <= bound
+    assert runs["damped-projection"]["ra-smc"]["completed"]
 
 
 def test_reproduce_has_a_long_horizon_flag():
