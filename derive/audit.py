@@ -178,9 +178,7 @@ def _pairs(model: FormationModel, name: str) -> list[_Pair] | str:
 _NO_DRIFT = "order 1 (velocity inputs): the kinematic model has no drift term F"
 
 
-def _lambdas(
-    model: FormationModel, pv: _PaperVariables, pair: _Pair
-) -> tuple[Callable, Callable]:
+def _lambdas(model: FormationModel, pv: _PaperVariables, pair: _Pair) -> tuple[Callable, Callable]:
     syms = _model_symbols(model)
     derived = sp.lambdify(syms, pair.derived, "numpy")
     out, rate = pv.geometry[pair.leader.label]
@@ -239,8 +237,15 @@ def compare_term(model: FormationModel, name: str) -> TermVerdict:
     if name == "P2":
         note += "; " + paper.PRINTED_TERMS["P2"].note
     return TermVerdict(
-        name, equation, "holds" if holds else "differs", exact_c, exact_s,
-        float(num_c), float(num_s), residual, note,
+        name,
+        equation,
+        "holds" if holds else "differs",
+        exact_c,
+        exact_s,
+        float(num_c),
+        float(num_s),
+        residual,
+        note,
     )
 
 

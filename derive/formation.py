@@ -111,8 +111,19 @@ def derive(spec: ModelSpec) -> FormationModel:
     P = (unforced.jacobian(pis) * sp.Matrix(pis)).applyfunc(_expand_top)
 
     model = FormationModel(
-        spec=spec, r=r, d=d, follower=k, leaders=leaders, outputs=outputs, rate=rate,
-        accel=accel, G=G, L=L, F=F, P=P, residual_zero=False,
+        spec=spec,
+        r=r,
+        d=d,
+        follower=k,
+        leaders=leaders,
+        outputs=outputs,
+        rate=rate,
+        accel=accel,
+        G=G,
+        L=L,
+        F=F,
+        P=P,
+        residual_zero=False,
     )
     residual = accel - (G * k.effective_input() + F + P)
     for Lm, m in zip(L, leaders, strict=True):

@@ -72,8 +72,12 @@ def _geometry(model: FormationModel) -> list[Output]:
             outs.append(Output("dl", sp.Matrix([model.rate[0]]), "dl_ik/dt (m/s)"))
             outs.append(Output("dpsi", sp.Matrix([model.rate[1]]), "dpsi_ik/dt (rad/s)"))
         outs.append(
-            Output("phi", sp.Matrix([phi]), "phi_ik = psi_ik + theta_i - theta_k, in (-pi, pi]",
-                   angle=True)
+            Output(
+                "phi",
+                sp.Matrix([phi]),
+                "phi_ik = psi_ik + theta_i - theta_k, in (-pi, pi]",
+                angle=True,
+            )
         )
         return outs
     for row, m in enumerate(model.leaders):
@@ -104,8 +108,7 @@ def function_specs(model: FormationModel, remark4: Remark4) -> list[FunctionSpec
     u_doc = U2_DOC if order == 2 else U1_DOC
     u_args = [Arg(f"u_{n.label}", tuple(n.u), f"{_role(model, n)}: {u_doc}") for n in robots]
     delta_args = [
-        Arg(f"Delta_{n.label}", n.delta_symbols, f"{_role(model, n)}: {DELTA_DOC}")
-        for n in robots
+        Arg(f"Delta_{n.label}", n.delta_symbols, f"{_role(model, n)}: {DELTA_DOC}") for n in robots
     ]
     full_args = (*state_args, *u_args, *delta_args, *pi_args, r_arg)
     eq_T = "eq. (4)-(6)" if spec.scheme == "l-psi" else "the l-l distances"
@@ -121,26 +124,38 @@ def function_specs(model: FormationModel, remark4: Remark4) -> list[FunctionSpec
     rate_name = "formation_accel" if order == 2 else "formation_rate"
     specs = [
         FunctionSpec(
-            "relative_state", (*state_args, r_arg), tuple(_geometry(model)),
+            "relative_state",
+            (*state_args, r_arg),
+            tuple(_geometry(model)),
             f"The formation outputs of {eq_T} and their rates, from the robots' states.",
         ),
         FunctionSpec(
-            "formation_terms", (*state_args, *pi_args, r_arg), tuple(terms),
+            "formation_terms",
+            (*state_args, *pi_args, r_arg),
+            tuple(terms),
             "The terms of eq. (7): T'' = G (I + Delta_k) u_k + L (I + Delta_i) u_i + F + P.",
         ),
         FunctionSpec(
-            "G_inv", (*state_args, r_arg),
+            "G_inv",
+            (*state_args, r_arg),
             (Output("G_inv", remark4.G_inv, "inverse of G in closed form (Remark 4)"),),
             "G^{-1} = adj(G) / det(G) with det(G) in closed form (Remark 4); used by eq. (20).",
         ),
         FunctionSpec(
-            rate_name, full_args,
-            (Output("accel" if order == 2 else "rate", model.accel,
-                    "the left side of eq. (7): the outputs' highest derivative"),),
+            rate_name,
+            full_args,
+            (
+                Output(
+                    "accel" if order == 2 else "rate",
+                    model.accel,
+                    "the left side of eq. (7): the outputs' highest derivative",
+                ),
+            ),
             "Eq. (7) evaluated: the formation outputs' acceleration (order 2) or rate (order 1).",
         ),
         FunctionSpec(
-            "uncertainty_d", full_args,
+            "uncertainty_d",
+            full_args,
             (Output("d", model.d_term(), "the lumped uncertainty d_ik of eq. (8)"),),
             "d_ik of eq. (8): G Delta_k u_k + L (I + Delta_i) u_i + F + P.",
         ),
@@ -161,13 +176,17 @@ def _plant_spec(spec: ModelSpec) -> FunctionSpec:
     if spec.order == 2:
         dq = Arg("dq", tuple(n.dq), DQ_DOC)
         return FunctionSpec(
-            "robot_dynamics", (q, dq, u, delta, pi),
-            (Output("qdot", n.dq, "the pose rates dq/dt, equal to the input dq"),
-             Output("ddq", n.highest_derivative(2), "the accelerations of eq. (3)")),
+            "robot_dynamics",
+            (q, dq, u, delta, pi),
+            (
+                Output("qdot", n.dq, "the pose rates dq/dt, equal to the input dq"),
+                Output("ddq", n.highest_derivative(2), "the accelerations of eq. (3)"),
+            ),
             "One robot's dynamics, eq. (3): the time derivative of the state [q, dq].",
         )
     return FunctionSpec(
-        "robot_kinematics", (q, u, delta, pi),
+        "robot_kinematics",
+        (q, u, delta, pi),
         (Output("qdot", n.highest_derivative(1), "the rates of eq. (1) with uncertainty"),),
         "One robot's kinematics, eq. (1), with parameter variation and disturbance.",
     )

@@ -82,7 +82,11 @@ def generate_command(model: str, real: str = "double") -> str:
 
 
 def build_model_artifacts(
-    spec: ModelSpec, out_dir: Path, *, real: str = "double", compile_c: bool = True,
+    spec: ModelSpec,
+    out_dir: Path,
+    *,
+    real: str = "double",
+    compile_c: bool = True,
     force: bool = False,
 ) -> Generated:
     """Derive, audit, generate and (optionally) compile one model into ``out_dir``.
@@ -100,7 +104,10 @@ def build_model_artifacts(
         )
     command = generate_command(spec.name, real)
     with owned_dir(
-        Path(out_dir), command=command, force=force, manifest_name=MANIFEST_NAME,
+        Path(out_dir),
+        command=command,
+        force=force,
+        manifest_name=MANIFEST_NAME,
         generated_ok=True,
     ) as staging:
         result: CheckResult = run_check(spec)

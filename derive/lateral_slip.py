@@ -57,8 +57,11 @@ class LateralSlip:
                 )
             return "v_perp = 0: the nonholonomic constraint (2) holds"
         if not self.driven:
-            why = "pi is matched (it acts only where the inputs act)" if (
-                self.disturbance == "matched") else "without pi"
+            why = (
+                "pi is matched (it acts only where the inputs act)"
+                if (self.disturbance == "matched")
+                else "without pi"
+            )
             return (
                 f"d/dt v_perp = {'-c v_perp' if self.damped else '0'}: {why}, the constraint "
                 "(2) is preserved (v_perp stays zero from rest)"

@@ -131,13 +131,14 @@ def _model(data: dict, text: str, path: Path | str) -> ModelSpec:
             "castor_offset", at_least=0.0, at_most=MAX_CASTOR_OFFSET, what="a number in metres"
         )
     lateral_damping = robot.number(
-        "lateral_damping", 0.0, at_least=0.0, at_most=MAX_LATERAL_DAMPING,
+        "lateral_damping",
+        0.0,
+        at_least=0.0,
+        at_most=MAX_LATERAL_DAMPING,
         what="a damping coefficient in 1/s",
     )
     if lateral_damping and int(order) != 2:
-        raise robot.error(
-            "lateral_damping", "acts on accelerations: it needs order = 2 (eq. 3)"
-        )
+        raise robot.error("lateral_damping", "acts on accelerations: it needs order = 2 (eq. 3)")
     unc = top.table("uncertainty", allowed=_UNCERTAINTY_KEYS)
     return ModelSpec(
         name=name,

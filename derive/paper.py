@@ -56,14 +56,11 @@ F1_printed = (
     - (dx_i * dtheta_i - dx_k * dtheta_k) * _s
 )
 F2_printed = (
-    -(dy_k * dphi - dpsi * dy_i) * _s - (dx_k * dphi - dpsi * dx_i) * _c
+    -(dy_k * dphi - dpsi * dy_i) * _s
+    - (dx_k * dphi - dpsi * dx_i) * _c
     - r * dtheta_k * dphi * sp.sin(phi)
-) / l + dl * (
-    (dy_i - dy_k) * _c - (dx_i - dx_k) * _s - r * dtheta_k * sp.cos(phi)
-) / l**2
-P1_printed = (
-    -(pi_ix - pi_kx) * _c - (pi_iy - pi_ky) * _s + r * pi_ktheta * sp.sin(phi)
-)
+) / l + dl * ((dy_i - dy_k) * _c - (dx_i - dx_k) * _s - r * dtheta_k * sp.cos(phi)) / l**2
+P1_printed = -(pi_ix - pi_kx) * _c - (pi_iy - pi_ky) * _s + r * pi_ktheta * sp.sin(phi)
 # Printed as \frac{\frac{A}{B}}{l}: the text extraction stacked the two lines of
 # one long numerator as a fraction. Read as (A + B) / l, with
 # A = (pi_ix - pi_kx) sin(psi + theta_i) and

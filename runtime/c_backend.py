@@ -110,8 +110,16 @@ def _cpu_tag() -> str:
 
 def _controller_key(scenario: Scenario, model: str) -> str:
     """What the controller's C takes from the scenario (its defaults, eq. 12, 16, 20, 21)."""
-    return repr((model, scenario.name, scenario.controller, scenario.fuzzy,
-                 float(scenario.controller_period), float(scenario.radius)))
+    return repr(
+        (
+            model,
+            scenario.name,
+            scenario.controller,
+            scenario.fuzzy,
+            float(scenario.controller_period),
+            float(scenario.radius),
+        )
+    )
 
 
 def layout_of(scenario: Scenario, model: str) -> dict:
@@ -123,8 +131,10 @@ def layout_of(scenario: Scenario, model: str) -> dict:
         "n_robots": lay.n_robots,
         "n_followers": lay.n_followers,
         "leader_index": list(lay.leader_index),
-        "fuzzy": {"centres": [list(map(float, r)) for r in scenario.fuzzy.centres],
-                  "widths": [list(map(float, r)) for r in scenario.fuzzy.widths]},
+        "fuzzy": {
+            "centres": [list(map(float, r)) for r in scenario.fuzzy.centres],
+            "widths": [list(map(float, r)) for r in scenario.fuzzy.widths],
+        },
         "variants": list(VARIANTS),
     }
 
@@ -135,8 +145,16 @@ def cache_key(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function, cc:
     for pattern in GENERATOR_SOURCES:
         for path in project_files(pattern):
             h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
-    for part in (CASADI_VERSION, cc, *CFLAGS, _cpu_tag(), _controller_key(scenario, funcs.name),
-                 funcs.relative_state.serialize(), funcs.G_inv.serialize(), plant.serialize()):
+    for part in (
+        CASADI_VERSION,
+        cc,
+        *CFLAGS,
+        _cpu_tag(),
+        _controller_key(scenario, funcs.name),
+        funcs.relative_state.serialize(),
+        funcs.G_inv.serialize(),
+        plant.serialize(),
+    ):
         h.update(part.encode() + b"\0")
     return h.hexdigest()[:24]
 
@@ -152,7 +170,9 @@ def sources(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function) -> di
     command = f"formation simulate {scenario.name} --backend c"
     files = controller_files(
         ControllerModel(funcs.name, funcs.relative_state, funcs.G_inv),
-        controller_defaults(scenario), "double", command=command,
+        controller_defaults(scenario),
+        "double",
+        command=command,
     )
     with tempfile.TemporaryDirectory() as tmp:
         gen = ca.CodeGenerator(f"{PLANT}.c", {"with_header": True, "casadi_real": "double"})
@@ -163,8 +183,10 @@ def sources(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function) -> di
     template = "csim_driver.c.jinja"
     text = json.dumps(layout_of(scenario, funcs.name), sort_keys=True)
     files["csim_driver.c"] = render(
-        template, banner=banner("c", f"scenario {scenario.name!r}", template_label(template)),
-        plant_header=f"{PLANT}.h", sim_codes=SIM_CODES,
+        template,
+        banner=banner("c", f"scenario {scenario.name!r}", template_label(template)),
+        plant_header=f"{PLANT}.h",
+        sim_codes=SIM_CODES,
         layout=text.replace("\\", "\\\\").replace('"', '\\"'),
     )
     return files
@@ -259,8 +281,10 @@ def _build_entry(files: dict[str, str], cc: str, folder: Path, want: dict) -> Pa
         staged = Path(tempfile.mkdtemp(dir=folder.parent, prefix=".build-"))
     except OSError as exc:
         private = _private_cache() / folder.name
-        _say(f"cannot write the C backend's cache {folder.parent} "
-             f"({exc.strerror or exc}); using a private temporary cache {private.parent}")
+        _say(
+            f"cannot write the C backend's cache {folder.parent} "
+            f"({exc.strerror or exc}); using a private temporary cache {private.parent}"
+        )
         if entry_problem(private, want) is None:
             return private
         staged = Path(tempfile.mkdtemp(dir=private.parent, prefix=".build-"))
@@ -275,14 +299,29 @@ def _build(files: dict[str, str], cc: str, staged: Path, folder: Path, want: dic
     try:
         for name, text in files.items():
             (staged / name).write_text(text, encoding="utf-8")
-        units = ["csim_driver.c", *(n for n in sorted(files) if n.endswith(".c")
-                                    and n not in ("csim_driver.c", "fsmc_controller.c"))]
-        cmd = [cc, *CFLAGS, "-I", str(staged), *(str(staged / u) for u in units),
-               "-o", str(staged / LIBRARY), "-lm"]
+        units = [
+            "csim_driver.c",
+            *(
+                n
+                for n in sorted(files)
+                if n.endswith(".c") and n not in ("csim_driver.c", "fsmc_controller.c")
+            ),
+        ]
+        cmd = [
+            cc,
+            *CFLAGS,
+            "-I",
+            str(staged),
+            *(str(staged / u) for u in units),
+            "-o",
+            str(staged / LIBRARY),
+            "-lm",
+        ]
         run_compiler(cmd, f"{cc}: compiling the C backend")
         record = {"library": LIBRARY, "sha256": _sha256(staged / LIBRARY), "layout": want}
-        (staged / ENTRY).write_text(json.dumps(record, indent=1, sort_keys=True) + "\n",
-                                    encoding="utf-8")
+        (staged / ENTRY).write_text(
+            json.dumps(record, indent=1, sort_keys=True) + "\n", encoding="utf-8"
+        )
         if os.path.lexists(folder):  # a broken entry: out of the way first
             stale = Path(tempfile.mkdtemp(dir=folder.parent, prefix=".stale-"))
             os.replace(folder, stale / "entry")
@@ -301,13 +340,29 @@ def _functions(lib: ctypes.CDLL) -> tuple:
     dbl = ctypes.POINTER(ctypes.c_double)
     open_, steps, close = lib.formation_sim_open, lib.formation_sim_steps, lib.formation_sim_close
     open_.restype = ctypes.c_void_p
-    open_.argtypes = [ctypes.c_double, ctypes.c_int, ctypes.c_int, ctypes.c_int,
-                      ctypes.POINTER(ctypes.c_int), dbl, ctypes.c_longlong, ctypes.c_double,
-                      ctypes.POINTER(ctypes.c_int)]
+    open_.argtypes = [
+        ctypes.c_double,
+        ctypes.c_int,
+        ctypes.c_int,
+        ctypes.c_int,
+        ctypes.POINTER(ctypes.c_int),
+        dbl,
+        ctypes.c_longlong,
+        ctypes.c_double,
+        ctypes.POINTER(ctypes.c_int),
+    ]
     steps.restype = ctypes.c_int
-    steps.argtypes = [ctypes.c_void_p, ctypes.c_longlong, ctypes.c_longlong, dbl, dbl,
-                      ctypes.POINTER(dbl), ctypes.POINTER(ctypes.c_longlong),
-                      ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_double)]
+    steps.argtypes = [
+        ctypes.c_void_p,
+        ctypes.c_longlong,
+        ctypes.c_longlong,
+        dbl,
+        dbl,
+        ctypes.POINTER(dbl),
+        ctypes.POINTER(ctypes.c_longlong),
+        ctypes.POINTER(ctypes.c_int),
+        ctypes.POINTER(ctypes.c_double),
+    ]
     close.restype = None
     close.argtypes = [ctypes.c_void_p]
     return open_, steps, close
@@ -343,9 +398,17 @@ def run(
     done, who, l_bad = ctypes.c_longlong(0), ctypes.c_int(-1), ctypes.c_double(0.0)
     opened = ctypes.c_int(0)
     limit = math.inf if scenario.speed_limit is None else float(scenario.speed_limit)
-    ctx = open_(scenario.controller_period, VARIANTS.index(variant), lay.n_robots,
-                lay.n_followers, leader.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
-                desired.ctypes.data_as(dbl), every, limit, ctypes.byref(opened))
+    ctx = open_(
+        scenario.controller_period,
+        VARIANTS.index(variant),
+        lay.n_robots,
+        lay.n_followers,
+        leader.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
+        desired.ctypes.data_as(dbl),
+        every,
+        limit,
+        ctypes.byref(opened),
+    )
     if not ctx:
         raise FormationError(_sim_code(opened.value).error or "the C backend could not start")
     code, chunk = 0, 16
@@ -354,8 +417,17 @@ def run(
         while code == 0 and done.value < n_periods:
             k = min(chunk, n_periods - done.value)
             start = time.perf_counter()
-            code = steps(ctx, done.value, k, x_ptr, ref_ptr, ptrs, ctypes.byref(done),
-                         ctypes.byref(who), ctypes.byref(l_bad))
+            code = steps(
+                ctx,
+                done.value,
+                k,
+                x_ptr,
+                ref_ptr,
+                ptrs,
+                ctypes.byref(done),
+                ctypes.byref(who),
+                ctypes.byref(l_bad),
+            )
             seconds = time.perf_counter() - start
             if seconds < CHUNK_SECONDS / 2:  # aim at CHUNK_SECONDS per call
                 chunk *= 2

@@ -91,7 +91,8 @@ def _inline(text: str) -> str:
 def to_html(blocks: list[Block], title: str) -> str:
     """One self-contained HTML page (figures embedded)."""
     out = [
-        "<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
         f"<title>{html.escape(title)}</title><style>{_CSS}</style></head><body>",
     ]
     for b in blocks:

@@ -293,8 +293,9 @@ def long_horizon_figure(
                         axes[0, c].step(starts, r_l[:, f], where="post", color=col, label=lab)
                         axes[1, c].step(starts, r_psi[:, f], where="post", color=col)
                     for q in range(2):
-                        axes[2, c].plot(log.t, log.theta_norm[:, f, q], color=col,
-                                        ls=("-", "--")[q], lw=0.7)
+                        axes[2, c].plot(
+                            log.t, log.theta_norm[:, f, q], color=col, ls=("-", "--")[q], lw=0.7
+                        )
                 for k in range(log.n_robots):
                     axes[3, c].plot(log.t, log.v_perp[:, k], color=col, lw=0.5)
             axes[0, c].set_yscale("log")

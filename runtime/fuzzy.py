@@ -94,8 +94,9 @@ class FuzzyConfig:
         with np.errstate(over="ignore"):
             den = 2.0 * (o * o)
         if np.any(o < tiny) or not np.all((den >= tiny) & np.isfinite(den)):
-            raise ValueError(f"widths must be normal numbers whose 2 o^2 is normal too "
-                             f"({tiny!r} <= 2 o^2 < inf)")
+            raise ValueError(
+                f"widths must be normal numbers whose 2 o^2 is normal too ({tiny!r} <= 2 o^2 < inf)"
+            )
 
     @property
     def n_inputs(self) -> int:

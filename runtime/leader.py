@@ -132,8 +132,14 @@ class LeaderConfig:
     def __post_init__(self) -> None:
         if len(self.q) != 2 or len(self.p) != 2:
             raise ValueError("q and p need two entries each")
-        vals = {"k0": self.k0, "k_v": self.k_v, "k_w": self.k_w, "den_min": self.den_min,
-                "v_max": self.v_max, "w_max": self.w_max}
+        vals = {
+            "k0": self.k0,
+            "k_v": self.k_v,
+            "k_w": self.k_w,
+            "den_min": self.den_min,
+            "v_max": self.v_max,
+            "w_max": self.w_max,
+        }
         vals |= {"q[0]": self.q[0], "q[1]": self.q[1]}
         for name, v in vals.items():
             if not (math.isfinite(v) and v > 0):
@@ -218,9 +224,7 @@ def leader_control_function(ref: Reference, cfg: LeaderConfig) -> ca.Function:
     w_c = ca.fmin(cfg.w_max, ca.fmax(-cfg.w_max, w_c))
     ff = 1.0 if cfg.feedforward else 0.0
     u = ca.vertcat(ff * dv_r + cfg.k_v * (v_c - v), ff * dw_r + cfg.k_w * (w_c - w))
-    return ca.Function(
-        "leader_control", [t, q, dq, pose], [u], ["t", "q", "dq", "ref_pose"], ["u"]
-    )
+    return ca.Function("leader_control", [t, q, dq, pose], [u], ["t", "q", "dq", "ref_pose"], ["u"])
 
 
 def reference_step_function(ref: Reference, dt: float) -> ca.Function:

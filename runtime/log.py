@@ -31,7 +31,13 @@ from runtime.base.errors import FormationError
 
 #: Per-period log rows of each follower in the backends' row buffers.
 LOG_ROWS: dict[str, int] = {
-    "l": 1, "psi": 1, "s": 2, "u": 2, "d": 2, "d_hat": 2, "theta_norm": 2,
+    "l": 1,
+    "psi": 1,
+    "s": 2,
+    "u": 2,
+    "d": 2,
+    "d_hat": 2,
+    "theta_norm": 2,
 }
 #: Every row buffer, in the order of the team step's log outputs (the C backend's loop
 #: writes the same order).
@@ -162,8 +168,7 @@ class SimulationLog:
                     f"simulation log: {name} must have 1 dimension, "
                     f"got shape {getattr(self, name).shape}"
                 )
-        dims = {"n": self.t.shape[0], "N": self.robot_ids.shape[0],
-                "F": self.follower_ids.shape[0]}
+        dims = {"n": self.t.shape[0], "N": self.robot_ids.shape[0], "F": self.follower_ids.shape[0]}
         if dims["N"] != dims["F"] + 1:
             raise FormationError(
                 f"simulation log: {dims['N']} robots but {dims['F']} followers "
@@ -312,8 +317,9 @@ class SimulationLog:
             raise FormationError(f"{path}: not a simulation log NPZ file ({exc})") from None
         for name in (*_TEXT_FIELDS, "radius"):
             if data[name].ndim != 0:
-                raise FormationError(f"{path}: {name} must be a scalar, got shape "
-                                     f"{data[name].shape}")
+                raise FormationError(
+                    f"{path}: {name} must be a scalar, got shape {data[name].shape}"
+                )
             data[name] = data[name].item()
         try:
             return cls(**data)

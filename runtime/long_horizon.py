@@ -67,21 +67,27 @@ class Remedy:
 REMEDIES: tuple[Remedy, ...] = (
     Remedy("paper", "paper", "the paper's settings (eq. 3 as printed)"),
     Remedy("paper-damped", "paper-damped", "lateral damping c = 10 1/s (model paper-damped)"),
-    Remedy("damped-projection", "paper-damped",
-           "lateral damping and the projection of eq. (21) onto |Theta_q| <= 50 "
-           "(docs/adaptation.md)",
-           controller=(("adaptation", {"law": "projection", "bound": 50.0}),)),
-    Remedy("damped-sigma", "paper-damped",
-           "lateral damping and the sigma-modification of eq. (21), sigma = 0.1 1/s "
-           "(docs/adaptation.md)",
-           controller=(("adaptation", {"law": "sigma", "sigma": 0.1}),)),
+    Remedy(
+        "damped-projection",
+        "paper-damped",
+        "lateral damping and the projection of eq. (21) onto |Theta_q| <= 50 (docs/adaptation.md)",
+        controller=(("adaptation", {"law": "projection", "bound": 50.0}),),
+    ),
+    Remedy(
+        "damped-sigma",
+        "paper-damped",
+        "lateral damping and the sigma-modification of eq. (21), sigma = 0.1 1/s "
+        "(docs/adaptation.md)",
+        controller=(("adaptation", {"law": "sigma", "sigma": 0.1}),),
+    ),
 )
 
 
 def remedy_scenario(name: str, remedy: Remedy) -> Scenario:
     """The paper scenario ``name`` for the long horizon under ``remedy``."""
-    sc = dataclasses.replace(load_scenario(name), duration=DURATION, model=remedy.model,
-                             speed_limit=SPEED_LIMIT)
+    sc = dataclasses.replace(
+        load_scenario(name), duration=DURATION, model=remedy.model, speed_limit=SPEED_LIMIT
+    )
     if remedy.controller:
         cfg = ControllerConfig.from_mapping(
             dict(remedy.controller), source=f"remedy {remedy.name}", prefix="controller"
@@ -117,7 +123,10 @@ def run_summary(run: Run) -> dict:
 
 
 def run_long_horizon(
-    names: tuple[str, ...], out: Path, *, remedies: tuple[Remedy, ...] = REMEDIES,
+    names: tuple[str, ...],
+    out: Path,
+    *,
+    remedies: tuple[Remedy, ...] = REMEDIES,
     progress: bool = False,
 ) -> dict:
     """Every scenario of ``names`` x remedy x :data:`CONTROLLERS` for :data:`DURATION` s on
@@ -133,8 +142,7 @@ def run_long_horizon(
             funcs = load_model_functions(sc.model)
             logs[remedy.name], result[name][remedy.name] = {}, {}
             for v in CONTROLLERS:
-                run = simulate(sc, v, funcs, backend="c", log_every=LOG_EVERY,
-                               progress=progress)
+                run = simulate(sc, v, funcs, backend="c", log_every=LOG_EVERY, progress=progress)
                 if run.interrupted:
                     raise KeyboardInterrupt
                 logs[remedy.name][v] = run.log

@@ -117,8 +117,9 @@ def default_window(t: np.ndarray) -> float:
     return min(0.1 * _span(np.asarray(t, dtype=float)), LONGEST_WINDOW)
 
 
-def rms_between(t: np.ndarray, y: np.ndarray, start: float, stop: float,
-                closed: bool = False) -> np.ndarray:
+def rms_between(
+    t: np.ndarray, y: np.ndarray, start: float, stop: float, closed: bool = False
+) -> np.ndarray:
     """:func:`rms` of the samples with ``start <= t < stop`` (``<= stop`` if ``closed``);
     ``nan`` when there are none."""
     t = np.asarray(t, dtype=float)

@@ -64,7 +64,9 @@ def stop_of(problem: Problem, scenario: Scenario) -> Stop:
         fid = scenario.followers[problem.follower].id
         return Stop(
             f"follower {fid}: l = {problem.l_value:.4g} m <= r = {scenario.radius} m, "
-            "G is singular there (Remark 4)", t_bad, fid,
+            "G is singular there (Remark 4)",
+            t_bad,
+            fid,
         )
     if problem.kind == SPEED:
         robot = problem.follower  # for a speed stop: the robot's index, the leader 0
@@ -73,7 +75,9 @@ def stop_of(problem: Problem, scenario: Scenario) -> Stop:
         role = "the leader" if robot == 0 else "a follower"
         return Stop(
             f"robot {rid} ({role}): speed {problem.speed:.4g} m/s > speed_limit = "
-            f"{scenario.speed_limit:g} m/s", t_bad, rid if robot > 0 else None,
+            f"{scenario.speed_limit:g} m/s",
+            t_bad,
+            rid if robot > 0 else None,
         )
     if problem.kind == INTERRUPTED:
         return Stop(INTERRUPTED, t_bad, None)

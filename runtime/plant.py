@@ -47,8 +47,12 @@ def robot_rk4_function(robot_dynamics: ca.Function, dt: float, substeps: int) ->
         k4 = f(x + dt * k3, tj + dt)
         x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return ca.Function(
-        "robot_rk4", [t, x0, u, delta, amp, omega, phase], [x],
-        ["t", "x", "u", "Delta", "amp", "omega", "phase"], ["x_next"], {"cse": True},
+        "robot_rk4",
+        [t, x0, u, delta, amp, omega, phase],
+        [x],
+        ["t", "x", "u", "Delta", "amp", "omega", "phase"],
+        ["x_next"],
+        {"cse": True},
     )
 
 
@@ -65,6 +69,13 @@ def team_rk4_function(
     rk4 = robot_rk4_function(robot_dynamics, dt, substeps).map(n)
     amp, omega, phase = disturbance_arrays(specs)
     t, X, U = ca.MX.sym("t"), ca.MX.sym("X", 6, n), ca.MX.sym("U", 2, n)
-    x_next = rk4(t, X, U, ca.DM(np.asarray(delta, dtype=float).T), ca.DM(amp.T),
-                 ca.DM(omega).T, ca.DM(phase).T)
+    x_next = rk4(
+        t,
+        X,
+        U,
+        ca.DM(np.asarray(delta, dtype=float).T),
+        ca.DM(amp.T),
+        ca.DM(omega).T,
+        ca.DM(phase).T,
+    )
     return ca.Function("plant_step", [t, X, U], [x_next], ["t", "X", "U"], ["X_next"])

@@ -101,7 +101,12 @@ class ScenarioResult:
 
 
 def run_scenario(
-    name: str, figs: str, out: Path, *, duration: float | None, seed: int | None,
+    name: str,
+    figs: str,
+    out: Path,
+    *,
+    duration: float | None,
+    seed: int | None,
     progress: bool,
 ) -> ScenarioResult:
     """Simulate one paper scenario under every controller and write its results."""
@@ -114,5 +119,6 @@ def run_scenario(
             raise KeyboardInterrupt
     folder = out / scenario.name
     metrics = write_results(runs, folder)
-    return ScenarioResult(scenario, figs, runs, metrics, follower_claims(metrics["metrics"]),
-                          folder)
+    return ScenarioResult(
+        scenario, figs, runs, metrics, follower_claims(metrics["metrics"]), folder
+    )

@@ -31,28 +31,50 @@ def _audit_blocks(audit: dict) -> list[Block]:
         Table(
             ("term", "verdict", "max abs. diff., with (2)", "slipping", "note"),
             tuple(
-                (name, t["verdict"], _num(t["numeric_constrained"]), _num(t["numeric_slipping"]),
-                 t["note"])
+                (
+                    name,
+                    t["verdict"],
+                    _num(t["numeric_constrained"]),
+                    _num(t["numeric_slipping"]),
+                    t["note"],
+                )
                 for name, t in audit["terms"].items()
             ),
         ),
     ]
     r4 = audit["remark4"]
-    blocks.append(Paragraph(
-        f"Remark 4: derived det(G) = `{r4['det_G']}`; the printed r/l_ik "
-        f"{'holds' if r4['holds'] else '**does not hold**'}."
-    ))
+    blocks.append(
+        Paragraph(
+            f"Remark 4: derived det(G) = `{r4['det_G']}`; the printed r/l_ik "
+            f"{'holds' if r4['holds'] else '**does not hold**'}."
+        )
+    )
     blocks.append(Bullets(tuple(r4["conditions"])))
     rows = []
     for s in audit["initial_states"]:
-        rows.append((
-            s["scenario"], str(s["follower"]), _pair(s["paper"]), _pair(s["computed_castor"]),
-            _pair(s["computed_centre"]), ", ".join(s["matches"]) or "**none**",
-        ))
+        rows.append(
+            (
+                s["scenario"],
+                str(s["follower"]),
+                _pair(s["paper"]),
+                _pair(s["computed_castor"]),
+                _pair(s["computed_centre"]),
+                ", ".join(s["matches"]) or "**none**",
+            )
+        )
     blocks += [
         Paragraph("Initial states x^0 = [l, psi] of §4, printed vs recomputed with eq. (4)-(6):"),
-        Table(("scenario", "follower", "printed", "castor offset r", "centre to centre",
-               "reproduced by"), tuple(rows)),
+        Table(
+            (
+                "scenario",
+                "follower",
+                "printed",
+                "castor offset r",
+                "centre to centre",
+                "reproduced by",
+            ),
+            tuple(rows),
+        ),
         Paragraph("Transcription findings:"),
         Bullets(tuple(f"{f['equation']}: {f['finding']}" for f in audit["transcription"])),
     ]
@@ -74,23 +96,43 @@ def _scenario_blocks(res: ScenarioResult) -> list[Block]:
     ]
     for name, run in res.runs.items():
         if run.stop:
-            blocks.append(Paragraph(
-                f"**{name} stopped at t = {run.stop.time:.3f} s: {run.stop.reason}** "
-                "(metrics over the logged part)."
-            ))
+            blocks.append(
+                Paragraph(
+                    f"**{name} stopped at t = {run.stop.time:.3f} s: {run.stop.reason}** "
+                    "(metrics over the logged part)."
+                )
+            )
     rows = []
     for row in res.metrics["metrics"]:
-        rows.append((
-            str(row["follower"]), row["controller"], f"{row['rms_l']:.2e}",
-            f"{row['rms_psi']:.2e}", f"{row['peak_l']:.2e}", f"{row['peak_psi']:.2e}",
-            f"{row['rms_u']:.2f}", f"{row['chatter_beta']:.3g}",
-            f"{row['d_ratio_1']:.2f} / {row['d_ratio_2']:.2f}",
-        ))
-    blocks.append(Table(
-        ("follower", "controller", "RMS e_l [m]", "RMS e_psi [rad]", "peak e_l [m]",
-         "peak e_psi [rad]", "RMS u", "chattering beta [rad/s^3]", "d ratio 1 / 2"),
-        tuple(rows),
-    ))
+        rows.append(
+            (
+                str(row["follower"]),
+                row["controller"],
+                f"{row['rms_l']:.2e}",
+                f"{row['rms_psi']:.2e}",
+                f"{row['peak_l']:.2e}",
+                f"{row['peak_psi']:.2e}",
+                f"{row['rms_u']:.2f}",
+                f"{row['chatter_beta']:.3g}",
+                f"{row['d_ratio_1']:.2f} / {row['d_ratio_2']:.2f}",
+            )
+        )
+    blocks.append(
+        Table(
+            (
+                "follower",
+                "controller",
+                "RMS e_l [m]",
+                "RMS e_psi [rad]",
+                "peak e_l [m]",
+                "peak e_psi [rad]",
+                "RMS u",
+                "chattering beta [rad/s^3]",
+                "d ratio 1 / 2",
+            ),
+            tuple(rows),
+        )
+    )
     claim_rows = []
     for c in res.claims:
         ra_l, smc_l = c.rms_l.get("ra-smc"), c.rms_l.get("smc")
@@ -99,17 +141,30 @@ def _scenario_blocks(res: ScenarioResult) -> list[Block]:
         fac_p = f"{smc_p / ra_p:.1f}x" if ra_p and smc_p else "-"
         tracks = (
             " / ".join("yes" if x < TRACKS_BELOW else "**no**" for x in c.d_ratio)
-            if c.d_ratio else "-"
+            if c.d_ratio
+            else "-"
         )
-        claim_rows.append((
-            str(c.follower), f"{_yes(c.beats_l)} ({fac_l})", f"{_yes(c.beats_psi)} ({fac_p})",
-            tracks, _yes(c.reached),
-        ))
-    blocks.append(Table(
-        ("follower", "R-A SMC beats SMC in l (SMC/R-A)", "... in psi", "d_hat tracks d (1 / 2)",
-         "formation reached"),
-        tuple(claim_rows),
-    ))
+        claim_rows.append(
+            (
+                str(c.follower),
+                f"{_yes(c.beats_l)} ({fac_l})",
+                f"{_yes(c.beats_psi)} ({fac_p})",
+                tracks,
+                _yes(c.reached),
+            )
+        )
+    blocks.append(
+        Table(
+            (
+                "follower",
+                "R-A SMC beats SMC in l (SMC/R-A)",
+                "... in psi",
+                "d_hat tracks d (1 / 2)",
+                "formation reached",
+            ),
+            tuple(claim_rows),
+        )
+    )
     for key, caption in _FIGURES:
         path = res.out / f"{sc.name}_{key}.png"
         if path.exists():
@@ -148,10 +203,14 @@ def _differences(audit: dict, results: list[ScenarioResult]) -> list[str]:
                     f"{where}: the formation is not held within {REACHED_L} m / {REACHED_PSI} "
                     "rad over the second half under R-A SMC."
                 )
+
     def ratio_range(controller: str) -> tuple[float, float, int, int] | None:
         vals = [
-            x for res in results for row in res.metrics["metrics"]
-            if row["controller"] == controller for x in (row["d_ratio_1"], row["d_ratio_2"])
+            x
+            for res in results
+            for row in res.metrics["metrics"]
+            if row["controller"] == controller
+            for x in (row["d_ratio_1"], row["d_ratio_2"])
         ]
         if not vals:
             return None
@@ -230,28 +289,54 @@ def _long_horizon_blocks(long_runs: dict, out: Path) -> list[Block]:
     for name, by in long_runs.items():
         for remedy, runs in by.items():
             for v, r in runs.items():
-                end = ("completed" if r["completed"] else
-                       f"**stopped at {r['stop']['time']:.1f} s**: {r['stop']['reason']}")
-                rows.append((
-                    name, remedy, v, end, _rms_pair(r["rms_l_last"]),
-                    _rms_pair(r["rms_l_early"]), _rms_pair(r["rms_psi_last"]),
-                    _rms_pair(r["rms_psi_early"]),
-                    f"{max(r['peak_v_perp']):.3g}" if r["peak_v_perp"] else "-",
-                    f"{max(max(p) for p in r['final_theta_norm']):.3g}"
-                    if r["final_theta_norm"] else "-",
-                ))
-    blocks.append(Table(
-        ("scenario", "model", "controller", "end", "RMS e_l last [m]",
-         f"RMS e_l {EARLY_WINDOW[0]:g}-{EARLY_WINDOW[1]:g} s [m]", "RMS e_psi last [rad]",
-         f"RMS e_psi {EARLY_WINDOW[0]:g}-{EARLY_WINDOW[1]:g} s [rad]", "peak |v_perp| [m/s]",
-         "last max ||Theta_q||"),
-        tuple(rows),
-    ))
+                end = (
+                    "completed"
+                    if r["completed"]
+                    else f"**stopped at {r['stop']['time']:.1f} s**: {r['stop']['reason']}"
+                )
+                rows.append(
+                    (
+                        name,
+                        remedy,
+                        v,
+                        end,
+                        _rms_pair(r["rms_l_last"]),
+                        _rms_pair(r["rms_l_early"]),
+                        _rms_pair(r["rms_psi_last"]),
+                        _rms_pair(r["rms_psi_early"]),
+                        f"{max(r['peak_v_perp']):.3g}" if r["peak_v_perp"] else "-",
+                        f"{max(max(p) for p in r['final_theta_norm']):.3g}"
+                        if r["final_theta_norm"]
+                        else "-",
+                    )
+                )
+    blocks.append(
+        Table(
+            (
+                "scenario",
+                "model",
+                "controller",
+                "end",
+                "RMS e_l last [m]",
+                f"RMS e_l {EARLY_WINDOW[0]:g}-{EARLY_WINDOW[1]:g} s [m]",
+                "RMS e_psi last [rad]",
+                f"RMS e_psi {EARLY_WINDOW[0]:g}-{EARLY_WINDOW[1]:g} s [rad]",
+                "peak |v_perp| [m/s]",
+                "last max ||Theta_q||",
+            ),
+            tuple(rows),
+        )
+    )
     for name in long_runs:
         path = out / LONG_HORIZON_DIR / f"{name}_long_horizon.png"
         if path.exists():
-            blocks.append(Image(path, f"{name} over {DURATION:g} s: windowed RMS, "
-                                      "||Theta||, v_perp; a column per model"))
+            blocks.append(
+                Image(
+                    path,
+                    f"{name} over {DURATION:g} s: windowed RMS, "
+                    "||Theta||, v_perp; a column per model",
+                )
+            )
     return blocks
 
 
@@ -276,21 +361,33 @@ def build_report(
     summary = []
     for res in results:
         beats = [c.beats_l and c.beats_psi for c in res.claims]
-        summary.append((
-            res.scenario.name, res.figures_of_paper,
-            f"{sum(bool(b) for b in beats)} of {len(beats)}",
-            f"{sum(bool(c.reached) for c in res.claims)} of {len(res.claims)}",
-            f"{res.scenario.duration:g} s at {1 / res.scenario.dt:g} Hz",
-        ))
-    blocks.append(Table(
-        ("scenario", "paper", "followers where R-A SMC beats SMC in l and psi",
-         "formation reached (R-A SMC)", "horizon"),
-        tuple(summary),
-    ))
+        summary.append(
+            (
+                res.scenario.name,
+                res.figures_of_paper,
+                f"{sum(bool(b) for b in beats)} of {len(beats)}",
+                f"{sum(bool(c.reached) for c in res.claims)} of {len(res.claims)}",
+                f"{res.scenario.duration:g} s at {1 / res.scenario.dt:g} Hz",
+            )
+        )
+    blocks.append(
+        Table(
+            (
+                "scenario",
+                "paper",
+                "followers where R-A SMC beats SMC in l and psi",
+                "formation reached (R-A SMC)",
+                "horizon",
+            ),
+            tuple(summary),
+        )
+    )
     for res in results:
         blocks += _scenario_blocks(res)
-    blocks += [Heading("3. Where our results differ from the paper, and why"),
-               Bullets(tuple(_differences(audit, results)))]
+    blocks += [
+        Heading("3. Where our results differ from the paper, and why"),
+        Bullets(tuple(_differences(audit, results))),
+    ]
     if long_horizon is not None:
         blocks += _long_horizon_blocks(long_horizon, out)
     md, page = out / "report.md", out / "report.html"

@@ -268,8 +268,10 @@ def _scenario(data: dict, source: str) -> Scenario:
     pi_follower = _pi(dist.table("follower", allowed=_PI_KEYS), PAPER_FOLLOWER_PI)
     leader = _leader(top, pi_leader)
     followers = _followers(top, pi_follower, leader.id, radius)
-    for key, rid in (("leader.id", leader.id),
-                     *((f"followers[{j}].id", f.id) for j, f in enumerate(followers))):
+    for key, rid in (
+        ("leader.id", leader.id),
+        *((f"followers[{j}].id", f.id) for j, f in enumerate(followers)),
+    ):
         if rid > MAX_ROBOT_ID:
             raise top.error(key, f"robot numbers go up to {MAX_ROBOT_ID}, got {rid}")
 
@@ -317,8 +319,9 @@ _SIGNAL_KEYS = ("offset", "amplitude", "omega", "phase")
 def _pi(t: Table, base: ExternalDisturbance) -> ExternalDisturbance:
     """Eq. 31 ``pi`` of a ``disturbance`` table; absent keys come from ``base``."""
     return ExternalDisturbance(
-        _triple(t.vector("amplitude", 3, base.amplitude, what="[a_x, a_y, a_theta]",
-                         broadcast=True)),
+        _triple(
+            t.vector("amplitude", 3, base.amplitude, what="[a_x, a_y, a_theta]", broadcast=True)
+        ),
         t.number("omega", base.omega),
         t.number("phase", base.phase),
     )

@@ -93,8 +93,11 @@ def check_resources(scenario: Scenario, every: int) -> None:
     step, more than :data:`MAX_SUBSTEPS` plant steps per period, or a log (and the copy
     the run returns: twice :func:`log_bytes`) larger than the memory available."""
     where = f"scenario {scenario.name!r}"
-    for what, value in (("duration", scenario.duration), ("dt", scenario.dt),
-                        ("controller_period", scenario.controller_period)):
+    for what, value in (
+        ("duration", scenario.duration),
+        ("dt", scenario.dt),
+        ("controller_period", scenario.controller_period),
+    ):
         if not 0 < value < math.inf:
             raise FormationError(f"{where}: {what} must be a finite number > 0, got {value}")
     substeps = scenario.controller_period / scenario.dt
@@ -174,8 +177,9 @@ def initial_state(scenario: Scenario) -> np.ndarray:
     return np.vstack([poses.T, np.zeros((3, poses.shape[0]))])
 
 
-def _keep(store: dict[str, np.ndarray], rows: dict[str, np.ndarray], first: int, count: int,
-          every: int) -> None:
+def _keep(
+    store: dict[str, np.ndarray], rows: dict[str, np.ndarray], first: int, count: int, every: int
+) -> None:
     """Copy periods ``first .. first + count - 1`` of a chunk into the (decimated) log."""
     periods = np.arange(first, first + count)
     sel = periods[periods % every == 0]
@@ -184,9 +188,16 @@ def _keep(store: dict[str, np.ndarray], rows: dict[str, np.ndarray], first: int,
 
 
 def _run_python(
-    step: ca.Function, scenario: Scenario, n_periods: int, chunk: int,
-    X: np.ndarray, ref: np.ndarray, Theta: np.ndarray, store: dict[str, np.ndarray],
-    bar: Progress | None, every: int,
+    step: ca.Function,
+    scenario: Scenario,
+    n_periods: int,
+    chunk: int,
+    X: np.ndarray,
+    ref: np.ndarray,
+    Theta: np.ndarray,
+    store: dict[str, np.ndarray],
+    bar: Progress | None,
+    every: int,
 ) -> tuple[int, Problem | None]:
     """The CasADi VM loop: chunks of ``chunk`` periods; returns (periods run, problem)."""
     T = scenario.controller_period

@@ -122,8 +122,10 @@ class ControllerConfig:
             v = getattr(self, name)
             if any(x < sys.float_info.min for x in ((v,) if name == "boundary" else v)):
                 label = "lambda" if name == "lam" else name
-                raise ValueError(f"{label} must be normal numbers (>= {sys.float_info.min!r}), "
-                                 f"got the subnormal {v!r}")
+                raise ValueError(
+                    f"{label} must be normal numbers (>= {sys.float_info.min!r}), "
+                    f"got the subnormal {v!r}"
+                )
 
     @property
     def compensated(self) -> bool:
@@ -178,8 +180,6 @@ class ControllerConfig:
             return cls(**kwargs)
         except ValueError as exc:
             raise t.error(None, str(exc)) from None
-
-
 
 
 # --------------------------------------------------------------------------- CasADi

@@ -85,12 +85,26 @@ def team_plant_function(
     U = ca.horzcat(u_lead, u_f)
     Delta = ca.DM(np.asarray(delta, dtype=float).T)
     pi_t = disturbance_mx(t, specs)
-    d = d_map(q_i, dq_i, q[:, 1:], dq[:, 1:], U[:, lidx], u_f, Delta[:, lidx], Delta[:, 1:],
-              pi_t[:, lidx], pi_t[:, 1:], r)
+    d = d_map(
+        q_i,
+        dq_i,
+        q[:, 1:],
+        dq[:, 1:],
+        U[:, lidx],
+        u_f,
+        Delta[:, lidx],
+        Delta[:, 1:],
+        pi_t[:, lidx],
+        pi_t[:, 1:],
+        r,
+    )
     outputs = [ca.densify(o) for o in (plant(t, X, U), ref_step(t, ref), u_lead, ca.vec(d))]
     # MX with mapped calls, not expanded: the C of a 1000-robot team stays small
     return ca.Function(
-        "team_plant", [t, X, ref, u_f], outputs, ["t", "X", "ref", "u_f"],
+        "team_plant",
+        [t, X, ref, u_f],
+        outputs,
+        ["t", "X", "ref", "u_f"],
         ["X_next", "ref_next", "u_leader", "d"],
     )
 
@@ -140,9 +154,18 @@ def team_step_function(
     outputs = [
         ca.densify(o)  # dense, so every entry is written (smc's d_hat is 0)
         for o in (
-            x_next, ref_next, theta_next,
-            x_rel[0, :].T, x_rel[1, :].T, ca.vec(s), ca.vec(u_f), d, ca.vec(d_hat),
-            ca.vec(theta_norm), u_lead, ca.vec(X),
+            x_next,
+            ref_next,
+            theta_next,
+            x_rel[0, :].T,
+            x_rel[1, :].T,
+            ca.vec(s),
+            ca.vec(u_f),
+            d,
+            ca.vec(d_hat),
+            ca.vec(theta_norm),
+            u_lead,
+            ca.vec(X),
         )
     ]
     names_out = ["X_next", "ref_next", "Theta_next", *LOG_NAMES]

@@ -48,8 +48,12 @@ LAYERS: tuple[Layer, ...] = (
     ),
     Layer(
         "results",
-        ("runtime.results", "runtime.reproduce", "runtime.reproduce_report",
-         "runtime.long_horizon"),
+        (
+            "runtime.results",
+            "runtime.reproduce",
+            "runtime.reproduce_report",
+            "runtime.long_horizon",
+        ),
         ("base", "ccode", "core", "fsmc", "backends"),
         "runs written to disk: logs, metrics, figures, the reproduction and its report",
     ),

@@ -58,8 +58,12 @@ def _max_rel(a: SimulationLog, b: SimulationLog) -> float:
 
 
 CASES = [
-    ("line-circle", "ra-smc"), ("line-circle", "smc"), ("line-circle", "ra-smc-sat"),
-    ("triangle-circle", "ra-smc"), ("line-sine", "ra-smc"), ("pentagon-line", "ra-smc"),
+    ("line-circle", "ra-smc"),
+    ("line-circle", "smc"),
+    ("line-circle", "ra-smc-sat"),
+    ("triangle-circle", "ra-smc"),
+    ("line-sine", "ra-smc"),
+    ("pentagon-line", "ra-smc"),
 ]
 
 
@@ -149,7 +153,9 @@ def test_singular_stop_matches_the_python_backend(funcs, tmp_path):
     c = simulate(sc, "smc", funcs, progress=False, backend="c")
     assert py.stop is not None and c.stop is not None
     assert (c.stop.time, c.stop.follower, c.stop.reason) == (
-        py.stop.time, py.stop.follower, py.stop.reason
+        py.stop.time,
+        py.stop.follower,
+        py.stop.reason,
     )
     assert "singular" in c.stop.reason and c.stop.follower == 7
     assert c.log.t.size == py.log.t.size and _max_rel(py.log, c.log) <= 1e-9
@@ -161,8 +167,22 @@ def test_cli_backend_c_writes_the_same_metrics(tmp_path, capsys):
     outs = {}
     for backend in ("python", "c"):
         out = tmp_path / backend
-        rc = main(["simulate", "line-circle", "--controller", "ra-smc", "--duration", "0.5",
-                   "--backend", backend, "--no-figures", "--json", "--out", str(out)])
+        rc = main(
+            [
+                "simulate",
+                "line-circle",
+                "--controller",
+                "ra-smc",
+                "--duration",
+                "0.5",
+                "--backend",
+                backend,
+                "--no-figures",
+                "--json",
+                "--out",
+                str(out),
+            ]
+        )
         assert rc == 0
         outs[backend] = json.loads(capsys.readouterr().out)["metrics"]
     for a, b in zip(outs["python"], outs["c"], strict=True):
@@ -183,13 +203,28 @@ def test_missing_compiler_is_a_clear_error(funcs, monkeypatch):
 def test_failing_compiler_is_a_readable_cli_error(tmp_path, monkeypatch, capsys, cache):
     """A compiler that fails: one line naming it and its error, exit 1, nothing cached."""
     cc = tmp_path / "bad-cc"
-    cc.write_text("#!/bin/sh\necho 'In file included from x.c:1:' >&2\n"
-                  "echo 'x.c:2:3: error: no such luck' >&2\nexit 1\n")
+    cc.write_text(
+        "#!/bin/sh\necho 'In file included from x.c:1:' >&2\n"
+        "echo 'x.c:2:3: error: no such luck' >&2\nexit 1\n"
+    )
     cc.chmod(0o755)
     monkeypatch.setenv("CC", str(cc))
     before = sorted(p.name for p in Path(cache).iterdir())
-    rc = main(["simulate", "line-circle", "--duration", "0.1", "--controller", "smc",
-               "--backend", "c", "--no-figures", "--out", str(tmp_path / "out")])
+    rc = main(
+        [
+            "simulate",
+            "line-circle",
+            "--duration",
+            "0.1",
+            "--controller",
+            "smc",
+            "--backend",
+            "c",
+            "--no-figures",
+            "--out",
+            str(tmp_path / "out"),
+        ]
+    )
     err = capsys.readouterr().err
     assert rc != 0 and "Traceback" not in err and len(err.strip().splitlines()) == 1
     assert "compiling the C backend failed" in err and "error: no such luck" in err
@@ -216,8 +251,10 @@ def test_decimated_log_and_stop_match_the_python_backend(funcs, tmp_path, every)
 @pytest.mark.slow
 def test_other_fuzzy_grids_match_too(funcs, tmp_path):
     """The template is generic in the levels per input: 3 levels (81 rules), 5 s."""
-    text = (SCENARIO_DIR / "line-circle.toml").read_text().replace(
-        'name = "line-circle"', 'name = "line-circle-k3"'
+    text = (
+        (SCENARIO_DIR / "line-circle.toml")
+        .read_text()
+        .replace('name = "line-circle"', 'name = "line-circle-k3"')
     )
     path = tmp_path / "k3.toml"
     path.write_text(text + "\n[fuzzy]\ncentres = [-1.0, 0.0, 1.0]\nwidths = 0.7\n")
@@ -240,13 +277,22 @@ def _source_tree(root: Path) -> None:
 
 #: (file, text, replacement): constants of the controller's C, each in another source.
 EDITS = [
-    ("runtime/fuzzy.py", 'LEVEL_NAMES: tuple[str, ...] = ("NB", "NS", "ZO", "PS", "PB")',
-     'LEVEL_NAMES: tuple[str, ...] = ("NB", "NS", "Z0", "PS", "PB")'),
-    ("runtime/sliding_mode.py", 'VARIANTS: tuple[str, ...] = ("ra-smc", "smc", "ra-smc-sat")',
-     'VARIANTS: tuple[str, ...] = ("smc", "ra-smc", "ra-smc-sat")'),
+    (
+        "runtime/fuzzy.py",
+        'LEVEL_NAMES: tuple[str, ...] = ("NB", "NS", "ZO", "PS", "PB")',
+        'LEVEL_NAMES: tuple[str, ...] = ("NB", "NS", "Z0", "PS", "PB")',
+    ),
+    (
+        "runtime/sliding_mode.py",
+        'VARIANTS: tuple[str, ...] = ("ra-smc", "smc", "ra-smc-sat")',
+        'VARIANTS: tuple[str, ...] = ("smc", "ra-smc", "ra-smc-sat")',
+    ),
     ("runtime/fsmc/codes.py", 'Code("FSMC_ERR_NULL", 1,', 'Code("FSMC_ERR_NULL", 11,'),
-    ("templates/fsmc_controller.c.jinja", "#define FSMC_MAGIC 0x46534D43u",
-     "#define FSMC_MAGIC 0x46534D44u"),
+    (
+        "templates/fsmc_controller.c.jinja",
+        "#define FSMC_MAGIC 0x46534D43u",
+        "#define FSMC_MAGIC 0x46534D44u",
+    ),
 ]
 
 

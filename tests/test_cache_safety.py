@@ -141,8 +141,9 @@ def test_another_scenarios_library_is_not_loaded(funcs, cache, capsys):
     assert "another layout" in err and err.count("\n") == 1
 
 
-def test_a_record_forged_for_a_foreign_library_is_caught_after_loading(funcs, cache, capsys,
-                                                                        tmp_path):
+def test_a_record_forged_for_a_foreign_library_is_caught_after_loading(
+    funcs, cache, capsys, tmp_path
+):
     """A record that matches the foreign library's checksum and claims our layout: the
     library's own formation_sim_layout tells, before its first call."""
     small, big = _scenario("line-circle"), _scenario("pentagon-line")
@@ -167,17 +168,35 @@ def test_a_record_forged_for_a_foreign_library_is_caught_after_loading(funcs, ca
 def _cli(cache: Path, out: Path, *extra: str) -> subprocess.CompletedProcess:
     """``formation simulate line-circle --backend c`` (ra-smc, 0.05 s) in a new process."""
     return subprocess.run(
-        [sys.executable, "-m", "runtime.cli", "simulate", "line-circle", "--backend", "c",
-         "--controller", "ra-smc", "--duration", str(SHORT), "--no-figures", "--out", str(out),
-         *extra],
-        cwd=REPO_ROOT, env={**os.environ, "FORMATION_CACHE": str(cache)}, capture_output=True,
-        text=True, timeout=300,
+        [
+            sys.executable,
+            "-m",
+            "runtime.cli",
+            "simulate",
+            "line-circle",
+            "--backend",
+            "c",
+            "--controller",
+            "ra-smc",
+            "--duration",
+            str(SHORT),
+            "--no-figures",
+            "--out",
+            str(out),
+            *extra,
+        ],
+        cwd=REPO_ROOT,
+        env={**os.environ, "FORMATION_CACHE": str(cache)},
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
 
 
 @pytest.mark.parametrize("where", ["under-a-file", "is-a-file"])
-def test_an_unwritable_cache_falls_back_to_a_private_one(funcs, tmp_path, monkeypatch, capsys,
-                                                         where):
+def test_an_unwritable_cache_falls_back_to_a_private_one(
+    funcs, tmp_path, monkeypatch, capsys, where
+):
     blocker = tmp_path / "plain-file"
     blocker.write_text("not a folder\n")
     cache = blocker / "cache" if where == "under-a-file" else blocker
@@ -240,8 +259,9 @@ def test_sigint_stops_a_c_run_within_0_2_s_and_keeps_its_log(funcs, cache, monke
     assert run.interrupted and run.stop.follower is None
     n = run.log.t.size
     assert 0 < n < 1_000_000 and run.stop.time == pytest.approx(n * sc.controller_period)
-    py = simulate(dataclasses.replace(sc, duration=n * sc.controller_period), "ra-smc", funcs,
-                  progress=False)
+    py = simulate(
+        dataclasses.replace(sc, duration=n * sc.controller_period), "ra-smc", funcs, progress=False
+    )
     assert py.log.t.size == n
     _same(run, py)
 
@@ -254,9 +274,26 @@ def test_cli_sigint_writes_the_partial_log_and_exits_130(funcs, cache, tmp_path)
     out = tmp_path / "out"
     master, slave = pty.openpty()
     proc = subprocess.Popen(
-        [sys.executable, "-m", "runtime.cli", "simulate", "line-circle", "--backend", "c",
-         "--controller", "ra-smc", "--duration", "1000", "--no-figures", "--out", str(out)],
-        cwd=REPO_ROOT, stdout=subprocess.PIPE, stderr=slave, text=True,
+        [
+            sys.executable,
+            "-m",
+            "runtime.cli",
+            "simulate",
+            "line-circle",
+            "--backend",
+            "c",
+            "--controller",
+            "ra-smc",
+            "--duration",
+            "1000",
+            "--no-figures",
+            "--out",
+            str(out),
+        ],
+        cwd=REPO_ROOT,
+        stdout=subprocess.PIPE,
+        stderr=slave,
+        text=True,
     )
     os.close(slave)
     seen = b""

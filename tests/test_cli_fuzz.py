@@ -148,8 +148,27 @@ EXTREME_NUMBERS = (
     1e12, -1e12, 2**63, 2**63 - 1, 2**64, -(2**63) - 1, 10**30, 10**400, math.inf, -math.inf,
     math.nan,
 )  # fmt: skip
-NAN_LIKE = ("nan", "NaN", "inf", "-inf", "1e308", "-0", "0x10", "", " ", "r", "paper",
-            "paper\n", "line-circle", "none", "additive", "l-l", "l-psi", "true", "ra-smc")
+NAN_LIKE = (
+    "nan",
+    "NaN",
+    "inf",
+    "-inf",
+    "1e308",
+    "-0",
+    "0x10",
+    "",
+    " ",
+    "r",
+    "paper",
+    "paper\n",
+    "line-circle",
+    "none",
+    "additive",
+    "l-l",
+    "l-psi",
+    "true",
+    "ra-smc",
+)
 weird_text = st.text(
     st.characters(codec="utf-8", exclude_categories=("Cs",)), max_size=12
 ) | st.sampled_from(("\n", "a\nb", "x\x00y", "\u202e", "名前", "é" * 40, "a" * 300, "\t"))
@@ -163,8 +182,12 @@ weird_scalar = (
 )
 weird_value = st.recursive(
     weird_scalar,
-    lambda inner: st.lists(inner, max_size=4)
-    | st.dictionaries(st.sampled_from(("pi", "x", "amplitude", "omega", "id")), inner, max_size=3),
+    lambda inner: (
+        st.lists(inner, max_size=4)
+        | st.dictionaries(
+            st.sampled_from(("pi", "x", "amplitude", "omega", "id")), inner, max_size=3
+        )
+    ),
     max_leaves=6,
 ) | st.sampled_from(({"pi": 0.5}, {"pi": 1e308}, {"pi": "x"}, {"pi": 10**400}, [], {}, [[]]))
 weird_value = weird_value.map(copy.deepcopy)  # pool values are mutated later
@@ -203,8 +226,9 @@ def mutated_data(draw: st.DrawFn, base: dict, extra_ops: tuple[str, ...] = ()) -
     data = copy.deepcopy(base)
     for _ in range(draw(st.integers(1, 3))):
         paths = _paths(data)
-        op = draw(st.sampled_from(("drop", "rename", "set", "set", "dup", "wrap", "add",
-                                   *extra_ops)))
+        op = draw(
+            st.sampled_from(("drop", "rename", "set", "set", "dup", "wrap", "add", *extra_ops))
+        )
         if op in extra_ops:
             data = draw(SCENARIO_OPS[op](data))
             continue
@@ -285,8 +309,14 @@ def text_mutation(draw: st.DrawFn, text: str) -> str:
     elif op == "truncate":
         return text[: draw(st.integers(0, len(text)))]
     else:
-        lines.insert(j, draw(st.sampled_from(("[robot]\n", "name = 1\n", "[[followers]]\n",
-                                              "\x00\n", "x = \n", "[leader]\n"))))
+        lines.insert(
+            j,
+            draw(
+                st.sampled_from(
+                    ("[robot]\n", "name = 1\n", "[[followers]]\n", "\x00\n", "x = \n", "[leader]\n")
+                )
+            ),
+        )
     return "".join(lines)
 
 
@@ -305,25 +335,88 @@ def scenario_texts(draw: st.DrawFn) -> str:
 
 random_files = st.one_of(
     st.binary(max_size=300),
-    st.sampled_from((b"\xff\xfe\x00n\x00a", b"name = \"\xe9\"\n", b"\x00" * 10, b"name = \"p",
-                     b"[[followers]]\nid = 2\x00\n", b"\xef\xbb\xbfname = \"x\"\n")),
+    st.sampled_from(
+        (
+            b"\xff\xfe\x00n\x00a",
+            b'name = "\xe9"\n',
+            b"\x00" * 10,
+            b'name = "p',
+            b"[[followers]]\nid = 2\x00\n",
+            b'\xef\xbb\xbfname = "x"\n',
+        )
+    ),
     st.sampled_from(sorted(BASE_MODELS.values()) + [BASE_SCENARIO_TEXT]).flatmap(
         lambda t: st.integers(0, len(t.encode())).map(lambda n: t.encode()[:n])
     ),
 )
 
-DURATION_BAD = ("inf", "-inf", "nan", "-1", "1e12", "0", "-0", "1e-300", "5e-324", "abc", "",
-                "1e309")
+DURATION_BAD = (
+    "inf",
+    "-inf",
+    "nan",
+    "-1",
+    "1e12",
+    "0",
+    "-0",
+    "1e-300",
+    "5e-324",
+    "abc",
+    "",
+    "1e309",
+)
 DURATION_OK = ("0.05", "0.01", "0.002", "1e-3", "0.0015")
 DT = ("1e-3", "5e-4", "2.5e-4", "2e-3", "3e-4", "1e-300", "0", "-1", "nan", "inf", "x", "1e-3x")
 SEEDS = ("0", "1", "7", "-1", str(2**70), str(2**63), "1.5", "x", "-0", "")
-OUTS = (".", "..", "afile", "afile/sub", "new\nline", "out", "out/deeper/still", "ü/x",
-        "a" * 300, "", "-", "sub dir", "adir")
-SCENARIO_ARGS = ("line-circle", "line-sine", "triangle-circle", "pentagon-line", "file.toml",
-                 "file.toml", "file.toml", "nonexistent", "nonexistent.toml", "", "afile",
-                 "adir", ".", "line-circle\n", "LINE-CIRCLE", "../cwd/file.toml")
-MODEL_ARGS = ("paper", "l-l", "kinematic", "model.toml", "model.toml", "model.toml", "bogus",
-              "bogus.toml", "", "afile", "adir", ".", "paper\n", "../paper", "derive/models")
+OUTS = (
+    ".",
+    "..",
+    "afile",
+    "afile/sub",
+    "new\nline",
+    "out",
+    "out/deeper/still",
+    "ü/x",
+    "a" * 300,
+    "",
+    "-",
+    "sub dir",
+    "adir",
+)
+SCENARIO_ARGS = (
+    "line-circle",
+    "line-sine",
+    "triangle-circle",
+    "pentagon-line",
+    "file.toml",
+    "file.toml",
+    "file.toml",
+    "nonexistent",
+    "nonexistent.toml",
+    "",
+    "afile",
+    "adir",
+    ".",
+    "line-circle\n",
+    "LINE-CIRCLE",
+    "../cwd/file.toml",
+)
+MODEL_ARGS = (
+    "paper",
+    "l-l",
+    "kinematic",
+    "model.toml",
+    "model.toml",
+    "model.toml",
+    "bogus",
+    "bogus.toml",
+    "",
+    "afile",
+    "adir",
+    ".",
+    "paper\n",
+    "../paper",
+    "derive/models",
+)
 
 
 def _flags(draw: st.DrawFn, options: dict[str, st.SearchStrategy]) -> list[str]:
@@ -347,8 +440,13 @@ def _duration(draw: st.DrawFn) -> str:
 @st.composite
 def simulate_argv(draw: st.DrawFn) -> list[str]:
     c_every = 5 if LONG else 40
-    argv = ["simulate", draw(st.sampled_from(SCENARIO_ARGS)), "--duration", _duration(draw),
-            "--no-figures"]
+    argv = [
+        "simulate",
+        draw(st.sampled_from(SCENARIO_ARGS)),
+        "--duration",
+        _duration(draw),
+        "--no-figures",
+    ]
     argv += _flags(draw, {
         "--controller": st.sampled_from(("all", "ra-smc", "smc", "ra-smc-sat", "bogus", "")),
         "--dt": st.sampled_from(DT),
@@ -504,7 +602,7 @@ KNOWN = {
     "out-dot": "--out . / --out .. (the folder swap renames the working folder)",
     "out-parent": "--out under a file or an unwritable folder (OSError from mkdir)",
     "name-newline": "a name with a trailing newline ('$' matches before it)",
-        "int-above-float": "an integer above 1.8e308 where a real is expected (OverflowError: int "
+    "int-above-float": "an integer above 1.8e308 where a real is expected (OverflowError: int "
     "too large to convert to float in the configuration validator)",
 }
 
@@ -555,8 +653,7 @@ _real_run_check = derive.check.run_check
 def _memo_run_check(spec):  # noqa: ANN001, ANN202
     """``run_check`` computed once per set of assumptions (it depends on nothing else);
     the result carries the caller's spec (its name, text and file)."""
-    key = (spec.scheme, spec.order, spec.castor_offset, spec.parameter_variation,
-           spec.disturbance)
+    key = (spec.scheme, spec.order, spec.castor_offset, spec.parameter_variation, spec.disturbance)
     if key not in _MEMO:
         _MEMO[key] = _real_run_check(spec)
     result = _MEMO[key]
@@ -578,8 +675,9 @@ def _isolated(tmp_path_factory: pytest.TempPathFactory):
 
 
 @fuzz(ci=40, long=2000)
-@given(text=model_texts(), command=st.sampled_from(("check", "check", "generate")),
-       json=st.booleans())
+@given(
+    text=model_texts(), command=st.sampled_from(("check", "check", "generate")), json=st.booleans()
+)
 def test_model_files(text: str, command: str, json: bool):
     data = text.encode("utf-8")
     argv = [command, "--model", "model.toml"]
@@ -638,8 +736,10 @@ def _fails_early(argv: list[str]) -> bool:
     except (TypeError, ValueError):
         return True
     seed = opts.get("--seed")
-    return not d > 0 or (seed is not None and not re.fullmatch(r"\d+", seed)) or (
-        opts.get("--out") in ("afile", "adir")
+    return (
+        not d > 0
+        or (seed is not None and not re.fullmatch(r"\d+", seed))
+        or (opts.get("--out") in ("afile", "adir"))
     )
 
 
@@ -684,11 +784,13 @@ def _pinned(key: str, argv: list[str], files: dict[str, bytes] | None = None):  
 
 
 test_known_deep_nesting = _pinned(
-    "deep-nesting", ["check", "--model", "model.toml"],
+    "deep-nesting",
+    ["check", "--model", "model.toml"],
     {"model.toml": _paper_with('castor_offset = "r"', "castor_offset = " + "[" * 800 + "]" * 800)},
 )
 test_known_castor_1e308 = _pinned(
-    "castor-1e308", ["check", "--model", "model.toml"],
+    "castor-1e308",
+    ["check", "--model", "model.toml"],
     {"model.toml": _paper_with('castor_offset = "r"', "castor_offset = 1e308")},
 )
 test_known_duration_inf = _pinned(
@@ -700,11 +802,10 @@ test_known_duration_huge = _pinned(
 test_known_out_dot = _pinned(
     "out-dot", ["generate", "--model", "kinematic", "--out", ".", "--no-compile"]
 )
-test_known_out_parent = _pinned(
-    "out-parent", ["export-c", "--out", "afile/sub", "--no-verify"]
-)
+test_known_out_parent = _pinned("out-parent", ["export-c", "--out", "afile/sub", "--no-verify"])
 test_known_name_newline = _pinned(
-    "name-newline", ["generate", "--model", "model.toml", "--out", "gen", "--no-compile"],
+    "name-newline",
+    ["generate", "--model", "model.toml", "--out", "gen", "--no-compile"],
     {"model.toml": BASE_MODELS["kinematic"].replace('"kinematic"', '"k\\n"', 1).encode()},
 )
 
@@ -718,11 +819,26 @@ def test_known_dt_tiny(tmp_path: Path):
         resource.setrlimit(resource.RLIMIT_AS, (2 << 30, 2 << 30))
 
     code = "import sys; from runtime.cli import main; sys.exit(main(sys.argv[1:]))"
-    argv = ["simulate", "line-circle", "--duration", "0.05", "--dt", "1e-300", "--no-figures",
-            "--out", str(tmp_path / "out")]
+    argv = [
+        "simulate",
+        "line-circle",
+        "--duration",
+        "0.05",
+        "--dt",
+        "1e-300",
+        "--no-figures",
+        "--out",
+        str(tmp_path / "out"),
+    ]
     try:
-        proc = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True,
-                              text=True, timeout=8, preexec_fn=limit, cwd=tmp_path)
+        proc = subprocess.run(
+            [sys.executable, "-c", code, *argv],
+            capture_output=True,
+            text=True,
+            timeout=8,
+            preexec_fn=limit,
+            cwd=tmp_path,
+        )
     except subprocess.TimeoutExpired:
         pytest.fail("simulate --dt 1e-300 ran longer than 8 s")
     assert proc.returncode == 2, proc.stderr[-500:]
@@ -734,18 +850,24 @@ def test_known_dt_tiny(tmp_path: Path):
 
 
 def test_castor_offset_huge_integer():
-    code, _, err = run_cli(["check", "--model", "model.toml"],
-                           {"model.toml": _paper_with('castor_offset = "r"',
-                                                      "castor_offset = 1" + "0" * 400)})
+    code, _, err = run_cli(
+        ["check", "--model", "model.toml"],
+        {"model.toml": _paper_with('castor_offset = "r"', "castor_offset = 1" + "0" * 400)},
+    )
     assert code == 2 and "robot.castor_offset" in err, err
 
 
 # Found by this fuzzer and fixed here.
 
 
-@pytest.mark.parametrize("command", [["export-c", "--no-verify"],
-                                     ["reproduce", "--duration", "0.05"],
-                                     ["simulate", "line-circle", "--no-figures"]])
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["export-c", "--no-verify"],
+        ["reproduce", "--duration", "0.05"],
+        ["simulate", "line-circle", "--no-figures"],
+    ],
+)
 def test_out_name_too_long(command: list[str]):
     code, _, err = run_cli([*command, "--out", "a" * 300])
     assert code == 2, err
@@ -772,13 +894,25 @@ def test_robot_number_above_int(number: int):
     """Robot numbers reach the C backend as C ints and the logs as int64: above 2**31 - 1
     they are one line naming the key."""
     text = BASE_SCENARIO_TEXT.replace("id = 2", f"id = {number}")
-    code, _, err = run_cli(["simulate", "file.toml", "--duration", "0.01", "--no-figures",
-                            "--controller", "smc", "--json"], {"file.toml": text.encode()})
+    code, _, err = run_cli(
+        [
+            "simulate",
+            "file.toml",
+            "--duration",
+            "0.01",
+            "--no-figures",
+            "--controller",
+            "smc",
+            "--json",
+        ],
+        {"file.toml": text.encode()},
+    )
     assert code == 2 and "followers[0].id" in err and "go up to 2147483647" in err, err
 
 
-@pytest.mark.parametrize("line", ["duration = 1" + "0" * 400,
-                                  "duration = {pi = 1" + "0" * 400 + "}"])
+@pytest.mark.parametrize(
+    "line", ["duration = 1" + "0" * 400, "duration = {pi = 1" + "0" * 400 + "}"]
+)
 def test_scenario_real_huge_integer(line: str):
     text = BASE_SCENARIO_TEXT.replace("duration = 20.0", line)
     code, _, err = run_cli(["simulate", "file.toml", "--no-figures"], {"file.toml": text.encode()})
@@ -791,8 +925,20 @@ def test_log_every_beyond_long_long_c_backend():
     """ctypes wraps 2**70 to 0 in a C long long: the C driver computed ``n % 0`` (SIGFPE)."""
     import json
 
-    argv = ["simulate", "line-circle", "--backend", "c", "--log-every", str(2**70),
-            "--duration", "0.01", "--controller", "smc", "--no-figures", "--json"]
+    argv = [
+        "simulate",
+        "line-circle",
+        "--backend",
+        "c",
+        "--log-every",
+        str(2**70),
+        "--duration",
+        "0.01",
+        "--controller",
+        "smc",
+        "--no-figures",
+        "--json",
+    ]
     code, out, err = run_cli(argv)
     assert code == 0, err
     run = json.loads(out)["runs"]["smc"]

@@ -173,8 +173,7 @@ def test_non_finite_numbers(tmp_path, value):
 def test_huge_castor_offset_is_refused_with_its_bound(tmp_path):
     path = write(tmp_path, MODEL.replace('castor_offset = "r"', "castor_offset = 1e308"))
     assert message(load_model, str(path)) == (
-        f"{path}: key 'robot.castor_offset': expected a number in metres >= 0 and <= 10, "
-        "got 1e+308"
+        f"{path}: key 'robot.castor_offset': expected a number in metres >= 0 and <= 10, got 1e+308"
     )
     ok = write(tmp_path, MODEL.replace('castor_offset = "r"', "castor_offset = 10"), "ok.toml")
     assert load_model(str(ok)).castor_offset == 10.0

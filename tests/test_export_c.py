@@ -122,7 +122,8 @@ def test_golden_vectors(exports, goldens, variant, real):
     g = goldens[variant]
     assert np.all(g.codes == 0)
     out, _ = replay(
-        exports[real], ex.replay_text(g.inputs.leader, g.inputs.follower, g.inputs.desired),
+        exports[real],
+        ex.replay_text(g.inputs.leader, g.inputs.follower, g.inputs.desired),
         variant,
     )
     assert out.codes.shape == (GOLDEN_STEPS,) and np.all(out.codes == 0)
@@ -165,8 +166,11 @@ def test_closed_loop_vectors(exports, fns, defaults, follower):
     n = 1000
     inputs = ex.closed_loop_inputs(defaults.scenario, n, follower)
     g = ex.golden_vectors(defaults, fns, n, source=lambda sc, k: inputs)
-    run = simulate(with_overrides(defaults.scenario, duration=n * defaults.period),
-                   defaults.controller.variant, progress=False)
+    run = simulate(
+        with_overrides(defaults.scenario, duration=n * defaults.period),
+        defaults.controller.variant,
+        progress=False,
+    )
     np.testing.assert_array_equal(g.u, run.log.u[:n, follower])  # the very same step
     text = ex.replay_text(inputs.leader, inputs.follower, inputs.desired)
     for real in REALS:
@@ -205,8 +209,10 @@ def test_golden_source_is_one_function(fns, defaults):
         calls.append(n)
         base = ex.open_loop_inputs(scenario, 2)
         return ex.GoldenInputs(
-            np.repeat(base.leader[:1], n, 0), np.repeat(base.follower[:1], n, 0),
-            np.repeat(base.desired[:1], n, 0), "still",
+            np.repeat(base.leader[:1], n, 0),
+            np.repeat(base.follower[:1], n, 0),
+            np.repeat(base.desired[:1], n, 0),
+            "still",
         )
 
     g = ex.golden_vectors(defaults, fns, 5, source=still)
@@ -243,8 +249,12 @@ def test_fsmc_reference_step_is_the_runtime(fns, defaults, variant):
     rel = fns.relative(leader, follower, d.radius)
     g = fns.g_inv(leader, follower, d.radius)
     oracle = controller_step(rel[:2], rel[2:], desired, g, theta[:, :2], d.period, cfg, d.fuzzy)
-    for got, want in ((res.u, oracle.u), (res.s, oracle.s), (res.d_hat, oracle.d_hat),
-                      (res.theta, oracle.Theta_next)):
+    for got, want in (
+        (res.u, oracle.u),
+        (res.s, oracle.s),
+        (res.d_hat, oracle.d_hat),
+        (res.theta, oracle.Theta_next),
+    ):
         np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
     assert np.abs(res.u).max() > 0.1
     assert (np.abs(res.theta - theta[:, :2]).max() > 1e-3) == cfg.compensated
@@ -318,8 +328,11 @@ def python_codes(rows: np.ndarray, defaults, fns) -> tuple[np.ndarray, np.ndarra
         res = ex.fsmc_reference_step(row[:6], row[6:12], row[12:], theta, defaults, fns)
         codes.append(res.code)
         with np.errstate(all="ignore"):
-            ls.append(fns.relative(row[:6], row[6:12], defaults.radius)[0]
-                      if np.all(np.isfinite(row)) else np.nan)
+            ls.append(
+                fns.relative(row[:6], row[6:12], defaults.radius)[0]
+                if np.all(np.isfinite(row))
+                else np.nan
+            )
         theta = res.theta
     return np.array(codes), theta, ls
 
@@ -362,8 +375,13 @@ def test_fuzz_codes(exports, fuzz, defaults, fns, real):
         # FSMC_ERR_SINGULAR is not reached by these inputs; the basis overflows long before
         # u does: overflow of u needs extreme gains, see the config fuzz and the self-test)
         seen = set(out.codes)
-        for name in ("FSMC_OK", "FSMC_ERR_NONFINITE_INPUT", "FSMC_ERR_TOO_CLOSE",
-                     "FSMC_ERR_OVERFLOW", "FSMC_ERR_BAD_DESIRED"):
+        for name in (
+            "FSMC_OK",
+            "FSMC_ERR_NONFINITE_INPUT",
+            "FSMC_ERR_TOO_CLOSE",
+            "FSMC_ERR_OVERFLOW",
+            "FSMC_ERR_BAD_DESIRED",
+        ):
             assert CODE[name] in seen, name
 
 
@@ -409,9 +427,20 @@ def test_theta_bound_rescan_white_box(exports, real, tmp_path):
     src.write_text(WHITE_BOX)
     exe = tmp_path / "white_box"
     limit = "FLT_MAX" if real == "float" else "DBL_MAX"
-    cmd = ["gcc", *ex.strict_flags(real), "-include", "float.h",
-           f"-DFSMC_REAL_MAX_FOR_TEST={limit}", "-I", str(exports[real]), str(src),
-           str(exports[real] / "build" / "libfsmc.a"), "-lm", "-o", str(exe)]
+    cmd = [
+        "gcc",
+        *ex.strict_flags(real),
+        "-include",
+        "float.h",
+        f"-DFSMC_REAL_MAX_FOR_TEST={limit}",
+        "-I",
+        str(exports[real]),
+        str(src),
+        str(exports[real] / "build" / "libfsmc.a"),
+        "-lm",
+        "-o",
+        str(exe),
+    ]
     subprocess.run(cmd, check=True)
     proc = subprocess.run([str(exe)], capture_output=True, text=True)
     assert proc.returncode == 0 and proc.stdout == "bad 0\n"
@@ -424,8 +453,13 @@ def test_theta_bound_rescan_white_box(exports, real, tmp_path):
 def sanitized(exports) -> Path:
     folder = exports["double"]
     try:
-        ex.make(folder, "selftest", "replay", build="build-asan",
-                variables={"CFLAGS": f"-O1 -g {SANITIZE}", "LDFLAGS": SANITIZE})
+        ex.make(
+            folder,
+            "selftest",
+            "replay",
+            build="build-asan",
+            variables={"CFLAGS": f"-O1 -g {SANITIZE}", "LDFLAGS": SANITIZE},
+        )
     except ex.CompileError as exc:  # e.g. no libasan for this compiler
         pytest.skip(f"sanitizer build unavailable: {exc}")
     return folder
@@ -434,14 +468,17 @@ def sanitized(exports) -> Path:
 @pytest.mark.slow
 def test_sanitizers_selftest_and_fuzz(sanitized, fuzz):
     proc = subprocess.run(
-        [str(sanitized / "build-asan" / "fsmc_selftest")], capture_output=True, text=True,
+        [str(sanitized / "build-asan" / "fsmc_selftest")],
+        capture_output=True,
+        text=True,
         timeout=60,
     )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "runtime error" not in proc.stderr and "AddressSanitizer" not in proc.stderr
     rows, _ = fuzz
-    out, proc = replay(sanitized, ex.replay_text(rows[:, :6], rows[:, 6:12], rows[:, 12:]),
-                       build="build-asan")
+    out, proc = replay(
+        sanitized, ex.replay_text(rows[:, :6], rows[:, 6:12], rows[:, 12:]), build="build-asan"
+    )
     assert "AddressSanitizer" not in proc.stderr
     assert len(out.codes) == len(rows)
 
@@ -454,14 +491,18 @@ def test_valgrind_memcheck(exports, fuzz):
         cmd = ["valgrind", "-q", "--error-exitcode=99", "--leak-check=full"]
         proc = subprocess.run(
             [*cmd, str(exports[real] / "build" / "fsmc_selftest")],
-            capture_output=True, text=True, timeout=120,
+            capture_output=True,
+            text=True,
+            timeout=120,
         )
         assert proc.returncode == 0, proc.stderr[-2000:]
     rows, _ = fuzz
     proc = subprocess.run(
         [*cmd, str(exports["double"] / "build" / "fsmc_replay")],
         input=ex.replay_text(rows[:60, :6], rows[:60, 6:12], rows[:60, 12:]),
-        capture_output=True, text=True, timeout=120,
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
 
@@ -473,8 +514,7 @@ def test_no_mutable_static_data_no_allocator(exports, real):
         pytest.skip("nm not installed")
     lib = exports[real] / "build" / "libfsmc.a"
     symbols = subprocess.run(["nm", str(lib)], capture_output=True, text=True).stdout
-    kinds = [(m.group(2), m.group(3)) for m in re.finditer(r"^(\S*)\s+(\w) (\S+)$", symbols,
-                                                           re.M)]
+    kinds = [(m.group(2), m.group(3)) for m in re.finditer(r"^(\S*)\s+(\w) (\S+)$", symbols, re.M)]
     writable = [name for kind, name in kinds if kind in "BbDdCGgSs"]
     assert writable == []
     defined = {name for kind, name in kinds if kind in "TtRr"}
@@ -487,8 +527,12 @@ def test_no_mutable_static_data_no_allocator(exports, real):
 
 @pytest.mark.slow
 def test_stack_usage_is_static_and_small_and_nothing_recurses(exports):
-    ex.make(exports["double"], "lib", build="build-su",
-            variables={"CFLAGS": "-O2 -fstack-usage -fcallgraph-info"})
+    ex.make(
+        exports["double"],
+        "lib",
+        build="build-su",
+        variables={"CFLAGS": "-O2 -fstack-usage -fcallgraph-info"},
+    )
     usage = {}
     for su in (exports["double"] / "build-su").glob("*.su"):
         for line in su.read_text().splitlines():
@@ -500,10 +544,13 @@ def test_stack_usage_is_static_and_small_and_nothing_recurses(exports):
     # the call graph (gcc -fcallgraph-info) of the library has no cycle
     graph: dict[str, set[str]] = {}
     for ci in (exports["double"] / "build-su").glob("*.ci"):
-        for m in re.finditer(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"',
-                             ci.read_text()):
+        for m in re.finditer(
+            r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"', ci.read_text()
+        ):
             graph.setdefault(m.group(1).rsplit(":", 1)[-1], set()).add(
-                m.group(2).rsplit(":", 1)[-1])
+                m.group(2).rsplit(":", 1)[-1]
+            )
+
     def reaches(node: str, target: str, seen: set[str]) -> bool:
         for nxt in graph.get(node, ()):
             if nxt == target or (nxt not in seen and reaches(nxt, target, seen | {nxt})):
@@ -689,27 +736,86 @@ int main(void)
 #: Values a config field is set to: zero, negative, NaN/inf, subnormal, the smallest
 #: normal, huge finite, a 2 o^2 that underflows or overflows, ordinary.
 CONFIG_SPECIALS = {
-    "double": (0.0, -0.0, -1.0, np.nan, np.inf, -np.inf, 5e-324, 1e-310, 2.2250738585072014e-308,
-               1e-300, 1e-160, 1e-150, 1e150, 1e160, 1e300, 1.7976931348623157e308, 0.7, 3.0),
-    "float": (0.0, -0.0, -1.0, np.nan, np.inf, -np.inf, 1.401298464324817e-45, 1e-40,
-              1.1754943508222875e-38, 1e-30, 1e-20, 1e-18, 1e18, 1e20, 1e30,
-              3.4028234663852886e38, 0.7, 3.0),
+    "double": (
+        0.0,
+        -0.0,
+        -1.0,
+        np.nan,
+        np.inf,
+        -np.inf,
+        5e-324,
+        1e-310,
+        2.2250738585072014e-308,
+        1e-300,
+        1e-160,
+        1e-150,
+        1e150,
+        1e160,
+        1e300,
+        1.7976931348623157e308,
+        0.7,
+        3.0,
+    ),
+    "float": (
+        0.0,
+        -0.0,
+        -1.0,
+        np.nan,
+        np.inf,
+        -np.inf,
+        1.401298464324817e-45,
+        1e-40,
+        1.1754943508222875e-38,
+        1e-30,
+        1e-20,
+        1e-18,
+        1e18,
+        1e20,
+        1e30,
+        3.4028234663852886e38,
+        0.7,
+        3.0,
+    ),
 }
 #: Entries of a state or desired state: subnormal, finite extremes, ordinary.
 INPUT_SPECIALS = {
-    "double": (5e-324, -5e-324, 1e-310, 0.0, -0.0, 1.7976931348623157e308,
-               -1.7976931348623157e308, 1e154, 1e200),
-    "float": (1.401298464324817e-45, -1e-40, 0.0, 3.4028234663852886e38,
-              -3.4028234663852886e38, 1e19, 1e30),
+    "double": (
+        5e-324,
+        -5e-324,
+        1e-310,
+        0.0,
+        -0.0,
+        1.7976931348623157e308,
+        -1.7976931348623157e308,
+        1e154,
+        1e200,
+    ),
+    "float": (
+        1.401298464324817e-45,
+        -1e-40,
+        0.0,
+        3.4028234663852886e38,
+        -3.4028234663852886e38,
+        1e19,
+        1e30,
+    ),
 }
 N_CONFIG = 11 + 2 * 4 * 5
 
 
 def config_values(defaults) -> np.ndarray:
     cc, fz = defaults.controller, defaults.fuzzy
-    return np.concatenate([cc.lam, cc.kappa, cc.eta, cc.gamma,
-                           [cc.boundary, defaults.period, defaults.radius],
-                           fz.centre_array().ravel(), fz.width_array().ravel()])
+    return np.concatenate(
+        [
+            cc.lam,
+            cc.kappa,
+            cc.eta,
+            cc.gamma,
+            [cc.boundary, defaults.period, defaults.radius],
+            fz.centre_array().ravel(),
+            fz.width_array().ravel(),
+        ]
+    )
 
 
 def expected_init_ok(values: np.ndarray, variant: int, real: str) -> bool:
@@ -722,8 +828,11 @@ def expected_init_ok(values: np.ndarray, variant: int, real: str) -> bool:
         den = dt(2) * (x[31:] * x[31:])
     tiny = np.finfo(dt).tiny
     positive = np.concatenate([x[:11], x[31:], den])
-    return (variant in (0, 1, 2) and bool(np.all(np.isfinite(x[11:31])))
-            and bool(np.all(np.isfinite(positive) & (positive >= tiny))))
+    return (
+        variant in (0, 1, 2)
+        and bool(np.all(np.isfinite(x[11:31])))
+        and bool(np.all(np.isfinite(positive) & (positive >= tiny)))
+    )
 
 
 def python_defaults(values: np.ndarray, variant: int, defaults, real: str):
@@ -737,10 +846,13 @@ def python_defaults(values: np.ndarray, variant: int, defaults, real: str):
         return None
     v = [float(x) for x in values]
     try:
-        cc = ControllerConfig(VARIANTS[variant], tuple(v[0:2]), tuple(v[2:4]), tuple(v[4:6]),
-                              tuple(v[6:8]), v[8])
-        fz = FuzzyConfig(tuple(tuple(v[11 + 5 * p: 16 + 5 * p]) for p in range(4)),
-                         tuple(tuple(v[31 + 5 * p: 36 + 5 * p]) for p in range(4)))
+        cc = ControllerConfig(
+            VARIANTS[variant], tuple(v[0:2]), tuple(v[2:4]), tuple(v[4:6]), tuple(v[6:8]), v[8]
+        )
+        fz = FuzzyConfig(
+            tuple(tuple(v[11 + 5 * p : 16 + 5 * p]) for p in range(4)),
+            tuple(tuple(v[31 + 5 * p : 36 + 5 * p]) for p in range(4)),
+        )
         d = ex.ControllerDefaults(cc, fz, v[9], v[10], defaults.scenario)
         check_config_normal(d, real)
     except (ValueError, ex.FormationError):
@@ -773,8 +885,7 @@ def config_fuzz_cases(defaults, real: str, seed: int = 5, n_configs: int = 260, 
                 idx = rng.choice(14, size=rng.integers(1, 4), replace=False)
                 row[idx] = [ins[k] for k in rng.integers(len(ins), size=len(idx))]
             elif kind == 4:
-                row[12] = rng.choice([-1.0, 0.0, 0.5 * good[10], good[10], 5e-324, np.nan,
-                                      np.inf])
+                row[12] = rng.choice([-1.0, 0.0, 0.5 * good[10], good[10], 5e-324, np.nan, np.inf])
             elif kind == 5:
                 row[rng.integers(12)] = rng.choice([np.nan, np.inf, -np.inf])
             steps.append((int(rng.integers(6)), row))
@@ -790,13 +901,25 @@ def config_harness_text(cases) -> str:
     return "\n".join(lines) + "\n"
 
 
-def build_config_harness(folder: Path, real: str, build: str, out: Path,
-                         extra: tuple[str, ...] = ()) -> Path:
+def build_config_harness(
+    folder: Path, real: str, build: str, out: Path, extra: tuple[str, ...] = ()
+) -> Path:
     src = out / "config_harness.c"
     src.write_text(CONFIG_HARNESS)
     exe = out / f"config_harness_{real}_{build}"
-    cmd = ["gcc", *ex.strict_flags(real), *extra, "-Wno-double-promotion", "-I", str(folder),
-           str(src), str(folder / build / "libfsmc.a"), "-lm", "-o", str(exe)]
+    cmd = [
+        "gcc",
+        *ex.strict_flags(real),
+        *extra,
+        "-Wno-double-promotion",
+        "-I",
+        str(folder),
+        str(src),
+        str(folder / build / "libfsmc.a"),
+        "-lm",
+        "-o",
+        str(exe),
+    ]
     subprocess.run(cmd, check=True)
     return exe
 
@@ -812,8 +935,9 @@ def run_config_harness(exe: Path, text: str):
             inits.append(int(parts[1]))
             steps.append([])
         else:
-            steps[-1].append((int(parts[1]), float(parts[2]), float(parts[3]),
-                              parts[4] == "1", parts[5] == "1"))
+            steps[-1].append(
+                (int(parts[1]), float(parts[2]), float(parts[3]), parts[4] == "1", parts[5] == "1")
+            )
     return inits, steps
 
 
@@ -856,8 +980,11 @@ def test_config_fuzz_init_verdict_steps_and_aliasing(exports, defaults, fns, rea
                 continue
             res = ex.fsmc_reference_step(row[:6], row[6:12], row[12:], theta, d, fns)
             with np.errstate(all="ignore"):
-                l_ = (fns.relative(row[:6], row[6:12], d.radius)[0]
-                      if np.all(np.isfinite(row)) else np.nan)
+                l_ = (
+                    fns.relative(row[:6], row[6:12], d.radius)[0]
+                    if np.all(np.isfinite(row))
+                    else np.nan
+                )
             if abs(l_ - d.radius) < 1e-12 * (1 + d.radius):
                 theta = None if code != res.code else res.theta
                 if theta is None:
@@ -877,16 +1004,21 @@ def test_config_fuzz_init_verdict_steps_and_aliasing(exports, defaults, fns, rea
     assert len(cases) - n_ok >= len(cases) // 4
     if real == "double":
         assert n_compared >= 100
-        for name in ("FSMC_OK", "FSMC_ERR_NONFINITE_INPUT", "FSMC_ERR_BAD_DESIRED",
-                     "FSMC_ERR_OVERFLOW"):
+        for name in (
+            "FSMC_OK",
+            "FSMC_ERR_NONFINITE_INPUT",
+            "FSMC_ERR_BAD_DESIRED",
+            "FSMC_ERR_OVERFLOW",
+        ):
             assert CODE[name] in seen, name
 
 
 @pytest.mark.slow
 def test_config_fuzz_under_sanitizers(sanitized, defaults, tmp_path):
     cases = config_fuzz_cases(defaults, "double", seed=6, n_configs=120)
-    exe = build_config_harness(sanitized, "double", "build-asan", tmp_path,
-                               extra=tuple(SANITIZE.split()))
+    exe = build_config_harness(
+        sanitized, "double", "build-asan", tmp_path, extra=tuple(SANITIZE.split())
+    )
     inits, steps = run_config_harness(exe, config_harness_text(cases))
     assert len(inits) == len(cases) and all(ok for s in steps for *_, ok in s)
 
@@ -951,7 +1083,7 @@ def test_fsmc_init_refuses_subnormal_config_entries(exports, defaults, real, tmp
             values[i] = x
             cases.append((0, values, []))
             want.append(ok)
-    for w in ((1e-160, 1e160) if real == "double" else (1e-20, 1e20)):
+    for w in (1e-160, 1e160) if real == "double" else (1e-20, 1e20):
         values = good.copy()
         values[40] = w
         cases.append((0, values, []))

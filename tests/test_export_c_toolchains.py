@@ -70,15 +70,27 @@ def test_cortex_m4_float_library(exports):
     defined = {name for kind, name in symbols if kind in "TtRr"}
     external = {name for kind, name in symbols if kind == "U"} - defined
     assert not [s for s in external if s.startswith("__aeabi_d")], external  # no soft double
-    assert external <= {"expf", "fabsf", "fmodf", "sinf", "cosf", "sincosf", "atan2f", "sqrtf",
-                        "memset", "memcpy", "memmove"}, external
+    assert external <= {
+        "expf",
+        "fabsf",
+        "fmodf",
+        "sinf",
+        "cosf",
+        "sincosf",
+        "atan2f",
+        "sqrtf",
+        "memset",
+        "memcpy",
+        "memmove",
+    }, external
 
 
 def test_cortex_m4_bare_metal_image(exports):
     need("arm-none-eabi-gcc", "arm-none-eabi-size")
     folder = exports["float"]
-    ex.make(folder, "example", build="build-m4-elf",
-            variables={**M4, "LDFLAGS": ex.CORTEX_M4_LDFLAGS})
+    ex.make(
+        folder, "example", build="build-m4-elf", variables={**M4, "LDFLAGS": ex.CORTEX_M4_LDFLAGS}
+    )
     elf = folder / "build-m4-elf" / "fsmc_example"
     size = ex.section_sizes(elf, "arm-none-eabi-size")[str(elf)]
     assert size["text"] < 32768
@@ -111,7 +123,9 @@ def test_armhf_float_reproduces_the_golden_vectors(exports):
     proc = subprocess.run(
         ["qemu-arm", str(folder / "build-armhf" / "fsmc_replay")],
         input=ex.replay_text(g.inputs.leader, g.inputs.follower, g.inputs.desired),
-        capture_output=True, text=True, timeout=120,
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert proc.returncode == 0, proc.stderr
     out = ex.parse_replay(proc.stdout, 625)
@@ -139,8 +153,14 @@ def test_cmake_cross_build_with_the_toolchain_file(exports, tmp_path):
     folder = exports["float"]
     build = tmp_path / "m4"
     run = lambda *cmd: subprocess.run(cmd, capture_output=True, text=True, timeout=180)  # noqa: E731
-    proc = run("cmake", "-S", str(folder), "-B", str(build),
-               f"-DCMAKE_TOOLCHAIN_FILE={folder / 'arm-none-eabi.cmake'}")
+    proc = run(
+        "cmake",
+        "-S",
+        str(folder),
+        "-B",
+        str(build),
+        f"-DCMAKE_TOOLCHAIN_FILE={folder / 'arm-none-eabi.cmake'}",
+    )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     proc = run("cmake", "--build", str(build))
     assert proc.returncode == 0, proc.stdout + proc.stderr

@@ -114,8 +114,13 @@ def test_reference_runs_the_checks_in_the_declared_order(fns, defaults, monkeypa
     """The reference evaluates the checks in STEP_CHECKS' order, whatever that order is."""
     from runtime.export.golden import open_loop_inputs
 
-    d = type(defaults)(defaults.controller.with_variant(variant), defaults.fuzzy,
-                       defaults.period, defaults.radius, defaults.scenario)
+    d = type(defaults)(
+        defaults.controller.with_variant(variant),
+        defaults.fuzzy,
+        defaults.period,
+        defaults.radius,
+        defaults.scenario,
+    )
     inp = open_loop_inputs(d.scenario, 2)
     seen: list[str] = []
 
@@ -123,18 +128,20 @@ def test_reference_runs_the_checks_in_the_declared_order(fns, defaults, monkeypa
         def check(st):
             seen.append(name)
             return fail(st)
+
         return check
 
-    monkeypatch.setattr(reference, "FAILS",
-                        {n: recorder(n, f) for n, f in reference.FAILS.items()})
+    monkeypatch.setattr(reference, "FAILS", {n: recorder(n, f) for n, f in reference.FAILS.items()})
     for order in (codes.STEP_CHECKS, tuple(reversed(codes.STEP_CHECKS))):
         seen.clear()
         monkeypatch.setattr(reference, "STEP_CHECKS", order)
-        res = reference.fsmc_reference_step(inp.leader[1], inp.follower[1], inp.desired[1],
-                                       np.zeros((625, 2)), d, fns)
+        res = reference.fsmc_reference_step(
+            inp.leader[1], inp.follower[1], inp.desired[1], np.zeros((625, 2)), d, fns
+        )
         assert res.code == 0
-        assert seen == [c.name for c in order
-                        if not c.c_only and (d.controller.compensated or not c.adaptive)]
+        assert seen == [
+            c.name for c in order if not c.c_only and (d.controller.compensated or not c.adaptive)
+        ]
 
 
 def test_reference_returns_the_first_failing_checks_code(fns, defaults, monkeypatch):
@@ -155,8 +162,13 @@ def test_reference_returns_the_first_failing_checks_code(fns, defaults, monkeypa
 
 
 def test_sim_driver_prints_the_declared_codes_and_ranks_stops_as_outcome():
-    text = render("csim_driver.c.jinja", banner="", plant_header="plant.h",
-                  sim_codes=codes.SIM_CODES, layout="{}")
+    text = render(
+        "csim_driver.c.jinja",
+        banner="",
+        plant_header="plant.h",
+        sim_codes=codes.SIM_CODES,
+        layout="{}",
+    )
     for c in codes.SIM_CODES:
         assert re.search(rf"^#define {c.name} {c.value} /\* ", text, re.M), c.name
     loop = text[text.index("for (n = start; n < start + count; ++n)") :]
@@ -168,8 +180,10 @@ def test_sim_driver_prints_the_declared_codes_and_ranks_stops_as_outcome():
 
 def test_first_bad_ranks_a_tie_by_stop_kinds(monkeypatch):
     """Period 1 has a follower at l <= r and a non-finite value: the first kind wins."""
-    rows = {"l": np.array([[0.3, 0.02, 0.3], [0.3, 0.3, 0.3]]),
-            "u": np.array([[0.0, np.nan, 0.0], [0.0, 0.0, 0.0]])}
+    rows = {
+        "l": np.array([[0.3, 0.02, 0.3], [0.3, 0.3, 0.3]]),
+        "u": np.array([[0.0, np.nan, 0.0], [0.0, 0.0, 0.0]]),
+    }
     assert outcome.first_bad(rows, 0.05) == (1, outcome.CLOSE, 0)
     monkeypatch.setattr(outcome, "STOP_KINDS", (outcome.NONFINITE, outcome.CLOSE))
     # the non-finite value is follower 0's alone: the stop names it
@@ -189,7 +203,12 @@ def test_singular_is_g_inv_alone_overflow_of_u_and_desired_before_the_state():
     names = [c.name for c in codes.STEP_CHECKS]
     assert names.index("inputs") < names.index("desired") < names.index("l")
     assert [c.name for c in codes.INIT_CHECKS] == [
-        "null", "config", "law", "sigma", "bound", "normal"
+        "null",
+        "config",
+        "law",
+        "sigma",
+        "bound",
+        "normal",
     ]
 
 
@@ -206,14 +225,16 @@ def test_reference_refuses_a_bad_desired_state(fns, defaults):
     for l_d, psi_d in ((r, 0.5), (0.5 * r, 0.5), (-1.0, 0.5), (np.nan, 0.5), (0.3, np.inf)):
         res = step(inp.leader[0], inp.follower[0], [l_d, psi_d], theta, defaults, fns)
         assert res.code == bad and res.u is None and res.theta is theta
-    assert step(inp.leader[0], inp.follower[0], [r * (1 + 1e-9), 0.5], theta, defaults,
-                fns).code == 0
+    assert (
+        step(inp.leader[0], inp.follower[0], [r * (1 + 1e-9), 0.5], theta, defaults, fns).code == 0
+    )
     on_leader = inp.leader[0].copy()  # the follower's centre on the leader's: l = r
     assert step(inp.leader[0], on_leader, [r, 0.5], theta, defaults, fns).code == bad
     nan_leader = inp.leader[0].copy()
     nan_leader[4] = np.nan
     assert step(nan_leader, inp.follower[0], [r, 0.5], theta, defaults, fns).code == (
-        codes.CODE["FSMC_ERR_NONFINITE_INPUT"].value)
+        codes.CODE["FSMC_ERR_NONFINITE_INPUT"].value
+    )
 
 
 def test_reference_reports_overflow_of_u_as_overflow(fns, defaults):
@@ -224,10 +245,10 @@ def test_reference_reports_overflow_of_u_as_overflow(fns, defaults):
     inp = open_loop_inputs(defaults.scenario, 2)
     for variant in ("ra-smc", "smc"):
         cc = ControllerConfig(variant, kappa=(1.7976931348623157e308, 15.0))
-        d = type(defaults)(cc, defaults.fuzzy, defaults.period, defaults.radius,
-                           defaults.scenario)
-        res = reference.fsmc_reference_step(inp.leader[0], inp.follower[0], inp.desired[0],
-                                            np.zeros((625, 2)), d, fns)
+        d = type(defaults)(cc, defaults.fuzzy, defaults.period, defaults.radius, defaults.scenario)
+        res = reference.fsmc_reference_step(
+            inp.leader[0], inp.follower[0], inp.desired[0], np.zeros((625, 2)), d, fns
+        )
         assert res.code == codes.CODE["FSMC_ERR_OVERFLOW"].value, variant
         assert np.all(np.isfinite(fns.g_inv(inp.leader[0], inp.follower[0], d.radius)))
 
@@ -243,8 +264,13 @@ def test_python_configs_refuse_subnormal_values(fns, defaults, tmp_path):
     from runtime.sliding_mode import ControllerConfig
 
     tiny = 2.2250738585072014e-308
-    for kw in ({"lam": (tiny / 2, 2.0)}, {"kappa": (5.0, 5e-324)}, {"eta": (1e-310, 0.5)},
-               {"gamma": (5e-5, tiny / 4)}, {"boundary": 1e-320}):
+    for kw in (
+        {"lam": (tiny / 2, 2.0)},
+        {"kappa": (5.0, 5e-324)},
+        {"eta": (1e-310, 0.5)},
+        {"gamma": (5e-5, tiny / 4)},
+        {"boundary": 1e-320},
+    ):
         with pytest.raises(ValueError, match="subnormal"):
             ControllerConfig(**kw)
     ControllerConfig(lam=(tiny, tiny), boundary=tiny)  # the smallest normal is fine
@@ -253,9 +279,10 @@ def test_python_configs_refuse_subnormal_values(fns, defaults, tmp_path):
             FuzzyConfig(widths=((w,) * 5,) * 4)
     FuzzyConfig(centres=((0.0,) * 5,) * 4, widths=((1e-150,) * 5,) * 4)
     text = (SCENARIO_DIR / "line-circle.toml").read_text()
-    for old, new, key in (("radius = 0.05", "radius = 1e-310", "radius"),
-                          ("controller_period = 1e-3", "controller_period = 1e-320",
-                           "controller_period")):
+    for old, new, key in (
+        ("radius = 0.05", "radius = 1e-310", "radius"),
+        ("controller_period = 1e-3", "controller_period = 1e-320", "controller_period"),
+    ):
         assert old in text
         path = tmp_path / "s.toml"
         path.write_text(text.replace(old, new))
@@ -265,8 +292,13 @@ def test_python_configs_refuse_subnormal_values(fns, defaults, tmp_path):
     with pytest.raises(FormationError, match="subnormal") as info:
         load_scenario(str(path))
     assert "\n" not in str(info.value)
-    d = type(defaults)(ControllerConfig(gamma=(1e-40, 1e-40)), defaults.fuzzy,
-                       defaults.period, defaults.radius, defaults.scenario)
+    d = type(defaults)(
+        ControllerConfig(gamma=(1e-40, 1e-40)),
+        defaults.fuzzy,
+        defaults.period,
+        defaults.radius,
+        defaults.scenario,
+    )
     export_files(fns, d, "double")
     with pytest.raises(FormationError, match="gamma .* is not a normal float"):
         export_files(fns, d, "float")

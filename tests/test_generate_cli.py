@@ -26,8 +26,9 @@ from runtime.cli import main
 
 def snapshot(root: Path) -> dict[str, bytes]:
     """Every file under ``root`` (relative path -> bytes)."""
-    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*"))
-            if p.is_file()}
+    return {
+        str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()
+    }
 
 
 def one_error_line(capsys: pytest.CaptureFixture[str]) -> str:
@@ -58,8 +59,11 @@ def test_a_modified_generated_file_is_reported_stale_with_a_diff(
     shutil.copytree(generated_dir("kinematic"), tree / "kinematic")
     c_file = tree / "kinematic" / "c" / "formation_kinematic.c"
     text = c_file.read_text()
-    c_file.write_text(text.replace("if (formation_kinematic_casadi_G_inv(",
-                                   "if (1 + formation_kinematic_casadi_G_inv(", 1))
+    c_file.write_text(
+        text.replace(
+            "if (formation_kinematic_casadi_G_inv(", "if (1 + formation_kinematic_casadi_G_inv(", 1
+        )
+    )
     (tree / "kinematic" / "API.md").unlink()
     (tree / "kinematic" / "casadi" / "leftover.casadi").write_text("old\n")
     monkeypatch.setattr(derive.generate, "generated_dir", lambda model: tree / model)
@@ -76,9 +80,9 @@ def test_a_modified_generated_file_is_reported_stale_with_a_diff(
     assert "stale: generated/kinematic/casadi/leftover.casadi" in out
     assert "no longer generated" in out
     err = [line for line in captured.err.splitlines() if line.strip()]
-    assert err == ["formation generate --check: 3 stale file(s); run `make generate` "
-                   "to update generated/"]
-
+    assert err == [
+        "formation generate --check: 3 stale file(s); run `make generate` to update generated/"
+    ]
 
 
 # --- --out DIR --real float ----------------------------------------------------------------
@@ -99,15 +103,30 @@ def test_out_float_writes_a_complete_folder(float_out: Path) -> None:
     for rel, digest in manifest["files"].items():
         assert hashlib.sha256(files[rel]).hexdigest() == digest, rel
     expected = {
-        "API.md", "REPORT.md", "c/CMakeLists.txt", "c/Makefile", "c/formation_paper.c",
-        "c/formation_paper.h", "c/formation_paper_casadi.c", "c/formation_paper_casadi.h",
+        "API.md",
+        "REPORT.md",
+        "c/CMakeLists.txt",
+        "c/Makefile",
+        "c/formation_paper.c",
+        "c/formation_paper.h",
+        "c/formation_paper_casadi.c",
+        "c/formation_paper_casadi.h",
         "c/selftest.c",
-    } | {f"casadi/{n}.casadi" for n in (
-        "G_inv", "formation_accel", "formation_terms", "relative_state", "robot_dynamics",
-        "uncertainty_d")}
+    } | {
+        f"casadi/{n}.casadi"
+        for n in (
+            "G_inv",
+            "formation_accel",
+            "formation_terms",
+            "relative_state",
+            "robot_dynamics",
+            "uncertainty_d",
+        )
+    }
     assert set(files) == expected
     assert sorted(manifest["functions"]) == sorted(
-        Path(p).stem for p in expected if p.startswith("casadi/"))
+        Path(p).stem for p in expected if p.startswith("casadi/")
+    )
     assert b"typedef float formation_real;" in files["c/formation_paper.h"]
     assert b"Real type of the C code: `float`" in files["API.md"]
 
@@ -118,8 +137,12 @@ def test_output_is_byte_identical_across_runs(
 ) -> None:
     again = tmp_path / "again"
     # without compiling: the C build happens in a separate folder and adds nothing to --out
-    assert main(["generate", "--model", "paper", "--out", str(again), "--real", "float",
-                 "--no-compile"]) == 0
+    assert (
+        main(
+            ["generate", "--model", "paper", "--out", str(again), "--real", "float", "--no-compile"]
+        )
+        == 0
+    )
     assert snapshot(again) == snapshot(float_out)
     assert f"generated {again}" in capsys.readouterr().out
 
@@ -162,7 +185,9 @@ def test_singular_model_is_refused(
 
 @pytest.mark.slow
 def test_missing_compiler_is_refused(
-    existing: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+    existing: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     empty = tmp_path / "empty-bin"
@@ -180,8 +205,9 @@ def test_failing_compiler_is_refused(
     existing: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     strict = c_build.model_flags
-    monkeypatch.setattr(c_build, "model_flags",
-                        lambda real: [*strict(real), "-fno-such-option-formation"])
+    monkeypatch.setattr(
+        c_build, "model_flags", lambda real: [*strict(real), "-fno-such-option-formation"]
+    )
     before = snapshot(existing)
     assert _generate_into(existing, "--real", "float") != 0
     line = one_error_line(capsys)
@@ -198,8 +224,10 @@ def test_unconvertible_function_is_refused(
 
     def with_gamma(model: object, remark4: object) -> list[FunctionSpec]:
         bad = FunctionSpec(
-            "gamma_of_x", (Arg("x", (x,), "a number"),),
-            (Output("y", sp.Matrix([sp.gamma(x)]), "Gamma(x)"),), "Not convertible.",
+            "gamma_of_x",
+            (Arg("x", (x,), "a number"),),
+            (Output("y", sp.Matrix([sp.gamma(x)]), "Gamma(x)"),),
+            "Not convertible.",
         )
         return [*real_specs(model, remark4), bad]
 

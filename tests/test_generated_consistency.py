@@ -178,7 +178,7 @@ class RunningError:
                 err = (len(kids) - 1) * u * abs(val)
                 for n, k in enumerate(kids):
                     if e[k]:
-                        err += e[k] * abs(math.prod(vals[:n] + vals[n + 1:]))
+                        err += e[k] * abs(math.prod(vals[:n] + vals[n + 1 :]))
             elif kind == "pow":
                 b, eb = v[kids[0]], e[kids[0]]
                 if b < 0 and not p.is_integer() or b == 0 and p < 0:
@@ -258,16 +258,20 @@ class Generated:
         spec = self.specs[name]
         res = self.casadi[name](*(np.asarray(inputs[a.name], float) for a in spec.inputs))
         res = res if isinstance(res, tuple | list) else [res]
-        return [np.array(r, dtype=float).reshape(o.shape)
-                for r, o in zip(res, spec.outputs, strict=True)]
+        return [
+            np.array(r, dtype=float).reshape(o.shape)
+            for r, o in zip(res, spec.outputs, strict=True)
+        ]
 
     def error_bound(self, name: str, inputs: dict[str, np.ndarray], real: str) -> list[np.ndarray]:
         """E per output (shaped like it): the running error bound at ``inputs``."""
         spec = self.specs[name]
         bounds = self.running_error[name](stacked(spec, inputs), U[real])
         sizes = np.cumsum([0, *(o.shape[0] * o.shape[1] for o in spec.outputs)])
-        return [bounds[a:b].reshape(o.shape, order="F")
-                for a, b, o in zip(sizes[:-1], sizes[1:], spec.outputs, strict=True)]
+        return [
+            bounds[a:b].reshape(o.shape, order="F")
+            for a, b, o in zip(sizes[:-1], sizes[1:], spec.outputs, strict=True)
+        ]
 
 
 def stacked(spec: FunctionSpec, inputs: dict[str, np.ndarray]) -> np.ndarray:
@@ -308,9 +312,15 @@ class Models:
             float_dir / "c", build / "float" / "libformation.so", real="float"
         )
         return Generated(
-            name=name, spec=spec, specs=specs, lambdified=lambdified, casadi=functions,
-            running_error=running_error, c_double=CLibrary(so_double, name, "double"),
-            c_float=CLibrary(so_float, name, "float"), float_dir=float_dir,
+            name=name,
+            spec=spec,
+            specs=specs,
+            lambdified=lambdified,
+            casadi=functions,
+            running_error=running_error,
+            c_double=CLibrary(so_double, name, "double"),
+            c_float=CLibrary(so_float, name, "float"),
+            float_dir=float_dir,
             leaders=tuple(m.label for m in model.leaders),
         )
 
@@ -402,8 +412,10 @@ def mismatch(
     bad = ~(np.abs(diff) <= bound)
     if not bad.any():
         return None
-    return (f"{out} ({real}): |diff| {np.abs(diff)[bad]} > bound {bound[bad]} (S {scale:.3g})"
-            f"\nwant {want.ravel()}\ngot  {got.ravel()}")
+    return (
+        f"{out} ({real}): |diff| {np.abs(diff)[bad]} > bound {bound[bad]} (S {scale:.3g})"
+        f"\nwant {want.ravel()}\ngot  {got.ravel()}"
+    )
 
 
 def function_cases() -> list[tuple[str, str]]:
@@ -412,8 +424,9 @@ def function_cases() -> list[tuple[str, str]]:
         spec = load_model(m)
         rate = "formation_accel" if spec.order == 2 else "formation_rate"
         plant = "robot_dynamics" if spec.order == 2 else "robot_kinematics"
-        for f in sorted(("G_inv", rate, "formation_terms", "relative_state", plant,
-                         "uncertainty_d")):
+        for f in sorted(
+            ("G_inv", rate, "formation_terms", "relative_state", plant, "uncertainty_d")
+        ):
             cases.append((m, f))
     return cases
 
@@ -443,8 +456,7 @@ def test_sympy_casadi_and_c_agree_in_double(
     for k, out in enumerate(spec.outputs):
         assert np.all(np.isfinite(b[k])), f"{out.name} not finite: {b[k]}"
         scale = max(1.0, *(float(np.abs(z[k]).max()) for z in (a, b, c)))
-        for what, want, got in (("SymPy/CasADi", a, b), ("SymPy/C", a, c),
-                                ("CasADi/C", b, c)):
+        for what, want, got in (("SymPy/CasADi", a, b), ("SymPy/C", a, c), ("CasADi/C", b, c)):
             msg = mismatch(out.name, want[k], got[k], "double", bounds[k], scale)
             if msg:
                 problems.append(f"{what} {msg}")
@@ -488,8 +500,13 @@ def test_psi_and_phi_lie_in_the_documented_half_open_range(models: Models, model
     """
     g = models[model]
     r = 0.05
-    v = {"q_i": np.array([-1.0, 0.0, np.pi]), "q_k": np.array([r, 0.0, np.pi]),
-         "dq_i": np.zeros(3), "dq_k": np.zeros(3), "r": np.array([r])}
+    v = {
+        "q_i": np.array([-1.0, 0.0, np.pi]),
+        "q_k": np.array([r, 0.0, np.pi]),
+        "dq_i": np.zeros(3),
+        "dq_k": np.zeros(3),
+        "r": np.array([r]),
+    }
     spec = g.specs["relative_state"]
     for out in g.ca("relative_state", v), g.c_double(spec, v):
         for k, o in enumerate(spec.outputs):
@@ -546,13 +563,17 @@ def test_G_inv_times_G_is_identity(models: Models, model: str, data: st.DataObje
     g = models[model]
     v = data.draw(scenes(g.leaders), label="state")
     for impl, real in (("casadi", "double"), ("c-double", "double"), ("c-float", "float")):
-        w = v if real == "double" else {k: np.asarray(x, np.float32).astype(float)
-                                        for k, x in v.items()}
+        w = (
+            v
+            if real == "double"
+            else {k: np.asarray(x, np.float32).astype(float) for k, x in v.items()}
+        )
         G, G_inv = _G(g, w, impl)
         e_G = g.error_bound("formation_terms", w, real)[0]
         e_inv = g.error_bound("G_inv", w, real)[0]
-        bound = (ERROR_FACTOR * (e_inv @ np.abs(G) + np.abs(G_inv) @ e_G)
-                 + 2 * U["double"] * np.abs(G_inv) @ np.abs(G))
+        bound = ERROR_FACTOR * (e_inv @ np.abs(G) + np.abs(G_inv) @ e_G) + 2 * U["double"] * np.abs(
+            G_inv
+        ) @ np.abs(G)
         if real == "float" and not np.all(bound < 1):
             continue
         err = np.abs(G_inv @ G - np.eye(2))
@@ -585,8 +606,11 @@ def test_det_G_is_remark_4s_closed_form(models: Models, model: str) -> None:
     g = models[model]
     for v in _random_states(g, 200, seed=4):
         for impl, real in (("casadi", "double"), ("c-double", "double"), ("c-float", "float")):
-            w = v if real == "double" else {k: np.asarray(x, np.float32).astype(float)
-                                            for k, x in v.items()}
+            w = (
+                v
+                if real == "double"
+                else {k: np.asarray(x, np.float32).astype(float) for k, x in v.items()}
+            )
             r, th_k = w["r"][0], w["q_k"][2]
             castor = w["q_k"][:2] + r * np.array([np.cos(th_k), np.sin(th_k)])
             e = {m: w[f"q_{m}"][:2] - castor for m in g.leaders}
@@ -746,9 +770,11 @@ def test_generated_plant_is_eq_3(models: Models, model: str) -> None:
 def test_model_flags_are_casadis() -> None:
     assert model_flags("double") == ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror"]
     assert model_flags("float")[5:] == ["-Wdouble-promotion", "-Wfloat-conversion"]
-    assert strict_flags("double") == strict_flags("float") == [
-        *model_flags("double"), "-Wdouble-promotion", "-Wconversion", "-Wvla"
-    ]
+    assert (
+        strict_flags("double")
+        == strict_flags("float")
+        == [*model_flags("double"), "-Wdouble-promotion", "-Wconversion", "-Wvla"]
+    )
 
 
 @pytest.mark.parametrize("model", MODELS)

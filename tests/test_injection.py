@@ -50,20 +50,27 @@ def _builds(folder: Path, tmp_path: Path, targets: tuple[str, ...] = ()) -> None
     """``make -n``, ``make`` and CMake (configure and build) in ``folder``; none runs a
     payload."""
     if HAVE_MAKE:
-        dry = subprocess.run(["make", "-n", *targets], cwd=folder, capture_output=True,
-                             text=True, timeout=300)
+        dry = subprocess.run(
+            ["make", "-n", *targets], cwd=folder, capture_output=True, text=True, timeout=300
+        )
         assert dry.returncode == 0, dry.stderr
         assert "SENT" not in dry.stdout
-        real = subprocess.run(["make", *targets], cwd=folder, capture_output=True, text=True,
-                              timeout=300)
+        real = subprocess.run(
+            ["make", *targets], cwd=folder, capture_output=True, text=True, timeout=300
+        )
         assert real.returncode == 0, real.stderr
     if HAVE_CMAKE:
         build = tmp_path / "cmake-build"
-        conf = subprocess.run(["cmake", "-S", str(folder), "-B", str(build)],
-                              capture_output=True, text=True, timeout=300)
+        conf = subprocess.run(
+            ["cmake", "-S", str(folder), "-B", str(build)],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         assert conf.returncode == 0, conf.stderr
-        made = subprocess.run(["cmake", "--build", str(build)], capture_output=True, text=True,
-                              timeout=300)
+        made = subprocess.run(
+            ["cmake", "--build", str(build)], capture_output=True, text=True, timeout=300
+        )
         assert made.returncode == 0, made.stderr
     assert _sentinels(tmp_path) == []
 
@@ -71,8 +78,10 @@ def _builds(folder: Path, tmp_path: Path, targets: tuple[str, ...] = ()) -> None
 # ------------------------------------------------------------------ the escapers
 
 
-@pytest.mark.parametrize("text", [EVIL_FILE, EVIL_DIR + "/" + EVIL_FILE, "a */ b", "x\\",
-                                  "end -->", "tab\there\r\x00\u2028"])
+@pytest.mark.parametrize(
+    "text",
+    [EVIL_FILE, EVIL_DIR + "/" + EVIL_FILE, "a */ b", "x\\", "end -->", "tab\there\r\x00\u2028"],
+)
 def test_banners_stay_comments(text):
     for style in ("c", "hash", "markdown"):
         out = banner(style, text, text)
@@ -90,10 +99,15 @@ def test_banners_stay_comments(text):
 @pytest.mark.skipif(not shutil.which("gcc"), reason="needs gcc")
 def test_a_c_banner_compiles_as_one_comment(tmp_path):
     src = tmp_path / "b.c"
-    src.write_text(banner("c", EVIL_DIR + "/" + EVIL_FILE + " */ int injected;", "t") +
-                   "int only(void) { return 0; }\n")
-    res = subprocess.run(["gcc", "-std=c99", "-pedantic", "-Werror", "-c", str(src), "-o",
-                          str(tmp_path / "b.o")], capture_output=True, text=True)
+    src.write_text(
+        banner("c", EVIL_DIR + "/" + EVIL_FILE + " */ int injected;", "t")
+        + "int only(void) { return 0; }\n"
+    )
+    res = subprocess.run(
+        ["gcc", "-std=c99", "-pedantic", "-Werror", "-c", str(src), "-o", str(tmp_path / "b.o")],
+        capture_output=True,
+        text=True,
+    )
     assert res.returncode == 0, res.stderr
     nm = subprocess.run(["nm", str(tmp_path / "b.o")], capture_output=True, text=True)
     assert "only" in nm.stdout and "injected" not in nm.stdout

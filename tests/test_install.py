@@ -34,8 +34,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _git_files(*folders: str) -> list[str]:
     try:
-        out = subprocess.run(["git", "ls-files", *folders], cwd=ROOT, check=True,
-                             capture_output=True, text=True).stdout
+        out = subprocess.run(
+            ["git", "ls-files", *folders], cwd=ROOT, check=True, capture_output=True, text=True
+        ).stdout
     except (OSError, subprocess.CalledProcessError):
         pytest.skip("not a git checkout")
     return out.split()
@@ -45,7 +46,8 @@ def test_every_package_of_the_source_tree_is_listed_in_pyproject():
     config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
     on_disk = {
         ".".join(p.parent.relative_to(ROOT).parts)
-        for top in ("derive", "runtime") for p in (ROOT / top).rglob("__init__.py")
+        for top in ("derive", "runtime")
+        for p in (ROOT / top).rglob("__init__.py")
     }
     mapped = config["package-dir"]
     assert mapped == {"runtime.templates": "templates", "runtime.generated": "generated"}
@@ -72,7 +74,8 @@ def test_every_source_of_the_c_backend_cache_key_exists():
         assert found, pattern
         assert all(p.is_file() and p.is_relative_to(ROOT) for p in found)
     assert paths.project_files("templates/csim_driver.c.jinja") == [
-        ROOT / "templates" / "csim_driver.c.jinja"]
+        ROOT / "templates" / "csim_driver.c.jinja"
+    ]
     with pytest.raises(ValueError):
         paths.project_files("tests/*.py")
 
@@ -98,9 +101,13 @@ def test_user_models_are_read_and_written_in_the_user_data_folder(tmp_path, monk
 
 # --- the wheel, installed ---------------------------------------------------------------
 
+
 def _files(root: Path) -> dict[str, tuple[int, int]]:
-    return {str(p.relative_to(root)): (p.stat().st_size, p.stat().st_mtime_ns)
-            for p in sorted(root.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(root)): (p.stat().st_size, p.stat().st_mtime_ns)
+        for p in sorted(root.rglob("*"))
+        if p.is_file()
+    }
 
 
 def _digests(python: Path, cwd: Path, env: dict[str, str]) -> dict:
@@ -114,8 +121,9 @@ def _digests(python: Path, cwd: Path, env: dict[str, str]) -> dict:
         "  'sources': [[p.name, hashlib.sha256(p.read_bytes()).hexdigest()]\n"
         "              for g in GENERATOR_SOURCES for p in paths.project_files(g)]}))\n"
     )
-    out = subprocess.run([str(python), "-c", script], cwd=cwd, env=env, check=True,
-                         capture_output=True, text=True).stdout
+    out = subprocess.run(
+        [str(python), "-c", script], cwd=cwd, env=env, check=True, capture_output=True, text=True
+    ).stdout
     return json.loads(out)
 
 
@@ -127,24 +135,67 @@ def installed(tmp_path_factory):
     start = time.perf_counter()
     # from a copy without build products: setuptools would reuse a stale build/ folder
     source = tmp / "source"
-    shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(
-        ".git", ".venv", "build", "results", "out", "*.egg-info", "__pycache__", ".*_cache",
-        ".hypothesis"))
+    shutil.copytree(
+        ROOT,
+        source,
+        ignore=shutil.ignore_patterns(
+            ".git",
+            ".venv",
+            "build",
+            "results",
+            "out",
+            "*.egg-info",
+            "__pycache__",
+            ".*_cache",
+            ".hypothesis",
+        ),
+    )
     subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation",
-         "-w", str(tmp / "dist"), str(source)], check=True, env=env, capture_output=True,
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "-q",
+            "--no-deps",
+            "--no-build-isolation",
+            "-w",
+            str(tmp / "dist"),
+            str(source),
+        ],
+        check=True,
+        env=env,
+        capture_output=True,
     )
     (wheel,) = (tmp / "dist").glob("formation_smc-*.whl")
     venv = tmp / "venv"
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
     python = venv / "bin" / "python"
     subprocess.run(
-        [sys.executable, "-m", "pip", "--python", str(python), "install", "-q", "--no-deps",
-         "--no-index", str(wheel)], check=True, env=env, capture_output=True,
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "--python",
+            str(python),
+            "install",
+            "-q",
+            "--no-deps",
+            "--no-index",
+            str(wheel),
+        ],
+        check=True,
+        env=env,
+        capture_output=True,
     )
-    site = Path(subprocess.run(
-        [str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-        check=True, capture_output=True, text=True).stdout.strip())
+    site = Path(
+        subprocess.run(
+            [str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+            check=True,
+            capture_output=True,
+            text=True,
+        ).stdout.strip()
+    )
     # this venv's third-party packages (NumPy, CasADi, ...), after the installed ones
     (site / "_test_venv.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
     print(f"wheel built and installed in {time.perf_counter() - start:.1f} s")
@@ -169,54 +220,78 @@ def test_every_command_runs_from_the_installed_wheel_in_any_folder(installed, tm
     work.mkdir()
     data = tmp_path / "data"
     env = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON")}
-    env |= {"FORMATION_CACHE": str(tmp_path / "cache"), "FORMATION_DATA": str(data),
-            "MPLBACKEND": "Agg"}
+    env |= {
+        "FORMATION_CACHE": str(tmp_path / "cache"),
+        "FORMATION_DATA": str(data),
+        "MPLBACKEND": "Agg",
+    }
     info = _digests(python, work, env)
     assert info["installed"] is True
     assert Path(info["runtime"]).is_relative_to(site), info
     assert Path(info["derive"]).is_relative_to(site), info
     assert Path(info["templates"]).is_relative_to(site / "runtime"), info
     # the cache key hashes the installed copies of the same sources, byte for byte
-    here = [[p.name, hashlib.sha256(p.read_bytes()).hexdigest()]
-            for g in GENERATOR_SOURCES for p in paths.project_files(g)]
+    here = [
+        [p.name, hashlib.sha256(p.read_bytes()).hexdigest()]
+        for g in GENERATOR_SOURCES
+        for p in paths.project_files(g)
+    ]
     assert info["sources"] == here
 
     mine = tmp_path / "mine.toml"
-    mine.write_text((paths.MODELS_DIR / "paper.toml").read_text().replace(
-        'name = "paper"', 'name = "mine"', 1))
+    mine.write_text(
+        (paths.MODELS_DIR / "paper.toml").read_text().replace('name = "paper"', 'name = "mine"', 1)
+    )
     before = _files(site)
     commands = {
         "check": ["check"],
         "generate": ["generate", "--model", "paper", "--out", "X"],
         "generate-user": ["generate", "--model", str(mine), "--no-compile"],
         "generate-shipped": ["generate", "--model", "paper"],
-        "simulate": ["simulate", "line-circle", "--duration", "0.2", "--no-figures",
-                     "--out", "Y"],
-        "simulate-c": ["simulate", "line-circle", "--duration", "0.2", "--no-figures",
-                       "--backend", "c", "--out", "Yc"],
+        "simulate": ["simulate", "line-circle", "--duration", "0.2", "--no-figures", "--out", "Y"],
+        "simulate-c": [
+            "simulate",
+            "line-circle",
+            "--duration",
+            "0.2",
+            "--no-figures",
+            "--backend",
+            "c",
+            "--out",
+            "Yc",
+        ],
         "export-c": ["export-c", "--out", "Z"],
         "reproduce": ["reproduce", "--duration", "0.2", "--out", "W"],
     }
     running = {
-        name: subprocess.Popen([str(formation), *args], cwd=work, env=env, text=True,
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        name: subprocess.Popen(
+            [str(formation), *args],
+            cwd=work,
+            env=env,
+            text=True,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+        )
         for name, args in commands.items()
     }
     done = {name: (p.wait(timeout=600), *p.communicate()) for name, p in running.items()}
-    failed = {n: err[-2000:] for n, (rc, _, err) in done.items()
-              if rc != 0 and n != "generate-shipped"}
+    failed = {
+        n: err[-2000:] for n, (rc, _, err) in done.items() if rc != 0 and n != "generate-shipped"
+    }
     assert not failed, failed
 
     # the shipped models are the installed package's: one line, exit 2, a hint to --out
     rc, _, err = done["generate-shipped"]
     assert rc == 2
     assert err.strip().count("\n") == 0 and "--out" in err, err
-    assert err.startswith("formation generate: error: generated/paper is part of the "
-                          "installed package")
+    assert err.startswith(
+        "formation generate: error: generated/paper is part of the installed package"
+    )
 
     assert (work / "X" / "manifest.json").is_file()
-    assert (work / "X" / "REPORT.md").read_text() == (paths.GENERATED_DIR / "paper"
-                                                       / "REPORT.md").read_text()
+    assert (work / "X" / "REPORT.md").read_text() == (
+        paths.GENERATED_DIR / "paper" / "REPORT.md"
+    ).read_text()
     assert (data / "generated" / "mine" / "casadi" / "G_inv.casadi").is_file()
     for out in ("Y", "Yc"):
         assert {p.name for p in (work / out).iterdir()} >= {"metrics.json", "log-smc.npz"}
@@ -227,12 +302,32 @@ def test_every_command_runs_from_the_installed_wheel_in_any_folder(installed, tm
 
     # the simulator finds the user's model in $FORMATION_DATA (the same equations as paper)
     scenario = tmp_path / "mine.toml"
-    scenario.write_text((paths.SCENARIOS_DIR / "line-circle.toml").read_text().replace(
-        'model = "paper"', 'model = "mine"', 1))
-    run = subprocess.run([str(formation), "simulate", str(scenario), "--duration", "0.2",
-                          "--no-figures", "--controller", "ra-smc", "--json", "--out", "M"],
-                         cwd=work, env=env, capture_output=True, text=True)
+    scenario.write_text(
+        (paths.SCENARIOS_DIR / "line-circle.toml")
+        .read_text()
+        .replace('model = "paper"', 'model = "mine"', 1)
+    )
+    run = subprocess.run(
+        [
+            str(formation),
+            "simulate",
+            str(scenario),
+            "--duration",
+            "0.2",
+            "--no-figures",
+            "--controller",
+            "ra-smc",
+            "--json",
+            "--out",
+            "M",
+        ],
+        cwd=work,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
     assert run.returncode == 0, run.stderr
+
     def ra_smc(out: str) -> list[dict]:
         rows = json.loads((work / out / "metrics.json").read_text())["metrics"]
         return [row for row in rows if row["controller"] == "ra-smc"]

@@ -96,8 +96,9 @@ def test_integrated_eq3_slides_by_the_integral_of_pi_perp():
         return np.array([dx, dy, dth, ddx, ddy, ddth, pi_perp])
 
     z0 = np.array([0.0, 0.0, 0.3, 0.4, -0.1, 0.2, 0.0])
-    sol = solve_ivp(rhs, (0.0, 12.0), z0, method="DOP853",
-                    rtol=1e-11, atol=1e-12, dense_output=True)
+    sol = solve_ivp(
+        rhs, (0.0, 12.0), z0, method="DOP853", rtol=1e-11, atol=1e-12, dense_output=True
+    )
     assert sol.success
     ts = np.linspace(0.0, 12.0, 61)
     z = sol.sol(ts)
@@ -113,16 +114,26 @@ def test_integrated_eq3_slides_by_the_integral_of_pi_perp():
 def test_inputs_do_not_change_the_lateral_velocity(scale: float):
     """With the heading held (no rotation input or pi_theta), any acceleration input
     leaves the lateral velocity at t * pi_perp, the integral of a constant pi_perp."""
+
     def run(gain: float) -> float:
         def rhs(t: float, z: np.ndarray) -> np.ndarray:
             x, y, th, dx, dy, dth = z
             a = gain * math.sin(2.0 * t)
             p = np.array([0.1, -0.2, 0.0])
-            return np.array([dx, dy, dth, -dy * dth + math.cos(th) * a + p[0],
-                             dx * dth + math.sin(th) * a + p[1], 0.0])
+            return np.array(
+                [
+                    dx,
+                    dy,
+                    dth,
+                    -dy * dth + math.cos(th) * a + p[0],
+                    dx * dth + math.sin(th) * a + p[1],
+                    0.0,
+                ]
+            )
 
-        sol = solve_ivp(rhs, (0.0, 5.0), [0, 0, 0.7, 0, 0, 0], method="DOP853",
-                        rtol=1e-11, atol=1e-12)
+        sol = solve_ivp(
+            rhs, (0.0, 5.0), [0, 0, 0.7, 0, 0, 0], method="DOP853", rtol=1e-11, atol=1e-12
+        )
         x, y, th, dx, dy, dth = sol.y[:, -1]
         return -dx * math.sin(th) + dy * math.cos(th)
 
@@ -173,7 +184,11 @@ def test_lateral_damping_needs_order_two(tmp_path):
 
     text = Path(load_model("kinematic").source).read_text(encoding="utf-8")
     path = tmp_path / "k.toml"
-    path.write_text(text.replace("[robot]", "[robot]\nlateral_damping = 1.0", 1)
-                    .replace('name = "kinematic"', 'name = "k2"'), encoding="utf-8")
+    path.write_text(
+        text.replace("[robot]", "[robot]\nlateral_damping = 1.0", 1).replace(
+            'name = "kinematic"', 'name = "k2"'
+        ),
+        encoding="utf-8",
+    )
     with pytest.raises(FormationError, match="needs order = 2"):
         load_model(str(path))

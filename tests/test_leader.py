@@ -176,7 +176,9 @@ def test_casadi_law_and_reference_step_agree_with_the_oracle(ref, phi):
         np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
         worst_u = max(worst_u, float(np.abs(want).max()))
         np.testing.assert_allclose(
-            np.asarray(step(t, pose)).ravel(), leader.reference_step(pose, t, T, ref),
-            rtol=1e-12, atol=1e-14,
+            np.asarray(step(t, pose)).ravel(),
+            leader.reference_step(pose, t, T, ref),
+            rtol=1e-12,
+            atol=1e-14,
         )
     assert worst_u > 1.0  # the law really acted

@@ -169,8 +169,11 @@ def test_to_npz_into_a_missing_folder_is_one_line(run, tmp_path):
 @pytest.mark.parametrize(
     ("change", "message"),
     [
-        (lambda g: {"u": g.u[:, :1]}, r"u has shape \(50, 1, 2\), expected \(n, F, 2\) = "
-                                      r"\(50, 2, 2\)"),
+        (
+            lambda g: {"u": g.u[:, :1]},
+            r"u has shape \(50, 1, 2\), expected \(n, F, 2\) = "
+            r"\(50, 2, 2\)",
+        ),
         (lambda g: {"l": g.l[:, 0]}, r"l has shape \(50,\), expected \(n, F\)"),
         (lambda g: {"q": g.q[:-1]}, r"q has shape \(49, 3, 3\)"),
         (lambda g: {"delta": g.delta[:2]}, r"delta has shape \(2, 2\), expected \(N, 2\)"),
@@ -206,8 +209,17 @@ def test_fields_are_float64_and_attribute_access_only(run):
 def test_row_buffers_are_period_major_views():
     store = row_buffers(7, 4, 3)
     assert tuple(store) == LOG_NAMES
-    rows = {"l": 3, "psi": 3, "s": 6, "u": 6, "d": 6, "d_hat": 6, "theta_norm": 6, "u_leader": 2,
-            "X_log": 24}
+    rows = {
+        "l": 3,
+        "psi": 3,
+        "s": 6,
+        "u": 6,
+        "d": 6,
+        "d_hat": 6,
+        "theta_norm": 6,
+        "u_leader": 2,
+        "X_log": 24,
+    }
     for name, buf in store.items():
         assert buf.shape == (rows[name], 7) and buf.dtype == np.float64
         assert buf.T.flags.c_contiguous  # one period's rows are contiguous

@@ -189,8 +189,17 @@ def test_windowed_rms_against_a_loop():
 
 def test_metrics_json_gains_windowed_rms(funcs, tmp_path):
     out = tmp_path / "out"
-    args = ["simulate", "line-circle", "--controller", "smc", "--duration", "0.2",
-            "--no-figures", "--out", str(out)]
+    args = [
+        "simulate",
+        "line-circle",
+        "--controller",
+        "smc",
+        "--duration",
+        "0.2",
+        "--no-figures",
+        "--out",
+        str(out),
+    ]
     assert main(args) == 0
     import json
 
@@ -201,8 +210,7 @@ def test_metrics_json_gains_windowed_rms(funcs, tmp_path):
     L = 0.1 * (log.t[-1] - log.t[0])
     assert w["window"] == pytest.approx(L) and len(w["t_start"]) == 10
     sel = (log.t >= 0) & (log.t < L)
-    assert w["rms_l"][0][0] == pytest.approx(_trapezoid_rms(log.t[sel], e[sel, 0, 0]),
-                                             rel=1e-12)
+    assert w["rms_l"][0][0] == pytest.approx(_trapezoid_rms(log.t[sel], e[sel, 0, 0]), rel=1e-12)
 
 
 # ----------------------------------------------------------------- the section

@@ -202,7 +202,9 @@ def test_each_figure_function(tmp_path):
         assert p.is_file() and p.stat().st_size > 5000
     # the log's radius sizes the robots' discs: another radius, another picture
     big = figures.trajectory_figure(
-        dataclasses.replace(log, radius=0.2), tmp_path / "big.png", snapshots=4,
+        dataclasses.replace(log, radius=0.2),
+        tmp_path / "big.png",
+        snapshots=4,
         title="five robots",
     )
     assert big.read_bytes() != out[0].read_bytes()

@@ -119,8 +119,11 @@ def test_generate_check_reports_orphan_folders_and_honours_model(
     monkeypatch.setattr(derive.generate, "generated_dir", lambda name: root / name)
     built = []
     real_build = derive.generate.build_model_artifacts
-    monkeypatch.setattr(derive.generate, "build_model_artifacts",
-                        lambda spec, *a, **k: built.append(spec.name) or real_build(spec, *a, **k))
+    monkeypatch.setattr(
+        derive.generate,
+        "build_model_artifacts",
+        lambda spec, *a, **k: built.append(spec.name) or real_build(spec, *a, **k),
+    )
     monkeypatch.setattr(derive.generate, "available_models", lambda: ["kinematic"])
     assert cli.main(["generate", "--check"]) == 1
     out = capsys.readouterr().out
@@ -189,11 +192,15 @@ def test_simulate_writes_a_manifest_and_only_this_runs_files(tmp_path) -> None:
     assert simulate(out) == 0
     manifest_matches(out)
     assert {p.name for p in out.glob("log-*.npz")} == {
-        "log-ra-smc.npz", "log-smc.npz", "log-ra-smc-sat.npz"
+        "log-ra-smc.npz",
+        "log-smc.npz",
+        "log-ra-smc-sat.npz",
     }
     assert simulate(out, "--controller", "smc") == 0
     assert sorted(p.name for p in out.iterdir()) == [
-        owned_dir.MANIFEST_NAME, "log-smc.npz", "metrics.json"
+        owned_dir.MANIFEST_NAME,
+        "log-smc.npz",
+        "metrics.json",
     ]
     manifest_matches(out)
     assert siblings(out) == ["run"]
@@ -208,8 +215,12 @@ def test_simulate_interrupted_while_writing_leaves_the_old_folder(tmp_path, monk
         raise KeyboardInterrupt
 
     monkeypatch.setattr(runtime.results, "scenario_metrics", interrupted)  # after the logs
-    assert cli.main(["simulate", "line-circle", "--duration", "0.3", "--no-figures",
-                     "--out", str(out)]) == 130  # other logs than the old folder's
+    assert (
+        cli.main(
+            ["simulate", "line-circle", "--duration", "0.3", "--no-figures", "--out", str(out)]
+        )
+        == 130
+    )  # other logs than the old folder's
     assert tree(out) == before
     assert siblings(out) == ["run"]
 
@@ -220,7 +231,10 @@ def test_simulate_sigint_leaves_the_old_folder(tmp_path) -> None:
     before = tree(out)
     proc = subprocess.Popen(
         [*FORMATION, "simulate", "line-circle", "--duration", "300", "--out", str(out)],
-        cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
     )
     deadline = time.time() + 30
     while not any(p.name.startswith(".run.new-") for p in tmp_path.iterdir()):
@@ -241,8 +255,12 @@ def test_simulate_sigint_leaves_the_old_folder(tmp_path) -> None:
 def test_concurrent_simulate_runs_end_consistent(tmp_path) -> None:
     out = tmp_path / "run"
     cmd = [*FORMATION, "simulate", "line-circle", *QUICK, "--out", str(out)]
-    procs = [subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                              text=True) for _ in range(2)]
+    procs = [
+        subprocess.Popen(
+            cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
+        for _ in range(2)
+    ]
     results = [(p.wait(timeout=120), p.communicate()[1]) for p in procs]
     assert sorted(rc for rc, _ in results) in ([0, 0], [0, 2]), results
     for rc, err in results:
@@ -292,7 +310,10 @@ def test_simulate_out_under_a_file_fails_before_computing(tmp_path) -> None:
     start = time.perf_counter()
     proc = subprocess.run(
         [*FORMATION, "simulate", "line-circle", "--duration", "60", "--out", "some_file/sub"],
-        cwd=tmp_path, capture_output=True, text=True, timeout=120,
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     seconds = time.perf_counter() - start
     assert proc.returncode == 2

@@ -21,8 +21,14 @@ SCENARIOS = ("line-circle", "triangle-circle", "line-sine", "pentagon-line")
 CONTROLLERS = ("ra-smc", "ra-smc-sat", "smc")
 TERMS = ("G", "L", "F1", "F2", "P1", "P2")
 CLAIM_KEYS = {
-    "follower", "rms_l", "rms_psi", "ra_smc_beats_smc_l", "ra_smc_beats_smc_psi", "d_ratio",
-    "d_hat_tracks_d", "formation_reached",
+    "follower",
+    "rms_l",
+    "rms_psi",
+    "ra_smc_beats_smc_l",
+    "ra_smc_beats_smc_psi",
+    "d_ratio",
+    "d_hat_tracks_d",
+    "formation_reached",
 }
 DURATION = 0.5
 
@@ -85,9 +91,7 @@ def test_claims_match_the_logs(reproduced):
                 e_psi = np.arctan2(np.sin(d_psi), np.cos(d_psi))
                 t = log["t"]
                 assert claim["rms_l"][c] == pytest.approx(_second_half_rms(t, e_l)[f], rel=1e-9)
-                assert claim["rms_psi"][c] == pytest.approx(
-                    _second_half_rms(t, e_psi)[f], rel=1e-9
-                )
+                assert claim["rms_psi"][c] == pytest.approx(_second_half_rms(t, e_psi)[f], rel=1e-9)
             rl, rp = claim["rms_l"], claim["rms_psi"]
             assert claim["ra_smc_beats_smc_l"] is (rl["ra-smc"] < rl["smc"])
             assert claim["ra_smc_beats_smc_psi"] is (rp["ra-smc"] < rp["smc"])

@@ -122,7 +122,10 @@ def write_artifacts(
             " --real float" if real == "float" else ""
         )
     with owned_dir(
-        Path(out_dir), command=command, force=force, manifest_name=MANIFEST_NAME,
+        Path(out_dir),
+        command=command,
+        force=force,
+        manifest_name=MANIFEST_NAME,
         generated_ok=True,
     ) as tmp:
         _write_casadi_files(tmp, specs, functions)

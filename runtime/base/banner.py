@@ -14,7 +14,12 @@ printable characters without the language's special marks as it is.
 from __future__ import annotations
 
 __all__ = [
-    "GENERATOR", "banner", "banner_lines", "comment_text", "markdown_code", "markdown_text",
+    "GENERATOR",
+    "banner",
+    "banner_lines",
+    "comment_text",
+    "markdown_code",
+    "markdown_text",
     "template_label",
 ]
 
@@ -35,8 +40,9 @@ def _visible(text: str) -> str:
     """``text`` on one line: control and other unprintable characters as backslash
     escapes (a newline as ``\\n``)."""
     return "".join(
-        ch if ch.isprintable() else _ESCAPES.get(ch, f"\\x{ord(ch):02x}" if ord(ch) < 256
-                                                 else f"\\u{ord(ch):04x}")
+        ch
+        if ch.isprintable()
+        else _ESCAPES.get(ch, f"\\x{ord(ch):02x}" if ord(ch) < 256 else f"\\u{ord(ch):04x}")
         for ch in text
     )
 

@@ -155,9 +155,7 @@ def _is_number(value: object) -> TypeGuard[int | float]:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
-def _bounds(
-    above: float | None, at_least: float | None, at_most: float | None
-) -> str:
+def _bounds(above: float | None, at_least: float | None, at_most: float | None) -> str:
     parts = []
     if above is not None:
         parts.append(f"> {above:g}")
@@ -240,17 +238,13 @@ class Table:
         """A finite real number within the bounds (``> above``, ``>= at_least``, ``<= at_most``)."""
         return self._number(self.raw(name, default), self.key(name), above, at_least, at_most, what)
 
-    def integer(
-        self, name: str, default: object = REQUIRED, *, minimum: int | None = None
-    ) -> int:
+    def integer(self, name: str, default: object = REQUIRED, *, minimum: int | None = None) -> int:
         """An integer (a TOML integer, not a float or a boolean) ``>= minimum``."""
         value, key = self.raw(name, default), self.key(name)
         if not isinstance(value, int) or isinstance(value, bool):
             raise InputFileError(self.source, key, f"expected an integer, got {describe(value)}")
         if minimum is not None and value < minimum:
-            raise InputFileError(
-                self.source, key, f"expected an integer >= {minimum}, got {value}"
-            )
+            raise InputFileError(self.source, key, f"expected an integer >= {minimum}, got {value}")
         return value
 
     def boolean(self, name: str, default: object = REQUIRED) -> bool:
@@ -340,16 +334,19 @@ class Table:
         if not isinstance(value, list) or not value:
             raise InputFileError(self.source, key, f"expected {expected}")
         if not any(isinstance(x, list) for x in value):
-            row = tuple(self._number(x, f"{key}[{j}]", above, None, None, None)
-                        for j, x in enumerate(value))
+            row = tuple(
+                self._number(x, f"{key}[{j}]", above, None, None, None) for j, x in enumerate(value)
+            )
             return (row,) * n_rows
         if len(value) != n_rows or not all(isinstance(r, list) and r for r in value):
             raise InputFileError(self.source, key, f"expected {expected}")
         if len({len(r) for r in value}) != 1:
             raise InputFileError(self.source, key, "every row needs the same number of entries")
         return tuple(
-            tuple(self._number(x, f"{key}[{i}][{j}]", above, None, None, None)
-                  for j, x in enumerate(r))
+            tuple(
+                self._number(x, f"{key}[{i}][{j}]", above, None, None, None)
+                for j, x in enumerate(r)
+            )
             for i, r in enumerate(value)
         )
 
@@ -366,7 +363,11 @@ class Table:
         """The sub-table ``name`` (an empty table when absent and ``default`` is None)."""
         value = self.raw(name, {} if default is None else default)
         return Table(
-            value, self.source, self.key(name), allowed=allowed, required=required,
+            value,
+            self.source,
+            self.key(name),
+            allowed=allowed,
+            required=required,
             pi_multiples=self.pi_multiples,
         )
 
@@ -376,13 +377,15 @@ class Table:
         """The non-empty array of tables ``[[name]]``; errors name ``name[j].key``."""
         value = self.raw(name)
         if not isinstance(value, list) or not value:
-            raise self.error(
-                name, f"expected one or more [[{name}]] tables, got {describe(value)}"
-            )
+            raise self.error(name, f"expected one or more [[{name}]] tables, got {describe(value)}")
         return [
             Table(
-                item, self.source, self.key(f"{name}[{j}]"),
-                allowed=allowed, required=required, pi_multiples=self.pi_multiples,
+                item,
+                self.source,
+                self.key(f"{name}[{j}]"),
+                allowed=allowed,
+                required=required,
+                pi_multiples=self.pi_multiples,
             )
             for j, item in enumerate(value)
         ]

@@ -131,13 +131,17 @@ def _inherited(folder: Path) -> dict[str, str]:
         found = _read_manifest(parent)
         if found is not None:
             prefix = folder.relative_to(parent).as_posix() + "/"
-            return {k[len(prefix):]: v for k, v in found[1].items() if k.startswith(prefix)}
+            return {k[len(prefix) :]: v for k, v in found[1].items() if k.startswith(prefix)}
     return {}
 
 
 def _compare(
-    folder: Path, files: dict[str, str], skip: str | None, prefix: str,
-    foreign: list[str], edited: list[str],
+    folder: Path,
+    files: dict[str, str],
+    skip: str | None,
+    prefix: str,
+    foreign: list[str],
+    edited: list[str],
 ) -> None:
     for entry in sorted(os.scandir(folder), key=lambda e: e.name):
         name, rel = entry.name, prefix + entry.name
@@ -148,7 +152,7 @@ def _compare(
             if own is not None:
                 _compare(Path(entry.path), own[1], own[0], rel + "/", foreign, edited)
                 continue
-            inner = {k[len(name) + 1:]: v for k, v in files.items() if k.startswith(name + "/")}
+            inner = {k[len(name) + 1 :]: v for k, v in files.items() if k.startswith(name + "/")}
             before = len(foreign)
             _compare(Path(entry.path), inner, None, rel + "/", foreign, edited)
             if len(foreign) == before and not inner:
@@ -207,8 +211,9 @@ def _make_parent(parent: Path, shown: str) -> None:
     try:
         parent.mkdir(parents=True, exist_ok=True)
     except (FileExistsError, NotADirectoryError):
-        blocker = next((p for p in [parent, *parent.parents] if p.exists() and not p.is_dir()),
-                       parent)
+        blocker = next(
+            (p for p in [parent, *parent.parents] if p.exists() and not p.is_dir()), parent
+        )
         raise FormationError(f"cannot create {shown}: {blocker} is a file") from None
     except OSError as exc:
         raise FormationError(f"cannot create {shown}: {exc.strerror}") from None

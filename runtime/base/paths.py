@@ -52,8 +52,12 @@ MODELS_DIR = DERIVE_DIR / "models"
 #: Project-relative names (as in the repository) of the folders above, for display and
 #: for :func:`project_files`; the generated/templates entries come first (they sit inside
 #: ``runtime/`` when installed).
-_NAMED = (("generated", GENERATED_DIR), ("templates", TEMPLATES_DIR),
-          ("runtime", RUNTIME_DIR), ("derive", DERIVE_DIR))
+_NAMED = (
+    ("generated", GENERATED_DIR),
+    ("templates", TEMPLATES_DIR),
+    ("runtime", RUNTIME_DIR),
+    ("derive", DERIVE_DIR),
+)
 
 
 def display_path(path: str | Path) -> str:

@@ -27,7 +27,6 @@ __all__ = ["ModelNames", "function_context", "model_context"]
 _WIDTH = 76
 
 
-
 @dataclass(frozen=True)
 class ModelNames:
     """The file and symbol names of one model's generated C."""

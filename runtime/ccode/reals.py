@@ -40,7 +40,10 @@ TOLERANCE = {"double": 1e-9, "float": 2e-3}
 
 #: Files of the export that run on the target: in a float export they use no double.
 FLOAT_ONLY_FILES = (
-    "fsmc_controller.h", "fsmc_controller.c", "fsmc_example.c", "fsmc_selftest_data.h"
+    "fsmc_controller.h",
+    "fsmc_controller.c",
+    "fsmc_example.c",
+    "fsmc_selftest_data.h",
 )
 
 

@@ -28,7 +28,6 @@ TOLERANCES: dict[str, tuple[float, float]] = {"double": (1e-12, 1e-12), "float":
 PointsByFunction = Mapping[str, Sequence[Mapping[str, Sequence[float]]]]
 
 
-
 @dataclass(frozen=True)
 class SelftestPoint:
     """One evaluation: input values by name and expected output values by name."""

@@ -15,16 +15,21 @@ from runtime.base.errors import FormationError
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "--model", default="paper", metavar="NAME|PATH",
+        "--model",
+        default="paper",
+        metavar="NAME|PATH",
         help="model name in derive/models/ or a path to a model file (default: paper)",
     )
     p.add_argument("--json", action="store_true", help="print the audit as JSON")
     p.add_argument(
-        "--strict", action="store_true",
+        "--strict",
+        action="store_true",
         help="also exit non-zero when a printed term differs from the derivation",
     )
     p.add_argument(
-        "--report", metavar="FILE", type=Path,
+        "--report",
+        metavar="FILE",
+        type=Path,
         help="also write the derivation report (Markdown) to FILE",
     )
 
@@ -51,7 +56,8 @@ def run(args: argparse.Namespace) -> int:
         return 1
     if args.strict and result.differing_terms:
         names = ", ".join(result.differing_terms)
-        print(f"formation check: printed terms differ from the derivation: {names}",
-              file=sys.stderr)
+        print(
+            f"formation check: printed terms differ from the derivation: {names}", file=sys.stderr
+        )
         return 1
     return 0

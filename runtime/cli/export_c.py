@@ -14,26 +14,39 @@ from runtime.export import REALS, export_c
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "--model", metavar="NAME",
+        "--model",
+        metavar="NAME",
         help="model in generated/ (default: the scenario's, paper); needs the l-psi "
         "scheme of order 2",
     )
     p.add_argument(
-        "--scenario", metavar="NAME|PATH",
+        "--scenario",
+        metavar="NAME|PATH",
         help="scenario whose controller gains, memberships, period and radius become "
         "fsmc_default_config (default: line-circle)",
     )
     p.add_argument(
-        "--real", choices=REALS, default="double",
+        "--real",
+        choices=REALS,
+        default="double",
         help="C floating-point type (default: double; float for a single-precision FPU)",
     )
-    p.add_argument("--out", type=Path, required=True, metavar="DIR",
-                   help="output folder: new, empty or an earlier export left as formation "
-                   "wrote it (replaced as a whole)")
-    p.add_argument("--force", action="store_true",
-                   help="replace --out even when it holds files formation did not write")
     p.add_argument(
-        "--no-verify", action="store_true",
+        "--out",
+        type=Path,
+        required=True,
+        metavar="DIR",
+        help="output folder: new, empty or an earlier export left as formation "
+        "wrote it (replaced as a whole)",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace --out even when it holds files formation did not write",
+    )
+    p.add_argument(
+        "--no-verify",
+        action="store_true",
         help="do not build the export and run its self-test before writing it",
     )
     p.add_argument("--json", action="store_true", help="print the result as JSON")
@@ -62,21 +75,30 @@ def run(args: argparse.Namespace) -> int:
     )
     seconds = time.perf_counter() - start
     if args.json:
-        print(json.dumps({
-            "out": display_path(result.out_dir),
-            "model": result.model,
-            "scenario": result.scenario,
-            "real": result.real,
-            "files": list(result.files),
-            "sizeof": result.sizes,
-            "verified": result.verified,
-            "seconds": round(seconds, 3),
-        }, indent=2))
+        print(
+            json.dumps(
+                {
+                    "out": display_path(result.out_dir),
+                    "model": result.model,
+                    "scenario": result.scenario,
+                    "real": result.real,
+                    "files": list(result.files),
+                    "sizeof": result.sizes,
+                    "verified": result.verified,
+                    "seconds": round(seconds, 3),
+                },
+                indent=2,
+            )
+        )
         return 0
-    print(f"exported the follower controller ({result.real}, model {result.model}, "
-          f"scenario {result.scenario}) to {display_path(result.out_dir)} in {seconds:.1f} s")
-    print(f"  {len(result.files)} files; sizeof(fsmc_controller) = "
-          f"{result.sizes['fsmc_controller']} bytes")
+    print(
+        f"exported the follower controller ({result.real}, model {result.model}, "
+        f"scenario {result.scenario}) to {display_path(result.out_dir)} in {seconds:.1f} s"
+    )
+    print(
+        f"  {len(result.files)} files; sizeof(fsmc_controller) = "
+        f"{result.sizes['fsmc_controller']} bytes"
+    )
     if result.verified:
         last = [ln for ln in result.selftest_output.splitlines() if ln.strip()]
         print(f"  self-test: {last[-1] if last else 'passed'}")

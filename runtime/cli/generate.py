@@ -17,30 +17,38 @@ from runtime.ccode.reals import REALS
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "--model", metavar="NAME|PATH",
+        "--model",
+        metavar="NAME|PATH",
         help="model name in derive/models/ or a path to a model file (default: paper; "
         "with --check: every model)",
     )
     p.add_argument(
-        "--out", type=Path, metavar="DIR",
+        "--out",
+        type=Path,
+        metavar="DIR",
         help="output folder (default: generated/<model name>/ in a source checkout; from an "
         "installed package, $FORMATION_DATA/generated/<model name>/ for a model it does not "
         "ship); replaced as a whole, only if formation wrote everything in it",
     )
     p.add_argument(
-        "--force", action="store_true",
+        "--force",
+        action="store_true",
         help="replace --out even when it holds files formation did not write",
     )
     p.add_argument(
-        "--real", choices=REALS, default="double",
+        "--real",
+        choices=REALS,
+        default="double",
         help="C floating-point type of the generated sources (default: double)",
     )
     p.add_argument(
-        "--no-compile", action="store_true",
+        "--no-compile",
+        action="store_true",
         help="skip compiling the C sources and running their self-test",
     )
     p.add_argument(
-        "--check", action="store_true",
+        "--check",
+        action="store_true",
         help="regenerate every model (or --model) into a temporary folder and fail "
         "if generated/ differs (lists each stale file with a short diff, and folders "
         "of generated/ without a model file)",
@@ -79,11 +87,19 @@ def run(args: argparse.Namespace) -> int:
     )
     elapsed = time.perf_counter() - start
     if args.json:
-        print(json.dumps({
-            "model": result.model, "out": str(result.out_dir), "real": args.real,
-            "functions": list(result.functions), "compiled": result.compiled,
-            "seconds": round(elapsed, 2),
-        }, indent=2))
+        print(
+            json.dumps(
+                {
+                    "model": result.model,
+                    "out": str(result.out_dir),
+                    "real": args.real,
+                    "functions": list(result.functions),
+                    "compiled": result.compiled,
+                    "seconds": round(elapsed, 2),
+                },
+                indent=2,
+            )
+        )
     else:
         what = "compiled and self-tested" if result.compiled else "not compiled"
         print(

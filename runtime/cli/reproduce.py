@@ -24,19 +24,35 @@ def run_audit(model: str = "paper") -> dict:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", type=Path, default=Path("results"), metavar="DIR",
-                   help="output folder (default: results/); replaced as a whole, only if "
-                   "formation wrote everything in it")
-    p.add_argument("--force", action="store_true",
-                   help="replace --out even when it holds files formation did not write")
-    p.add_argument("--duration", type=float, metavar="S",
-                   help="simulated time per scenario [s] (default: the scenario's, 20 s)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("results"),
+        metavar="DIR",
+        help="output folder (default: results/); replaced as a whole, only if "
+        "formation wrote everything in it",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace --out even when it holds files formation did not write",
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        metavar="S",
+        help="simulated time per scenario [s] (default: the scenario's, 20 s)",
+    )
     p.add_argument("--seed", type=int, metavar="N", help="seed of the Delta draws (eq. 30)")
     p.add_argument("--json", action="store_true", help="print the claims as JSON")
-    p.add_argument("--long-horizon", action=argparse.BooleanOptionalAction, default=False,
-                   help="also run the section 'the long horizon': the four scenarios for an "
-                   "hour on the C backend, with the paper's settings and with each remedy "
-                   "(default: off; about a minute on a warm C cache)")
+    p.add_argument(
+        "--long-horizon",
+        action=argparse.BooleanOptionalAction,
+        default=False,
+        help="also run the section 'the long horizon': the four scenarios for an "
+        "hour on the C backend, with the paper's settings and with each remedy "
+        "(default: off; about a minute on a warm C cache)",
+    )
 
 
 def _command(args: argparse.Namespace) -> str:
@@ -52,8 +68,9 @@ def _command(args: argparse.Namespace) -> str:
 
 def run(args: argparse.Namespace) -> int:
     for name, _ in PAPER_SCENARIOS:  # the overrides are checked before the audit runs
-        check_resources(with_overrides(load_scenario(name), duration=args.duration,
-                                       seed=args.seed), 1)
+        check_resources(
+            with_overrides(load_scenario(name), duration=args.duration, seed=args.seed), 1
+        )
     with owned_dir(args.out, command=_command(args), force=args.force) as staging:
         audit, results, files, summary = _reproduce(args, staging)
     if args.json:
@@ -61,12 +78,12 @@ def run(args: argparse.Namespace) -> int:
     else:
         for r in results:
             wins = sum(bool(c.beats_l and c.beats_psi) for c in r.claims)
-            print(f"{r.scenario.name:<16} R-A SMC beats SMC (l and psi) for {wins} of "
-                  f"{len(r.claims)} followers")
+            print(
+                f"{r.scenario.name:<16} R-A SMC beats SMC (l and psi) for {wins} of "
+                f"{len(r.claims)} followers"
+            )
         print(f"report: {files[0]} and {files[1]}")
-    ok = audit["self_consistent"] and all(
-        run.completed for r in results for run in r.runs.values()
-    )
+    ok = audit["self_consistent"] and all(run.completed for r in results for run in r.runs.values())
     return 0 if ok else 1
 
 
@@ -77,8 +94,7 @@ def _reproduce(args: argparse.Namespace, staging: Path) -> tuple[dict, list, lis
         print("audit: formation check --model paper", file=sys.stderr)
     audit = run_audit("paper")
     results = [
-        run_scenario(name, figs, staging, duration=args.duration, seed=args.seed,
-                     progress=progress)
+        run_scenario(name, figs, staging, duration=args.duration, seed=args.seed, progress=progress)
         for name, figs in PAPER_SCENARIOS
     ]
     long_runs = None
@@ -88,15 +104,17 @@ def _reproduce(args: argparse.Namespace, staging: Path) -> tuple[dict, list, lis
         if progress:
             print("the long horizon: 1 h per run on the C backend", file=sys.stderr)
         folder = staging / LONG_HORIZON_DIR
-        long_runs = run_long_horizon(tuple(n for n, _ in PAPER_SCENARIOS), folder,
-                                     progress=progress)
-        (folder / "metrics.json").write_text(json.dumps(long_runs, indent=2, sort_keys=True)
-                                             + "\n")
+        long_runs = run_long_horizon(
+            tuple(n for n, _ in PAPER_SCENARIOS), folder, progress=progress
+        )
+        (folder / "metrics.json").write_text(json.dumps(long_runs, indent=2, sort_keys=True) + "\n")
     built = build_report(audit, results, staging, long_horizon=long_runs)
     files = [args.out / f.relative_to(staging) for f in built]
     summary = {
-        "audit": {"residual_zero": audit["residual_zero"],
-                  "terms": {k: v["verdict"] for k, v in audit["terms"].items()}},
+        "audit": {
+            "residual_zero": audit["residual_zero"],
+            "terms": {k: v["verdict"] for k, v in audit["terms"].items()},
+        },
         "scenarios": {
             r.scenario.name: {
                 "completed": all(run.completed for run in r.runs.values()),
@@ -108,8 +126,12 @@ def _reproduce(args: argparse.Namespace, staging: Path) -> tuple[dict, list, lis
     }
     if long_runs is not None:
         summary["long_horizon"] = {
-            name: {remedy: {v: {"completed": r["completed"], "stop": r["stop"]}
-                            for v, r in runs.items()} for remedy, runs in by.items()}
+            name: {
+                remedy: {
+                    v: {"completed": r["completed"], "stop": r["stop"]} for v, r in runs.items()
+                }
+                for remedy, runs in by.items()
+            }
             for name, by in long_runs.items()
         }
     (staging / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")

@@ -17,23 +17,46 @@ from runtime.sliding_mode import VARIANTS
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", metavar="SCENARIO|PATH",
-                   help="scenario name in runtime/scenarios/ or a path to a scenario file")
-    p.add_argument("--controller", default="all", choices=(*VARIANTS, "all"),
-                   help="controller variant, or all of them (default: all)")
+    p.add_argument(
+        "scenario",
+        metavar="SCENARIO|PATH",
+        help="scenario name in runtime/scenarios/ or a path to a scenario file",
+    )
+    p.add_argument(
+        "--controller",
+        default="all",
+        choices=(*VARIANTS, "all"),
+        help="controller variant, or all of them (default: all)",
+    )
     p.add_argument("--duration", type=float, metavar="S", help="simulated time [s]")
     p.add_argument("--dt", type=float, metavar="S", help="plant integration step [s]")
     p.add_argument("--seed", type=int, metavar="N", help="seed of the Delta draws (eq. 30)")
-    p.add_argument("--out", type=Path, metavar="DIR",
-                   help="output folder (default: results/<scenario>/); replaced as a whole, "
-                   "only if formation wrote everything in it")
-    p.add_argument("--force", action="store_true",
-                   help="replace --out even when it holds files formation did not write")
-    p.add_argument("--backend", choices=BACKENDS, default="python",
-                   help="python: CasADi's virtual machine (default); c: the whole loop in C, "
-                   "compiled on first use into a cache")
-    p.add_argument("--log-every", type=int, default=1, metavar="K",
-                   help="keep every K-th controller period in the log (default: 1, all)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        help="output folder (default: results/<scenario>/); replaced as a whole, "
+        "only if formation wrote everything in it",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace --out even when it holds files formation did not write",
+    )
+    p.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="python",
+        help="python: CasADi's virtual machine (default); c: the whole loop in C, "
+        "compiled on first use into a cache",
+    )
+    p.add_argument(
+        "--log-every",
+        type=int,
+        default=1,
+        metavar="K",
+        help="keep every K-th controller period in the log (default: 1, all)",
+    )
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
 
@@ -54,8 +77,15 @@ def interrupted_dir(out: Path) -> Path:
 
 def _command(args: argparse.Namespace) -> str:
     """The command recorded in the output folder's manifest."""
-    parts = ["formation", "simulate", str(args.scenario), "--controller", args.controller,
-             "--backend", args.backend]
+    parts = [
+        "formation",
+        "simulate",
+        str(args.scenario),
+        "--controller",
+        args.controller,
+        "--backend",
+        args.backend,
+    ]
     for flag, value in (("--duration", args.duration), ("--dt", args.dt), ("--seed", args.seed)):
         if value is not None:
             parts += [flag, str(value)]
@@ -77,8 +107,14 @@ def run(args: argparse.Namespace) -> int:
         with owned_dir(out, command=_command(args), force=args.force) as staging:
             runs: dict[str, Run] = {}
             for v in variants:
-                runs[v] = simulate(scenario, v, funcs, progress=not args.json,
-                                   backend=args.backend, log_every=args.log_every)
+                runs[v] = simulate(
+                    scenario,
+                    v,
+                    funcs,
+                    progress=not args.json,
+                    backend=args.backend,
+                    log_every=args.log_every,
+                )
                 if runs[v].interrupted:  # Ctrl-C: --out stays as it was
                     raise _Interrupted(runs)
             metrics = write_results(runs, staging, figures_too=not args.no_figures, shown_as=out)
@@ -99,10 +135,16 @@ def run(args: argparse.Namespace) -> int:
         print(f"results in {out}/")
     stopped = [(v, r.stop) for v, r in runs.items() if r.stop]
     for v, stop in stopped:
-        print(f"formation simulate: {v} stopped at t = {stop.time:.3f} s: {stop.reason}; "
-              f"log kept up to there in {out}/", file=sys.stderr)
+        print(
+            f"formation simulate: {v} stopped at t = {stop.time:.3f} s: {stop.reason}; "
+            f"log kept up to there in {out}/",
+            file=sys.stderr,
+        )
     if any(r.interrupted for r in runs.values()):
-        print(f"formation simulate: interrupted; {args.out or 'the output folder'} is left as it "
-              f"was, the periods run are in {out}/", file=sys.stderr)
+        print(
+            f"formation simulate: interrupted; {args.out or 'the output folder'} is left as it "
+            f"was, the periods run are in {out}/",
+            file=sys.stderr,
+        )
         return 130
     return 1 if stopped else 0

@@ -115,7 +115,8 @@ def closed_loop_inputs(scenario: Scenario, n_steps: int, follower: int = 0) -> G
 
     T = float(scenario.controller_period)
     run = simulate(
-        with_overrides(scenario, duration=n_steps * T), scenario.controller.variant,
+        with_overrides(scenario, duration=n_steps * T),
+        scenario.controller.variant,
         progress=False,
     )
     log = run.log
@@ -125,9 +126,10 @@ def closed_loop_inputs(scenario: Scenario, n_steps: int, follower: int = 0) -> G
     states = log.states[:n_steps]
     desired = np.tile(log.desired[follower], (n_steps, 1))
     return GoldenInputs(
-        states[:, lead].copy(), states[:, follower + 1].copy(), desired,
-        f"closed loop {scenario.name}, follower {scenario.followers[follower].id}, "
-        f"{n_steps} steps",
+        states[:, lead].copy(),
+        states[:, follower + 1].copy(),
+        desired,
+        f"closed loop {scenario.name}, follower {scenario.followers[follower].id}, {n_steps} steps",
     )
 
 

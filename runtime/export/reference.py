@@ -77,8 +77,15 @@ class _Step:
         """``u``, ``s``, ``d_hat``, ``Theta_next`` of the controller step (eq. 13-21)."""
         d = self.defaults
         f = step_function(self.fns, d.controller, d.fuzzy, d.period)
-        res = f(self.leader[:3], self.leader[3:], self.follower[:3], self.follower[3:],
-                self.desired, self.theta, self.r)
+        res = f(
+            self.leader[:3],
+            self.leader[3:],
+            self.follower[:3],
+            self.follower[3:],
+            self.desired,
+            self.theta,
+            self.r,
+        )
         return {
             "u": res[0].full().ravel(),
             "s": res[1].full().ravel(),

@@ -48,8 +48,6 @@ def rows(table: np.ndarray, real: str, per_line: int = 4) -> list[str]:
     return lines
 
 
-
-
 def export_context(
     fns: ControllerModel, defaults: ControllerDefaults, real: str, golden: Golden, command: str
 ) -> dict[str, object]:

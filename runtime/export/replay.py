@@ -17,8 +17,7 @@ from runtime.base.errors import FormationError
 
 def replay_text(leader: np.ndarray, follower: np.ndarray, desired: np.ndarray) -> str:
     """stdin of ``fsmc_replay``: one line of 14 numbers per step (``nan``, ``inf`` allowed)."""
-    rows = np.column_stack([np.atleast_2d(leader), np.atleast_2d(follower),
-                            np.atleast_2d(desired)])
+    rows = np.column_stack([np.atleast_2d(leader), np.atleast_2d(follower), np.atleast_2d(desired)])
     return "".join(" ".join(repr(float(v)) for v in row) + "\n" for row in rows)
 
 

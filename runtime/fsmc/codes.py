@@ -45,7 +45,8 @@ CODES: tuple[Code, ...] = (
     Code("FSMC_OK", 0, "success: u written, Theta updated"),
     Code("FSMC_ERR_NULL", 1, "a pointer argument is NULL"),
     Code(
-        "FSMC_ERR_BAD_CONFIG", 2,
+        "FSMC_ERR_BAD_CONFIG",
+        2,
         "fsmc_init: a config field is out of range (unknown variant, a gain, width, period, "
         "radius or boundary not finite and > 0, a centre not finite, unknown adaptation, "
         "sigma or bound not finite and >= 0, sigma period >= 1, sigma = 0 for "
@@ -56,24 +57,28 @@ CODES: tuple[Code, ...] = (
     Code("FSMC_ERR_NOT_INITIALISED", 3, "fsmc_step on a controller that fsmc_init did not accept"),
     Code("FSMC_ERR_NONFINITE_INPUT", 4, "a leader or follower entry is NaN or +-inf"),
     Code(
-        "FSMC_ERR_TOO_CLOSE", 5,
+        "FSMC_ERR_TOO_CLOSE",
+        5,
         "l <= r: the follower's castor is within one radius of the leader's centre "
         "(coincident robots included); eq. (4)-(6) and G^-1 are not usable there",
     ),
     Code(
-        "FSMC_ERR_SINGULAR", 6,
+        "FSMC_ERR_SINGULAR",
+        6,
         "G^-1 not finite or singular (det G^-1 = 0 or not finite; det G = r / l, so for "
         "finite l > r only rounding of extreme states gets here)",
     ),
     Code(
-        "FSMC_ERR_OVERFLOW", 7,
+        "FSMC_ERR_OVERFLOW",
+        7,
         "finite inputs whose relative state (l, psi, dl, dpsi), fuzzy basis (an input "
         "beyond ~sqrt of the largest real) or u (e.g. kappa s with extreme gains) overflows "
         "the real type, or an adaptive update that would take |Theta| beyond half the "
         "largest real",
     ),
     Code(
-        "FSMC_ERR_BAD_DESIRED", 8,
+        "FSMC_ERR_BAD_DESIRED",
+        8,
         "the desired state [l^d, psi^d] is not finite, or l^d <= r (Remark 4: G is "
         "singular at l = r, and the law would drive the follower into l <= r)",
     ),
@@ -99,8 +104,12 @@ class Check:
 #: The checks of ``fsmc_step``, in the order they run; the first that fails returns.
 STEP_CHECKS: tuple[Check, ...] = (
     Check("null", "every pointer argument non-NULL", "FSMC_ERR_NULL", c_only=True),
-    Check("initialised", "the controller accepted by fsmc_init", "FSMC_ERR_NOT_INITIALISED",
-          c_only=True),
+    Check(
+        "initialised",
+        "the controller accepted by fsmc_init",
+        "FSMC_ERR_NOT_INITIALISED",
+        c_only=True,
+    ),
     Check("inputs", "every leader and follower entry finite", "FSMC_ERR_NONFINITE_INPUT"),
     # the command after the states (a NaN sensor value is reported as such) and before
     # anything computed from the states (a refused command whatever the robots' l is)
@@ -111,21 +120,41 @@ STEP_CHECKS: tuple[Check, ...] = (
     Check("g_inv", "G^-1 (eq. 7) finite, det G^-1 finite and non-zero", "FSMC_ERR_SINGULAR"),
     Check("basis", "the fuzzy basis (eq. 11-12) finite", "FSMC_ERR_OVERFLOW", adaptive=True),
     Check("u", "u (eq. 20) finite", "FSMC_ERR_OVERFLOW"),
-    Check("theta", "max |Theta_q| + |T s_q / Gamma_q| (eq. 21) within half the largest real",
-          "FSMC_ERR_OVERFLOW", adaptive=True),
+    Check(
+        "theta",
+        "max |Theta_q| + |T s_q / Gamma_q| (eq. 21) within half the largest real",
+        "FSMC_ERR_OVERFLOW",
+        adaptive=True,
+    ),
 )
 #: The checks of ``fsmc_init``, in the order they run.
 INIT_CHECKS: tuple[Check, ...] = (
     Check("null", "both pointer arguments non-NULL", "FSMC_ERR_NULL", c_only=True),
-    Check("config", "variant, gains, boundary, period, radius, memberships in range",
-          "FSMC_ERR_BAD_CONFIG", c_only=True),
+    Check(
+        "config",
+        "variant, gains, boundary, period, radius, memberships in range",
+        "FSMC_ERR_BAD_CONFIG",
+        c_only=True,
+    ),
     Check("law", "adaptation one of FSMC_ADAPT_*", "FSMC_ERR_BAD_CONFIG", c_only=True),
-    Check("sigma", "sigma finite, >= 0, sigma period < 1, > 0 for FSMC_ADAPT_SIGMA",
-          "FSMC_ERR_BAD_CONFIG", c_only=True),
-    Check("bound", "bound finite, >= 0, > 0 for FSMC_ADAPT_PROJECTION",
-          "FSMC_ERR_BAD_CONFIG", c_only=True),
-    Check("normal", "every gain, width, period, radius, boundary and 2 o^2 a normal number",
-          "FSMC_ERR_BAD_CONFIG", c_only=True),
+    Check(
+        "sigma",
+        "sigma finite, >= 0, sigma period < 1, > 0 for FSMC_ADAPT_SIGMA",
+        "FSMC_ERR_BAD_CONFIG",
+        c_only=True,
+    ),
+    Check(
+        "bound",
+        "bound finite, >= 0, > 0 for FSMC_ADAPT_PROJECTION",
+        "FSMC_ERR_BAD_CONFIG",
+        c_only=True,
+    ),
+    Check(
+        "normal",
+        "every gain, width, period, radius, boundary and 2 o^2 a normal number",
+        "FSMC_ERR_BAD_CONFIG",
+        c_only=True,
+    ),
 )
 
 
@@ -144,14 +173,25 @@ class SimCode:
 #: Return codes of ``formation_sim_run`` (the C simulation backend's loop).
 SIM_CODES: tuple[SimCode, ...] = (
     SimCode("FSIM_OK", 0, "every period run"),
-    SimCode("FSIM_TOO_CLOSE", 1, "a follower reached l <= r (fsmc_step: FSMC_ERR_TOO_CLOSE)",
-            stop=CLOSE),
-    SimCode("FSIM_NONFINITE", 2, "another refusal of fsmc_step or a non-finite value",
-            stop=NONFINITE),
-    SimCode("FSIM_NO_MEMORY", 3, "a work array could not be allocated",
-            error="the C backend could not allocate its work arrays"),
-    SimCode("FSIM_BAD_CONFIG", 4, "fsmc_init refused the controller's defaults",
-            error="the C backend's controller refused the scenario's gains"),
-    SimCode("FSIM_SPEED", 5, "a robot's speed sqrt(xdot^2 + ydot^2) exceeds the speed limit",
-            stop=SPEED),
+    SimCode(
+        "FSIM_TOO_CLOSE", 1, "a follower reached l <= r (fsmc_step: FSMC_ERR_TOO_CLOSE)", stop=CLOSE
+    ),
+    SimCode(
+        "FSIM_NONFINITE", 2, "another refusal of fsmc_step or a non-finite value", stop=NONFINITE
+    ),
+    SimCode(
+        "FSIM_NO_MEMORY",
+        3,
+        "a work array could not be allocated",
+        error="the C backend could not allocate its work arrays",
+    ),
+    SimCode(
+        "FSIM_BAD_CONFIG",
+        4,
+        "fsmc_init refused the controller's defaults",
+        error="the C backend's controller refused the scenario's gains",
+    ),
+    SimCode(
+        "FSIM_SPEED", 5, "a robot's speed sqrt(xdot^2 + ydot^2) exceeds the speed limit", stop=SPEED
+    ),
 )

@@ -130,4 +130,3 @@ def model_c_sources_names(fns: ControllerModel) -> tuple[str, str]:
     """The file names of :func:`model_c_sources`."""
     base = ExportNames(fns.model).casadi_base
     return f"{base}.c", f"{base}.h"
-

@@ -111,9 +111,17 @@ def check_config_normal(defaults: ControllerDefaults, real: str) -> None:
     with np.errstate(all="ignore"):
         o = defaults.fuzzy.width_array().astype(dtype)
         den = np.multiply(np.multiply(o, o), 2.0, dtype=dtype)
-    values = {"lambda": cc.lam, "kappa": cc.kappa, "eta": cc.eta, "gamma": cc.gamma,
-              "boundary": cc.boundary, "controller_period": defaults.period,
-              "radius": defaults.radius, "fuzzy.widths": o, "2 o^2 of fuzzy.widths": den}
+    values = {
+        "lambda": cc.lam,
+        "kappa": cc.kappa,
+        "eta": cc.eta,
+        "gamma": cc.gamma,
+        "boundary": cc.boundary,
+        "controller_period": defaults.period,
+        "radius": defaults.radius,
+        "fuzzy.widths": o,
+        "2 o^2 of fuzzy.widths": den,
+    }
     tiny = np.finfo(dtype).tiny
     for name, v in values.items():
         with np.errstate(all="ignore"):
@@ -177,8 +185,10 @@ def controller_context(
             {"what": c.what + (" (not for smc)" if c.adaptive else ""), "code": c.code}
             for c in STEP_CHECKS
         ],
-        "fail": {"step": {c.name: c.code for c in STEP_CHECKS},
-                 "init": {c.name: c.code for c in INIT_CHECKS}},
+        "fail": {
+            "step": {c.name: c.code for c in STEP_CHECKS},
+            "init": {c.name: c.code for c in INIT_CHECKS},
+        },
         "variants": [
             {"name": VARIANT_MACROS[v], "value": i, "label": v} for i, v in enumerate(VARIANTS)
         ],
@@ -263,6 +273,7 @@ def controller_files(
     context = controller_context(fns, defaults, real, command)
     for name in CONTROLLER_FILES:
         template, style = FILES_TEMPLATES[name]
-        files[name] = render(template, banner=banner(style, source, template_label(template)),
-                             **context)
+        files[name] = render(
+            template, banner=banner(style, source, template_label(template)), **context
+        )
     return files

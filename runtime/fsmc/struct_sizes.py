@@ -36,7 +36,14 @@ def struct_sizes(real: str, n_levels: int) -> dict[str, int]:
     config = _packed([(rs * (8 + 5 + 2 * m * n_levels), rs), (4, 4), (4, 4)])
     telemetry = _packed([(rs * 10, rs)])
     controller = _packed(
-        [(rs * 2 * n_rules, rs), (config, rs), (rs * m * n_levels, rs), (telemetry, rs),
-         (rs * 2, rs), (4, 4), (4, 4)]
+        [
+            (rs * 2 * n_rules, rs),
+            (config, rs),
+            (rs * m * n_levels, rs),
+            (telemetry, rs),
+            (rs * 2, rs),
+            (4, 4),
+            (4, 4),
+        ]
     )
     return {"fsmc_config": config, "fsmc_telemetry": telemetry, "fsmc_controller": controller}

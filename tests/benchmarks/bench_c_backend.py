@@ -78,7 +78,8 @@ def bench_cli() -> dict:
         "c_loops_under_0.5_s": {"value": out["c"]["loops_s"], "met": out["c"]["loops_s"] < 0.5},
         "c_wall_under_0.5_s": {"value": out["c"]["wall_s"], "met": out["c"]["wall_s"] < 0.5},
         "speedup_loops_at_least_50x": {
-            "value": out["speedup_loops"], "met": out["speedup_loops"] >= 50.0
+            "value": out["speedup_loops"],
+            "met": out["speedup_loops"] >= 50.0,
         },
     }
     return out
@@ -119,9 +120,12 @@ def bench_followers() -> dict:
         f"{b}/{a}": round(rows[b]["run_s"] / rows[a]["run_s"], 2)
         for a, b in zip(FOLLOWERS, FOLLOWERS[1:], strict=False)
     }
-    return {"simulated": f"{DURATION} s at 1 kHz, ra-smc, C backend, log every 100th period",
-            "followers": rows, "ratios": ratios,
-            "sweep_us_per_follower_period": {"simulated": f"{SWEEP_DURATION} s", **sweep}}
+    return {
+        "simulated": f"{DURATION} s at 1 kHz, ra-smc, C backend, log every 100th period",
+        "followers": rows,
+        "ratios": ratios,
+        "sweep_us_per_follower_period": {"simulated": f"{SWEEP_DURATION} s", **sweep},
+    }
 
 
 def _row(compile_s: float, run, n: int) -> dict:

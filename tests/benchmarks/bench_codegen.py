@@ -106,10 +106,16 @@ def _states(rng: np.random.Generator, n: int) -> np.ndarray:
     for row in rows:
         dist, ang = rng.uniform(0.3, 1.2), rng.uniform(-np.pi, np.pi)
         q_i = [*rng.uniform(-1, 1, 2), rng.uniform(-np.pi, np.pi)]
-        q_k = [q_i[0] + dist * np.cos(ang), q_i[1] + dist * np.sin(ang),
-               rng.uniform(-np.pi, np.pi)]
-        row[:] = [*q_i, *rng.normal(size=3), *q_k, *rng.normal(size=3),
-                  *rng.normal(size=3), *rng.normal(size=3), 0.05]
+        q_k = [q_i[0] + dist * np.cos(ang), q_i[1] + dist * np.sin(ang), rng.uniform(-np.pi, np.pi)]
+        row[:] = [
+            *q_i,
+            *rng.normal(size=3),
+            *q_k,
+            *rng.normal(size=3),
+            *rng.normal(size=3),
+            *rng.normal(size=3),
+            0.05,
+        ]
     return rows
 
 
@@ -132,11 +138,29 @@ def _c_loop(states: np.ndarray, f: ca.Function, work: Path) -> dict:
     c_dir = generated_dir(MODEL) / "c"
     body = ",\n".join("  {" + ", ".join(repr(float(v)) for v in row) + "}" for row in states)
     src = work / "bench_formation_terms.c"
-    src.write_text(HARNESS % {"n_states": len(states), "n_calls": N_C_CALLS, "n_in": 19,
-                              "repeats": REPEATS, "states": body})
+    src.write_text(
+        HARNESS
+        % {
+            "n_states": len(states),
+            "n_calls": N_C_CALLS,
+            "n_in": 19,
+            "repeats": REPEATS,
+            "states": body,
+        }
+    )
     exe = work / "bench_formation_terms"
-    cmd = [find_compiler(), *model_flags("double"), "-O2", "-I", str(c_dir), str(src),
-           *(str(s) for s in library_sources(c_dir)), "-o", str(exe), "-lm"]
+    cmd = [
+        find_compiler(),
+        *model_flags("double"),
+        "-O2",
+        "-I",
+        str(c_dir),
+        str(src),
+        *(str(s) for s in library_sources(c_dir)),
+        "-o",
+        str(exe),
+        "-lm",
+    ]
     build = subprocess.run(cmd, capture_output=True, text=True)
     if build.returncode != 0:
         raise RuntimeError(f"building the C timing harness failed:\n{build.stderr}")
@@ -147,13 +171,14 @@ def _c_loop(states: np.ndarray, f: ca.Function, work: Path) -> dict:
     want = [G[0, 0], L[1, 1], F[0, 0], P[1, 0]]
     if not np.allclose(first, want, rtol=1e-12, atol=1e-12):
         raise RuntimeError(f"C harness computes {first}, CasADi {want}")
-    return {"ns_per_call": float(fields["ns_per_call"][0]),
-            "command": " ".join(Path(c).name if c.startswith("/") else c for c in cmd)}
+    return {
+        "ns_per_call": float(fields["ns_per_call"][0]),
+        "command": " ".join(Path(c).name if c.startswith("/") else c for c in cmd),
+    }
 
 
 def _ctypes_call(states: np.ndarray, work: Path) -> float:
-    so = compile_shared(generated_dir(MODEL) / "c", work / "libformation_paper.so",
-                        real="double")
+    so = compile_shared(generated_dir(MODEL) / "c", work / "libformation_paper.so", real="double")
     lib = ctypes.CDLL(str(so))
     fn = lib.formation_paper_formation_terms
     ptr = ctypes.POINTER(ctypes.c_double)
@@ -161,8 +186,7 @@ def _ctypes_call(states: np.ndarray, work: Path) -> float:
     fn.restype = ctypes.c_int
     outs = [np.zeros(n) for n in (4, 4, 2, 2)]
     out_ptrs = [o.ctypes.data_as(ptr) for o in outs]
-    rows = [[p.ctypes.data_as(ptr) for p in _split(np.ascontiguousarray(row))]
-            for row in states]
+    rows = [[p.ctypes.data_as(ptr) for p in _split(np.ascontiguousarray(row))] for row in states]
     keep = [np.ascontiguousarray(row) for row in states]  # noqa: F841 (buffers stay alive)
 
     def run() -> None:
@@ -176,8 +200,11 @@ def _targets(per_call: dict[str, float], batch: dict, generate_s: float) -> dict
     c_speedup = per_call["lambdify_s"] / per_call["c_loop_s"]
     return {
         "c_loop_vs_lambdify": {"speedup": c_speedup, "target": 50, "met": c_speedup >= 50},
-        "map_vs_lambdify_loop": {"speedup": batch["best_map_speedup"], "target": 20,
-                                 "met": batch["best_map_speedup"] >= 20},
+        "map_vs_lambdify_loop": {
+            "speedup": batch["best_map_speedup"],
+            "target": 20,
+            "met": batch["best_map_speedup"] >= 20,
+        },
         "generate_seconds": {"value": generate_s, "target": 60, "met": generate_s < 60},
     }
 
@@ -229,8 +256,11 @@ def main() -> dict:
             "c_ctypes_s": _ctypes_call(states, work),
             "c_loop_s": c_loop["ns_per_call"] * 1e-9,
         }
-        ratios = {f"lambdify_over_{k[:-2]}": per_call["lambdify_s"] / v
-                  for k, v in per_call.items() if k != "lambdify_s"}
+        ratios = {
+            f"lambdify_over_{k[:-2]}": per_call["lambdify_s"] / v
+            for k, v in per_call.items()
+            if k != "lambdify_s"
+        }
 
         batch_states = _states(np.random.default_rng(SEED + 1), N_BATCH)
         batch_rows = [tuple(float(v) for v in row) for row in batch_states]
@@ -245,9 +275,12 @@ def main() -> dict:
         # the loop runs once (~15-25 s); under load it is slowed more than the short,
         # best-of-REPEATS per-call time, so the target uses the smaller of the two
         loop_best_s = min(loop_s, N_BATCH * per_call["lambdify_s"])
-        batch: dict = {"states": N_BATCH, "lambdify_loop_s": loop_s,
-                       "lambdify_loop_from_best_per_call_s": N_BATCH * per_call["lambdify_s"],
-                       "openmp_available": openmp}
+        batch: dict = {
+            "states": N_BATCH,
+            "lambdify_loop_s": loop_s,
+            "lambdify_loop_from_best_per_call_s": N_BATCH * per_call["lambdify_s"],
+            "openmp_available": openmp,
+        }
         variants = [("serial", f.map(N_BATCH, "serial"))]
         variants.append((f"thread_{threads}", f.map(N_BATCH, "thread", threads)))
         if openmp:
@@ -257,8 +290,10 @@ def main() -> dict:
         # C-order slice of the states; outputs likewise
         sizes = [3, 3, 3, 3, 3, 3, 1]
         offsets = np.cumsum([0, *sizes])
-        in_bufs = [np.ascontiguousarray(batch_states[:, a:b])
-                   for a, b in zip(offsets[:-1], offsets[1:], strict=True)]
+        in_bufs = [
+            np.ascontiguousarray(batch_states[:, a:b])
+            for a, b in zip(offsets[:-1], offsets[1:], strict=True)
+        ]
         out_bufs = [np.zeros((N_BATCH, n)) for n in (4, 4, 2, 2)]
         for name, fm in variants:
             fm(*batch_args)  # warm up
@@ -293,9 +328,11 @@ def main() -> dict:
         out = work / "generated-paper"
         t0 = time.perf_counter()
         subprocess.run(
-            [sys.executable, "-m", "runtime.cli", "generate", "--model", MODEL,
-             "--out", str(out)],
-            check=True, capture_output=True, text=True, cwd=REPO_ROOT,
+            [sys.executable, "-m", "runtime.cli", "generate", "--model", MODEL, "--out", str(out)],
+            check=True,
+            capture_output=True,
+            text=True,
+            cwd=REPO_ROOT,
         )
         generate_s = time.perf_counter() - t0
 
@@ -304,8 +341,10 @@ def main() -> dict:
         "per_call": per_call,
         "ratios": ratios,
         "batch": batch,
-        "generate": {"command": f"formation generate --model {MODEL} --out <tmp>",
-                     "wall_s": generate_s},
+        "generate": {
+            "command": f"formation generate --model {MODEL} --out <tmp>",
+            "wall_s": generate_s,
+        },
         "c_harness": {"calls": N_C_CALLS, "states": N_STATES, "command": c_loop["command"]},
         "targets": _targets(per_call, batch, generate_s),
     }

@@ -79,7 +79,10 @@ def _c_timing(folder: Path, variant: str = "ra-smc", cflags: str = "-O2") -> dic
     ex.make(folder, "bench", build=build, variables={"CFLAGS": cflags})
     proc = subprocess.run(
         [str(folder / build / "fsmc_bench"), str(C_STEPS), variant],
-        capture_output=True, text=True, timeout=300, check=True,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
     )
     values = dict(line.split() for line in proc.stdout.splitlines() if line.strip())
     return {
@@ -132,8 +135,11 @@ def _replay(folder: Path, golden: ex.Golden, real: str, variant: str) -> dict:
     Theta (relative to 1 + max |Theta|): the export against the Python reference."""
     inputs = golden.inputs
     proc = subprocess.run(
-        [str(folder / "build" / "fsmc_replay"), variant], check=True, capture_output=True,
-        input=ex.replay_text(inputs.leader, inputs.follower, inputs.desired), text=True,
+        [str(folder / "build" / "fsmc_replay"), variant],
+        check=True,
+        capture_output=True,
+        input=ex.replay_text(inputs.leader, inputs.follower, inputs.desired),
+        text=True,
     )
     out = ex.parse_replay(proc.stdout, golden.theta.shape[0])
     check = golden.check(real)
@@ -173,8 +179,12 @@ def _footprint(float_dir: Path) -> dict:
     m4 = {"CROSS_COMPILE": "arm-none-eabi-", "CFLAGS": ex.CORTEX_M4_CFLAGS}
     ex.make(float_dir, "lib", build="build-m4", variables=m4)
     lib = ex.section_sizes(float_dir / "build-m4" / "libfsmc.a", "arm-none-eabi-size")
-    ex.make(float_dir, "example", build="build-m4-elf",
-            variables={**m4, "LDFLAGS": ex.CORTEX_M4_LDFLAGS})
+    ex.make(
+        float_dir,
+        "example",
+        build="build-m4-elf",
+        variables={**m4, "LDFLAGS": ex.CORTEX_M4_LDFLAGS},
+    )
     elf = float_dir / "build-m4-elf" / "fsmc_example"
     image = ex.section_sizes(elf, "arm-none-eabi-size")[str(elf)]
     return {
@@ -207,8 +217,12 @@ def main() -> dict:
     py = _python_timing()
     c_us = c_double["ns_per_step_min"] / 1000.0
     return {
-        "machine": {"cpu": _cpu(), "cores": _cores(), "python": sys.version.split()[0],
-                    "gcc": _compiler_version("gcc")},
+        "machine": {
+            "cpu": _cpu(),
+            "cores": _cores(),
+            "python": sys.version.split()[0],
+            "gcc": _compiler_version("gcc"),
+        },
         "c_double_x86_64_O2": c_double,
         "c_float_x86_64_O2": c_float,
         "c_double_x86_64_O2_smc_variant": c_smc,
@@ -217,7 +231,8 @@ def main() -> dict:
         "ratio_python_over_c": py["us_per_step"] / c_us,
         "targets": {
             "fsmc_step_double_ns": {
-                "value": c_double["ns_per_step_min"], "target": TARGET_NS,
+                "value": c_double["ns_per_step_min"],
+                "target": TARGET_NS,
                 "met": c_double["ns_per_step_min"] <= TARGET_NS,
             },
         },
@@ -236,4 +251,3 @@ if __name__ == "__main__":
     result = main()
     print(json.dumps(result, indent=2))
     sys.exit(0 if all(t["met"] for t in result.get("targets", {}).values()) else 1)
-

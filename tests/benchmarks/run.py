@@ -90,16 +90,26 @@ def machine() -> dict:
 def main(argv: list[str] | None = None) -> int:
     benches = available()
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("names", nargs="*", metavar="NAME",
-                        help=f"benchmarks to run (default: all of {', '.join(benches)})")
-    parser.add_argument("--out", type=Path, default=RESULTS,
-                        help="JSON file to update (default: out/benchmarks.json)")
+    parser.add_argument(
+        "names",
+        nargs="*",
+        metavar="NAME",
+        help=f"benchmarks to run (default: all of {', '.join(benches)})",
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=RESULTS,
+        help="JSON file to update (default: out/benchmarks.json)",
+    )
     args = parser.parse_args(argv)
     names = [n.removeprefix("bench_").removesuffix(".py") for n in args.names] or list(benches)
     unknown = [n for n in names if n not in benches]
     if unknown:
-        print(f"run.py: unknown benchmark(s) {', '.join(unknown)} "
-              f"(known: {', '.join(benches)})", file=sys.stderr)
+        print(
+            f"run.py: unknown benchmark(s) {', '.join(unknown)} (known: {', '.join(benches)})",
+            file=sys.stderr,
+        )
         return 2
 
     stored: dict = {}
@@ -126,8 +136,11 @@ def main(argv: list[str] | None = None) -> int:
         }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(stored, indent=2, sort_keys=True) + "\n")
-    print(json.dumps({n: stored["benchmarks"][n]["result"] for n in names if n not in failed},
-                     indent=2))
+    print(
+        json.dumps(
+            {n: stored["benchmarks"][n]["result"] for n in names if n not in failed}, indent=2
+        )
+    )
     print(f"wrote {args.out}", file=sys.stderr)
     if failed:
         print(f"run.py: {', '.join(failed)} failed", file=sys.stderr)
