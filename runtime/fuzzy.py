@@ -35,7 +35,7 @@ The controller never needs ``xi`` itself: :func:`basis_parts_sx` gives its two
 factors ``xi = kron(head, n_m)``, ``head = kron(n_1, ..., n_{m-1})``, as CasADi SX,
 and the controller contracts ``Theta`` with them in turn
 (:func:`runtime.sliding_mode.controller_step_function`, exported to C).
-``tests/oracles/fuzzy.py`` computes ``xi`` again in NumPy; ``tests/test_fuzzy.py``
+``tests/oracles/fuzzy.py`` computes ``xi`` again in NumPy; ``tests/runtime/test_fuzzy.py``
 holds that oracle to a direct 625-rule evaluation and these factors to it (1e-12).
 """
 

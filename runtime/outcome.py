@@ -25,7 +25,7 @@ NONFINITE = "nonfinite"
 SPEED = "speed"
 #: The kinds of stop, ranked: when two happen in one period, the first wins (``fsmc_step``
 #: refuses ``l <= r`` before it computes G^-1 or u, and the C backend's loop,
-#: ``formation_sim_run``, reports it before any other refusal: tests/test_fsmc_contract.py;
+#: ``formation_sim_run``, reports it before any other refusal: tests/c/test_fsmc_contract.py;
 #: the loop checks the speeds last, after the plant's values are known finite).
 STOP_KINDS: tuple[str, ...] = (CLOSE, NONFINITE, SPEED)
 #: The stop reason of a run ended by Ctrl-C.

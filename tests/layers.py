@@ -3,7 +3,7 @@
 Each layer names its modules (dotted patterns: ``runtime.ccode.*`` is that package and
 everything in it, ``runtime.*`` every module of ``runtime`` that no more specific pattern
 claims) and the layers it may import; a module may always import modules of its own
-layer. ``tests/test_architecture.py`` checks every module of the tree against it.
+layer. ``tests/tool/test_architecture.py`` checks every module of the tree against it.
 
 The runtime layers stack as base < ccode < core < fsmc < backends < results, export;
 derive sits beside them on base and ccode only; cli, the one composition point, sits on

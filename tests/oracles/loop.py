@@ -2,7 +2,7 @@
 
 A second, independent implementation of the same simulated team, used as the
 baseline of ``tests/benchmarks/bench_runtime.py`` and as the oracle of
-``tests/test_simulation.py``. It shares with the runtime only
+``tests/runtime/test_simulation.py``. It shares with the runtime only
 
 - the generated functions (``relative_state``, ``G_inv``, ``uncertainty_d``,
   ``robot_dynamics``), called one leader-follower pair or one robot at a time

@@ -133,7 +133,7 @@ def test_a_name_with_a_trailing_newline_is_no_model_name():
 
 def test_regexes_validating_names_match_whole_strings():
     """No name-validating regex of the tree ends in ``$`` (which accepts a final newline)."""
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     offenders = []
     for path in [*root.glob("runtime/**/*.py"), *root.glob("derive/**/*.py")]:
         for n, line in enumerate(path.read_text().splitlines(), 1):

@@ -229,7 +229,7 @@ def test_zero_castor_offset_is_reported_singular(zero_offset_file):
 
 @pytest.mark.slow
 def test_generate_refuses_a_singular_model(zero_offset_file, capsys):
-    generated = Path(__file__).resolve().parents[1] / "generated" / "zero-offset"
+    generated = Path(__file__).resolve().parents[2] / "generated" / "zero-offset"
     existed = generated.exists()
     rc = cli.main(["generate", "--model", str(zero_offset_file)])
     err = capsys.readouterr().err

@@ -9,7 +9,7 @@ and SymPy only in derive and the CLI. The same checker, run on copies of the tre
 injected cycle, layer violation or SymPy import, reports each of them.
 
 That the product never reaches SymPy at run time (``formation simulate`` with both backends,
-``formation export-c``) is tested in a fresh interpreter by tests/test_runtime_light.py.
+``formation export-c``) is tested in a fresh interpreter by tests/runtime/test_runtime_light.py.
 """
 
 from __future__ import annotations
@@ -25,13 +25,15 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _load_layers():
-    """tests/layers.py, loaded by path (tests/ is not a package)."""
+    """tests/layers.py (the layer contract), loaded once by path."""
     if "layers" not in sys.modules:
-        spec = importlib.util.spec_from_file_location("layers", Path(__file__).parent / "layers.py")
+        spec = importlib.util.spec_from_file_location(
+            "layers", Path(__file__).parents[1] / "layers.py"
+        )
         mod = importlib.util.module_from_spec(spec)
         sys.modules["layers"] = mod
         spec.loader.exec_module(mod)

@@ -29,7 +29,7 @@ from runtime.base import paths
 from runtime.base.errors import FormationError
 from runtime.c_backend import GENERATOR_SOURCES
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _git_files(*folders: str) -> list[str]:

@@ -155,7 +155,7 @@ def existing(tmp_path: Path) -> Path:
     """An output folder that already holds a generation (a copy of generated/kinematic).
 
     Only its manifest's files: a folder with other files is refused before any
-    derivation (tests/test_output_safety.py).
+    derivation (tests/tool/test_output_safety.py).
     """
     out = tmp_path / "existing"
     shutil.copytree(generated_dir("kinematic"), out)

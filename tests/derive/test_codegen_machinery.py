@@ -209,7 +209,7 @@ def test_output_is_identical_across_processes(tmp_path: Path) -> None:
             [sys.executable, "-c", script, str(Path(__file__).parent), str(out)],
             check=True,
             env=env,
-            cwd=Path(__file__).parents[1],
+            cwd=Path(__file__).parents[2],
         )
         trees.append(tree_bytes(out))
     assert trees[0] == trees[1]

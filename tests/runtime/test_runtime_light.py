@@ -1,11 +1,11 @@
 """The simulator stays light: a whole ``formation simulate`` run never imports SymPy or Jinja2.
 
-tests/test_scenario.py checks that importing the runtime's leaf modules stays light; this
+tests/runtime/test_scenario.py checks that importing the runtime's leaf modules stays light; this
 goes further: the runner, the sub-command, the results writer, and a real 0.1 s run of
 line-circle (all controllers, logs and metrics written), the C backend from a cold and a
 warm cache, and ``simulate --backend python``, ``simulate --backend c`` and ``export-c`` one
 after the other. Each case runs in a fresh interpreter, so nothing imported by other tests
-can hide an import. tests/test_architecture.py checks the same on the source: no module
+can hide an import. tests/tool/test_architecture.py checks the same on the source: no module
 outside derive/ and runtime/cli imports SymPy.
 """
 
@@ -115,7 +115,7 @@ print(json.dumps(seen))
 def test_the_product_never_reaches_sympy_at_run_time(tmp_path, monkeypatch):
     """``formation simulate`` on both backends and ``formation export-c`` in one fresh
     interpreter, through :func:`runtime.cli.main`: no SymPy module is ever loaded (the
-    static side of this is tests/test_architecture.py)."""
+    static side of this is tests/tool/test_architecture.py)."""
     monkeypatch.setenv("FORMATION_CACHE", str(tmp_path / "cache"))
     code = PRODUCT.format(heavy=("sympy",))
     proc = subprocess.run(
