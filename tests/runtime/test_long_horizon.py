@@ -261,3 +261,38 @@ def test_reproduce_has_a_long_horizon_flag():
     assert p.parse_args(["--long-horizon"]).long_horizon is True
     args = p.parse_args(["--long-horizon"])
     assert cli_reproduce._command(args) == "formation reproduce --long-horizon"
+
+
+# ----------------------------------------------------------------- every option at once
+
+
+@pytest.mark.parametrize("law", [("projection", "bound", 20.0), ("sigma", "sigma", 0.5)])
+def test_every_new_option_at_once_gives_identical_logs_in_both_backends(tmp_path, law):
+    """The damped model (lateral damping), an adaptation law, bounded leader commands
+    and a speed limit (checked every period, not reached here), together: the Python
+    and C backends' logs are the same bit for bit; the projection's bound binds."""
+    name, key, value = law
+    controller = ControllerConfig.from_mapping(
+        {"adaptation": {"law": name, key: value}}, source="test", prefix="controller"
+    )
+    leader = dataclasses.replace(LeaderConfig(), v_max=0.6, w_max=1.0)
+    sc = dataclasses.replace(
+        load_scenario("line-circle"),
+        duration=2.0,
+        model="paper-damped",
+        controller=controller,
+        leader_controller=leader,
+        speed_limit=5.0,
+    )
+    funcs = load_model_functions("paper-damped")
+    py = simulate(sc, "ra-smc", funcs, progress=False)
+    c = simulate(sc, "ra-smc", funcs, progress=False, backend="c")
+    assert py.completed and c.completed
+    for field in ("q", "dq", "l", "psi", "s", "u", "d", "d_hat", "u_leader", "theta_norm"):
+        np.testing.assert_array_equal(getattr(py.log, field), getattr(c.log, field), field)
+    if name == "projection":  # the bound binds within the 2 s
+        assert np.max(py.log.theta_norm) == pytest.approx(value, rel=1e-12)
+    # the leader's forward speed stays within what its bounded commands allow
+    th = py.log.q[:, 0, 2]
+    v = py.log.dq[:, 0, 0] * np.cos(th) + py.log.dq[:, 0, 1] * np.sin(th)
+    assert np.max(np.abs(v)) < 0.6 * 1.5
