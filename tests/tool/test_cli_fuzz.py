@@ -811,7 +811,8 @@ test_known_name_newline = _pinned(
 
 
 def test_known_dt_tiny(tmp_path: Path):
-    """In a subprocess with 2 GB of address space and 8 s: it runs out of either today."""
+    """In a subprocess with 2 GB of address space and 8 s: refused in one line, before the
+    run could exhaust either."""
     import resource
     import sys
 
