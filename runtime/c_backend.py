@@ -51,6 +51,7 @@ import casadi as ca
 import numpy as np
 
 from runtime.base.errors import FormationError
+from runtime.base.owned_dir import file_sha256
 from runtime.base.paths import project_files
 from runtime.ccode.casadi_c import CASADI_VERSION
 from runtime.ccode.compiler import find_compiler, run_compiler
@@ -196,14 +197,6 @@ def _say(message: str) -> None:
     print(f"formation: {message}", file=sys.stderr)
 
 
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def entry_problem(folder: Path, want: dict) -> str | None:
     """What is wrong with the cache entry ``folder`` for layout ``want`` (None: sound)."""
     if not folder.is_dir():
@@ -218,7 +211,7 @@ def entry_problem(folder: Path, want: dict) -> str | None:
         return "built for another layout"
     lib = folder / LIBRARY
     try:
-        digest = _sha256(lib)
+        digest = file_sha256(lib)
     except OSError:
         return f"missing its {LIBRARY}"
     if digest != record.get("sha256"):
@@ -318,7 +311,7 @@ def _build(files: dict[str, str], cc: str, staged: Path, folder: Path, want: dic
             "-lm",
         ]
         run_compiler(cmd, f"{cc}: compiling the C backend")
-        record = {"library": LIBRARY, "sha256": _sha256(staged / LIBRARY), "layout": want}
+        record = {"library": LIBRARY, "sha256": file_sha256(staged / LIBRARY), "layout": want}
         (staged / ENTRY).write_text(
             json.dumps(record, indent=1, sort_keys=True) + "\n", encoding="utf-8"
         )

@@ -77,7 +77,8 @@ def tool_version() -> str:
         return "unknown"
 
 
-def _sha256(path: Path) -> str:
+def file_sha256(path: Path) -> str:
+    """The SHA-256 (hex) of a file's bytes, read in 1 MiB blocks."""
     digest = hashlib.sha256()
     with open(path, "rb") as handle:
         for block in iter(lambda: handle.read(1 << 20), b""):
@@ -89,7 +90,7 @@ def tree_hashes(root: Path, skip: str = MANIFEST_NAME) -> dict[str, str]:
     """``{posix relative path: sha256}`` of every file under ``root`` but ``root/skip``."""
     root = Path(root)
     return {
-        path.relative_to(root).as_posix(): _sha256(path)
+        path.relative_to(root).as_posix(): file_sha256(path)
         for path in sorted(root.rglob("*"))
         if path.is_file() and path.relative_to(root).as_posix() != skip
     }
@@ -159,7 +160,7 @@ def _compare(
                 foreign.append(rel + "/")  # an empty folder the tool did not make
         elif not entry.is_file(follow_symlinks=False) or name not in files:
             foreign.append(rel)
-        elif _sha256(Path(entry.path)) != files[name]:
+        elif file_sha256(Path(entry.path)) != files[name]:
             edited.append(rel)
 
 
