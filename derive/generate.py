@@ -24,7 +24,7 @@ import numpy as np
 from derive.check import CheckResult, run_check
 from derive.codegen.artifacts import write_artifacts
 from derive.codegen.functions import build_functions
-from derive.codegen.manifest import MANIFEST_NAME
+from derive.codegen.manifest import MANIFEST_NAME, generate_command
 from derive.function_spec import FunctionSpec
 from derive.functions import function_specs
 from derive.model_file import ModelSpec, available_models, load_model
@@ -76,11 +76,6 @@ def test_points(specs: list[FunctionSpec], seed: int = TEST_POINT_SEED) -> dict[
     return out
 
 
-def generate_command(model: str, real: str = "double") -> str:
-    """The command a generated folder's manifest records (independent of ``--out``)."""
-    return f"formation generate --model {model}" + (" --real float" if real == "float" else "")
-
-
 def build_model_artifacts(
     spec: ModelSpec,
     out_dir: Path,
@@ -124,6 +119,7 @@ def build_model_artifacts(
             real=real,
             extra_files={"REPORT.md": report_text(result)},
             command=command,
+            staged=True,
         )
         if compile_c:
             with tempfile.TemporaryDirectory(prefix="formation-build-") as build:

@@ -52,7 +52,7 @@ import numpy as np
 
 from runtime.base.errors import FormationError
 from runtime.base.owned_dir import file_sha256
-from runtime.base.paths import project_files
+from runtime.base.paths import project_files, user_cache_dir
 from runtime.ccode.casadi_c import CASADI_VERSION
 from runtime.ccode.compiler import find_compiler, run_compiler
 from runtime.fsmc.codes import SIM_CODES, SimCode
@@ -89,11 +89,8 @@ _loaded: dict[str, ctypes.CDLL] = {}
 
 
 def cache_dir() -> Path:
-    """Where compiled libraries are kept (``$FORMATION_CACHE`` overrides)."""
-    env = os.environ.get("FORMATION_CACHE")
-    if env:
-        return Path(env)
-    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "formation-smc"
+    """Where compiled libraries are kept: :func:`runtime.base.paths.user_cache_dir`."""
+    return user_cache_dir()
 
 
 def _cpu_tag() -> str:

@@ -19,12 +19,14 @@ list is refused unless ``force``. All text is written with ``\\n`` line ends.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from functools import partial
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
 
 from derive.codegen.functions import SpecError, validate_specs
-from derive.codegen.manifest import MANIFEST_NAME, file_hashes, manifest_text
+from derive.codegen.manifest import MANIFEST_NAME, file_hashes, generate_command, manifest_text
 from derive.function_spec import FunctionSpec
 from runtime.base.banner import banner, banner_lines, template_label
 from runtime.base.owned_dir import owned_dir
@@ -91,6 +93,7 @@ def write_artifacts(
     extra_files: Mapping[str, str] | None = None,
     command: str | None = None,
     force: bool = False,
+    staged: bool = False,
 ) -> Path:
     """Generate the folder ``out_dir`` for one model and return its path.
 
@@ -103,7 +106,9 @@ def write_artifacts(
     written into the same folder, in the same swap, and hashed in the manifest;
     their banners are the caller's. ``command`` is recorded in the manifest
     (default ``formation generate --model <model_name>``, with ``--real float``);
-    ``force`` replaces a folder that holds files the tool did not write.
+    ``force`` replaces a folder that holds files the tool did not write. With ``staged``
+    ``out_dir`` is the caller's private folder of :func:`~runtime.base.owned_dir.owned_dir`,
+    which swaps it in, and the files are written into it directly.
     """
     if real not in REALS:
         raise SpecError(f"real type must be one of {', '.join(REALS)}, not {real!r}")
@@ -118,9 +123,15 @@ def write_artifacts(
     context = model_context(names, contexts, real, source)
 
     if command is None:
-        command = f"formation generate --model {model_name}" + (
-            " --real float" if real == "float" else ""
-        )
+        command = generate_command(model_name, real)
+    fill = partial(
+        _fill, specs=specs, functions=functions, source=source, names=names, context=context,
+        extra_files=extra_files, model_name=model_name, model_source_text=model_source_text,
+        real=real, command=command,
+    )  # fmt: skip
+    if staged:
+        fill(Path(out_dir))
+        return Path(out_dir)
     with owned_dir(
         Path(out_dir),
         command=command,
@@ -128,35 +139,51 @@ def write_artifacts(
         manifest_name=MANIFEST_NAME,
         generated_ok=True,
     ) as tmp:
-        _write_casadi_files(tmp, specs, functions)
-        casadi_banner = banner(
-            "c", source, f"casadi.CodeGenerator {CASADI_VERSION} and runtime/ccode/c_polish.py"
-        )
-        order = [s.name for s in specs]
-        c_sources = casadi_c_sources(functions, order, names, real=real, banner=casadi_banner)
-        for name, text in c_sources.items():
-            _write(tmp / "c" / name, text)
-        for pattern, (template, style) in _C_TEMPLATES.items():
-            text = render(
-                template, banner=banner(style, source, template_label(template)), **context
-            )
-            _write(tmp / "c" / pattern.replace("MODEL", names.prefix), text)
-        api_banner = banner("markdown", source, template_label("API.md.jinja"))
-        _write(tmp / "API.md", render("API.md.jinja", banner=api_banner, **context))
-        for name, text in sorted(extra_files.items()):
-            _write(tmp / name, text)
-        manifest = manifest_text(
-            notice=" ".join(banner_lines(source, "derive/codegen/manifest.py")),
-            model_name=model_name,
-            model_source_text=model_source_text,
-            real=real,
-            specs=specs,
-            c_functions={s.name: names.wrapper(s.name) for s in specs},
-            files=file_hashes(tmp),
-            command=command,
-        )
-        _write(tmp / MANIFEST_NAME, manifest)
+        fill(tmp)
     return Path(out_dir)
+
+
+def _fill(
+    tmp: Path,
+    *,
+    specs: Sequence[FunctionSpec],
+    functions: Mapping[str, ca.Function],
+    source: str,
+    names: ModelNames,
+    context: dict[str, Any],
+    extra_files: dict[str, str],
+    model_name: str,
+    model_source_text: str,
+    real: str,
+    command: str,
+) -> None:
+    """Write every file of the generated folder into ``tmp``, the manifest last."""
+    _write_casadi_files(tmp, specs, functions)
+    casadi_banner = banner(
+        "c", source, f"casadi.CodeGenerator {CASADI_VERSION} and runtime/ccode/c_polish.py"
+    )
+    order = [s.name for s in specs]
+    c_sources = casadi_c_sources(functions, order, names, real=real, banner=casadi_banner)
+    for name, text in c_sources.items():
+        _write(tmp / "c" / name, text)
+    for pattern, (template, style) in _C_TEMPLATES.items():
+        text = render(template, banner=banner(style, source, template_label(template)), **context)
+        _write(tmp / "c" / pattern.replace("MODEL", names.prefix), text)
+    api_banner = banner("markdown", source, template_label("API.md.jinja"))
+    _write(tmp / "API.md", render("API.md.jinja", banner=api_banner, **context))
+    for name, text in sorted(extra_files.items()):
+        _write(tmp / name, text)
+    manifest = manifest_text(
+        notice=" ".join(banner_lines(source, "derive/codegen/manifest.py")),
+        model_name=model_name,
+        model_source_text=model_source_text,
+        real=real,
+        specs=specs,
+        c_functions={s.name: names.wrapper(s.name) for s in specs},
+        files=file_hashes(tmp),
+        command=command,
+    )
+    _write(tmp / MANIFEST_NAME, manifest)
 
 
 def _write_casadi_files(

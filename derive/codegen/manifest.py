@@ -30,6 +30,11 @@ __all__ = ["MANIFEST_NAME", "file_hashes", "manifest_text", "sha256_hex", "tool_
 MANIFEST_NAME = "manifest.json"
 
 
+def generate_command(model: str, real: str = "double") -> str:
+    """The command a generated folder's manifest records (independent of ``--out``)."""
+    return f"formation generate --model {model}" + (" --real float" if real == "float" else "")
+
+
 def sha256_hex(data: bytes | str) -> str:
     """sha256 of ``data`` (text is hashed as UTF-8)."""
     raw = data.encode("utf-8") if isinstance(data, str) else data

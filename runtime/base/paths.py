@@ -95,6 +95,17 @@ def user_data_dir() -> Path:
     return Path(xdg if xdg else Path.home() / ".local" / "share") / "formation-smc"
 
 
+def user_cache_dir() -> Path:
+    """The user's cache folder, where the C backend keeps its compiled libraries
+    (``$FORMATION_CACHE``, else ``$XDG_CACHE_HOME/formation-smc``, else
+    ``~/.cache/formation-smc``)."""
+    env = os.environ.get("FORMATION_CACHE")
+    if env:
+        return Path(env)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return Path(xdg if xdg else Path.home() / ".cache") / "formation-smc"
+
+
 def generated_dir(model: str) -> Path:
     """The shipped ``generated/<model>/`` (the repository's, or the installed package's)."""
     return GENERATED_DIR / model
