@@ -15,7 +15,9 @@ File layout (``runtime/scenarios/line-circle.toml`` is a complete example)::
     name = "line-circle"          # default: the file's stem
     section = "4.1"               # of the paper (informational)
     title = "..."                 # informational
-    model = "paper"               # generated/<model>/ to load; default "paper"
+    model = "paper"               # a shipped model's name, or a path to a model file
+                                  # (or a generated folder) relative to this file;
+                                  # default "paper" (runtime/model_ref.py)
     radius = 0.05                 # robot radius r [m]; default 0.05
     duration = 20.0               # [s]; default 20
     dt = 1e-3                     # plant step [s]; default 1e-3
@@ -228,7 +230,21 @@ _TOP_KEYS = (
     "controller", "fuzzy", "leader_controller",
 )  # fmt: skip
 _NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
-_MODEL_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]*")
+_MODEL_RE = re.compile(r"[^\x00-\x1f\x7f]+")  # a name or a path: printable, one line
+
+
+def _model_reference(top: Table, source: str) -> str:
+    """The ``model`` key: a shipped model's name as written, or a path (to a model file or
+    a generated folder) made absolute from the scenario file's folder; what it names is
+    :func:`runtime.model_ref.resolve_model`'s to check."""
+    model = top.string(
+        "model", "paper", pattern=_MODEL_RE,
+        what="a shipped model's name or a path to a model file (relative to this file)",
+    )  # fmt: skip
+    if not any(c in model for c in "/\\.") or source.startswith("<"):
+        return model
+    path = Path(model).expanduser()
+    return str(path if path.is_absolute() else Path(source).resolve().parent / path)
 
 
 def _scenario(data: dict, source: str) -> Scenario:
@@ -243,10 +259,7 @@ def _scenario(data: dict, source: str) -> Scenario:
     name = top.string(
         "name", Path(source).stem, pattern=_NAME_RE, what="letters, digits, '-', '_' or '.'"
     )
-    model = top.string(
-        "model", "paper", pattern=_MODEL_RE,
-        what="a model folder name (letters, digits, '-', '_')",
-    )  # fmt: skip
+    model = _model_reference(top, source)
     radius = top.number("radius", 0.05, above=0.0)
     duration = top.number("duration", 20.0, above=0.0)
     dt = top.number("dt", 1e-3, above=0.0)

@@ -9,15 +9,18 @@ import time
 from pathlib import Path
 
 from runtime.base.paths import display_path
+from runtime.cli.models import resolve
 from runtime.export import REALS, export_c
+from runtime.scenario import load_scenario
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--model",
-        metavar="NAME",
-        help="model in generated/ (default: the scenario's, paper); needs the l-psi "
-        "scheme of order 2",
+        metavar="NAME|PATH",
+        help="the model: a shipped name, a model file (generated on first use into the user "
+        "cache) or a folder written by `formation generate --out` (default: the "
+        "scenario's, paper); needs the l-psi scheme of order 2",
     )
     p.add_argument(
         "--scenario",
@@ -64,9 +67,11 @@ def _command(args: argparse.Namespace) -> str:
 
 def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
+    if args.scenario is not None:  # its model generated first, when a model file
+        resolve(load_scenario(args.scenario).model)
     result = export_c(
         args.out,
-        model=args.model,
+        model=resolve(args.model) if args.model else None,
         scenario=args.scenario,
         real=args.real,
         verify=not args.no_verify,

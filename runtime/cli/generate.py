@@ -1,4 +1,12 @@
-"""``formation generate``: write generated/<model>/, or check that it is up to date."""
+"""``formation generate``: write a model's generated folder, or check generated/.
+
+Where it writes: ``--out DIR`` when given; a shipped model (``--model paper``, or its
+file ``derive/models/paper.toml``) writes its ``generated/<name>/``; any other model file
+is generated into the user cache entry that ``formation simulate --model FILE`` and
+``formation export-c --model FILE`` use (:mod:`runtime.model_ref`), never into the
+package's ``generated/``. A model file named like a shipped model but with other
+contents is refused unless ``--out`` says where it goes.
+"""
 
 from __future__ import annotations
 
@@ -9,10 +17,11 @@ import time
 from pathlib import Path
 
 from derive.generate import build_model_artifacts, check_generated
-from derive.model_file import load_model
+from derive.model_file import MODELS_DIR, ModelSpec, load_model
 from runtime.base.errors import FormationError
-from runtime.base.paths import generate_target
+from runtime.base.paths import display_path, generate_target, generated_dir
 from runtime.ccode.reals import REALS
+from runtime.cli.models import resolve
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -26,9 +35,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--out",
         type=Path,
         metavar="DIR",
-        help="output folder (default: generated/<model name>/ in a source checkout; from an "
-        "installed package, $FORMATION_DATA/generated/<model name>/ for a model it does not "
-        "ship); replaced as a whole, only if formation wrote everything in it",
+        help="output folder, replaced as a whole, only if formation wrote everything in it; "
+        "use it afterwards as --model DIR (default: a shipped model's generated/<name>/; "
+        "any other model file goes to the user cache that --model FILE uses)",
     )
     p.add_argument(
         "--force",
@@ -80,6 +89,8 @@ def run(args: argparse.Namespace) -> int:
             return 1
         return 0
     spec = load_model(args.model or "paper")
+    if args.out is None and not _is_shipped(spec):
+        return _generate_into_cache(spec, args)
     out = args.out or generate_target(spec.name)
     start = time.perf_counter()
     result = build_model_artifacts(
@@ -105,5 +116,48 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"generated {result.out_dir} ({len(result.functions)} functions, {args.real}, "
             f"C {what}) in {elapsed:.1f} s"
+        )
+    return 0
+
+
+def _is_shipped(spec: ModelSpec) -> bool:
+    """True for a shipped model's own file, or a copy of it byte for byte; a model file of
+    another content named like a shipped model is refused (it would overwrite
+    ``generated/<name>/``)."""
+    shipped = MODELS_DIR / f"{spec.name}.toml"
+    if shipped.is_file() and Path(spec.source).resolve() == shipped.resolve():
+        return True
+    if shipped.is_file() and shipped.read_text(encoding="utf-8") == spec.text:
+        return True
+    if shipped.is_file() or generated_dir(spec.name).exists():
+        src = display_path(spec.source)
+        raise FormationError(
+            f"model file {src} is named {spec.name!r} like the shipped model "
+            f"derive/models/{spec.name}.toml but differs from it, and generating it would "
+            f"overwrite generated/{spec.name}/: give it a name of its own (its `name` key), "
+            f"or write it elsewhere with --out DIR and use it as --model DIR; "
+            f"`formation simulate SCENARIO --model {src}` also uses it as it is"
+        )
+    return False
+
+
+def _generate_into_cache(spec: ModelSpec, args: argparse.Namespace) -> int:
+    """A model file of the user's without ``--out``: its cache entry (module docstring)."""
+    if args.real != "double" or args.force:
+        raise FormationError(
+            "a model file without --out is generated into the user cache (double, for "
+            "simulate and export-c); give --out DIR for --real float or --force"
+        )
+    start = time.perf_counter()
+    ref = resolve(Path(spec.source))
+    elapsed = time.perf_counter() - start
+    src = display_path(spec.source)
+    if args.json:
+        doc = {"model": ref.name, "out": str(ref.folder), "cache": True, "compiled": False}
+        print(json.dumps({**doc, "seconds": round(elapsed, 2)}, indent=2))
+    else:
+        print(
+            f"generated {src} into the cache {ref.folder} (what --model {src} uses) "
+            f"in {elapsed:.1f} s"
         )
     return 0

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import shlex
 import sys
 from pathlib import Path
 
 from runtime.base.owned_dir import owned_dir
+from runtime.cli.models import resolve
 from runtime.model_functions import load_model_functions
 from runtime.results import write_results
 from runtime.scenario import load_scenario
@@ -21,6 +23,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "scenario",
         metavar="SCENARIO|PATH",
         help="scenario name in runtime/scenarios/ or a path to a scenario file",
+    )
+    p.add_argument(
+        "--model",
+        metavar="NAME|PATH",
+        help="the model to simulate, instead of the scenario's `model`: a shipped name "
+        "(paper, paper-damped), a model file (generated on first use into the user cache) "
+        "or a folder written by `formation generate --out`",
     )
     p.add_argument(
         "--controller",
@@ -81,6 +90,7 @@ def _command(args: argparse.Namespace) -> str:
         "formation",
         "simulate",
         str(args.scenario),
+        *(("--model", str(args.model)) if args.model else ()),
         "--controller",
         args.controller,
         "--backend",
@@ -100,7 +110,9 @@ def run(args: argparse.Namespace) -> int:
     scenario = with_overrides(
         load_scenario(args.scenario), duration=args.duration, dt=args.dt, seed=args.seed
     )
-    funcs = load_model_functions(scenario.model)
+    if args.model:
+        scenario = dataclasses.replace(scenario, model=str(args.model))
+    funcs = load_model_functions(resolve(scenario.model))
     variants = VARIANTS if args.controller == "all" else (args.controller,)
     out = args.out or Path("results") / scenario.name
     try:

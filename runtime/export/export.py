@@ -23,6 +23,7 @@ from runtime.export.render import export_files
 from runtime.fsmc.defaults import controller_defaults
 from runtime.fsmc.model import load_controller_model
 from runtime.fsmc.struct_sizes import struct_sizes
+from runtime.model_ref import ModelRef, resolve_model
 from runtime.scenario import load_scenario
 
 
@@ -43,7 +44,7 @@ class ExportResult:
 def export_c(
     out_dir: Path,
     *,
-    model: str | None = None,
+    model: str | Path | ModelRef | None = None,
     scenario: str | Path | None = None,
     real: str = "double",
     verify: bool = True,
@@ -56,17 +57,22 @@ def export_c(
     file, unchanged); ``force`` replaces it anyway.
 
     ``scenario`` (name or path, default ``line-circle``) gives the defaults of
-    ``fsmc_default_config``; ``model`` defaults to the scenario's and must agree
-    with it. With ``verify``, the export is built with its own Makefile and its
-    self-test run before the folder is swapped in.
+    ``fsmc_default_config``; ``model`` (a shipped name, a model file whose cache entry
+    exists, a generated folder: :func:`runtime.model_ref.resolve_model`) defaults to the
+    scenario's and, with ``scenario``, must be the same model. With ``verify``, the
+    export is built with its own Makefile and its self-test run before the folder is swapped in.
     """
     check_real(real)
     sc = load_scenario(scenario if scenario is not None else "line-circle")
-    if model is None:
-        model = sc.model
-    elif scenario is not None and model != sc.model:
-        raise FormationError(f"scenario {sc.name!r} is for model {sc.model!r}, not {model!r}")
-    fns = load_controller_model(model)
+    ref = resolve_model(sc.model if model is None else model)
+    if model is not None and scenario is not None:
+        own = resolve_model(sc.model)
+        if own.folder.resolve() != ref.folder.resolve():
+            raise FormationError(
+                f"scenario {sc.name!r} is for model {own.label!r}, not {ref.label!r}: leave "
+                "out --model, or set the scenario's `model` key to it"
+            )
+    fns = load_controller_model(ref)
     defaults = controller_defaults(sc)
     output = ""
     with owned_dir(Path(out_dir), command=command, force=force) as tmp:
@@ -80,12 +86,25 @@ def export_c(
             shutil.rmtree(tmp / "build")
     sizes = struct_sizes(real, defaults.fuzzy.n_levels)
     return ExportResult(
-        Path(out_dir), model, sc.name, real, tuple(sorted(files)), sizes, verify, output
+        Path(out_dir), ref.label, sc.name, real, tuple(sorted(files)), sizes, verify, output
     )
 
 
 def _run_selftest(exe: Path) -> str:
     proc = subprocess.run([str(exe)], capture_output=True, text=True, timeout=120)
     if proc.returncode != 0:
-        raise FormationError(f"self-test failed: {(proc.stdout + proc.stderr).strip()[-400:]}")
+        raise FormationError(f"self-test failed: {selftest_failures(proc.stdout + proc.stderr)}")
     return proc.stdout
+
+
+def selftest_failures(output: str) -> str:
+    """The failing checks of a self-test's output, each in full with its detail line
+    (``name: got ..., expected ...``), and the count: one line."""
+    lines = [ln.strip() for ln in output.splitlines() if ln.strip()]
+    details = {ln.partition(":")[0]: ln for ln in lines if ": got " in ln}
+    failed = [ln.removeprefix("FAIL ") for ln in lines if ln.startswith("FAIL ")]
+    parts = [details.get(name, name) for name in failed]
+    summary = next((ln for ln in reversed(lines) if ln.startswith("selftest:")), "")
+    if not parts:
+        return summary or (lines[-1] if lines else "no output")
+    return f"{summary.removeprefix('selftest: ')}: " + "; ".join(parts)

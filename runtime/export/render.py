@@ -48,6 +48,13 @@ def rows(table: np.ndarray, real: str, per_line: int = 4) -> list[str]:
     return lines
 
 
+def _castor_expression(fns: ControllerModel, defaults: ControllerDefaults, real: str) -> str:
+    """The C expression of the follower's castor offset (eq. 4) in the self-test: the
+    configured radius for the paper's castor on the rim, else the model's own number."""
+    offset = fns.castor_offset(defaults.radius)
+    return "cfg.radius" if offset is None else c_real_literal(offset, real)
+
+
 def export_context(
     fns: ControllerModel, defaults: ControllerDefaults, real: str, golden: Golden, command: str
 ) -> dict[str, object]:
@@ -69,6 +76,7 @@ def export_context(
             for i in range(0, len(check), 25)
         ],
         "n_checked": int(np.sum(check)),
+        "castor": _castor_expression(fns, defaults, real),
         "theta": rows(golden.theta, real),
     }
     return context

@@ -20,7 +20,9 @@ double.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -28,9 +30,10 @@ import numpy as np
 from runtime.base.banner import banner
 from runtime.base.errors import FormationError
 from runtime.base.names import c_identifier
-from runtime.base.paths import display_path, model_dir
+from runtime.base.paths import display_path
 from runtime.ccode.casadi_c import CASADI_VERSION, casadi_c_sources
 from runtime.ccode.context import ModelNames
+from runtime.model_ref import ModelRef, resolve_model
 
 #: Inputs of both functions, in order: name -> length.
 MODEL_INPUTS = (("q_i", 3), ("dq_i", 3), ("q_k", 3), ("dq_k", 3), ("r", 1))
@@ -60,6 +63,22 @@ class ControllerModel:
         names = [self.relative_state.name_out(i) for i in range(self.relative_state.n_out())]
         return np.array([float(out[names.index(n)]) for n in REL_OUTPUTS])
 
+    def castor_offset(self, r: float) -> float | None:
+        """The distance from the follower's centre to its measured point (eq. 4) for the
+        radius ``r``, read off ``relative_state`` (leader 1 m ahead of a follower at the
+        origin heading along x, at rest: ``l = 1 - offset``), to 12 digits; None when the
+        offset is the radius itself (the paper's castor on the rim)."""
+        leader = np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+        offsets = [
+            round(1.0 - float(self.relative(leader, np.zeros(6), radius)[0]), 12)
+            for radius in (r, 2.0 * r)
+        ]
+        if math.isclose(offsets[0], r, abs_tol=1e-12) and math.isclose(
+            offsets[1], 2.0 * r, abs_tol=1e-12
+        ):
+            return None
+        return offsets[0]
+
     def g_inv(self, leader: np.ndarray, follower: np.ndarray, r: float) -> np.ndarray:
         """``G^{-1}`` (2 x 2) of eq. (7)."""
         out = self.G_inv(*_model_args(leader, follower, r))
@@ -72,19 +91,20 @@ def _model_args(leader: np.ndarray, follower: np.ndarray, r: float) -> list[np.n
     return [leader[:3], leader[3:], follower[:3], follower[3:], np.array([r])]
 
 
-def load_controller_model(model: str) -> ControllerModel:
-    """``relative_state`` and ``G_inv`` of ``generated/<model>/casadi``, signatures checked.
+def load_controller_model(model: str | Path | ModelRef) -> ControllerModel:
+    """``relative_state`` and ``G_inv`` of the model's ``casadi/`` (``model``: anything
+    :func:`runtime.model_ref.resolve_model` takes), signatures checked.
 
     The controller needs the l-psi scheme of order 2: both functions of
     ``(q_i[3], dq_i[3], q_k[3], dq_k[3], r)``, ``relative_state`` giving at least
     ``l, psi, dl, dpsi`` and ``G_inv`` one 2 x 2 matrix. Anything else (the l-l
     scheme, the kinematic model) is a :class:`FormationError`.
     """
-    folder = model_dir(model) / "casadi"
+    ref = resolve_model(model)
+    folder = ref.casadi_dir
+    model = ref.label
     if not folder.is_dir():
-        raise FormationError(
-            f"model {model!r}: {display_path(folder)} not found (run 'formation generate')"
-        )
+        raise FormationError(f"model {model!r}: {display_path(folder)} not found")
     loaded = {}
     for name in ("relative_state", "G_inv"):
         path = folder / f"{name}.casadi"
@@ -110,7 +130,7 @@ def load_controller_model(model: str) -> ControllerModel:
     g = loaded["G_inv"]
     if g.n_out() != 1 or g.size_out(0) != (2, 2):
         raise FormationError(f"model {model!r}: G_inv must give one 2 x 2 matrix")
-    return ControllerModel(model, rs, g)
+    return ControllerModel(ref.name, rs, g)
 
 
 def model_c_sources(fns: ControllerModel, real: str, source: str) -> dict[str, str]:

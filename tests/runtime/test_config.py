@@ -136,8 +136,8 @@ def test_trailing_newline_in_a_name_is_rejected_by_the_full_match(tmp_path):
     assert re.match(r"^[A-Za-z][A-Za-z0-9_-]*$", "paper\n")
     spath = write(tmp_path, 'model = "paper\\n"\n' + SCENARIO, "s.toml")
     assert message(load_scenario, spath) == (
-        f"{spath}: key 'model': expected a model folder name (letters, digits, '-', '_'), "
-        "got 'paper\\n'"
+        f"{spath}: key 'model': expected a shipped model's name or a path to a model file "
+        "(relative to this file), got 'paper\\n'"
     )
     npath = write(tmp_path, 'name = "line-circle\\n"\n' + SCENARIO, "n.toml")
     assert message(load_scenario, npath) == (
