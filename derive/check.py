@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from derive.audit import TermVerdict, audit_terms
 from derive.formation import FormationModel, derive
-from derive.initial_states import InitialStateCheck, check_all
+from derive.initial_states import InitialStateCheck, castor_offset_of, check_all
 from derive.lateral_slip import LateralSlip, lateral_slip
 from derive.model_file import ModelSpec
 from derive.paper import TRANSCRIPTION_FINDINGS
@@ -76,7 +76,7 @@ def check_model(model: FormationModel, remark4: Remark4 | None = None) -> CheckR
         model=model,
         terms=audit_terms(model),
         remark4=remark4 if remark4 is not None else analyse(model),
-        initial_states=check_all(),
+        initial_states=check_all(castor_offset_of(model.spec.castor_offset)),
         lateral_slip=lateral_slip(model.spec),
     )
 
@@ -103,7 +103,13 @@ def summary_lines(result: CheckResult) -> list[str]:
         + ("; G IS SINGULAR" if r4.singular_everywhere else ""),
     ]
     out += [f"  - {c}" for c in r4.conditions]
-    out += ["", "initial states (§4), printed vs recomputed [l, psi]:"]
+    offset = castor_offset_of(result.spec.castor_offset)
+    where = "r" if result.spec.castor_offset is None else "this model's castor offset"
+    out += [
+        "",
+        f"initial states (§4), printed vs recomputed [l, psi] (castor at {where} = "
+        f"{offset:g} m, centre to centre):",
+    ]
     for c in result.initial_states:
         fmt = lambda v: f"[{v[0]:.4f}, {v[1]:+.4f}]"  # noqa: E731
         out.append(

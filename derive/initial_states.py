@@ -1,10 +1,10 @@
 """The initial formation states of §4.1-4.3, recomputed from the printed poses.
 
 Each follower's ``x^0 = [l, psi]`` is computed with eq. (4)-(6) (atan2 for
-eq. 6) twice: with the castor offset ``r`` of eq. (4) and centre to centre
-(offset 0). As a diagnostic, a third reading uses eq. (6) literally
-(``arctan`` of the quotient, centre to centre). Angles are compared modulo
-2 pi, everything to :data:`TOLERANCE`.
+eq. 6) twice: with the model's castor offset (eq. 4: the paper's ``r`` = 0.05 m,
+or the model file's number) and centre to centre (offset 0). As a diagnostic, a
+third reading uses eq. (6) literally (``arctan`` of the quotient, centre to centre).
+Angles are compared modulo 2 pi, everything to :data:`TOLERANCE`.
 """
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ class InitialStateCheck:
     computed_centre: tuple[float, float]
     computed_centre_arctan: tuple[float, float]
     matches: tuple[str, ...]  # conventions that reproduce the printed state
+    castor_offset: float = ROBOT_RADIUS  # [m], of the "castor" reading
 
     def to_json(self) -> dict:
         return {
@@ -41,6 +42,7 @@ class InitialStateCheck:
             "computed_centre": list(self.computed_centre),
             "computed_centre_arctan": list(self.computed_centre_arctan),
             "matches": list(self.matches),
+            "castor_offset": self.castor_offset,
         }
 
 
@@ -67,9 +69,10 @@ def _same(a: tuple[float, float], b: tuple[float, float]) -> bool:
     return abs(a[0] - b[0]) <= TOLERANCE and abs(float(wrap_angle(a[1] - b[1]))) <= TOLERANCE
 
 
-def check_one(p: PrintedInitialState, radius: float = ROBOT_RADIUS) -> InitialStateCheck:
-    """Recompute one printed initial state under each convention."""
-    castor = relative_state(p.leader_pose, p.follower_pose, radius)
+def check_one(p: PrintedInitialState, offset: float = ROBOT_RADIUS) -> InitialStateCheck:
+    """Recompute one printed initial state under each convention, the castor at ``offset``
+    [m] from the follower's centre."""
+    castor = relative_state(p.leader_pose, p.follower_pose, offset)
     centre = relative_state(p.leader_pose, p.follower_pose, 0.0)
     arctan = relative_state(p.leader_pose, p.follower_pose, 0.0, quadrant_aware=False)
     matches = tuple(
@@ -78,10 +81,16 @@ def check_one(p: PrintedInitialState, radius: float = ROBOT_RADIUS) -> InitialSt
         if _same(val, p.printed)
     )
     return InitialStateCheck(
-        p.scenario, p.section, p.follower, p.printed, castor, centre, arctan, matches
+        p.scenario, p.section, p.follower, p.printed, castor, centre, arctan, matches, offset
     )
 
 
-def check_all() -> list[InitialStateCheck]:
-    """Every printed initial state of §4."""
-    return [check_one(p) for p in PRINTED_INITIAL_STATES]
+def castor_offset_of(castor_offset: float | None) -> float:
+    """The castor offset [m] of a model file's ``castor_offset`` (None: the paper's ``r``,
+    the robots' radius of §4)."""
+    return ROBOT_RADIUS if castor_offset is None else float(castor_offset)
+
+
+def check_all(offset: float = ROBOT_RADIUS) -> list[InitialStateCheck]:
+    """Every printed initial state of §4, the castor reading at ``offset`` [m]."""
+    return [check_one(p, offset) for p in PRINTED_INITIAL_STATES]

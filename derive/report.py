@@ -115,6 +115,11 @@ def report_text(result: CheckResult) -> str:
         conditions=list(r4.conditions),
         g_inv=g_inv,
         initial_states=states,
+        castor_heading=(
+            "castor offset r"
+            if spec.castor_offset is None
+            else f"castor offset {spec.castor_offset:g} m"
+        ),
         tolerance=TOLERANCE,
         findings=list(paper.TRANSCRIPTION_FINDINGS),
         slip={

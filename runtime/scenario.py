@@ -244,7 +244,7 @@ def _model_reference(top: Table, source: str) -> str:
     if not any(c in model for c in "/\\.") or source.startswith("<"):
         return model
     path = Path(model).expanduser()
-    return str(path if path.is_absolute() else Path(source).resolve().parent / path)
+    return str((Path(source).parent / path).resolve())
 
 
 def _scenario(data: dict, source: str) -> Scenario:

@@ -297,7 +297,7 @@ def test_toml_syntax_error_names_file_and_line(tmp_path):
             "controller_period",
             "multiple",
         ),
-        (("[leader]", "model = '../etc'\n[leader]"), "model", "folder name"),
+        (("[leader]", "model = ''\n[leader]"), "model", "a path to a model file"),
         (("[leader]", "[delta]\nseed = -1\n[leader]"), "delta.seed", ">= 0"),
         (("[leader]", "[delta]\nlow = -1.5\n[leader]"), "delta.low", "> -1"),
         (("[leader]", "[delta]\nlow = 0.2\nhigh = 0.1\n[leader]"), "delta.high", ">= delta.low"),
