@@ -11,11 +11,12 @@ Two layouts hold the same data:
   ``generated/``, which ``pyproject.toml`` maps into the wheel as ``runtime.templates``
   and ``runtime.generated``.
 
-The installed package is read-only. What a user generates goes to user folders:
-``formation generate`` of a model that is not shipped writes
-``$FORMATION_DATA/generated/<model>/`` (default ``$XDG_DATA_HOME/formation-smc``, i.e.
-``~/.local/share/formation-smc``), where the simulator finds it; the C backend's
-compiled libraries go to ``$FORMATION_CACHE`` (``runtime/c_backend.py``).
+The installed package is read-only. What a user generates goes to user folders: a
+model file given by path is generated into ``$FORMATION_CACHE/models/<key>/``
+(:func:`user_cache_dir`; ``runtime/model_ref.py``), beside the C backend's compiled
+libraries (``runtime/c_backend.py``); ``$FORMATION_DATA/generated/<model>/`` (default
+``$XDG_DATA_HOME/formation-smc``, i.e. ``~/.local/share/formation-smc``) is where
+:func:`model_dir` also looks for a model by name.
 """
 
 from __future__ import annotations
@@ -96,7 +97,8 @@ def user_data_dir() -> Path:
 
 
 def user_cache_dir() -> Path:
-    """The user's cache folder, where the C backend keeps its compiled libraries
+    """The user's cache folder, where the C backend keeps its compiled libraries and
+    ``models/`` the generated folders of model files given by path
     (``$FORMATION_CACHE``, else ``$XDG_CACHE_HOME/formation-smc``, else
     ``~/.cache/formation-smc``)."""
     env = os.environ.get("FORMATION_CACHE")

@@ -11,6 +11,7 @@ contents is refused unless ``--out`` says where it goes.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import sys
 import time
@@ -22,6 +23,7 @@ from runtime.base.errors import FormationError
 from runtime.base.paths import display_path, generate_target, generated_dir
 from runtime.ccode.reals import REALS
 from runtime.cli.models import resolve
+from runtime.model_ref import cache_entry, entry_problem
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -149,15 +151,19 @@ def _generate_into_cache(spec: ModelSpec, args: argparse.Namespace) -> int:
             "simulate and export-c); give --out DIR for --real float or --force"
         )
     start = time.perf_counter()
+    raw = Path(spec.source).read_bytes()
+    fresh = entry_problem(cache_entry(raw), hashlib.sha256(raw).hexdigest()) is not None
     ref = resolve(Path(spec.source))
     elapsed = time.perf_counter() - start
     src = display_path(spec.source)
     if args.json:
-        doc = {"model": ref.name, "out": str(ref.folder), "cache": True, "compiled": False}
+        doc = {"model": ref.name, "out": str(ref.folder), "cache": True, "generated": fresh}
         print(json.dumps({**doc, "seconds": round(elapsed, 2)}, indent=2))
-    else:
+    elif fresh:
         print(
             f"generated {src} into the cache {ref.folder} (what --model {src} uses) "
             f"in {elapsed:.1f} s"
         )
+    else:
+        print(f"{src} is up to date in the cache {ref.folder} (what --model {src} uses)")
     return 0

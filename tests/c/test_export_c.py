@@ -622,8 +622,10 @@ def test_model_checks(tmp_path):
         ex.load_controller_model("l-l")
     with pytest.raises(ex.FormationError, match="l-psi scheme of order 2"):
         ex.load_controller_model("kinematic")
-    with pytest.raises(ex.FormationError, match="not found"):
+    with pytest.raises(ex.FormationError, match="unknown model 'no-such-model'"):
         ex.load_controller_model("no-such-model")
+    with pytest.raises(ex.FormationError, match="not found"):
+        ex.load_controller_model(tmp_path / "no-such-model.toml")
     with pytest.raises(ex.FormationError, match="is for model 'paper'"):
         ex.export_c(tmp_path / "x", model="l-l", scenario="line-circle", verify=False)
     assert not (tmp_path / "x").exists()
