@@ -90,7 +90,11 @@ def resolve_model_path(name_or_path: str) -> Path:
     candidate = MODELS_DIR / f"{name_or_path}.toml"
     if not candidate.is_file():
         known = ", ".join(sorted(m.stem for m in MODELS_DIR.glob("*.toml")))
-        raise FormationError(f"unknown model {name_or_path!r} (known models: {known})")
+        example = name_or_path if name_or_path.isprintable() else "my-model"
+        raise FormationError(
+            f"unknown model {name_or_path!r} (known models: {known}); a model file of your "
+            f"own is given by its path, e.g. --model ./{example}.toml"
+        )
     return candidate
 
 

@@ -209,3 +209,51 @@ def test_a_failing_self_test_is_reported_check_by_check():
         "(FSMC_ERR_TOO_CLOSE); u unchanged on an error; l = r / 2: got 0 (FSMC_OK), "
         "expected 5 (FSMC_ERR_TOO_CLOSE)"
     )
+
+
+def test_generate_of_a_model_file_of_its_own_name_fills_its_cache_entry(
+    tmp_path, cache, capsys, monkeypatch
+):
+    """The first advice of the name-clash refusal, followed: renamed, the file is generated
+    into the cache entry --model FILE uses, not into generated/."""
+    from runtime.cli import main, models
+
+    monkeypatch.setattr(models, "build_into", copy_builder(tmp_path / "calls"))
+    path = user_model(tmp_path, name="castor-renamed")
+    assert main(["generate", "--model", str(path)]) == 0
+    out = capsys.readouterr().out
+    entry = cache_entry(path.read_bytes())
+    assert f"into the cache {entry}" in out and f"--model {path}" in out
+    assert main(["generate", "--model", str(path)]) == 0
+    assert "is up to date in the cache" in capsys.readouterr().out
+    assert not (GENERATED_DIR / "castor-renamed").exists()
+    assert len(list((tmp_path / "calls").iterdir())) == 1
+    assert main(["generate", "--model", str(path), "--real", "float"]) == 2
+    assert "give --out DIR" in capsys.readouterr().err
+
+
+LIGHT = """
+import json, sys
+from runtime.cli import main
+rc = main(["simulate", "line-circle", "--model", sys.argv[1], "--controller", "ra-smc",
+           "--duration", "0.1", "--no-figures", "--out", sys.argv[2]])
+print(json.dumps({"rc": rc, "sympy": "sympy" in sys.modules, "derive": "derive" in sys.modules}))
+"""
+
+
+def test_a_cache_hit_loads_neither_sympy_nor_the_derivation(tmp_path, cache):
+    import subprocess
+    import sys
+
+    path = user_model(tmp_path)
+    resolve_model(path, build=copy_builder(tmp_path / "calls"))
+    proc = subprocess.run(
+        [sys.executable, "-c", LIGHT, str(path), str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "FORMATION_CACHE": str(cache)},
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout.splitlines()[-1]) == {"rc": 0, "sympy": False, "derive": False}
+    assert "generating" not in proc.stderr
