@@ -70,7 +70,8 @@ def export_c(
         if own.folder.resolve() != ref.folder.resolve():
             raise FormationError(
                 f"scenario {sc.name!r} is for model {own.label!r}, not {ref.label!r}: leave "
-                "out --model, or set the scenario's `model` key to it"
+                "out --model for the scenario's model, or leave out --scenario for "
+                "line-circle's gains, or give a copy of the scenario whose `model` key names it"
             )
     fns = load_controller_model(ref)
     defaults = controller_defaults(sc)

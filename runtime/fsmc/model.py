@@ -37,6 +37,9 @@ from runtime.model_ref import ModelRef, resolve_model
 
 #: Inputs of both functions, in order: name -> length.
 MODEL_INPUTS = (("q_i", 3), ("dq_i", 3), ("q_k", 3), ("dq_k", 3), ("r", 1))
+#: How far ahead [m] :meth:`ControllerModel.castor_offset` puts the leader: beyond any
+#: castor offset a model file allows (derive/model_file.py MAX_CASTOR_OFFSET = 10 m).
+PROBE = 100.0
 #: Outputs of ``relative_state`` the controller uses, in the order of ``rel[]``.
 REL_OUTPUTS = ("l", "psi", "dl", "dpsi")
 
@@ -65,12 +68,12 @@ class ControllerModel:
 
     def castor_offset(self, r: float) -> float | None:
         """The distance from the follower's centre to its measured point (eq. 4) for the
-        radius ``r``, read off ``relative_state`` (leader 1 m ahead of a follower at the
-        origin heading along x, at rest: ``l = 1 - offset``), to 12 digits; None when the
-        offset is the radius itself (the paper's castor on the rim)."""
-        leader = np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+        radius ``r``, read off ``relative_state`` (leader :data:`PROBE` m ahead of a follower
+        at the origin heading along x, at rest: ``l = PROBE - offset``), to 12 digits; None
+        when the offset is the radius itself (the paper's castor on the rim)."""
+        leader = np.array([PROBE, 0.0, 0.0, 0.0, 0.0, 0.0])
         offsets = [
-            round(1.0 - float(self.relative(leader, np.zeros(6), radius)[0]), 12)
+            round(PROBE - float(self.relative(leader, np.zeros(6), radius)[0]), 12)
             for radius in (r, 2.0 * r)
         ]
         if math.isclose(offsets[0], r, abs_tol=1e-12) and math.isclose(

@@ -11,8 +11,11 @@ the Python backend's closed loop through the exported C (u to 1e-9 in double).
 
 Every command runs through :func:`runtime.cli.main` in this process, with the model cache
 in a session folder. Scenarios last :data:`DURATION` seconds. The rows with ``default``
-run in every test run; the others are marked ``slow`` (``make test`` runs them,
-``make test-fast`` does not). A new kind of model adds a :class:`ModelCase`.
+run in every test run (``make test``, ``make test-fast`` too); the others are marked
+``slow`` and run with ``FORMATION_MATRIX=full``, which ``make bench`` sets
+(tests/benchmarks/bench_model_matrix.py): each row costs three derivations and two C
+builds, half a minute on the 2-core machine. A new kind of model adds a
+:class:`ModelCase`.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
 import subprocess
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -89,9 +93,16 @@ CASES = (
 )
 
 
+FULL = os.environ.get("FORMATION_MATRIX") == "full"
+_BENCH_ONLY = (
+    pytest.mark.slow,
+    pytest.mark.skipif(not FULL, reason="the full model matrix runs in make bench"),
+)
+
+
 def rows() -> list:
     return [
-        pytest.param(c, id=c.id, marks=(*c.marks, *(() if c.default else (pytest.mark.slow,))))
+        pytest.param(c, id=c.id, marks=(*c.marks, *(() if c.default else _BENCH_ONLY)))
         for c in CASES
     ]
 
@@ -220,6 +231,8 @@ def test_simulate_python_and_c_give_identical_logs(matrix: Matrix, case: ModelCa
 @pytest.mark.parametrize("case", rows())
 def test_export_checks_itself_and_replays_the_closed_loop(matrix: Matrix, case: ModelCase):
     out = matrix.export(case)
+    castor = "cfg.radius" if case.castor_offset == 0.05 else f"{case.castor_offset!r}"
+    assert f"castor (at {castor} from its centre, eq. 4)" in (out / "fsmc_selftest.c").read_text()
     output = make(out, "check", build="build-check")
     assert "selftest:" in output and " 0 failed" in output
     golden = next(ln for ln in output.splitlines() if ln.startswith("golden:"))
