@@ -164,10 +164,13 @@ def sources(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function) -> di
     from runtime.fsmc.defaults import controller_defaults
     from runtime.fsmc.model import ControllerModel
     from runtime.fsmc.render import controller_files
+    from runtime.sliding_mode import nominal_d_function
 
     command = f"formation simulate {scenario.name} --backend c"
     files = controller_files(
-        ControllerModel(funcs.name, funcs.relative_state, funcs.G_inv),
+        ControllerModel(
+            funcs.name, funcs.relative_state, funcs.G_inv, nominal_d_function(funcs.uncertainty_d)
+        ),
         controller_defaults(scenario),
         "double",
         command=command,

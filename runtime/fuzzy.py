@@ -2,8 +2,9 @@
 
 Glossary (paper symbols):
 
-- ``a``      FIS input, ``a = [l, psi, dl, dpsi]`` (eq. 13 text: the follower's
-  relative state and its rate), shape ``(4,)`` or batched ``(N, 4)``.
+- ``a``      FIS input, ``a = [l, psi_a, dl, dpsi]`` (eq. 13 text: the follower's
+  relative state and its rate), shape ``(4,)`` or batched ``(N, 4)``; ``psi_a`` is
+  ``psi`` on the branch around ``psi^d`` (:func:`fis_psi`, ``psi_input``).
 - ``mu``     Gaussian membership of one input in one linguistic level (eq. 12):
   ``mu = exp(-(a_p - c_p)^2 / (2 o_p^2))``, centre ``c_p``, width ``o_p``.
 - ``xi``     fuzzy basis function vector (eq. 11), one entry per rule, sums to 1.
@@ -31,6 +32,15 @@ mathematically, but stays finite when every ``mu`` underflows (an input far
 outside the centres, e.g. ``|a_p| > 40``), where the naive quotient is 0/0.
 Far outside, ``n_p`` saturates to the nearest outer level.
 
+The psi input. The paper does not say how psi enters the FIS. ``psi`` of eq. (6) is
+an atan2, wrapped to ``(-pi, pi]``; a follower whose ``psi^d`` is near ``pi``
+(pentagon-line's third) crosses the wrap again and again, and a wrapped input jumps
+from the PB to the NB level each time. ``psi_input = "continuous"`` (the default,
+:func:`fis_psi`) feeds ``psi - 2 pi n``, ``n = ceil((psi - psi^d - pi) / (2 pi))``: psi
+moved by whole turns onto ``(psi^d - pi, psi^d + pi]``, equal to ``psi^d + wrap(psi -
+psi^d)`` up to rounding and to ``psi`` itself (``n = 0``, bit for bit) while
+``|psi - psi^d| <= pi``. ``psi_input = "wrapped"`` feeds the wrapped ``psi``.
+
 The controller never needs ``xi`` itself: :func:`basis_parts_sx` gives its two
 factors ``xi = kron(head, n_m)``, ``head = kron(n_1, ..., n_{m-1})``, as CasADi SX,
 and the controller contracts ``Theta`` with them in turn
@@ -47,6 +57,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from runtime.base.angles import TWO_PI, Symbolic
 from runtime.base.config import Table
 
 #: Paper §4: centres of the five levels NB, NS, ZO, PS, PB of every input.
@@ -55,6 +66,8 @@ PAPER_CENTRES: tuple[float, ...] = (-math.pi / 2, -math.pi / 4, 0.0, math.pi / 4
 PAPER_WIDTH: float = math.sqrt(2.0) * math.pi / 8.0
 #: Names of the FIS inputs, in order (eq. 13 text).
 INPUT_NAMES: tuple[str, ...] = ("l", "psi", "dl", "dpsi")
+#: How psi enters the FIS (``FuzzyConfig.psi_input``, :func:`fis_psi`).
+PSI_INPUTS: tuple[str, ...] = ("continuous", "wrapped")
 #: Names of the linguistic levels for five levels.
 LEVEL_NAMES: tuple[str, ...] = ("NB", "NS", "ZO", "PS", "PB")
 
@@ -74,12 +87,16 @@ class FuzzyConfig:
     ``centres[p][j]`` and ``widths[p][j]`` are ``c`` and ``o`` of level ``j`` of
     input ``p``. Every input has the same number ``K`` of levels; the rule count
     is ``K ** n_inputs`` (625 for the paper). Defaults are the paper's §4 values.
+    ``psi_input`` (:data:`PSI_INPUTS`) is how psi enters the FIS (:func:`fis_psi`).
     """
 
     centres: tuple[tuple[float, ...], ...] = field(default_factory=_default_centres)
     widths: tuple[tuple[float, ...], ...] = field(default_factory=_default_widths)
+    psi_input: str = "continuous"
 
     def __post_init__(self) -> None:
+        if self.psi_input not in PSI_INPUTS:
+            raise ValueError(f"psi_input {self.psi_input!r} is not one of {', '.join(PSI_INPUTS)}")
         c = np.asarray(self.centres, dtype=float)
         o = np.asarray(self.widths, dtype=float)
         if c.ndim != 2 or c.shape[0] < 1 or c.shape[1] < 1:
@@ -125,14 +142,18 @@ class FuzzyConfig:
     def from_mapping(
         cls, data: object, *, source: object = "<mapping>", prefix: str = "fuzzy"
     ) -> FuzzyConfig:
-        """Build from a TOML table ``{centres = ..., widths = ...}``.
+        """Build from a TOML table ``{centres = ..., widths = ..., psi_input = ...}``.
 
         ``centres``: one list of K numbers (used for every input) or a list of
         ``n_inputs`` such lists. ``widths``: a number (every level of every
-        input), a list of K numbers (every input), or a list of lists. Errors
-        are :class:`InputFileError` naming ``source`` and the dotted key.
+        input), a list of K numbers (every input), or a list of lists.
+        ``psi_input``: ``"continuous"`` (default) or ``"wrapped"`` (:func:`fis_psi`).
+        Errors are :class:`InputFileError` naming ``source`` and the dotted key.
         """
-        t = Table(data, source, prefix, allowed=("centres", "widths"), pi_multiples=True)
+        t = Table(
+            data, source, prefix, allowed=("centres", "widths", "psi_input"), pi_multiples=True
+        )
+        psi_input = t.choice("psi_input", PSI_INPUTS, "continuous")
         m = len(INPUT_NAMES)
         what = f" (one per input {INPUT_NAMES})"
         centres = t.rows("centres", m, _default_centres(), what=what)
@@ -143,7 +164,7 @@ class FuzzyConfig:
         else:
             widths = t.rows("widths", m, what=f"{what} or one number", above=0.0)
         try:
-            return cls(centres=centres, widths=widths)
+            return cls(centres=centres, widths=widths, psi_input=psi_input)
         except ValueError as exc:
             raise t.error(None, str(exc)) from None
 
@@ -161,6 +182,18 @@ def initial_theta(
 
 
 # --------------------------------------------------------------------------- CasADi
+
+
+def fis_psi(psi: Symbolic, psi_d: Symbolic, cfg: FuzzyConfig | None = None) -> Symbolic:
+    """The psi entry of the FIS input (module docstring): for ``"continuous"``,
+    ``psi - 2 pi n`` with ``n = ceil((psi - psi^d - pi) / (2 pi))`` (psi on the branch
+    ``(psi^d - pi, psi^d + pi]``; ``psi`` itself while ``|psi - psi^d| <= pi``), for
+    ``"wrapped"`` ``psi``. The C controller's ``fsmc_fis_psi`` computes the same."""
+    cfg = cfg or FuzzyConfig()
+    if cfg.psi_input == "wrapped":
+        return psi
+    n = ca.ceil(((psi - psi_d) - math.pi) / TWO_PI)
+    return psi - TWO_PI * n
 
 
 def basis_parts_sx(a: ca.SX, cfg: FuzzyConfig | None = None) -> tuple[ca.SX, ca.SX]:

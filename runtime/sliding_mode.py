@@ -24,6 +24,20 @@ Variants (``ControllerConfig.variant``):
   no adaptation, other gains unchanged (§4.1).
 - ``"ra-smc-sat"``  ``ra-smc`` with ``sign(s)`` replaced by ``sat(s / phi_b)``, the
   boundary layer the paper suggests against chattering (§4.1, Fig. 7 text).
+- ``"ra-smc-ff"``   ``ra-smc`` with the nominal part of ``d`` fed forward (beyond the
+  paper; docs/feedforward.md): ``d_0 = L u_i + F``, the ``d`` of eq. 8 at
+  ``Delta_i = Delta_k = 0`` and ``pi = 0`` (:func:`nominal_d_function`), from the
+  leader's input ``u_i`` as the follower received it;
+  ``u = -G^{-1} [d_hat + d_0 - ddelta + kappa s + eta sign(s)]``, and the fuzzy system
+  learns only ``d - d_0 = G Delta_k u_k + L Delta_i u_i + P`` (eq. 21 unchanged).
+
+FIS input of psi (``FuzzyConfig.psi_input``, :func:`runtime.fuzzy.fis_psi`): the
+fuzzy system sees ``a = [l, psi_a, dl, dpsi]``. ``"continuous"`` (default) moves the
+wrapped ``psi`` by whole turns onto the branch ``(psi^d - pi, psi^d + pi]`` around the
+desired angle (``psi^d + wrap(psi - psi^d)`` up to rounding, and ``psi`` itself, bit for
+bit, while ``|psi - psi^d| <= pi``), so the input does not jump by ``2 pi`` when a
+follower with ``psi^d`` near ``pi`` crosses ``+-pi``; ``"wrapped"`` feeds the wrapped
+``psi`` of eq. 6 (atan2, ``(-pi, pi]``).
 
 Adaptive law scale. The paper prints (21) as ``dTheta_q/dt = Gamma_q^{-1} s_q xi``
 and chooses ``Gamma_1 = Gamma_2 = 0.00005`` (§4), i.e. an adaptation gain
@@ -66,7 +80,7 @@ from runtime.base.angles import wrap_angle_mx
 from runtime.base.config import Table
 
 #: Controller variants by name (module docstring).
-VARIANTS: tuple[str, ...] = ("ra-smc", "smc", "ra-smc-sat")
+VARIANTS: tuple[str, ...] = ("ra-smc", "smc", "ra-smc-sat", "ra-smc-ff")
 #: Adaptive laws by name (``ControllerConfig.adaptation``, docs/adaptation.md): eq. 21
 #: as printed, its sigma-modification, its projection onto ``|Theta_q| <= bound``.
 ADAPTATION_LAWS: tuple[str, ...] = ("paper", "sigma", "projection")
@@ -133,6 +147,11 @@ class ControllerConfig:
         return self.variant != "smc"
 
     @property
+    def feedforward(self) -> bool:
+        """Whether the nominal ``d_0 = L u_i + F`` (eq. 7-8) is fed forward (``ra-smc-ff``)."""
+        return self.variant == "ra-smc-ff"
+
+    @property
     def saturated(self) -> bool:
         """Whether ``sign`` is replaced by ``sat(s / boundary)``."""
         return self.variant == "ra-smc-sat"
@@ -185,29 +204,61 @@ class ControllerConfig:
 # --------------------------------------------------------------------------- CasADi
 
 
+def nominal_d_function(uncertainty_d: ca.Function) -> ca.Function:
+    """``nominal_d(q_i, dq_i, q_k, dq_k, u_i, r) -> d_0``: the known part of eq. (8).
+
+    ``d = G Delta_k u_k + L (I + Delta_i) u_i + F + P`` (eq. 8) evaluated by the generated
+    ``uncertainty_d`` at ``Delta_i = Delta_k = 0`` and ``pi_i = pi_k = 0`` (so ``P = 0``,
+    eq. 7, and ``u_k`` drops out): ``d_0 = L u_i + F``, the nominal leader coupling and
+    drift of eq. (7). One SX Function, the same graph in the Python step and in the
+    controller's C (``fsmc_nominal_d``), so both give the same bits.
+    """
+    q_i, dq_i, q_k, dq_k = (ca.SX.sym(n, 3) for n in ("q_i", "dq_i", "q_k", "dq_k"))
+    u_i, r = ca.SX.sym("u_i", 2), ca.SX.sym("r")
+    z2, z3 = ca.SX.zeros(2, 1), ca.SX.zeros(3, 1)
+    d0 = uncertainty_d(q_i, dq_i, q_k, dq_k, u_i, z2, z2, z2, z3, z3, r)
+    d0 = d0[0] if isinstance(d0, list | tuple) else d0
+    return ca.Function(
+        "nominal_d",
+        [q_i, dq_i, q_k, dq_k, u_i, r],
+        [d0],
+        ["q_i", "dq_i", "q_k", "dq_k", "u_i", "r"],
+        ["d_0"],
+    )
+
+
 def controller_step_function(
     relative_state: ca.Function,
     G_inv: ca.Function,
     T: float,
     cfg: ControllerConfig,
     fuzzy_cfg: fuzzy.FuzzyConfig | None = None,
+    *,
+    nominal_d: ca.Function | None = None,
 ) -> ca.Function:
     """One follower's controller step as a single CasADi Function.
 
     ``relative_state`` and ``G_inv`` are the generated functions (signatures
     ``(q_i, dq_i, q_k, dq_k, r) -> l, psi, dl, dpsi, phi`` and
-    ``(q_i, dq_i, q_k, dq_k, r) -> G_inv``). The result, named ``controller_step``, maps
-    ``(q_i, dq_i, q_k, dq_k, x_d[2], Theta[M x 2], r)
-    -> u[2], s[2], d_hat[2], Theta_next[M x 2], x[2]`` (``x = [l, psi]``, for the log):
-    eq. 13, 16, 19, 20, 21 in order with ``T`` and the gains baked in.
+    ``(q_i, dq_i, q_k, dq_k, r) -> G_inv``); ``nominal_d`` is
+    :func:`nominal_d_function` of the model, needed by ``ra-smc-ff`` only. The result,
+    named ``controller_step``, maps
+    ``(q_i, dq_i, q_k, dq_k, x_d[2], Theta[M x 2], r, u_i[2])
+    -> u[2], s[2], d_hat[2], Theta_next[M x 2], x[2]`` (``x = [l, psi]``, for the log;
+    ``u_i`` the leader's input as the follower received it, used by ``ra-smc-ff`` only;
+    ``d_hat`` the estimate of ``d`` in ``u``: the FIS output, plus ``d_0`` for
+    ``ra-smc-ff``): eq. 13, 16, 19, 20, 21 in order with ``T`` and the gains baked in.
     """
     fuzzy_cfg = fuzzy_cfg or fuzzy.FuzzyConfig()
+    if cfg.feedforward and nominal_d is None:
+        raise ValueError("variant 'ra-smc-ff' needs the model's nominal_d (nominal_d_function)")
     parts_fn = fuzzy.basis_parts_function(fuzzy_cfg)
     K, H = fuzzy_cfg.n_levels, fuzzy_cfg.n_rules // fuzzy_cfg.n_levels
     q_i, dq_i, q_k, dq_k = (ca.MX.sym(n, 3) for n in ("q_i", "dq_i", "q_k", "dq_k"))
     x_d = ca.MX.sym("x_d", 2)
     theta = ca.MX.sym("Theta", fuzzy_cfg.n_rules, 2)
     r = ca.MX.sym("r")
+    u_i = ca.MX.sym("u_i", 2)
     rel = relative_state(q_i, dq_i, q_k, dq_k, r)
     l, psi, dl, dpsi = rel[0], rel[1], rel[2], rel[3]
     ginv = G_inv(q_i, dq_i, q_k, dq_k, r)
@@ -232,7 +283,7 @@ def controller_step_function(
         # (one constant); "projection" takes the paper's Theta_{n+1} and scales a column
         # whose norm n_q = sqrt(sum_l Theta_{n+1}[l, q]^2) (ascending l) exceeds the
         # bound M by M / n_q (M / max(n_q, M) = 1 exactly inside the ball).
-        head, last = parts_fn(ca.vertcat(l, psi, dl, dpsi))
+        head, last = parts_fn(ca.vertcat(l, fuzzy.fis_psi(psi, x_d[1], fuzzy_cfg), dl, dpsi))
         dh_q, next_q = [], []
         leak = 1.0 - T * cfg.sigma
         for q in range(2):
@@ -252,11 +303,15 @@ def controller_step_function(
     else:
         dh = ca.MX.zeros(2, 1)
         theta_next = theta
+    if cfg.feedforward:
+        assert nominal_d is not None
+        d0 = nominal_d(q_i, dq_i, q_k, dq_k, u_i, r)
+        dh = dh + (d0[0] if isinstance(d0, list | tuple) else d0)
     u = -ca.mtimes(ginv, dh + lam * dx_e + kappa * s + eta * sw)
     return ca.Function(
         "controller_step",
-        [q_i, dq_i, q_k, dq_k, x_d, theta, r],
+        [q_i, dq_i, q_k, dq_k, x_d, theta, r, u_i],
         [u, s, dh, theta_next, ca.vertcat(l, psi)],
-        ["q_i", "dq_i", "q_k", "dq_k", "x_d", "Theta", "r"],
+        ["q_i", "dq_i", "q_k", "dq_k", "x_d", "Theta", "r", "u_i"],
         ["u", "s", "d_hat", "Theta_next", "x"],
     )

@@ -29,7 +29,7 @@ from runtime.log import LOG_NAMES
 from runtime.model_functions import ModelFunctions
 from runtime.plant import disturbance_mx, team_rk4_function
 from runtime.scenario import Scenario
-from runtime.sliding_mode import ControllerConfig, controller_step_function
+from runtime.sliding_mode import ControllerConfig, controller_step_function, nominal_d_function
 
 
 @dataclass(frozen=True)
@@ -138,7 +138,10 @@ def team_step_function(
     N, F, M = lay.n_robots, lay.n_followers, lay.n_rules
     T = scenario.controller_period
     lidx = list(lay.leader_index)
-    ctrl = controller_step_function(funcs.relative_state, funcs.G_inv, T, cfg, scenario.fuzzy)
+    nominal = nominal_d_function(funcs.uncertainty_d)
+    ctrl = controller_step_function(
+        funcs.relative_state, funcs.G_inv, T, cfg, scenario.fuzzy, nominal_d=nominal
+    )
     ctrl_map = ctrl.map(F)
     plant = team_plant_function(scenario, funcs, delta)
 
@@ -147,7 +150,14 @@ def team_step_function(
     q, dq = X[0:3, :], X[3:6, :]
     x_d = ca.DM(scenario.desired().T)  # 2 x F
     u_f, s, d_hat, theta_next, x_rel = ctrl_map(
-        q[:, lidx], dq[:, lidx], q[:, 1:], dq[:, 1:], x_d, Theta, scenario.radius
+        q[:, lidx],
+        dq[:, lidx],
+        q[:, 1:],
+        dq[:, 1:],
+        x_d,
+        Theta,
+        scenario.radius,
+        ca.DM.zeros(2, F),  # u_i, the leader's input as received: zero until the link carries it
     )
     x_next, ref_next, u_lead, d = plant(t, X, ref, u_f)
     theta_norm = theta_norm_function(M).map(2 * F)(theta_next)

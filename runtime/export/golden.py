@@ -30,12 +30,21 @@ from runtime.scenario import Scenario
 @dataclass(frozen=True)
 class GoldenInputs:
     """A sequence of controller inputs: ``leader`` and ``follower`` ``(N, 6)`` states
-    ``[x, y, theta, xdot, ydot, thetadot]``, ``desired`` ``(N, 2)`` ``[l^d, psi^d]``."""
+    ``[x, y, theta, xdot, ydot, thetadot]``, ``desired`` ``(N, 2)`` ``[l^d, psi^d]``,
+    ``leader_input`` ``(N, 2)`` the leader's input as received (zeros when not given)."""
 
     leader: np.ndarray
     follower: np.ndarray
     desired: np.ndarray
     description: str
+    leader_input: np.ndarray | None = None
+
+    @property
+    def leader_inputs(self) -> np.ndarray:
+        """``leader_input``, or zeros ``(N, 2)``."""
+        if self.leader_input is None:
+            return np.zeros((self.n_steps, 2))
+        return np.asarray(self.leader_input, dtype=float)
 
     @property
     def n_steps(self) -> int:
@@ -182,9 +191,10 @@ def golden_vectors(
     theta = fuzzy.initial_theta(defaults.fuzzy)
     codes = np.zeros(n, dtype=int)
     u, s, dh = np.full((n, 2), np.nan), np.full((n, 2), np.nan), np.full((n, 2), np.nan)
+    ui = inputs.leader_inputs
     for k in range(n):
         res = fsmc_reference_step(
-            inputs.leader[k], inputs.follower[k], inputs.desired[k], theta, defaults, fns
+            inputs.leader[k], inputs.follower[k], inputs.desired[k], theta, defaults, fns, ui[k]
         )
         codes[k] = res.code
         if res.code == 0:

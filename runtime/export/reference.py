@@ -43,7 +43,9 @@ def step_function(
     fns: ControllerModel, cfg: ControllerConfig, fz: FuzzyConfig, period: float
 ) -> ca.Function:
     """:func:`~runtime.sliding_mode.controller_step_function` of the model's functions."""
-    return controller_step_function(fns.relative_state, fns.G_inv, period, cfg, fz)
+    return controller_step_function(
+        fns.relative_state, fns.G_inv, period, cfg, fz, nominal_d=fns.nominal_d
+    )
 
 
 class _Step:
@@ -54,11 +56,13 @@ class _Step:
         leader: np.ndarray,
         follower: np.ndarray,
         desired: np.ndarray,
+        leader_input: np.ndarray,
         theta: np.ndarray,
         defaults: ControllerDefaults,
         fns: ControllerModel,
     ) -> None:
         self.leader, self.follower, self.desired = leader, follower, desired
+        self.leader_input = leader_input
         self.theta, self.defaults, self.fns = theta, defaults, fns
         self.r = defaults.radius
 
@@ -85,6 +89,7 @@ class _Step:
             self.desired,
             self.theta,
             self.r,
+            self.leader_input,
         )
         return {
             "u": res[0].full().ravel(),
@@ -110,7 +115,13 @@ def _theta_bad(st: _Step) -> bool:
 #: Check name (:data:`~runtime.fsmc.codes.STEP_CHECKS`) -> "does it fail?", for every
 #: check but those of the C arguments.
 FAILS: dict[str, Callable[[_Step], bool]] = {
-    "inputs": lambda st: not (np.all(np.isfinite(st.leader)) and np.all(np.isfinite(st.follower))),
+    "inputs": lambda st: (
+        not (
+            np.all(np.isfinite(st.leader))
+            and np.all(np.isfinite(st.follower))
+            and np.all(np.isfinite(st.leader_input))
+        )
+    ),
     "desired": lambda st: not (np.all(np.isfinite(st.desired)) and st.desired[0] > st.r),
     "l": lambda st: not math.isfinite(st.rel[0]),
     "too_close": lambda st: st.rel[0] <= st.r,
@@ -130,16 +141,20 @@ def fsmc_reference_step(
     theta: np.ndarray,
     defaults: ControllerDefaults,
     fns: ControllerModel,
+    leader_input: np.ndarray | None = None,
 ) -> StepResult:
     """``fsmc_step`` in Python (double): the checks of
     :data:`~runtime.fsmc.codes.STEP_CHECKS` in order (the first that fails gives its
-    code and leaves ``theta``), then the controller step of the Python backend."""
+    code and leaves ``theta``), then the controller step of the Python backend.
+    ``leader_input`` is the leader's input as received (zeros when not given)."""
     leader = np.asarray(leader, dtype=float).ravel()
     follower = np.asarray(follower, dtype=float).ravel()
     desired = np.asarray(desired, dtype=float).ravel()
-    if leader.shape != (6,) or follower.shape != (6,) or desired.shape != (2,):
-        raise ValueError("leader and follower need 6 entries, desired 2")
-    st = _Step(leader, follower, desired, np.asarray(theta, dtype=float), defaults, fns)
+    ui = np.zeros(2) if leader_input is None else np.asarray(leader_input, dtype=float).ravel()
+    if leader.shape != (6,) or follower.shape != (6,) or desired.shape != (2,) or ui.shape != (2,):
+        raise ValueError("leader and follower need 6 entries, desired and leader_input 2")
+    theta = np.asarray(theta, dtype=float)
+    st = _Step(leader, follower, desired, ui, theta, defaults, fns)
     compensated = defaults.controller.compensated
     with np.errstate(all="ignore"):
         for check in STEP_CHECKS:

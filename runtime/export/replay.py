@@ -15,9 +15,17 @@ import numpy as np
 from runtime.base.errors import FormationError
 
 
-def replay_text(leader: np.ndarray, follower: np.ndarray, desired: np.ndarray) -> str:
-    """stdin of ``fsmc_replay``: one line of 14 numbers per step (``nan``, ``inf`` allowed)."""
-    rows = np.column_stack([np.atleast_2d(leader), np.atleast_2d(follower), np.atleast_2d(desired)])
+def replay_text(
+    leader: np.ndarray,
+    follower: np.ndarray,
+    desired: np.ndarray,
+    leader_input: np.ndarray | None = None,
+) -> str:
+    """stdin of ``fsmc_replay``: one line of 16 numbers per step (``nan``, ``inf`` allowed):
+    leader[6], follower[6], desired[2], the leader's input[2] (zeros when not given)."""
+    desired = np.atleast_2d(desired)
+    ui = np.zeros((desired.shape[0], 2)) if leader_input is None else np.atleast_2d(leader_input)
+    rows = np.column_stack([np.atleast_2d(leader), np.atleast_2d(follower), desired, ui])
     return "".join(" ".join(repr(float(v)) for v in row) + "\n" for row in rows)
 
 

@@ -55,7 +55,11 @@ CODES: tuple[Code, ...] = (
         "controller is cleared and left uninitialised",
     ),
     Code("FSMC_ERR_NOT_INITIALISED", 3, "fsmc_step on a controller that fsmc_init did not accept"),
-    Code("FSMC_ERR_NONFINITE_INPUT", 4, "a leader or follower entry is NaN or +-inf"),
+    Code(
+        "FSMC_ERR_NONFINITE_INPUT",
+        4,
+        "a leader, follower or leader-input entry is NaN or +-inf",
+    ),
     Code(
         "FSMC_ERR_TOO_CLOSE",
         5,
@@ -110,7 +114,11 @@ STEP_CHECKS: tuple[Check, ...] = (
         "FSMC_ERR_NOT_INITIALISED",
         c_only=True,
     ),
-    Check("inputs", "every leader and follower entry finite", "FSMC_ERR_NONFINITE_INPUT"),
+    Check(
+        "inputs",
+        "every leader, follower and leader-input entry finite",
+        "FSMC_ERR_NONFINITE_INPUT",
+    ),
     # the command after the states (a NaN sensor value is reported as such) and before
     # anything computed from the states (a refused command whatever the robots' l is)
     Check("desired", "l^d and psi^d finite, l^d > r (Remark 4)", "FSMC_ERR_BAD_DESIRED"),

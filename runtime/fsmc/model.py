@@ -1,13 +1,15 @@
-"""The model functions the controller calls: ``relative_state`` (eq. 4-6) and ``G_inv`` (eq. 7).
+"""The model functions the controller calls: ``relative_state`` (eq. 4-6), ``G_inv`` (eq. 7)
+and the nominal ``d_0 = L u_i + F`` of eq. (8) (``ra-smc-ff``).
 
-Both are loaded from ``generated/<model>/casadi/*.casadi`` with their
-signatures checked (the l-psi scheme of order 2), evaluated in Python by
-:func:`~runtime.export.reference.fsmc_reference_step`, and exported as C. Not
-through :mod:`runtime.model_functions`: that loader needs the simulator's four
-functions (``uncertainty_d`` and ``robot_dynamics`` too) with exact output names
-and words its errors for the simulator; the export needs these two only.
+``relative_state`` and ``G_inv`` are loaded from ``generated/<model>/casadi/*.casadi``
+with their signatures checked (the l-psi scheme of order 2); ``nominal_d`` is
+:func:`runtime.sliding_mode.nominal_d_function` of the generated ``uncertainty_d``.
+They are evaluated in Python by :func:`~runtime.export.reference.fsmc_reference_step`,
+and exported as C. Not through :mod:`runtime.model_functions`: that loader needs the
+simulator's functions (``robot_dynamics`` too) with exact output names and words its
+errors for the simulator; the export needs these three only.
 
-Model C. CasADi's C of the two functions the controller needs is regenerated,
+Model C. CasADi's C of the three functions the controller needs is regenerated,
 for either real type, from ``generated/<model>/casadi/*.casadi`` through the
 project's generator (:func:`runtime.ccode.casadi_c.casadi_c_sources`: CasADi's
 CodeGenerator, then :func:`runtime.ccode.c_polish.polish`, which makes the
@@ -31,9 +33,23 @@ from runtime.base.names import c_identifier
 from runtime.base.paths import display_path, model_dir
 from runtime.ccode.casadi_c import CASADI_VERSION, casadi_c_sources
 from runtime.ccode.context import ModelNames
+from runtime.sliding_mode import nominal_d_function
 
-#: Inputs of both functions, in order: name -> length.
+#: Inputs of ``relative_state`` and ``G_inv``, in order: name -> length.
 MODEL_INPUTS = (("q_i", 3), ("dq_i", 3), ("q_k", 3), ("dq_k", 3), ("r", 1))
+#: Inputs of ``uncertainty_d`` (eq. 8), in order: name -> length.
+D_INPUTS = (
+    *MODEL_INPUTS[:4],
+    ("u_i", 2),
+    ("u_k", 2),
+    ("Delta_i", 2),
+    ("Delta_k", 2),
+    ("pi_i", 3),
+    ("pi_k", 3),
+    ("r", 1),
+)
+#: The C functions of the model, in the order of the export's CasADi C.
+MODEL_FUNCTIONS = ("relative_state", "G_inv", "nominal_d")
 #: Outputs of ``relative_state`` the controller uses, in the order of ``rel[]``.
 REL_OUTPUTS = ("l", "psi", "dl", "dpsi")
 
@@ -48,11 +64,14 @@ class ExportNames(ModelNames):
 
 @dataclass(frozen=True)
 class ControllerModel:
-    """The two generated functions the controller calls, loaded from ``generated/<model>/``."""
+    """The model functions the controller calls: two generated ones, loaded from
+    ``generated/<model>/``, and ``nominal_d`` (eq. 8 at Delta = 0, pi = 0) built from a
+    third (:func:`runtime.sliding_mode.nominal_d_function`)."""
 
     model: str
     relative_state: ca.Function
     G_inv: ca.Function
+    nominal_d: ca.Function
 
     def relative(self, leader: np.ndarray, follower: np.ndarray, r: float) -> np.ndarray:
         """``[l, psi, dl, dpsi]`` (eq. 4-6) of states ``[x, y, theta, xdot, ydot, thetadot]``."""
@@ -73,7 +92,8 @@ def _model_args(leader: np.ndarray, follower: np.ndarray, r: float) -> list[np.n
 
 
 def load_controller_model(model: str) -> ControllerModel:
-    """``relative_state`` and ``G_inv`` of ``generated/<model>/casadi``, signatures checked.
+    """``relative_state``, ``G_inv`` and ``uncertainty_d`` of ``generated/<model>/casadi``,
+    signatures checked; ``nominal_d`` built from the last.
 
     The controller needs the l-psi scheme of order 2: both functions of
     ``(q_i[3], dq_i[3], q_k[3], dq_k[3], r)``, ``relative_state`` giving at least
@@ -86,18 +106,18 @@ def load_controller_model(model: str) -> ControllerModel:
             f"model {model!r}: {display_path(folder)} not found (run 'formation generate')"
         )
     loaded = {}
-    for name in ("relative_state", "G_inv"):
+    for name in ("relative_state", "G_inv", "uncertainty_d"):
         path = folder / f"{name}.casadi"
         if not path.is_file():
             raise FormationError(f"model {model!r}: {display_path(path)} not found")
         loaded[name] = ca.Function.load(str(path))
     for name, f in loaded.items():
         got = [(f.name_in(i), f.size_in(i)) for i in range(f.n_in())]
-        want = [(n, (k, 1)) for n, k in MODEL_INPUTS]
-        if got != want:
+        inputs = D_INPUTS if name == "uncertainty_d" else MODEL_INPUTS
+        if got != [(n, (k, 1)) for n, k in inputs]:
             raise FormationError(
                 f"model {model!r} does not fit the follower controller: {name} takes "
-                f"{', '.join(n for n, _ in got)}, not q_i, dq_i, q_k, dq_k, r "
+                f"{', '.join(n for n, _ in got)}, not {', '.join(n for n, _ in inputs)} "
                 "(the export needs the l-psi scheme of order 2)"
             )
     rs = loaded["relative_state"]
@@ -110,16 +130,20 @@ def load_controller_model(model: str) -> ControllerModel:
     g = loaded["G_inv"]
     if g.n_out() != 1 or g.size_out(0) != (2, 2):
         raise FormationError(f"model {model!r}: G_inv must give one 2 x 2 matrix")
-    return ControllerModel(model, rs, g)
+    d = loaded["uncertainty_d"]
+    if d.n_out() != 1 or d.size_out(0) != (2, 1):
+        raise FormationError(f"model {model!r}: uncertainty_d must give one 2-vector")
+    return ControllerModel(model, rs, g, nominal_d_function(d))
 
 
 def model_c_sources(fns: ControllerModel, real: str, source: str) -> dict[str, str]:
-    """CasADi's C (file name -> text) of ``relative_state`` and ``G_inv`` for ``real``."""
+    """CasADi's C (file name -> text) of ``relative_state``, ``G_inv`` and ``nominal_d``
+    for ``real``."""
     names = ExportNames(fns.model)
     tool = f"casadi.CodeGenerator {CASADI_VERSION} and runtime/ccode/c_polish.py"
     return casadi_c_sources(
-        {"relative_state": fns.relative_state, "G_inv": fns.G_inv},
-        ["relative_state", "G_inv"],
+        {"relative_state": fns.relative_state, "G_inv": fns.G_inv, "nominal_d": fns.nominal_d},
+        list(MODEL_FUNCTIONS),
         names,
         real=real,
         banner=banner("c", source, tool),

@@ -42,6 +42,13 @@ VARIANT_MACROS: dict[str, str] = {
     "ra-smc": "FSMC_VARIANT_RA_SMC",
     "smc": "FSMC_VARIANT_SMC",
     "ra-smc-sat": "FSMC_VARIANT_RA_SMC_SAT",
+    "ra-smc-ff": "FSMC_VARIANT_RA_SMC_FF",
+}
+#: How psi enters the FIS (runtime.fuzzy.PSI_INPUTS) -> C macro, and what each is.
+PSI_MACROS: dict[str, str] = {"continuous": "FSMC_PSI_CONTINUOUS", "wrapped": "FSMC_PSI_WRAPPED"}
+PSI_DOCS: dict[str, str] = {
+    "continuous": "psi moved by whole turns onto (psi^d - pi, psi^d + pi]",
+    "wrapped": "psi as eq. 6 gives it, in (-pi, pi]",
 }
 #: Adaptive laws (runtime.sliding_mode.ADAPTATION_LAWS) -> C macro, and what each is.
 ADAPT_MACROS: dict[str, str] = {
@@ -63,6 +70,7 @@ _ARG_EXPR = {
     "q_k": "follower",
     "dq_k": "follower + 3",
     "r": "&r",
+    "u_i": "leader_input",
 }
 #: File of the export -> (its template, banner style).
 FILES_TEMPLATES = {
@@ -99,7 +107,7 @@ def _model_call(
 
 def _math(real: str) -> dict[str, str]:
     suffix = "f" if real == "float" else ""
-    return {k: k + suffix for k in ("exp", "fabs", "fmod", "sin", "cos", "sqrt")}
+    return {k: k + suffix for k in ("exp", "fabs", "fmod", "sin", "cos", "sqrt", "ceil")}
 
 
 def check_config_normal(defaults: ControllerDefaults, real: str) -> None:
@@ -174,6 +182,7 @@ def controller_context(
         "casadi_source": f"{names.casadi_base}.c",
         "relative_state": _model_call(fns.relative_state, names, "relative_state", rel_slots),
         "g_inv": _model_call(fns.G_inv, names, "G_inv", {"G_inv": "g_inv"}),
+        "nominal_d": _model_call(fns.nominal_d, names, "nominal_d", {"d_0": "d_0"}),
         "n_inputs": m,
         "n_levels": k,
         "n_rules": fz.n_rules,
@@ -195,6 +204,10 @@ def controller_context(
         "adaptations": [
             {"name": ADAPT_MACROS[a], "value": i, "label": a, "doc": ADAPT_DOCS[a]}
             for i, a in enumerate(ADAPTATION_LAWS)
+        ],
+        "psi_inputs": [
+            {"name": PSI_MACROS[p], "value": i, "label": p, "doc": PSI_DOCS[p]}
+            for i, p in enumerate(fuzzy.PSI_INPUTS)
         ],
         "lit": {
             "zero": lit(0.0),
@@ -220,6 +233,8 @@ def controller_context(
             "boundary": lit(cc.boundary),
             "adaptation": ADAPT_MACROS[cc.adaptation],
             "adaptation_label": cc.adaptation,
+            "psi_input": PSI_MACROS[fz.psi_input],
+            "psi_input_label": fz.psi_input,
             "sigma": lit(cc.sigma),
             "bound": lit(cc.bound),
             "period": lit(defaults.period),

@@ -2,8 +2,9 @@
 
 ``fsmc_config`` holds the gains of eq. (16), (20), (21), the robust adaptation's
 ``sigma`` and ``bound``, period, radius, the memberships of eq. (12), the variant and
-the adaptive law; ``fsmc_telemetry`` the last step's relative state
-(eq. 4-6), tracking error, ``s`` (eq. 16) and ``d_hat`` (eq. 13);
+the adaptive law and the FIS's psi input; ``fsmc_telemetry`` the last step's relative
+state (eq. 4-6), tracking error, ``s`` (eq. 16), ``d_hat`` (eq. 13) and the nominal
+``d_0`` (eq. 8, ``ra-smc-ff``);
 ``fsmc_controller`` Theta (eq. 11, 13: ``K^m x 2``), a copy of the config, the
 telemetry and its own bookkeeping. The README and the header print these
 sizes, the self-test prints the real ones (the tests compare).
@@ -32,9 +33,10 @@ def struct_sizes(real: str, n_levels: int) -> dict[str, int]:
             align = max(align, falign)
         return -(-size // align) * align
 
-    # 8 gains, boundary, sigma, bound, period, radius, memberships; variant, adaptation
-    config = _packed([(rs * (8 + 5 + 2 * m * n_levels), rs), (4, 4), (4, 4)])
-    telemetry = _packed([(rs * 10, rs)])
+    # 8 gains, boundary, sigma, bound, period, radius, memberships; variant, adaptation,
+    # psi_input
+    config = _packed([(rs * (8 + 5 + 2 * m * n_levels), rs), (4, 4), (4, 4), (4, 4)])
+    telemetry = _packed([(rs * 12, rs)])
     controller = _packed(
         [
             (rs * 2 * n_rules, rs),

@@ -110,7 +110,7 @@ def _python_timing() -> dict:
         start = time.perf_counter()
         for k in range(PY_STEPS):
             lead, fol = inputs.leader[k], inputs.follower[k]
-            out = step(lead[:3], lead[3:], fol[:3], fol[3:], inputs.desired[k], theta, r)
+            out = step(lead[:3], lead[3:], fol[:3], fol[3:], inputs.desired[k], theta, r, [0, 0])
             theta = out[3]
         best = min(best, (time.perf_counter() - start) / PY_STEPS)
     return {"us_per_step": best * 1e6, "steps_per_run": PY_STEPS, "runs": PY_REPEAT}

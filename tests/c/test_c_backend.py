@@ -284,8 +284,8 @@ EDITS = [
     ),
     (
         "runtime/sliding_mode.py",
-        'VARIANTS: tuple[str, ...] = ("ra-smc", "smc", "ra-smc-sat")',
-        'VARIANTS: tuple[str, ...] = ("smc", "ra-smc", "ra-smc-sat")',
+        'VARIANTS: tuple[str, ...] = ("ra-smc", "smc", "ra-smc-sat", "ra-smc-ff")',
+        'VARIANTS: tuple[str, ...] = ("smc", "ra-smc", "ra-smc-sat", "ra-smc-ff")',
     ),
     ("runtime/fsmc/codes.py", 'Code("FSMC_ERR_NULL", 1,', 'Code("FSMC_ERR_NULL", 11,'),
     (

@@ -409,8 +409,8 @@ int main(void)
     } else if (n % 3 == 1) {
       b.theta_bound[n % 2] = FSMC_REAL_MAX_FOR_TEST / 2 - FSMC_REAL_MAX_FOR_TEST / 20;
     }
-    bad += fsmc_step(&a, row, row + 6, row + 12, ua) != 0;
-    bad += fsmc_step(&b, row, row + 6, row + 12, ub) != 0;
+    bad += fsmc_step(&a, row, row + 6, row + 12, fsmc_golden_no_input, ua) != 0;
+    bad += fsmc_step(&b, row, row + 6, row + 12, fsmc_golden_no_input, ub) != 0;
     bad += ua[0] != ub[0] || ua[1] != ub[1];
   }
   bad += memcmp(a.theta, b.theta, sizeof a.theta) != 0;
@@ -573,7 +573,7 @@ def test_export_is_deterministic_bannered_and_thin(fns, defaults):
         assert "DO NOT EDIT BY HAND" in "\n".join(text.splitlines()[:6]), name
     c_text = a["fsmc_controller.c"]
     # loops over fixed-size arrays, not 625 unrolled rules
-    assert len(c_text.splitlines()) < 600 and not re.search(r"theta\[\d{2,}\]", c_text)
+    assert len(c_text.splitlines()) < 800 and not re.search(r"theta\[\d{2,}\]", c_text)
     assert "for (k = 0; k < FSMC_N_HEAD; ++k)" in c_text
     assert "malloc" not in c_text
     assert "fsmc_paper_casadi_relative_state(arg, res, iw, w, 0)" in c_text
@@ -679,6 +679,8 @@ int main(void)
   char tag;
   int i, p, j, variant, alias, rc, rc1, ok;
   static const int offset[6] = {-1, 0, 4, 8, 10, 12};
+  static const fsmc_real no_input[2] = {0, 0};
+  fsmc_default_config(&cfg); /* the fields the harness does not set */
   while (scanf(" %c", &tag) == 1) {
     if (tag == 'C') {
       if (scanf("%d", &variant) != 1) return 2;
@@ -707,10 +709,10 @@ int main(void)
       memcpy(&twin, &c, sizeof c);
       memcpy(&before, &c, sizeof c);
       usep[0] = (fsmc_real)S; usep[1] = (fsmc_real)-S;
-      rc1 = fsmc_step(&twin, orig, orig + 6, orig + 12, usep);
+      rc1 = fsmc_step(&twin, orig, orig + 6, orig + 12, no_input, usep);
       own[0] = (fsmc_real)S; own[1] = (fsmc_real)-S;
       u = alias == 0 ? own : buf + offset[alias];
-      rc = fsmc_step(&c, buf, buf + 6, buf + 12, u);
+      rc = fsmc_step(&c, buf, buf + 6, buf + 12, no_input, u);
       ok = rc == rc1 && memcmp(&c, &twin, sizeof c) == 0;
       if (rc == FSMC_OK) {
         ok = ok && memcmp(u, usep, sizeof usep) == 0;
@@ -829,7 +831,7 @@ def expected_init_ok(values: np.ndarray, variant: int, real: str) -> bool:
     tiny = np.finfo(dt).tiny
     positive = np.concatenate([x[:11], x[31:], den])
     return (
-        variant in (0, 1, 2)
+        variant in (0, 1, 2, 3)
         and bool(np.all(np.isfinite(x[11:31])))
         and bool(np.all(np.isfinite(positive) & (positive >= tiny)))
     )
@@ -842,7 +844,7 @@ def python_defaults(values: np.ndarray, variant: int, defaults, real: str):
     from runtime.fuzzy import FuzzyConfig
     from runtime.sliding_mode import VARIANTS, ControllerConfig
 
-    if variant not in (0, 1, 2):
+    if variant not in (0, 1, 2, 3):
         return None
     v = [float(x) for x in values]
     try:
@@ -874,7 +876,7 @@ def config_fuzz_cases(defaults, real: str, seed: int = 5, n_configs: int = 260, 
         values = good.copy()
         for i in rng.choice(N_CONFIG, size=rng.integers(0, 4), replace=False):
             values[i] = cs[rng.integers(len(cs))]
-        variant = int(rng.choice([0, 1, 2, 0, 1, 2, 3, -1]))
+        variant = int(rng.choice([0, 1, 2, 3, 0, 1, 2, 3, 4, -1]))
         steps = []
         for _ in range(n_steps):
             row = row0 + rng.normal(scale=0.01, size=14)

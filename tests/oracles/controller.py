@@ -5,8 +5,11 @@ state and its rate (eq. 8); ``x_d`` the constant desired state, so ``dx_e = dx``
 ``x_e = x - x_d`` with the psi entry wrapped to ``(-pi, pi]``; ``s = dx_e + lambda
 x_e`` (eq. 16); ``delta = -lambda x_e`` (eq. 19) and ``ddelta = -lambda dx_e``;
 ``u = -G^{-1} [d_hat - ddelta + kappa s + eta sign(s)]`` (eq. 20, ``sat(s / phi_b)``
-for ``ra-smc-sat``, ``d_hat = 0`` for ``smc``); forward Euler of eq. 21,
-``Theta_{n+1} = Theta_n + T xi s^T diag(1/Gamma)`` (not for ``smc``).
+for ``ra-smc-sat``, ``d_hat = 0`` for ``smc``, ``d_hat + d_0`` for ``ra-smc-ff`` with the
+nominal ``d_0 = L u_i + F`` given, :mod:`tests.oracles.feedforward`); forward Euler of
+eq. 21, ``Theta_{n+1} = Theta_n + T xi s^T diag(1/Gamma)`` (not for ``smc``). The FIS
+input is ``[l, psi_a, dl, dpsi]`` with ``psi_a = psi^d + wrap(psi - psi^d)`` for the
+continuous psi input (:func:`fis_input`), ``psi`` for the wrapped one.
 
 It forms ``xi`` (:mod:`tests.oracles.fuzzy`) and uses NumPy's sums, so it agrees
 with the product (:func:`runtime.sliding_mode.controller_step_function`, whose sums
@@ -69,8 +72,8 @@ def control_law(
 ) -> np.ndarray:
     """``u = -G^{-1} [d_hat - ddelta + kappa s + eta sign(s)]`` (eq. 20).
 
-    For ``smc`` ``d_hat`` is ignored (taken as 0). ``G_inv``: ``(..., 2, 2)``; the
-    others ``(..., 2)``.
+    For ``smc`` ``d_hat`` is ignored (taken as 0); for ``ra-smc-ff`` it is the total
+    estimate ``d_hat + d_0``. ``G_inv``: ``(..., 2, 2)``; the others ``(..., 2)``.
     """
     s = np.asarray(s, dtype=float)
     comp = np.asarray(d_hat, dtype=float) if cfg.compensated else np.zeros_like(s)
@@ -119,10 +122,23 @@ class ControllerOutput(NamedTuple):
 
     u: np.ndarray  # (..., 2) follower input [alpha, beta] (eq. 20)
     s: np.ndarray  # (..., 2) sliding surface (eq. 16)
-    d_hat: np.ndarray  # (..., 2) FIS output used in u (zeros for smc) (eq. 13)
+    d_hat: np.ndarray  # (..., 2) estimate of d used in u (eq. 13; + d_0 for ra-smc-ff; 0 smc)
     xi: np.ndarray  # (..., M) fuzzy basis (eq. 11)
     Theta_next: np.ndarray  # (..., M, 2) parameters for the next step (eq. 21)
     x_e: np.ndarray  # (..., 2) tracking error, psi wrapped
+
+
+def fis_input(
+    x: np.ndarray, dx: np.ndarray, x_d: np.ndarray, fuzzy_cfg: FuzzyConfig | None = None
+) -> np.ndarray:
+    """``a = [l, psi_a, dl, dpsi]`` (§3.1): ``psi_a = psi^d + wrap(psi - psi^d)`` for the
+    continuous psi input (the default), ``psi`` for ``psi_input = "wrapped"``."""
+    x = np.asarray(x, dtype=float)
+    a = np.concatenate([x, np.asarray(dx, dtype=float)], axis=-1)
+    if (fuzzy_cfg or FuzzyConfig()).psi_input == "continuous":
+        psi_d = np.asarray(x_d, dtype=float)[..., 1]
+        a[..., 1] = psi_d + wrap_angle(x[..., 1] - psi_d)
+    return a
 
 
 def controller_step(
@@ -134,20 +150,26 @@ def controller_step(
     T: float,
     cfg: ControllerConfig,
     fuzzy_cfg: FuzzyConfig | None = None,
+    d_0: np.ndarray | None = None,
 ) -> ControllerOutput:
     """Eq. 13, 16, 19, 20, 21 in order for one follower ``(2,)`` or many ``(N, 2)``.
 
-    The FIS input is ``a = [l, psi, dl, dpsi]`` (the relative state itself, §3.1).
+    The FIS input is :func:`fis_input` (the relative state, §3.1); ``d_0`` the nominal
+    ``L u_i + F`` that ``ra-smc-ff`` adds to ``d_hat`` (required for it).
     """
     x = np.asarray(x, dtype=float)
     dx = np.asarray(dx, dtype=float)
     single = x.ndim == 1
-    a = np.concatenate([x, dx], axis=-1)
+    a = fis_input(x, dx, x_d, fuzzy_cfg)
     xi = fuzzy.basis_batch(np.atleast_2d(a), fuzzy_cfg)
     if single:
         xi = xi[0]
     x_e, dx_e = formation_error(x, dx, x_d)
     s = sliding_surface(x_e, dx_e, cfg)
     dh = fuzzy.d_hat(Theta, xi) if cfg.compensated else np.zeros_like(s)
+    if cfg.feedforward:
+        if d_0 is None:
+            raise ValueError("ra-smc-ff needs d_0")
+        dh = dh + np.asarray(d_0, dtype=float)
     u = control_law(G_inv, dh, s, dx_e, cfg)
     return ControllerOutput(u, s, dh, xi, adapt(Theta, xi, s, T, cfg), x_e)

@@ -135,7 +135,10 @@ def simulate_numpy(
         "theta_norm": np.empty((n_periods, F, 2)), "u_leader": np.empty((n_periods, 2)),
     }  # fmt: skip
     x, dx = np.empty((F, 2)), np.empty((F, 2))
-    G_inv, d = np.empty((F, 2, 2)), np.empty((F, 2))
+    G_inv, d, d_0 = np.empty((F, 2, 2)), np.empty((F, 2)), np.zeros((F, 2))
+    # the leader's input as each follower received it: zero, as runtime/step.py passes it
+    u_received = np.zeros((F, 2))
+    z2, z3 = np.zeros(2), np.zeros(3)
     stop = None
     done = 0
     start = time.perf_counter()
@@ -150,7 +153,9 @@ def simulate_numpy(
             x[f] = (l_.item(), psi_.item())
             dx[f] = (dl_.item(), dpsi_.item())
             G_inv[f] = ginv(*args)[0]
-        out = controller_step(x, dx, x_d, G_inv, Theta, T, cfg, scenario.fuzzy)
+            if cfg.feedforward:  # d_0 = L u_i + F: eq. (8) at Delta = 0, pi = 0
+                d_0[f] = d_fn(*args[:4], u_received[f], z2, z2, z2, z3, z3, r)[0].ravel()
+        out = controller_step(x, dx, x_d, G_inv, Theta, T, cfg, scenario.fuzzy, d_0)
         U = np.vstack([u_lead, out.u])  # (N, 2)
         pi_t = external_disturbance(t, specs)
         for f in range(F):

@@ -130,14 +130,14 @@ def test_sigma_with_s_zero_decays_as_a_power(fns):
     leak = 1.0 - T * sigma
     expected = theta0.copy()
     for _ in range(200):
-        out = fn(q_i, zero, q_k, zero, x_d, theta, r)
+        out = fn(q_i, zero, q_k, zero, x_d, theta, r, np.zeros(2))
         assert np.all(np.asarray(out[1]) == 0.0)  # s held zero
         theta = np.asarray(out[3])
         expected = expected * leak
         np.testing.assert_array_equal(theta, expected)  # one multiplication per step
     np.testing.assert_allclose(theta, theta0 * leak**200, rtol=1e-13, atol=0)
     # the paper's law keeps Theta where s = 0
-    same = _step(fns, ControllerConfig(), T)(q_i, zero, q_k, zero, x_d, theta0, r)[3]
+    same = _step(fns, ControllerConfig(), T)(q_i, zero, q_k, zero, x_d, theta0, r, np.zeros(2))[3]
     np.testing.assert_array_equal(np.asarray(same), theta0)
 
 
@@ -155,10 +155,10 @@ def test_step_matches_the_oracle_and_projection_keeps_the_ball(fns, law):
     for n in range(inp.n_steps):
         ld, fl = inp.leader[n], inp.follower[n]
         args = (ld[:3], ld[3:], fl[:3], fl[3:], r)
-        out = fn(*args[:4], inp.desired[n], theta, r)
+        out = fn(*args[:4], inp.desired[n], theta, r, np.zeros(2))
         s, nxt = np.asarray(out[1]).ravel(), np.asarray(out[3])
         a = np.array([float(v) for v in fns.relative_state(*args)[:4]])
-        xi = of.basis(a, sc.fuzzy)
+        xi = of.basis(oc.fis_input(a[:2], a[2:], inp.desired[n], sc.fuzzy), sc.fuzzy)
         want = oc.adapt(theta, xi, s, T, cfg)
         assert np.max(np.abs(nxt - want)) <= 1e-12 * (1.0 + np.max(np.abs(want)))
         norms.append(np.linalg.norm(nxt, axis=0))
@@ -177,10 +177,12 @@ def test_step_matches_the_oracle_and_projection_keeps_the_ball(fns, law):
 
 def test_default_law_gives_the_numbers_of_eq_21():
     """The default (law "paper") is eq. (21) as before the robust laws existed: the final
-    u, d_hat and l of a 2 s line-circle run (Python backend) as computed then, and an
-    explicit ``law = "paper"`` with sigma and bound set (both ignored) gives the same log."""
+    u, d_hat and l of a 2 s line-circle run (Python backend, the wrapped psi input of the
+    FIS, ``[fuzzy] psi_input = "wrapped"``) as computed then, and an explicit
+    ``law = "paper"`` with sigma and bound set (both ignored) gives the same log."""
+    wrapped = BASE + '\n[fuzzy]\npsi_input = "wrapped"\n'
     run = simulate(
-        with_overrides(load_scenario("line-circle"), duration=2.0), "ra-smc", progress=False
+        with_overrides(parse_scenario(wrapped, "lc.toml"), duration=2.0), "ra-smc", progress=False
     )
     np.testing.assert_allclose(
         run.log.u[-1],
@@ -195,7 +197,7 @@ def test_default_law_gives_the_numbers_of_eq_21():
         atol=1e-12,
     )
     np.testing.assert_allclose(run.log.l[-1], [0.13416518883552864, 0.2640717430805457], rtol=1e-12)
-    text = BASE + '\n[controller.adaptation]\nlaw = "paper"\nsigma = 0.3\nbound = 7.0\n'
+    text = wrapped + '\n[controller.adaptation]\nlaw = "paper"\nsigma = 0.3\nbound = 7.0\n'
     explicit = simulate(
         with_overrides(parse_scenario(text, "lc.toml"), duration=2.0), "ra-smc", progress=False
     )

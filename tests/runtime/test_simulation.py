@@ -128,7 +128,15 @@ def test_surface_dynamics_with_the_plants_true_acceleration(funcs, formation_acc
     cfg = ControllerConfig(variant=variant)
     fz = fuzzy.FuzzyConfig()
     lam, kappa, eta = (np.array(v) for v in (cfg.lam, cfg.kappa, cfg.eta))
-    step = sm.controller_step_function(funcs.relative_state, funcs.G_inv, 1e-3, cfg, fz)
+    step = sm.controller_step_function(
+        funcs.relative_state,
+        funcs.G_inv,
+        1e-3,
+        cfg,
+        fz,
+        nominal_d=sm.nominal_d_function(funcs.uncertainty_d),
+    )
+    terms = ca.Function.load(str(GENERATED_DIR / "paper" / "casadi" / "formation_terms.casadi"))
     rng = np.random.default_rng(20)
     worst = 0.0
     for _ in range(40):
@@ -143,15 +151,18 @@ def test_surface_dynamics_with_the_plants_true_acceleration(funcs, formation_acc
         assert l == pytest.approx(dist, abs=1e-12) and l > 2 * R
         x_d = np.array([rng.uniform(2 * R, 1.0), rng.uniform(-math.pi, math.pi)])
         Theta = rng.normal(scale=0.5, size=(fz.n_rules, 2))
-        u, s, dh, _, _ = (o.full().ravel() for o in step(*args[:4], x_d, Theta, R))
         u_i, D_i, D_k = rng.normal(size=2), rng.uniform(-0.15, 0.15, 2), rng.uniform(-0.15, 0.15, 2)
+        u, s, dh, _, _ = (o.full().ravel() for o in step(*args[:4], x_d, Theta, R, u_i))
         pi_i, pi_k = rng.normal(scale=0.5, size=3), rng.normal(scale=0.2, size=3)
         full = (*args[:4], u_i, u, D_i, D_k, pi_i, pi_k, R)
         ddx = np.array(formation_accel(*full)).ravel()
         d = np.array(funcs.uncertainty_d(*full)).ravel()
         ds = ddx - (-lam * np.array([dl, dpsi]))
         sw = np.clip(s / cfg.boundary, -1, 1) if cfg.saturated else np.sign(s)
-        d_hat = Theta.T @ ofz.basis(np.array([l, psi, dl, dpsi]), fz)
+        d_hat = Theta.T @ ofz.basis(oc.fis_input([l, psi], [dl, dpsi], x_d, fz), fz)
+        if cfg.feedforward:  # + L u_i + F of eq. (7), from the generated formation_terms
+            _G, L, F, _P = terms(*args[:4], np.zeros(3), np.zeros(3), R)
+            d_hat = d_hat + np.asarray(L) @ u_i + np.asarray(F).ravel()
         if cfg.compensated:
             np.testing.assert_allclose(dh, d_hat, rtol=1e-12, atol=1e-12)
         else:
@@ -243,7 +254,8 @@ def test_discretised_adaptive_law_in_the_step_function(funcs, variant):
 
     One period of runtime.step.team_step_function and three of chunk_function, from a
     moving team (random velocities) and a random Theta_0; xi from tests.oracles.fuzzy.basis of
-    [l, psi, dl, dpsi] with dx = s - lambda x_e recovered from the log.
+    the FIS input [l, psi_a, dl, dpsi] (tests.oracles.controller.fis_input) with
+    dx = s - lambda x_e recovered from the log.
     """
     sc = load_scenario("line-circle")
     cfg = sc.controller.with_variant(variant)
@@ -263,7 +275,7 @@ def test_discretised_adaptive_law_in_the_step_function(funcs, variant):
         for f in range(F):
             x_e = oc.formation_error(np.array([l[f], psi[f]]), np.zeros(2), x_d[f])[0]
             dx = s[f] - lam * x_e
-            xi = ofz.basis(np.array([l[f], psi[f], *dx]), sc.fuzzy)
+            xi = ofz.basis(oc.fis_input([l[f], psi[f]], dx, x_d[f], sc.fuzzy), sc.fuzzy)
             if cfg.compensated:
                 theta[:, 2 * f : 2 * f + 2] += T * np.outer(xi, s[f] / gamma)
         return theta

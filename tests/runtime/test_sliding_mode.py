@@ -16,8 +16,10 @@ from runtime import fuzzy
 from runtime import sliding_mode as sm
 from runtime.base.angles import wrap_angle, wrap_angle_mx
 from runtime.base.errors import InputFileError
+from runtime.model_functions import load_model_functions
 from runtime.sliding_mode import ControllerConfig
 from tests.oracles import controller as oc
+from tests.oracles import feedforward as off
 from tests.oracles import fuzzy as ofz
 from tests.oracles.plant import rk4, robot_rhs
 
@@ -288,26 +290,35 @@ def test_controller_step_single_and_batched():
     assert np.all(o.d_hat == 0) and np.all(o.Theta_next == theta[0])
 
 
+def _nominal_d() -> ca.Function:
+    return sm.nominal_d_function(load_model_functions("paper").uncertainty_d)
+
+
 @pytest.mark.parametrize("variant", sm.VARIANTS)
 def test_casadi_controller_step_agrees_with_numpy(variant):
     rel, G_inv = stub_functions()
     cfg = ControllerConfig(variant=variant)
-    f = sm.controller_step_function(rel, G_inv, 1e-3, cfg)
+    nominal = _nominal_d()
+    f = sm.controller_step_function(rel, G_inv, 1e-3, cfg, nominal_d=nominal)
     rng = np.random.default_rng(10)
     r = 0.05
     for _ in range(3):
         q_i, q_k = rng.normal(size=(2, 3))
         dq_i, dq_k = rng.normal(size=(2, 3))
+        u_i = rng.normal(size=2)
         x_d = np.array([0.3, math.pi])
         theta = rng.normal(size=(625, 2))
         l, psi, dl, dpsi, _phi = (float(v) for v in rel(q_i, dq_i, q_k, dq_k, r))
         gi = np.asarray(G_inv(q_i, dq_i, q_k, dq_k, r))
-        ref = oc.controller_step([l, psi], [dl, dpsi], x_d, gi, theta, 1e-3, cfg)
-        u, s, dh, tn, x = (np.asarray(v) for v in f(q_i, dq_i, q_k, dq_k, x_d, theta, r))
+        d_0 = off.nominal_d(np.r_[q_i, dq_i], np.r_[q_k, dq_k], u_i, r)
+        ref = oc.controller_step([l, psi], [dl, dpsi], x_d, gi, theta, 1e-3, cfg, d_0=d_0)
+        tol = 1e-10 if not cfg.feedforward else 1e-6  # d_0 of the oracle: a difference
+        out = f(q_i, dq_i, q_k, dq_k, x_d, theta, r, u_i)
+        u, s, dh, tn, x = (np.asarray(v) for v in out)
         np.testing.assert_allclose(x.ravel(), [l, psi], rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(u.ravel(), ref.u, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(u.ravel(), ref.u, rtol=tol, atol=1e-12)
         np.testing.assert_allclose(s.ravel(), ref.s, rtol=1e-10, atol=1e-12)
-        np.testing.assert_allclose(dh.ravel(), ref.d_hat, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(dh.ravel(), ref.d_hat, rtol=tol, atol=1e-12)
         np.testing.assert_allclose(tn, ref.Theta_next, rtol=1e-10, atol=1e-12)
 
 
@@ -330,7 +341,7 @@ def test_closed_loop_formation_with_paper_G(variant):
     rel, G_inv = stub_functions()
     cfg = ControllerConfig(variant=variant)
     r, dt, T_end = 0.05, 1e-3, 4.0
-    step = sm.controller_step_function(rel, G_inv, dt, cfg)
+    step = sm.controller_step_function(rel, G_inv, dt, cfg, nominal_d=_nominal_d())
     x_d = np.array([0.13, math.pi / 2])
     state = np.array([0.8, -0.4, 0.0, 0.0, 0.0, 0.0])
     eps = np.array([0.1, -0.12])
@@ -341,7 +352,8 @@ def test_closed_loop_formation_with_paper_G(variant):
         q_i = np.array([0.5 * math.cos(t), 0.5 * math.sin(t), t + math.pi / 2])
         dq_i = np.array([-0.5 * math.sin(t), 0.5 * math.cos(t), 1.0])
         q_k, dq_k = state[:3], state[3:]
-        u, _s, _dh, theta, x = step(q_i, dq_i, q_k, dq_k, x_d, theta, r)
+        # the ideal leader's input: v = 0.5 and w = 1 constant, so alpha = beta = 0
+        u, _s, _dh, theta, x = step(q_i, dq_i, q_k, dq_k, x_d, theta, r, np.zeros(2))
         u, x = u.full().ravel(), x.full().ravel()
         errs.append([x[0] - x_d[0], wrap_angle(x[1] - x_d[1])])
         pi = np.full(3, 0.2 * math.sin(math.pi * t))
