@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from runtime.feedforward_report import feedforward_section
 from runtime.model_functions import load_model_functions
 from runtime.results import write_results
 from runtime.scenario import Scenario, load_scenario
@@ -28,6 +29,8 @@ PAPER_SCENARIOS: tuple[tuple[str, str], ...] = (
     ("line-sine", "Fig. 11"),
     ("pentagon-line", "Fig. 12"),
 )
+#: Report sections beyond the paper, ``(results, out) -> blocks``, after section 3.
+EXTENSIONS = (feedforward_section,)
 TRACKS_BELOW = 0.5
 REACHED_L = 0.01  # m
 REACHED_PSI = 0.05  # rad

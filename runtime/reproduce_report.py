@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from runtime.document import Block, Bullets, Heading, Image, Paragraph, Table, to_html, to_markdown
-from runtime.reproduce import REACHED_L, REACHED_PSI, TRACKS_BELOW, ScenarioResult
+from runtime.reproduce import EXTENSIONS, REACHED_L, REACHED_PSI, TRACKS_BELOW, ScenarioResult
 from runtime.sliding_mode import VARIANTS
 
 _FIGURES = (
@@ -390,6 +390,8 @@ def build_report(
     ]
     if long_horizon is not None:
         blocks += _long_horizon_blocks(long_horizon, out)
+    for section in EXTENSIONS:
+        blocks += section(results, out)
     md, page = out / "report.md", out / "report.html"
     md.write_text(to_markdown(blocks, out), encoding="utf-8")
     page.write_text(to_html(blocks, "formation-smc: reproduction report"), encoding="utf-8")

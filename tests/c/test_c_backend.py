@@ -64,6 +64,8 @@ CASES = [
     ("triangle-circle", "ra-smc"),
     ("line-sine", "ra-smc"),
     ("pentagon-line", "ra-smc"),
+    ("line-circle", "ra-smc-ff"),
+    ("pentagon-line", "ra-smc-ff"),  # follower 3 crosses psi = +-pi (the FIS's psi input)
 ]
 
 
@@ -83,6 +85,22 @@ def test_c_backend_equals_python_backend(funcs, paper_run, name, variant):
     assert np.array_equal(py.log.t, c.log.t)
     if variant != "smc":
         assert np.max(np.abs(c.log.d_hat)) > 0.1  # the fuzzy part really ran
+
+
+def test_ra_smc_ff_and_the_shifted_psi_input_match_the_python_backend(funcs):
+    """One second of line-circle under ra-smc-ff, bit for bit: the generated d_0 = L u_i + F
+    (eq. 7-8) in both backends, and the FIS's psi input moved by a turn (follower 2 starts
+    with psi - psi^d < -pi, so its input is psi + 2 pi for the first periods)."""
+    from runtime.simulate import with_overrides
+
+    sc = with_overrides(load_scenario("line-circle"), duration=1.0)
+    py = simulate(sc, "ra-smc-ff", funcs, progress=False)
+    c = simulate(sc, "ra-smc-ff", funcs, progress=False, backend="c")
+    assert py.completed and c.completed
+    e = py.log.psi[:, 0] - py.log.desired[0, 1]
+    assert (e < -np.pi).sum() > 100  # the shifted input is exercised
+    for k in KEYS:
+        assert np.array_equal(getattr(py.log, k), getattr(c.log, k)), k
 
 
 def test_c_backend_compiles_the_exported_controller(funcs):

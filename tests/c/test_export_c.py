@@ -107,23 +107,39 @@ def test_example_runs(exports):
 # --------------------------------------------------------------------------- equivalence
 
 
+def with_leader_input(scenario, n: int) -> ex.GoldenInputs:
+    """The open-loop golden inputs with a smooth leader input [alpha_i, beta_i] (m/s^2,
+    rad/s^2), so that ra-smc-ff's L(q) u_i term (eq. 7) is exercised."""
+    base = ex.open_loop_inputs(scenario, n)
+    t = np.arange(n) * float(scenario.controller_period)
+    u_i = np.column_stack([0.3 * np.sin(2.1 * t), 1.5 * np.cos(0.7 * t) + 0.5 * np.sin(5.0 * t)])
+    return ex.GoldenInputs(
+        base.leader, base.follower, base.desired, base.description + ", leader input", u_i
+    )
+
+
 @pytest.fixture(scope="module")
 def goldens(fns, defaults) -> dict[str, ex.Golden]:
-    return {
+    out = {
         v: ex.golden_vectors(defaults, fns, GOLDEN_STEPS, variant=v)
         for v in ("ra-smc", "smc", "ra-smc-sat")
     }
+    out["ra-smc-ff"] = ex.golden_vectors(
+        defaults, fns, GOLDEN_STEPS, variant="ra-smc-ff", source=with_leader_input
+    )
+    return out
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("variant", ["ra-smc", "smc", "ra-smc-sat"])
+@pytest.mark.parametrize("variant", ["ra-smc", "smc", "ra-smc-sat", "ra-smc-ff"])
 @pytest.mark.parametrize("real", REALS)
 def test_golden_vectors(exports, goldens, variant, real):
     g = goldens[variant]
     assert np.all(g.codes == 0)
+    inp = g.inputs
     out, _ = replay(
         exports[real],
-        ex.replay_text(g.inputs.leader, g.inputs.follower, g.inputs.desired),
+        ex.replay_text(inp.leader, inp.follower, inp.desired, inp.leader_inputs),
         variant,
     )
     assert out.codes.shape == (GOLDEN_STEPS,) and np.all(out.codes == 0)
@@ -145,11 +161,16 @@ def test_golden_vectors(exports, goldens, variant, real):
 
 
 @pytest.mark.slow
-def test_double_is_equivalent_to_rounding(exports, goldens):
-    """Not just 1e-9: the double C follows the CasADi step's order of operations."""
-    g = goldens["ra-smc"]
+@pytest.mark.parametrize("variant", ["ra-smc", "ra-smc-ff"])
+def test_double_is_equivalent_to_rounding(exports, goldens, variant):
+    """Not just 1e-9: the double C follows the CasADi step's order of operations (for
+    ra-smc-ff, the generated d_0 = L u_i + F of the leader's input too)."""
+    g = goldens[variant]
+    inp = g.inputs
     out, _ = replay(
-        exports["double"], ex.replay_text(g.inputs.leader, g.inputs.follower, g.inputs.desired)
+        exports["double"],
+        ex.replay_text(inp.leader, inp.follower, inp.desired, inp.leader_inputs),
+        variant,
     )
     check = g.check("double")
     assert rel_err(out.u[check], g.u[check]) < 1e-11
@@ -220,7 +241,7 @@ def test_golden_source_is_one_function(fns, defaults):
     assert np.all(g.inputs.follower == g.inputs.follower[0]) and np.all(g.codes == 0)
 
 
-@pytest.mark.parametrize("variant", ["ra-smc", "smc", "ra-smc-sat"])
+@pytest.mark.parametrize("variant", ["ra-smc", "smc", "ra-smc-sat", "ra-smc-ff"])
 def test_fsmc_reference_step_is_the_runtime(fns, defaults, variant):
     """The reference is the Python backend's step bit for bit (runtime.step's team step,
     follower 0 of line-circle, a moving team, a random Theta), and the NumPy oracle's
@@ -229,6 +250,7 @@ def test_fsmc_reference_step_is_the_runtime(fns, defaults, variant):
     from runtime.simulate import initial_state
     from runtime.step import team_step_function
     from tests.oracles.controller import controller_step
+    from tests.oracles.feedforward import nominal_d
 
     sc = defaults.scenario
     cfg = defaults.controller.with_variant(variant)
@@ -248,14 +270,18 @@ def test_fsmc_reference_step_is_the_runtime(fns, defaults, variant):
     np.testing.assert_array_equal(res.theta, out["Theta_next"].full()[:, :2])
     rel = fns.relative(leader, follower, d.radius)
     g = fns.g_inv(leader, follower, d.radius)
-    oracle = controller_step(rel[:2], rel[2:], desired, g, theta[:, :2], d.period, cfg, d.fuzzy)
+    d_0 = nominal_d(leader, follower, np.zeros(2), d.radius)  # the team step's u_i = 0
+    oracle = controller_step(
+        rel[:2], rel[2:], desired, g, theta[:, :2], d.period, cfg, d.fuzzy, d_0
+    )
+    tol = 1e-6 if cfg.feedforward else 1e-12  # the oracle's d_0 is a central difference
     for got, want in (
         (res.u, oracle.u),
         (res.s, oracle.s),
         (res.d_hat, oracle.d_hat),
         (res.theta, oracle.Theta_next),
     ):
-        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(got, want, rtol=tol, atol=tol)
     assert np.abs(res.u).max() > 0.1
     assert (np.abs(res.theta - theta[:, :2]).max() > 1e-3) == cfg.compensated
 
