@@ -107,23 +107,39 @@ def test_example_runs(exports):
 # --------------------------------------------------------------------------- equivalence
 
 
+def with_leader_input(scenario, n: int) -> ex.GoldenInputs:
+    """The open-loop golden inputs with a smooth leader input [alpha_i, beta_i] (m/s^2,
+    rad/s^2), so that ra-smc-ff's L(q) u_i term (eq. 7) is exercised."""
+    base = ex.open_loop_inputs(scenario, n)
+    t = np.arange(n) * float(scenario.controller_period)
+    u_i = np.column_stack([0.3 * np.sin(2.1 * t), 1.5 * np.cos(0.7 * t) + 0.5 * np.sin(5.0 * t)])
+    return ex.GoldenInputs(
+        base.leader, base.follower, base.desired, base.description + ", leader input", u_i
+    )
+
+
 @pytest.fixture(scope="module")
 def goldens(fns, defaults) -> dict[str, ex.Golden]:
-    return {
+    out = {
         v: ex.golden_vectors(defaults, fns, GOLDEN_STEPS, variant=v)
         for v in ("ra-smc", "smc", "ra-smc-sat")
     }
+    out["ra-smc-ff"] = ex.golden_vectors(
+        defaults, fns, GOLDEN_STEPS, variant="ra-smc-ff", source=with_leader_input
+    )
+    return out
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("variant", ["ra-smc", "smc", "ra-smc-sat"])
+@pytest.mark.parametrize("variant", ["ra-smc", "smc", "ra-smc-sat", "ra-smc-ff"])
 @pytest.mark.parametrize("real", REALS)
 def test_golden_vectors(exports, goldens, variant, real):
     g = goldens[variant]
     assert np.all(g.codes == 0)
+    inp = g.inputs
     out, _ = replay(
         exports[real],
-        ex.replay_text(g.inputs.leader, g.inputs.follower, g.inputs.desired),
+        ex.replay_text(inp.leader, inp.follower, inp.desired, inp.leader_inputs),
         variant,
     )
     assert out.codes.shape == (GOLDEN_STEPS,) and np.all(out.codes == 0)
@@ -145,11 +161,16 @@ def test_golden_vectors(exports, goldens, variant, real):
 
 
 @pytest.mark.slow
-def test_double_is_equivalent_to_rounding(exports, goldens):
-    """Not just 1e-9: the double C follows the CasADi step's order of operations."""
-    g = goldens["ra-smc"]
+@pytest.mark.parametrize("variant", ["ra-smc", "ra-smc-ff"])
+def test_double_is_equivalent_to_rounding(exports, goldens, variant):
+    """Not just 1e-9: the double C follows the CasADi step's order of operations (for
+    ra-smc-ff, the generated d_0 = L u_i + F of the leader's input too)."""
+    g = goldens[variant]
+    inp = g.inputs
     out, _ = replay(
-        exports["double"], ex.replay_text(g.inputs.leader, g.inputs.follower, g.inputs.desired)
+        exports["double"],
+        ex.replay_text(inp.leader, inp.follower, inp.desired, inp.leader_inputs),
+        variant,
     )
     check = g.check("double")
     assert rel_err(out.u[check], g.u[check]) < 1e-11
@@ -220,7 +241,7 @@ def test_golden_source_is_one_function(fns, defaults):
     assert np.all(g.inputs.follower == g.inputs.follower[0]) and np.all(g.codes == 0)
 
 
-@pytest.mark.parametrize("variant", ["ra-smc", "smc", "ra-smc-sat"])
+@pytest.mark.parametrize("variant", ["ra-smc", "smc", "ra-smc-sat", "ra-smc-ff"])
 def test_fsmc_reference_step_is_the_runtime(fns, defaults, variant):
     """The reference is the Python backend's step bit for bit (runtime.step's team step,
     follower 0 of line-circle, a moving team, a random Theta), and the NumPy oracle's
@@ -229,6 +250,7 @@ def test_fsmc_reference_step_is_the_runtime(fns, defaults, variant):
     from runtime.simulate import initial_state
     from runtime.step import team_step_function
     from tests.oracles.controller import controller_step
+    from tests.oracles.feedforward import nominal_d
 
     sc = defaults.scenario
     cfg = defaults.controller.with_variant(variant)
@@ -248,14 +270,18 @@ def test_fsmc_reference_step_is_the_runtime(fns, defaults, variant):
     np.testing.assert_array_equal(res.theta, out["Theta_next"].full()[:, :2])
     rel = fns.relative(leader, follower, d.radius)
     g = fns.g_inv(leader, follower, d.radius)
-    oracle = controller_step(rel[:2], rel[2:], desired, g, theta[:, :2], d.period, cfg, d.fuzzy)
+    d_0 = nominal_d(leader, follower, np.zeros(2), d.radius)  # the team step's u_i = 0
+    oracle = controller_step(
+        rel[:2], rel[2:], desired, g, theta[:, :2], d.period, cfg, d.fuzzy, d_0
+    )
+    tol = 1e-6 if cfg.feedforward else 1e-12  # the oracle's d_0 is a central difference
     for got, want in (
         (res.u, oracle.u),
         (res.s, oracle.s),
         (res.d_hat, oracle.d_hat),
         (res.theta, oracle.Theta_next),
     ):
-        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(got, want, rtol=tol, atol=tol)
     assert np.abs(res.u).max() > 0.1
     assert (np.abs(res.theta - theta[:, :2]).max() > 1e-3) == cfg.compensated
 
@@ -409,8 +435,8 @@ int main(void)
     } else if (n % 3 == 1) {
       b.theta_bound[n % 2] = FSMC_REAL_MAX_FOR_TEST / 2 - FSMC_REAL_MAX_FOR_TEST / 20;
     }
-    bad += fsmc_step(&a, row, row + 6, row + 12, ua) != 0;
-    bad += fsmc_step(&b, row, row + 6, row + 12, ub) != 0;
+    bad += fsmc_step(&a, row, row + 6, row + 12, fsmc_golden_no_input, ua) != 0;
+    bad += fsmc_step(&b, row, row + 6, row + 12, fsmc_golden_no_input, ub) != 0;
     bad += ua[0] != ub[0] || ua[1] != ub[1];
   }
   bad += memcmp(a.theta, b.theta, sizeof a.theta) != 0;
@@ -573,7 +599,7 @@ def test_export_is_deterministic_bannered_and_thin(fns, defaults):
         assert "DO NOT EDIT BY HAND" in "\n".join(text.splitlines()[:6]), name
     c_text = a["fsmc_controller.c"]
     # loops over fixed-size arrays, not 625 unrolled rules
-    assert len(c_text.splitlines()) < 600 and not re.search(r"theta\[\d{2,}\]", c_text)
+    assert len(c_text.splitlines()) < 800 and not re.search(r"theta\[\d{2,}\]", c_text)
     assert "for (k = 0; k < FSMC_N_HEAD; ++k)" in c_text
     assert "malloc" not in c_text
     assert "fsmc_paper_casadi_relative_state(arg, res, iw, w, 0)" in c_text
@@ -681,6 +707,8 @@ int main(void)
   char tag;
   int i, p, j, variant, alias, rc, rc1, ok;
   static const int offset[6] = {-1, 0, 4, 8, 10, 12};
+  static const fsmc_real no_input[2] = {0, 0};
+  fsmc_default_config(&cfg); /* the fields the harness does not set */
   while (scanf(" %c", &tag) == 1) {
     if (tag == 'C') {
       if (scanf("%d", &variant) != 1) return 2;
@@ -709,10 +737,10 @@ int main(void)
       memcpy(&twin, &c, sizeof c);
       memcpy(&before, &c, sizeof c);
       usep[0] = (fsmc_real)S; usep[1] = (fsmc_real)-S;
-      rc1 = fsmc_step(&twin, orig, orig + 6, orig + 12, usep);
+      rc1 = fsmc_step(&twin, orig, orig + 6, orig + 12, no_input, usep);
       own[0] = (fsmc_real)S; own[1] = (fsmc_real)-S;
       u = alias == 0 ? own : buf + offset[alias];
-      rc = fsmc_step(&c, buf, buf + 6, buf + 12, u);
+      rc = fsmc_step(&c, buf, buf + 6, buf + 12, no_input, u);
       ok = rc == rc1 && memcmp(&c, &twin, sizeof c) == 0;
       if (rc == FSMC_OK) {
         ok = ok && memcmp(u, usep, sizeof usep) == 0;
@@ -831,7 +859,7 @@ def expected_init_ok(values: np.ndarray, variant: int, real: str) -> bool:
     tiny = np.finfo(dt).tiny
     positive = np.concatenate([x[:11], x[31:], den])
     return (
-        variant in (0, 1, 2)
+        variant in (0, 1, 2, 3)
         and bool(np.all(np.isfinite(x[11:31])))
         and bool(np.all(np.isfinite(positive) & (positive >= tiny)))
     )
@@ -844,7 +872,7 @@ def python_defaults(values: np.ndarray, variant: int, defaults, real: str):
     from runtime.fuzzy import FuzzyConfig
     from runtime.sliding_mode import VARIANTS, ControllerConfig
 
-    if variant not in (0, 1, 2):
+    if variant not in (0, 1, 2, 3):
         return None
     v = [float(x) for x in values]
     try:
@@ -876,7 +904,7 @@ def config_fuzz_cases(defaults, real: str, seed: int = 5, n_configs: int = 260, 
         values = good.copy()
         for i in rng.choice(N_CONFIG, size=rng.integers(0, 4), replace=False):
             values[i] = cs[rng.integers(len(cs))]
-        variant = int(rng.choice([0, 1, 2, 0, 1, 2, 3, -1]))
+        variant = int(rng.choice([0, 1, 2, 3, 0, 1, 2, 3, 4, -1]))
         steps = []
         for _ in range(n_steps):
             row = row0 + rng.normal(scale=0.01, size=14)
