@@ -28,8 +28,17 @@ def _fmt_pair(v: tuple[float, float]) -> str:
     return f"[{v[0]:.4f}, {v[1]:+.4f}]"
 
 
+#: Residuals below this print as "< 1e-12": rounding error, whose digits depend on the
+#: machine's floating-point library, and would make the checked-in REPORT machine-specific.
+ROUNDING_FLOOR = 1e-12
+
+
 def _fmt_num(x: float | None) -> str:
-    return "-" if x is None else f"{x:.1e}"
+    """A numeric residual of the audit: ``-`` (not computed), ``< 1e-12`` (rounding
+    error) or two significant digits."""
+    if x is None:
+        return "-"
+    return f"< {ROUNDING_FLOOR:.0e}" if abs(x) < ROUNDING_FLOOR else f"{x:.1e}"
 
 
 def _fmt_bool(x: bool | None) -> str:
