@@ -2,7 +2,8 @@
 
 The gains ``lambda, kappa, eta, Gamma``, the variant and the adaptive law (eq. 16,
 20, 21), the Gaussian memberships of the fuzzy system (eq. 11-12: centres and
-widths per input), the controller period ``T`` and the radius ``r`` (eq. 4-7).
+widths per input) and how psi enters it (``psi_input``), the controller period ``T``
+and the radius ``r`` (eq. 4-7).
 """
 
 from __future__ import annotations

@@ -195,6 +195,7 @@ def test_simulate_writes_a_manifest_and_only_this_runs_files(tmp_path) -> None:
         "log-ra-smc.npz",
         "log-smc.npz",
         "log-ra-smc-sat.npz",
+        "log-ra-smc-ff.npz",
     }
     assert simulate(out, "--controller", "smc") == 0
     assert sorted(p.name for p in out.iterdir()) == [
