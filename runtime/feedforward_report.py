@@ -114,17 +114,21 @@ def feedforward_section(results: Sequence[_Result], out: Path) -> list[Block]:
     )
     rows: list[tuple[str, ...]] = []
     summary: list[tuple[str, ...]] = []
+    stops: list[str] = []
     like = None
     for res in results:
         rows += _rows(res.scenario.name, res.metrics["metrics"])
         summary.append(_summary_row(res.scenario.name, res.metrics["metrics"]))
+        stops += _stops(res.scenario.name, res.metrics)
         if res.scenario.name == DEGRADED.removesuffix("-degraded"):
             like = res.scenario
     degraded = run_degraded(out, like)
     if degraded is not None:
         rows += _rows(DEGRADED, degraded["metrics"])
         summary.append(_summary_row(DEGRADED, degraded["metrics"]))
+        stops += _stops(DEGRADED, degraded)
     blocks.append(Heading("At the paper's settings and degraded", 3))
+    blocks += [Paragraph(s) for s in stops]
     blocks.append(Table(header, tuple(rows)))
     blocks.append(
         Table(
@@ -146,6 +150,20 @@ def feedforward_section(results: Sequence[_Result], out: Path) -> list[Block]:
             )
         )
     return blocks
+
+
+def _stops(name: str, metrics: dict) -> list[str]:
+    """One line per compared run of ``metrics`` (``runtime.results.scenario_metrics``)
+    that stopped early."""
+    out = []
+    for c in COMPARED:
+        stop = metrics.get("runs", {}).get(c, {}).get("stop")
+        if stop:
+            out.append(
+                f"**{name}, {c} stopped at t = {stop['time']:.3f} s: {stop['reason']}** "
+                "(its metrics cover the logged part)."
+            )
+    return out
 
 
 def _summary_row(name: str, metrics_rows: Sequence[dict]) -> tuple[str, ...]:

@@ -1,8 +1,10 @@
 """Embedded C export of the complete follower controller (paper eq. 11-21).
 
 ``formation export-c`` writes a self-contained C99 library for one model of
-``generated/<model>/``: the leader-relative state (eq. 4-6) and ``G^{-1}`` (eq. 7)
-as CasADi-generated C, and the controller of :mod:`runtime.sliding_mode` and
+``generated/<model>/``: the leader-relative state (eq. 4-6), ``G^{-1}`` (eq. 7) and the
+nominal ``d_0 = L u_i + F`` of eq. (8) (``ra-smc-ff``, from the leader's input
+``leader_input`` of ``fsmc_step``) as CasADi-generated C, and the controller of
+:mod:`runtime.sliding_mode` and
 :mod:`runtime.fuzzy` rendered from ``templates/fsmc_*.jinja``:
 
 - fuzzy basis ``xi`` (eq. 11-12): the per-input max-shifted softmax of the
@@ -11,8 +13,9 @@ as CasADi-generated C, and the controller of :mod:`runtime.sliding_mode` and
   ``xi = kron(head, n_4)`` itself is never formed: only ``K^3`` partial
   products are stored, on the stack;
 - ``d_hat = Theta^T xi`` (eq. 13) as ``d_hat_q = sum_j n_4[j] sum_k head[k]
-  Theta[k K + j][q]``, the sliding surface (eq. 16, psi error wrapped to
-  ``(-pi, pi]``), the law (eq. 20) with ``sign`` or ``sat``;
+  Theta[k K + j][q]``, the FIS's psi input moved onto the branch around ``psi^d``
+  (``psi_input``), the sliding surface (eq. 16, psi error wrapped to ``(-pi, pi]``), the
+  law (eq. 20) with ``sign`` or ``sat``, ``d_0`` added for ``ra-smc-ff``;
 - the adaptive law (eq. 21), forward Euler: ``u_n`` with ``Theta_n``, then
   ``Theta_{n+1}[k K + j][q] = Theta_n[k K + j][q] + head[k] (n_4[j] (T s_q / Gamma_q))``.
 
@@ -28,8 +31,8 @@ One module per concept:
   tolerances; :func:`~runtime.ccode.c_polish.check_float_only`, the float-only check;
 - :mod:`~runtime.fsmc.codes`: the error contract: the return codes of ``fsmc_init`` /
   ``fsmc_step``, the order of their checks, the codes of the C backend's loop;
-- :mod:`~runtime.fsmc.model`: ``relative_state`` and ``G_inv`` (eq. 4-7),
-  loaded and checked, and their CasADi C;
+- :mod:`~runtime.fsmc.model`: ``relative_state``, ``G_inv`` (eq. 4-7) and
+  ``nominal_d`` (eq. 8), loaded and checked, and their CasADi C;
 - :mod:`~runtime.fsmc.defaults`: what ``fsmc_default_config`` returns;
 - :mod:`~runtime.export.reference`: ``fsmc_step`` in Python (:func:`fsmc_reference_step`);
 - :mod:`~runtime.export.golden`: the golden vectors and where their inputs

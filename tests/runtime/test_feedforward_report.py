@@ -39,7 +39,14 @@ def test_table_and_factors_from_the_metrics(monkeypatch, tmp_path):
         _row("ra-smc-ff", 3, 2e-4, 4e-3, 0.5),
     ]
     sc = load_scenario("line-circle")
-    blocks = fr.feedforward_section([_Res(sc, {"metrics": rows})], tmp_path)
+    stop = {"reason": "follower 3: l <= r", "time": 2.18, "follower": 3}
+    runs = {"ra-smc": {"stop": None}, "ra-smc-ff": {"stop": stop}, "ra-smc-sat": {"stop": stop}}
+    blocks = fr.feedforward_section([_Res(sc, {"metrics": rows, "runs": runs})], tmp_path)
+    notes = [b.text for b in blocks if isinstance(b, Paragraph) and "stopped" in b.text]
+    assert notes == [
+        "**line-circle, ra-smc-ff stopped at t = 2.180 s: follower 3: l <= r** "
+        "(its metrics cover the logged part)."
+    ]
     tables = [b for b in blocks if isinstance(b, Table)]
     detail, summary = tables
     assert [r[:2] for r in detail.rows] == [("line-circle", "2"), ("line-circle", "3")]
