@@ -411,6 +411,42 @@ def test_l_l_det_vanishes_when_castor_collinear_with_leaders(models, remarks):
     assert np.linalg.det(_G_at(m, st)) == pytest.approx(expect, rel=1e-12)
 
 
+def test_l_l_invertibility_identities_are_proved_and_hold_numerically(models, remarks):
+    """det G = r sin(gamma_k) and Heron's identity (Remark 4 for l-l), proved by the tool;
+    checked here with the angle and the three distances computed by hand."""
+    m, rem = models["l-l"], remarks["l-l"]
+    assert rem.ll is not None
+    assert (rem.ll.det_is_d_sin_gamma, rem.ll.sin_gamma_bounded, rem.ll.heron) == (True,) * 3
+    assert any("sin(gamma_k)" in c and "proved exactly" in c for c in rem.conditions)
+    assert remarks["paper"].ll is None
+    i, j, k = m.leaders[0], m.leaders[1], m.follower
+    rng = np.random.default_rng(21)
+    for st in random_states(m, rng, 12, constrained=False):
+        r = st[m.r]
+        xk, yk, thk = (st[s] for s in k.q)
+        castor = np.array([xk + r * math.cos(thk), yk + r * math.sin(thk)])
+        ci = np.array([st[i.q[0]], st[i.q[1]]])
+        cj = np.array([st[j.q[0]], st[j.q[1]]])
+        ai = math.atan2(*(ci - castor)[::-1])
+        aj = math.atan2(*(cj - castor)[::-1])
+        sin_gamma = math.sin(aj - ai)  # the angle from e_ik to e_jk at the castor
+        assert np.linalg.det(_G_at(m, st)) == pytest.approx(r * sin_gamma, rel=1e-10)
+        l_ik, l_jk, l_ij = (np.linalg.norm(v) for v in (ci - castor, cj - castor, ci - cj))
+        heron = (l_ij**2 - (l_ik - l_jk) ** 2) * ((l_ik + l_jk) ** 2 - l_ij**2)
+        assert 4 * l_ik**2 * l_jk**2 * sin_gamma**2 == pytest.approx(heron, rel=1e-9, abs=1e-12)
+
+
+def test_the_l_l_prover_rejects_a_wrong_determinant(models, remarks):
+    """The identity check can fail: det G = r / l_ik (the l-psi formula) is refused."""
+    m = models["l-l"]
+    canon = CanonicalForm.for_model(m)
+    (exi, eyi, li), (exj, eyj, lj) = canon.separations
+    det = canon.closed_form(m.G.det())
+    assert canon.is_zero(det - m.d * (exi * eyj - eyi * exj) / (li * lj))
+    assert not canon.is_zero(det - m.d / li)
+    assert not canon.is_zero(det - m.d * (exi * eyj + eyi * exj) / (li * lj))
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["paper", "l-l", "kinematic"])
 def test_G_inverse_times_G_is_identity(models, remarks, name):
