@@ -193,24 +193,17 @@ def _sw_sx(z: ca.SX, phi: float) -> ca.SX:
     return ca.fmin(1.0, ca.fmax(-1.0, z / phi))
 
 
-def leader_control_function(ref: Reference, cfg: LeaderConfig) -> ca.Function:
-    """The leader's input ``u = [alpha, beta]`` for eq. 3, with the reference signals built in.
-
-    ``leader_control(t, q[3], dq[3], ref_pose[3]) -> u[2]``: the outer kinematic
-    sliding mode loop, the command bounds and the inner loop of the module docstring,
-    ``v_r``, ``w_r`` and their rates evaluated at ``t``. ``tests/oracles/leader.py`` writes the law
-    again in NumPy; the tests hold the two to 1e-12.
-    """
-    t = ca.SX.sym("t")
-    q, dq, pose = ca.SX.sym("q", 3), ca.SX.sym("dq", 3), ca.SX.sym("ref_pose", 3)
+def _velocity_command_sx(
+    ref: Reference, cfg: LeaderConfig, t: ca.SX, q: ca.SX, w: ca.SX, pose: ca.SX
+) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    """``(v_c, w_c, dv_r, dw_r)``: the outer kinematic sliding mode loop and the command
+    bounds of the module docstring, ``w`` the measured yaw rate."""
     v_r, dv_r = _signal_sx(ref.v, t)
     w_r, dw_r = _signal_sx(ref.w, t)
     c, s = ca.cos(q[2]), ca.sin(q[2])
     ddx, ddy = pose[0] - q[0], pose[1] - q[1]
     e_x, e_y = c * ddx + s * ddy, -s * ddx + c * ddy
     e_th = wrap_angle_mx(pose[2] - q[2])
-    v = dq[0] * c + dq[1] * s
-    w = dq[2]
     g = cfg.k0 * v_r * e_y
     sigma1 = e_x
     sigma2 = e_th + ca.atan(g)
@@ -222,9 +215,45 @@ def leader_control_function(ref: Reference, cfg: LeaderConfig) -> ca.Function:
     w_c = num / ca.fmax(1.0 + a_y * e_x, cfg.den_min)
     v_c = ca.fmin(cfg.v_max, ca.fmax(-cfg.v_max, v_c))
     w_c = ca.fmin(cfg.w_max, ca.fmax(-cfg.w_max, w_c))
+    return v_c, w_c, dv_r, dw_r
+
+
+def leader_control_function(ref: Reference, cfg: LeaderConfig) -> ca.Function:
+    """The leader's input ``u = [alpha, beta]`` for eq. 3, with the reference signals built in.
+
+    ``leader_control(t, q[3], dq[3], ref_pose[3]) -> u[2]``: the outer kinematic
+    sliding mode loop, the command bounds and the inner loop of the module docstring,
+    ``v_r``, ``w_r`` and their rates evaluated at ``t``. ``tests/oracles/leader.py`` writes the law
+    again in NumPy; the tests hold the two to 1e-12.
+    """
+    t = ca.SX.sym("t")
+    q, dq, pose = ca.SX.sym("q", 3), ca.SX.sym("dq", 3), ca.SX.sym("ref_pose", 3)
+    v_c, w_c, dv_r, dw_r = _velocity_command_sx(ref, cfg, t, q, dq[2], pose)
+    c, s = ca.cos(q[2]), ca.sin(q[2])
+    v = dq[0] * c + dq[1] * s
+    w = dq[2]
     ff = 1.0 if cfg.feedforward else 0.0
     u = ca.vertcat(ff * dv_r + cfg.k_v * (v_c - v), ff * dw_r + cfg.k_w * (w_c - w))
     return ca.Function("leader_control", [t, q, dq, pose], [u], ["t", "q", "dq", "ref_pose"], ["u"])
+
+
+def leader_velocity_function(ref: Reference, cfg: LeaderConfig) -> ca.Function:
+    """The leader's input ``u = [v, w]`` for eq. 1 (a first-order model): the velocity
+    command of the outer loop, bounded, with no inner loop.
+
+    ``leader_velocity(t, q[3], dq[3], ref_pose[3]) -> u[2]``, ``dq[2]`` the measured yaw
+    rate (the same signature as :func:`leader_control_function`).
+    """
+    t = ca.SX.sym("t")
+    q, dq, pose = ca.SX.sym("q", 3), ca.SX.sym("dq", 3), ca.SX.sym("ref_pose", 3)
+    v_c, w_c, _, _ = _velocity_command_sx(ref, cfg, t, q, dq[2], pose)
+    return ca.Function(
+        "leader_velocity",
+        [t, q, dq, pose],
+        [ca.vertcat(v_c, w_c)],
+        ["t", "q", "dq", "ref_pose"],
+        ["u"],
+    )
 
 
 def reference_step_function(ref: Reference, dt: float) -> ca.Function:

@@ -23,6 +23,9 @@ CLOSE = "close"
 NONFINITE = "nonfinite"
 #: A robot is faster than the scenario's ``speed_limit``.
 SPEED = "speed"
+#: An l-l follower's castor came near the line of its two reference robots (its G is
+#: singular there, ``|sin gamma_k| < SIN_GAMMA_MIN``: :mod:`runtime.ll_scheme`).
+SINGULAR = "singular"
 #: The kinds of stop, ranked: when two happen in one period, the first wins (``fsmc_step``
 #: refuses ``l <= r`` before it computes G^-1 or u, and the C backend's loop,
 #: ``formation_sim_run``, reports it before any other refusal: tests/c/test_fsmc_contract.py;
@@ -55,6 +58,7 @@ class Problem:
     follower: int | None
     l_value: float | None = None
     speed: float | None = None
+    sin_gamma: float | None = None  # for SINGULAR
 
 
 def stop_of(problem: Problem, scenario: Scenario) -> Stop:
@@ -78,6 +82,16 @@ def stop_of(problem: Problem, scenario: Scenario) -> Stop:
             f"{scenario.speed_limit:g} m/s",
             t_bad,
             rid if robot > 0 else None,
+        )
+    if problem.kind == SINGULAR:
+        assert problem.follower is not None
+        fid = scenario.followers[problem.follower].id
+        return Stop(
+            f"follower {fid}: sin(gamma) = {problem.sin_gamma:.3g}, its castor is almost "
+            "collinear with its two reference robots: the l-l G is singular there (det G = "
+            "r sin(gamma), Remark 4 for l-l)",
+            t_bad,
+            fid,
         )
     if problem.kind == INTERRUPTED:
         return Stop(INTERRUPTED, t_bad, None)

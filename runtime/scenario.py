@@ -16,6 +16,7 @@ File layout (``runtime/scenarios/line-circle.toml`` is a complete example)::
     section = "4.1"               # of the paper (informational)
     title = "..."                 # informational
     model = "paper"               # generated/<model>/ to load; default "paper"
+    model_ll = "l-l"              # the l-l model of followers with two leaders; default "l-l"
     radius = 0.05                 # robot radius r [m]; default 0.05
     duration = 20.0               # [s]; default 20
     dt = 1e-3                     # plant step [s]; default 1e-3
@@ -35,6 +36,7 @@ File layout (``runtime/scenarios/line-circle.toml`` is a complete example)::
     pose = [0.8, -0.4, 0.0]       # required
     desired = [0.13, {pi = 0.5}]  # required [l^d, psi^d], l^d > radius
     leader = 1                    # default 1; another follower gives a chain
+                                  # leader = [i, j]: the l-l scheme, desired = [l_ik, l_jk]
     paper_x0 = [0.5, {pi = 0.8}]  # optional: x^0 as printed in the paper
     disturbance = {...}           # optional, as for the leader
     delta = [...]                 # optional, as for the leader
@@ -56,12 +58,19 @@ File layout (``runtime/scenarios/line-circle.toml`` is a complete example)::
     [controller.adaptation]       # optional: law = "paper" | "sigma" | "projection",
                                   # sigma >= 0 (sigma * controller_period < 1), bound >= 0
     [fuzzy]                       # optional: FuzzyConfig.from_mapping keys
+    [fuzzy.l-l]                   # optional: the l-l FIS's memberships (runtime/ll_scheme.py)
     [leader_controller]           # optional: LeaderConfig.from_mapping keys
 
 Numbers: wherever a real number is expected, ``{pi = k}`` means ``k * pi``
 (so ``{pi = 0.75}`` is 3 pi / 4); integers are accepted as reals. A per-robot
 ``disturbance`` table may give only some keys; the others come from the
 robot's role (``disturbance.leader`` / ``disturbance.follower``).
+
+Two schemes in one team (Desai's formations). A follower with one leader keeps
+``[l, psi]`` to it with the scenario's ``model`` (an l-psi model); a follower with
+``leader = [i, j]`` keeps ``desired = [l_ik, l_jk]`` to the centres of robots ``i`` and
+``j`` with the l-l model ``model_ll`` (:mod:`runtime.ll_scheme`). Both models must have
+the same order.
 """
 
 from __future__ import annotations
@@ -85,6 +94,7 @@ from runtime.disturbances import (
 )
 from runtime.fuzzy import FuzzyConfig
 from runtime.leader import LeaderConfig, Reference, Signal
+from runtime.ll_scheme import FUZZY_KEY, LL_INPUT_NAMES, ll_fuzzy_defaults, ll_fuzzy_from_mapping
 from runtime.sliding_mode import ControllerConfig
 
 #: Folder of the scenario files shipped with the runtime.
@@ -115,6 +125,13 @@ class FollowerSpec:
     disturbance: ExternalDisturbance
     delta: tuple[float, float] | None = None
     paper_x0: tuple[float, float] | None = None
+    #: The second reference robot of the l-l scheme (``leader = [i, j]``), else None.
+    leader_j: int | None = None
+
+    @property
+    def scheme(self) -> str:
+        """``"l-l"`` with two reference robots, else ``"l-psi"``."""
+        return "l-psi" if self.leader_j is None else "l-l"
 
 
 @dataclass(frozen=True)
@@ -127,6 +144,8 @@ class Scenario:
     section: str = ""
     title: str = ""
     model: str = "paper"
+    #: The l-l model of the followers with two reference robots.
+    model_ll: str = "l-l"
     radius: float = 0.05
     duration: float = 20.0
     dt: float = 1e-3
@@ -139,6 +158,13 @@ class Scenario:
     fuzzy: FuzzyConfig = field(default_factory=FuzzyConfig)
     leader_controller: LeaderConfig = field(default_factory=LeaderConfig)
     source: str = ""
+    #: The memberships of the l-l followers' FIS (``[fuzzy.l-l]``).
+    fuzzy_ll: FuzzyConfig = field(default_factory=ll_fuzzy_defaults)
+
+    @property
+    def has_ll(self) -> bool:
+        """Whether a follower keeps two distances (the l-l scheme)."""
+        return any(f.leader_j is not None for f in self.followers)
 
     @property
     def robot_ids(self) -> tuple[int, ...]:
@@ -172,6 +198,13 @@ class Scenario:
         """For each follower, the index of its leader in :attr:`robot_ids`, ``(F,)``."""
         pos = {n: j for j, n in enumerate(self.robot_ids)}
         return np.array([pos[f.leader] for f in self.followers], dtype=int)
+
+    def second_leader_indices(self) -> np.ndarray:
+        """For each follower, the index of its second reference robot (l-l), else -1."""
+        pos = {n: j for j, n in enumerate(self.robot_ids)}
+        return np.array(
+            [-1 if f.leader_j is None else pos[f.leader_j] for f in self.followers], dtype=int
+        )
 
     def disturbances(self) -> tuple[ExternalDisturbance, ...]:
         """``pi`` specs (eq. 31) in :attr:`robot_ids` order."""
@@ -223,7 +256,7 @@ def parse_scenario(text: str, source: str | Path = "<string>") -> Scenario:
 # --------------------------------------------------------------------------- validation
 
 _TOP_KEYS = (
-    "name", "section", "title", "model", "radius", "duration", "dt",
+    "name", "section", "title", "model", "model_ll", "radius", "duration", "dt",
     "controller_period", "speed_limit", "leader", "followers", "disturbance", "delta",
     "controller", "fuzzy", "leader_controller",
 )  # fmt: skip
@@ -245,6 +278,10 @@ def _scenario(data: dict, source: str) -> Scenario:
     )
     model = top.string(
         "model", "paper", pattern=_MODEL_RE,
+        what="a model folder name (letters, digits, '-', '_')",
+    )  # fmt: skip
+    model_ll = top.string(
+        "model_ll", "l-l", pattern=_MODEL_RE,
         what="a model folder name (letters, digits, '-', '_')",
     )  # fmt: skip
     radius = top.number("radius", 0.05, above=0.0)
@@ -290,6 +327,17 @@ def _scenario(data: dict, source: str) -> Scenario:
             "controller.adaptation.sigma",
             f"sigma * controller_period must be < 1, got {controller.sigma!r} * {period!r}",
         )
+    raw_fuzzy = top.raw("fuzzy", {})
+    raw_ll: object = {}
+    if isinstance(raw_fuzzy, dict) and FUZZY_KEY in raw_fuzzy:
+        raw_fuzzy = dict(raw_fuzzy)
+        raw_ll = raw_fuzzy.pop(FUZZY_KEY)
+    fuzzy_cfg = FuzzyConfig.from_mapping(raw_fuzzy, source=source, prefix="fuzzy")
+    fuzzy_ll = ll_fuzzy_from_mapping(
+        raw_ll, source=source, prefix=f"fuzzy.{FUZZY_KEY}", levels=fuzzy_cfg.n_levels
+    )
+    if fuzzy_cfg.n_inputs != len(LL_INPUT_NAMES) and any(f.leader_j for f in followers):
+        raise top.error("fuzzy", "an l-l follower needs four FIS inputs, as [fuzzy.l-l]")
     return Scenario(
         name=name,
         leader=leader,
@@ -304,7 +352,9 @@ def _scenario(data: dict, source: str) -> Scenario:
         speed_limit=speed_limit,
         delta=delta,
         controller=controller,
-        fuzzy=FuzzyConfig.from_mapping(top.raw("fuzzy", {}), source=source, prefix="fuzzy"),
+        fuzzy=fuzzy_cfg,
+        fuzzy_ll=fuzzy_ll,
+        model_ll=model_ll,
         leader_controller=LeaderConfig.from_mapping(
             top.raw("leader_controller", {}), source=source, prefix="leader_controller"
         ),
@@ -395,18 +445,28 @@ def _followers(
         if fid in seen:
             raise t.error("id", f"robot number {fid} is already used by {seen[fid]}")
         seen[fid] = t.key("id")
-        desired = _pair(t.vector("desired", 2, what="[l^d, psi^d]"))
-        if desired[0] <= radius:
-            raise t.error(
-                "desired[0]",
-                f"l^d must exceed the robot radius {radius!r} (Remark 4: det G = r / l)",
-            )
+        leader, leader_j = _references(t, leader_id)
+        if leader_j is None:
+            desired = _pair(t.vector("desired", 2, what="[l^d, psi^d]"))
+            if desired[0] <= radius:
+                raise t.error(
+                    "desired[0]",
+                    f"l^d must exceed the robot radius {radius!r} (Remark 4: det G = r / l)",
+                )
+        else:
+            desired = _pair(t.vector("desired", 2, what="[l_ik^d, l_jk^d] (leader = [i, j])"))
+            for n in (0, 1):
+                if desired[n] <= radius:
+                    raise t.error(
+                        f"desired[{n}]", f"a distance must exceed the robot radius {radius!r}"
+                    )
         out.append(
             FollowerSpec(
                 id=fid,
                 pose=_pose(t),
                 desired=desired,
-                leader=t.integer("leader", leader_id, minimum=1),
+                leader=leader,
+                leader_j=leader_j,
                 disturbance=_pi(t.table("disturbance", allowed=_PI_KEYS), pi),
                 delta=_delta_pair(t),
                 paper_x0=_pair(t.vector("paper_x0", 2, what="[l^0, psi^0]"))
@@ -414,21 +474,50 @@ def _followers(
                 else None,
             )
         )
-    # every leader exists, and following the chain always ends at the leader
+    # every reference robot exists, and following the references always ends at the leader
     ids = {f.id: f for f in out}
     for j, f in enumerate(out):
         key = f"followers[{j}].leader"
-        if f.leader == f.id:
-            raise InputFileError(top.source, key, "a follower cannot follow itself")
-        if f.leader != leader_id and f.leader not in ids:
-            known = ", ".join(str(n) for n in (leader_id, *ids))
-            raise InputFileError(top.source, key, f"no robot number {f.leader}; robots: {known}")
-        chain, cur = {f.id}, f
-        while cur.leader != leader_id:
-            if cur.leader in chain:
-                raise InputFileError(
-                    top.source, key, "leader chain has a cycle (never reaches the leader)"
-                )
-            chain.add(cur.leader)
-            cur = ids[cur.leader]
+        for ref in _refs(f):
+            if ref == f.id:
+                raise InputFileError(top.source, key, "a follower cannot follow itself")
+            if ref != leader_id and ref not in ids:
+                known = ", ".join(str(n) for n in (leader_id, *ids))
+                raise InputFileError(top.source, key, f"no robot number {ref}; robots: {known}")
+        _no_cycle(f, ids, leader_id, InputFileError(
+            top.source, key, "leader chain has a cycle (never reaches the leader)"
+        ))  # fmt: skip
     return tuple(out)
+
+
+def _refs(f: FollowerSpec) -> tuple[int, ...]:
+    return (f.leader,) if f.leader_j is None else (f.leader, f.leader_j)
+
+
+def _no_cycle(
+    f: FollowerSpec, ids: dict[int, FollowerSpec], leader_id: int, error: InputFileError
+) -> None:
+    """Raise ``error`` when a chain of reference robots from ``f`` returns to a robot."""
+    stack = [(f, frozenset({f.id}))]
+    while stack:
+        cur, seen = stack.pop()
+        for ref in _refs(cur):
+            if ref == leader_id:
+                continue
+            if ref in seen:
+                raise error
+            stack.append((ids[ref], seen | {ref}))
+
+
+def _references(t: Table, leader_id: int) -> tuple[int, int | None]:
+    """``leader``: one robot number (the l-psi scheme) or two (``[i, j]``, the l-l scheme)."""
+    raw = t.raw("leader", leader_id)
+    if not isinstance(raw, list):
+        return t.integer("leader", leader_id, minimum=1), None
+    if len(raw) != 2 or not all(isinstance(v, int) and not isinstance(v, bool) for v in raw):
+        raise t.error("leader", f"expected a robot number or two, [i, j], got {describe(raw)}")
+    if min(raw) < 1:
+        raise t.error("leader", f"robot numbers are >= 1, got {raw}")
+    if raw[0] == raw[1]:
+        raise t.error("leader", f"the two reference robots must differ, got {raw}")
+    return raw[0], raw[1]

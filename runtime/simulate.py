@@ -35,19 +35,22 @@ from runtime.disturbances import DeltaSpec
 from runtime.log import SimulationLog, row_buffers, row_counts
 from runtime.model_functions import ModelFunctions, load_model_functions
 from runtime.outcome import (
-    CLOSE,
     INTERRUPTED,
     NONFINITE,
-    SPEED,
     Problem,
     Stop,
-    first_bad,
-    speeds,
     stop_of,
 )
 from runtime.progress import Progress
 from runtime.scenario import Scenario
 from runtime.step import chunk_function, team_layout, team_plant_function, team_step_function
+from runtime.team import (
+    chunk_problem,
+    load_team_models,
+    runs_on_paper_team,
+    scheme_team_step_function,
+    with_model,
+)
 
 DEFAULT_CHUNK = 100
 BACKENDS = ("python", "c")
@@ -212,13 +215,10 @@ def _run_python(
                 chunks[k] = chunk_function(step, k, T)
             out = chunks[k](done, X, ref, Theta)
             rows = {n: np.array(out[3 + j]) for j, n in enumerate(names)}
-            bad = first_bad(rows, scenario.radius, scenario.speed_limit)
+            bad = chunk_problem(rows, scenario)
             if bad is not None:  # the log keeps the periods before the bad one
-                j, kind, f = bad
-                _keep(store, rows, done, j, every)
-                l_val = float(rows["l"][f, j]) if kind == CLOSE else None
-                speed = float(speeds(rows["X_log"])[f, j]) if kind == SPEED else None
-                return done + j, Problem(done + j, kind, f, l_val, speed)
+                _keep(store, rows, done, bad.period, every)
+                return done + bad.period, dataclasses.replace(bad, period=done + bad.period)
             _keep(store, rows, done, k, every)
             X, ref, Theta = (np.array(out[i]) for i in range(3))
             done += k
@@ -252,6 +252,7 @@ def simulate(
     variant: str,
     funcs: ModelFunctions | None = None,
     *,
+    model: str | None = None,
     chunk: int = DEFAULT_CHUNK,
     progress: bool = True,
     backend: str = "python",
@@ -264,6 +265,8 @@ def simulate(
     (``fsmc_step``) and the same plant Function (:mod:`runtime.c_backend`), the
     same numbers bit for bit. ``log_every = k`` keeps every k-th
     period in the log (large teams); the stop checks still see every period.
+    ``model`` runs the scenario on another l-psi model (e.g. ``"kinematic"``); a team
+    of l-l followers or on a first-order model runs on :mod:`runtime.team`.
     """
     if int(log_every) != log_every or log_every < 1:
         raise FormationError(f"log_every must be a whole number >= 1, got {log_every}")
@@ -271,7 +274,9 @@ def simulate(
     if backend not in BACKENDS:
         raise FormationError(f"unknown backend {backend!r} (choose from {', '.join(BACKENDS)})")
     check_resources(scenario, every)
-    funcs = funcs or load_model_functions(scenario.model)
+    scenario = with_model(scenario, model)
+    team = None if runs_on_paper_team(scenario) else load_team_models(scenario)
+    funcs = None if team else (funcs or load_model_functions(scenario.model))
     cfg = scenario.controller.with_variant(variant)
     lay = team_layout(scenario)
     N, F = lay.n_robots, lay.n_followers
@@ -287,12 +292,23 @@ def simulate(
     if backend == "c":
         from runtime import c_backend  # compiles on first use
 
+        if funcs is None:
+            raise FormationError(
+                f"scenario {scenario.name!r}: the C backend runs teams of l-psi followers on "
+                "models of order 2; use --backend python for l-l followers and first-order "
+                "models"
+            )
+
         plant = team_plant_function(scenario, funcs, delta)
         done, problem = c_backend.run(
             scenario, variant, funcs, plant, n_periods, X, ref, store, every, bar
         )
     else:
-        step = team_step_function(scenario, cfg, funcs, delta)
+        if funcs is None:
+            assert team is not None  # funcs is loaded whenever team is not
+            step = scheme_team_step_function(scenario, cfg, team, delta)
+        else:
+            step = team_step_function(scenario, cfg, funcs, delta)
         Theta = np.zeros((lay.n_rules, 2 * F))
         done, problem = _run_python(
             step, scenario, n_periods, chunk, X, ref, Theta, store, bar, every

@@ -64,6 +64,7 @@ import casadi as ca
 from runtime import fuzzy
 from runtime.base.angles import wrap_angle_mx
 from runtime.base.config import Table
+from runtime.compensator import fuzzy_compensation
 
 #: Controller variants by name (module docstring).
 VARIANTS: tuple[str, ...] = ("ra-smc", "smc", "ra-smc-sat")
@@ -202,8 +203,6 @@ def controller_step_function(
     eq. 13, 16, 19, 20, 21 in order with ``T`` and the gains baked in.
     """
     fuzzy_cfg = fuzzy_cfg or fuzzy.FuzzyConfig()
-    parts_fn = fuzzy.basis_parts_function(fuzzy_cfg)
-    K, H = fuzzy_cfg.n_levels, fuzzy_cfg.n_rules // fuzzy_cfg.n_levels
     q_i, dq_i, q_k, dq_k = (ca.MX.sym(n, 3) for n in ("q_i", "dq_i", "q_k", "dq_k"))
     x_d = ca.MX.sym("x_d", 2)
     theta = ca.MX.sym("Theta", fuzzy_cfg.n_rules, 2)
@@ -220,35 +219,10 @@ def controller_step_function(
         sw = ca.fmin(ca.fmax(s / cfg.boundary, -1.0), 1.0)
     else:
         sw = ca.sign(s)
-    if cfg.compensated:
-        # xi = kron(head, last) is never formed (fuzzy.basis_parts_sx). Rule
-        # l = k K + j: d_hat_q = sum_j last_j (sum_k head_k Theta[l, q]) (eq. 13), each sum
-        # in ascending index; Theta_{n+1}[l, q] = Theta[l, q] + head_k (last_j (T s_q /
-        # Gamma_q)) (eq. 21, forward Euler). The order of templates/fsmc_controller.c.jinja,
-        # so the C backend and the export compute these very numbers.
-        #
-        # The robust laws (docs/adaptation.md), forward Euler as eq. 21: "sigma" is
-        # Theta_{n+1}[l, q] = Theta[l, q] leak + head_k (last_j tg), leak = 1 - T sigma
-        # (one constant); "projection" takes the paper's Theta_{n+1} and scales a column
-        # whose norm n_q = sqrt(sum_l Theta_{n+1}[l, q]^2) (ascending l) exceeds the
-        # bound M by M / n_q (M / max(n_q, M) = 1 exactly inside the ball).
-        head, last = parts_fn(ca.vertcat(l, psi, dl, dpsi))
-        dh_q, next_q = [], []
-        leak = 1.0 - T * cfg.sigma
-        for q in range(2):
-            acc = ca.mtimes(ca.reshape(theta[:, q], K, H), head)
-            dh_q.append(ca.mtimes(last.T, acc))
-            tg = T * (s[q] / cfg.gamma[q])
-            if cfg.adaptation == "sigma":
-                col = theta[:, q] * leak + ca.kron(head, last * tg)
-            else:
-                col = theta[:, q] + ca.kron(head, last * tg)
-            if cfg.adaptation == "projection":
-                n_q = ca.sqrt(ca.dot(col, col))
-                col = col * (cfg.bound / ca.fmax(n_q, cfg.bound))
-            next_q.append(col)
-        dh = ca.vertcat(*dh_q)
-        theta_next = ca.horzcat(*next_q)
+    if cfg.compensated:  # eq. 13 and eq. 21 in the C's order of operations
+        dh, theta_next = fuzzy_compensation(
+            theta, ca.vertcat(l, psi, dl, dpsi), s, T, cfg, fuzzy_cfg
+        )
     else:
         dh = ca.MX.zeros(2, 1)
         theta_next = theta

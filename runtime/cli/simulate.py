@@ -9,11 +9,11 @@ import sys
 from pathlib import Path
 
 from runtime.base.owned_dir import owned_dir
-from runtime.model_functions import load_model_functions
 from runtime.results import write_results
 from runtime.scenario import load_scenario
 from runtime.simulate import BACKENDS, Run, simulate, with_overrides
 from runtime.sliding_mode import VARIANTS
+from runtime.team import paper_functions
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -100,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
     scenario = with_overrides(
         load_scenario(args.scenario), duration=args.duration, dt=args.dt, seed=args.seed
     )
-    funcs = load_model_functions(scenario.model)
+    funcs = paper_functions(scenario)  # None: l-l followers or a first-order model
     variants = VARIANTS if args.controller == "all" else (args.controller,)
     out = args.out or Path("results") / scenario.name
     try:

@@ -47,8 +47,9 @@ def error_of(tmp_path, text) -> InputFileError:
 
 
 def test_shipped_scenarios():
-    assert scenario_names() == ["line-circle", "line-sine", "pentagon-line", "triangle-circle"]
-    for name in scenario_names():
+    paper = ["line-circle", "line-sine", "pentagon-line", "triangle-circle"]
+    assert scenario_names() == sorted([*paper, "ll-triangle"])
+    for name in paper:
         s = load_scenario(name)
         assert s.name == name
         assert s.model == "paper" and s.radius == 0.05

@@ -1,0 +1,100 @@
+"""The generated functions of a model of any scheme and order, for the simulator.
+
+:mod:`runtime.model_functions` loads the l-psi models of order 2 the paper uses; this
+module loads every model ``formation generate`` writes and says what it is:
+
+- ``scheme`` ``"l-psi"`` (one reference robot, outputs ``[l, psi]``) or ``"l-l"`` (two,
+  outputs ``[l_ik, l_jk]``), told by the outputs of ``relative_state``;
+- ``order`` 2 (accelerations in, eq. 3: ``robot_dynamics``, relative state and rates) or
+  1 (velocities in, eq. 1: ``robot_kinematics``, relative state from poses only).
+
+Every generated function takes, per reference robot then for the follower, the pose and
+(order 2) the rates, then the inputs, ``Delta`` and ``pi`` in the same order, then ``r``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+
+from runtime.base.errors import FormationError
+from runtime.base.paths import display_path, model_dir
+
+#: ``relative_state`` outputs of each (scheme, order).
+RELATIVE_OUTPUTS: dict[tuple[str, int], tuple[str, ...]] = {
+    ("l-psi", 2): ("l", "psi", "dl", "dpsi", "phi"),
+    ("l-psi", 1): ("l", "psi", "phi"),
+    ("l-l", 2): ("l_ik", "l_jk", "dl_ik", "dl_jk"),
+    ("l-l", 1): ("l_ik", "l_jk"),
+}
+#: The plant function of each order and its outputs.
+PLANTS: dict[int, tuple[str, tuple[str, ...]]] = {
+    2: ("robot_dynamics", ("qdot", "ddq")),
+    1: ("robot_kinematics", ("qdot",)),
+}
+
+
+@dataclass(frozen=True)
+class SchemeFunctions:
+    """CasADi Functions of one generated model, with its scheme and order."""
+
+    name: str
+    scheme: str
+    order: int
+    relative_state: ca.Function
+    G_inv: ca.Function
+    uncertainty_d: ca.Function
+    plant: ca.Function  # robot_dynamics (order 2) or robot_kinematics (order 1)
+
+    @property
+    def n_references(self) -> int:
+        """Reference robots per follower: 1 (l-psi) or 2 (l-l)."""
+        return 1 if self.scheme == "l-psi" else 2
+
+
+def _load(folder: Path, model: str, name: str) -> ca.Function:
+    path = folder / f"{name}.casadi"
+    if not path.is_file():
+        raise FormationError(f"model {model!r}: {display_path(path)} missing")
+    try:
+        return ca.Function.load(str(path))
+    except RuntimeError as exc:
+        raise FormationError(f"{path}: not a loadable CasADi function ({exc})") from None
+
+
+def load_scheme_functions(model: str, root: Path | None = None) -> SchemeFunctions:
+    """Load ``<root>/<model>/casadi/`` (default :func:`runtime.base.paths.model_dir`) and
+    tell its scheme and order; one clear error when missing or of no known kind."""
+    folder = (model_dir(model) if root is None else Path(root) / model) / "casadi"
+    if not folder.is_dir():
+        raise FormationError(
+            f"no generated functions for model {model!r} ({display_path(folder)} missing): "
+            f"run `formation generate --model {model}`"
+        )
+    order = 1 if (folder / "robot_kinematics.casadi").is_file() else 2
+    rel = _load(folder, model, "relative_state")
+    outputs = tuple(rel.name_out())
+    kinds = [k for k, v in RELATIVE_OUTPUTS.items() if v == outputs and k[1] == order]
+    if not kinds:
+        raise FormationError(
+            f"model {model!r}: relative_state has outputs {list(outputs)}, which is no "
+            "scheme the simulator knows (l-psi or l-l, order 1 or 2)"
+        )
+    plant_name, plant_outputs = PLANTS[order]
+    plant = _load(folder, model, plant_name)
+    if tuple(plant.name_out()) != plant_outputs:
+        raise FormationError(
+            f"model {model!r}: {plant_name} has outputs {plant.name_out()}, the simulator "
+            f"needs {list(plant_outputs)}"
+        )
+    return SchemeFunctions(
+        name=model,
+        scheme=kinds[0][0],
+        order=order,
+        relative_state=rel,
+        G_inv=_load(folder, model, "G_inv"),
+        uncertainty_d=_load(folder, model, "uncertainty_d"),
+        plant=plant,
+    )
