@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from runtime.beyond_paper import run_beyond_paper
 from runtime.model_functions import load_model_functions
 from runtime.results import write_results
 from runtime.scenario import Scenario, load_scenario
@@ -29,6 +30,8 @@ PAPER_SCENARIOS: tuple[tuple[str, str], ...] = (
     ("pentagon-line", "Fig. 12"),
 )
 TRACKS_BELOW = 0.5
+#: Report sections after the paper's scenarios: ``run(out, duration=, seed=, progress=) -> blocks``.
+REPORT_SECTIONS = (run_beyond_paper,)
 REACHED_L = 0.01  # m
 REACHED_PSI = 0.05  # rad
 

@@ -341,7 +341,12 @@ def _long_horizon_blocks(long_runs: dict, out: Path) -> list[Block]:
 
 
 def build_report(
-    audit: dict, results: list[ScenarioResult], out: Path, *, long_horizon: dict | None = None
+    audit: dict,
+    results: list[ScenarioResult],
+    out: Path,
+    *,
+    long_horizon: dict | None = None,
+    extra: list[Block] | None = None,
 ) -> list[Path]:
     """Write ``out/report.md`` and ``out/report.html``; return their paths. With
     ``long_horizon`` (the result of :func:`runtime.long_horizon.run_long_horizon`) the
@@ -388,6 +393,7 @@ def build_report(
         Heading("3. Where our results differ from the paper, and why"),
         Bullets(tuple(_differences(audit, results))),
     ]
+    blocks += extra or []  # the sections of runtime.reproduce.REPORT_SECTIONS
     if long_horizon is not None:
         blocks += _long_horizon_blocks(long_horizon, out)
     md, page = out / "report.md", out / "report.html"

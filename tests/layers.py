@@ -53,6 +53,7 @@ LAYERS: tuple[Layer, ...] = (
             "runtime.reproduce",
             "runtime.reproduce_report",
             "runtime.long_horizon",
+            "runtime.beyond_paper",
         ),
         ("base", "ccode", "core", "fsmc", "backends"),
         "runs written to disk: logs, metrics, figures, the reproduction and its report",

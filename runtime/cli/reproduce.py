@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from runtime.base.owned_dir import owned_dir
-from runtime.reproduce import PAPER_SCENARIOS, run_scenario
+from runtime.reproduce import PAPER_SCENARIOS, REPORT_SECTIONS, run_scenario
 from runtime.reproduce_report import LONG_HORIZON_DIR, build_report
 from runtime.scenario import load_scenario
 from runtime.simulate import check_resources, with_overrides
@@ -97,6 +97,11 @@ def _reproduce(args: argparse.Namespace, staging: Path) -> tuple[dict, list, lis
         run_scenario(name, figs, staging, duration=args.duration, seed=args.seed, progress=progress)
         for name, figs in PAPER_SCENARIOS
     ]
+    extra = [
+        b
+        for sec in REPORT_SECTIONS
+        for b in sec(staging, duration=args.duration, seed=args.seed, progress=progress)
+    ]
     long_runs = None
     if args.long_horizon:
         from runtime.long_horizon import run_long_horizon
@@ -108,7 +113,7 @@ def _reproduce(args: argparse.Namespace, staging: Path) -> tuple[dict, list, lis
             tuple(n for n, _ in PAPER_SCENARIOS), folder, progress=progress
         )
         (folder / "metrics.json").write_text(json.dumps(long_runs, indent=2, sort_keys=True) + "\n")
-    built = build_report(audit, results, staging, long_horizon=long_runs)
+    built = build_report(audit, results, staging, long_horizon=long_runs, extra=extra)
     files = [args.out / f.relative_to(staging) for f in built]
     summary = {
         "audit": {
