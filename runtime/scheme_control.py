@@ -15,16 +15,22 @@ First order (velocities in, eq. 1; docs/kinematic.md), either scheme:
   variable ``s = x_e`` (the ``psi`` entry wrapped to ``(-pi, pi]`` for l-psi),
   ``u = G^{-1} (dx^d - d_hat - kappa s - eta sw(s))`` with ``dx^d = 0``, the adaptive
   law of eq. 21 on this ``s``, and FIS inputs ``a = [x_1, x_2, s_1, s_2]`` (the relative
-  state and the sliding variable: rates are not measured at order 1).
+  state and the sliding variable: rates are not measured at order 1; for l-psi the psi
+  entry as :func:`runtime.fuzzy.fis_psi` gives it, as for the paper's law).
 
-``sw`` is ``sign`` (``ra-smc``, ``smc``) or ``sat(s / phi_b)`` (``ra-smc-sat``); ``smc``
-has ``d_hat = 0`` and no adaptation, as in :mod:`runtime.sliding_mode`. ``d_hat`` and
-``Theta_{n+1}`` come from :func:`runtime.compensator.fuzzy_compensation`, in the order of
-operations of the exported C.
+``sw`` is ``sign`` (``ra-smc``, ``smc``, ``ra-smc-ff``) or ``sat(s / phi_b)``
+(``ra-smc-sat``); ``smc`` has ``d_hat = 0`` and no adaptation, as in
+:mod:`runtime.sliding_mode`; ``ra-smc-ff`` adds the nominal ``d_0`` (the model's ``d`` at
+``Delta = 0``, ``pi = 0``: ``sum_m L_m u_m + F``, ``F = 0`` at order 1;
+:func:`scheme_nominal_d_function`) to the FIS output. ``d_hat`` and ``Theta_{n+1}`` come
+from :func:`runtime.compensator.fuzzy_compensation`, in the order of operations of the
+exported C.
 
 Every controller here has one signature, whatever the scheme and order:
-``(Q_ref[3 x n], dQ_ref[3 x n], q_k, dq_k, x_d, Theta, r) -> u, s, d_hat, Theta_next, x``,
-``n`` the reference robots (1 or 2), the rates ignored at order 1.
+``(Q_ref[3 x n], dQ_ref[3 x n], q_k, dq_k, x_d, Theta, r, U_ref[2 x n]) -> u, s, d_hat,
+Theta_next, x``, ``n`` the reference robots (1 or 2), the rates ignored at order 1,
+``U_ref`` the reference robots' inputs as the follower received them (``ra-smc-ff``
+only).
 """
 
 from __future__ import annotations
@@ -32,24 +38,45 @@ from __future__ import annotations
 import casadi as ca
 
 from runtime import fuzzy
-from runtime.base.angles import wrap_angle_mx
+from runtime.base.angles import Symbolic, wrap_angle_mx
 from runtime.compensator import fuzzy_compensation
 from runtime.scheme_models import SchemeFunctions
-from runtime.sliding_mode import ControllerConfig, controller_step_function
+from runtime.sliding_mode import ControllerConfig, controller_step_function, nominal_d_function
 
 #: The variants these laws implement (the names of :mod:`runtime.sliding_mode`).
-SCHEME_VARIANTS: tuple[str, ...] = ("ra-smc", "smc", "ra-smc-sat")
-_IN = ["Q_ref", "dQ_ref", "q_k", "dq_k", "x_d", "Theta", "r"]
+SCHEME_VARIANTS: tuple[str, ...] = ("ra-smc", "smc", "ra-smc-sat", "ra-smc-ff")
+_IN = ["Q_ref", "dQ_ref", "q_k", "dq_k", "x_d", "Theta", "r", "U_ref"]
 _OUT = ["u", "s", "d_hat", "Theta_next", "x"]
 
 
-def pose_args(funcs: SchemeFunctions, Q: ca.MX, dQ: ca.MX, q_k: ca.MX, dq_k: ca.MX) -> list:
+def pose_args(
+    funcs: SchemeFunctions, Q: Symbolic, dQ: Symbolic, q_k: Symbolic, dq_k: Symbolic
+) -> list:
     """The generated functions' leading arguments: per reference robot its pose and (order
     2) rates, then the follower's."""
     args: list = []
     for m in range(funcs.n_references):
         args += [Q[:, m], dQ[:, m]] if funcs.order == 2 else [Q[:, m]]
     return args + ([q_k, dq_k] if funcs.order == 2 else [q_k])
+
+
+def scheme_nominal_d_function(funcs: SchemeFunctions) -> ca.Function:
+    """``nominal_d(Q_ref, dQ_ref, q_k, dq_k, U_ref, r) -> d_0``: the model's ``uncertainty_d``
+    at ``Delta = 0`` and ``pi = 0`` (so ``u_k`` drops out), one SX Function."""
+    n = funcs.n_references
+    Q, dQ = ca.SX.sym("Q_ref", 3, n), ca.SX.sym("dQ_ref", 3, n)
+    q_k, dq_k = ca.SX.sym("q_k", 3), ca.SX.sym("dq_k", 3)
+    U, r = ca.SX.sym("U_ref", 2, n), ca.SX.sym("r")
+    z2, z3 = ca.SX.zeros(2, 1), ca.SX.zeros(3, 1)
+    inputs = [U[:, m] for m in range(n)] + [z2]
+    d0 = funcs.uncertainty_d(
+        *pose_args(funcs, Q, dQ, q_k, dq_k), *inputs, *([z2] * (n + 1)), *([z3] * (n + 1)), r
+    )
+    d0 = d0[0] if isinstance(d0, list | tuple) else d0
+    return ca.Function(
+        "nominal_d", [Q, dQ, q_k, dq_k, U, r], [d0],
+        ["Q_ref", "dQ_ref", "q_k", "dq_k", "U_ref", "r"], ["d_0"],
+    )  # fmt: skip
 
 
 def follower_step_function(
@@ -66,10 +93,15 @@ def follower_step_function(
     q_k, dq_k = ca.MX.sym("q_k", 3), ca.MX.sym("dq_k", 3)
     x_d, r = ca.MX.sym("x_d", 2), ca.MX.sym("r")
     theta = ca.MX.sym("Theta", fuzzy_cfg.n_rules, 2)
+    U = ca.MX.sym("U_ref", 2, n)
+    ins = [Q, dQ, q_k, dq_k, x_d, theta, r, U]
     if funcs.scheme == "l-psi" and funcs.order == 2:
-        ctrl = controller_step_function(funcs.relative_state, funcs.G_inv, T, cfg, fuzzy_cfg)
-        outs = list(ctrl(Q[:, 0], dQ[:, 0], q_k, dq_k, x_d, theta, r))
-        return ca.Function("follower_step", [Q, dQ, q_k, dq_k, x_d, theta, r], outs, _IN, _OUT)
+        nominal = nominal_d_function(funcs.uncertainty_d) if cfg.feedforward else None
+        ctrl = controller_step_function(
+            funcs.relative_state, funcs.G_inv, T, cfg, fuzzy_cfg, nominal_d=nominal
+        )
+        outs = list(ctrl(Q[:, 0], dQ[:, 0], q_k, dq_k, x_d, theta, r, U[:, 0]))
+        return ca.Function("follower_step", ins, outs, _IN, _OUT)
     if cfg.variant not in SCHEME_VARIANTS:
         raise ValueError(
             f"variant {cfg.variant!r} is not available for the {funcs.scheme} scheme of order "
@@ -89,7 +121,8 @@ def follower_step_function(
         fis_input = ca.vertcat(rel[0], rel[1], rel[2], rel[3])
     else:
         s = x_e
-        fis_input = ca.vertcat(rel[0], rel[1], s[0], s[1])
+        a2 = fuzzy.fis_psi(rel[1], x_d[1], fuzzy_cfg) if funcs.scheme == "l-psi" else rel[1]
+        fis_input = ca.vertcat(rel[0], a2, s[0], s[1])
     if cfg.saturated:
         sw = ca.fmin(ca.fmax(s / cfg.boundary, -1.0), 1.0)
     else:
@@ -98,10 +131,11 @@ def follower_step_function(
         dh, theta_next = fuzzy_compensation(theta, fis_input, s, T, cfg, fuzzy_cfg)
     else:
         dh, theta_next = ca.MX.zeros(2, 1), theta
+    if cfg.feedforward:
+        d0 = scheme_nominal_d_function(funcs)(Q, dQ, q_k, dq_k, U, r)
+        dh = dh + (d0[0] if isinstance(d0, list | tuple) else d0)
     if funcs.order == 2:
         u = -ca.mtimes(ginv, dh + lam * dx_e + kappa * s + eta * sw)
     else:
         u = -ca.mtimes(ginv, dh + kappa * s + eta * sw)
-    return ca.Function(
-        "follower_step", [Q, dQ, q_k, dq_k, x_d, theta, r], [u, s, dh, theta_next, x], _IN, _OUT
-    )
+    return ca.Function("follower_step", ins, [u, s, dh, theta_next, x], _IN, _OUT)

@@ -269,9 +269,11 @@ def scheme_team_step_function(
         Q = ca.horzcat(*[ca.horzcat(*[q[:, r[n]] for r in refs]) for n in range(len(fs))])
         dQ = ca.horzcat(*[ca.horzcat(*[dq[:, r[n]] for r in refs]) for n in range(len(fs))])
         ks = [f + 1 for f in fs]
+        # U_ref, the reference robots' inputs as received: zero until the link carries them
+        U_ref = ca.DM.zeros(2, len(refs) * len(fs))
         res = ctrl.map(len(fs))(
             Q, dQ, q[:, ks], dq[:, ks], ca.DM(desired[fs].T), Theta[:, _theta_cols(fs)],
-            scenario.radius,
+            scenario.radius, U_ref,
         )  # fmt: skip
         outs[scheme] = dict(zip(["u", "s", "d_hat", "Theta_next", "x"], res, strict=True))
     pick = {k: {s: o[k] for s, o in outs.items()} for k in ("u", "s", "d_hat", "x")}

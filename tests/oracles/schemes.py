@@ -75,9 +75,11 @@ def ll_step(x, dx, x_d, G, Theta, T, cfg: ControllerConfig, fcfg: FuzzyConfig):
 
 def first_order_step(x, x_d, G, Theta, T, cfg: ControllerConfig, fcfg: FuzzyConfig):
     """The first-order law of docs/kinematic.md: ``s = x_e``,
-    ``u = G^{-1} (-d_hat - kappa s - eta sw(s))``, eq. 21 on ``s``; FIS ``[x, s]``."""
+    ``u = G^{-1} (-d_hat - kappa s - eta sw(s))``, eq. 21 on ``s``; FIS ``[x, s]`` (psi on
+    the branch around ``psi^d`` for the continuous psi input)."""
     s = np.array([x[0] - x_d[0], float(wrap_angle(x[1] - x_d[1]))])
-    xi = fuzzy.basis(np.concatenate([x, s]), fcfg)
+    psi_a = x_d[1] + s[1] if fcfg.psi_input == "continuous" else x[1]  # as the paper's law
+    xi = fuzzy.basis(np.array([x[0], psi_a, s[0], s[1]]), fcfg)
     dh = fuzzy.d_hat(Theta, xi) if cfg.compensated else np.zeros(2)
     bracket = dh + np.asarray(cfg.kappa) * s + np.asarray(cfg.eta) * oc.switching(s, cfg)
     return -np.linalg.solve(G, bracket), s, dh, oc.adapt(Theta, xi, s, T, cfg)

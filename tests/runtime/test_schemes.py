@@ -128,7 +128,7 @@ def test_ll_controller_matches_the_oracle(variant):
         dq_i, dq_j, dq_k = (rng.normal(size=3) for _ in range(3))
         x_d = rng.uniform(0.2, 1.0, 2)
         theta = rng.normal(size=(625, 2))
-        out = step(np.c_[q_i, q_j], np.c_[dq_i, dq_j], q_k, dq_k, x_d, theta, r)
+        out = step(np.c_[q_i, q_j], np.c_[dq_i, dq_j], q_k, dq_k, x_d, theta, r, np.zeros((2, 2)))
         x, dx, G = osc.ll_state(q_i, dq_i, q_j, dq_j, q_k, dq_k, r)
         u, s, dh, nxt = osc.ll_step(x, dx, x_d, G, theta, T, cfg, fcfg)
         assert np.array(out[4]).ravel() == pytest.approx(x, rel=1e-12)
@@ -151,7 +151,8 @@ def test_first_order_controller_matches_the_oracle(variant):
         q_i, q_k = _random_poses(rng, 2)
         x_d = np.array([rng.uniform(0.2, 1.0), rng.uniform(-3, 3)])
         theta = rng.normal(size=(625, 2))
-        out = step(q_i, np.full(3, np.nan), q_k, np.full(3, np.nan), x_d, theta, r)
+        nan3 = np.full(3, np.nan)
+        out = step(q_i, nan3, q_k, nan3, x_d, theta, r, np.zeros(2))
         x, G = osc.kinematic_state(q_i, q_k, r)
         u, s, dh, nxt = osc.first_order_step(x, x_d, G, theta, T, cfg, fcfg)
         assert math.isclose(float(out[4][0]), x[0], rel_tol=1e-12)
@@ -162,10 +163,54 @@ def test_first_order_controller_matches_the_oracle(variant):
         assert np.all(np.isfinite(np.array(out[0])))  # no rate reaches the law at order 1
 
 
+def test_feedforward_adds_the_leaders_nominal_coupling():
+    """ra-smc-ff: d_0 = sum_m L_m u_m (+ F, zero at rest), L by hand from eq. 1 and 3."""
+    rng = np.random.default_rng(5)
+    fcfg, T, r = FuzzyConfig(), 1e-3, 0.05
+    theta = rng.normal(size=(625, 2))
+    # l-l, order 2, every robot at rest (F = 0): row m of L_m is [e_m . (c_m, s_m) / l_m, 0]
+    funcs = load_scheme_functions("l-l")
+    q_i, q_j, q_k = _random_poses(rng, 3)
+    U = rng.normal(size=(2, 2))
+    z = np.zeros(3)
+    x_d = np.array([0.5, 0.6])
+    outs = {
+        v: follower_step_function(funcs, T, ControllerConfig(variant=v), ll_fuzzy_defaults())(
+            np.c_[q_i, q_j], np.c_[z, z], q_k, z, x_d, theta, r, U
+        )
+        for v in ("ra-smc", "ra-smc-ff")
+    }
+    d0 = []
+    for m, q_m in enumerate((q_i, q_j)):
+        e = osc.separation(q_m, q_k, r)
+        d0.append(U[0, m] * (e[0] * math.cos(q_m[2]) + e[1] * math.sin(q_m[2])) / np.hypot(*e))
+    dh_ff, dh = np.array(outs["ra-smc-ff"][2]).ravel(), np.array(outs["ra-smc"][2]).ravel()
+    assert dh_ff - dh == pytest.approx(d0, rel=1e-9, abs=1e-12)
+    _, _, G = osc.ll_state(q_i, z, q_j, z, q_k, z, r)
+    du = np.array(outs["ra-smc-ff"][0]).ravel() - np.array(outs["ra-smc"][0]).ravel()
+    assert du == pytest.approx(-np.linalg.solve(G, d0), rel=1e-7, abs=1e-9)
+    # l-psi, order 1: dl = v_i e . (c_i, s_i) / l, dpsi = v_i (e_x s_i - e_y c_i) / l^2 - w_i
+    funcs = load_scheme_functions("kinematic")
+    q_i, q_k = _random_poses(rng, 2)
+    u_i = rng.normal(size=2)
+    x_d = np.array([0.5, 1.0])
+    outs = {
+        v: follower_step_function(funcs, T, ControllerConfig(variant=v), fcfg)(
+            q_i, z, q_k, z, x_d, theta, r, u_i
+        )
+        for v in ("ra-smc", "ra-smc-ff")
+    }
+    e = osc.separation(q_i, q_k, r)
+    ci, si, ll = math.cos(q_i[2]), math.sin(q_i[2]), float(np.hypot(*e))
+    d0 = [u_i[0] * (e[0] * ci + e[1] * si) / ll, u_i[0] * (e[0] * si - e[1] * ci) / ll**2 - u_i[1]]
+    dh_ff, dh = np.array(outs["ra-smc-ff"][2]).ravel(), np.array(outs["ra-smc"][2]).ravel()
+    assert dh_ff - dh == pytest.approx(d0, rel=1e-9, abs=1e-12)
+
+
 def test_a_variant_the_laws_do_not_have_is_refused(monkeypatch):
     import runtime.scheme_control as scm
 
-    monkeypatch.setattr(scm, "SCHEME_VARIANTS", ("ra-smc",))
+    monkeypatch.setattr(scm, "SCHEME_VARIANTS", ("ra-smc",))  # a variant only the paper's law has
     with pytest.raises(ValueError, match="not available for the l-l scheme"):
         follower_step_function(
             load_scheme_functions("l-l"), 1e-3, ControllerConfig(variant="smc"), FuzzyConfig()
