@@ -61,22 +61,25 @@ def pose_args(
 
 
 def scheme_nominal_d_function(funcs: SchemeFunctions) -> ca.Function:
-    """``nominal_d(Q_ref, dQ_ref, q_k, dq_k, U_ref, r) -> d_0``: the model's ``uncertainty_d``
-    at ``Delta = 0`` and ``pi = 0`` (so ``u_k`` drops out), one SX Function."""
+    """``nominal_d(q_i, [dq_i,] [q_j, [dq_j,]] q_k, [dq_k,] u_i, [u_j,] r) -> d_0`` (the
+    poses and rates as the model's functions take them): the model's ``uncertainty_d`` at
+    ``Delta = 0`` and ``pi = 0`` (so ``u_k`` drops out), one SX Function, the same graph in
+    the Python step and in the controller's C."""
     n = funcs.n_references
-    Q, dQ = ca.SX.sym("Q_ref", 3, n), ca.SX.sym("dQ_ref", 3, n)
-    q_k, dq_k = ca.SX.sym("q_k", 3), ca.SX.sym("dq_k", 3)
-    U, r = ca.SX.sym("U_ref", 2, n), ca.SX.sym("r")
+    robots = [*"ij"[:n], "k"]
+    poses: list[ca.SX] = []
+    for m in robots:
+        poses.append(ca.SX.sym(f"q_{m}", 3))
+        if funcs.order == 2:
+            poses.append(ca.SX.sym(f"dq_{m}", 3))
+    us = [ca.SX.sym(f"u_{m}", 2) for m in robots[:-1]]
+    r = ca.SX.sym("r")
     z2, z3 = ca.SX.zeros(2, 1), ca.SX.zeros(3, 1)
-    inputs = [U[:, m] for m in range(n)] + [z2]
-    d0 = funcs.uncertainty_d(
-        *pose_args(funcs, Q, dQ, q_k, dq_k), *inputs, *([z2] * (n + 1)), *([z3] * (n + 1)), r
-    )
+    d0 = funcs.uncertainty_d(*poses, *us, z2, *([z2] * (n + 1)), *([z3] * (n + 1)), r)
     d0 = d0[0] if isinstance(d0, list | tuple) else d0
-    return ca.Function(
-        "nominal_d", [Q, dQ, q_k, dq_k, U, r], [d0],
-        ["Q_ref", "dQ_ref", "q_k", "dq_k", "U_ref", "r"], ["d_0"],
-    )  # fmt: skip
+    inputs = [*poses, *us, r]
+    names = [str(v[0]).rsplit("_", 1)[0] if v.numel() > 1 else str(v) for v in inputs]
+    return ca.Function("nominal_d", inputs, [d0], names, ["d_0"])
 
 
 def follower_step_function(
@@ -132,7 +135,8 @@ def follower_step_function(
     else:
         dh, theta_next = ca.MX.zeros(2, 1), theta
     if cfg.feedforward:
-        d0 = scheme_nominal_d_function(funcs)(Q, dQ, q_k, dq_k, U, r)
+        us = [U[:, m] for m in range(n)]
+        d0 = scheme_nominal_d_function(funcs)(*pose_args(funcs, Q, dQ, q_k, dq_k), *us, r)
         dh = dh + (d0[0] if isinstance(d0, list | tuple) else d0)
     if funcs.order == 2:
         u = -ca.mtimes(ginv, dh + lam * dx_e + kappa * s + eta * sw)

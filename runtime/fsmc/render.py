@@ -34,7 +34,9 @@ from runtime.fsmc.model import (
     ExportNames,
     model_c_sources,
 )
+from runtime.fsmc.scheme_model import scheme_of
 from runtime.fsmc.struct_sizes import struct_sizes
+from runtime.ll_scheme import SIN_GAMMA_MIN
 from runtime.sliding_mode import ADAPTATION_LAWS, VARIANTS
 
 #: Variant names (runtime.sliding_mode.VARIANTS) -> C macro.
@@ -71,6 +73,10 @@ _ARG_EXPR = {
     "dq_k": "follower + 3",
     "r": "&r",
     "u_i": "leader_input",
+    # the l-l scheme's second reference robot, after the first in leader[] (its input too)
+    "q_j": "leader + FSMC_STATE_SIZE",
+    "dq_j": "leader + FSMC_STATE_SIZE + 3",
+    "u_j": "leader_input + 2",
 }
 #: File of the export -> (its template, banner style).
 FILES_TEMPLATES = {
@@ -141,6 +147,52 @@ def check_config_normal(defaults: ControllerDefaults, real: str) -> None:
             )
 
 
+def scheme_context(fns: ControllerModel, real: str) -> dict[str, object]:
+    """What the fsmc templates print about the model's scheme and order (the l-l scheme,
+    first-order models; ``extended`` is false for the paper's l-psi models of order 2)."""
+    sch = scheme_of(fns.relative_state)
+    label = f"{'l-l' if sch.ll else 'l-psi'} scheme, order {sch.order}"
+    state_doc = "[x, y, theta, xdot, ydot, thetadot]" if sch.order == 2 else "[x, y, theta], a pose"
+    refs = "robots i then j" if sch.ll else "the leader"
+    inputs = "[v, w] (m/s, rad/s)" if sch.order == 1 else "[alpha, beta] (m/s^2, rad/s^2)"
+    desired = "[l_ik^d, l_jk^d] (m, both > radius)" if sch.ll else "[l^d, psi^d] (m, rad)"
+    law = (
+        "s = x - x^d, u = -G^-1 (d_hat + kappa s + eta sw(s)) (docs/kinematic.md)"
+        if sch.order == 1
+        else "the law of eq. 16-21 on these outputs"
+    )
+    api = [
+        f"leader[]: the states {state_doc} of {refs}, one after the other;",
+        f"leader_input[]: their inputs {inputs}, 2 each; u: the follower's {inputs};",
+        f"desired = {desired}; {law}.",
+    ]
+    if sch.ll:
+        api.append(
+            f"FSMC_ERR_SINGULAR also where |sin gamma_k| = 1 / (r |det G^-1|) < {SIN_GAMMA_MIN:g}"
+            " (the castor collinear with robots i and j: det G = r sin gamma_k)."
+        )
+    return {
+        "extended": sch.extended,
+        "ll": sch.ll,
+        "order": sch.order,
+        "n_refs": sch.n_refs,
+        "state_size": sch.state_size,
+        "label": label,
+        "state_doc": state_doc,
+        "api_doc": api,
+        "desired_doc": desired,
+        "step_doc": law,
+        "ref_len": "FSMC_N_REFS * FSMC_STATE_SIZE" if sch.ll else "FSMC_STATE_SIZE",
+        "input_len": "2 * FSMC_N_REFS" if sch.ll else "2",
+        "sin_gamma_min": f"{SIN_GAMMA_MIN:g}",
+        "sin_gamma_min_lit": _lit(SIN_GAMMA_MIN, real),
+    }
+
+
+#: relative_state outputs of the l-l scheme -> their slots in ``rel[]``.
+_LL_SLOTS = {"l_ik": "&rel[0]", "l_jk": "&rel[1]", "dl_ik": "&rel[2]", "dl_jk": "&rel[3]"}
+
+
 def controller_context(
     fns: ControllerModel, defaults: ControllerDefaults, real: str, command: str
 ) -> dict[str, object]:
@@ -158,12 +210,13 @@ def controller_context(
     k = fz.n_levels
     m = fz.n_inputs
     lit = lambda v: _lit(v, real)  # noqa: E731
-    rel_slots = {n: f"&rel[{i}]" for i, n in enumerate(REL_OUTPUTS)}
+    rel_slots = {n: f"&rel[{i}]" for i, n in enumerate(REL_OUTPUTS)} | _LL_SLOTS
     sizes = struct_sizes(real, k)
     huge = 1e200 if real == "double" else 1e30
     sc = defaults.scenario
     return {
         "real": real,
+        "scheme": scheme_context(fns, real),
         "is_float": real == "float",
         "model": fns.model,
         "scenario": sc.name,
