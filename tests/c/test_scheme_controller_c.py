@@ -21,10 +21,12 @@ from runtime.base.banner import banner, template_label
 from runtime.base.templating import render
 from runtime.ccode.reals import strict_flags
 from runtime.export.replay import parse_replay, replay_text
+from runtime.export.scheme_reference import scheme_reference_step
 from runtime.fsmc.codes import CODE
 from runtime.fsmc.defaults import ControllerDefaults
 from runtime.fsmc.render import FILES_TEMPLATES, controller_context, controller_files
 from runtime.fsmc.scheme_model import load_scheme_controller_model, scheme_of
+from runtime.fuzzy import initial_theta
 from runtime.scenario import load_scenario
 from runtime.simulate import simulate, with_overrides
 
@@ -107,12 +109,26 @@ def _closed_loop(model: str):
     follower = states[:, f + 1].reshape(log.n_samples, -1)
     desired = np.tile(log.desired[f], (log.n_samples, 1))
     inputs = np.zeros((log.n_samples, 2 * len(refs)))
-    return log, f, replay_text(leader, follower, desired, inputs)
+    return log, f, replay_text(leader, follower, desired, inputs), (leader, follower, desired)
+
+
+def _reference(model: str, leader, follower, desired):
+    """Codes and u of the Python ``fsmc_step`` over the rows, from Theta = 0."""
+    fns = load_scheme_controller_model(model)
+    defaults = _defaults(model)
+    theta = initial_theta(defaults.fuzzy)
+    codes, us = [], []
+    for k in range(len(desired)):
+        res = scheme_reference_step(leader[k], follower[k], desired[k], theta, defaults, fns)
+        codes.append(res.code)
+        us.append(res.u if res.u is not None else [np.nan, np.nan])
+        theta = res.theta
+    return np.array(codes), np.array(us), theta
 
 
 @pytest.mark.parametrize("model", list(CASES))
 def test_fsmc_step_replays_the_python_closed_loop_bit_for_bit(tools, model):
-    log, f, text = _closed_loop(model)
+    log, f, text, _ = _closed_loop(model)
     out = subprocess.run(
         [str(tools[(model, "double")])], input=text, capture_output=True, text=True, check=True
     )
@@ -129,6 +145,22 @@ def test_fsmc_step_replays_the_python_closed_loop_bit_for_bit(tools, model):
     # float: the same law to its precision over the first steps (before the errors compound)
     rel = np.abs(rep32.u[:20] - log.u[:20, f]) / (1.0 + np.abs(log.u[:20, f]))
     assert float(np.max(rel)) < 1e-3
+
+
+@pytest.mark.parametrize("model", list(CASES))
+def test_the_golden_replay_of_the_python_fsmc_step(tools, model):
+    """The Python fsmc_step (the golden vectors' reference) against the C, 1e-9 in double."""
+    _, _, text, (leader, follower, desired) = _closed_loop(model)
+    n = 60
+    codes, u, theta = _reference(model, leader[:n], follower[:n], desired[:n])
+    lines = "".join(text.splitlines(keepends=True)[:n])
+    out = subprocess.run(
+        [str(tools[(model, "double")])], input=lines, capture_output=True, text=True, check=True
+    )
+    rep = parse_replay(out.stdout, 625)
+    np.testing.assert_array_equal(rep.codes, codes)
+    assert float(np.max(np.abs(rep.u - u) / (1.0 + np.abs(u)))) <= 1e-9
+    assert float(np.max(np.abs(rep.theta - theta))) <= 1e-9
 
 
 def test_the_ll_controller_refuses_its_singular_set_and_close_robots(tools):
@@ -149,6 +181,13 @@ def test_the_ll_controller_refuses_its_singular_set_and_close_robots(tools):
     text = "".join(" ".join(repr(float(v)) for v in row) + "\n" for row in rows)
     out = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True)
     codes = parse_replay(out.stdout, 625).codes.tolist()
+    fns, defaults = load_scheme_controller_model("l-l"), _defaults("l-l")
+    theta = initial_theta(defaults.fuzzy)
+    ref = [
+        scheme_reference_step(row[:12], row[12:18], row[18:20], theta, defaults, fns).code
+        for row in np.array(rows, dtype=float)
+    ]
+    assert ref == codes
     assert codes == [
         CODE["FSMC_ERR_SINGULAR"].value,
         0,
