@@ -2,11 +2,32 @@
 
 The C is the exported follower controller (``fsmc_controller.{h,c}`` and the
 model's ``relative_state`` / ``G_inv`` of eq. 4-7, rendered from
-``templates/fsmc_*.jinja`` by :mod:`runtime.export`, with the scenario's gains and
-memberships as its defaults), CasADi's C of :func:`runtime.step.team_plant_function`
-(leader tracker, the true d of eq. 8, RK4 of eq. 3) and the loop of
-``templates/csim_driver.c.jinja``, which steps ``fsmc_step`` for every follower and
-then the plant. It is compiled into a shared library on first use and called through
+``templates/fsmc_*.jinja`` by :mod:`runtime.export` for :func:`canonical_scenario`),
+CasADi's C of :func:`runtime.step.team_plant_function` (leader tracker, the input
+bounds, the true d of eq. 8, RK4 of eq. 3) and the loop of
+``templates/csim_driver.c.jinja``, which senses, passes the messages over the links,
+steps ``fsmc_step`` for every follower and then the plant.
+
+Run-time parameters. One library serves every run of a model, a team topology (its
+size and each follower's leader), a fuzzy grid size and the plant's structure (T, dt,
+the leader's reference and tracker): everything else is passed when a run starts, in
+the struct ``fsim_params`` (:class:`SimParams`)::
+
+    double T, speed_limit, radius;  long long log_every;
+    int n_robots, n_followers, variant, adaptation;       /* FSMC_VARIANT_*, FSMC_ADAPT_* */
+    double gains[11];            /* lambda[2] kappa[2] eta[2] Gamma[2] boundary sigma bound */
+    const double *centres, *widths;   /* [m][K] memberships of eq. 12 */
+    const int *leader;                /* [F] each follower's leader (robot index) */
+    const double *desired;            /* [F][2] x^d = [l^d, psi^d] */
+    const double *robot;              /* [N][9] runtime.step.ROBOT_ROWS: Delta (eq. 30),
+                                         pi's amplitudes, omega, phase (eq. 31), bounds */
+    const int *delay;                 /* [F] link delay in periods, -1: an ideal link */
+
+(gains and memberships go into ``fsmc_config`` before ``fsmc_init``), and per chunk of
+periods the initial state, the measurement noise ``[count][N][6]`` and the arrivals of
+the messages ``[count][F]`` (:mod:`runtime.imperfections`; NULL when unused).
+
+The library is compiled on first use and called through
 :mod:`ctypes` in chunks of periods of about :data:`CHUNK_SECONDS` each on one context
 (the controllers' states), so Ctrl-C stops a run between two chunks and the run
 keeps its log up to there, as in the Python backend.
@@ -18,8 +39,8 @@ and no contraction (``-ffp-contract=off``) the two backends agree bit for bit
 (tested to 1e-9 on every scenario over the whole horizon).
 
 Cache. A library is kept in a folder named by the SHA-256 of what determines its C
-(the generator's sources and templates, the controller defaults, the serialised
-model and plant Functions, the CasADi version), of the compiler command and of the
+(the generator's sources and templates, the model and the fuzzy grid's size, the
+serialised model and plant Functions, the CasADi version), of the compiler command and of the
 CPU (the library is built with ``-march=native``), under
 ``$FORMATION_CACHE`` (default ``~/.cache/formation-smc``). A hit renders and
 compiles nothing and loads neither Jinja2 nor SymPy; a miss renders the C with
@@ -27,7 +48,8 @@ compiles nothing and loads neither Jinja2 nor SymPy; a miss renders the C with
 :mod:`runtime.ccode.compiler` in a staging folder, then renames it into place, so a
 half-built entry is never seen. Every entry holds ``entry.json``: the SHA-256 of its
 library and the layout it is built for (model, team size, followers, leader indices,
-fuzzy grid, variants), which the library also returns (``formation_sim_layout``).
+fuzzy grid size, variants, the robots' parameter rows), which the library also
+returns (``formation_sim_layout``).
 Both are checked before the library is loaded and before its first call; a
 corrupt, foreign or half-built entry is rebuilt (one line on stderr), and a cache
 that cannot be written gives way to a private temporary one (one line on stderr).
@@ -55,14 +77,20 @@ from runtime.base.owned_dir import file_sha256
 from runtime.base.paths import project_files, user_cache_dir
 from runtime.ccode.casadi_c import CASADI_VERSION
 from runtime.ccode.compiler import find_compiler, run_compiler
+from runtime.disturbances import NO_PI
 from runtime.fsmc.codes import SIM_CODES, SimCode
+from runtime.fuzzy import FuzzyConfig
+from runtime.leader import Reference, Signal
 from runtime.log import LOG_NAMES
 from runtime.model_functions import ModelFunctions
-from runtime.outcome import CLOSE, INTERRUPTED, NONFINITE, SPEED, Problem
+from runtime.outcome import CLOSE, INTERRUPTED, NONFINITE, SEEN_CLOSE, SPEED, Problem
 from runtime.progress import Progress
-from runtime.scenario import Scenario
-from runtime.sliding_mode import VARIANTS
-from runtime.step import team_layout
+from runtime.scenario import FollowerSpec, LeaderSpec, Scenario
+from runtime.sliding_mode import ADAPTATION_LAWS, VARIANTS, ControllerConfig
+from runtime.step import ROBOT_ROWS, team_layout
+
+#: Entries of ``fsim_params.gains`` (:func:`gains_of`).
+N_GAINS = 11
 
 #: Sources whose text or constants reach the library's C besides the Functions (the
 #: controller's rendering and defaults, the fuzzy grid and the variants of eq. 11-21,
@@ -107,34 +135,45 @@ def _cpu_tag() -> str:
 
 
 def _controller_key(scenario: Scenario, model: str) -> str:
-    """What the controller's C takes from the scenario (its defaults, eq. 12, 16, 20, 21)."""
-    return repr(
-        (
-            model,
-            scenario.name,
-            scenario.controller,
-            scenario.fuzzy,
-            float(scenario.controller_period),
-            float(scenario.radius),
-        )
-    )
+    """What the controller's C takes from the scenario: the model and the fuzzy grid's
+    size (eq. 9-12); gains, memberships, period and radius come at run time."""
+    return repr((model, scenario.fuzzy.n_inputs, scenario.fuzzy.n_levels))
 
 
 def layout_of(scenario: Scenario, model: str) -> dict:
     """The layout a library is built for: model, team size, followers, each follower's
-    leader (robot index), the fuzzy grid of eq. 12 and the controller variants."""
+    leader (robot index), the fuzzy grid's size (eq. 9-12) and the controller variants."""
     lay = team_layout(scenario)
     return {
         "model": model,
         "n_robots": lay.n_robots,
         "n_followers": lay.n_followers,
         "leader_index": list(lay.leader_index),
-        "fuzzy": {
-            "centres": [list(map(float, r)) for r in scenario.fuzzy.centres],
-            "widths": [list(map(float, r)) for r in scenario.fuzzy.widths],
-        },
+        "fuzzy": {"n_inputs": scenario.fuzzy.n_inputs, "n_levels": scenario.fuzzy.n_levels},
         "variants": list(VARIANTS),
+        "robot_rows": list(ROBOT_ROWS),
     }
+
+
+def canonical_scenario(scenario: Scenario) -> Scenario:
+    """The scenario the library's controller C is rendered for: nothing of ``scenario``
+    but its fuzzy grid's size, so every run of one team shares the library
+    (``fsmc_default_config`` is overwritten by the run's parameters)."""
+    m, k = scenario.fuzzy.n_inputs, scenario.fuzzy.n_levels
+    paper = FuzzyConfig()
+    if (paper.n_inputs, paper.n_levels) == (m, k):
+        fz = paper
+    else:
+        row = tuple(float(x) for x in np.linspace(-1.0, 1.0, k))
+        fz = FuzzyConfig(centres=(row,) * m, widths=((1.0,) * k,) * m)
+    still = Reference((0.0, 0.0, 0.0), Signal.constant(0.0), Signal.constant(0.0))
+    return Scenario(
+        name="c-backend",
+        title="the C simulation backend's library (gains set at run time)",
+        leader=LeaderSpec(1, (0.0, 0.0, 0.0), still, NO_PI),
+        followers=(FollowerSpec(2, (-0.5, 0.0, 0.0), (0.5, 0.0), 1, NO_PI),),
+        fuzzy=fz,
+    )
 
 
 def cache_key(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function, cc: str) -> str:
@@ -165,10 +204,10 @@ def sources(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function) -> di
     from runtime.fsmc.model import ControllerModel
     from runtime.fsmc.render import controller_files
 
-    command = f"formation simulate {scenario.name} --backend c"
+    command = "formation simulate --backend c"
     files = controller_files(
         ControllerModel(funcs.name, funcs.relative_state, funcs.G_inv),
-        controller_defaults(scenario),
+        controller_defaults(canonical_scenario(scenario)),
         "double",
         command=command,
     )
@@ -182,9 +221,10 @@ def sources(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function) -> di
     text = json.dumps(layout_of(scenario, funcs.name), sort_keys=True)
     files["csim_driver.c"] = render(
         template,
-        banner=banner("c", f"scenario {scenario.name!r}", template_label(template)),
+        banner=banner("c", f"model {funcs.name!r}", template_label(template)),
         plant_header=f"{PLANT}.h",
         sim_codes=SIM_CODES,
+        robot_rows=len(ROBOT_ROWS),
         layout=text.replace("\\", "\\\\").replace('"', '\\"'),
     )
     return files
@@ -326,32 +366,56 @@ def _build(files: dict[str, str], cc: str, staged: Path, folder: Path, want: dic
             shutil.rmtree(staged, ignore_errors=True)
 
 
+_DBL = ctypes.POINTER(ctypes.c_double)
+_INT = ctypes.POINTER(ctypes.c_int)
+
+
+class SimParams(ctypes.Structure):
+    """``fsim_params`` of ``templates/csim_driver.c.jinja``: the run-time parameters of a
+    run (module docstring)."""
+
+    _fields_ = [
+        ("T", ctypes.c_double),
+        ("speed_limit", ctypes.c_double),
+        ("radius", ctypes.c_double),
+        ("log_every", ctypes.c_longlong),
+        ("n_robots", ctypes.c_int),
+        ("n_followers", ctypes.c_int),
+        ("variant", ctypes.c_int),
+        ("adaptation", ctypes.c_int),
+        ("gains", ctypes.c_double * N_GAINS),
+        ("centres", _DBL),
+        ("widths", _DBL),
+        ("leader", _INT),
+        ("desired", _DBL),
+        ("robot", _DBL),
+        ("delay", _INT),
+    ]
+
+
+def gains_of(cfg: ControllerConfig) -> tuple[float, ...]:
+    """``fsim_params.gains``: lambda, kappa, eta, Gamma (two each), boundary, sigma, bound."""
+    return (*cfg.lam, *cfg.kappa, *cfg.eta, *cfg.gamma, cfg.boundary, cfg.sigma, cfg.bound)
+
+
 def _functions(lib: ctypes.CDLL) -> tuple:
-    dbl = ctypes.POINTER(ctypes.c_double)
     open_, steps, close = lib.formation_sim_open, lib.formation_sim_steps, lib.formation_sim_close
     open_.restype = ctypes.c_void_p
-    open_.argtypes = [
-        ctypes.c_double,
-        ctypes.c_int,
-        ctypes.c_int,
-        ctypes.c_int,
-        ctypes.POINTER(ctypes.c_int),
-        dbl,
-        ctypes.c_longlong,
-        ctypes.c_double,
-        ctypes.POINTER(ctypes.c_int),
-    ]
+    open_.argtypes = [ctypes.POINTER(SimParams), _INT]
     steps.restype = ctypes.c_int
     steps.argtypes = [
         ctypes.c_void_p,
         ctypes.c_longlong,
         ctypes.c_longlong,
-        dbl,
-        dbl,
-        ctypes.POINTER(dbl),
+        _DBL,
+        _DBL,
+        ctypes.POINTER(_DBL),
+        _DBL,
+        ctypes.POINTER(ctypes.c_ubyte),
         ctypes.POINTER(ctypes.c_longlong),
-        ctypes.POINTER(ctypes.c_int),
+        _INT,
         ctypes.POINTER(ctypes.c_double),
+        _INT,
     ]
     close.restype = None
     close.argtypes = [ctypes.c_void_p]
@@ -367,12 +431,14 @@ def run(
     X: np.ndarray,
     ref: np.ndarray,
     store: dict[str, np.ndarray],
-    every: int = 1,
-    bar: Progress | None = None,
+    every: int,
+    bar: Progress | None,
+    P: np.ndarray,
 ) -> tuple[int, Problem | None]:
     """The run in C, in chunks of periods; fills ``store`` like the Python loop and
-    returns (periods run, problem). Ctrl-C ends it with the problem ``"interrupted"``
-    and the log of the periods run."""
+    returns (periods run, problem). ``P`` is the robots' parameters
+    (:func:`runtime.step.robot_parameters`). Ctrl-C ends it with the problem
+    ``"interrupted"`` and the log of the periods run."""
     lib = library(scenario, funcs, plant)
     open_, steps, close = _functions(lib)
     lay = team_layout(scenario)
@@ -381,31 +447,48 @@ def run(
         raise FormationError("internal: the C backend needs period-major float64 log arrays")
     X = np.asfortranarray(X, dtype=float).copy(order="F")
     ref = np.array(ref, dtype=float)
-    leader = np.array(lay.leader_index, dtype=np.intc)
-    desired = np.ascontiguousarray(scenario.desired(), dtype=float)
-    dbl = ctypes.POINTER(ctypes.c_double)
-    ptrs = (dbl * len(buffers))(*(b.ctypes.data_as(dbl) for b in buffers))
-    done, who, l_bad = ctypes.c_longlong(0), ctypes.c_int(-1), ctypes.c_double(0.0)
-    opened = ctypes.c_int(0)
-    limit = math.inf if scenario.speed_limit is None else float(scenario.speed_limit)
-    ctx = open_(
-        scenario.controller_period,
-        VARIANTS.index(variant),
-        lay.n_robots,
-        lay.n_followers,
-        leader.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
-        desired.ctypes.data_as(dbl),
-        every,
-        limit,
-        ctypes.byref(opened),
+    cfg = scenario.controller.with_variant(variant)
+    # every array the context points to stays alive in this frame until close
+    keep = {
+        "leader": np.array(lay.leader_index, dtype=np.intc),
+        "desired": np.ascontiguousarray(scenario.desired(), dtype=float),
+        "centres": np.ascontiguousarray(scenario.fuzzy.centre_array(), dtype=float),
+        "widths": np.ascontiguousarray(scenario.fuzzy.width_array(), dtype=float),
+        "robot": np.asfortranarray(P, dtype=float),
+        "delay": np.array(
+            [k if linked else -1 for k, linked in zip(lay.delays, lay.linked, strict=True)],
+            dtype=np.intc,
+        ),
+    }
+    params = SimParams(
+        T=scenario.controller_period,
+        speed_limit=math.inf if scenario.speed_limit is None else float(scenario.speed_limit),
+        radius=scenario.radius,
+        log_every=every,
+        n_robots=lay.n_robots,
+        n_followers=lay.n_followers,
+        variant=VARIANTS.index(variant),
+        adaptation=ADAPTATION_LAWS.index(cfg.adaptation),
+        gains=(ctypes.c_double * N_GAINS)(*gains_of(cfg)),
+        **{
+            name: keep[name].ctypes.data_as(_INT if keep[name].dtype == np.intc else _DBL)
+            for name in keep
+        },
     )
+    streams = scenario.streams()
+    ptrs = (_DBL * len(buffers))(*(b.ctypes.data_as(_DBL) for b in buffers))
+    done, who, l_bad = ctypes.c_longlong(0), ctypes.c_int(-1), ctypes.c_double(0.0)
+    seen, opened = ctypes.c_int(0), ctypes.c_int(0)
+    ctx = open_(ctypes.byref(params), ctypes.byref(opened))
     if not ctx:
         raise FormationError(_sim_code(opened.value).error or "the C backend could not start")
     code, chunk = 0, 16
-    x_ptr, ref_ptr = X.ctypes.data_as(dbl), ref.ctypes.data_as(dbl)
+    x_ptr, ref_ptr = X.ctypes.data_as(_DBL), ref.ctypes.data_as(_DBL)
     try:
         while code == 0 and done.value < n_periods:
             k = min(chunk, n_periods - done.value)
+            noise = streams.noise(done.value, k) if streams.noisy else None
+            arrive = streams.arrivals(done.value, k).astype(np.ubyte) if streams.linked else None
             start = time.perf_counter()
             code = steps(
                 ctx,
@@ -414,9 +497,12 @@ def run(
                 x_ptr,
                 ref_ptr,
                 ptrs,
+                None if noise is None else noise.ctypes.data_as(_DBL),
+                None if arrive is None else arrive.ctypes.data_as(ctypes.POINTER(ctypes.c_ubyte)),
                 ctypes.byref(done),
                 ctypes.byref(who),
                 ctypes.byref(l_bad),
+                ctypes.byref(seen),
             )
             seconds = time.perf_counter() - start
             if seconds < CHUNK_SECONDS / 2:  # aim at CHUNK_SECONDS per call
@@ -433,7 +519,8 @@ def run(
     if sim.error is not None:
         raise FormationError(sim.error)
     if sim.stop == CLOSE:
-        return done.value, Problem(done.value, CLOSE, who.value, l_bad.value)
+        kind = SEEN_CLOSE if seen.value else CLOSE
+        return done.value, Problem(done.value, kind, who.value, l_bad.value)
     if sim.stop == SPEED:
         return done.value, Problem(done.value, SPEED, who.value, speed=l_bad.value)
     if sim.stop == NONFINITE:

@@ -11,16 +11,23 @@ per run (:meth:`SimulationLog.to_npz`, :meth:`SimulationLog.from_npz`): one
 Row buffers. Both backends write, per logged period, the columns of the team step
 (:func:`runtime.step.team_step_function`) into ``(rows, n)`` arrays, one per name of
 :data:`LOG_NAMES`: per follower :data:`LOG_ROWS` rows (follower-major: row
-``2 f + j`` is component ``j`` of follower ``f``), ``u_leader`` two rows and
+``2 f + j`` is component ``j`` of follower ``f``), ``u_leader`` two rows,
 ``X_log`` six rows per robot (``[x, y, theta, xdot, ydot, thetadot]`` of robot 0,
-then robot 1, ...).
+then robot 1, ...), then what the controllers saw (:data:`SEEN_ROWS` per follower) and,
+per robot, the input the plant applied (``u_plant``, two rows) and whether a bound
+clipped it (``at_limit``, one row). ``lost`` is not a row buffer: the losses are drawn
+before the run (:mod:`runtime.imperfections`), and the runner adds their count.
+
+True and seen. ``l``, ``psi``, ``q``, ``dq`` are the true values (the metrics use them);
+``l_seen``, ``psi_seen``, ``x_seen``, ``leader_seen`` what each follower's controller saw
+(``[sensing]``, ``[communication]``); in the paper's ideal conditions they are equal.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import zipfile
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -41,7 +48,11 @@ LOG_ROWS: dict[str, int] = {
 }
 #: Every row buffer, in the order of the team step's log outputs (the C backend's loop
 #: writes the same order).
-LOG_NAMES: tuple[str, ...] = (*LOG_ROWS, "u_leader", "X_log")
+#: Per-period rows of each follower of what its controller saw.
+SEEN_ROWS: dict[str, int] = {"l_seen": 1, "psi_seen": 1, "x_seen": 6, "leader_seen": 8}
+#: Per-period rows of each robot: the input at the plant, whether a bound clipped it.
+ROBOT_ROWS: dict[str, int] = {"u_plant": 2, "at_limit": 1}
+LOG_NAMES: tuple[str, ...] = (*LOG_ROWS, "u_leader", "X_log", *SEEN_ROWS, *ROBOT_ROWS)
 
 #: Shape of every array field: ``n`` samples, ``N`` robots, ``F`` followers.
 _SHAPES: dict[str, tuple[str | int, ...]] = {
@@ -61,7 +72,16 @@ _SHAPES: dict[str, tuple[str | int, ...]] = {
     "theta_norm": ("n", "F", 2),
     "u_leader": ("n", 2),
     "delta": ("N", 2),
+    "l_seen": ("n", "F"),
+    "psi_seen": ("n", "F"),
+    "x_seen": ("n", "F", 6),
+    "leader_seen": ("n", "F", 8),
+    "u_plant": ("n", "N", 2),
+    "at_limit": ("n", "N"),
+    "lost": ("n", "F"),
 }
+#: Fields a log may lack (older logs, hand-made ones): the ideal conditions' values.
+OPTIONAL = ("l_seen", "psi_seen", "x_seen", "leader_seen", "u_plant", "at_limit", "lost")
 _INTEGER_FIELDS = ("robot_ids", "follower_ids", "leader_index")
 _TEXT_FIELDS = ("controller", "scenario")
 #: NPZ entries derived from the fields (written for ``numpy.load`` users, recomputed on
@@ -72,7 +92,9 @@ DERIVED = ("v_perp",)
 def row_counts(n_robots: int, n_followers: int) -> dict[str, int]:
     """Rows per logged period of every buffer, in the order of :data:`LOG_NAMES`."""
     rows = {n: k * n_followers for n, k in LOG_ROWS.items()}
-    return rows | {"u_leader": 2, "X_log": 6 * n_robots}
+    rows |= {"u_leader": 2, "X_log": 6 * n_robots}
+    rows |= {n: k * n_followers for n, k in SEEN_ROWS.items()}
+    return rows | {n: k * n_robots for n, k in ROBOT_ROWS.items()}
 
 
 def row_buffers(n_samples: int, n_robots: int, n_followers: int) -> dict[str, np.ndarray]:
@@ -116,7 +138,24 @@ class SimulationLog:
     ``radius``          ``float``    robot radius r [m] (Remark 4: G is singular at l = r)
     ``delta``           ``(N,2)``    drawn parameter variations ``[eps, eps']`` per robot
                                      (eq. 3, 30) [1]
+    ``l_seen``          ``(n,F)``    ``l`` as the follower's controller computed it from what
+                                     it saw (``l`` is the true one) [m]
+    ``psi_seen``        ``(n,F)``    ``psi`` likewise [rad]
+    ``x_seen``          ``(n,F,6)``  the follower's own state as measured (``[sensing]``)
+    ``leader_seen``     ``(n,F,8)``  the leader's message the follower held: its measured
+                                     state and previous input ``[q, dq, U_prev]``
+                                     (``[communication]``)
+    ``u_plant``         ``(n,N,2)``  the input the plant applied to each robot, after its
+                                     bounds (``[actuators]``) [m/s², rad/s²]
+    ``at_limit``        ``(n,N)``    1 where a bound clipped the robot's input, else 0
+    ``lost``            ``(n,F)``    messages of the follower's link lost so far (sent at
+                                     this period or before)
     ==================  ===========  ======================================================
+
+    The last seven fields are optional: left out (None), they take their values under
+    the paper's ideal conditions (seen = true, ``u_plant`` the commanded inputs, no
+    clipping, no losses; ``leader_seen``'s ``U_prev`` the leader's logged input of the
+    previous sample).
 
     Floating fields are float64 arrays, the id fields integer arrays. A misshapen or
     mistyped field raises :class:`~runtime.base.errors.FormationError` naming it.
@@ -146,9 +185,17 @@ class SimulationLog:
     scenario: str
     radius: float
     delta: np.ndarray
+    l_seen: np.ndarray | None = None
+    psi_seen: np.ndarray | None = None
+    x_seen: np.ndarray | None = None
+    leader_seen: np.ndarray | None = None
+    u_plant: np.ndarray | None = None
+    at_limit: np.ndarray | None = None
+    lost: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        for name in _SHAPES:
+        required = [n for n in _SHAPES if n not in OPTIONAL]
+        for name in required:
             object.__setattr__(self, name, _array(name, getattr(self, name)))
         for name in _TEXT_FIELDS:
             if not isinstance(getattr(self, name), str):
@@ -174,7 +221,22 @@ class SimulationLog:
                 f"simulation log: {dims['N']} robots but {dims['F']} followers "
                 "(expected one leader)"
             )
-        for name, symbolic in _SHAPES.items():
+        self._check_shapes(required, dims)
+        if np.any(self.leader_index < 0) or np.any(self.leader_index >= dims["N"]):
+            raise FormationError(
+                f"simulation log: leader_index {self.leader_index.tolist()} must be robot "
+                f"indices 0 .. {dims['N'] - 1}"
+            )
+        ideal = self._ideal() if any(getattr(self, n) is None for n in OPTIONAL) else {}
+        for name in OPTIONAL:
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, ideal[name])
+            object.__setattr__(self, name, _array(name, getattr(self, name)))
+        self._check_shapes(OPTIONAL, dims)
+
+    def _check_shapes(self, names: Sequence[str], dims: dict[str, int]) -> None:
+        for name in names:
+            symbolic = _SHAPES[name]
             expected = tuple(dims[k] if isinstance(k, str) else k for k in symbolic)
             shape = getattr(self, name).shape
             if shape != expected:
@@ -182,11 +244,26 @@ class SimulationLog:
                 raise FormationError(
                     f"simulation log: {name} has shape {shape}, expected ({text}) = {expected}"
                 )
-        if np.any(self.leader_index < 0) or np.any(self.leader_index >= dims["N"]):
-            raise FormationError(
-                f"simulation log: leader_index {self.leader_index.tolist()} must be robot "
-                f"indices 0 .. {dims['N'] - 1}"
-            )
+
+    def _ideal(self) -> dict[str, np.ndarray]:
+        """The :data:`OPTIONAL` fields under the ideal conditions (class docstring)."""
+        q, dq = np.asarray(self.q, dtype=float), np.asarray(self.dq, dtype=float)
+        states = np.concatenate([q, dq], axis=2)
+        lidx = np.asarray(self.leader_index, dtype=int)
+        u = np.asarray(self.u, dtype=float)
+        u_plant = np.concatenate([np.asarray(self.u_leader, dtype=float)[:, None, :], u], axis=1)
+        prev = np.zeros_like(u_plant)
+        prev[1:] = u_plant[:-1]
+        n, f = np.shape(self.l)
+        return {
+            "l_seen": np.asarray(self.l, dtype=float),
+            "psi_seen": np.asarray(self.psi, dtype=float),
+            "x_seen": states[:, 1:],
+            "leader_seen": np.concatenate([states[:, lidx], prev[:, lidx]], axis=2),
+            "u_plant": u_plant,
+            "at_limit": np.zeros(u_plant.shape[:2]),
+            "lost": np.zeros((n, f)),
+        }
 
     def __repr__(self) -> str:
         return (
@@ -234,8 +311,10 @@ class SimulationLog:
         scenario: str,
         radius: float,
         delta: np.ndarray,
+        lost: np.ndarray | None = None,
     ) -> SimulationLog:
-        """The log of the backends' row buffers (module docstring), ``(rows, n)`` each.
+        """The log of the backends' row buffers (module docstring), ``(rows, n)`` each,
+        and the count of lost messages ``(n, F)`` (None: no losses).
 
         Sample ``m`` is taken at ``t = m * period`` (``period`` is the controller
         period times ``log_every``).
@@ -267,6 +346,13 @@ class SimulationLog:
             scenario=scenario,
             radius=radius,
             delta=delta,
+            l_seen=rows["l_seen"].T.copy(),
+            psi_seen=rows["psi_seen"].T.copy(),
+            x_seen=rows["x_seen"].T.reshape(n, F, 6),
+            leader_seen=rows["leader_seen"].T.reshape(n, F, 8),
+            u_plant=rows["u_plant"].T.reshape(n, N, 2),
+            at_limit=rows["at_limit"].T.copy(),
+            lost=np.zeros((n, F)) if lost is None else lost,
         )
 
     def arrays(self) -> dict[str, np.ndarray]:
@@ -302,7 +388,7 @@ class SimulationLog:
         try:
             with np.load(path, allow_pickle=False) as z:
                 files = set(z.files)
-                missing = [n for n in names if n not in files]
+                missing = [n for n in names if n not in files and n not in OPTIONAL]
                 if missing:
                     raise FormationError(f"{path}: not a simulation log: no {', '.join(missing)}")
                 extra = sorted(files - set(names) - set(DERIVED))
@@ -310,7 +396,7 @@ class SimulationLog:
                     raise FormationError(
                         f"{path}: not a simulation log: unknown {', '.join(extra)}"
                     )
-                data = {n: z[n] for n in names}
+                data = {n: z[n] for n in names if n in files}
         except FileNotFoundError:
             raise FormationError(f"{path}: no such file") from None
         except (OSError, ValueError, EOFError, zipfile.BadZipFile, AttributeError) as exc:
@@ -341,4 +427,4 @@ def _array(name: str, value: object) -> np.ndarray:
     return np.asarray(arr, dtype=np.float64)
 
 
-__all__ = ["DERIVED", "LOG_NAMES", "LOG_ROWS", "SimulationLog", "row_buffers"]
+__all__ = ["DERIVED", "LOG_NAMES", "LOG_ROWS", "OPTIONAL", "SimulationLog", "row_buffers"]

@@ -2,9 +2,11 @@
 
 A run stops, keeping the log of the periods before, at the first controller period
 where a follower reaches ``l <= r`` (G is singular there, Remark 4; the exported
-``fsmc_step`` returns ``FSMC_ERR_TOO_CLOSE``) or where a logged value is not finite
-(naming the follower when its values alone are the non-finite ones), or where a
-robot's speed ``sqrt(xdot^2 + ydot^2)`` at the start of the period exceeds the
+``fsmc_step`` returns ``FSMC_ERR_TOO_CLOSE``; the true ``l``, whatever the follower
+sees), where a follower's controller refuses because the ``l`` it computed from what it
+sees (noise, a delayed or lost message) is ``<= r`` (:data:`SEEN_CLOSE`), or where a
+logged value is not finite (naming the follower when its values alone are the non-finite
+ones), or where a robot's speed ``sqrt(xdot^2 + ydot^2)`` at the start of the period exceeds the
 scenario's ``speed_limit`` (:data:`SPEED`, naming the robot), or at Ctrl-C
 (:data:`INTERRUPTED`).
 """
@@ -19,6 +21,8 @@ from runtime.scenario import Scenario
 
 #: A follower reached ``l <= r``.
 CLOSE = "close"
+#: A follower's controller saw ``l <= r`` (the true ``l`` is larger).
+SEEN_CLOSE = "seen-close"
 #: A logged value is not finite.
 NONFINITE = "nonfinite"
 #: A robot is faster than the scenario's ``speed_limit``.
@@ -27,7 +31,7 @@ SPEED = "speed"
 #: refuses ``l <= r`` before it computes G^-1 or u, and the C backend's loop,
 #: ``formation_sim_run``, reports it before any other refusal: tests/c/test_fsmc_contract.py;
 #: the loop checks the speeds last, after the plant's values are known finite).
-STOP_KINDS: tuple[str, ...] = (CLOSE, NONFINITE, SPEED)
+STOP_KINDS: tuple[str, ...] = (CLOSE, SEEN_CLOSE, NONFINITE, SPEED)
 #: The stop reason of a run ended by Ctrl-C.
 INTERRUPTED = "interrupted"
 
@@ -65,6 +69,15 @@ def stop_of(problem: Problem, scenario: Scenario) -> Stop:
         return Stop(
             f"follower {fid}: l = {problem.l_value:.4g} m <= r = {scenario.radius} m, "
             "G is singular there (Remark 4)",
+            t_bad,
+            fid,
+        )
+    if problem.kind == SEEN_CLOSE:
+        assert problem.follower is not None
+        fid = scenario.followers[problem.follower].id
+        return Stop(
+            f"follower {fid}: its controller saw l = {problem.l_value:.4g} m <= r = "
+            f"{scenario.radius} m (sensing or communication) and refused",
             t_bad,
             fid,
         )
@@ -106,8 +119,10 @@ def first_bad(
     for arr in rows.values():
         finite &= np.all(np.isfinite(arr), axis=0)
     close = np.any(rows["l"] <= radius, axis=0)
+    seen = np.any(rows["l_seen"] <= radius, axis=0)
     first = {
         CLOSE: int(np.argmax(close)) if close.any() else K,
+        SEEN_CLOSE: int(np.argmax(seen)) if seen.any() else K,
         NONFINITE: int(np.argmin(finite)) if not finite.all() else K,
         SPEED: K,
     }
@@ -118,27 +133,31 @@ def first_bad(
     kind = min(STOP_KINDS, key=lambda k: (first[k], STOP_KINDS.index(k)))
     if first[kind] == K:
         return None
-    if kind == CLOSE:
-        f = int(np.argmax(rows["l"][:, first[kind]] <= radius))
-        return first[kind], CLOSE, f
+    if kind in (CLOSE, SEEN_CLOSE):
+        name = "l" if kind == CLOSE else "l_seen"
+        return first[kind], kind, int(np.argmax(rows[name][:, first[kind]] <= radius))
     if kind == SPEED:
         return first[kind], SPEED, int(np.argmax(fast[:, first[kind]]))
     return first[kind], NONFINITE, _culprit(rows, first[kind])
 
 
+_PER_ROBOT = ("X_log", "u_plant", "at_limit")
+
+
 def _culprit(rows: dict[str, np.ndarray], j: int) -> int | None:
     """The follower (index) whose values alone are non-finite in period ``j`` of the
     chunk, if the leader's are finite; else None. Rows per follower f: ``l``, ``psi``
-    (row f), ``s``, ``u``, ``d``, ``d_hat``, ``theta_norm`` (rows 2f, 2f+1), ``X_log``
-    (robot f + 1)."""
+    (row f), ``s``, ``u``, ``d``, ``d_hat``, ``theta_norm`` (rows 2f, 2f+1), the seen
+    values; per robot (f + 1): ``X_log``, ``u_plant``, ``at_limit``."""
     F = rows["l"].shape[0]
     bad = np.zeros(F, dtype=bool)
     for name, arr in rows.items():
         col = ~np.isfinite(arr[:, j])
-        if name == "X_log":
-            if col[:6].any():
+        if name in _PER_ROBOT:
+            per = col.reshape(F + 1, -1).any(axis=1)
+            if per[0]:
                 return None
-            bad |= col[6:].reshape(-1, 6).any(axis=1)[:F]
+            bad |= per[1:]
         elif name == "u_leader":
             if col.any():
                 return None

@@ -12,16 +12,13 @@ Glossary: ``X`` the team state, a ``6 x N`` matrix whose column ``n`` is
 from __future__ import annotations
 
 import casadi as ca
-import numpy as np
-
-from runtime.disturbances import ExternalDisturbance, disturbance_arrays
 
 
-def disturbance_mx(t: ca.MX, specs: tuple[ExternalDisturbance, ...]) -> ca.MX:
-    """``pi_n(t)`` of eq. (31) for every robot, ``3 x N`` (amplitude * sin(omega t + phase))."""
-    amp, omega, phase = disturbance_arrays(specs)
-    wave = ca.sin(ca.DM(omega).T * t + ca.DM(phase).T)  # 1 x N
-    return ca.DM(amp.T) * ca.repmat(wave, 3, 1)
+def disturbance_mx(t: ca.MX, amp: ca.MX, omega: ca.MX, phase: ca.MX) -> ca.MX:
+    """``pi_n(t)`` of eq. (31) for every robot, ``3 x N``: ``amp[:, n] sin(omega_n t +
+    phase_n)`` from the run-time ``amp`` (3 x N), ``omega`` and ``phase`` (1 x N)."""
+    wave = ca.sin(omega * t + phase)  # 1 x N
+    return amp * ca.repmat(wave, 3, 1)
 
 
 def robot_rk4_function(robot_dynamics: ca.Function, dt: float, substeps: int) -> ca.Function:
@@ -56,26 +53,19 @@ def robot_rk4_function(robot_dynamics: ca.Function, dt: float, substeps: int) ->
     )
 
 
-def team_rk4_function(
-    robot_dynamics: ca.Function,
-    specs: tuple[ExternalDisturbance, ...],
-    delta: np.ndarray,
-    dt: float,
-    substeps: int,
-) -> ca.Function:
-    """``plant_step(t, X[6 x N], U[2 x N]) -> X_next``: every robot's
-    :func:`robot_rk4_function`, mapped over the team (the C of a large team stays a loop)."""
-    n = len(specs)
+def team_rk4_function(robot_dynamics: ca.Function, n: int, dt: float, substeps: int) -> ca.Function:
+    """``plant_step(t, X[6 x N], U[2 x N], Delta[2 x N], amp[3 x N], omega[1 x N],
+    phase[1 x N]) -> X_next``: every robot's :func:`robot_rk4_function`, mapped over the
+    team (the C of a large team stays a loop); the uncertainties are run-time inputs."""
     rk4 = robot_rk4_function(robot_dynamics, dt, substeps).map(n)
-    amp, omega, phase = disturbance_arrays(specs)
     t, X, U = ca.MX.sym("t"), ca.MX.sym("X", 6, n), ca.MX.sym("U", 2, n)
-    x_next = rk4(
-        t,
-        X,
-        U,
-        ca.DM(np.asarray(delta, dtype=float).T),
-        ca.DM(amp.T),
-        ca.DM(omega).T,
-        ca.DM(phase).T,
+    delta, amp = ca.MX.sym("Delta", 2, n), ca.MX.sym("amp", 3, n)
+    omega, phase = ca.MX.sym("omega", 1, n), ca.MX.sym("phase", 1, n)
+    x_next = rk4(t, X, U, delta, amp, omega, phase)
+    return ca.Function(
+        "plant_step",
+        [t, X, U, delta, amp, omega, phase],
+        [x_next],
+        ["t", "X", "U", "Delta", "amp", "omega", "phase"],
+        ["X_next"],
     )
-    return ca.Function("plant_step", [t, X, U], [x_next], ["t", "X", "U"], ["X_next"])

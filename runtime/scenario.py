@@ -58,14 +58,27 @@ File layout (``runtime/scenarios/line-circle.toml`` is a complete example)::
     [fuzzy]                       # optional: FuzzyConfig.from_mapping keys
     [leader_controller]           # optional: LeaderConfig.from_mapping keys
 
+    [sensing]                     # optional (runtime/imperfections.py): every robot's
+    noise = { position = 0.002, angle = 0.005, rate = 0.01 }  # measurement noise std
+    [communication]               # optional: the link into every follower
+    delay = 0.02                  # [s], a whole number of controller periods
+    loss = 0.1                    # probability that a period's message is lost
+    [actuators]                   # optional: every robot's input bounds at the plant
+    limit = [2.0, 20.0]           # [alpha_max, beta_max]
+
 Numbers: wherever a real number is expected, ``{pi = k}`` means ``k * pi``
 (so ``{pi = 0.75}`` is 3 pi / 4); integers are accepted as reals. A per-robot
 ``disturbance`` table may give only some keys; the others come from the
-robot's role (``disturbance.leader`` / ``disturbance.follower``).
+robot's role (``disturbance.leader`` / ``disturbance.follower``). Likewise a
+follower's ``sensing``, ``communication`` and ``actuators`` tables (the leader's
+``sensing`` and ``actuators``) override keys of the top-level tables, e.g.
+``communication = { delay = 0.05 }`` in one ``[[followers]]`` table. The defaults are
+the paper's ideal conditions: no noise, no delay, no loss, no bounds.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import sys
 from dataclasses import dataclass, field
@@ -84,6 +97,7 @@ from runtime.disturbances import (
     draw_delta,
 )
 from runtime.fuzzy import FuzzyConfig
+from runtime.imperfections import ActuatorSpec, CommunicationSpec, SensingSpec, Streams
 from runtime.leader import LeaderConfig, Reference, Signal
 from runtime.sliding_mode import ControllerConfig
 
@@ -102,6 +116,8 @@ class LeaderSpec:
     reference: Reference
     disturbance: ExternalDisturbance
     delta: tuple[float, float] | None = None
+    sensing: SensingSpec = SensingSpec()
+    actuators: ActuatorSpec = ActuatorSpec()
 
 
 @dataclass(frozen=True)
@@ -115,6 +131,9 @@ class FollowerSpec:
     disturbance: ExternalDisturbance
     delta: tuple[float, float] | None = None
     paper_x0: tuple[float, float] | None = None
+    sensing: SensingSpec = SensingSpec()
+    communication: CommunicationSpec = CommunicationSpec()
+    actuators: ActuatorSpec = ActuatorSpec()
 
 
 @dataclass(frozen=True)
@@ -177,6 +196,70 @@ class Scenario:
         """``pi`` specs (eq. 31) in :attr:`robot_ids` order."""
         return (self.leader.disturbance, *(f.disturbance for f in self.followers))
 
+    def sensing(self) -> tuple[SensingSpec, ...]:
+        """Measurement noise of every robot, in :attr:`robot_ids` order."""
+        return (self.leader.sensing, *(f.sensing for f in self.followers))
+
+    def communication(self) -> tuple[CommunicationSpec, ...]:
+        """The link into every follower, in follower order."""
+        return tuple(f.communication for f in self.followers)
+
+    def actuators(self) -> tuple[ActuatorSpec, ...]:
+        """Input bounds of every robot, in :attr:`robot_ids` order."""
+        return (self.leader.actuators, *(f.actuators for f in self.followers))
+
+    def delays(self) -> tuple[int, ...]:
+        """The link delay into every follower in controller periods."""
+        return tuple(c.periods(self.controller_period) for c in self.communication())
+
+    def streams(self) -> Streams:
+        """The run's random streams (:mod:`runtime.imperfections`), from the scenario's
+        seed (``[delta] seed``, ``--seed``)."""
+        return Streams(
+            self.delta.seed,
+            self.robot_ids,
+            self.sensing(),
+            self.follower_ids,
+            self.communication(),
+            self.delays(),
+        )
+
+    @property
+    def ideal(self) -> bool:
+        """The paper's conditions: no noise, an ideal link, no input bounds."""
+        return (
+            all(s.ideal for s in self.sensing())
+            and all(c.ideal for c in self.communication())
+            and all(a.ideal for a in self.actuators())
+        )
+
+    def with_imperfections(
+        self,
+        sensing: SensingSpec | None = None,
+        communication: CommunicationSpec | None = None,
+        actuators: ActuatorSpec | None = None,
+    ) -> Scenario:
+        """The scenario with the given settings for every robot (sensing, actuators) and
+        every follower's link (communication); ``None`` keeps what each has."""
+
+        leader = dataclasses.replace(
+            self.leader,
+            sensing=sensing or self.leader.sensing,
+            actuators=actuators or self.leader.actuators,
+        )
+        followers = tuple(
+            dataclasses.replace(
+                f,
+                sensing=sensing or f.sensing,
+                communication=communication or f.communication,
+                actuators=actuators or f.actuators,
+            )
+            for f in self.followers
+        )
+        if communication is not None:
+            _check_delay(communication, self.controller_period)
+        return dataclasses.replace(self, leader=leader, followers=followers)
+
     def draw_delta(self) -> np.ndarray:
         """``[eps, eps']`` (eq. 30) per robot, ``(N, 2)``, fixed values honoured."""
         fixed = {self.leader.id: self.leader.delta} if self.leader.delta else {}
@@ -225,7 +308,7 @@ def parse_scenario(text: str, source: str | Path = "<string>") -> Scenario:
 _TOP_KEYS = (
     "name", "section", "title", "model", "radius", "duration", "dt",
     "controller_period", "speed_limit", "leader", "followers", "disturbance", "delta",
-    "controller", "fuzzy", "leader_controller",
+    "controller", "fuzzy", "leader_controller", "sensing", "communication", "actuators",
 )  # fmt: skip
 _NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 _MODEL_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]*")
@@ -266,8 +349,13 @@ def _scenario(data: dict, source: str) -> Scenario:
     dist = top.table("disturbance", allowed=("leader", "follower"))
     pi_leader = _pi(dist.table("leader", allowed=_PI_KEYS), PAPER_LEADER_PI)
     pi_follower = _pi(dist.table("follower", allowed=_PI_KEYS), PAPER_FOLLOWER_PI)
-    leader = _leader(top, pi_leader)
-    followers = _followers(top, pi_follower, leader.id, radius)
+    defaults = _Defaults(
+        _sensing(top.table("sensing", allowed=_SENSING_KEYS), SensingSpec()),
+        _communication(top.table("communication", allowed=_LINK_KEYS), CommunicationSpec(), period),
+        _actuators(top.table("actuators", allowed=_ACTUATOR_KEYS), ActuatorSpec()),
+    )
+    leader = _leader(top, pi_leader, defaults)
+    followers = _followers(top, pi_follower, leader.id, radius, defaults, period)
     for key, rid in (
         ("leader.id", leader.id),
         *((f"followers[{j}].id", f.id) for j, f in enumerate(followers)),
@@ -313,6 +401,62 @@ def _scenario(data: dict, source: str) -> Scenario:
 
 
 _PI_KEYS = ("amplitude", "omega", "phase")
+_SENSING_KEYS = ("noise",)
+_NOISE_KEYS = ("position", "angle", "rate")
+_LINK_KEYS = ("delay", "loss")
+_ACTUATOR_KEYS = ("limit",)
+
+
+@dataclass(frozen=True)
+class _Defaults:
+    """The top-level ``[sensing]``, ``[communication]``, ``[actuators]`` of a file: what
+    every robot has unless its own table overrides keys of it."""
+
+    sensing: SensingSpec
+    communication: CommunicationSpec
+    actuators: ActuatorSpec
+
+
+def _sensing(t: Table, base: SensingSpec) -> SensingSpec:
+    """A ``sensing`` table: ``noise = {position, angle, rate}`` standard deviations."""
+    noise = t.table("noise", allowed=_NOISE_KEYS)
+    return SensingSpec(
+        noise.number("position", base.position, at_least=0.0),
+        noise.number("angle", base.angle, at_least=0.0),
+        noise.number("rate", base.rate, at_least=0.0),
+    )
+
+
+def _check_delay(spec: CommunicationSpec, period: float) -> int:
+    try:
+        return spec.periods(period)
+    except ValueError as exc:
+        raise FormationError(str(exc)) from None
+
+
+def _communication(t: Table, base: CommunicationSpec, period: float) -> CommunicationSpec:
+    """A ``communication`` table: ``delay`` [s], a whole number of controller periods, and
+    ``loss``, the probability that a period's message is lost."""
+    delay = t.number("delay", base.delay, at_least=0.0)
+    k = delay / period
+    if abs(k - round(k)) > 1e-9 * max(1.0, k):
+        raise t.error(
+            "delay",
+            f"must be a whole number of controller periods (controller_period = {period!r} s), "
+            f"got {delay!r} s = {k:.6g} periods",
+        )
+    loss = t.number("loss", base.loss, at_least=0.0)
+    if not loss < 1.0:
+        raise t.error("loss", f"must be a probability below 1, got {loss!r}")
+    return CommunicationSpec(delay, loss)
+
+
+def _actuators(t: Table, base: ActuatorSpec) -> ActuatorSpec:
+    """An ``actuators`` table: ``limit = [alpha_max, beta_max]`` at the plant."""
+    limit = t.vector("limit", 2, base.limit, what="[alpha_max, beta_max]", above=0.0)
+    return ActuatorSpec(_pair(limit))
+
+
 _SIGNAL_KEYS = ("offset", "amplitude", "omega", "phase")
 
 
@@ -371,8 +515,8 @@ def _pose(t: Table) -> tuple[float, float, float]:
     return _triple(t.vector("pose", 3, what="a pose [x, y, theta]"))
 
 
-def _leader(top: Table, pi: ExternalDisturbance) -> LeaderSpec:
-    allowed = ("id", "pose", "v", "w", "disturbance", "delta")
+def _leader(top: Table, pi: ExternalDisturbance, defaults: _Defaults) -> LeaderSpec:
+    allowed = ("id", "pose", "v", "w", "disturbance", "delta", "sensing", "actuators")
     t = top.table("leader", allowed=allowed, required=("pose", "v", "w"), default=REQUIRED)
     pose = _pose(t)
     return LeaderSpec(
@@ -381,13 +525,21 @@ def _leader(top: Table, pi: ExternalDisturbance) -> LeaderSpec:
         reference=Reference(pose, _signal(t, "v"), _signal(t, "w")),
         disturbance=_pi(t.table("disturbance", allowed=_PI_KEYS), pi),
         delta=_delta_pair(t),
+        sensing=_sensing(t.table("sensing", allowed=_SENSING_KEYS), defaults.sensing),
+        actuators=_actuators(t.table("actuators", allowed=_ACTUATOR_KEYS), defaults.actuators),
     )
 
 
 def _followers(
-    top: Table, pi: ExternalDisturbance, leader_id: int, radius: float
+    top: Table,
+    pi: ExternalDisturbance,
+    leader_id: int,
+    radius: float,
+    defaults: _Defaults,
+    period: float,
 ) -> tuple[FollowerSpec, ...]:
-    allowed = ("id", "pose", "desired", "leader", "disturbance", "delta", "paper_x0")
+    allowed: tuple[str, ...] = ("id", "pose", "desired", "leader", "disturbance", "delta")
+    allowed += ("paper_x0", "sensing", "communication", "actuators")
     out: list[FollowerSpec] = []
     seen = {leader_id: "leader.id"}
     for t in top.tables("followers", allowed=allowed, required=("id", "pose", "desired")):
@@ -412,6 +564,13 @@ def _followers(
                 paper_x0=_pair(t.vector("paper_x0", 2, what="[l^0, psi^0]"))
                 if "paper_x0" in t
                 else None,
+                sensing=_sensing(t.table("sensing", allowed=_SENSING_KEYS), defaults.sensing),
+                communication=_communication(
+                    t.table("communication", allowed=_LINK_KEYS), defaults.communication, period
+                ),
+                actuators=_actuators(
+                    t.table("actuators", allowed=_ACTUATOR_KEYS), defaults.actuators
+                ),
             )
         )
     # every leader exists, and following the chain always ends at the leader

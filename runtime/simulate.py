@@ -23,7 +23,7 @@ import os
 import signal
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
 
@@ -32,12 +32,14 @@ import numpy as np
 
 from runtime.base.errors import FormationError
 from runtime.disturbances import DeltaSpec
+from runtime.imperfections import Streams
 from runtime.log import SimulationLog, row_buffers, row_counts
 from runtime.model_functions import ModelFunctions, load_model_functions
 from runtime.outcome import (
     CLOSE,
     INTERRUPTED,
     NONFINITE,
+    SEEN_CLOSE,
     SPEED,
     Problem,
     Stop,
@@ -47,7 +49,20 @@ from runtime.outcome import (
 )
 from runtime.progress import Progress
 from runtime.scenario import Scenario
-from runtime.step import chunk_function, team_layout, team_plant_function, team_step_function
+from runtime.step import (
+    CONSTANTS,
+    STATE,
+    chunk_function,
+    initial_step_state,
+    pack,
+    robot_parameters,
+    run_constants,
+    split_logs,
+    team_layout,
+    team_plant_function,
+    team_step_function,
+    unpack,
+)
 
 DEFAULT_CHUNK = 100
 BACKENDS = ("python", "c")
@@ -187,14 +202,21 @@ def _keep(
         arr[:, sel // every] = rows[n][:, sel - first]
 
 
+def _chunk_inputs(streams: Streams, start: int, count: int) -> np.ndarray:
+    """Column ``k``: period ``start + k``'s noise ``e`` (6 x N, column-major) and arrivals
+    (F): the ``W`` of :func:`runtime.step.chunk_function`."""
+    e = streams.noise(start, count)  # (count, N, 6): row k is e of period k, column-major
+    arrive = streams.arrivals(start, count)
+    return np.hstack([e.reshape(count, -1), arrive.astype(float)]).T
+
+
 def _run_python(
     step: ca.Function,
     scenario: Scenario,
     n_periods: int,
     chunk: int,
-    X: np.ndarray,
-    ref: np.ndarray,
-    Theta: np.ndarray,
+    state: dict[str, np.ndarray],
+    consts: Mapping[str, np.ndarray | float],
     store: dict[str, np.ndarray],
     bar: Progress | None,
     every: int,
@@ -203,26 +225,30 @@ def _run_python(
     T = scenario.controller_period
     K = max(1, min(chunk, n_periods))
     chunks = {K: chunk_function(step, K, T)}
-    names = list(store)
+    streams = scenario.streams()
+    S, C = pack(state, STATE), pack(consts, CONSTANTS)
     done = 0
     with _sigint_flag() as interrupted:
         while done < n_periods:
             k = min(K, n_periods - done)
             if k not in chunks:
                 chunks[k] = chunk_function(step, k, T)
-            out = chunks[k](done, X, ref, Theta)
-            rows = {n: np.array(out[3 + j]) for j, n in enumerate(names)}
+            S_next, L = chunks[k](done, S, C, _chunk_inputs(streams, done, k))
+            L = np.array(L)
+            rows = split_logs(L, scenario)
             bad = first_bad(rows, scenario.radius, scenario.speed_limit)
             if bad is not None:  # the log keeps the periods before the bad one
                 j, kind, f = bad
                 _keep(store, rows, done, j, every)
-                l_val = float(rows["l"][f, j]) if kind == CLOSE else None
+                l_val = None
+                if kind in (CLOSE, SEEN_CLOSE):
+                    l_val = float(rows["l" if kind == CLOSE else "l_seen"][f, j])
                 speed = float(speeds(rows["X_log"])[f, j]) if kind == SPEED else None
                 return done + j, Problem(done + j, kind, f, l_val, speed)
             _keep(store, rows, done, k, every)
-            X, ref, Theta = (np.array(out[i]) for i in range(3))
+            S = np.array(S_next).ravel()
             done += k
-            if not np.all(np.isfinite(X)):
+            if not np.all(np.isfinite(unpack(S, step, ("X",))["X"])):
                 return done, Problem(done, NONFINITE, None)
             if bar:
                 bar.update(done)
@@ -279,6 +305,8 @@ def simulate(
     n_periods = n_periods_of(scenario)
     every = min(every, n_periods)  # keeps period 0 only either way; fits the C long long
     delta = scenario.draw_delta()
+    consts = run_constants(scenario, delta)
+    P = robot_parameters(scenario, delta)
     X = initial_state(scenario)
     ref = np.array(scenario.leader.pose, dtype=float)
     store = row_buffers(-(-n_periods // every), N, F)
@@ -287,16 +315,16 @@ def simulate(
     if backend == "c":
         from runtime import c_backend  # compiles on first use
 
-        plant = team_plant_function(scenario, funcs, delta)
+        plant = team_plant_function(scenario, funcs)
         done, problem = c_backend.run(
-            scenario, variant, funcs, plant, n_periods, X, ref, store, every, bar
+            scenario, variant, funcs, plant, n_periods, X, ref, store, every, bar, P
         )
     else:
-        step = team_step_function(scenario, cfg, funcs, delta)
-        Theta = np.zeros((lay.n_rules, 2 * F))
+        step = team_step_function(scenario, cfg, funcs)
         done, problem = _run_python(
-            step, scenario, n_periods, chunk, X, ref, Theta, store, bar, every
-        )
+            step, scenario, n_periods, chunk, initial_step_state(scenario, X), consts, store,
+            bar, every,
+        )  # fmt: skip
     if bar:
         bar.close()
     seconds = time.perf_counter() - start
@@ -313,6 +341,7 @@ def simulate(
         scenario=scenario.name,
         radius=scenario.radius,
         delta=delta,
+        lost=scenario.streams().lost_count(done)[::every],
     )
     return Run(scenario.name, variant, log, stop, seconds)
 

@@ -22,9 +22,10 @@ from runtime import c_backend
 from runtime.base.errors import FormationError
 from runtime.base.paths import REPO_ROOT, display_path, project_files
 from runtime.cli import main
+from runtime.leader import Signal
 from runtime.log import SimulationLog
 from runtime.scenario import SCENARIO_DIR, load_scenario
-from runtime.simulate import simulate
+from runtime.simulate import simulate, with_overrides
 
 KEYS = ("q", "dq", "l", "psi", "s", "u", "d", "d_hat", "theta_norm", "u_leader", "v_perp")
 
@@ -86,16 +87,21 @@ def test_c_backend_equals_python_backend(funcs, paper_run, name, variant):
 
 
 def test_c_backend_compiles_the_exported_controller(funcs):
-    """The controller in the library is the file formation export-c writes for the same
-    scenario, byte for byte apart from the banner's command line."""
+    """The controller in the library is the file formation export-c writes for the
+    backend's canonical scenario (the team's fuzzy grid, every value set at run time),
+    byte for byte apart from the banner's command line; no value of the scenario reaches
+    the library's C."""
     from runtime.export.render import export_files
     from runtime.fsmc.defaults import controller_defaults
     from runtime.fsmc.model import load_controller_model
     from runtime.step import team_plant_function
 
     sc = load_scenario("triangle-circle")
-    ours = c_backend.sources(sc, funcs, team_plant_function(sc, funcs, sc.draw_delta()))
-    exported = export_files(load_controller_model("paper"), controller_defaults(sc), "double")
+    ours = c_backend.sources(sc, funcs, team_plant_function(sc, funcs))
+    canonical = c_backend.canonical_scenario(sc)
+    exported = export_files(
+        load_controller_model("paper"), controller_defaults(canonical), "double"
+    )
 
     def body(text: str) -> str:
         return text[text.index("*/") :]  # after the banner
@@ -104,6 +110,10 @@ def test_c_backend_compiles_the_exported_controller(funcs):
         assert body(ours[name]) == body(exported[name]), name
     assert '#include "fsmc_controller.c"' in ours["csim_driver.c"]
     assert "fsmc_step(&c->ctrl[f]" in ours["csim_driver.c"]
+    other = dataclasses.replace(
+        sc, name="other", radius=0.04, controller=dataclasses.replace(sc.controller, eta=(1, 1))
+    )
+    assert c_backend.sources(other, funcs, team_plant_function(other, funcs)) == ours
 
 
 def _single(tmp_path: Path, name: str, pose: list, desired: list, extra: str = "") -> Path:
@@ -141,8 +151,15 @@ def test_the_library_is_cached_by_content(funcs, cache):
     c_backend._loaded.clear()  # forget the loaded handle: the cache on disk must serve
     simulate(sc, "smc", funcs, progress=False, backend="c")
     assert sorted(p.name for p in Path(cache).iterdir()) == entries
-    # a different scenario (other constants in the step) is another entry
-    simulate(dataclasses.replace(sc, radius=0.04), "smc", funcs, progress=False, backend="c")
+    # another radius, other gains, another seed: the same entry (set at run time)
+    gains = dataclasses.replace(sc.controller, kappa=(3.0, 9.0))
+    other = dataclasses.replace(sc, radius=0.04, controller=gains)
+    simulate(with_overrides(other, seed=9), "smc", funcs, progress=False, backend="c")
+    assert sorted(p.name for p in Path(cache).iterdir()) == entries
+    # another leader's reference (a constant of the plant's C) is another entry
+    still = dataclasses.replace(sc.leader.reference, v=Signal.constant(0.2))
+    moved = dataclasses.replace(sc, leader=dataclasses.replace(sc.leader, reference=still))
+    simulate(moved, "smc", funcs, progress=False, backend="c")
     assert len(list(Path(cache).iterdir())) == len(entries) + 1
 
 
@@ -195,7 +212,7 @@ def test_missing_compiler_is_a_clear_error(funcs, monkeypatch):
     monkeypatch.setenv("CC", "no-such-compiler-xyz")
     c_backend._loaded.clear()
     sc = _short("line-circle", 0.1)
-    sc = dataclasses.replace(sc, radius=0.0499)  # not in the cache yet
+    sc = dataclasses.replace(sc, controller_period=2e-3)  # not in the cache yet
     with pytest.raises(FormationError, match="C compiler"):
         simulate(sc, "smc", funcs, progress=False, backend="c")
 

@@ -56,7 +56,7 @@ def _scenario(name: str, duration: float = SHORT):
 
 
 def _entry(sc, funcs) -> Path:
-    plant = team_plant_function(sc, funcs, sc.draw_delta())
+    plant = team_plant_function(sc, funcs)
     cc = c_backend.find_compiler(os.environ.get("CC", "gcc"))
     return c_backend.cache_dir() / c_backend.cache_key(sc, funcs, plant, cc)
 
@@ -93,7 +93,7 @@ def test_entry_records_the_library_checksum_and_layout(funcs, cache):
     assert record["layout"]["n_robots"] == 5 and record["layout"]["n_followers"] == 4
     assert record["layout"]["leader_index"] == [0, 0, 0, 0]
     assert record["layout"]["model"] == "paper"
-    assert len(record["layout"]["fuzzy"]["centres"]) == 4  # 4 inputs (eq. 12)
+    assert record["layout"]["fuzzy"] == {"n_inputs": 4, "n_levels": 5}  # eq. 9-12
     # the library says the same about itself
     lib = c_backend._loaded[next(iter(c_backend._loaded))]
     lib.formation_sim_layout.restype = __import__("ctypes").c_char_p

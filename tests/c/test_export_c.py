@@ -227,7 +227,7 @@ def test_fsmc_reference_step_is_the_runtime(fns, defaults, variant):
     numbers to rounding."""
     from runtime.model_functions import load_model_functions
     from runtime.simulate import initial_state
-    from runtime.step import team_step_function
+    from runtime.step import initial_step_state, quiet_period, run_constants, team_step_function
     from tests.oracles.controller import controller_step
 
     sc = defaults.scenario
@@ -237,8 +237,10 @@ def test_fsmc_reference_step_is_the_runtime(fns, defaults, variant):
     X = initial_state(sc)
     X[3:, :] = rng.normal(scale=0.3, size=(3, X.shape[1]))
     theta = rng.normal(size=(625, 2 * len(sc.followers)))
-    team = team_step_function(sc, cfg, load_model_functions(sc.model), sc.draw_delta())
-    out = dict(zip(team.name_out(), team(0.0, X, np.array(sc.leader.pose), theta), strict=True))
+    team = team_step_function(sc, cfg, load_model_functions(sc.model))
+    state = initial_step_state(sc, X) | {"Theta": theta}
+    fixed = run_constants(sc, sc.draw_delta()) | quiet_period(sc)
+    out = team.call({"t": 0.0} | state | fixed)
     leader, follower, desired = X[:, sc.leader_indices()[0]], X[:, 1], sc.desired()[0]
     res = ex.fsmc_reference_step(leader, follower, desired, theta[:, :2], d, fns)
     assert res.code == 0

@@ -153,7 +153,8 @@ def test_unknown_key_names_the_allowed_ones(tmp_path):
     spath = write(tmp_path, SCENARIO + "speed = 1\n", "s.toml")
     assert message(load_scenario, spath) == (
         f"{spath}: key 'followers[0].speed': unknown key; allowed here: "
-        "id, pose, desired, leader, disturbance, delta, paper_x0"
+        "id, pose, desired, leader, disturbance, delta, paper_x0, sensing, communication, "
+        "actuators"
     )
 
 

@@ -37,6 +37,13 @@ NPZ_ENTRIES = (
     ("scenario", "<U11", ()),
     ("radius", "<f8", ()),
     ("delta", "<f8", (3, 2)),
+    ("l_seen", "<f8", ("n", 2)),
+    ("psi_seen", "<f8", ("n", 2)),
+    ("x_seen", "<f8", ("n", 2, 6)),
+    ("leader_seen", "<f8", ("n", 2, 8)),
+    ("u_plant", "<f8", ("n", 3, 2)),
+    ("at_limit", "<f8", ("n", 3)),
+    ("lost", "<f8", ("n", 2)),
     ("v_perp", "<f8", ("n", 3)),
 )
 NAMES = tuple(name for name, _, _ in NPZ_ENTRIES)
@@ -93,6 +100,8 @@ def test_npz_is_what_np_savez_writes(run, tmp_path):
         l=log.l, psi=log.psi, s=log.s, u=log.u, d=log.d, d_hat=log.d_hat,
         theta_norm=log.theta_norm, u_leader=log.u_leader, controller=np.array("smc"),
         scenario=np.array("line-circle"), radius=np.array(0.05), delta=run.delta,
+        l_seen=log.l_seen, psi_seen=log.psi_seen, x_seen=log.x_seen,
+        leader_seen=log.leader_seen, u_plant=log.u_plant, at_limit=log.at_limit, lost=log.lost,
         v_perp=-log.dq[..., 0] * np.sin(log.q[..., 2]) + log.dq[..., 1] * np.cos(log.q[..., 2]),
     )  # fmt: skip
     assert path.read_bytes() == independent.read_bytes()
@@ -125,7 +134,9 @@ def test_empty_log_round_trips(run, tmp_path):
     empty = dataclasses.replace(
         log, t=log.t[:0], q=log.q[:0], dq=log.dq[:0], l=log.l[:0], psi=log.psi[:0],
         s=log.s[:0], u=log.u[:0], d=log.d[:0], d_hat=log.d_hat[:0], u_leader=log.u_leader[:0],
-        theta_norm=log.theta_norm[:0],
+        theta_norm=log.theta_norm[:0], l_seen=log.l_seen[:0], psi_seen=log.psi_seen[:0],
+        x_seen=log.x_seen[:0], leader_seen=log.leader_seen[:0], u_plant=log.u_plant[:0],
+        at_limit=log.at_limit[:0], lost=log.lost[:0],
     )  # fmt: skip
     back = SimulationLog.from_npz(empty.to_npz(tmp_path / "empty.npz"))
     assert back.n_samples == 0 and back.q.shape == (0, 3, 3)
@@ -219,6 +230,12 @@ def test_row_buffers_are_period_major_views():
         "theta_norm": 6,
         "u_leader": 2,
         "X_log": 24,
+        "l_seen": 3,
+        "psi_seen": 3,
+        "x_seen": 18,
+        "leader_seen": 24,
+        "u_plant": 8,
+        "at_limit": 4,
     }
     for name, buf in store.items():
         assert buf.shape == (rows[name], 7) and buf.dtype == np.float64

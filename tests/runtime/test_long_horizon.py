@@ -26,7 +26,7 @@ from runtime.reproduce_report import _long_horizon_blocks
 from runtime.scenario import load_scenario, parse_scenario
 from runtime.simulate import initial_state, simulate
 from runtime.sliding_mode import ControllerConfig
-from runtime.step import team_layout, team_step_function
+from runtime.step import STATE, initial_step_state, quiet_period, run_constants, team_step_function
 from tests.oracles import leader as oracle
 
 
@@ -121,16 +121,14 @@ def test_theta_norm_is_the_norm_of_the_steps_theta(funcs):
     """The team step's theta_norm log is the column norm of the Theta_next it returns."""
     sc = _short("line-circle", 0.01)
     cfg = sc.controller.with_variant("ra-smc")
-    step = team_step_function(sc, cfg, funcs, sc.draw_delta())
-    lay = team_layout(sc)
-    X = initial_state(sc)
-    ref = np.array(sc.leader.pose, dtype=float)
-    Theta = np.zeros((lay.n_rules, 2 * lay.n_followers))
-    names = step.name_out()
+    step = team_step_function(sc, cfg, funcs)
+    state = initial_step_state(sc, initial_state(sc))
+    fixed = run_constants(sc, sc.draw_delta()) | quiet_period(sc)
     for n in range(5):
-        out = step(n * 1e-3, X, ref, Theta)
-        X, ref, Theta = (np.array(out[i]) for i in range(3))
-        got = np.array(out[names.index("theta_norm")]).ravel()
+        out = step.call({"t": n * 1e-3} | state | fixed)
+        state = {k: np.array(out[f"{k}_next"]) for k in STATE}
+        Theta = state["Theta"]
+        got = np.array(out["theta_norm"]).ravel()
         want = np.sqrt(np.sum(Theta * Theta, axis=0))
         np.testing.assert_allclose(got, want, rtol=1e-14, atol=0.0)
         np.testing.assert_allclose(got, np.linalg.norm(Theta, axis=0), rtol=1e-13)

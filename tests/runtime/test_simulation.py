@@ -23,7 +23,19 @@ from runtime.metrics import follower_metrics, formation_error
 from runtime.scenario import load_scenario, scenario_names
 from runtime.simulate import initial_state, simulate, with_overrides
 from runtime.sliding_mode import VARIANTS, ControllerConfig
-from runtime.step import chunk_function, team_layout, team_step_function
+from runtime.step import (
+    CONSTANTS,
+    STATE,
+    chunk_function,
+    initial_step_state,
+    pack,
+    quiet_period,
+    run_constants,
+    split_logs,
+    team_layout,
+    team_step_function,
+    unpack,
+)
 from tests.oracles import controller as oc
 from tests.oracles import fuzzy as ofz
 from tests.oracles import loop as nl
@@ -249,12 +261,13 @@ def test_discretised_adaptive_law_in_the_step_function(funcs, variant):
     cfg = sc.controller.with_variant(variant)
     lay = team_layout(sc)
     M, F, T = lay.n_rules, lay.n_followers, sc.controller_period
-    step = team_step_function(sc, cfg, funcs, sc.draw_delta())
+    step = team_step_function(sc, cfg, funcs)
     rng = np.random.default_rng(5)
     X0 = initial_state(sc)
     X0[3:, :] = rng.normal(scale=0.3, size=(3, X0.shape[1]))
-    ref = np.array(sc.leader.pose)
     Theta0 = rng.normal(scale=0.1, size=(M, 2 * F))
+    state = initial_step_state(sc, X0) | {"Theta": Theta0}
+    consts = run_constants(sc, sc.draw_delta())
     lam, gamma = np.array(cfg.lam), np.array(cfg.gamma)
     x_d = sc.desired()
 
@@ -268,11 +281,11 @@ def test_discretised_adaptive_law_in_the_step_function(funcs, variant):
                 theta[:, 2 * f : 2 * f + 2] += T * np.outer(xi, s[f] / gamma)
         return theta
 
-    out = step(0.0, X0, ref, Theta0)
-    l, psi = np.array(out[3]).ravel(), np.array(out[4]).ravel()
-    s = np.array(out[5]).reshape(F, 2)
+    out = step.call({"t": 0.0} | state | consts | quiet_period(sc))
+    l, psi = np.array(out["l"]).ravel(), np.array(out["psi"]).ravel()
+    s = np.array(out["s"]).reshape(F, 2)
     assert np.abs(s).min() > 1e-3  # a real update
-    Theta1 = np.array(out[2])
+    Theta1 = np.array(out["Theta_next"])
     expected = by_hand(Theta0, l, psi, s)
     np.testing.assert_allclose(Theta1, expected, rtol=1e-12, atol=1e-12)
     if cfg.compensated:
@@ -281,12 +294,16 @@ def test_discretised_adaptive_law_in_the_step_function(funcs, variant):
         assert np.array_equal(Theta1, Theta0)
 
     K = 3
-    outk = chunk_function(step, K, T)(0.0, X0, ref, Theta0)
+    quiet = quiet_period(sc)
+    W = np.tile(np.concatenate([quiet["e"].ravel(order="F"), quiet["arrive"]])[:, None], K)
+    S_K, L = chunk_function(step, K, T)(0.0, pack(state, STATE), pack(consts, CONSTANTS), W)
+    rows = split_logs(np.array(L), sc)
     theta = Theta0
     for k in range(K):
-        lk, psik = np.array(outk[3])[:, k], np.array(outk[4])[:, k]
-        theta = by_hand(theta, lk, psik, np.array(outk[5])[:, k].reshape(F, 2))
-    np.testing.assert_allclose(np.array(outk[2]), theta, rtol=1e-11, atol=1e-11)
+        lk, psik = rows["l"][:, k], rows["psi"][:, k]
+        theta = by_hand(theta, lk, psik, rows["s"][:, k].reshape(F, 2))
+    got = unpack(np.array(S_K).ravel(), step, STATE)["Theta"]
+    np.testing.assert_allclose(got, theta, rtol=1e-11, atol=1e-11)
 
 
 # ----------------------------------------------------------------- (d) the paper's scenarios
