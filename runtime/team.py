@@ -32,7 +32,6 @@ import casadi as ca
 import numpy as np
 
 from runtime.base.errors import FormationError
-from runtime.disturbances import ExternalDisturbance, disturbance_arrays
 from runtime.leader import (
     leader_control_function,
     leader_velocity_function,
@@ -41,13 +40,21 @@ from runtime.leader import (
 from runtime.ll_scheme import SIN_GAMMA_MIN, sin_gamma
 from runtime.log import LOG_NAMES
 from runtime.model_functions import ModelFunctions, load_model_functions
-from runtime.outcome import CLOSE, SINGULAR, SPEED, Problem, first_bad, speeds
+from runtime.outcome import CLOSE, SEEN_CLOSE, SINGULAR, SPEED, Problem, first_bad, speeds
 from runtime.plant import disturbance_mx, team_rk4_function
 from runtime.scenario import Scenario
 from runtime.scheme_control import follower_step_function
 from runtime.scheme_models import SchemeFunctions, load_scheme_functions
 from runtime.sliding_mode import ControllerConfig
-from runtime.step import team_layout, theta_norm_function
+from runtime.step import (
+    CONSTANTS,
+    MESSAGE,
+    PER_PERIOD,
+    ROBOT_ROWS,
+    STATE,
+    team_layout,
+    theta_norm_function,
+)
 
 
 @dataclass(frozen=True)
@@ -149,18 +156,19 @@ def kinematic_rk4_function(robot_kinematics: ca.Function, dt: float, substeps: i
     )
 
 
-def _team_rk4(
-    models: TeamModels, specs: tuple[ExternalDisturbance, ...], delta: np.ndarray, sc: Scenario
-) -> ca.Function:
+def _team_rk4(models: TeamModels, n: int, sc: Scenario) -> ca.Function:
+    """``plant_step(t, X, U, Delta, amp, omega, phase) -> X_next`` of the team's order."""
     if models.order == 2:
-        return team_rk4_function(models.lpsi.plant, specs, delta, sc.dt, sc.controller_every)
-    n = len(specs)
+        return team_rk4_function(models.lpsi.plant, n, sc.dt, sc.controller_every)
     rk4 = kinematic_rk4_function(models.lpsi.plant, sc.dt, sc.controller_every).map(n)
-    amp, omega, phase = disturbance_arrays(specs)
     t, X, U = ca.MX.sym("t"), ca.MX.sym("X", 6, n), ca.MX.sym("U", 2, n)
-    Delta = ca.DM(np.asarray(delta, dtype=float).T)
-    x_next = rk4(t, X, U, Delta, ca.DM(amp.T), ca.DM(omega).T, ca.DM(phase).T)
-    return ca.Function("plant_step", [t, X, U], [x_next], ["t", "X", "U"], ["X_next"])
+    delta, amp = ca.MX.sym("Delta", 2, n), ca.MX.sym("amp", 3, n)
+    omega, phase = ca.MX.sym("omega", 1, n), ca.MX.sym("phase", 1, n)
+    x_next = rk4(t, X, U, delta, amp, omega, phase)
+    return ca.Function(
+        "plant_step", [t, X, U, delta, amp, omega, phase], [x_next],
+        ["t", "X", "U", "Delta", "amp", "omega", "phase"], ["X_next"],
+    )  # fmt: skip
 
 
 def _groups(scenario: Scenario) -> dict[str, list[int]]:
@@ -194,31 +202,37 @@ def _theta_cols(fs: list[int]) -> list[int]:
     return [c for f in fs for c in (2 * f, 2 * f + 1)]
 
 
-def scheme_team_plant_function(
-    scenario: Scenario, models: TeamModels, delta: np.ndarray
-) -> ca.Function:
-    """``team_plant(t, X[6 x N], ref[3], u_f[2 x F]) -> X_next, ref_next, u_leader[2],
-    d[2F]`` (the signature of :func:`runtime.step.team_plant_function`) for any team: the
-    leader's input, the true ``d`` of every follower from its own model (for the log) and
-    the team's plant over a period."""
+def _per_follower(block: ca.MX, refs: list[list[int]], n: int) -> ca.MX:
+    """The reference robots' columns of ``block``, follower by follower (``n`` followers)."""
+    return ca.horzcat(*[ca.horzcat(*[block[:, r[m]] for r in refs]) for m in range(n)])
+
+
+def scheme_team_plant_function(scenario: Scenario, models: TeamModels) -> ca.Function:
+    """``team_plant(t, X[6 x N], ref[3], u_f[2 x F], P, r) -> X_next, ref_next, u_leader[2],
+    d[2F], U[2 x N], at_limit[N]`` (the signature of :func:`runtime.step.team_plant_function`)
+    for any team: the leader's input, every input bounded, the true ``d`` of every follower
+    from its own model (for the log) and the team's plant over a period."""
     lay = team_layout(scenario)
     N, F = lay.n_robots, lay.n_followers
     T = scenario.controller_period
-    specs = scenario.disturbances()
     ref_fn = scenario.leader.reference
     if models.order == 2:
         lead = leader_control_function(ref_fn, scenario.leader_controller)
     else:
         lead = leader_velocity_function(ref_fn, scenario.leader_controller)
     ref_step = reference_step_function(ref_fn, T)
-    plant = _team_rk4(models, specs, delta, scenario)
+    plant = _team_rk4(models, N, scenario)
     t, X = ca.MX.sym("t"), ca.MX.sym("X", 6, N)
     ref, u_f = ca.MX.sym("ref", 3), ca.MX.sym("u_f", 2, F)
+    P, r = ca.MX.sym("P", len(ROBOT_ROWS), N), ca.MX.sym("r")
+    Delta, amp, omega, phase, limit = P[0:2, :], P[2:5, :], P[5, :], P[6, :], P[7:9, :]
     q, dq = X[0:3, :], X[3:6, :]
     u_lead = lead(t, q[:, 0], dq[:, 0], ref)
-    U = ca.horzcat(u_lead, u_f)
-    Delta = ca.DM(np.asarray(delta, dtype=float).T)
-    pi_t = disturbance_mx(t, specs)
+    U_cmd = ca.horzcat(u_lead, u_f)
+    U = ca.fmin(ca.fmax(U_cmd, -limit), limit)
+    clipped = ca.fabs(U_cmd) > limit
+    at_limit = ca.logic_or(clipped[0, :], clipped[1, :])
+    pi_t = disturbance_mx(t, amp, omega, phase)
     groups = _groups(scenario)
     d_parts: dict[str, ca.MX] = {}
     for scheme, fs in groups.items():
@@ -231,31 +245,48 @@ def scheme_team_plant_function(
         args += [q[:, ks], dq[:, ks]] if models.order == 2 else [q[:, ks]]
         for block in (U, Delta, pi_t):
             args += [block[:, idx] for idx in refs] + [block[:, ks]]
-        d_parts[scheme] = funcs.uncertainty_d.map(len(fs))(*args, scenario.radius)
+        d_parts[scheme] = funcs.uncertainty_d.map(len(fs))(*args, r)
     d = _reorder(d_parts, groups, F, 1)
-    outputs = [ca.densify(o) for o in (plant(t, X, U), ref_step(t, ref), u_lead, ca.vec(d))]
+    x_next = plant(t, X, U, Delta, amp, omega, phase)
+    outputs = [
+        ca.densify(o) for o in (x_next, ref_step(t, ref), u_lead, ca.vec(d), U, ca.vec(at_limit))
+    ]
     return ca.Function(
         "team_plant",
-        [t, X, ref, u_f],
+        [t, X, ref, u_f, P, r],
         outputs,
-        ["t", "X", "ref", "u_f"],
-        ["X_next", "ref_next", "u_leader", "d"],
+        ["t", "X", "ref", "u_f", "P", "r"],
+        ["X_next", "ref_next", "u_leader", "d", "U", "at_limit"],
     )
 
 
 def scheme_team_step_function(
-    scenario: Scenario, cfg: ControllerConfig, models: TeamModels, delta: np.ndarray
+    scenario: Scenario, cfg: ControllerConfig, models: TeamModels
 ) -> ca.Function:
-    """``team_step(t, X, ref, Theta) -> X_next, ref_next, Theta_next, logs``: the signature
-    and log outputs of :func:`runtime.step.team_step_function` for any team (module
-    docstring)."""
+    """``team_step(t, X, ref, Theta, U_prev, V, H, P, x_d, r, e, arrive) -> <state>_next,
+    logs``: the signature and log outputs of :func:`runtime.step.team_step_function` for any
+    team (module docstring), in the paper's ideal sensing and communication (a team with
+    ``[sensing]`` noise or a non-ideal link is refused): every follower sees the true
+    states and its reference robots' inputs of the previous period (``U_prev``, used by
+    ``ra-smc-ff``); ``V`` holds each follower's first reference robot's message."""
     lay = team_layout(scenario)
-    N, F, M = lay.n_robots, lay.n_followers, lay.n_rules
+    if lay.views_differ:
+        raise FormationError(
+            f"scenario {scenario.name!r}: [sensing] noise and non-ideal [communication] are "
+            "simulated for teams of l-psi followers on models of order 2; this team has l-l "
+            "followers or a first-order model"
+        )
+    N, F, M, D = lay.n_robots, lay.n_followers, lay.n_rules, lay.history
     T = scenario.controller_period
     t, X = ca.MX.sym("t"), ca.MX.sym("X", 6, N)
     ref, Theta = ca.MX.sym("ref", 3), ca.MX.sym("Theta", M, 2 * F)
+    U_prev, V = ca.MX.sym("U_prev", 2, N), ca.MX.sym("V", MESSAGE, F)
+    H = ca.MX.sym("H", MESSAGE * N, D)
+    P, x_d, r = ca.MX.sym("P", len(ROBOT_ROWS), N), ca.MX.sym("x_d", 2, F), ca.MX.sym("r")
+    e, arrive = ca.MX.sym("e", 6, N), ca.MX.sym("arrive", F)
     q, dq = X[0:3, :], X[3:6, :]
-    desired = scenario.desired()
+    msg = ca.vertcat(X, U_prev)
+    V_next = msg[:, list(lay.leader_index)]
     groups = _groups(scenario)
     outs: dict[str, dict[str, ca.MX]] = {}
     for scheme, fs in groups.items():
@@ -265,37 +296,35 @@ def scheme_team_step_function(
         except ValueError as exc:
             raise FormationError(f"scenario {scenario.name!r}: {exc}") from None
         refs = _references(scenario, scheme, fs)
-        # Q_ref of follower n is columns [n, n + len(fs)] ... : interleave per follower
-        Q = ca.horzcat(*[ca.horzcat(*[q[:, r[n]] for r in refs]) for n in range(len(fs))])
-        dQ = ca.horzcat(*[ca.horzcat(*[dq[:, r[n]] for r in refs]) for n in range(len(fs))])
+        n = len(fs)
         ks = [f + 1 for f in fs]
-        # U_ref, the reference robots' inputs as received: zero until the link carries them
-        U_ref = ca.DM.zeros(2, len(refs) * len(fs))
-        res = ctrl.map(len(fs))(
-            Q, dQ, q[:, ks], dq[:, ks], ca.DM(desired[fs].T), Theta[:, _theta_cols(fs)],
-            scenario.radius, U_ref,
+        res = ctrl.map(n)(
+            _per_follower(q, refs, n), _per_follower(dq, refs, n), q[:, ks], dq[:, ks],
+            x_d[:, fs], Theta[:, _theta_cols(fs)], r, _per_follower(U_prev, refs, n),
         )  # fmt: skip
         outs[scheme] = dict(zip(["u", "s", "d_hat", "Theta_next", "x"], res, strict=True))
-    pick = {k: {s: o[k] for s, o in outs.items()} for k in ("u", "s", "d_hat", "x")}
+    pick = {k: {sc: o[k] for sc, o in outs.items()} for k in ("u", "s", "d_hat", "x")}
     u_f = _reorder(pick["u"], groups, F, 1)
     s = _reorder(pick["s"], groups, F, 1)
     d_hat = _reorder(pick["d_hat"], groups, F, 1)
     x_rel = _reorder(pick["x"], groups, F, 1)
     theta_next = _reorder({k: o["Theta_next"] for k, o in outs.items()}, groups, F, 2)
-    plant = scheme_team_plant_function(scenario, models, delta)
-    x_next, ref_next, u_lead, d = plant(t, X, ref, u_f)
+    plant = scheme_team_plant_function(scenario, models)
+    x_next, ref_next, u_lead, d, U, at_limit = plant(t, X, ref, u_f, P, r)
     theta_norm = theta_norm_function(M).map(2 * F)(theta_next)
     outputs = [
         ca.densify(o)
         for o in (
-            x_next, ref_next, theta_next, x_rel[0, :].T, x_rel[1, :].T, ca.vec(s),
-            ca.vec(u_f), d, ca.vec(d_hat), ca.vec(theta_norm), u_lead, ca.vec(X),
+            x_next, ref_next, theta_next, U, V_next, H,
+            x_rel[0, :].T, x_rel[1, :].T, ca.vec(s), ca.vec(u_f), d, ca.vec(d_hat),
+            ca.vec(theta_norm), u_lead, ca.vec(X),
+            x_rel[0, :].T, x_rel[1, :].T, ca.vec(X[:, 1:]), ca.vec(V_next), ca.vec(U), at_limit,
         )
     ]  # fmt: skip
-    names_out = ["X_next", "ref_next", "Theta_next", *LOG_NAMES]
-    return ca.Function(
-        "team_step", [t, X, ref, Theta], outputs, ["t", "X", "ref", "Theta"], names_out
-    )
+    inputs = [t, X, ref, Theta, U_prev, V, H, P, x_d, r, e, arrive]
+    names_in = ["t", *STATE, *CONSTANTS, *PER_PERIOD]
+    names_out = [f"{n}_next" for n in STATE] + list(LOG_NAMES)
+    return ca.Function("team_step", inputs, outputs, names_in, names_out)
 
 
 # --------------------------------------------------------------------------- stop checks
@@ -306,12 +335,17 @@ def ll_sin_gamma(x_rows: np.ndarray, scenario: Scenario) -> np.ndarray:
     ``(6 N, K) -> (F, K)``."""
     K = x_rows.shape[1]
     poses = x_rows.reshape(-1, 6, K)[:, 0:3, :]  # (N, 3, K)
-    first, second = scenario.leader_indices(), scenario.second_leader_indices()
     out = np.full((len(scenario.followers), K), np.nan)
+    with np.errstate(invalid="ignore"):  # periods after a blow-up may hold NaN
+        _fill_sin_gamma(out, poses, scenario)
+    return out
+
+
+def _fill_sin_gamma(out: np.ndarray, poses: np.ndarray, scenario: Scenario) -> None:
+    first, second = scenario.leader_indices(), scenario.second_leader_indices()
     for f in range(len(scenario.followers)):
         if second[f] >= 0:
             out[f] = sin_gamma(poses[first[f]], poses[second[f]], poses[f + 1], scenario.radius)
-    return out
 
 
 def chunk_problem(rows: dict[str, np.ndarray], scenario: Scenario) -> Problem | None:
@@ -324,7 +358,9 @@ def chunk_problem(rows: dict[str, np.ndarray], scenario: Scenario) -> Problem | 
     found: Problem | None = None
     if bad is not None:
         j, kind, f = bad
-        l_val = float(rows["l"][f, j]) if kind == CLOSE and f is not None else None
+        l_val = None
+        if kind in (CLOSE, SEEN_CLOSE) and f is not None:
+            l_val = float(rows["l" if kind == CLOSE else "l_seen"][f, j])
         speed = float(speeds(rows["X_log"])[f, j]) if kind == SPEED and f is not None else None
         found = Problem(j, kind, f, l_val, speed)
     if not scenario.has_ll:

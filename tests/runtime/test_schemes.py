@@ -18,6 +18,7 @@ from runtime.scheme_control import follower_step_function
 from runtime.scheme_models import load_scheme_functions
 from runtime.simulate import simulate, with_overrides
 from runtime.sliding_mode import ControllerConfig
+from runtime.step import robot_parameters
 from runtime.team import load_team_models, scheme_team_plant_function
 from tests.oracles import schemes as osc
 
@@ -225,10 +226,11 @@ def test_first_order_plant_integrates_eq_1_and_logs_the_end_rates():
     sc = dataclasses.replace(sc, model="kinematic")
     models = load_team_models(sc)
     delta = sc.draw_delta()
-    plant = scheme_team_plant_function(sc, models, delta)
+    plant = scheme_team_plant_function(sc, models)
     X = np.vstack([sc.initial_poses().T, np.zeros((3, 3))])
     u_f = np.array([[0.3, -0.2], [0.5, 0.1]])
-    x_next, _, u_lead, _ = plant(0.0, X, sc.leader.pose, u_f)
+    P = robot_parameters(sc, delta)
+    x_next, _, u_lead, _, _, _ = plant(0.0, X, sc.leader.pose, u_f, P, sc.radius)
     x_next = np.array(x_next)
     # follower 2 by hand: eq. 1 with (I + Delta) and the follower's pi, RK4 of dt, held u
     d2 = delta[1]
