@@ -86,6 +86,7 @@ from runtime.model_functions import ModelFunctions
 from runtime.outcome import CLOSE, INTERRUPTED, NONFINITE, SEEN_CLOSE, SPEED, Problem
 from runtime.progress import Progress
 from runtime.scenario import FollowerSpec, LeaderSpec, Scenario
+from runtime.scheme_models import SchemeFunctions
 from runtime.sliding_mode import ADAPTATION_LAWS, VARIANTS, ControllerConfig
 from runtime.step import ROBOT_ROWS, team_layout
 
@@ -101,6 +102,8 @@ GENERATOR_SOURCES = (
     "runtime/fsmc/*.py",
     "runtime/fuzzy.py",
     "runtime/sliding_mode.py",
+    "runtime/scheme_control.py",
+    "runtime/ll_scheme.py",
     "runtime/scenario.py",
     "runtime/c_backend.py",
     "templates/fsmc_controller.c.jinja",
@@ -108,6 +111,9 @@ GENERATOR_SOURCES = (
     "templates/csim_driver.c.jinja",
 )
 CFLAGS = ("-O3", "-march=native", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off")
+#: The model functions a library's controller is rendered from: the paper's l-psi models of
+#: order 2, or a first-order model (:mod:`runtime.scheme_models`).
+ControllerFunctions = ModelFunctions | SchemeFunctions
 PLANT = "team_plant"
 LIBRARY = "libformation_sim.so"
 ENTRY = "entry.json"
@@ -176,7 +182,7 @@ def canonical_scenario(scenario: Scenario) -> Scenario:
     )
 
 
-def cache_key(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function, cc: str) -> str:
+def cache_key(scenario: Scenario, funcs: ControllerFunctions, plant: ca.Function, cc: str) -> str:
     """The SHA-256 (24 hex digits) of everything the library's C and build depend on."""
     h = hashlib.sha256()
     for pattern in GENERATOR_SOURCES:
@@ -196,20 +202,23 @@ def cache_key(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function, cc:
     return h.hexdigest()[:24]
 
 
-def sources(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function) -> dict[str, str]:
+def sources(scenario: Scenario, funcs: ControllerFunctions, plant: ca.Function) -> dict[str, str]:
     """``{file name: text}`` of the library: controller, model C, plant C, loop."""
     from runtime.base.banner import banner, template_label
     from runtime.base.templating import render
     from runtime.fsmc.defaults import controller_defaults
     from runtime.fsmc.model import ControllerModel
     from runtime.fsmc.render import controller_files
+    from runtime.scheme_control import scheme_nominal_d_function
     from runtime.sliding_mode import nominal_d_function
 
     command = "formation simulate --backend c"
+    if isinstance(funcs, SchemeFunctions):  # a first-order model (runtime/team.py)
+        nominal = scheme_nominal_d_function(funcs)
+    else:
+        nominal = nominal_d_function(funcs.uncertainty_d)
     files = controller_files(
-        ControllerModel(
-            funcs.name, funcs.relative_state, funcs.G_inv, nominal_d_function(funcs.uncertainty_d)
-        ),
+        ControllerModel(funcs.name, funcs.relative_state, funcs.G_inv, nominal),
         controller_defaults(canonical_scenario(scenario)),
         "double",
         command=command,
@@ -270,7 +279,7 @@ def _private_cache() -> Path:
     return _private[0]
 
 
-def library(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function) -> ctypes.CDLL:
+def library(scenario: Scenario, funcs: ControllerFunctions, plant: ca.Function) -> ctypes.CDLL:
     """The compiled library for this scenario's controller and plant: cached or built now,
     its checksum and layout verified before it is loaded and before it is used."""
     cc = find_compiler(os.environ.get("CC", "gcc"))
@@ -428,7 +437,7 @@ def _functions(lib: ctypes.CDLL) -> tuple:
 def run(
     scenario: Scenario,
     variant: str,
-    funcs: ModelFunctions,
+    funcs: ControllerFunctions,
     plant: ca.Function,
     n_periods: int,
     X: np.ndarray,

@@ -59,9 +59,11 @@ from runtime.step import (
     unpack,
 )
 from runtime.team import (
+    check_c_team,
     chunk_problem,
     load_team_models,
     runs_on_paper_team,
+    scheme_team_plant_function,
     scheme_team_step_function,
     with_model,
 )
@@ -317,16 +319,18 @@ def simulate(
     if backend == "c":
         from runtime import c_backend  # compiles on first use
 
-        if funcs is None:
-            raise FormationError(
-                f"scenario {scenario.name!r}: the C backend runs teams of l-psi followers on "
-                "models of order 2; use --backend python for l-l followers and first-order "
-                "models"
+        if team is None:
+            assert funcs is not None
+            plant = team_plant_function(scenario, funcs)
+            done, problem = c_backend.run(
+                scenario, variant, funcs, plant, n_periods, X, ref, store, every, bar, P
             )
-        plant = team_plant_function(scenario, funcs)
-        done, problem = c_backend.run(
-            scenario, variant, funcs, plant, n_periods, X, ref, store, every, bar, P
-        )
+        else:
+            check_c_team(scenario, team)
+            plant = scheme_team_plant_function(scenario, team)
+            done, problem = c_backend.run(
+                scenario, variant, team.lpsi, plant, n_periods, X, ref, store, every, bar, P
+            )
     else:
         if funcs is None:
             assert team is not None  # funcs is loaded whenever team is not

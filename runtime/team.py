@@ -260,6 +260,22 @@ def scheme_team_plant_function(scenario: Scenario, models: TeamModels) -> ca.Fun
     )
 
 
+def check_c_team(scenario: Scenario, models: TeamModels) -> None:
+    """Refuse, in one line, a team the C backend does not run: the C backend runs one
+    controller (:mod:`runtime.fsmc.scheme_model`) for every follower, so a team of l-psi
+    followers on a first-order model, in the paper's ideal sensing and links."""
+    if scenario.has_ll:
+        raise FormationError(
+            f"scenario {scenario.name!r}: the C backend does not run followers with two "
+            "reference robots (the l-l scheme) yet; use --backend python"
+        )
+    if team_layout(scenario).views_differ:
+        raise FormationError(
+            f"scenario {scenario.name!r}: [sensing] noise and non-ideal [communication] are "
+            "simulated for models of order 2 only"
+        )
+
+
 def scheme_team_step_function(
     scenario: Scenario, cfg: ControllerConfig, models: TeamModels
 ) -> ca.Function:

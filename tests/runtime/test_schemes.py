@@ -300,5 +300,19 @@ def test_line_circle_runs_on_the_kinematic_model():
         assert log.l[n, 0] == pytest.approx(x[0], rel=1e-12)
     assert np.all(runs["smc"].log.d_hat == 0)
     assert np.any(log.d_hat != 0)
-    with pytest.raises(FormationError, match="C backend"):
-        simulate(sc, "ra-smc", progress=False, model="kinematic", backend="c")
+
+
+@pytest.mark.parametrize("variant", ["ra-smc", "smc", "ra-smc-ff"])
+def test_the_c_backend_runs_the_kinematic_model_bit_for_bit(variant):
+    sc = with_overrides(load_scenario("line-circle"), duration=1.0)
+    py = simulate(sc, variant, progress=False, model="kinematic")
+    c = simulate(sc, variant, progress=False, model="kinematic", backend="c")
+    assert py.completed and c.completed and py.log.n_samples == c.log.n_samples == 1000
+    for name in ("t", "q", "dq", "l", "psi", "s", "u", "d", "d_hat", "theta_norm", "u_leader"):
+        np.testing.assert_array_equal(getattr(py.log, name), getattr(c.log, name), err_msg=name)
+
+
+def test_the_c_backend_refuses_ll_followers_in_one_line():
+    sc = with_overrides(load_scenario("ll-triangle"), duration=0.1)
+    with pytest.raises(FormationError, match="two reference robots"):
+        simulate(sc, "ra-smc", progress=False, backend="c")
