@@ -15,6 +15,7 @@ the struct ``fsim_params`` (:class:`SimParams`)::
 
     double T, speed_limit, radius;  long long log_every;
     int n_robots, n_followers, variant, adaptation;       /* FSMC_VARIANT_*, FSMC_ADAPT_* */
+    int psi_input;                                        /* FSMC_PSI_* */
     double gains[11];            /* lambda[2] kappa[2] eta[2] Gamma[2] boundary sigma bound */
     const double *centres, *widths;   /* [m][K] memberships of eq. 12 */
     const int *leader;                /* [F] each follower's leader (robot index) */
@@ -79,7 +80,7 @@ from runtime.ccode.casadi_c import CASADI_VERSION
 from runtime.ccode.compiler import find_compiler, run_compiler
 from runtime.disturbances import NO_PI
 from runtime.fsmc.codes import SIM_CODES, SimCode
-from runtime.fuzzy import FuzzyConfig
+from runtime.fuzzy import PSI_INPUTS, FuzzyConfig
 from runtime.leader import Reference, Signal
 from runtime.log import LOG_NAMES
 from runtime.model_functions import ModelFunctions
@@ -395,6 +396,7 @@ class SimParams(ctypes.Structure):
         ("n_followers", ctypes.c_int),
         ("variant", ctypes.c_int),
         ("adaptation", ctypes.c_int),
+        ("psi_input", ctypes.c_int),
         ("gains", ctypes.c_double * N_GAINS),
         ("centres", _DBL),
         ("widths", _DBL),
@@ -481,6 +483,7 @@ def run(
         n_followers=lay.n_followers,
         variant=VARIANTS.index(variant),
         adaptation=ADAPTATION_LAWS.index(cfg.adaptation),
+        psi_input=PSI_INPUTS.index(scenario.fuzzy.psi_input),
         gains=(ctypes.c_double * N_GAINS)(*gains_of(cfg)),
         **{
             name: keep[name].ctypes.data_as(_INT if keep[name].dtype == np.intc else _DBL)

@@ -52,18 +52,37 @@ def ll_fuzzy_defaults() -> FuzzyConfig:
     return FuzzyConfig(centres=LL_CENTRES, widths=LL_WIDTHS)
 
 
+def _spacing(row: tuple[float, ...]) -> float:
+    return row[1] - row[0] if len(row) > 1 else 0.5
+
+
+def default_ll_centres(levels: int) -> tuple[tuple[float, ...], ...]:
+    """The default centres for ``levels`` levels per input: :data:`LL_CENTRES` for five,
+    else as many evenly over ``0 .. 1.5 m`` and ``-1 .. 1 m/s`` (one level: the middle)."""
+    if levels == len(_DIST):
+        return LL_CENTRES
+    dist: tuple[float, ...]
+    rate: tuple[float, ...]
+    if levels == 1:
+        dist, rate = (0.75,), (0.0,)
+    else:
+        dist = tuple(float(x) for x in np.linspace(0.0, 1.5, levels))
+        rate = tuple(float(x) for x in np.linspace(-1.0, 1.0, levels))
+    return (dist, dist, rate, rate)
+
+
 def ll_fuzzy_from_mapping(data: object, *, source: object, prefix: str, levels: int) -> FuzzyConfig:
     """The l-l memberships from the table ``[fuzzy.l-l]`` (keys ``centres``: a list of K
     numbers for every input or one list per input; ``widths``: a number, a list of K or one
     list per input), ``levels`` the K the team's other FIS uses."""
     t = Table(data, source, prefix, allowed=("centres", "widths"), pi_multiples=True)
     what = f" (one per input {LL_INPUT_NAMES})"
-    centres = t.rows("centres", len(LL_INPUT_NAMES), LL_CENTRES, what=what)
+    centres = t.rows("centres", len(LL_INPUT_NAMES), default_ll_centres(levels), what=what)
     k = len(centres[0])
     if k != levels:
         raise t.error("centres", f"needs {levels} levels per input, as [fuzzy], got {k}")
     if "widths" not in t:
-        widths = tuple(tuple((row[1] - row[0]) / math.sqrt(2.0) for _ in row) for row in centres)
+        widths = tuple(tuple(_spacing(row) / math.sqrt(2.0) for _ in row) for row in centres)
         if any(w <= 0 for row in widths for w in row):
             raise t.error("widths", "required when the centres are not increasing")
     elif isinstance(t.raw("widths"), int | float) and not isinstance(t.raw("widths"), bool):

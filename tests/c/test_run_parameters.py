@@ -131,7 +131,9 @@ def digest(log: SimulationLog) -> str:
 def _scenario(name: str):
     text = {"chain-sigma": CHAIN, "k3-proj": K3}
     sc = parse_scenario(text[name], f"{name}.toml") if name in text else load_scenario(name)
-    return dataclasses.replace(sc, duration=0.5)
+    # the earlier logs fed the FIS the wrapped psi (the continuous psi input came later)
+    fz = dataclasses.replace(sc.fuzzy, psi_input="wrapped")
+    return dataclasses.replace(sc, duration=0.5, fuzzy=fz)
 
 
 @pytest.mark.parametrize(("name", "variant", "backend"), sorted(BEFORE))

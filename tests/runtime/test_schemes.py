@@ -316,3 +316,11 @@ def test_the_c_backend_refuses_ll_followers_in_one_line():
     sc = with_overrides(load_scenario("ll-triangle"), duration=0.1)
     with pytest.raises(FormationError, match="two reference robots"):
         simulate(sc, "ra-smc", progress=False, backend="c")
+
+
+def test_the_ll_memberships_follow_the_level_count_of_fuzzy():
+    text = BASE + "[fuzzy]\ncentres = [-1.0, 0.0, 1.0]\nwidths = 0.5\n"
+    sc = parse_scenario(text, "t.toml")
+    assert sc.fuzzy_ll.centres == ((0.0, 0.75, 1.5),) * 2 + ((-1.0, 0.0, 1.0),) * 2
+    assert sc.fuzzy_ll.widths[0] == pytest.approx((0.75 / math.sqrt(2),) * 3)
+    assert sc.fuzzy_ll.n_rules == sc.fuzzy.n_rules == 81
