@@ -21,6 +21,12 @@ The paper's teams (every follower l-psi, a model of order 2) run on
 In the log an l-l follower's ``l`` and ``psi`` rows hold ``l_ik`` and ``l_jk``. The stop
 checks (:func:`chunk_problem`) are those of :func:`runtime.outcome.first_bad` plus, for an
 l-l follower, ``l_jk <= r`` and ``|sin gamma_k| < SIN_GAMMA_MIN`` (its singular set).
+
+These teams run in the paper's ideal ``[sensing]`` and ``[communication]`` (every
+follower sees the true states and its reference robots' inputs of the previous period,
+``U_prev``); the C backend runs those of l-psi followers on a first-order model
+(:func:`check_c_team`: its plant is :func:`scheme_team_plant_function`, its controller the
+C of :mod:`runtime.fsmc.scheme_model`).
 """
 
 from __future__ import annotations
