@@ -18,6 +18,8 @@ File layout (``runtime/scenarios/line-circle.toml`` is a complete example)::
     model = "paper"               # a shipped model's name, or a path to a model file
                                   # (or a generated folder) relative to this file;
                                   # default "paper" (runtime/model_ref.py)
+    model_ll = "l-l"              # the l-l model of followers with two leaders (a name or a
+                                  # path, as model); default "l-l"
     radius = 0.05                 # robot radius r [m]; default 0.05
     duration = 20.0               # [s]; default 20
     dt = 1e-3                     # plant step [s]; default 1e-3
@@ -37,6 +39,7 @@ File layout (``runtime/scenarios/line-circle.toml`` is a complete example)::
     pose = [0.8, -0.4, 0.0]       # required
     desired = [0.13, {pi = 0.5}]  # required [l^d, psi^d], l^d > radius
     leader = 1                    # default 1; another follower gives a chain
+                                  # leader = [i, j]: the l-l scheme, desired = [l_ik, l_jk]
     paper_x0 = [0.5, {pi = 0.8}]  # optional: x^0 as printed in the paper
     disturbance = {...}           # optional, as for the leader
     delta = [...]                 # optional, as for the leader
@@ -58,16 +61,36 @@ File layout (``runtime/scenarios/line-circle.toml`` is a complete example)::
     [controller.adaptation]       # optional: law = "paper" | "sigma" | "projection",
                                   # sigma >= 0 (sigma * controller_period < 1), bound >= 0
     [fuzzy]                       # optional: FuzzyConfig.from_mapping keys
+    [fuzzy.l-l]                   # optional: the l-l FIS's memberships (runtime/ll_scheme.py)
     [leader_controller]           # optional: LeaderConfig.from_mapping keys
+
+    [sensing]                     # optional (runtime/imperfections.py): every robot's
+    noise = { position = 0.002, angle = 0.005, rate = 0.01 }  # measurement noise std
+    [communication]               # optional: the link into every follower
+    delay = 0.02                  # [s], a whole number of controller periods
+    loss = 0.1                    # probability that a period's message is lost
+    [actuators]                   # optional: every robot's input bounds at the plant
+    limit = [2.0, 20.0]           # [alpha_max, beta_max]
 
 Numbers: wherever a real number is expected, ``{pi = k}`` means ``k * pi``
 (so ``{pi = 0.75}`` is 3 pi / 4); integers are accepted as reals. A per-robot
 ``disturbance`` table may give only some keys; the others come from the
-robot's role (``disturbance.leader`` / ``disturbance.follower``).
+robot's role (``disturbance.leader`` / ``disturbance.follower``). Likewise a
+follower's ``sensing``, ``communication`` and ``actuators`` tables (the leader's
+``sensing`` and ``actuators``) override keys of the top-level tables, e.g.
+``communication = { delay = 0.05 }`` in one ``[[followers]]`` table. The defaults are
+the paper's ideal conditions: no noise, no delay, no loss, no bounds.
+
+Two schemes in one team (Desai's formations). A follower with one leader keeps
+``[l, psi]`` to it with the scenario's ``model`` (an l-psi model); a follower with
+``leader = [i, j]`` keeps ``desired = [l_ik, l_jk]`` to the centres of robots ``i`` and
+``j`` with the l-l model ``model_ll`` (:mod:`runtime.ll_scheme`). Both models must have
+the same order.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import sys
 from dataclasses import dataclass, field
@@ -86,7 +109,9 @@ from runtime.disturbances import (
     draw_delta,
 )
 from runtime.fuzzy import FuzzyConfig
+from runtime.imperfections import ActuatorSpec, CommunicationSpec, SensingSpec, Streams
 from runtime.leader import LeaderConfig, Reference, Signal
+from runtime.ll_scheme import FUZZY_KEY, LL_INPUT_NAMES, ll_fuzzy_defaults, ll_fuzzy_from_mapping
 from runtime.sliding_mode import ControllerConfig
 
 #: Folder of the scenario files shipped with the runtime.
@@ -104,6 +129,8 @@ class LeaderSpec:
     reference: Reference
     disturbance: ExternalDisturbance
     delta: tuple[float, float] | None = None
+    sensing: SensingSpec = SensingSpec()
+    actuators: ActuatorSpec = ActuatorSpec()
 
 
 @dataclass(frozen=True)
@@ -117,6 +144,16 @@ class FollowerSpec:
     disturbance: ExternalDisturbance
     delta: tuple[float, float] | None = None
     paper_x0: tuple[float, float] | None = None
+    sensing: SensingSpec = SensingSpec()
+    communication: CommunicationSpec = CommunicationSpec()
+    actuators: ActuatorSpec = ActuatorSpec()
+    #: The second reference robot of the l-l scheme (``leader = [i, j]``), else None.
+    leader_j: int | None = None
+
+    @property
+    def scheme(self) -> str:
+        """``"l-l"`` with two reference robots, else ``"l-psi"``."""
+        return "l-psi" if self.leader_j is None else "l-l"
 
 
 @dataclass(frozen=True)
@@ -129,6 +166,8 @@ class Scenario:
     section: str = ""
     title: str = ""
     model: str = "paper"
+    #: The l-l model of the followers with two reference robots.
+    model_ll: str = "l-l"
     radius: float = 0.05
     duration: float = 20.0
     dt: float = 1e-3
@@ -141,6 +180,13 @@ class Scenario:
     fuzzy: FuzzyConfig = field(default_factory=FuzzyConfig)
     leader_controller: LeaderConfig = field(default_factory=LeaderConfig)
     source: str = ""
+    #: The memberships of the l-l followers' FIS (``[fuzzy.l-l]``).
+    fuzzy_ll: FuzzyConfig = field(default_factory=ll_fuzzy_defaults)
+
+    @property
+    def has_ll(self) -> bool:
+        """Whether a follower keeps two distances (the l-l scheme)."""
+        return any(f.leader_j is not None for f in self.followers)
 
     @property
     def robot_ids(self) -> tuple[int, ...]:
@@ -175,9 +221,80 @@ class Scenario:
         pos = {n: j for j, n in enumerate(self.robot_ids)}
         return np.array([pos[f.leader] for f in self.followers], dtype=int)
 
+    def second_leader_indices(self) -> np.ndarray:
+        """For each follower, the index of its second reference robot (l-l), else -1."""
+        pos = {n: j for j, n in enumerate(self.robot_ids)}
+        return np.array(
+            [-1 if f.leader_j is None else pos[f.leader_j] for f in self.followers], dtype=int
+        )
+
     def disturbances(self) -> tuple[ExternalDisturbance, ...]:
         """``pi`` specs (eq. 31) in :attr:`robot_ids` order."""
         return (self.leader.disturbance, *(f.disturbance for f in self.followers))
+
+    def sensing(self) -> tuple[SensingSpec, ...]:
+        """Measurement noise of every robot, in :attr:`robot_ids` order."""
+        return (self.leader.sensing, *(f.sensing for f in self.followers))
+
+    def communication(self) -> tuple[CommunicationSpec, ...]:
+        """The link into every follower, in follower order."""
+        return tuple(f.communication for f in self.followers)
+
+    def actuators(self) -> tuple[ActuatorSpec, ...]:
+        """Input bounds of every robot, in :attr:`robot_ids` order."""
+        return (self.leader.actuators, *(f.actuators for f in self.followers))
+
+    def delays(self) -> tuple[int, ...]:
+        """The link delay into every follower in controller periods."""
+        return tuple(c.periods(self.controller_period) for c in self.communication())
+
+    def streams(self) -> Streams:
+        """The run's random streams (:mod:`runtime.imperfections`), from the scenario's
+        seed (``[delta] seed``, ``--seed``)."""
+        return Streams(
+            self.delta.seed,
+            self.robot_ids,
+            self.sensing(),
+            self.follower_ids,
+            self.communication(),
+            self.delays(),
+        )
+
+    @property
+    def ideal(self) -> bool:
+        """The paper's conditions: no noise, an ideal link, no input bounds."""
+        return (
+            all(s.ideal for s in self.sensing())
+            and all(c.ideal for c in self.communication())
+            and all(a.ideal for a in self.actuators())
+        )
+
+    def with_imperfections(
+        self,
+        sensing: SensingSpec | None = None,
+        communication: CommunicationSpec | None = None,
+        actuators: ActuatorSpec | None = None,
+    ) -> Scenario:
+        """The scenario with the given settings for every robot (sensing, actuators) and
+        every follower's link (communication); ``None`` keeps what each has."""
+
+        leader = dataclasses.replace(
+            self.leader,
+            sensing=sensing or self.leader.sensing,
+            actuators=actuators or self.leader.actuators,
+        )
+        followers = tuple(
+            dataclasses.replace(
+                f,
+                sensing=sensing or f.sensing,
+                communication=communication or f.communication,
+                actuators=actuators or f.actuators,
+            )
+            for f in self.followers
+        )
+        if communication is not None:
+            _check_delay(communication, self.controller_period)
+        return dataclasses.replace(self, leader=leader, followers=followers)
 
     def draw_delta(self) -> np.ndarray:
         """``[eps, eps']`` (eq. 30) per robot, ``(N, 2)``, fixed values honoured."""
@@ -225,20 +342,20 @@ def parse_scenario(text: str, source: str | Path = "<string>") -> Scenario:
 # --------------------------------------------------------------------------- validation
 
 _TOP_KEYS = (
-    "name", "section", "title", "model", "radius", "duration", "dt",
+    "name", "section", "title", "model", "model_ll", "radius", "duration", "dt",
     "controller_period", "speed_limit", "leader", "followers", "disturbance", "delta",
-    "controller", "fuzzy", "leader_controller",
+    "controller", "fuzzy", "leader_controller", "sensing", "communication", "actuators",
 )  # fmt: skip
 _NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 _MODEL_RE = re.compile(r"[^\x00-\x1f\x7f]+")  # a name or a path: printable, one line
 
 
-def _model_reference(top: Table, source: str) -> str:
-    """The ``model`` key: a shipped model's name as written, or a path (to a model file or
-    a generated folder) made absolute from the scenario file's folder; what it names is
-    :func:`runtime.model_ref.resolve_model`'s to check."""
+def _model_reference(top: Table, source: str, key: str = "model", default: str = "paper") -> str:
+    """A model key (``model``, ``model_ll``): a shipped model's name as written, or a path
+    (to a model file or a generated folder) made absolute from the scenario file's folder;
+    what it names is :func:`runtime.model_ref.resolve_model`'s to check."""
     model = top.string(
-        "model", "paper", pattern=_MODEL_RE,
+        key, default, pattern=_MODEL_RE,
         what="a shipped model's name or a path to a model file (relative to this file)",
     )  # fmt: skip
     if not any(c in model for c in "/\\.") or source.startswith("<"):
@@ -260,6 +377,7 @@ def _scenario(data: dict, source: str) -> Scenario:
         "name", Path(source).stem, pattern=_NAME_RE, what="letters, digits, '-', '_' or '.'"
     )
     model = _model_reference(top, source)
+    model_ll = _model_reference(top, source, "model_ll", "l-l")
     radius = top.number("radius", 0.05, above=0.0)
     duration = top.number("duration", 20.0, above=0.0)
     dt = top.number("dt", 1e-3, above=0.0)
@@ -279,8 +397,13 @@ def _scenario(data: dict, source: str) -> Scenario:
     dist = top.table("disturbance", allowed=("leader", "follower"))
     pi_leader = _pi(dist.table("leader", allowed=_PI_KEYS), PAPER_LEADER_PI)
     pi_follower = _pi(dist.table("follower", allowed=_PI_KEYS), PAPER_FOLLOWER_PI)
-    leader = _leader(top, pi_leader)
-    followers = _followers(top, pi_follower, leader.id, radius)
+    defaults = _Defaults(
+        _sensing(top.table("sensing", allowed=_SENSING_KEYS), SensingSpec()),
+        _communication(top.table("communication", allowed=_LINK_KEYS), CommunicationSpec(), period),
+        _actuators(top.table("actuators", allowed=_ACTUATOR_KEYS), ActuatorSpec()),
+    )
+    leader = _leader(top, pi_leader, defaults)
+    followers = _followers(top, pi_follower, leader.id, radius, defaults, period)
     for key, rid in (
         ("leader.id", leader.id),
         *((f"followers[{j}].id", f.id) for j, f in enumerate(followers)),
@@ -303,6 +426,17 @@ def _scenario(data: dict, source: str) -> Scenario:
             "controller.adaptation.sigma",
             f"sigma * controller_period must be < 1, got {controller.sigma!r} * {period!r}",
         )
+    raw_fuzzy = top.raw("fuzzy", {})
+    raw_ll: object = {}
+    if isinstance(raw_fuzzy, dict) and FUZZY_KEY in raw_fuzzy:
+        raw_fuzzy = dict(raw_fuzzy)
+        raw_ll = raw_fuzzy.pop(FUZZY_KEY)
+    fuzzy_cfg = FuzzyConfig.from_mapping(raw_fuzzy, source=source, prefix="fuzzy")
+    fuzzy_ll = ll_fuzzy_from_mapping(
+        raw_ll, source=source, prefix=f"fuzzy.{FUZZY_KEY}", levels=fuzzy_cfg.n_levels
+    )
+    if fuzzy_cfg.n_inputs != len(LL_INPUT_NAMES) and any(f.leader_j for f in followers):
+        raise top.error("fuzzy", "an l-l follower needs four FIS inputs, as [fuzzy.l-l]")
     return Scenario(
         name=name,
         leader=leader,
@@ -317,7 +451,9 @@ def _scenario(data: dict, source: str) -> Scenario:
         speed_limit=speed_limit,
         delta=delta,
         controller=controller,
-        fuzzy=FuzzyConfig.from_mapping(top.raw("fuzzy", {}), source=source, prefix="fuzzy"),
+        fuzzy=fuzzy_cfg,
+        fuzzy_ll=fuzzy_ll,
+        model_ll=model_ll,
         leader_controller=LeaderConfig.from_mapping(
             top.raw("leader_controller", {}), source=source, prefix="leader_controller"
         ),
@@ -326,6 +462,62 @@ def _scenario(data: dict, source: str) -> Scenario:
 
 
 _PI_KEYS = ("amplitude", "omega", "phase")
+_SENSING_KEYS = ("noise",)
+_NOISE_KEYS = ("position", "angle", "rate")
+_LINK_KEYS = ("delay", "loss")
+_ACTUATOR_KEYS = ("limit",)
+
+
+@dataclass(frozen=True)
+class _Defaults:
+    """The top-level ``[sensing]``, ``[communication]``, ``[actuators]`` of a file: what
+    every robot has unless its own table overrides keys of it."""
+
+    sensing: SensingSpec
+    communication: CommunicationSpec
+    actuators: ActuatorSpec
+
+
+def _sensing(t: Table, base: SensingSpec) -> SensingSpec:
+    """A ``sensing`` table: ``noise = {position, angle, rate}`` standard deviations."""
+    noise = t.table("noise", allowed=_NOISE_KEYS)
+    return SensingSpec(
+        noise.number("position", base.position, at_least=0.0),
+        noise.number("angle", base.angle, at_least=0.0),
+        noise.number("rate", base.rate, at_least=0.0),
+    )
+
+
+def _check_delay(spec: CommunicationSpec, period: float) -> int:
+    try:
+        return spec.periods(period)
+    except ValueError as exc:
+        raise FormationError(str(exc)) from None
+
+
+def _communication(t: Table, base: CommunicationSpec, period: float) -> CommunicationSpec:
+    """A ``communication`` table: ``delay`` [s], a whole number of controller periods, and
+    ``loss``, the probability that a period's message is lost."""
+    delay = t.number("delay", base.delay, at_least=0.0)
+    k = delay / period
+    if abs(k - round(k)) > 1e-9 * max(1.0, k):
+        raise t.error(
+            "delay",
+            f"must be a whole number of controller periods (controller_period = {period!r} s), "
+            f"got {delay!r} s = {k:.6g} periods",
+        )
+    loss = t.number("loss", base.loss, at_least=0.0)
+    if not loss < 1.0:
+        raise t.error("loss", f"must be a probability below 1, got {loss!r}")
+    return CommunicationSpec(delay, loss)
+
+
+def _actuators(t: Table, base: ActuatorSpec) -> ActuatorSpec:
+    """An ``actuators`` table: ``limit = [alpha_max, beta_max]`` at the plant."""
+    limit = t.vector("limit", 2, base.limit, what="[alpha_max, beta_max]", above=0.0)
+    return ActuatorSpec(_pair(limit))
+
+
 _SIGNAL_KEYS = ("offset", "amplitude", "omega", "phase")
 
 
@@ -384,8 +576,8 @@ def _pose(t: Table) -> tuple[float, float, float]:
     return _triple(t.vector("pose", 3, what="a pose [x, y, theta]"))
 
 
-def _leader(top: Table, pi: ExternalDisturbance) -> LeaderSpec:
-    allowed = ("id", "pose", "v", "w", "disturbance", "delta")
+def _leader(top: Table, pi: ExternalDisturbance, defaults: _Defaults) -> LeaderSpec:
+    allowed = ("id", "pose", "v", "w", "disturbance", "delta", "sensing", "actuators")
     t = top.table("leader", allowed=allowed, required=("pose", "v", "w"), default=REQUIRED)
     pose = _pose(t)
     return LeaderSpec(
@@ -394,13 +586,21 @@ def _leader(top: Table, pi: ExternalDisturbance) -> LeaderSpec:
         reference=Reference(pose, _signal(t, "v"), _signal(t, "w")),
         disturbance=_pi(t.table("disturbance", allowed=_PI_KEYS), pi),
         delta=_delta_pair(t),
+        sensing=_sensing(t.table("sensing", allowed=_SENSING_KEYS), defaults.sensing),
+        actuators=_actuators(t.table("actuators", allowed=_ACTUATOR_KEYS), defaults.actuators),
     )
 
 
 def _followers(
-    top: Table, pi: ExternalDisturbance, leader_id: int, radius: float
+    top: Table,
+    pi: ExternalDisturbance,
+    leader_id: int,
+    radius: float,
+    defaults: _Defaults,
+    period: float,
 ) -> tuple[FollowerSpec, ...]:
-    allowed = ("id", "pose", "desired", "leader", "disturbance", "delta", "paper_x0")
+    allowed: tuple[str, ...] = ("id", "pose", "desired", "leader", "disturbance", "delta")
+    allowed += ("paper_x0", "sensing", "communication", "actuators")
     out: list[FollowerSpec] = []
     seen = {leader_id: "leader.id"}
     for t in top.tables("followers", allowed=allowed, required=("id", "pose", "desired")):
@@ -408,40 +608,86 @@ def _followers(
         if fid in seen:
             raise t.error("id", f"robot number {fid} is already used by {seen[fid]}")
         seen[fid] = t.key("id")
-        desired = _pair(t.vector("desired", 2, what="[l^d, psi^d]"))
-        if desired[0] <= radius:
-            raise t.error(
-                "desired[0]",
-                f"l^d must exceed the robot radius {radius!r} (Remark 4: det G = r / l)",
-            )
+        leader, leader_j = _references(t, leader_id)
+        if leader_j is None:
+            desired = _pair(t.vector("desired", 2, what="[l^d, psi^d]"))
+            if desired[0] <= radius:
+                raise t.error(
+                    "desired[0]",
+                    f"l^d must exceed the robot radius {radius!r} (Remark 4: det G = r / l)",
+                )
+        else:
+            desired = _pair(t.vector("desired", 2, what="[l_ik^d, l_jk^d] (leader = [i, j])"))
+            for n in (0, 1):
+                if desired[n] <= radius:
+                    raise t.error(
+                        f"desired[{n}]", f"a distance must exceed the robot radius {radius!r}"
+                    )
         out.append(
             FollowerSpec(
                 id=fid,
                 pose=_pose(t),
                 desired=desired,
-                leader=t.integer("leader", leader_id, minimum=1),
+                leader=leader,
+                leader_j=leader_j,
                 disturbance=_pi(t.table("disturbance", allowed=_PI_KEYS), pi),
                 delta=_delta_pair(t),
                 paper_x0=_pair(t.vector("paper_x0", 2, what="[l^0, psi^0]"))
                 if "paper_x0" in t
                 else None,
+                sensing=_sensing(t.table("sensing", allowed=_SENSING_KEYS), defaults.sensing),
+                communication=_communication(
+                    t.table("communication", allowed=_LINK_KEYS), defaults.communication, period
+                ),
+                actuators=_actuators(
+                    t.table("actuators", allowed=_ACTUATOR_KEYS), defaults.actuators
+                ),
             )
         )
-    # every leader exists, and following the chain always ends at the leader
+    # every reference robot exists, and following the references always ends at the leader
     ids = {f.id: f for f in out}
     for j, f in enumerate(out):
         key = f"followers[{j}].leader"
-        if f.leader == f.id:
-            raise InputFileError(top.source, key, "a follower cannot follow itself")
-        if f.leader != leader_id and f.leader not in ids:
-            known = ", ".join(str(n) for n in (leader_id, *ids))
-            raise InputFileError(top.source, key, f"no robot number {f.leader}; robots: {known}")
-        chain, cur = {f.id}, f
-        while cur.leader != leader_id:
-            if cur.leader in chain:
-                raise InputFileError(
-                    top.source, key, "leader chain has a cycle (never reaches the leader)"
-                )
-            chain.add(cur.leader)
-            cur = ids[cur.leader]
+        for ref in _refs(f):
+            if ref == f.id:
+                raise InputFileError(top.source, key, "a follower cannot follow itself")
+            if ref != leader_id and ref not in ids:
+                known = ", ".join(str(n) for n in (leader_id, *ids))
+                raise InputFileError(top.source, key, f"no robot number {ref}; robots: {known}")
+        _no_cycle(f, ids, leader_id, InputFileError(
+            top.source, key, "leader chain has a cycle (never reaches the leader)"
+        ))  # fmt: skip
     return tuple(out)
+
+
+def _refs(f: FollowerSpec) -> tuple[int, ...]:
+    return (f.leader,) if f.leader_j is None else (f.leader, f.leader_j)
+
+
+def _no_cycle(
+    f: FollowerSpec, ids: dict[int, FollowerSpec], leader_id: int, error: InputFileError
+) -> None:
+    """Raise ``error`` when a chain of reference robots from ``f`` returns to a robot."""
+    stack = [(f, frozenset({f.id}))]
+    while stack:
+        cur, seen = stack.pop()
+        for ref in _refs(cur):
+            if ref == leader_id:
+                continue
+            if ref in seen:
+                raise error
+            stack.append((ids[ref], seen | {ref}))
+
+
+def _references(t: Table, leader_id: int) -> tuple[int, int | None]:
+    """``leader``: one robot number (the l-psi scheme) or two (``[i, j]``, the l-l scheme)."""
+    raw = t.raw("leader", leader_id)
+    if not isinstance(raw, list):
+        return t.integer("leader", leader_id, minimum=1), None
+    if len(raw) != 2 or not all(isinstance(v, int) and not isinstance(v, bool) for v in raw):
+        raise t.error("leader", f"expected a robot number or two, [i, j], got {describe(raw)}")
+    if min(raw) < 1:
+        raise t.error("leader", f"robot numbers are >= 1, got {raw}")
+    if raw[0] == raw[1]:
+        raise t.error("leader", f"the two reference robots must differ, got {raw}")
+    return raw[0], raw[1]
