@@ -25,6 +25,12 @@ Conventions:
   controller period only.
 - Compensation ratio ``rms(d_hat - d) / rms(d)`` per component over the window:
   0 is perfect, 1 is "no compensation" (the sole SMC has ``d_hat = 0``).
+- Imperfections (``[sensing]``, ``[communication]``, ``[actuators]``): the metrics use
+  the true states (``l``, ``psi`` of the log), never what a controller saw.
+  ``lost_messages``: messages of the follower's link lost up to the last sample;
+  ``time_at_limit``: the samples at which a bound clipped the follower's input, times
+  the sample period [s] (exact for a log of every period, an estimate from the samples
+  of a decimated one).
 - Windowed RMS (the trend of a long run): the formation error's ``rms`` over
   consecutive windows ``[t_0 + k L, t_0 + (k + 1) L)`` (the last one closed), of
   length ``L`` = :func:`default_window` (10 % of the run, at most
@@ -171,7 +177,7 @@ def follower_metrics(log: SimulationLog, window: str = "second-half") -> dict:
     (formation error over ``window``), ``peak_l_all``, ``peak_psi_all`` (whole
     run), ``effort`` and ``rms_u`` (whole run), ``chatter_alpha``,
     ``chatter_beta`` (over ``window``), ``d_ratio_1``, ``d_ratio_2`` (over
-    ``window``).
+    ``window``), ``lost_messages`` and ``time_at_limit`` (whole run).
     """
     t = log.t
     e = formation_error(log.l, log.psi, log.desired)
@@ -195,6 +201,10 @@ def follower_metrics(log: SimulationLog, window: str = "second-half") -> dict:
     out["chatter_alpha"], out["chatter_beta"] = chat[..., 0], chat[..., 1]
     ratio = compensation_ratio(tw, log.d_hat[m], log.d[m])
     out["d_ratio_1"], out["d_ratio_2"] = ratio[..., 0], ratio[..., 1]
+    lost, at_limit = np.asarray(log.lost), np.asarray(log.at_limit)
+    out["lost_messages"] = lost[-1] if log.n_samples else np.zeros(log.n_followers)
+    step = span / (log.n_samples - 1) if log.n_samples > 1 else 0.0
+    out["time_at_limit"] = np.sum(at_limit[:, 1:], axis=0) * step
     return out
 
 

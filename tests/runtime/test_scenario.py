@@ -47,7 +47,9 @@ def error_of(tmp_path, text) -> InputFileError:
 
 
 def test_shipped_scenarios():
-    assert scenario_names() == ["line-circle", "line-sine", "pentagon-line", "triangle-circle"]
+    assert scenario_names() == [
+        "line-circle", "line-circle-degraded", "line-sine", "pentagon-line", "triangle-circle"
+    ]  # fmt: skip
     for name in scenario_names():
         s = load_scenario(name)
         assert s.name == name
