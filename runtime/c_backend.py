@@ -14,7 +14,8 @@ the leader's reference and tracker): everything else is passed when a run starts
 the struct ``fsim_params`` (:class:`SimParams`)::
 
     double T, speed_limit, radius;  long long log_every;
-    int n_robots, n_followers, variant, adaptation;       /* FSMC_VARIANT_*, FSMC_ADAPT_* */
+    int n_robots, n_followers, variant, adaptation, psi_input, reserved;
+                                 /* FSMC_VARIANT_*, FSMC_ADAPT_*, FSMC_PSI_*, 0 */
     double gains[11];            /* lambda[2] kappa[2] eta[2] Gamma[2] boundary sigma bound */
     const double *centres, *widths;   /* [m][K] memberships of eq. 12 */
     const int *leader;                /* [F] each follower's leader (robot index) */
@@ -79,7 +80,7 @@ from runtime.ccode.casadi_c import CASADI_VERSION
 from runtime.ccode.compiler import find_compiler, run_compiler
 from runtime.disturbances import NO_PI
 from runtime.fsmc.codes import SIM_CODES, SimCode
-from runtime.fuzzy import FuzzyConfig
+from runtime.fuzzy import PSI_INPUTS, FuzzyConfig
 from runtime.leader import Reference, Signal
 from runtime.log import LOG_NAMES
 from runtime.model_functions import ModelFunctions
@@ -203,10 +204,13 @@ def sources(scenario: Scenario, funcs: ModelFunctions, plant: ca.Function) -> di
     from runtime.fsmc.defaults import controller_defaults
     from runtime.fsmc.model import ControllerModel
     from runtime.fsmc.render import controller_files
+    from runtime.sliding_mode import nominal_d_function
 
     command = "formation simulate --backend c"
     files = controller_files(
-        ControllerModel(funcs.name, funcs.relative_state, funcs.G_inv),
+        ControllerModel(
+            funcs.name, funcs.relative_state, funcs.G_inv, nominal_d_function(funcs.uncertainty_d)
+        ),
         controller_defaults(canonical_scenario(scenario)),
         "double",
         command=command,
@@ -383,6 +387,8 @@ class SimParams(ctypes.Structure):
         ("n_followers", ctypes.c_int),
         ("variant", ctypes.c_int),
         ("adaptation", ctypes.c_int),
+        ("psi_input", ctypes.c_int),
+        ("reserved", ctypes.c_int),
         ("gains", ctypes.c_double * N_GAINS),
         ("centres", _DBL),
         ("widths", _DBL),
@@ -469,6 +475,7 @@ def run(
         n_followers=lay.n_followers,
         variant=VARIANTS.index(variant),
         adaptation=ADAPTATION_LAWS.index(cfg.adaptation),
+        psi_input=PSI_INPUTS.index(scenario.fuzzy.psi_input),
         gains=(ctypes.c_double * N_GAINS)(*gains_of(cfg)),
         **{
             name: keep[name].ctypes.data_as(_INT if keep[name].dtype == np.intc else _DBL)

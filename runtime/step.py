@@ -43,7 +43,7 @@ from runtime.log import LOG_NAMES, row_counts
 from runtime.model_functions import ModelFunctions
 from runtime.plant import disturbance_mx, team_rk4_function
 from runtime.scenario import Scenario
-from runtime.sliding_mode import ControllerConfig, controller_step_function
+from runtime.sliding_mode import ControllerConfig, controller_step_function, nominal_d_function
 
 #: Rows of the robots' run-time parameters ``P`` (one column per robot, leader first):
 #: Delta = [eps, eps'] (eq. 30), pi's amplitudes [x, y, theta], omega, phase (eq. 31),
@@ -206,7 +206,10 @@ def team_step_function(
     N, F, M, D = lay.n_robots, lay.n_followers, lay.n_rules, lay.history
     T = scenario.controller_period
     lidx = list(lay.leader_index)
-    ctrl = controller_step_function(funcs.relative_state, funcs.G_inv, T, cfg, scenario.fuzzy)
+    nominal = nominal_d_function(funcs.uncertainty_d)
+    ctrl = controller_step_function(
+        funcs.relative_state, funcs.G_inv, T, cfg, scenario.fuzzy, nominal_d=nominal
+    )
     ctrl_map = ctrl.map(F)
     plant = team_plant_function(scenario, funcs)
 
@@ -231,7 +234,14 @@ def team_step_function(
     H_next = ca.horzcat(ca.vec(msg), H[:, 0 : D - 1]) if D > 0 else H
     own = seen[:, 1:]
     u_f, s, d_hat, theta_next, x_rel = ctrl_map(
-        V_next[0:3, :], V_next[3:6, :], own[0:3, :], own[3:6, :], x_d, Theta, r
+        V_next[0:3, :],
+        V_next[3:6, :],
+        own[0:3, :],
+        own[3:6, :],
+        x_d,
+        Theta,
+        r,
+        V_next[6:8, :],  # u_i: the leader's previous input, as received over the link
     )
     if lay.views_differ:
         rel = funcs.relative_state.map(F)(q[:, lidx], dq[:, lidx], q[:, 1:], dq[:, 1:], r)

@@ -38,9 +38,10 @@ def _identical(a, b) -> None:
 
 def test_every_setting_on_gives_the_same_bits(paper_functions):
     """line-circle-degraded: ra-smc until its controller for follower 3 sees l <= r
-    (2.197 s), smc over 1 s."""
+    (2.197 s), smc and ra-smc-ff (which feeds forward the leader's input received with
+    its state, delayed and held with it) over 1 s."""
     sc = load_scenario("line-circle-degraded")
-    for variant, duration in (("ra-smc", 2.5), ("smc", 1.0)):
+    for variant, duration in (("ra-smc", 2.5), ("smc", 1.0), ("ra-smc-ff", 1.0)):
         run = dataclasses.replace(sc, duration=duration)
         py = simulate(run, variant, paper_functions, progress=False)
         c = simulate(run, variant, paper_functions, progress=False, backend="c")
@@ -51,8 +52,9 @@ def test_every_setting_on_gives_the_same_bits(paper_functions):
         if variant == "ra-smc":
             assert c.stop is not None and "saw l =" in c.stop.reason and c.stop.follower == 3
             assert 2.0 < c.stop.time < 2.5
-        else:
+        elif variant == "smc":
             assert c.stop is None
+        assert np.abs(log.leader_seen[:, :, 6:]).max() > 0.1  # u_i over the link
 
 
 def test_overrides_per_follower_on_a_chain(paper_functions):

@@ -5,7 +5,8 @@ eq. 31, the gains and memberships of eq. 12-21, the desired states, the radius, 
 initial poses, the duration) reaches the library at run time, so a seed sweep compiles
 once; and making them parameters changed no bit of the paper's runs: the logs of both
 backends hash as those of the implementation that compiled them in (recorded below
-from it, 0.5 s of each case).
+from it, 0.5 s of each case, with the FIS input that implementation had: the wrapped
+psi, ``[fuzzy] psi_input = "wrapped"``).
 """
 
 from __future__ import annotations
@@ -129,9 +130,11 @@ def digest(log: SimulationLog) -> str:
 
 
 def _scenario(name: str):
+    """The case's scenario over 0.5 s with the FIS input of those logs (wrapped psi)."""
     text = {"chain-sigma": CHAIN, "k3-proj": K3}
     sc = parse_scenario(text[name], f"{name}.toml") if name in text else load_scenario(name)
-    return dataclasses.replace(sc, duration=0.5)
+    fuzzy = dataclasses.replace(sc.fuzzy, psi_input="wrapped")
+    return dataclasses.replace(sc, duration=0.5, fuzzy=fuzzy)
 
 
 @pytest.mark.parametrize(("name", "variant", "backend"), sorted(BEFORE))
