@@ -54,18 +54,7 @@ def robot_rk4_function(robot_dynamics: ca.Function, dt: float, substeps: int) ->
 
 
 def team_rk4_function(robot_dynamics: ca.Function, n: int, dt: float, substeps: int) -> ca.Function:
-    """``plant_step(t, X[6 x N], U[2 x N], Delta[2 x N], amp[3 x N], omega[1 x N],
-    phase[1 x N]) -> X_next``: every robot's :func:`robot_rk4_function`, mapped over the
-    team (the C of a large team stays a loop); the uncertainties are run-time inputs."""
-    rk4 = robot_rk4_function(robot_dynamics, dt, substeps).map(n)
-    t, X, U = ca.MX.sym("t"), ca.MX.sym("X", 6, n), ca.MX.sym("U", 2, n)
-    delta, amp = ca.MX.sym("Delta", 2, n), ca.MX.sym("amp", 3, n)
-    omega, phase = ca.MX.sym("omega", 1, n), ca.MX.sym("phase", 1, n)
-    x_next = rk4(t, X, U, delta, amp, omega, phase)
-    return ca.Function(
-        "plant_step",
-        [t, X, U, delta, amp, omega, phase],
-        [x_next],
-        ["t", "X", "U", "Delta", "amp", "omega", "phase"],
-        ["X_next"],
-    )
+    """``(t, X[6 x N], U[2 x N], Delta[2 x N], amp[3 x N], omega[1 x N], phase[1 x N]) ->
+    X_next``: :func:`robot_rk4_function` mapped over the team (the C of a large team stays
+    a loop); the uncertainties are run-time inputs, one column per robot (``t`` shared)."""
+    return robot_rk4_function(robot_dynamics, dt, substeps).map(n)
