@@ -421,7 +421,6 @@ def _functions(lib: ctypes.CDLL) -> tuple:
         ctypes.POINTER(ctypes.c_longlong),
         _INT,
         ctypes.POINTER(ctypes.c_double),
-        _INT,
     ]
     close.restype = None
     close.argtypes = [ctypes.c_void_p]
@@ -485,7 +484,7 @@ def run(
     streams = scenario.streams()
     ptrs = (_DBL * len(buffers))(*(b.ctypes.data_as(_DBL) for b in buffers))
     done, who, l_bad = ctypes.c_longlong(0), ctypes.c_int(-1), ctypes.c_double(0.0)
-    seen, opened = ctypes.c_int(0), ctypes.c_int(0)
+    opened = ctypes.c_int(0)
     ctx = open_(ctypes.byref(params), ctypes.byref(opened))
     if not ctx:
         raise FormationError(_sim_code(opened.value).error or "the C backend could not start")
@@ -509,7 +508,6 @@ def run(
                 ctypes.byref(done),
                 ctypes.byref(who),
                 ctypes.byref(l_bad),
-                ctypes.byref(seen),
             )
             seconds = time.perf_counter() - start
             if seconds < CHUNK_SECONDS / 2:  # aim at CHUNK_SECONDS per call
@@ -525,9 +523,8 @@ def run(
     sim = _sim_code(code)
     if sim.error is not None:
         raise FormationError(sim.error)
-    if sim.stop == CLOSE:
-        kind = SEEN_CLOSE if seen.value else CLOSE
-        return done.value, Problem(done.value, kind, who.value, l_bad.value)
+    if sim.stop in (CLOSE, SEEN_CLOSE):
+        return done.value, Problem(done.value, sim.stop, who.value, l_bad.value)
     if sim.stop == SPEED:
         return done.value, Problem(done.value, SPEED, who.value, speed=l_bad.value)
     if sim.stop == NONFINITE:

@@ -119,7 +119,7 @@ def first_bad(
     for arr in rows.values():
         finite &= np.all(np.isfinite(arr), axis=0)
     close = np.any(rows["l"] <= radius, axis=0)
-    seen = np.any(rows["l_seen"] <= radius, axis=0)
+    seen = np.any(rows.get("l_seen", rows["l"]) <= radius, axis=0)
     first = {
         CLOSE: int(np.argmax(close)) if close.any() else K,
         SEEN_CLOSE: int(np.argmax(seen)) if seen.any() else K,

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from runtime.outcome import CLOSE, NONFINITE, SPEED
+from runtime.outcome import CLOSE, NONFINITE, SEEN_CLOSE, SPEED
 
 
 @dataclass(frozen=True)
@@ -201,5 +201,11 @@ SIM_CODES: tuple[SimCode, ...] = (
     ),
     SimCode(
         "FSIM_SPEED", 5, "a robot's speed sqrt(xdot^2 + ydot^2) exceeds the speed limit", stop=SPEED
+    ),
+    SimCode(
+        "FSIM_SEEN_CLOSE",
+        6,
+        "a follower's controller saw l <= r (noise, a delayed or lost message; the true l > r)",
+        stop=SEEN_CLOSE,
     ),
 )

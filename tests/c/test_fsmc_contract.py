@@ -168,6 +168,7 @@ def test_sim_driver_prints_the_declared_codes_and_ranks_stops_as_outcome():
         plant_header="plant.h",
         sim_codes=codes.SIM_CODES,
         layout="{}",
+        robot_rows=9,
     )
     for c in codes.SIM_CODES:
         assert re.search(rf"^#define {c.name} {c.value} /\* ", text, re.M), c.name

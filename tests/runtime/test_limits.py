@@ -77,17 +77,19 @@ def test_infinite_duration_is_one_line(tmp_path, capsys):
 
 
 def test_a_log_larger_than_memory_is_refused_with_the_numbers(tmp_path, capsys, monkeypatch):
-    """1e12 s of line-circle: 1e15 periods x (2 followers ... 44 rows) x 8 B, twice."""
+    """1e12 s of line-circle: 1e15 periods x (2 followers ... 85 rows) x 8 B, twice."""
     have_now = simulate_module.available_memory()
     monkeypatch.setattr(simulate_module, "available_memory", lambda: have_now)
     path = _variant(tmp_path, "duration = 20.0", "duration = 1e12")
     sc = load_scenario(path)
-    rows = 2 * (1 + 1 + 2 + 2 + 2 + 2 + 2) + 2 + 6 * 3  # F = 2 followers, N = 3 robots
+    # F = 2 followers (l, psi, s, u, d, d_hat, theta_norm; seen: l, psi, own state, the
+    # leader's message), u_leader, N = 3 robots (X, u_plant, at_limit)
+    rows = 2 * (1 + 1 + 2 + 2 + 2 + 2 + 2) + 2 * (1 + 1 + 6 + 8) + 2 + 3 * (6 + 2 + 1)
     assert log_bytes(sc, 1) == 8 * 10**15 * rows
     line = _cli_error(
         ["simulate", str(path), "--no-figures", "--out", str(tmp_path / "out")], capsys
     )
-    assert f"needs 625 PiB ({2 * 8 * 10**15 * rows} bytes)" in line
+    assert f"needs 1.21e+03 PiB ({2 * 8 * 10**15 * rows} bytes)" in line
     assert "available" in line and "--log-every" in line
     have = int(line.split("PiB (")[1].split(" bytes) are available")[0].split("(")[-1])
     assert have == have_now
@@ -100,17 +102,18 @@ def test_the_memory_estimate_is_what_a_run_allocates(funcs, monkeypatch):
     stores: list[dict] = []
     inner = simulate_module._run_python
 
-    def spy(step, scenario, n_periods, chunk, X, ref, Theta, store, *rest):
+    def spy(step, scenario, n_periods, chunk, state, consts, store, *rest):
         stores.append(store)
-        return inner(step, scenario, n_periods, chunk, X, ref, Theta, store, *rest)
+        return inner(step, scenario, n_periods, chunk, state, consts, store, *rest)
 
     monkeypatch.setattr(simulate_module, "_run_python", spy)
     for every in (1, 3):
         simulate(sc, "smc", funcs, progress=False, log_every=every)
         assert log_bytes(sc, every) == sum(a.nbytes for a in stores[-1].values())
-        # 4 followers: l, psi 1 row, s, u, d, d_hat, theta_norm 2 rows each; u_leader 2;
-        # X 6 x 5
-        assert log_bytes(sc, every) == 8 * (-(-50 // every)) * (4 * 12 + 2 + 30)
+        # 4 followers: l, psi 1 row, s, u, d, d_hat, theta_norm 2 rows each, l_seen,
+        # psi_seen 1, x_seen 6, leader_seen 8; u_leader 2; 5 robots: X 6, u_plant 2,
+        # at_limit 1
+        assert log_bytes(sc, every) == 8 * (-(-50 // every)) * (4 * (12 + 16) + 2 + 5 * 9)
     need = 2 * log_bytes(sc, 1)
     monkeypatch.setattr(simulate_module, "available_memory", lambda: need - 1)
     with pytest.raises(FormationError, match=f"needs .* \\({need} bytes\\)"):
