@@ -14,8 +14,8 @@ the leader's reference and tracker): everything else is passed when a run starts
 the struct ``fsim_params`` (:class:`SimParams`)::
 
     double T, speed_limit, radius;  long long log_every;
-    int n_robots, n_followers, variant, adaptation;       /* FSMC_VARIANT_*, FSMC_ADAPT_* */
-    int psi_input;                                        /* FSMC_PSI_* */
+    int n_robots, n_followers, variant, adaptation, psi_input, reserved;
+                                 /* FSMC_VARIANT_*, FSMC_ADAPT_*, FSMC_PSI_*, 0 */
     double gains[11];            /* lambda[2] kappa[2] eta[2] Gamma[2] boundary sigma bound */
     const double *centres, *widths;   /* [m][K] memberships of eq. 12 */
     const int *leader;                /* [F] each follower's leader (robot index) */
@@ -397,6 +397,7 @@ class SimParams(ctypes.Structure):
         ("variant", ctypes.c_int),
         ("adaptation", ctypes.c_int),
         ("psi_input", ctypes.c_int),
+        ("reserved", ctypes.c_int),
         ("gains", ctypes.c_double * N_GAINS),
         ("centres", _DBL),
         ("widths", _DBL),
@@ -429,7 +430,6 @@ def _functions(lib: ctypes.CDLL) -> tuple:
         ctypes.POINTER(ctypes.c_longlong),
         _INT,
         ctypes.POINTER(ctypes.c_double),
-        _INT,
     ]
     close.restype = None
     close.argtypes = [ctypes.c_void_p]
@@ -493,7 +493,7 @@ def run(
     streams = scenario.streams()
     ptrs = (_DBL * len(buffers))(*(b.ctypes.data_as(_DBL) for b in buffers))
     done, who, l_bad = ctypes.c_longlong(0), ctypes.c_int(-1), ctypes.c_double(0.0)
-    seen, opened = ctypes.c_int(0), ctypes.c_int(0)
+    opened = ctypes.c_int(0)
     ctx = open_(ctypes.byref(params), ctypes.byref(opened))
     if not ctx:
         raise FormationError(_sim_code(opened.value).error or "the C backend could not start")
@@ -517,7 +517,6 @@ def run(
                 ctypes.byref(done),
                 ctypes.byref(who),
                 ctypes.byref(l_bad),
-                ctypes.byref(seen),
             )
             seconds = time.perf_counter() - start
             if seconds < CHUNK_SECONDS / 2:  # aim at CHUNK_SECONDS per call
@@ -533,9 +532,8 @@ def run(
     sim = _sim_code(code)
     if sim.error is not None:
         raise FormationError(sim.error)
-    if sim.stop == CLOSE:
-        kind = SEEN_CLOSE if seen.value else CLOSE
-        return done.value, Problem(done.value, kind, who.value, l_bad.value)
+    if sim.stop in (CLOSE, SEEN_CLOSE):
+        return done.value, Problem(done.value, sim.stop, who.value, l_bad.value)
     if sim.stop == SPEED:
         return done.value, Problem(done.value, SPEED, who.value, speed=l_bad.value)
     if sim.stop == NONFINITE:

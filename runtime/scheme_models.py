@@ -73,36 +73,37 @@ def load_scheme_functions(
     tell its scheme and order; one clear error when missing or of no known kind."""
     if root is None:
         ref = resolve_model(model)
-        folder, model = ref.casadi_dir, ref.label
+        folder, name, label = ref.casadi_dir, ref.name, ref.label
     else:
-        folder = Path(root) / str(model) / "casadi"
+        folder, name = Path(root) / str(model) / "casadi", str(model)
+        label = name
     if not folder.is_dir():
         raise FormationError(
-            f"no generated functions for model {model!r} ({display_path(folder)} missing): "
-            f"run `formation generate --model {model}`"
+            f"no generated functions for model {label!r} ({display_path(folder)} missing): "
+            f"run `formation generate --model {label}`"
         )
     order = 1 if (folder / "robot_kinematics.casadi").is_file() else 2
-    rel = _load(folder, model, "relative_state")
+    rel = _load(folder, label, "relative_state")
     outputs = tuple(rel.name_out())
     kinds = [k for k, v in RELATIVE_OUTPUTS.items() if v == outputs and k[1] == order]
     if not kinds:
         raise FormationError(
-            f"model {model!r}: relative_state has outputs {list(outputs)}, which is no "
+            f"model {label!r}: relative_state has outputs {list(outputs)}, which is no "
             "scheme the simulator knows (l-psi or l-l, order 1 or 2)"
         )
     plant_name, plant_outputs = PLANTS[order]
-    plant = _load(folder, model, plant_name)
+    plant = _load(folder, label, plant_name)
     if tuple(plant.name_out()) != plant_outputs:
         raise FormationError(
-            f"model {model!r}: {plant_name} has outputs {plant.name_out()}, the simulator "
+            f"model {label!r}: {plant_name} has outputs {plant.name_out()}, the simulator "
             f"needs {list(plant_outputs)}"
         )
     return SchemeFunctions(
-        name=model,
+        name=name,
         scheme=kinds[0][0],
         order=order,
         relative_state=rel,
-        G_inv=_load(folder, model, "G_inv"),
-        uncertainty_d=_load(folder, model, "uncertainty_d"),
+        G_inv=_load(folder, label, "G_inv"),
+        uncertainty_d=_load(folder, label, "uncertainty_d"),
         plant=plant,
     )

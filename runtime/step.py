@@ -241,7 +241,7 @@ def team_step_function(
         x_d,
         Theta,
         r,
-        V_next[6:8, :],  # u_i: the leader's input as received, the message's U_prev
+        V_next[6:8, :],  # u_i: the leader's previous input, as received over the link
     )
     if lay.views_differ:
         rel = funcs.relative_state.map(F)(q[:, lidx], dq[:, lidx], q[:, 1:], dq[:, 1:], r)

@@ -48,7 +48,7 @@ def error_of(tmp_path, text) -> InputFileError:
 
 def test_shipped_scenarios():
     paper = ["line-circle", "line-sine", "pentagon-line", "triangle-circle"]
-    assert scenario_names() == sorted([*paper, "ll-triangle"])
+    assert scenario_names() == sorted([*paper, "line-circle-degraded", "ll-triangle"])
     for name in paper:
         s = load_scenario(name)
         assert s.name == name
