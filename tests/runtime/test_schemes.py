@@ -66,13 +66,19 @@ def test_ll_triangle_mixes_the_schemes():
         ("leader = [1, 2]", "leader = [1, 9]", "followers[1].leader", "no robot number 9"),
         ("leader = [1, 2]", "leader = [1, 3]", "followers[1].leader", "itself"),
         ("desired = [0.4, 0.4]", "desired = [0.4, 0.04]", "followers[1].desired[1]", "radius"),
-        ('name = "t"', 'name = "t"\nmodel_ll = "../x"', "model_ll", "model folder"),
+        ('name = "t"', 'name = "t"\nmodel_ll = "a\\nb"', "model_ll", "path to a model file"),
     ],
 )
 def test_ll_scenario_mistakes_name_the_key(old, new, key, words):
     with pytest.raises(InputFileError) as ei:
         parse_scenario(BASE.replace(old, new), "t.toml")
     assert ei.value.key == key and words in str(ei.value)
+
+
+def test_model_ll_takes_a_path_relative_to_the_scenario_file(tmp_path):
+    sc = parse_scenario(BASE.replace('name = "t"', 'name = "t"\nmodel_ll = "../m/x.toml"'),
+                        str(tmp_path / "s" / "t.toml"))  # fmt: skip
+    assert sc.model_ll == str(tmp_path / "m" / "x.toml")
 
 
 def test_a_cycle_through_a_second_reference_is_refused():
