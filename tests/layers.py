@@ -6,7 +6,8 @@ claims) and the layers it may import; a module may always import modules of its 
 layer. ``tests/tool/test_architecture.py`` checks every module of the tree against it.
 
 The runtime layers stack as base < ccode < core < fsmc < backends < results, export;
-derive sits beside them on base and ccode only; cli, the one composition point, sits on
+the api (the ``runtime`` package's names) sits on all of them; derive sits beside them on
+base and ccode only; cli, the one composition point, sits on
 everything.
 """
 
@@ -28,7 +29,7 @@ class Layer:
 LAYERS: tuple[Layer, ...] = (
     Layer(
         "base",
-        ("runtime", "runtime.base.*"),
+        ("runtime.base.*",),
         (),
         "errors, paths, angles, C names, atomic folders, banners, Jinja2 environment",
     ),
@@ -63,11 +64,17 @@ LAYERS: tuple[Layer, ...] = (
         ("base", "ccode", "core", "fsmc", "backends"),
         "formation export-c",
     ),
+    Layer(
+        "api",
+        ("runtime", "runtime.api"),
+        ("base", "ccode", "core", "fsmc", "backends", "results", "export"),
+        "the Python API: the runtime package's names, loaded lazily from runtime.api",
+    ),
     Layer("derive", ("derive.*",), ("base", "ccode"), "the SymPy derivation and generation"),
     Layer(
         "cli",
         ("runtime.cli.*",),
-        ("base", "ccode", "core", "fsmc", "backends", "results", "export", "derive"),
+        ("base", "ccode", "core", "fsmc", "backends", "results", "export", "api", "derive"),
         "the formation command: the one composition point",
     ),
 )

@@ -313,7 +313,7 @@ def test_the_graph_covers_every_module_and_the_known_imports():
 
 def test_every_module_has_a_layer():
     assert [m for m in project_modules(ROOT) if layer_of(m) is None] == []
-    assert layer_of("runtime") == "base" and layer_of("runtime.base.angles") == "base"
+    assert layer_of("runtime") == "api" and layer_of("runtime.base.angles") == "base"
     assert layer_of("runtime.fuzzy") == "core" and layer_of("runtime.fsmc.model") == "fsmc"
     assert layer_of("runtime.simulate") == "backends" and layer_of("runtime.cli") == "cli"
     assert layer_of("derive.codegen.artifacts") == "derive"

@@ -1,0 +1,93 @@
+"""The Python API's examples, run: every public function of :mod:`runtime.api` and
+:mod:`derive.api` has a numpydoc Examples section, and each runs as a doctest (the
+outputs are the real results: a changed number fails the test)."""
+
+from __future__ import annotations
+
+import doctest
+import importlib
+import inspect
+import subprocess
+import sys
+
+import pytest
+
+import derive
+import runtime
+
+#: Examples of more than about a second (a whole derivation and audit, a generation).
+SLOW = {"derive.api.check_model", "derive.api.generate_model", "derive.api.check_generated"}
+
+MODULES = ("runtime.api", "derive.api")
+
+
+def _tests() -> list[doctest.DocTest]:
+    finder = doctest.DocTestFinder(exclude_empty=False)
+    out = []
+    for name in MODULES:
+        out += [t for t in finder.find(importlib.import_module(name)) if t.examples]
+    return out
+
+
+TESTS = {t.name: t for t in _tests()}
+
+
+def _param(name: str):
+    return pytest.param(name, marks=pytest.mark.slow) if name in SLOW else name
+
+
+@pytest.mark.parametrize("name", [_param(n) for n in sorted(TESTS)])
+def test_example_runs(name, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("FORMATION_DATA", str(tmp_path / "data"))
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    test = TESTS[name]
+    runner.run(test, out=lambda s: print(s, end=""))
+    result = runner.summarize(verbose=False)
+    assert result.attempted > 0
+    assert result.failed == 0, f"{name}: {result.failed} example(s) failed (output above)"
+
+
+@pytest.mark.parametrize("package", [runtime, derive])
+def test_every_public_function_has_a_numpydoc_example(package):
+    api = importlib.import_module(f"{package.__name__}.api")
+    assert package.__doc__ and api.__doc__
+    assert list(package.__all__) == list(api.__all__)
+    functions = [n for n in api.__all__ if inspect.isfunction(getattr(api, n))]
+    assert len(functions) >= 7
+    for n in functions:
+        doc = inspect.getdoc(getattr(api, n)) or ""
+        assert "Examples\n--------" in doc and ">>> " in doc, n
+        assert "Returns\n-------" in doc, n
+        assert f"{api.__name__}.{n}" in TESTS, n
+
+
+@pytest.mark.parametrize("package", [runtime, derive])
+def test_the_package_exports_resolve(package):
+    for n in package.__all__:
+        assert getattr(package, n) is getattr(importlib.import_module(f"{package.__name__}.api"), n)
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        package.nope  # noqa: B018
+    assert set(package.__all__) <= set(dir(package))
+
+
+def test_light_imports_stay_light():
+    """``import runtime.base.errors`` (and ``import runtime``, ``import derive``) execute the
+    packages' ``__init__`` but load neither CasADi, SymPy nor matplotlib."""
+    code = (
+        "import sys, runtime.base.errors, runtime, derive\n"
+        "heavy = [m for m in ('casadi', 'sympy', 'matplotlib') if m in sys.modules]\n"
+        "print(heavy)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+@pytest.mark.parametrize("package", [runtime, derive])
+def test_no_api_name_is_a_submodule(package):
+    """A lazy name equal to a submodule's would be the module or the function depending on
+    what was imported first."""
+    import pkgutil
+
+    subs = {m.name for m in pkgutil.iter_modules(package.__path__)}
+    assert set(package.__all__).isdisjoint(subs)
