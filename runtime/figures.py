@@ -9,6 +9,8 @@ Figures (each function writes one PNG and returns its path):
 - :func:`trajectory_figure`        Fig. 5, 10, 11, 12: paths, robots as oriented discs
   at ``snapshots`` instants, dashed formation links (follower to its leader) at those
   instants, squares at the start positions.
+- :func:`formation_shape_figure`   the formation's shape at a few instants in the team
+  leader's frame, with the desired castor points (where a long path hides the shape).
 - :func:`formation_states_figure`  Fig. 6: ``l`` and ``psi`` of every follower vs time
   for each controller, with the desired values dashed. ``psi`` is drawn as
   ``psi^d + wrap(psi - psi^d)`` so that a desired angle of ``pi`` (pentagon
@@ -17,6 +19,14 @@ Figures (each function writes one PNG and returns its path):
 - :func:`sliding_surfaces_figure`  Fig. 8: ``s_1``, ``s_2`` vs time and the 3-D
   trajectory ``(t, s_1, s_2)``.
 - :func:`compensator_figure`       Fig. 9: ``d`` and ``d_hat`` per component.
+
+Every time series is drawn over the whole run and, beside it, over the second half:
+the window of ``metrics.json`` (:func:`runtime.metrics.window_mask`), annotated with its
+numbers (computed by :func:`runtime.metrics.follower_metrics`, as ``metrics.json`` is), so
+the start-up transient does not set the scale of the steady state. Subscripts name each
+follower's own leader (``l_23`` for follower 3 of robot 2). Controllers have distinct
+styles and a drawing order (:data:`CONTROLLER_STYLES`): R-A SMC (sat), dashed, is drawn
+over the wider solid R-A SMC, so each stays visible where they coincide.
 
 Rendering uses :class:`matplotlib.figure.Figure` with the Agg canvas (no pyplot,
 no global state, no display) under a fixed style, and PNG metadata without the
@@ -40,11 +50,21 @@ from mpl_toolkits.mplot3d.axes3d import Axes3D
 
 from runtime.base.angles import wrap_angle
 from runtime.log import SimulationLog
+from runtime.metrics import follower_metrics, window_mask
 
 #: Colours per robot (index 0 the leader) and per controller.
 ROBOT_COLOURS = ("#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2")
 CONTROLLER_COLOURS = {"ra-smc": "#1f77b4", "smc": "#d62728", "ra-smc-sat": "#2ca02c"}
 _FALLBACK = ("#9467bd", "#ff7f0e", "#8c564b", "#17becf")
+#: Line style, width and drawing order per controller: R-A SMC wide and solid, R-A SMC
+#: (sat) dashed and drawn over it, so where the two coincide both stay visible; the sole
+#: SMC thin, beneath both.
+CONTROLLER_STYLES: dict[str, dict[str, Any]] = {
+    "smc": {"ls": "-", "lw": 0.8, "zorder": 2.0, "alpha": 0.85},
+    "ra-smc": {"ls": "-", "lw": 2.2, "zorder": 2.1, "alpha": 0.9},
+    "ra-smc-sat": {"ls": (0, (4, 2)), "lw": 1.1, "zorder": 2.2, "alpha": 1.0},
+}
+_FALLBACK_STYLE: dict[str, Any] = {"ls": (0, (1, 1.5)), "lw": 1.3, "zorder": 2.3, "alpha": 1.0}
 #: Labels used in legends (the paper's names).
 CONTROLLER_LABELS = {"ra-smc": "R-A SMC", "smc": "SMC", "ra-smc-sat": "R-A SMC (sat)"}
 
@@ -68,6 +88,42 @@ def _colour(name: str, j: int) -> str:
 
 def _label(name: str) -> str:
     return CONTROLLER_LABELS.get(name, name)
+
+
+def _style(name: str, j: int) -> dict[str, Any]:
+    """Keyword arguments of ``plot`` for controller ``name`` (the ``j``-th of its figure)."""
+    return {"color": _colour(name, j), "label": _label(name)} | CONTROLLER_STYLES.get(
+        name, _FALLBACK_STYLE
+    )
+
+
+def _pair(log: SimulationLog, f: int) -> str:
+    """The subscript ``ik`` of follower ``f``: its leader's robot number, then its own
+    (``23`` for follower 3 of robot 2; ``2,13`` when a number has two digits)."""
+    i = int(log.robot_ids[int(log.leader_index[f])])
+    k = int(log.follower_ids[f])
+    return f"{i}{k}" if i < 10 and k < 10 else f"{i},{k}"
+
+
+def _second_half(t: np.ndarray) -> np.ndarray:
+    """The samples of the metrics' window (``metrics.json``: the second half of the run)."""
+    return window_mask(t, "second-half")
+
+
+def _note(ax: Any, lines: list[str]) -> None:
+    """A small box of numbers in the corner of a panel."""
+    ax.text(
+        0.02,
+        0.96,
+        "\n".join(lines),
+        transform=ax.transAxes,
+        va="top",
+        ha="left",
+        fontsize=6.5,
+        family="monospace",
+        bbox={"boxstyle": "round,pad=0.3", "fc": "white", "ec": "#999", "alpha": 0.85},
+        zorder=5,
+    )
 
 
 def _save(fig: Figure, path: Path | str) -> Path:
@@ -133,29 +189,51 @@ def trajectory_figure(
         return _save(fig, path)
 
 
+def _metric_lines(
+    logs: Mapping[str, SimulationLog], key: str, f: int, fmt: str, unit: str
+) -> list[str]:
+    """``<controller>: <metric>`` for follower ``f``, the numbers of ``metrics.json``."""
+    out = []
+    for name, log in logs.items():
+        value = float(follower_metrics(log)[key][f])
+        out.append(f"{_label(name):<13} {value:{fmt}} {unit}".rstrip())
+    return out
+
+
 def formation_states_figure(logs: Mapping[str, SimulationLog], path: Path | str) -> Path:
-    """Fig. 6: ``l_1k`` and ``psi_1k`` vs time for every controller, desired dashed."""
+    """Fig. 6: ``l_ik`` and ``psi_ik`` vs time for every controller, desired dashed; beside
+    each, the second half (the window of ``metrics.json``) zoomed, with the RMS errors."""
     first = next(iter(logs.values()))
     names = _follower_names(first)
     desired = first.desired
     with matplotlib.rc_context(_STYLE):
-        fig = _new(8.0, 2.0 * len(names) + 0.5)
-        axes = fig.subplots(len(names), 2, squeeze=False)
+        fig = _new(13.0, 2.1 * len(names) + 0.6)
+        axes = fig.subplots(len(names), 4, squeeze=False)
         for j, (name, log) in enumerate(logs.items()):
             t, l, psi = log.t, log.l, log.psi
+            m = _second_half(t)
             for f in range(len(names)):
-                c = _colour(name, j)
-                axes[f, 0].plot(t, l[:, f], color=c, label=_label(name))
                 shown = desired[f, 1] + wrap_angle(psi[:, f] - desired[f, 1])
-                axes[f, 1].plot(t, shown, color=c, label=_label(name))
+                for c, y in ((0, l[:, f]), (2, shown)):
+                    axes[f, c].plot(t, y, **_style(name, j))
+                    axes[f, c + 1].plot(t[m], y[m], **_style(name, j))
         t = first.t
-        for f, n in enumerate(names):
-            axes[f, 0].axhline(desired[f, 0], color="k", ls="--", lw=0.8, label="desired")
-            axes[f, 1].axhline(desired[f, 1], color="k", ls="--", lw=0.8, label="desired")
-            axes[f, 0].set_ylabel(f"$l_{{1{n}}}$ [m]")
-            axes[f, 1].set_ylabel(f"$\\psi_{{1{n}}}$ [rad]")
-            for ax in axes[f]:
-                ax.set_xlim(t[0], t[-1])
+        for f in range(len(names)):
+            ik = _pair(first, f)
+            for c, (sym, unit, key) in enumerate(
+                ((f"l_{{{ik}}}", "m", "rms_l"), (f"\\psi_{{{ik}}}", "rad", "rms_psi"))
+            ):
+                full, zoom = axes[f, 2 * c], axes[f, 2 * c + 1]
+                for ax in (full, zoom):
+                    ax.axhline(desired[f, c], color="k", ls="--", lw=0.8, label="desired")
+                full.set_ylabel(f"${sym}$ [{unit}]")
+                full.set_xlim(t[0], t[-1])
+                zoom.set_xlim(t[_second_half(t)][0], t[-1])
+                _note(zoom, [f"RMS e, 2nd half [{unit}]"] + _metric_lines(logs, key, f, ".2e", ""))
+        axes[0, 0].set_title("whole run")
+        axes[0, 1].set_title("second half (metrics.json window)")
+        axes[0, 2].set_title("whole run")
+        axes[0, 3].set_title("second half (metrics.json window)")
         for ax in axes[-1]:
             ax.set_xlabel("t [s]")
         axes[0, 0].legend(loc="best")
@@ -163,20 +241,34 @@ def formation_states_figure(logs: Mapping[str, SimulationLog], path: Path | str)
 
 
 def controls_figure(logs: Mapping[str, SimulationLog], path: Path | str) -> Path:
-    """Fig. 7: ``alpha_k`` and ``beta_k`` of every follower for every controller."""
+    """Fig. 7: ``alpha_k`` and ``beta_k`` of every follower for every controller; beside
+    each, the second half zoomed (the start-up transient sets the scale of the whole run)."""
     first = next(iter(logs.values()))
     names = _follower_names(first)
     with matplotlib.rc_context(_STYLE):
-        fig = _new(8.0, 2.0 * len(names) + 0.5)
-        axes = fig.subplots(len(names), 2, squeeze=False)
+        fig = _new(13.0, 2.1 * len(names) + 0.6)
+        axes = fig.subplots(len(names), 4, squeeze=False)
         for j, (name, log) in enumerate(logs.items()):
             t, u = log.t, log.u
+            m = _second_half(t)
             for f in range(len(names)):
                 for q in range(2):
-                    axes[f, q].plot(t, u[:, f, q], color=_colour(name, j), label=_label(name))
+                    axes[f, 2 * q].plot(t, u[:, f, q], **_style(name, j))
+                    axes[f, 2 * q + 1].plot(t[m], u[m, f, q], **_style(name, j))
+        t0, t1 = first.t[0], first.t[-1]
         for f, n in enumerate(names):
+            for c in range(4):
+                axes[f, c].set_xlim(first.t[_second_half(first.t)][0] if c % 2 else t0, t1)
             axes[f, 0].set_ylabel(f"$\\alpha_{{{n}}}$ [m/s$^2$]")
-            axes[f, 1].set_ylabel(f"$\\beta_{{{n}}}$ [rad/s$^2$]")
+            axes[f, 2].set_ylabel(f"$\\beta_{{{n}}}$ [rad/s$^2$]")
+            for q, unit in ((0, "m/s^3"), (1, "rad/s^3")):
+                key = ("chatter_alpha", "chatter_beta")[q]
+                _note(
+                    axes[f, 2 * q + 1],
+                    [f"chattering, 2nd half [{unit}]"] + _metric_lines(logs, key, f, ".3g", ""),
+                )
+        for c, title in enumerate(("whole run", "second half", "whole run", "second half")):
+            axes[0, c].set_title(title)
         for ax in axes[-1]:
             ax.set_xlabel("t [s]")
         axes[0, 0].legend(loc="best")
@@ -184,7 +276,7 @@ def controls_figure(logs: Mapping[str, SimulationLog], path: Path | str) -> Path
 
 
 def sliding_surfaces_figure(logs: Mapping[str, SimulationLog], path: Path | str) -> Path:
-    """Fig. 8: ``s_1k,1``, ``s_1k,2`` vs time and the 3-D curve ``(t, s_1, s_2)``."""
+    """Fig. 8: ``s_ik,1``, ``s_ik,2`` vs time and the 3-D curve ``(t, s_1, s_2)``."""
     first = next(iter(logs.values()))
     names = _follower_names(first)
     with matplotlib.rc_context(_STYLE):
@@ -199,20 +291,21 @@ def sliding_surfaces_figure(logs: Mapping[str, SimulationLog], path: Path | str)
             axes.append(row)
         for j, (name, log) in enumerate(logs.items()):
             t, s = log.t, log.s
-            c = _colour(name, j)
+            st = _style(name, j)
             for f in range(len(names)):
-                axes[f][0].plot(t, s[:, f, 0], color=c, label=_label(name))
-                axes[f][1].plot(t, s[:, f, 1], color=c, label=_label(name))
-                axes[f][2].plot(t, s[:, f, 0], s[:, f, 1], color=c, label=_label(name))
-        for f, n in enumerate(names):
-            axes[f][0].set_ylabel(f"$s_{{1{n},1}}$")
-            axes[f][1].set_ylabel(f"$s_{{1{n},2}}$")
+                axes[f][0].plot(t, s[:, f, 0], **st)
+                axes[f][1].plot(t, s[:, f, 1], **st)
+                axes[f][2].plot(t, s[:, f, 0], s[:, f, 1], color=st["color"], lw=0.8)
+        for f in range(len(names)):
+            ik = _pair(first, f)
+            axes[f][0].set_ylabel(f"$s_{{{ik},1}}$ [m/s]")
+            axes[f][1].set_ylabel(f"$s_{{{ik},2}}$ [rad/s]")
             ax3 = axes[f][2]
             assert isinstance(ax3, Axes3D)  # projection="3d" above
             ax3.set_box_aspect(None, zoom=0.85)
             ax3.set_xlabel("t [s]")
-            ax3.set_ylabel(f"$s_{{1{n},1}}$")
-            ax3.set_zlabel(f"$s_{{1{n},2}}$")
+            ax3.set_ylabel(f"$s_{{{ik},1}}$")
+            ax3.set_zlabel(f"$s_{{{ik},2}}$")
         for ax in axes[-1][:2]:
             ax.set_xlabel("t [s]")
         axes[0][0].legend(loc="best")
@@ -220,23 +313,114 @@ def sliding_surfaces_figure(logs: Mapping[str, SimulationLog], path: Path | str)
 
 
 def compensator_figure(log: SimulationLog, path: Path | str) -> Path:
-    """Fig. 9: the uncertainty ``d_1k`` and the FIS output ``d_hat_1k``, per component."""
+    """Fig. 9: the uncertainty ``d_ik`` (eq. 8) and the FIS output ``d_hat_ik`` (eq. 13),
+    per component, over the whole run and zoomed on the second half, where the panel gives
+    ``metrics.json``'s ``d_ratio_q`` = RMS(d_hat - d) / RMS(d) (0: d_hat tracks d; 1: no
+    better than d_hat = 0)."""
     names = _follower_names(log)
+    m = _second_half(log.t)
+    ratios = follower_metrics(log)
     with matplotlib.rc_context(_STYLE):
         t, d, dh = log.t, log.d, log.d_hat
-        fig = _new(8.0, 2.0 * len(names) + 0.5)
-        axes = fig.subplots(len(names), 2, squeeze=False)
-        for f, n in enumerate(names):
-            for q in range(2):
-                ax = axes[f, q]
-                ax.plot(t, d[:, f, q], color="#d62728", label=f"$d_{{1{n},{q + 1}}}$")
-                ax.plot(
-                    t, dh[:, f, q], color="#1f77b4", ls="--", label=f"$\\hat d_{{1{n},{q + 1}}}$"
+        fig = _new(13.0, 2.1 * len(names) + 0.6)
+        axes = fig.subplots(len(names), 4, squeeze=False)
+        for f in range(len(names)):
+            ik = _pair(log, f)
+            for q, unit in ((0, "m/s$^2$"), (1, "rad/s$^2$")):
+                for c, sel in ((2 * q, slice(None)), (2 * q + 1, m)):
+                    ax = axes[f, c]
+                    ax.plot(
+                        t[sel], d[sel, f, q], color="#d62728", lw=1.0, label=f"$d_{{{ik},{q + 1}}}$"
+                    )
+                    ax.plot(
+                        t[sel],
+                        dh[sel, f, q],
+                        color="#1f77b4",
+                        ls="--",
+                        lw=1.2,
+                        label=f"$\\hat d_{{{ik},{q + 1}}}$",
+                    )
+                    ax.set_xlim(t[sel][0], t[-1])
+                axes[f, 2 * q].set_ylabel(
+                    f"$d_{{{ik},{q + 1}}}$, $\\hat d_{{{ik},{q + 1}}}$ [{unit}]"
                 )
-                ax.legend(loc="upper right")
-                ax.set_xlim(t[0], t[-1])
+                axes[f, 2 * q].legend(loc="upper right")
+                value = float(ratios[f"d_ratio_{q + 1}"][f])
+                _note(
+                    axes[f, 2 * q + 1],
+                    [f"d ratio {q + 1} = RMS(d^-d)/RMS(d)", f"= {value:.2f} (0: tracks, 1: none)"],
+                )
+        for c, title in enumerate(("whole run", "second half", "whole run", "second half")):
+            axes[0, c].set_title(title)
         for ax in axes[-1]:
             ax.set_xlabel("t [s]")
+        fig.suptitle(
+            f"{_label(str(log.controller))}: d of eq. (8) and the fuzzy estimate d^ (eq. 13)"
+        )
+        return _save(fig, path)
+
+
+def formation_shape_figure(log: SimulationLog, path: Path | str, *, snapshots: int = 6) -> Path:
+    """The formation's shape at ``snapshots`` instants, in the team leader's frame (its
+    centre at the origin, its heading along +x): every robot as an oriented disc, the links
+    to each follower's own leader, and, as crosses, where each follower's castor point
+    should be, ``l^d [cos(psi^d), sin(psi^d)]`` in its leader's frame (eq. 4-6:
+    ``p_i + l^d [cos, sin](theta_i + psi^d)``). Where a trajectory over a long path hides
+    the shape, this shows whether it is held."""
+    t, q, r = log.t, log.q, log.radius
+    lead = log.leader_index.tolist()
+    ids = log.robot_ids.tolist()
+    times = np.linspace(t[0], t[-1], max(snapshots, 1))
+    idx = [int(np.searchsorted(t, x).clip(0, t.size - 1)) for x in times]
+
+    def frame(k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Poses and desired castor points at sample ``k`` in the leader's frame."""
+        x0, y0, th0 = q[k, 0]
+        c, s_ = math.cos(th0), math.sin(th0)
+        rot = np.array([[c, s_], [-s_, c]])
+        xy = (q[k, :, :2] - (x0, y0)) @ rot.T
+        th = q[k, :, 2] - th0
+        want = []
+        for f, li in enumerate(lead):
+            ld, psid = log.desired[f]
+            ang = q[k, li, 2] + psid
+            p = q[k, li, :2] + ld * np.array([math.cos(ang), math.sin(ang)])
+            want.append((p - (x0, y0)) @ rot.T)
+        return np.column_stack([xy, th]), np.array(want).reshape(-1, 2)
+
+    frames = [frame(k) for k in idx]
+    pts = np.concatenate([np.concatenate([a[:, :2], b]) for a, b in frames])
+    half = float(np.abs(pts).max()) + 2.5 * r
+    with matplotlib.rc_context(_STYLE):
+        cols = min(len(idx), 6)
+        rows = math.ceil(len(idx) / cols)
+        fig = _new(2.3 * cols + 0.4, 2.5 * rows + 0.5)
+        axes = fig.subplots(rows, cols, squeeze=False)
+        for n, (k, (poses, want)) in enumerate(zip(idx, frames, strict=True)):
+            ax = axes[n // cols, n % cols]
+            for f, li in enumerate(lead):
+                a, b = poses[li], poses[f + 1]
+                ax.plot([a[0], b[0]], [a[1], b[1]], "k--", lw=0.7)
+                ax.plot(*want[f], marker="x", color="k", ms=5, mew=1.0)
+            for m_, (x, y, th) in enumerate(poses):
+                c = ROBOT_COLOURS[m_ % len(ROBOT_COLOURS)]
+                ax.add_patch(Circle((x, y), r, fill=False, ec=c, lw=1.3))
+                ax.plot([x, x + r * math.cos(th)], [y, y + r * math.sin(th)], color=c, lw=1.3)
+                ax.text(x, y - 1.6 * r, str(ids[m_]), ha="center", va="top", fontsize=6, color=c)
+            ax.set_xlim(-half, half)
+            ax.set_ylim(-half, half)
+            ax.set_aspect("equal")
+            ax.set_title(f"t = {t[k]:.1f} s")
+            if n % cols == 0:
+                ax.set_ylabel("y' [m] (leader's frame)")
+            if n // cols == rows - 1:
+                ax.set_xlabel("x' [m]")
+        for n in range(len(idx), rows * cols):
+            axes[n // cols, n % cols].set_axis_off()
+        ctl = _label(str(log.controller)) if log.controller else ""
+        fig.suptitle(
+            f"Formation shape in leader {ids[0]}'s frame ({ctl}); x: desired castor points"
+        )
         return _save(fig, path)
 
 
@@ -258,6 +442,7 @@ def render_all(
     main = logs.get("ra-smc", next(iter(logs.values())))
     return [
         trajectory_figure(main, outdir / f"{prefix}_trajectory.png", snapshots=snapshots),
+        formation_shape_figure(main, outdir / f"{prefix}_formation_shape.png"),
         formation_states_figure(logs, outdir / f"{prefix}_formation_states.png"),
         controls_figure(logs, outdir / f"{prefix}_controls.png"),
         sliding_surfaces_figure(logs, outdir / f"{prefix}_sliding_surfaces.png"),

@@ -108,6 +108,7 @@ def run_scenario(
     duration: float | None,
     seed: int | None,
     progress: bool,
+    animate: bool = False,
 ) -> ScenarioResult:
     """Simulate one paper scenario under every controller and write its results."""
     scenario = with_overrides(load_scenario(name), duration=duration, seed=seed)
@@ -118,7 +119,7 @@ def run_scenario(
         if runs[v].interrupted:  # a partial run is no reproduction: Ctrl-C ends the command
             raise KeyboardInterrupt
     folder = out / scenario.name
-    metrics = write_results(runs, folder)
+    metrics = write_results(runs, folder, animate=animate)
     return ScenarioResult(
         scenario, figs, runs, metrics, follower_claims(metrics["metrics"]), folder
     )

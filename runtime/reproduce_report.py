@@ -1,19 +1,60 @@
-"""The reproduction report: the paper's claims beside our numbers (Markdown + HTML)."""
+"""The reproduction report: the paper's claims beside our numbers (Markdown + HTML).
+
+The report is a list of sections, each a list of :mod:`runtime.document` blocks: the
+audit, the scenarios (tables, figures, an animation of each), the differences from the
+paper, then the ``sections`` a caller adds (:func:`build_report`), then the long horizon.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
-from runtime.document import Block, Bullets, Heading, Image, Paragraph, Table, to_html, to_markdown
+from runtime.document import (
+    Animation,
+    Block,
+    Bullets,
+    Heading,
+    Image,
+    Paragraph,
+    Table,
+    to_html,
+    to_markdown,
+)
 from runtime.reproduce import REACHED_L, REACHED_PSI, TRACKS_BELOW, ScenarioResult
 from runtime.sliding_mode import VARIANTS
 
+_STYLES = (
+    "R-A SMC wide solid blue, R-A SMC (sat) dashed green drawn over it, SMC thin red; "
+    "right of each panel the second half, the window of metrics.json, with its numbers"
+)
 _FIGURES = (
     ("trajectory", "trajectories of R-A SMC (robots at intervals, formation links, start squares)"),
-    ("formation_states", "l and psi of every follower, all controllers, with the desired values"),
-    ("controls", "follower inputs alpha, beta"),
-    ("sliding_surfaces", "sliding surfaces s_1, s_2 and the 3-D s-trajectory"),
-    ("compensator", "d of eq. (8) against the fuzzy estimate d_hat (R-A SMC)"),
+    (
+        "formation_shape",
+        "the formation's shape at six instants in the leader's frame (R-A SMC); crosses: "
+        "where each follower's castor point should be",
+    ),
+    (
+        "formation_states",
+        "l_ik [m] and psi_ik [rad] of every follower (i its leader), all controllers, "
+        f"desired dashed; {_STYLES}",
+    ),
+    ("controls", f"follower inputs alpha [m/s^2], beta [rad/s^2]; {_STYLES}"),
+    ("sliding_surfaces", "sliding surfaces s_1 [m/s], s_2 [rad/s] and the 3-D s-trajectory"),
+    (
+        "compensator",
+        "d of eq. (8) against the fuzzy estimate d_hat of eq. (13) (R-A SMC), component 1 "
+        "[m/s^2] and 2 [rad/s^2]; second half with the d ratio",
+    ),
+)
+#: What the "d ratio" columns mean, said where they appear.
+D_RATIO_TEXT = (
+    "d ratio q = RMS(d_hat_q - d_q) / RMS(d_q) over the second half, for component q = 1 "
+    "(the l channel, m/s^2) and 2 (the psi channel, rad/s^2) of the uncertainty d of "
+    "eq. (8) and its fuzzy estimate d_hat of eq. (13): 0 when d_hat tracks d exactly, 1 "
+    f"when it does no better than d_hat = 0 (the sole SMC); we say d_hat tracks d below "
+    f"{TRACKS_BELOW}."
 )
 
 
@@ -118,6 +159,13 @@ def _scenario_blocks(res: ScenarioResult) -> list[Block]:
             )
         )
     blocks.append(
+        Paragraph(
+            "Errors over the second half; RMS of the input norm ||u|| = sqrt(alpha^2 + "
+            "beta^2) over the whole run (alpha in m/s^2, beta in rad/s^2); chattering = the "
+            "total variation of beta per second. " + D_RATIO_TEXT
+        )
+    )
+    blocks.append(
         Table(
             (
                 "follower",
@@ -126,9 +174,9 @@ def _scenario_blocks(res: ScenarioResult) -> list[Block]:
                 "RMS e_psi [rad]",
                 "peak e_l [m]",
                 "peak e_psi [rad]",
-                "RMS u",
+                "RMS ||u|| [m/s^2, rad/s^2]",
                 "chattering beta [rad/s^3]",
-                "d ratio 1 / 2",
+                "d ratio 1 / 2 [-]",
             ),
             tuple(rows),
         )
@@ -157,10 +205,10 @@ def _scenario_blocks(res: ScenarioResult) -> list[Block]:
         Table(
             (
                 "follower",
-                "R-A SMC beats SMC in l (SMC/R-A)",
-                "... in psi",
-                "d_hat tracks d (1 / 2)",
-                "formation reached",
+                "R-A SMC beats SMC in l (ratio of RMS e_l, SMC / R-A)",
+                "... in psi (ratio of RMS e_psi)",
+                f"d_hat tracks d: d ratio < {TRACKS_BELOW} (1 / 2)",
+                f"formation reached (peak e_l < {REACHED_L} m, e_psi < {REACHED_PSI} rad)",
             ),
             tuple(claim_rows),
         )
@@ -169,6 +217,20 @@ def _scenario_blocks(res: ScenarioResult) -> list[Block]:
         path = res.out / f"{sc.name}_{key}.png"
         if path.exists():
             blocks.append(Image(path, f"{sc.name}: {caption}"))
+    shown = res.runs.get("ra-smc") or next(iter(res.runs.values()), None)
+    if shown is not None and shown.log.n_samples > 1:
+        from runtime.animation import animation_frames
+
+        videos = [res.out / f"{sc.name}_animation{ext}" for ext in (".mp4", ".gif")]
+        video = next((v for v in videos if v.exists()), None)
+        blocks.append(
+            Animation(
+                animation_frames(shown.log),
+                f"{sc.name}: the formation moving under {shown.controller} (robots with "
+                "headings, dashed links to each follower's leader, trails)",
+                video,
+            )
+        )
     return blocks
 
 
@@ -341,11 +403,17 @@ def _long_horizon_blocks(long_runs: dict, out: Path) -> list[Block]:
 
 
 def build_report(
-    audit: dict, results: list[ScenarioResult], out: Path, *, long_horizon: dict | None = None
+    audit: dict,
+    results: list[ScenarioResult],
+    out: Path,
+    *,
+    long_horizon: dict | None = None,
+    sections: Sequence[Sequence[Block]] = (),
 ) -> list[Path]:
-    """Write ``out/report.md`` and ``out/report.html``; return their paths. With
-    ``long_horizon`` (the result of :func:`runtime.long_horizon.run_long_horizon`) the
-    report gains section 4, the long horizon."""
+    """Write ``out/report.md`` and ``out/report.html``; return their paths. ``sections``
+    (each a list of blocks, starting with its :class:`~runtime.document.Heading`) follow
+    section 3; with ``long_horizon`` (the result of
+    :func:`runtime.long_horizon.run_long_horizon`) the report ends with the long horizon."""
     blocks: list[Block] = [
         Heading("formation-smc: reproducing Qian, Tong, Xu", 1),
         Paragraph(
@@ -388,6 +456,8 @@ def build_report(
         Heading("3. Where our results differ from the paper, and why"),
         Bullets(tuple(_differences(audit, results))),
     ]
+    for section in sections:
+        blocks += list(section)
     if long_horizon is not None:
         blocks += _long_horizon_blocks(long_horizon, out)
     md, page = out / "report.md", out / "report.html"

@@ -35,9 +35,15 @@ def scenario_metrics(runs: dict[str, Run]) -> dict:
 
 
 def write_results(
-    runs: dict[str, Run], out: Path, *, figures_too: bool = True, shown_as: Path | None = None
+    runs: dict[str, Run],
+    out: Path,
+    *,
+    figures_too: bool = True,
+    shown_as: Path | None = None,
+    animate: bool = False,
 ) -> dict:
-    """Logs, metrics.json and (optionally) the figures of one scenario into ``out``.
+    """Logs, metrics.json and (optionally) the figures of one scenario into ``out``; with
+    ``animate``, ``<scenario>_animation.mp4`` of the ``ra-smc`` run (else the first).
 
     ``out`` is usually the private folder of :func:`runtime.base.owned_dir.owned_dir`;
     ``shown_as`` is where it ends up, the folder ``metrics["files"]`` names.
@@ -57,6 +63,11 @@ def write_results(
 
         prefix = next(iter(runs.values())).scenario
         files += figures.render_all(logs, out, prefix=prefix)
+    if animate and logs:
+        from runtime.animation import write_animation  # matplotlib, only when drawing
+
+        main = logs.get("ra-smc", next(iter(logs.values())))
+        files.append(write_animation(main, out / f"{main.scenario}_animation.mp4"))
     final = out if shown_as is None else shown_as
     metrics["files"] = [
         display_path(final / p.relative_to(out)) for p in [*files, out / "metrics.json"]

@@ -39,6 +39,12 @@ def _reproduce() -> ModuleType:
     return reproduce
 
 
+def _animate() -> ModuleType:
+    from runtime.cli import animate
+
+    return animate
+
+
 def _export_c() -> ModuleType:
     from runtime.cli import export_c
 
@@ -53,6 +59,7 @@ COMMANDS: dict[str, tuple[Callable[[], ModuleType], str]] = {
     "simulate": (_simulate, "simulate a scenario with one or all controllers"),
     "reproduce": (_reproduce, "audit + the paper's four scenarios + report"),
     "export-c": (_export_c, "export the follower controller as embedded C"),
+    "animate": (_animate, "an MP4 or GIF of a run: the formation moving"),
 }
 
 

@@ -46,6 +46,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, metavar="N", help="seed of the Delta draws (eq. 30)")
     p.add_argument("--json", action="store_true", help="print the claims as JSON")
     p.add_argument(
+        "--animate",
+        action="store_true",
+        help="also write <scenario>/<scenario>_animation.mp4 of each R-A SMC run (the "
+        "report's HTML animates every scenario either way)",
+    )
+    p.add_argument(
         "--long-horizon",
         action=argparse.BooleanOptionalAction,
         default=False,
@@ -63,6 +69,8 @@ def _command(args: argparse.Namespace) -> str:
             parts += [flag, str(value)]
     if args.long_horizon:
         parts.append("--long-horizon")
+    if args.animate:
+        parts.append("--animate")
     return shlex.join(parts)
 
 
@@ -94,7 +102,15 @@ def _reproduce(args: argparse.Namespace, staging: Path) -> tuple[dict, list, lis
         print("audit: formation check --model paper", file=sys.stderr)
     audit = run_audit("paper")
     results = [
-        run_scenario(name, figs, staging, duration=args.duration, seed=args.seed, progress=progress)
+        run_scenario(
+            name,
+            figs,
+            staging,
+            duration=args.duration,
+            seed=args.seed,
+            progress=progress,
+            animate=args.animate,
+        )
         for name, figs in PAPER_SCENARIOS
     ]
     long_runs = None

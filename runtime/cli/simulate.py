@@ -58,6 +58,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="keep every K-th controller period in the log (default: 1, all)",
     )
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument(
+        "--animate",
+        action="store_true",
+        help="also write <scenario>_animation.mp4, the formation moving (R-A SMC, else the "
+        "first controller run)",
+    )
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
 
 
@@ -93,6 +99,8 @@ def _command(args: argparse.Namespace) -> str:
         parts += ["--log-every", str(args.log_every)]
     if args.no_figures:
         parts.append("--no-figures")
+    if args.animate:
+        parts.append("--animate")
     return shlex.join(parts)
 
 
@@ -117,12 +125,16 @@ def run(args: argparse.Namespace) -> int:
                 )
                 if runs[v].interrupted:  # Ctrl-C: --out stays as it was
                     raise _Interrupted(runs)
-            metrics = write_results(runs, staging, figures_too=not args.no_figures, shown_as=out)
+            metrics = write_results(
+                runs, staging, figures_too=not args.no_figures, shown_as=out, animate=args.animate
+            )
     except _Interrupted as exc:
         runs = exc.runs
         out = interrupted_dir(out)
         with owned_dir(out, command=_command(args), force=args.force) as staging:
-            metrics = write_results(runs, staging, figures_too=not args.no_figures, shown_as=out)
+            metrics = write_results(
+                runs, staging, figures_too=not args.no_figures, shown_as=out, animate=args.animate
+            )
     if args.json:
         print(json.dumps(metrics, indent=2, sort_keys=True))
     else:

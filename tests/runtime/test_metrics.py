@@ -175,7 +175,14 @@ def test_figures_render_and_are_deterministic(tmp_path):
     names = sorted(p.name for p in paths)
     assert names == sorted(
         f"synthetic_{n}.png"
-        for n in ("trajectory", "formation_states", "controls", "sliding_surfaces", "compensator")
+        for n in (
+            "trajectory",
+            "formation_shape",
+            "formation_states",
+            "controls",
+            "sliding_surfaces",
+            "compensator",
+        )
     )
     for p in paths:
         data = p.read_bytes()
@@ -197,6 +204,7 @@ def test_each_figure_function(tmp_path):
         figures.controls_figure({"ra-smc": log}, tmp_path / "controls.png"),
         figures.sliding_surfaces_figure({"ra-smc": log}, tmp_path / "s.png"),
         figures.compensator_figure(log, tmp_path / "d.png"),
+        figures.formation_shape_figure(log, tmp_path / "shape.png"),
     ]
     for p in out:
         assert p.is_file() and p.stat().st_size > 5000
