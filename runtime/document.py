@@ -149,7 +149,7 @@ PLAYER_JS = """
     g.fillText("close-up around the team's centre", ow + 8, 15);
   }
   function start(cv) {
-    var d = JSON.parse(cv.getAttribute("data-frames")), j = 0, last = 0, paused = false;
+    var d = JSON.parse(cv.getAttribute("data-frames")), j = 0, paused = false;
     d.centre = d.q.map(function (q) {
       var sx = 0, sy = 0; q.forEach(function (p) { sx += p[0]; sy += p[1]; });
       return [sx / q.length, sy / q.length];
@@ -160,15 +160,16 @@ PLAYER_JS = """
     }); });
     d.half = half + 3 * d.radius;
     cv.addEventListener("click", function () { paused = !paused; });
-    function tick(now) {
-      if (!paused && now - last >= 50) {
+    function tick() {  // 20 frames per second, on timers (they run in background tabs too)
+      if (!paused) {
         draw(cv, d, j); cv.setAttribute("data-frame", String(j));
-        j = (j + 1) % d.t.length; last = now;
+        j = (j + 1) % d.t.length;
       }
-      window.requestAnimationFrame(tick);
+      window.setTimeout(tick, 50);
     }
     draw(cv, d, 0); cv.setAttribute("data-frame", "0"); cv.setAttribute("data-state", "playing");
-    window.requestAnimationFrame(tick);
+    j = 1 % d.t.length;
+    window.setTimeout(tick, 50);
   }
   Array.prototype.forEach.call(document.querySelectorAll("canvas.formation-animation"), start);
 })();
@@ -187,6 +188,13 @@ def _inline(text: str) -> str:
     return "".join(bold)
 
 
+def _anchor(text: str) -> str:
+    """A heading's id: its first word, lower case, letters, digits and '-' only
+    (``line-circle (§4.1, ...)`` -> ``line-circle``)."""
+    word = text.split(" ")[0].lower()
+    return "".join(c for c in word if c.isascii() and (c.isalnum() or c == "-")) or "section"
+
+
 def to_html(blocks: list[Block], title: str) -> str:
     """One self-contained HTML page (figures embedded)."""
     out = [
@@ -196,7 +204,7 @@ def to_html(blocks: list[Block], title: str) -> str:
     ]
     for b in blocks:
         if isinstance(b, Heading):
-            out.append(f"<h{b.level}>{_inline(b.text)}</h{b.level}>")
+            out.append(f'<h{b.level} id="{_anchor(b.text)}">{_inline(b.text)}</h{b.level}>')
         elif isinstance(b, Paragraph):
             out.append(f"<p>{_inline(b.text)}</p>")
         elif isinstance(b, Bullets):
