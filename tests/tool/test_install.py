@@ -261,6 +261,16 @@ def test_every_command_runs_from_the_installed_wheel_in_any_folder(installed, tm
             "Yc",
         ],
         "export-c": ["export-c", "--out", "Z"],
+        "animate": [
+            "animate",
+            "line-circle",
+            "--duration",
+            "0.2",
+            "--max-frames",
+            "5",
+            "--out",
+            "A.gif",
+        ],  # fmt: skip
         "reproduce": ["reproduce", "--duration", "0.2", "--out", "W"],
     }
     running = {
@@ -296,6 +306,7 @@ def test_every_command_runs_from_the_installed_wheel_in_any_folder(installed, tm
     for out in ("Y", "Yc"):
         assert {p.name for p in (work / out).iterdir()} >= {"metrics.json", "log-smc.npz"}
     assert (work / "Z" / "fsmc_controller.c").is_file()
+    assert (work / "A.gif").read_bytes()[:6] == b"GIF89a"
     assert (work / "W" / "report.md").is_file()
     assert (work / "W" / "line-circle" / "metrics.json").is_file()
     assert list((tmp_path / "cache").iterdir()), "the C backend caches in $FORMATION_CACHE"
