@@ -29,10 +29,9 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
 from runtime.base.errors import FormationError
+from runtime.figures import ROBOT_COLOURS
 from runtime.log import SimulationLog
 
-#: Colours per robot (index 0 the leader), as in :mod:`runtime.figures`.
-ROBOT_COLOURS = ("#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2")
 FORMATS = (".mp4", ".gif")
 #: Most frames of an animation by default (20 fps: 10 s of video).
 MAX_FRAMES = 200
