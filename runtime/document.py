@@ -107,7 +107,8 @@ PLAYER_JS = """
     g.fillStyle = "#fff"; g.fillRect(0, 0, W, H);
     var b = d.bounds, ow = W * 0.6, views = [], half = d.half;
     var s0 = Math.min((ow - 20) / (b[1] - b[0]), (H - 40) / (b[3] - b[2]));
-    views.push({x: 10 + ((ow - 20) - s0 * (b[1] - b[0])) / 2, y: H - 10, s: s0,
+    var top = 30, bottom = H - 10, ch = s0 * (b[3] - b[2]);  // centred in its half
+    views.push({x: 10 + ((ow - 20) - s0 * (b[1] - b[0])) / 2, y: (top + bottom + ch) / 2, s: s0,
                 ox: b[0], oy: b[2], cx: 0, cy: 0, w: ow});
     var s1 = Math.min(W - ow - 20, H - 40) / (2 * half);
     views.push({x: ow + 10 + (W - ow - 20) / 2, y: H / 2 + 10, s: s1, ox: 0, oy: 0,
