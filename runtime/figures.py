@@ -276,7 +276,8 @@ def controls_figure(logs: Mapping[str, SimulationLog], path: Path | str) -> Path
 
 
 def sliding_surfaces_figure(logs: Mapping[str, SimulationLog], path: Path | str) -> Path:
-    """Fig. 8: ``s_ik,1``, ``s_ik,2`` vs time and the 3-D curve ``(t, s_1, s_2)``."""
+    """Fig. 8: ``s_ik,1``, ``s_ik,2`` vs time (an inset zooms on the second half) and the
+    3-D curve ``(t, s_1, s_2)``."""
     first = next(iter(logs.values()))
     names = _follower_names(first)
     with matplotlib.rc_context(_STYLE):
@@ -289,13 +290,22 @@ def sliding_surfaces_figure(logs: Mapping[str, SimulationLog], path: Path | str)
             ]
             row.append(fig.add_subplot(len(names), 3, 3 * f + 3, projection="3d"))
             axes.append(row)
+        insets = [
+            [ax.inset_axes((0.42, 0.42, 0.55, 0.52)) for ax in row[:2]] for row in axes
+        ]  # the second half, the window of metrics.json
         for j, (name, log) in enumerate(logs.items()):
             t, s = log.t, log.s
+            m = _second_half(t)
             st = _style(name, j)
             for f in range(len(names)):
-                axes[f][0].plot(t, s[:, f, 0], **st)
-                axes[f][1].plot(t, s[:, f, 1], **st)
+                for q in range(2):
+                    axes[f][q].plot(t, s[:, f, q], **st)
+                    insets[f][q].plot(t[m], s[m, f, q], **(st | {"label": None}))
                 axes[f][2].plot(t, s[:, f, 0], s[:, f, 1], color=st["color"], lw=0.8)
+        for row in insets:
+            for ax in row:
+                ax.tick_params(labelsize=6)
+                ax.set_title("second half", fontsize=6, pad=2)
         for f in range(len(names)):
             ik = _pair(first, f)
             axes[f][0].set_ylabel(f"$s_{{{ik},1}}$ [m/s]")
@@ -308,7 +318,7 @@ def sliding_surfaces_figure(logs: Mapping[str, SimulationLog], path: Path | str)
             ax3.set_zlabel(f"$s_{{{ik},2}}$")
         for ax in axes[-1][:2]:
             ax.set_xlabel("t [s]")
-        axes[0][0].legend(loc="best")
+        axes[0][0].legend(loc="lower right")  # the inset holds the upper right
         return _save(fig, path)
 
 

@@ -58,6 +58,8 @@ def test_write_animation(tmp_path, suffix, magic):
     path = animation.write_animation(log, tmp_path / f"a{suffix}", fps=10, max_frames=8)
     head = path.read_bytes()[:12]
     assert magic in head
+    again = animation.write_animation(log, tmp_path / f"again{suffix}", fps=10, max_frames=8)
+    assert again.read_bytes() == path.read_bytes()  # the same log, the same file
     long = synthetic_log(n_t=4001, duration=40.0)
     other = animation.write_animation(long, tmp_path / f"b{suffix}", fps=10, max_frames=8)
     assert other.stat().st_size < 3 * path.stat().st_size  # bounded by the frames, not t
