@@ -289,6 +289,7 @@ def test_every_command_runs_from_the_installed_wheel_in_any_folder(installed, tm
         n: err[-2000:] for n, (rc, _, err) in done.items() if rc != 0 and n != "generate-shipped"
     }
     assert not failed, failed
+    assert (work / "A.gif").read_bytes()[:6] == b"GIF89a"  # formation animate, ffmpeg-free
 
     # the shipped models are the installed package's: one line, exit 2, a hint to --out
     rc, _, err = done["generate-shipped"]
@@ -306,7 +307,6 @@ def test_every_command_runs_from_the_installed_wheel_in_any_folder(installed, tm
     for out in ("Y", "Yc"):
         assert {p.name for p in (work / out).iterdir()} >= {"metrics.json", "log-smc.npz"}
     assert (work / "Z" / "fsmc_controller.c").is_file()
-    assert (work / "A.gif").read_bytes()[:6] == b"GIF89a"
     assert (work / "W" / "report.md").is_file()
     assert (work / "W" / "line-circle" / "metrics.json").is_file()
     assert list((tmp_path / "cache").iterdir()), "the C backend caches in $FORMATION_CACHE"
