@@ -303,7 +303,8 @@ def test_every_command_runs_from_the_installed_wheel_in_any_folder(installed, tm
     assert (work / "X" / "REPORT.md").read_text() == (
         paths.GENERATED_DIR / "paper" / "REPORT.md"
     ).read_text()
-    assert (data / "generated" / "mine" / "casadi" / "G_inv.casadi").is_file()
+    # a model file of the user's is generated into the content-keyed cache, not site-packages
+    assert list((tmp_path / "cache" / "models").glob("*/casadi/G_inv.casadi"))
     for out in ("Y", "Yc"):
         assert {p.name for p in (work / out).iterdir()} >= {"metrics.json", "log-smc.npz"}
     assert (work / "Z" / "fsmc_controller.c").is_file()
@@ -311,12 +312,12 @@ def test_every_command_runs_from_the_installed_wheel_in_any_folder(installed, tm
     assert (work / "W" / "line-circle" / "metrics.json").is_file()
     assert list((tmp_path / "cache").iterdir()), "the C backend caches in $FORMATION_CACHE"
 
-    # the simulator finds the user's model in $FORMATION_DATA (the same equations as paper)
-    scenario = tmp_path / "mine.toml"
+    # the simulator finds the user's model file by its path (the same equations as paper)
+    scenario = tmp_path / "line-circle-mine.toml"
     scenario.write_text(
         (paths.SCENARIOS_DIR / "line-circle.toml")
         .read_text()
-        .replace('model = "paper"', 'model = "mine"', 1)
+        .replace('model = "paper"', f'model = "{mine}"', 1)
     )
     run = subprocess.run(
         [
