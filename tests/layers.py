@@ -63,11 +63,17 @@ LAYERS: tuple[Layer, ...] = (
         ("base", "ccode", "core", "fsmc", "backends"),
         "formation export-c",
     ),
+    Layer(
+        "campaign",
+        ("runtime.campaign.*",),
+        ("base", "ccode", "core", "fsmc", "backends"),
+        "formation campaign: Monte Carlo runs over grids on Dask, Parquet, summary, report",
+    ),
     Layer("derive", ("derive.*",), ("base", "ccode"), "the SymPy derivation and generation"),
     Layer(
         "cli",
         ("runtime.cli.*",),
-        ("base", "ccode", "core", "fsmc", "backends", "results", "export", "derive"),
+        ("base", "ccode", "core", "fsmc", "backends", "results", "export", "campaign", "derive"),
         "the formation command: the one composition point",
     ),
 )
@@ -75,6 +81,9 @@ LAYERS: tuple[Layer, ...] = (
 #: third-party packages -> the layers that may import them (every other layer may not).
 RESTRICTED: dict[str, tuple[str, ...]] = {
     "sympy": ("derive", "cli"),
+    "dask": ("campaign",),
+    "distributed": ("campaign",),
+    "pyarrow": ("campaign",),
 }
 
 #: third-party packages -> the only modules that may import them.

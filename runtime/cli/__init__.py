@@ -39,6 +39,12 @@ def _reproduce() -> ModuleType:
     return reproduce
 
 
+def _campaign() -> ModuleType:
+    from runtime.cli import campaign
+
+    return campaign
+
+
 def _export_c() -> ModuleType:
     from runtime.cli import export_c
 
@@ -53,6 +59,7 @@ COMMANDS: dict[str, tuple[Callable[[], ModuleType], str]] = {
     "simulate": (_simulate, "simulate a scenario with one or all controllers"),
     "reproduce": (_reproduce, "audit + the paper's four scenarios + report"),
     "export-c": (_export_c, "export the follower controller as embedded C"),
+    "campaign": (_campaign, "Monte Carlo robustness campaign on Dask (local or a cluster)"),
 }
 
 

@@ -1,0 +1,90 @@
+"""Where a campaign runs: a local Dask cluster the tool starts, or an existing one.
+
+:func:`connect` yields a :class:`distributed.Client`:
+
+- with no scheduler address, of a :class:`distributed.LocalCluster` of ``workers``
+  worker processes (default: one per core), one thread each; its scheduler, its
+  workers, their nannies and every dashboard listen on 127.0.0.1 only, on ports the
+  system picks (``host="127.0.0.1"``, ``dashboard_address="127.0.0.1:0"``,
+  ``worker_dashboard_address="127.0.0.1:0"``); the cluster ends with the block;
+- with ``scheduler = "tcp://HOST:PORT"``, of that cluster unchanged (started with
+  ``dask scheduler`` / ``dask worker``, or by dask-jobqueue); it waits for a first worker
+  and checks that the workers can import this tool.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+from runtime.base.errors import FormationError
+
+LOCALHOST = "127.0.0.1"
+#: Seconds to wait for an existing cluster's first worker.
+WAIT_FOR_WORKERS = 60.0
+
+
+def default_workers() -> int:
+    """One worker per core the process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def _probe() -> str:
+    """Run on a worker: the version of the tool it imports."""
+    import runtime.campaign.worker  # noqa: F401  (what the campaign's tasks call)
+    from runtime.base.owned_dir import tool_version
+
+    return tool_version()
+
+
+@contextmanager
+def connect(workers: int | None = None, scheduler: str | None = None) -> Iterator:
+    """A Dask client of a local cluster or of ``scheduler`` (module docstring)."""
+    from distributed import Client, LocalCluster
+
+    if scheduler is None:
+        n = default_workers() if workers is None else workers
+        if n < 1:
+            raise FormationError(f"--workers must be >= 1, got {n}")
+        cluster = LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            host=LOCALHOST,
+            dashboard_address=f"{LOCALHOST}:0",
+            worker_dashboard_address=f"{LOCALHOST}:0",
+            silence_logs=logging.ERROR,
+        )
+        try:
+            with Client(cluster) as client:
+                yield client
+        finally:
+            cluster.close()
+        return
+    if not scheduler.startswith(("tcp://", "tls://", "inproc://", "ucx://")):
+        raise FormationError(f"--scheduler {scheduler!r}: expected an address tcp://HOST:PORT")
+    try:
+        client = Client(scheduler, timeout="10s")
+    except (OSError, TimeoutError) as exc:
+        raise FormationError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+    with client:
+        try:
+            client.wait_for_workers(1, timeout=WAIT_FOR_WORKERS)
+        except TimeoutError:
+            raise FormationError(
+                f"--scheduler {scheduler}: no worker joined within {WAIT_FOR_WORKERS:g} s "
+                "(start one with `dask worker " + scheduler + "`)"
+            ) from None
+        try:
+            client.run(_probe)
+        except ImportError as exc:
+            raise FormationError(
+                f"--scheduler {scheduler}: a worker cannot import formation-smc ({exc}); "
+                "install it in the workers' environment"
+            ) from None
+        yield client

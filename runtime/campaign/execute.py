@@ -1,0 +1,214 @@
+"""Running a campaign: the runs still missing, on Dask, flushed in batches, then its outputs.
+
+:func:`run_campaign` plans every draw (:mod:`runtime.campaign.plan`), takes the output
+folder through :func:`runtime.base.owned_dir.owned_dir` (a folder the tool did not
+write is refused, as for every command), reads the rows already computed (the folder's
+``runs.parquet`` and the journal of a killed run, :mod:`runtime.campaign.store`) and
+submits one Dask task per draw that still misses a row
+(:func:`runtime.campaign.worker.run_draw`). Rows are flushed to the journal every
+``batch`` rows (or :data:`FLUSH_SECONDS`), and at Ctrl-C. A task whose worker died is
+one row per controller with the error; so is a run that raised (the worker's row). When
+every row is there, the folder receives ``runs.parquet``, ``summary.json``
+(:mod:`runtime.campaign.summary`), ``report.html`` (:mod:`runtime.campaign.report`),
+the scenario file of each worst draw under ``worst/`` and a copy of the campaign file,
+and the journal is removed.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from runtime.base.owned_dir import owned_dir
+from runtime.campaign.cluster import connect
+from runtime.campaign.plan import Draw, code_fingerprint, draws
+from runtime.campaign.progress import CampaignProgress
+from runtime.campaign.spec import Campaign
+from runtime.campaign.store import RUNS, Journal, read_rows, write_parquet
+from runtime.campaign.summary import succeeded, summarise
+from runtime.campaign.worker import Task, base_row, run_draw
+
+#: Rows per batch flushed to the journal (``--batch``).
+BATCH = 200
+#: A batch is also flushed when its first row is older than this [s].
+FLUSH_SECONDS = 10.0
+SUMMARY = "summary.json"
+REPORT = "report.html"
+WORST_DIR = "worst"
+
+
+@dataclass
+class Progressed:
+    """What this invocation did: rows computed here, rows reused, its wall time."""
+
+    computed: int = 0
+    reused: int = 0
+    seconds: float = 0.0
+    workers: int = 0
+
+
+def jsonable(value: object) -> object:
+    """``value`` with every non-finite float as None (summary.json is strict JSON)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [jsonable(v) for v in value]
+    return value
+
+
+def _tasks(
+    campaign: Campaign, plan: list[Draw], code: str, have: set[str]
+) -> tuple[list[Task], dict[str, Draw]]:
+    tasks = []
+    by_key: dict[str, Draw] = {}
+    for d in plan:
+        runs = tuple((c, d.run_key(c, code)) for c in campaign.controllers)
+        for _, k in runs:
+            by_key[k] = d
+        missing = tuple((c, k) for c, k in runs if k not in have)
+        if missing:
+            tasks.append(
+                Task(
+                    d.point,
+                    d.draw,
+                    d.seed,
+                    d.scenario_text,
+                    f"{campaign.name}/g{d.point}-d{d.draw}.toml",
+                    campaign.backend,
+                    missing,
+                )
+            )
+    return tasks, by_key
+
+
+def _died(task: Task, exc: BaseException) -> list[dict[str, object]]:
+    """The rows of a task whose worker died (or that Dask could not run)."""
+    what = f"the worker running this draw failed: {type(exc).__name__}: {exc}"
+    return [base_row(task, c, k) | {"error": what[:2000]} for c, k in task.runs]
+
+
+def execute(
+    client: object,
+    tasks: list[Task],
+    on_rows: Callable[[list[dict[str, object]]], None],
+    run: Callable[[Task], list[dict[str, object]]] = run_draw,
+) -> None:
+    """Run ``tasks`` on the Dask ``client``; ``on_rows`` gets each task's rows as they end."""
+    from distributed import as_completed
+
+    if not tasks:
+        return
+    futures = client.map(run, tasks, pure=False)  # type: ignore[attr-defined]
+    task_of = {f.key: t for f, t in zip(futures, tasks, strict=True)}
+    try:
+        for future in as_completed(futures):
+            try:
+                rows = future.result()
+            except Exception as exc:  # KilledWorker, a lost connection: rows with the error
+                rows = _died(task_of[future.key], exc)
+            future.release()
+            on_rows(rows)
+    finally:
+        client.cancel(futures)  # type: ignore[attr-defined]
+
+
+def _order(campaign: Campaign, rows: list[dict]) -> list[dict]:
+    rank = {c: j for j, c in enumerate(campaign.controllers)}
+    return sorted(rows, key=lambda r: (int(r["point"]), int(r["draw"]), rank[r["controller"]]))
+
+
+def run_campaign(
+    campaign: Campaign,
+    out: Path,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    batch: int = BATCH,
+    force: bool = False,
+    retry_failed: bool = False,
+    progress: bool = True,
+    command: str = "formation campaign",
+    run: Callable[[Task], list[dict[str, object]]] = run_draw,
+) -> dict:
+    """Run what ``campaign`` still misses in ``out`` and write its outputs; the summary."""
+    start = time.perf_counter()
+    code = code_fingerprint()
+    plan = list(draws(campaign))
+    done = Progressed()
+    with owned_dir(out, command=command, force=force) as staging:
+        journal = Journal(out)
+        previous = read_rows(Path(os.path.realpath(out)) / RUNS) + journal.rows()
+        tasks, by_key = _tasks(campaign, plan, code, set())
+        kept: dict[str, dict] = {}
+        for row in previous:
+            key = str(row.get("run_key"))
+            if key in by_key and not (retry_failed and row.get("error")):
+                kept[key] = row
+        tasks, _ = _tasks(campaign, plan, code, set(kept))
+        done.reused = len(kept)
+        rows = dict(kept)
+        pending: list[dict[str, object]] = []
+        first_pending = [0.0]
+        bar = CampaignProgress(campaign.n_runs, done.reused) if progress else None
+
+        def flush() -> None:
+            journal.write(pending)
+            pending.clear()
+
+        def on_rows(new: list[dict[str, object]]) -> None:
+            for row in new:
+                row |= by_key[str(row["run_key"])].values
+                rows[str(row["run_key"])] = row
+            if not pending:
+                first_pending[0] = time.perf_counter()
+            pending.extend(new)
+            done.computed += len(new)
+            if bar:
+                bar.advance(len(new), sum(bool(r.get("error")) for r in new))
+            if len(pending) >= batch or time.perf_counter() - first_pending[0] > FLUSH_SECONDS:
+                flush()
+
+        try:
+            if tasks:
+                with connect(workers, scheduler) as client:
+                    done.workers = len(client.scheduler_info(n_workers=-1)["workers"])
+                    execute(client, tasks, on_rows, run)
+        finally:
+            flush()
+            if bar:
+                bar.close()
+        ordered = _order(campaign, list(rows.values()))
+        for row in ordered:
+            row["success"] = succeeded(row, campaign.success)
+        write_parquet(ordered, staging / RUNS)
+        done.seconds = time.perf_counter() - start
+        summary = jsonable(
+            summarise(
+                campaign,
+                ordered,
+                {
+                    "computed": done.computed,
+                    "reused": done.reused,
+                    "wall_time": done.seconds,
+                    "runs_per_second": done.computed / done.seconds if done.computed else None,
+                    "workers": done.workers,
+                    "backend": campaign.backend,
+                },
+            )
+        )
+        assert isinstance(summary, dict)
+        (staging / SUMMARY).write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+        (staging / "campaign.toml").write_text(campaign.text or "")
+        from runtime.campaign.report import write_report
+
+        by_index = {d.point * campaign.draws + d.draw: d for d in plan}
+        write_report(campaign, ordered, summary, by_index, staging, Path(out))
+    journal.remove()
+    return summary
