@@ -6,7 +6,9 @@
   worker processes (default: one per core), one thread each; its scheduler, its
   workers, their nannies and every dashboard listen on 127.0.0.1 only, on ports the
   system picks (``host="127.0.0.1"``, ``dashboard_address="127.0.0.1:0"``,
-  ``worker_dashboard_address="127.0.0.1:0"``); the cluster ends with the block;
+  ``worker_dashboard_address="127.0.0.1:0"``); a draw whose worker dies is tried on
+  one more worker (:data:`ALLOWED_FAILURES`), then recorded as failed rows; the cluster
+  ends with the block;
 - with ``scheduler = "tcp://HOST:PORT"``, of that cluster unchanged (started with
   ``dask scheduler`` / ``dask worker``, or by dask-jobqueue); it waits for a first worker
   and checks that the workers can import this tool.
@@ -22,6 +24,8 @@ from contextlib import contextmanager
 from runtime.base.errors import FormationError
 
 LOCALHOST = "127.0.0.1"
+#: Times a task may lose its worker before it is a failed row (local clusters).
+ALLOWED_FAILURES = 1
 #: Seconds to wait for an existing cluster's first worker.
 WAIT_FOR_WORKERS = 60.0
 
@@ -45,21 +49,24 @@ def _probe() -> str:
 @contextmanager
 def connect(workers: int | None = None, scheduler: str | None = None) -> Iterator:
     """A Dask client of a local cluster or of ``scheduler`` (module docstring)."""
+    import dask
     from distributed import Client, LocalCluster
 
     if scheduler is None:
         n = default_workers() if workers is None else workers
         if n < 1:
             raise FormationError(f"--workers must be >= 1, got {n}")
-        cluster = LocalCluster(
-            n_workers=n,
-            threads_per_worker=1,
-            processes=True,
-            host=LOCALHOST,
-            dashboard_address=f"{LOCALHOST}:0",
-            worker_dashboard_address=f"{LOCALHOST}:0",
-            silence_logs=logging.ERROR,
-        )
+        # a draw whose worker died is tried on one more worker, then recorded as failed
+        with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}):
+            cluster = LocalCluster(
+                n_workers=n,
+                threads_per_worker=1,
+                processes=True,
+                host=LOCALHOST,
+                dashboard_address=f"{LOCALHOST}:0",
+                worker_dashboard_address=f"{LOCALHOST}:0",
+                silence_logs=logging.ERROR,
+            )
         try:
             with Client(cluster) as client:
                 yield client

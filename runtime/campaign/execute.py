@@ -119,6 +119,10 @@ def execute(
         client.cancel(futures)  # type: ignore[attr-defined]
 
 
+def _n_workers(client: object) -> int:
+    return len(client.scheduler_info(n_workers=-1)["workers"])  # type: ignore[attr-defined]
+
+
 def _order(campaign: Campaign, rows: list[dict]) -> list[dict]:
     rank = {c: j for j, c in enumerate(campaign.controllers)}
     return sorted(rows, key=lambda r: (int(r["point"]), int(r["draw"]), rank[r["controller"]]))
@@ -135,9 +139,13 @@ def run_campaign(
     retry_failed: bool = False,
     progress: bool = True,
     command: str = "formation campaign",
+    client: object | None = None,
     run: Callable[[Task], list[dict[str, object]]] = run_draw,
 ) -> dict:
-    """Run what ``campaign`` still misses in ``out`` and write its outputs; the summary."""
+    """Run what ``campaign`` still misses in ``out`` and write its outputs; the summary.
+
+    ``client``: a Dask client to run on (default: :func:`runtime.campaign.cluster.connect`
+    of ``workers`` / ``scheduler``, started only when a row is missing)."""
     start = time.perf_counter()
     code = code_fingerprint()
     plan = list(draws(campaign))
@@ -176,10 +184,13 @@ def run_campaign(
                 flush()
 
         try:
-            if tasks:
-                with connect(workers, scheduler) as client:
-                    done.workers = len(client.scheduler_info(n_workers=-1)["workers"])
-                    execute(client, tasks, on_rows, run)
+            if tasks and client is not None:
+                done.workers = _n_workers(client)
+                execute(client, tasks, on_rows, run)
+            elif tasks:
+                with connect(workers, scheduler) as own:
+                    done.workers = _n_workers(own)
+                    execute(own, tasks, on_rows, run)
         finally:
             flush()
             if bar:

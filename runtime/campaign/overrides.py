@@ -20,6 +20,7 @@ import re
 from collections.abc import Iterable, Mapping
 
 from runtime.base.errors import FormationError, InputFileError
+from runtime.base.paths import display_path
 from runtime.campaign.toml_text import dumps
 from runtime.scenario import Scenario, parse_scenario
 
@@ -107,6 +108,7 @@ def check_keys(
     key that cannot be written or that the scenario refuses raises one InputFileError
     naming ``campaign_file``, ``table.key`` and the problem.
     """
+    shown = display_path(scenario_source)
     for table, key, values in trials:
         where = f"{table}.{key}" if table else key
         try:
@@ -119,9 +121,9 @@ def check_keys(
             raise InputFileError(
                 campaign_file,
                 where,
-                f"scenario {scenario_source} refuses it: key {exc.key!r}: {exc.problem}",
+                f"scenario {shown} refuses it: key {exc.key!r}: {exc.problem}",
             ) from None
         except FormationError as exc:
             raise InputFileError(
-                campaign_file, where, f"scenario {scenario_source} refuses it: {exc}"
+                campaign_file, where, f"scenario {shown} refuses it: {exc}"
             ) from None

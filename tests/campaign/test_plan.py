@@ -1,0 +1,139 @@
+"""The campaign's parts without a cluster: campaign-file checks, dotted keys, TOML text,
+seeds, draws and the summary's statistics against independent computations."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from runtime.base.errors import InputFileError
+from runtime.campaign.overrides import KeyProblem, set_key
+from runtime.campaign.plan import draw_seed, draws, grid_points
+from runtime.campaign.spec import load_campaign
+from runtime.campaign.summary import succeeded, wilson, win_rate
+from runtime.campaign.toml_text import dumps
+from runtime.scenario import load_scenario, parse_scenario
+
+BASE = """
+scenario = "line-circle"
+controllers = ["ra-smc", "smc"]
+draws = 3
+seed = 11
+duration = 2.0
+"""
+
+
+def _load(tmp_path: Path, text: str):
+    path = tmp_path / "c.toml"
+    path.write_text(text)
+    return load_campaign(path), path
+
+
+def test_toml_text_round_trips_a_scenario():
+    data = tomllib.loads(Path(load_scenario("line-circle").source).read_text())
+    data["odd key"] = ['a "quoted"\n string', 1e-300, -0.0, math.inf, True]
+    assert tomllib.loads(dumps(data)) == data
+
+
+def test_set_key_writes_tables_lists_and_refuses_what_is_not_there():
+    data = {"followers": [{"pose": [0, 0, 0]}], "v": 1}
+    set_key(data, "followers[0].pose[2]", 0.5)
+    set_key(data, "communication.delay", 0.01)
+    assert data["followers"][0]["pose"] == [0, 0, 0.5]
+    assert data["communication"] == {"delay": 0.01}
+    for key, problem in (
+        ("followers[3].pose", "has 1 entries"),
+        ("v.x", "is not a table"),
+        ("v[0]", "is not a list"),
+        ("a..b", "no dotted key"),
+    ):
+        with pytest.raises(KeyProblem, match=problem):
+            set_key(data, key, 1.0)
+
+
+def test_seeds_are_the_spawn_tree_of_the_root_seed():
+    """SeedSequence(seed, spawn_key=(g, d)) is SeedSequence(seed).spawn(G)[g].spawn(D)[d]."""
+    tree = np.random.SeedSequence(11).spawn(3)[2].spawn(5)[4]
+    assert np.array_equal(draw_seed(11, 2, 4).generate_state(4), tree.generate_state(4))
+
+
+def test_draws_depend_on_grid_point_and_draw_only(tmp_path):
+    text = (
+        BASE + '[vary]\n"leader.v" = { low = 0.4, high = 0.6 }\n[grid]\n"duration" = [1.0, 2.0]\n'
+    )
+    campaign, _ = _load(tmp_path, text)
+    plan = list(draws(campaign))
+    assert [(d.point, d.draw) for d in plan] == [(g, d) for g in (0, 1) for d in range(3)]
+    again, _ = _load(tmp_path, text.replace("draws = 3", "draws = 5"))
+    by = {(d.point, d.draw): d for d in draws(again)}
+    for d in plan:  # more draws keep the first ones
+        assert by[d.point, d.draw].scenario_text == d.scenario_text
+    first = plan[0]
+    s = parse_scenario(first.scenario_text)
+    assert s.duration == 1.0 and s.delta.seed == first.seed
+    assert s.leader.reference.v.offset == first.values["leader.v"]
+    assert 0.4 <= first.values["leader.v"] <= 0.6
+    assert len({d.seed for d in plan}) == len(plan)
+    assert grid_points(campaign) == [{"duration": 1.0}, {"duration": 2.0}]
+
+
+def test_delta_range_on_the_grid_sets_the_eq30_range(tmp_path):
+    campaign, _ = _load(tmp_path, BASE + '[grid]\n"delta" = [0.05, { low = -0.2, high = 0.1 }]\n')
+    a, b = (parse_scenario(d.scenario_text) for d in list(draws(campaign))[::3])
+    assert (a.delta.low, a.delta.high) == (-0.05, 0.05)
+    assert (b.delta.low, b.delta.high) == (-0.2, 0.1)
+    assert np.all(np.abs(a.draw_delta()) < 0.05)
+
+
+@pytest.mark.parametrize(
+    "extra, key, words",
+    [
+        ('[vary]\n"controller.kapa" = { low = 1, high = 2 }\n', "vary.controller.kapa", "unknown"),
+        ('[grid]\n"radius" = [-1.0]\n', "grid.radius", "> 0, got -1.0"),
+        ('[set]\n"followers[5].pose" = [0, 0, 0]\n', "set.followers[5].pose", "2 entries"),
+        ('[grid]\n"delta" = [2.0]\n', "grid.delta[0]", "[0, 1)"),
+        ('compare = ["rms_q"]\n', "compare[0]", "no metric"),
+        ("[success]\nrms_q = 1.0\n", "success.rms_q", "unknown key"),
+    ],
+)
+def test_campaign_mistakes_name_the_file_and_key(tmp_path, extra, key, words):
+    with pytest.raises(InputFileError) as info:
+        _load(tmp_path, BASE + extra)
+    assert info.value.key == key and words in info.value.problem
+    assert info.value.path.endswith("c.toml") and "\n" not in str(info.value)
+
+
+def test_an_unknown_controller_is_named(tmp_path):
+    with pytest.raises(InputFileError, match="controllers\\[1\\]"):
+        _load(tmp_path, BASE.replace('"smc"]', '"lqr"]'))
+
+
+def test_win_rate_and_interval_against_a_direct_count():
+    rng = np.random.default_rng(0)
+    a = [1.0, 2.0, 3.0, math.inf, 5.0, 1.0]
+    b = [2.0, 1.0, 4.0, math.inf, math.inf, 1.0]
+    # wins: 1, 0, 1, tie, 1, tie -> (3 + 2 * 0.5) / 6
+    rate, (lo, hi) = win_rate(a, b, rng)
+    assert rate == pytest.approx(4 / 6)
+    assert 0.0 <= lo <= rate <= hi <= 1.0
+    assert win_rate([1.0] * 5, [2.0] * 5, rng) == (1.0, (1.0, 1.0))
+
+
+def test_wilson_interval_of_a_textbook_case():
+    # 8 of 10: Wilson 95 % interval (0.4902, 0.9433)
+    lo, hi = wilson(8, 10)
+    assert lo == pytest.approx(0.4902, abs=1e-4) and hi == pytest.approx(0.9433, abs=1e-4)
+
+
+def test_success_needs_completion_and_every_bound():
+    row = {"completed": True, "error": None, "peak_l": 0.01, "peak_psi": 0.05}
+    bounds = {"peak_l": 0.02, "peak_psi": 0.1}
+    assert succeeded(row, bounds)
+    assert not succeeded(row | {"peak_psi": 0.2}, bounds)
+    assert not succeeded(row | {"peak_l": math.nan}, bounds)
+    assert not succeeded(row | {"completed": False}, bounds)
+    assert not succeeded(row | {"error": "x"}, bounds)
