@@ -25,6 +25,9 @@ from runtime.campaign.spec import load_campaign
 from runtime.campaign.store import journal_dir
 from runtime.campaign.worker import Task
 from runtime.cli import main
+from runtime.metrics import follower_metrics
+from runtime.scenario import load_scenario
+from runtime.simulate import simulate
 
 SMALL = """
 scenario = "line-circle"
@@ -123,6 +126,20 @@ def test_one_row_per_run(two_workers):
                 assert a[k] == b[k]
     assert (out / "report.html").read_text().count("<svg") >= 3
     assert summary["points"][1]["paired"][0]["draws"] == 2
+
+
+def test_a_worst_draw_re_runs_as_its_row(two_workers):
+    """The scenario file written for a worst draw gives the row's numbers again."""
+    _, out = two_workers
+    files = sorted((out / "worst").glob("g*-d*.toml"))
+    assert files
+    g, d = (int(x[1:]) for x in files[0].stem.split("-"))
+    row = next(r for r in _rows(out) if (r["point"], r["draw"], r["controller"]) == (g, d, "smc"))
+    run = simulate(load_scenario(files[0]), "smc", progress=False, backend="python")
+    assert run.log.delta.tolist() == [
+        [row[f"delta.r{n}.eps"], row[f"delta.r{n}.eps_prime"]] for n in (1, 2, 3)
+    ]
+    assert follower_metrics(run.log)["rms_l"].max() == row["rms_l"]
 
 
 def test_one_worker_gives_the_same_rows(two_workers, tmp_path):
