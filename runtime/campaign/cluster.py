@@ -18,8 +18,13 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
+
+import dask
+from distributed import Client, LocalCluster, WorkerPlugin
 
 from runtime.base.errors import FormationError
 
@@ -46,12 +51,20 @@ def _probe() -> str:
     return tool_version()
 
 
-@contextmanager
-def connect(workers: int | None = None, scheduler: str | None = None) -> Iterator:
-    """A Dask client of a local cluster or of ``scheduler`` (module docstring)."""
-    import dask
-    from distributed import Client, LocalCluster
+class IgnoreCtrlC(WorkerPlugin):
+    """Local workers ignore Ctrl-C: the campaign's own process stops them (and keeps the
+    rows done); the terminal's SIGINT reaches the whole process group."""
 
+    name = "formation-ignore-ctrl-c"
+
+    def setup(self, worker: object) -> None:
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@contextmanager
+def connect(workers: int | None = None, scheduler: str | None = None) -> Iterator[Client]:
+    """A Dask client of a local cluster or of ``scheduler`` (module docstring)."""
     if scheduler is None:
         n = default_workers() if workers is None else workers
         if n < 1:
@@ -69,6 +82,7 @@ def connect(workers: int | None = None, scheduler: str | None = None) -> Iterato
             )
         try:
             with Client(cluster) as client:
+                client.register_plugin(IgnoreCtrlC())
                 yield client
         finally:
             cluster.close()

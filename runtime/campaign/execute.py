@@ -21,6 +21,7 @@ import math
 import os
 import time
 from collections.abc import Callable
+from contextlib import suppress
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -116,7 +117,8 @@ def execute(
             future.release()
             on_rows(rows)
     finally:
-        client.cancel(futures)  # type: ignore[attr-defined]
+        with suppress(Exception):  # the client may be closing (Ctrl-C)
+            client.cancel(futures)  # type: ignore[attr-defined]
 
 
 def _n_workers(client: object) -> int:

@@ -11,7 +11,7 @@ from pathlib import Path
 from runtime.base.errors import FormationError
 from runtime.campaign.execute import BATCH, REPORT, SUMMARY, run_campaign
 from runtime.campaign.spec import load_campaign
-from runtime.campaign.store import RUNS
+from runtime.campaign.store import RUNS, journal_dir
 from runtime.figures import CONTROLLER_LABELS
 
 
@@ -83,17 +83,25 @@ def run(args: argparse.Namespace) -> int:
     if args.workers is not None and args.scheduler:
         raise FormationError("--workers sizes the local cluster; --scheduler uses another one")
     out = args.out or Path("results") / f"campaign-{campaign.name}"
-    summary = run_campaign(
-        campaign,
-        out,
-        workers=args.workers,
-        scheduler=args.scheduler,
-        batch=args.batch,
-        force=args.force,
-        retry_failed=args.retry_failed,
-        progress=not args.json,
-        command=_command(args),
-    )
+    try:
+        summary = run_campaign(
+            campaign,
+            out,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            batch=args.batch,
+            force=args.force,
+            retry_failed=args.retry_failed,
+            progress=not args.json,
+            command=_command(args),
+        )
+    except KeyboardInterrupt:
+        print(
+            f"formation campaign: interrupted; the rows computed so far are kept in "
+            f"{journal_dir(out)}: the same command resumes",
+            file=sys.stderr,
+        )
+        return 130
     if args.json:
         print(json.dumps(summary, indent=2, sort_keys=True))
     else:
