@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import hashlib
 import itertools
+import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 
@@ -138,7 +139,6 @@ def make_draw(campaign: Campaign, point: int, values: dict[str, object], draw: i
 
 def _jittered(pose: list, dx: float, dy: float, dth: float) -> list:
     """``pose + (dx, dy, dtheta)``; an entry ``{pi = k}`` becomes its number."""
-    import math
 
     def num(v: object) -> float:
         if isinstance(v, dict):
