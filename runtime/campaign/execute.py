@@ -32,7 +32,7 @@ from runtime.campaign.progress import CampaignProgress
 from runtime.campaign.spec import Campaign
 from runtime.campaign.store import RUNS, Journal, read_rows, write_parquet
 from runtime.campaign.summary import succeeded, summarise
-from runtime.campaign.worker import Task, base_row, run_draw
+from runtime.campaign.worker import Task, base_row, run_draw, warm_c_library
 
 #: Rows per batch flushed to the journal (``--batch``).
 BATCH = 200
@@ -185,6 +185,9 @@ def run_campaign(
             if len(pending) >= batch or time.perf_counter() - first_pending[0] > FLUSH_SECONDS:
                 flush()
 
+        if tasks and campaign.backend == "c":
+            with suppress(Exception):  # a scenario that cannot run: its rows will say why
+                warm_c_library(tasks[0].scenario_text, tasks[0].source, campaign.controllers[0])
         try:
             if tasks and client is not None:
                 done.workers = _n_workers(client)

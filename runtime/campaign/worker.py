@@ -7,12 +7,14 @@ eq. (30) it drew and its metrics (:func:`runtime.metrics.follower_metrics`), eac
 follower (``rms_l.f2``) and for the worst follower (``rms_l``, the largest over the
 followers). A run that raises is a row with its error, never an exception: the other
 controllers of the draw still run. The model's CasADi Functions are loaded once per
-worker process (:data:`_FUNCTIONS`); the C backend keeps its compiled libraries loaded
-per process (:mod:`runtime.c_backend`).
+worker process (:data:`_FUNCTIONS`); the C backend keeps its compiled library loaded per
+process (:mod:`runtime.c_backend`), one library for every draw of a campaign, built once
+beforehand by :func:`warm_c_library`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 import traceback
 from dataclasses import dataclass
@@ -87,6 +89,15 @@ def base_row(task: Task, controller: str, key: str) -> dict[str, object]:
         "wall_time": 0.0,
         "error": None,
     }
+
+
+def warm_c_library(scenario_text: str, source: str, controller: str) -> None:
+    """Build (or load) the C backend's library of a campaign's scenario once, before the
+    workers start: with the cache shared, each worker then loads it instead of compiling
+    it (one library serves every draw: the C backend takes a run's values at run time)."""
+    scenario = parse_scenario(scenario_text, source)
+    one_period = dataclasses.replace(scenario, duration=scenario.controller_period)
+    simulate(one_period, controller, functions(scenario.model), progress=False, backend="c")
 
 
 def run_draw(task: Task) -> list[dict[str, object]]:

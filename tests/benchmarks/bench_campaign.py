@@ -15,7 +15,8 @@ runs.parquet, summary.json and report.html.
 The draws vary each follower's initial pose (``initial_pose_jitter``); ``Delta`` is drawn
 per run when the C backend takes it at run time (:data:`DELTA_AT_RUN_TIME`), else fixed
 (a library per ``Delta`` would time the compiler, not the campaign). The C library is
-built once before the timed runs. ``BENCH_CAMPAIGN_BIG`` overrides :data:`BIG`.
+built once before the timed runs. ``BENCH_CAMPAIGN_DRAWS``, ``BENCH_CAMPAIGN_BIG`` and
+``BENCH_CAMPAIGN_BIG_DURATION`` override :data:`DRAWS`, :data:`BIG`, :data:`BIG_DURATION`.
 """
 
 from __future__ import annotations
@@ -32,11 +33,11 @@ from runtime.campaign.spec import load_campaign
 from runtime.scenario import load_scenario
 from runtime.simulate import simulate
 
-DRAWS = 200
+DRAWS = int(os.environ.get("BENCH_CAMPAIGN_DRAWS", "200"))
 BIG = int(os.environ.get("BENCH_CAMPAIGN_BIG", "10000"))
-BIG_DURATION = 2.0
+BIG_DURATION = float(os.environ.get("BENCH_CAMPAIGN_BIG_DURATION", "2.0"))
 #: True once the C backend takes Delta at run time (one library serves every draw).
-DELTA_AT_RUN_TIME = False
+DELTA_AT_RUN_TIME = True
 
 
 def _text(draws: int, duration: float) -> str:
