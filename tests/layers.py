@@ -67,16 +67,33 @@ LAYERS: tuple[Layer, ...] = (
         "formation export-c",
     ),
     Layer(
+        "campaign",
+        ("runtime.campaign.*",),
+        ("base", "ccode", "core", "fsmc", "backends"),
+        "formation campaign: Monte Carlo runs over grids on Dask, Parquet, summary, report",
+    ),
+    Layer(
         "api",
         ("runtime", "runtime.api"),
-        ("base", "ccode", "core", "fsmc", "backends", "results", "export"),
+        ("base", "ccode", "core", "fsmc", "backends", "results", "export", "campaign"),
         "the Python API: the runtime package's names, loaded lazily from runtime.api",
     ),
     Layer("derive", ("derive.*",), ("base", "ccode"), "the SymPy derivation and generation"),
     Layer(
         "cli",
         ("runtime.cli.*",),
-        ("base", "ccode", "core", "fsmc", "backends", "results", "export", "api", "derive"),
+        (
+            "base",
+            "ccode",
+            "core",
+            "fsmc",
+            "backends",
+            "results",
+            "export",
+            "campaign",
+            "api",
+            "derive",
+        ),
         "the formation command: the one composition point",
     ),
 )
@@ -84,6 +101,9 @@ LAYERS: tuple[Layer, ...] = (
 #: third-party packages -> the layers that may import them (every other layer may not).
 RESTRICTED: dict[str, tuple[str, ...]] = {
     "sympy": ("derive", "cli"),
+    "dask": ("campaign",),
+    "distributed": ("campaign",),
+    "pyarrow": ("campaign",),
 }
 
 #: third-party packages -> the only modules that may import them.

@@ -45,6 +45,12 @@ def _animate() -> ModuleType:
     return animate
 
 
+def _campaign() -> ModuleType:
+    from runtime.cli import campaign
+
+    return campaign
+
+
 def _export_c() -> ModuleType:
     from runtime.cli import export_c
 
@@ -60,6 +66,7 @@ COMMANDS: dict[str, tuple[Callable[[], ModuleType], str]] = {
     "reproduce": (_reproduce, "audit + the paper's four scenarios + report"),
     "export-c": (_export_c, "export the follower controller as embedded C"),
     "animate": (_animate, "an MP4 or GIF of a run: the formation moving"),
+    "campaign": (_campaign, "Monte Carlo robustness campaign on Dask (local or a cluster)"),
 }
 
 
