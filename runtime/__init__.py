@@ -14,7 +14,9 @@ The Python API (docs/api.md, each function with a runnable example):
   ``"c"``), :func:`compare` (several), :func:`load_model_functions`;
 - results: :func:`compute_metrics` (the rows of metrics.json), :func:`plot` (the figures),
   :func:`animate` (MP4 or GIF), :func:`save_results`, :func:`load_log`;
-- embedded C: :func:`export_c`.
+- embedded C: :func:`export_c`;
+- campaigns (Monte Carlo draws and grids on Dask): :func:`load_campaign`,
+  :func:`run_campaign`.
 
 These names are loaded from :mod:`runtime.api` on first use (PEP 562), so that
 ``import runtime.base.errors`` and every other light import stays free of CasADi,
@@ -30,6 +32,7 @@ from typing import TYPE_CHECKING, Any
 __all__ = [
     "BACKENDS",
     "VARIANTS",
+    "Campaign",
     "ExportResult",
     "FormationError",
     "ModelFunctions",
@@ -39,12 +42,14 @@ __all__ = [
     "animate",
     "compare",
     "export_c",
+    "load_campaign",
     "load_log",
     "load_model_functions",
     "load_scenario",
     "compute_metrics",
     "override_scenario",
     "plot",
+    "run_campaign",
     "save_results",
     "scenario_names",
     "simulate_scenario",
@@ -54,6 +59,7 @@ if TYPE_CHECKING:
     from runtime.api import (
         BACKENDS,
         VARIANTS,
+        Campaign,
         ExportResult,
         FormationError,
         ModelFunctions,
@@ -64,11 +70,13 @@ if TYPE_CHECKING:
         compare,
         compute_metrics,
         export_c,
+        load_campaign,
         load_log,
         load_model_functions,
         load_scenario,
         override_scenario,
         plot,
+        run_campaign,
         save_results,
         scenario_names,
         simulate_scenario,

@@ -16,8 +16,8 @@ A typical session (every function's Examples section is run by the test suite)::
     >>> sorted({r["controller"] for r in rows})
     ['ra-smc', 'smc']
 
-Campaigns (many runs over drawn parameters) belong here too, as ``run_campaign``, next
-to :func:`compare`, when :mod:`runtime.campaign` exists.
+Campaigns (many runs over drawn parameters, on Dask) are :func:`load_campaign` and
+:func:`run_campaign`.
 """
 
 from __future__ import annotations
@@ -28,6 +28,9 @@ from pathlib import Path
 
 from runtime.base.errors import FormationError
 from runtime.base.owned_dir import owned_dir
+from runtime.campaign.execute import run_campaign as _run_campaign
+from runtime.campaign.spec import Campaign
+from runtime.campaign.spec import load_campaign as _load_campaign
 from runtime.export.export import ExportResult
 from runtime.export.export import export_c as _export_c
 from runtime.log import SimulationLog
@@ -44,6 +47,7 @@ from runtime.sliding_mode import VARIANTS
 __all__ = [
     "BACKENDS",
     "VARIANTS",
+    "Campaign",
     "ExportResult",
     "FormationError",
     "ModelFunctions",
@@ -53,16 +57,17 @@ __all__ = [
     "animate",
     "compare",
     "export_c",
+    "load_campaign",
     "load_log",
     "load_model_functions",
     "load_scenario",
     "compute_metrics",
     "override_scenario",
     "plot",
+    "run_campaign",
     "save_results",
     "scenario_names",
     "simulate_scenario",
-    # run_campaign: the campaign package's entry point joins this list when it exists.
 ]
 
 
@@ -287,6 +292,93 @@ def compare(
         )
         for c in controllers
     }
+
+
+def load_campaign(name_or_path: str | Path, **changes: object) -> Campaign:
+    """A campaign file (``formation campaign``'s, README "Robustness campaigns"), checked.
+
+    Parameters
+    ----------
+    name_or_path : str or Path
+        A shipped campaign's name (``runtime/campaigns/<name>.toml``) or a path.
+    **changes
+        Fields of :class:`Campaign` to replace, e.g. ``draws=2`` or ``controllers=("smc",)``.
+
+    Returns
+    -------
+    Campaign
+
+    Examples
+    --------
+    >>> import runtime
+    >>> c = runtime.load_campaign("robustness")
+    >>> c.scenario_name, c.controllers, c.draws, c.n_runs
+    ('line-circle', ('ra-smc', 'smc'), 1000, 2000)
+    >>> runtime.load_campaign("robustness", draws=3).n_runs
+    6
+    """
+    campaign = _load_campaign(name_or_path)
+    try:
+        return dataclasses.replace(campaign, **changes)  # type: ignore[arg-type]
+    except TypeError as exc:
+        raise FormationError(f"load_campaign: {exc}") from None
+
+
+def run_campaign(
+    campaign: Campaign | str | Path,
+    out: str | Path,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    force: bool = False,
+    progress: bool = False,
+) -> dict:
+    """Run a campaign on Dask and write ``out/`` (``runs.parquet``, ``summary.json``,
+    ``report.html``); what is already in ``out/`` from the same campaign is reused.
+
+    Call it under ``if __name__ == "__main__":`` in a script: the local cluster starts
+    worker processes.
+
+    Parameters
+    ----------
+    campaign : Campaign, str or Path
+        From :func:`load_campaign`, or a name or path for it.
+    out : str or Path
+        The output folder (owned through its manifest, as ``formation campaign --out``).
+    workers : int, optional
+        Local workers (default: one per core), all listening on 127.0.0.1.
+    scheduler : str, optional
+        ``tcp://HOST:PORT`` of an existing Dask scheduler instead of a local cluster.
+    force, progress
+        Replace a folder the tool did not write; draw a progress bar on stderr.
+
+    Returns
+    -------
+    dict
+        The summary (``summary.json``): per grid point and controller, success rate,
+        metric quantiles and paired win rates.
+
+    Examples
+    --------
+    >>> import runtime
+    >>> c = runtime.load_campaign("robustness", draws=2, backend="python")
+    >>> c = dataclasses.replace(c, base={**c.base, "duration": 0.5})
+    >>> summary = runtime.run_campaign(c, "study", workers=1)
+    >>> summary["runs"], summary["errors"]
+    (4, 0)
+    >>> sorted(p.name for p in Path("study").iterdir() if not p.name.startswith("."))
+    ['campaign.toml', 'report.html', 'runs.parquet', 'summary.json', 'worst']
+    """
+    spec = campaign if isinstance(campaign, Campaign) else _load_campaign(campaign)
+    return _run_campaign(
+        spec,
+        Path(out),
+        workers=workers,
+        scheduler=scheduler,
+        force=force,
+        progress=progress,
+        command="runtime.run_campaign",
+    )
 
 
 def _logs(runs: Mapping[str, Run | SimulationLog]) -> dict[str, SimulationLog]:

@@ -16,7 +16,12 @@ import derive
 import runtime
 
 #: Examples of more than about a second (a whole derivation and audit, a generation).
-SLOW = {"derive.api.check_model", "derive.api.generate_model", "derive.api.check_generated"}
+SLOW = {
+    "runtime.api.run_campaign",  # a local Dask cluster
+    "derive.api.check_model",
+    "derive.api.generate_model",
+    "derive.api.check_generated",
+}
 
 MODULES = ("runtime.api", "derive.api")
 
