@@ -50,7 +50,7 @@ from runtime.scenario import Scenario
 from runtime.step import chunk_function, team_layout, team_plant_function, team_step_function
 
 DEFAULT_CHUNK = 100
-BACKENDS = ("python", "c")
+BACKENDS = ("python", "c", "pil")
 #: Most RK4 steps of the plant per controller period (``T / dt``; the plant Function
 #: unrolls them).
 MAX_SUBSTEPS = 10_000
@@ -262,7 +262,9 @@ def simulate(
     ``backend="python"`` evaluates the team step in CasADi's virtual machine;
     ``backend="c"`` runs the whole loop in C: the exported controller
     (``fsmc_step``) and the same plant Function (:mod:`runtime.c_backend`), the
-    same numbers bit for bit. ``log_every = k`` keeps every k-th
+    same numbers bit for bit; ``backend="pil"`` runs every follower's ``fsmc_step``
+    (float) on an emulated Cortex-M4 (:mod:`runtime.pil.backend`: QEMU's
+    ``mps2-an386``) and the plant on the host. ``log_every = k`` keeps every k-th
     period in the log (large teams); the stop checks still see every period.
     """
     if int(log_every) != log_every or log_every < 1:
@@ -284,7 +286,15 @@ def simulate(
     store = row_buffers(-(-n_periods // every), N, F)
     bar = Progress(n_periods, f"{scenario.name} {variant}") if progress else None
     start = time.perf_counter()
-    if backend == "c":
+    link_stop: Stop | None = None
+    if backend == "pil":
+        from runtime.pil import backend as pil  # the controllers on the emulated M4
+
+        plant = team_plant_function(scenario, funcs, delta)
+        done, problem, link_stop = pil.run(
+            scenario, variant, funcs, plant, n_periods, X, ref, store, every, bar
+        )
+    elif backend == "c":
         from runtime import c_backend  # compiles on first use
 
         plant = team_plant_function(scenario, funcs, delta)
@@ -300,7 +310,7 @@ def simulate(
     if bar:
         bar.close()
     seconds = time.perf_counter() - start
-    stop = stop_of(problem, scenario) if problem is not None else None
+    stop = link_stop or (stop_of(problem, scenario) if problem is not None else None)
     logged = -(-done // every)
     log = SimulationLog.from_rows(
         {n: a[:, :logged] for n, a in store.items()},

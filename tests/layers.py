@@ -42,7 +42,7 @@ LAYERS: tuple[Layer, ...] = (
     Layer("fsmc", ("runtime.fsmc.*",), ("base", "ccode", "core"), "the controller's C"),
     Layer(
         "backends",
-        ("runtime.c_backend", "runtime.simulate"),
+        ("runtime.c_backend", "runtime.simulate", "runtime.pil.*"),
         ("base", "ccode", "core", "fsmc"),
         "the runner and its Python and C backends",
     ),

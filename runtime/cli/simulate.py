@@ -48,7 +48,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         choices=BACKENDS,
         default="python",
         help="python: CasADi's virtual machine (default); c: the whole loop in C, "
-        "compiled on first use into a cache",
+        "compiled on first use into a cache; pil: each follower's controller (float) "
+        "on an emulated Cortex-M4 (qemu-system-arm -M mps2-an386), the plant here",
     )
     p.add_argument(
         "--log-every",

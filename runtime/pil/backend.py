@@ -1,0 +1,216 @@
+"""``formation simulate --backend pil``: every follower's controller on the target.
+
+Per controller period ``n`` (``t = n T``), as in the C backend's loop
+(``templates/csim_driver.c.jinja``):
+
+1. one ``S`` frame per follower (:mod:`runtime.pil.protocol`): the leader's and
+   the follower's states and ``x^d``, rounded to float; the target runs
+   ``fsmc_step`` (eq. 11-21) on that follower's ``fsmc_controller`` and answers
+   ``u``, the return code, ``l, psi, s, d_hat`` and ``||Theta_q||``;
+2. the plant on the host: the C backend's plant Function
+   (:func:`runtime.step.team_plant_function`: the leader's tracker, the true d of
+   eq. 8, RK4 of eq. 3), called through the narrow interface
+   ``plant(t, X, ref, u_f) -> X_next, ref_next, u_leader, d``.
+
+The run stops like the other backends (``l <= r``, a refusal or a non-finite
+value, a robot over the speed limit, Ctrl-C), keeping the log of the periods
+before; a failure of the link (:class:`~runtime.pil.target.LinkError`: a lost,
+garbled or refused frame, a hung or crashed target) ends it the same way, with
+one line saying what.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from runtime.fsmc.codes import CODE
+from runtime.fsmc.defaults import controller_defaults
+from runtime.fsmc.model import ControllerModel
+from runtime.model_functions import ModelFunctions
+from runtime.outcome import CLOSE, INTERRUPTED, NONFINITE, SPEED, Problem, Stop
+from runtime.pil import protocol
+from runtime.pil.firmware import Firmware, built_firmware
+from runtime.pil.target import LinkError, Target, qemu_command
+from runtime.progress import Progress
+from runtime.scenario import Scenario
+from runtime.sliding_mode import VARIANTS
+from runtime.step import team_layout
+
+#: Targets of the PIL backend: the emulated M4, or the host twin of the firmware.
+TARGETS = ("mps2-an386", "host")
+TOO_CLOSE = CODE["FSMC_ERR_TOO_CLOSE"].value
+
+
+@dataclass(frozen=True)
+class Link:
+    """How to start a target: the firmware and which of its builds."""
+
+    firmware: Firmware
+    target: str = "mps2-an386"
+    icount: bool = False
+
+    def start(self) -> Target:
+        if self.target == "host":
+            return Target([str(self.firmware.host)], "the host twin")
+        elf = self.firmware.elf_icount if self.icount else self.firmware.elf
+        return Target(qemu_command(elf, icount=self.icount), "the PIL target (QEMU mps2-an386)")
+
+
+def firmware_for(scenario: Scenario, funcs: ModelFunctions) -> Firmware:
+    """The firmware with this scenario's controller defaults (built or cached)."""
+    return built_firmware(
+        ControllerModel(funcs.name, funcs.relative_state, funcs.G_inv),
+        controller_defaults(scenario),
+        f"formation simulate {scenario.name} --backend pil",
+    )
+
+
+def run(
+    scenario: Scenario,
+    variant: str,
+    funcs: ModelFunctions,
+    plant: ca.Function | Callable,
+    n_periods: int,
+    X: np.ndarray,
+    ref: np.ndarray,
+    store: dict[str, np.ndarray],
+    every: int = 1,
+    bar: Progress | None = None,
+    *,
+    link: Link | None = None,
+    on_target: Callable[[Target], None] | None = None,
+) -> tuple[int, Problem | None, Stop | None]:
+    """The run with the controllers on the target; fills ``store`` like the other
+    backends. Returns (periods run, problem, the stop of a failed link or None).
+    ``on_target`` is called with the target before it is closed (its statistics)."""
+    link = link or Link(firmware_for(scenario, funcs))
+    lay = team_layout(scenario)
+    F = lay.n_followers
+    T = scenario.controller_period
+    desired = np.asarray(scenario.desired(), dtype=float)
+    limit = np.inf if scenario.speed_limit is None else float(scenario.speed_limit)
+    X = np.array(X, dtype=float)
+    ref = np.array(ref, dtype=float)
+    done = 0
+    try:
+        target = link.start()
+    except LinkError as exc:
+        return 0, None, Stop(str(exc), 0.0, None)
+    try:
+        _start(target, variant, F)
+        while done < n_periods:
+            problem = _period(
+                target,
+                scenario,
+                funcs,
+                plant,
+                done,
+                X,
+                ref,
+                store,
+                every,
+                lay.leader_index,
+                desired,
+                limit,
+            )
+            if problem is not None:
+                return done, problem, None
+            done += 1
+            if bar and done % 64 == 0:
+                bar.update(done)
+        if on_target is not None:
+            on_target(target)
+        if not np.all(np.isfinite(X)):
+            return done, Problem(done, NONFINITE, None), None
+    except LinkError as exc:
+        return done, None, Stop(str(exc), done * T, None)
+    except KeyboardInterrupt:
+        return done, Problem(done, INTERRUPTED, None), None
+    finally:
+        target.close()
+    return done, None, None
+
+
+def _start(target: Target, variant: str, n_followers: int) -> None:
+    info = target.hello()
+    if info["version"] != protocol.VERSION or info["sizeof_real"] != 4:
+        raise LinkError(f"{target.what} speaks another protocol: {info}")
+    if n_followers > info["max_followers"]:
+        raise LinkError(
+            f"{target.what} holds {info['max_followers']} controllers, the team has "
+            f"{n_followers} followers"
+        )
+    rc = target.init(VARIANTS.index(variant), n_followers)
+    if rc != 0:
+        raise LinkError(f"{target.what}: fsmc_init returned {rc}")
+
+
+def _period(
+    target: Target,
+    scenario: Scenario,
+    funcs: ModelFunctions,
+    plant: ca.Function | Callable,
+    n: int,
+    X: np.ndarray,
+    ref: np.ndarray,
+    store: dict[str, np.ndarray],
+    every: int,
+    leader_index: tuple[int, ...],
+    desired: np.ndarray,
+    limit: float,
+) -> Problem | None:
+    """Period ``n``: the controllers on the target, the plant here; ``X`` and ``ref``
+    are advanced in place. The problem that stops the run at ``n``, or None."""
+    F = len(leader_index)
+    t = n * scenario.controller_period
+    frames = b"".join(
+        protocol.step_request(f, [*X[:, leader_index[f]], *X[:, f + 1], *desired[f]])
+        for f in range(F)
+    )
+    target.send(frames)  # every follower's frame in flight, then the replies
+    replies = [protocol.step_reply(target.receive()) for _ in range(F)]
+    logged = n % every == 0
+    col = n // every
+    u_f = np.zeros((2, F))
+    close_f, refused = -1, False
+    for f, (rc, vals) in enumerate(replies):
+        if rc == 0:
+            u_f[:, f] = vals[0:2]
+            if logged:
+                store["l"][f, col] = vals[2]
+                store["psi"][f, col] = vals[3]
+                store["s"][2 * f : 2 * f + 2, col] = vals[4:6]
+                store["d_hat"][2 * f : 2 * f + 2, col] = vals[6:8]
+                store["u"][2 * f : 2 * f + 2, col] = vals[0:2]
+                store["theta_norm"][2 * f : 2 * f + 2, col] = vals[8:10]
+            if not np.all(np.isfinite(vals[8:10])):
+                refused = True
+        elif rc == TOO_CLOSE and close_f < 0:
+            close_f = f
+        elif rc != TOO_CLOSE:
+            refused = True
+    if close_f >= 0:
+        lead, fol = X[:, leader_index[close_f]], X[:, close_f + 1]
+        rel = funcs.relative_state(lead[:3], lead[3:], fol[:3], fol[3:], scenario.radius)
+        return Problem(n, CLOSE, close_f, float(np.asarray(rel[0]).ravel()[0]))
+    if refused:
+        return Problem(n, NONFINITE, None)
+    out = plant(t, X, ref, u_f)
+    x_next, ref_next, u_lead, d = (np.asarray(o, dtype=float) for o in out)
+    if not (np.all(np.isfinite(d)) and np.all(np.isfinite(u_lead))):
+        return Problem(n, NONFINITE, None)
+    if logged:
+        store["X_log"][:, col] = X.ravel(order="F")
+        store["u_leader"][:, col] = u_lead.ravel()
+        store["d"][:, col] = d.ravel()
+    speed = np.sqrt(X[3] * X[3] + X[4] * X[4])
+    if np.any(speed > limit):
+        j = int(np.argmax(speed > limit))
+        return Problem(n, SPEED, j, speed=float(speed[j]))
+    X[:, :] = x_next.reshape(X.shape, order="F")
+    ref[:] = ref_next.ravel()
+    return None
