@@ -17,6 +17,7 @@ import struct
 import numpy as np
 import pytest
 
+from runtime.log import row_buffers
 from runtime.model_functions import load_model_functions
 from runtime.pil import protocol
 from runtime.pil.backend import Link, run
@@ -24,7 +25,6 @@ from runtime.pil.target import LinkError, Target
 from runtime.scenario import load_scenario
 from runtime.simulate import initial_state, simulate, with_overrides
 from runtime.step import team_layout, team_plant_function
-from runtime.log import row_buffers
 
 
 def crc_ccitt_false(data: bytes) -> int:
