@@ -10,6 +10,7 @@ from pathlib import Path
 
 from runtime.base.paths import display_path
 from runtime.export import REALS, export_c
+from runtime.pil.firmware import TARGETS
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -49,6 +50,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="do not build the export and run its self-test before writing it",
     )
+    p.add_argument(
+        "--target",
+        choices=TARGETS,
+        help="also write a bare-metal processor-in-the-loop firmware for this board "
+        "(mps2-an386: the Cortex-M4 of QEMU's mps2-an386; needs --real float)",
+    )
     p.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
@@ -58,7 +65,10 @@ def _command(args: argparse.Namespace) -> str:
         parts += ["--model", args.model]
     if args.scenario:
         parts += ["--scenario", str(args.scenario)]
-    parts += ["--real", args.real, "--out", "DIR"]
+    parts += ["--real", args.real]
+    if args.target:
+        parts += ["--target", args.target]
+    parts += ["--out", "DIR"]
     return shlex.join(parts)
 
 
@@ -72,6 +82,7 @@ def run(args: argparse.Namespace) -> int:
         verify=not args.no_verify,
         command=_command(args),
         force=args.force,
+        target=args.target,
     )
     seconds = time.perf_counter() - start
     if args.json:
@@ -85,6 +96,7 @@ def run(args: argparse.Namespace) -> int:
                     "files": list(result.files),
                     "sizeof": result.sizes,
                     "verified": result.verified,
+                    "target": args.target,
                     "seconds": round(seconds, 3),
                 },
                 indent=2,

@@ -23,6 +23,7 @@ from runtime.export.render import export_files
 from runtime.fsmc.defaults import controller_defaults
 from runtime.fsmc.model import load_controller_model
 from runtime.fsmc.struct_sizes import struct_sizes
+from runtime.pil.firmware import check_target, firmware_files, missing_tools
 from runtime.scenario import load_scenario
 
 
@@ -49,6 +50,7 @@ def export_c(
     verify: bool = True,
     command: str = "formation export-c",
     force: bool = False,
+    target: str | None = None,
 ) -> ExportResult:
     """Write the export into ``out_dir`` (replaced as a whole, only when complete).
 
@@ -59,8 +61,13 @@ def export_c(
     ``fsmc_default_config``; ``model`` defaults to the scenario's and must agree
     with it. With ``verify``, the export is built with its own Makefile and its
     self-test run before the folder is swapped in.
+
+    ``target`` (``mps2-an386``, float only) adds the processor-in-the-loop firmware
+    (:mod:`runtime.pil.firmware`); with ``verify`` it is built too (image and host twin).
     """
     check_real(real)
+    if target is not None:
+        check_target(target, real)
     sc = load_scenario(scenario if scenario is not None else "line-circle")
     if model is None:
         model = sc.model
@@ -70,7 +77,9 @@ def export_c(
     defaults = controller_defaults(sc)
     output = ""
     with owned_dir(Path(out_dir), command=command, force=force) as tmp:
-        files = export_files(fns, defaults, real, command=command)
+        files = export_files(fns, defaults, real, command=command, target=target)
+        if target is not None:
+            files.update(firmware_files(fns, defaults))
         for name, text in files.items():
             with open(tmp / name, "w", encoding="utf-8", newline="\n") as handle:
                 handle.write(text)
@@ -78,10 +87,33 @@ def export_c(
             make(tmp, "selftest", build="build")
             output = _run_selftest(tmp / "build" / "fsmc_selftest")
             shutil.rmtree(tmp / "build")
+            if target is not None:
+                _build_firmware(tmp)
     sizes = struct_sizes(real, defaults.fuzzy.n_levels)
     return ExportResult(
         Path(out_dir), model, sc.name, real, tuple(sorted(files)), sizes, verify, output
     )
+
+
+def _build_firmware(folder: Path) -> None:
+    """Build the firmware image and its host twin with ``firmware.mk`` (then remove them)."""
+    missing = missing_tools()
+    if missing:
+        raise FormationError(
+            f"verifying the firmware needs {', '.join(missing)} ('make toolchains'), "
+            "or export with --no-verify"
+        )
+    proc = subprocess.run(
+        ["make", "-s", "-C", str(folder), "-f", "firmware.mk", "all", "host"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    if proc.returncode != 0:
+        out = (proc.stderr + proc.stdout).strip().splitlines() or ["(no output)"]
+        raise FormationError(f"the firmware did not build: {out[0]}")
+    for build in ("build-mps2", "build-pil-host"):
+        shutil.rmtree(folder / build, ignore_errors=True)
 
 
 def _run_selftest(exe: Path) -> str:

@@ -17,10 +17,18 @@ from runtime.base.errors import FormationError
 from runtime.base.templating import render
 from runtime.ccode.c_polish import c_real_literal, check_float_only, to_float32
 from runtime.ccode.reals import FLOAT_ONLY_FILES
+from runtime.export.deviations import RECORD, WHY, deviations_markdown, rule_order
 from runtime.export.golden import Golden, golden_vectors
 from runtime.fsmc.defaults import ControllerDefaults
-from runtime.fsmc.model import ControllerModel, model_c_sources, model_c_sources_names
+from runtime.fsmc.model import (
+    ControllerModel,
+    ExportNames,
+    model_c_sources,
+    model_c_sources_names,
+)
 from runtime.fsmc.render import FILES_TEMPLATES, controller_context
+from runtime.pil.cost import CLOCKS_MHZ, MEASURED_INSNS, MEASURED_STACK_STEP
+from runtime.pil.firmware import MAX_FOLLOWERS
 
 #: Steps of the golden sequence embedded in the self-test.
 SELFTEST_STEPS = 250
@@ -74,23 +82,57 @@ def export_context(
     return context
 
 
+def m4_context() -> dict[str, object]:
+    """The measured cost of ``fsmc_step`` on the Cortex-M4 (:mod:`runtime.pil.cost`)."""
+    rows = []
+    for variant, insns in MEASURED_INSNS.items():
+        row: dict[str, object] = {"variant": variant, "insns": f"{insns:,}"}
+        for mhz in CLOCKS_MHZ:
+            us = insns / mhz
+            row[f"us_{mhz}"] = f"{us:.0f}"
+            row[f"share_{mhz}"] = f"{us / 10:.1f} %"
+        row["stack"] = MEASURED_STACK_STEP[variant]
+        rows.append(row)
+    return {"rows": rows, "clocks": CLOCKS_MHZ, "firmware_ram": MAX_FOLLOWERS}
+
+
+def deviation_summary() -> list[dict[str, object]]:
+    """Per tool and rule: the findings of the deviation record and why they are safe."""
+    counts: dict[tuple[str, str], int] = {}
+    for tool, rule, _file, _function, n in RECORD:
+        counts[(tool, rule)] = counts.get((tool, rule), 0) + n
+    return [
+        {"tool": tool, "rule": rule, "n": n, "why": WHY[rule]}
+        for (tool, rule), n in sorted(counts.items(), key=lambda kv: rule_order(*kv[0]))
+    ]
+
+
 def export_files(
     fns: ControllerModel,
     defaults: ControllerDefaults,
     real: str,
     *,
     command: str = "formation export-c",
+    target: str | None = None,
 ) -> dict[str, str]:
-    """``{file name: text}`` of the whole export (deterministic)."""
+    """``{file name: text}`` of the whole export (deterministic); ``target`` adds the
+    processor-in-the-loop firmware's part to the README (its files are
+    :func:`runtime.pil.firmware.firmware_files`)."""
     golden = golden_vectors(defaults, fns, SELFTEST_STEPS)
     if np.any(golden.codes != 0):
         raise FormationError("the self-test's golden run hit an error code")
     source = f"model {fns.model!r} and {defaults.source}"
     files = model_c_sources(fns, real, source)
     context = export_context(fns, defaults, real, golden, command)
+    context["target"] = target
+    context["m4"] = m4_context()
+    context["deviations"] = deviation_summary()
     for name, (template, style) in FILES_TEMPLATES.items():
         text = render(template, banner=banner(style, source, template_label(template)), **context)
         files[name] = text
+    files["DEVIATIONS.md"] = banner(
+        "markdown", source, "runtime/export/deviations.py"
+    ) + deviations_markdown(ExportNames(fns.model).casadi_base)
     if real == "float":  # the target's code; the host tools print through double
         for name in (*model_c_sources_names(fns), *FLOAT_ONLY_FILES):
             check_float_only(files[name], name)

@@ -1,0 +1,152 @@
+"""Cost of ``fsmc_step`` on the target: instructions under QEMU's ``-icount``, stack.
+
+QEMU's ``-icount shift=0`` advances the virtual clock by one nanosecond per
+executed guest instruction, deterministically; timer 0 of the board (CMSDK APB
+timer, 25 MHz) then counts one tick per :data:`INSNS_PER_TICK` instructions. The
+firmware reads it around every ``fsmc_step`` of a closed-loop run and around a
+bench loop of ``n`` steps on a copy of a follower's controller (protocol ``B``).
+The method is checked on a loop of exactly two instructions per iteration
+(``subs``; ``bne``, protocol ``C``): the slope between two loop lengths must be
+2 instructions per iteration.
+
+What the count does not capture: the cycles per instruction of a real core
+(the M4's 1-cycle ALU ops but 2-cycle loads, 14-cycle VDIV/VSQRT, pipeline
+refills after taken branches), flash wait states and caches (ART accelerator),
+bus contention and interrupts. The time per step at ``f`` MHz is given at one
+cycle per instruction, a lower bound of the order of the real figure.
+
+The stack high-water mark comes from painting: the reset handler fills the
+stack with a pattern; the lowest word no longer holding it bounds the stack
+used by everything since reset, and the stack pointer at the call of
+``fsmc_step`` splits off what ``fsmc_step`` itself (with the libm calls) used.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from runtime.base.errors import FormationError
+from runtime.log import row_buffers
+from runtime.model_functions import ModelFunctions
+from runtime.pil import protocol
+from runtime.pil.backend import Link, firmware_for, run
+from runtime.pil.target import Target
+from runtime.scenario import Scenario
+from runtime.simulate import initial_state, with_overrides
+from runtime.step import team_layout, team_plant_function
+
+#: Board clock of timer 0 (Hz) and, at ``-icount shift=0``, instructions per tick.
+TIMER_HZ = 25_000_000
+INSNS_PER_TICK = 1_000_000_000 // TIMER_HZ
+#: The 1 ms period of the paper's scenarios, and two clocks of Cortex-M4 parts.
+CLOCKS_MHZ = (168, 80)
+#: Instructions per iteration of the firmware's calibration loop (``subs``; ``bne``).
+CALIBRATION_INSNS = protocol.CALIBRATION_INSNS_PER_ITERATION
+#: Measured instructions per ``fsmc_step`` (bench mean, float, arm-none-eabi-gcc 12
+#: ``-O2``, line-circle, QEMU 7.2 ``-icount``) and the stack ``fsmc_step`` used (bytes,
+#: painted stack), as printed in the export's README and docs/benchmarks.md:
+#: ``tests/benchmarks/bench_pil.py`` measures them and ``tests/pil/test_cost.py`` checks
+#: these figures against a fresh measurement.
+MEASURED_INSNS = {"ra-smc": 21937, "smc": 1417, "ra-smc-sat": 21947}
+MEASURED_STACK_STEP = {"ra-smc": 1040, "smc": 1040, "ra-smc-sat": 1040}
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """The known loop: iterations, instructions measured, and the slope between them."""
+
+    iterations: tuple[int, int]
+    instructions: tuple[int, int]
+    slope: float
+
+
+@dataclass(frozen=True)
+class StepCost:
+    """Instructions of one ``fsmc_step`` of a variant, and the stack it used."""
+
+    variant: str
+    steps: int
+    mean_closed_loop: float
+    max_closed_loop: int
+    bench_steps: int
+    bench_mean: float
+    stack_used: int
+    stack_step: int
+    stack_size: int
+
+    def microseconds(self, mhz: float) -> float:
+        """Time per step at ``mhz`` MHz and one cycle per instruction."""
+        return self.bench_mean / mhz
+
+    def to_json(self) -> dict:
+        out = asdict(self)
+        out["us_at_mhz"] = {str(f): round(self.microseconds(f), 2) for f in CLOCKS_MHZ}
+        out["share_of_1ms_at_mhz"] = {
+            str(f): round(self.microseconds(f) / 1000.0, 4) for f in CLOCKS_MHZ
+        }
+        return out
+
+
+def calibrate(target: Target, iterations: tuple[int, int] = (100_000, 1_000_000)) -> Calibration:
+    """Measure the two-instruction loop at two lengths (under ``-icount``)."""
+    insns = tuple(target.calibrate(n) * INSNS_PER_TICK for n in iterations)
+    slope = (insns[1] - insns[0]) / (iterations[1] - iterations[0])
+    return Calibration(iterations, (insns[0], insns[1]), slope)
+
+
+@dataclass
+class _Measured:
+    stats: dict[str, int] = field(default_factory=dict)
+    bench: tuple[int, int] = (0, -1)
+    calibration: Calibration | None = None
+
+
+def step_cost(
+    scenario: Scenario,
+    funcs: ModelFunctions,
+    variant: str,
+    *,
+    periods: int = 100,
+    bench_steps: int = 1000,
+) -> tuple[StepCost, Calibration]:
+    """Run ``periods`` of the scenario with the controllers on the ``-icount`` image,
+    then bench ``bench_steps`` steps of follower 0's controller from where it is, and
+    measure the calibration loop."""
+    sc = with_overrides(scenario, duration=periods * scenario.controller_period)
+    lay = team_layout(sc)
+    store = row_buffers(periods, lay.n_robots, lay.n_followers)
+    plant = team_plant_function(sc, funcs, sc.draw_delta())
+    got = _Measured()
+
+    def measure(target: Target) -> None:
+        got.stats = target.stats()
+        got.bench = target.bench(0, bench_steps)
+        got.calibration = calibrate(target)
+
+    link = Link(firmware_for(scenario, funcs), icount=True)
+    X, ref = initial_state(sc), np.array(sc.leader.pose, dtype=float)
+    _, problem, stop = run(
+        sc, variant, funcs, plant, periods, X, ref, store, link=link, on_target=measure
+    )
+    if stop is not None or problem is not None or got.calibration is None:
+        raise FormationError(f"the cost run of {variant} stopped: {stop or problem}")
+    ticks, rc = got.bench
+    if rc != 0:
+        raise FormationError(f"the bench steps of {variant} returned {rc}")
+    stats = got.stats
+    steps = stats["steps"]
+    total = (stats["ticks_lo"] + (stats["ticks_hi"] << 32)) * INSNS_PER_TICK
+    cost = StepCost(
+        variant=variant,
+        steps=steps,
+        mean_closed_loop=total / max(steps, 1),
+        max_closed_loop=stats["ticks_max"] * INSNS_PER_TICK,
+        bench_steps=bench_steps,
+        bench_mean=ticks * INSNS_PER_TICK / bench_steps,
+        stack_used=stats["stack_used"],
+        stack_step=stats["stack_step"],
+        stack_size=stats["stack_size"],
+    )
+    return cost, got.calibration
