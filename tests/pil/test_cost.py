@@ -3,8 +3,9 @@
 - the method: the calibration loop of exactly two instructions per iteration
   measures a slope of 2 instructions per iteration (within one timer tick of 40
   instructions over the difference of the two lengths);
-- the figures (100 periods of line-circle, then 1000 bench steps) the export's README and docs/benchmarks.md print
-  (:data:`runtime.pil.cost.MEASURED_INSNS`, :data:`MEASURED_STACK_STEP`) are what a
+- the figures the export's README and docs/benchmarks.md print (100 periods of
+  line-circle, then 1000 bench steps: :data:`runtime.pil.cost.MEASURED_INSNS`,
+  :data:`MEASURED_STACK_STEP`) are what a
   fresh measurement gives (the instruction count within 2 %: it depends on the
   compiler and the controller's code; update both places when they change);
 - the closed-loop mean agrees with the bench mean, the stack of ``fsmc_step`` fits
