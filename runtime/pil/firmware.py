@@ -57,9 +57,9 @@ ELF = "build-mps2/fsmc_pil_mps2.elf"
 #: The image for QEMU's ``-icount`` (spins instead of sleeping in WFI between bytes).
 ELF_ICOUNT = "build-mps2/fsmc_pil_mps2_icount.elf"
 HOST = "build-pil-host/fsmc_pil_host"
-#: Tools the firmware needs (Debian: gcc-arm-none-eabi libnewlib-arm-none-eabi
-#: qemu-system-arm).
-TOOLS = ("arm-none-eabi-gcc", "qemu-system-arm", "make")
+#: Tools the firmware and its host twin need (Debian: gcc-arm-none-eabi
+#: libnewlib-arm-none-eabi qemu-system-arm make gcc).
+TOOLS = ("arm-none-eabi-gcc", "qemu-system-arm", "make", "gcc")
 
 
 def check_target(target: str, real: str) -> None:
@@ -109,13 +109,11 @@ def missing_tools() -> list[str]:
     return [t for t in TOOLS if shutil.which(t) is None]
 
 
-def built_firmware(
-    fns: ControllerModel, defaults: ControllerDefaults, command: str, *, host: bool = True
-) -> Firmware:
+def built_firmware(fns: ControllerModel, defaults: ControllerDefaults, command: str) -> Firmware:
     """The firmware of this controller, built (``make -f firmware.mk``) or found in the
     cache (``<user cache>/pil/<SHA-256 of the files>``, checked by the SHA-256 of its
     binaries)."""
-    missing = [t for t in missing_tools() if host or t != "gcc"]
+    missing = missing_tools()
     if missing:
         raise FormationError(
             f"the PIL backend needs {', '.join(missing)} (Debian: gcc-arm-none-eabi "
@@ -136,9 +134,8 @@ def built_firmware(
     try:
         for name, text in files.items():
             (staged / name).write_text(text, encoding="utf-8")
-        targets = ["all", "host"] if host else ["all"]
         proc = subprocess.run(
-            ["make", "-s", "-C", str(staged), "-f", "firmware.mk", *targets],
+            ["make", "-s", "-C", str(staged), "-f", "firmware.mk", "all", "host"],
             capture_output=True,
             text=True,
             timeout=600,

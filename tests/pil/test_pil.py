@@ -184,3 +184,29 @@ def test_the_target_refuses_bad_requests(firmware):
         t.send(protocol.frame(protocol.STEP, 0, b"\x00" * 8))
         with pytest.raises(LinkError, match="bad length"):
             t.receive()
+
+
+def test_without_the_toolchain_the_pil_backend_says_what_is_missing(monkeypatch, capsys, tmp_path):
+    from runtime.cli import main
+    from runtime.pil import firmware
+
+    monkeypatch.setattr(firmware, "missing_tools", lambda: ["qemu-system-arm"])
+    rc = main(
+        [
+            "simulate",
+            "line-circle",
+            "--backend",
+            "pil",
+            "--controller",
+            "smc",
+            "--duration",
+            "0.01",
+            "--no-figures",
+            "--out",
+            str(tmp_path / "o"),
+        ]
+    )
+    err = capsys.readouterr().err.strip()
+    assert rc != 0 and len(err.splitlines()) == 1
+    assert "needs qemu-system-arm" in err and "make toolchains" in err
+    assert not (tmp_path / "o").exists()
