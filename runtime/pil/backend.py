@@ -4,7 +4,8 @@ Per controller period ``n`` (``t = n T``), as in the C backend's loop
 (``templates/csim_driver.c.jinja``):
 
 1. one ``S`` frame per follower (:mod:`runtime.pil.protocol`): the leader's and
-   the follower's states and ``x^d``, rounded to float; the target runs
+   the follower's states, ``x^d`` and the leader's input as received (zero, as in
+   the C backend, until the link carries it), rounded to float; the target runs
    ``fsmc_step`` (eq. 11-21) on that follower's ``fsmc_controller`` and answers
    ``u``, the return code, ``l, psi, s, d_hat`` and ``||Theta_q||``;
 2. the plant on the host: the C backend's plant Function
@@ -37,7 +38,7 @@ from runtime.pil.firmware import Firmware, built_firmware
 from runtime.pil.target import LinkError, Target, qemu_command
 from runtime.progress import Progress
 from runtime.scenario import Scenario
-from runtime.sliding_mode import VARIANTS
+from runtime.sliding_mode import VARIANTS, nominal_d_function
 from runtime.step import team_layout
 
 #: Targets of the PIL backend: the emulated M4, or the host twin of the firmware.
@@ -63,7 +64,9 @@ class Link:
 def firmware_for(scenario: Scenario, funcs: ModelFunctions) -> Firmware:
     """The firmware with this scenario's controller defaults (built or cached)."""
     return built_firmware(
-        ControllerModel(funcs.name, funcs.relative_state, funcs.G_inv),
+        ControllerModel(
+            funcs.name, funcs.relative_state, funcs.G_inv, nominal_d_function(funcs.uncertainty_d)
+        ),
         controller_defaults(scenario),
         f"formation simulate {scenario.name} --backend pil",
     )
@@ -167,8 +170,11 @@ def _period(
     are advanced in place. The problem that stops the run at ``n``, or None."""
     F = len(leader_index)
     t = n * scenario.controller_period
+    # the leader's input as received: zero until the link carries it, as in the C
+    # backend's loop (templates/csim_driver.c.jinja; only ra-smc-ff uses it)
+    leader_input = (0.0, 0.0)
     frames = b"".join(
-        protocol.step_request(f, [*X[:, leader_index[f]], *X[:, f + 1], *desired[f]])
+        protocol.step_request(f, [*X[:, leader_index[f]], *X[:, f + 1], *desired[f], *leader_input])
         for f in range(F)
     )
     target.send(frames)  # every follower's frame in flight, then the replies

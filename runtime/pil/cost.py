@@ -49,8 +49,8 @@ CALIBRATION_INSNS = protocol.CALIBRATION_INSNS_PER_ITERATION
 #: painted stack), as printed in the export's README and docs/benchmarks.md:
 #: ``tests/benchmarks/bench_pil.py`` measures them and ``tests/pil/test_cost.py`` checks
 #: these figures against a fresh measurement.
-MEASURED_INSNS = {"ra-smc": 21937, "smc": 1417, "ra-smc-sat": 21947}
-MEASURED_STACK_STEP = {"ra-smc": 1040, "smc": 1040, "ra-smc-sat": 1040}
+MEASURED_INSNS = {"ra-smc": 21994, "smc": 1443, "ra-smc-sat": 22004, "ra-smc-ff": 23047}
+MEASURED_STACK_STEP = {"ra-smc": 1072, "smc": 1072, "ra-smc-sat": 1072, "ra-smc-ff": 1184}
 
 
 @dataclass(frozen=True)

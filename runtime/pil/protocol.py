@@ -13,7 +13,8 @@ Commands (request payload -> reply payload):
 - ``H`` hello: ``()`` -> :data:`HELLO_FIELDS` (protocol version, rules, sizes);
 - ``I`` init: ``(variant, n_followers)`` -> ``(rc)``: ``fsmc_init`` of each follower's
   controller with ``fsmc_default_config`` and the variant;
-- ``S`` step (follower in the header): ``leader[6], follower[6], desired[2]`` ->
+- ``S`` step (follower in the header): ``leader[6], follower[6], desired[2],
+  leader_input[2]`` ->
   ``rc, u[2], l, psi, s[2], d_hat[2], theta_norm[2]`` (``fsmc_step``, eq. 11-21,
   then ``||Theta_q||`` for the log);
 - ``Q`` query: ``()`` -> :data:`STATS_FIELDS` (steps, timer ticks in ``fsmc_step``,
@@ -74,7 +75,7 @@ FAULT_FIELDS = ("cfsr", "hfsr", "mmfar", "bfar")
 #: ``subs r0, r0, #1; bne 1b``: instructions per iteration of the calibration loop.
 CALIBRATION_INSNS_PER_ITERATION = 2
 #: Reals of a step's request and of its reply (after the int32 rc).
-STEP_IN_REALS = 14
+STEP_IN_REALS = 16
 STEP_OUT_REALS = 10
 
 
@@ -123,7 +124,8 @@ def parse_reply(data: bytes) -> Reply:
 
 
 def step_request(follower: int, reals: list[float] | tuple[float, ...]) -> bytes:
-    """The ``S`` frame of one follower: leader[6], follower[6], desired[2] as float."""
+    """The ``S`` frame of one follower: leader[6], follower[6], desired[2], the leader's
+    input as received [2], as float."""
     return frame(STEP, follower, struct.pack(f"<{STEP_IN_REALS}f", *reals))
 
 

@@ -53,7 +53,7 @@ def test_the_recorded_ra_smc_cost_is_the_measured_one(ra_smc):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("variant", ["smc", "ra-smc-sat"])
+@pytest.mark.parametrize("variant", ["smc", "ra-smc-sat", "ra-smc-ff"])
 def test_the_recorded_cost_of_the_other_variants(firmware, variant):
     c, _ = _measure(variant)
     assert c.bench_mean == pytest.approx(cost.MEASURED_INSNS[variant], rel=0.02)

@@ -133,7 +133,7 @@ class _Flaky(Target):
                 except protocol.ProtocolError as exc:
                     raise LinkError(f"{self.what}: garbled reply ({exc})") from None
             if self.how == "refuse":  # a corrupted request: the target refuses it
-                self.send(b"\xa5S\x00\x38" + bytes(56) + b"\x00\x00")
+                self.send(b"\xa5S\x00\x40" + bytes(64) + b"\x00\x00")
                 super().receive()  # the reply to the last good request
         return super().receive()
 
@@ -178,7 +178,7 @@ def test_the_target_refuses_bad_requests(firmware):
         with pytest.raises(LinkError, match="unknown command"):
             t.receive()
         assert t.init(0, 2) == 0
-        t.send(protocol.frame(protocol.STEP, 5, struct.pack("<14f", *range(14))))
+        t.send(protocol.frame(protocol.STEP, 5, struct.pack("<16f", *range(16))))
         with pytest.raises(LinkError, match="no such follower"):
             t.receive()
         t.send(protocol.frame(protocol.STEP, 0, b"\x00" * 8))
