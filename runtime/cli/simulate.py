@@ -11,11 +11,11 @@ from pathlib import Path
 
 from runtime.base.owned_dir import owned_dir
 from runtime.cli.models import resolve
-from runtime.model_functions import load_model_functions
 from runtime.results import write_results
 from runtime.scenario import load_scenario
 from runtime.simulate import BACKENDS, Run, simulate, with_overrides
 from runtime.sliding_mode import VARIANTS
+from runtime.team import paper_functions
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -113,7 +113,10 @@ def run(args: argparse.Namespace) -> int:
     )
     if args.model:
         scenario = dataclasses.replace(scenario, model=str(args.model))
-    funcs = load_model_functions(resolve(scenario.model))
+    resolve(scenario.model)  # a model file is generated into its cache on first use
+    if scenario.has_ll:
+        resolve(scenario.model_ll)
+    funcs = paper_functions(scenario)  # None: l-l followers or a first-order model
     variants = VARIANTS if args.controller == "all" else (args.controller,)
     out = args.out or Path("results") / scenario.name
     try:

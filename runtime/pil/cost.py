@@ -35,7 +35,7 @@ from runtime.pil.backend import Link, firmware_for, run
 from runtime.pil.target import Target
 from runtime.scenario import Scenario
 from runtime.simulate import initial_state, with_overrides
-from runtime.step import team_layout, team_plant_function
+from runtime.step import robot_parameters, team_layout, team_plant_function
 
 #: Board clock of timer 0 (Hz) and, at ``-icount shift=0``, instructions per tick.
 TIMER_HZ = 25_000_000
@@ -117,7 +117,8 @@ def step_cost(
     sc = with_overrides(scenario, duration=periods * scenario.controller_period)
     lay = team_layout(sc)
     store = row_buffers(periods, lay.n_robots, lay.n_followers)
-    plant = team_plant_function(sc, funcs, sc.draw_delta())
+    plant = team_plant_function(sc, funcs)
+    P = robot_parameters(sc, sc.draw_delta())
     got = _Measured()
 
     def measure(target: Target) -> None:
@@ -128,7 +129,19 @@ def step_cost(
     link = Link(firmware_for(scenario, funcs), icount=True)
     X, ref = initial_state(sc), np.array(sc.leader.pose, dtype=float)
     _, problem, stop = run(
-        sc, variant, funcs, plant, periods, X, ref, store, link=link, on_target=measure
+        sc,
+        variant,
+        funcs,
+        plant,
+        periods,
+        X,
+        ref,
+        store,
+        1,
+        None,
+        P,
+        link=link,
+        on_target=measure,
     )
     if stop is not None or problem is not None or got.calibration is None:
         raise FormationError(f"the cost run of {variant} stopped: {stop or problem}")
