@@ -19,7 +19,7 @@ from pathlib import Path
 
 TIDY_CHECKS = "-*,bugprone-*,cert-*,clang-analyzer-*"
 TOOLS = ("cppcheck", "clang-tidy")
-_FINDING = re.compile(r"^(?P<file>[^:\s]+):(?P<line>\d+):\d+: \w+: .*\[(?P<rule>[\w.-]+)\]$")
+_FINDING = re.compile(r"^(?P<file>[^:\s]+):(?P<line>\d+):\d+: \w+: .*\[(?P<rule>[\w.-]+)\]\Z")
 _FUNCTION = re.compile(r"^(?:static\s+)?[A-Za-z_][\w\s\*]*?\b([A-Za-z_]\w*)\s*\(")
 
 
