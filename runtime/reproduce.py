@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from runtime.beyond_paper import run_beyond_paper
 from runtime.feedforward_report import feedforward_section
 from runtime.model_functions import load_model_functions
 from runtime.results import write_results
@@ -32,6 +33,8 @@ PAPER_SCENARIOS: tuple[tuple[str, str], ...] = (
 #: Report sections beyond the paper, ``(results, out) -> blocks``, after section 3.
 EXTENSIONS = (feedforward_section,)
 TRACKS_BELOW = 0.5
+#: Report sections after the paper's scenarios: ``run(out, duration=, seed=, progress=) -> blocks``.
+REPORT_SECTIONS = (run_beyond_paper,)
 REACHED_L = 0.01  # m
 REACHED_PSI = 0.05  # rad
 

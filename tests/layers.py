@@ -54,6 +54,7 @@ LAYERS: tuple[Layer, ...] = (
             "runtime.reproduce_report",
             "runtime.long_horizon",
             "runtime.feedforward_report",
+            "runtime.beyond_paper",
         ),
         ("base", "ccode", "core", "fsmc", "backends"),
         "runs written to disk: logs, metrics, figures, the reproduction and its report",

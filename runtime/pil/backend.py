@@ -4,14 +4,15 @@ Per controller period ``n`` (``t = n T``), as in the C backend's loop
 (``templates/csim_driver.c.jinja``):
 
 1. one ``S`` frame per follower (:mod:`runtime.pil.protocol`): the leader's and
-   the follower's states, ``x^d`` and the leader's input as received (zero, as in
-   the C backend, until the link carries it), rounded to float; the target runs
+   the follower's states, ``x^d`` and the leader's input of the previous period
+   (``u_i``, the leader's message over an ideal link), rounded to float; the target runs
    ``fsmc_step`` (eq. 11-21) on that follower's ``fsmc_controller`` and answers
    ``u``, the return code, ``l, psi, s, d_hat`` and ``||Theta_q||``;
 2. the plant on the host: the C backend's plant Function
    (:func:`runtime.step.team_plant_function`: the leader's tracker, the true d of
    eq. 8, RK4 of eq. 3), called through the narrow interface
-   ``plant(t, X, ref, u_f) -> X_next, ref_next, u_leader, d``.
+   ``plant(t, X, ref, u_f, P, r) -> X_next, ref_next, u_leader, d, U, at_limit``
+   (``U``: the inputs applied within the actuator limits).
 
 The run stops like the other backends (``l <= r``, a refusal or a non-finite
 value, a robot over the speed limit, Ctrl-C), keeping the log of the periods
@@ -28,6 +29,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from runtime.base.errors import FormationError
 from runtime.fsmc.codes import CODE
 from runtime.fsmc.defaults import controller_defaults
 from runtime.fsmc.model import ControllerModel
@@ -39,7 +41,7 @@ from runtime.pil.target import LinkError, Target, qemu_command
 from runtime.progress import Progress
 from runtime.scenario import Scenario
 from runtime.sliding_mode import VARIANTS, nominal_d_function
-from runtime.step import team_layout
+from runtime.step import robot_parameters, team_layout
 
 #: Targets of the PIL backend: the emulated M4, or the host twin of the firmware.
 TARGETS = ("mps2-an386", "host")
@@ -83,15 +85,25 @@ def run(
     store: dict[str, np.ndarray],
     every: int = 1,
     bar: Progress | None = None,
+    P: np.ndarray | None = None,
     *,
     link: Link | None = None,
     on_target: Callable[[Target], None] | None = None,
 ) -> tuple[int, Problem | None, Stop | None]:
     """The run with the controllers on the target; fills ``store`` like the other
-    backends. Returns (periods run, problem, the stop of a failed link or None).
-    ``on_target`` is called with the target before it is closed (its statistics)."""
-    link = link or Link(firmware_for(scenario, funcs))
+    backends. ``P`` holds the robots' parameters (:func:`runtime.step.robot_parameters`,
+    default: Delta = 0). Returns (periods run, problem, the stop of a failed link or
+    None). ``on_target`` is called with the target before it is closed (its statistics)."""
     lay = team_layout(scenario)
+    if lay.noisy or any(lay.linked):
+        raise FormationError(
+            f"scenario {scenario.name!r}: the PIL backend runs ideal sensing and links only "
+            "(no [sensing] noise, no [communication] delays or losses); use --backend c"
+        )
+    link = link or Link(firmware_for(scenario, funcs))
+    if P is None:
+        P = robot_parameters(scenario, np.zeros((lay.n_robots, 2)))
+    U_prev = np.zeros((2, lay.n_robots))
     F = lay.n_followers
     T = scenario.controller_period
     desired = np.asarray(scenario.desired(), dtype=float)
@@ -112,8 +124,8 @@ def run(
                 funcs,
                 plant,
                 done,
-                X,
-                ref,
+                (X, ref, U_prev),
+                P,
                 store,
                 every,
                 lay.leader_index,
@@ -158,23 +170,26 @@ def _period(
     funcs: ModelFunctions,
     plant: ca.Function | Callable,
     n: int,
-    X: np.ndarray,
-    ref: np.ndarray,
+    state: tuple[np.ndarray, np.ndarray, np.ndarray],
+    P: np.ndarray,
     store: dict[str, np.ndarray],
     every: int,
     leader_index: tuple[int, ...],
     desired: np.ndarray,
     limit: float,
 ) -> Problem | None:
-    """Period ``n``: the controllers on the target, the plant here; ``X`` and ``ref``
-    are advanced in place. The problem that stops the run at ``n``, or None."""
+    """Period ``n``: the controllers on the target, the plant here; ``state`` =
+    ``(X, ref, U_prev)`` is advanced in place (``U_prev``: every robot's input applied
+    in the previous period, each follower's ``u_i``). The problem that stops the run at
+    ``n``, or None."""
+    X, ref, U_prev = state
     F = len(leader_index)
     t = n * scenario.controller_period
-    # the leader's input as received: zero until the link carries it, as in the C
-    # backend's loop (templates/csim_driver.c.jinja; only ra-smc-ff uses it)
-    leader_input = (0.0, 0.0)
+    # the leader's message over an ideal link: its state and its previous input (u_i)
     frames = b"".join(
-        protocol.step_request(f, [*X[:, leader_index[f]], *X[:, f + 1], *desired[f], *leader_input])
+        protocol.step_request(
+            f, [*X[:, leader_index[f]], *X[:, f + 1], *desired[f], *U_prev[:, leader_index[f]]]
+        )
         for f in range(F)
     )
     target.send(frames)  # every follower's frame in flight, then the replies
@@ -205,18 +220,27 @@ def _period(
         return Problem(n, CLOSE, close_f, float(np.asarray(rel[0]).ravel()[0]))
     if refused:
         return Problem(n, NONFINITE, None)
-    out = plant(t, X, ref, u_f)
-    x_next, ref_next, u_lead, d = (np.asarray(o, dtype=float) for o in out)
+    out = plant(t, X, ref, u_f, P, scenario.radius)
+    x_next, ref_next, u_lead, d, U, at_limit = (np.asarray(o, dtype=float) for o in out)
     if not (np.all(np.isfinite(d)) and np.all(np.isfinite(u_lead))):
         return Problem(n, NONFINITE, None)
     if logged:
         store["X_log"][:, col] = X.ravel(order="F")
         store["u_leader"][:, col] = u_lead.ravel()
         store["d"][:, col] = d.ravel()
+        # what the controllers saw: over ideal sensing and links, the true values
+        store["l_seen"][:, col] = store["l"][:, col]
+        store["psi_seen"][:, col] = store["psi"][:, col]
+        store["x_seen"][:, col] = X[:, 1:].ravel(order="F")
+        lead = np.vstack([X[:, list(leader_index)], U_prev[:, list(leader_index)]])
+        store["leader_seen"][:, col] = lead.ravel(order="F")
+        store["u_plant"][:, col] = U.ravel(order="F")
+        store["at_limit"][:, col] = at_limit.ravel()
     speed = np.sqrt(X[3] * X[3] + X[4] * X[4])
     if np.any(speed > limit):
         j = int(np.argmax(speed > limit))
         return Problem(n, SPEED, j, speed=float(speed[j]))
     X[:, :] = x_next.reshape(X.shape, order="F")
     ref[:] = ref_next.ravel()
+    U_prev[:, :] = U.reshape(U_prev.shape, order="F")
     return None

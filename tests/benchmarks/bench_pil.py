@@ -32,7 +32,7 @@ from runtime.pil.backend import Link, firmware_for, run
 from runtime.scenario import load_scenario
 from runtime.simulate import initial_state, simulate
 from runtime.sliding_mode import VARIANTS
-from runtime.step import team_layout, team_plant_function
+from runtime.step import robot_parameters, team_layout, team_plant_function
 
 GOAL_INSNS = 10_000
 KEYS = ("l", "psi", "s", "d_hat", "u")
@@ -42,10 +42,22 @@ def _host_twin(sc, funcs) -> dict[str, np.ndarray]:
     lay = team_layout(sc)
     n = int(round(sc.duration / sc.controller_period))
     store = row_buffers(n, lay.n_robots, lay.n_followers)
-    plant = team_plant_function(sc, funcs, sc.draw_delta())
+    plant = team_plant_function(sc, funcs)
+    P = robot_parameters(sc, sc.draw_delta())
     X, ref = initial_state(sc), np.array(sc.leader.pose, dtype=float)
     done, problem, stop = run(
-        sc, "ra-smc", funcs, plant, n, X, ref, store, link=Link(firmware_for(sc, funcs), "host")
+        sc,
+        "ra-smc",
+        funcs,
+        plant,
+        n,
+        X,
+        ref,
+        store,
+        1,
+        None,
+        P,
+        link=Link(firmware_for(sc, funcs), "host"),
     )
     if done != n or problem or stop:
         raise RuntimeError(f"the host twin's run stopped: {problem or stop}")

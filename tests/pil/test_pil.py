@@ -24,7 +24,7 @@ from runtime.pil.backend import Link, run
 from runtime.pil.target import LinkError, Target
 from runtime.scenario import load_scenario
 from runtime.simulate import initial_state, simulate, with_overrides
-from runtime.step import team_layout, team_plant_function
+from runtime.step import robot_parameters, team_layout, team_plant_function
 
 
 def crc_ccitt_false(data: bytes) -> int:
@@ -76,8 +76,9 @@ def _run(sc, funcs, link, variant="ra-smc"):
     store = row_buffers(n, lay.n_robots, lay.n_followers)
     X = initial_state(sc)
     ref = np.array(sc.leader.pose, dtype=float)
-    plant = team_plant_function(sc, funcs, sc.draw_delta())
-    done, problem, stop = run(sc, variant, funcs, plant, n, X, ref, store, link=link)
+    plant = team_plant_function(sc, funcs)
+    P = robot_parameters(sc, sc.draw_delta())
+    done, problem, stop = run(sc, variant, funcs, plant, n, X, ref, store, 1, None, P, link=link)
     return done, problem, stop, store
 
 
