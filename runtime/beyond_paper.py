@@ -97,7 +97,7 @@ def run_beyond_paper(
     (``figures=False``: without the figures)."""
     base = out / FOLDER
     blocks: list[Block] = [
-        Heading("Beyond the paper"),
+        Heading("5. Beyond the paper: the l–l scheme and a first-order model"),
         Paragraph(
             "Two extensions the paper does not simulate, with its gains and uncertainties "
             "(eq. 30, 31): Desai's l-l scheme beside the l-psi one in one team, and the "

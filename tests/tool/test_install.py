@@ -261,6 +261,16 @@ def test_every_command_runs_from_the_installed_wheel_in_any_folder(installed, tm
             "Yc",
         ],
         "export-c": ["export-c", "--out", "Z"],
+        "animate": [
+            "animate",
+            "line-circle",
+            "--duration",
+            "0.2",
+            "--max-frames",
+            "5",
+            "--out",
+            "A.gif",
+        ],  # fmt: skip
         "reproduce": ["reproduce", "--duration", "0.2", "--out", "W"],
     }
     running = {
@@ -279,6 +289,7 @@ def test_every_command_runs_from_the_installed_wheel_in_any_folder(installed, tm
         n: err[-2000:] for n, (rc, _, err) in done.items() if rc != 0 and n != "generate-shipped"
     }
     assert not failed, failed
+    assert (work / "A.gif").read_bytes()[:6] == b"GIF89a"  # formation animate, ffmpeg-free
 
     # the shipped models are the installed package's: one line, exit 2, a hint to --out
     rc, _, err = done["generate-shipped"]
