@@ -14,6 +14,7 @@ OUT    ?= results
 TOOLCHAIN_PKGS = arm-none-eabi-gcc:gcc-arm-none-eabi arm-none-eabi-gcc:libnewlib-arm-none-eabi \
   arm-linux-gnueabihf-gcc:gcc-arm-linux-gnueabihf arm-linux-gnueabihf-gcc:libc6-dev-armhf-cross \
   qemu-arm:qemu-user valgrind:valgrind cmake:cmake \
+  qemu-system-arm:qemu-system-arm cppcheck:cppcheck clang-tidy:clang-tidy \
   chromium:chromium
 
 help:
@@ -23,7 +24,7 @@ help:
 	@echo "make format   - format the tree with ruff format"
 	@echo "make bench    - run the benchmarks and print their numbers (see docs/benchmarks.md)"
 	@echo "make generate - regenerate generated/ from derive/models/*.toml"
-	@echo "make toolchains - install the ARM cross toolchains, qemu-user, valgrind, chromium (apt-get)"
+	@echo "make toolchains - install the ARM cross toolchains, qemu-user, qemu-system-arm, valgrind, cppcheck, clang-tidy, chromium (apt-get)"
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
