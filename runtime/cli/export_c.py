@@ -20,7 +20,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="NAME|PATH",
         help="the model: a shipped name, a model file (generated on first use into the user "
         "cache) or a folder written by `formation generate --out` (default: the "
-        "scenario's, paper); needs the l-psi scheme of order 2",
+        "scenario's, paper); any scheme and order (an l-l model takes ll-triangle's "
+        "gains by default)",
     )
     p.add_argument(
         "--scenario",

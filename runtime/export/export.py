@@ -10,6 +10,7 @@ self-test passed.
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 import subprocess
 from dataclasses import dataclass
@@ -22,9 +23,11 @@ from runtime.export.build import make
 from runtime.export.render import export_files
 from runtime.fsmc.defaults import controller_defaults
 from runtime.fsmc.model import load_controller_model
+from runtime.fsmc.scheme_model import load_scheme_controller_model
 from runtime.fsmc.struct_sizes import struct_sizes
 from runtime.model_ref import ModelRef, resolve_model
 from runtime.scenario import load_scenario
+from runtime.scheme_models import load_scheme_functions
 
 
 @dataclass(frozen=True)
@@ -56,25 +59,46 @@ def export_c(
     ``out_dir`` must be new, empty or the tool's own (its manifest lists every
     file, unchanged); ``force`` replaces it anyway.
 
-    ``scenario`` (name or path, default ``line-circle``) gives the defaults of
-    ``fsmc_default_config``; ``model`` (a shipped name, a model file whose cache entry
-    exists, a generated folder: :func:`runtime.model_ref.resolve_model`) defaults to the
-    scenario's and, with ``scenario``, must be the same model. With ``verify``, the
-    export is built with its own Makefile and its self-test run before the folder is swapped in.
+    ``scenario`` (name or path, default ``line-circle``, ``ll-triangle`` for an l-l model)
+    gives the defaults of ``fsmc_default_config``; ``model`` (a shipped name, a model file
+    whose cache entry exists, a generated folder: :func:`runtime.model_ref.resolve_model`)
+    defaults to the scenario's ``model`` and, with ``scenario``, must be the same model
+    (the scenario's ``model_ll`` for an l-l model). Any scheme and order: an l-l or
+    first-order model is exported through :mod:`runtime.fsmc.scheme_model`, its golden
+    vectors from the Python backend's closed loop of the scenario on that model
+    (:func:`runtime.export.golden.scheme_closed_loop_inputs`). With ``verify``, the export
+    is built with its own Makefile and its self-test run before the folder is swapped in.
     """
     check_real(real)
-    sc = load_scenario(scenario if scenario is not None else "line-circle")
-    ref = resolve_model(sc.model if model is None else model)
-    if model is not None and scenario is not None:
-        own = resolve_model(sc.model)
+    ref = resolve_model(model) if model is not None else None
+    funcs = load_scheme_functions(ref) if ref is not None else None
+    ll = funcs is not None and funcs.scheme == "l-l"
+    default_scenario = "ll-triangle" if ll else "line-circle"
+    sc = load_scenario(scenario if scenario is not None else default_scenario)
+    key = "model_ll" if ll else "model"
+    if ref is None:
+        ref = resolve_model(sc.model)
+        funcs = load_scheme_functions(ref)
+    elif scenario is not None:
+        own = resolve_model(getattr(sc, key))
         if own.folder.resolve() != ref.folder.resolve():
             raise FormationError(
-                f"scenario {sc.name!r} is for model {own.label!r}, not {ref.label!r}: leave "
-                "out --model for the scenario's model, or leave out --scenario for "
-                "line-circle's gains, or give a copy of the scenario whose `model` key names it"
+                f"scenario {sc.name!r} is for {'l-l ' if ll else ''}model {own.label!r}, not "
+                f"{ref.label!r}: leave out --model for the scenario's model, or leave out "
+                f"--scenario for {default_scenario}'s gains, or give a copy of the scenario "
+                f"whose `{key}` key names it"
             )
-    fns = load_controller_model(ref)
-    defaults = controller_defaults(sc)
+    assert funcs is not None
+    if funcs.scheme == "l-psi" and funcs.order == 2:
+        fns = load_controller_model(ref)
+    else:
+        fns = load_scheme_controller_model(ref)
+        # the golden run's team: the scenario with this model in its place
+        if ll:
+            sc = dataclasses.replace(sc, model_ll=_model_key(ref))
+        else:
+            sc = dataclasses.replace(sc, model=_model_key(ref))
+    defaults = controller_defaults(sc, ll=ll)
     output = ""
     with owned_dir(Path(out_dir), command=command, force=force) as tmp:
         files = export_files(fns, defaults, real, command=command)
@@ -89,6 +113,13 @@ def export_c(
     return ExportResult(
         Path(out_dir), ref.label, sc.name, real, tuple(sorted(files)), sizes, verify, output
     )
+
+
+def _model_key(ref: ModelRef) -> str:
+    """What a scenario's model key holds for ``ref``: the shipped name, else its path."""
+    if ref.kind == "shipped":
+        return ref.name
+    return str(ref.source if ref.source is not None else ref.folder)
 
 
 def _run_selftest(exe: Path) -> str:

@@ -21,8 +21,10 @@ from runtime import fuzzy
 from runtime.base.errors import FormationError
 from runtime.ccode.reals import SIGN_MARGIN
 from runtime.export.reference import fsmc_reference_step
+from runtime.export.scheme_reference import scheme_reference_step
 from runtime.fsmc.defaults import ControllerDefaults
 from runtime.fsmc.model import ControllerModel
+from runtime.fsmc.scheme_model import scheme_of
 from runtime.leader import Reference, reference_step_function
 from runtime.scenario import Scenario
 
@@ -41,9 +43,10 @@ class GoldenInputs:
 
     @property
     def leader_inputs(self) -> np.ndarray:
-        """``leader_input``, or zeros ``(N, 2)``."""
+        """``leader_input``, or zeros ``(N, 2)`` (``(N, 2 n)`` for ``n`` reference robots)."""
         if self.leader_input is None:
-            return np.zeros((self.n_steps, 2))
+            n_refs = self.leader.shape[1] // self.follower.shape[1]
+            return np.zeros((self.n_steps, 2 * n_refs))
         return np.asarray(self.leader_input, dtype=float)
 
     @property
@@ -142,6 +145,49 @@ def closed_loop_inputs(scenario: Scenario, n_steps: int, follower: int = 0) -> G
     )
 
 
+def scheme_closed_loop_inputs(
+    scenario: Scenario, n_steps: int, fns: ControllerModel
+) -> GoldenInputs:
+    """The golden inputs of an l-l or first-order model (:mod:`runtime.fsmc.scheme_model`):
+    the states a closed-loop run of the scenario (its variant, uncertainties and
+    disturbances; the model as the scenario's ``model`` or ``model_ll``) logged for its
+    first follower of the model's scheme, ``n_steps`` controller periods. ``leader`` holds
+    the reference robots' states one after the other, each (like ``follower``) the pose
+    and, at order 2, the rates: the rows of ``fsmc_step``'s ``leader[]`` and ``follower[]``."""
+    from runtime.simulate import simulate, with_overrides  # the simulator only when asked
+
+    sch = scheme_of(fns.relative_state)
+    scheme = "l-l" if sch.ll else "l-psi"
+    fs = [k for k, f in enumerate(scenario.followers) if f.scheme == scheme]
+    if not fs:
+        raise FormationError(
+            f"scenario {scenario.name!r} has no follower of the {scheme} scheme, which the "
+            f"golden run of model {fns.model!r} needs"
+            + ("; give a scenario with leader = [i, j], e.g. ll-triangle" if sch.ll else "")
+        )
+    f = fs[0]
+    T = float(scenario.controller_period)
+    run = simulate(
+        with_overrides(scenario, duration=n_steps * T),
+        scenario.controller.variant,
+        progress=False,
+    )
+    log = run.log
+    if log.n_samples < n_steps:
+        raise FormationError(f"the closed-loop run stopped early: {run.stop}")
+    states = (log.states if sch.order == 2 else log.q)[:n_steps]
+    refs = [int(scenario.leader_indices()[f])]
+    if sch.ll:
+        refs.append(int(scenario.second_leader_indices()[f]))
+    leader = np.hstack([states[:, r] for r in refs])
+    return GoldenInputs(
+        leader,
+        states[:, f + 1].copy(),
+        np.tile(log.desired[f], (n_steps, 1)),
+        f"closed loop {scenario.name}, follower {scenario.followers[f].id}, {n_steps} steps",
+    )
+
+
 #: The source of the golden inputs: ``(scenario, n_steps) -> GoldenInputs``.
 #: :func:`closed_loop_inputs` (the simulator's closed-loop run) is the drop-in
 #: alternative; the default stays open loop: independent of the simulator, and its
@@ -177,7 +223,11 @@ def golden_vectors(
     variant: str | None = None,
     source: Callable[[Scenario, int], GoldenInputs] | None = None,
 ) -> Golden:
-    """Run :func:`fsmc_reference_step` over ``source(scenario, n_steps)`` from Theta = 0."""
+    """Run :func:`fsmc_reference_step` over ``source(scenario, n_steps)`` from Theta = 0.
+
+    For an l-l or first-order model the step is
+    :func:`~runtime.export.scheme_reference.scheme_reference_step` and the default source
+    :func:`scheme_closed_loop_inputs` (the Python backend's closed loop of the model)."""
     if variant is not None:
         defaults = ControllerDefaults(
             defaults.controller.with_variant(variant),
@@ -186,14 +236,21 @@ def golden_vectors(
             defaults.radius,
             defaults.scenario,
         )
-    inputs = (source or GOLDEN_SOURCE)(defaults.scenario, n_steps)
+    extended = scheme_of(fns.relative_state).extended
+    step = scheme_reference_step if extended else fsmc_reference_step
+    if source is not None:
+        inputs = source(defaults.scenario, n_steps)
+    elif extended:
+        inputs = scheme_closed_loop_inputs(defaults.scenario, n_steps, fns)
+    else:
+        inputs = GOLDEN_SOURCE(defaults.scenario, n_steps)
     n = inputs.n_steps
     theta = fuzzy.initial_theta(defaults.fuzzy)
     codes = np.zeros(n, dtype=int)
     u, s, dh = np.full((n, 2), np.nan), np.full((n, 2), np.nan), np.full((n, 2), np.nan)
     ui = inputs.leader_inputs
     for k in range(n):
-        res = fsmc_reference_step(
+        res = step(
             inputs.leader[k], inputs.follower[k], inputs.desired[k], theta, defaults, fns, ui[k]
         )
         codes[k] = res.code

@@ -21,6 +21,7 @@ from runtime.export.golden import Golden, golden_vectors
 from runtime.fsmc.defaults import ControllerDefaults
 from runtime.fsmc.model import ControllerModel, model_c_sources, model_c_sources_names
 from runtime.fsmc.render import FILES_TEMPLATES, controller_context
+from runtime.fsmc.scheme_model import scheme_castor_offset, scheme_of
 
 #: Steps of the golden sequence embedded in the self-test.
 SELFTEST_STEPS = 250
@@ -51,7 +52,10 @@ def rows(table: np.ndarray, real: str, per_line: int = 4) -> list[str]:
 def _castor_expression(fns: ControllerModel, defaults: ControllerDefaults, real: str) -> str:
     """The C expression of the follower's castor offset (eq. 4) in the self-test: the
     configured radius for the paper's castor on the rim, else the model's own number."""
-    offset = fns.castor_offset(defaults.radius)
+    if scheme_of(fns.relative_state).extended:
+        offset = scheme_castor_offset(fns, defaults.radius)
+    else:
+        offset = fns.castor_offset(defaults.radius)
     return "cfg.radius" if offset is None else c_real_literal(offset, real)
 
 

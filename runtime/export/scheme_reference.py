@@ -26,13 +26,15 @@ from runtime.fsmc.scheme_model import scheme_of
 from runtime.fuzzy import FuzzyConfig
 from runtime.ll_scheme import SIN_GAMMA_MIN
 from runtime.scheme_control import follower_step_function
-from runtime.scheme_models import load_scheme_functions
+from runtime.scheme_models import SchemeFunctions, load_scheme_functions
 from runtime.sliding_mode import ControllerConfig
 
 
 @lru_cache(maxsize=16)
-def _step(model: str, cfg: ControllerConfig, fz: FuzzyConfig, period: float) -> ca.Function:
-    return follower_step_function(load_scheme_functions(model), period, cfg, fz)
+def _step(
+    funcs: SchemeFunctions, cfg: ControllerConfig, fz: FuzzyConfig, period: float
+) -> ca.Function:
+    return follower_step_function(funcs, period, cfg, fz)
 
 
 def _args(f: ca.Function, leader: np.ndarray, follower: np.ndarray, r: float, size: int) -> list:
@@ -99,7 +101,8 @@ def scheme_reference_step(
                 return True
             return sch.ll and not (abs(det) * (r * SIN_GAMMA_MIN) <= 1.0)
         if not out:
-            f = _step(fns.model, cfg, defaults.fuzzy, defaults.period)
+            funcs = fns.scheme_functions or load_scheme_functions(fns.model)
+            f = _step(funcs, cfg, defaults.fuzzy, defaults.period)
             refs = leader.reshape(sch.n_refs, size).T
             res = f(refs[0:3], refs[3:6] if size == 6 else np.zeros((3, sch.n_refs)),
                     follower[0:3], follower[3:6] if size == 6 else np.zeros(3), desired,

@@ -31,13 +31,15 @@ class ControllerDefaults:
         return f"scenario {self.scenario.name!r}"
 
 
-def controller_defaults(scenario: Scenario) -> ControllerDefaults:
-    """The scenario's controller and fuzzy config, controller period and radius."""
-    if scenario.fuzzy.n_inputs != len(fuzzy.INPUT_NAMES):
+def controller_defaults(scenario: Scenario, *, ll: bool = False) -> ControllerDefaults:
+    """The scenario's controller and fuzzy config, controller period and radius; with
+    ``ll``, the l-l followers' FIS (``[fuzzy.l-l]``, inputs ``[l_ik, l_jk, dl_ik, dl_jk]``)."""
+    fz = scenario.fuzzy_ll if ll else scenario.fuzzy
+    if fz.n_inputs != len(fuzzy.INPUT_NAMES):
         raise FormationError(f"the FIS needs {len(fuzzy.INPUT_NAMES)} inputs")
     return ControllerDefaults(
         scenario.controller,
-        scenario.fuzzy,
+        fz,
         float(scenario.controller_period),
         float(scenario.radius),
         scenario,

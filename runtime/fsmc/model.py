@@ -36,6 +36,7 @@ from runtime.base.paths import display_path
 from runtime.ccode.casadi_c import CASADI_VERSION, casadi_c_sources
 from runtime.ccode.context import ModelNames
 from runtime.model_ref import ModelRef, resolve_model
+from runtime.scheme_models import SchemeFunctions
 from runtime.sliding_mode import nominal_d_function
 
 #: Inputs of ``relative_state`` and ``G_inv``, in order: name -> length.
@@ -72,12 +73,15 @@ class ExportNames(ModelNames):
 class ControllerModel:
     """The model functions the controller calls: two generated ones, loaded from
     ``generated/<model>/``, and ``nominal_d`` (eq. 8 at Delta = 0, pi = 0) built from a
-    third (:func:`runtime.sliding_mode.nominal_d_function`)."""
+    third (:func:`runtime.sliding_mode.nominal_d_function`). ``scheme_functions`` is the
+    whole model for the l-l scheme and first-order models
+    (:func:`runtime.fsmc.scheme_model.load_scheme_controller_model`), None for the paper's."""
 
     model: str
     relative_state: ca.Function
     G_inv: ca.Function
     nominal_d: ca.Function
+    scheme_functions: SchemeFunctions | None = None
 
     def relative(self, leader: np.ndarray, follower: np.ndarray, r: float) -> np.ndarray:
         """``[l, psi, dl, dpsi]`` (eq. 4-6) of states ``[x, y, theta, xdot, ydot, thetadot]``."""

@@ -10,7 +10,7 @@ CasADi C (eq. 4-7); the export (:mod:`runtime.export.render`) adds the rest.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import casadi as ca
 import numpy as np
@@ -34,9 +34,10 @@ from runtime.fsmc.model import (
     ExportNames,
     model_c_sources,
 )
-from runtime.fsmc.scheme_model import scheme_of
+from runtime.fsmc.scheme_model import ControllerScheme, scheme_of
 from runtime.fsmc.struct_sizes import struct_sizes
 from runtime.ll_scheme import SIN_GAMMA_MIN
+from runtime.scenario import Scenario
 from runtime.sliding_mode import ADAPTATION_LAWS, VARIANTS
 
 #: Variant names (runtime.sliding_mode.VARIANTS) -> C macro.
@@ -317,13 +318,40 @@ def controller_context(
         "float_tolerance": TOLERANCE["float"],
         "float_sign_margin": SIGN_MARGIN["float"],
         "sign_margin": SIGN_MARGIN[real],
-        "example": {
-            "leader": ", ".join(lit(v) for v in (*sc.leader.pose, 0.0, 0.0, 0.0)),
-            "followers": [
-                ", ".join(lit(v) for v in (*f.pose, 0.0, 0.0, 0.0)) for f in sc.followers
-            ],
-            "desired": [", ".join(lit(v) for v in f.desired) for f in sc.followers],
-        },
+        "example": _example(sc, scheme_of(fns.relative_state), lit),
+    }
+
+
+def _example(sc: Scenario, sch: ControllerScheme, lit: Callable[[float], str]) -> dict:
+    """What ``fsmc_example.c`` prints: the scenario's followers of the model's scheme, at
+    rest in their initial poses. ``leader``, ``followers``, ``desired`` for the paper's
+    model; ``robots`` (every robot's state, the leader first: a pose at order 1) and
+    ``members`` (per follower its robot row, its reference robots' rows and desired
+    state) for every model."""
+    scheme = "l-l" if sch.ll else "l-psi"
+    rest = (0.0, 0.0, 0.0) if sch.order == 2 else ()
+    fs = [f for f in sc.followers if f.scheme == scheme]
+    rows = {sc.leader.id: 0} | {f.id: k + 1 for k, f in enumerate(sc.followers)}
+    members = []
+    for f in fs:
+        refs = [f.leader] + ([f.leader_j] if f.leader_j is not None else [])
+        members.append(
+            {
+                "id": f.id,
+                "row": rows[f.id],
+                "refs": ", ".join(str(rows[r]) for r in refs),
+                "desired": ", ".join(lit(v) for v in f.desired),
+            }
+        )
+    return {
+        "leader": ", ".join(lit(v) for v in (*sc.leader.pose, *rest)),
+        "followers": [", ".join(lit(v) for v in (*f.pose, *rest)) for f in fs],
+        "desired": [", ".join(lit(v) for v in f.desired) for f in fs],
+        "robots": [
+            ", ".join(lit(v) for v in (*p, *rest))
+            for p in (sc.leader.pose, *(f.pose for f in sc.followers))
+        ],
+        "members": members,
     }
 
 

@@ -10,11 +10,15 @@ order 1, poses only (``FSMC_STATE_SIZE = 3``); :func:`scheme_of` says which.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import casadi as ca
+import numpy as np
 
-from runtime.fsmc.model import ControllerModel
+from runtime.fsmc.model import PROBE, ControllerModel
+from runtime.model_ref import ModelRef
 from runtime.scheme_control import scheme_nominal_d_function
 from runtime.scheme_models import load_scheme_functions
 
@@ -49,9 +53,41 @@ def scheme_of(relative_state: ca.Function) -> ControllerScheme:
     )
 
 
-def load_scheme_controller_model(model: str) -> ControllerModel:
-    """``relative_state``, ``G_inv`` and ``nominal_d`` of any generated model."""
+def load_scheme_controller_model(model: str | Path | ModelRef) -> ControllerModel:
+    """``relative_state``, ``G_inv`` and ``nominal_d`` of any generated model (``model``:
+    anything :func:`runtime.model_ref.resolve_model` takes), named by the model's own name."""
     funcs = load_scheme_functions(model)
     return ControllerModel(
-        model, funcs.relative_state, funcs.G_inv, scheme_nominal_d_function(funcs)
+        funcs.name,
+        funcs.relative_state,
+        funcs.G_inv,
+        scheme_nominal_d_function(funcs),
+        scheme_functions=funcs,
     )
+
+
+def scheme_castor_offset(fns: ControllerModel, r: float) -> float | None:
+    """The follower's castor offset (eq. 4) for the radius ``r``, read off the first output
+    of ``relative_state`` (``l`` or ``l_ik``): reference robot ``i`` :data:`PROBE` m ahead of
+    a follower at the origin heading along x, at rest (robot ``j`` of the l-l scheme
+    :data:`PROBE` m to the side), so that output is ``PROBE - offset``; to 12 digits, None
+    when the offset is the radius itself (the paper's castor on the rim). The counterpart of
+    :meth:`runtime.fsmc.model.ControllerModel.castor_offset` for every scheme and order."""
+    f = fns.relative_state
+    slots = {
+        "q_i": [PROBE, 0.0, 0.0],
+        "q_j": [0.0, PROBE, 0.0],
+        "q_k": [0.0, 0.0, 0.0],
+        "dq_i": [0.0] * 3,
+        "dq_j": [0.0] * 3,
+        "dq_k": [0.0] * 3,
+    }
+    offsets = []
+    for radius in (r, 2.0 * r):
+        args = [np.array(slots[n]) if n != "r" else np.array([radius]) for n in f.name_in()]
+        offsets.append(round(PROBE - float(f(*args)[0]), 12))
+    if math.isclose(offsets[0], r, abs_tol=1e-12) and math.isclose(
+        offsets[1], 2.0 * r, abs_tol=1e-12
+    ):
+        return None
+    return offsets[0]

@@ -655,6 +655,8 @@ def test_model_checks(tmp_path):
     with pytest.raises(ex.FormationError, match="not found"):
         ex.load_controller_model(tmp_path / "no-such-model.toml")
     with pytest.raises(ex.FormationError, match="is for model 'paper'"):
+        ex.export_c(tmp_path / "x", model="kinematic", scenario="line-circle", verify=False)
+    with pytest.raises(ex.FormationError, match="no follower of the l-l scheme"):
         ex.export_c(tmp_path / "x", model="l-l", scenario="line-circle", verify=False)
     assert not (tmp_path / "x").exists()
 
@@ -670,8 +672,9 @@ def test_cli(tmp_path, capsys):
     assert "typedef float fsmc_real;" in (out / "fsmc_controller.h").read_text()
     assert "formation export-c --real float --out DIR" in (out / "README.md").read_text()
 
-    assert cli.main(["export-c", "--out", str(tmp_path / "b"), "--model", "l-l"]) == 2
-    assert "l-psi scheme of order 2" in capsys.readouterr().err
+    argv = ["export-c", "--out", str(tmp_path / "b"), "--model", "l-l", "--scenario", "line-circle"]
+    assert cli.main(argv) == 2
+    assert "no follower of the l-l scheme" in capsys.readouterr().err
     assert cli.main(["export-c", "--out", str(tmp_path / "c"), "--scenario", "nope"]) == 2
     assert "no scenario of that name" in capsys.readouterr().err
     assert cli.main(["export-c", "--out", str(tmp_path / "d"), "--no-verify"]) == 0
