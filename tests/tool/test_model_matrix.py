@@ -1,21 +1,23 @@
 """The acceptance matrix: every command on every model a user writes, from model files in a
 temporary folder outside the repository.
 
-Rows (:data:`CASES`): model files made from ``derive/models/paper.toml`` by one edit each,
-next to a copy of a shipped scenario whose ``model`` key names the file by a relative
-path. Columns (one test each): ``formation check``, ``formation generate --out`` (the
-folder then used as ``--model DIR``), ``formation simulate --backend python`` and
-``--backend c`` (identical logs, array by array), ``formation export-c`` followed by
-``make check`` in the export (its self-test, golden vectors included) and the replay of
-the Python backend's closed loop through the exported C (u to 1e-9 in double).
+Rows (:data:`CASES`): model files made from ``derive/models/paper.toml`` by one edit each
+(the castor offset, no disturbance, no parameter variation, order 1, the l-l scheme), next
+to a copy of a shipped scenario whose ``model`` key (``model_ll`` for the l-l model, in
+ll-triangle) names the file by a relative path. Columns (one test each): ``formation check``,
+``formation generate --out`` (the folder then used as ``--model DIR``), ``formation simulate
+--backend python`` and ``--backend c`` (identical logs, array by array), ``formation
+export-c`` followed by ``make check`` in the export (its self-test, golden vectors included)
+and the replay of the Python backend's closed loop through the exported C (u to 1e-9 in
+double). The C backend refuses l-l followers in one line (a mixed team needs two controllers
+in one library): that cell checks the refusal and is skipped.
 
-Every command runs through :func:`runtime.cli.main` in this process, with the model cache
-in a session folder. Scenarios last :data:`DURATION` seconds. The rows with ``default``
-run in every test run (``make test``, ``make test-fast`` too); the others are marked
-``slow`` and run with ``FORMATION_MATRIX=full``, which ``make bench`` sets
-(tests/benchmarks/bench_model_matrix.py): each row costs three derivations and two C
-builds, half a minute on the 2-core machine. A new kind of model adds a
-:class:`ModelCase`.
+Every command runs through :func:`runtime.cli.main` in this process, with the model cache in
+a session folder. Scenarios last :data:`DURATION` seconds. The rows with ``default`` run in
+every test run (``make test``, ``make test-fast`` too); the others are marked ``slow`` and
+run with ``FORMATION_MATRIX=full``, which ``make bench`` sets
+(tests/benchmarks/bench_model_matrix.py): each row costs three derivations and two C builds,
+half a minute on the 2-core machine. A new kind of model adds a :class:`ModelCase`.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import hashlib
 import json
 import math
 import os
+import re
 import subprocess
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -38,6 +41,8 @@ from runtime.cli import main
 from runtime.export import make, parse_replay, replay_text
 from runtime.log import SimulationLog
 from runtime.model_ref import resolve_model
+from runtime.scenario import load_scenario
+from runtime.scheme_models import load_scheme_functions
 
 PAPER = (MODELS_DIR / "paper.toml").read_text(encoding="utf-8")
 DURATION = 2.0
@@ -59,8 +64,9 @@ def edit(*pairs: tuple[str, str]) -> Callable[[str], str]:
 @dataclass(frozen=True)
 class ModelCase:
     """One row: a model file (paper.toml through ``edit``), the shipped scenario it runs
-    (its copy names the file as its ``model``), the castor offset ``formation check`` must
-    use, and whether the row runs by default."""
+    (its copy names the file by its ``model_key``: ``model`` for an l-psi model,
+    ``model_ll`` for an l-l one), the castor offset ``formation check`` must use, and
+    whether the row runs by default."""
 
     id: str
     edit: Callable[[str], str]
@@ -68,6 +74,7 @@ class ModelCase:
     scenario: str = "line-circle"
     default: bool = False
     marks: tuple = field(default=())
+    model_key: str = "model"
 
 
 CASES = (
@@ -89,6 +96,15 @@ CASES = (
             ('name = "paper"', 'name = "fixed"'),
             ("parameter_variation = true", "parameter_variation = false"),
         ),
+    ),
+    # velocity inputs (eq. 1): line-circle on the first-order model
+    ModelCase("order-1", edit(('name = "paper"', 'name = "kin1"'), ("order = 2", "order = 1"))),
+    # Desai's l-l scheme: ll-triangle's follower with two reference robots (model_ll)
+    ModelCase(
+        "l-l",
+        edit(('name = "paper"', 'name = "ll2"'), ('scheme = "l-psi"', 'scheme = "l-l"')),
+        scenario="ll-triangle",
+        model_key="model_ll",
     ),
 )
 
@@ -120,43 +136,60 @@ class Matrix:
         return self._done[key]
 
     def folder(self, case: ModelCase) -> Path:
-        """``<root>/<id>/`` with ``model.toml`` and ``scenarios/run.toml`` (``model =
-        "../model.toml"``)."""
+        """``<root>/<id>/`` with ``model.toml`` and ``scenarios/run.toml`` (its
+        ``model_key`` = ``"../model.toml"``)."""
 
         def write() -> Path:
             folder = self.root / case.id
             (folder / "scenarios").mkdir(parents=True)
             (folder / "model.toml").write_text(case.edit(PAPER), encoding="utf-8")
-            text = (SCENARIOS_DIR / f"{case.scenario}.toml").read_text(encoding="utf-8")
-            text = edit(
-                ('model = "paper"', 'model = "../model.toml"'),
-                ("duration = 20.0", f"duration = {DURATION}"),
-            )(text)
-            (folder / "scenarios" / "run.toml").write_text(text, encoding="utf-8")
+            self.scenario(case, folder / "scenarios" / "run.toml", "../model.toml")
             return folder
 
         return self._once(("folder", case.id), write)  # type: ignore[return-value]
 
-    def simulate(self, case: ModelCase, backend: str, *model: str) -> SimulationLog:
-        """The scenario's run (``model``: extra ``--model`` arguments) on ``backend``."""
+    @staticmethod
+    def scenario(case: ModelCase, path: Path, model: str) -> Path:
+        """A copy of the row's scenario at ``path`` whose ``model_key`` names ``model``,
+        :data:`DURATION` seconds long."""
+        text = (SCENARIOS_DIR / f"{case.scenario}.toml").read_text(encoding="utf-8")
+        text, n = re.subn(
+            rf'^{case.model_key} = "[^"]*"', f"{case.model_key} = {json.dumps(model)}", text,
+            flags=re.MULTILINE,
+        )  # fmt: skip
+        assert n == 1, case.model_key
+        path.write_text(edit(("duration = 20.0", f"duration = {DURATION}"))(text), "utf-8")
+        return path
+
+    def simulate(self, case: ModelCase, backend: str, model: Path | None = None) -> SimulationLog:
+        """The scenario's run on ``backend`` (``model``: the generated folder in place of
+        the model file, given as ``--model DIR``, or for an l-l model as the ``model_ll`` of
+        a copy of the scenario)."""
 
         def run() -> SimulationLog:
             folder = self.folder(case)
-            out = folder / f"run-{backend}-{len(model)}"
-            argv = ["simulate", str(folder / "scenarios" / "run.toml"), "--backend", backend]
-            argv += ["--controller", VARIANT, "--no-figures", "--out", str(out), *model]
+            scenario = folder / "scenarios" / "run.toml"
+            extra = []
+            if model is not None and case.model_key == "model":
+                extra = ["--model", str(model)]
+            elif model is not None:
+                scenario = self.scenario(case, folder / "scenarios" / "by-folder.toml", str(model))
+            out = folder / f"run-{backend}-{model is not None}"
+            argv = ["simulate", str(scenario), "--backend", backend, *extra]
+            argv += ["--controller", VARIANT, "--no-figures", "--out", str(out)]
             assert main(argv) == 0
             return SimulationLog.from_npz(out / f"log-{VARIANT}.npz")
 
         return self._once(("simulate", case.id, backend, model), run)  # type: ignore[return-value]
 
     def export(self, case: ModelCase) -> Path:
-        """``formation export-c --scenario run.toml`` (self-test run), then its tools built."""
+        """``formation export-c --model model.toml --scenario run.toml`` (self-test run)."""
 
         def run() -> Path:
             folder = self.folder(case)
             out = folder / "export"
-            argv = ["export-c", "--scenario", str(folder / "scenarios" / "run.toml")]
+            argv = ["export-c", "--model", str(folder / "model.toml")]
+            argv += ["--scenario", str(folder / "scenarios" / "run.toml")]
             assert main([*argv, "--out", str(out)]) == 0
             return out
 
@@ -211,15 +244,21 @@ def test_generate_out_gives_a_folder_usable_as_model(matrix: Matrix, case: Model
     assert manifest["model"]["source_sha256"] == digest
     heading = "castor offset r" if case.castor_offset == 0.05 else "castor offset 0.1 m"
     assert f"| {heading} |" in (out / "REPORT.md").read_text()
-    by_folder = matrix.simulate(case, "python", "--model", str(out))
+    by_folder = matrix.simulate(case, "python", out)
     by_file = matrix.simulate(case, "python")
     for name in ("q", "dq", "u", "d_hat", "theta_norm"):
         np.testing.assert_array_equal(getattr(by_folder, name), getattr(by_file, name))
 
 
 @pytest.mark.parametrize("case", rows())
-def test_simulate_python_and_c_give_identical_logs(matrix: Matrix, case: ModelCase) -> None:
-    py, c = matrix.simulate(case, "python"), matrix.simulate(case, "c")
+def test_simulate_python_and_c_give_identical_logs(matrix: Matrix, case: ModelCase, capsys) -> None:
+    py = matrix.simulate(case, "python")
+    if case.model_key == "model_ll":  # refused in one line: a mixed team needs two controllers
+        argv = ["simulate", str(matrix.folder(case) / "scenarios" / "run.toml"), "--backend", "c"]
+        assert main([*argv, "--no-figures", "--out", str(matrix.root / "refused")]) == 2
+        assert "the C backend does not run followers with two" in capsys.readouterr().err
+        pytest.skip("the C backend does not run l-l followers yet")
+    c = matrix.simulate(case, "c")
     assert py.n_samples == round(DURATION / 1e-3)
     for name in ("t", "q", "dq", "l", "psi", "s", "u", "d", "d_hat", "theta_norm", "u_leader"):
         np.testing.assert_array_equal(getattr(py, name), getattr(c, name), err_msg=name)
@@ -240,9 +279,18 @@ def test_export_checks_itself_and_replays_the_closed_loop(matrix: Matrix, case: 
     assert max(errors) <= 1e-9, golden
     make(out, "replay", build="build-check")
     log = matrix.simulate(case, "python")
-    lead = int(log.leader_index[0])
-    states = log.states
-    text = replay_text(states[:, lead], states[:, 1], np.tile(log.desired[0], (log.n_samples, 1)))
+    sc = load_scenario(matrix.folder(case) / "scenarios" / "run.toml")
+    scheme = "l-l" if case.model_key == "model_ll" else "l-psi"
+    f = next(k for k, spec in enumerate(sc.followers) if spec.scheme == scheme)
+    order = load_scheme_functions(matrix.folder(case) / "model.toml").order
+    states = log.states if order == 2 else log.q
+    refs = [int(sc.leader_indices()[f])]
+    if scheme == "l-l":
+        refs.append(int(sc.second_leader_indices()[f]))
+    leader = np.hstack([states[:, r] for r in refs])
+    desired = np.tile(log.desired[f], (log.n_samples, 1))
+    inputs = np.zeros((log.n_samples, 2 * len(refs)))
+    text = replay_text(leader, states[:, f + 1], desired, inputs)
     proc = subprocess.run(
         [str(out / "build-check" / "fsmc_replay")],
         input=text,
@@ -253,7 +301,7 @@ def test_export_checks_itself_and_replays_the_closed_loop(matrix: Matrix, case: 
     )
     replayed = parse_replay(proc.stdout, 625)
     assert np.all(replayed.codes == 0)
-    rel = np.abs(replayed.u - log.u[:, 0]) / (1.0 + np.abs(log.u[:, 0]))
+    rel = np.abs(replayed.u - log.u[:, f]) / (1.0 + np.abs(log.u[:, f]))
     assert float(np.max(rel)) <= 1e-9
 
 
