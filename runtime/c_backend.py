@@ -23,10 +23,19 @@ the struct ``fsim_params`` (:class:`SimParams`)::
     const double *robot;              /* [N][9] runtime.step.ROBOT_ROWS: Delta (eq. 30),
                                          pi's amplitudes, omega, phase (eq. 31), bounds */
     const int *delay;                 /* [F] link delay in periods, -1: an ideal link */
+    const int *leader_j;              /* [F] an l-l follower's robot j, -1: l-psi */
+    const double *centres_ll, *widths_ll;  /* [m][K] the l-l FIS's memberships */
 
 (gains and memberships go into ``fsmc_config`` before ``fsmc_init``), and per chunk of
 periods the initial state, the measurement noise ``[count][N][6]`` and the arrivals of
 the messages ``[count][F]`` (:mod:`runtime.imperfections`; NULL when unused).
+
+Two schemes in one library. A team with l-l followers (``leader = [i, j]``,
+:mod:`runtime.team`) gets a second controller: ``fsmc_controller.{h,c}`` rendered for
+its l-l model into ``ll/``, compiled as its own translation unit ``csim_ll.c``
+(``templates/csim_ll.c.jinja``), which renames the controller's external functions
+``fsim_ll_fsmc_*`` and gives the loop ``fsim_ll_init`` and ``fsim_ll_step`` on double
+arrays; its types and static functions never meet the l-psi controller's.
 
 The library is compiled on first use and called through
 :mod:`ctypes` in chunks of periods of about :data:`CHUNK_SECONDS` each on one context
@@ -60,6 +69,7 @@ from __future__ import annotations
 
 import atexit
 import ctypes
+import dataclasses
 import hashlib
 import json
 import math
@@ -84,12 +94,21 @@ from runtime.fuzzy import PSI_INPUTS, FuzzyConfig
 from runtime.leader import Reference, Signal
 from runtime.log import LOG_NAMES
 from runtime.model_functions import ModelFunctions
-from runtime.outcome import CLOSE, INTERRUPTED, NONFINITE, SEEN_CLOSE, SPEED, Problem
+from runtime.outcome import (
+    CLOSE,
+    INTERRUPTED,
+    NONFINITE,
+    SEEN_CLOSE,
+    SINGULAR,
+    SPEED,
+    Problem,
+)
 from runtime.progress import Progress
 from runtime.scenario import FollowerSpec, LeaderSpec, Scenario
 from runtime.scheme_models import SchemeFunctions
 from runtime.sliding_mode import ADAPTATION_LAWS, VARIANTS, ControllerConfig
 from runtime.step import ROBOT_ROWS, team_layout
+from runtime.team import ll_sin_gamma
 
 #: Entries of ``fsim_params.gains`` (:func:`gains_of`).
 N_GAINS = 11
@@ -110,6 +129,7 @@ GENERATOR_SOURCES = (
     "templates/fsmc_controller.c.jinja",
     "templates/fsmc_controller.h.jinja",
     "templates/csim_driver.c.jinja",
+    "templates/csim_ll.c.jinja",
 )
 CFLAGS = ("-O3", "-march=native", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off")
 #: The model functions a library's controller is rendered from: the paper's l-psi models of
@@ -147,11 +167,21 @@ def _controller_key(scenario: Scenario, model: str) -> str:
     return repr((model, scenario.fuzzy.n_inputs, scenario.fuzzy.n_levels))
 
 
-def layout_of(scenario: Scenario, model: str) -> dict:
+def layout_of(scenario: Scenario, model: str, ll_model: str | None = None) -> dict:
     """The layout a library is built for: model, team size, followers, each follower's
-    leader (robot index), the fuzzy grid's size (eq. 9-12) and the controller variants."""
+    leader (robot index), the fuzzy grid's size (eq. 9-12) and the controller variants;
+    with l-l followers also the l-l model, each follower's robot j (-1: l-psi) and the l-l
+    FIS's grid size."""
     lay = team_layout(scenario)
-    return {
+    extra = {}
+    if ll_model is not None:
+        fz = scenario.fuzzy_ll
+        extra = {
+            "model_ll": ll_model,
+            "leader_j": [int(j) for j in scenario.second_leader_indices()],
+            "fuzzy_ll": {"n_inputs": fz.n_inputs, "n_levels": fz.n_levels},
+        }
+    return extra | {
         "model": model,
         "n_robots": lay.n_robots,
         "n_followers": lay.n_followers,
@@ -183,9 +213,20 @@ def canonical_scenario(scenario: Scenario) -> Scenario:
     )
 
 
-def cache_key(scenario: Scenario, funcs: ControllerFunctions, plant: ca.Function, cc: str) -> str:
+def cache_key(
+    scenario: Scenario,
+    funcs: ControllerFunctions,
+    plant: ca.Function,
+    cc: str,
+    ll: SchemeFunctions | None = None,
+) -> str:
     """The SHA-256 (24 hex digits) of everything the library's C and build depend on."""
     h = hashlib.sha256()
+    if ll is not None:  # the l-l followers' controller
+        fz = scenario.fuzzy_ll
+        for part in (repr((ll.name, fz.n_inputs, fz.n_levels)), ll.relative_state.serialize(),
+                     ll.G_inv.serialize(), ll.uncertainty_d.serialize()):  # fmt: skip
+            h.update(part.encode() + b"\0")
     for pattern in GENERATOR_SOURCES:
         for path in project_files(pattern):
             h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
@@ -203,8 +244,16 @@ def cache_key(scenario: Scenario, funcs: ControllerFunctions, plant: ca.Function
     return h.hexdigest()[:24]
 
 
-def sources(scenario: Scenario, funcs: ControllerFunctions, plant: ca.Function) -> dict[str, str]:
-    """``{file name: text}`` of the library: controller, model C, plant C, loop."""
+def sources(
+    scenario: Scenario,
+    funcs: ControllerFunctions,
+    plant: ca.Function,
+    ll: SchemeFunctions | None = None,
+) -> dict[str, str]:
+    """``{file name: text}`` of the library: controller, model C, plant C, loop; with ``ll``
+    (a team with l-l followers) the l-l controller too, in ``ll/`` with its own header, behind
+    ``csim_ll.c`` (``templates/csim_ll.c.jinja``: its own translation unit, its external
+    functions renamed ``fsim_ll_fsmc_*``)."""
     from runtime.base.banner import banner, template_label
     from runtime.base.templating import render
     from runtime.fsmc.defaults import controller_defaults
@@ -214,7 +263,7 @@ def sources(scenario: Scenario, funcs: ControllerFunctions, plant: ca.Function) 
     from runtime.sliding_mode import nominal_d_function
 
     command = "formation simulate --backend c"
-    if isinstance(funcs, SchemeFunctions):  # a first-order model (runtime/team.py)
+    if isinstance(funcs, SchemeFunctions) and funcs.order == 1:  # runtime/team.py
         nominal = scheme_nominal_d_function(funcs)
     else:
         nominal = nominal_d_function(funcs.uncertainty_d)
@@ -230,8 +279,23 @@ def sources(scenario: Scenario, funcs: ControllerFunctions, plant: ca.Function) 
         gen.generate(str(Path(tmp)) + os.sep)
         for ext in ("c", "h"):
             files[f"{PLANT}.{ext}"] = (Path(tmp) / f"{PLANT}.{ext}").read_text(encoding="utf-8")
+    if ll is not None:
+        ll_scenario = canonical_scenario(dataclasses.replace(scenario, fuzzy=scenario.fuzzy_ll))
+        ll_files = controller_files(
+            ControllerModel(ll.name, ll.relative_state, ll.G_inv, scheme_nominal_d_function(ll)),
+            controller_defaults(ll_scenario),
+            "double",
+            command=command,
+        )
+        files |= {f"ll/{name}": text for name, text in ll_files.items()}
+        wrapper = "csim_ll.c.jinja"
+        files["csim_ll.c"] = render(
+            wrapper,
+            banner=banner("c", f"model {ll.name!r}", template_label(wrapper)),
+            model=ll.name,
+        )
     template = "csim_driver.c.jinja"
-    text = json.dumps(layout_of(scenario, funcs.name), sort_keys=True)
+    text = json.dumps(layout_of(scenario, funcs.name, ll.name if ll else None), sort_keys=True)
     files["csim_driver.c"] = render(
         template,
         banner=banner("c", f"model {funcs.name!r}", template_label(template)),
@@ -239,6 +303,7 @@ def sources(scenario: Scenario, funcs: ControllerFunctions, plant: ca.Function) 
         sim_codes=SIM_CODES,
         robot_rows=len(ROBOT_ROWS),
         layout=text.replace("\\", "\\\\").replace('"', '\\"'),
+        ll=ll is not None,
     )
     return files
 
@@ -280,21 +345,27 @@ def _private_cache() -> Path:
     return _private[0]
 
 
-def library(scenario: Scenario, funcs: ControllerFunctions, plant: ca.Function) -> ctypes.CDLL:
-    """The compiled library for this scenario's controller and plant: cached or built now,
-    its checksum and layout verified before it is loaded and before it is used."""
+def library(
+    scenario: Scenario,
+    funcs: ControllerFunctions,
+    plant: ca.Function,
+    ll: SchemeFunctions | None = None,
+) -> ctypes.CDLL:
+    """The compiled library for this scenario's controller and plant (``ll``: the l-l
+    followers' model): cached or built now, its checksum and layout verified before it is
+    loaded and before it is used."""
     cc = find_compiler(os.environ.get("CC", "gcc"))
-    key = cache_key(scenario, funcs, plant, cc)
+    key = cache_key(scenario, funcs, plant, cc, ll)
     if key in _loaded:
         return _loaded[key]
-    want = layout_of(scenario, funcs.name)
+    want = layout_of(scenario, funcs.name, ll.name if ll else None)
     folder = cache_dir() / key
     problem = entry_problem(folder, want) if os.path.lexists(folder) else "absent"
     for _ in range(2):
         if problem is not None:
             if problem != "absent":
                 _say(f"the C backend's cache entry {folder} is {problem}; rebuilding it")
-            folder = _build_entry(sources(scenario, funcs, plant), cc, folder, want)
+            folder = _build_entry(sources(scenario, funcs, plant, ll), cc, folder, want)
         lib = ctypes.CDLL(str(folder / LIBRARY))
         try:
             fn = lib.formation_sim_layout
@@ -341,13 +412,16 @@ def _build(files: dict[str, str], cc: str, staged: Path, folder: Path, want: dic
     and layout, then rename it into place as ``folder`` (replacing a broken entry)."""
     try:
         for name, text in files.items():
+            (staged / name).parent.mkdir(parents=True, exist_ok=True)
             (staged / name).write_text(text, encoding="utf-8")
         units = [
             "csim_driver.c",
             *(
                 n
                 for n in sorted(files)
-                if n.endswith(".c") and n not in ("csim_driver.c", "fsmc_controller.c")
+                if n.endswith(".c")
+                and n != "csim_driver.c"
+                and Path(n).name != "fsmc_controller.c"  # included by its unit
             ),
         ]
         cmd = [
@@ -405,6 +479,9 @@ class SimParams(ctypes.Structure):
         ("desired", _DBL),
         ("robot", _DBL),
         ("delay", _INT),
+        ("leader_j", _INT),
+        ("centres_ll", _DBL),
+        ("widths_ll", _DBL),
     ]
 
 
@@ -448,12 +525,14 @@ def run(
     every: int,
     bar: Progress | None,
     P: np.ndarray,
+    ll: SchemeFunctions | None = None,
 ) -> tuple[int, Problem | None]:
     """The run in C, in chunks of periods; fills ``store`` like the Python loop and
     returns (periods run, problem). ``P`` is the robots' parameters
-    (:func:`runtime.step.robot_parameters`). Ctrl-C ends it with the problem
+    (:func:`runtime.step.robot_parameters`); ``ll`` the model of the l-l followers (a team
+    of runtime/team.py with ``leader = [i, j]`` followers). Ctrl-C ends it with the problem
     ``"interrupted"`` and the log of the periods run."""
-    lib = library(scenario, funcs, plant)
+    lib = library(scenario, funcs, plant, ll)
     open_, steps, close = _functions(lib)
     lay = team_layout(scenario)
     buffers = [store[n].T for n in LOG_NAMES]  # period-major, written in place
@@ -473,6 +552,9 @@ def run(
             [k if linked else -1 for k, linked in zip(lay.delays, lay.linked, strict=True)],
             dtype=np.intc,
         ),
+        "leader_j": np.array(scenario.second_leader_indices(), dtype=np.intc),
+        "centres_ll": np.ascontiguousarray(scenario.fuzzy_ll.centre_array(), dtype=float),
+        "widths_ll": np.ascontiguousarray(scenario.fuzzy_ll.width_array(), dtype=float),
     }
     params = SimParams(
         T=scenario.controller_period,
@@ -536,6 +618,11 @@ def run(
         return done.value, Problem(done.value, sim.stop, who.value, l_bad.value)
     if sim.stop == SPEED:
         return done.value, Problem(done.value, SPEED, who.value, speed=l_bad.value)
+    if sim.stop == SINGULAR:  # sin gamma_k of the state the controller refused, as team.py
+        sg = ll_sin_gamma(X.reshape(-1, 1, order="F"), scenario)
+        return done.value, Problem(
+            done.value, SINGULAR, who.value, sin_gamma=float(sg[who.value, 0])
+        )
     if sim.stop == NONFINITE:
         return done.value, Problem(done.value, NONFINITE, who.value if who.value >= 0 else None)
     if not np.all(np.isfinite(X)):

@@ -329,8 +329,9 @@ def simulate(
             check_c_team(scenario, team)
             plant = scheme_team_plant_function(scenario, team)
             done, problem = c_backend.run(
-                scenario, variant, team.lpsi, plant, n_periods, X, ref, store, every, bar, P
-            )
+                scenario, variant, team.lpsi, plant, n_periods, X, ref, store, every, bar, P,
+                team.ll,
+            )  # fmt: skip
     else:
         if funcs is None:
             assert team is not None  # funcs is loaded whenever team is not

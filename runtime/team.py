@@ -24,9 +24,9 @@ l-l follower, ``l_jk <= r`` and ``|sin gamma_k| < SIN_GAMMA_MIN`` (its singular 
 
 These teams run in the paper's ideal ``[sensing]`` and ``[communication]`` (every
 follower sees the true states and its reference robots' inputs of the previous period,
-``U_prev``); the C backend runs those of l-psi followers on a first-order model
-(:func:`check_c_team`: its plant is :func:`scheme_team_plant_function`, its controller the
-C of :mod:`runtime.fsmc.scheme_model`).
+``U_prev``); the C backend runs them too (:func:`check_c_team`: its plant is
+:func:`scheme_team_plant_function`, its controllers the C of
+:mod:`runtime.fsmc.scheme_model`, the l-l one in a translation unit of its own).
 """
 
 from __future__ import annotations
@@ -267,14 +267,10 @@ def scheme_team_plant_function(scenario: Scenario, models: TeamModels) -> ca.Fun
 
 
 def check_c_team(scenario: Scenario, models: TeamModels) -> None:
-    """Refuse, in one line, a team the C backend does not run: the C backend runs one
-    controller (:mod:`runtime.fsmc.scheme_model`) for every follower, so a team of l-psi
-    followers on a first-order model, in the paper's ideal sensing and links."""
-    if scenario.has_ll:
-        raise FormationError(
-            f"scenario {scenario.name!r}: the C backend does not run followers with two "
-            "reference robots (the l-l scheme) yet; use --backend python"
-        )
+    """Refuse, in one line, a team the C backend does not run: it runs every team of this
+    module (l-psi followers on a first-order model, l-l followers, both mixed: the l-l
+    controller in a translation unit of its own, :mod:`runtime.c_backend`) in the paper's
+    ideal sensing and links."""
     if team_layout(scenario).views_differ:
         raise FormationError(
             f"scenario {scenario.name!r}: [sensing] noise and non-ideal [communication] are "

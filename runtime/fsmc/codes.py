@@ -28,7 +28,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from runtime.outcome import CLOSE, NONFINITE, SEEN_CLOSE, SPEED
+from runtime.outcome import CLOSE, NONFINITE, SEEN_CLOSE, SINGULAR, SPEED
 
 
 @dataclass(frozen=True)
@@ -207,5 +207,12 @@ SIM_CODES: tuple[SimCode, ...] = (
         6,
         "a follower's controller saw l <= r (noise, a delayed or lost message; the true l > r)",
         stop=SEEN_CLOSE,
+    ),
+    SimCode(
+        "FSIM_SINGULAR",
+        7,
+        "an l-l follower's castor is collinear with its two reference robots (fsmc_step: "
+        "FSMC_ERR_SINGULAR, |sin gamma_k| < SIN_GAMMA_MIN)",
+        stop=SINGULAR,
     ),
 )

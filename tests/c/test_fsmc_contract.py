@@ -57,7 +57,8 @@ def test_codes_and_checks_are_consistent():
     assert used == set(names) - {"FSMC_OK"}
     sim = [c.value for c in codes.SIM_CODES]
     assert sim == list(range(len(sim))) and codes.SIM_CODES[0].stop is None
-    assert {c.stop for c in codes.SIM_CODES if c.stop} == set(outcome.STOP_KINDS)
+    # the stops of outcome.first_bad, and the l-l singular set of runtime/team.py
+    assert {c.stop for c in codes.SIM_CODES if c.stop} == {*outcome.STOP_KINDS, outcome.SINGULAR}
     assert all((c.stop is None) or (c.error is None) for c in codes.SIM_CODES)
 
 
@@ -161,7 +162,10 @@ def test_reference_returns_the_first_failing_checks_code(fns, defaults, monkeypa
     assert reference.fsmc_reference_step(*args).code == codes.CODE["FSMC_ERR_OVERFLOW"].value
 
 
-def test_sim_driver_prints_the_declared_codes_and_ranks_stops_as_outcome():
+@pytest.mark.parametrize("ll", [False, True])
+def test_sim_driver_prints_the_declared_codes_and_ranks_stops_as_outcome(ll):
+    """The loop's stops in the order of outcome.first_bad; with l-l followers the order of
+    runtime/team.py chunk_problem (l <= r, then the l-l singular set, then the others)."""
     text = render(
         "csim_driver.c.jinja",
         banner="",
@@ -169,6 +173,7 @@ def test_sim_driver_prints_the_declared_codes_and_ranks_stops_as_outcome():
         sim_codes=codes.SIM_CODES,
         layout="{}",
         robot_rows=9,
+        ll=ll,
     )
     for c in codes.SIM_CODES:
         assert re.search(rf"^#define {c.name} {c.value} /\* ", text, re.M), c.name
@@ -176,7 +181,10 @@ def test_sim_driver_prints_the_declared_codes_and_ranks_stops_as_outcome():
     assigned = _collapse(re.findall(r"return (FSIM_\w+);", loop))
     by_name = {c.name: c for c in codes.SIM_CODES}
     kinds = [by_name[n].stop for n in assigned if by_name[n].stop]
-    assert _collapse(kinds) == list(outcome.STOP_KINDS)
+    want = list(outcome.STOP_KINDS)
+    if ll:
+        want.insert(want.index(outcome.CLOSE) + 1, outcome.SINGULAR)
+    assert _collapse(kinds) == want
 
 
 def test_first_bad_ranks_a_tie_by_stop_kinds(monkeypatch):

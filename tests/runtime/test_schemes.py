@@ -12,6 +12,7 @@ import pytest
 
 from runtime.base.errors import FormationError, InputFileError
 from runtime.fuzzy import FuzzyConfig
+from runtime.imperfections import SensingSpec
 from runtime.ll_scheme import LL_CENTRES, SIN_GAMMA_MIN, ll_fuzzy_defaults
 from runtime.scenario import load_scenario, parse_scenario
 from runtime.scheme_control import follower_step_function
@@ -312,10 +313,15 @@ def test_the_c_backend_runs_the_kinematic_model_bit_for_bit(variant):
         np.testing.assert_array_equal(getattr(py.log, name), getattr(c.log, name), err_msg=name)
 
 
-def test_the_c_backend_refuses_ll_followers_in_one_line():
+def test_the_c_backend_refuses_ll_followers_with_sensing_noise_in_one_line():
+    """l-l followers run on the C backend (tests/c/test_ll_c_backend.py) in the paper's
+    ideal sensing and links only, as on the Python backend."""
     sc = with_overrides(load_scenario("ll-triangle"), duration=0.1)
-    with pytest.raises(FormationError, match="two reference robots"):
-        simulate(sc, "ra-smc", progress=False, backend="c")
+    followers = list(sc.followers)
+    followers[1] = dataclasses.replace(followers[1], sensing=SensingSpec(position=0.01))
+    noisy = dataclasses.replace(sc, followers=tuple(followers))
+    with pytest.raises(FormationError, match=r"\[sensing\] noise"):
+        simulate(noisy, "ra-smc", progress=False, backend="c")
 
 
 def test_the_ll_memberships_follow_the_level_count_of_fuzzy():

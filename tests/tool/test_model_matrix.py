@@ -9,8 +9,7 @@ ll-triangle) names the file by a relative path. Columns (one test each): ``forma
 --backend python`` and ``--backend c`` (identical logs, array by array), ``formation
 export-c`` followed by ``make check`` in the export (its self-test, golden vectors included)
 and the replay of the Python backend's closed loop through the exported C (u to 1e-9 in
-double). The C backend refuses l-l followers in one line (a mixed team needs two controllers
-in one library): that cell checks the refusal and is skipped.
+double).
 
 Every command runs through :func:`runtime.cli.main` in this process, with the model cache in
 a session folder. Scenarios last :data:`DURATION` seconds. The rows with ``default`` run in
@@ -251,13 +250,8 @@ def test_generate_out_gives_a_folder_usable_as_model(matrix: Matrix, case: Model
 
 
 @pytest.mark.parametrize("case", rows())
-def test_simulate_python_and_c_give_identical_logs(matrix: Matrix, case: ModelCase, capsys) -> None:
+def test_simulate_python_and_c_give_identical_logs(matrix: Matrix, case: ModelCase) -> None:
     py = matrix.simulate(case, "python")
-    if case.model_key == "model_ll":  # refused in one line: a mixed team needs two controllers
-        argv = ["simulate", str(matrix.folder(case) / "scenarios" / "run.toml"), "--backend", "c"]
-        assert main([*argv, "--no-figures", "--out", str(matrix.root / "refused")]) == 2
-        assert "the C backend does not run followers with two" in capsys.readouterr().err
-        pytest.skip("the C backend does not run l-l followers yet")
     c = matrix.simulate(case, "c")
     assert py.n_samples == round(DURATION / 1e-3)
     for name in ("t", "q", "dq", "l", "psi", "s", "u", "d", "d_hat", "theta_norm", "u_leader"):
