@@ -125,7 +125,8 @@ def load_controller_model(model: str | Path | ModelRef) -> ControllerModel:
     The controller needs the l-psi scheme of order 2: both functions of
     ``(q_i[3], dq_i[3], q_k[3], dq_k[3], r)``, ``relative_state`` giving at least
     ``l, psi, dl, dpsi`` and ``G_inv`` one 2 x 2 matrix. Anything else (the l-l
-    scheme, the kinematic model) is a :class:`FormationError`.
+    scheme, the kinematic model) is a :class:`FormationError` here:
+    :func:`runtime.fsmc.scheme_model.load_scheme_controller_model` loads those.
     """
     ref = resolve_model(model)
     folder = ref.casadi_dir
@@ -145,7 +146,8 @@ def load_controller_model(model: str | Path | ModelRef) -> ControllerModel:
             raise FormationError(
                 f"model {model!r} does not fit the follower controller: {name} takes "
                 f"{', '.join(n for n, _ in got)}, not {', '.join(n for n, _ in inputs)} "
-                "(the export needs the l-psi scheme of order 2)"
+                "(this loader takes the l-psi scheme of order 2; runtime.fsmc.scheme_model "
+                "loads the others)"
             )
     rs = loaded["relative_state"]
     outs = {rs.name_out(i): rs.size_out(i) for i in range(rs.n_out())}
