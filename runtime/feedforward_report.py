@@ -95,7 +95,7 @@ def feedforward_section(results: Sequence[_Result], out: Path) -> list[Block]:
     """The section: ra-smc-ff against ra-smc and smc at the paper's settings and on
     :data:`DEGRADED` (run here when shipped, else named as missing)."""
     blocks: list[Block] = [
-        Heading("5. Beyond the paper: the model-based variant ra-smc-ff"),
+        Heading("4. Beyond the paper: the model-based variant ra-smc-ff"),
         Paragraph(
             "ra-smc-ff feeds the nominal d_0 = L u_i + F of eq. (7)-(8) forward, computed by "
             "the generated model from the leader's state and input as the follower receives "

@@ -39,6 +39,18 @@ def _reproduce() -> ModuleType:
     return reproduce
 
 
+def _animate() -> ModuleType:
+    from runtime.cli import animate
+
+    return animate
+
+
+def _campaign() -> ModuleType:
+    from runtime.cli import campaign
+
+    return campaign
+
+
 def _export_c() -> ModuleType:
     from runtime.cli import export_c
 
@@ -53,6 +65,8 @@ COMMANDS: dict[str, tuple[Callable[[], ModuleType], str]] = {
     "simulate": (_simulate, "simulate a scenario with one or all controllers"),
     "reproduce": (_reproduce, "audit + the paper's four scenarios + report"),
     "export-c": (_export_c, "export the follower controller as embedded C"),
+    "animate": (_animate, "an MP4 or GIF of a run: the formation moving"),
+    "campaign": (_campaign, "Monte Carlo robustness campaign on Dask (local or a cluster)"),
 }
 
 

@@ -12,7 +12,7 @@ from runtime.reproduce import REPORT_SECTIONS
 def test_beyond_the_paper_runs_both_cases_and_reports_their_metrics(tmp_path):
     assert run_beyond_paper in REPORT_SECTIONS
     blocks = run_beyond_paper(tmp_path, duration=0.2, seed=None, progress=False, figures=False)
-    assert isinstance(blocks[0], Heading) and blocks[0].text == "Beyond the paper"
+    assert isinstance(blocks[0], Heading) and blocks[0].text.startswith("5. Beyond the paper")
     tables = [b for b in blocks if isinstance(b, Table)]
     assert len(tables) == len(CASES) == 2
     for case, table in zip(CASES, tables, strict=True):
