@@ -74,6 +74,7 @@ def test_cortex_m4_float_library(exports):
         "expf",
         "fabsf",
         "fmodf",
+        "ceilf",  # the continuous psi input of the FIS (whole turns)
         "sinf",
         "cosf",
         "sincosf",

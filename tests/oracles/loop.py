@@ -136,8 +136,9 @@ def simulate_numpy(
     }  # fmt: skip
     x, dx = np.empty((F, 2)), np.empty((F, 2))
     G_inv, d, d_0 = np.empty((F, 2, 2)), np.empty((F, 2)), np.zeros((F, 2))
-    # the leader's input as each follower received it: zero, as runtime/step.py passes it
-    u_received = np.zeros((F, 2))
+    # every robot's input applied in the previous period (zero before the first): what
+    # the ideal link carries to each follower as its leader's input u_i
+    U_prev = np.zeros((N, 2))
     z2, z3 = np.zeros(2), np.zeros(3)
     stop = None
     done = 0
@@ -154,7 +155,7 @@ def simulate_numpy(
             dx[f] = (dl_.item(), dpsi_.item())
             G_inv[f] = ginv(*args)[0]
             if cfg.feedforward:  # d_0 = L u_i + F: eq. (8) at Delta = 0, pi = 0
-                d_0[f] = d_fn(*args[:4], u_received[f], z2, z2, z2, z3, z3, r)[0].ravel()
+                d_0[f] = d_fn(*args[:4], U_prev[i], z2, z2, z2, z3, z3, r)[0].ravel()
         out = controller_step(x, dx, x_d, G_inv, Theta, T, cfg, scenario.fuzzy, d_0)
         U = np.vstack([u_lead, out.u])  # (N, 2)
         pi_t = external_disturbance(t, specs)
@@ -176,6 +177,7 @@ def simulate_numpy(
             log[key][n] = v
         done = n + 1
         X = team_rk4(dyn, X, U, delta, specs, t, dt, sub)
+        U_prev = U
         ref_pose = reference_step(ref_pose, t, T, reference)
         Theta = out.Theta_next
     seconds = time.perf_counter() - start

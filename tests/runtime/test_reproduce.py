@@ -62,7 +62,7 @@ def test_exit_code_and_files(reproduced):
         for c in CONTROLLERS:
             assert (folder / f"log-{c}.npz").is_file(), (name, c)
         assert name in md
-    assert "## Beyond the paper" in md
+    assert "## 5. Beyond the paper" in md
     for case in ("ll-triangle", "line-circle-kinematic"):
         assert (out / "beyond-the-paper" / case / "metrics.json").is_file()
         assert f"beyond-the-paper/{case}/" in md  # its figures
