@@ -65,8 +65,13 @@ CONTROLLER_STYLES: dict[str, dict[str, Any]] = {
     "ra-smc-sat": {"ls": (0, (4, 2)), "lw": 1.1, "zorder": 2.2, "alpha": 1.0},
 }
 _FALLBACK_STYLE: dict[str, Any] = {"ls": (0, (1, 1.5)), "lw": 1.3, "zorder": 2.3, "alpha": 1.0}
-#: Labels used in legends (the paper's names).
-CONTROLLER_LABELS = {"ra-smc": "R-A SMC", "smc": "SMC", "ra-smc-sat": "R-A SMC (sat)"}
+#: Labels used in legends (the paper's names; the feed-forward variant is docs/feedforward.md's).
+CONTROLLER_LABELS = {
+    "ra-smc": "R-A SMC",
+    "smc": "SMC",
+    "ra-smc-sat": "R-A SMC (sat)",
+    "ra-smc-ff": "R-A SMC + feed-forward",
+}
 
 _STYLE: dict[RcKeyType, Any] = {
     "font.family": "DejaVu Sans",
