@@ -212,15 +212,96 @@ def basis_parts_sx(a: ca.SX, cfg: FuzzyConfig | None = None) -> tuple[ca.SX, ca.
     o = cfg.width_array()
     parts = []
     for p in range(cfg.n_inputs):
-        z = ca.vertcat(
-            *[-((a[p] - c[p, j]) ** 2) / (2.0 * o[p, j] ** 2) for j in range(cfg.n_levels)]
-        )
-        e = ca.exp(z - ca.mmax(z))
-        parts.append(e / ca.sum1(e))
+        den = [2.0 * (float(o[p, j]) * float(o[p, j])) for j in range(cfg.n_levels)]
+        d = [a[p] - c[p, j] for j in range(cfg.n_levels)]
+        z = [-(d[j] * d[j]) / den[j] for j in range(cfg.n_levels)]
+        zmax = ca.mmax(ca.vertcat(*z))
+        spacing = equal_spacing(cfg, p)
+        if spacing is None:
+            e = [ca.exp(z_j - zmax) for z_j in z]
+        else:
+            e = _spaced_exponentials(d, z, zmax, spacing, den[0])
+        total = e[0]
+        for e_j in e[1:]:
+            total = total + e_j
+        if spacing is not None:  # every z_j = -inf: NaN, as exp(z_j - zmax) gives
+            total = ca.if_else(zmax > -math.inf, total, math.nan)
+        parts.append(ca.vertcat(*[e_j / total for e_j in e]))
     head = ca.SX.ones(1, 1) if len(parts) == 1 else parts[0]
     for n_p in parts[1:-1]:
         head = ca.kron(head, n_p)
     return head, parts[-1]
+
+
+def equal_spacing(cfg: FuzzyConfig, p: int) -> float | None:
+    """The spacing ``h`` of input ``p``'s centres when they are equally spaced, ``c_j = c_0
+    + j h`` (every difference ``c_{j+1} - c_j`` equal to ``c_1 - c_0`` in floating point),
+    with one width for all levels and ``16 h^2 (2 o^2)`` finite (so the recurrence of
+    :func:`basis_parts_sx` cannot overflow); ``None`` otherwise (then every membership is
+    its own exponential). The C controller's ``fsmc_init`` makes the same test."""
+    c = [float(v) for v in cfg.centres[p]]
+    o = [float(v) for v in cfg.widths[p]]
+    if len(c) < 2:
+        return None
+    h = c[1] - c[0]
+    den = 2.0 * (o[0] * o[0])
+    if any(c[j + 1] - c[j] != h for j in range(len(c) - 1)) or any(w != o[0] for w in o):
+        return None
+    if not math.isfinite(((h * h) * den) * 16.0):
+        return None
+    return h
+
+
+def spacing_ratios(h: float, den: float, k: int) -> list[float]:
+    """``P_t = Q^(t-1)`` for ``t = 1, ..., k - 1`` (``P[0]`` unused, 1), ``Q = exp(-2 h^2 /
+    (2 o^2))``, each ``P_t = P_{t-1} Q``: the membership ``t`` levels away from the largest
+    changes by ``r P_t`` from its neighbour (:func:`_spaced_exponentials`). The C
+    controller's ``fsmc_init`` forms the same numbers."""
+    q = math.exp(-(2.0 * (h * h)) / den)
+    ratios = [1.0, 1.0]
+    while len(ratios) < k:
+        ratios.append(ratios[-1] * q)
+    return ratios[:k]
+
+
+def _spaced_exponentials(
+    d: list[ca.SX], z: list[ca.SX], zmax: ca.SX, h: float, den: float
+) -> list[ca.SX]:
+    """``exp(z_j - zmax)`` of equally spaced centres (``d_j = a - c_j``, ``z_j = -d_j^2 /
+    den``) with two exponentials instead of K: at the first largest exponent ``j*``, 1; above
+    it ``e_{j*+t} = e_{j*+t-1} (r P_t)``, ``r = exp(min((2 h d_{j*} - h^2) / den, 0))``;
+    below ``e_{j*-t} = e_{j*-t+1} (r' P_t)``, ``r' = exp(min(-(2 h d_{j*} + h^2) / den, 0))``
+    (:func:`spacing_ratios`; ``mu_{j+1} / mu_j = exp((2 h d_j - h^2) / den)``, eq. 12). Equal
+    to the direct exponentials up to rounding; the C controller's ``fsmc_basis`` computes the
+    same numbers in the same order."""
+    k = len(z)
+    ratios = spacing_ratios(h, den, k)
+    two_h, hh = 2.0 * h, h * h
+    first = []  # first[i]: z_i is the first largest exponent (the C's strict > scan)
+    earlier = None
+    for i in range(k):
+        top = z[i] == zmax
+        first.append(top if earlier is None else ca.logic_and(top, ca.logic_not(earlier)))
+        earlier = top if earlier is None else ca.logic_or(earlier, top)
+    d_star = d[k - 1]
+    for i in range(k - 2, -1, -1):
+        d_star = ca.if_else(first[i], d[i], d_star)
+    up: list[ca.SX] = [ca.SX(1.0)]  # up[t] = e_{j*+t}, down[t] = e_{j*-t}
+    down: list[ca.SX] = [ca.SX(1.0)]
+    # both exponents are <= 0 (mu_{j*} is the largest); min(., 0) keeps r <= 1 when rounding
+    # ties z far out (|a| ~ 1e154) and j* is not the nearest centre
+    r_up = ca.exp(ca.fmin((two_h * d_star - hh) / den, 0.0))
+    r_down = ca.exp(ca.fmin(-(two_h * d_star + hh) / den, 0.0))
+    for t in range(1, k):  # each factor r P_t formed anew: CasADi would fold (r Q) Q
+        up.append(up[-1] * (r_up * ratios[t]))
+        down.append(down[-1] * (r_down * ratios[t]))
+    e: list[ca.SX] = []
+    for j in range(k):
+        e_j = up[j - (k - 1)] if j >= k - 1 else down[k - 1 - j]
+        for i in range(k - 2, -1, -1):
+            e_j = ca.if_else(first[i], up[j - i] if j >= i else down[i - j], e_j)
+        e.append(e_j)
+    return e
 
 
 def basis_parts_function(cfg: FuzzyConfig | None = None) -> ca.Function:

@@ -267,6 +267,7 @@ def controller_context(
             "one": lit(1.0),
             "minus_one": lit(-1.0),
             "two": lit(2.0),
+            "sixteen": lit(16.0),
             "pi": lit(math.pi),
             "two_pi": lit(2.0 * math.pi),
             "sentinel": lit(12345.0),

@@ -6,8 +6,9 @@ the adaptive law and the FIS's psi input; ``fsmc_telemetry`` the last step's rel
 state (eq. 4-6), tracking error, ``s`` (eq. 16), ``d_hat`` (eq. 13) and the nominal
 ``d_0`` (eq. 8, ``ra-smc-ff``);
 ``fsmc_controller`` Theta (eq. 11, 13: ``K^m x 2``), a copy of the config, the
-telemetry and its own bookkeeping. The README and the header print these
-sizes, the self-test prints the real ones (the tests compare).
+telemetry and its own bookkeeping (per input, the spacing and ratios of the recurrence
+of eq. 12's memberships). The README and the header print these sizes, the self-test
+prints the real ones (the tests compare).
 """
 
 from __future__ import annotations
@@ -42,8 +43,10 @@ def struct_sizes(real: str, n_levels: int) -> dict[str, int]:
             (rs * 2 * n_rules, rs),
             (config, rs),
             (rs * m * n_levels, rs),
+            (rs * m * (1 + n_levels), rs),
             (telemetry, rs),
             (rs * 2, rs),
+            (4, 4),
             (4, 4),
             (4, 4),
         ]

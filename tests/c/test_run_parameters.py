@@ -98,15 +98,17 @@ bound = 50.0
 """
 #: The fields the earlier logs had; their hash (:func:`digest`) per case.
 FIELDS = ("t", "q", "dq", "l", "psi", "s", "u", "d", "d_hat", "theta_norm", "u_leader", "delta")
-#: ``digest`` of the 0.5 s logs written by the implementation with the values compiled in.
+#: ``digest`` of the 0.5 s logs written by the implementation with the values compiled in
+#: (regenerated when the memberships of equally spaced centres became a recurrence,
+#: runtime.fuzzy._spaced_exponentials: the logs moved by at most 7e-14 relative).
 BEFORE = {
-    ("line-circle", "ra-smc", "python"): "838e3cb9d28cc9dbcafdf8a7e90afdf5",
+    ("line-circle", "ra-smc", "python"): "465b6555d5cfeb92128103768a1f8960",
     ("line-circle", "smc", "python"): "9cebb47e9e6271a6898a1ee37c665da4",
-    ("line-circle", "ra-smc-sat", "python"): "0c922aed7c379f11c53b85ee5952f560",
-    ("line-circle", "ra-smc", "c"): "838e3cb9d28cc9dbcafdf8a7e90afdf5",
-    ("chain-sigma", "ra-smc", "python"): "175085c457e5b906518a7f1a9ab783b6",
-    ("chain-sigma", "ra-smc", "c"): "175085c457e5b906518a7f1a9ab783b6",
-    ("k3-proj", "ra-smc-sat", "python"): "ce25e51fd04ea084e0ae4fe8f5272336",
+    ("line-circle", "ra-smc-sat", "python"): "b6ec7cc1936f918e72f77e51f242b749",
+    ("line-circle", "ra-smc", "c"): "465b6555d5cfeb92128103768a1f8960",
+    ("chain-sigma", "ra-smc", "python"): "3135e69c4cd82a87e81305cf9d6cc92e",
+    ("chain-sigma", "ra-smc", "c"): "3135e69c4cd82a87e81305cf9d6cc92e",
+    ("k3-proj", "ra-smc-sat", "python"): "48698390d3f58343afe7e780119badc6",
 }
 
 
