@@ -204,3 +204,47 @@ def test_config_validation_and_from_mapping():
         FuzzyConfig.from_mapping({"widths": "wide"})
     with pytest.raises(InputFileError, match="fuzzy"):
         FuzzyConfig.from_mapping({"widths": -1.0})
+
+
+def test_equally_spaced_centres_are_detected_exactly():
+    """The recurrence (runtime.fuzzy._spaced_exponentials) is used only for centres c_0 + j h
+    with one width; any other input keeps its own exponentials (fsmc_init's same test)."""
+    paper = FuzzyConfig()
+    assert all(fuzzy.equal_spacing(paper, p) == math.pi / 4 for p in range(4))
+    moved = [list(row) for row in paper.centres]
+    moved[1][3] = moved[1][3] + 1e-9
+    widths = [list(w) for w in paper.widths]
+    widths[2][0] = widths[2][0] * 1.5
+    cfg = FuzzyConfig(centres=tuple(map(tuple, moved)), widths=tuple(map(tuple, widths)))
+    assert [fuzzy.equal_spacing(cfg, p) is None for p in range(4)] == [False, True, True, False]
+    ratios = fuzzy.spacing_ratios(math.pi / 4, 2.0 * fuzzy.PAPER_WIDTH**2, 5)
+    q = math.exp(-2.0 * (math.pi / 4) ** 2 / (2.0 * fuzzy.PAPER_WIDTH**2))
+    np.testing.assert_allclose(ratios, [1.0, 1.0, q, q**2, q**3], rtol=1e-15)
+    rng = np.random.default_rng(5)
+    f = fuzzy.basis_parts_function(cfg)
+    for a in rng.normal(scale=2.0, size=(50, 4)):
+        head, last = (np.asarray(v).ravel() for v in f(a))
+        np.testing.assert_allclose(np.kron(head, last), ofz.basis(a, cfg), rtol=1e-13, atol=1e-16)
+
+
+def test_recurrence_differs_from_direct_exponentials_by_rounding_only():
+    """Paper memberships (equally spaced): inputs from the centres to far outside (|a| ~ 40,
+    where the outer levels underflow) give xi within 1e-15 of the direct exponentials of the
+    NumPy oracle (measured: 3.3e-16); an input whose every (a - c_j)^2 overflows gives NaN, as
+    the direct softmax does and fsmc_step refuses."""
+    f = _BASIS_FN
+    rng = np.random.default_rng(1)
+    worst = 0.0
+    for scale in (0.1, 1.0, 3.0, 10.0, 40.0):
+        for a in rng.normal(scale=scale, size=(300, 4)):
+            worst = max(worst, float(np.max(np.abs(np.asarray(f(a)).ravel() - ofz.basis(a)))))
+    assert worst <= 1e-15
+    edges = [x + s for x in fuzzy.PAPER_CENTRES for s in (0.0, math.pi / 8, 1e-12)]
+    for x in edges:
+        np.testing.assert_allclose(
+            np.asarray(f([x, -x, 2 * x, 0.5])).ravel(),
+            ofz.basis(np.array([x, -x, 2 * x, 0.5])),
+            rtol=1e-13,
+            atol=1e-16,
+        )
+    assert np.all(np.isnan(np.asarray(f([1e200, 0.0, 0.0, 0.0])).ravel()))
