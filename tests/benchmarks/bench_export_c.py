@@ -93,6 +93,38 @@ def _c_timing(folder: Path, variant: str = "ra-smc", cflags: str = "-O2") -> dic
     }
 
 
+def _instructions_per_step(folder: Path, cflags: str) -> float | None:
+    """Instructions per ``fsmc_step`` (ra-smc, with the ``exp`` it calls) under callgrind,
+    independent of the machine's load: the difference of a 2000- and a 1000-step run of
+    ``fsmc_bench`` (7 runs each) over 7000 steps. ``None`` without valgrind."""
+    if shutil.which("valgrind") is None:
+        return None
+    build = "build-bench" + "".join(c if c.isalnum() else "_" for c in cflags)
+    ex.make(folder, "bench", build=build, variables={"CFLAGS": cflags})
+    totals = []
+    for n in (1000, 2000):
+        out = folder / build / f"callgrind.{n}"
+        subprocess.run(
+            [
+                "valgrind",
+                "--tool=callgrind",
+                "--toggle-collect=fsmc_step",
+                f"--callgrind-out-file={out}",
+                str(folder / build / "fsmc_bench"),
+                str(n),
+                "ra-smc",
+            ],
+            capture_output=True,
+            timeout=600,
+            check=True,
+        )
+        lines = out.read_text().splitlines()
+        totals.append(
+            next(int(x.split()[1]) for x in lines if x.startswith(("summary:", "totals:")))
+        )
+    return (totals[1] - totals[0]) / 7000.0
+
+
 def _python_timing() -> dict:
     """Seconds per follower step of the Python backend's controller step (one CasADi call)."""
     scenario = load_scenario("line-circle")
@@ -212,6 +244,13 @@ def main() -> dict:
         c_smc = _c_timing(dirs["double"], "smc")
         c_native = _c_timing(dirs["double"], cflags=C_BACKEND_CFLAGS)
         stack_x86 = _stack_of_step(dirs["double"], "build-su", {"CFLAGS": "-O2"})
+        instructions = {
+            "double_O2": _instructions_per_step(dirs["double"], "-O2"),
+            "double_as_the_c_backend_builds_it": _instructions_per_step(
+                dirs["double"], C_BACKEND_CFLAGS
+            ),
+            "float_O2": _instructions_per_step(dirs["float"], "-O2"),
+        }
         footprint = _footprint(dirs["float"])
         equivalence = _equivalence(dirs)
     py = _python_timing()
@@ -237,6 +276,7 @@ def main() -> dict:
             },
         },
         "fsmc_step_stack_bytes_x86_64_O2": stack_x86,
+        "fsmc_step_instructions_per_step_callgrind": instructions,
         "sizeof": {real: ex.struct_sizes(real, 5) for real in ex.REALS},
         "cortex_m4_float": footprint,
         "equivalence_with_python_reference": equivalence,
