@@ -24,7 +24,9 @@ defuzzification (singleton fuzzifier),
 ``sum_l prod_p mu_p[i_p] = prod_p sum_i mu_p[i]``, so
 ``xi = kron(n_1, n_2, n_3, n_4)`` with ``n_p = mu_p / sum(mu_p)`` the
 per-input normalised memberships. That is what is computed here: ``4 x 5``
-exponentials and a Kronecker product instead of 625 products of 4.
+exponentials and a Kronecker product instead of 625 products of 4. For an input whose
+centres are equally spaced with one width (the paper's, :func:`equal_spacing`) two
+exponentials give all five (:func:`_spaced_exponentials`, equal up to rounding).
 
 Numerics. ``n_p`` is evaluated as a softmax of the Gaussian exponents with
 the largest exponent subtracted first; this is exactly ``mu / sum(mu)``
