@@ -69,7 +69,7 @@ from runtime.team import (
 )
 
 DEFAULT_CHUNK = 100
-BACKENDS = ("python", "c")
+BACKENDS = ("python", "c", "pil")
 #: Most RK4 steps of the plant per controller period (``T / dt``; the plant Function
 #: unrolls them).
 MAX_SUBSTEPS = 10_000
@@ -288,7 +288,9 @@ def simulate(
     ``backend="python"`` evaluates the team step in CasADi's virtual machine;
     ``backend="c"`` runs the whole loop in C: the exported controller
     (``fsmc_step``) and the same plant Function (:mod:`runtime.c_backend`), the
-    same numbers bit for bit. ``log_every = k`` keeps every k-th
+    same numbers bit for bit; ``backend="pil"`` runs every follower's ``fsmc_step``
+    (float) on an emulated Cortex-M4 (:mod:`runtime.pil.backend`: QEMU's
+    ``mps2-an386``) and the plant on the host. ``log_every = k`` keeps every k-th
     period in the log (large teams); the stop checks still see every period.
     ``model`` runs the scenario on another l-psi model (e.g. ``"kinematic"``); a team
     of l-l followers or on a first-order model runs on :mod:`runtime.team`.
@@ -300,7 +302,9 @@ def simulate(
         raise FormationError(f"unknown backend {backend!r} (choose from {', '.join(BACKENDS)})")
     check_resources(scenario, every)
     scenario = with_model(scenario, model)
-    team = None if runs_on_paper_team(scenario) else load_team_models(scenario)
+    # functions given by the caller are an l-psi model of order 2 (ModelFunctions)
+    paper_team = (funcs is not None and not scenario.has_ll) or runs_on_paper_team(scenario)
+    team = None if paper_team else load_team_models(scenario)
     funcs = None if team else (funcs or load_model_functions(scenario.model))
     cfg = scenario.controller.with_variant(variant)
     lay = team_layout(scenario)
@@ -316,7 +320,20 @@ def simulate(
     store = row_buffers(-(-n_periods // every), N, F)
     bar = Progress(n_periods, f"{scenario.name} {variant}") if progress else None
     start = time.perf_counter()
-    if backend == "c":
+    link_stop: Stop | None = None
+    if backend == "pil":
+        from runtime.pil import backend as pil  # the controllers on the emulated M4
+
+        if funcs is None:
+            raise FormationError(
+                f"scenario {scenario.name!r}: the PIL backend runs l-psi teams of "
+                "second-order models; use --backend python or c"
+            )
+        plant = team_plant_function(scenario, funcs)
+        done, problem, link_stop = pil.run(
+            scenario, variant, funcs, plant, n_periods, X, ref, store, every, bar, P
+        )
+    elif backend == "c":
         from runtime import c_backend  # compiles on first use
 
         if team is None:
@@ -329,8 +346,9 @@ def simulate(
             check_c_team(scenario, team)
             plant = scheme_team_plant_function(scenario, team)
             done, problem = c_backend.run(
-                scenario, variant, team.lpsi, plant, n_periods, X, ref, store, every, bar, P
-            )
+                scenario, variant, team.lpsi, plant, n_periods, X, ref, store, every, bar, P,
+                team.ll,
+            )  # fmt: skip
     else:
         if funcs is None:
             assert team is not None  # funcs is loaded whenever team is not
@@ -344,7 +362,7 @@ def simulate(
     if bar:
         bar.close()
     seconds = time.perf_counter() - start
-    stop = stop_of(problem, scenario) if problem is not None else None
+    stop = link_stop or (stop_of(problem, scenario) if problem is not None else None)
     logged = -(-done // every)
     log = SimulationLog.from_rows(
         {n: a[:, :logged] for n, a in store.items()},

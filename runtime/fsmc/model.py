@@ -36,6 +36,7 @@ from runtime.base.paths import display_path
 from runtime.ccode.casadi_c import CASADI_VERSION, casadi_c_sources
 from runtime.ccode.context import ModelNames
 from runtime.model_ref import ModelRef, resolve_model
+from runtime.scheme_models import SchemeFunctions
 from runtime.sliding_mode import nominal_d_function
 
 #: Inputs of ``relative_state`` and ``G_inv``, in order: name -> length.
@@ -72,12 +73,15 @@ class ExportNames(ModelNames):
 class ControllerModel:
     """The model functions the controller calls: two generated ones, loaded from
     ``generated/<model>/``, and ``nominal_d`` (eq. 8 at Delta = 0, pi = 0) built from a
-    third (:func:`runtime.sliding_mode.nominal_d_function`)."""
+    third (:func:`runtime.sliding_mode.nominal_d_function`). ``scheme_functions`` is the
+    whole model for the l-l scheme and first-order models
+    (:func:`runtime.fsmc.scheme_model.load_scheme_controller_model`), None for the paper's."""
 
     model: str
     relative_state: ca.Function
     G_inv: ca.Function
     nominal_d: ca.Function
+    scheme_functions: SchemeFunctions | None = None
 
     def relative(self, leader: np.ndarray, follower: np.ndarray, r: float) -> np.ndarray:
         """``[l, psi, dl, dpsi]`` (eq. 4-6) of states ``[x, y, theta, xdot, ydot, thetadot]``."""
@@ -121,7 +125,8 @@ def load_controller_model(model: str | Path | ModelRef) -> ControllerModel:
     The controller needs the l-psi scheme of order 2: both functions of
     ``(q_i[3], dq_i[3], q_k[3], dq_k[3], r)``, ``relative_state`` giving at least
     ``l, psi, dl, dpsi`` and ``G_inv`` one 2 x 2 matrix. Anything else (the l-l
-    scheme, the kinematic model) is a :class:`FormationError`.
+    scheme, the kinematic model) is a :class:`FormationError` here:
+    :func:`runtime.fsmc.scheme_model.load_scheme_controller_model` loads those.
     """
     ref = resolve_model(model)
     folder = ref.casadi_dir
@@ -141,7 +146,8 @@ def load_controller_model(model: str | Path | ModelRef) -> ControllerModel:
             raise FormationError(
                 f"model {model!r} does not fit the follower controller: {name} takes "
                 f"{', '.join(n for n, _ in got)}, not {', '.join(n for n, _ in inputs)} "
-                "(the export needs the l-psi scheme of order 2)"
+                "(this loader takes the l-psi scheme of order 2; runtime.fsmc.scheme_model "
+                "loads the others)"
             )
     rs = loaded["relative_state"]
     outs = {rs.name_out(i): rs.size_out(i) for i in range(rs.n_out())}
