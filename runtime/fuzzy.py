@@ -236,8 +236,8 @@ def basis_parts_sx(a: ca.SX, cfg: FuzzyConfig | None = None) -> tuple[ca.SX, ca.
 
 
 def equal_spacing(cfg: FuzzyConfig, p: int) -> float | None:
-    """The spacing ``h`` of input ``p``'s centres when they are equally spaced, ``c_j = c_0
-    + j h`` (every difference ``c_{j+1} - c_j`` equal to ``c_1 - c_0`` in floating point),
+    """The spacing ``h != 0`` of input ``p``'s centres when they are equally spaced, ``c_j =
+    c_0 + j h`` (every difference ``c_{j+1} - c_j`` equal to ``c_1 - c_0`` in floating point),
     with one width for all levels and ``16 h^2 (2 o^2)`` finite (so the recurrence of
     :func:`basis_parts_sx` cannot overflow); ``None`` otherwise (then every membership is
     its own exponential). The C controller's ``fsmc_init`` makes the same test."""
@@ -247,6 +247,8 @@ def equal_spacing(cfg: FuzzyConfig, p: int) -> float | None:
         return None
     h = c[1] - c[0]
     den = 2.0 * (o[0] * o[0])
+    if h == 0.0:
+        return None
     if any(c[j + 1] - c[j] != h for j in range(len(c) - 1)) or any(w != o[0] for w in o):
         return None
     if not math.isfinite(((h * h) * den) * 16.0):

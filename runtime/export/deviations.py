@@ -52,7 +52,9 @@ WHY: dict[str, str] = {
     "one case and a default; the default handles every other index.",
     "MISRA C:2012 17.7": "`memset`'s return value is its first argument: nothing to check.",
     "MISRA C:2012 18.4": "`leader + 3`, `follower + 3`: the velocity half of a "
-    "`FSMC_STATE_SIZE` (6) state array, inside the array.",
+    "`FSMC_STATE_SIZE` (6) state array, inside the array; `rule + FSMC_N_BLOCK`: "
+    "`fsmc_step`'s rule pass steps through `Theta` one block of rules at a time, "
+    "`FSMC_N_HEAD` steps, never past its end (GCC vectorises this form).",
     "MISRA C:2012 20.10": "CasADi's `CASADI_PREFIX(ID)` pastes the export's prefix onto "
     "identifiers (`##`); the expansion is fixed, no argument has side effects.",
     "bugprone-branch-clone": "CasADi's `switch` returning the same sparsity pattern for "
@@ -127,9 +129,10 @@ RECORD: tuple[tuple[str, str, str, str, int], ...] = (
         "bugprone-implicit-widening-of-multiplication-result",
         "fsmc_controller.c",
         "fsmc_step",
-        4,
+        5,
     ),
     ("clang-tidy", "bugprone-narrowing-conversions", "{casadi}.c", "casadi_f0", 4),
+    ("cppcheck", "MISRA C:2012 10.3", "fsmc_controller.c", "fsmc_spacing", 3),
     ("cppcheck", "MISRA C:2012 10.3", "fsmc_controller.c", "fsmc_step", 4),
     ("cppcheck", "MISRA C:2012 10.3", "{casadi}.c", "casadi_f0", 8),
     ("cppcheck", "MISRA C:2012 10.4", "{casadi}.c", "{casadi}_G_inv_work_bytes", 1),
@@ -139,7 +142,7 @@ RECORD: tuple[tuple[str, str, str, str, int], ...] = (
     ("cppcheck", "MISRA C:2012 11.9", "{casadi}.c", "casadi_f0", 5),
     ("cppcheck", "MISRA C:2012 11.9", "{casadi}.c", "casadi_f1", 4),
     ("cppcheck", "MISRA C:2012 11.9", "{casadi}.c", "casadi_f2", 2),
-    ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_basis", 2),
+    ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_basis", 8),
     ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_config_ok", 3),
     ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_fis_psi", 1),
     ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_g_inv", 4),
@@ -149,9 +152,9 @@ RECORD: tuple[tuple[str, str, str, str, int], ...] = (
     ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_project", 1),
     ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_relative_state", 4),
     ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_set_theta", 3),
-    ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_step", 23),
+    ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_step", 26),
     ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_theta_max", 1),
-    ("cppcheck", "MISRA C:2012 12.3", "fsmc_controller.c", "fsmc_basis", 1),
+    ("cppcheck", "MISRA C:2012 12.3", "fsmc_controller.c", "fsmc_basis", 2),
     ("cppcheck", "MISRA C:2012 12.3", "fsmc_controller.c", "fsmc_config_normal", 1),
     ("cppcheck", "MISRA C:2012 12.3", "fsmc_controller.c", "fsmc_config_ok", 1),
     ("cppcheck", "MISRA C:2012 12.3", "fsmc_controller.c", "fsmc_copy_config", 1),
@@ -199,6 +202,7 @@ RECORD: tuple[tuple[str, str, str, str, int], ...] = (
     ("cppcheck", "MISRA C:2012 18.4", "fsmc_controller.c", "fsmc_g_inv", 2),
     ("cppcheck", "MISRA C:2012 18.4", "fsmc_controller.c", "fsmc_nominal_d", 2),
     ("cppcheck", "MISRA C:2012 18.4", "fsmc_controller.c", "fsmc_relative_state", 2),
+    ("cppcheck", "MISRA C:2012 18.4", "fsmc_controller.c", "fsmc_step", 1),
     ("cppcheck", "MISRA C:2012 2.2", "{casadi}.c", "{casadi}_G_inv_work_bytes", 3),
     ("cppcheck", "MISRA C:2012 2.2", "{casadi}.c", "{casadi}_nominal_d_work_bytes", 3),
     ("cppcheck", "MISRA C:2012 2.2", "{casadi}.c", "{casadi}_relative_state_work_bytes", 2),

@@ -48,7 +48,6 @@ def struct_sizes(real: str, n_levels: int) -> dict[str, int]:
             (rs * 2, rs),
             (4, 4),
             (4, 4),
-            (4, 4),
         ]
     )
     return {"fsmc_config": config, "fsmc_telemetry": telemetry, "fsmc_controller": controller}
