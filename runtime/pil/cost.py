@@ -49,8 +49,8 @@ CALIBRATION_INSNS = protocol.CALIBRATION_INSNS_PER_ITERATION
 #: painted stack), as printed in the export's README and docs/benchmarks.md:
 #: ``tests/benchmarks/bench_pil.py`` measures them and ``tests/pil/test_cost.py`` checks
 #: these figures against a fresh measurement.
-MEASURED_INSNS = {"ra-smc": 21994, "smc": 1443, "ra-smc-sat": 22004, "ra-smc-ff": 23047}
-MEASURED_STACK_STEP = {"ra-smc": 1072, "smc": 1072, "ra-smc-sat": 1072, "ra-smc-ff": 1184}
+MEASURED_INSNS = {"ra-smc": 18796, "smc": 1446, "ra-smc-sat": 18806, "ra-smc-ff": 19702}
+MEASURED_STACK_STEP = {"ra-smc": 1096, "smc": 1096, "ra-smc-sat": 1096, "ra-smc-ff": 1208}
 
 
 @dataclass(frozen=True)
