@@ -164,6 +164,9 @@ def test_non_finite_stop_matches_the_python_backend(funcs, tmp_path, gains):
 @pytest.mark.slow
 def test_the_library_is_cached_by_content(funcs, cache):
     sc = _short("line-circle", 0.2)
+    # a library loaded by an earlier test (from another cache folder) would serve this run
+    # from memory and leave no entry here: start with none loaded
+    c_backend._loaded.clear()
     simulate(sc, "smc", funcs, progress=False, backend="c")
     entries = sorted(p.name for p in Path(cache).iterdir())
     c_backend._loaded.clear()  # forget the loaded handle: the cache on disk must serve
