@@ -6,59 +6,11 @@ terms), :mod:`derive` derives eq. (7), d²T/dt² = G u_k + L u_i + F + P, proves
 analyses Remark 4 (det G, G^{-1}), audits the terms the paper prints, and writes
 ``generated/<model>/``: the CasADi Functions the runtime loads, their C, a report.
 
-The Python API (docs/api.md, each function with a runnable example):
+The Python API is :mod:`derive.api` (``from derive import api as dv``; docs/api.md, each
+function with a runnable example):
 :func:`load_model`, :func:`model_names`, :func:`with_assumptions` (a model with an
 assumption changed), :func:`derive_model`, :func:`check_model` (``formation check``),
-:func:`generate_model` (``formation generate``), :func:`check_generated`. The names are
-loaded from :mod:`derive.api` on first use (PEP 562): importing one module of the package
-does not import the rest. The simulation side is :mod:`runtime`'s API.
+:func:`generate_model` (``formation generate``), :func:`check_generated`. This package's
+own module is empty, so importing one module of the package does not import the rest. The
+simulation side is :mod:`runtime`'s API.
 """
-
-from __future__ import annotations
-
-import importlib
-from typing import TYPE_CHECKING, Any
-
-__all__ = [
-    "CheckResult",
-    "FormationError",
-    "FormationModel",
-    "Generated",
-    "ModelSpec",
-    "StaleFile",
-    "check_generated",
-    "check_model",
-    "derive_model",
-    "generate_model",
-    "load_model",
-    "model_names",
-    "with_assumptions",
-]
-
-if TYPE_CHECKING:
-    from derive.api import (
-        CheckResult,
-        FormationError,
-        FormationModel,
-        Generated,
-        ModelSpec,
-        StaleFile,
-        check_generated,
-        check_model,
-        derive_model,
-        generate_model,
-        load_model,
-        model_names,
-        with_assumptions,
-    )
-
-
-def __getattr__(name: str) -> Any:
-    """The API's names, from :mod:`derive.api` on first use (PEP 562)."""
-    if name in __all__:
-        return getattr(importlib.import_module("derive.api"), name)
-    raise AttributeError(f"module 'derive' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *__all__])

@@ -1,15 +1,15 @@
 """The derivation's Python API: model files, the SymPy derivation of eq. (7), the audit of
 the paper, and the generated CasADi functions and C that the runtime loads.
 
-Everything here is re-exported by the ``derive`` package (``import derive``;
-``derive.check_model("paper")``), loaded on first use. The simulation side is the
+Import it as ``from derive import api as dv`` (``dv.check_model("paper")``). The
+simulation side is the
 :mod:`runtime` package's API; docs/api.md walks through both.
 
 Changing a modelling assumption is a new model (:func:`with_assumptions`), derived and
 generated under its own name, which a scenario then names::
 
-    >>> import derive
-    >>> damped = derive.with_assumptions(derive.load_model("paper"), name="paper-c2",
+    >>> from derive import api as dv
+    >>> damped = dv.with_assumptions(dv.load_model("paper"), name="paper-c2",
     ...                                  lateral_damping=2.0)
     >>> damped.lateral_damping, damped.castor_offset
     (2.0, None)
@@ -72,8 +72,8 @@ def load_model(name_or_path: str | Path) -> ModelSpec:
 
     Examples
     --------
-    >>> import derive
-    >>> spec = derive.load_model("paper")
+    >>> from derive import api as dv
+    >>> spec = dv.load_model("paper")
     >>> spec.scheme, spec.order, spec.castor_offset, spec.disturbance
     ('l-psi', 2, None, 'additive')
     """
@@ -89,8 +89,8 @@ def model_names() -> list[str]:
 
     Examples
     --------
-    >>> import derive
-    >>> "paper" in derive.model_names()
+    >>> from derive import api as dv
+    >>> "paper" in dv.model_names()
     True
     """
     return available_models()
@@ -106,14 +106,14 @@ def model_text(spec: ModelSpec) -> str:
 
     Examples
     --------
-    >>> import derive
+    >>> from derive import api as dv
     >>> from derive.api import model_text
-    >>> print(model_text(derive.load_model("kinematic")).splitlines()[1])
+    >>> print(model_text(dv.load_model("kinematic")).splitlines()[1])
     name = "kinematic"
     """
     offset = '"r"' if spec.castor_offset is None else repr(float(spec.castor_offset))
     lines = [
-        "# A model file written by derive.with_assumptions.",
+        "# A model file written by dv.with_assumptions.",
         f"name = {_toml_string(spec.name)}",
         f"description = {_toml_string(spec.description)}",
         f"scheme = {_toml_string(spec.scheme)}",
@@ -172,11 +172,11 @@ def with_assumptions(spec: ModelSpec, *, name: str, **changes: object) -> ModelS
 
     Examples
     --------
-    >>> import derive
-    >>> m = derive.with_assumptions(derive.load_model("paper"), name="paper-r", castor_offset=0.1)
+    >>> from derive import api as dv
+    >>> m = dv.with_assumptions(dv.load_model("paper"), name="paper-r", castor_offset=0.1)
     >>> m.name, m.castor_offset
     ('paper-r', 0.1)
-    >>> derive.with_assumptions(m, name="bad", order=3)
+    >>> dv.with_assumptions(m, name="bad", order=3)
     Traceback (most recent call last):
     ...
     runtime.base.errors.InputFileError: bad.toml: key 'order': expected one of 1, 2, ...
@@ -219,8 +219,8 @@ def derive_model(model: ModelSpec | str | Path) -> FormationModel:
 
     Examples
     --------
-    >>> import derive
-    >>> m = derive.derive_model("paper")
+    >>> from derive import api as dv
+    >>> m = dv.derive_model("paper")
     >>> m.residual_zero, m.G.shape
     (True, (2, 2))
     """
@@ -245,8 +245,8 @@ def check_model(model: ModelSpec | FormationModel | str | Path) -> CheckResult:
 
     Examples
     --------
-    >>> import derive
-    >>> result = derive.check_model("paper")
+    >>> from derive import api as dv
+    >>> result = dv.check_model("paper")
     >>> result.self_consistent, result.remark4.paper_claim_holds
     (True, True)
     """
@@ -271,7 +271,7 @@ def generate_model(
         The model, or its name or path.
     out : Path or str, optional
         The model's folder, ``<root>/<name>/`` (then
-        ``runtime.load_model_functions(name, root)`` loads it). Default: as
+        ``rt.load_model_functions(name, root)`` loads it). Default: as
         ``formation generate``: the repository's ``generated/<name>/`` in a checkout,
         ``$FORMATION_DATA/generated/<name>/`` from an installed package.
     real : {"double", "float"}
@@ -288,11 +288,12 @@ def generate_model(
 
     Examples
     --------
-    >>> import derive, tempfile, pathlib
-    >>> spec = derive.with_assumptions(derive.load_model("kinematic"), name="kin-r2",
+    >>> import tempfile, pathlib
+    >>> from derive import api as dv
+    >>> spec = dv.with_assumptions(dv.load_model("kinematic"), name="kin-r2",
     ...                                castor_offset=0.2)
     >>> with tempfile.TemporaryDirectory() as d:
-    ...     g = derive.generate_model(spec, pathlib.Path(d) / "kin-r2", compile_c=False)
+    ...     g = dv.generate_model(spec, pathlib.Path(d) / "kin-r2", compile_c=False)
     ...     (g.out_dir / "casadi" / "relative_state.casadi").is_file()
     True
     """
@@ -317,8 +318,8 @@ def check_generated(models: list[str] | None = None) -> list[StaleFile]:
 
     Examples
     --------
-    >>> import derive
-    >>> stale = derive.check_generated(["kinematic"])
+    >>> from derive import api as dv
+    >>> stale = dv.check_generated(["kinematic"])
     >>> all(s.model == "kinematic" and s.diff for s in stale)
     True
     """

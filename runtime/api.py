@@ -1,18 +1,17 @@
 """The runtime's Python API: scenarios, simulation (Python or C backend), metrics,
 figures, animations and the embedded C export, for notebooks and scripts.
 
-Everything here is re-exported by the ``runtime`` package (``import runtime``;
-``runtime.simulate_scenario(...)``), which loads this module, and with it CasADi, only
-when one of these names is first used. The model side (load, derive, check and generate a
+Import it as ``from runtime import api as rt`` (``rt.simulate_scenario(...)``); it loads
+CasADi, which ``import runtime`` alone does not. The model side (load, derive, check and generate a
 model, SymPy) is the :mod:`derive` package's API. docs/api.md walks through both;
 docs/examples/quickstart.ipynb is a notebook that uses them.
 
 A typical session (every function's Examples section is run by the test suite)::
 
-    >>> import runtime
-    >>> sc = runtime.override_scenario(runtime.load_scenario("line-circle"), duration=0.5)
-    >>> runs = runtime.compare(sc, ("ra-smc", "smc"))
-    >>> rows = runtime.compute_metrics(runs)
+    >>> from runtime import api as rt
+    >>> sc = rt.override_scenario(rt.load_scenario("line-circle"), duration=0.5)
+    >>> runs = rt.compare(sc, ("ra-smc", "smc"))
+    >>> rows = rt.compute_metrics(runs)
     >>> sorted({r["controller"] for r in rows})
     ['ra-smc', 'smc']
 
@@ -80,8 +79,8 @@ def scenario_names() -> list[str]:
 
     Examples
     --------
-    >>> import runtime
-    >>> [n for n in runtime.scenario_names() if n.endswith("circle")]
+    >>> from runtime import api as rt
+    >>> [n for n in rt.scenario_names() if n.endswith("circle")]
     ['line-circle', 'triangle-circle']
     """
     return _scenario_names()
@@ -109,8 +108,8 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
 
     Examples
     --------
-    >>> import runtime
-    >>> sc = runtime.load_scenario("line-circle")
+    >>> from runtime import api as rt
+    >>> sc = rt.load_scenario("line-circle")
     >>> sc.name, sc.follower_ids, sc.duration
     ('line-circle', (2, 3), 20.0)
     """
@@ -142,7 +141,7 @@ def override_scenario(
         Seed of the parameter-variation draws Delta (eq. 30), >= 0.
     model : str, optional
         Name of the generated model whose functions the run uses (e.g. one written by
-        :func:`derive.generate_model`).
+        :func:`dv.generate_model`).
 
     Returns
     -------
@@ -150,11 +149,11 @@ def override_scenario(
 
     Examples
     --------
-    >>> import runtime
-    >>> sc = runtime.override_scenario(runtime.load_scenario("line-sine"), duration=2, seed=3)
+    >>> from runtime import api as rt
+    >>> sc = rt.override_scenario(rt.load_scenario("line-sine"), duration=2, seed=3)
     >>> sc.duration, sc.delta.seed
     (2.0, 3)
-    >>> runtime.override_scenario(sc, duration=-1)
+    >>> rt.override_scenario(sc, duration=-1)
     Traceback (most recent call last):
     ...
     runtime.base.errors.FormationError: --duration must be a finite number > 0, got -1
@@ -174,7 +173,7 @@ def load_model_functions(model: str, root: Path | str | None = None) -> ModelFun
         The model's name (``"paper"``).
     root : Path or str, optional
         A folder holding ``<model>/casadi/``, such as the ``out`` parent of
-        :func:`derive.generate_model`; default: the shipped models, then
+        :func:`dv.generate_model`; default: the shipped models, then
         ``$FORMATION_DATA/generated/``.
 
     Returns
@@ -183,8 +182,8 @@ def load_model_functions(model: str, root: Path | str | None = None) -> ModelFun
 
     Examples
     --------
-    >>> import runtime
-    >>> f = runtime.load_model_functions("paper")
+    >>> from runtime import api as rt
+    >>> f = rt.load_model_functions("paper")
     >>> f.G_inv.name_out()
     ['G_inv']
     """
@@ -232,12 +231,12 @@ def simulate_scenario(
 
     Examples
     --------
-    >>> import runtime
-    >>> sc = runtime.override_scenario(runtime.load_scenario("line-circle"), duration=2)
-    >>> run = runtime.simulate_scenario(sc, "ra-smc")
+    >>> from runtime import api as rt
+    >>> sc = rt.override_scenario(rt.load_scenario("line-circle"), duration=2)
+    >>> run = rt.simulate_scenario(sc, "ra-smc")
     >>> run.completed, run.log.n_samples, run.log.l.shape
     (True, 2000, (2000, 2))
-    >>> c = runtime.simulate_scenario(sc, "ra-smc", backend="c")
+    >>> c = rt.simulate_scenario(sc, "ra-smc", backend="c")
     >>> bool((c.log.q == run.log.q).all())
     True
     """
@@ -279,9 +278,9 @@ def compare(
 
     Examples
     --------
-    >>> import runtime
-    >>> sc = runtime.override_scenario(runtime.load_scenario("line-circle"), duration=2)
-    >>> runs = runtime.compare(sc, ("ra-smc", "smc"))
+    >>> from runtime import api as rt
+    >>> sc = rt.override_scenario(rt.load_scenario("line-circle"), duration=2)
+    >>> runs = rt.compare(sc, ("ra-smc", "smc"))
     >>> list(runs), all(r.completed for r in runs.values())
     (['ra-smc', 'smc'], True)
     """
@@ -310,11 +309,11 @@ def load_campaign(name_or_path: str | Path, **changes: object) -> Campaign:
 
     Examples
     --------
-    >>> import runtime
-    >>> c = runtime.load_campaign("robustness")
+    >>> from runtime import api as rt
+    >>> c = rt.load_campaign("robustness")
     >>> c.scenario_name, c.controllers, c.draws, c.n_runs
     ('line-circle', ('ra-smc', 'smc'), 1000, 2000)
-    >>> runtime.load_campaign("robustness", draws=3).n_runs
+    >>> rt.load_campaign("robustness", draws=3).n_runs
     6
     """
     campaign = _load_campaign(name_or_path)
@@ -360,10 +359,10 @@ def run_campaign(
 
     Examples
     --------
-    >>> import runtime
-    >>> c = runtime.load_campaign("robustness", draws=2, backend="python")
+    >>> from runtime import api as rt
+    >>> c = rt.load_campaign("robustness", draws=2, backend="python")
     >>> c = dataclasses.replace(c, base={**c.base, "duration": 0.5})
-    >>> summary = runtime.run_campaign(c, "study", workers=1)
+    >>> summary = rt.run_campaign(c, "study", workers=1)
     >>> summary["runs"], summary["errors"]
     (4, 0)
     >>> sorted(p.name for p in Path("study").iterdir() if not p.name.startswith("."))
@@ -377,7 +376,7 @@ def run_campaign(
         scheduler=scheduler,
         force=force,
         progress=progress,
-        command="runtime.run_campaign",
+        command="rt.run_campaign",
     )
 
 
@@ -408,9 +407,9 @@ def compute_metrics(
 
     Examples
     --------
-    >>> import runtime
-    >>> sc = runtime.override_scenario(runtime.load_scenario("line-circle"), duration=2)
-    >>> rows = runtime.compute_metrics(runtime.compare(sc, ("ra-smc", "smc")))
+    >>> from runtime import api as rt
+    >>> sc = rt.override_scenario(rt.load_scenario("line-circle"), duration=2)
+    >>> rows = rt.compute_metrics(rt.compare(sc, ("ra-smc", "smc")))
     >>> [(r["controller"], r["follower"]) for r in rows]
     [('ra-smc', 2), ('ra-smc', 3), ('smc', 2), ('smc', 3)]
     >>> [r["d_ratio_1"] for r in rows if r["controller"] == "smc"]
@@ -441,11 +440,12 @@ def plot(
 
     Examples
     --------
-    >>> import runtime, tempfile
-    >>> sc = runtime.override_scenario(runtime.load_scenario("line-circle"), duration=2)
-    >>> runs = runtime.compare(sc, ("ra-smc", "smc"))
+    >>> import tempfile
+    >>> from runtime import api as rt
+    >>> sc = rt.override_scenario(rt.load_scenario("line-circle"), duration=2)
+    >>> runs = rt.compare(sc, ("ra-smc", "smc"))
     >>> with tempfile.TemporaryDirectory() as d:
-    ...     [p.name for p in runtime.plot(runs, d)][:2]
+    ...     [p.name for p in rt.plot(runs, d)][:2]
     ['line-circle_trajectory.png', 'line-circle_formation_shape.png']
     """
     from runtime import figures  # matplotlib, only when drawing
@@ -481,11 +481,12 @@ def animate(
 
     Examples
     --------
-    >>> import runtime, tempfile, pathlib
-    >>> sc = runtime.override_scenario(runtime.load_scenario("line-circle"), duration=2)
-    >>> run = runtime.simulate_scenario(sc)
+    >>> import tempfile, pathlib
+    >>> from runtime import api as rt
+    >>> sc = rt.override_scenario(rt.load_scenario("line-circle"), duration=2)
+    >>> run = rt.simulate_scenario(sc)
     >>> with tempfile.TemporaryDirectory() as d:
-    ...     p = runtime.animate(run, pathlib.Path(d) / "a.gif", max_frames=10)
+    ...     p = rt.animate(run, pathlib.Path(d) / "a.gif", max_frames=10)
     ...     p.read_bytes()[:6]
     b'GIF89a'
     """
@@ -521,12 +522,13 @@ def save_results(
 
     Examples
     --------
-    >>> import runtime, tempfile, pathlib
-    >>> sc = runtime.override_scenario(runtime.load_scenario("line-circle"), duration=2)
-    >>> runs = runtime.compare(sc, ("ra-smc",))
+    >>> import tempfile, pathlib
+    >>> from runtime import api as rt
+    >>> sc = rt.override_scenario(rt.load_scenario("line-circle"), duration=2)
+    >>> runs = rt.compare(sc, ("ra-smc",))
     >>> with tempfile.TemporaryDirectory() as d:
-    ...     m = runtime.save_results(runs, pathlib.Path(d) / "lc", figures=False)
-    ...     log = runtime.load_log(pathlib.Path(d) / "lc" / "log-ra-smc.npz")
+    ...     m = rt.save_results(runs, pathlib.Path(d) / "lc", figures=False)
+    ...     log = rt.load_log(pathlib.Path(d) / "lc" / "log-ra-smc.npz")
     >>> m["runs"]["ra-smc"]["completed"], log.controller
     (True, 'ra-smc')
     """
@@ -534,7 +536,7 @@ def save_results(
     first = next(iter(runs.values()), None)
     if first is None:
         raise FormationError("save_results: no runs to write")
-    command = f"runtime.save_results({first.scenario!r}, {sorted(runs)!r})"
+    command = f"rt.save_results({first.scenario!r}, {sorted(runs)!r})"
     with owned_dir(out, command=command, force=force) as staging:
         return write_results(dict(runs), staging, figures_too=figures, shown_as=out)
 
@@ -554,11 +556,12 @@ def load_log(path: Path | str) -> SimulationLog:
 
     Examples
     --------
-    >>> import runtime, tempfile, pathlib
-    >>> sc = runtime.override_scenario(runtime.load_scenario("line-circle"), duration=2)
-    >>> run = runtime.simulate_scenario(sc)
+    >>> import tempfile, pathlib
+    >>> from runtime import api as rt
+    >>> sc = rt.override_scenario(rt.load_scenario("line-circle"), duration=2)
+    >>> run = rt.simulate_scenario(sc)
     >>> with tempfile.TemporaryDirectory() as d:
-    ...     back = runtime.load_log(run.log.to_npz(pathlib.Path(d) / "log.npz"))
+    ...     back = rt.load_log(run.log.to_npz(pathlib.Path(d) / "log.npz"))
     >>> bool((back.u == run.log.u).all())
     True
     """
@@ -598,9 +601,10 @@ def export_c(
 
     Examples
     --------
-    >>> import runtime, tempfile, pathlib
+    >>> import tempfile, pathlib
+    >>> from runtime import api as rt
     >>> with tempfile.TemporaryDirectory() as d:
-    ...     res = runtime.export_c(pathlib.Path(d) / "fsmc")
+    ...     res = rt.export_c(pathlib.Path(d) / "fsmc")
     >>> res.verified, "fsmc_controller.c" in res.files
     (True, True)
     """
@@ -610,6 +614,6 @@ def export_c(
         scenario=scenario,
         real=real,
         verify=verify,
-        command="runtime.export_c",
+        command="rt.export_c",
         force=force,
     )

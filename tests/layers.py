@@ -6,7 +6,7 @@ claims) and the layers it may import; a module may always import modules of its 
 layer. ``tests/tool/test_architecture.py`` checks every module of the tree against it.
 
 The runtime layers stack as base < ccode < core < fsmc < backends < results, export;
-the api (the ``runtime`` package's names) sits on all of them; derive sits beside them on
+the api (``runtime.api``) sits on all of them; derive sits beside them on
 base and ccode only; cli, the one composition point, sits on
 everything.
 """
@@ -29,9 +29,10 @@ class Layer:
 LAYERS: tuple[Layer, ...] = (
     Layer(
         "base",
-        ("runtime.base.*",),
+        ("runtime", "runtime.base.*"),
         (),
-        "errors, paths, angles, C names, atomic folders, banners, Jinja2 environment",
+        "the runtime package (imports nothing: every module runs it first); errors, paths, "
+        "angles, C names, atomic folders, banners, Jinja2 environment",
     ),
     Layer("ccode", ("runtime.ccode.*",), ("base",), "C from CasADi Functions, the compiler"),
     Layer(
@@ -74,9 +75,9 @@ LAYERS: tuple[Layer, ...] = (
     ),
     Layer(
         "api",
-        ("runtime", "runtime.api"),
+        ("runtime.api",),
         ("base", "ccode", "core", "fsmc", "backends", "results", "export", "campaign"),
-        "the Python API: the runtime package's names, loaded lazily from runtime.api",
+        "the Python API of the runtime: runtime.api",
     ),
     Layer("derive", ("derive.*",), ("base", "ccode"), "the SymPy derivation and generation"),
     Layer(

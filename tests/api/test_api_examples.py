@@ -56,8 +56,7 @@ def test_example_runs(name, tmp_path, monkeypatch):
 @pytest.mark.parametrize("package", [runtime, derive])
 def test_every_public_function_has_a_numpydoc_example(package):
     api = importlib.import_module(f"{package.__name__}.api")
-    assert package.__doc__ and api.__doc__
-    assert list(package.__all__) == list(api.__all__)
+    assert package.__doc__ and api.__doc__ and f"{package.__name__}.api" in package.__doc__
     functions = [n for n in api.__all__ if inspect.isfunction(getattr(api, n))]
     assert len(functions) >= 7
     for n in functions:
@@ -67,32 +66,23 @@ def test_every_public_function_has_a_numpydoc_example(package):
         assert f"{api.__name__}.{n}" in TESTS, n
 
 
-@pytest.mark.parametrize("package", [runtime, derive])
-def test_the_package_exports_resolve(package):
-    for n in package.__all__:
-        assert getattr(package, n) is getattr(importlib.import_module(f"{package.__name__}.api"), n)
-    with pytest.raises(AttributeError, match="no attribute 'nope'"):
-        package.nope  # noqa: B018
-    assert set(package.__all__) <= set(dir(package))
+@pytest.mark.parametrize("api", ["runtime.api", "derive.api"])
+def test_every_exported_name_resolves(api):
+    module = importlib.import_module(api)
+    assert all(hasattr(module, n) for n in module.__all__)
 
 
 def test_light_imports_stay_light():
-    """``import runtime.base.errors`` (and ``import runtime``, ``import derive``) execute the
-    packages' ``__init__`` but load neither CasADi, SymPy nor matplotlib."""
+    """``import runtime.base.errors``, ``import runtime`` and ``import derive`` execute the
+    packages' ``__init__``, which import nothing of the project (every module runs its
+    package's ``__init__`` first: importing the API there would be an import cycle), and
+    load neither CasADi, SymPy nor matplotlib."""
     code = (
-        "import sys, runtime.base.errors, runtime, derive\n"
+        "import sys, runtime, derive\n"
+        "own = sorted(m for m in sys.modules if m.startswith(('runtime.', 'derive.')))\n"
+        "import runtime.base.errors\n"
         "heavy = [m for m in ('casadi', 'sympy', 'matplotlib') if m in sys.modules]\n"
-        "print(heavy)\n"
+        "print(own, heavy)\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "[]"
-
-
-@pytest.mark.parametrize("package", [runtime, derive])
-def test_no_api_name_is_a_submodule(package):
-    """A lazy name equal to a submodule's would be the module or the function depending on
-    what was imported first."""
-    import pkgutil
-
-    subs = {m.name for m in pkgutil.iter_modules(package.__path__)}
-    assert set(package.__all__).isdisjoint(subs)
+    assert out.stdout.strip() == "[] []"

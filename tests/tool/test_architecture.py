@@ -152,6 +152,12 @@ def import_edges(root: Path, packages=layers.PROJECT) -> list[Edge]:
         rel = path.relative_to(root).as_posix()
         for name, line, how in imported_names(tree, package):
             edges.append(Edge(module, _resolve(name, modules), rel, line, how))
+        # importing a module first runs its top-level package's __init__ (runtime, derive),
+        # which therefore may import nothing of the project (a subpackage's __init__ may
+        # gather its own modules)
+        top = module.split(".")[0]
+        if top != module and top in modules:
+            edges.append(Edge(module, top, rel, 1, "parent package"))
     return edges
 
 
@@ -313,7 +319,7 @@ def test_the_graph_covers_every_module_and_the_known_imports():
 
 def test_every_module_has_a_layer():
     assert [m for m in project_modules(ROOT) if layer_of(m) is None] == []
-    assert layer_of("runtime") == "api" and layer_of("runtime.base.angles") == "base"
+    assert layer_of("runtime") == "base" and layer_of("runtime.base.angles") == "base"
     assert layer_of("runtime.fuzzy") == "core" and layer_of("runtime.fsmc.model") == "fsmc"
     assert layer_of("runtime.simulate") == "backends" and layer_of("runtime.cli") == "cli"
     assert layer_of("derive.codegen.artifacts") == "derive"
@@ -421,6 +427,7 @@ def test_the_graph_sees_every_form_of_import(tmp_path):
     edges = [e for e in import_edges(root) if e.source == "runtime.a"]
     how = {e.target: e.how for e in edges}
     assert {t: how[t] for t in how if t.startswith("runtime")} == {
+        "runtime": "parent package",
         "runtime.b": "from",
         "runtime.c": "from",
         "runtime.d": "importlib",
@@ -447,6 +454,22 @@ def test_the_checker_reports_a_cycle(tmp_path):
         "runtime.x -> runtime.y (runtime/x.py:1) -> runtime.z (runtime/y.py:2) "
         "-> runtime.x (runtime/z.py:2)"
     ]
+
+
+def test_a_top_level_package_importing_its_modules_is_a_cycle(tmp_path):
+    """Every module runs its top-level package's __init__ first, so an __init__ that
+    imports (even lazily, or for type checking only) a module of the package closes a
+    cycle through every module that module imports."""
+    root = _fake_tree(tmp_path, {
+        "runtime/__init__.py": "from typing import TYPE_CHECKING\n"
+                               "if TYPE_CHECKING:\n    from runtime.api import f\n",
+        "runtime/api.py": "from runtime.core import g\n",
+        "runtime/core.py": "",
+    })  # fmt: skip
+    found = cycles(project_graph(root))
+    assert len(found) == 1 and found[0].startswith("runtime -> runtime.api (runtime/__init__.py:3)")
+    (root / "runtime" / "__init__.py").write_text('"""The package: imports nothing."""\n')
+    assert cycles(project_graph(root)) == []
 
 
 def test_the_checker_finds_cycles_in_an_edge_list():
