@@ -11,6 +11,8 @@ Glossary: ``X`` the team state, a ``6 x N`` matrix whose column ``n`` is
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import casadi as ca
 
 
@@ -19,6 +21,19 @@ def disturbance_mx(t: ca.MX, amp: ca.MX, omega: ca.MX, phase: ca.MX) -> ca.MX:
     phase_n)`` from the run-time ``amp`` (3 x N), ``omega`` and ``phase`` (1 x N)."""
     wave = ca.sin(omega * t + phase)  # 1 x N
     return amp * ca.repmat(wave, 3, 1)
+
+
+def rk4(f: Callable[[ca.SX, ca.SX], ca.SX], x: ca.SX, t: ca.SX, dt: float, substeps: int) -> ca.SX:
+    """``substeps`` classical RK4 steps of ``dt`` of ``dx/dtau = f(x, tau)`` from ``x`` at
+    ``t``, unrolled (the plant of eq. 3 and of eq. 1 integrate with it)."""
+    for j in range(substeps):
+        tj = t + j * dt
+        k1 = f(x, tj)
+        k2 = f(x + 0.5 * dt * k1, tj + 0.5 * dt)
+        k3 = f(x + 0.5 * dt * k2, tj + 0.5 * dt)
+        k4 = f(x + dt * k3, tj + dt)
+        x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x
 
 
 def robot_rk4_function(robot_dynamics: ca.Function, dt: float, substeps: int) -> ca.Function:
@@ -35,14 +50,7 @@ def robot_rk4_function(robot_dynamics: ca.Function, dt: float, substeps: int) ->
         qdot, ddq = robot_dynamics(x[0:3], x[3:6], u, delta, pi)
         return ca.vertcat(qdot, ddq)
 
-    x = x0
-    for j in range(substeps):
-        tj = t + j * dt
-        k1 = f(x, tj)
-        k2 = f(x + 0.5 * dt * k1, tj + 0.5 * dt)
-        k3 = f(x + 0.5 * dt * k2, tj + 0.5 * dt)
-        k4 = f(x + dt * k3, tj + dt)
-        x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    x = rk4(f, x0, t, dt, substeps)
     return ca.Function(
         "robot_rk4",
         [t, x0, u, delta, amp, omega, phase],

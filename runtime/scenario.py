@@ -101,6 +101,7 @@ import numpy as np
 from runtime.base import paths
 from runtime.base.config import REQUIRED, Table, describe, parse_toml, read_toml
 from runtime.base.errors import FormationError, InputFileError
+from runtime.base.paths import shipped_or_path
 from runtime.disturbances import (
     PAPER_FOLLOWER_PI,
     PAPER_LEADER_PI,
@@ -316,15 +317,7 @@ def scenario_path(name_or_path: str | Path) -> Path:
 
     A bare name has no path separator and no ``.toml`` suffix.
     """
-    text = str(name_or_path)
-    if isinstance(name_or_path, Path) or "/" in text or "\\" in text or text.endswith(".toml"):
-        return Path(name_or_path)
-    path = SCENARIO_DIR / f"{text}.toml"
-    if not path.is_file():
-        raise InputFileError(
-            text, "<name>", f"no scenario of that name; available: {', '.join(scenario_names())}"
-        )
-    return path
+    return shipped_or_path(name_or_path, SCENARIO_DIR, "scenario")
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:

@@ -47,7 +47,7 @@ from runtime.ll_scheme import SIN_GAMMA_MIN, sin_gamma
 from runtime.log import LOG_NAMES
 from runtime.model_functions import ModelFunctions, load_model_functions
 from runtime.outcome import CLOSE, SEEN_CLOSE, SINGULAR, SPEED, Problem, first_bad, speeds
-from runtime.plant import disturbance_mx, team_rk4_function
+from runtime.plant import disturbance_mx, rk4, team_rk4_function
 from runtime.scenario import Scenario
 from runtime.scheme_control import follower_step_function
 from runtime.scheme_models import SchemeFunctions, load_scheme_functions
@@ -143,14 +143,7 @@ def kinematic_rk4_function(robot_kinematics: ca.Function, dt: float, substeps: i
     def f(q: ca.SX, tau: ca.SX) -> ca.SX:
         return robot_kinematics(q, u, delta, amp * ca.sin(omega * tau + phase))
 
-    q = x0[0:3]
-    for j in range(substeps):
-        tj = t + j * dt
-        k1 = f(q, tj)
-        k2 = f(q + 0.5 * dt * k1, tj + 0.5 * dt)
-        k3 = f(q + 0.5 * dt * k2, tj + 0.5 * dt)
-        k4 = f(q + dt * k3, tj + dt)
-        q = q + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    q = rk4(f, x0[0:3], t, dt, substeps)
     x = ca.vertcat(q, f(q, t + substeps * dt))
     return ca.Function(
         "robot_rk4",

@@ -26,7 +26,7 @@ import os
 from importlib.resources import files
 from pathlib import Path
 
-from runtime.base.errors import FormationError
+from runtime.base.errors import FormationError, InputFileError
 
 
 def _package_dir(package: str) -> Path:
@@ -134,3 +134,17 @@ def generate_target(model: str) -> Path:
             f"write it elsewhere with --out DIR"
         )
     return user_data_dir() / "generated" / model
+
+
+def shipped_or_path(name_or_path: str | Path, folder: Path, what: str) -> Path:
+    """A bare name (no path separator, no ``.toml``) as ``folder/<name>.toml``, which must
+    exist (an :class:`InputFileError` listing the ``what`` files shipped there), else the
+    path as given."""
+    text = str(name_or_path)
+    if isinstance(name_or_path, Path) or "/" in text or "\\" in text or text.endswith(".toml"):
+        return Path(name_or_path)
+    path = folder / f"{text}.toml"
+    if not path.is_file():
+        names = ", ".join(sorted(p.stem for p in folder.glob("*.toml")))
+        raise InputFileError(text, "<name>", f"no {what} of that name; available: {names}")
+    return path

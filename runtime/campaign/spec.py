@@ -63,6 +63,7 @@ import numpy as np
 from runtime.base import paths
 from runtime.base.config import Table, describe, read_toml
 from runtime.base.errors import InputFileError
+from runtime.base.paths import shipped_or_path
 from runtime.campaign.overrides import apply, check_keys, scenario_of
 from runtime.log import SimulationLog, row_buffers
 from runtime.metrics import follower_metrics
@@ -154,15 +155,7 @@ def campaign_names() -> list[str]:
 
 def campaign_path(name_or_path: str | Path) -> Path:
     """A bare name (``robustness``) in ``runtime/campaigns/``, else a file path."""
-    text = str(name_or_path)
-    if isinstance(name_or_path, Path) or "/" in text or "\\" in text or text.endswith(".toml"):
-        return Path(name_or_path)
-    path = CAMPAIGNS_DIR / f"{text}.toml"
-    if not path.is_file():
-        raise InputFileError(
-            text, "<name>", f"no campaign of that name; available: {', '.join(campaign_names())}"
-        )
-    return path
+    return shipped_or_path(name_or_path, CAMPAIGNS_DIR, "campaign")
 
 
 def metric_names() -> tuple[str, ...]:
