@@ -74,6 +74,7 @@ import hashlib
 import json
 import math
 import os
+import platform
 import shutil
 import sys
 import tempfile
@@ -107,7 +108,7 @@ from runtime.progress import Progress
 from runtime.scenario import FollowerSpec, LeaderSpec, Scenario
 from runtime.scheme_models import SchemeFunctions
 from runtime.sliding_mode import ADAPTATION_LAWS, VARIANTS, ControllerConfig
-from runtime.step import ROBOT_ROWS, team_layout
+from runtime.step import NORM_LANES, ROBOT_ROWS, team_layout
 from runtime.team import ll_sin_gamma
 
 #: Entries of ``fsim_params.gains`` (:func:`gains_of`).
@@ -130,8 +131,16 @@ GENERATOR_SOURCES = (
     "templates/fsmc_controller.h.jinja",
     "templates/csim_driver.c.jinja",
     "templates/csim_ll.c.jinja",
+    "templates/csim_theta_norm.c.jinja",
 )
-CFLAGS = ("-O3", "-march=native", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off")
+#: ``-ffp-contract=off`` and, on x86-64, ``-mno-fma``: CasADi's virtual machine never fuses a
+#: multiply and an add, and GCC 12's SLP vectoriser forms ``vfmaddsub`` from straight-line
+#: code even under ``-ffp-contract=off`` (seen in the expanded plant: one X_next in 3000 off
+#: by an ulp); without FMA instructions there is nothing to fuse.
+CFLAGS = (
+    "-O3", "-march=native", *(("-mno-fma",) if platform.machine() in ("x86_64", "AMD64") else ()),
+    "-std=c99", "-fPIC", "-shared", "-ffp-contract=off",
+)  # fmt: skip
 #: The model functions a library's controller is rendered from: the paper's l-psi models of
 #: order 2, or a first-order model (:mod:`runtime.scheme_models`).
 ControllerFunctions = ModelFunctions | SchemeFunctions
@@ -141,6 +150,9 @@ ENTRY = "entry.json"
 #: Wall-clock seconds of one C call: the longest Ctrl-C waits for a run to stop.
 CHUNK_SECONDS = 0.02
 _loaded: dict[str, ctypes.CDLL] = {}
+#: :func:`cache_key` of the Function objects seen in this process (:func:`_memo_key`).
+_keys: dict[tuple, tuple] = {}
+KEYS_KEPT = 32
 
 
 def cache_dir() -> Path:
@@ -156,8 +168,6 @@ def _cpu_tag() -> str:
             lines = [ln for ln in handle if ln.startswith(("model name", "flags", "Features"))]
         return "".join(sorted(set(lines)))
     except OSError:
-        import platform
-
         return f"{platform.machine()} {platform.processor()}"
 
 
@@ -293,6 +303,7 @@ def sources(
             wrapper,
             banner=banner("c", f"model {ll.name!r}", template_label(wrapper)),
             model=ll.name,
+            norm_lanes=NORM_LANES,
         )
     template = "csim_driver.c.jinja"
     text = json.dumps(layout_of(scenario, funcs.name, ll.name if ll else None), sort_keys=True)
@@ -304,6 +315,7 @@ def sources(
         robot_rows=len(ROBOT_ROWS),
         layout=text.replace("\\", "\\\\").replace('"', '\\"'),
         ll=ll is not None,
+        norm_lanes=NORM_LANES,
     )
     return files
 
@@ -345,6 +357,56 @@ def _private_cache() -> Path:
     return _private[0]
 
 
+#: pattern -> (its files, (folder, mtime) of their folders): a glob is run again only when
+#: one of its folders changed (a file added or removed).
+_globbed: dict[str, tuple[list[Path], list[tuple[Path, int]]]] = {}
+
+
+def _sources(pattern: str) -> list[Path]:
+    hit = _globbed.get(pattern)
+    if hit is not None and all(os.stat(d).st_mtime_ns == m for d, m in hit[1]):
+        return hit[0]
+    paths = project_files(pattern)
+    folders = sorted({p.parent for p in paths})
+    _globbed[pattern] = (paths, [(d, os.stat(d).st_mtime_ns) for d in folders])
+    return paths
+
+
+def _sources_stamp() -> tuple:
+    """Path, size and modification time of every generator source (a change of any of
+    them is a change of :func:`cache_key`)."""
+    stamp = []
+    for pattern in GENERATOR_SOURCES:
+        for path in _sources(pattern):
+            st = os.stat(path)
+            stamp.append((str(path), st.st_size, st.st_mtime_ns))
+    return tuple(stamp)
+
+
+def _memo_key(
+    scenario: Scenario,
+    funcs: ControllerFunctions,
+    plant: ca.Function,
+    cc: str,
+    ll: SchemeFunctions | None,
+) -> str:
+    """:func:`cache_key`, computed once per process for the same Function objects,
+    controller grid, compiler and unchanged generator sources (the draws of a campaign
+    share their plant, :func:`runtime.simulate.plant_of`). The entry holds the objects,
+    so their ids are not reused while it lives."""
+    fz = scenario.fuzzy_ll
+    memo = (
+        id(funcs), id(plant), id(ll), _controller_key(scenario, funcs.name), cc,
+        None if ll is None else (fz.n_inputs, fz.n_levels), _sources_stamp(),
+    )  # fmt: skip
+    hit = _keys.get(memo)
+    if hit is None:
+        if len(_keys) >= KEYS_KEPT:
+            _keys.pop(next(iter(_keys)))
+        hit = _keys[memo] = (funcs, plant, ll, cache_key(scenario, funcs, plant, cc, ll))
+    return hit[3]
+
+
 def library(
     scenario: Scenario,
     funcs: ControllerFunctions,
@@ -355,7 +417,7 @@ def library(
     followers' model): cached or built now, its checksum and layout verified before it is
     loaded and before it is used."""
     cc = find_compiler(os.environ.get("CC", "gcc"))
-    key = cache_key(scenario, funcs, plant, cc, ll)
+    key = _memo_key(scenario, funcs, plant, cc, ll)
     if key in _loaded:
         return _loaded[key]
     want = layout_of(scenario, funcs.name, ll.name if ll else None)

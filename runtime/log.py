@@ -326,32 +326,34 @@ class SimulationLog:
         n = rows["l"].shape[1]
         N, F = len(robot_ids), len(follower_ids)
         X = rows["X_log"].T.reshape(n, N, 6)
+        # the fields are views of the row buffers, which the log then owns (the backends'
+        # buffers are period-major, so the 2-D fields are contiguous)
         return cls(
             t=np.arange(n) * period,
             robot_ids=np.array(robot_ids),
-            q=X[:, :, 0:3].copy(),
-            dq=X[:, :, 3:6].copy(),
+            q=X[:, :, 0:3],
+            dq=X[:, :, 3:6],
             follower_ids=np.array(follower_ids),
             leader_index=np.array(leader_index),
             desired=desired,
-            l=rows["l"].T.copy(),
-            psi=rows["psi"].T.copy(),
+            l=rows["l"].T,
+            psi=rows["psi"].T,
             s=rows["s"].T.reshape(n, F, 2),
             u=rows["u"].T.reshape(n, F, 2),
             d=rows["d"].T.reshape(n, F, 2),
             d_hat=rows["d_hat"].T.reshape(n, F, 2),
             theta_norm=rows["theta_norm"].T.reshape(n, F, 2),
-            u_leader=rows["u_leader"].T.copy(),
+            u_leader=rows["u_leader"].T,
             controller=controller,
             scenario=scenario,
             radius=radius,
             delta=delta,
-            l_seen=rows["l_seen"].T.copy(),
-            psi_seen=rows["psi_seen"].T.copy(),
+            l_seen=rows["l_seen"].T,
+            psi_seen=rows["psi_seen"].T,
             x_seen=rows["x_seen"].T.reshape(n, F, 6),
             leader_seen=rows["leader_seen"].T.reshape(n, F, 8),
             u_plant=rows["u_plant"].T.reshape(n, N, 2),
-            at_limit=rows["at_limit"].T.copy(),
+            at_limit=rows["at_limit"].T,
             lost=np.zeros((n, F)) if lost is None else lost,
         )
 

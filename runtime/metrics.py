@@ -170,6 +170,15 @@ def windowed_metrics(log: SimulationLog, length: float | None = None) -> dict:
     }
 
 
+def _as_slice(mask: np.ndarray) -> np.ndarray | slice:
+    """``mask`` as the slice of the same samples when they are one run of consecutive
+    samples (a window of increasing times), so the windowed arrays are views, not copies."""
+    idx = np.flatnonzero(mask)
+    if idx.size and idx[-1] - idx[0] + 1 == idx.size:
+        return slice(int(idx[0]), int(idx[-1]) + 1)
+    return mask
+
+
 def follower_metrics(log: SimulationLog, window: str = "second-half") -> dict:
     """All metrics of one run, each an array ``(F,)`` in follower order.
 
@@ -181,18 +190,19 @@ def follower_metrics(log: SimulationLog, window: str = "second-half") -> dict:
     """
     t = log.t
     e = formation_error(log.l, log.psi, log.desired)
-    m = window_mask(t, window)
+    m = _as_slice(window_mask(t, window))
     tw, ew = t[m], e[m]
     u = log.u
+    peak_w, peak_all = peak(ew), peak(e)  # (F, 2) each: a maximum is exact in any order
     out = {
         "rms_l": rms(tw, ew[..., 0]),
         "rms_psi": rms(tw, ew[..., 1]),
         "iae_l": iae(tw, ew[..., 0]),
         "iae_psi": iae(tw, ew[..., 1]),
-        "peak_l": peak(ew[..., 0]),
-        "peak_psi": peak(ew[..., 1]),
-        "peak_l_all": peak(e[..., 0]),
-        "peak_psi_all": peak(e[..., 1]),
+        "peak_l": peak_w[..., 0],
+        "peak_psi": peak_w[..., 1],
+        "peak_l_all": peak_all[..., 0],
+        "peak_psi_all": peak_all[..., 1],
         "effort": control_effort(t, u),
     }
     span = _span(t)

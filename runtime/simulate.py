@@ -70,6 +70,34 @@ from runtime.team import (
 
 DEFAULT_CHUNK = 100
 BACKENDS = ("python", "c", "pil")
+#: Team plants built in this process (:func:`plant_of`), at most :data:`PLANTS_KEPT`.
+_plants: dict[tuple, tuple[ModelFunctions, ca.Function]] = {}
+PLANTS_KEPT = 16
+
+
+def plant_of(scenario: Scenario, funcs: ModelFunctions) -> ca.Function:
+    """:func:`runtime.step.team_plant_function` of ``scenario``, built once per process for
+    each team layout, timing and leader reference: the draws of a campaign share one plant
+    (and the C backend's cache key of it). ``funcs`` is held with the plant, so its id is
+    not reused while the entry lives."""
+    lay = team_layout(scenario)
+    key = (
+        id(funcs),
+        (lay.n_robots, lay.n_followers, lay.leader_index),
+        scenario.controller_period,
+        scenario.dt,
+        scenario.controller_every,
+        scenario.leader.reference,
+        scenario.leader_controller,
+    )
+    hit = _plants.get(key)
+    if hit is None:
+        if len(_plants) >= PLANTS_KEPT:
+            _plants.pop(next(iter(_plants)))
+        hit = _plants[key] = (funcs, team_plant_function(scenario, funcs))
+    return hit[1]
+
+
 #: Most RK4 steps of the plant per controller period (``T / dt``; the plant Function
 #: unrolls them).
 MAX_SUBSTEPS = 10_000
@@ -329,7 +357,7 @@ def simulate(
                 f"scenario {scenario.name!r}: the PIL backend runs l-psi teams of "
                 "second-order models; use --backend python or c"
             )
-        plant = team_plant_function(scenario, funcs)
+        plant = plant_of(scenario, funcs)
         done, problem, link_stop = pil.run(
             scenario, variant, funcs, plant, n_periods, X, ref, store, every, bar, P
         )
@@ -338,7 +366,7 @@ def simulate(
 
         if team is None:
             assert funcs is not None
-            plant = team_plant_function(scenario, funcs)
+            plant = plant_of(scenario, funcs)
             done, problem = c_backend.run(
                 scenario, variant, funcs, plant, n_periods, X, ref, store, every, bar, P
             )

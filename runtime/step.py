@@ -159,24 +159,39 @@ def team_plant_function(scenario: Scenario, funcs: ModelFunctions) -> ca.Functio
     outputs = [
         ca.densify(o) for o in (x_next, ref_step(t, ref), u_lead, ca.vec(d), U, ca.vec(at_limit))
     ]
-    # MX with mapped calls, not expanded: the C of a 1000-robot team stays small
-    return ca.Function(
+    fn = ca.Function(
         "team_plant",
         [t, X, ref, u_f, P, r],
         outputs,
         ["t", "X", "ref", "u_f", "P", "r"],
         ["X_next", "ref_next", "u_leader", "d", "U", "at_limit"],
     )
+    # a small team's plant is its SX expansion: the same operations as straight-line code,
+    # evaluated by both backends (its C runs a 20 s line-circle ~10 % faster); a larger
+    # team keeps the MX Function, whose mapped calls keep the C of 1000 robots small
+    return fn.expand() if N <= EXPAND_ROBOTS else fn
+
+
+#: Teams of at most this many robots get :func:`team_plant_function` as an SX Function.
+EXPAND_ROBOTS = 16
+#: Lanes of :func:`theta_norm_function`'s sum of squares: rule l is added to lane l mod 16
+#: (the C backend's 32 lanes of both columns are 8 AVX registers).
+NORM_LANES = 16
 
 
 def theta_norm_function(n_rules: int) -> ca.Function:
-    """``theta_norm(theta[M]) -> sqrt(theta_0^2 + theta_1^2 + ... + theta_{M-1}^2)``: the
-    Euclidean norm of one column of Theta (eq. 13), the squares added in rule order
-    (as the C backend's loop adds them, so both give the same bits)."""
+    """``theta_norm(theta[M]) -> ||theta||``: the Euclidean norm of one column of Theta
+    (eq. 13). The squares are summed in :data:`NORM_LANES` lanes, lane k holding rules
+    k, k + L, k + 2 L, ... (L = NORM_LANES) in ascending order, and the lanes are then
+    added in order 0, 1, ..., L - 1. The C backend's loop adds them in the same order (its
+    lanes are independent, so they vectorise), and both give the same bits."""
     col = ca.SX.sym("theta", n_rules)
-    acc = col[0] * col[0]
-    for i in range(1, n_rules):
-        acc = acc + col[i] * col[i]
+    lanes = [col[k] * col[k] for k in range(min(NORM_LANES, n_rules))]
+    for i in range(len(lanes), n_rules):
+        lanes[i % NORM_LANES] = lanes[i % NORM_LANES] + col[i] * col[i]
+    acc = lanes[0]
+    for lane in lanes[1:]:
+        acc = acc + lane
     return ca.Function("theta_norm", [col], [ca.sqrt(acc)], ["theta"], ["norm"])
 
 

@@ -31,6 +31,22 @@ from runtime.base.errors import FormationError
 LOCALHOST = "127.0.0.1"
 #: Times a task may lose its worker before it is a failed row (local clusters).
 ALLOWED_FAILURES = 1
+#: The Dask settings of the local cluster:
+#: - a draw whose worker died is tried on one more worker, then recorded as failed;
+#: - the workers' environment keeps Dask's one BLAS/OpenMP thread per worker but not its
+#:   ``MALLOC_TRIM_THRESHOLD_``: setting it turns off glibc's adaptive mmap threshold, so
+#:   every run's log buffers (~10 MB for 20 s) would be mapped and faulted in afresh
+#:   (+14 ms, ~20 %, per 20 s line-circle run, measured);
+#: - no statistical profiler in the workers (a diagnostic that samples every 10 ms).
+LOCAL_CONFIG = {
+    "distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
+    "distributed.nanny.pre-spawn-environ": {
+        "OMP_NUM_THREADS": 1,
+        "MKL_NUM_THREADS": 1,
+        "OPENBLAS_NUM_THREADS": 1,
+    },
+    "distributed.worker.profile.enabled": False,
+}
 #: Seconds to wait for an existing cluster's first worker.
 WAIT_FOR_WORKERS = 60.0
 
@@ -69,8 +85,7 @@ def connect(workers: int | None = None, scheduler: str | None = None) -> Iterato
         n = default_workers() if workers is None else workers
         if n < 1:
             raise FormationError(f"--workers must be >= 1, got {n}")
-        # a draw whose worker died is tried on one more worker, then recorded as failed
-        with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}):
+        with dask.config.set(LOCAL_CONFIG):
             cluster = LocalCluster(
                 n_workers=n,
                 threads_per_worker=1,

@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import threading
 import time
 from collections.abc import Callable
 from contextlib import suppress
@@ -95,30 +96,87 @@ def _died(task: Task, exc: BaseException) -> list[dict[str, object]]:
     return [base_row(task, c, k) | {"error": what[:2000]} for c, k in task.runs]
 
 
+#: Most draws in one Dask task (:func:`chunks`).
+MAX_CHUNK = 32
+#: At least this many tasks per worker, for the load balance at the end.
+TASKS_PER_WORKER = 8
+
+
+def chunks(tasks: list[Task], workers: int) -> list[list[Task]]:
+    """``tasks`` in consecutive groups of equal size, one Dask task each: at least
+    :data:`TASKS_PER_WORKER` groups per worker (while there are tasks), at most
+    :data:`MAX_CHUNK` draws in one. Each Dask task costs the client and the scheduler
+    ~6 ms of CPU, which a draw per task takes from the workers on a small machine."""
+    size = max(1, min(MAX_CHUNK, len(tasks) // max(1, workers * TASKS_PER_WORKER)))
+    return [tasks[i : i + size] for i in range(0, len(tasks), size)]
+
+
+def run_chunk(
+    run: Callable[[Task], list[dict[str, object]]], tasks: list[Task]
+) -> list[dict[str, object]]:
+    """What a Dask task runs: ``run`` of each of ``tasks``, their rows in order."""
+    return [row for task in tasks for row in run(task)]
+
+
 def execute(
     client: object,
     tasks: list[Task],
     on_rows: Callable[[list[dict[str, object]]], None],
     run: Callable[[Task], list[dict[str, object]]] = run_draw,
+    workers: int = 1,
 ) -> None:
-    """Run ``tasks`` on the Dask ``client``; ``on_rows`` gets each task's rows as they end."""
+    """Run ``tasks`` on the Dask ``client`` in :func:`chunks` for ``workers``; ``on_rows``
+    gets each chunk's rows as it ends. A chunk whose worker died is run again one draw
+    per Dask task; a draw that fails so is run once more at the end, alone on the
+    cluster (a draw queued on a worker that another draw killed counts as failed there
+    too), so only a draw that kills its worker by itself becomes failed rows."""
     from distributed import as_completed
 
     if not tasks:
         return
-    futures = client.map(run, tasks, pure=False)  # type: ignore[attr-defined]
-    task_of = {f.key: t for f, t in zip(futures, tasks, strict=True)}
+    groups = chunks(tasks, workers)
+    futures = client.map(run_chunk, [run] * len(groups), groups, pure=False)  # type: ignore[attr-defined]
+    group_of = {f.key: g for f, g in zip(futures, groups, strict=True)}
+    pending = as_completed(futures)
+    submitted = list(futures)
+    dead: list[Task] = []
     try:
-        for future in as_completed(futures):
+        for future in pending:
+            group = group_of[future.key]
             try:
                 rows = future.result()
-            except Exception as exc:  # KilledWorker, a lost connection: rows with the error
-                rows = _died(task_of[future.key], exc)
+            except Exception:  # KilledWorker, a lost connection
+                if len(group) > 1:  # again, a draw per task: only the culprit fails
+                    for task in group:
+                        again = client.submit(run_chunk, run, [task], pure=False)  # type: ignore[attr-defined]
+                        group_of[again.key] = [task]
+                        submitted.append(again)
+                        pending.add(again)
+                    future.release()
+                    continue
+                dead.append(group[0])
+                future.release()
+                continue
             future.release()
+            on_rows(rows)
+        for task in dead:  # one at a time: nothing else runs beside it
+            alone = client.submit(run_chunk, run, [task], pure=False)  # type: ignore[attr-defined]
+            submitted.append(alone)
+            try:
+                rows = alone.result()
+            except Exception as exc:
+                rows = _died(task, exc)
+            alone.release()
             on_rows(rows)
     finally:
         with suppress(Exception):  # the client may be closing (Ctrl-C)
-            client.cancel(futures)  # type: ignore[attr-defined]
+            client.cancel(submitted)  # type: ignore[attr-defined]
+
+
+def _load_report() -> None:
+    """Import :mod:`runtime.campaign.report` (and matplotlib, ~1 s), in a thread."""
+    with suppress(Exception):  # an import error is raised where the report is written
+        import runtime.campaign.report  # noqa: F401
 
 
 def _n_workers(client: object) -> int:
@@ -185,17 +243,20 @@ def run_campaign(
             if len(pending) >= batch or time.perf_counter() - first_pending[0] > FLUSH_SECONDS:
                 flush()
 
+        # the report's modules (matplotlib) load while the runs run, not after them
+        preload = threading.Thread(target=_load_report, name="formation-report-import", daemon=True)
+        preload.start()
         if tasks and campaign.backend == "c":
             with suppress(Exception):  # a scenario that cannot run: its rows will say why
                 warm_c_library(tasks[0].scenario_text, tasks[0].source, campaign.controllers[0])
         try:
             if tasks and client is not None:
                 done.workers = _n_workers(client)
-                execute(client, tasks, on_rows, run)
+                execute(client, tasks, on_rows, run, done.workers)
             elif tasks:
                 with connect(workers, scheduler) as own:
                     done.workers = _n_workers(own)
-                    execute(own, tasks, on_rows, run)
+                    execute(own, tasks, on_rows, run, done.workers)
         finally:
             flush()
             if bar:
@@ -222,6 +283,7 @@ def run_campaign(
         assert isinstance(summary, dict)
         (staging / SUMMARY).write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
         (staging / "campaign.toml").write_text(campaign.text or "")
+        preload.join()
         from runtime.campaign.report import write_report
 
         by_index = {d.point * campaign.draws + d.draw: d for d in plan}

@@ -18,6 +18,7 @@ from runtime.fsmc.defaults import controller_defaults
 from runtime.fsmc.model import load_controller_model
 from runtime.fsmc.render import controller_context, controller_files
 from runtime.scenario import load_scenario
+from runtime.step import NORM_LANES
 
 
 @pytest.fixture(scope="module")
@@ -174,6 +175,7 @@ def test_sim_driver_prints_the_declared_codes_and_ranks_stops_as_outcome(ll):
         layout="{}",
         robot_rows=9,
         ll=ll,
+        norm_lanes=NORM_LANES,
     )
     for c in codes.SIM_CODES:
         assert re.search(rf"^#define {c.name} {c.value} /\* ", text, re.M), c.name

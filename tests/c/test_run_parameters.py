@@ -100,15 +100,17 @@ bound = 50.0
 FIELDS = ("t", "q", "dq", "l", "psi", "s", "u", "d", "d_hat", "theta_norm", "u_leader", "delta")
 #: ``digest`` of the 0.5 s logs written by the implementation with the values compiled in
 #: (regenerated when the memberships of equally spaced centres became a recurrence,
-#: runtime.fuzzy._spaced_exponentials: the logs moved by at most 7e-14 relative).
+#: runtime.fuzzy._spaced_exponentials: the logs moved by at most 7e-14 relative; and when
+#: ||Theta_q|| came to be summed in lanes, runtime.step.theta_norm_function: theta_norm
+#: moved by at most 1.7e-15 relative, every other field kept its bits).
 BEFORE = {
-    ("line-circle", "ra-smc", "python"): "465b6555d5cfeb92128103768a1f8960",
+    ("line-circle", "ra-smc", "python"): "2eeb723e0703ab41ffab39744ba1f1fb",
     ("line-circle", "smc", "python"): "9cebb47e9e6271a6898a1ee37c665da4",
-    ("line-circle", "ra-smc-sat", "python"): "b6ec7cc1936f918e72f77e51f242b749",
-    ("line-circle", "ra-smc", "c"): "465b6555d5cfeb92128103768a1f8960",
-    ("chain-sigma", "ra-smc", "python"): "3135e69c4cd82a87e81305cf9d6cc92e",
-    ("chain-sigma", "ra-smc", "c"): "3135e69c4cd82a87e81305cf9d6cc92e",
-    ("k3-proj", "ra-smc-sat", "python"): "48698390d3f58343afe7e780119badc6",
+    ("line-circle", "ra-smc-sat", "python"): "5733395d67d0860462b17817fb3c693c",
+    ("line-circle", "ra-smc", "c"): "2eeb723e0703ab41ffab39744ba1f1fb",
+    ("chain-sigma", "ra-smc", "python"): "f8233b15b9f6f3223f2615976a350a62",
+    ("chain-sigma", "ra-smc", "c"): "f8233b15b9f6f3223f2615976a350a62",
+    ("k3-proj", "ra-smc-sat", "python"): "88ec7e4d3cabf42b57de5d69c7acb29c",
 }
 
 

@@ -173,6 +173,42 @@ def _dies_on_draw_one(task: Task) -> list[dict]:
     return run_draw(task)
 
 
+def test_the_local_workers_run_without_dask_s_malloc_trim_setting(client):
+    """LOCAL_CONFIG: one BLAS thread per worker, glibc's adaptive mmap threshold left on,
+    no statistical profiler."""
+    names = ("MALLOC_TRIM_THRESHOLD_", "OPENBLAS_NUM_THREADS")
+    envs = client.run(lambda: {k: os.environ.get(k) for k in names})
+    assert len(envs) == 2
+    for env in envs.values():
+        assert env == {"MALLOC_TRIM_THRESHOLD_": None, "OPENBLAS_NUM_THREADS": "1"}
+    import dask
+
+    assert client.run(lambda: dask.config.get("distributed.worker.profile.enabled")) == {
+        w: False for w in envs
+    }
+
+
+def test_a_chunk_whose_worker_dies_is_run_again_draw_by_draw(client, tmp_path, monkeypatch):
+    """Several draws per Dask task: the chunk holding draw 1 loses its worker, its draws
+    run again one per task, and only draw 1's rows are failed."""
+    from runtime.campaign import execute as ex
+
+    monkeypatch.setattr(ex, "TASKS_PER_WORKER", 1)  # 4 draws, 2 workers: chunks of 2
+    assert [len(c) for c in ex.chunks(list(range(4)), 2)] == [2, 2]  # type: ignore[arg-type]
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    try:
+        campaign = _campaign(tmp_path, SMALL.replace("duration = 2.0", "duration = 0.1"))
+        out = tmp_path / "out"
+        summary = run_campaign(campaign, out, client=client, progress=False, run=_dies_on_draw_one)
+    finally:
+        cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+    rows = _rows(out)
+    assert len(rows) == 8 and summary["errors"] == 4
+    assert {(r["point"], r["draw"]) for r in rows if r["error"]} == {(0, 1), (1, 1)}
+    assert all(r["completed"] for r in rows if not r["error"])
+    client.wait_for_workers(2, timeout=60)
+
+
 def test_a_dead_worker_is_failed_rows(client, tmp_path):
     cloudpickle.register_pickle_by_value(sys.modules[__name__])
     try:

@@ -137,3 +137,22 @@ def test_success_needs_completion_and_every_bound():
     assert not succeeded(row | {"peak_l": math.nan}, bounds)
     assert not succeeded(row | {"completed": False}, bounds)
     assert not succeeded(row | {"error": "x"}, bounds)
+
+
+@pytest.mark.parametrize(
+    ("n", "workers", "sizes"),
+    [
+        (0, 2, []),
+        (5, 2, [1] * 5),  # fewer draws than 8 tasks per worker: a draw per task
+        (200, 2, [12] * 16 + [8]),  # 200 // 16 = 12 per task
+        (10_000, 2, [32] * 312 + [16]),  # at most MAX_CHUNK
+        (100, 1, [12] * 8 + [4]),
+    ],
+)
+def test_chunks_group_consecutive_draws(n, workers, sizes):
+    from runtime.campaign.execute import MAX_CHUNK, chunks
+
+    got = chunks(list(range(n)), workers)  # type: ignore[arg-type]
+    assert [len(c) for c in got] == sizes
+    assert [x for c in got for x in c] == list(range(n))  # every draw once, in order
+    assert all(len(c) <= MAX_CHUNK for c in got)
