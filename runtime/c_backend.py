@@ -44,9 +44,10 @@ keeps its log up to there, as in the Python backend.
 
 Same numbers as the Python backend. The Python backend's controller
 (:func:`runtime.sliding_mode.controller_step_function`) evaluates every sum in the
-order of the template, and the plant is the same CasADi Function; with IEEE double
-and no contraction (``-ffp-contract=off``) the two backends agree bit for bit
-(tested to 1e-9 on every scenario over the whole horizon).
+order of the template, and the plant is the same CasADi Function (for a small team its
+SX expansion, straight-line C); with IEEE double and no fused multiply-add
+(``-ffp-contract=off``, and ``-mno-fma`` on x86-64: :data:`CFLAGS`) the two backends
+agree bit for bit (tested to 1e-9 on every scenario over the whole horizon).
 
 Cache. A library is kept in a folder named by the SHA-256 of what determines its C
 (the generator's sources and templates, the model and the fuzzy grid's size, the

@@ -33,9 +33,9 @@ from runtime.campaign.spec import load_campaign
 from runtime.scenario import load_scenario
 from runtime.simulate import simulate
 
-DRAWS = int(os.environ.get("BENCH_CAMPAIGN_DRAWS", "200"))
+DRAWS = int(os.environ.get("BENCH_CAMPAIGN_DRAWS", "1000"))
 BIG = int(os.environ.get("BENCH_CAMPAIGN_BIG", "10000"))
-BIG_DURATION = float(os.environ.get("BENCH_CAMPAIGN_BIG_DURATION", "2.0"))
+BIG_DURATION = float(os.environ.get("BENCH_CAMPAIGN_BIG_DURATION", "20.0"))
 #: True once the C backend takes Delta at run time (one library serves every draw).
 DELTA_AT_RUN_TIME = True
 
