@@ -152,7 +152,7 @@ RECORD: tuple[tuple[str, str, str, str, int], ...] = (
     ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_project", 1),
     ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_relative_state", 4),
     ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_set_theta", 3),
-    ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_step", 26),
+    ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_step", 24),
     ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_theta_max", 1),
     ("cppcheck", "MISRA C:2012 12.3", "fsmc_controller.c", "fsmc_basis", 2),
     ("cppcheck", "MISRA C:2012 12.3", "fsmc_controller.c", "fsmc_config_normal", 1),

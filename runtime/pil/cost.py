@@ -49,8 +49,8 @@ CALIBRATION_INSNS = protocol.CALIBRATION_INSNS_PER_ITERATION
 #: painted stack), as printed in the export's README and docs/benchmarks.md:
 #: ``tests/benchmarks/bench_pil.py`` measures them and ``tests/pil/test_cost.py`` checks
 #: these figures against a fresh measurement.
-MEASURED_INSNS = {"ra-smc": 18796, "smc": 1446, "ra-smc-sat": 18806, "ra-smc-ff": 19702}
-MEASURED_STACK_STEP = {"ra-smc": 1096, "smc": 1096, "ra-smc-sat": 1096, "ra-smc-ff": 1208}
+MEASURED_INSNS = {"ra-smc": 12117, "smc": 1456, "ra-smc-sat": 12127, "ra-smc-ff": 13023}
+MEASURED_STACK_STEP = {"ra-smc": 1104, "smc": 1104, "ra-smc-sat": 1104, "ra-smc-ff": 1216}
 
 
 @dataclass(frozen=True)
