@@ -152,7 +152,7 @@ ENTRY = "entry.json"
 CHUNK_SECONDS = 0.02
 _loaded: dict[str, ctypes.CDLL] = {}
 #: :func:`cache_key` of the Function objects seen in this process (:func:`_memo_key`).
-_keys: dict[tuple, tuple] = {}
+_keys: dict[tuple, str] = {}
 KEYS_KEPT = 32
 
 
@@ -391,21 +391,19 @@ def _memo_key(
     cc: str,
     ll: SchemeFunctions | None,
 ) -> str:
-    """:func:`cache_key`, computed once per process for the same Function objects,
-    controller grid, compiler and unchanged generator sources (the draws of a campaign
-    share their plant, :func:`runtime.simulate.plant_of`). The entry holds the objects,
-    so their ids are not reused while it lives."""
+    """:func:`cache_key`, computed once per process for the same Function objects (keys by
+    identity), controller grid, compiler and unchanged generator sources (the draws of a
+    campaign share their plant, :func:`runtime.simulate.plant_of`)."""
     fz = scenario.fuzzy_ll
     memo = (
-        id(funcs), id(plant), id(ll), _controller_key(scenario, funcs.name), cc,
+        funcs, plant, ll, _controller_key(scenario, funcs.name), cc,
         None if ll is None else (fz.n_inputs, fz.n_levels), _sources_stamp(),
     )  # fmt: skip
-    hit = _keys.get(memo)
-    if hit is None:
+    if memo not in _keys:
         if len(_keys) >= KEYS_KEPT:
             _keys.pop(next(iter(_keys)))
-        hit = _keys[memo] = (funcs, plant, ll, cache_key(scenario, funcs, plant, cc, ll))
-    return hit[3]
+        _keys[memo] = cache_key(scenario, funcs, plant, cc, ll)
+    return _keys[memo]
 
 
 def library(

@@ -71,18 +71,18 @@ from runtime.team import (
 DEFAULT_CHUNK = 100
 BACKENDS = ("python", "c", "pil")
 #: Team plants built in this process (:func:`plant_of`), at most :data:`PLANTS_KEPT`.
-_plants: dict[tuple, tuple[ModelFunctions, ca.Function]] = {}
+_plants: dict[tuple, ca.Function] = {}
 PLANTS_KEPT = 16
 
 
 def plant_of(scenario: Scenario, funcs: ModelFunctions) -> ca.Function:
     """:func:`runtime.step.team_plant_function` of ``scenario``, built once per process for
-    each team layout, timing and leader reference: the draws of a campaign share one plant
-    (and the C backend's cache key of it). ``funcs`` is held with the plant, so its id is
-    not reused while the entry lives."""
+    each model, team layout, timing and leader reference: the draws of a campaign share
+    one plant (and the C backend's cache key of it). ``funcs`` is a key by identity (its
+    CasADi Functions hash and compare as objects)."""
     lay = team_layout(scenario)
     key = (
-        id(funcs),
+        funcs,
         (lay.n_robots, lay.n_followers, lay.leader_index),
         scenario.controller_period,
         scenario.dt,
@@ -90,12 +90,11 @@ def plant_of(scenario: Scenario, funcs: ModelFunctions) -> ca.Function:
         scenario.leader.reference,
         scenario.leader_controller,
     )
-    hit = _plants.get(key)
-    if hit is None:
+    if key not in _plants:
         if len(_plants) >= PLANTS_KEPT:
             _plants.pop(next(iter(_plants)))
-        hit = _plants[key] = (funcs, team_plant_function(scenario, funcs))
-    return hit[1]
+        _plants[key] = team_plant_function(scenario, funcs)
+    return _plants[key]
 
 
 #: Most RK4 steps of the plant per controller period (``T / dt``; the plant Function

@@ -173,6 +173,19 @@ def _dies_on_draw_one(task: Task) -> list[dict]:
     return run_draw(task)
 
 
+def _run_dying_on_draw_one(client, tmp_path: Path) -> tuple[list[dict], dict]:
+    """The rows and summary of the small campaign (0.1 s runs) whose draw 1 kills its
+    worker (:func:`_dies_on_draw_one`, shipped to the workers by value)."""
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    try:
+        campaign = _campaign(tmp_path, SMALL.replace("duration = 2.0", "duration = 0.1"))
+        out = tmp_path / "out"
+        summary = run_campaign(campaign, out, client=client, progress=False, run=_dies_on_draw_one)
+    finally:
+        cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+    return _rows(out), summary
+
+
 def test_the_local_workers_run_without_dask_s_malloc_trim_setting(client):
     """LOCAL_CONFIG: one BLAS thread per worker, glibc's adaptive mmap threshold left on,
     no statistical profiler."""
@@ -195,14 +208,7 @@ def test_a_chunk_whose_worker_dies_is_run_again_draw_by_draw(client, tmp_path, m
 
     monkeypatch.setattr(ex, "TASKS_PER_WORKER", 1)  # 4 draws, 2 workers: chunks of 2
     assert [len(c) for c in ex.chunks(list(range(4)), 2)] == [2, 2]  # type: ignore[arg-type]
-    cloudpickle.register_pickle_by_value(sys.modules[__name__])
-    try:
-        campaign = _campaign(tmp_path, SMALL.replace("duration = 2.0", "duration = 0.1"))
-        out = tmp_path / "out"
-        summary = run_campaign(campaign, out, client=client, progress=False, run=_dies_on_draw_one)
-    finally:
-        cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
-    rows = _rows(out)
+    rows, summary = _run_dying_on_draw_one(client, tmp_path)
     assert len(rows) == 8 and summary["errors"] == 4
     assert {(r["point"], r["draw"]) for r in rows if r["error"]} == {(0, 1), (1, 1)}
     assert all(r["completed"] for r in rows if not r["error"])
@@ -210,14 +216,7 @@ def test_a_chunk_whose_worker_dies_is_run_again_draw_by_draw(client, tmp_path, m
 
 
 def test_a_dead_worker_is_failed_rows(client, tmp_path):
-    cloudpickle.register_pickle_by_value(sys.modules[__name__])
-    try:
-        campaign = _campaign(tmp_path, SMALL.replace("duration = 2.0", "duration = 0.1"))
-        out = tmp_path / "out"
-        summary = run_campaign(campaign, out, client=client, progress=False, run=_dies_on_draw_one)
-    finally:
-        cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
-    rows = _rows(out)
+    rows, summary = _run_dying_on_draw_one(client, tmp_path)
     assert len(rows) == 8 and summary["errors"] == 4
     for r in rows:
         if r["draw"] == 1:

@@ -8,11 +8,11 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import casadi as ca
 import numpy as np
 import pytest
 
 from runtime import simulate as sim
+from runtime import step
 from runtime.model_functions import load_model_functions
 from runtime.scenario import load_scenario
 from runtime.step import (
@@ -51,14 +51,15 @@ def test_theta_norm_is_the_lane_sum_and_the_euclidean_norm(m):
 
 
 @pytest.mark.parametrize("model", ["paper", "paper-damped"])
-def test_the_expanded_plant_gives_the_mx_plant_s_bits(model):
+def test_the_expanded_plant_gives_the_mx_plant_s_bits(model, monkeypatch):
     """team_plant_function of a small team is an SX Function; it evaluates to exactly
     what the MX graph it expands gives, on random states, inputs and parameters."""
     sc = dataclasses.replace(load_scenario("line-circle"), model=model)
     funcs = load_model_functions(model)
     plant = team_plant_function(sc, funcs)
     assert plant.is_a("SXFunction") and team_layout(sc).n_robots <= EXPAND_ROBOTS
-    mx = _mx_plant(sc, funcs)
+    monkeypatch.setattr(step, "EXPAND_ROBOTS", 0)  # what a large team gets
+    mx = team_plant_function(sc, funcs)
     assert mx.is_a("MXFunction")
     rng = np.random.default_rng(5)
     for _ in range(300):
@@ -67,18 +68,6 @@ def test_the_expanded_plant_gives_the_mx_plant_s_bits(model):
                 robot_parameters(sc, rng.uniform(-0.15, 0.15, size=(3, 2))), 0.05)  # fmt: skip
         for a, b in zip(plant(*args), mx(*args), strict=True):
             assert np.array_equal(np.array(a), np.array(b), equal_nan=True)
-
-
-def _mx_plant(sc, funcs) -> ca.Function:
-    """The plant as an MX Function (what team_plant_function gives a large team)."""
-    import runtime.step as step
-
-    old = step.EXPAND_ROBOTS
-    step.EXPAND_ROBOTS = 0
-    try:
-        return team_plant_function(sc, funcs)
-    finally:
-        step.EXPAND_ROBOTS = old
 
 
 def test_the_plant_is_built_once_for_the_draws_of_a_team():
