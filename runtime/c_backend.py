@@ -3,7 +3,7 @@
 The C is the exported follower controller (``fsmc_controller.{h,c}`` and the
 model's ``relative_state`` / ``G_inv`` of eq. 4-7, rendered from
 ``templates/fsmc_*.jinja`` by :mod:`runtime.export` for :func:`canonical_scenario`),
-CasADi's C of :func:`runtime.step.team_plant_function` (leader tracker, the input
+CasADi's C of :func:`runtime.team.team_plant_function` (leader tracker, the input
 bounds, the true d of eq. 8, RK4 of eq. 3) and the loop of
 ``templates/csim_driver.c.jinja``, which senses, passes the messages over the links,
 steps ``fsmc_step`` for every follower and then the plant.
@@ -95,7 +95,7 @@ from runtime.fsmc.codes import SIM_CODES, SimCode
 from runtime.fuzzy import PSI_INPUTS, FuzzyConfig
 from runtime.leader import Reference, Signal
 from runtime.log import LOG_NAMES
-from runtime.model_functions import ModelFunctions
+from runtime.model_functions import ModelFunctions, SchemeFunctions
 from runtime.outcome import (
     CLOSE,
     INTERRUPTED,
@@ -105,9 +105,9 @@ from runtime.outcome import (
     SPEED,
     Problem,
 )
-from runtime.progress import Progress
 from runtime.scenario import FollowerSpec, LeaderSpec, Scenario
-from runtime.scheme_models import SchemeFunctions
+from runtime.sim.plan import RunPlan
+from runtime.sim.recording import Ending, Recording
 from runtime.sliding_mode import ADAPTATION_LAWS, VARIANTS, ControllerConfig
 from runtime.step import NORM_LANES, ROBOT_ROWS, team_layout
 from runtime.team import ll_sin_gamma
@@ -143,7 +143,7 @@ CFLAGS = (
     "-std=c99", "-fPIC", "-shared", "-ffp-contract=off",
 )  # fmt: skip
 #: The model functions a library's controller is rendered from: the paper's l-psi models of
-#: order 2, or a first-order model (:mod:`runtime.scheme_models`).
+#: order 2, or a first-order model (:mod:`runtime.model_functions`).
 ControllerFunctions = ModelFunctions | SchemeFunctions
 PLANT = "team_plant"
 LIBRARY = "libformation_sim.so"
@@ -574,34 +574,22 @@ def _functions(lib: ctypes.CDLL) -> tuple:
     return open_, steps, close
 
 
-def run(
-    scenario: Scenario,
-    variant: str,
-    funcs: ControllerFunctions,
-    plant: ca.Function,
-    n_periods: int,
-    X: np.ndarray,
-    ref: np.ndarray,
-    store: dict[str, np.ndarray],
-    every: int,
-    bar: Progress | None,
-    P: np.ndarray,
-    ll: SchemeFunctions | None = None,
-) -> tuple[int, Problem | None]:
-    """The run in C, in chunks of periods; fills ``store`` like the Python loop and
-    returns (periods run, problem). ``P`` is the robots' parameters
-    (:func:`runtime.step.robot_parameters`); ``ll`` the model of the l-l followers (a team
-    of runtime/team.py with ``leader = [i, j]`` followers). Ctrl-C ends it with the problem
-    ``"interrupted"`` and the log of the periods run."""
-    lib = library(scenario, funcs, plant, ll)
+def run(plan: RunPlan, rec: Recording) -> Ending:
+    """The plan's run in C, in chunks of periods; fills ``rec.store`` like the Python
+    backend, polls ``rec`` for Ctrl-C between chunks (the problem ``"interrupted"`` with
+    the log of the periods run) and returns how the run ended."""
+    scenario, variant = plan.scenario, plan.variant
+    funcs: ControllerFunctions = plan.paper if plan.paper is not None else plan.models.lpsi
+    lib = library(scenario, funcs, plan.team_plant(), plan.models.ll)
     open_, steps, close = _functions(lib)
-    lay = team_layout(scenario)
-    buffers = [store[n].T for n in LOG_NAMES]  # period-major, written in place
+    lay = plan.layout
+    n_periods, every, P = plan.n_periods, plan.log_every, plan.robot_parameters
+    buffers = [rec.store[n].T for n in LOG_NAMES]  # period-major, written in place
     if not all(b.flags.c_contiguous and b.dtype == np.float64 for b in buffers):
         raise FormationError("internal: the C backend needs period-major float64 log arrays")
-    X = np.asfortranarray(X, dtype=float).copy(order="F")
-    ref = np.array(ref, dtype=float)
-    cfg = scenario.controller.with_variant(variant)
+    X = np.asfortranarray(plan.X0, dtype=float).copy(order="F")
+    ref = np.array(scenario.leader.pose, dtype=float)
+    cfg = plan.controller
     # every array the context points to stays alive in this frame until close
     keep = {
         "leader": np.array(lay.leader_index, dtype=np.intc),
@@ -666,29 +654,31 @@ def run(
                 chunk *= 2
             elif seconds > CHUNK_SECONDS and chunk > 1:
                 chunk //= 2
-            if bar:
-                bar.update(done.value)
-    except KeyboardInterrupt:
-        return done.value, Problem(done.value, INTERRUPTED, None)
+            rec.update(done.value)
+            if code == 0 and done.value < n_periods and rec.poll():
+                return Ending(done.value, Problem(done.value, INTERRUPTED, None))
     finally:
         close(ctx)
     sim = _sim_code(code)
     if sim.error is not None:
         raise FormationError(sim.error)
     if sim.stop in (CLOSE, SEEN_CLOSE):
-        return done.value, Problem(done.value, sim.stop, who.value, l_bad.value)
+        return Ending(done.value, Problem(done.value, sim.stop, who.value, l_bad.value))
     if sim.stop == SPEED:
-        return done.value, Problem(done.value, SPEED, who.value, speed=l_bad.value)
+        return Ending(done.value, Problem(done.value, SPEED, who.value, speed=l_bad.value))
     if sim.stop == SINGULAR:  # sin gamma_k of the state the controller refused, as team.py
         sg = ll_sin_gamma(X.reshape(-1, 1, order="F"), scenario)
-        return done.value, Problem(
-            done.value, SINGULAR, who.value, sin_gamma=float(sg[who.value, 0])
+        return Ending(
+            done.value,
+            Problem(done.value, SINGULAR, who.value, sin_gamma=float(sg[who.value, 0])),
         )
     if sim.stop == NONFINITE:
-        return done.value, Problem(done.value, NONFINITE, who.value if who.value >= 0 else None)
+        return Ending(
+            done.value, Problem(done.value, NONFINITE, who.value if who.value >= 0 else None)
+        )
     if not np.all(np.isfinite(X)):
-        return done.value, Problem(done.value, NONFINITE, None)
-    return done.value, None
+        return Ending(done.value, Problem(done.value, NONFINITE, None))
+    return Ending(done.value)
 
 
 def _sim_code(value: int) -> SimCode:

@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Protocol
 
 from runtime.document import Block, Heading, Paragraph, Table
-from runtime.model_functions import load_model_functions
+from runtime.model.loader import load_model
 from runtime.results import write_results
 from runtime.scenario import SCENARIO_DIR, Scenario, load_scenario
 from runtime.simulate import simulate, with_overrides
@@ -86,7 +86,7 @@ def run_degraded(out: Path, like: Scenario | None) -> dict | None:
     scenario = load_scenario(DEGRADED)
     if like is not None:
         scenario = with_overrides(scenario, duration=like.duration, seed=like.delta.seed)
-    funcs = load_model_functions(scenario.model)
+    funcs = load_model(scenario.model).model_functions
     runs = {v: simulate(scenario, v, funcs, progress=False) for v in COMPARED}
     return write_results(runs, out / DEGRADED_DIR / scenario.name, figures_too=False)
 

@@ -9,7 +9,7 @@ per run (:meth:`SimulationLog.to_npz`, :meth:`SimulationLog.from_npz`): one
 0-d arrays, nothing pickled.
 
 Row buffers. Both backends write, per logged period, the columns of the team step
-(:func:`runtime.step.team_step_function`) into ``(rows, n)`` arrays, one per name of
+(:func:`runtime.team.team_step_function`) into ``(rows, n)`` arrays, one per name of
 :data:`LOG_NAMES`: per follower :data:`LOG_ROWS` rows (follower-major: row
 ``2 f + j`` is component ``j`` of follower ``f``), ``u_leader`` two rows,
 ``X_log`` six rows per robot (``[x, y, theta, xdot, ydot, thetadot]`` of robot 0,

@@ -31,7 +31,7 @@ import numpy as np
 
 from runtime.log import SimulationLog
 from runtime.metrics import formation_error, rms_between, windowed_metrics
-from runtime.model_functions import load_model_functions
+from runtime.model.loader import load_model
 from runtime.scenario import Scenario, load_scenario
 from runtime.simulate import Run, simulate
 from runtime.sliding_mode import ControllerConfig
@@ -139,7 +139,7 @@ def run_long_horizon(
         result[name] = {}
         for remedy in remedies:
             sc = remedy_scenario(name, remedy)
-            funcs = load_model_functions(sc.model)
+            funcs = load_model(sc.model).model_functions
             logs[remedy.name], result[name][remedy.name] = {}, {}
             for v in CONTROLLERS:
                 run = simulate(sc, v, funcs, backend="c", log_every=LOG_EVERY, progress=progress)

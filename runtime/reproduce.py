@@ -18,7 +18,7 @@ from pathlib import Path
 
 from runtime.beyond_paper import run_beyond_paper
 from runtime.feedforward_report import feedforward_section
-from runtime.model_functions import load_model_functions
+from runtime.model.loader import load_model
 from runtime.results import write_results
 from runtime.scenario import Scenario, load_scenario
 from runtime.simulate import Run, simulate, with_overrides
@@ -118,7 +118,7 @@ def run_scenario(
 ) -> ScenarioResult:
     """Simulate one paper scenario under every controller and write its results."""
     scenario = with_overrides(load_scenario(name), duration=duration, seed=seed)
-    funcs = load_model_functions(scenario.model)
+    funcs = load_model(scenario.model).model_functions
     runs = {}
     for v in VARIANTS:
         runs[v] = simulate(scenario, v, funcs, progress=progress)

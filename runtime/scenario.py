@@ -639,6 +639,7 @@ def _followers(
         )
     # every reference robot exists, and following the references always ends at the leader
     ids = {f.id: f for f in out}
+    safe: set[int] = set()
     for j, f in enumerate(out):
         key = f"followers[{j}].leader"
         for ref in _refs(f):
@@ -649,7 +650,7 @@ def _followers(
                 raise InputFileError(top.source, key, f"no robot number {ref}; robots: {known}")
         _no_cycle(f, ids, leader_id, InputFileError(
             top.source, key, "leader chain has a cycle (never reaches the leader)"
-        ))  # fmt: skip
+        ), safe)  # fmt: skip
     return tuple(out)
 
 
@@ -658,18 +659,32 @@ def _refs(f: FollowerSpec) -> tuple[int, ...]:
 
 
 def _no_cycle(
-    f: FollowerSpec, ids: dict[int, FollowerSpec], leader_id: int, error: InputFileError
+    f: FollowerSpec,
+    ids: dict[int, FollowerSpec],
+    leader_id: int,
+    error: InputFileError,
+    safe: set[int],
 ) -> None:
-    """Raise ``error`` when a chain of reference robots from ``f`` returns to a robot."""
-    stack = [(f, frozenset({f.id}))]
+    """Raise ``error`` when a chain of reference robots from ``f`` returns to a robot.
+    ``safe`` holds the robots already shown to lead to the leader alone; shared by the
+    calls for every follower, it makes the whole check linear in the references (a depth
+    first search that visits each robot once)."""
+    if f.id in safe:
+        return
+    on_path = {f.id}
+    stack = [(f, iter(_refs(f)))]
     while stack:
-        cur, seen = stack.pop()
-        for ref in _refs(cur):
-            if ref == leader_id:
-                continue
-            if ref in seen:
+        cur, refs = stack[-1]
+        ref = next(refs, None)
+        if ref is None:
+            stack.pop()
+            on_path.discard(cur.id)
+            safe.add(cur.id)
+        elif ref != leader_id and ref not in safe:
+            if ref in on_path:
                 raise error
-            stack.append((ids[ref], seen | {ref}))
+            on_path.add(ref)
+            stack.append((ids[ref], iter(_refs(ids[ref]))))
 
 
 def _references(t: Table, leader_id: int) -> tuple[int, int | None]:

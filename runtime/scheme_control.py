@@ -40,7 +40,7 @@ import casadi as ca
 from runtime import fuzzy
 from runtime.base.angles import Symbolic, wrap_angle_mx
 from runtime.compensator import fuzzy_compensation
-from runtime.scheme_models import SchemeFunctions
+from runtime.model_functions import SchemeFunctions
 from runtime.sliding_mode import ControllerConfig, controller_step_function, nominal_d_function
 
 #: The variants these laws implement (the names of :mod:`runtime.sliding_mode`).

@@ -1,13 +1,14 @@
-"""One controller period of the whole team as a CasADi Function, and chunks of them.
+"""The team step's data: its layout, state, constants and logs, and chunks of periods.
 
-Per period ``T`` (eq. 16-21 per follower, then eq. 3 for every robot):
+The step itself is built by :func:`runtime.team.team_step_function` for every team. Per
+period ``T`` (eq. 16-21 per follower, then eq. 3 for every robot):
 
 1. every robot's measured state ``X + e`` (``[sensing]``, :mod:`runtime.imperfections`)
    and its message ``[X + e; U_prev]``; every follower's view of its leader's message
    over the link (``[communication]``: delayed, lost messages held);
 2. every follower's relative state, sliding surface, fuzzy estimate ``d_hat``,
    input ``u_k`` (eq. 20) with ``Theta_n``, and ``Theta_{n+1}`` (eq. 21), from what it
-   sees — one mapped call of :func:`runtime.sliding_mode.controller_step_function`;
+   sees — one mapped call per scheme of :func:`runtime.scheme_control.follower_step_function`;
 3. the leader's input from its tracker (:mod:`runtime.leader`), the inputs bounded at
    the plant (``[actuators]``), the true ``d`` of eq. (8) for the log (generated
    ``uncertainty_d`` with the true Delta and pi);
@@ -38,12 +39,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from runtime.leader import leader_control_function, reference_step_function
-from runtime.log import LOG_NAMES, row_counts
-from runtime.model_functions import ModelFunctions
-from runtime.plant import disturbance_mx, team_rk4_function
+from runtime.log import row_counts
 from runtime.scenario import Scenario
-from runtime.sliding_mode import ControllerConfig, controller_step_function, nominal_d_function
 
 #: Rows of the robots' run-time parameters ``P`` (one column per robot, leader first):
 #: Delta = [eps, eps'] (eq. 30), pi's amplitudes [x, y, theta], omega, phase (eq. 31),
@@ -75,6 +72,14 @@ class TeamLayout:
     delays: tuple[int, ...] = ()
     linked: tuple[bool, ...] = ()
     noisy: bool = False
+    second_index: tuple[int, ...] = ()
+
+    @property
+    def views(self) -> tuple[tuple[int, int], ...]:
+        """``(follower, robot)`` of every message a follower holds (the columns of the team
+        step's ``V``): each follower's leader, then each l-l follower's robot ``j``."""
+        firsts = tuple(enumerate(self.leader_index))
+        return firsts + tuple((f, j) for f, j in enumerate(self.second_index) if j >= 0)
 
     @property
     def history(self) -> int:
@@ -99,6 +104,7 @@ def team_layout(scenario: Scenario) -> TeamLayout:
         delays=scenario.delays(),
         linked=tuple(not c.ideal for c in links),
         noisy=not all(s.ideal for s in scenario.sensing()),
+        second_index=tuple(int(j) for j in scenario.second_leader_indices()),
     )
 
 
@@ -110,70 +116,6 @@ def robot_parameters(scenario: Scenario, delta: np.ndarray) -> np.ndarray:
     return np.array(cols, dtype=float).T
 
 
-def team_plant_function(scenario: Scenario, funcs: ModelFunctions) -> ca.Function:
-    """Everything of a period but the followers' controllers:
-    ``team_plant(t, X[6 x N], ref[3], u_f[2 x F], P[9 x N], r) -> X_next, ref_next,
-    u_leader[2], d[2F], U[2 x N], at_limit[N]``.
-
-    The leader's input from its tracker, every robot's input bounded by its limits
-    (``U``: the inputs the plant applies; ``at_limit``: 1 where a bound clipped either
-    component), the true ``d`` of eq. (8) of every follower (for the log) and RK4 of eq.
-    (3) for the whole team with the inputs held. The Python backend calls it after the
-    mapped controller step; the C backend calls its CasADi C after ``fsmc_step`` of every
-    follower. ``P`` holds the robots' parameters (:data:`ROBOT_ROWS`).
-    """
-    lay = team_layout(scenario)
-    N, F = lay.n_robots, lay.n_followers
-    T = scenario.controller_period
-    lidx = list(lay.leader_index)
-    d_map = funcs.uncertainty_d.map(F)
-    lead = leader_control_function(scenario.leader.reference, scenario.leader_controller)
-    ref_step = reference_step_function(scenario.leader.reference, T)
-    plant = team_rk4_function(funcs.robot_dynamics, N, scenario.dt, scenario.controller_every)
-    t, X = ca.MX.sym("t"), ca.MX.sym("X", 6, N)
-    ref, u_f = ca.MX.sym("ref", 3), ca.MX.sym("u_f", 2, F)
-    P, r = ca.MX.sym("P", len(ROBOT_ROWS), N), ca.MX.sym("r")
-    Delta, amp, omega, phase, limit = P[0:2, :], P[2:5, :], P[5, :], P[6, :], P[7:9, :]
-    q, dq = X[0:3, :], X[3:6, :]
-    q_i, dq_i = q[:, lidx], dq[:, lidx]
-    u_lead = lead(t, q[:, 0], dq[:, 0], ref)
-    U_cmd = ca.horzcat(u_lead, u_f)
-    U = ca.fmin(ca.fmax(U_cmd, -limit), limit)
-    clipped = ca.fabs(U_cmd) > limit
-    at_limit = ca.logic_or(clipped[0, :], clipped[1, :])
-    pi_t = disturbance_mx(t, amp, omega, phase)
-    d = d_map(
-        q_i,
-        dq_i,
-        q[:, 1:],
-        dq[:, 1:],
-        U[:, lidx],
-        U[:, 1:],
-        Delta[:, lidx],
-        Delta[:, 1:],
-        pi_t[:, lidx],
-        pi_t[:, 1:],
-        r,
-    )
-    x_next = plant(t, X, U, Delta, amp, omega, phase)
-    outputs = [
-        ca.densify(o) for o in (x_next, ref_step(t, ref), u_lead, ca.vec(d), U, ca.vec(at_limit))
-    ]
-    fn = ca.Function(
-        "team_plant",
-        [t, X, ref, u_f, P, r],
-        outputs,
-        ["t", "X", "ref", "u_f", "P", "r"],
-        ["X_next", "ref_next", "u_leader", "d", "U", "at_limit"],
-    )
-    # a small team's plant is its SX expansion: the same operations as straight-line code,
-    # evaluated by both backends (its C runs a 20 s line-circle ~10 % faster); a larger
-    # team keeps the MX Function, whose mapped calls keep the C of 1000 robots small
-    return fn.expand() if N <= EXPAND_ROBOTS else fn
-
-
-#: Teams of at most this many robots get :func:`team_plant_function` as an SX Function.
-EXPAND_ROBOTS = 16
 #: Lanes of :func:`theta_norm_function`'s sum of squares: rule l is added to lane l mod 16
 #: (the C backend's 32 lanes of both columns are 8 AVX registers).
 NORM_LANES = 16
@@ -193,108 +135,6 @@ def theta_norm_function(n_rules: int) -> ca.Function:
     for lane in lanes[1:]:
         acc = acc + lane
     return ca.Function("theta_norm", [col], [ca.sqrt(acc)], ["theta"], ["norm"])
-
-
-def team_step_function(
-    scenario: Scenario, cfg: ControllerConfig, funcs: ModelFunctions
-) -> ca.Function:
-    """``team_step(t, X, ref, Theta, U_prev, V, H, P, x_d, r, e, arrive) -> X_next,
-    ref_next, Theta_next, U_prev_next, V_next, H_next, logs``.
-
-    State: ``X`` (6 x N), ``ref`` (3), ``Theta`` (M x 2F), ``U_prev`` (2 x N, the inputs
-    the plant applied in the previous period), ``V`` (:data:`MESSAGE` x F, the message each
-    follower holds from its leader), ``H`` (:data:`MESSAGE` N x D, the robots' messages of
-    the last D periods, newest first: the link's delay line). Constants: ``P``
-    (:func:`robot_parameters`), ``x_d`` (2 x F), ``r``. Per period: ``e`` (6 x N, the
-    measurement noise) and ``arrive`` (F, 1 where a message reaches the follower; only
-    read for a follower whose link is not ideal).
-
-    The mapped controller step of every follower on what it sees, then
-    :func:`team_plant_function`. The logs (:data:`runtime.log.LOG_NAMES`: ``l, psi [F]``
-    true, ``s, u, d, d_hat [2F]``, ``theta_norm [2F]``: the norm of each column of
-    ``Theta_next``, ``u_leader [2]``, ``X [6N]``, then what the controllers saw:
-    ``l_seen, psi_seen [F]``, ``x_seen [6F]`` (own state), ``leader_seen [8F]`` (the held
-    message), and ``u_plant [2N]``, ``at_limit [N]``) are columns, follower-major (entry
-    ``2f + j`` is component ``j`` of follower ``f``), taken at the start of the period.
-    """
-    lay = team_layout(scenario)
-    N, F, M, D = lay.n_robots, lay.n_followers, lay.n_rules, lay.history
-    T = scenario.controller_period
-    lidx = list(lay.leader_index)
-    nominal = nominal_d_function(funcs.uncertainty_d)
-    ctrl = controller_step_function(
-        funcs.relative_state, funcs.G_inv, T, cfg, scenario.fuzzy, nominal_d=nominal
-    )
-    ctrl_map = ctrl.map(F)
-    plant = team_plant_function(scenario, funcs)
-
-    t, X = ca.MX.sym("t"), ca.MX.sym("X", 6, N)
-    ref, Theta = ca.MX.sym("ref", 3), ca.MX.sym("Theta", M, 2 * F)
-    U_prev, V = ca.MX.sym("U_prev", 2, N), ca.MX.sym("V", MESSAGE, F)
-    H = ca.MX.sym("H", MESSAGE * N, D)
-    P, x_d, r = ca.MX.sym("P", len(ROBOT_ROWS), N), ca.MX.sym("x_d", 2, F), ca.MX.sym("r")
-    e, arrive = ca.MX.sym("e", 6, N), ca.MX.sym("arrive", F)
-    q, dq = X[0:3, :], X[3:6, :]
-    seen = X + e if lay.noisy else X  # e = -0.0 adds exactly nothing
-    msg = ca.vertcat(seen, U_prev)
-    views = []
-    for f, j in enumerate(lidx):
-        if not lay.linked[f]:
-            views.append(msg[:, j])
-            continue
-        k = lay.delays[f]
-        sent = msg[:, j] if k == 0 else H[MESSAGE * j : MESSAGE * (j + 1), k - 1]
-        views.append(ca.if_else(arrive[f], sent, V[:, f], True))  # an exact selection
-    V_next = ca.horzcat(*views)
-    H_next = ca.horzcat(ca.vec(msg), H[:, 0 : D - 1]) if D > 0 else H
-    own = seen[:, 1:]
-    u_f, s, d_hat, theta_next, x_rel = ctrl_map(
-        V_next[0:3, :],
-        V_next[3:6, :],
-        own[0:3, :],
-        own[3:6, :],
-        x_d,
-        Theta,
-        r,
-        V_next[6:8, :],  # u_i: the leader's previous input, as received over the link
-    )
-    if lay.views_differ:
-        rel = funcs.relative_state.map(F)(q[:, lidx], dq[:, lidx], q[:, 1:], dq[:, 1:], r)
-        l_true, psi_true = rel[0], rel[1]
-    else:
-        l_true, psi_true = x_rel[0, :], x_rel[1, :]
-    x_next, ref_next, u_lead, d, U, at_limit = plant(t, X, ref, u_f, P, r)
-    theta_norm = theta_norm_function(M).map(2 * F)(theta_next)
-    outputs = [
-        ca.densify(o)  # dense, so every entry is written (smc's d_hat is 0)
-        for o in (
-            x_next,
-            ref_next,
-            theta_next,
-            U,
-            V_next,
-            H_next,
-            l_true.T,
-            psi_true.T,
-            ca.vec(s),
-            ca.vec(u_f),
-            d,
-            ca.vec(d_hat),
-            ca.vec(theta_norm),
-            u_lead,
-            ca.vec(X),
-            x_rel[0, :].T,
-            x_rel[1, :].T,
-            ca.vec(own),
-            ca.vec(V_next),
-            ca.vec(U),
-            at_limit,
-        )
-    ]
-    inputs = [t, X, ref, Theta, U_prev, V, H, P, x_d, r, e, arrive]
-    names_in = ["t", *STATE, *CONSTANTS, *PER_PERIOD]
-    names_out = [f"{n}_next" for n in STATE] + list(LOG_NAMES)
-    return ca.Function("team_step", inputs, outputs, names_in, names_out)
 
 
 def run_constants(scenario: Scenario, delta: np.ndarray) -> dict[str, np.ndarray | float]:
@@ -324,10 +164,11 @@ def split_logs(L: np.ndarray, scenario: Scenario) -> dict[str, np.ndarray]:
 def initial_step_state(scenario: Scenario, X0: np.ndarray) -> dict[str, np.ndarray]:
     """The team step's state at ``t = 0`` (:data:`STATE`): the robots at ``X0``, the
     reference at the leader's pose, ``Theta = 0`` (eq. 13), ``U_prev = 0``, every follower
-    holding its leader's initial state and ``U_prev = 0``, an empty delay line."""
+    holding its reference robots' initial states and ``U_prev = 0`` (the columns of
+    :attr:`TeamLayout.views`), an empty delay line."""
     lay = team_layout(scenario)
-    lidx = list(lay.leader_index)
-    held = np.vstack([X0[:, lidx], np.zeros((2, lay.n_followers))])
+    robots = [j for _, j in lay.views]
+    held = np.vstack([X0[:, robots], np.zeros((2, len(robots)))])
     return {
         "X": np.array(X0, dtype=float),
         "ref": np.array(scenario.leader.pose, dtype=float),

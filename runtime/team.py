@@ -1,8 +1,7 @@
 """The team of a scenario whatever its schemes and order: models, plant, step, stop checks.
 
-The paper's teams (every follower l-psi, a model of order 2) run on
-:func:`runtime.step.team_step_function`. Every other team runs on
-:func:`scheme_team_step_function`, which has the same signature and log outputs:
+One step builder for every team (:func:`team_step_function`): the paper's teams (every
+follower l-psi, a model of order 2) are the case of one l-psi group of order 2.
 
 - followers with one leader use the scenario's ``model`` (l-psi), followers with
   ``leader = [i, j]`` its ``model_ll`` (l-l, :mod:`runtime.ll_scheme`); both models have
@@ -22,16 +21,16 @@ In the log an l-l follower's ``l`` and ``psi`` rows hold ``l_ik`` and ``l_jk``. 
 checks (:func:`chunk_problem`) are those of :func:`runtime.outcome.first_bad` plus, for an
 l-l follower, ``l_jk <= r`` and ``|sin gamma_k| < SIN_GAMMA_MIN`` (its singular set).
 
-These teams run in the paper's ideal ``[sensing]`` and ``[communication]`` (every
-follower sees the true states and its reference robots' inputs of the previous period,
-``U_prev``); the C backend runs them too (:func:`check_c_team`: its plant is
-:func:`scheme_team_plant_function`, its controllers the C of
+Every team runs under the scenario's ``[sensing]`` and ``[communication]``: a follower's
+controller sees its reference robots' messages ``[X + e; U_prev]`` over its link (an l-l
+follower's two messages share the link: both arrive or neither), the log's ``l, psi`` are
+the true ones. The C backend runs these teams too (its plant is
+:func:`team_plant_function`, its controllers the C of
 :mod:`runtime.fsmc.scheme_model`, the l-l one in a translation unit of its own).
 """
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import casadi as ca
@@ -45,12 +44,12 @@ from runtime.leader import (
 )
 from runtime.ll_scheme import SIN_GAMMA_MIN, sin_gamma
 from runtime.log import LOG_NAMES
-from runtime.model_functions import ModelFunctions, load_model_functions
+from runtime.model.loader import load_model
+from runtime.model_functions import ModelFunctions, SchemeFunctions
 from runtime.outcome import CLOSE, SEEN_CLOSE, SINGULAR, SPEED, Problem, first_bad, speeds
 from runtime.plant import disturbance_mx, rk4, team_rk4_function
 from runtime.scenario import Scenario
 from runtime.scheme_control import follower_step_function
-from runtime.scheme_models import SchemeFunctions, load_scheme_functions
 from runtime.sliding_mode import ControllerConfig
 from runtime.step import (
     CONSTANTS,
@@ -58,6 +57,7 @@ from runtime.step import (
     PER_PERIOD,
     ROBOT_ROWS,
     STATE,
+    TeamLayout,
     team_layout,
     theta_norm_function,
 )
@@ -83,7 +83,7 @@ class TeamModels:
 def load_team_models(scenario: Scenario) -> TeamModels:
     """The scenario's ``model`` and (with an l-l follower) ``model_ll``, checked to be of
     the schemes their followers use and of one order."""
-    lpsi = load_scheme_functions(scenario.model)
+    lpsi = load_model(scenario.model).functions
     if lpsi.scheme != "l-psi":
         raise FormationError(
             f"scenario {scenario.name!r}: model {scenario.model!r} is of the {lpsi.scheme} "
@@ -92,7 +92,7 @@ def load_team_models(scenario: Scenario) -> TeamModels:
         )
     ll = None
     if scenario.has_ll:
-        ll = load_scheme_functions(scenario.model_ll)
+        ll = load_model(scenario.model_ll).functions
         if ll.scheme != "l-l":
             raise FormationError(
                 f"scenario {scenario.name!r}: model_ll = {scenario.model_ll!r} is of the "
@@ -110,21 +110,13 @@ def runs_on_paper_team(scenario: Scenario) -> bool:
     """Whether the scenario is one of the paper's kind: l-psi followers, a model of order 2."""
     if scenario.has_ll:
         return False
-    return load_scheme_functions(scenario.model).order == 2
+    return load_model(scenario.model).order == 2
 
 
 def paper_functions(scenario: Scenario) -> ModelFunctions | None:
     """The model functions of a team of the paper's kind, else None (the runner then
-    assembles :func:`scheme_team_step_function`)."""
-    return load_model_functions(scenario.model) if runs_on_paper_team(scenario) else None
-
-
-def with_model(scenario: Scenario, model: str | None) -> Scenario:
-    """The scenario on another (l-psi) model, e.g. ``"kinematic"``; ``None`` keeps it."""
-    if model is None:
-        return scenario
-    load_scheme_functions(model)  # a clear error for an unknown model
-    return dataclasses.replace(scenario, model=model)
+    runs the team's models as they are)."""
+    return load_model(scenario.model).model_functions if runs_on_paper_team(scenario) else None
 
 
 # --------------------------------------------------------------------------- plant
@@ -206,11 +198,41 @@ def _per_follower(block: ca.MX, refs: list[list[int]], n: int) -> ca.MX:
     return ca.horzcat(*[ca.horzcat(*[block[:, r[m]] for r in refs]) for m in range(n)])
 
 
-def scheme_team_plant_function(scenario: Scenario, models: TeamModels) -> ca.Function:
-    """``team_plant(t, X[6 x N], ref[3], u_f[2 x F], P, r) -> X_next, ref_next, u_leader[2],
-    d[2F], U[2 x N], at_limit[N]`` (the signature of :func:`runtime.step.team_plant_function`)
-    for any team: the leader's input, every input bounded, the true ``d`` of every follower
-    from its own model (for the log) and the team's plant over a period."""
+#: Teams of at most this many robots get :func:`team_plant_function` as an SX Function.
+EXPAND_ROBOTS = 16
+
+
+def team_models(models: TeamModels | ModelFunctions) -> TeamModels:
+    """``models``, or an l-psi model of order 2 given as its
+    :class:`~runtime.model_functions.ModelFunctions`, as the models of a team."""
+    if isinstance(models, TeamModels):
+        return models
+    f = models
+    lpsi = SchemeFunctions(
+        f.name, "l-psi", 2, f.relative_state, f.G_inv, f.uncertainty_d, f.robot_dynamics
+    )
+    return TeamModels(lpsi, None)
+
+
+def team_plant_function(
+    scenario: Scenario, models: TeamModels | ModelFunctions, integrate: bool = True
+) -> ca.Function:
+    """Everything of a period but the followers' controllers:
+    ``team_plant(t, X[6 x N], ref[3], u_f[2 x F], P[9 x N], r) -> X_next, ref_next,
+    u_leader[2], d[2F], U[2 x N], at_limit[N]``.
+
+    The leader's input from its tracker, every robot's input bounded by its limits
+    (``U``: the inputs the plant applies; ``at_limit``: 1 where a bound clipped either
+    component), the true ``d`` of eq. (8) of every follower from its own model (for the
+    log) and the team's plant over a period with the inputs held (RK4 of eq. 3, or of eq.
+    1 at order 1; ``integrate=False``: none, ``X_next = X``, for a plant outside CasADi).
+    The Python backend calls it after the mapped controller steps; the C backend calls
+    its CasADi C after ``fsmc_step`` of every follower. ``P`` holds the robots' parameters
+    (:data:`runtime.step.ROBOT_ROWS`). A team of at most :data:`EXPAND_ROBOTS` robots gets
+    its SX expansion: the same operations as straight-line code, evaluated by both
+    backends (its C runs a 20 s line-circle ~10 % faster); a larger team keeps the MX
+    Function, whose mapped calls keep the C of 1000 robots small."""
+    models = team_models(models)
     lay = team_layout(scenario)
     N, F = lay.n_robots, lay.n_followers
     T = scenario.controller_period
@@ -220,7 +242,7 @@ def scheme_team_plant_function(scenario: Scenario, models: TeamModels) -> ca.Fun
     else:
         lead = leader_velocity_function(ref_fn, scenario.leader_controller)
     ref_step = reference_step_function(ref_fn, T)
-    plant = _team_rk4(models, N, scenario)
+    plant = _team_rk4(models, N, scenario) if integrate else None
     t, X = ca.MX.sym("t"), ca.MX.sym("X", 6, N)
     ref, u_f = ca.MX.sym("ref", 3), ca.MX.sym("u_f", 2, F)
     P, r = ca.MX.sym("P", len(ROBOT_ROWS), N), ca.MX.sym("r")
@@ -246,90 +268,137 @@ def scheme_team_plant_function(scenario: Scenario, models: TeamModels) -> ca.Fun
             args += [block[:, idx] for idx in refs] + [block[:, ks]]
         d_parts[scheme] = funcs.uncertainty_d.map(len(fs))(*args, r)
     d = _reorder(d_parts, groups, F, 1)
-    x_next = plant(t, X, U, Delta, amp, omega, phase)
+    x_next = X if plant is None else plant(t, X, U, Delta, amp, omega, phase)
     outputs = [
         ca.densify(o) for o in (x_next, ref_step(t, ref), u_lead, ca.vec(d), U, ca.vec(at_limit))
     ]
-    return ca.Function(
+    fn = ca.Function(
         "team_plant",
         [t, X, ref, u_f, P, r],
         outputs,
         ["t", "X", "ref", "u_f", "P", "r"],
         ["X_next", "ref_next", "u_leader", "d", "U", "at_limit"],
     )
+    return fn.expand() if N <= EXPAND_ROBOTS else fn
 
 
-def check_c_team(scenario: Scenario, models: TeamModels) -> None:
-    """Refuse, in one line, a team the C backend does not run: it runs every team of this
-    module (l-psi followers on a first-order model, l-l followers, both mixed: the l-l
-    controller in a translation unit of its own, :mod:`runtime.c_backend`) in the paper's
-    ideal sensing and links."""
-    if team_layout(scenario).views_differ:
-        raise FormationError(
-            f"scenario {scenario.name!r}: [sensing] noise and non-ideal [communication] are "
-            "simulated for models of order 2 only"
-        )
+def link_views(lay: TeamLayout, msg: ca.MX, V: ca.MX, H: ca.MX, arrive: ca.MX) -> ca.MX:
+    """``V_next``: every message a follower holds (the columns of :attr:`TeamLayout.views`):
+    over an ideal link this period's ``msg`` of the robot; else, when the follower's message
+    arrives (``arrive[f]``; an l-l follower's two messages share its link), the one of
+    period ``n - delay`` (``msg`` for no delay, else the delay line ``H``), else the one it
+    holds (``V``)."""
+    views = []
+    for col, (f, j) in enumerate(lay.views):
+        if not lay.linked[f]:
+            views.append(msg[:, j])
+            continue
+        k = lay.delays[f]
+        sent = msg[:, j] if k == 0 else H[MESSAGE * j : MESSAGE * (j + 1), k - 1]
+        views.append(ca.if_else(arrive[f], sent, V[:, col], True))  # an exact selection
+    return ca.horzcat(*views)
 
 
-def scheme_team_step_function(
-    scenario: Scenario, cfg: ControllerConfig, models: TeamModels
+def _view_columns(lay: TeamLayout, fs: list[int], scheme: str) -> list[list[int]]:
+    """Columns of ``V`` of each reference robot (one list per reference) of followers ``fs``."""
+    second = {f: c for c, (f, _) in enumerate(lay.views) if c >= lay.n_followers}
+    cols = [list(fs)]
+    if scheme == "l-l":
+        cols.append([second[f] for f in fs])
+    return cols
+
+
+def team_step_function(
+    scenario: Scenario,
+    cfg: ControllerConfig,
+    models: TeamModels | ModelFunctions,
+    integrate: bool = True,
 ) -> ca.Function:
-    """``team_step(t, X, ref, Theta, U_prev, V, H, P, x_d, r, e, arrive) -> <state>_next,
-    logs``: the signature and log outputs of :func:`runtime.step.team_step_function` for any
-    team (module docstring), in the paper's ideal sensing and communication (a team with
-    ``[sensing]`` noise or a non-ideal link is refused): every follower sees the true
-    states and its reference robots' inputs of the previous period (``U_prev``, used by
-    ``ra-smc-ff``); ``V`` holds each follower's first reference robot's message."""
+    """``team_step(t, X, ref, Theta, U_prev, V, H, P, x_d, r, e, arrive) -> X_next,
+    ref_next, Theta_next, U_prev_next, V_next, H_next, logs`` of any team (module
+    docstring), under the scenario's ``[sensing]`` and ``[communication]``.
+
+    State: ``X`` (6 x N), ``ref`` (3), ``Theta`` (M x 2F), ``U_prev`` (2 x N, the inputs
+    the plant applied in the previous period), ``V`` (:data:`~runtime.step.MESSAGE` x R,
+    the message each follower holds from each reference robot, :attr:`TeamLayout.views`),
+    ``H`` (:data:`~runtime.step.MESSAGE` N x D, the robots' messages of the last D periods,
+    newest first: the link's delay line). Constants: ``P``
+    (:func:`runtime.step.robot_parameters`), ``x_d`` (2 x F), ``r``. Per period: ``e``
+    (6 x N, the measurement noise) and ``arrive`` (F, 1 where a message reaches the
+    follower; only read for a follower whose link is not ideal).
+
+    Every robot's measured state ``X + e`` and message ``[X + e; U_prev]``, each
+    follower's view of its reference robots' messages over its link
+    (:func:`link_views`), the controllers of each scheme on what they see (one mapped
+    call; their reference robots' inputs ``U_ref`` as received, used by ``ra-smc-ff``),
+    the true relative state for the log and the stop checks, then
+    :func:`team_plant_function`. The logs (:data:`runtime.log.LOG_NAMES`: ``l, psi [F]``
+    true, ``s, u, d, d_hat [2F]``, ``theta_norm [2F]``: the norm of each column of
+    ``Theta_next``, ``u_leader [2]``, ``X [6N]``, then what the controllers saw:
+    ``l_seen, psi_seen [F]``, ``x_seen [6F]`` (own state), ``leader_seen [8F]`` (the
+    message held from the first reference robot), and ``u_plant [2N]``, ``at_limit [N]``)
+    are columns, follower-major (entry ``2f + j`` is component ``j`` of follower ``f``),
+    taken at the start of the period."""
+    models = team_models(models)
     lay = team_layout(scenario)
-    if lay.views_differ:
-        raise FormationError(
-            f"scenario {scenario.name!r}: [sensing] noise and non-ideal [communication] are "
-            "simulated for teams of l-psi followers on models of order 2; this team has l-l "
-            "followers or a first-order model"
-        )
     N, F, M, D = lay.n_robots, lay.n_followers, lay.n_rules, lay.history
     T = scenario.controller_period
     t, X = ca.MX.sym("t"), ca.MX.sym("X", 6, N)
     ref, Theta = ca.MX.sym("ref", 3), ca.MX.sym("Theta", M, 2 * F)
-    U_prev, V = ca.MX.sym("U_prev", 2, N), ca.MX.sym("V", MESSAGE, F)
+    U_prev, V = ca.MX.sym("U_prev", 2, N), ca.MX.sym("V", MESSAGE, len(lay.views))
     H = ca.MX.sym("H", MESSAGE * N, D)
     P, x_d, r = ca.MX.sym("P", len(ROBOT_ROWS), N), ca.MX.sym("x_d", 2, F), ca.MX.sym("r")
     e, arrive = ca.MX.sym("e", 6, N), ca.MX.sym("arrive", F)
     q, dq = X[0:3, :], X[3:6, :]
-    msg = ca.vertcat(X, U_prev)
-    V_next = msg[:, list(lay.leader_index)]
+    seen = X + e if lay.noisy else X  # e = -0.0 adds exactly nothing
+    msg = ca.vertcat(seen, U_prev)
+    V_next = link_views(lay, msg, V, H, arrive)
+    H_next = ca.horzcat(ca.vec(msg), H[:, 0 : D - 1]) if D > 0 else H
+    own = seen[:, 1:]
     groups = _groups(scenario)
     outs: dict[str, dict[str, ca.MX]] = {}
+    true_rel: dict[str, ca.MX] = {}
     for scheme, fs in groups.items():
         fcfg = scenario.fuzzy if scheme == "l-psi" else scenario.fuzzy_ll
+        funcs = models.of(scheme)
         try:
-            ctrl = follower_step_function(models.of(scheme), T, cfg, fcfg)
+            ctrl = follower_step_function(funcs, T, cfg, fcfg)
         except ValueError as exc:
             raise FormationError(f"scenario {scenario.name!r}: {exc}") from None
-        refs = _references(scenario, scheme, fs)
+        cols = _view_columns(lay, fs, scheme)
         n = len(fs)
         ks = [f + 1 for f in fs]
         res = ctrl.map(n)(
-            _per_follower(q, refs, n), _per_follower(dq, refs, n), q[:, ks], dq[:, ks],
-            x_d[:, fs], Theta[:, _theta_cols(fs)], r, _per_follower(U_prev, refs, n),
+            _per_follower(V_next[0:3, :], cols, n), _per_follower(V_next[3:6, :], cols, n),
+            own[0:3, fs], own[3:6, fs], x_d[:, fs], Theta[:, _theta_cols(fs)], r,
+            _per_follower(V_next[6:8, :], cols, n),
         )  # fmt: skip
         outs[scheme] = dict(zip(["u", "s", "d_hat", "Theta_next", "x"], res, strict=True))
+        if lay.views_differ:
+            refs = _references(scenario, scheme, fs)
+            args: list = []
+            for idx in [*refs, ks]:
+                args += [q[:, idx], dq[:, idx]] if funcs.order == 2 else [q[:, idx]]
+            rel = funcs.relative_state.map(n)(*args, r)
+            true_rel[scheme] = ca.vertcat(rel[0], rel[1])
     pick = {k: {sc: o[k] for sc, o in outs.items()} for k in ("u", "s", "d_hat", "x")}
     u_f = _reorder(pick["u"], groups, F, 1)
     s = _reorder(pick["s"], groups, F, 1)
     d_hat = _reorder(pick["d_hat"], groups, F, 1)
     x_rel = _reorder(pick["x"], groups, F, 1)
+    x_true = _reorder(true_rel, groups, F, 1) if lay.views_differ else x_rel
     theta_next = _reorder({k: o["Theta_next"] for k, o in outs.items()}, groups, F, 2)
-    plant = scheme_team_plant_function(scenario, models)
+    plant = team_plant_function(scenario, models, integrate)
     x_next, ref_next, u_lead, d, U, at_limit = plant(t, X, ref, u_f, P, r)
     theta_norm = theta_norm_function(M).map(2 * F)(theta_next)
     outputs = [
         ca.densify(o)
         for o in (
-            x_next, ref_next, theta_next, U, V_next, H,
-            x_rel[0, :].T, x_rel[1, :].T, ca.vec(s), ca.vec(u_f), d, ca.vec(d_hat),
+            x_next, ref_next, theta_next, U, V_next, H_next,
+            x_true[0, :].T, x_true[1, :].T, ca.vec(s), ca.vec(u_f), d, ca.vec(d_hat),
             ca.vec(theta_norm), u_lead, ca.vec(X),
-            x_rel[0, :].T, x_rel[1, :].T, ca.vec(X[:, 1:]), ca.vec(V_next), ca.vec(U), at_limit,
+            x_rel[0, :].T, x_rel[1, :].T, ca.vec(own), ca.vec(V_next[:, :F]), ca.vec(U),
+            at_limit,
         )
     ]  # fmt: skip
     inputs = [t, X, ref, Theta, U_prev, V, H, P, x_d, r, e, arrive]

@@ -44,9 +44,9 @@ LAYERS: tuple[Layer, ...] = (
     Layer("fsmc", ("runtime.fsmc.*",), ("base", "ccode", "core"), "the controller's C"),
     Layer(
         "backends",
-        ("runtime.c_backend", "runtime.simulate", "runtime.pil.*"),
+        ("runtime.c_backend", "runtime.simulate", "runtime.pil.*", "runtime.sim.*"),
         ("base", "ccode", "core", "fsmc"),
-        "the runner and its Python and C backends",
+        "the run plan, the runner and its backends (python, c, pil), the plant seam",
     ),
     Layer(
         "results",

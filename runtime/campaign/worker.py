@@ -22,7 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from runtime.metrics import follower_metrics
-from runtime.model_functions import ModelFunctions, load_model_functions
+from runtime.model.loader import load_model
+from runtime.model_functions import ModelFunctions
 from runtime.scenario import Scenario, parse_scenario
 from runtime.simulate import simulate
 
@@ -48,7 +49,7 @@ class Task:
 def functions(model: str) -> ModelFunctions:
     """The model's Functions, loaded once per process."""
     if model not in _FUNCTIONS:
-        _FUNCTIONS[model] = load_model_functions(model)
+        _FUNCTIONS[model] = load_model(model).model_functions
     return _FUNCTIONS[model]
 
 

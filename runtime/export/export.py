@@ -25,10 +25,10 @@ from runtime.fsmc.defaults import controller_defaults
 from runtime.fsmc.model import load_controller_model
 from runtime.fsmc.scheme_model import load_scheme_controller_model
 from runtime.fsmc.struct_sizes import struct_sizes
+from runtime.model.loader import load_model
 from runtime.model_ref import ModelRef, resolve_model
 from runtime.pil.firmware import check_target, firmware_files, missing_tools
 from runtime.scenario import load_scenario
-from runtime.scheme_models import load_scheme_functions
 
 
 @dataclass(frozen=True)
@@ -79,14 +79,14 @@ def export_c(
     if target is not None:
         check_target(target, real)
     ref = resolve_model(model) if model is not None else None
-    funcs = load_scheme_functions(ref) if ref is not None else None
+    funcs = load_model(ref).functions if ref is not None else None
     ll = funcs is not None and funcs.scheme == "l-l"
     default_scenario = "ll-triangle" if ll else "line-circle"
     sc = load_scenario(scenario if scenario is not None else default_scenario)
     key = "model_ll" if ll else "model"
     if ref is None:
         ref = resolve_model(sc.model)
-        funcs = load_scheme_functions(ref)
+        funcs = load_model(ref).functions
     elif scenario is not None:
         own = resolve_model(getattr(sc, key))
         if own.folder.resolve() != ref.folder.resolve():

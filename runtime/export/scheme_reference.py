@@ -25,8 +25,9 @@ from runtime.fsmc.model import ControllerModel
 from runtime.fsmc.scheme_model import scheme_of
 from runtime.fuzzy import FuzzyConfig
 from runtime.ll_scheme import SIN_GAMMA_MIN
+from runtime.model.loader import load_model
+from runtime.model_functions import SchemeFunctions
 from runtime.scheme_control import follower_step_function
-from runtime.scheme_models import SchemeFunctions, load_scheme_functions
 from runtime.sliding_mode import ControllerConfig
 
 
@@ -101,7 +102,7 @@ def scheme_reference_step(
                 return True
             return sch.ll and not (abs(det) * (r * SIN_GAMMA_MIN) <= 1.0)
         if not out:
-            funcs = fns.scheme_functions or load_scheme_functions(fns.model)
+            funcs = fns.scheme_functions or load_model(fns.model).functions
             f = _step(funcs, cfg, defaults.fuzzy, defaults.period)
             refs = leader.reshape(sch.n_refs, size).T
             res = f(refs[0:3], refs[3:6] if size == 6 else np.zeros((3, sch.n_refs)),

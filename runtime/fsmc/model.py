@@ -35,8 +35,8 @@ from runtime.base.names import c_identifier
 from runtime.base.paths import display_path
 from runtime.ccode.casadi_c import CASADI_VERSION, casadi_c_sources
 from runtime.ccode.context import ModelNames
+from runtime.model_functions import SchemeFunctions
 from runtime.model_ref import ModelRef, resolve_model
-from runtime.scheme_models import SchemeFunctions
 from runtime.sliding_mode import nominal_d_function
 
 #: Inputs of ``relative_state`` and ``G_inv``, in order: name -> length.

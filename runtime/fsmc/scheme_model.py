@@ -18,9 +18,9 @@ import casadi as ca
 import numpy as np
 
 from runtime.fsmc.model import PROBE, ControllerModel
+from runtime.model.loader import load_model
 from runtime.model_ref import ModelRef
 from runtime.scheme_control import scheme_nominal_d_function
-from runtime.scheme_models import load_scheme_functions
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,7 @@ def scheme_of(relative_state: ca.Function) -> ControllerScheme:
 def load_scheme_controller_model(model: str | Path | ModelRef) -> ControllerModel:
     """``relative_state``, ``G_inv`` and ``nominal_d`` of any generated model (``model``:
     anything :func:`runtime.model_ref.resolve_model` takes), named by the model's own name."""
-    funcs = load_scheme_functions(model)
+    funcs = load_model(model).functions
     return ControllerModel(
         funcs.name,
         funcs.relative_state,

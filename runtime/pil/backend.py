@@ -9,7 +9,7 @@ Per controller period ``n`` (``t = n T``), as in the C backend's loop
    ``fsmc_step`` (eq. 11-21) on that follower's ``fsmc_controller`` and answers
    ``u``, the return code, ``l, psi, s, d_hat`` and ``||Theta_q||``;
 2. the plant on the host: the C backend's plant Function
-   (:func:`runtime.step.team_plant_function`: the leader's tracker, the true d of
+   (:func:`runtime.team.team_plant_function`: the leader's tracker, the true d of
    eq. 8, RK4 of eq. 3), called through the narrow interface
    ``plant(t, X, ref, u_f, P, r) -> X_next, ref_next, u_leader, d, U, at_limit``
    (``U``: the inputs applied within the actuator limits).
@@ -29,19 +29,18 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from runtime.base.errors import FormationError
 from runtime.fsmc.codes import CODE
 from runtime.fsmc.defaults import controller_defaults
 from runtime.fsmc.model import ControllerModel
 from runtime.model_functions import ModelFunctions
-from runtime.outcome import CLOSE, INTERRUPTED, NONFINITE, SPEED, Problem, Stop
+from runtime.outcome import CLOSE, NONFINITE, SPEED, Problem, Stop
 from runtime.pil import protocol
 from runtime.pil.firmware import Firmware, built_firmware
 from runtime.pil.target import LinkError, Target, qemu_command
-from runtime.progress import Progress
 from runtime.scenario import Scenario
+from runtime.sim.plan import RunPlan
+from runtime.sim.recording import Ending, Recording
 from runtime.sliding_mode import VARIANTS, nominal_d_function
-from runtime.step import robot_parameters, team_layout
 
 #: Targets of the PIL backend: the emulated M4, or the host twin of the firmware.
 TARGETS = ("mps2-an386", "host")
@@ -75,46 +74,35 @@ def firmware_for(scenario: Scenario, funcs: ModelFunctions) -> Firmware:
 
 
 def run(
-    scenario: Scenario,
-    variant: str,
-    funcs: ModelFunctions,
-    plant: ca.Function | Callable,
-    n_periods: int,
-    X: np.ndarray,
-    ref: np.ndarray,
-    store: dict[str, np.ndarray],
-    every: int = 1,
-    bar: Progress | None = None,
-    P: np.ndarray | None = None,
+    plan: RunPlan,
+    rec: Recording,
     *,
     link: Link | None = None,
     on_target: Callable[[Target], None] | None = None,
-) -> tuple[int, Problem | None, Stop | None]:
-    """The run with the controllers on the target; fills ``store`` like the other
-    backends. ``P`` holds the robots' parameters (:func:`runtime.step.robot_parameters`,
-    default: Delta = 0). Returns (periods run, problem, the stop of a failed link or
-    None). ``on_target`` is called with the target before it is closed (its statistics)."""
-    lay = team_layout(scenario)
-    if lay.noisy or any(lay.linked):
-        raise FormationError(
-            f"scenario {scenario.name!r}: the PIL backend runs ideal sensing and links only "
-            "(no [sensing] noise, no [communication] delays or losses); use --backend c"
-        )
+) -> Ending:
+    """The plan's run with the controllers on the target; fills ``rec.store`` like the
+    other backends and polls ``rec`` for Ctrl-C every period. A failed link ends the run
+    with its stop. ``on_target`` is called with the target before it is closed (its
+    statistics). The plan is one of an l-psi team of an order-2 model in ideal sensing
+    and links (:func:`runtime.sim.plan.make_plan` refuses the others)."""
+    scenario, variant, funcs = plan.scenario, plan.variant, plan.paper
+    assert funcs is not None  # make_plan refuses the other teams on pil
+    lay = plan.layout
+    plant = plan.team_plant()
+    n_periods, P, store, every = plan.n_periods, plan.robot_parameters, rec.store, rec.every
     link = link or Link(firmware_for(scenario, funcs))
-    if P is None:
-        P = robot_parameters(scenario, np.zeros((lay.n_robots, 2)))
     U_prev = np.zeros((2, lay.n_robots))
     F = lay.n_followers
     T = scenario.controller_period
     desired = np.asarray(scenario.desired(), dtype=float)
     limit = np.inf if scenario.speed_limit is None else float(scenario.speed_limit)
-    X = np.array(X, dtype=float)
-    ref = np.array(ref, dtype=float)
+    X = np.array(plan.X0, dtype=float)
+    ref = np.array(scenario.leader.pose, dtype=float)
     done = 0
     try:
         target = link.start()
     except LinkError as exc:
-        return 0, None, Stop(str(exc), 0.0, None)
+        return Ending(0, stop=Stop(str(exc), 0.0, None))
     try:
         _start(target, variant, F)
         while done < n_periods:
@@ -133,21 +121,22 @@ def run(
                 limit,
             )
             if problem is not None:
-                return done, problem, None
+                return Ending(done, problem)
             done += 1
-            if bar and done % 64 == 0:
-                bar.update(done)
+            if done % 64 == 0:
+                rec.update(done)
+            stopped = rec.interrupted(done)
+            if stopped is not None:
+                return stopped
         if on_target is not None:
             on_target(target)
         if not np.all(np.isfinite(X)):
-            return done, Problem(done, NONFINITE, None), None
+            return Ending(done, Problem(done, NONFINITE, None))
     except LinkError as exc:
-        return done, None, Stop(str(exc), done * T, None)
-    except KeyboardInterrupt:
-        return done, Problem(done, INTERRUPTED, None), None
+        return Ending(done, stop=Stop(str(exc), done * T, None))
     finally:
         target.close()
-    return done, None, None
+    return Ending(done)
 
 
 def _start(target: Target, variant: str, n_followers: int) -> None:

@@ -25,17 +25,14 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
-import numpy as np
-
 from runtime.base.errors import FormationError
-from runtime.log import row_buffers
 from runtime.model_functions import ModelFunctions
 from runtime.pil import protocol
 from runtime.pil.backend import Link, firmware_for, run
 from runtime.pil.target import Target
 from runtime.scenario import Scenario
-from runtime.simulate import initial_state, with_overrides
-from runtime.step import robot_parameters, team_layout, team_plant_function
+from runtime.sim.plan import make_plan, with_overrides
+from runtime.sim.recording import Recording
 
 #: Board clock of timer 0 (Hz) and, at ``-icount shift=0``, instructions per tick.
 TIMER_HZ = 25_000_000
@@ -115,10 +112,9 @@ def step_cost(
     then bench ``bench_steps`` steps of follower 0's controller from where it is, and
     measure the calibration loop."""
     sc = with_overrides(scenario, duration=periods * scenario.controller_period)
-    lay = team_layout(sc)
-    store = row_buffers(periods, lay.n_robots, lay.n_followers)
-    plant = team_plant_function(sc, funcs)
-    P = robot_parameters(sc, sc.draw_delta())
+    plan = make_plan(sc, variant, funcs=funcs, backend="pil")
+    lay = plan.layout
+    rec = Recording(periods, (lay.n_robots, lay.n_followers), 1, None)
     got = _Measured()
 
     def measure(target: Target) -> None:
@@ -127,22 +123,8 @@ def step_cost(
         got.calibration = calibrate(target)
 
     link = Link(firmware_for(scenario, funcs), icount=True)
-    X, ref = initial_state(sc), np.array(sc.leader.pose, dtype=float)
-    _, problem, stop = run(
-        sc,
-        variant,
-        funcs,
-        plant,
-        periods,
-        X,
-        ref,
-        store,
-        1,
-        None,
-        P,
-        link=link,
-        on_target=measure,
-    )
+    ending = run(plan, rec, link=link, on_target=measure)
+    problem, stop = ending.problem, ending.stop
     if stop is not None or problem is not None or got.calibration is None:
         raise FormationError(f"the cost run of {variant} stopped: {stop or problem}")
     ticks, rc = got.bench

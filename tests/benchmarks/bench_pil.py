@@ -25,40 +25,27 @@ import time
 import numpy as np
 
 from runtime.base.angles import wrap_angle
-from runtime.log import row_buffers
 from runtime.model_functions import load_model_functions
 from runtime.pil import cost
 from runtime.pil.backend import Link, firmware_for, run
 from runtime.scenario import load_scenario
-from runtime.simulate import initial_state, simulate
+from runtime.sim.plan import make_plan
+from runtime.sim.recording import Recording
+from runtime.simulate import simulate
 from runtime.sliding_mode import VARIANTS
-from runtime.step import robot_parameters, team_layout, team_plant_function
+from runtime.step import team_layout
 
 GOAL_INSNS = 10_000
 KEYS = ("l", "psi", "s", "d_hat", "u")
 
 
 def _host_twin(sc, funcs) -> dict[str, np.ndarray]:
-    lay = team_layout(sc)
-    n = int(round(sc.duration / sc.controller_period))
-    store = row_buffers(n, lay.n_robots, lay.n_followers)
-    plant = team_plant_function(sc, funcs)
-    P = robot_parameters(sc, sc.draw_delta())
-    X, ref = initial_state(sc), np.array(sc.leader.pose, dtype=float)
-    done, problem, stop = run(
-        sc,
-        "ra-smc",
-        funcs,
-        plant,
-        n,
-        X,
-        ref,
-        store,
-        1,
-        None,
-        P,
-        link=Link(firmware_for(sc, funcs), "host"),
-    )
+    plan = make_plan(sc, "ra-smc", funcs=funcs, backend="pil")
+    lay = plan.layout
+    n = plan.n_periods
+    rec = Recording(n, (lay.n_robots, lay.n_followers), 1, None)
+    ending = run(plan, rec, link=Link(firmware_for(sc, funcs), "host"))
+    done, problem, stop, store = ending.done, ending.problem, ending.stop, rec.store
     if done != n or problem or stop:
         raise RuntimeError(f"the host twin's run stopped: {problem or stop}")
     return {k: store[k].T for k in KEYS}

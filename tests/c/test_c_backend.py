@@ -112,7 +112,7 @@ def test_c_backend_compiles_the_exported_controller(funcs):
     from runtime.export.render import export_files
     from runtime.fsmc.defaults import controller_defaults
     from runtime.fsmc.model import load_controller_model
-    from runtime.step import team_plant_function
+    from runtime.team import team_plant_function
 
     sc = load_scenario("triangle-circle")
     ours = c_backend.sources(sc, funcs, team_plant_function(sc, funcs))

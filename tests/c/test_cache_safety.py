@@ -32,7 +32,7 @@ from runtime.base.paths import REPO_ROOT
 from runtime.model_functions import load_model_functions
 from runtime.scenario import load_scenario
 from runtime.simulate import simulate
-from runtime.step import team_plant_function
+from runtime.team import team_plant_function
 
 SHORT = 0.05  # s: 50 periods
 

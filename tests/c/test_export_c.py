@@ -248,7 +248,8 @@ def test_fsmc_reference_step_is_the_runtime(fns, defaults, variant):
     numbers to rounding."""
     from runtime.model_functions import load_model_functions
     from runtime.simulate import initial_state
-    from runtime.step import initial_step_state, quiet_period, run_constants, team_step_function
+    from runtime.step import initial_step_state, quiet_period, run_constants
+    from runtime.team import team_step_function
     from tests.oracles.controller import controller_step
     from tests.oracles.feedforward import nominal_d
 

@@ -17,14 +17,14 @@ import struct
 import numpy as np
 import pytest
 
-from runtime.log import row_buffers
 from runtime.model_functions import load_model_functions
 from runtime.pil import protocol
 from runtime.pil.backend import Link, run
 from runtime.pil.target import LinkError, Target
 from runtime.scenario import load_scenario
-from runtime.simulate import initial_state, simulate, with_overrides
-from runtime.step import robot_parameters, team_layout, team_plant_function
+from runtime.sim.plan import make_plan
+from runtime.sim.recording import Recording
+from runtime.simulate import simulate, with_overrides
 
 
 def crc_ccitt_false(data: bytes) -> int:
@@ -71,15 +71,11 @@ def short_runs(firmware):
 
 
 def _run(sc, funcs, link, variant="ra-smc"):
-    lay = team_layout(sc)
-    n = int(round(sc.duration / sc.controller_period))
-    store = row_buffers(n, lay.n_robots, lay.n_followers)
-    X = initial_state(sc)
-    ref = np.array(sc.leader.pose, dtype=float)
-    plant = team_plant_function(sc, funcs)
-    P = robot_parameters(sc, sc.draw_delta())
-    done, problem, stop = run(sc, variant, funcs, plant, n, X, ref, store, 1, None, P, link=link)
-    return done, problem, stop, store
+    plan = make_plan(sc, variant, funcs=funcs, backend="pil")
+    lay = plan.layout
+    rec = Recording(plan.n_periods, (lay.n_robots, lay.n_followers), 1, None)
+    ending = run(plan, rec, link=link)
+    return ending.done, ending.problem, ending.stop, rec.store
 
 
 def test_short_run_on_the_m4_is_the_host_twins_up_to_libm(short_runs):

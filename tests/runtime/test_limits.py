@@ -23,11 +23,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from runtime import simulate as simulate_module
 from runtime.base.errors import FormationError
 from runtime.cli import main
 from runtime.model_functions import load_model_functions
 from runtime.scenario import SCENARIO_DIR, load_scenario, parse_scenario
+from runtime.sim import resources
+from runtime.sim.backends import python as python_backend
 from runtime.simulate import log_bytes, simulate
 
 LINE_CIRCLE = (SCENARIO_DIR / "line-circle.toml").read_text()
@@ -78,8 +79,8 @@ def test_infinite_duration_is_one_line(tmp_path, capsys):
 
 def test_a_log_larger_than_memory_is_refused_with_the_numbers(tmp_path, capsys, monkeypatch):
     """1e12 s of line-circle: 1e15 periods x (2 followers ... 85 rows) x 8 B, twice."""
-    have_now = simulate_module.available_memory()
-    monkeypatch.setattr(simulate_module, "available_memory", lambda: have_now)
+    have_now = resources.available_memory()
+    monkeypatch.setattr(resources, "available_memory", lambda: have_now)
     path = _variant(tmp_path, "duration = 20.0", "duration = 1e12")
     sc = load_scenario(path)
     # F = 2 followers (l, psi, s, u, d, d_hat, theta_norm; seen: l, psi, own state, the
@@ -100,13 +101,13 @@ def test_the_memory_estimate_is_what_a_run_allocates(funcs, monkeypatch):
     just above the memory said available is refused, one just below runs."""
     sc = dataclasses.replace(load_scenario("pentagon-line"), duration=0.05)
     stores: list[dict] = []
-    inner = simulate_module._run_python
+    inner = python_backend._chunks
 
-    def spy(step, scenario, n_periods, chunk, state, consts, store, *rest):
-        stores.append(store)
-        return inner(step, scenario, n_periods, chunk, state, consts, store, *rest)
+    def spy(plan, rec):
+        stores.append(rec.store)
+        return inner(plan, rec)
 
-    monkeypatch.setattr(simulate_module, "_run_python", spy)
+    monkeypatch.setattr(python_backend, "_chunks", spy)
     for every in (1, 3):
         simulate(sc, "smc", funcs, progress=False, log_every=every)
         assert log_bytes(sc, every) == sum(a.nbytes for a in stores[-1].values())
@@ -115,10 +116,10 @@ def test_the_memory_estimate_is_what_a_run_allocates(funcs, monkeypatch):
         # at_limit 1
         assert log_bytes(sc, every) == 8 * (-(-50 // every)) * (4 * (12 + 16) + 2 + 5 * 9)
     need = 2 * log_bytes(sc, 1)
-    monkeypatch.setattr(simulate_module, "available_memory", lambda: need - 1)
+    monkeypatch.setattr(resources, "available_memory", lambda: need - 1)
     with pytest.raises(FormationError, match=f"needs .* \\({need} bytes\\)"):
         simulate(sc, "smc", funcs, progress=False)
-    monkeypatch.setattr(simulate_module, "available_memory", lambda: need)
+    monkeypatch.setattr(resources, "available_memory", lambda: need)
     assert simulate(sc, "smc", funcs, progress=False).completed
 
 

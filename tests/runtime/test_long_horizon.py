@@ -26,7 +26,8 @@ from runtime.reproduce_report import _long_horizon_blocks
 from runtime.scenario import load_scenario, parse_scenario
 from runtime.simulate import initial_state, simulate
 from runtime.sliding_mode import ControllerConfig
-from runtime.step import STATE, initial_step_state, quiet_period, run_constants, team_step_function
+from runtime.step import STATE, initial_step_state, quiet_period, run_constants
+from runtime.team import team_step_function
 from tests.oracles import leader as oracle
 
 

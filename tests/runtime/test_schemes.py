@@ -14,13 +14,13 @@ from runtime.base.errors import FormationError, InputFileError
 from runtime.fuzzy import FuzzyConfig
 from runtime.imperfections import SensingSpec
 from runtime.ll_scheme import LL_CENTRES, SIN_GAMMA_MIN, ll_fuzzy_defaults
+from runtime.model_functions import load_scheme_functions
 from runtime.scenario import load_scenario, parse_scenario
 from runtime.scheme_control import follower_step_function
-from runtime.scheme_models import load_scheme_functions
 from runtime.simulate import simulate, with_overrides
 from runtime.sliding_mode import ControllerConfig
 from runtime.step import robot_parameters
-from runtime.team import load_team_models, scheme_team_plant_function
+from runtime.team import load_team_models, team_plant_function
 from tests.oracles import schemes as osc
 
 BASE = """
@@ -233,7 +233,7 @@ def test_first_order_plant_integrates_eq_1_and_logs_the_end_rates():
     sc = dataclasses.replace(sc, model="kinematic")
     models = load_team_models(sc)
     delta = sc.draw_delta()
-    plant = scheme_team_plant_function(sc, models)
+    plant = team_plant_function(sc, models)
     X = np.vstack([sc.initial_poses().T, np.zeros((3, 3))])
     u_f = np.array([[0.3, -0.2], [0.5, 0.1]])
     P = robot_parameters(sc, delta)
@@ -319,15 +319,19 @@ def test_the_c_backend_runs_the_kinematic_model_bit_for_bit(variant):
         np.testing.assert_array_equal(getattr(py.log, name), getattr(c.log, name), err_msg=name)
 
 
-def test_the_c_backend_refuses_ll_followers_with_sensing_noise_in_one_line():
-    """l-l followers run on the C backend (tests/c/test_ll_c_backend.py) in the paper's
-    ideal sensing and links only, as on the Python backend."""
+def test_an_ll_followers_own_noise_reaches_its_controller_on_both_backends():
+    """Robot 3 (l-l) measures itself with noise, the others do not: its controller sees
+    ``l_seen != l``, robot 2's sees the truth; the C backend's logs are the Python one's."""
     sc = with_overrides(load_scenario("ll-triangle"), duration=0.1)
     followers = list(sc.followers)
     followers[1] = dataclasses.replace(followers[1], sensing=SensingSpec(position=0.01))
     noisy = dataclasses.replace(sc, followers=tuple(followers))
-    with pytest.raises(FormationError, match=r"\[sensing\] noise"):
-        simulate(noisy, "ra-smc", progress=False, backend="c")
+    py = simulate(noisy, "ra-smc", progress=False).log
+    c = simulate(noisy, "ra-smc", progress=False, backend="c").log
+    assert np.array_equal(py.l_seen[:, 0], py.l[:, 0])
+    assert 1e-4 < float(np.max(np.abs(py.l_seen[:, 1] - py.l[:, 1]))) < 0.1
+    for name in ("l", "psi", "l_seen", "psi_seen", "x_seen", "u", "d_hat", "q", "dq"):
+        np.testing.assert_array_equal(getattr(py, name), getattr(c, name), err_msg=name)
 
 
 def test_the_ll_memberships_follow_the_level_count_of_fuzzy():

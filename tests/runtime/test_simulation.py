@@ -33,9 +33,9 @@ from runtime.step import (
     run_constants,
     split_logs,
     team_layout,
-    team_step_function,
     unpack,
 )
+from runtime.team import team_step_function
 from tests.oracles import controller as oc
 from tests.oracles import fuzzy as ofz
 from tests.oracles import loop as nl
@@ -264,7 +264,7 @@ def test_sliding_mode_invariance_to_matched_uncertainty(funcs, tmp_path, v):
 def test_discretised_adaptive_law_in_the_step_function(funcs, variant):
     """Theta_{n+1} = Theta_n + T xi_n s_n^T diag(1/Gamma) from the logged s and own xi.
 
-    One period of runtime.step.team_step_function and three of chunk_function, from a
+    One period of runtime.team.team_step_function and three of chunk_function, from a
     moving team (random velocities) and a random Theta_0; xi from tests.oracles.fuzzy.basis of
     the FIS input [l, psi_a, dl, dpsi] (tests.oracles.controller.fis_input) with
     dx = s - lambda x_e recovered from the log.

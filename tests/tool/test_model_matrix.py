@@ -39,9 +39,9 @@ from runtime.base.paths import GENERATED_DIR, MODELS_DIR, REPO_ROOT, SCENARIOS_D
 from runtime.cli import main
 from runtime.export import make, parse_replay, replay_text
 from runtime.log import SimulationLog
+from runtime.model_functions import load_scheme_functions
 from runtime.model_ref import resolve_model
 from runtime.scenario import load_scenario
-from runtime.scheme_models import load_scheme_functions
 
 PAPER = (MODELS_DIR / "paper.toml").read_text(encoding="utf-8")
 DURATION = 2.0

@@ -1,0 +1,1 @@
+"""A model as the runtime uses it: resolved once, loaded once per process (:mod:`.loader`)."""

@@ -1,0 +1,110 @@
+"""The Python backend: the plan's team step in CasADi's virtual machine.
+
+The loop advances in chunks of ``K`` controller periods
+(:func:`runtime.step.chunk_function`: the periods unrolled into one Function, entered
+once per chunk); after each chunk the log rows are checked
+(:func:`runtime.team.chunk_problem`), and a bad period stops the run with the log of the
+periods before. With a plant outside CasADi (:class:`runtime.sim.plants.Plant`) the loop
+goes one period at a time: the step without the plant
+(:class:`runtime.sim.controller.TeamController`) gives the inputs, the plant the next
+measured state.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from runtime.imperfections import Streams
+from runtime.outcome import NONFINITE, Problem, Stop
+from runtime.sim.backends import Entry
+from runtime.sim.controller import TeamController
+from runtime.sim.plan import RunPlan
+from runtime.sim.recording import Ending, Recording
+from runtime.step import (
+    CONSTANTS,
+    STATE,
+    chunk_function,
+    initial_step_state,
+    pack,
+    run_constants,
+    split_logs,
+    unpack,
+)
+from runtime.team import chunk_problem
+
+
+def chunk_inputs(streams: Streams, start: int, count: int) -> np.ndarray:
+    """Column ``k``: period ``start + k``'s noise ``e`` (6 x N, column-major) and arrivals
+    (F): the ``W`` of :func:`runtime.step.chunk_function`."""
+    e = streams.noise(start, count)  # (count, N, 6): row k is e of period k, column-major
+    arrive = streams.arrivals(start, count)
+    return np.hstack([e.reshape(count, -1), arrive.astype(float)]).T
+
+
+def _chunks(plan: RunPlan, rec: Recording) -> Ending:
+    sc, step = plan.scenario, plan.step()
+    n_periods, T = plan.n_periods, plan.period
+    K = max(1, min(plan.chunk, n_periods))
+    chunks = {K: chunk_function(step, K, T)}
+    streams = sc.streams()
+    state = initial_step_state(sc, plan.X0)
+    S, C = pack(state, STATE), pack(run_constants(sc, plan.delta), CONSTANTS)
+    done = 0
+    while done < n_periods:
+        k = min(K, n_periods - done)
+        if k not in chunks:
+            chunks[k] = chunk_function(step, k, T)
+        S_next, L = chunks[k](done, S, C, chunk_inputs(streams, done, k))
+        rows = split_logs(np.array(L), sc)
+        bad = chunk_problem(rows, sc)
+        if bad is not None:  # the log keeps the periods before the bad one
+            rec.keep(rows, done, bad.period)
+            return Ending(done + bad.period, dataclasses.replace(bad, period=done + bad.period))
+        rec.keep(rows, done, k)
+        S = np.array(S_next).ravel()
+        done += k
+        if not np.all(np.isfinite(unpack(S, step, ("X",))["X"])):
+            return Ending(done, Problem(done, NONFINITE, None))
+        rec.update(done)
+        stopped = rec.interrupted(done)
+        if stopped is not None:  # Ctrl-C: the periods logged so far are the run
+            return stopped
+    return Ending(done)
+
+
+def _external(plan: RunPlan, rec: Recording) -> Ending:
+    """The controllers here, the plan's plant stepping the team (module docstring)."""
+    assert plan.plant is not None
+    ctrl = TeamController(plan)
+    plant = plan.plant
+    X = plan.X0
+    plant.reset(X)
+    ctrl.reset(X)
+    for n in range(plan.n_periods):
+        U, rows = ctrl.period(X)
+        bad = chunk_problem(rows, plan.scenario)
+        if bad is not None:
+            return Ending(n, dataclasses.replace(bad, period=n))
+        rec.keep(rows, n, 1)
+        X = np.asarray(plant.step(U), dtype=float)
+        why = plant.stop_reason()
+        if why is not None:
+            return Ending(n + 1, stop=Stop(why, (n + 1) * plan.period, None))
+        if not np.all(np.isfinite(X)):
+            return Ending(n + 1, Problem(n + 1, NONFINITE, None))
+        if n % 64 == 63:
+            rec.update(n + 1)
+        stopped = rec.interrupted(n + 1)
+        if stopped is not None:
+            return stopped
+    return Ending(plan.n_periods)
+
+
+def run(plan: RunPlan, recording: Recording) -> Ending:
+    """The plan's run in CasADi's VM, or with its plant outside CasADi (module docstring)."""
+    return _external(plan, recording) if plan.plant is not None else _chunks(plan, recording)
+
+
+BACKEND = Entry("python", run)

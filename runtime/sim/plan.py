@@ -1,0 +1,261 @@
+"""The run plan: a scenario plus the command line's options, validated once.
+
+:func:`make_plan` turns a scenario, a controller variant and the options of a run into one
+:class:`RunPlan`: the team (its layout, computed once), its models (loaded once,
+:mod:`runtime.model.loader`), the controller's gains and variant (eq. 16-21), the
+imperfections (``[sensing]``, ``[communication]``, ``[actuators]``), the adaptive law,
+what is logged (every ``log_every``-th period), the stop checks, the duration and, for a
+plant outside CasADi, that plant (:class:`runtime.sim.plants.Plant`). Every backend
+(:mod:`runtime.sim.backends`) receives the plan; a combination no backend can run is
+refused here, in one line that says why.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from runtime.base.errors import FormationError
+from runtime.disturbances import DeltaSpec
+from runtime.model.loader import load_model
+from runtime.model_functions import ModelFunctions
+from runtime.scenario import Scenario
+from runtime.sim.plants import Plant
+from runtime.sim.registry import names
+from runtime.sim.resources import check_resources, n_periods_of
+from runtime.sliding_mode import VARIANTS, ControllerConfig
+from runtime.step import TeamLayout, robot_parameters, team_layout
+from runtime.team import (
+    TeamModels,
+    load_team_models,
+    team_models,
+    team_plant_function,
+    team_step_function,
+)
+
+#: Controller periods the Python backend unrolls into one CasADi call.
+DEFAULT_CHUNK = 100
+#: Team plants built in this process (:func:`plant_of`), at most :data:`PLANTS_KEPT`.
+_plants: dict[tuple, ca.Function] = {}
+PLANTS_KEPT = 16
+
+
+def plant_of(scenario: Scenario, funcs: ModelFunctions) -> ca.Function:
+    """:func:`runtime.team.team_plant_function` of ``scenario``, built once per process for
+    each model, team layout, timing and leader reference: the draws of a campaign share
+    one plant (and the C backend's cache key of it). ``funcs`` is a key by identity (its
+    CasADi Functions hash and compare as objects)."""
+    lay = team_layout(scenario)
+    key = (
+        funcs,
+        (lay.n_robots, lay.n_followers, lay.leader_index),
+        scenario.controller_period,
+        scenario.dt,
+        scenario.controller_every,
+        scenario.leader.reference,
+        scenario.leader_controller,
+    )
+    if key not in _plants:
+        if len(_plants) >= PLANTS_KEPT:
+            _plants.pop(next(iter(_plants)))
+        _plants[key] = team_plant_function(scenario, funcs)
+    return _plants[key]
+
+
+def initial_state(scenario: Scenario) -> np.ndarray:
+    """``X0`` (6 x N): the scenario's poses, at rest."""
+    poses = scenario.initial_poses()
+    return np.vstack([poses.T, np.zeros((3, poses.shape[0]))])
+
+
+@dataclass(frozen=True, eq=False)
+class RunPlan:
+    """One run, validated: what every backend needs and nothing it must look up again."""
+
+    scenario: Scenario
+    variant: str
+    controller: ControllerConfig
+    layout: TeamLayout
+    models: TeamModels
+    paper: ModelFunctions | None  # the team's model when every follower is l-psi of order 2
+    backend: str
+    n_periods: int
+    log_every: int
+    chunk: int
+    delta: np.ndarray  # eq. 30, (N, 2)
+    plant: Plant | None = None
+    _built: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def period(self) -> float:
+        """The controller period ``T``."""
+        return self.scenario.controller_period
+
+    @property
+    def n_logged_max(self) -> int:
+        """Log columns of a run that completes."""
+        return -(-self.n_periods // self.log_every)
+
+    @property
+    def X0(self) -> np.ndarray:
+        """The team's state at ``t = 0`` (:func:`initial_state`)."""
+        return initial_state(self.scenario)
+
+    @property
+    def robot_parameters(self) -> np.ndarray:
+        """``P``: every robot's Delta, pi and input bounds
+        (:func:`runtime.step.robot_parameters`)."""
+        return robot_parameters(self.scenario, self.delta)
+
+    def team_plant(self) -> ca.Function:
+        """Everything of a period but the followers' controllers (the leader's tracker, the
+        bounds, the true d of eq. 8, the plant of eq. 1 or 3:
+        :func:`runtime.team.team_plant_function`), shared through :func:`plant_of` by the
+        runs of a team of the paper's kind."""
+        if "plant" not in self._built:
+            if self.paper is not None:
+                self._built["plant"] = plant_of(self.scenario, self.paper)
+            else:
+                self._built["plant"] = team_plant_function(self.scenario, self.models)
+        return self._built["plant"]
+
+    def step(self, integrate: bool = True) -> ca.Function:
+        """The team's controller-period step (:func:`runtime.team.team_step_function`), built
+        once per plan; ``integrate=False`` leaves the plant of eq. 3 out (``X_next = X``: a
+        plant outside CasADi steps the team)."""
+        if integrate not in self._built:
+            sc, cfg = self.scenario, self.controller
+            models = self.models if self.paper is None else self.paper
+            self._built[integrate] = team_step_function(sc, cfg, models, integrate)
+        return self._built[integrate]
+
+
+def _refuse(scenario: Scenario, why: str) -> FormationError:
+    return FormationError(f"scenario {scenario.name!r}: {why}")
+
+
+def _check(plan: RunPlan) -> None:
+    """The combinations no backend runs, each refused in one line saying why."""
+    sc, lay = plan.scenario, plan.layout
+    if plan.plant is not None and plan.backend != "python":
+        raise _refuse(sc, f"a plant outside CasADi runs on --backend python, not {plan.backend}")
+    if plan.plant is not None and plan.models.order != 2:
+        raise _refuse(sc, "a plant outside CasADi takes accelerations (eq. 3): order-2 models")
+    if plan.backend == "pil":
+        if plan.paper is None:
+            raise _refuse(
+                sc,
+                "the PIL backend runs l-psi teams of second-order models (its firmware holds "
+                "the l-psi controller only); use --backend python or c",
+            )
+        if lay.views_differ:
+            raise _refuse(
+                sc,
+                "the PIL backend runs ideal sensing and links only (no [sensing] noise, no "
+                "[communication] delays or losses); use --backend c",
+            )
+
+
+def make_plan(
+    scenario: Scenario,
+    variant: str,
+    *,
+    funcs: ModelFunctions | None = None,
+    backend: str = "python",
+    log_every: int = 1,
+    chunk: int = DEFAULT_CHUNK,
+    plant: Plant | None = None,
+) -> RunPlan:
+    """The validated plan of running ``scenario`` under ``variant`` on ``backend``.
+
+    ``funcs`` runs an l-psi team on the caller's functions of an order-2 model instead
+    of the scenario's ``model``; ``log_every = k`` keeps every k-th period in the log (the
+    stop checks see every period); ``plant`` steps the team instead of eq. 3's RK4."""
+    if int(log_every) != log_every or log_every < 1:
+        raise FormationError(f"log_every must be a whole number >= 1, got {log_every}")
+    if backend not in names():
+        raise FormationError(f"unknown backend {backend!r} (choose from {', '.join(names())})")
+    if variant not in VARIANTS:
+        raise FormationError(f"unknown controller {variant!r} (choose from {', '.join(VARIANTS)})")
+    check_resources(scenario, int(log_every))
+    if funcs is not None and not scenario.has_ll:
+        models = None
+        paper: ModelFunctions | None = funcs
+    else:
+        models = load_team_models(scenario)
+        lpsi = load_model(scenario.model)
+        paper = lpsi.model_functions if (models.ll is None and lpsi.paper_kind) else None
+    if models is None:
+        assert paper is not None
+        models = team_models(paper)
+    n_periods = n_periods_of(scenario)
+    plan = RunPlan(
+        scenario=scenario,
+        variant=variant,
+        controller=scenario.controller.with_variant(variant),
+        layout=team_layout(scenario),
+        models=models,
+        paper=paper,
+        backend=backend,
+        n_periods=n_periods,
+        log_every=min(int(log_every), n_periods),  # keeps period 0 only either way
+        chunk=max(1, int(chunk)),
+        delta=scenario.draw_delta(),
+        plant=plant,
+    )
+    _check(plan)
+    return plan
+
+
+def with_overrides(
+    scenario: Scenario,
+    *,
+    duration: float | None = None,
+    dt: float | None = None,
+    seed: int | None = None,
+) -> Scenario:
+    """The scenario with the command line's ``--duration``, ``--dt``, ``--seed`` applied."""
+    changes: dict = {}
+    if duration is not None:
+        if not 0 < duration < math.inf:
+            raise FormationError(f"--duration must be a finite number > 0, got {duration}")
+        changes["duration"] = float(duration)
+    if dt is not None:
+        if not 0 < dt < math.inf:
+            raise FormationError(f"--dt must be a finite number > 0, got {dt}")
+        ratio = scenario.controller_period / dt
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise FormationError(
+                f"--dt {dt}: the controller period {scenario.controller_period} s must be a "
+                "whole multiple of the plant step"
+            )
+        changes["dt"] = float(dt)
+    if seed is not None:
+        if seed < 0:
+            raise FormationError(f"--seed must be >= 0, got {seed}")
+        d = scenario.delta
+        changes["delta"] = DeltaSpec(d.low, d.high, int(seed))
+    return dataclasses.replace(scenario, **changes) if changes else scenario
+
+
+def with_model(scenario: Scenario, model: str | None) -> Scenario:
+    """The scenario on another (l-psi) model, e.g. ``"kinematic"``; ``None`` keeps it."""
+    if model is None:
+        return scenario
+    load_model(model)  # a clear error for an unknown model
+    return dataclasses.replace(scenario, model=model)
+
+
+__all__ = [
+    "DEFAULT_CHUNK",
+    "RunPlan",
+    "initial_state",
+    "make_plan",
+    "plant_of",
+    "with_model",
+    "with_overrides",
+]
