@@ -124,7 +124,7 @@ GENERATOR_SOURCES = (
     "runtime/fsmc/*.py",
     "runtime/fuzzy.py",
     "runtime/sliding_mode.py",
-    "runtime/scheme_control.py",
+    "runtime/control/*.py",
     "runtime/ll_scheme.py",
     "runtime/scenario.py",
     "runtime/c_backend.py",
@@ -267,15 +267,15 @@ def sources(
     functions renamed ``fsim_ll_fsmc_*``)."""
     from runtime.base.banner import banner, template_label
     from runtime.base.templating import render
+    from runtime.control.law import nominal_d_of
     from runtime.fsmc.defaults import controller_defaults
     from runtime.fsmc.model import ControllerModel
     from runtime.fsmc.render import controller_files
-    from runtime.scheme_control import scheme_nominal_d_function
     from runtime.sliding_mode import nominal_d_function
 
     command = "formation simulate --backend c"
     if isinstance(funcs, SchemeFunctions) and funcs.order == 1:  # runtime/team.py
-        nominal = scheme_nominal_d_function(funcs)
+        nominal = nominal_d_of(funcs)
     else:
         nominal = nominal_d_function(funcs.uncertainty_d)
     files = controller_files(
@@ -293,7 +293,7 @@ def sources(
     if ll is not None:
         ll_scenario = canonical_scenario(dataclasses.replace(scenario, fuzzy=scenario.fuzzy_ll))
         ll_files = controller_files(
-            ControllerModel(ll.name, ll.relative_state, ll.G_inv, scheme_nominal_d_function(ll)),
+            ControllerModel(ll.name, ll.relative_state, ll.G_inv, nominal_d_of(ll)),
             controller_defaults(ll_scenario),
             "double",
             command=command,

@@ -4,7 +4,7 @@ A follower ``k`` with two reference robots ``i``, ``j`` (``leader = [i, j]`` in 
 scenario) keeps the distances ``x = [l_ik, l_jk]`` from its front castor to their centres
 at ``x^d = [l_ik^d, l_jk^d]`` (``desired``). The SMC and adaptive fuzzy law of eq. 16-21
 apply unchanged to these outputs with the l-l model's G^{-1} and relative state
-(:mod:`runtime.scheme_control`); the FIS inputs are ``[l_ik, l_jk, dl_ik, dl_jk]``.
+(:mod:`runtime.control.law`); the FIS inputs are ``[l_ik, l_jk, dl_ik, dl_jk]``.
 
 Fuzzy memberships (:data:`LL_CENTRES`, :data:`LL_WIDTHS`). The paper's centres
 (``0, +-pi/4, +-pi/2``) suit an angle; for distances and their rates the defaults are

@@ -76,9 +76,8 @@ from typing import Any
 import casadi as ca
 
 from runtime import fuzzy
-from runtime.base.angles import wrap_angle_mx
 from runtime.base.config import Table
-from runtime.compensator import fuzzy_compensation
+from runtime.control.law import LawModel, law_function
 
 #: Controller variants by name (module docstring).
 VARIANTS: tuple[str, ...] = ("ra-smc", "smc", "ra-smc-sat", "ra-smc-ff")
@@ -248,43 +247,13 @@ def controller_step_function(
     -> u[2], s[2], d_hat[2], Theta_next[M x 2], x[2]`` (``x = [l, psi]``, for the log;
     ``u_i`` the leader's input as the follower received it, used by ``ra-smc-ff`` only;
     ``d_hat`` the estimate of ``d`` in ``u``: the FIS output, plus ``d_0`` for
-    ``ra-smc-ff``): eq. 13, 16, 19, 20, 21 in order with ``T`` and the gains baked in.
+    ``ra-smc-ff``): eq. 13, 16, 19, 20, 21 in order with ``T`` and the gains baked in
+    (:func:`runtime.control.law.law_function`, the law of every scheme and order, for the
+    l-psi scheme of order 2).
     """
     fuzzy_cfg = fuzzy_cfg or fuzzy.FuzzyConfig()
     if cfg.feedforward and nominal_d is None:
         raise ValueError("variant 'ra-smc-ff' needs the model's nominal_d (nominal_d_function)")
-    q_i, dq_i, q_k, dq_k = (ca.MX.sym(n, 3) for n in ("q_i", "dq_i", "q_k", "dq_k"))
-    x_d = ca.MX.sym("x_d", 2)
-    theta = ca.MX.sym("Theta", fuzzy_cfg.n_rules, 2)
-    r = ca.MX.sym("r")
-    u_i = ca.MX.sym("u_i", 2)
-    rel = relative_state(q_i, dq_i, q_k, dq_k, r)
-    l, psi, dl, dpsi = rel[0], rel[1], rel[2], rel[3]
-    ginv = G_inv(q_i, dq_i, q_k, dq_k, r)
-    ginv = ginv[0] if isinstance(ginv, list | tuple) else ginv
-    lam, kappa, eta = (ca.DM(list(v)) for v in (cfg.lam, cfg.kappa, cfg.eta))
-    x_e = ca.vertcat(l - x_d[0], wrap_angle_mx(psi - x_d[1]))
-    dx_e = ca.vertcat(dl, dpsi)
-    s = dx_e + lam * x_e
-    if cfg.saturated:
-        sw = ca.fmin(ca.fmax(s / cfg.boundary, -1.0), 1.0)
-    else:
-        sw = ca.sign(s)
-    if cfg.compensated:  # eq. 13 and eq. 21 in the C's order of operations
-        fis_input = ca.vertcat(l, fuzzy.fis_psi(psi, x_d[1], fuzzy_cfg), dl, dpsi)
-        dh, theta_next = fuzzy_compensation(theta, fis_input, s, T, cfg, fuzzy_cfg)
-    else:
-        dh = ca.MX.zeros(2, 1)
-        theta_next = theta
-    if cfg.feedforward:
-        assert nominal_d is not None
-        d0 = nominal_d(q_i, dq_i, q_k, dq_k, u_i, r)
-        dh = dh + (d0[0] if isinstance(d0, list | tuple) else d0)
-    u = -ca.mtimes(ginv, dh + lam * dx_e + kappa * s + eta * sw)
-    return ca.Function(
-        "controller_step",
-        [q_i, dq_i, q_k, dq_k, x_d, theta, r, u_i],
-        [u, s, dh, theta_next, ca.vertcat(l, psi)],
-        ["q_i", "dq_i", "q_k", "dq_k", "x_d", "Theta", "r", "u_i"],
-        ["u", "s", "d_hat", "Theta_next", "x"],
-    )
+    model = LawModel("l-psi", 2, relative_state, G_inv, nominal_d if cfg.feedforward else None)
+    names = ["q_i", "dq_i", "q_k", "dq_k", "x_d", "Theta", "r", "u_i"]
+    return law_function(model, T, cfg, fuzzy_cfg, ("controller_step", names))

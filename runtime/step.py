@@ -8,7 +8,7 @@ period ``T`` (eq. 16-21 per follower, then eq. 3 for every robot):
    over the link (``[communication]``: delayed, lost messages held);
 2. every follower's relative state, sliding surface, fuzzy estimate ``d_hat``,
    input ``u_k`` (eq. 20) with ``Theta_n``, and ``Theta_{n+1}`` (eq. 21), from what it
-   sees — one mapped call per scheme of :func:`runtime.scheme_control.follower_step_function`;
+   sees — one mapped call per scheme of :func:`runtime.control.law.follower_step_function`;
 3. the leader's input from its tracker (:mod:`runtime.leader`), the inputs bounded at
    the plant (``[actuators]``), the true ``d`` of eq. (8) for the log (generated
    ``uncertainty_d`` with the true Delta and pi);

@@ -7,7 +7,7 @@ follower l-psi, a model of order 2) are the case of one l-psi group of order 2.
   ``leader = [i, j]`` its ``model_ll`` (l-l, :mod:`runtime.ll_scheme`); both models have
   one order;
 - each group's controllers are one mapped call of
-  :func:`runtime.scheme_control.follower_step_function`, their outputs put back in
+  :func:`runtime.control.law.follower_step_function`, their outputs put back in
   follower order (``Theta`` columns ``2f, 2f + 1`` are follower ``f``'s);
 - order 2: the leader's tracker of :func:`runtime.leader.leader_control_function`, RK4
   of eq. 3 (:func:`runtime.plant.team_rk4_function`);
@@ -37,6 +37,7 @@ import casadi as ca
 import numpy as np
 
 from runtime.base.errors import FormationError
+from runtime.control.law import follower_step_function
 from runtime.leader import (
     leader_control_function,
     leader_velocity_function,
@@ -49,7 +50,6 @@ from runtime.model_functions import ModelFunctions, SchemeFunctions
 from runtime.outcome import CLOSE, SEEN_CLOSE, SINGULAR, SPEED, Problem, first_bad, speeds
 from runtime.plant import disturbance_mx, rk4, team_rk4_function
 from runtime.scenario import Scenario
-from runtime.scheme_control import follower_step_function
 from runtime.sliding_mode import ControllerConfig
 from runtime.step import (
     CONSTANTS,

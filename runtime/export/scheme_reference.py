@@ -6,7 +6,7 @@ whose controller C takes ``FSMC_N_REFS`` reference robots and (order 1) poses on
 :data:`~runtime.fsmc.codes.STEP_CHECKS` in their order, as the C runs them for these
 models (both distances for ``desired`` and ``too_close`` in the l-l scheme, no rates at
 order 1, the l-l singular set ``|sin gamma_k| < SIN_GAMMA_MIN`` with ``g_inv``), then the
-Python backend's step (:func:`runtime.scheme_control.follower_step_function`).
+Python backend's step (:func:`runtime.control.law.follower_step_function`).
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from runtime.control.law import follower_step_function
 from runtime.export.reference import StepResult
 from runtime.fsmc.codes import CODE, STEP_CHECKS
 from runtime.fsmc.defaults import ControllerDefaults
@@ -27,7 +28,6 @@ from runtime.fuzzy import FuzzyConfig
 from runtime.ll_scheme import SIN_GAMMA_MIN
 from runtime.model.loader import load_model
 from runtime.model_functions import SchemeFunctions
-from runtime.scheme_control import follower_step_function
 from runtime.sliding_mode import ControllerConfig
 
 

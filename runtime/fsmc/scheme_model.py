@@ -2,7 +2,7 @@
 
 The counterpart of :func:`runtime.fsmc.model.load_controller_model` (the paper's l-psi
 models of order 2) for every other generated model: ``relative_state`` and ``G_inv`` as
-generated, and the nominal ``d_0`` of :func:`runtime.scheme_control.scheme_nominal_d_function`
+generated, and the nominal ``d_0`` of :func:`runtime.control.law.nominal_d_of`
 (``ra-smc-ff``). The C of ``fsmc_step`` for these models takes the reference robots'
 states one after the other in ``leader[]`` (``FSMC_N_REFS`` of them: 2 for l-l) and, at
 order 1, poses only (``FSMC_STATE_SIZE = 3``); :func:`scheme_of` says which.
@@ -17,10 +17,10 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from runtime.control.law import nominal_d_of
 from runtime.fsmc.model import PROBE, ControllerModel
 from runtime.model.loader import load_model
 from runtime.model_ref import ModelRef
-from runtime.scheme_control import scheme_nominal_d_function
 
 
 @dataclass(frozen=True)
@@ -61,7 +61,7 @@ def load_scheme_controller_model(model: str | Path | ModelRef) -> ControllerMode
         funcs.name,
         funcs.relative_state,
         funcs.G_inv,
-        scheme_nominal_d_function(funcs),
+        nominal_d_of(funcs),
         scheme_functions=funcs,
     )
 

@@ -4,7 +4,8 @@
 and loads its generated CasADi Functions (:func:`runtime.model_functions.load_scheme_functions`:
 the relative state of eq. 4-6, G^{-1} of Remark 4, d of eq. 8 and the plant of eq. 1 or
 3) into one :class:`LoadedModel`, kept for the rest of the process: a second request of
-the same folder (unchanged on disk) returns the same object, so everything keyed on the
+the same reference or folder (unchanged on disk) returns the same object without resolving
+it again, so everything keyed on the
 Functions (the team plant, the C backend's cache key) is computed once per model. The
 run plan (:mod:`runtime.sim.plan`) loads its models here and hands them down; nothing
 below it resolves a model again.
@@ -22,6 +23,8 @@ from runtime.model_ref import Builder, ModelRef, resolve_model
 
 #: Loaded models of this process, by (folder, state of its casadi/ folder).
 _loaded: dict[tuple[str, int, int], LoadedModel] = {}
+#: The same, by the reference as given (and the working folder it was given in).
+_given: dict[tuple[str, str, tuple[int, int]], LoadedModel] = {}
 
 
 @dataclass(frozen=True, eq=False)
@@ -30,6 +33,7 @@ class LoadedModel:
 
     ref: ModelRef
     functions: SchemeFunctions
+    stamp: tuple[int, int] = (0, 0)  # the state of its casadi/ folder when loaded
 
     @property
     def name(self) -> str:
@@ -68,6 +72,16 @@ def _stamp(folder: Path) -> tuple[int, int]:
     return (st.st_mtime_ns, st.st_ino)
 
 
+def _file(model: str | Path) -> tuple[int, int]:
+    """The state of a model file (or folder) given by its path: a file edited in the
+    process is resolved again."""
+    try:
+        st = os.stat(model)
+    except (OSError, ValueError):
+        return (0, 0)
+    return (st.st_mtime_ns, st.st_size)
+
+
 def load_model(
     model: str | Path | ModelRef | LoadedModel, build: Builder | None = None
 ) -> LoadedModel:
@@ -75,12 +89,18 @@ def load_model(
     generates a model file's missing cache entry (:func:`runtime.model_ref.resolve_model`)."""
     if isinstance(model, LoadedModel):
         return model
+    given = None if isinstance(model, ModelRef) else (str(model), os.getcwd(), _file(model))
+    hit = _given.get(given) if given is not None else None
+    if hit is not None and _stamp(Path(hit.ref.folder)) == hit.stamp:
+        return hit
     ref = model if isinstance(model, ModelRef) else resolve_model(model, build=build)
     key = (str(Path(ref.folder).resolve()), *_stamp(Path(ref.folder)))
     hit = _loaded.get(key)
     if hit is None or hit.ref.name != ref.name:
-        hit = LoadedModel(ref, load_scheme_functions(ref))
+        hit = LoadedModel(ref, load_scheme_functions(ref), key[1:])
         _loaded[key] = hit
+    if given is not None:
+        _given[given] = hit
     return hit
 
 

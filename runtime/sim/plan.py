@@ -143,8 +143,6 @@ def _check(plan: RunPlan) -> None:
     sc, lay = plan.scenario, plan.layout
     if plan.plant is not None and plan.backend != "python":
         raise _refuse(sc, f"a plant outside CasADi runs on --backend python, not {plan.backend}")
-    if plan.plant is not None and plan.models.order != 2:
-        raise _refuse(sc, "a plant outside CasADi takes accelerations (eq. 3): order-2 models")
     if plan.backend == "pil":
         if plan.paper is None:
             raise _refuse(

@@ -6,7 +6,7 @@ castor's motion: order 2 ``alpha (c, s) + beta r (-s, c)`` (eq. 3), order 1
 ``v (c, s) + w r (-s, c)`` (eq. 1); the rows of G are what that does to ``l`` (and, for
 l-psi, to ``psi = pi + atan2(e_y, e_x) - theta_i``, wrapped to ``(-pi, pi]`` as the
 generated relative state gives it). The laws are those of
-docs/kinematic.md and runtime/scheme_control.py, written again with the fuzzy oracle's
+docs/kinematic.md and runtime/control/law.py, written again with the fuzzy oracle's
 ``xi`` and NumPy's sums (equal to the product to rounding).
 """
 

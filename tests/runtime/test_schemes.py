@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 
 from runtime.base.errors import FormationError, InputFileError
+from runtime.control.law import follower_step_function
 from runtime.fuzzy import FuzzyConfig
 from runtime.imperfections import SensingSpec
 from runtime.ll_scheme import LL_CENTRES, SIN_GAMMA_MIN, ll_fuzzy_defaults
 from runtime.model_functions import load_scheme_functions
 from runtime.scenario import load_scenario, parse_scenario
-from runtime.scheme_control import follower_step_function
 from runtime.simulate import simulate, with_overrides
 from runtime.sliding_mode import ControllerConfig
 from runtime.step import robot_parameters
@@ -216,9 +216,9 @@ def test_feedforward_adds_the_leaders_nominal_coupling():
 
 
 def test_a_variant_the_laws_do_not_have_is_refused(monkeypatch):
-    import runtime.scheme_control as scm
+    import runtime.control.law as law
 
-    monkeypatch.setattr(scm, "SCHEME_VARIANTS", ("ra-smc",))  # a variant only the paper's law has
+    monkeypatch.setattr(law, "LAW_VARIANTS", ("ra-smc",))  # a variant only the paper's law has
     with pytest.raises(ValueError, match="not available for the l-l scheme"):
         follower_step_function(
             load_scheme_functions("l-l"), 1e-3, ControllerConfig(variant="smc"), FuzzyConfig()

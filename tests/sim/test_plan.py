@@ -116,3 +116,35 @@ def test_the_plan_builds_its_step_once():
     _, plan = _plan_parts()
     assert plan.step() is plan.step() and plan.step(integrate=False) is not plan.step()
     assert plan.team_plant() is plan.team_plant()
+
+
+class _EulerUnicycles:
+    """A kinematic plant (eq. 1) outside CasADi: poses ``3 x N``, one Euler step of ``T``."""
+
+    def __init__(self, T: float) -> None:
+        self.T, self.q = T, None
+
+    def reset(self, X0):
+        assert X0.shape[0] == 3
+        self.q = np.array(X0, dtype=float)
+
+    def step(self, U):
+        th = self.q[2]
+        self.q = self.q + self.T * np.vstack([U[0] * np.cos(th), U[0] * np.sin(th), U[1]])
+        return self.q.copy()
+
+    def stop_reason(self):
+        return None
+
+
+def test_a_kinematic_plant_outside_casadi_closes_the_loop_of_a_first_order_team():
+    sc = with_overrides(load_scenario("line-circle"), duration=0.1)
+    sc = dataclasses.replace(sc, model="kinematic")
+    run = simulate(sc, "ra-smc", progress=False, plant=_EulerUnicycles(sc.controller_period))
+    log, T = run.log, sc.controller_period
+    assert run.completed and log.n_samples == 100
+    q, u = log.q, log.u_plant.reshape(100, -1, 2)  # (n, N, 3), (n, N, 2)
+    th = q[:-1, :, 2]
+    step = np.stack([u[:-1, :, 0] * np.cos(th), u[:-1, :, 0] * np.sin(th), u[:-1, :, 1]], -1)
+    np.testing.assert_allclose(q[1:], q[:-1] + T * step, rtol=0, atol=1e-12)
+    assert float(np.max(np.abs(log.u[:, :, 0]))) > 0.01  # the followers' controllers act

@@ -74,13 +74,24 @@ def _chunks(plan: RunPlan, rec: Recording) -> Ending:
     return Ending(done)
 
 
+def team_state(measured: np.ndarray, before: np.ndarray, T: float) -> np.ndarray:
+    """The ``6 x N`` team state of what a plant returned: its ``6 x N`` state as it is, or
+    (a kinematic plant of eq. 1) its ``3 x N`` poses with the period's mean rates
+    ``(q_next - q) / T`` (the heading's change wrapped to ``(-pi, pi]``) as rows 3-5."""
+    if measured.shape[0] == 6:
+        return measured
+    change = measured - before[0:3]
+    change[2] = np.angle(np.exp(1j * change[2]))
+    return np.vstack([measured, change / T])
+
+
 def _external(plan: RunPlan, rec: Recording) -> Ending:
     """The controllers here, the plan's plant stepping the team (module docstring)."""
     assert plan.plant is not None
     ctrl = TeamController(plan)
     plant = plan.plant
     X = plan.X0
-    plant.reset(X)
+    plant.reset(X if plan.models.order == 2 else X[0:3])
     ctrl.reset(X)
     for n in range(plan.n_periods):
         U, rows = ctrl.period(X)
@@ -88,7 +99,7 @@ def _external(plan: RunPlan, rec: Recording) -> Ending:
         if bad is not None:
             return Ending(n, dataclasses.replace(bad, period=n))
         rec.keep(rows, n, 1)
-        X = np.asarray(plant.step(U), dtype=float)
+        X = team_state(np.asarray(plant.step(U), dtype=float), X, plan.period)
         why = plant.stop_reason()
         if why is not None:
             return Ending(n + 1, stop=Stop(why, (n + 1) * plan.period, None))

@@ -18,9 +18,11 @@ import numpy as np
 class Plant(Protocol):
     """The team's plant, stepped one controller period at a time.
 
-    States are ``(6, N)`` arrays, column ``j`` robot ``j`` (leader first, the followers in
-    the scenario's order): ``[x, y, theta, xdot, ydot, thetadot]``; inputs ``(2, N)``,
-    column ``j`` robot ``j``'s ``[alpha, beta]`` (eq. 3) after the scenario's bounds.
+    States are arrays with a column per robot (leader first, the followers in the
+    scenario's order): for a team of order 2 ``(6, N)``, ``[x, y, theta, xdot, ydot,
+    thetadot]``, and inputs ``(2, N)``, ``[alpha, beta]`` (eq. 3); for a team of order 1
+    (a kinematic plant, eq. 1) ``(3, N)`` poses and inputs ``[v, w]``. The inputs are the
+    controllers' after the scenario's ``[actuators]`` bounds.
     """
 
     def reset(self, X0: np.ndarray) -> None:
