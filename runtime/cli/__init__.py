@@ -57,6 +57,24 @@ def _export_c() -> ModuleType:
     return export_c
 
 
+def _export_py() -> ModuleType:
+    from runtime.cli import export_py
+
+    return export_py
+
+
+def _export_robotarium() -> ModuleType:
+    from runtime.cli import export_robotarium
+
+    return export_robotarium
+
+
+def _compare_run() -> ModuleType:
+    from runtime.cli import compare_run
+
+    return compare_run
+
+
 #: sub-command -> (its module, imported only when that command runs; one-line help).
 #: Each module defines ``add_arguments(parser)`` and ``run(args) -> int``.
 COMMANDS: dict[str, tuple[Callable[[], ModuleType], str]] = {
@@ -65,6 +83,12 @@ COMMANDS: dict[str, tuple[Callable[[], ModuleType], str]] = {
     "simulate": (_simulate, "simulate a scenario with one or all controllers"),
     "reproduce": (_reproduce, "audit + the paper's four scenarios + report"),
     "export-c": (_export_c, "export the follower controller as embedded C"),
+    "export-py": (_export_py, "export the follower controller as a NumPy-only Python module"),
+    "export-robotarium": (
+        _export_robotarium,
+        "export a scenario as an experiment for the Robotarium testbed",
+    ),
+    "compare-run": (_compare_run, "compare a Robotarium run's record with our simulation"),
     "animate": (_animate, "an MP4 or GIF of a run: the formation moving"),
     "campaign": (_campaign, "Monte Carlo robustness campaign on Dask (local or a cluster)"),
 }

@@ -74,6 +74,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="also write <scenario>_animation.mp4, the formation moving (R-A SMC, else the "
         "first controller run)",
     )
+    p.add_argument(
+        "--plant",
+        choices=("model", "robotarium"),
+        default="model",
+        help="model: the model's own plant (default); robotarium: the Robotarium's "
+        "simulator (rps: its Euler step, clipping and checks), the scenario's experiment "
+        "as `formation export-robotarium` writes it, in a process of its own",
+    )
+    p.add_argument(
+        "--barriers",
+        action="store_true",
+        help="with --plant robotarium: the Robotarium's barrier certificates on",
+    )
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
 
 
@@ -112,10 +125,18 @@ def _command(args: argparse.Namespace) -> str:
         parts.append("--no-figures")
     if args.animate:
         parts.append("--animate")
+    if args.plant != "model":
+        parts += ["--plant", args.plant]
+    if args.barriers:
+        parts.append("--barriers")
     return shlex.join(parts)
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.plant == "robotarium":
+        from runtime.cli.robotarium_plant import run_robotarium_plant
+
+        return run_robotarium_plant(args, _command(args))
     scenario = with_overrides(
         load_scenario(args.scenario), duration=args.duration, dt=args.dt, seed=args.seed
     )

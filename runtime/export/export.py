@@ -21,14 +21,14 @@ from runtime.base.owned_dir import owned_dir
 from runtime.ccode.reals import check_real
 from runtime.export.build import make
 from runtime.export.render import export_files
-from runtime.fsmc.defaults import controller_defaults
-from runtime.fsmc.model import load_controller_model
+from runtime.fsmc.defaults import ControllerDefaults, controller_defaults
+from runtime.fsmc.model import ControllerModel, load_controller_model
 from runtime.fsmc.scheme_model import load_scheme_controller_model
 from runtime.fsmc.struct_sizes import struct_sizes
 from runtime.model_ref import ModelRef, resolve_model
 from runtime.pil.firmware import check_target, firmware_files, missing_tools
 from runtime.scenario import load_scenario
-from runtime.scheme_models import load_scheme_functions
+from runtime.scheme_models import SchemeFunctions, load_scheme_functions
 
 
 @dataclass(frozen=True)
@@ -78,6 +78,40 @@ def export_c(
     check_real(real)
     if target is not None:
         check_target(target, real)
+    ref, funcs, fns, defaults = resolve_controller(model, scenario)
+    sc = defaults.scenario
+    if target is not None and (funcs.scheme, funcs.order) != ("l-psi", 2):
+        raise FormationError(
+            f"--target {target}: the firmware runs the l-psi controller of order 2; model "
+            f"{ref.label!r} is {funcs.scheme} of order {funcs.order}"
+        )
+    output = ""
+    with owned_dir(Path(out_dir), command=command, force=force) as tmp:
+        files = export_files(fns, defaults, real, command=command, target=target)
+        if target is not None:
+            files.update(firmware_files(fns, defaults))
+        for name, text in files.items():
+            with open(tmp / name, "w", encoding="utf-8", newline="\n") as handle:
+                handle.write(text)
+        if verify:
+            make(tmp, "selftest", build="build")
+            output = _run_selftest(tmp / "build" / "fsmc_selftest")
+            shutil.rmtree(tmp / "build")
+            if target is not None:
+                _build_firmware(tmp)
+    sizes = struct_sizes(real, defaults.fuzzy.n_levels)
+    return ExportResult(
+        Path(out_dir), ref.label, sc.name, real, tuple(sorted(files)), sizes, verify, output
+    )
+
+
+def resolve_controller(
+    model: str | Path | ModelRef | None, scenario: str | Path | None
+) -> tuple[ModelRef, SchemeFunctions, ControllerModel, ControllerDefaults]:
+    """The model and the scenario defaults of an export (:func:`export_c`'s rules):
+    ``scenario`` defaults to ``line-circle`` (``ll-triangle`` for an l-l model), ``model``
+    to the scenario's; with both, they must agree. An l-l or first-order model's golden
+    scenario is the given one with this model in its place."""
     ref = resolve_model(model) if model is not None else None
     funcs = load_scheme_functions(ref) if ref is not None else None
     ll = funcs is not None and funcs.scheme == "l-l"
@@ -97,11 +131,6 @@ def export_c(
                 f"whose `{key}` key names it"
             )
     assert funcs is not None
-    if target is not None and (funcs.scheme, funcs.order) != ("l-psi", 2):
-        raise FormationError(
-            f"--target {target}: the firmware runs the l-psi controller of order 2; model "
-            f"{ref.label!r} is {funcs.scheme} of order {funcs.order}"
-        )
     if funcs.scheme == "l-psi" and funcs.order == 2:
         fns = load_controller_model(ref)
     else:
@@ -111,25 +140,7 @@ def export_c(
             sc = dataclasses.replace(sc, model_ll=_model_key(ref))
         else:
             sc = dataclasses.replace(sc, model=_model_key(ref))
-    defaults = controller_defaults(sc, ll=ll)
-    output = ""
-    with owned_dir(Path(out_dir), command=command, force=force) as tmp:
-        files = export_files(fns, defaults, real, command=command, target=target)
-        if target is not None:
-            files.update(firmware_files(fns, defaults))
-        for name, text in files.items():
-            with open(tmp / name, "w", encoding="utf-8", newline="\n") as handle:
-                handle.write(text)
-        if verify:
-            make(tmp, "selftest", build="build")
-            output = _run_selftest(tmp / "build" / "fsmc_selftest")
-            shutil.rmtree(tmp / "build")
-            if target is not None:
-                _build_firmware(tmp)
-    sizes = struct_sizes(real, defaults.fuzzy.n_levels)
-    return ExportResult(
-        Path(out_dir), ref.label, sc.name, real, tuple(sorted(files)), sizes, verify, output
-    )
+    return ref, funcs, fns, controller_defaults(sc, ll=ll)
 
 
 def _build_firmware(folder: Path) -> None:

@@ -1,0 +1,1 @@
+"""Plants a run can close its loop on, behind one protocol (:mod:`runtime.sim.plants`)."""
