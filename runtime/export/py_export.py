@@ -23,6 +23,7 @@ from runtime.base.banner import banner, comment_text, template_label
 from runtime.base.names import c_identifier
 from runtime.base.owned_dir import owned_dir
 from runtime.base.templating import render
+from runtime.ccode.casadi_c import CASADI_VERSION
 from runtime.export.py_printer import CONVERSIONS, HELPERS, python_function
 from runtime.fsmc.codes import CODE, STEP_CHECKS
 from runtime.fsmc.defaults import ControllerDefaults
@@ -82,7 +83,7 @@ def numpy_module_source(
     rel_args = ", ".join(f'slots["{n}"]' for n in funcs.relative_state.name_in())
     code = {c.name: CODE[c.code].value for c in STEP_CHECKS}
     tool = (
-        f"runtime/export/py_printer.py over CasADi {ca.__version__} and {template_label(TEMPLATE)}"
+        f"runtime/export/py_printer.py over CasADi {CASADI_VERSION} and {template_label(TEMPLATE)}"
     )
     return render(
         TEMPLATE,

@@ -14,7 +14,9 @@ them; outputs are floats (1 x 1) or NumPy arrays of the output's shape.
 
 from __future__ import annotations
 
+import keyword
 import math
+import re
 
 import casadi as ca
 
@@ -169,6 +171,17 @@ def _constant(value: float) -> str:
     return repr(float(value))
 
 
+def _usable(ident: str) -> bool:
+    """Whether ``ident`` can name a printed function or argument without clashing."""
+    return (
+        ident.isidentifier()
+        and not keyword.iskeyword(ident)
+        and not ident.startswith("_")
+        and ident not in ("math", "np")
+        and re.fullmatch(r"[iow][0-9]+", ident) is None
+    )
+
+
 def python_function(f: ca.Function, name: str, doc: str) -> str:
     """The Python source of ``def name(<f's inputs>)`` computing ``f``'s outputs.
 
@@ -177,28 +190,32 @@ def python_function(f: ca.Function, name: str, doc: str) -> str:
     g = f if f.is_a("SXFunction") else f.expand()
     ins = [g.name_in(i) for i in range(g.n_in())]
     for ident in (name, *ins):
-        if not ident.isidentifier() or ident.startswith("_"):
-            raise FormationError(f"{ident!r} cannot name a generated Python function or argument")
+        if not _usable(ident):
+            raise FormationError(
+                f"function {f.name()!r}: {ident!r} cannot name a generated Python function or "
+                "argument (a Python identifier, not a keyword, not _..., math, np or a name "
+                "like w12, i3, o0 of the generated code)"
+            )
     lines = [f"def {name}({', '.join(ins)}):", f"    {doc!r}"]
-    for i, arg in enumerate(ins):
-        lines.append(f"    i{i} = _flat({arg}, {g.nnz_in(i)})")
+    for i, arg_name in enumerate(ins):
+        lines.append(f"    i{i} = _flat({arg_name}, {g.nnz_in(i)})")
     for i in range(g.n_out()):
         lines.append(f"    o{i} = [0.0] * {g.nnz_out(i)}")
     for k in range(g.n_instructions()):
         op = g.instruction_id(k)
-        out = g.instruction_output(k)
+        res = g.instruction_output(k)
         arg = g.instruction_input(k)
         if op == ca.OP_INPUT:
-            lines.append(f"    w{out[0]} = i{arg[0]}[{arg[1]}]")
+            lines.append(f"    w{res[0]} = i{arg[0]}[{arg[1]}]")
         elif op == ca.OP_OUTPUT:
-            lines.append(f"    o{out[0]}[{out[1]}] = w{arg[0]}")
+            lines.append(f"    o{res[0]}[{res[1]}] = w{arg[0]}")
         elif op == ca.OP_CONST:
-            lines.append(f"    w{out[0]} = {_constant(g.instruction_constant(k))}")
+            lines.append(f"    w{res[0]} = {_constant(g.instruction_constant(k))}")
         elif op in _BINARY:
             expr = _BINARY[op].format(a=f"w{arg[0]}", b=f"w{arg[1]}")
-            lines.append(f"    w{out[0]} = {expr}")
+            lines.append(f"    w{res[0]} = {expr}")
         elif op in _UNARY:
-            lines.append(f"    w{out[0]} = {_UNARY[op].format(a=f'w{arg[0]}')}")
+            lines.append(f"    w{res[0]} = {_UNARY[op].format(a=f'w{arg[0]}')}")
         else:
             raise FormationError(
                 f"function {f.name()!r}: the operation {_OP_NAMES.get(op, op)} has no Python "

@@ -197,5 +197,7 @@ class FormationLoop:
 
     def save(self, path: Any, **meta: Any) -> None:
         """The record as an NPZ file (the arrays of the loop and ``meta``)."""
-        extra = {k: np.asarray(v) for k, v in meta.items()}
-        np.savez(path, desired=self.desired, leaders=np.asarray(self.leaders), **self.rec, **extra)
+        arrays: dict[str, Any] = {"desired": self.desired, "leaders": np.asarray(self.leaders)}
+        arrays.update(self.rec)
+        arrays.update({k: np.asarray(v) for k, v in meta.items()})
+        np.savez(path, **arrays)
