@@ -65,7 +65,7 @@ LAYERS: tuple[Layer, ...] = (
         "export",
         ("runtime.export.*",),
         ("base", "ccode", "core", "fsmc", "backends"),
-        "formation export-c",
+        "formation export-c, export-py, export-robotarium, compare-run",
     ),
     Layer(
         "campaign",

@@ -1,5 +1,5 @@
 """``formation simulate --plant robotarium``: the scenario's experiment on the Robotarium's
-simulator, our controller in the loop (:mod:`runtime.sim.plants.robotarium`)."""
+simulator, our controller in the loop (:mod:`runtime.export.robotarium_run`)."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ from pathlib import Path
 from runtime.base.errors import FormationError
 from runtime.base.owned_dir import owned_dir
 from runtime.base.paths import display_path
+from runtime.export.robotarium_run import run_in_own_process
 from runtime.scenario import load_scenario
-from runtime.sim.plants.robotarium import run_in_own_process
 
 #: The record's name in the output folder (that of the exported experiment's).
 RECORD = "formation_record.npz"

@@ -105,7 +105,8 @@ def test_refusals_return_the_codes_of_fsmc_step(tmp_path: Path) -> None:
 def test_the_module_needs_numpy_only(tmp_path: Path) -> None:
     res = export_py(tmp_path / "k", model="kinematic")
     code = (
-        "import sys; sys.path.insert(0, '.'); sys.modules['casadi'] = None; sys.modules['runtime'] = None\n"
+        "import sys; sys.path.insert(0, '.')\n"
+        "sys.modules['casadi'] = None; sys.modules['runtime'] = None\n"
         f"import {res.module} as m\n"
         "r = m.Controller().step([0.5, 0.0, 1.57], [0.2, -0.3, 0.0], [0.25, 1.57])\n"
         "print(r.code, len(r.u))\n"

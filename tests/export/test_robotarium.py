@@ -20,7 +20,7 @@ from runtime.cli import main
 from runtime.export import robotarium_loop as lim
 from runtime.export.robotarium import export_robotarium
 from runtime.export.robotarium_record import compare_run, read_record, record_rms
-from runtime.sim.plants.robotarium import run_in_own_process
+from runtime.export.robotarium_run import run_in_own_process
 
 ROOT = Path(__file__).resolve().parents[2]
 #: what the testbed's Python has, at this project's pins
