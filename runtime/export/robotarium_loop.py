@@ -112,7 +112,8 @@ class FormationLoop:
 
     Each step (:meth:`commands`): the leader's reference ``[v, w]``; each follower's
     controller on the measured poses (a refused step, code != 0, stops that robot for the
-    step); the barrier certificate; :func:`limit_commands`. The commands the controllers
+    step); the barrier certificate on the followers' commands (the leader keeps its
+    reference, the formation's path); :func:`limit_commands`. The commands the controllers
     asked for, those sent, the codes, ``e_l = l - l^d``, ``e_psi = wrap(psi - psi^d)`` and
     which robots the barrier, the wheel limit and the arena guard changed are recorded."""
 
@@ -168,6 +169,7 @@ class FormationLoop:
         rec["u_controller"][n] = U
         if self.barrier is not None:
             B = np.asarray(self.barrier(U.copy(), poses.copy()), dtype=float)
+            B[:, 0] = U[:, 0]  # the leader keeps its reference: the formation's path
             rec["barrier_changed"][n] = np.any(np.abs(B - U) > BARRIER_TOLERANCE, axis=0)
             U = B
         U, wheels, arena = limit_commands(U, poses)

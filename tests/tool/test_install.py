@@ -261,6 +261,8 @@ def test_every_command_runs_from_the_installed_wheel_in_any_folder(installed, tm
             "Yc",
         ],
         "export-c": ["export-c", "--out", "Z"],
+        "export-py": ["export-py", "--model", "kinematic", "--out", "P"],
+        "export-robotarium": ["export-robotarium", "robotarium-line-circle", "--out", "R"],
         "animate": [
             "animate",
             "line-circle",
@@ -308,6 +310,8 @@ def test_every_command_runs_from_the_installed_wheel_in_any_folder(installed, tm
     for out in ("Y", "Yc"):
         assert {p.name for p in (work / out).iterdir()} >= {"metrics.json", "log-smc.npz"}
     assert (work / "Z" / "fsmc_controller.c").is_file()
+    assert (work / "P" / "fsmc_kinematic.py").is_file()
+    assert {p.name for p in (work / "R").iterdir()} >= {"main.py", "formation_loop.py"}
     assert (work / "W" / "report.md").is_file()
     assert (work / "W" / "line-circle" / "metrics.json").is_file()
     assert list((tmp_path / "cache").iterdir()), "the C backend caches in $FORMATION_CACHE"
