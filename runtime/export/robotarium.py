@@ -55,7 +55,7 @@ def _list(a: Any) -> str:
 
 
 def export_robotarium(
-    scenario: str | Path,
+    scenario: str | Path | Scenario,
     out_dir: Path,
     *,
     barriers: bool = False,

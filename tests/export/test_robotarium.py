@@ -172,3 +172,30 @@ def test_a_missing_simulator_is_refused_with_the_install_command(
     monkeypatch.setitem(sys.modules, "rps.robotarium", None)
     with pytest.raises(FormationError, match="pip install"):
         plant.RobotariumPlant()
+
+
+def test_names_reach_the_generated_python_escaped(tmp_path: Path) -> None:
+    """Past the scenario file's own check of names: a scenario named with quotes, a
+    newline and code; main.py and the module parse, the name round-trips as data, and
+    importing the module runs nothing of it."""
+    import ast
+    import dataclasses
+
+    from runtime.scenario import load_scenario
+
+    name = "x\"\"\"\n__import__('os').system('touch SENT')  # '''"
+    sc = dataclasses.replace(load_scenario("robotarium-line-circle"), name=name)
+    out = tmp_path / "exp"
+    export_robotarium(sc, out)
+    for fname in ("main.py", "fsmc_kinematic.py"):
+        tree = ast.parse((out / fname).read_text(encoding="utf-8"))
+        consts = [n.value for n in ast.walk(tree) if isinstance(n, ast.Constant)]
+        assert name in consts, fname
+        calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call)]
+        assert not any(getattr(c.func, "attr", "") == "system" for c in calls), fname
+    proc = subprocess.run(
+        [sys.executable, "-c", "import sys; sys.path.insert(0, '.'); import fsmc_kinematic"],
+        cwd=out, capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert not list(tmp_path.rglob("SENT"))
