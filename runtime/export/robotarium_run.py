@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from runtime.base.errors import FormationError
-from runtime.sim.plants.robotarium import RobotariumPlant, rps_robotarium
+from runtime.sim.plants.robotarium import INSTALL, RobotariumPlant, rps_robotarium
 
 
 class _CasadiController:
@@ -67,7 +67,12 @@ def run_closed_loop(scenario: str | Path, *, barriers: bool = False) -> tuple[An
 
     barrier = None
     if barriers:
-        from rps.utilities.barrier_certificates import create_unicycle_barrier_certificate
+        try:
+            from rps.utilities.barrier_certificates import create_unicycle_barrier_certificate
+        except ImportError:
+            raise FormationError(
+                f"the barrier certificates need rps and cvxopt: {INSTALL}"
+            ) from None
 
         barrier = create_unicycle_barrier_certificate()
     loop = FormationLoop(
