@@ -71,6 +71,8 @@ File layout (``runtime/scenarios/line-circle.toml`` is a complete example)::
     loss = 0.1                    # probability that a period's message is lost
     [actuators]                   # optional: every robot's input bounds at the plant
     limit = [2.0, 20.0]           # [alpha_max, beta_max]
+    plant = "model"               # or "mujoco"; with options: [plant] use = "mujoco" and
+                                  # [plant.mujoco] (runtime/sim/plants/options.py)
 
 Numbers: wherever a real number is expected, ``{pi = k}`` means ``k * pi``
 (so ``{pi = 0.75}`` is 3 pi / 4); integers are accepted as reals. A per-robot
@@ -113,6 +115,7 @@ from runtime.fuzzy import FuzzyConfig
 from runtime.imperfections import ActuatorSpec, CommunicationSpec, SensingSpec, Streams
 from runtime.leader import LeaderConfig, Reference, Signal
 from runtime.ll_scheme import FUZZY_KEY, LL_INPUT_NAMES, ll_fuzzy_defaults, ll_fuzzy_from_mapping
+from runtime.sim.plants.options import parse_plant
 from runtime.sliding_mode import ControllerConfig
 
 #: Folder of the scenario files shipped with the runtime.
@@ -183,6 +186,10 @@ class Scenario:
     source: str = ""
     #: The memberships of the l-l followers' FIS (``[fuzzy.l-l]``).
     fuzzy_ll: FuzzyConfig = field(default_factory=ll_fuzzy_defaults)
+    #: The plant the robots run on: "model" (eq. 3) or "mujoco" (:mod:`runtime.sim.plants`).
+    plant: str = "model"
+    #: ``[plant.mujoco]``, checked, as sorted ``(key, value)`` pairs.
+    plant_options: tuple = ()
 
     @property
     def has_ll(self) -> bool:
@@ -338,6 +345,7 @@ _TOP_KEYS = (
     "name", "section", "title", "model", "model_ll", "radius", "duration", "dt",
     "controller_period", "speed_limit", "leader", "followers", "disturbance", "delta",
     "controller", "fuzzy", "leader_controller", "sensing", "communication", "actuators",
+    "plant",
 )  # fmt: skip
 _NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 _MODEL_RE = re.compile(r"[^\x00-\x1f\x7f]+")  # a name or a path: printable, one line
@@ -386,6 +394,7 @@ def _scenario(data: dict, source: str) -> Scenario:
     if duration < period:
         raise top.error("duration", "must be at least one controller period")
     speed_limit = top.number("speed_limit", above=0.0) if "speed_limit" in top else None
+    plant, plant_options = parse_plant(top, radius, period)
 
     dist = top.table("disturbance", allowed=("leader", "follower"))
     pi_leader = _pi(dist.table("leader", allowed=_PI_KEYS), PAPER_LEADER_PI)
@@ -447,6 +456,8 @@ def _scenario(data: dict, source: str) -> Scenario:
         fuzzy=fuzzy_cfg,
         fuzzy_ll=fuzzy_ll,
         model_ll=model_ll,
+        plant=plant,
+        plant_options=plant_options,
         leader_controller=LeaderConfig.from_mapping(
             top.raw("leader_controller", {}), source=source, prefix="leader_controller"
         ),

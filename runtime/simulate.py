@@ -170,6 +170,11 @@ class Run:
     log: SimulationLog
     stop: Stop | None
     seconds: float
+    #: The plant the robots ran on: "model" (eq. 3) or "mujoco".
+    plant: str = "model"
+    #: A MuJoCo run's MJCF (:mod:`runtime.sim.plants.mjcf`) and its cost split.
+    mjcf: str | None = None
+    cost: dict | None = None
 
     @property
     def completed(self) -> bool:
@@ -309,6 +314,7 @@ def simulate(
     progress: bool = True,
     backend: str = "python",
     log_every: int = 1,
+    plant: str | None = None,
 ) -> Run:
     """Run ``scenario`` under controller ``variant`` and return the logged :class:`Run`.
 
@@ -320,7 +326,9 @@ def simulate(
     ``mps2-an386``) and the plant on the host. ``log_every = k`` keeps every k-th
     period in the log (large teams); the stop checks still see every period.
     ``model`` runs the scenario on another l-psi model (e.g. ``"kinematic"``); a team
-    of l-l followers or on a first-order model runs on :mod:`runtime.team`.
+    of l-l followers or on a first-order model runs on :mod:`runtime.team`. ``plant``
+    (default: the scenario's ``plant``) is ``"model"`` (eq. 3) or ``"mujoco"``: the team
+    on MuJoCo (:mod:`runtime.sim.plants`, the Python backend).
     """
     if int(log_every) != log_every or log_every < 1:
         raise FormationError(f"log_every must be a whole number >= 1, got {log_every}")
@@ -329,6 +337,7 @@ def simulate(
         raise FormationError(f"unknown backend {backend!r} (choose from {', '.join(BACKENDS)})")
     check_resources(scenario, every)
     scenario = with_model(scenario, model)
+    plant_name = _plant_name(scenario, plant, backend)
     # functions given by the caller are an l-psi model of order 2 (ModelFunctions)
     paper_team = (funcs is not None and not scenario.has_ll) or runs_on_paper_team(scenario)
     team = None if paper_team else load_team_models(scenario)
@@ -348,7 +357,14 @@ def simulate(
     bar = Progress(n_periods, f"{scenario.name} {variant}") if progress else None
     start = time.perf_counter()
     link_stop: Stop | None = None
-    if backend == "pil":
+    mjcf, cost = None, None
+    if plant_name == "mujoco":
+        from runtime.sim.plants.simulate import run_on_mujoco  # imports MuJoCo
+
+        done, problem, link_stop, mjcf, cost = run_on_mujoco(
+            scenario, cfg, funcs, team, n_periods, X, consts, delta, store, bar, every
+        )
+    elif backend == "pil":
         from runtime.pil import backend as pil  # the controllers on the emulated M4
 
         if funcs is None:
@@ -404,7 +420,20 @@ def simulate(
         delta=delta,
         lost=scenario.streams().lost_count(done)[::every],
     )
-    return Run(scenario.name, variant, log, stop, seconds)
+    return Run(scenario.name, variant, log, stop, seconds, plant_name, mjcf, cost)
+
+
+def _plant_name(scenario: Scenario, plant: str | None, backend: str) -> str:
+    """The plant of the run: ``plant`` or the scenario's, checked against the backend."""
+    name = scenario.plant if plant is None else plant
+    if name not in ("model", "mujoco"):
+        raise FormationError(f"unknown plant {name!r} (choose from model, mujoco)")
+    if name == "mujoco" and backend != "python":
+        raise FormationError(
+            f"plant 'mujoco' runs on the python backend (the controllers in CasADi, MuJoCo's "
+            f"own stepping); got --backend {backend}"
+        )
+    return name
 
 
 __all__ = ["Run", "Stop", "initial_state", "simulate", "with_overrides"]

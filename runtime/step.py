@@ -110,7 +110,9 @@ def robot_parameters(scenario: Scenario, delta: np.ndarray) -> np.ndarray:
     return np.array(cols, dtype=float).T
 
 
-def team_plant_function(scenario: Scenario, funcs: ModelFunctions) -> ca.Function:
+def team_plant_function(
+    scenario: Scenario, funcs: ModelFunctions, *, integrate: bool = True
+) -> ca.Function:
     """Everything of a period but the followers' controllers:
     ``team_plant(t, X[6 x N], ref[3], u_f[2 x F], P[9 x N], r) -> X_next, ref_next,
     u_leader[2], d[2F], U[2 x N], at_limit[N]``.
@@ -120,7 +122,9 @@ def team_plant_function(scenario: Scenario, funcs: ModelFunctions) -> ca.Functio
     component), the true ``d`` of eq. (8) of every follower (for the log) and RK4 of eq.
     (3) for the whole team with the inputs held. The Python backend calls it after the
     mapped controller step; the C backend calls its CasADi C after ``fsmc_step`` of every
-    follower. ``P`` holds the robots' parameters (:data:`ROBOT_ROWS`).
+    follower. ``P`` holds the robots' parameters (:data:`ROBOT_ROWS`). With
+    ``integrate=False`` ``X_next`` is ``X``: another plant (:mod:`runtime.sim.plants`)
+    moves the robots.
     """
     lay = team_layout(scenario)
     N, F = lay.n_robots, lay.n_followers
@@ -155,7 +159,7 @@ def team_plant_function(scenario: Scenario, funcs: ModelFunctions) -> ca.Functio
         pi_t[:, 1:],
         r,
     )
-    x_next = plant(t, X, U, Delta, amp, omega, phase)
+    x_next = plant(t, X, U, Delta, amp, omega, phase) if integrate else X
     outputs = [
         ca.densify(o) for o in (x_next, ref_step(t, ref), u_lead, ca.vec(d), U, ca.vec(at_limit))
     ]
@@ -196,7 +200,7 @@ def theta_norm_function(n_rules: int) -> ca.Function:
 
 
 def team_step_function(
-    scenario: Scenario, cfg: ControllerConfig, funcs: ModelFunctions
+    scenario: Scenario, cfg: ControllerConfig, funcs: ModelFunctions, *, integrate: bool = True
 ) -> ca.Function:
     """``team_step(t, X, ref, Theta, U_prev, V, H, P, x_d, r, e, arrive) -> X_next,
     ref_next, Theta_next, U_prev_next, V_next, H_next, logs``.
@@ -226,7 +230,7 @@ def team_step_function(
         funcs.relative_state, funcs.G_inv, T, cfg, scenario.fuzzy, nominal_d=nominal
     )
     ctrl_map = ctrl.map(F)
-    plant = team_plant_function(scenario, funcs)
+    plant = team_plant_function(scenario, funcs, integrate=integrate)
 
     t, X = ca.MX.sym("t"), ca.MX.sym("X", 6, N)
     ref, Theta = ca.MX.sym("ref", 3), ca.MX.sym("Theta", M, 2 * F)

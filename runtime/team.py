@@ -206,11 +206,14 @@ def _per_follower(block: ca.MX, refs: list[list[int]], n: int) -> ca.MX:
     return ca.horzcat(*[ca.horzcat(*[block[:, r[m]] for r in refs]) for m in range(n)])
 
 
-def scheme_team_plant_function(scenario: Scenario, models: TeamModels) -> ca.Function:
+def scheme_team_plant_function(
+    scenario: Scenario, models: TeamModels, *, integrate: bool = True
+) -> ca.Function:
     """``team_plant(t, X[6 x N], ref[3], u_f[2 x F], P, r) -> X_next, ref_next, u_leader[2],
     d[2F], U[2 x N], at_limit[N]`` (the signature of :func:`runtime.step.team_plant_function`)
     for any team: the leader's input, every input bounded, the true ``d`` of every follower
-    from its own model (for the log) and the team's plant over a period."""
+    from its own model (for the log) and the team's plant over a period (``integrate=False``:
+    none, ``X_next = X``, another plant moves the robots)."""
     lay = team_layout(scenario)
     N, F = lay.n_robots, lay.n_followers
     T = scenario.controller_period
@@ -246,7 +249,7 @@ def scheme_team_plant_function(scenario: Scenario, models: TeamModels) -> ca.Fun
             args += [block[:, idx] for idx in refs] + [block[:, ks]]
         d_parts[scheme] = funcs.uncertainty_d.map(len(fs))(*args, r)
     d = _reorder(d_parts, groups, F, 1)
-    x_next = plant(t, X, U, Delta, amp, omega, phase)
+    x_next = plant(t, X, U, Delta, amp, omega, phase) if integrate else X
     outputs = [
         ca.densify(o) for o in (x_next, ref_step(t, ref), u_lead, ca.vec(d), U, ca.vec(at_limit))
     ]
@@ -272,7 +275,7 @@ def check_c_team(scenario: Scenario, models: TeamModels) -> None:
 
 
 def scheme_team_step_function(
-    scenario: Scenario, cfg: ControllerConfig, models: TeamModels
+    scenario: Scenario, cfg: ControllerConfig, models: TeamModels, *, integrate: bool = True
 ) -> ca.Function:
     """``team_step(t, X, ref, Theta, U_prev, V, H, P, x_d, r, e, arrive) -> <state>_next,
     logs``: the signature and log outputs of :func:`runtime.step.team_step_function` for any
@@ -320,7 +323,7 @@ def scheme_team_step_function(
     d_hat = _reorder(pick["d_hat"], groups, F, 1)
     x_rel = _reorder(pick["x"], groups, F, 1)
     theta_next = _reorder({k: o["Theta_next"] for k, o in outs.items()}, groups, F, 2)
-    plant = scheme_team_plant_function(scenario, models)
+    plant = scheme_team_plant_function(scenario, models, integrate=integrate)
     x_next, ref_next, u_lead, d, U, at_limit = plant(t, X, ref, u_f, P, r)
     theta_norm = theta_norm_function(M).map(2 * F)(theta_next)
     outputs = [

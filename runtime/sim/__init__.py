@@ -1,0 +1,1 @@
+"""Simulation beyond the runner of :mod:`runtime.simulate`: the plants a team runs on."""
