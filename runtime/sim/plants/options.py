@@ -62,6 +62,11 @@ OPTION_DOCS: dict[str, tuple[str, str]] = {
         '"Euler" | "RK4" | "implicit" | "implicitfast"',
         "MuJoCo's integrator (Euler: semi-implicit, MuJoCo's default)",
     ),
+    "contact_time": (
+        "s",
+        "time constant of the contacts' soft constraint (MuJoCo's solref, critically "
+        "damped): smaller is stiffer; at least two physics steps",
+    ),
     "noslip_iterations": ("-", "MuJoCo's no-slip solver iterations (0: off; soft friction)"),
     "disturbance": (
         '"model" | "none"',
@@ -94,7 +99,7 @@ class MujocoOptions:
     armature: float = 1e-5
     wheel_friction: float = 1.0
     castor_friction: float = 0.0
-    torque_limit: float = 0.05
+    torque_limit: float = 0.04
     motor: bool = False
     torque_constant: float = 0.02
     resistance: float = 2.0
@@ -102,6 +107,7 @@ class MujocoOptions:
     voltage_limit: float = 6.0
     timestep: float | None = None
     substeps: int = 1
+    contact_time: float = 0.02
     noslip_iterations: int = 0
     integrator: str = "Euler"
     disturbance: str = "model"
@@ -133,6 +139,7 @@ class MujocoOptions:
 _NUMBERS = (
     "mass", "inertia", "wheel_radius", "track_width", "wheel_mass", "torque_limit",
     "torque_constant", "resistance", "back_emf", "voltage_limit", "slip_speed", "slip_time",
+    "contact_time",
 )  # fmt: skip
 
 
@@ -178,7 +185,13 @@ def parse_mujoco_options(
             raise t.error("substeps", f"is {values['substeps']}, timestep gives {n}")
         values["substeps"] = n
     opts = MujocoOptions(**(asdict(base) | values)).resolved(radius, controller_period)
-    assert opts.track_width is not None
+    assert opts.track_width is not None and opts.timestep is not None
+    if opts.contact_time < 2.0 * opts.timestep:
+        raise t.error(
+            "contact_time",
+            f"{opts.contact_time!r} s is less than two physics steps of {opts.timestep!r} s "
+            "(MuJoCo's contacts go unstable): raise it or the substeps",
+        )
     if opts.track_width > 2.0 * radius + 2.0 * opts.wheel_radius:
         raise t.error("track_width", f"{opts.track_width!r} m is wider than the robot")
     if 2.0 * opts.wheel_mass >= opts.mass:
