@@ -26,6 +26,8 @@ def scenario_metrics(runs: dict[str, Run]) -> dict:
                 "seconds": round(run.seconds, 3),
                 "simulated_time": float(run.log.t[-1]) if run.log.n_samples else 0.0,
                 "delta": run.delta.tolist(),
+                "plant": run.plant,
+                **({"cost": run.cost} if run.cost else {}),
             }
             for name, run in runs.items()
         },
@@ -43,7 +45,9 @@ def write_results(
     animate: bool = False,
 ) -> dict:
     """Logs, metrics.json and (optionally) the figures of one scenario into ``out``; with
-    ``animate``, ``<scenario>_animation.mp4`` of the ``ra-smc`` run (else the first).
+    ``animate``, ``<scenario>_animation.mp4`` of the ``ra-smc`` run (else the first); for
+    runs on MuJoCo, the team's MJCF as ``<scenario>-mujoco.xml`` (open it in MuJoCo's
+    viewer: ``python -m mujoco.viewer --mjcf=FILE``).
 
     ``out`` is usually the private folder of :func:`runtime.base.owned_dir.owned_dir`;
     ``shown_as`` is where it ends up, the folder ``metrics["files"]`` names.
@@ -55,6 +59,10 @@ def write_results(
     files = []
     for name, run in runs.items():
         files.append(run.log.to_npz(out / f"log-{name}.npz"))
+    mjcf = next((run.mjcf for run in runs.values() if run.mjcf), None)
+    if mjcf is not None:  # the team of a MuJoCo run (its Delta is every controller's)
+        files.append(out / f"{run.scenario}-mujoco.xml")
+        files[-1].write_text(mjcf)
     metrics = scenario_metrics(runs)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n")
     logs = {name: run.log for name, run in runs.items() if run.log.n_samples > 1}

@@ -361,9 +361,11 @@ def simulate(
     if plant_name == "mujoco":
         from runtime.sim.plants.simulate import run_on_mujoco  # imports MuJoCo
 
-        done, problem, link_stop, mjcf, cost = run_on_mujoco(
-            scenario, cfg, funcs, team, n_periods, X, consts, delta, store, bar, every
-        )
+        with _sigint_flag() as interrupted:
+            done, problem, link_stop, mjcf, cost = run_on_mujoco(
+                scenario, cfg, funcs, team, n_periods, X, consts, delta, store, bar, every,
+                interrupted,
+            )  # fmt: skip
     elif backend == "pil":
         from runtime.pil import backend as pil  # the controllers on the emulated M4
 
@@ -372,24 +374,24 @@ def simulate(
                 f"scenario {scenario.name!r}: the PIL backend runs l-psi teams of "
                 "second-order models; use --backend python or c"
             )
-        plant = plant_of(scenario, funcs)
+        plant_fn = plant_of(scenario, funcs)
         done, problem, link_stop = pil.run(
-            scenario, variant, funcs, plant, n_periods, X, ref, store, every, bar, P
+            scenario, variant, funcs, plant_fn, n_periods, X, ref, store, every, bar, P
         )
     elif backend == "c":
         from runtime import c_backend  # compiles on first use
 
         if team is None:
             assert funcs is not None
-            plant = plant_of(scenario, funcs)
+            plant_fn = plant_of(scenario, funcs)
             done, problem = c_backend.run(
-                scenario, variant, funcs, plant, n_periods, X, ref, store, every, bar, P
+                scenario, variant, funcs, plant_fn, n_periods, X, ref, store, every, bar, P
             )
         else:
             check_c_team(scenario, team)
-            plant = scheme_team_plant_function(scenario, team)
+            plant_fn = scheme_team_plant_function(scenario, team)
             done, problem = c_backend.run(
-                scenario, variant, team.lpsi, plant, n_periods, X, ref, store, every, bar, P,
+                scenario, variant, team.lpsi, plant_fn, n_periods, X, ref, store, every, bar, P,
                 team.ll,
             )  # fmt: skip
     else:

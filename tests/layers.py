@@ -44,9 +44,17 @@ LAYERS: tuple[Layer, ...] = (
     Layer("fsmc", ("runtime.fsmc.*",), ("base", "ccode", "core"), "the controller's C"),
     Layer(
         "backends",
-        ("runtime.c_backend", "runtime.simulate", "runtime.pil.*"),
+        (
+            "runtime.c_backend",
+            "runtime.simulate",
+            "runtime.pil.*",
+            "runtime.sim.plants.mjcf",
+            "runtime.sim.plants.mujoco",
+            "runtime.sim.plants.loop",
+            "runtime.sim.plants.simulate",
+        ),
         ("base", "ccode", "core", "fsmc"),
-        "the runner and its Python and C backends",
+        "the runner and its Python and C backends; the MuJoCo plant and its closed loop",
     ),
     Layer(
         "results",
@@ -110,6 +118,7 @@ RESTRICTED: dict[str, tuple[str, ...]] = {
 #: third-party packages -> the only modules that may import them.
 ONLY_IN: dict[str, tuple[str, ...]] = {
     "jinja2": ("runtime.base.templating",),
+    "mujoco": ("runtime.sim.plants.mujoco",),
 }
 
 #: the top-level packages of the project.

@@ -85,6 +85,7 @@ def _tasks(
                     f"{campaign.name}/g{d.point}-d{d.draw}.toml",
                     campaign.backend,
                     missing,
+                    campaign.plant,
                 )
             )
     return tasks, by_key
@@ -208,6 +209,8 @@ def run_campaign(
     of ``workers`` / ``scheduler``, started only when a row is missing)."""
     start = time.perf_counter()
     code = code_fingerprint()
+    if campaign.plant is not None:  # the plant is a part of what a run key stands for
+        code = f"{code}/plant={campaign.plant}"
     plan = list(draws(campaign))
     done = Progressed()
     with owned_dir(out, command=command, force=force) as staging:
@@ -277,6 +280,7 @@ def run_campaign(
                     "runs_per_second": done.computed / done.seconds if done.computed else None,
                     "workers": done.workers,
                     "backend": campaign.backend,
+                    "plant": campaign.plant,
                 },
             )
         )

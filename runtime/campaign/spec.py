@@ -9,6 +9,8 @@ Layout (``runtime/campaigns/robustness.toml`` is a complete example)::
     seed = 0                            # the campaign's root seed
     duration = 20.0                     # optional: the scenario's duration [s]
     backend = "c"                       # "c" (default) or "python"
+    plant = "mujoco"                    # optional: the scenario's plant instead ("model" or
+                                        # "mujoco", with backend = "python")
     compare = ["rms_l", "rms_psi"]      # metrics of the paired win rates (lower wins)
     worst = 5                           # worst draws listed per controller in the report
 
@@ -83,7 +85,7 @@ MAX_RUNS = 10_000_000
 
 _TOP = (
     "name", "scenario", "controllers", "draws", "seed", "duration", "backend", "compare",
-    "worst", "set", "vary", "grid", "success",
+    "worst", "set", "vary", "grid", "success", "plant",
 )  # fmt: skip
 
 
@@ -134,6 +136,8 @@ class Campaign:
     compare: tuple[str, ...] = DEFAULT_COMPARE
     worst: int = 5
     text: str = ""
+    #: The plant of every run ("model", "mujoco"), None: the scenario's own.
+    plant: str | None = None
 
     @property
     def scenario_name(self) -> str:
@@ -205,6 +209,9 @@ def parse_campaign(data: dict, source: str, *, text: str = "", base_dir: Path) -
     draws = top.integer("draws", minimum=1)
     seed = top.integer("seed", 0, minimum=0)
     backend = top.choice("backend", BACKENDS, "c")
+    plant = top.choice("plant", ("model", "mujoco")) if "plant" in top else None
+    if plant == "mujoco" and backend != "python":
+        raise top.error("plant", 'plant = "mujoco" runs on backend = "python"')
     fixed: dict[str, object] = {}
     if "duration" in top:
         fixed["duration"] = top.number("duration", above=0.0)
@@ -247,6 +254,7 @@ def parse_campaign(data: dict, source: str, *, text: str = "", base_dir: Path) -
         success=success,
         compare=compare,
         worst=top.integer("worst", 5, minimum=0),
+        plant=plant,
         text=text,
     )
     if campaign.n_runs > MAX_RUNS:

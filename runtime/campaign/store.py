@@ -27,7 +27,7 @@ from runtime.base.errors import FormationError
 
 RUNS = "runs.parquet"
 _INTS = ("point", "draw", "seed")
-_TEXT = ("run_key", "controller", "backend", "stop_reason", "error")
+_TEXT = ("run_key", "controller", "backend", "plant", "stop_reason", "error")
 
 
 def journal_dir(out: Path) -> Path:

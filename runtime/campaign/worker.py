@@ -43,6 +43,8 @@ class Task:
     backend: str
     #: (controller, run key) pairs
     runs: tuple[tuple[str, str], ...]
+    #: The plant of the runs (None: the scenario's ``plant``).
+    plant: str | None = None
 
 
 def functions(model: str) -> ModelFunctions:
@@ -82,6 +84,7 @@ def base_row(task: Task, controller: str, key: str) -> dict[str, object]:
         "seed": task.seed,
         "controller": controller,
         "backend": task.backend,
+        "plant": None,
         "completed": False,
         "stop_reason": None,
         "stop_time": None,
@@ -109,10 +112,13 @@ def run_draw(task: Task) -> list[dict[str, object]]:
     except Exception as exc:  # the draw's scenario cannot run: every controller's row says why
         return [base_row(task, c, k) | {"error": _error(exc)} for c, k in task.runs]
     for controller, key in task.runs:
-        row = base_row(task, controller, key)
+        row = base_row(task, controller, key) | {"plant": task.plant or scenario.plant}
         start = time.perf_counter()
         try:
-            run = simulate(scenario, controller, funcs, progress=False, backend=task.backend)
+            run = simulate(
+                scenario, controller, funcs, progress=False, backend=task.backend,
+                plant=task.plant,
+            )  # fmt: skip
             with np.errstate(all="ignore"):
                 metrics = follower_metrics(run.log) if run.log.n_samples > 1 else {}
             row |= {

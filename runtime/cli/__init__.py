@@ -51,6 +51,12 @@ def _campaign() -> ModuleType:
     return campaign
 
 
+def _export_mjcf() -> ModuleType:
+    from runtime.cli import export_mjcf
+
+    return export_mjcf
+
+
 def _export_c() -> ModuleType:
     from runtime.cli import export_c
 
@@ -65,6 +71,7 @@ COMMANDS: dict[str, tuple[Callable[[], ModuleType], str]] = {
     "simulate": (_simulate, "simulate a scenario with one or all controllers"),
     "reproduce": (_reproduce, "audit + the paper's four scenarios + report"),
     "export-c": (_export_c, "export the follower controller as embedded C"),
+    "export-mjcf": (_export_mjcf, "write a scenario's team as MuJoCo MJCF"),
     "animate": (_animate, "an MP4 or GIF of a run: the formation moving"),
     "campaign": (_campaign, "Monte Carlo robustness campaign on Dask (local or a cluster)"),
 }

@@ -61,6 +61,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "on an emulated Cortex-M4 (qemu-system-arm -M mps2-an386), the plant here",
     )
     p.add_argument(
+        "--plant",
+        choices=("model", "mujoco"),
+        help="the robots: model, eq. (3) (the scenario's default); mujoco: wheels, castors "
+        "and contacts on MuJoCo ([plant.mujoco] options; docs/physics.md); the team's MJCF "
+        "is written beside the logs",
+    )
+    p.add_argument(
         "--log-every",
         type=int,
         default=1,
@@ -102,6 +109,7 @@ def _command(args: argparse.Namespace) -> str:
         args.controller,
         "--backend",
         args.backend,
+        *(("--plant", args.plant) if args.plant else ()),
     ]
     for flag, value in (("--duration", args.duration), ("--dt", args.dt), ("--seed", args.seed)):
         if value is not None:
@@ -138,6 +146,7 @@ def run(args: argparse.Namespace) -> int:
                     progress=not args.json,
                     backend=args.backend,
                     log_every=args.log_every,
+                    plant=args.plant,
                 )
                 if runs[v].interrupted:  # Ctrl-C: --out stays as it was
                     raise _Interrupted(runs)

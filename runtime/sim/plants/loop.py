@@ -19,18 +19,19 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import Any, cast
 
 import casadi as ca
 import numpy as np
 
 from runtime.imperfections import Streams
+from runtime.log import row_counts
 from runtime.outcome import INTERRUPTED, Problem
 from runtime.progress import Progress
 from runtime.scenario import Scenario
 from runtime.sim.plants import Plant
-from runtime.log import row_counts
 from runtime.step import CONSTANTS, STATE, chunk_function, pack, split_logs, team_layout
 from runtime.team import chunk_problem
 
@@ -73,7 +74,7 @@ def run_closed_loop(
     store: dict[str, np.ndarray],
     bar: Progress | None,
     every: int,
-    interrupted: object = None,
+    interrupted: Callable[[], bool] | None = None,
 ) -> tuple[int, Problem | None, str | None, LoopCost]:
     """Run ``n_periods`` of ``step`` (built with ``integrate=False``) against ``plant``
     from ``state`` (its ``X``: the plant's state at ``t = 0``, which :meth:`Plant.reset`
@@ -104,11 +105,12 @@ def run_closed_loop(
     # CasADi's buffer interface: the step reads and writes these arrays in place
     n0, W = np.zeros(1), np.zeros(one.nnz_in(3))
     S_next, col = np.zeros(S.size), np.zeros(buf.shape[0])
-    mem, evaluate = one.buffer()
+    buffer, evaluate = one.buffer()
+    mem = cast(Any, buffer)  # the stubs know only the C++ overload with a size
     for i, arr in enumerate((n0, S, C, W)):
-        mem.set_arg(i, memoryview(arr))
-    mem.set_res(0, memoryview(S_next))
-    mem.set_res(1, memoryview(col))
+        mem.set_arg(i, memoryview(cast(Any, arr)))
+    mem.set_res(0, memoryview(cast(Any, S_next)))
+    mem.set_res(1, memoryview(cast(Any, col)))
     while done < n_periods and physics is None and problem is None:
         t0 = time.perf_counter()
         n0[0] = done
@@ -131,7 +133,7 @@ def run_closed_loop(
             held = 0
             if bar:
                 bar.update(done)
-            if problem is None and callable(interrupted) and interrupted():
+            if problem is None and interrupted is not None and interrupted():
                 problem = Problem(done, INTERRUPTED, None)
     cost.total = time.perf_counter() - start
     return done, problem, physics, cost

@@ -51,11 +51,9 @@ CONTACT, TIPPED, SLIP, NONFINITE_PHYSICS = "contact", "tipped", "slip", "nonfini
 def import_mujoco() -> Any:
     """The ``mujoco`` module, or a one-line refusal naming the install command."""
     try:
-        import mujoco
+        import mujoco  # type: ignore[import-untyped]
     except ImportError:
-        raise FormationError(
-            f"plant 'mujoco' needs the MuJoCo Python package: {INSTALL}"
-        ) from None
+        raise FormationError(f"plant 'mujoco' needs the MuJoCo Python package: {INSTALL}") from None
     return mujoco
 
 
@@ -262,7 +260,7 @@ class MujocoPlant:
                 "more armature)"
             )
         ncon = dat.ncon
-        if ncon:
+        if ncon and self.opts.stop_on_contact:
             g1, g2 = dat.contact.geom1[:ncon], dat.contact.geom2[:ncon]
             r1, r2 = self.geom_robot[g1], self.geom_robot[g2]
             hit = (r1 >= 0) & (r2 >= 0) & (r1 != r2)
@@ -284,8 +282,9 @@ class MujocoPlant:
         fwd = np.cos(X[2]) * X[3] + np.sin(X[2]) * X[4]
         v = np.vstack([fwd - half_b * X[5], fwd + half_b * X[5]])
         roll = rho * omega
-        ratio = np.abs(roll - v) / np.maximum.reduce([np.abs(roll), np.abs(v),
-                                                      np.full_like(v, self.opts.slip_speed)])
+        ratio = np.abs(roll - v) / np.maximum.reduce(
+            [np.abs(roll), np.abs(v), np.full_like(v, self.opts.slip_speed)]
+        )
         over = ratio > self.opts.max_slip
         self._slipping = np.where(over, self._slipping + CHECK_EVERY * self.period, 0.0)
         bad = self._slipping > self.opts.slip_time

@@ -73,6 +73,10 @@ OPTION_DOCS: dict[str, tuple[str, str]] = {
         "model: the scenario's pi of eq. (31) as a force m_true [pi_x, pi_y] and a torque "
         "J_true pi_theta at each chassis' centre of mass; none: no external force",
     ),
+    "stop_on_contact": (
+        "true/false",
+        "a contact between two robots' bodies stops the run (false: they push each other)",
+    ),
     "max_slip": (
         "-",
         "a wheel whose slip ratio |rho omega - v| / max(|rho omega|, |v|, slip_speed) "
@@ -111,6 +115,7 @@ class MujocoOptions:
     noslip_iterations: int = 0
     integrator: str = "Euler"
     disturbance: str = "model"
+    stop_on_contact: bool = True
     max_slip: float = 0.5
     slip_time: float = 0.5
     slip_speed: float = 0.05
@@ -161,8 +166,9 @@ def parse_mujoco_options(
         values["max_slip"] = t.number("max_slip", above=0.0)
     if "max_tilt" in t:
         values["max_tilt"] = t.number("max_tilt", above=0.0, at_most=math.pi / 2)
-    if "motor" in t:
-        values["motor"] = t.boolean("motor")
+    for key in ("motor", "stop_on_contact"):
+        if key in t:
+            values[key] = t.boolean(key)
     if "substeps" in t:
         values["substeps"] = t.integer("substeps", minimum=1)
     if "noslip_iterations" in t:
@@ -211,7 +217,6 @@ def parse_plant(top: Table, radius: float, controller_period: float) -> tuple[st
     name = t.choice("use", PLANTS, "mujoco" if "mujoco" in t else "model")
     if "mujoco" not in t:
         return name, ()
-    parse_mujoco_options(t.raw("mujoco"), top.source, radius, controller_period)
-    raw_opts = t.raw("mujoco")
-    assert isinstance(raw_opts, Mapping)
+    raw_opts = t.table("mujoco", allowed=tuple(OPTION_DOCS)).data
+    parse_mujoco_options(raw_opts, top.source, radius, controller_period)
     return name, tuple(sorted(raw_opts.items()))

@@ -9,7 +9,7 @@ the team of :func:`runtime.sim.plants.mujoco.mujoco_team` and
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
@@ -36,22 +36,20 @@ def run_on_mujoco(
     store: dict[str, np.ndarray],
     bar: Progress | None,
     every: int,
+    interrupted: Callable[[], bool],
 ) -> tuple[int, Problem | None, Stop | None, str, dict]:
     """Run the scenario's team on MuJoCo; returns (periods logged, a controller-side
     problem, the physics' stop, the MJCF, the cost split of
-    :class:`runtime.sim.plants.loop.LoopCost`)."""
-    from runtime.simulate import _sigint_flag  # the runner's Ctrl-C flag
-
+    :class:`runtime.sim.plants.loop.LoopCost`); ``interrupted`` is polled for Ctrl-C."""
     if funcs is not None:
         step = team_step_function(scenario, cfg, funcs, integrate=False)
     else:
         assert team is not None
         step = scheme_team_step_function(scenario, cfg, team, integrate=False)
     plant = mujoco_team(scenario, delta)
-    with _sigint_flag() as interrupted:
-        done, problem, physics, cost = run_closed_loop(
-            step, scenario, plant, n_periods, initial_step_state(scenario, X0), consts, store,
-            bar, every, interrupted,
-        )  # fmt: skip
+    done, problem, physics, cost = run_closed_loop(
+        step, scenario, plant, n_periods, initial_step_state(scenario, X0), consts, store,
+        bar, every, interrupted,
+    )  # fmt: skip
     stop = Stop(physics, done * scenario.controller_period, None) if physics else None
     return done, problem, stop, plant.xml, cost.to_json()
