@@ -202,6 +202,7 @@ def simulate_scenario(
     model_functions: ModelFunctions | None = None,
     log_every: int = 1,
     progress: bool = False,
+    plant: str | None = None,
 ) -> Run:
     """Simulate one scenario under one controller.
 
@@ -222,12 +223,16 @@ def simulate_scenario(
         Keep every k-th controller period in the log.
     progress : bool
         Print a progress bar on stderr.
+    plant : {"model", "mujoco"}, optional
+        The robots (default: the scenario's ``plant``): ``"model"``, eq. (3);
+        ``"mujoco"``, wheels, castors and contacts on MuJoCo (docs/physics.md; the Python
+        backend; the run's ``.mjcf`` is the team's MJCF, ``.cost`` where its time went).
 
     Returns
     -------
     Run
         ``.log`` (a :class:`SimulationLog`), ``.stop`` (None when it completed, else the
-        reason, time and follower), ``.seconds``.
+        reason, time and follower), ``.seconds``, ``.plant``.
 
     Examples
     --------
@@ -249,6 +254,7 @@ def simulate_scenario(
         progress=progress,
         backend=backend,
         log_every=log_every,
+        plant=plant,
     )
 
 

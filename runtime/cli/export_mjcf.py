@@ -27,13 +27,28 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--force", action="store_true", help="replace --out if it exists")
     p.add_argument("--seed", type=int, metavar="N", help="seed of the Delta draws (eq. 30)")
+    p.add_argument(
+        "--options",
+        action="store_true",
+        help="print the scenario's [plant.mujoco] options, defaults filled in, and write "
+        "nothing (docs/physics.md says what each means)",
+    )
     p.add_argument("--json", action="store_true", help="print what was written as JSON")
 
 
 def run(args: argparse.Namespace) -> int:
     from runtime.sim.plants.mjcf import mujoco_options, team_mjcf
+    from runtime.sim.plants.options import OPTION_DOCS
 
     scenario = with_overrides(load_scenario(args.scenario), seed=args.seed)
+    if args.options:
+        opts = mujoco_options(scenario).to_json()
+        if args.json:
+            print(json.dumps({k: opts[k] for k in OPTION_DOCS}, indent=2))
+        else:
+            for key in OPTION_DOCS:
+                print(f"{key} = {json.dumps(opts[key])}")
+        return 0
     out: Path = args.out or Path(f"{scenario.name}-mujoco.xml")
     if out.exists() and not args.force:
         raise FormationError(f"{display_path(out)} exists; give --force to replace it")

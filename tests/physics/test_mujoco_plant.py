@@ -20,7 +20,7 @@ from runtime.sim.plants.mujoco import (  # noqa: E402
     mujoco_team,
     wheel_torques,
 )
-from runtime.simulate import initial_state, simulate  # noqa: E402
+from runtime.simulate import Run, initial_state, simulate  # noqa: E402
 
 #: The ideal robot of the cross-check: (almost) massless wheels without armature,
 #: frictionless castors, wheels that do not slip (friction 10, MuJoCo's no-slip solver,
@@ -43,7 +43,7 @@ disturbance = "none"
 #: Bound of the cross-check on |l_mujoco - l_eq3| over 5 s [m] (docs/physics.md): what is
 #: left is the ideal robot's residual wheel inertia (about 1.5 % of m and 2 % of J, a
 #: Delta of that size), the soft contacts' creep and MuJoCo's semi-implicit Euler against
-#: RK4 (a position lag of half a step, 1e-3 s); measured 6.7e-5 m.
+#: RK4 (a lag of half a step); measured: `python tests/physics/test_mujoco_plant.py`.
 CROSS_CHECK_BOUND = 1e-3
 
 
@@ -63,10 +63,16 @@ def _line_circle_steady(duration: float, extra: str) -> str:
     return text + extra
 
 
-def test_cross_check_ideal_robot_agrees_with_eq3() -> None:
+def cross_check() -> tuple[Run, Run]:
+    """The ideal robot's 5 s and eq. (3)'s, from the same scenario."""
     scenario = parse_scenario(_line_circle_steady(5.0, IDEAL), str(scenario_path("line-circle")))
     physics = simulate(scenario, "ra-smc", progress=False)
     model = simulate(scenario, "ra-smc", progress=False, plant="model")
+    return physics, model
+
+
+def test_cross_check_ideal_robot_agrees_with_eq3() -> None:
+    physics, model = cross_check()
     assert physics.plant == "mujoco" and model.plant == "model"
     assert physics.stop is None and model.stop is None
     assert physics.log.n_samples == model.log.n_samples == 5000
@@ -232,3 +238,12 @@ def test_without_mujoco_the_plant_is_refused_in_one_line(monkeypatch: pytest.Mon
         import_mujoco()
     message = str(err.value)
     assert "\n" not in message and "pip install mujoco==" in message
+
+
+if __name__ == "__main__":  # docs/physics.md: the cross-check's numbers
+    physics, model = cross_check()
+    gap = np.abs(physics.log.l - model.log.l).max(axis=0)
+    psi = np.abs(physics.log.psi - model.log.psi).max(axis=0)
+    print(f"max |l on MuJoCo - l of the model| per follower [m]: {gap[0]:.2e} {gap[1]:.2e}")
+    print(f"max |psi on MuJoCo - psi of the model| per follower [rad]: {psi[0]:.2e} {psi[1]:.2e}")
+    print(f"bound [m]: {CROSS_CHECK_BOUND:.0e}")

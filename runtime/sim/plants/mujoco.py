@@ -227,16 +227,30 @@ class MujocoPlant:
         r00 = 1 - 2 * (w2 * w2 + w3 * w3)
         r10 = 2 * (w1 * w2 + w0 * w3)
         r20 = 2 * (w1 * w3 - w0 * w2)
-        b = v[:, 3:6]
-        wb = np.cross(q[:, 4:7], b)
-        wb = b + 2 * (w0[:, None] * wb + np.cross(q[:, 4:7], wb))  # rotate by the quaternion
+        b0, b1, b2 = v[:, 3], v[:, 4], v[:, 5]
+        # omega in the world frame: R b, R the quaternion's rotation (its rows below)
+        wx = (
+            (1 - 2 * (w2 * w2 + w3 * w3)) * b0
+            + 2 * (w1 * w2 - w0 * w3) * b1
+            + 2 * (w1 * w3 + w0 * w2) * b2
+        )
+        wy = (
+            2 * (w1 * w2 + w0 * w3) * b0
+            + (1 - 2 * (w1 * w1 + w3 * w3)) * b1
+            + 2 * (w2 * w3 - w0 * w1) * b2
+        )
+        wz = (
+            2 * (w1 * w3 - w0 * w2) * b0
+            + 2 * (w2 * w3 + w0 * w1) * b1
+            + (1 - 2 * (w1 * w1 + w2 * w2)) * b2
+        )
         raw = np.arctan2(r10, r00)
         th = self._theta + np.remainder(raw - self._theta + np.pi, 2 * np.pi) - np.pi
         self._theta = th
         ox, oy, oz = d * r00, d * r10, d * r20  # R [d, 0, 0]
-        thd = wb[:, 2]
-        vx = v[:, 0] + wb[:, 1] * oz - thd * oy
-        vy = v[:, 1] + thd * ox - wb[:, 0] * oz
+        thd = wz
+        vx = v[:, 0] + wy * oz - thd * oy
+        vy = v[:, 1] + thd * ox - wx * oz
         c, s = np.cos(th), np.sin(th)
         X = self._X
         X[0] = q[:, 0] + ox - d * c
