@@ -61,13 +61,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "on an emulated Cortex-M4 (qemu-system-arm -M mps2-an386), the plant here",
     )
     p.add_argument(
-        "--plant",
-        choices=("model", "mujoco"),
-        help="the robots: model, eq. (3) (the scenario's default); mujoco: wheels, castors "
-        "and contacts on MuJoCo ([plant.mujoco] options; docs/physics.md); the team's MJCF "
-        "is written beside the logs",
-    )
-    p.add_argument(
         "--log-every",
         type=int,
         default=1,
@@ -80,6 +73,22 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="also write <scenario>_animation.mp4, the formation moving (R-A SMC, else the "
         "first controller run)",
+    )
+    p.add_argument(
+        "--plant",
+        choices=("model", "mujoco", "robotarium"),
+        default=None,
+        help="model: the model's own plant (the default, unless the scenario's `plant` says "
+        "otherwise); mujoco: wheels, castors and contacts on MuJoCo ([plant.mujoco] "
+        "options; docs/physics.md), the team's MJCF written beside the logs; robotarium: "
+        "the Robotarium's simulator (rps: its Euler step, clipping and checks), the "
+        "scenario's experiment as `formation export-robotarium` writes it, in a process of "
+        "its own",
+    )
+    p.add_argument(
+        "--barriers",
+        action="store_true",
+        help="with --plant robotarium: the Robotarium's barrier certificates on",
     )
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
 
@@ -109,7 +118,6 @@ def _command(args: argparse.Namespace) -> str:
         args.controller,
         "--backend",
         args.backend,
-        *(("--plant", args.plant) if args.plant else ()),
     ]
     for flag, value in (("--duration", args.duration), ("--dt", args.dt), ("--seed", args.seed)):
         if value is not None:
@@ -120,10 +128,18 @@ def _command(args: argparse.Namespace) -> str:
         parts.append("--no-figures")
     if args.animate:
         parts.append("--animate")
+    if args.plant is not None:
+        parts += ["--plant", args.plant]
+    if args.barriers:
+        parts.append("--barriers")
     return shlex.join(parts)
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.plant == "robotarium":
+        from runtime.cli.robotarium_plant import run_robotarium_plant
+
+        return run_robotarium_plant(args, _command(args))
     scenario = with_overrides(
         load_scenario(args.scenario), duration=args.duration, dt=args.dt, seed=args.seed
     )

@@ -1,1 +1,1 @@
-"""Simulation beyond the runner of :mod:`runtime.simulate`: the plants a team runs on."""
+"""Plants a run can close its loop on, behind one protocol (:mod:`runtime.sim.plants`)."""
