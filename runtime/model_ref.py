@@ -27,9 +27,9 @@ every file the manifest lists. A missing entry is generated on first use by the
 ``build`` callable of :func:`resolve_model` (the command line passes the derivation:
 the runtime never imports SymPy), with one line on stderr; a corrupt or half-built
 entry is rebuilt with one line. The build holds an exclusive lock on the entry
-(``fcntl.flock`` on ``models/.<key>.lock``; a second process waits for it and then
-finds the entry sound), writes into a private staging folder and renames it into
-place, so no process ever sees a half-written entry.
+(``fcntl.flock`` on ``models/.<key>.lock``; a second process waits for it, at most
+:data:`LOCK_SECONDS`, and then finds the entry sound), writes into a private staging
+folder and renames it into place, so no process ever sees a half-written entry.
 """
 
 from __future__ import annotations
@@ -42,6 +42,7 @@ import re
 import shutil
 import sys
 import tempfile
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -213,11 +214,28 @@ def _say(message: str) -> None:
     print(f"formation: {message}", file=sys.stderr)
 
 
+#: Seconds to wait for another process generating the same model (a large model's
+#: derivation takes minutes); then the command stops with an error naming the lock.
+LOCK_SECONDS = 900.0
+
+
 @contextmanager
 def _locked(path: Path) -> Iterator[None]:
-    """An exclusive lock on ``path`` (created), waiting for another holder."""
+    """An exclusive lock on ``path`` (created), waiting up to :data:`LOCK_SECONDS` for
+    another holder."""
     with open(path, "a", encoding="utf-8") as handle:
-        fcntl.flock(handle, fcntl.LOCK_EX)
+        deadline = time.monotonic() + LOCK_SECONDS
+        while True:
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() > deadline:
+                    raise FormationError(
+                        f"another formation process has held {path} for {LOCK_SECONDS:g} s "
+                        "(it is generating this model); try again when it has finished"
+                    ) from None
+                time.sleep(0.1)
         try:
             yield
         finally:

@@ -6,9 +6,10 @@
   worker processes (default: one per core), one thread each; its scheduler, its
   workers, their nannies and every dashboard listen on 127.0.0.1 only, on ports the
   system picks (``host="127.0.0.1"``, ``dashboard_address="127.0.0.1:0"``,
-  ``worker_dashboard_address="127.0.0.1:0"``); a draw whose worker dies is tried on
-  one more worker (:data:`ALLOWED_FAILURES`), then recorded as failed rows; the cluster
-  ends with the block;
+  ``worker_dashboard_address="127.0.0.1:0"``); every worker has :data:`START_SECONDS`
+  to start (then the start is an error); a draw whose worker dies is tried on one more
+  worker (:data:`ALLOWED_FAILURES`), then recorded as failed rows; the cluster ends
+  with the block;
 - with ``scheduler = "tcp://HOST:PORT"``, of that cluster unchanged (started with
   ``dask scheduler`` / ``dask worker``, or by dask-jobqueue); it waits for a first worker
   and checks that the workers can import this tool.
@@ -37,9 +38,14 @@ ALLOWED_FAILURES = 1
 #:   ``MALLOC_TRIM_THRESHOLD_``: setting it turns off glibc's adaptive mmap threshold, so
 #:   every run's log buffers (~10 MB for 20 s) would be mapped and faulted in afresh
 #:   (+14 ms, ~20 %, per 20 s line-circle run, measured);
-#: - no statistical profiler in the workers (a diagnostic that samples every 10 ms).
+#: - no statistical profiler in the workers (a diagnostic that samples every 10 ms);
+#: - a worker that died is started again by its nanny only: the cluster's own closing of
+#:   a nanny whose worker has not joined again within ``lost-worker-timeout`` (15 s by
+#:   default, from each death: it fired while a nanny was starting its worker again
+#:   after a later death, and left the cluster without workers) is put off for good.
 LOCAL_CONFIG = {
     "distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
+    "distributed.deploy.lost-worker-timeout": "3650 days",
     "distributed.nanny.pre-spawn-environ": {
         "OMP_NUM_THREADS": 1,
         "MKL_NUM_THREADS": 1,
@@ -49,6 +55,16 @@ LOCAL_CONFIG = {
 }
 #: Seconds to wait for an existing cluster's first worker.
 WAIT_FOR_WORKERS = 60.0
+#: Seconds a local worker process may take to start and join its scheduler (at the
+#: cluster's start and when its nanny starts it again after it died): a fresh Python
+#: process importing Dask, NumPy and CasADi takes ~3 s on a quiet core and several
+#: times that beside other work. A worker that is not up by then makes the cluster's
+#: start an error (:func:`connect`) and, after a death, leaves its draws to
+#: :class:`runtime.campaign.execute.Liveness`.
+START_SECONDS = 300.0
+#: Seconds for a probe run on every worker of an existing cluster, and for closing a
+#: local cluster.
+CALL_SECONDS = 60.0
 
 
 def default_workers() -> int:
@@ -85,22 +101,35 @@ def connect(workers: int | None = None, scheduler: str | None = None) -> Iterato
         n = default_workers() if workers is None else workers
         if n < 1:
             raise FormationError(f"--workers must be >= 1, got {n}")
+        slow = FormationError(
+            f"the local Dask workers did not start within {START_SECONDS:g} s "
+            "(the machine is overloaded: try fewer --workers)"
+        )
+        # the settings hold while the cluster lives: some are read when a worker dies
         with dask.config.set(LOCAL_CONFIG):
-            cluster = LocalCluster(
-                n_workers=n,
-                threads_per_worker=1,
-                processes=True,
-                host=LOCALHOST,
-                dashboard_address=f"{LOCALHOST}:0",
-                worker_dashboard_address=f"{LOCALHOST}:0",
-                silence_logs=logging.ERROR,
-            )
-        try:
-            with Client(cluster) as client:
-                client.register_plugin(IgnoreCtrlC())
-                yield client
-        finally:
-            cluster.close()
+            try:
+                cluster = LocalCluster(
+                    n_workers=n,
+                    threads_per_worker=1,
+                    processes=True,
+                    host=LOCALHOST,
+                    dashboard_address=f"{LOCALHOST}:0",
+                    worker_dashboard_address=f"{LOCALHOST}:0",
+                    silence_logs=logging.ERROR,
+                    death_timeout=START_SECONDS,
+                )
+            except TimeoutError:
+                raise slow from None
+            try:
+                with Client(cluster) as client:
+                    try:
+                        client.wait_for_workers(n, timeout=START_SECONDS)
+                    except TimeoutError:
+                        raise slow from None
+                    client.register_plugin(IgnoreCtrlC())
+                    yield client
+            finally:
+                cluster.close(timeout=CALL_SECONDS)
         return
     if not scheduler.startswith(("tcp://", "tls://", "inproc://", "ucx://")):
         raise FormationError(f"--scheduler {scheduler!r}: expected an address tcp://HOST:PORT")
@@ -117,7 +146,11 @@ def connect(workers: int | None = None, scheduler: str | None = None) -> Iterato
                 "(start one with `dask worker " + scheduler + "`)"
             ) from None
         try:
-            client.run(_probe)
+            client.run(_probe, callback_timeout=CALL_SECONDS)
+        except TimeoutError:
+            raise FormationError(
+                f"--scheduler {scheduler}: the workers did not answer within {CALL_SECONDS:g} s"
+            ) from None
         except ImportError as exc:
             raise FormationError(
                 f"--scheduler {scheduler}: a worker cannot import formation-smc ({exc}); "

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from runtime.base.owned_dir import owned_dir
-from runtime.campaign.cluster import connect
+from runtime.campaign.cluster import START_SECONDS, connect
 from runtime.campaign.plan import Draw, code_fingerprint, draws
 from runtime.campaign.progress import CampaignProgress
 from runtime.campaign.spec import Campaign
@@ -42,6 +42,9 @@ FLUSH_SECONDS = 10.0
 SUMMARY = "summary.json"
 REPORT = "report.html"
 WORST_DIR = "worst"
+#: Seconds to wait for the thread importing the report's modules (then the import is
+#: done, or fails with its error, where the report is written).
+REPORT_IMPORT_SECONDS = 120.0
 
 
 @dataclass
@@ -100,6 +103,17 @@ def _died(task: Task, exc: BaseException) -> list[dict[str, object]]:
 MAX_CHUNK = 32
 #: At least this many tasks per worker, for the load balance at the end.
 TASKS_PER_WORKER = 8
+#: Seconds the cluster may be without a worker while draws wait (a local worker that
+#: died is started again within :data:`runtime.campaign.cluster.START_SECONDS`); then
+#: the draws not yet run are failed rows.
+NO_WORKER_SECONDS = START_SECONDS
+#: Seconds between two checks that the cluster has a worker.
+LIVENESS_SECONDS = 1.0
+#: Seconds between two looks at the futures that ended.
+POLL_SECONDS = 0.05
+#: Seconds to fetch a finished chunk's rows from its worker (a chunk whose rows cannot
+#: be fetched is one whose worker died).
+RESULT_SECONDS = 120.0
 
 
 def chunks(tasks: list[Task], workers: int) -> list[list[Task]]:
@@ -118,6 +132,53 @@ def run_chunk(
     return [row for task in tasks for row in run(task)]
 
 
+class ClusterLost(Exception):
+    """The cluster has had no worker for :data:`NO_WORKER_SECONDS` while draws waited."""
+
+
+class Liveness:
+    """Whether the Dask cluster of ``client`` still has a worker, checked at most every
+    :data:`LIVENESS_SECONDS`: :meth:`check` raises :class:`ClusterLost` once no worker
+    has been alive for ``grace`` seconds (nannies that could not restart their dead
+    workers, an external cluster whose workers all left)."""
+
+    def __init__(self, client: object, grace: float) -> None:
+        self.client = client
+        self.grace = grace
+        self._checked = -math.inf
+        self._since: float | None = None
+
+    def check(self) -> None:
+        now = time.monotonic()
+        if now - self._checked < LIVENESS_SECONDS:
+            return
+        self._checked = now
+        try:
+            alive = _n_workers(self.client) > 0
+        except Exception:  # the scheduler is gone: no worker will run anything
+            alive = False
+        if alive:
+            self._since = None
+        elif self._since is None:
+            self._since = now
+        elif now - self._since >= self.grace:
+            raise ClusterLost(
+                f"the Dask cluster has had no worker for {self.grace:g} s (its workers "
+                "died and none was started again); --retry-failed runs this draw again"
+            )
+
+
+def _next(pending: object, alive: Liveness) -> object | None:
+    """The next future of the :class:`distributed.as_completed` ``pending`` to end (None
+    when none is left), checking ``alive`` while it waits."""
+    while not pending.has_ready():  # type: ignore[attr-defined]
+        if pending.is_empty():  # type: ignore[attr-defined]
+            return None
+        alive.check()
+        time.sleep(POLL_SECONDS)
+    return next(pending)  # type: ignore[call-overload]
+
+
 def execute(
     client: object,
     tasks: list[Task],
@@ -129,45 +190,53 @@ def execute(
     gets each chunk's rows as it ends. A chunk whose worker died is run again one draw
     per Dask task; a draw that fails so is run once more at the end, alone on the
     cluster (a draw queued on a worker that another draw killed counts as failed there
-    too), so only a draw that kills its worker by itself becomes failed rows."""
+    too), so only a draw that kills its worker by itself becomes failed rows. Nothing
+    waits without a bound: a cluster left without a worker for :data:`NO_WORKER_SECONDS`
+    (:class:`Liveness`) makes every draw not yet run failed rows that say so."""
     from distributed import as_completed
 
     if not tasks:
         return
+    alive = Liveness(client, NO_WORKER_SECONDS)
     groups = chunks(tasks, workers)
     futures = client.map(run_chunk, [run] * len(groups), groups, pure=False)  # type: ignore[attr-defined]
+    #: the draws of every future not handled yet, by key
     group_of = {f.key: g for f, g in zip(futures, groups, strict=True)}
     pending = as_completed(futures)
     submitted = list(futures)
     dead: list[Task] = []
     try:
-        for future in pending:
-            group = group_of[future.key]
+        while (future := _next(pending, alive)) is not None:
+            group = group_of.pop(future.key)  # type: ignore[attr-defined]
             try:
-                rows = future.result()
-            except Exception:  # KilledWorker, a lost connection
+                rows = future.result(timeout=RESULT_SECONDS)  # type: ignore[attr-defined]
+            except Exception:  # KilledWorker, a lost connection, its data lost
                 if len(group) > 1:  # again, a draw per task: only the culprit fails
                     for task in group:
                         again = client.submit(run_chunk, run, [task], pure=False)  # type: ignore[attr-defined]
                         group_of[again.key] = [task]
                         submitted.append(again)
                         pending.add(again)
-                    future.release()
-                    continue
-                dead.append(group[0])
-                future.release()
+                else:
+                    dead.append(group[0])
                 continue
-            future.release()
+            finally:
+                future.release()  # type: ignore[attr-defined]
             on_rows(rows)
-        for task in dead:  # one at a time: nothing else runs beside it
-            alone = client.submit(run_chunk, run, [task], pure=False)  # type: ignore[attr-defined]
+        while dead:  # one at a time: nothing else runs beside it
+            alone = client.submit(run_chunk, run, [dead[0]], pure=False)  # type: ignore[attr-defined]
             submitted.append(alone)
+            _next(as_completed([alone]), alive)
             try:
-                rows = alone.result()
+                rows = alone.result(timeout=RESULT_SECONDS)
             except Exception as exc:
-                rows = _died(task, exc)
+                rows = _died(dead[0], exc)
             alone.release()
+            dead.pop(0)
             on_rows(rows)
+    except ClusterLost as lost:
+        for task in [t for group in group_of.values() for t in group] + dead:
+            on_rows([base_row(task, c, k) | {"error": str(lost)} for c, k in task.runs])
     finally:
         with suppress(Exception):  # the client may be closing (Ctrl-C)
             client.cancel(submitted)  # type: ignore[attr-defined]
@@ -283,7 +352,7 @@ def run_campaign(
         assert isinstance(summary, dict)
         (staging / SUMMARY).write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
         (staging / "campaign.toml").write_text(campaign.text or "")
-        preload.join()
+        preload.join(timeout=REPORT_IMPORT_SECONDS)
         from runtime.campaign.report import write_report
 
         by_index = {d.point * campaign.draws + d.draw: d for d in plan}

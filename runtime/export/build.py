@@ -55,6 +55,8 @@ CORTEX_M4_CFLAGS = (
 )
 #: Link flags of a bare-metal image (newlib-nano, no syscalls, unused sections dropped).
 CORTEX_M4_LDFLAGS = "--specs=nano.specs --specs=nosys.specs -Wl,--gc-sections"
+#: Seconds ``size`` may take to read an object or image.
+SIZE_SECONDS = 60.0
 
 
 def section_sizes(path: Path, size_tool: str = "size") -> dict[str, dict[str, int]]:
@@ -62,7 +64,12 @@ def section_sizes(path: Path, size_tool: str = "size") -> dict[str, dict[str, in
     exe = shutil.which(size_tool)
     if exe is None:
         raise FormationError(f"{size_tool!r} not found on PATH")
-    proc = subprocess.run([exe, str(path)], capture_output=True, text=True, check=False)
+    try:
+        proc = subprocess.run(
+            [exe, str(path)], capture_output=True, text=True, check=False, timeout=SIZE_SECONDS
+        )
+    except subprocess.TimeoutExpired:
+        raise FormationError(f"{size_tool} {path}: no answer within {SIZE_SECONDS:g} s") from None
     if proc.returncode != 0:
         raise FormationError(f"{size_tool} {path}: {proc.stderr.strip()}")
     out: dict[str, dict[str, int]] = {}

@@ -19,6 +19,7 @@ import struct
 import subprocess
 import tempfile
 import time
+from contextlib import suppress
 from pathlib import Path
 
 from runtime.pil import protocol
@@ -145,7 +146,8 @@ class Target:
     def close(self) -> None:
         if self.proc.poll() is None:
             self.proc.kill()
-        self.proc.wait()
+        with suppress(subprocess.TimeoutExpired):  # SIGKILLed: it is gone within moments
+            self.proc.wait(timeout=10)
         for stream in (self.proc.stdin, self.proc.stdout):
             if stream is not None:
                 stream.close()

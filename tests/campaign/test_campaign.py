@@ -19,7 +19,8 @@ import psutil
 import pyarrow.parquet as pq
 import pytest
 
-from runtime.campaign.cluster import LOCALHOST, connect
+from runtime.campaign import execute as ex
+from runtime.campaign.cluster import LOCALHOST, START_SECONDS, connect
 from runtime.campaign.execute import run_campaign
 from runtime.campaign.spec import load_campaign
 from runtime.campaign.store import journal_dir
@@ -75,8 +76,7 @@ def _listening(proc: psutil.Process) -> list[tuple[int, str, int]]:
 
 @pytest.fixture(scope="module")
 def client():
-    with connect(workers=2) as c:
-        c.wait_for_workers(2)
+    with connect(workers=2) as c:  # returns once both workers have joined
         yield c
 
 
@@ -175,7 +175,10 @@ def _dies_on_draw_one(task: Task) -> list[dict]:
 
 def _run_dying_on_draw_one(client, tmp_path: Path) -> tuple[list[dict], dict]:
     """The rows and summary of the small campaign (0.1 s runs) whose draw 1 kills its
-    worker (:func:`_dies_on_draw_one`, shipped to the workers by value)."""
+    worker (:func:`_dies_on_draw_one`, shipped to the workers by value: ``os._exit`` in
+    the task, the same draws every time). It starts and ends with both workers up: each
+    death's nanny starts a new worker, waited for with a deadline."""
+    client.wait_for_workers(2, timeout=START_SECONDS)
     cloudpickle.register_pickle_by_value(sys.modules[__name__])
     try:
         campaign = _campaign(tmp_path, SMALL.replace("duration = 2.0", "duration = 0.1"))
@@ -183,6 +186,7 @@ def _run_dying_on_draw_one(client, tmp_path: Path) -> tuple[list[dict], dict]:
         summary = run_campaign(campaign, out, client=client, progress=False, run=_dies_on_draw_one)
     finally:
         cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+    client.wait_for_workers(2, timeout=START_SECONDS)
     return _rows(out), summary
 
 
@@ -195,26 +199,28 @@ def test_the_local_workers_run_without_dask_s_malloc_trim_setting(client):
     for env in envs.values():
         assert env == {"MALLOC_TRIM_THRESHOLD_": None, "OPENBLAS_NUM_THREADS": "1"}
     import dask
+    from dask.utils import parse_timedelta
 
     assert client.run(lambda: dask.config.get("distributed.worker.profile.enabled")) == {
         w: False for w in envs
     }
+    # while the cluster lives, it never closes a nanny that is starting its worker again
+    assert parse_timedelta(dask.config.get("distributed.deploy.lost-worker-timeout")) > 1e8
 
 
+@pytest.mark.timeout(2 * START_SECONDS)
 def test_a_chunk_whose_worker_dies_is_run_again_draw_by_draw(client, tmp_path, monkeypatch):
     """Several draws per Dask task: the chunk holding draw 1 loses its worker, its draws
-    run again one per task, and only draw 1's rows are failed."""
-    from runtime.campaign import execute as ex
-
+    run again one per task, and only draw 1's rows are failed (12 worker deaths)."""
     monkeypatch.setattr(ex, "TASKS_PER_WORKER", 1)  # 4 draws, 2 workers: chunks of 2
     assert [len(c) for c in ex.chunks(list(range(4)), 2)] == [2, 2]  # type: ignore[arg-type]
     rows, summary = _run_dying_on_draw_one(client, tmp_path)
     assert len(rows) == 8 and summary["errors"] == 4
     assert {(r["point"], r["draw"]) for r in rows if r["error"]} == {(0, 1), (1, 1)}
     assert all(r["completed"] for r in rows if not r["error"])
-    client.wait_for_workers(2, timeout=60)
 
 
+@pytest.mark.timeout(2 * START_SECONDS)
 def test_a_dead_worker_is_failed_rows(client, tmp_path):
     rows, summary = _run_dying_on_draw_one(client, tmp_path)
     assert len(rows) == 8 and summary["errors"] == 4
@@ -223,7 +229,29 @@ def test_a_dead_worker_is_failed_rows(client, tmp_path):
             assert "worker" in r["error"].lower() and not r["completed"]
         else:
             assert r["error"] is None and r["completed"]
-    client.wait_for_workers(2, timeout=60)
+
+
+def test_a_cluster_left_without_workers_is_failed_rows_not_a_hang(tmp_path, monkeypatch):
+    """Every worker gone and none started again (its nanny closed): the draws waiting
+    become failed rows that say so once :data:`NO_WORKER_SECONDS` have passed."""
+    monkeypatch.setattr(ex, "NO_WORKER_SECONDS", 2.0)
+    with connect(workers=1) as lonely:
+        lonely.retire_workers(close_workers=True)  # the worker and its nanny close
+        deadline = time.monotonic() + START_SECONDS
+        while lonely.scheduler_info(n_workers=-1)["workers"] and time.monotonic() < deadline:
+            time.sleep(0.05)
+        start = time.monotonic()
+        summary = run_campaign(
+            _campaign(tmp_path, SMALL), tmp_path / "out", client=lonely, progress=False
+        )
+        waited = time.monotonic() - start
+    rows = _rows(tmp_path / "out")
+    assert len(rows) == 8 and summary["errors"] == 8
+    assert {r["error"] for r in rows} == {
+        "the Dask cluster has had no worker for 2 s (its workers died and none was started "
+        "again); --retry-failed runs this draw again"
+    }
+    assert 2.0 <= waited < 60
 
 
 def test_resume_after_a_kill_runs_only_the_missing_rows(tmp_path):

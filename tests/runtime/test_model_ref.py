@@ -257,3 +257,22 @@ def test_a_cache_hit_loads_neither_sympy_nor_the_derivation(tmp_path, cache):
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout.splitlines()[-1]) == {"rc": 0, "sympy": False, "derive": False}
     assert "generating" not in proc.stderr
+
+
+def test_a_lock_held_too_long_is_an_error_not_a_hang(tmp_path, monkeypatch):
+    """Another holder of a model entry's lock: the wait ends after LOCK_SECONDS."""
+    import fcntl
+
+    from runtime import model_ref
+
+    monkeypatch.setattr(model_ref, "LOCK_SECONDS", 0.3)
+    path = tmp_path / ".key.lock"
+    with open(path, "a") as other:
+        fcntl.flock(other, fcntl.LOCK_EX)
+        start = time.monotonic()
+        with pytest.raises(FormationError, match="has held .*key.lock for 0.3 s"):
+            with model_ref._locked(path):
+                pass
+        assert 0.3 <= time.monotonic() - start < 5
+    with model_ref._locked(path):  # released: taken at once
+        pass
