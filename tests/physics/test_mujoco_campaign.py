@@ -14,6 +14,9 @@ from runtime.base.errors import InputFileError  # noqa: E402
 from runtime.campaign.cluster import connect  # noqa: E402
 from runtime.campaign.execute import run_campaign  # noqa: E402
 from runtime.campaign.spec import load_campaign  # noqa: E402
+from runtime.campaign.store import table_of  # noqa: E402
+from runtime.campaign.worker import Task, run_draw  # noqa: E402
+from runtime.scenario import scenario_path  # noqa: E402
 
 CAMPAIGN = """
 scenario = "{scenario}"
@@ -29,6 +32,7 @@ plant = "mujoco"
 """
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(300)
 def test_a_delta_campaign_runs_on_mujoco(tmp_path: Path) -> None:
     spec = tmp_path / "physics.toml"
@@ -53,3 +57,14 @@ def test_mujoco_campaign_needs_the_python_backend(tmp_path: Path) -> None:
     spec.write_text(CAMPAIGN.format(scenario="line-circle").replace('"python"', '"c"'))
     with pytest.raises(InputFileError, match="plant"):
         load_campaign(spec)
+
+
+def test_a_draw_on_mujoco_is_a_row_with_its_plant() -> None:
+    """The worker's side of the campaign above (in the default run; the Dask campaign is
+    behind the slow marker)."""
+    text = scenario_path("line-circle").read_text().replace("duration = 20.0", "duration = 0.05")
+    task = Task(0, 0, 5, text, "g0-d0.toml", "python", (("ra-smc", "k"),), "mujoco")
+    rows = run_draw(task)
+    assert len(rows) == 1 and rows[0]["error"] is None and rows[0]["completed"]
+    assert rows[0]["plant"] == "mujoco"
+    assert str(table_of(rows).schema.field("plant").type) == "string"

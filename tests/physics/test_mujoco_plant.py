@@ -4,8 +4,10 @@ cross-check against eq. (3), formations held on physics, the stops physics adds.
 from __future__ import annotations
 
 import builtins
+import json
 import math
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +15,7 @@ import pytest
 pytest.importorskip("mujoco")
 
 from runtime.base.errors import FormationError, InputFileError  # noqa: E402
+from runtime.cli import main  # noqa: E402
 from runtime.scenario import load_scenario, parse_scenario, scenario_path  # noqa: E402
 from runtime.sim.plants.mjcf import castor_offset, mujoco_options, team_mjcf  # noqa: E402
 from runtime.sim.plants.mujoco import (  # noqa: E402
@@ -247,3 +250,24 @@ if __name__ == "__main__":  # docs/physics.md: the cross-check's numbers
     print(f"max |l on MuJoCo - l of the model| per follower [m]: {gap[0]:.2e} {gap[1]:.2e}")
     print(f"max |psi on MuJoCo - psi of the model| per follower [rad]: {psi[0]:.2e} {psi[1]:.2e}")
     print(f"bound [m]: {CROSS_CHECK_BOUND:.0e}")
+
+
+def test_cli_writes_the_mjcf_beside_the_logs_and_exports_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    mj = import_mujoco()
+    out = tmp_path / "run"
+    argv = ["simulate", "line-circle", "--plant", "mujoco", "--controller", "ra-smc"]
+    assert main([*argv, "--duration", "0.1", "--no-figures", "--out", str(out)]) == 0
+    xml = out / "line-circle-mujoco.xml"
+    assert (out / "log-ra-smc.npz").is_file() and xml.is_file()
+    assert mj.MjModel.from_xml_path(str(xml)).nu == 6
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["runs"]["ra-smc"]["plant"] == "mujoco"
+    exported = tmp_path / "team.xml"
+    assert main(["export-mjcf", "line-circle", "--out", str(exported)]) == 0
+    assert exported.read_text() == xml.read_text()  # the same team, the same Delta
+    assert main(["export-mjcf", "line-circle", "--out", str(exported)]) != 0
+    capsys.readouterr()
+    assert main(["export-mjcf", "line-circle", "--options"]) == 0
+    assert "torque_limit = 0.04" in capsys.readouterr().out
