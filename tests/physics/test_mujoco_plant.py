@@ -4,6 +4,7 @@ cross-check against eq. (3), formations held on physics, the stops physics adds.
 from __future__ import annotations
 
 import builtins
+import dataclasses
 import json
 import math
 import re
@@ -20,6 +21,7 @@ from runtime.scenario import load_scenario, parse_scenario, scenario_path  # noq
 from runtime.sim.plants.mjcf import castor_offset, mujoco_options, team_mjcf  # noqa: E402
 from runtime.sim.plants.mujoco import (  # noqa: E402
     import_mujoco,
+    motor_torques,
     mujoco_team,
     wheel_torques,
 )
@@ -271,3 +273,25 @@ def test_cli_writes_the_mjcf_beside_the_logs_and_exports_it(
     capsys.readouterr()
     assert main(["export-mjcf", "line-circle", "--options"]) == 0
     assert "torque_limit = 0.04" in capsys.readouterr().out
+
+
+def test_dc_motor_model_and_torque_limit() -> None:
+    scenario = parse_scenario(
+        scenario_path("line-circle").read_text()
+        + "\n[plant.mujoco]\nmotor = true\ntorque_limit = 0.5\n",
+        "motor.toml",
+    )
+    opts = mujoco_options(scenario)  # k_t = k_e = 0.02, R = 2 ohm, 6 V
+    asked = np.array([[0.01, 0.2], [-0.01, 0.05]])
+    omega = np.array([[0.0, 10.0], [100.0, -50.0]])
+    tau = motor_torques(asked, omega, opts)
+    # within the voltage limit the driver gives what is asked:
+    # V = R tau / k_t + k_e omega = 1.0, 20.2 (clipped to 6), 1.0, 4.0 V
+    assert tau[0, 0] == pytest.approx(0.01) and tau[1, 0] == pytest.approx(-0.01)
+    assert tau[1, 1] == pytest.approx(0.05)
+    assert tau[0, 1] == pytest.approx(0.02 * (6.0 - 0.02 * 10.0) / 2.0)  # 0.058 N m
+    capped = motor_torques(np.array([[5.0], [-5.0]]), np.zeros((2, 1)), opts)
+    np.testing.assert_allclose(capped, [[0.06], [-0.06]])  # 6 V at stall: k_t V / R
+    plain = dataclasses.replace(opts, motor=False)
+    np.testing.assert_allclose(motor_torques(np.array([[5.0], [-0.1]]), omega[:, :1], plain),
+                               [[0.5], [-0.1]])  # fmt: skip
