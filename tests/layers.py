@@ -65,6 +65,7 @@ LAYERS: tuple[Layer, ...] = (
             "runtime.long_horizon",
             "runtime.feedforward_report",
             "runtime.beyond_paper",
+            "runtime.physics_report",
         ),
         ("base", "ccode", "core", "fsmc", "backends"),
         "runs written to disk: logs, metrics, figures, the reproduction and its report",

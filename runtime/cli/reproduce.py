@@ -52,6 +52,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "report's HTML animates every scenario either way)",
     )
     p.add_argument(
+        "--physics",
+        action="store_true",
+        help="also run the section 'on a physics engine': the four scenarios on MuJoCo "
+        "(R-A SMC and SMC, the default robot of docs/physics.md) beside eq. (3); their "
+        "results in <out>/physics/ (default: off)",
+    )
+    p.add_argument(
         "--long-horizon",
         action=argparse.BooleanOptionalAction,
         default=False,
@@ -69,6 +76,8 @@ def _command(args: argparse.Namespace) -> str:
             parts += [flag, str(value)]
     if args.long_horizon:
         parts.append("--long-horizon")
+    if args.physics:
+        parts.append("--physics")
     if args.animate:
         parts.append("--animate")
     return shlex.join(parts)
@@ -118,6 +127,12 @@ def _reproduce(args: argparse.Namespace, staging: Path) -> tuple[dict, list, lis
         for sec in REPORT_SECTIONS
         for b in sec(staging, duration=args.duration, seed=args.seed, progress=progress)
     ]
+    if args.physics:
+        from runtime.physics_report import physics_section
+
+        if progress:
+            print("on a physics engine: the four scenarios on MuJoCo", file=sys.stderr)
+        extra += physics_section(results, staging, progress=progress)
     long_runs = None
     if args.long_horizon:
         from runtime.long_horizon import run_long_horizon
