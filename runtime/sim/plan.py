@@ -5,7 +5,8 @@
 :mod:`runtime.model.loader`), the controller's gains and variant (eq. 16-21), the
 imperfections (``[sensing]``, ``[communication]``, ``[actuators]``), the adaptive law,
 what is logged (every ``log_every``-th period), the stop checks, the duration and, for a
-plant outside CasADi, that plant (:class:`runtime.sim.plants.Plant`). Every backend
+plant outside CasADi, that plant (:class:`runtime.sim.plants.Plant`: the caller's, or the
+one the scenario's ``plant`` or ``--plant`` names, :func:`plant_named`). Every backend
 (:mod:`runtime.sim.backends`) receives the plan; a combination no backend can run is
 refused here, in one line that says why.
 """
@@ -88,6 +89,7 @@ class RunPlan:
     chunk: int
     delta: np.ndarray  # eq. 30, (N, 2)
     plant: Plant | None = None
+    plant_name: str = "model"  # what the robots run on: "model" (eq. 1 or 3), "mujoco", ...
     _built: dict = field(default_factory=dict, repr=False)
 
     @property
@@ -142,7 +144,11 @@ def _check(plan: RunPlan) -> None:
     """The combinations no backend runs, each refused in one line saying why."""
     sc, lay = plan.scenario, plan.layout
     if plan.plant is not None and plan.backend != "python":
-        raise _refuse(sc, f"a plant outside CasADi runs on --backend python, not {plan.backend}")
+        raise _refuse(
+            sc,
+            f"plant {plan.plant_name!r} runs on --backend python (the controllers in CasADi, "
+            f"the plant outside it), not --backend {plan.backend}",
+        )
     if plan.backend == "pil":
         if plan.paper is None:
             raise _refuse(
@@ -166,13 +172,15 @@ def make_plan(
     backend: str = "python",
     log_every: int = 1,
     chunk: int = DEFAULT_CHUNK,
-    plant: Plant | None = None,
+    plant: Plant | str | None = None,
 ) -> RunPlan:
     """The validated plan of running ``scenario`` under ``variant`` on ``backend``.
 
     ``funcs`` runs an l-psi team on the caller's functions of an order-2 model instead
     of the scenario's ``model``; ``log_every = k`` keeps every k-th period in the log (the
-    stop checks see every period); ``plant`` steps the team instead of eq. 3's RK4."""
+    stop checks see every period); ``plant`` steps the team instead of eq. 3's RK4: a
+    :class:`~runtime.sim.plants.Plant`, or a name of :data:`PLANT_NAMES` (``None``: the
+    scenario's ``plant``)."""
     if int(log_every) != log_every or log_every < 1:
         raise FormationError(f"log_every must be a whole number >= 1, got {log_every}")
     if backend not in names():
@@ -191,6 +199,12 @@ def make_plan(
         assert paper is not None
         models = team_models(paper)
     n_periods = n_periods_of(scenario)
+    delta = scenario.draw_delta()
+    name = plant if isinstance(plant, str) else scenario.plant if plant is None else None
+    if name is not None:
+        plant = plant_named(name, scenario, delta, backend, models.order)
+    else:
+        name = str(getattr(plant, "name", type(plant).__name__))
     plan = RunPlan(
         scenario=scenario,
         variant=variant,
@@ -202,11 +216,44 @@ def make_plan(
         n_periods=n_periods,
         log_every=min(int(log_every), n_periods),  # keeps period 0 only either way
         chunk=max(1, int(chunk)),
-        delta=scenario.draw_delta(),
+        delta=delta,
         plant=plant,
+        plant_name=name,
     )
     _check(plan)
     return plan
+
+
+#: The plants a run names (``plant`` of a scenario, ``--plant``): eq. 1 or 3 in CasADi, or
+#: the team on MuJoCo (:mod:`runtime.sim.plants.mujoco`).
+PLANT_NAMES = ("model", "mujoco")
+
+
+def plant_named(
+    name: str, scenario: Scenario, delta: np.ndarray, backend: str, order: int
+) -> Plant | None:
+    """The plant ``name`` means for a run of ``scenario`` with ``delta`` (eq. 30): None for
+    ``"model"`` (the backend's own eq. 1 or 3), the team on MuJoCo for ``"mujoco"``
+    (second-order teams: it takes ``[alpha, beta]`` as wheel torques, §2)."""
+    if name not in PLANT_NAMES:
+        raise FormationError(f"unknown plant {name!r} (choose from {', '.join(PLANT_NAMES)})")
+    if name == "model":
+        return None
+    if backend != "python":
+        raise _refuse(
+            scenario,
+            f"plant {name!r} runs on --backend python (the controllers in CasADi, the plant "
+            f"outside it), not --backend {backend}",
+        )
+    if order != 2:
+        raise _refuse(
+            scenario,
+            f"plant {name!r} drives the wheels with the torques of u = [alpha, beta] (eq. 3, "
+            f"§2); model {scenario.model!r} is of order 1 (u = [v, w]): use a second-order model",
+        )
+    from runtime.sim.plants.mujoco import mujoco_team  # imports MuJoCo
+
+    return mujoco_team(scenario, delta)
 
 
 def with_overrides(

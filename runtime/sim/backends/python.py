@@ -13,6 +13,7 @@ measured state.
 from __future__ import annotations
 
 import dataclasses
+import time
 
 import numpy as np
 
@@ -86,31 +87,50 @@ def team_state(measured: np.ndarray, before: np.ndarray, T: float) -> np.ndarray
 
 
 def _external(plan: RunPlan, rec: Recording) -> Ending:
-    """The controllers here, the plan's plant stepping the team (module docstring)."""
+    """The controllers here, the plan's plant stepping the team (module docstring); the
+    wall time's split goes to ``rec.cost``."""
     assert plan.plant is not None
     ctrl = TeamController(plan)
     plant = plan.plant
     X = plan.X0
-    plant.reset(X if plan.models.order == 2 else X[0:3])
-    ctrl.reset(X)
-    for n in range(plan.n_periods):
-        U, rows = ctrl.period(X)
-        bad = chunk_problem(rows, plan.scenario)
-        if bad is not None:
-            return Ending(n, dataclasses.replace(bad, period=n))
-        rec.keep(rows, n, 1)
-        X = team_state(np.asarray(plant.step(U), dtype=float), X, plan.period)
-        why = plant.stop_reason()
-        if why is not None:
-            return Ending(n + 1, stop=Stop(why, (n + 1) * plan.period, None))
-        if not np.all(np.isfinite(X)):
-            return Ending(n + 1, Problem(n + 1, NONFINITE, None))
-        if n % 64 == 63:
-            rec.update(n + 1)
-        stopped = rec.interrupted(n + 1)
-        if stopped is not None:
-            return stopped
-    return Ending(plan.n_periods)
+    clock = time.perf_counter
+    start = clock()
+    spent = {"plant": 0.0, "controller": 0.0}
+    try:
+        plant.reset(X if plan.models.order == 2 else X[0:3])
+        ctrl.reset(X)
+        for n in range(plan.n_periods):
+            t0 = clock()
+            U, rows = ctrl.period(X)
+            t1 = clock()
+            spent["controller"] += t1 - t0
+            bad = chunk_problem(rows, plan.scenario)
+            if bad is not None:
+                return Ending(n, dataclasses.replace(bad, period=n))
+            rec.keep(rows, n, 1)
+            t2 = clock()
+            measured = np.asarray(plant.step(U), dtype=float)
+            spent["plant"] += clock() - t2
+            X = team_state(measured, X, plan.period)
+            why = plant.stop_reason()
+            if why is not None:
+                return Ending(n + 1, stop=Stop(why, (n + 1) * plan.period, None))
+            if not np.all(np.isfinite(X)):
+                return Ending(n + 1, Problem(n + 1, NONFINITE, None))
+            if n % 64 == 63:
+                rec.update(n + 1)
+            stopped = rec.interrupted(n + 1)
+            if stopped is not None:
+                return stopped
+        return Ending(plan.n_periods)
+    finally:
+        total = clock() - start
+        rec.cost = {
+            "plant_s": spent["plant"],
+            "controller_s": spent["controller"],
+            "overhead_s": total - spent["plant"] - spent["controller"],
+            "total_s": total,
+        }
 
 
 def run(plan: RunPlan, recording: Recording) -> Ending:
