@@ -146,8 +146,8 @@ def _check(plan: RunPlan) -> None:
     if plan.plant is not None and plan.backend != "python":
         raise _refuse(
             sc,
-            f"plant {plan.plant_name!r} runs on --backend python (the controllers in CasADi, "
-            f"the plant outside it), not --backend {plan.backend}",
+            f"a plant outside CasADi runs on --backend python, not {plan.backend} (plant "
+            f"{plan.plant_name!r})",
         )
     if plan.backend == "pil":
         if plan.paper is None:
@@ -242,8 +242,7 @@ def plant_named(
     if backend != "python":
         raise _refuse(
             scenario,
-            f"plant {name!r} runs on --backend python (the controllers in CasADi, the plant "
-            f"outside it), not --backend {backend}",
+            f"plant {name!r}: a plant outside CasADi runs on --backend python, not {backend}",
         )
     if order != 2:
         raise _refuse(

@@ -86,39 +86,55 @@ def team_state(measured: np.ndarray, before: np.ndarray, T: float) -> np.ndarray
     return np.vstack([measured, change / T])
 
 
+#: Periods a plant run holds before its stop checks (:func:`runtime.team.chunk_problem`) and
+#: its log copy; a bad period among them truncates the log at it, as a chunk's does.
+CHECK_EVERY = 100
+
+
 def _external(plan: RunPlan, rec: Recording) -> Ending:
     """The controllers here, the plan's plant stepping the team (module docstring); the
     wall time's split goes to ``rec.cost``."""
     assert plan.plant is not None
+    sc, plant = plan.scenario, plan.plant
     ctrl = TeamController(plan)
-    plant = plan.plant
     X = plan.X0
     clock = time.perf_counter
     start = clock()
     spent = {"plant": 0.0, "controller": 0.0}
+    held = np.empty((ctrl.column.size, CHECK_EVERY), order="F")
+    count = 0  # periods in ``held``, the last of them period n
     try:
         plant.reset(X if plan.models.order == 2 else X[0:3])
         ctrl.reset(X)
         for n in range(plan.n_periods):
             t0 = clock()
-            U, rows = ctrl.period(X)
+            U = ctrl.advance(X)
             t1 = clock()
-            spent["controller"] += t1 - t0
-            bad = chunk_problem(rows, plan.scenario)
-            if bad is not None:
-                return Ending(n, dataclasses.replace(bad, period=n))
-            rec.keep(rows, n, 1)
-            t2 = clock()
+            held[:, count] = ctrl.column
+            count += 1
             measured = np.asarray(plant.step(U), dtype=float)
-            spent["plant"] += clock() - t2
+            t2 = clock()
+            spent["controller"] += t1 - t0
+            spent["plant"] += t2 - t1
             X = team_state(measured, X, plan.period)
             why = plant.stop_reason()
+            finite = bool(np.all(np.isfinite(X)))
+            if count < CHECK_EVERY and n + 1 < plan.n_periods and why is None and finite:
+                continue
+            first, rows = n + 1 - count, split_logs(held[:, :count], sc)
+            bad = chunk_problem(rows, sc)
+            if bad is not None:  # the log keeps the periods before the bad one
+                rec.keep(rows, first, bad.period)
+                return Ending(
+                    first + bad.period, dataclasses.replace(bad, period=first + bad.period)
+                )
+            rec.keep(rows, first, count)
+            count = 0
             if why is not None:
                 return Ending(n + 1, stop=Stop(why, (n + 1) * plan.period, None))
-            if not np.all(np.isfinite(X)):
+            if not finite:
                 return Ending(n + 1, Problem(n + 1, NONFINITE, None))
-            if n % 64 == 63:
-                rec.update(n + 1)
+            rec.update(n + 1)
             stopped = rec.interrupted(n + 1)
             if stopped is not None:
                 return stopped
