@@ -30,8 +30,9 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, cast
 
+import casadi as ca
 import numpy as np
 
 from runtime.base.errors import FormationError
@@ -134,6 +135,17 @@ class MujocoPlant:
         self._pose_idx = self.free_qpos[:, None] + np.arange(7)
         self._twist_idx = self.free_dof[:, None] + np.arange(6)
         self._periods = 0
+        # eq. 31's pi of every robot as the entries of xfrc_applied it sets (module docstring)
+        flat = self.data.xfrc_applied.reshape(-1)
+        assert np.shares_memory(flat, self.data.xfrc_applied)
+        self._push_flat = flat
+        self._push_idx = (6 * self.bodies[None, :] + np.array([0, 1, 5])[:, None]).ravel()
+        self._push_scale = (np.vstack([self.mass, self.mass, self.inertia]) * self.amp).ravel()
+        self._push_omega = np.tile(self.omega, 3)
+        self._push_phase = np.tile(self.phase, 3)
+        #: :func:`wheel_torques` as a matrix: ``[tau_L; tau_R] = A [alpha; beta]``
+        self._torques = wheel_torques(np.eye(2), opts)
+        self._measure = _MeasuredState(self.model, self.data, self.free_qpos, self.free_dof, offset)
         self._bad_qacc = int(mj.mjtWarning.mjWARN_BADQACC)
         self._bad_seen = 0
         self.xml = xml
@@ -180,19 +192,23 @@ class MujocoPlant:
 
     def step(self, U: np.ndarray) -> np.ndarray:
         """Hold ``U`` (2 x N, ``[alpha, beta]``) for one controller period and return the
-        measured team state (6 x N); a stop (:meth:`stop_reason`) is noted on the way."""
+        measured team state (6 x N); a stop (:meth:`stop_reason`) is noted on the way.
+        Without the motor model the torques are the period's (one ``mj_step`` call for
+        its substeps, or one per substep to update pi)."""
         mj, m, dat = self.mj, self.model, self.data
-        asked = wheel_torques(np.asarray(U, dtype=float), self.opts)
+        asked = self._torques @ np.asarray(U, dtype=float)  # wheel_torques, as one product
         ctrl = dat.ctrl
-        for _ in range(self.substeps if (self.disturbed or self.opts.motor) else 1):
-            omega = dat.qvel[self.wheel_dofs]
-            tau = motor_torques(asked, omega, self.opts)
-            ctrl[0::2] = tau[0]
-            ctrl[1::2] = tau[1]
-            if self.disturbed:
-                self._push(dat.time)
-            n = 1 if (self.disturbed or self.opts.motor) else self.substeps
-            mj.mj_step(m, dat, n)
+        if not self.opts.motor:
+            ctrl[:] = np.clip(asked, -self.opts.torque_limit, self.opts.torque_limit).ravel("F")
+            if not self.disturbed:
+                mj.mj_step(m, dat, self.substeps)
+        if self.disturbed or self.opts.motor:
+            for _ in range(self.substeps):
+                if self.opts.motor:
+                    ctrl[:] = motor_torques(asked, dat.qvel[self.wheel_dofs], self.opts).ravel("F")
+                if self.disturbed:
+                    self._push(dat.time)
+                mj.mj_step(m, dat, 1)
         X = self.measure()
         self._periods += 1
         if self._stop is None and self._periods % CHECK_EVERY == 0:
@@ -206,60 +222,18 @@ class MujocoPlant:
     # ------------------------------------------------------------------ helpers
 
     def _push(self, t: float) -> None:
-        """pi (eq. 31) at ``t`` as forces and torques on the chassis (``xfrc_applied``)."""
-        pi = self.amp * np.sin(self.omega * t + self.phase)  # 3 x N
-        f = self.data.xfrc_applied
-        f[self.bodies, 0] = self.mass * pi[0]
-        f[self.bodies, 1] = self.mass * pi[1]
-        f[self.bodies, 5] = self.inertia * pi[2]
+        """pi (eq. 31) at ``t`` as forces and torques on the chassis (``xfrc_applied``:
+        ``m_true pi_x``, ``m_true pi_y``, ``J_true pi_theta``)."""
+        self._push_flat[self._push_idx] = self._push_scale * np.sin(
+            self._push_omega * t + self._push_phase
+        )
 
     def measure(self) -> np.ndarray:
-        """The team state (6 x N) from the measured points' poses and velocities: each
-        chassis' pose and twist from MuJoCo's ``qpos``, ``qvel`` (the state after the
-        step; the derived ``xpos``, ``site_xpos`` are a step behind), the measured point
-        ``p_bar = p + R [d, 0, 0]`` and its velocity ``v + omega x R [d, 0, 0]``, and the
-        centre's state from them (``theta`` continued across +-pi)."""
-        d = self.offset
-        q = self.data.qpos[self._pose_idx]  # N x 7: x, y, z, quaternion w, x, y, z
-        v = self.data.qvel[self._twist_idx]  # N x 6: linear (world), angular (body)
-        w0, w1, w2, w3 = q[:, 3], q[:, 4], q[:, 5], q[:, 6]
-        # the first column of R (the body's x axis) and R times the body's angular velocity
-        r00 = 1 - 2 * (w2 * w2 + w3 * w3)
-        r10 = 2 * (w1 * w2 + w0 * w3)
-        r20 = 2 * (w1 * w3 - w0 * w2)
-        b0, b1, b2 = v[:, 3], v[:, 4], v[:, 5]
-        # omega in the world frame: R b, R the quaternion's rotation (its rows below)
-        wx = (
-            (1 - 2 * (w2 * w2 + w3 * w3)) * b0
-            + 2 * (w1 * w2 - w0 * w3) * b1
-            + 2 * (w1 * w3 + w0 * w2) * b2
-        )
-        wy = (
-            2 * (w1 * w2 + w0 * w3) * b0
-            + (1 - 2 * (w1 * w1 + w3 * w3)) * b1
-            + 2 * (w2 * w3 - w0 * w1) * b2
-        )
-        wz = (
-            2 * (w1 * w3 - w0 * w2) * b0
-            + 2 * (w2 * w3 + w0 * w1) * b1
-            + (1 - 2 * (w1 * w1 + w2 * w2)) * b2
-        )
-        raw = np.arctan2(r10, r00)
-        th = self._theta + np.remainder(raw - self._theta + np.pi, 2 * np.pi) - np.pi
-        self._theta = th
-        ox, oy, oz = d * r00, d * r10, d * r20  # R [d, 0, 0]
-        thd = wz
-        vx = v[:, 0] + wy * oz - thd * oy
-        vy = v[:, 1] + thd * ox - wx * oz
-        c, s = np.cos(th), np.sin(th)
-        X = self._X
-        X[0] = q[:, 0] + ox - d * c
-        X[1] = q[:, 1] + oy - d * s
-        X[2] = th
-        X[3] = vx + d * s * thd
-        X[4] = vy - d * c * thd
-        X[5] = thd
-        return X.copy()
+        """The team state (6 x N) from the measured points' poses and velocities
+        (:class:`_MeasuredState`), ``theta`` continued across +-pi from the last one."""
+        X = self._measure(self._theta)
+        self._theta = X[2].copy()
+        return X
 
     def _check(self, X: np.ndarray) -> str | None:
         """The first physics stop of this period, or None."""
@@ -310,6 +284,70 @@ class MujocoPlant:
             f"{float(ratio[side, k]):.3g} > max_slip = {self.opts.max_slip:g} for more than "
             f"slip_time = {self.opts.slip_time:g} s"
         )
+
+
+class _MeasuredState:
+    """The team state (6 x N) read from MuJoCo's ``qpos``, ``qvel`` by one call of a CasADi
+    SX Function on MuJoCo's own arrays (CasADi's buffer interface: no copies, one call
+    whatever the team's size).
+
+    Each chassis' pose and twist are the state after the step (the derived ``xpos``,
+    ``site_xpos`` are a step behind): the measured point ``p_bar = p + R [d, 0, 0]`` and
+    its velocity ``v + omega x R [d, 0, 0]`` (``omega = R b``, ``b`` the body-frame angular
+    velocity, ``R`` the quaternion's rotation), the heading ``atan2(R_10, R_00)`` continued
+    from the previous one (``theta_prev + atan2(sin, cos)`` of the change), and the
+    centre's state from them."""
+
+    def __init__(
+        self, model: Any, data: Any, free_qpos: np.ndarray, free_dof: np.ndarray, d: float
+    ) -> None:
+        n = len(free_qpos)
+        qpos, qvel = ca.SX.sym("qpos", model.nq), ca.SX.sym("qvel", model.nv)
+        prev = ca.SX.sym("theta_prev", n)
+        cols = []
+        for k in range(n):
+            a, v0 = int(free_qpos[k]), int(free_dof[k])
+            w0, w1, w2, w3 = (qpos[a + i] for i in range(3, 7))
+            b0, b1, b2 = (qvel[v0 + i] for i in range(3, 6))
+            r00 = 1 - 2 * (w2 * w2 + w3 * w3)
+            r10 = 2 * (w1 * w2 + w0 * w3)
+            r20 = 2 * (w1 * w3 - w0 * w2)
+            wx = r00 * b0 + 2 * (w1 * w2 - w0 * w3) * b1 + 2 * (w1 * w3 + w0 * w2) * b2
+            wy = r10 * b0 + (1 - 2 * (w1 * w1 + w3 * w3)) * b1 + 2 * (w2 * w3 - w0 * w1) * b2
+            wz = r20 * b0 + 2 * (w2 * w3 + w0 * w1) * b1 + (1 - 2 * (w1 * w1 + w2 * w2)) * b2
+            change = ca.atan2(r10, r00) - prev[k]
+            th = prev[k] + ca.atan2(ca.sin(change), ca.cos(change))
+            ox, oy, oz = d * r00, d * r10, d * r20  # R [d, 0, 0]
+            vx = qvel[v0] + wy * oz - wz * oy
+            vy = qvel[v0 + 1] + wz * ox - wx * oz
+            c, s = ca.cos(th), ca.sin(th)
+            cols.append(
+                ca.vertcat(
+                    qpos[a] + ox - d * c,
+                    qpos[a + 1] + oy - d * s,
+                    th,
+                    vx + d * s * wz,
+                    vy - d * c * wz,
+                    wz,
+                )
+            )
+        fn = ca.Function("measured_state", [qpos, qvel, prev], [ca.vertcat(*cols)])
+        self._prev = np.zeros(n)
+        self._out = np.zeros((6, n), order="F")
+        self._buffer, self._evaluate = fn.buffer()
+        mem = cast(Any, self._buffer)  # the stubs know only the C++ overload with a size
+        for i, arr in enumerate((data.qpos, data.qvel, self._prev)):
+            assert arr.flags.c_contiguous and arr.dtype == np.float64
+            mem.set_arg(i, memoryview(cast(Any, arr)))
+        mem.set_res(0, memoryview(cast(Any, self._out.reshape(-1, order="F"))))
+        self._data = data  # MuJoCo's arrays, read in place by every call
+
+    def __call__(self, theta_prev: np.ndarray) -> np.ndarray:
+        """The team state (a new array) after the last step, headings continued from
+        ``theta_prev``."""
+        self._prev[:] = theta_prev
+        self._evaluate()
+        return self._out.copy()
 
 
 def mujoco_team(scenario: Scenario, delta: np.ndarray) -> MujocoPlant:
