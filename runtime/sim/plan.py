@@ -200,11 +200,11 @@ def make_plan(
         models = team_models(paper)
     n_periods = n_periods_of(scenario)
     delta = scenario.draw_delta()
-    name = plant if isinstance(plant, str) else scenario.plant if plant is None else None
-    if name is not None:
-        plant = plant_named(name, scenario, delta, backend, models.order)
+    if isinstance(plant, str) or plant is None:
+        name = scenario.plant if plant is None else plant
+        outside = plant_named(name, scenario, delta, backend, models.order)
     else:
-        name = str(getattr(plant, "name", type(plant).__name__))
+        name, outside = str(getattr(plant, "name", type(plant).__name__)), plant
     plan = RunPlan(
         scenario=scenario,
         variant=variant,
@@ -217,7 +217,7 @@ def make_plan(
         log_every=min(int(log_every), n_periods),  # keeps period 0 only either way
         chunk=max(1, int(chunk)),
         delta=delta,
-        plant=plant,
+        plant=outside,
         plant_name=name,
     )
     _check(plan)

@@ -87,6 +87,9 @@ class MujocoPlant:
     its robots in team order, ``mass``, ``inertia`` the true ones per robot (for pi),
     ``disturbances`` each robot's pi (eq. 31), ``period`` the controller period."""
 
+    #: The plant's name in a run's results (``Run.plant``, ``metrics.json``).
+    name = "mujoco"
+
     def __init__(
         self,
         xml: str,

@@ -40,6 +40,9 @@ def rps_robotarium() -> Any:
 class RobotariumPlant:
     """The Robotarium's simulator behind the plant protocol (module docstring)."""
 
+    #: The plant's name in a run's results (``Run.plant``, ``metrics.json``).
+    name = "robotarium"
+
     def __init__(self) -> None:
         self._robotarium = rps_robotarium()
         self._sim: Any = None
