@@ -309,6 +309,8 @@ def simulate(
     progress: bool = True,
     backend: str = "python",
     log_every: int = 1,
+    target: str | None = None,
+    real: str | None = None,
 ) -> Run:
     """Run ``scenario`` under controller ``variant`` and return the logged :class:`Run`.
 
@@ -321,12 +323,16 @@ def simulate(
     period in the log (large teams); the stop checks still see every period.
     ``model`` runs the scenario on another l-psi model (e.g. ``"kinematic"``); a team
     of l-l followers or on a first-order model runs on :mod:`runtime.team`.
+    ``target`` and ``real`` choose the PIL backend's board (:mod:`runtime.pil.machines`,
+    default ``mps2-an386``) and its controller's real type (default float).
     """
     if int(log_every) != log_every or log_every < 1:
         raise FormationError(f"log_every must be a whole number >= 1, got {log_every}")
     every = int(log_every)
     if backend not in BACKENDS:
         raise FormationError(f"unknown backend {backend!r} (choose from {', '.join(BACKENDS)})")
+    if backend != "pil" and (target is not None or real is not None):
+        raise FormationError("a target board and its real type are for --backend pil only")
     check_resources(scenario, every)
     scenario = with_model(scenario, model)
     # functions given by the caller are an l-psi model of order 2 (ModelFunctions)
@@ -358,8 +364,9 @@ def simulate(
             )
         plant = plant_of(scenario, funcs)
         done, problem, link_stop = pil.run(
-            scenario, variant, funcs, plant, n_periods, X, ref, store, every, bar, P
-        )
+            scenario, variant, funcs, plant, n_periods, X, ref, store, every, bar, P,
+            target=target or pil.DEFAULT, real=real or "float",
+        )  # fmt: skip
     elif backend == "c":
         from runtime import c_backend  # compiles on first use
 

@@ -57,8 +57,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--target",
         choices=TARGETS,
-        help="also write a bare-metal processor-in-the-loop firmware for this board "
-        "(mps2-an386: the Cortex-M4 of QEMU's mps2-an386; needs --real float)",
+        metavar="MACHINE",
+        help="also write a bare-metal processor-in-the-loop firmware for this QEMU board "
+        f"({', '.join(TARGETS)}; see docs/targets.md), and give the Makefile and the "
+        "CMake toolchain file its core's flags",
     )
     p.add_argument("--json", action="store_true", help="print the result as JSON")
 

@@ -9,10 +9,13 @@ import shlex
 import sys
 from pathlib import Path
 
+from runtime.base.errors import FormationError
 from runtime.base.owned_dir import owned_dir
 from runtime.cli.models import resolve
 from runtime.results import write_results
 from runtime.scenario import load_scenario
+from runtime.pil.machines import DEFAULT as DEFAULT_TARGET
+from runtime.pil.machines import MACHINES
 from runtime.simulate import BACKENDS, Run, simulate, with_overrides
 from runtime.sliding_mode import VARIANTS
 from runtime.team import paper_functions
@@ -57,8 +60,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         choices=BACKENDS,
         default="python",
         help="python: CasADi's virtual machine (default); c: the whole loop in C, "
-        "compiled on first use into a cache; pil: each follower's controller (float) "
-        "on an emulated Cortex-M4 (qemu-system-arm -M mps2-an386), the plant here",
+        "compiled on first use into a cache; pil: each follower's controller on an "
+        "emulated Cortex-M board (qemu-system-arm, --target), the plant here",
+    )
+    p.add_argument(
+        "--target",
+        choices=tuple(MACHINES),
+        metavar="MACHINE",
+        help="with --backend pil: the QEMU board the controllers run on "
+        f"({', '.join(MACHINES)}; default {DEFAULT_TARGET}; see docs/targets.md)",
+    )
+    p.add_argument(
+        "--real",
+        choices=("float", "double"),
+        help="with --backend pil: the controller's real type on the target (default float)",
     )
     p.add_argument(
         "--log-every",
@@ -102,6 +117,8 @@ def _command(args: argparse.Namespace) -> str:
         args.controller,
         "--backend",
         args.backend,
+        *(("--target", args.target) if args.target else ()),
+        *(("--real", args.real) if args.real else ()),
     ]
     for flag, value in (("--duration", args.duration), ("--dt", args.dt), ("--seed", args.seed)):
         if value is not None:
@@ -116,6 +133,8 @@ def _command(args: argparse.Namespace) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.backend != "pil" and (args.target or args.real):
+        raise FormationError("--target and --real are for --backend pil only")
     scenario = with_overrides(
         load_scenario(args.scenario), duration=args.duration, dt=args.dt, seed=args.seed
     )
@@ -138,6 +157,8 @@ def run(args: argparse.Namespace) -> int:
                     progress=not args.json,
                     backend=args.backend,
                     log_every=args.log_every,
+                    target=args.target,
+                    real=args.real,
                 )
                 if runs[v].interrupted:  # Ctrl-C: --out stays as it was
                     raise _Interrupted(runs)

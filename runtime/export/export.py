@@ -71,9 +71,10 @@ def export_c(
     (:func:`runtime.export.golden.scheme_closed_loop_inputs`). With ``verify``, the export
     is built with its own Makefile and its self-test run before the folder is swapped in.
 
-    ``target`` (``mps2-an386``, float only) adds the processor-in-the-loop firmware
-    (:mod:`runtime.pil.firmware`; l-psi models of order 2); with ``verify`` it is built
-    too (image and host twin).
+    ``target`` (a board of :mod:`runtime.pil.machines`, e.g. ``mps2-an386``) adds the
+    processor-in-the-loop firmware for it (:mod:`runtime.pil.firmware`; l-psi models of
+    order 2) and gives the Makefile's comment and the CMake toolchain file that core's
+    flags; with ``verify`` the firmware is built too (image and host twin).
     """
     check_real(real)
     if target is not None:
@@ -116,7 +117,7 @@ def export_c(
     with owned_dir(Path(out_dir), command=command, force=force) as tmp:
         files = export_files(fns, defaults, real, command=command, target=target)
         if target is not None:
-            files.update(firmware_files(fns, defaults))
+            files.update(firmware_files(fns, defaults, target, real))
         for name, text in files.items():
             with open(tmp / name, "w", encoding="utf-8", newline="\n") as handle:
                 handle.write(text)
@@ -125,14 +126,14 @@ def export_c(
             output = _run_selftest(tmp / "build" / "fsmc_selftest")
             shutil.rmtree(tmp / "build")
             if target is not None:
-                _build_firmware(tmp)
+                _build_firmware(tmp, target)
     sizes = struct_sizes(real, defaults.fuzzy.n_levels)
     return ExportResult(
         Path(out_dir), ref.label, sc.name, real, tuple(sorted(files)), sizes, verify, output
     )
 
 
-def _build_firmware(folder: Path) -> None:
+def _build_firmware(folder: Path, target: str) -> None:
     """Build the firmware image and its host twin with ``firmware.mk`` (then remove them)."""
     missing = missing_tools()
     if missing:
@@ -149,7 +150,7 @@ def _build_firmware(folder: Path) -> None:
     if proc.returncode != 0:
         out = (proc.stderr + proc.stdout).strip().splitlines() or ["(no output)"]
         raise FormationError(f"the firmware did not build: {out[0]}")
-    for build in ("build-mps2", "build-pil-host"):
+    for build in (check_target(target, "float").build_dir, "build-pil-host"):
         shutil.rmtree(folder / build, ignore_errors=True)
 
 

@@ -30,6 +30,8 @@ from runtime.fsmc.render import FILES_TEMPLATES, controller_context
 from runtime.fsmc.scheme_model import scheme_castor_offset, scheme_of
 from runtime.pil.cost import CLOCKS_MHZ, MEASURED_INSNS, MEASURED_STACK_STEP
 from runtime.pil.firmware import MAX_FOLLOWERS
+from runtime.pil.machines import DEFAULT as DEFAULT_MACHINE
+from runtime.pil.machines import MACHINES
 
 #: Steps of the golden sequence embedded in the self-test.
 SELFTEST_STEPS = 250
@@ -108,6 +110,20 @@ def m4_context() -> dict[str, object]:
     return {"rows": rows, "clocks": CLOCKS_MHZ, "firmware_ram": MAX_FOLLOWERS}
 
 
+def cross_context(target: str | None) -> dict[str, object]:
+    """The core the export's Makefile comment, CMake toolchain file and README
+    cross-compile for: the board of ``--target`` (:mod:`runtime.pil.machines`), else a
+    Cortex-M4F."""
+    m = MACHINES[target or DEFAULT_MACHINE]
+    core = m.core if target else "Cortex-M4F"
+    return {
+        "core": core,
+        "fpu": m.fpu,
+        "cflags": f"-Os {m.cflags} -ffunction-sections -fdata-sections",
+        "build": f"build-{m.name}" if target else "build-m4",
+    }
+
+
 def deviation_summary() -> list[dict[str, object]]:
     """Per tool and rule: the findings of the deviation record and why they are safe."""
     counts: dict[tuple[str, str], int] = {}
@@ -137,6 +153,7 @@ def export_files(
     files = model_c_sources(fns, real, source)
     context = export_context(fns, defaults, real, golden, command)
     context["target"] = target
+    context["cross"] = cross_context(target)
     context["m4"] = m4_context()
     context["deviations"] = deviation_summary()
     for name, (template, style) in FILES_TEMPLATES.items():

@@ -37,14 +37,15 @@ from runtime.model_functions import ModelFunctions
 from runtime.outcome import CLOSE, INTERRUPTED, NONFINITE, SPEED, Problem, Stop
 from runtime.pil import protocol
 from runtime.pil.firmware import Firmware, built_firmware
+from runtime.pil.machines import DEFAULT, MACHINES
 from runtime.pil.target import LinkError, Target, qemu_command
 from runtime.progress import Progress
 from runtime.scenario import Scenario
 from runtime.sliding_mode import VARIANTS, nominal_d_function
 from runtime.step import robot_parameters, team_layout
 
-#: Targets of the PIL backend: the emulated M4, or the host twin of the firmware.
-TARGETS = ("mps2-an386", "host")
+#: Targets of the PIL backend: an emulated board, or the host twin of the firmware.
+TARGETS = (*MACHINES, "host")
 TOO_CLOSE = CODE["FSMC_ERR_TOO_CLOSE"].value
 
 
@@ -53,24 +54,32 @@ class Link:
     """How to start a target: the firmware and which of its builds."""
 
     firmware: Firmware
-    target: str = "mps2-an386"
+    target: str = ""  # "host" for the host twin, else the firmware's board
     icount: bool = False
 
     def start(self) -> Target:
+        fmt = self.firmware.real_format
         if self.target == "host":
-            return Target([str(self.firmware.host)], "the host twin")
+            return Target([str(self.firmware.host)], "the host twin", real_format=fmt)
+        board = self.firmware.machine.name
         elf = self.firmware.elf_icount if self.icount else self.firmware.elf
-        return Target(qemu_command(elf, icount=self.icount), "the PIL target (QEMU mps2-an386)")
+        cmd = qemu_command(elf, icount=self.icount, machine=board)
+        return Target(cmd, f"the PIL target (QEMU {board})", real_format=fmt)
 
 
-def firmware_for(scenario: Scenario, funcs: ModelFunctions) -> Firmware:
-    """The firmware with this scenario's controller defaults (built or cached)."""
+def firmware_for(
+    scenario: Scenario, funcs: ModelFunctions, target: str = DEFAULT, real: str = "float"
+) -> Firmware:
+    """The firmware with this scenario's controller defaults for board ``target`` in
+    ``real`` (built or cached)."""
     return built_firmware(
         ControllerModel(
             funcs.name, funcs.relative_state, funcs.G_inv, nominal_d_function(funcs.uncertainty_d)
         ),
         controller_defaults(scenario),
-        f"formation simulate {scenario.name} --backend pil",
+        f"formation simulate {scenario.name} --backend pil --target {target} --real {real}",
+        target,
+        real,
     )
 
 
@@ -89,18 +98,21 @@ def run(
     *,
     link: Link | None = None,
     on_target: Callable[[Target], None] | None = None,
+    target: str = DEFAULT,
+    real: str = "float",
 ) -> tuple[int, Problem | None, Stop | None]:
     """The run with the controllers on the target; fills ``store`` like the other
     backends. ``P`` holds the robots' parameters (:func:`runtime.step.robot_parameters`,
     default: Delta = 0). Returns (periods run, problem, the stop of a failed link or
-    None). ``on_target`` is called with the target before it is closed (its statistics)."""
+    None). ``on_target`` is called with the target before it is closed (its statistics).
+    Without ``link``, the firmware of board ``target`` in ``real``."""
     lay = team_layout(scenario)
     if lay.noisy or any(lay.linked):
         raise FormationError(
             f"scenario {scenario.name!r}: the PIL backend runs ideal sensing and links only "
             "(no [sensing] noise, no [communication] delays or losses); use --backend c"
         )
-    link = link or Link(firmware_for(scenario, funcs))
+    link = link or Link(firmware_for(scenario, funcs, target, real))
     if P is None:
         P = robot_parameters(scenario, np.zeros((lay.n_robots, 2)))
     U_prev = np.zeros((2, lay.n_robots))
@@ -152,7 +164,8 @@ def run(
 
 def _start(target: Target, variant: str, n_followers: int) -> None:
     info = target.hello()
-    if info["version"] != protocol.VERSION or info["sizeof_real"] != 4:
+    size = 8 if target.real_format == "d" else 4
+    if info["version"] != protocol.VERSION or info["sizeof_real"] != size:
         raise LinkError(f"{target.what} speaks another protocol: {info}")
     if n_followers > info["max_followers"]:
         raise LinkError(
@@ -188,12 +201,14 @@ def _period(
     # the leader's message over an ideal link: its state and its previous input (u_i)
     frames = b"".join(
         protocol.step_request(
-            f, [*X[:, leader_index[f]], *X[:, f + 1], *desired[f], *U_prev[:, leader_index[f]]]
+            f,
+            [*X[:, leader_index[f]], *X[:, f + 1], *desired[f], *U_prev[:, leader_index[f]]],
+            target.real_format,
         )
         for f in range(F)
     )
     target.send(frames)  # every follower's frame in flight, then the replies
-    replies = [protocol.step_reply(target.receive()) for _ in range(F)]
+    replies = [protocol.step_reply(target.receive(), target.real_format) for _ in range(F)]
     logged = n % every == 0
     col = n // every
     u_f = np.zeros((2, F))

@@ -1,10 +1,13 @@
 """Cost of ``fsmc_step`` on the target: instructions under QEMU's ``-icount``, stack.
 
 QEMU's ``-icount shift=0`` advances the virtual clock by one nanosecond per
-executed guest instruction, deterministically; timer 0 of the board (CMSDK APB
-timer, 25 MHz) then counts one tick per :data:`INSNS_PER_TICK` instructions. The
-firmware reads it around every ``fsmc_step`` of a closed-loop run and around a
-bench loop of ``n`` steps on a copy of a follower's controller (protocol ``B``).
+executed guest instruction, deterministically; the board's counter
+(:mod:`runtime.pil.machines`: timer 0 of the MPS2 boards, a CMSDK APB timer at
+25 MHz, one tick per :data:`INSNS_PER_TICK` instructions; SysTick on the processor
+clock elsewhere) then counts one tick per ``1e9 / f`` instructions. The
+firmware reads it around every ``fsmc_step`` of a closed-loop run (each call's
+ticks kept: protocol ``T``) and around a bench loop of ``n`` steps on a copy of a
+follower's controller (protocol ``B``).
 The method is checked on a loop of exactly two instructions per iteration
 (``subs``; ``bne``, protocol ``C``): the slope between two loop lengths must be
 2 instructions per iteration.
@@ -32,6 +35,7 @@ from runtime.log import row_buffers
 from runtime.model_functions import ModelFunctions
 from runtime.pil import protocol
 from runtime.pil.backend import Link, firmware_for, run
+from runtime.pil.machines import DEFAULT, machine
 from runtime.pil.target import Target
 from runtime.scenario import Scenario
 from runtime.simulate import initial_state, with_overrides
@@ -69,12 +73,15 @@ class StepCost:
     variant: str
     steps: int
     mean_closed_loop: float
-    max_closed_loop: int
+    max_closed_loop: float
     bench_steps: int
     bench_mean: float
     stack_used: int
     stack_step: int
     stack_size: int
+    median_closed_loop: float = 0.0
+    machine: str = DEFAULT
+    real: str = "float"
 
     def microseconds(self, mhz: float) -> float:
         """Time per step at ``mhz`` MHz and one cycle per instruction."""
@@ -89,11 +96,15 @@ class StepCost:
         return out
 
 
-def calibrate(target: Target, iterations: tuple[int, int] = (100_000, 1_000_000)) -> Calibration:
+def calibrate(
+    target: Target,
+    iterations: tuple[int, int] = (100_000, 1_000_000),
+    insns_per_tick: float = INSNS_PER_TICK,
+) -> Calibration:
     """Measure the two-instruction loop at two lengths (under ``-icount``)."""
-    insns = tuple(target.calibrate(n) * INSNS_PER_TICK for n in iterations)
+    insns = tuple(target.calibrate(n) * insns_per_tick for n in iterations)
     slope = (insns[1] - insns[0]) / (iterations[1] - iterations[0])
-    return Calibration(iterations, (insns[0], insns[1]), slope)
+    return Calibration(iterations, (round(insns[0]), round(insns[1])), slope)
 
 
 @dataclass
@@ -101,6 +112,7 @@ class _Measured:
     stats: dict[str, int] = field(default_factory=dict)
     bench: tuple[int, int] = (0, -1)
     calibration: Calibration | None = None
+    trace: list[int] = field(default_factory=list)
 
 
 def step_cost(
@@ -110,10 +122,15 @@ def step_cost(
     *,
     periods: int = 100,
     bench_steps: int = 1000,
+    target: str = DEFAULT,
+    real: str = "float",
 ) -> tuple[StepCost, Calibration]:
-    """Run ``periods`` of the scenario with the controllers on the ``-icount`` image,
-    then bench ``bench_steps`` steps of follower 0's controller from where it is, and
-    measure the calibration loop."""
+    """Run ``periods`` of the scenario with the controllers on the ``-icount`` image of
+    board ``target`` (``real`` controllers), then bench ``bench_steps`` steps of
+    follower 0's controller from where it is, and measure the calibration loop. The
+    closed-loop median and maximum are over the steps the target traced."""
+    m = machine(target)
+    per_tick = m.insns_per_tick
     sc = with_overrides(scenario, duration=periods * scenario.controller_period)
     lay = team_layout(sc)
     store = row_buffers(periods, lay.n_robots, lay.n_followers)
@@ -123,10 +140,11 @@ def step_cost(
 
     def measure(target: Target) -> None:
         got.stats = target.stats()
+        got.trace = target.trace()
         got.bench = target.bench(0, bench_steps)
-        got.calibration = calibrate(target)
+        got.calibration = calibrate(target, insns_per_tick=per_tick)
 
-    link = Link(firmware_for(scenario, funcs), icount=True)
+    link = Link(firmware_for(scenario, funcs, target, real), icount=True)
     X, ref = initial_state(sc), np.array(sc.leader.pose, dtype=float)
     _, problem, stop = run(
         sc,
@@ -150,16 +168,20 @@ def step_cost(
         raise FormationError(f"the bench steps of {variant} returned {rc}")
     stats = got.stats
     steps = stats["steps"]
-    total = (stats["ticks_lo"] + (stats["ticks_hi"] << 32)) * INSNS_PER_TICK
+    total = (stats["ticks_lo"] + (stats["ticks_hi"] << 32)) * per_tick
+    traced = np.asarray(got.trace, dtype=float) * per_tick
     cost = StepCost(
         variant=variant,
         steps=steps,
         mean_closed_loop=total / max(steps, 1),
-        max_closed_loop=stats["ticks_max"] * INSNS_PER_TICK,
+        max_closed_loop=stats["ticks_max"] * per_tick,
         bench_steps=bench_steps,
-        bench_mean=ticks * INSNS_PER_TICK / bench_steps,
+        bench_mean=ticks * per_tick / bench_steps,
         stack_used=stats["stack_used"],
         stack_step=stats["stack_step"],
         stack_size=stats["stack_size"],
+        median_closed_loop=float(np.median(traced)) if traced.size else 0.0,
+        machine=target,
+        real=real,
     )
     return cost, got.calibration

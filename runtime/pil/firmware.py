@@ -1,14 +1,16 @@
 """The processor-in-the-loop firmware: its files, and building them.
 
-:func:`firmware_files` renders ``templates/fsmc_firmware_*.jinja``: the portable
-server of the framed protocol (:mod:`runtime.pil.protocol`) with one
-``fsmc_controller`` per follower in static RAM, the bare-metal platform of the
-Cortex-M4 of QEMU's ``mps2-an386`` (vector table, reset handler enabling the FPU
-through CPACR and painting the stack, CMSDK UART0 and timer 0, a HardFault
-handler that reports), its linker script, the host twin (the same server on the
-host, link on stdio) and ``firmware.mk``. ``formation export-c --target
-mps2-an386`` adds them to the export; :func:`built_firmware` builds them, with the
-controller of a scenario, for ``formation simulate --backend pil``.
+:func:`firmware_files` renders ``templates/fsmc_firmware_*.jinja`` for one board of
+:mod:`runtime.pil.machines` and one real type: the portable server of the framed
+protocol (:mod:`runtime.pil.protocol`) with one ``fsmc_controller`` per follower in
+static RAM, the bare-metal platform of the board (vector table, reset handler
+enabling the FPU through CPACR where there is one and painting the stack, the UART
+of QEMU's first serial port, the instruction counter, a HardFault handler that
+reports), its linker script, the host twin (the same server on the host, link on
+stdio) and ``firmware.mk`` with the core's ``-mcpu``/``-mfpu``/``-mfloat-abi``.
+``formation export-c --target MACHINE`` adds them to the export;
+:func:`built_firmware` builds them, with the controller of a scenario, for
+``formation simulate --backend pil --target MACHINE``.
 
 Every part is written here or comes from Debian (``gcc-arm-none-eabi``,
 ``libnewlib-arm-none-eabi``, ``qemu-system-arm``).
@@ -34,11 +36,13 @@ from runtime.ccode.reals import strict_flags
 from runtime.fsmc.defaults import ControllerDefaults
 from runtime.fsmc.model import ControllerModel, ExportNames
 from runtime.fsmc.render import controller_files
+from runtime.fsmc.struct_sizes import struct_sizes
 from runtime.pil import protocol
+from runtime.pil.machines import DEFAULT, MACHINES, Machine, machine
 
-#: Targets of ``formation export-c --target``.
-TARGETS = ("mps2-an386",)
-#: Controllers the firmware holds in RAM (one per follower).
+#: Targets of ``formation export-c --target`` and ``formation simulate --target``.
+TARGETS = tuple(MACHINES)
+#: Controllers the firmware holds in RAM (one per follower), where the RAM has room.
 MAX_FOLLOWERS = 32
 #: Bytes of the firmware's stack.
 STACK_BYTES = 16384
@@ -48,46 +52,71 @@ OPT = "-O2"
 FIRMWARE_TEMPLATES = {
     "fsmc_pil.h": ("fsmc_firmware_pil.h.jinja", "c"),
     "fsmc_pil.c": ("fsmc_firmware_pil.c.jinja", "c"),
-    "fsmc_pil_mps2.c": ("fsmc_firmware_mps2.c.jinja", "c"),
+    "fsmc_pil_board.c": ("fsmc_firmware_board.c.jinja", "c"),
     "fsmc_pil_host.c": ("fsmc_firmware_host.c.jinja", "c"),
-    "fsmc_mps2_an386.ld": ("fsmc_firmware_mps2.ld.jinja", "c"),
     "firmware.mk": ("fsmc_firmware.mk.jinja", "hash"),
 }
-ELF = "build-mps2/fsmc_pil_mps2.elf"
-#: The image for QEMU's ``-icount`` (spins instead of sleeping in WFI between bytes).
-ELF_ICOUNT = "build-mps2/fsmc_pil_mps2_icount.elf"
+#: The linker script's template (the file is named after the board).
+LINKER_TEMPLATE = "fsmc_firmware_board.ld.jinja"
 HOST = "build-pil-host/fsmc_pil_host"
+#: Bytes of RAM kept free beside the controllers, the stack and the server's buffers.
+RAM_RESERVE = 8192
 #: Tools the firmware and its host twin need (Debian: gcc-arm-none-eabi
 #: libnewlib-arm-none-eabi qemu-system-arm make gcc).
 TOOLS = ("arm-none-eabi-gcc", "qemu-system-arm", "make", "gcc")
 
 
-def check_target(target: str, real: str) -> None:
-    """FormationError unless ``target`` is known and ``real`` suits it (the M4's FPU
-    is single precision: float)."""
-    if target not in TARGETS:
-        raise FormationError(f"unknown target {target!r} (choose from {', '.join(TARGETS)})")
-    if real != "float":
-        raise FormationError(
-            f"--target {target} needs --real float (the Cortex-M4's FPU is single precision)"
-        )
+def check_target(target: str, real: str) -> Machine:
+    """The board called ``target`` (FormationError unless known) for ``real``."""
+    from runtime.ccode.reals import check_real
+
+    check_real(real)
+    return machine(target)
 
 
-def firmware_files(fns: ControllerModel, defaults: ControllerDefaults) -> dict[str, str]:
-    """``{file name: text}`` of the firmware alone (the controller's files not included)."""
+def max_followers(m: Machine, real: str, n_levels: int) -> int:
+    """Controllers the firmware holds: :data:`MAX_FOLLOWERS`, or fewer where the RAM
+    of ``m`` has no room for them (each: ``fsmc_controller`` and its last inputs; one
+    more for the bench's copy; the stack and :data:`RAM_RESERVE` beside)."""
+    size = struct_sizes(real, n_levels)["fsmc_controller"]
+    per = size + protocol.STEP_IN_REALS * (8 if real == "double" else 4)
+    room = m.ram[1] - STACK_BYTES - RAM_RESERVE - size
+    return max(0, min(MAX_FOLLOWERS, room // per))
+
+
+def firmware_files(
+    fns: ControllerModel,
+    defaults: ControllerDefaults,
+    target: str = DEFAULT,
+    real: str = "float",
+) -> dict[str, str]:
+    """``{file name: text}`` of the firmware alone (the controller's files not included)
+    for the board ``target`` and controllers in ``real``."""
+    m = check_target(target, real)
     source = f"model {fns.model!r} and {defaults.source}"
+    n_followers = max_followers(m, real, defaults.fuzzy.n_levels)
+    if n_followers < 1:
+        raise FormationError(
+            f"--target {target}: one {real} controller does not fit in its "
+            f"{m.ram[1] // 1024} KiB of RAM"
+        )
     context = {
         **protocol.context(),
-        "max_followers": MAX_FOLLOWERS,
+        "m": m,
+        "real": real,
+        "real_size": 8 if real == "double" else 4,
+        "n_irq": max(32, 32 * (m.rx_irq // 32 + 1)),
+        "max_followers": n_followers,
         "stack_bytes": STACK_BYTES,
         "opt": OPT,
-        "sqrt": "sqrtf",
-        "strict_flags": " ".join(strict_flags("float")),
+        "sqrt": "sqrt" if real == "double" else "sqrtf",
+        "strict_flags": " ".join(strict_flags(real)),
         "casadi_source": f"{ExportNames(fns.model).casadi_base}.c",
         "casadi_header": f"{ExportNames(fns.model).casadi_base}.h",
     }
+    templates = {**FIRMWARE_TEMPLATES, m.linker_script: (LINKER_TEMPLATE, "c")}
     files = {}
-    for name, (template, style) in FIRMWARE_TEMPLATES.items():
+    for name, (template, style) in templates.items():
         files[name] = render(
             template, banner=banner(style, source, template_label(template)), **context
         )
@@ -96,12 +125,19 @@ def firmware_files(fns: ControllerModel, defaults: ControllerDefaults) -> dict[s
 
 @dataclass(frozen=True)
 class Firmware:
-    """A built firmware: the image for the M4 and the host twin."""
+    """A built firmware: the images for a board and the host twin."""
 
     folder: Path
     elf: Path
     elf_icount: Path
     host: Path
+    machine: Machine
+    real: str = "float"
+
+    @property
+    def real_format(self) -> str:
+        """The struct format of the frames' reals (``f`` or ``d``)."""
+        return "d" if self.real == "double" else "f"
 
 
 def missing_tools() -> list[str]:
@@ -109,26 +145,34 @@ def missing_tools() -> list[str]:
     return [t for t in TOOLS if shutil.which(t) is None]
 
 
-def built_firmware(fns: ControllerModel, defaults: ControllerDefaults, command: str) -> Firmware:
-    """The firmware of this controller, built (``make -f firmware.mk``) or found in the
-    cache (``<user cache>/pil/<SHA-256 of the files>``, checked by the SHA-256 of its
-    binaries)."""
+def built_firmware(
+    fns: ControllerModel,
+    defaults: ControllerDefaults,
+    command: str,
+    target: str = DEFAULT,
+    real: str = "float",
+) -> Firmware:
+    """The firmware of this controller for board ``target`` in ``real``, built
+    (``make -f firmware.mk``) or found in the cache (``<user cache>/pil/<SHA-256 of the
+    files>``, checked by the SHA-256 of its binaries)."""
     missing = missing_tools()
     if missing:
         raise FormationError(
             f"the PIL backend needs {', '.join(missing)} (Debian: gcc-arm-none-eabi "
             "libnewlib-arm-none-eabi qemu-system-arm; 'make toolchains')"
         )
-    files = {**controller_files(fns, defaults, "float", command=command)}
-    files.update(firmware_files(fns, defaults))
+    m = check_target(target, real)
+    files = {**controller_files(fns, defaults, real, command=command)}
+    files.update(firmware_files(fns, defaults, target, real))
+    binaries = (m.elf, m.elf_icount, HOST)
     h = hashlib.sha256()
     for name in sorted(files):
         h.update(name.encode() + b"\0" + files[name].encode() + b"\0")
     for tool in ("arm-none-eabi-gcc", "gcc"):
         h.update(str(shutil.which(tool)).encode() + b"\0")
     folder = user_cache_dir() / "pil" / h.hexdigest()[:24]
-    if _entry_sound(folder):
-        return Firmware(folder, folder / ELF, folder / ELF_ICOUNT, folder / HOST)
+    if _entry_sound(folder, binaries):
+        return _firmware(folder, m, real)
     folder.parent.mkdir(parents=True, exist_ok=True)
     staged = Path(tempfile.mkdtemp(dir=folder.parent, prefix=".build-"))
     try:
@@ -144,7 +188,7 @@ def built_firmware(fns: ControllerModel, defaults: ControllerDefaults, command: 
             out = (proc.stderr + proc.stdout).strip().splitlines()
             errors = [ln for ln in out if "error" in ln] or out or ["(no output)"]
             raise FormationError(f"building the PIL firmware failed: {errors[0]}")
-        built = [p for p in (ELF, ELF_ICOUNT, HOST) if (staged / p).exists()]
+        built = [p for p in binaries if (staged / p).exists()]
         record = {p: file_sha256(staged / p) for p in built}
         (staged / "entry.json").write_text(json.dumps(record, indent=1), encoding="utf-8")
         if folder.exists():
@@ -152,17 +196,21 @@ def built_firmware(fns: ControllerModel, defaults: ControllerDefaults, command: 
         try:
             os.replace(staged, folder)
         except OSError:
-            if not _entry_sound(folder):
+            if not _entry_sound(folder, binaries):
                 raise
     finally:
         if staged.exists():
             shutil.rmtree(staged, ignore_errors=True)
-    return Firmware(folder, folder / ELF, folder / ELF_ICOUNT, folder / HOST)
+    return _firmware(folder, m, real)
 
 
-def _entry_sound(folder: Path) -> bool:
+def _firmware(folder: Path, m: Machine, real: str) -> Firmware:
+    return Firmware(folder, folder / m.elf, folder / m.elf_icount, folder / HOST, m, real)
+
+
+def _entry_sound(folder: Path, binaries: tuple[str, ...]) -> bool:
     try:
         record = json.loads((folder / "entry.json").read_text(encoding="utf-8"))
-        return all(file_sha256(folder / p) == record[p] for p in (ELF, ELF_ICOUNT, HOST))
+        return all(file_sha256(folder / p) == record[p] for p in binaries)
     except (OSError, ValueError, KeyError, TypeError):
         return False

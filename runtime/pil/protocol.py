@@ -4,8 +4,9 @@ One frame each way per follower and period. A request is
 ``0xA5, command, follower, n, payload[n], crc_hi, crc_lo``; a reply the same with
 ``0x5A`` first. The CRC is CRC-16/CCITT-FALSE (polynomial 0x1021, initial 0xFFFF,
 :func:`binascii.crc_hqx`) over ``command, follower, n, payload``. Numbers are
-little-endian (the Cortex-M4 and x86-64 both are): ``fsmc_real`` (float) for the
-reals, ``int32``/``uint32`` for the rest. The C side is
+little-endian (the Cortex-M cores and x86-64 all are): ``fsmc_real`` (float or
+double, as the firmware's controller: hello's ``sizeof_real``) for the reals,
+``int32``/``uint32`` for the rest. The C side is
 ``templates/fsmc_firmware_pil.{h,c}.jinja``, rendered with these constants.
 
 Commands (request payload -> reply payload):
@@ -23,7 +24,10 @@ Commands (request payload -> reply payload):
   ``n`` calls of ``fsmc_step`` on a copy of the follower's controller with its last
   inputs, timed as a whole;
 - ``C`` calibrate: ``(n)`` -> ``(ticks_lo, ticks_hi)``: a loop of exactly
-  :data:`CALIBRATION_INSNS_PER_ITERATION` instructions per iteration, ``n`` times.
+  :data:`CALIBRATION_INSNS_PER_ITERATION` instructions per iteration, ``n`` times;
+- ``T`` trace: ``(k)`` -> up to :data:`TRACE_WORDS` ``uint32``: the ticks of the
+  closed-loop ``fsmc_step`` calls ``k, k+1, ...`` since ``I`` (the first
+  :data:`TRACE_STEPS` calls are kept).
 
 The target answers ``E`` ``(reason)`` to a frame it cannot take (:data:`REFUSALS`)
 and sends ``F`` :data:`FAULT_FIELDS` from its HardFault handler.
@@ -38,9 +42,9 @@ from dataclasses import dataclass
 VERSION = 1
 SYNC_REQUEST = 0xA5
 SYNC_REPLY = 0x5A
-#: Largest payload of a frame (bytes).
-MAX_PAYLOAD = 64
-HELLO, INIT, STEP, QUERY, BENCH, CALIBRATE = b"H", b"I", b"S", b"Q", b"B", b"C"
+#: Largest payload of a frame (bytes): a step request in double.
+MAX_PAYLOAD = 128
+HELLO, INIT, STEP, QUERY, BENCH, CALIBRATE, TRACE = b"H", b"I", b"S", b"Q", b"B", b"C", b"T"
 REFUSED, FAULT = b"E", b"F"
 COMMANDS = {
     "hello": HELLO,
@@ -49,6 +53,7 @@ COMMANDS = {
     "query": QUERY,
     "bench": BENCH,
     "calibrate": CALIBRATE,
+    "trace": TRACE,
     "refused": REFUSED,
     "fault": FAULT,
 }
@@ -74,6 +79,9 @@ STATS_FIELDS = (
 FAULT_FIELDS = ("cfsr", "hfsr", "mmfar", "bfar")
 #: ``subs r0, r0, #1; bne 1b``: instructions per iteration of the calibration loop.
 CALIBRATION_INSNS_PER_ITERATION = 2
+#: Closed-loop steps whose ticks the target keeps, and ticks per ``T`` reply.
+TRACE_STEPS = 1024
+TRACE_WORDS = 32
 #: Reals of a step's request and of its reply (after the int32 rc).
 STEP_IN_REALS = 16
 STEP_OUT_REALS = 10
@@ -123,18 +131,21 @@ def parse_reply(data: bytes) -> Reply:
     return Reply(data[1:2], data[2], data[4 : 4 + n])
 
 
-def step_request(follower: int, reals: list[float] | tuple[float, ...]) -> bytes:
+def step_request(
+    follower: int, reals: list[float] | tuple[float, ...], real_format: str = "f"
+) -> bytes:
     """The ``S`` frame of one follower: leader[6], follower[6], desired[2], the leader's
-    input as received [2], as float."""
-    return frame(STEP, follower, struct.pack(f"<{STEP_IN_REALS}f", *reals))
+    input as received [2], as float (``real_format`` ``f``) or double (``d``)."""
+    return frame(STEP, follower, struct.pack(f"<{STEP_IN_REALS}{real_format}", *reals))
 
 
-def step_reply(reply: Reply) -> tuple[int, tuple[float, ...]]:
+def step_reply(reply: Reply, real_format: str = "f") -> tuple[int, tuple[float, ...]]:
     """``(rc, (u0, u1, l, psi, s0, s1, d_hat0, d_hat1, theta_norm0, theta_norm1))``."""
-    if len(reply.payload) != 4 + 4 * STEP_OUT_REALS:
+    size = struct.calcsize(real_format)
+    if len(reply.payload) != 4 + size * STEP_OUT_REALS:
         raise ProtocolError(f"step reply of {len(reply.payload)} bytes")
     (rc,) = struct.unpack("<i", reply.payload[:4])
-    return rc, struct.unpack(f"<{STEP_OUT_REALS}f", reply.payload[4:])
+    return rc, struct.unpack(f"<{STEP_OUT_REALS}{real_format}", reply.payload[4:])
 
 
 def context() -> dict[str, object]:
@@ -148,4 +159,6 @@ def context() -> dict[str, object]:
         "refusals": REFUSALS,
         "step_in_reals": STEP_IN_REALS,
         "step_out_reals": STEP_OUT_REALS,
+        "trace_steps": TRACE_STEPS,
+        "trace_words": TRACE_WORDS,
     }

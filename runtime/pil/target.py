@@ -1,8 +1,8 @@
 """A running target of the processor-in-the-loop link and its request/reply exchange.
 
-The target is QEMU's ``mps2-an386`` (a Cortex-M4) running the firmware of
-:mod:`runtime.pil.firmware`, its first serial port (CMSDK UART0) on QEMU's
-stdin/stdout (``-nographic -serial stdio``), or the host twin (the same server
+The target is one of QEMU's boards (:mod:`runtime.pil.machines`; by default the
+Cortex-M4 of ``mps2-an386``) running the firmware of :mod:`runtime.pil.firmware`,
+its first serial port on QEMU's stdin/stdout (``-nographic -serial stdio``), or the host twin (the same server
 built for the host, the link on its stdin/stdout). Either way a request is
 written and its reply read back with a timeout; whatever goes wrong on the link
 (no reply in time: a hung target; the process gone: a crashed emulator; a garbled
@@ -33,11 +33,11 @@ class LinkError(Exception):
     """The link to the target failed: one line saying how."""
 
 
-def qemu_command(elf: Path, *, icount: bool = False) -> list[str]:
-    """``qemu-system-arm -M mps2-an386 -nographic`` with UART0 on stdio; with ``icount``,
-    one instruction per nanosecond of virtual time (``-icount shift=0``), so timer 0
-    (25 MHz) counts one tick per 40 instructions."""
-    cmd = [QEMU, "-M", MACHINE, "-nographic", "-monitor", "none", "-serial", "stdio"]
+def qemu_command(elf: Path, *, icount: bool = False, machine: str = MACHINE) -> list[str]:
+    """``qemu-system-arm -M MACHINE -nographic`` with the first serial port on stdio;
+    with ``icount``, one instruction per nanosecond of virtual time (``-icount
+    shift=0``), so a counter of f Hz counts one tick per 1e9 / f instructions."""
+    cmd = [QEMU, "-M", machine, "-nographic", "-monitor", "none", "-serial", "stdio"]
     if icount:
         cmd += ["-icount", "shift=0,align=off,sleep=off"]
     return [*cmd, "-kernel", str(elf)]
@@ -46,11 +46,15 @@ def qemu_command(elf: Path, *, icount: bool = False) -> list[str]:
 class Target:
     """A target process speaking the protocol on its stdin/stdout."""
 
-    def __init__(self, argv: list[str], what: str, timeout: float = REPLY_TIMEOUT) -> None:
+    def __init__(
+        self, argv: list[str], what: str, timeout: float = REPLY_TIMEOUT, real_format: str = "f"
+    ) -> None:
         if shutil.which(argv[0]) is None and not Path(argv[0]).exists():
             raise LinkError(f"{argv[0]} not found (see 'make toolchains')")
         self.what = what
         self.timeout = timeout
+        #: The struct format of the frames' reals (``f``, ``d``: the firmware's fsmc_real).
+        self.real_format = real_format
         self._err = tempfile.TemporaryFile()
         self.proc = subprocess.Popen(
             argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._err, bufsize=0
@@ -141,6 +145,16 @@ class Target:
     def calibrate(self, n: int) -> int:
         lo, hi = self.request(protocol.CALIBRATE, struct.pack("<I", n)).words()
         return lo + (hi << 32)
+
+    def trace(self) -> list[int]:
+        """The ticks of every closed-loop ``fsmc_step`` since ``init`` that the target
+        kept (the first :data:`~runtime.pil.protocol.TRACE_STEPS`)."""
+        out: list[int] = []
+        while True:
+            words = self.request(protocol.TRACE, struct.pack("<I", len(out))).words()
+            out += words
+            if len(words) < protocol.TRACE_WORDS:
+                return out
 
     def close(self) -> None:
         if self.proc.poll() is None:
