@@ -365,7 +365,7 @@ def simulate(
         plant = plant_of(scenario, funcs)
         done, problem, link_stop = pil.run(
             scenario, variant, funcs, plant, n_periods, X, ref, store, every, bar, P,
-            target=target or pil.DEFAULT, real=real or "float",
+            board=target or pil.DEFAULT, real=real or "float",
         )  # fmt: skip
     elif backend == "c":
         from runtime import c_backend  # compiles on first use

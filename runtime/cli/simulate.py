@@ -12,10 +12,10 @@ from pathlib import Path
 from runtime.base.errors import FormationError
 from runtime.base.owned_dir import owned_dir
 from runtime.cli.models import resolve
-from runtime.results import write_results
-from runtime.scenario import load_scenario
 from runtime.pil.machines import DEFAULT as DEFAULT_TARGET
 from runtime.pil.machines import MACHINES
+from runtime.results import write_results
+from runtime.scenario import load_scenario
 from runtime.simulate import BACKENDS, Run, simulate, with_overrides
 from runtime.sliding_mode import VARIANTS
 from runtime.team import paper_functions

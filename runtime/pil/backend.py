@@ -98,21 +98,21 @@ def run(
     *,
     link: Link | None = None,
     on_target: Callable[[Target], None] | None = None,
-    target: str = DEFAULT,
+    board: str = DEFAULT,
     real: str = "float",
 ) -> tuple[int, Problem | None, Stop | None]:
     """The run with the controllers on the target; fills ``store`` like the other
     backends. ``P`` holds the robots' parameters (:func:`runtime.step.robot_parameters`,
     default: Delta = 0). Returns (periods run, problem, the stop of a failed link or
     None). ``on_target`` is called with the target before it is closed (its statistics).
-    Without ``link``, the firmware of board ``target`` in ``real``."""
+    Without ``link``, the firmware of ``board`` in ``real``."""
     lay = team_layout(scenario)
     if lay.noisy or any(lay.linked):
         raise FormationError(
             f"scenario {scenario.name!r}: the PIL backend runs ideal sensing and links only "
             "(no [sensing] noise, no [communication] delays or losses); use --backend c"
         )
-    link = link or Link(firmware_for(scenario, funcs, target, real))
+    link = link or Link(firmware_for(scenario, funcs, board, real))
     if P is None:
         P = robot_parameters(scenario, np.zeros((lay.n_robots, 2)))
     U_prev = np.zeros((2, lay.n_robots))

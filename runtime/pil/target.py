@@ -2,9 +2,9 @@
 
 The target is one of QEMU's boards (:mod:`runtime.pil.machines`; by default the
 Cortex-M4 of ``mps2-an386``) running the firmware of :mod:`runtime.pil.firmware`,
-its first serial port on QEMU's stdin/stdout (``-nographic -serial stdio``), or the host twin (the same server
-built for the host, the link on its stdin/stdout). Either way a request is
-written and its reply read back with a timeout; whatever goes wrong on the link
+its first serial port on QEMU's stdin/stdout (``-nographic -serial stdio``), or the
+host twin (the same server built for the host, the link on its stdin/stdout). Either
+way a request is written and its reply read back with a timeout; whatever goes wrong on the link
 (no reply in time: a hung target; the process gone: a crashed emulator; a garbled
 or refused frame; the firmware's HardFault report) raises :class:`LinkError` with
 one line that says what.
