@@ -38,7 +38,7 @@ from runtime.outcome import CLOSE, INTERRUPTED, NONFINITE, SPEED, Problem, Stop
 from runtime.pil import protocol
 from runtime.pil.firmware import Firmware, built_firmware
 from runtime.pil.machines import DEFAULT, MACHINES
-from runtime.pil.target import LinkError, Target, qemu_command
+from runtime.pil.target import REPLY_TIMEOUT, LinkError, Target, qemu_command
 from runtime.progress import Progress
 from runtime.scenario import Scenario
 from runtime.sliding_mode import VARIANTS, nominal_d_function
@@ -56,15 +56,16 @@ class Link:
     firmware: Firmware
     target: str = ""  # "host" for the host twin, else the firmware's board
     icount: bool = False
+    timeout: float = REPLY_TIMEOUT
 
     def start(self) -> Target:
         fmt = self.firmware.real_format
         if self.target == "host":
-            return Target([str(self.firmware.host)], "the host twin", real_format=fmt)
+            return Target([str(self.firmware.host)], "the host twin", self.timeout, fmt)
         board = self.firmware.machine.name
         elf = self.firmware.elf_icount if self.icount else self.firmware.elf
         cmd = qemu_command(elf, icount=self.icount, machine=board)
-        return Target(cmd, f"the PIL target (QEMU {board})", real_format=fmt)
+        return Target(cmd, f"the PIL target (QEMU {board})", self.timeout, fmt)
 
 
 def firmware_for(

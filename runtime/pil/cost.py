@@ -46,6 +46,8 @@ TIMER_HZ = 25_000_000
 INSNS_PER_TICK = 1_000_000_000 // TIMER_HZ
 #: The 1 ms period of the paper's scenarios, and two clocks of Cortex-M4 parts.
 CLOCKS_MHZ = (168, 80)
+#: Seconds a reply of a cost run may take (a bench loop answers once, at its end).
+COST_TIMEOUT = 300.0
 #: Instructions per iteration of the firmware's calibration loop (``subs``; ``bne``).
 CALIBRATION_INSNS = protocol.CALIBRATION_INSNS_PER_ITERATION
 #: Measured instructions per ``fsmc_step`` (bench mean, float, arm-none-eabi-gcc 12
@@ -144,7 +146,9 @@ def step_cost(
         got.bench = target.bench(0, bench_steps)
         got.calibration = calibrate(target, insns_per_tick=per_tick)
 
-    link = Link(firmware_for(scenario, funcs, target, real), icount=True)
+    # a bench of soft-float steps is one reply after ~1e8 instructions: minutes on a
+    # loaded host, not a hung target
+    link = Link(firmware_for(scenario, funcs, target, real), icount=True, timeout=COST_TIMEOUT)
     X, ref = initial_state(sc), np.array(sc.leader.pose, dtype=float)
     _, problem, stop = run(
         sc,

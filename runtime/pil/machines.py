@@ -178,7 +178,7 @@ MACHINES: dict[str, Machine] = {
             counter="systick",
             counter_hz=32_000_000,
             clock_mhz=400,
-            part="Alif Ensemble E3 high-efficiency M55 (400 MHz)",
+            part="Alif Ensemble E7, high-performance M55 (400 MHz)",
             source="hw/arm/mps2-tz.c, hw/arm/armsse.c: SSE-300 ITCM 512 KiB at 0x0 "
             "(init-svtor 0), DTCM 512 KiB at 0x20000000, UART0 0x49303000 (Secure "
             "0x59303000, RX IRQ 33), SYSCLK 32 MHz",
