@@ -32,10 +32,12 @@ REPO = Path(__file__).resolve().parents[2]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
+import numpy as np  # noqa: E402
+
 from runtime.model_functions import load_model_functions  # noqa: E402
 from runtime.pil import matrix  # noqa: E402
-from runtime.pil.backend import firmware_for  # noqa: E402
-from runtime.pil.equivalence import Equivalence, compare  # noqa: E402
+from runtime.pil.backend import Link, firmware_for  # noqa: E402
+from runtime.pil.equivalence import Equivalence, compare, pil_store  # noqa: E402
 from runtime.pil.machines import MACHINES  # noqa: E402
 from runtime.scenario import load_scenario  # noqa: E402
 from runtime.simulate import with_overrides  # noqa: E402
@@ -81,6 +83,37 @@ def equivalence_markdown(rows: list[Equivalence]) -> str:
             f"| {e.board} | {e.real} | {e.max_dl_python:.2e} | {e.max_dpsi_python:.2e} "
             f"| {e.max_dl_twin:.2e} | {first} |"
         )
+    return "\n".join(lines)
+
+
+def float_rows() -> list[tuple[str, float, float, float]]:
+    """The float controller against double on the paper's four scenarios (ra-smc, their
+    full durations): the host twin in float, which is the PIL run's arithmetic (bit for
+    bit in l on the M7 and M55, to libm's ulps elsewhere), against the Python backend."""
+    from runtime.base.angles import wrap_angle
+    from runtime.reproduce import PAPER_SCENARIOS
+    from runtime.simulate import simulate
+
+    rows = []
+    for name, _fig in PAPER_SCENARIOS:
+        sc = load_scenario(name)
+        funcs = load_model_functions(sc.model)
+        fw = firmware_for(sc, funcs, "mps2-an386", "float")
+        twin = pil_store(sc, funcs, "ra-smc", Link(fw, "host"))
+        log = simulate(sc, "ra-smc", funcs, progress=False).log
+        dl = float(np.max(np.abs(twin["l"].T - log.l)))
+        dpsi = float(np.max(np.abs(wrap_angle(twin["psi"].T - log.psi))))
+        rows.append((name, sc.duration, dl, dpsi))
+    return rows
+
+
+def float_markdown(rows: list[tuple[str, float, float, float]]) -> str:
+    lines = [
+        "| scenario | duration [s] | max abs(l_float - l_double) [m] "
+        "| max abs(psi_float - psi_double) [rad] |",
+        "|---|---|---|---|",
+    ]
+    lines += [f"| {n} | {d:g} | {dl:.2e} | {dpsi:.2e} |" for n, d, dl, dpsi in rows]
     return "\n".join(lines)
 
 
@@ -144,6 +177,9 @@ def cli() -> None:
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--boards", action="store_true", help="print the boards' table")
     g.add_argument("--markdown", action="store_true", help="print the cost table")
+    g.add_argument(
+        "--float", action="store_true", help="print float against double, paper's scenarios"
+    )
     g.add_argument("--equivalence", action="store_true", help="print the equivalence table")
     g.add_argument(
         "--write", action="store_true", help="measure both; rewrite docs/targets.{md,json}"
@@ -153,6 +189,8 @@ def cli() -> None:
         print(boards_markdown())
     elif args.markdown:
         print(matrix.markdown(cost_rows()))
+    elif args.float:
+        print(float_markdown(float_rows()))
     elif args.equivalence:
         print(equivalence_markdown(equivalence_rows()))
     else:

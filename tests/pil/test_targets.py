@@ -149,3 +149,31 @@ def test_the_gate_fails_on_an_extra_loop_in_fsmc_step(monkeypatch, capsys):
     assert "FAIL" in out and "insns_median" in out
     rises = [ln for ln in table.splitlines() if "FAIL" in ln]
     assert any("insns_bench" in ln for ln in rises)
+    with capsys.disabled():  # the table the gate prints, in the test's output
+        print("\nthe gate on fsmc_step with an extra loop:\n" + table)
+
+
+def test_target_and_real_are_for_the_pil_backend_only(tmp_path, capsys):
+    from runtime.cli import main
+
+    rc = main(["simulate", "line-circle", "--target", "mps2-an385", "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip()
+    assert rc != 0 and len(err.splitlines()) == 1 and "--backend pil only" in err
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.timeout(120)
+def test_simulate_on_a_board_in_double_through_the_cli(tmp_path, capsys):
+    import json
+
+    from runtime.cli import main
+
+    need(*TOOLS)
+    args = ["simulate", "line-circle", "--backend", "pil", "--target", "mps2-an500"]
+    args += ["--real", "double", "--controller", "smc", "--duration", "0.02", "--no-figures"]
+    rc = main([*args, "--json", "--out", str(tmp_path / "o")])
+    assert rc == 0
+    metrics = json.loads(capsys.readouterr().out)
+    assert [row["controller"] for row in metrics["metrics"]] == ["smc", "smc"]
+    manifest = (tmp_path / "o").glob("*")
+    assert any(manifest)
