@@ -5,8 +5,11 @@
 - line-circle with ra-smc-sat for 0.3 s on the Cortex-M3 (no FPU, float) and on the
   Cortex-M7 (double FPU, double) agrees with the double Python backend to far below
   1e-3 m in l, and what parts first from the host twin is a value computed through
-  libm (the memberships' exp in d_hat, the relative state's atan2 in psi), never l;
-  the full matrix (six boards, float and double) is slow;
+  libm (the memberships' exp in d_hat, the relative state's atan2 in psi), never l
+  (the M3 in float in the default run; the full matrix, six boards in float and
+  double, is slow);
+- ``formation simulate --backend pil --target mps2-an500 --real double`` runs through
+  the CLI; ``--target`` without ``--backend pil`` is refused in one line;
 - the gate: the instructions per step and code sizes of the tree are within 2 % of
   docs/targets.json (the M4 in float here; every board and real type in the slow
   run), and the gate fails, printing the table of changes, on a firmware whose
@@ -31,7 +34,7 @@ from runtime.simulate import with_overrides
 from .conftest import TOOLS, need
 
 BASELINE = Path(__file__).resolve().parents[2] / "docs" / "targets.json"
-FAST_EQUIVALENCE = [("mps2-an385", "float"), ("mps2-an500", "double")]
+FAST_EQUIVALENCE = [("mps2-an385", "float")]  # the M7 in double: the CLI test, and slow
 ALL = [(b, r) for r in matrix.REALS for b in MACHINES]
 
 
@@ -66,7 +69,7 @@ def _check_equivalence(board: str, real: str) -> None:
 
 @pytest.mark.timeout(240)
 @pytest.mark.parametrize("board, real", FAST_EQUIVALENCE)
-def test_the_m3_and_the_m7_agree_with_python(board, real):
+def test_the_m3_agrees_with_python(board, real):
     _check_equivalence(board, real)
 
 
