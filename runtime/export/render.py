@@ -119,6 +119,8 @@ def cross_context(target: str | None) -> dict[str, object]:
     return {
         "core": core,
         "fpu": m.fpu,
+        "double_fpu": bool(target) and m.double_fpu,
+        "no_fpu": not m.has_fpu,
         "cflags": f"-Os {m.cflags} -ffunction-sections -fdata-sections",
         "build": f"build-{m.name}" if target else "build-m4",
     }
