@@ -25,6 +25,8 @@ from runtime.pil import protocol
 
 #: Seconds a reply may take before the target counts as hung.
 REPLY_TIMEOUT = 10.0
+#: Seconds before a hello is sent again (a link that lost bytes while the target booted).
+HELLO_RETRY = 2.0
 QEMU = "qemu-system-arm"
 MACHINE = "mps2-an386"
 
@@ -128,7 +130,38 @@ class Target:
 
     # commands -----------------------------------------------------------------------
     def hello(self) -> dict[str, int]:
-        return dict(zip(protocol.HELLO_FIELDS, self.request(protocol.HELLO).words(), strict=True))
+        """The target's hello. A board whose UART drops what arrives before the firmware
+        enables it (the STM32's USART under QEMU: no backpressure) may lose the first
+        one: hello is sent again every :data:`HELLO_RETRY` s until the target answers
+        or the reply timeout passes; after a retry, the replies to earlier hellos still
+        in flight are read up to that of a marker request (a calibration of 0 loops)."""
+        deadline = time.monotonic() + self.timeout
+        full, sent = self.timeout, 0
+        try:
+            while True:
+                self.send(protocol.frame(protocol.HELLO, 0, b""))
+                sent += 1
+                self.timeout = max(min(HELLO_RETRY, deadline - time.monotonic()), 1e-3)
+                try:
+                    reply = self.receive()
+                    break
+                except LinkError as exc:
+                    lost = "no reply within" in str(exc) or "refused" in str(exc)
+                    if not lost or time.monotonic() >= deadline:
+                        if "no reply within" in str(exc):
+                            raise LinkError(
+                                f"{self.what}: no reply within {full:g} s (the target hung)"
+                            ) from None
+                        raise
+        finally:
+            self.timeout = full
+        if reply.command != protocol.HELLO:
+            raise LinkError(f"{self.what}: reply {reply.command!r} to request {protocol.HELLO!r}")
+        if sent > 1:
+            self.send(protocol.frame(protocol.CALIBRATE, 0, struct.pack("<I", 0)))
+            while self.receive().command != protocol.CALIBRATE:
+                pass
+        return dict(zip(protocol.HELLO_FIELDS, reply.words(), strict=True))
 
     def init(self, variant: int, n_followers: int) -> int:
         reply = self.request(protocol.INIT, struct.pack("<iI", variant, n_followers))
