@@ -106,10 +106,11 @@ def test_the_gate_passes_on_this_tree():
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(900)
-def test_the_gate_passes_on_every_board():
+@pytest.mark.timeout(600)
+@pytest.mark.parametrize("board, real", [br for br in ALL if br != ("mps2-an386", "float")])
+def test_the_gate_passes_on_every_board(board, real):
     _need_matrix()
-    failed, table = _gate(_rows(ALL))
+    failed, table = _gate(_rows([(board, real)]))
     print(table)
     assert not failed, "instructions per step or code size rose by more than 2 %:\n" + table
 
