@@ -57,6 +57,18 @@ def _export_c() -> ModuleType:
     return export_c
 
 
+def _export_fmu() -> ModuleType:
+    from runtime.cli import export_fmu
+
+    return export_fmu
+
+
+def _bag() -> ModuleType:
+    from runtime.cli import bag
+
+    return bag
+
+
 #: sub-command -> (its module, imported only when that command runs; one-line help).
 #: Each module defines ``add_arguments(parser)`` and ``run(args) -> int``.
 COMMANDS: dict[str, tuple[Callable[[], ModuleType], str]] = {
@@ -65,6 +77,8 @@ COMMANDS: dict[str, tuple[Callable[[], ModuleType], str]] = {
     "simulate": (_simulate, "simulate a scenario with one or all controllers"),
     "reproduce": (_reproduce, "audit + the paper's four scenarios + report"),
     "export-c": (_export_c, "export the follower controller as embedded C"),
+    "export-fmu": (_export_fmu, "export the controller or a plant as an FMI co-simulation FMU"),
+    "bag": (_bag, "write a ROS 2 bag (MCAP) and a Foxglove layout of runs written"),
     "animate": (_animate, "an MP4 or GIF of a run: the formation moving"),
     "campaign": (_campaign, "Monte Carlo robustness campaign on Dask (local or a cluster)"),
 }

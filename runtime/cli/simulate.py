@@ -9,6 +9,7 @@ import shlex
 import sys
 from pathlib import Path
 
+from runtime.bag import write_bags
 from runtime.base.owned_dir import owned_dir
 from runtime.cli.models import resolve
 from runtime.results import write_results
@@ -74,6 +75,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="also write <scenario>_animation.mp4, the formation moving (R-A SMC, else the "
         "first controller run)",
     )
+    p.add_argument(
+        "--bag",
+        action="store_true",
+        help="also write run.mcap (run-<controller>.mcap for several), a ROS 2 bag of the run, "
+        "and foxglove-layout.json (docs/fmi.md; needs rosbags)",
+    )
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
 
 
@@ -112,6 +119,8 @@ def _command(args: argparse.Namespace) -> str:
         parts.append("--no-figures")
     if args.animate:
         parts.append("--animate")
+    if args.bag:
+        parts.append("--bag")
     return shlex.join(parts)
 
 
@@ -144,6 +153,8 @@ def run(args: argparse.Namespace) -> int:
             metrics = write_results(
                 runs, staging, figures_too=not args.no_figures, shown_as=out, animate=args.animate
             )
+            if args.bag:
+                write_bags({v: r.log for v, r in runs.items()}, staging)
     except _Interrupted as exc:
         runs = exc.runs
         out = interrupted_dir(out)

@@ -21,9 +21,9 @@ from runtime.base.owned_dir import owned_dir
 from runtime.ccode.reals import check_real
 from runtime.export.build import make
 from runtime.export.render import export_files
-from runtime.fsmc.defaults import controller_defaults
-from runtime.fsmc.model import load_controller_model
-from runtime.fsmc.scheme_model import load_scheme_controller_model
+from runtime.fsmc.defaults import ControllerDefaults, controller_defaults
+from runtime.fsmc.model import ControllerModel, load_controller_model
+from runtime.fsmc.scheme_model import load_scheme_controller_model, scheme_of
 from runtime.fsmc.struct_sizes import struct_sizes
 from runtime.model_ref import ModelRef, resolve_model
 from runtime.pil.firmware import check_target, firmware_files, missing_tools
@@ -78,6 +78,45 @@ def export_c(
     check_real(real)
     if target is not None:
         check_target(target, real)
+    ref, fns, defaults = controller_inputs(model, scenario)
+    sc = defaults.scenario
+    sch = scheme_of(fns.relative_state)
+    if target is not None and (sch.ll or sch.order != 2):
+        raise FormationError(
+            f"--target {target}: the firmware runs the l-psi controller of order 2; model "
+            f"{ref.label!r} is {'l-l' if sch.ll else 'l-psi'} of order {sch.order}"
+        )
+    output = ""
+    with owned_dir(Path(out_dir), command=command, force=force) as tmp:
+        files = export_files(fns, defaults, real, command=command, target=target)
+        if target is not None:
+            files.update(firmware_files(fns, defaults))
+        for name, text in files.items():
+            with open(tmp / name, "w", encoding="utf-8", newline="\n") as handle:
+                handle.write(text)
+        if verify:
+            make(tmp, "selftest", build="build")
+            output = _run_selftest(tmp / "build" / "fsmc_selftest")
+            shutil.rmtree(tmp / "build")
+            if target is not None:
+                _build_firmware(tmp)
+    sizes = struct_sizes(real, defaults.fuzzy.n_levels)
+    return ExportResult(
+        Path(out_dir), ref.label, sc.name, real, tuple(sorted(files)), sizes, verify, output
+    )
+
+
+def controller_inputs(
+    model: str | Path | ModelRef | None, scenario: str | Path | None
+) -> tuple[ModelRef, ControllerModel, ControllerDefaults]:
+    """The model, its controller functions and the scenario's defaults of an export.
+
+    ``scenario`` (name or path, default ``line-circle``, ``ll-triangle`` for an l-l model)
+    gives the defaults; ``model`` defaults to the scenario's ``model`` and, with
+    ``scenario``, must be the same model (the scenario's ``model_ll`` for an l-l model).
+    An l-l or first-order model's defaults come from the scenario with that model in its
+    place (the golden run's team).
+    """
     ref = resolve_model(model) if model is not None else None
     funcs = load_scheme_functions(ref) if ref is not None else None
     ll = funcs is not None and funcs.scheme == "l-l"
@@ -97,11 +136,6 @@ def export_c(
                 f"whose `{key}` key names it"
             )
     assert funcs is not None
-    if target is not None and (funcs.scheme, funcs.order) != ("l-psi", 2):
-        raise FormationError(
-            f"--target {target}: the firmware runs the l-psi controller of order 2; model "
-            f"{ref.label!r} is {funcs.scheme} of order {funcs.order}"
-        )
     if funcs.scheme == "l-psi" and funcs.order == 2:
         fns = load_controller_model(ref)
     else:
@@ -112,24 +146,7 @@ def export_c(
         else:
             sc = dataclasses.replace(sc, model=_model_key(ref))
     defaults = controller_defaults(sc, ll=ll)
-    output = ""
-    with owned_dir(Path(out_dir), command=command, force=force) as tmp:
-        files = export_files(fns, defaults, real, command=command, target=target)
-        if target is not None:
-            files.update(firmware_files(fns, defaults))
-        for name, text in files.items():
-            with open(tmp / name, "w", encoding="utf-8", newline="\n") as handle:
-                handle.write(text)
-        if verify:
-            make(tmp, "selftest", build="build")
-            output = _run_selftest(tmp / "build" / "fsmc_selftest")
-            shutil.rmtree(tmp / "build")
-            if target is not None:
-                _build_firmware(tmp)
-    sizes = struct_sizes(real, defaults.fuzzy.n_levels)
-    return ExportResult(
-        Path(out_dir), ref.label, sc.name, real, tuple(sorted(files)), sizes, verify, output
-    )
+    return ref, fns, defaults
 
 
 def _build_firmware(folder: Path) -> None:
