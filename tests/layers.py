@@ -57,15 +57,16 @@ LAYERS: tuple[Layer, ...] = (
             "runtime.long_horizon",
             "runtime.feedforward_report",
             "runtime.beyond_paper",
+            "runtime.bag.*",
         ),
         ("base", "ccode", "core", "fsmc", "backends"),
-        "runs written to disk: logs, metrics, figures, the reproduction and its report",
+        "runs written to disk: logs, metrics, figures, the reproduction and its report, ROS 2 bags",
     ),
     Layer(
         "export",
         ("runtime.export.*",),
         ("base", "ccode", "core", "fsmc", "backends"),
-        "formation export-c",
+        "formation export-c, formation export-fmu (runtime.export.fmu)",
     ),
     Layer(
         "campaign",
@@ -105,6 +106,8 @@ RESTRICTED: dict[str, tuple[str, ...]] = {
     "dask": ("campaign",),
     "distributed": ("campaign",),
     "pyarrow": ("campaign",),
+    "rosbags": ("results",),
+    "fmpy": ("export",),
 }
 
 #: third-party packages -> the only modules that may import them.

@@ -7,7 +7,8 @@ rendered with :func:`runtime.base.templating.render` (strict, whitespace-exact).
 Names and paths reach these files' text, so every piece of text is escaped for
 where it lands: :func:`comment_text` for one comment line (C ``/* */``, ``#`` of
 Makefile and CMake, Markdown's ``<!-- -->``), :func:`markdown_code` for a Markdown
-code span and :func:`markdown_text` for Markdown prose. Each leaves text of
+code span, :func:`markdown_text` for Markdown prose and :func:`xml_text` for an XML
+attribute. Each leaves text of
 printable characters without the language's special marks as it is.
 """
 
@@ -21,6 +22,7 @@ __all__ = [
     "markdown_code",
     "markdown_text",
     "template_label",
+    "xml_text",
 ]
 
 GENERATOR = "formation-smc derive.codegen"
@@ -80,6 +82,25 @@ _MARKDOWN_SPECIAL = "\\`*_[]<>#|"
 def markdown_text(text: str) -> str:
     """``text`` as literal Markdown prose: on one line, its special marks backslash-escaped."""
     return _visible("".join("\\" + ch if ch in _MARKDOWN_SPECIAL else ch for ch in text))
+
+
+def xml_text(text: str) -> str:
+    """``text`` as the value of an XML attribute (or element text) in double quotes: the
+    five markup characters as entities, tab, newline and carriage return as character
+    references (an attribute keeps them), other characters XML 1.0 forbids as visible
+    backslash escapes."""
+    out = []
+    for ch in text:
+        code = ord(ch)
+        if ch in "&<>\"'":
+            out.append({"&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "'": "&apos;"}[ch])
+        elif ch in "\t\n\r":
+            out.append(f"&#{code};")
+        elif code < 0x20 or 0xD800 <= code <= 0xDFFF or code in (0xFFFE, 0xFFFF):
+            out.append(f"\\x{code:02x}" if code < 256 else f"\\u{code:04x}")
+        else:
+            out.append(ch)
+    return "".join(out)
 
 
 def banner_lines(source: str, tool: str) -> list[str]:

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import jinja2
 
-from runtime.base.banner import comment_text, markdown_code, markdown_text
+from runtime.base.banner import comment_text, markdown_code, markdown_text, xml_text
 from runtime.base.paths import TEMPLATES_DIR
 
 
 def environment() -> jinja2.Environment:
     """StrictUndefined, trim_blocks, lstrip_blocks, keep_trailing_newline (docs/ARCHITECTURE.md);
     the escaping filters of :mod:`runtime.base.banner`: ``comment(style)``, ``md_code``,
-    ``md_text``."""
+    ``md_text``, ``xml``."""
     env = jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(TEMPLATES_DIR)),
         undefined=jinja2.StrictUndefined,
@@ -20,7 +20,9 @@ def environment() -> jinja2.Environment:
         keep_trailing_newline=True,
         autoescape=False,
     )
-    env.filters.update(comment=comment_text, md_code=markdown_code, md_text=markdown_text)
+    env.filters.update(
+        comment=comment_text, md_code=markdown_code, md_text=markdown_text, xml=xml_text
+    )
     return env
 
 
