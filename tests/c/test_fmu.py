@@ -11,6 +11,7 @@ import importlib.util
 import math
 import shutil
 import subprocess
+import sys
 import zipfile
 from ctypes import byref
 from pathlib import Path
@@ -322,3 +323,27 @@ def test_export_fmu_refuses_a_folder_it_did_not_write_in_one_line(tmp_path, caps
     assert main(["export-fmu", "--plant", "line-circle", "--model", "paper",
                  "--out", str(tmp_path / "o2")]) == 2  # fmt: skip
     assert "--plant" in capsys.readouterr().err
+
+
+def test_a_missing_fmpy_is_refused_in_one_line(monkeypatch, tmp_path):
+    monkeypatch.setitem(sys.modules, "fmpy", None)
+    with pytest.raises(FormationError, match=r"pip install fmpy==\d[^\n]*--fmi-headers DIR$"):
+        export_fmu(tmp_path / "x", fmi=2)
+    assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+@pytest.mark.parametrize("model", ["l-l", "kinematic"])
+def test_any_scheme_and_order_exports_and_steps(model, tmp_path):
+    """The l-l scheme (two reference robots) and a first-order model: each FMU validates,
+    and steps from its defaults (ll-triangle's, line-circle's first follower at rest)."""
+    path = export_fmu(tmp_path / model, fmi=3, model=model).fmu
+    assert validate_fmu(str(path)) == []
+    s = master.Slave(path, model)
+    n = 12 if model == "l-l" else 3
+    assert len(s.refs("leader", n)) == n
+    s.initialize()
+    s.step(0.0, s.step_size)
+    assert s.get_int("status") == 0 and np.all(np.isfinite(s.get(s.refs("u", 2))))
+    s.close()
