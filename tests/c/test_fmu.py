@@ -347,3 +347,35 @@ def test_any_scheme_and_order_exports_and_steps(model, tmp_path):
     s.step(0.0, s.step_size)
     assert s.get_int("status") == 0 and np.all(np.isfinite(s.get(s.refs("u", 2))))
     s.close()
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+@pytest.mark.skipif(shutil.which("cmake") is None, reason="fmpy builds with CMake")
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_fmpy_rebuilds_the_binary_from_the_build_description(fmus, fmi, tmp_path):
+    """fmpy's builder reads the SourceFiles (FMI 2) or sources/buildDescription.xml (FMI 3)
+    and compiles them with CMake; the binary steps to the original's numbers."""
+    from fmpy.build import build_platform_binary
+
+    path = fmus["plant", fmi]
+    unzipped = tmp_path / "fmu"
+    with zipfile.ZipFile(path) as zf:
+        zf.extractall(unzipped)
+    binary = unzipped / "binaries" / platform_folder(fmi) / "plant_line_circle.so"
+    binary.unlink()
+    (tmp_path / "build").mkdir()
+    build_platform_binary(str(unzipped), build_dir=str(tmp_path / "build"))
+    assert binary.is_file()
+
+    def states(unzip: str | None) -> np.ndarray:
+        s = master.Slave(path, "p", unzip)
+        s.initialize()
+        s.set(s.refs("robot_2.u", 2), [0.3, -0.2])
+        for n in range(20):
+            s.step(n * 1e-3, 1e-3)
+        x = s.get(s.refs("robot_2.x", 6))
+        s.close()
+        return x
+
+    assert np.allclose(states(str(unzipped)), states(None), rtol=1e-12, atol=1e-15)

@@ -248,7 +248,16 @@ def test_every_command_runs_from_the_installed_wheel_in_any_folder(installed, tm
         "generate": ["generate", "--model", "paper", "--out", "X"],
         "generate-user": ["generate", "--model", str(mine), "--no-compile"],
         "generate-shipped": ["generate", "--model", "paper"],
-        "simulate": ["simulate", "line-circle", "--duration", "0.2", "--no-figures", "--out", "Y"],
+        "simulate": [
+            "simulate",
+            "line-circle",
+            "--duration",
+            "0.2",
+            "--no-figures",
+            "--bag",
+            "--out",
+            "Y",
+        ],
         "simulate-c": [
             "simulate",
             "line-circle",
@@ -261,6 +270,7 @@ def test_every_command_runs_from_the_installed_wheel_in_any_folder(installed, tm
             "Yc",
         ],
         "export-c": ["export-c", "--out", "Z"],
+        "export-fmu": ["export-fmu", "--fmi", "3", "--out", "F"],
         "animate": [
             "animate",
             "line-circle",
@@ -290,6 +300,7 @@ def test_every_command_runs_from_the_installed_wheel_in_any_folder(installed, tm
     }
     assert not failed, failed
     assert (work / "A.gif").read_bytes()[:6] == b"GIF89a"  # formation animate, ffmpeg-free
+    assert (work / "F" / "fsmc_paper.fmu").is_file() and (work / "Y" / "run-smc.mcap").is_file()
 
     # the shipped models are the installed package's: one line, exit 2, a hint to --out
     rc, _, err = done["generate-shipped"]
