@@ -65,6 +65,11 @@ def platform_folder(fmi: int) -> str:
     return {"linux": "linux", "darwin": "darwin", "windows": "win"}[system] + bits
 
 
+def library_suffix() -> str:
+    """The file suffix of this platform's shared libraries (the FMU's binary)."""
+    return {"darwin": ".dylib", "win32": ".dll"}.get(sys.platform, ".so")
+
+
 @dataclass(frozen=True)
 class Stub:
     """A function of the FMI API this FMU does not implement: return type, name, its

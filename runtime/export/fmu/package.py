@@ -4,8 +4,8 @@
 follower (``fsmc_<model>``: :mod:`runtime.export.fmu.controller`) or, with
 ``plant``, the team of a scenario (``plant_<scenario>``: :mod:`runtime.export.fmu.plant`).
 The FMU holds ``modelDescription.xml``, ``sources/`` (the C, a Makefile and, for FMI 3,
-``buildDescription.xml``) and ``binaries/<platform>/<modelIdentifier>.so``, built
-here by ``sources/Makefile`` with gcc against the FMI headers of the installed fmpy
+``buildDescription.xml``) and ``binaries/<platform>/<modelIdentifier>.so`` (``.dylib``,
+``.dll``), built here by ``sources/Makefile`` with gcc against the FMI headers of the installed fmpy
 (or ``headers``). The folder is replaced as a whole (:mod:`runtime.base.owned_dir`).
 """
 
@@ -27,7 +27,12 @@ from runtime.ccode.context import ModelNames
 from runtime.export.build import make
 from runtime.export.export import controller_inputs
 from runtime.export.fmu.controller import controller_layout
-from runtime.export.fmu.headers import check_version, header_dir, platform_folder
+from runtime.export.fmu.headers import (
+    check_version,
+    header_dir,
+    library_suffix,
+    platform_folder,
+)
 from runtime.export.fmu.plant import PLANT_STATUS, plant_function, plant_layout
 from runtime.export.fmu.render import FmuSpec, check_identifier, fmu_files
 from runtime.fsmc.render import controller_files
@@ -72,6 +77,7 @@ def controller_spec(
         step_size=defaults.period,
         stop_time=defaults.scenario.duration,
         source=f"model {fns.model!r} and {defaults.source}",
+        scenario=defaults.scenario.name,
     )
 
 
@@ -124,6 +130,7 @@ def plant_spec(scenario: str | Path, command: str) -> FmuSpec:
         step_size=sc.controller_period,
         stop_time=sc.duration,
         source=source,
+        scenario=sc.name,
     )
 
 
@@ -169,18 +176,14 @@ def export_fmu(
                 path = root / name
                 path.parent.mkdir(parents=True, exist_ok=True)
                 path.write_text(text, encoding="utf-8", newline="\n")
-            binary = root / "binaries" / platform_folder(fmi) / f"{ident}.so"
+            binary = root / "binaries" / platform_folder(fmi) / f"{ident}{library_suffix()}"
             binary.parent.mkdir(parents=True)
             build_binary(root / "sources", folder, binary)
             write_fmu(root, tmp / f"{ident}.fmu")
     fmu = Path(out_dir) / f"{ident}.fmu"
     return FmuResult(
-        Path(out_dir), fmu, ident, fmi, kind, _scenario_name(spec), len(spec.layout.variables)
+        Path(out_dir), fmu, ident, fmi, kind, spec.scenario, len(spec.layout.variables)
     )
-
-
-def _scenario_name(spec: FmuSpec) -> str:
-    return spec.source.split("scenario ", 1)[-1].strip("'")
 
 
 __all__ = ["FmuResult", "export_fmu"]

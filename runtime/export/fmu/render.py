@@ -55,7 +55,8 @@ IMPLEMENTED = {
 class FmuSpec:
     """What distinguishes one FMU: its identifier (a C identifier, the binary's name),
     title, variables, the model part's template and context, the model's C files and
-    headers, the default experiment."""
+    headers, the default experiment, what its banners name as its source and the scenario
+    its start values come from."""
 
     model_identifier: str
     model_name: str
@@ -68,6 +69,7 @@ class FmuSpec:
     step_size: float
     stop_time: float
     source: str
+    scenario: str
 
 
 def check_identifier(name: str) -> str:
