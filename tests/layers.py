@@ -66,7 +66,8 @@ LAYERS: tuple[Layer, ...] = (
         "export",
         ("runtime.export.*",),
         ("base", "ccode", "core", "fsmc", "backends"),
-        "formation export-c, formation export-fmu (runtime.export.fmu)",
+        "formation export-c, export-py, export-robotarium, compare-run, export-fmu "
+        "(runtime.export.fmu)",
     ),
     Layer(
         "campaign",

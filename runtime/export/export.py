@@ -23,12 +23,12 @@ from runtime.export.build import make
 from runtime.export.render import export_files
 from runtime.fsmc.defaults import ControllerDefaults, controller_defaults
 from runtime.fsmc.model import ControllerModel, load_controller_model
-from runtime.fsmc.scheme_model import load_scheme_controller_model, scheme_of
+from runtime.fsmc.scheme_model import load_scheme_controller_model
 from runtime.fsmc.struct_sizes import struct_sizes
 from runtime.model_ref import ModelRef, resolve_model
 from runtime.pil.firmware import check_target, firmware_files, missing_tools
 from runtime.scenario import load_scenario
-from runtime.scheme_models import load_scheme_functions
+from runtime.scheme_models import SchemeFunctions, load_scheme_functions
 
 
 @dataclass(frozen=True)
@@ -78,13 +78,12 @@ def export_c(
     check_real(real)
     if target is not None:
         check_target(target, real)
-    ref, fns, defaults = controller_inputs(model, scenario)
+    ref, funcs, fns, defaults = resolve_controller(model, scenario)
     sc = defaults.scenario
-    sch = scheme_of(fns.relative_state)
-    if target is not None and (sch.ll or sch.order != 2):
+    if target is not None and (funcs.scheme, funcs.order) != ("l-psi", 2):
         raise FormationError(
             f"--target {target}: the firmware runs the l-psi controller of order 2; model "
-            f"{ref.label!r} is {'l-l' if sch.ll else 'l-psi'} of order {sch.order}"
+            f"{ref.label!r} is {funcs.scheme} of order {funcs.order}"
         )
     output = ""
     with owned_dir(Path(out_dir), command=command, force=force) as tmp:
@@ -106,17 +105,13 @@ def export_c(
     )
 
 
-def controller_inputs(
+def resolve_controller(
     model: str | Path | ModelRef | None, scenario: str | Path | None
-) -> tuple[ModelRef, ControllerModel, ControllerDefaults]:
-    """The model, its controller functions and the scenario's defaults of an export.
-
-    ``scenario`` (name or path, default ``line-circle``, ``ll-triangle`` for an l-l model)
-    gives the defaults; ``model`` defaults to the scenario's ``model`` and, with
-    ``scenario``, must be the same model (the scenario's ``model_ll`` for an l-l model).
-    An l-l or first-order model's defaults come from the scenario with that model in its
-    place (the golden run's team).
-    """
+) -> tuple[ModelRef, SchemeFunctions, ControllerModel, ControllerDefaults]:
+    """The model and the scenario defaults of an export (:func:`export_c`'s rules):
+    ``scenario`` defaults to ``line-circle`` (``ll-triangle`` for an l-l model), ``model``
+    to the scenario's; with both, they must agree. An l-l or first-order model's golden
+    scenario is the given one with this model in its place."""
     ref = resolve_model(model) if model is not None else None
     funcs = load_scheme_functions(ref) if ref is not None else None
     ll = funcs is not None and funcs.scheme == "l-l"
@@ -145,8 +140,7 @@ def controller_inputs(
             sc = dataclasses.replace(sc, model_ll=_model_key(ref))
         else:
             sc = dataclasses.replace(sc, model=_model_key(ref))
-    defaults = controller_defaults(sc, ll=ll)
-    return ref, fns, defaults
+    return ref, funcs, fns, controller_defaults(sc, ll=ll)
 
 
 def _build_firmware(folder: Path) -> None:

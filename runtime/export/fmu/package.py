@@ -25,7 +25,7 @@ from runtime.base.owned_dir import owned_dir
 from runtime.ccode.casadi_c import CASADI_VERSION, casadi_c_sources
 from runtime.ccode.context import ModelNames
 from runtime.export.build import make
-from runtime.export.export import controller_inputs
+from runtime.export.export import resolve_controller
 from runtime.export.fmu.controller import controller_layout
 from runtime.export.fmu.headers import (
     check_version,
@@ -59,7 +59,7 @@ def controller_spec(
     model: str | Path | ModelRef | None, scenario: str | Path | None, command: str
 ) -> FmuSpec:
     """The controller FMU of the model (any scheme and order) with the scenario's gains."""
-    ref, fns, defaults = controller_inputs(model, scenario)
+    ref, _, fns, defaults = resolve_controller(model, scenario)
     sch = scheme_of(fns.relative_state)
     files = controller_files(fns, defaults, "double", command=command)
     ident = check_identifier(f"fsmc_{c_identifier(fns.model)}")
