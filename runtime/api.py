@@ -81,7 +81,7 @@ def scenario_names() -> list[str]:
     --------
     >>> from runtime import api as rt
     >>> [n for n in rt.scenario_names() if n.endswith("circle")]
-    ['line-circle', 'triangle-circle']
+    ['line-circle', 'robotarium-line-circle', 'triangle-circle']
     """
     return _scenario_names()
 

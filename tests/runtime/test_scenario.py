@@ -48,7 +48,8 @@ def error_of(tmp_path, text) -> InputFileError:
 
 def test_shipped_scenarios():
     paper = ["line-circle", "line-sine", "pentagon-line", "triangle-circle"]
-    assert scenario_names() == sorted([*paper, "line-circle-degraded", "ll-triangle"])
+    robotarium = ["robotarium-line-circle", "robotarium-triangle"]
+    assert scenario_names() == sorted([*paper, *robotarium, "line-circle-degraded", "ll-triangle"])
     for name in paper:
         s = load_scenario(name)
         assert s.name == name
