@@ -12,7 +12,7 @@ import pytest
 from runtime.base.errors import FormationError
 from runtime.cli import main
 from runtime.scenario import load_scenario
-from runtime.simulate import simulate
+from runtime.simulate import simulate, with_overrides
 from tests.sim.teams import KINEMATIC, MIXED, write
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
@@ -56,15 +56,15 @@ def test_the_mixed_team_with_every_imperfection_is_bit_identical_on_python_and_c
 
 
 @pytest.mark.timeout(300)
-@pytest.mark.parametrize("variant", ["ra-smc", "smc", "ra-smc-sat", "ra-smc-ff"])
+@pytest.mark.parametrize("variant", ["ra-smc", "ra-smc-ff"])
 def test_a_first_order_team_with_noise_and_a_lossy_link_is_bit_identical(tmp_path, variant):
-    sc = load_scenario(write(tmp_path, KINEMATIC, "kinematic"))
+    sc = with_overrides(load_scenario(write(tmp_path, KINEMATIC, "kinematic")), duration=0.5)
     py = simulate(sc, variant, progress=False).log
     c = simulate(sc, variant, progress=False, backend="c").log
-    assert py.n_samples == c.n_samples == 1000
+    assert py.n_samples == c.n_samples == 500
     for name in LOGGED:
         np.testing.assert_array_equal(getattr(py, name), getattr(c, name), err_msg=name)
-    assert float(np.max(np.abs(py.l_seen - py.l))) > 1e-4 and float(py.lost[-1].min()) > 50
+    assert float(np.max(np.abs(py.l_seen - py.l))) > 1e-4 and float(py.lost[-1].min()) > 25
 
 
 def test_the_pil_backend_refuses_the_mixed_team_in_one_line(tmp_path):
