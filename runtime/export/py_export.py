@@ -2,7 +2,7 @@
 
 The module (``templates/fsmc_numpy.py.jinja``) holds the model's generated functions
 (``relative_state`` eq. 4-6, ``G_inv`` eq. 7, the nominal ``d_0`` of eq. 8) and the
-controller step of the Python backend (:func:`runtime.scheme_control.follower_step_function`:
+controller step of the Python backend (:func:`runtime.control.law.follower_step_function`:
 eq. 13, 16, 19-21, or the first-order law of docs/kinematic.md), each printed from its
 CasADi graph by :mod:`runtime.export.py_printer`, and a ``Controller`` class running the
 checks of ``fsmc_step`` (:data:`~runtime.fsmc.codes.STEP_CHECKS`) in their order. The
@@ -24,14 +24,14 @@ from runtime.base.names import c_identifier
 from runtime.base.owned_dir import owned_dir
 from runtime.base.templating import render
 from runtime.ccode.casadi_c import CASADI_VERSION
+from runtime.control.law import follower_step_function
 from runtime.export.py_printer import CONVERSIONS, HELPERS, python_function
 from runtime.fsmc.codes import CODE, STEP_CHECKS
 from runtime.fsmc.defaults import ControllerDefaults
 from runtime.fsmc.scheme_model import scheme_of
 from runtime.ll_scheme import SIN_GAMMA_MIN
+from runtime.model_functions import SchemeFunctions
 from runtime.model_ref import ModelRef
-from runtime.scheme_control import follower_step_function
-from runtime.scheme_models import SchemeFunctions
 
 TEMPLATE = "fsmc_numpy.py.jinja"
 
@@ -64,7 +64,7 @@ def numpy_module_source(
     cfg, fz = defaults.controller, defaults.fuzzy
     sch = scheme_of(funcs.relative_state)
     step = follower_step_function(funcs, defaults.period, cfg, fz)
-    from runtime.scheme_control import scheme_nominal_d_function
+    from runtime.control.law import nominal_d_of as scheme_nominal_d_function
 
     fns: list[tuple[ca.Function, str, str]] = [
         (funcs.relative_state, "relative_state", "The relative state (eq. 4-6)."),

@@ -23,9 +23,9 @@ from runtime.export import robotarium_loop
 from runtime.export.py_export import module_name, numpy_module_source
 from runtime.export.robotarium_fit import RobotariumSetup, robotarium_setup
 from runtime.fsmc.defaults import controller_defaults
+from runtime.model_functions import SchemeFunctions, load_scheme_functions
 from runtime.model_ref import resolve_model
 from runtime.scenario import Scenario, load_scenario
-from runtime.scheme_models import SchemeFunctions, load_scheme_functions
 
 MAIN_TEMPLATE = "robotarium_main.py.jinja"
 README_TEMPLATE = "robotarium_README.md.jinja"

@@ -6,7 +6,7 @@ whose controller C takes ``FSMC_N_REFS`` reference robots and (order 1) poses on
 :data:`~runtime.fsmc.codes.STEP_CHECKS` in their order, as the C runs them for these
 models (both distances for ``desired`` and ``too_close`` in the l-l scheme, no rates at
 order 1, the l-l singular set ``|sin gamma_k| < SIN_GAMMA_MIN`` with ``g_inv``), then the
-Python backend's step (:func:`runtime.scheme_control.follower_step_function`).
+Python backend's step (:func:`runtime.control.law.follower_step_function`).
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from runtime.control.law import follower_step_function
 from runtime.export.reference import StepResult
 from runtime.fsmc.codes import CODE, STEP_CHECKS
 from runtime.fsmc.defaults import ControllerDefaults
@@ -25,8 +26,8 @@ from runtime.fsmc.model import ControllerModel
 from runtime.fsmc.scheme_model import scheme_of
 from runtime.fuzzy import FuzzyConfig
 from runtime.ll_scheme import SIN_GAMMA_MIN
-from runtime.scheme_control import follower_step_function
-from runtime.scheme_models import SchemeFunctions, load_scheme_functions
+from runtime.model.loader import load_model
+from runtime.model_functions import SchemeFunctions
 from runtime.sliding_mode import ControllerConfig
 
 
@@ -101,7 +102,7 @@ def scheme_reference_step(
                 return True
             return sch.ll and not (abs(det) * (r * SIN_GAMMA_MIN) <= 1.0)
         if not out:
-            funcs = fns.scheme_functions or load_scheme_functions(fns.model)
+            funcs = fns.scheme_functions or load_model(fns.model).functions
             f = _step(funcs, cfg, defaults.fuzzy, defaults.period)
             refs = leader.reshape(sch.n_refs, size).T
             res = f(refs[0:3], refs[3:6] if size == 6 else np.zeros((3, sch.n_refs)),

@@ -19,12 +19,12 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from runtime.base.errors import FormationError
-from runtime.log import row_buffers
 from runtime.model_functions import ModelFunctions
 from runtime.pil.backend import Link, firmware_for, run
 from runtime.scenario import Scenario
-from runtime.simulate import initial_state, simulate
-from runtime.step import robot_parameters, team_layout, team_plant_function
+from runtime.sim.plan import make_plan
+from runtime.sim.recording import Recording
+from runtime.simulate import simulate
 
 #: The logged quantities compared, in the order a difference travels through a step.
 KEYS = ("d_hat", "u", "s", "psi", "l")
@@ -60,18 +60,14 @@ def pil_store(
     scenario: Scenario, funcs: ModelFunctions, variant: str, link: Link
 ) -> dict[str, np.ndarray]:
     """The log of a run with the controllers behind ``link``; FormationError if it stops."""
-    lay = team_layout(scenario)
-    n = int(round(scenario.duration / scenario.controller_period))
-    store = row_buffers(n, lay.n_robots, lay.n_followers)
-    plant = team_plant_function(scenario, funcs)
-    P = robot_parameters(scenario, scenario.draw_delta())
-    X, ref = initial_state(scenario), np.array(scenario.leader.pose, dtype=float)
-    done, problem, stop = run(
-        scenario, variant, funcs, plant, n, X, ref, store, 1, None, P, link=link
-    )
-    if done != n or problem is not None or stop is not None:
+    plan = make_plan(scenario, variant, funcs=funcs, backend="pil")
+    lay = plan.layout
+    rec = Recording(plan.n_periods, (lay.n_robots, lay.n_followers), 1, None)
+    ending = run(plan, rec, link=link)
+    problem, stop = ending.problem, ending.stop
+    if ending.done != plan.n_periods or problem is not None or stop is not None:
         raise FormationError(f"the run behind {link.target or 'QEMU'} stopped: {problem or stop}")
-    return store
+    return rec.store
 
 
 def compare(

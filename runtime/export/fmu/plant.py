@@ -1,10 +1,10 @@
 """The plant FMU's variables and Function: the team of a scenario under eq. (3).
 
 The Function is the runner's own plant of one controller period
-(:func:`runtime.step.team_plant_function`, or :func:`runtime.team.scheme_team_plant_function`
-for l-l and first-order teams): the leader's input from its tracker, every robot's
-input bounded at its actuators, and RK4 of eq. (3) over T with the inputs held and the
-disturbance pi(t) of eq. (31); the FMU's ``doStep`` calls its CasADi C once per period.
+(:func:`runtime.team.team_plant_function`, for every team): the leader's input from its
+tracker, every robot's input bounded at its actuators, and RK4 of eq. (3) over T with the
+inputs held and the disturbance pi(t) of eq. (31); the FMU's ``doStep`` calls its CasADi C
+once per period.
 
 Inputs: every follower's commanded input ``robot_<id>.u``. Outputs: every robot's state
 ``robot_<id>.x`` and the input its actuators applied over the last period
@@ -25,7 +25,7 @@ from runtime.export.fmu.variables import Group, Layout
 from runtime.scenario import Scenario
 from runtime.simulate import initial_state, plant_of
 from runtime.step import ROBOT_ROWS, robot_parameters
-from runtime.team import load_team_models, paper_functions, scheme_team_plant_function
+from runtime.team import load_team_models, paper_functions, team_plant_function
 
 #: ``status`` of the plant FMU.
 PLANT_STATUS = {"ok": 0, "nonfinite_input": 1, "nonfinite_state": 2}
@@ -49,7 +49,7 @@ def plant_function(scenario: Scenario) -> ca.Function:
     funcs = paper_functions(scenario)
     if funcs is not None:
         return plant_of(scenario, funcs)
-    return scheme_team_plant_function(scenario, load_team_models(scenario))
+    return team_plant_function(scenario, load_team_models(scenario))
 
 
 def plant_layout(scenario: Scenario) -> Layout:
