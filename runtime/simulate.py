@@ -52,6 +52,8 @@ def simulate(
     backend: str = "python",
     log_every: int = 1,
     plant: Plant | str | None = None,
+    target: str | None = None,
+    real: str | None = None,
 ) -> Run:
     """Run ``scenario`` under controller ``variant`` and return the logged :class:`Run`.
 
@@ -66,6 +68,8 @@ def simulate(
     ``plant`` steps the team instead of eq. 3 (:class:`runtime.sim.plants.Plant`), or names
     the plant (default: the scenario's ``plant``): ``"model"`` (eq. 1 or 3) or ``"mujoco"``
     (the team on MuJoCo, :mod:`runtime.sim.plants.mujoco`; the Python backend).
+    ``target`` and ``real`` choose the PIL backend's board (:mod:`runtime.pil.machines`,
+    default ``mps2-an386``) and its controller's real type (default float).
     """
     plan = make_plan(
         with_model(scenario, model),
@@ -75,6 +79,8 @@ def simulate(
         log_every=log_every,
         chunk=chunk,
         plant=plant,
+        target=target,
+        real=real,
     )
     return execute(plan, progress)
 

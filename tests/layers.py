@@ -58,15 +58,17 @@ LAYERS: tuple[Layer, ...] = (
             "runtime.feedforward_report",
             "runtime.beyond_paper",
             "runtime.physics_report",
+            "runtime.bag.*",
         ),
         ("base", "ccode", "core", "fsmc", "backends"),
-        "runs written to disk: logs, metrics, figures, the reproduction and its report",
+        "runs written to disk: logs, metrics, figures, the reproduction and its report, ROS 2 bags",
     ),
     Layer(
         "export",
         ("runtime.export.*",),
         ("base", "ccode", "core", "fsmc", "backends"),
-        "formation export-c, export-py, export-robotarium, compare-run",
+        "formation export-c, export-py, export-robotarium, compare-run, export-fmu "
+        "(runtime.export.fmu)",
     ),
     Layer(
         "campaign",
@@ -106,6 +108,8 @@ RESTRICTED: dict[str, tuple[str, ...]] = {
     "dask": ("campaign",),
     "distributed": ("campaign",),
     "pyarrow": ("campaign",),
+    "rosbags": ("results",),
+    "fmpy": ("export",),
 }
 
 #: third-party packages -> the only modules that may import them.

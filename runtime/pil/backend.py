@@ -36,14 +36,15 @@ from runtime.model_functions import ModelFunctions
 from runtime.outcome import CLOSE, NONFINITE, SPEED, Problem, Stop
 from runtime.pil import protocol
 from runtime.pil.firmware import Firmware, built_firmware
-from runtime.pil.target import LinkError, Target, qemu_command
+from runtime.pil.machines import DEFAULT, MACHINES
+from runtime.pil.target import REPLY_TIMEOUT, LinkError, Target, qemu_command
 from runtime.scenario import Scenario
 from runtime.sim.plan import RunPlan
 from runtime.sim.recording import Ending, Recording
 from runtime.sliding_mode import VARIANTS, nominal_d_function
 
-#: Targets of the PIL backend: the emulated M4, or the host twin of the firmware.
-TARGETS = ("mps2-an386", "host")
+#: Targets of the PIL backend: an emulated board, or the host twin of the firmware.
+TARGETS = (*MACHINES, "host")
 TOO_CLOSE = CODE["FSMC_ERR_TOO_CLOSE"].value
 
 
@@ -52,24 +53,33 @@ class Link:
     """How to start a target: the firmware and which of its builds."""
 
     firmware: Firmware
-    target: str = "mps2-an386"
+    target: str = ""  # "host" for the host twin, else the firmware's board
     icount: bool = False
+    timeout: float = REPLY_TIMEOUT
 
     def start(self) -> Target:
+        fmt = self.firmware.real_format
         if self.target == "host":
-            return Target([str(self.firmware.host)], "the host twin")
+            return Target([str(self.firmware.host)], "the host twin", self.timeout, fmt)
+        board = self.firmware.machine.name
         elf = self.firmware.elf_icount if self.icount else self.firmware.elf
-        return Target(qemu_command(elf, icount=self.icount), "the PIL target (QEMU mps2-an386)")
+        cmd = qemu_command(elf, icount=self.icount, machine=board)
+        return Target(cmd, f"the PIL target (QEMU {board})", self.timeout, fmt)
 
 
-def firmware_for(scenario: Scenario, funcs: ModelFunctions) -> Firmware:
-    """The firmware with this scenario's controller defaults (built or cached)."""
+def firmware_for(
+    scenario: Scenario, funcs: ModelFunctions, target: str = DEFAULT, real: str = "float"
+) -> Firmware:
+    """The firmware with this scenario's controller defaults for board ``target`` in
+    ``real`` (built or cached)."""
     return built_firmware(
         ControllerModel(
             funcs.name, funcs.relative_state, funcs.G_inv, nominal_d_function(funcs.uncertainty_d)
         ),
         controller_defaults(scenario),
-        f"formation simulate {scenario.name} --backend pil",
+        f"formation simulate {scenario.name} --backend pil --target {target} --real {real}",
+        target,
+        real,
     )
 
 
@@ -84,13 +94,15 @@ def run(
     other backends and polls ``rec`` for Ctrl-C every period. A failed link ends the run
     with its stop. ``on_target`` is called with the target before it is closed (its
     statistics). The plan is one of an l-psi team of an order-2 model in ideal sensing
-    and links (:func:`runtime.sim.plan.make_plan` refuses the others)."""
+    and links (:func:`runtime.sim.plan.make_plan` refuses the others). Without ``link``,
+    the firmware of the plan's board (``plan.target``, default :data:`DEFAULT`) in its
+    real type (``plan.real``, default float)."""
     scenario, variant, funcs = plan.scenario, plan.variant, plan.paper
     assert funcs is not None  # make_plan refuses the other teams on pil
     lay = plan.layout
     plant = plan.team_plant()
     n_periods, P, store, every = plan.n_periods, plan.robot_parameters, rec.store, rec.every
-    link = link or Link(firmware_for(scenario, funcs))
+    link = link or Link(firmware_for(scenario, funcs, plan.target or DEFAULT, plan.real or "float"))
     U_prev = np.zeros((2, lay.n_robots))
     F = lay.n_followers
     T = scenario.controller_period
@@ -141,7 +153,8 @@ def run(
 
 def _start(target: Target, variant: str, n_followers: int) -> None:
     info = target.hello()
-    if info["version"] != protocol.VERSION or info["sizeof_real"] != 4:
+    size = 8 if target.real_format == "d" else 4
+    if info["version"] != protocol.VERSION or info["sizeof_real"] != size:
         raise LinkError(f"{target.what} speaks another protocol: {info}")
     if n_followers > info["max_followers"]:
         raise LinkError(
@@ -177,12 +190,14 @@ def _period(
     # the leader's message over an ideal link: its state and its previous input (u_i)
     frames = b"".join(
         protocol.step_request(
-            f, [*X[:, leader_index[f]], *X[:, f + 1], *desired[f], *U_prev[:, leader_index[f]]]
+            f,
+            [*X[:, leader_index[f]], *X[:, f + 1], *desired[f], *U_prev[:, leader_index[f]]],
+            target.real_format,
         )
         for f in range(F)
     )
     target.send(frames)  # every follower's frame in flight, then the replies
-    replies = [protocol.step_reply(target.receive()) for _ in range(F)]
+    replies = [protocol.step_reply(target.receive(), target.real_format) for _ in range(F)]
     logged = n % every == 0
     col = n // every
     u_f = np.zeros((2, F))

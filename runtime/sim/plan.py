@@ -90,6 +90,8 @@ class RunPlan:
     delta: np.ndarray  # eq. 30, (N, 2)
     plant: Plant | None = None
     plant_name: str = "model"  # what the robots run on: "model" (eq. 1 or 3), "mujoco", ...
+    target: str | None = None  # the PIL backend's board (None: its default)
+    real: str | None = None  # the PIL controller's real type (None: float)
     _built: dict = field(default_factory=dict, repr=False)
 
     @property
@@ -173,6 +175,8 @@ def make_plan(
     log_every: int = 1,
     chunk: int = DEFAULT_CHUNK,
     plant: Plant | str | None = None,
+    target: str | None = None,
+    real: str | None = None,
 ) -> RunPlan:
     """The validated plan of running ``scenario`` under ``variant`` on ``backend``.
 
@@ -180,13 +184,17 @@ def make_plan(
     of the scenario's ``model``; ``log_every = k`` keeps every k-th period in the log (the
     stop checks see every period); ``plant`` steps the team instead of eq. 3's RK4: a
     :class:`~runtime.sim.plants.Plant`, or a name of :data:`PLANT_NAMES` (``None``: the
-    scenario's ``plant``)."""
+    scenario's ``plant``);
+    ``target`` and ``real`` choose the PIL backend's board (:mod:`runtime.pil.machines`,
+    default ``mps2-an386``) and its controller's real type (default float)."""
     if int(log_every) != log_every or log_every < 1:
         raise FormationError(f"log_every must be a whole number >= 1, got {log_every}")
     if backend not in names():
         raise FormationError(f"unknown backend {backend!r} (choose from {', '.join(names())})")
     if variant not in VARIANTS:
         raise FormationError(f"unknown controller {variant!r} (choose from {', '.join(VARIANTS)})")
+    if backend != "pil" and (target is not None or real is not None):
+        raise FormationError("a target board and its real type are for --backend pil only")
     check_resources(scenario, int(log_every))
     if funcs is not None and not scenario.has_ll:
         models = None
@@ -219,6 +227,8 @@ def make_plan(
         delta=delta,
         plant=outside,
         plant_name=name,
+        target=target,
+        real=real,
     )
     _check(plan)
     return plan
