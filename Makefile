@@ -26,10 +26,18 @@ help:
 	@echo "make generate - regenerate generated/ from derive/models/*.toml"
 	@echo "make toolchains - install the ARM cross toolchains, qemu-user, qemu-system-arm, valgrind, cppcheck, clang-tidy, chromium (apt-get)"
 
+# pip's progress on a terminal: its status lines (Collecting, Installing, ...) one at a time,
+# each replacing the last; anything else it prints (a warning, an error) in full.
+SHELL := /bin/bash
+PIP_STATUS = ^ *(Collecting|Using cached|Downloading|Installing|Getting|Preparing|Building|Created|Stored|Attempting|Found|Uninstalling|Successfully|Obtaining|Requirement already|Looking in|Processing|Checking)
+PIP_PROGRESS = awk -v tty=$$(test -t 1 && echo 1) '/$(PIP_STATUS)/ { if (tty) { printf "\r\033[K  pip: %.90s", $$0; fflush() } next } { if (tty) printf "\r\033[K"; print; fflush() } END { if (tty) printf "\r\033[K" }'
+
 $(STAMP): pyproject.toml
-	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	@test -x $(BIN)/python || { echo "creating $(VENV) with $(PYTHON)"; $(PYTHON) -m venv $(VENV); }
+	@echo "installing formation-smc and its pinned dependencies into $(VENV) (a minute or more)"
+	@set -o pipefail; $(BIN)/python -m pip install --upgrade pip 2>&1 | $(PIP_PROGRESS)
+	@set -o pipefail; $(BIN)/python -m pip install -e '.[test]' 2>&1 | $(PIP_PROGRESS)
+	@echo "installed: $$($(BIN)/formation --version)"
 	@touch $(STAMP)
 
 demo: $(STAMP)

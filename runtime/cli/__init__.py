@@ -8,8 +8,10 @@ never loads SymPy (the runtime stays light; see docs/ARCHITECTURE.md).
 from __future__ import annotations
 
 import argparse
+import difflib
 import sys
 from collections.abc import Callable
+from importlib import metadata
 from types import ModuleType
 
 from runtime.base.errors import FormationError
@@ -77,6 +79,9 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
         description="Robust leader-follower formations: derivation, code generation, "
         "simulation (Qian, Tong, Xu: SMC with fuzzy compensator).",
     )
+    parser.add_argument(
+        "--version", action="version", version=f"formation {version()}", help="print the version"
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (load, help_text) in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
@@ -84,8 +89,28 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
             continue
         mod = load()
         mod.add_arguments(p)
-        p.set_defaults(_run=mod.run)
+        p.set_defaults(_run=mod.run, _parser=p)
     return parser
+
+
+def version() -> str:
+    """The installed distribution's version (``formation-smc``), else ``unknown``."""
+    try:
+        return metadata.version("formation-smc")
+    except metadata.PackageNotFoundError:
+        return "unknown (not installed)"
+
+
+def _unknown_options(parser: argparse.ArgumentParser, extras: list[str]) -> str:
+    """``unrecognized arguments: ...`` with a "did you mean" for each misspelt option."""
+    options = [o for a in parser._actions for o in a.option_strings if o.startswith("--")]
+    words = []
+    for word in extras:
+        flag = word.split("=", 1)[0]
+        close = difflib.get_close_matches(flag, options, n=1, cutoff=0.6)
+        hint = f" (did you mean {close[0]}?)" if flag.startswith("-") and close else ""
+        words.append(word + hint)
+    return "unrecognized arguments: " + " ".join(words)
 
 
 def _command_of(argv: list[str]) -> str | None:
@@ -102,10 +127,14 @@ def main(argv: list[str] | None = None) -> int:
     """Run the CLI; user mistakes print one line on stderr and exit non-zero."""
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(_command_of(argv))
-    args = parser.parse_args(argv)
+    args, extras = parser.parse_known_args(argv)
     if args.command is None:
+        if extras:
+            parser.error(_unknown_options(parser, extras))
         parser.print_help()
         return 2
+    if extras:  # the sub-command's usage, not the top level's
+        args._parser.error(_unknown_options(args._parser, extras))
     try:
         return int(args._run(args) or 0)
     except FormationError as exc:

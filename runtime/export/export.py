@@ -25,6 +25,7 @@ from runtime.fsmc.defaults import controller_defaults
 from runtime.fsmc.model import load_controller_model
 from runtime.fsmc.scheme_model import load_scheme_controller_model
 from runtime.fsmc.struct_sizes import struct_sizes
+from runtime.model_facts import facts_of, source_sha256
 from runtime.model_ref import ModelRef, resolve_model
 from runtime.pil.firmware import check_target, firmware_files, missing_tools
 from runtime.scenario import load_scenario
@@ -112,9 +113,10 @@ def export_c(
         else:
             sc = dataclasses.replace(sc, model=_model_key(ref))
     defaults = controller_defaults(sc, ll=ll)
+    facts = facts_of(funcs, ref.label, source_sha256(ref.folder), defaults.radius)
     output = ""
     with owned_dir(Path(out_dir), command=command, force=force) as tmp:
-        files = export_files(fns, defaults, real, command=command, target=target)
+        files = export_files(fns, defaults, real, command=command, target=target, facts=facts)
         if target is not None:
             files.update(firmware_files(fns, defaults))
         for name, text in files.items():

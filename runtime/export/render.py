@@ -19,6 +19,7 @@ from runtime.ccode.c_polish import c_real_literal, check_float_only, to_float32
 from runtime.ccode.reals import FLOAT_ONLY_FILES
 from runtime.export.deviations import RECORD, WHY, deviations_markdown, rule_order
 from runtime.export.golden import Golden, golden_vectors
+from runtime.export.model_text import model_context
 from runtime.fsmc.defaults import ControllerDefaults
 from runtime.fsmc.model import (
     ControllerModel,
@@ -28,6 +29,7 @@ from runtime.fsmc.model import (
 )
 from runtime.fsmc.render import FILES_TEMPLATES, controller_context
 from runtime.fsmc.scheme_model import scheme_castor_offset, scheme_of
+from runtime.model_facts import ModelFacts
 from runtime.pil.cost import CLOCKS_MHZ, MEASURED_INSNS, MEASURED_STACK_STEP
 from runtime.pil.firmware import MAX_FOLLOWERS
 
@@ -126,10 +128,12 @@ def export_files(
     *,
     command: str = "formation export-c",
     target: str | None = None,
+    facts: ModelFacts | None = None,
 ) -> dict[str, str]:
     """``{file name: text}`` of the whole export (deterministic); ``target`` adds the
     processor-in-the-loop firmware's part to the README (its files are
-    :func:`runtime.pil.firmware.firmware_files`)."""
+    :func:`runtime.pil.firmware.firmware_files`); ``facts``, the model's assumptions
+    (:mod:`runtime.export.model_text`), go into the README and the header."""
     golden = golden_vectors(defaults, fns, SELFTEST_STEPS)
     if np.any(golden.codes != 0):
         raise FormationError("the self-test's golden run hit an error code")
@@ -137,6 +141,9 @@ def export_files(
     files = model_c_sources(fns, real, source)
     context = export_context(fns, defaults, real, golden, command)
     context["target"] = target
+    context["model_facts"] = (
+        model_context(facts, ExportNames(fns.model).casadi_base + ".c") if facts else None
+    )
     context["m4"] = m4_context()
     context["deviations"] = deviation_summary()
     for name, (template, style) in FILES_TEMPLATES.items():

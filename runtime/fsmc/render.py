@@ -220,6 +220,7 @@ def controller_context(
         "scheme": scheme_context(fns, real),
         "is_float": real == "float",
         "model": fns.model,
+        "model_facts": None,  # the export's statement of the model (runtime/export/model_text.py)
         "scenario": sc.name,
         "scenario_title": sc.title,
         "scenario_followers": [

@@ -10,14 +10,13 @@ order 1, poses only (``FSMC_STATE_SIZE = 3``); :func:`scheme_of` says which.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
-import numpy as np
 
-from runtime.fsmc.model import PROBE, ControllerModel
+from runtime.fsmc.model import ControllerModel
+from runtime.model_facts import castor_offset_of
 from runtime.model_ref import ModelRef
 from runtime.scheme_control import scheme_nominal_d_function
 from runtime.scheme_models import load_scheme_functions
@@ -73,21 +72,4 @@ def scheme_castor_offset(fns: ControllerModel, r: float) -> float | None:
     :data:`PROBE` m to the side), so that output is ``PROBE - offset``; to 12 digits, None
     when the offset is the radius itself (the paper's castor on the rim). The counterpart of
     :meth:`runtime.fsmc.model.ControllerModel.castor_offset` for every scheme and order."""
-    f = fns.relative_state
-    slots = {
-        "q_i": [PROBE, 0.0, 0.0],
-        "q_j": [0.0, PROBE, 0.0],
-        "q_k": [0.0, 0.0, 0.0],
-        "dq_i": [0.0] * 3,
-        "dq_j": [0.0] * 3,
-        "dq_k": [0.0] * 3,
-    }
-    offsets = []
-    for radius in (r, 2.0 * r):
-        args = [np.array(slots[n]) if n != "r" else np.array([radius]) for n in f.name_in()]
-        offsets.append(round(PROBE - float(f(*args)[0]), 12))
-    if math.isclose(offsets[0], r, abs_tol=1e-12) and math.isclose(
-        offsets[1], 2.0 * r, abs_tol=1e-12
-    ):
-        return None
-    return offsets[0]
+    return castor_offset_of(fns.relative_state, r)
