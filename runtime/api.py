@@ -22,6 +22,7 @@ Campaigns (many runs over drawn parameters, on Dask) are :func:`load_campaign` a
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
@@ -30,10 +31,12 @@ from runtime.base.owned_dir import owned_dir
 from runtime.campaign.execute import run_campaign as _run_campaign
 from runtime.campaign.spec import Campaign
 from runtime.campaign.spec import load_campaign as _load_campaign
+from runtime.conditions import ignored_by_model
 from runtime.export.export import ExportResult
 from runtime.export.export import export_c as _export_c
 from runtime.log import SimulationLog
 from runtime.metrics import metrics_table
+from runtime.model_facts import model_facts
 from runtime.model_functions import ModelFunctions
 from runtime.model_functions import load_model_functions as _load_model_functions
 from runtime.results import write_results
@@ -211,10 +214,12 @@ def simulate_scenario(
         A loaded scenario, or a name or path for :func:`load_scenario`.
     controller : str
         One of :data:`VARIANTS`: ``"ra-smc"`` (eq. 20 with the fuzzy compensator of
-        eq. 13, 21), ``"smc"`` (eq. 20 with d_hat = 0), ``"ra-smc-sat"`` (boundary layer).
-    backend : {"python", "c"}
-        ``"python"``: CasADi's virtual machine; ``"c"``: the whole loop in C (compiled on
-        first use into ``$FORMATION_CACHE``), the same log bit for bit.
+        eq. 13, 21), ``"smc"`` (eq. 20 with d_hat = 0), ``"ra-smc-sat"`` (boundary layer),
+        ``"ra-smc-ff"`` (the nominal d_0 of eq. 7-8 fed forward).
+    backend : {"python", "c", "pil"}
+        One of :data:`BACKENDS`: ``"python"``: CasADi's virtual machine; ``"c"``: the whole
+        loop in C (compiled on first use into ``$FORMATION_CACHE``), the same log bit for
+        bit; ``"pil"``: each follower's controller on an emulated Cortex-M4 (QEMU).
     model_functions : ModelFunctions, optional
         Functions of :func:`load_model_functions` (default: those of ``scenario.model``);
         the Python backend only.
@@ -240,15 +245,30 @@ def simulate_scenario(
     >>> bool((c.log.q == run.log.q).all())
     True
     """
+    sc = _scenario_of(scenario)
+    _warn_ignored(sc)
+    return _simulate_one(sc, controller, backend, model_functions, log_every, progress)
+
+
+def _warn_ignored(sc: Scenario) -> None:
+    """A :class:`UserWarning` for each scenario value the model ignores
+    (:func:`runtime.conditions.ignored_by_model`)."""
+    for message in ignored_by_model(sc, model_facts(sc.model, sc.radius)):
+        warnings.warn(message, UserWarning, stacklevel=3)
+
+
+def _simulate_one(
+    sc: Scenario,
+    controller: str,
+    backend: str,
+    model_functions: ModelFunctions | None,
+    log_every: int,
+    progress: bool,
+) -> Run:
     if model_functions is not None and backend != "python":
         raise FormationError("model_functions applies to the Python backend only")
     return simulate(
-        _scenario_of(scenario),
-        controller,
-        model_functions,
-        progress=progress,
-        backend=backend,
-        log_every=log_every,
+        sc, controller, model_functions, progress=progress, backend=backend, log_every=log_every
     )
 
 
@@ -285,11 +305,9 @@ def compare(
     (['ra-smc', 'smc'], True)
     """
     sc = _scenario_of(scenario)
+    _warn_ignored(sc)
     return {
-        c: simulate_scenario(
-            sc, c, backend=backend, model_functions=model_functions, log_every=log_every
-        )
-        for c in controllers
+        c: _simulate_one(sc, c, backend, model_functions, log_every, False) for c in controllers
     }
 
 
@@ -571,8 +589,8 @@ def load_log(path: Path | str) -> SimulationLog:
 def export_c(
     out_dir: Path | str,
     *,
-    scenario: str | Path | None = None,
-    model: str | None = None,
+    scenario: Scenario | str | Path | None = None,
+    model: str | Path | None = None,
     real: str = "double",
     verify: bool = True,
     force: bool = False,
@@ -583,10 +601,14 @@ def export_c(
     ----------
     out_dir : Path or str
         Output folder (replaced as a whole, only when complete and the tool's own).
-    scenario : str or Path, optional
-        Whose gains become ``fsmc_default_config`` (default ``line-circle``).
-    model : str, optional
-        The generated model (default: the scenario's).
+    scenario : Scenario, str or Path, optional
+        Whose gains become ``fsmc_default_config``: a :class:`Scenario` of
+        :func:`load_scenario` or :func:`override_scenario`, a name or a path (default
+        ``line-circle``).
+    model : str or Path, optional
+        The model (a shipped name, a model file, a generated folder); default the
+        scenario's. When given it replaces the scenario's own, as in
+        :func:`simulate_scenario` on a scenario whose ``model`` is changed.
     real : {"double", "float"}
         C floating-point type.
     verify : bool

@@ -179,6 +179,38 @@ def _as_slice(mask: np.ndarray) -> np.ndarray | slice:
     return mask
 
 
+#: Every metric of :func:`follower_metrics`: its one meaning (``metrics.json``'s
+#: ``metric_definitions``). ``e = [l - l^d, psi - psi^d]``; "second half" is the window
+#: ``t >= duration / 2`` of :func:`window_mask`.
+METRIC_DEFINITIONS: dict[str, str] = {
+    "rms_l": "RMS of e_l = l - l^d over the second half [m]",
+    "rms_psi": "RMS of e_psi = psi - psi^d over the second half [rad]",
+    "iae_l": "integral of |e_l| over the second half [m s]",
+    "iae_psi": "integral of |e_psi| over the second half [rad s]",
+    "peak_l": "peak |e_l| over the second half [m]",
+    "peak_psi": "peak |e_psi| over the second half [rad]",
+    "peak_l_all": "peak |e_l| over the whole run [m]",
+    "peak_psi_all": "peak |e_psi| over the whole run [rad]",
+    "effort": "integral of |u|^2 dt over the whole run",
+    "rms_u": "sqrt(effort / duration): the RMS of |u| over the whole run",
+    "chatter_alpha": "total variation of alpha per second over the second half",
+    "chatter_beta": "total variation of beta per second over the second half",
+    "d_ratio_1": "rms(d_hat_1 - d_1) / rms(d_1) over the second half (null where d_1 = 0)",
+    "d_ratio_2": "rms(d_hat_2 - d_2) / rms(d_2) over the second half (null where d_2 = 0)",
+    "lost_messages": "messages from the leader lost over the whole run",
+    "time_at_limit": "time any input was at its actuator limit over the whole run [s]",
+}
+#: The short name every output (the CLI's summary, the report's tables) prints for a metric.
+METRIC_LABELS: dict[str, str] = {
+    "rms_l": "RMS e_l (2nd half)",
+    "rms_psi": "RMS e_psi (2nd half)",
+    "peak_l": "peak e_l (2nd half)",
+    "peak_psi": "peak e_psi (2nd half)",
+    "peak_l_all": "peak e_l (whole run)",
+    "peak_psi_all": "peak e_psi (whole run)",
+}
+
+
 def follower_metrics(log: SimulationLog, window: str = "second-half") -> dict:
     """All metrics of one run, each an array ``(F,)`` in follower order.
 

@@ -21,6 +21,7 @@ from runtime.document import (
     to_html,
     to_markdown,
 )
+from runtime.metrics import METRIC_LABELS
 from runtime.reproduce import EXTENSIONS, REACHED_L, REACHED_PSI, TRACKS_BELOW, ScenarioResult
 from runtime.sliding_mode import VARIANTS
 
@@ -135,6 +136,16 @@ def _scenario_blocks(res: ScenarioResult) -> list[Block]:
     blocks: list[Block] = [
         Heading(f"{sc.name} (§{sc.section}, {res.figures_of_paper}): {sc.title}", 3)
     ]
+    model = res.metrics.get("model")
+    if model:
+        blocks.append(
+            Paragraph(
+                f"Model `{model['name']}` (model file sha256 "
+                f"{(model['source_sha256'] or '?')[:12]}): "
+                f"scheme {model['scheme']}, order {model['order']}, castor offset "
+                f"{model['castor_offset']}, disturbance {model['disturbance']}."
+            )
+        )
     for name, run in res.runs.items():
         if run.stop:
             blocks.append(
@@ -170,10 +181,10 @@ def _scenario_blocks(res: ScenarioResult) -> list[Block]:
             (
                 "follower",
                 "controller",
-                "RMS e_l [m]",
-                "RMS e_psi [rad]",
-                "peak e_l [m]",
-                "peak e_psi [rad]",
+                f"{METRIC_LABELS['rms_l']} [m]",
+                f"{METRIC_LABELS['rms_psi']} [rad]",
+                f"{METRIC_LABELS['peak_l']} [m]",
+                f"{METRIC_LABELS['peak_psi']} [rad]",
                 "RMS ||u|| [m/s^2, rad/s^2]",
                 "chattering beta [rad/s^3]",
                 "d ratio 1 / 2 [-]",
@@ -208,7 +219,8 @@ def _scenario_blocks(res: ScenarioResult) -> list[Block]:
                 "R-A SMC beats SMC in l (ratio of RMS e_l, SMC / R-A)",
                 "... in psi (ratio of RMS e_psi)",
                 f"d_hat tracks d: d ratio < {TRACKS_BELOW} (1 / 2)",
-                f"formation reached (peak e_l < {REACHED_L} m, e_psi < {REACHED_PSI} rad)",
+                f"formation reached ({METRIC_LABELS['peak_l']} < {REACHED_L} m, "
+                f"{METRIC_LABELS['peak_psi']} < {REACHED_PSI} rad)",
             ),
             tuple(claim_rows),
         )

@@ -8,16 +8,34 @@ from pathlib import Path
 
 from runtime.base.errors import FormationError
 from runtime.base.paths import display_path
-from runtime.metrics import metrics_table, windowed_metrics
+from runtime.conditions import effective_conditions
+from runtime.metrics import METRIC_DEFINITIONS, metrics_table, windowed_metrics
+from runtime.model_facts import model_facts
 from runtime.simulate import Run
 
 
+def run_identity(runs: dict[str, Run]) -> dict:
+    """What the runs were: ``model`` (:meth:`runtime.model_facts.ModelFacts.to_json`, with
+    ``model_ll`` for a team with l-l followers), ``conditions``
+    (:func:`runtime.conditions.effective_conditions`: the disturbance, Delta and
+    imperfections as run, defaults included) and the definition of every metric."""
+    settings = next(iter(runs.values())).settings
+    out: dict = {"metric_definitions": dict(METRIC_DEFINITIONS)}
+    if settings is not None:
+        out["model"] = model_facts(settings.model, settings.radius).to_json()
+        if settings.has_ll:
+            out["model_ll"] = model_facts(settings.model_ll, settings.radius).to_json()
+        out["conditions"] = effective_conditions(settings)
+    return out
+
+
 def scenario_metrics(runs: dict[str, Run]) -> dict:
-    """metrics.json content: per controller and follower, how each run ended, and
-    (``windowed``) the RMS formation error over consecutive windows per controller
-    (:func:`runtime.metrics.windowed_metrics`)."""
+    """metrics.json content: what the runs were (:func:`run_identity`), per controller and
+    follower how each run ended, and (``windowed``) the RMS formation error over
+    consecutive windows per controller (:func:`runtime.metrics.windowed_metrics`)."""
     logs = {name: run.log for name, run in runs.items() if run.log.n_samples > 1}
     return {
+        **run_identity(runs),
         "scenario": next(iter(runs.values())).scenario,
         "runs": {
             name: {

@@ -170,6 +170,7 @@ class Run:
     log: SimulationLog
     stop: Stop | None
     seconds: float
+    settings: Scenario | None = None  # the scenario as run (its model included)
 
     @property
     def completed(self) -> bool:
@@ -404,7 +405,7 @@ def simulate(
         delta=delta,
         lost=scenario.streams().lost_count(done)[::every],
     )
-    return Run(scenario.name, variant, log, stop, seconds)
+    return Run(scenario.name, variant, log, stop, seconds, scenario)
 
 
 __all__ = ["Run", "Stop", "initial_state", "simulate", "with_overrides"]

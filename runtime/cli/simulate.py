@@ -11,6 +11,9 @@ from pathlib import Path
 
 from runtime.base.owned_dir import owned_dir
 from runtime.cli.models import resolve
+from runtime.cli.run_notes import default_out, earlier_run, say_conditions
+from runtime.metrics import METRIC_LABELS
+from runtime.model_facts import model_facts
 from runtime.results import write_results
 from runtime.scenario import load_scenario
 from runtime.simulate import BACKENDS, Run, simulate, with_overrides
@@ -44,8 +47,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--out",
         type=Path,
         metavar="DIR",
-        help="output folder (default: results/<scenario>/); replaced as a whole, "
-        "only if formation wrote everything in it",
+        help="output folder (default: results/<scenario file's stem>/, with -<model> added "
+        "when --model is not the scenario's own); replaced as a whole, only if formation "
+        "wrote everything in it (a line says what was replaced)",
     )
     p.add_argument(
         "--force",
@@ -119,14 +123,18 @@ def run(args: argparse.Namespace) -> int:
     scenario = with_overrides(
         load_scenario(args.scenario), duration=args.duration, dt=args.dt, seed=args.seed
     )
+    own = resolve(scenario.model)
     if args.model:
         scenario = dataclasses.replace(scenario, model=str(args.model))
-    resolve(scenario.model)  # a model file is generated into its cache on first use
+    ref = resolve(scenario.model)  # a model file is generated into its cache on first use
     if scenario.has_ll:
         resolve(scenario.model_ll)
+    say_conditions(scenario, model_facts(ref, scenario.radius), quiet=args.json)
     funcs = paper_functions(scenario)  # None: l-l followers or a first-order model
     variants = VARIANTS if args.controller == "all" else (args.controller,)
-    out = args.out or Path("results") / scenario.name
+    other_model = ref.folder.resolve() != own.folder.resolve()
+    out = args.out or default_out(scenario, ref.name if other_model else None)
+    earlier = earlier_run(out)
     try:
         with owned_dir(out, command=_command(args), force=args.force) as staging:
             runs: dict[str, Run] = {}
@@ -157,10 +165,14 @@ def run(args: argparse.Namespace) -> int:
         for row in metrics["metrics"]:
             print(
                 f"{row['controller']:<11} follower {row['follower']}: "
-                f"RMS e_l {row['rms_l']:.3e} m, RMS e_psi {row['rms_psi']:.3e} rad "
-                f"(second half), peak e_l {row['peak_l_all']:.3f} m"
+                f"{METRIC_LABELS['rms_l']} {row['rms_l']:.3e} m, "
+                f"{METRIC_LABELS['rms_psi']} {row['rms_psi']:.3e} rad, "
+                f"{METRIC_LABELS['peak_l_all']} {row['peak_l_all']:.3f} m"
             )
         print(f"results in {out}/")
+    if earlier is not None and not any(r.interrupted for r in runs.values()):
+        what = "files" if earlier == "files" else f"the results of `{earlier}`"
+        print(f"formation simulate: replaced {what} in {out}/", file=sys.stderr)
     stopped = [(v, r.stop) for v, r in runs.items() if r.stop]
     for v, stop in stopped:
         print(

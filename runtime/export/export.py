@@ -28,7 +28,7 @@ from runtime.fsmc.struct_sizes import struct_sizes
 from runtime.model_facts import facts_of, source_sha256
 from runtime.model_ref import ModelRef, resolve_model
 from runtime.pil.firmware import check_target, firmware_files, missing_tools
-from runtime.scenario import load_scenario
+from runtime.scenario import Scenario, load_scenario
 from runtime.scheme_models import load_scheme_functions
 
 
@@ -50,7 +50,7 @@ def export_c(
     out_dir: Path,
     *,
     model: str | Path | ModelRef | None = None,
-    scenario: str | Path | None = None,
+    scenario: str | Path | Scenario | None = None,
     real: str = "double",
     verify: bool = True,
     command: str = "formation export-c",
@@ -62,11 +62,12 @@ def export_c(
     ``out_dir`` must be new, empty or the tool's own (its manifest lists every
     file, unchanged); ``force`` replaces it anyway.
 
-    ``scenario`` (name or path, default ``line-circle``, ``ll-triangle`` for an l-l model)
-    gives the defaults of ``fsmc_default_config``; ``model`` (a shipped name, a model file
-    whose cache entry exists, a generated folder: :func:`runtime.model_ref.resolve_model`)
-    defaults to the scenario's ``model`` and, with ``scenario``, must be the same model
-    (the scenario's ``model_ll`` for an l-l model). Any scheme and order: an l-l or
+    ``scenario`` (a :class:`~runtime.scenario.Scenario`, a name or a path; default
+    ``line-circle``, ``ll-triangle`` for an l-l model) gives the defaults of
+    ``fsmc_default_config``; ``model`` (a shipped name, a model file whose cache entry
+    exists, a generated folder: :func:`runtime.model_ref.resolve_model`) defaults to the
+    scenario's ``model`` and, when given, replaces it (the scenario's ``model_ll`` for an
+    l-l model), as ``formation simulate --model`` does. Any scheme and order: an l-l or
     first-order model is exported through :mod:`runtime.fsmc.scheme_model`, its golden
     vectors from the Python backend's closed loop of the scenario on that model
     (:func:`runtime.export.golden.scheme_closed_loop_inputs`). With ``verify``, the export
@@ -79,24 +80,29 @@ def export_c(
     check_real(real)
     if target is not None:
         check_target(target, real)
+    if model is not None and not isinstance(model, str | Path | ModelRef):
+        raise FormationError(
+            f"model must be a shipped model's name, a model file, a generated folder or a "
+            f"ModelRef, not {type(model).__name__}"
+        )
+    if scenario is not None and not isinstance(scenario, str | Path | Scenario):
+        raise FormationError(
+            f"scenario must be a Scenario (load_scenario, override_scenario), a shipped "
+            f"scenario's name or a scenario file, not {type(scenario).__name__}"
+        )
     ref = resolve_model(model) if model is not None else None
     funcs = load_scheme_functions(ref) if ref is not None else None
     ll = funcs is not None and funcs.scheme == "l-l"
     default_scenario = "ll-triangle" if ll else "line-circle"
-    sc = load_scenario(scenario if scenario is not None else default_scenario)
-    key = "model_ll" if ll else "model"
+    if isinstance(scenario, Scenario):
+        sc = scenario
+    else:
+        sc = load_scenario(scenario if scenario is not None else default_scenario)
     if ref is None:
         ref = resolve_model(sc.model)
         funcs = load_scheme_functions(ref)
-    elif scenario is not None:
-        own = resolve_model(getattr(sc, key))
-        if own.folder.resolve() != ref.folder.resolve():
-            raise FormationError(
-                f"scenario {sc.name!r} is for {'l-l ' if ll else ''}model {own.label!r}, not "
-                f"{ref.label!r}: leave out --model for the scenario's model, or leave out "
-                f"--scenario for {default_scenario}'s gains, or give a copy of the scenario "
-                f"whose `{key}` key names it"
-            )
+    # the pairing rule of simulate: a given model replaces the scenario's own (model_ll
+    # for an l-l model); the scenario gives the gains either way
     assert funcs is not None
     if target is not None and (funcs.scheme, funcs.order) != ("l-psi", 2):
         raise FormationError(

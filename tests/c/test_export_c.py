@@ -654,8 +654,6 @@ def test_model_checks(tmp_path):
         ex.load_controller_model("no-such-model")
     with pytest.raises(ex.FormationError, match="not found"):
         ex.load_controller_model(tmp_path / "no-such-model.toml")
-    with pytest.raises(ex.FormationError, match="is for model 'paper'"):
-        ex.export_c(tmp_path / "x", model="kinematic", scenario="line-circle", verify=False)
     with pytest.raises(ex.FormationError, match="no follower of the l-l scheme"):
         ex.export_c(tmp_path / "x", model="l-l", scenario="line-circle", verify=False)
     assert not (tmp_path / "x").exists()

@@ -135,8 +135,12 @@ def test_the_golden_vectors_are_the_closed_loop_through_the_python_fsmc_step(mod
 def test_the_scenario_must_fit_the_model(tmp_path, capsys):
     with pytest.raises(FormationError, match="no follower of the l-l scheme"):
         export_c(tmp_path / "a", model="l-l", scenario="line-circle", verify=False)
-    with pytest.raises(FormationError, match="is for model 'paper', not 'kinematic'"):
-        export_c(tmp_path / "b", model="kinematic", scenario="line-circle", verify=False)
+    # a model of the scenario's scheme replaces the scenario's own, as simulate --model does
+    res = export_c(tmp_path / "b", model="kinematic", scenario="line-circle", verify=False)
+    assert (res.model, res.scenario) == ("kinematic", "line-circle")
+    assert (
+        "| order | 1: velocities as inputs (eq. 1) |" in (tmp_path / "b" / "README.md").read_text()
+    )
     assert main(["export-c", "--model", "l-l", "--scenario", "line-sine", "--out",
                  str(tmp_path / "c"), "--no-verify"]) == 2  # fmt: skip
     err = capsys.readouterr().err

@@ -26,9 +26,7 @@ def test_version_prints_the_installed_distributions_version(capsys):
         (["check", "--model", "paper", "--jsn"], "formation check", "--json"),
     ],
 )
-def test_a_misspelt_option_gets_the_sub_commands_usage_and_a_suggestion(
-    capsys, argv, usage, meant
-):
+def test_a_misspelt_option_gets_the_sub_commands_usage_and_a_suggestion(capsys, argv, usage, meant):
     with pytest.raises(SystemExit) as exc:
         main(argv)
     assert exc.value.code == 2
