@@ -11,6 +11,7 @@ from pathlib import Path
 from runtime.base.paths import display_path
 from runtime.cli.models import resolve
 from runtime.export import REALS, export_c
+from runtime.model_ref import shipped_models
 from runtime.pil.firmware import TARGETS
 from runtime.scenario import load_scenario
 
@@ -19,10 +20,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--model",
         metavar="NAME|PATH",
-        help="the model: a shipped name, a model file (generated on first use into the user "
-        "cache) or a folder written by `formation generate --out` (default: the "
-        "scenario's, paper); any scheme and order (an l-l model takes ll-triangle's "
-        "gains by default)",
+        help=f"the model: a shipped name ({', '.join(shipped_models())}), a model file "
+        "(generated on first use into the user cache) or a folder written by `formation "
+        "generate --out` (default: the scenario's, paper); it replaces the scenario's model, "
+        "as in `formation simulate --model`; any scheme and order (an l-l model takes "
+        "ll-triangle's gains by default)",
     )
     p.add_argument(
         "--scenario",

@@ -14,6 +14,7 @@ from runtime.cli.models import resolve
 from runtime.cli.run_notes import default_out, earlier_run, say_conditions
 from runtime.metrics import METRIC_LABELS
 from runtime.model_facts import model_facts
+from runtime.model_ref import shipped_models
 from runtime.results import write_results
 from runtime.scenario import load_scenario
 from runtime.simulate import BACKENDS, Run, simulate, with_overrides
@@ -31,7 +32,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--model",
         metavar="NAME|PATH",
         help="the model to simulate, instead of the scenario's `model`: a shipped name "
-        "(paper, paper-damped), a model file (generated on first use into the user cache) "
+        f"({', '.join(shipped_models())}), a model file (generated on first use into the "
+        "user cache) "
         "or a folder written by `formation generate --out`",
     )
     p.add_argument(

@@ -145,4 +145,4 @@ def test_the_scenario_must_fit_the_model(tmp_path, capsys):
                  str(tmp_path / "c"), "--no-verify"]) == 2  # fmt: skip
     err = capsys.readouterr().err
     assert "no follower of the l-l scheme" in err and "ll-triangle" in err
-    assert not any(Path(tmp_path).iterdir())
+    assert sorted(p.name for p in Path(tmp_path).iterdir()) == ["b"]
