@@ -71,6 +71,34 @@ def _rename_leader(expr: sp.Expr, m: Robot) -> sp.Expr:
     return expr.xreplace(rep)
 
 
+def as_modelled(expr: sp.Expr, model: FormationModel) -> sp.Expr:
+    """A printed term under the model's own disturbance: each robot's ``pi_n`` symbols
+    replaced by the ``pi_n`` of eq. (3) as the model has it (:func:`derive.robot.make_robot`:
+    unchanged for ``"additive"``, projected on the heading for ``"matched"``, zero for
+    ``"none"``). The paper's P of eq. (7) is written for its additive ``pi``; a model
+    without it is compared with what its own ``pi`` makes of the printed term."""
+    rep = {}
+    for n in model.robots:
+        rep.update({sym: value for sym, value in zip(n.pi_symbols, n.pi, strict=True)})
+    return expr.xreplace(rep)
+
+
+def disturbance_note(model: FormationModel) -> str:
+    """What :func:`as_modelled` did to a printed P term, for the verdict's note."""
+    kind = model.spec.disturbance
+    if kind == "none":
+        return (
+            'P holds only the disturbance pi, which is zero in this model (disturbance = "none"): '
+            "the printed term is compared with pi = 0"
+        )
+    if kind == "matched":
+        return (
+            "compared with this model's matched pi (the part along each heading and on the "
+            'rotation, disturbance = "matched") in the printed term'
+        )
+    return ""
+
+
 class _PaperVariables:
     """l, psi and their rates for each reference robot, symbolically and numerically."""
 
@@ -89,7 +117,7 @@ class _PaperVariables:
         c = self.canon.trig[sp.cos(m.theta)]
         s = self.canon.trig[sp.sin(m.theta)]
         _, rate = self.geometry[m.label]
-        expr = sp.expand_trig(_rename_leader(printed, m))
+        expr = sp.expand_trig(as_modelled(_rename_leader(printed, m), self.model))
         return expr.xreplace(
             {
                 sp.cos(paper.psi): -(ex * c + ey * s) / lm,
@@ -183,7 +211,7 @@ def _lambdas(model: FormationModel, pv: _PaperVariables, pair: _Pair) -> tuple[C
     derived = sp.lambdify(syms, pair.derived, "numpy")
     out, rate = pv.geometry[pair.leader.label]
     geom = sp.lambdify(syms, [out[0], out[1], rate[0], rate[1]], "numpy")
-    printed_expr = _rename_leader(pair.printed, pair.leader)
+    printed_expr = as_modelled(_rename_leader(pair.printed, pair.leader), model)
     printed = sp.lambdify([*paper.PAPER_VARIABLES, *syms], printed_expr, "numpy")
 
     def printed_at(*state: float) -> float:
@@ -234,6 +262,8 @@ def compare_term(model: FormationModel, name: str) -> TermVerdict:
             note = "holds only under constraint (2); differs for slipping velocities"
         else:
             note = "differs even under constraint (2)"
+    if name in ("P1", "P2") and disturbance_note(model):
+        note += "; " + disturbance_note(model)
     if name == "P2":
         note += "; " + paper.PRINTED_TERMS["P2"].note
     return TermVerdict(

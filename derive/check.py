@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
-from derive.audit import TermVerdict, audit_terms
+from derive.audit import TERM_NAMES, TermVerdict, compare_term
 from derive.formation import FormationModel, derive
 from derive.initial_states import InitialStateCheck, castor_offset_of, check_all
 from derive.lateral_slip import LateralSlip, lateral_slip
@@ -63,19 +64,37 @@ class CheckResult:
         }
 
 
-def run_check(spec: ModelSpec) -> CheckResult:
-    """Derive the model of ``spec`` and audit the paper against it."""
-    return check_model(derive(spec))
+#: Told at the start of each step of the audit (a progress display); None: nothing.
+Step = Callable[[str], None] | None
 
 
-def check_model(model: FormationModel, remark4: Remark4 | None = None) -> CheckResult:
+def run_check(spec: ModelSpec, step: Step = None) -> CheckResult:
+    """Derive the model of ``spec`` and audit the paper against it; ``step(name)`` is
+    called as each step starts."""
+    if step:
+        step("deriving eq. (7)")
+    return check_model(derive(spec), step=step)
+
+
+def check_model(
+    model: FormationModel, remark4: Remark4 | None = None, step: Step = None
+) -> CheckResult:
     """Everything ``formation check`` reports for a derived model (``remark4``: its
     :func:`~derive.remark4.analyse`, when already computed)."""
+    say = step or (lambda name: None)
+    terms = []
+    for name in TERM_NAMES:
+        say(f"comparing the printed {name} of eq. (7)")
+        terms.append(compare_term(model, name))
+    if remark4 is None:
+        say("Remark 4: det G and G^-1")
+        remark4 = analyse(model)
+    say("the initial states of §4 and the lateral slip")
     return CheckResult(
         spec=model.spec,
         model=model,
-        terms=audit_terms(model),
-        remark4=remark4 if remark4 is not None else analyse(model),
+        terms=terms,
+        remark4=remark4,
         initial_states=check_all(castor_offset_of(model.spec.castor_offset)),
         lateral_slip=lateral_slip(model.spec),
     )

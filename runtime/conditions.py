@@ -17,7 +17,11 @@ import math
 
 from runtime.disturbances import ExternalDisturbance
 from runtime.model_facts import ModelFacts
-from runtime.scenario import Scenario
+from runtime.scenario import FollowerSpec, LeaderSpec, Scenario
+
+
+def _robots(scenario: Scenario) -> list[LeaderSpec | FollowerSpec]:
+    return [scenario.leader, *scenario.followers]
 
 
 def _pi_json(pi: ExternalDisturbance) -> dict:
@@ -45,11 +49,7 @@ def effective_conditions(scenario: Scenario) -> dict:
     the link into each follower, each robot's input bounds, ``null`` for none) and whether
     all of them are the paper's ideal."""
     ids = scenario.robot_ids
-    fixed = {
-        str(r.id): list(r.delta)
-        for r in (scenario.leader, *scenario.followers)
-        if r.delta is not None
-    }
+    fixed = {str(r.id): list(r.delta) for r in _robots(scenario) if r.delta is not None}
     sensing = scenario.sensing()
     links = scenario.communication()
     actuators = scenario.actuators()
@@ -102,9 +102,7 @@ def ignored_by_model(scenario: Scenario, facts: ModelFacts) -> list[str]:
                 f'model {facts.name!r} has disturbance = "none": it is ignored'
             )
     if not facts.parameter_variation:
-        fixed = any(
-            r.delta is not None and any(r.delta) for r in (scenario.leader, *scenario.followers)
-        )
+        fixed = any(r.delta is not None and any(r.delta) for r in _robots(scenario))
         if scenario.delta.low != 0.0 or scenario.delta.high != 0.0 or fixed:
             out.append(
                 f"{where} sets a parameter variation Delta (eq. 30: [{scenario.delta.low:g}, "

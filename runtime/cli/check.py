@@ -11,6 +11,7 @@ from derive.check import run_check, summary_lines
 from derive.model_file import load_model
 from derive.report import report_text
 from runtime.base.errors import FormationError
+from runtime.progress import Steps
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -43,7 +44,11 @@ def run(args: argparse.Namespace) -> int:
                 pass
         except OSError as exc:
             raise FormationError(f"cannot write report {args.report}: {exc.strerror}") from None
-    result = run_check(spec)
+    steps = Steps("check")  # on a terminal only: each step and its clock
+    try:
+        result = run_check(spec, step=steps.step)
+    finally:
+        steps.close()
     if args.report:
         args.report.write_text(report_text(result), encoding="utf-8")
     if args.json:

@@ -9,18 +9,26 @@ import sys
 from pathlib import Path
 
 from runtime.base.owned_dir import owned_dir
+from runtime.progress import Steps
 from runtime.reproduce import PAPER_SCENARIOS, REPORT_SECTIONS, run_scenario
 from runtime.reproduce_report import LONG_HORIZON_DIR, build_report
 from runtime.scenario import load_scenario
 from runtime.simulate import check_resources, with_overrides
 
 
-def run_audit(model: str = "paper") -> dict:
-    """The audit of ``formation check --model MODEL --json``, as its JSON document."""
+def run_audit(model: str = "paper", progress: bool = False) -> dict:
+    """The audit of ``formation check --model MODEL --json``, as its JSON document; with
+    ``progress``, each step and its clock on a terminal."""
     from derive.check import run_check
     from derive.model_file import load_model
 
-    return json.loads(json.dumps(run_check(load_model(model)).to_json(), sort_keys=True))
+    steps = Steps("audit") if progress else None
+    try:
+        result = run_check(load_model(model), step=steps.step if steps else None)
+    finally:
+        if steps:
+            steps.close()
+    return json.loads(json.dumps(result.to_json(), sort_keys=True))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -100,7 +108,7 @@ def _reproduce(args: argparse.Namespace, staging: Path) -> tuple[dict, list, lis
     progress = not args.json
     if progress:
         print("audit: formation check --model paper", file=sys.stderr)
-    audit = run_audit("paper")
+    audit = run_audit("paper", progress=progress)
     results = [
         run_scenario(
             name,
