@@ -202,10 +202,10 @@ METRIC_DEFINITIONS: dict[str, str] = {
 }
 #: The short name every output (the CLI's summary, the report's tables) prints for a metric.
 METRIC_LABELS: dict[str, str] = {
-    "rms_l": "RMS e_l (2nd half)",
-    "rms_psi": "RMS e_psi (2nd half)",
-    "peak_l": "peak e_l (2nd half)",
-    "peak_psi": "peak e_psi (2nd half)",
+    "rms_l": "RMS e_l (second half)",
+    "rms_psi": "RMS e_psi (second half)",
+    "peak_l": "peak e_l (second half)",
+    "peak_psi": "peak e_psi (second half)",
     "peak_l_all": "peak e_l (whole run)",
     "peak_psi_all": "peak e_psi (whole run)",
 }

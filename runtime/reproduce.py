@@ -19,6 +19,7 @@ from pathlib import Path
 from runtime.beyond_paper import run_beyond_paper
 from runtime.feedforward_report import feedforward_section
 from runtime.model_functions import load_model_functions
+from runtime.progress import Steps
 from runtime.results import write_results
 from runtime.scenario import Scenario, load_scenario
 from runtime.simulate import Run, simulate, with_overrides
@@ -125,7 +126,14 @@ def run_scenario(
         if runs[v].interrupted:  # a partial run is no reproduction: Ctrl-C ends the command
             raise KeyboardInterrupt
     folder = out / scenario.name
-    metrics = write_results(runs, folder, animate=animate)
+    steps = Steps(scenario.name) if progress else None
+    if steps:
+        steps.step("logs, metrics and figures")
+    try:
+        metrics = write_results(runs, folder, animate=animate)
+    finally:
+        if steps:
+            steps.close()
     return ScenarioResult(
         scenario, figs, runs, metrics, follower_claims(metrics["metrics"]), folder
     )

@@ -137,7 +137,14 @@ def _reproduce(args: argparse.Namespace, staging: Path) -> tuple[dict, list, lis
             tuple(n for n, _ in PAPER_SCENARIOS), folder, progress=progress
         )
         (folder / "metrics.json").write_text(json.dumps(long_runs, indent=2, sort_keys=True) + "\n")
-    built = build_report(audit, results, staging, long_horizon=long_runs, sections=(extra,))
+    steps = Steps("report") if progress else None
+    if steps:
+        steps.step("report.md and report.html (figures and animations embedded)")
+    try:
+        built = build_report(audit, results, staging, long_horizon=long_runs, sections=(extra,))
+    finally:
+        if steps:
+            steps.close()
     files = [args.out / f.relative_to(staging) for f in built]
     summary = {
         "audit": {
