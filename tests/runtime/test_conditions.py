@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 
+from derive.model_file import load_model
 from runtime.cli import main
 from runtime.conditions import effective_conditions, ignored_by_model, summary_line
 from runtime.disturbances import PAPER_FOLLOWER_PI, PAPER_LEADER_PI
@@ -41,7 +42,7 @@ def test_a_scenario_without_disturbance_tables_gets_the_papers_pi_and_says_so(tm
     assert cond["imperfections"]["ideal"] is True
     line = summary_line(sc, model_facts("paper"))
     assert "leader 0.5 sin(2π t), followers 0.2 sin(π t)" in line
-    assert "model paper (sha256 55205e5b6695)" in line
+    assert f"model paper (sha256 {load_model('paper').sha256[:12]})" in line
 
 
 def test_the_degraded_scenario_states_its_imperfections():
