@@ -54,7 +54,14 @@ from runtime.metrics import follower_metrics, window_mask
 
 #: Colours per robot (index 0 the leader) and per controller.
 ROBOT_COLOURS = ("#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2")
-CONTROLLER_COLOURS = {"ra-smc": "#1f77b4", "smc": "#d62728", "ra-smc-sat": "#2ca02c"}
+CONTROLLER_COLOURS = {
+    "ra-smc": "#1f77b4",
+    "smc": "#d62728",
+    "ra-smc-sat": "#2ca02c",
+    "ra-smc-ff": "#9467bd",
+}
+#: The colours' names, for captions that say which line is which.
+COLOUR_NAMES = {"#1f77b4": "blue", "#d62728": "red", "#2ca02c": "green", "#9467bd": "purple"}
 _FALLBACK = ("#9467bd", "#ff7f0e", "#8c564b", "#17becf")
 #: Line style, width and drawing order per controller: R-A SMC wide and solid, R-A SMC
 #: (sat) dashed and drawn over it, so where the two coincide both stay visible; the sole
@@ -63,7 +70,18 @@ CONTROLLER_STYLES: dict[str, dict[str, Any]] = {
     "smc": {"ls": "-", "lw": 0.8, "zorder": 2.0, "alpha": 0.85},
     "ra-smc": {"ls": "-", "lw": 2.2, "zorder": 2.1, "alpha": 0.9},
     "ra-smc-sat": {"ls": (0, (4, 2)), "lw": 1.1, "zorder": 2.2, "alpha": 1.0},
+    "ra-smc-ff": {"ls": (0, (1, 1.5)), "lw": 1.3, "zorder": 2.3, "alpha": 1.0},
 }
+#: How each controller's line is drawn, in words (a caption's key to the lines).
+STYLE_WORDS = {
+    "smc": "thin solid",
+    "ra-smc": "wide solid",
+    "ra-smc-sat": "dashed",
+    "ra-smc-ff": "dotted",
+}
+#: The window [s] of the moving RMS that the controls figure draws over the second half:
+#: 100 periods of the paper's 1 ms controller, so 1 kHz chattering is averaged, not drawn.
+RMS_WINDOW = 0.1
 _FALLBACK_STYLE: dict[str, Any] = {"ls": (0, (1, 1.5)), "lw": 1.3, "zorder": 2.3, "alpha": 1.0}
 #: Labels used in legends (the paper's names; the feed-forward variant is docs/feedforward.md's).
 CONTROLLER_LABELS = {
@@ -85,6 +103,31 @@ _STYLE: dict[RcKeyType, Any] = {
     "svg.hashsalt": "formation-smc",
 }
 _METADATA = {"Software": None}
+
+
+def describe_styles(names: list[str]) -> str:
+    """The caption's key to the lines of ``names`` (in drawing order), e.g. ``R-A SMC wide
+    solid blue, SMC thin solid red``: the same styles :func:`_style` draws."""
+    words = []
+    for j, name in enumerate(names):
+        colour = _colour(name, j)
+        words.append(
+            f"{_label(name)} {STYLE_WORDS.get(name, 'dotted')} {COLOUR_NAMES.get(colour, colour)}"
+        )
+    return ", ".join(words)
+
+
+def moving_rms(t: np.ndarray, y: np.ndarray, window: float = RMS_WINDOW) -> np.ndarray:
+    """The RMS of ``y`` over the trailing ``window`` seconds at each sample (fewer samples
+    at the start): ``sqrt(mean(y[k-n+1..k]^2))`` with ``n = window / dt`` samples."""
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    if t.size < 2:
+        return np.abs(y)
+    n = max(int(round(window / float(np.median(np.diff(t))))), 1)
+    c = np.concatenate([[0.0], np.cumsum(y**2)])
+    k = np.arange(1, y.size + 1)
+    lo = np.maximum(k - n, 0)
+    return np.sqrt((c[k] - c[lo]) / (k - lo))
 
 
 def _colour(name: str, j: int) -> str:
@@ -131,7 +174,10 @@ def _note(ax: Any, lines: list[str]) -> None:
     )
 
 
-def _save(fig: Figure, path: Path | str) -> Path:
+def _save(fig: Figure, path: Path | str, note: str | None = None) -> Path:
+    """Write the PNG; ``note`` (the model the run used) goes in the bottom-right corner."""
+    if note:
+        fig.text(0.995, 0.002, note, ha="right", va="bottom", fontsize=6.5, color="#555")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     FigureCanvasAgg(fig)
@@ -153,6 +199,7 @@ def trajectory_figure(
     *,
     snapshots: int = 6,
     title: str | None = None,
+    note: str | None = None,
 ) -> Path:
     """Fig. 5/10/11/12: paths, oriented discs and dashed links at ``snapshots`` instants."""
     with matplotlib.rc_context(_STYLE):
@@ -191,7 +238,7 @@ def trajectory_figure(
         ctl = log.controller
         ax.set_title(title or (f"Formation trajectories ({_label(str(ctl))})" if ctl else ""))
         ax.legend(loc="best")
-        return _save(fig, path)
+        return _save(fig, path, note)
 
 
 def _metric_lines(
@@ -205,7 +252,9 @@ def _metric_lines(
     return out
 
 
-def formation_states_figure(logs: Mapping[str, SimulationLog], path: Path | str) -> Path:
+def formation_states_figure(
+    logs: Mapping[str, SimulationLog], path: Path | str, *, note: str | None = None
+) -> Path:
     """Fig. 6: ``l_ik`` and ``psi_ik`` vs time for every controller, desired dashed; beside
     each, the second half (the window of ``metrics.json``) zoomed, with the RMS errors."""
     first = next(iter(logs.values()))
@@ -221,7 +270,8 @@ def formation_states_figure(logs: Mapping[str, SimulationLog], path: Path | str)
                 shown = desired[f, 1] + wrap_angle(psi[:, f] - desired[f, 1])
                 for c, y in ((0, l[:, f]), (2, shown)):
                     axes[f, c].plot(t, y, **_style(name, j))
-                    axes[f, c + 1].plot(t[m], y[m], **_style(name, j))
+                    # the error, not the value: no offset notation on the zoom's axis
+                    axes[f, c + 1].plot(t[m], y[m] - desired[f, c // 2], **_style(name, j))
         t = first.t
         for f in range(len(names)):
             ik = _pair(first, f)
@@ -229,23 +279,26 @@ def formation_states_figure(logs: Mapping[str, SimulationLog], path: Path | str)
                 ((f"l_{{{ik}}}", "m", "rms_l"), (f"\\psi_{{{ik}}}", "rad", "rms_psi"))
             ):
                 full, zoom = axes[f, 2 * c], axes[f, 2 * c + 1]
-                for ax in (full, zoom):
-                    ax.axhline(desired[f, c], color="k", ls="--", lw=0.8, label="desired")
+                full.axhline(desired[f, c], color="k", ls="--", lw=0.8, label="desired")
+                zoom.axhline(0.0, color="k", ls="--", lw=0.8, label="desired")
                 full.set_ylabel(f"${sym}$ [{unit}]")
+                zoom.set_ylabel(f"${sym} - {sym}^d$ [{unit}]")
                 full.set_xlim(t[0], t[-1])
                 zoom.set_xlim(t[_second_half(t)][0], t[-1])
                 _note(zoom, [f"RMS e, 2nd half [{unit}]"] + _metric_lines(logs, key, f, ".2e", ""))
         axes[0, 0].set_title("whole run")
-        axes[0, 1].set_title("second half (metrics.json window)")
+        axes[0, 1].set_title("second half: the error (metrics.json window)")
         axes[0, 2].set_title("whole run")
-        axes[0, 3].set_title("second half (metrics.json window)")
+        axes[0, 3].set_title("second half: the error (metrics.json window)")
         for ax in axes[-1]:
             ax.set_xlabel("t [s]")
         axes[0, 0].legend(loc="best")
-        return _save(fig, path)
+        return _save(fig, path, note)
 
 
-def controls_figure(logs: Mapping[str, SimulationLog], path: Path | str) -> Path:
+def controls_figure(
+    logs: Mapping[str, SimulationLog], path: Path | str, *, note: str | None = None
+) -> Path:
     """Fig. 7: ``alpha_k`` and ``beta_k`` of every follower for every controller; beside
     each, the second half zoomed (the start-up transient sets the scale of the whole run)."""
     first = next(iter(logs.values()))
@@ -259,28 +312,34 @@ def controls_figure(logs: Mapping[str, SimulationLog], path: Path | str) -> Path
             for f in range(len(names)):
                 for q in range(2):
                     axes[f, 2 * q].plot(t, u[:, f, q], **_style(name, j))
-                    axes[f, 2 * q + 1].plot(t[m], u[m, f, q], **_style(name, j))
+                    rms_u = moving_rms(t, u[:, f, q])  # 1 kHz chattering would be a solid band
+                    axes[f, 2 * q + 1].plot(t[m], rms_u[m], **_style(name, j))
         t0, t1 = first.t[0], first.t[-1]
         for f, n in enumerate(names):
             for c in range(4):
                 axes[f, c].set_xlim(first.t[_second_half(first.t)][0] if c % 2 else t0, t1)
             axes[f, 0].set_ylabel(f"$\\alpha_{{{n}}}$ [m/s$^2$]")
             axes[f, 2].set_ylabel(f"$\\beta_{{{n}}}$ [rad/s$^2$]")
+            axes[f, 1].set_ylabel(f"moving RMS of $\\alpha_{{{n}}}$ [m/s$^2$]")
+            axes[f, 3].set_ylabel(f"moving RMS of $\\beta_{{{n}}}$ [rad/s$^2$]")
             for q, unit in ((0, "m/s^3"), (1, "rad/s^3")):
                 key = ("chatter_alpha", "chatter_beta")[q]
                 _note(
                     axes[f, 2 * q + 1],
                     [f"chattering, 2nd half [{unit}]"] + _metric_lines(logs, key, f, ".3g", ""),
                 )
-        for c, title in enumerate(("whole run", "second half", "whole run", "second half")):
+        zoom = f"second half: RMS over {RMS_WINDOW * 1000:g} ms"
+        for c, title in enumerate(("whole run", zoom, "whole run", zoom)):
             axes[0, c].set_title(title)
         for ax in axes[-1]:
             ax.set_xlabel("t [s]")
         axes[0, 0].legend(loc="best")
-        return _save(fig, path)
+        return _save(fig, path, note)
 
 
-def sliding_surfaces_figure(logs: Mapping[str, SimulationLog], path: Path | str) -> Path:
+def sliding_surfaces_figure(
+    logs: Mapping[str, SimulationLog], path: Path | str, *, note: str | None = None
+) -> Path:
     """Fig. 8: ``s_ik,1``, ``s_ik,2`` vs time (an inset zooms on the second half) and the
     3-D curve ``(t, s_1, s_2)``."""
     first = next(iter(logs.values()))
@@ -324,10 +383,10 @@ def sliding_surfaces_figure(logs: Mapping[str, SimulationLog], path: Path | str)
         for ax in axes[-1][:2]:
             ax.set_xlabel("t [s]")
         axes[0][0].legend(loc="lower right")  # the inset holds the upper right
-        return _save(fig, path)
+        return _save(fig, path, note)
 
 
-def compensator_figure(log: SimulationLog, path: Path | str) -> Path:
+def compensator_figure(log: SimulationLog, path: Path | str, *, note: str | None = None) -> Path:
     """Fig. 9: the uncertainty ``d_ik`` (eq. 8) and the FIS output ``d_hat_ik`` (eq. 13),
     per component, over the whole run and zoomed on the second half, where the panel gives
     ``metrics.json``'s ``d_ratio_q`` = RMS(d_hat - d) / RMS(d) (0: d_hat tracks d; 1: no
@@ -372,10 +431,12 @@ def compensator_figure(log: SimulationLog, path: Path | str) -> Path:
         fig.suptitle(
             f"{_label(str(log.controller))}: d of eq. (8) and the fuzzy estimate d^ (eq. 13)"
         )
-        return _save(fig, path)
+        return _save(fig, path, note)
 
 
-def formation_shape_figure(log: SimulationLog, path: Path | str, *, snapshots: int = 6) -> Path:
+def formation_shape_figure(
+    log: SimulationLog, path: Path | str, *, snapshots: int = 6, note: str | None = None
+) -> Path:
     """The formation's shape at ``snapshots`` instants, in the team leader's frame (its
     centre at the origin, its heading along +x): every robot as an oriented disc, the links
     to each follower's own leader, and, as crosses, where each follower's castor point
@@ -436,7 +497,7 @@ def formation_shape_figure(log: SimulationLog, path: Path | str, *, snapshots: i
         fig.suptitle(
             f"Formation shape in leader {ids[0]}'s frame ({ctl}); x: desired castor points"
         )
-        return _save(fig, path)
+        return _save(fig, path, note)
 
 
 def render_all(
@@ -445,8 +506,10 @@ def render_all(
     *,
     prefix: str = "scenario",
     snapshots: int = 6,
+    note: str | None = None,
 ) -> list[Path]:
-    """Every figure of one scenario into ``outdir/<prefix>_<figure>.png``.
+    """Every figure of one scenario into ``outdir/<prefix>_<figure>.png``; ``note`` (the
+    model of the runs, :attr:`runtime.model_facts.ModelFacts.title`) in each one's corner.
 
     The trajectory and compensator figures use the ``ra-smc`` log when present
     (else the first); the others overlay every controller.
@@ -456,12 +519,14 @@ def render_all(
     outdir = Path(outdir)
     main = logs.get("ra-smc", next(iter(logs.values())))
     return [
-        trajectory_figure(main, outdir / f"{prefix}_trajectory.png", snapshots=snapshots),
-        formation_shape_figure(main, outdir / f"{prefix}_formation_shape.png"),
-        formation_states_figure(logs, outdir / f"{prefix}_formation_states.png"),
-        controls_figure(logs, outdir / f"{prefix}_controls.png"),
-        sliding_surfaces_figure(logs, outdir / f"{prefix}_sliding_surfaces.png"),
-        compensator_figure(main, outdir / f"{prefix}_compensator.png"),
+        trajectory_figure(
+            main, outdir / f"{prefix}_trajectory.png", snapshots=snapshots, note=note
+        ),
+        formation_shape_figure(main, outdir / f"{prefix}_formation_shape.png", note=note),
+        formation_states_figure(logs, outdir / f"{prefix}_formation_states.png", note=note),
+        controls_figure(logs, outdir / f"{prefix}_controls.png", note=note),
+        sliding_surfaces_figure(logs, outdir / f"{prefix}_sliding_surfaces.png", note=note),
+        compensator_figure(main, outdir / f"{prefix}_compensator.png", note=note),
     ]
 
 

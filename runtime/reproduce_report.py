@@ -21,27 +21,35 @@ from runtime.document import (
     to_html,
     to_markdown,
 )
+from runtime.figures import RMS_WINDOW, describe_styles
 from runtime.metrics import METRIC_LABELS
 from runtime.reproduce import EXTENSIONS, REACHED_L, REACHED_PSI, TRACKS_BELOW, ScenarioResult
 from runtime.sliding_mode import VARIANTS
 
-_STYLES = (
-    "R-A SMC wide solid blue, R-A SMC (sat) dashed green drawn over it, SMC thin red; "
-    "right of each panel the second half, the window of metrics.json, with its numbers"
-)
+_STYLES = "{styles}; right of each panel the second half, the window of metrics.json"
 _FIGURES = (
-    ("trajectory", "trajectories of R-A SMC (robots at intervals, formation links, start squares)"),
+    (
+        "trajectory",
+        "trajectories of R-A SMC: circles are the robots (radius r, a tick for the heading) "
+        "at intervals, dashed lines the formation links, squares the start positions",
+    ),
     (
         "formation_shape",
-        "the formation's shape at six instants in the leader's frame (R-A SMC); crosses: "
-        "where each follower's castor point should be",
+        "the formation's shape at six instants in the leader's frame (R-A SMC): circles are "
+        "the robots (radius r, numbered, a tick for the heading), dashed lines the links to "
+        "each follower's leader, crosses where each follower's castor point should be",
     ),
     (
         "formation_states",
-        "l_ik [m] and psi_ik [rad] of every follower (i its leader), all controllers, "
-        f"desired dashed; {_STYLES}",
+        "l_ik [m] and psi_ik [rad] of every follower (i its leader), desired dashed, and over "
+        f"the second half their errors with the RMS; {_STYLES}",
     ),
-    ("controls", f"follower inputs alpha [m/s^2], beta [rad/s^2]; {_STYLES}"),
+    (
+        "controls",
+        "follower inputs alpha [m/s^2], beta [rad/s^2], and over the second half their "
+        f"moving RMS over {RMS_WINDOW * 1000:g} ms (the 1 kHz chattering averaged) with the "
+        f"chattering index; {_STYLES}",
+    ),
     ("sliding_surfaces", "sliding surfaces s_1 [m/s], s_2 [rad/s] and the 3-D s-trajectory"),
     (
         "compensator",
@@ -225,10 +233,11 @@ def _scenario_blocks(res: ScenarioResult) -> list[Block]:
             tuple(claim_rows),
         )
     )
+    styles = describe_styles(list(res.runs))
     for key, caption in _FIGURES:
         path = res.out / f"{sc.name}_{key}.png"
         if path.exists():
-            blocks.append(Image(path, f"{sc.name}: {caption}"))
+            blocks.append(Image(path, f"{sc.name}: {caption.replace('{styles}', styles)}"))
     shown = res.runs.get("ra-smc") or next(iter(res.runs.values()), None)
     if shown is not None and shown.log.n_samples > 1:
         from runtime.animation import animation_frames

@@ -80,7 +80,13 @@ def write_results(
         from runtime import figures  # matplotlib, only when drawing
 
         prefix = next(iter(runs.values())).scenario
-        files += figures.render_all(logs, out, prefix=prefix)
+        model = metrics.get("model")
+        note = (
+            f"model {model['name']} (sha256 {(model['source_sha256'] or '?')[:12]})"
+            if model
+            else None
+        )
+        files += figures.render_all(logs, out, prefix=prefix, note=note)
     if animate and logs:
         from runtime.animation import write_animation  # matplotlib, only when drawing
 
