@@ -253,7 +253,7 @@ def render(campaign: Campaign, rows: list[dict], summary: dict, worst: list[dict
             row.append(f"{_fmt(b['success_rate'])} [{_fmt(ci[0], 2)}, {_fmt(ci[1], 2)}]")
         body.append(row)
     parts.append(_table(["grid point", *(e(_label(c)) for c in campaign.controllers)], body))
-    parts.append("<h2>Paired win rates (lower metric wins; bootstrap 95 % interval)</h2>")
+    parts.append("<h2>Paired win rates (lower metric wins; Wilson 95 % interval)</h2>")
     body = []
     for p in [*summary["points"], {"label": "all points", **summary["overall"]}]:
         for w in p["paired"]:

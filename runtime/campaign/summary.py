@@ -10,9 +10,8 @@ Per grid point and controller (and ``overall``, every grid point pooled):
 - ``paired``: for each ordered pair of controllers (a, b) and each metric of
   ``compare``, the win rate of a over b over the draws both ran: a wins a draw when its
   score is lower, a tie counts one half; a run that did not complete (or whose metric is
-  not a number) scores +inf. The 95 % interval is the percentile bootstrap over the
-  draws (:data:`BOOTSTRAP` resamples, a generator seeded by the campaign's seed and the
-  grid point, so the summary is the same on every machine).
+  not a number) scores +inf. The 95 % interval is the Wilson score interval of the wins
+  over the draws (:func:`win_rate`).
 """
 
 from __future__ import annotations
@@ -25,7 +24,6 @@ import numpy as np
 from runtime.campaign.plan import grid_points, point_label
 from runtime.campaign.spec import Campaign, metric_names
 
-BOOTSTRAP = 2000
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 #: z of the two-sided 95 % normal interval
 Z95 = 1.959963984540054
@@ -42,7 +40,7 @@ def succeeded(row: dict, bounds: dict[str, float]) -> bool:
     return True
 
 
-def wilson(k: int, n: int) -> tuple[float, float]:
+def wilson(k: float, n: int) -> tuple[float, float]:
     """The Wilson score 95 % interval of ``k`` successes in ``n`` trials."""
     if n == 0:
         return (math.nan, math.nan)
@@ -61,18 +59,15 @@ def score(row: dict, metric: str) -> float:
     return float(value)
 
 
-def win_rate(
-    a: list[float], b: list[float], rng: np.random.Generator
-) -> tuple[float, tuple[float, float]]:
-    """Win rate of ``a`` over ``b`` (paired scores) and its bootstrap 95 % interval."""
+def win_rate(a: list[float], b: list[float]) -> tuple[float, tuple[float, float]]:
+    """Win rate of ``a`` over ``b`` (paired scores) and its Wilson score 95 % interval
+    (:func:`wilson` of the wins, a tie counting one half, over the draws): a binomial
+    interval, which stays an interval when every draw is won (8 of 8: 67.6-100 %)."""
     sa, sb = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     wins = np.where(sa < sb, 1.0, np.where(sa == sb, 0.5, 0.0))
     if wins.size == 0:
         return math.nan, (math.nan, math.nan)
-    idx = rng.integers(0, wins.size, size=(BOOTSTRAP, wins.size))
-    means = wins[idx].mean(axis=1)
-    lo, hi = np.percentile(means, [2.5, 97.5])
-    return float(wins.mean()), (float(lo), float(hi))
+    return float(wins.mean()), wilson(float(wins.sum()), int(wins.size))
 
 
 def _quantiles(rows: list[dict], metrics: tuple[str, ...]) -> dict[str, dict[str, float | None]]:
@@ -105,16 +100,15 @@ def _controller_block(rows: list[dict], campaign: Campaign, metrics: tuple[str, 
     }
 
 
-def _paired(by: dict[str, dict[tuple, dict]], campaign: Campaign, rng_key: int) -> list[dict]:
+def _paired(by: dict[str, dict[tuple, dict]], campaign: Campaign) -> list[dict]:
     out: list[dict] = []
     for i, a in enumerate(campaign.controllers):
         for b in campaign.controllers[i + 1 :]:
             common = sorted(set(by[a]) & set(by[b]))
             for metric in campaign.compare:
-                rng = np.random.default_rng([campaign.seed, rng_key, i, len(out)])
                 sa = [score(by[a][k], metric) for k in common]
                 sb = [score(by[b][k], metric) for k in common]
-                rate, ci = win_rate(sa, sb, rng)
+                rate, ci = win_rate(sa, sb)
                 out.append(
                     {
                         "a": a,
@@ -151,7 +145,7 @@ def summarise(campaign: Campaign, rows: list[dict], extra: dict | None = None) -
                     c: _controller_block(list(by[c].values()), campaign, metrics)
                     for c in campaign.controllers
                 },
-                "paired": _paired(by, campaign, g),
+                "paired": _paired(by, campaign),
             }
         )
     pooled: dict[str, dict[tuple, dict]] = {c: {} for c in campaign.controllers}
@@ -178,6 +172,6 @@ def summarise(campaign: Campaign, rows: list[dict], extra: dict | None = None) -
                 c: _controller_block(list(pooled[c].values()), campaign, metrics)
                 for c in campaign.controllers
             },
-            "paired": _paired(pooled, campaign, len(points)),
+            "paired": _paired(pooled, campaign),
         },
     } | (extra or {})

@@ -113,14 +113,15 @@ def test_an_unknown_controller_is_named(tmp_path):
 
 
 def test_win_rate_and_interval_against_a_direct_count():
-    rng = np.random.default_rng(0)
     a = [1.0, 2.0, 3.0, math.inf, 5.0, 1.0]
     b = [2.0, 1.0, 4.0, math.inf, math.inf, 1.0]
     # wins: 1, 0, 1, tie, 1, tie -> (3 + 2 * 0.5) / 6
-    rate, (lo, hi) = win_rate(a, b, rng)
+    rate, (lo, hi) = win_rate(a, b)
     assert rate == pytest.approx(4 / 6)
-    assert 0.0 <= lo <= rate <= hi <= 1.0
-    assert win_rate([1.0] * 5, [2.0] * 5, rng) == (1.0, (1.0, 1.0))
+    assert (lo, hi) == wilson(4.0, 6)
+    # every draw won is still an interval: the Wilson interval of 8 of 8, 67.6-100 %
+    rate, (lo, hi) = win_rate([1.0] * 8, [2.0] * 8)
+    assert rate == 1.0 and lo == pytest.approx(0.6756, abs=1e-4) and hi == 1.0
 
 
 def test_wilson_interval_of_a_textbook_case():
