@@ -129,7 +129,8 @@ def override_scenario(
 ) -> Scenario:
     """The scenario with its horizon, plant step, Delta seed or model replaced.
 
-    The same checks as ``formation simulate --duration/--dt/--seed``. For any other field,
+    The same checks as ``formation simulate --duration/--dt/--seed``, worded for these
+    keyword arguments. For any other field,
     :func:`dataclasses.replace` works on the frozen :class:`Scenario`.
 
     Parameters
@@ -159,9 +160,9 @@ def override_scenario(
     >>> rt.override_scenario(sc, duration=-1)
     Traceback (most recent call last):
     ...
-    runtime.base.errors.FormationError: --duration must be a finite number > 0, got -1
+    runtime.base.errors.FormationError: duration must be a finite number > 0, got -1
     """
-    out = with_overrides(scenario, duration=duration, dt=dt, seed=seed)
+    out = with_overrides(scenario, duration=duration, dt=dt, seed=seed, prefix="")
     if model is not None:
         out = dataclasses.replace(out, model=str(model))
     return out

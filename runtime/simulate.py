@@ -193,26 +193,28 @@ def with_overrides(
     duration: float | None = None,
     dt: float | None = None,
     seed: int | None = None,
+    prefix: str = "--",
 ) -> Scenario:
-    """The scenario with the command line's ``--duration``, ``--dt``, ``--seed`` applied."""
+    """The scenario with the command line's ``--duration``, ``--dt``, ``--seed`` applied;
+    an error names them with ``prefix`` (``""`` for the Python API's keyword arguments)."""
     changes: dict = {}
     if duration is not None:
         if not 0 < duration < math.inf:
-            raise FormationError(f"--duration must be a finite number > 0, got {duration}")
+            raise FormationError(f"{prefix}duration must be a finite number > 0, got {duration}")
         changes["duration"] = float(duration)
     if dt is not None:
         if not 0 < dt < math.inf:
-            raise FormationError(f"--dt must be a finite number > 0, got {dt}")
+            raise FormationError(f"{prefix}dt must be a finite number > 0, got {dt}")
         ratio = scenario.controller_period / dt
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise FormationError(
-                f"--dt {dt}: the controller period {scenario.controller_period} s must be a "
-                "whole multiple of the plant step"
+                f"{prefix}dt {dt}: the controller period {scenario.controller_period} s must "
+                "be a whole multiple of the plant step"
             )
         changes["dt"] = float(dt)
     if seed is not None:
         if seed < 0:
-            raise FormationError(f"--seed must be >= 0, got {seed}")
+            raise FormationError(f"{prefix}seed must be >= 0, got {seed}")
         d = scenario.delta
         changes["delta"] = DeltaSpec(d.low, d.high, int(seed))
     return dataclasses.replace(scenario, **changes) if changes else scenario
