@@ -127,6 +127,10 @@ def _digests(python: Path, cwd: Path, env: dict[str, str]) -> dict:
     return json.loads(out)
 
 
+#: What building the wheel printed (the ``installed`` fixture).
+BUILD_OUTPUT: list[str] = []
+
+
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory):
     """(venv python, its site-packages, the wheel) of this checkout, pip-installed."""
@@ -150,13 +154,12 @@ def installed(tmp_path_factory):
             ".hypothesis",
         ),
     )
-    subprocess.run(
+    build = subprocess.run(
         [
             sys.executable,
             "-m",
             "pip",
             "wheel",
-            "-q",
             "--no-deps",
             "--no-build-isolation",
             "-w",
@@ -166,7 +169,9 @@ def installed(tmp_path_factory):
         check=True,
         env=env,
         capture_output=True,
+        text=True,
     )
+    BUILD_OUTPUT.append(build.stdout + build.stderr)
     (wheel,) = (tmp / "dist").glob("formation_smc-*.whl")
     venv = tmp / "venv"
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
@@ -200,6 +205,14 @@ def installed(tmp_path_factory):
     (site / "_test_venv.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
     print(f"wheel built and installed in {time.perf_counter() - start:.1f} s")
     return python, site, wheel
+
+
+def test_building_the_wheel_prints_no_setuptools_warning(installed):
+    """No deprecated license table, no data folder taken for an undeclared package."""
+    (output,) = BUILD_OUTPUT
+    assert "Successfully built formation-smc" in output or "Saved " in output, output[-2000:]
+    for word in ("Warning", "deprecated", "absent from the `packages`"):
+        assert word not in output, output[-4000:]
 
 
 def test_the_wheel_holds_the_templates_the_generated_models_and_the_data(installed):
