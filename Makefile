@@ -29,14 +29,16 @@ help:
 # pip's progress on a terminal: its status lines (Collecting, Installing, ...) one at a time,
 # each replacing the last; anything else it prints (a warning, an error) in full.
 SHELL := /bin/bash
-PIP_STATUS = ^ *(Collecting|Using cached|Downloading|Installing|Getting|Preparing|Building|Created|Stored|Attempting|Found|Uninstalling|Successfully|Obtaining|Requirement already|Looking in|Processing|Checking)
-PIP_PROGRESS = awk -v tty=$$(test -t 1 && echo 1) '/$(PIP_STATUS)/ { if (tty) { printf "\r\033[K  pip: %.90s", $$0; fflush() } next } { if (tty) printf "\r\033[K"; print; fflush() } END { if (tty) printf "\r\033[K" }'
+PIP_STATUS = ^ *(━|Collecting|Using cached|Downloading|Installing|Getting|Preparing|Building|Created|Stored|Attempting|Found|Uninstalling|Successfully|Obtaining|Requirement already|Looking in|Processing|Checking)
+# $(call pip_install,ARGS): pip install ARGS through that filter (its exit status kept)
+pip_install = set -o pipefail; if [ -t 1 ]; then tty=1; else tty=; fi; \
+  $(BIN)/python -m pip install $(1) 2>&1 | awk -v tty=$$tty '/$(PIP_STATUS)/ { if (tty) { printf "\r\033[K  pip: %.90s", $$0; fflush() } next } { if (tty) printf "\r\033[K"; print; fflush() } END { if (tty) printf "\r\033[K" }'
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || { echo "creating $(VENV) with $(PYTHON)"; $(PYTHON) -m venv $(VENV); }
 	@echo "installing formation-smc and its pinned dependencies into $(VENV) (a minute or more)"
-	@set -o pipefail; $(BIN)/python -m pip install --upgrade pip 2>&1 | $(PIP_PROGRESS)
-	@set -o pipefail; $(BIN)/python -m pip install -e '.[test]' 2>&1 | $(PIP_PROGRESS)
+	@$(call pip_install,--upgrade pip)
+	@$(call pip_install,-e '.[test]')
 	@echo "installed: $$($(BIN)/formation --version)"
 	@touch $(STAMP)
 
