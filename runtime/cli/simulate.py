@@ -131,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
     ref = resolve(scenario.model)  # a model file is generated into its cache on first use
     if scenario.has_ll:
         resolve(scenario.model_ll)
-    say_conditions(scenario, model_facts(ref, scenario.radius), quiet=args.json)
+    facts = model_facts(ref, scenario.radius)
     funcs = paper_functions(scenario)  # None: l-l followers or a first-order model
     variants = VARIANTS if args.controller == "all" else (args.controller,)
     other_model = ref.folder.resolve() != own.folder.resolve()
@@ -139,6 +139,7 @@ def run(args: argparse.Namespace) -> int:
     earlier = earlier_run(out)
     try:
         with owned_dir(out, command=_command(args), force=args.force) as staging:
+            say_conditions(scenario, facts, quiet=args.json)  # once --out is accepted
             runs: dict[str, Run] = {}
             for v in variants:
                 runs[v] = simulate(
