@@ -21,15 +21,15 @@ from runtime.base.owned_dir import owned_dir
 from runtime.ccode.reals import check_real
 from runtime.export.build import make
 from runtime.export.render import export_files
-from runtime.fsmc.defaults import controller_defaults
-from runtime.fsmc.model import load_controller_model
+from runtime.fsmc.defaults import ControllerDefaults, controller_defaults
+from runtime.fsmc.model import ControllerModel, load_controller_model
 from runtime.fsmc.scheme_model import load_scheme_controller_model
 from runtime.fsmc.struct_sizes import struct_sizes
 from runtime.model_facts import facts_of, source_sha256
 from runtime.model_ref import ModelRef, resolve_model
 from runtime.pil.firmware import check_target, firmware_files, missing_tools
 from runtime.scenario import Scenario, load_scenario
-from runtime.scheme_models import load_scheme_functions
+from runtime.scheme_models import SchemeFunctions, load_scheme_functions
 
 
 @dataclass(frozen=True)
@@ -80,6 +80,44 @@ def export_c(
     check_real(real)
     if target is not None:
         check_target(target, real)
+    ref, funcs, fns, defaults = resolve_controller(model, scenario)
+    sc = defaults.scenario
+    if target is not None and (funcs.scheme, funcs.order) != ("l-psi", 2):
+        raise FormationError(
+            f"--target {target}: the firmware runs the l-psi controller of order 2; model "
+            f"{ref.label!r} is {funcs.scheme} of order {funcs.order}"
+        )
+    facts = facts_of(funcs, ref.label, source_sha256(ref.folder), defaults.radius)
+    output = ""
+    with owned_dir(Path(out_dir), command=command, force=force) as tmp:
+        files = export_files(fns, defaults, real, command=command, target=target, facts=facts)
+        if target is not None:
+            files.update(firmware_files(fns, defaults))
+        for name, text in files.items():
+            with open(tmp / name, "w", encoding="utf-8", newline="\n") as handle:
+                handle.write(text)
+        if verify:
+            make(tmp, "selftest", build="build")
+            output = _run_selftest(tmp / "build" / "fsmc_selftest")
+            shutil.rmtree(tmp / "build")
+            if target is not None:
+                _build_firmware(tmp)
+    sizes = struct_sizes(real, defaults.fuzzy.n_levels)
+    return ExportResult(
+        Path(out_dir), ref.label, sc.name, real, tuple(sorted(files)), sizes, verify, output
+    )
+
+
+def resolve_controller(
+    model: str | Path | ModelRef | None, scenario: str | Path | Scenario | None
+) -> tuple[ModelRef, SchemeFunctions, ControllerModel, ControllerDefaults]:
+    """The model and the scenario defaults of an export (:func:`export_c`'s rules):
+    ``scenario`` (a Scenario, a name or a path) defaults to ``line-circle``
+    (``ll-triangle`` for an l-l model), ``model`` to the scenario's; a given model
+    replaces the scenario's own (``model_ll`` for an l-l model), the pairing rule of
+    ``formation simulate --model``; the scenario gives the gains either way. An l-l or
+    first-order model's golden scenario is the given one with this model in its place.
+    Any other kind of object is a :class:`FormationError` naming what is taken."""
     if model is not None and not isinstance(model, str | Path | ModelRef):
         raise FormationError(
             f"model must be a shipped model's name, a model file, a generated folder or a "
@@ -101,14 +139,7 @@ def export_c(
     if ref is None:
         ref = resolve_model(sc.model)
         funcs = load_scheme_functions(ref)
-    # the pairing rule of simulate: a given model replaces the scenario's own (model_ll
-    # for an l-l model); the scenario gives the gains either way
     assert funcs is not None
-    if target is not None and (funcs.scheme, funcs.order) != ("l-psi", 2):
-        raise FormationError(
-            f"--target {target}: the firmware runs the l-psi controller of order 2; model "
-            f"{ref.label!r} is {funcs.scheme} of order {funcs.order}"
-        )
     if funcs.scheme == "l-psi" and funcs.order == 2:
         fns = load_controller_model(ref)
     else:
@@ -118,26 +149,7 @@ def export_c(
             sc = dataclasses.replace(sc, model_ll=_model_key(ref))
         else:
             sc = dataclasses.replace(sc, model=_model_key(ref))
-    defaults = controller_defaults(sc, ll=ll)
-    facts = facts_of(funcs, ref.label, source_sha256(ref.folder), defaults.radius)
-    output = ""
-    with owned_dir(Path(out_dir), command=command, force=force) as tmp:
-        files = export_files(fns, defaults, real, command=command, target=target, facts=facts)
-        if target is not None:
-            files.update(firmware_files(fns, defaults))
-        for name, text in files.items():
-            with open(tmp / name, "w", encoding="utf-8", newline="\n") as handle:
-                handle.write(text)
-        if verify:
-            make(tmp, "selftest", build="build")
-            output = _run_selftest(tmp / "build" / "fsmc_selftest")
-            shutil.rmtree(tmp / "build")
-            if target is not None:
-                _build_firmware(tmp)
-    sizes = struct_sizes(real, defaults.fuzzy.n_levels)
-    return ExportResult(
-        Path(out_dir), ref.label, sc.name, real, tuple(sorted(files)), sizes, verify, output
-    )
+    return ref, funcs, fns, controller_defaults(sc, ll=ll)
 
 
 def _build_firmware(folder: Path) -> None:
