@@ -25,6 +25,7 @@ import numpy as np
 from runtime.log import SimulationLog
 from runtime.outcome import INTERRUPTED, Stop, stop_of
 from runtime.progress import Progress
+from runtime.scenario import Scenario
 from runtime.sim.plan import RunPlan
 from runtime.sim.recording import Recording
 from runtime.sim.registry import backend
@@ -39,6 +40,7 @@ class Run:
     log: SimulationLog
     stop: Stop | None
     seconds: float
+    settings: Scenario | None = None  # the scenario as run (its model included)
 
     @property
     def completed(self) -> bool:
@@ -98,7 +100,7 @@ def execute(plan: RunPlan, progress: bool = True) -> Run:
         delta=plan.delta,
         lost=sc.streams().lost_count(ending.done)[::every],
     )
-    return Run(sc.name, plan.variant, log, stop, seconds)
+    return Run(sc.name, plan.variant, log, stop, seconds, sc)
 
 
 __all__ = ["Run", "execute", "sigint_flag"]
