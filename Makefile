@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= results
 
-.PHONY: demo test test-fast lint format bench generate check clean help toolchains
+.PHONY: demo test test-fast lint format bench generate check clean help toolchains docs-check docs-check-fast
 
 # Cross toolchains and checkers for the embedded-C tests (tool:Debian package), installed
 # with apt-get when missing and possible (root); otherwise those tests are skipped.
@@ -23,6 +23,7 @@ help:
 	@echo "make test-fast - the tests not marked slow (under a minute), for the edit-test loop"
 	@echo "make format   - format the tree with ruff format"
 	@echo "make bench    - run the benchmarks and print their numbers (see docs/benchmarks.md)"
+	@echo "make docs-check - re-run the commands behind the numbers of docs/ and README.md (docs-check-fast: not the slow ones)"
 	@echo "make generate - regenerate generated/ from derive/models/*.toml"
 	@echo "make toolchains - install the ARM cross toolchains, qemu-user, qemu-system-arm, valgrind, cppcheck, clang-tidy, chromium (apt-get)"
 
@@ -62,6 +63,12 @@ toolchains:
 
 bench: $(STAMP)
 	$(BIN)/python tests/benchmarks/run.py
+
+docs-check: $(STAMP)
+	$(BIN)/python tests/docs_check.py --slow
+
+docs-check-fast: $(STAMP)
+	$(BIN)/python tests/docs_check.py
 
 generate: $(STAMP)
 	@for m in derive/models/*.toml; do $(BIN)/formation generate --model $$m || exit 1; done

@@ -23,6 +23,7 @@ is allowed. Keys (README, "Model files"):
 from __future__ import annotations
 
 import hashlib
+import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +31,7 @@ from pathlib import Path
 from runtime.base import paths
 from runtime.base.config import Table, describe, parse_toml, read_toml
 from runtime.base.errors import FormationError
+from runtime.base.special_files import regular_file_problem
 
 MODELS_DIR = paths.MODELS_DIR
 
@@ -85,7 +87,8 @@ def resolve_model_path(name_or_path: str) -> Path:
     p = Path(name_or_path)
     if p.suffix == ".toml" or p.parent != Path(".") or p.exists():
         if not p.is_file():
-            raise FormationError(f"model file {name_or_path!r} not found")
+            problem = regular_file_problem(p) if os.path.lexists(p) else None
+            raise FormationError(f"model file {name_or_path!r} {problem or 'not found'}")
         return p
     candidate = MODELS_DIR / f"{name_or_path}.toml"
     if not candidate.is_file():

@@ -88,6 +88,9 @@ import numpy as np
 from runtime.base.errors import FormationError
 from runtime.base.owned_dir import file_sha256
 from runtime.base.paths import project_files, user_cache_dir
+from runtime.base.special_files import read_regular_bytes
+from runtime.ccode.build_dirs import clean_stale, release, staging_dir
+from runtime.ccode.cache_verify import EntryProblem, entry_mac, library_problem, load_verified
 from runtime.ccode.casadi_c import CASADI_VERSION
 from runtime.ccode.compiler import find_compiler, run_compiler
 from runtime.disturbances import NO_PI
@@ -327,24 +330,25 @@ def _say(message: str) -> None:
 
 def entry_problem(folder: Path, want: dict) -> str | None:
     """What is wrong with the cache entry ``folder`` for layout ``want`` (None: sound)."""
+    record = _record(folder)
+    if isinstance(record, str):
+        return record
+    if record.get("layout") != want:
+        return "built for another layout"
+    return library_problem(record, folder / LIBRARY)
+
+
+def _record(folder: Path) -> dict | str:
+    """The entry's ``entry.json``, or what is wrong with it."""
     if not folder.is_dir():
         return "not a folder"
     try:
-        record = json.loads((folder / ENTRY).read_text(encoding="utf-8"))
+        record = json.loads(read_regular_bytes(folder / ENTRY, 1 << 20))
     except FileNotFoundError:
         return f"half-built (no {ENTRY})"
     except (OSError, ValueError):
         return f"corrupt (unreadable {ENTRY})"
-    if not isinstance(record, dict) or record.get("layout") != want:
-        return "built for another layout"
-    lib = folder / LIBRARY
-    try:
-        digest = file_sha256(lib)
-    except OSError:
-        return f"missing its {LIBRARY}"
-    if digest != record.get("sha256"):
-        return f"corrupt ({LIBRARY} does not match its SHA-256)"
-    return None
+    return record if isinstance(record, dict) else f"corrupt (unreadable {ENTRY})"
 
 
 _private: list[Path] = []
@@ -427,7 +431,14 @@ def library(
             if problem != "absent":
                 _say(f"the C backend's cache entry {folder} is {problem}; rebuilding it")
             folder = _build_entry(sources(scenario, funcs, plant, ll), cc, folder, want)
-        lib = ctypes.CDLL(str(folder / LIBRARY))
+        record = _record(folder)
+        try:
+            if isinstance(record, str) or record.get("layout") != want:
+                raise EntryProblem(record if isinstance(record, str) else "of another layout")
+            lib = load_verified(record, folder / LIBRARY)  # the bytes checked are loaded
+        except EntryProblem as exc:
+            problem = str(exc)
+            continue
         try:
             fn = lib.formation_sim_layout
             fn.restype = ctypes.c_char_p
@@ -453,7 +464,8 @@ def _build_entry(files: dict[str, str], cc: str, folder: Path, want: dict) -> Pa
     when the cache cannot be written. Returns the entry's folder."""
     try:
         folder.parent.mkdir(parents=True, exist_ok=True)
-        staged = Path(tempfile.mkdtemp(dir=folder.parent, prefix=".build-"))
+        clean_stale(folder.parent)
+        staged = staging_dir(folder.parent)
     except OSError as exc:
         private = _private_cache() / folder.name
         _say(
@@ -462,9 +474,14 @@ def _build_entry(files: dict[str, str], cc: str, folder: Path, want: dict) -> Pa
         )
         if entry_problem(private, want) is None:
             return private
-        staged = Path(tempfile.mkdtemp(dir=private.parent, prefix=".build-"))
+        staged = staging_dir(private.parent)
         folder = private
-    _build(files, cc, staged, folder, want)
+    try:
+        _build(files, cc, staged, folder, want)
+    except OSError as exc:
+        raise FormationError(
+            f"cannot write the C backend's cache {folder.parent}: {exc.strerror or exc}"
+        ) from None
     return folder
 
 
@@ -496,7 +513,8 @@ def _build(files: dict[str, str], cc: str, staged: Path, folder: Path, want: dic
             "-lm",
         ]
         run_compiler(cmd, f"{cc}: compiling the C backend")
-        record = {"library": LIBRARY, "sha256": file_sha256(staged / LIBRARY), "layout": want}
+        sha = file_sha256(staged / LIBRARY)
+        record = {"library": LIBRARY, "sha256": sha, "layout": want, "mac": entry_mac(sha, want)}
         (staged / ENTRY).write_text(
             json.dumps(record, indent=1, sort_keys=True) + "\n", encoding="utf-8"
         )
@@ -504,12 +522,14 @@ def _build(files: dict[str, str], cc: str, staged: Path, folder: Path, want: dic
             stale = Path(tempfile.mkdtemp(dir=folder.parent, prefix=".stale-"))
             os.replace(folder, stale / "entry")
             shutil.rmtree(stale, ignore_errors=True)
+        release(staged)
         try:
             os.replace(staged, folder)  # atomic: a half-built cache entry is never seen
         except OSError:
             if entry_problem(folder, want) is not None:  # not another process's good entry
                 raise
     finally:
+        release(staged)
         if staged.exists():
             shutil.rmtree(staged, ignore_errors=True)
 

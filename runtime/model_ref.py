@@ -39,6 +39,7 @@ import hashlib
 import json
 import os
 import re
+import shlex
 import shutil
 import sys
 import tempfile
@@ -59,6 +60,7 @@ from runtime.base.paths import (
     project_files,
     user_cache_dir,
 )
+from runtime.base.special_files import read_regular_bytes, regular_file_problem
 
 __all__ = [
     "ENTRY",
@@ -226,8 +228,9 @@ def _locked(path: Path) -> Iterator[None]:
 
 def _advice_out(source: Path) -> str:
     return (
-        f"or generate it into a folder of your own with `formation generate --model "
-        f"{display_path(source)} --out DIR` and give --model DIR"
+        "or generate it into a folder of your own with "
+        f"`{shlex.join(['formation', 'generate', '--model', display_path(source)])} --out DIR` "
+        "and give --model DIR"
     )
 
 
@@ -276,7 +279,10 @@ def _build_entry(folder: Path, source: Path, raw: bytes, build: Builder) -> None
 def _from_file(path: Path, build: Builder | None) -> ModelRef:
     """A model file: the shipped folder generated from these very bytes, else its cache
     entry (generated now with ``build`` when absent or broken)."""
-    raw = path.read_bytes()
+    try:
+        raw = read_regular_bytes(path)
+    except OSError as exc:
+        raise FormationError(f"model file {display_path(path)}: {exc}") from None
     digest = hashlib.sha256(raw).hexdigest()
     _, data = read_toml(path)
     name = data.get("name")
@@ -319,7 +325,7 @@ def _unknown(text: str) -> FormationError:
     if (MODELS_DIR / f"{text}.toml").is_file():
         return FormationError(
             f"model {text!r} (derive/models/{text}.toml) has no generated functions: run "
-            f"`formation generate --model {text}`"
+            f"`{shlex.join(['formation', 'generate', '--model', text])}`"
         )
     return FormationError(
         f"unknown model {text!r} (shipped models: {shipped}); a model file of your own is "
@@ -354,4 +360,7 @@ def resolve_model(
         return _from_folder(path)
     if path.is_file():
         return _from_file(path, build)
+    if os.path.lexists(path):
+        problem = regular_file_problem(path) or "not readable"
+        raise FormationError(f"model file {display_path(path)}: {problem}")
     raise FormationError(f"model file {display_path(path)} not found")

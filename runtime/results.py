@@ -3,11 +3,12 @@ metrics.json, figures (PNG)."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
+from runtime.base import strict_json
 from runtime.base.errors import FormationError
 from runtime.base.paths import display_path
+from runtime.base.strict_json import strict_document
 from runtime.metrics import metrics_table, windowed_metrics
 from runtime.simulate import Run
 
@@ -56,7 +57,8 @@ def write_results(
     for name, run in runs.items():
         files.append(run.log.to_npz(out / f"log-{name}.npz"))
     metrics = scenario_metrics(runs)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n")
+    metrics = strict_document(metrics)  # strict JSON: the NPZ logs are the exact record
+    (out / "metrics.json").write_text(strict_json.dumps(metrics, indent=2, sort_keys=True) + "\n")
     logs = {name: run.log for name, run in runs.items() if run.log.n_samples > 1}
     if figures_too and logs:
         from runtime import figures  # matplotlib, only when drawing

@@ -379,6 +379,8 @@ def _scenario(data: dict, source: str) -> Scenario:
         if x < sys.float_info.min:  # fsmc_init's isnormal
             raise top.error(key, f"must be a normal number, got the subnormal {x!r}")
     ratio = period / dt
+    if not ratio <= 1e6:  # also infinite: dt = 5e-324
+        raise top.error("dt", f"gives {ratio:.3g} plant steps per controller period; at most 1e6")
     if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6 * ratio:
         raise top.error(
             "controller_period", f"must be a whole multiple of dt = {dt!r}, got {period!r}"
@@ -493,6 +495,8 @@ def _communication(t: Table, base: CommunicationSpec, period: float) -> Communic
     ``loss``, the probability that a period's message is lost."""
     delay = t.number("delay", base.delay, at_least=0.0)
     k = delay / period
+    if not k < 2**31:
+        raise t.error("delay", f"must be at most {2**31 - 1} controller periods, got {delay!r} s")
     if abs(k - round(k)) > 1e-9 * max(1.0, k):
         raise t.error(
             "delay",
@@ -661,15 +665,49 @@ def _no_cycle(
     f: FollowerSpec, ids: dict[int, FollowerSpec], leader_id: int, error: InputFileError
 ) -> None:
     """Raise ``error`` when a chain of reference robots from ``f`` returns to a robot."""
-    stack = [(f, frozenset({f.id}))]
-    while stack:
-        cur, seen = stack.pop()
-        for ref in _refs(cur):
-            if ref == leader_id:
+    if _on_cycle(ids, leader_id)[f.id]:
+        raise error
+
+
+_cycle_memo: dict[int, tuple[dict[int, FollowerSpec], dict[int, bool]]] = {}
+
+
+def _on_cycle(ids: dict[int, FollowerSpec], leader_id: int) -> dict[int, bool]:
+    """``{follower id: whether some chain of references from it returns to a robot}``,
+    by one depth-first pass over the reference graph (linear in the followers and their
+    references; a ladder of 40 followers with two references each is 80 edges)."""
+    hit = _cycle_memo.get(id(ids))
+    if hit is not None and hit[0] is ids:
+        return hit[1]
+    bad: dict[int, bool] = {}
+    state: dict[int, int] = {}  # 1: on the current path, 2: done
+    for start in ids:
+        if start in state:
+            continue
+        stack = [(start, iter(_refs(ids[start])))]
+        state[start] = 1
+        bad[start] = False
+        while stack:
+            node, refs = stack[-1]
+            ref = next(refs, None)
+            if ref is None:
+                stack.pop()
+                state[node] = 2
+                if stack:
+                    bad[stack[-1][0]] |= bad[node]
                 continue
-            if ref in seen:
-                raise error
-            stack.append((ids[ref], seen | {ref}))
+            if ref == leader_id or ref not in ids:
+                continue
+            if state.get(ref) == 1:  # back to a robot on the current chain
+                bad[node] = True
+            elif state.get(ref) == 2:
+                bad[node] |= bad[ref]
+            else:
+                state[ref], bad[ref] = 1, False
+                stack.append((ref, iter(_refs(ids[ref]))))
+    _cycle_memo.clear()
+    _cycle_memo[id(ids)] = (ids, bad)
+    return bad
 
 
 def _references(t: Table, leader_id: int) -> tuple[int, int | None]:

@@ -14,6 +14,7 @@ Every generated function takes, per reference robot then for the follower, the p
 
 from __future__ import annotations
 
+import shlex
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -80,7 +81,7 @@ def load_scheme_functions(
     if not folder.is_dir():
         raise FormationError(
             f"no generated functions for model {label!r} ({display_path(folder)} missing): "
-            f"run `formation generate --model {label}`"
+            f"run `{shlex.join(['formation', 'generate', '--model', str(label)])}`"
         )
     order = 1 if (folder / "robot_kinematics.casadi").is_file() else 2
     rel = _load(folder, label, "relative_state")

@@ -100,11 +100,21 @@ def plant_of(scenario: Scenario, funcs: ModelFunctions) -> ca.Function:
 #: Most RK4 steps of the plant per controller period (``T / dt``; the plant Function
 #: unrolls them).
 MAX_SUBSTEPS = 10_000
+#: Most controller periods of a run (2**53: every count below is a float exactly).
+MAX_PERIODS = float(2**53)
 
 
 def n_periods_of(scenario: Scenario) -> int:
-    """Controller periods of the run: ``duration / T`` rounded, at least one."""
-    return max(int(round(scenario.duration / scenario.controller_period)), 1)
+    """Controller periods of the run: ``duration / T`` rounded, at least one (a count
+    beyond any float's integer, e.g. ``--duration 1e308``, is refused in one line)."""
+    periods = scenario.duration / scenario.controller_period
+    if not math.isfinite(periods) or periods > MAX_PERIODS:
+        raise FormationError(
+            f"scenario {scenario.name!r}: duration {scenario.duration:g} s is "
+            f"{periods:.3g} controller periods of {scenario.controller_period:g} s; "
+            f"at most {MAX_PERIODS:.0e}"
+        )
+    return max(int(round(periods)), 1)
 
 
 def log_bytes(scenario: Scenario, every: int) -> int:
@@ -203,7 +213,7 @@ def with_overrides(
         if not 0 < dt < math.inf:
             raise FormationError(f"--dt must be a finite number > 0, got {dt}")
         ratio = scenario.controller_period / dt
-        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        if not ratio <= MAX_SUBSTEPS or abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise FormationError(
                 f"--dt {dt}: the controller period {scenario.controller_period} s must be a "
                 "whole multiple of the plant step"

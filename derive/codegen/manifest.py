@@ -16,6 +16,7 @@ from __future__ import annotations
 import hashlib
 import json
 import platform
+import shlex
 from collections.abc import Mapping, Sequence
 from importlib import metadata
 from pathlib import Path
@@ -32,7 +33,10 @@ MANIFEST_NAME = "manifest.json"
 
 def generate_command(model: str, real: str = "double") -> str:
     """The command a generated folder's manifest records (independent of ``--out``)."""
-    return f"formation generate --model {model}" + (" --real float" if real == "float" else "")
+    words = ["formation", "generate", "--model", model] + (
+        ["--real", "float"] if real == "float" else []
+    )
+    return shlex.join(words)
 
 
 def sha256_hex(data: bytes | str) -> str:

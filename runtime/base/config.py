@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any, TypeGuard, TypeVar, cast
 
 from runtime.base.errors import InputFileError
+from runtime.base.special_files import SpecialFileError, read_regular_bytes
 
 T = TypeVar("T")
 
@@ -61,7 +62,9 @@ def read_toml(path: str | Path) -> tuple[str, dict]:
     """
     path = Path(path)
     try:
-        raw = path.read_bytes()
+        raw = read_regular_bytes(path)
+    except SpecialFileError as exc:
+        raise InputFileError(path, "<file>", f"cannot read: {exc}") from None
     except OSError as exc:
         raise InputFileError(path, "<file>", f"cannot read: {exc.strerror or exc}") from None
     try:

@@ -20,8 +20,10 @@ When :func:`owned_dir` is entered, before any computing:
   refused in one line;
 - a lock (``fcntl.flock`` on the sibling ``.<name>.lock``) is taken without
   waiting: a second writer of the same folder is refused in one line;
-- leftovers of a killed run (``.<name>.new-*``, ``.<name>.old-*``) are removed,
-  an old folder renamed back when the target is missing;
+- a live writer of an enclosing or an enclosed folder is refused in one line;
+- the siblings a killed run journalled in the lock file (and only those, by their
+  exact names, :mod:`runtime.base.sibling_journal`) are removed, its old folder
+  renamed back when the target is missing;
 - a private sibling ``.<name>.new-<pid>-<random>`` is created and yielded.
 
 When the block succeeds, the manifest is written (or, when the block wrote its
@@ -39,7 +41,6 @@ import fcntl
 import hashlib
 import json
 import os
-import secrets
 import shutil
 from collections.abc import Iterator
 from contextlib import contextmanager, suppress
@@ -48,6 +49,7 @@ from pathlib import Path
 
 from runtime.base.errors import FormationError
 from runtime.base.paths import GENERATED_DIR
+from runtime.base.sibling_journal import Journal, nested_writer, sibling_name
 
 __all__ = [
     "MANIFEST_NAME",
@@ -264,16 +266,6 @@ def _lock(path: Path, shown: str) -> tuple[int, Path]:
     raise FormationError(f"cannot lock {shown}: {lock} keeps changing")
 
 
-def _clear_leftovers(path: Path) -> None:
-    """Remove the siblings a killed run left; rename its old folder back if it got lost."""
-    new = sorted(path.parent.glob(f".{path.name}.new-*"))
-    old = sorted(path.parent.glob(f".{path.name}.old-*"), key=lambda p: p.stat().st_mtime)
-    if old and not path.exists():
-        os.replace(old.pop(), path)
-    for leftover in [*new, *old]:
-        shutil.rmtree(leftover, ignore_errors=True)
-
-
 def _write_or_check_manifest(staging: Path, command: str, manifest_name: str) -> None:
     files = tree_hashes(staging, skip=manifest_name)
     path = staging / manifest_name
@@ -287,11 +279,11 @@ def _write_or_check_manifest(staging: Path, command: str, manifest_name: str) ->
         handle.write(text)
 
 
-def _swap_in(new: Path, target: Path) -> None:
+def _swap_in(new: Path, target: Path, journal: Journal) -> None:
     if not target.exists():
         os.replace(new, target)
         return
-    old = target.with_name(f".{target.name}.old-{os.getpid()}-{secrets.token_hex(4)}")
+    old = journal.record(sibling_name(target, "old"))
     os.replace(target, old)
     try:
         os.replace(new, target)
@@ -332,11 +324,19 @@ def owned_dir(
     if path.exists() and not path.is_dir():
         raise FormationError(f"{shown} exists and is not a folder")
     fd, lock = _lock(path, shown)
+    journal = Journal(fd, path, lock)
     try:
-        _clear_leftovers(path)
+        other = nested_writer(path)
+        if other is not None:
+            raise FormationError(
+                f"another formation command is writing {other}, which "
+                f"{'contains' if other in path.parents else 'is inside'} {shown}; "
+                "wait for it to end or choose a folder outside it"
+            )
+        journal.recover()
         if not force:
             _check_owned(path, shown)
-        staging = path.with_name(f".{path.name}.new-{os.getpid()}-{secrets.token_hex(4)}")
+        staging = journal.record(sibling_name(path, "new"))
         try:
             staging.mkdir()
         except OSError as exc:
@@ -346,11 +346,12 @@ def owned_dir(
             _write_or_check_manifest(staging, command, manifest_name)
             if not force:
                 _check_owned(path, shown)
-            _swap_in(staging, path)
+            _swap_in(staging, path, journal)
         except BaseException:
             shutil.rmtree(staging, ignore_errors=True)
             raise
     finally:
+        journal.close()
         with suppress(OSError):
             os.unlink(lock)
         os.close(fd)

@@ -6,12 +6,13 @@ import jinja2
 
 from runtime.base.banner import comment_text, markdown_code, markdown_text
 from runtime.base.paths import TEMPLATES_DIR
+from runtime.base.user_text import markdown_quote
 
 
 def environment() -> jinja2.Environment:
     """StrictUndefined, trim_blocks, lstrip_blocks, keep_trailing_newline (docs/ARCHITECTURE.md);
     the escaping filters of :mod:`runtime.base.banner`: ``comment(style)``, ``md_code``,
-    ``md_text``."""
+    ``md_text``; ``md_quote`` (:mod:`runtime.base.user_text`)."""
     env = jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(TEMPLATES_DIR)),
         undefined=jinja2.StrictUndefined,
@@ -20,7 +21,9 @@ def environment() -> jinja2.Environment:
         keep_trailing_newline=True,
         autoescape=False,
     )
-    env.filters.update(comment=comment_text, md_code=markdown_code, md_text=markdown_text)
+    env.filters.update(
+        comment=comment_text, md_code=markdown_code, md_text=markdown_text, md_quote=markdown_quote
+    )
     return env
 
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 import html
 import io
 import math
+import shlex
 from pathlib import Path
 
 import numpy as np
@@ -205,9 +206,9 @@ def write_worst(
                     f"of campaign {campaign.name!r}, seed {draw.seed}.\n"
                 )
                 path.write_text(head.replace("\n", " ").rstrip() + "\n" + draw.scenario_text)
-            command = (
-                f"formation simulate {shown / WORST_DIR / name} --controller {c} "
-                f"--backend {campaign.backend}"
+            command = shlex.join(
+                ["formation", "simulate", str(shown / WORST_DIR / name), "--controller", c]
+                + ["--backend", campaign.backend]
             )
             listed.append({"row": r, "file": f"{WORST_DIR}/{name}", "command": command})
     return listed

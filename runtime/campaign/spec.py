@@ -55,6 +55,7 @@ the key; a key the scenario does not have names it and the campaign file.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -234,7 +235,7 @@ def parse_campaign(data: dict, source: str, *, text: str = "", base_dir: Path) -
     success = _bounds(top, metrics)
     compare = _compare(top, metrics)
     campaign = Campaign(
-        name=top.string("name", Path(source).stem),
+        name=_path_component(top, Path(source).stem),
         source=source,
         scenario_source=ssource,
         base=base,
@@ -289,6 +290,17 @@ def _controllers(top: Table) -> tuple[str, ...]:
             raise top.error(f"controllers[{j}]", f"{name!r} is listed twice")
         out.append(name)
     return tuple(out)
+
+
+#: a campaign's name is one path component of its results folder (``campaign-<name>``)
+_NAME = re.compile(r"[^./\\\x00-\x1f\x7f][^/\\\x00-\x1f\x7f]{0,99}")
+
+
+def _path_component(top: Table, default: str) -> str:
+    """``name``: one path component (no ``/``, ``\\``, control character or leading dot,
+    at most 100 characters), so that ``results/campaign-<name>`` stays in ``results/``."""
+    what = "a name of one path component (no '/', no leading '.', at most 100 characters)"
+    return top.string("name", default, pattern=_NAME, what=what)
 
 
 def _free_table(top: Table, name: str) -> Table:

@@ -72,6 +72,22 @@ def _command(args: argparse.Namespace) -> str:
     return shlex.join(parts)
 
 
+def resume_command(args: argparse.Namespace) -> str:
+    """The command that resumes this campaign, quoted for pasting into a shell."""
+    parts = ["formation", "campaign", str(args.campaign)]
+    for flag, value in (
+        ("--out", args.out),
+        ("--backend", args.backend),
+        ("--workers", args.workers),
+        ("--scheduler", args.scheduler),
+    ):
+        if value is not None:
+            parts += [flag, str(value)]
+    if args.batch != BATCH:
+        parts += ["--batch", str(args.batch)]
+    return shlex.join(parts)
+
+
 def run(args: argparse.Namespace) -> int:
     campaign = load_campaign(args.campaign)
     if args.backend:
@@ -98,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print(
             f"formation campaign: interrupted; the rows computed so far are kept in "
-            f"{journal_dir(out)}: the same command resumes",
+            f"{shlex.quote(str(journal_dir(out)))}; resume with: {resume_command(args)}",
             file=sys.stderr,
         )
         return 130

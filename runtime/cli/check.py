@@ -10,7 +10,7 @@ from pathlib import Path
 from derive.check import run_check, summary_lines
 from derive.model_file import load_model
 from derive.report import report_text
-from runtime.base.errors import FormationError
+from runtime.base.report_file import check_report_target, write_report
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -30,22 +30,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--report",
         metavar="FILE",
         type=Path,
-        help="also write the derivation report (Markdown) to FILE",
+        help="also write the derivation report (Markdown) to FILE (an existing FILE only if "
+        "formation wrote it, unless --force)",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="let --report replace a file formation did not write",
     )
 
 
 def run(args: argparse.Namespace) -> int:
     spec = load_model(args.model)
     if args.report:  # fail before the derivation, not after it
-        try:
-            args.report.parent.mkdir(parents=True, exist_ok=True)
-            with open(args.report, "a", encoding="utf-8"):
-                pass
-        except OSError as exc:
-            raise FormationError(f"cannot write report {args.report}: {exc.strerror}") from None
+        check_report_target(args.report, force=args.force)
     result = run_check(spec)
     if args.report:
-        args.report.write_text(report_text(result), encoding="utf-8")
+        write_report(args.report, report_text(result))
     if args.json:
         json.dump(result.to_json(), sys.stdout, indent=2, sort_keys=True)
         sys.stdout.write("\n")

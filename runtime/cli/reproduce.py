@@ -8,6 +8,7 @@ import shlex
 import sys
 from pathlib import Path
 
+from runtime.base import strict_json
 from runtime.base.owned_dir import owned_dir
 from runtime.reproduce import PAPER_SCENARIOS, REPORT_SECTIONS, run_scenario
 from runtime.reproduce_report import LONG_HORIZON_DIR, build_report
@@ -128,7 +129,9 @@ def _reproduce(args: argparse.Namespace, staging: Path) -> tuple[dict, list, lis
         long_runs = run_long_horizon(
             tuple(n for n, _ in PAPER_SCENARIOS), folder, progress=progress
         )
-        (folder / "metrics.json").write_text(json.dumps(long_runs, indent=2, sort_keys=True) + "\n")
+        (folder / "metrics.json").write_text(
+            strict_json.dumps(long_runs, indent=2, sort_keys=True) + "\n"
+        )
     built = build_report(audit, results, staging, long_horizon=long_runs, sections=(extra,))
     files = [args.out / f.relative_to(staging) for f in built]
     summary = {
@@ -155,5 +158,7 @@ def _reproduce(args: argparse.Namespace, staging: Path) -> tuple[dict, list, lis
             }
             for name, by in long_runs.items()
         }
-    (staging / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+    (staging / "summary.json").write_text(
+        strict_json.dumps(summary, indent=2, sort_keys=True) + "\n"
+    )
     return audit, results, files, summary

@@ -5,11 +5,13 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import shlex
 import sys
 from pathlib import Path
 
-from runtime.base.owned_dir import owned_dir
+from runtime.base.errors import FormationError
+from runtime.base.owned_dir import owned_dir, unowned_files
 from runtime.cli.models import resolve
 from runtime.results import write_results
 from runtime.scenario import load_scenario
@@ -87,8 +89,19 @@ class _Interrupted(Exception):
 
 def interrupted_dir(out: Path) -> Path:
     """Where an interrupted run's results go: ``<out>.interrupted`` beside ``--out``, which
-    an interrupted run leaves as it was."""
-    return out.with_name(out.name + ".interrupted")
+    an interrupted run leaves as it was; ``<out>.interrupted-2``, ``-3``, ... when that
+    one holds files formation did not write (``--force`` never applies to it)."""
+    for n in range(1, 1000):
+        candidate = out.with_name(out.name + ".interrupted" + (f"-{n}" if n > 1 else ""))
+        if not os.path.lexists(candidate):
+            return candidate
+        if (
+            candidate.is_dir()
+            and not candidate.is_symlink()
+            and unowned_files(candidate) == ([], [])
+        ):
+            return candidate
+    raise FormationError(f"no free folder for the interrupted run beside {out}")
 
 
 def _command(args: argparse.Namespace) -> str:
@@ -115,6 +128,11 @@ def _command(args: argparse.Namespace) -> str:
     return shlex.join(parts)
 
 
+def _num(value: float | None, spec: str) -> str:
+    """A metric as printed; ``null`` in metrics.json (not finite) prints as ``n/a``."""
+    return "n/a" if value is None else format(value, spec)
+
+
 def run(args: argparse.Namespace) -> int:
     scenario = with_overrides(
         load_scenario(args.scenario), duration=args.duration, dt=args.dt, seed=args.seed
@@ -127,6 +145,7 @@ def run(args: argparse.Namespace) -> int:
     funcs = paper_functions(scenario)  # None: l-l followers or a first-order model
     variants = VARIANTS if args.controller == "all" else (args.controller,)
     out = args.out or Path("results") / scenario.name
+    stopped_by_user = False
     try:
         with owned_dir(out, command=_command(args), force=args.force) as staging:
             runs: dict[str, Run] = {}
@@ -141,24 +160,30 @@ def run(args: argparse.Namespace) -> int:
                 )
                 if runs[v].interrupted:  # Ctrl-C: --out stays as it was
                     raise _Interrupted(runs)
-            metrics = write_results(
-                runs, staging, figures_too=not args.no_figures, shown_as=out, animate=args.animate
-            )
+            try:
+                metrics = write_results(
+                    runs,
+                    staging,
+                    figures_too=not args.no_figures,
+                    shown_as=out,
+                    animate=args.animate,
+                )
+            except KeyboardInterrupt:  # Ctrl-C while drawing: the runs are kept, undrawn
+                raise _Interrupted(runs) from None
     except _Interrupted as exc:
-        runs = exc.runs
+        runs, stopped_by_user = exc.runs, True
         out = interrupted_dir(out)
-        with owned_dir(out, command=_command(args), force=args.force) as staging:
-            metrics = write_results(
-                runs, staging, figures_too=not args.no_figures, shown_as=out, animate=args.animate
-            )
+        # the logs and metrics only: drawing the figures would hold Ctrl-C for seconds
+        with owned_dir(out, command=_command(args)) as staging:  # never --force
+            metrics = write_results(runs, staging, figures_too=False, shown_as=out)
     if args.json:
         print(json.dumps(metrics, indent=2, sort_keys=True))
     else:
         for row in metrics["metrics"]:
             print(
                 f"{row['controller']:<11} follower {row['follower']}: "
-                f"RMS e_l {row['rms_l']:.3e} m, RMS e_psi {row['rms_psi']:.3e} rad "
-                f"(second half), peak e_l {row['peak_l_all']:.3f} m"
+                f"RMS e_l {_num(row['rms_l'], '.3e')} m, RMS e_psi {_num(row['rms_psi'], '.3e')} "
+                f"rad (second half), peak e_l {_num(row['peak_l_all'], '.3f')} m"
             )
         print(f"results in {out}/")
     stopped = [(v, r.stop) for v, r in runs.items() if r.stop]
@@ -168,10 +193,10 @@ def run(args: argparse.Namespace) -> int:
             f"log kept up to there in {out}/",
             file=sys.stderr,
         )
-    if any(r.interrupted for r in runs.values()):
+    if stopped_by_user:
         print(
             f"formation simulate: interrupted; {args.out or 'the output folder'} is left as it "
-            f"was, the periods run are in {out}/",
+            f"was, the periods run are in {out}/ (no figures)",
             file=sys.stderr,
         )
         return 130

@@ -141,11 +141,11 @@ def test_another_scenarios_library_is_not_loaded(funcs, cache, capsys):
     assert "another layout" in err and err.count("\n") == 1
 
 
-def test_a_record_forged_for_a_foreign_library_is_caught_after_loading(
+def test_a_record_forged_for_a_foreign_library_is_caught_before_loading(
     funcs, cache, capsys, tmp_path
 ):
-    """A record that matches the foreign library's checksum and claims our layout: the
-    library's own formation_sim_layout tells, before its first call."""
+    """A record that matches the foreign library's checksum and claims our layout: its
+    MAC (runtime/ccode/cache_verify.py) does not match, so it is never loaded."""
     small, big = _scenario("line-circle"), _scenario("pentagon-line")
     py = simulate(small, "ra-smc", funcs, progress=False)
     for sc in (small, big):
@@ -159,7 +159,7 @@ def test_a_record_forged_for_a_foreign_library_is_caught_after_loading(
     # a new process: this one holds line-circle's library under that path already
     res = _cli(cache, tmp_path / "out")
     assert res.returncode == 0 and "Traceback" not in res.stderr, res.stderr
-    assert "a library of another layout" in res.stderr and res.stderr.count("\n") == 1
+    assert "not signed by this user's cache key" in res.stderr and res.stderr.count("\n") == 1
     with np.load(tmp_path / "out" / "log-ra-smc.npz") as log:
         assert np.array_equal(log["l"], py.log.l) and np.array_equal(log["u"], py.log.u)
     assert c_backend.entry_problem(mine, c_backend.layout_of(small, "paper")) is None

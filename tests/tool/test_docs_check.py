@@ -1,0 +1,88 @@
+"""``make docs-check`` (tests/docs_check.py): the numbers of docs/ and README.md are the
+numbers their commands print; a changed number fails, naming the doc, the line, the
+number expected and the number printed."""
+
+from __future__ import annotations
+
+import shutil
+
+import pytest
+
+from runtime.base.paths import REPO_ROOT
+from tests import docs_check
+from tests.docs_check import BlockError, blocks_of, check, markdown_files, numbers_of
+
+DOC = """# Notes
+
+Outside any block: 42 and eq. (7) are not checked.
+
+<!-- docs-check: printf 'rms 0.01844 m, share 62.5 %%, peak 1.2e-3, x86-64\\n' -->
+The RMS is 0.018 m in 62.5 % of the periods, peak 1.2e-3 (`--duration 40` is code).
+<!-- /docs-check -->
+
+<!-- docs-check tol=0.05 slow: printf '100.0\\n' -->
+About 104 s.
+<!-- /docs-check -->
+"""
+
+
+def test_numbers_are_read_as_the_module_says() -> None:
+    text = "x86-64 ra-smc l-psi -0.5 1.2e-3 57 % (`--dt 1e-3`) <!-- 9 --> 0.018."
+    assert [n.text for n in numbers_of(text)] == ["-0.5", "1.2e-3", "57", "0.018"]
+
+
+def test_a_doc_that_matches_passes_and_a_changed_number_fails(tmp_path) -> None:
+    doc = tmp_path / "notes.md"
+    doc.write_text(DOC)
+    blocks = blocks_of(doc)
+    assert [(b.line, b.slow, b.tol, len(b.numbers)) for b in blocks] == [
+        (5, False, 1e-6, 3),
+        (9, True, 0.05, 1),
+    ]
+    assert check([doc], slow=True, quiet=True) == (2, [])
+    doc.write_text(DOC.replace("0.018 m", "0.019 m").replace("About 104", "About 106"))
+    ran, problems = check([doc], slow=True, quiet=True)
+    assert ran == 2 and len(problems) == 2, problems
+    assert f"{doc}:6: expected 0.019 (the doc), printed 0.01844 nearest" in problems[0]
+    assert f"{doc}:10: expected 106 (the doc), printed 100 nearest" in problems[1]
+    assert check([doc], slow=False, quiet=True)[0] == 1  # the slow block skipped
+
+
+def test_a_failing_command_and_malformed_blocks_are_named(tmp_path) -> None:
+    doc = tmp_path / "bad.md"
+    doc.write_text("<!-- docs-check: exit 3 -->\n1\n<!-- /docs-check -->\n")
+    ran, problems = check([doc], slow=False, quiet=True)
+    assert ran == 1 and "the command failed (exit 3)" in problems[0]
+    for text, why in (
+        ("<!-- docs-check: true -->\n1\n", "no closing"),
+        ("<!-- docs-check fast: true -->\n<!-- /docs-check -->\n", "unknown option"),
+        ("<!-- /docs-check -->\n", "without an opening"),
+    ):
+        doc.write_text(text)
+        with pytest.raises(BlockError, match=why):
+            blocks_of(doc)
+    assert docs_check.main([str(doc)]) == 2
+
+
+@pytest.mark.timeout(300)
+def test_the_fast_blocks_of_the_docs_hold(capsys) -> None:
+    ran, problems = check(markdown_files(list(docs_check.DEFAULT_FILES)), slow=False, quiet=True)
+    assert ran >= 2 and problems == []
+
+
+@pytest.mark.timeout(300)
+def test_a_deliberately_changed_number_of_a_shipped_doc_fails(tmp_path) -> None:
+    doc = tmp_path / "kinematic.md"
+    shutil.copy(REPO_ROOT / "docs" / "kinematic.md", doc)
+    text = doc.read_text(encoding="utf-8")
+    assert "| 62.5 % | 0.020 | 0.018 |" in text
+    doc.write_text(text.replace("| 62.5 % | 0.020 | 0.018 |", "| 62.5 % | 0.020 | 0.028 |"))
+    ran, problems = check([doc], slow=False, quiet=True)
+    assert ran >= 1 and len(problems) == 1 and "expected 0.028 (the doc)" in problems[0]
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(7200)
+def test_the_slow_blocks_of_the_docs_hold() -> None:
+    ran, problems = check(markdown_files(list(docs_check.DEFAULT_FILES)), slow=True, quiet=True)
+    assert problems == []
