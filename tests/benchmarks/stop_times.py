@@ -41,13 +41,22 @@ def stop_time(law: dict, seed: int) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--law", action="append", help="run this law alone (a label above)")
+    parser.add_argument("--verbose", action="store_true", help="print each run as it ends")
     args = parser.parse_args()
     for label, law in LAWS:
-        times = np.array([stop_time(law, seed) for seed in range(1, args.seeds + 1)])
-        done = int(np.sum(times >= HOUR))
+        if args.law and label not in args.law:
+            continue
+        times: list[float] = []
+        for seed in range(1, args.seeds + 1):
+            times.append(stop_time(law, seed))
+            if args.verbose:
+                print(f"# {label}, seed {seed}: {times[-1]:.1f} s", flush=True)
+        arr = np.array(times)
+        done = int(np.sum(arr >= HOUR))
         print(
-            f"{label}: stop time over {args.seeds} seeds: median {np.median(times):.1f} s, "
-            f"range {times.min():.1f} to {times.max():.1f} s ({done} completed the hour); "
+            f"{label}: stop time over {args.seeds} seeds: median {np.median(arr):.1f} s, "
+            f"range {arr.min():.1f} to {arr.max():.1f} s ({done} completed the hour); "
             f"all: {' '.join(f'{t:.1f}' for t in times)}",
             flush=True,
         )
