@@ -42,6 +42,7 @@ import hashlib
 import json
 import os
 import shutil
+import stat
 from collections.abc import Iterator
 from contextlib import contextmanager, suppress
 from importlib import metadata
@@ -245,9 +246,17 @@ def _lock(path: Path, shown: str) -> tuple[int, Path]:
     lock = path.with_name(f".{path.name}.lock")
     for _ in range(10):
         try:
-            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK, 0o644)
         except OSError as exc:
+            if os.path.islink(lock):
+                raise FormationError(
+                    f"{lock} is a symbolic link, not the tool's lock file"
+                ) from None
             raise FormationError(f"cannot write {shown}: {exc.strerror} ({lock.parent})") from None
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode) or st.st_nlink != 1:
+            os.close(fd)  # the journal is written into it: a FIFO, a device or a hard link
+            raise FormationError(f"{lock} is not a regular file of its own, not the tool's lock")
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:

@@ -15,7 +15,7 @@ RETURNS_WITHIN = 3.0
 @pytest.mark.timeout(150)
 def test_ctrl_c_with_figures_returns_at_once_and_keeps_the_log(tmp_path) -> None:
     out = tmp_path / "run"
-    res = interrupt_simulate(out, after=2.0)  # figures on
+    res = interrupt_simulate(out, after=3.0)  # figures on
     assert res.returncode == 130, res.stderr
     assert res.seconds < RETURNS_WITHIN, f"{res.seconds:.1f} s after Ctrl-C"
     with np.load(tmp_path / "run.interrupted" / "log-ra-smc.npz") as log:

@@ -56,7 +56,7 @@ def test_force_keeps_an_interrupted_folder_of_the_users(tmp_path) -> None:
     kept = tmp_path / "run.interrupted"
     kept.mkdir()
     (kept / "notes.txt").write_text("what I learnt from the last partial run")
-    res = interrupt_simulate(out, "--force", "--no-figures")
+    res = interrupt_simulate(out, "--force", "--no-figures", after=3.0)
     assert res.returncode == 130, res.stderr
     assert (kept / "notes.txt").read_text() == "what I learnt from the last partial run"
     assert (tmp_path / "run.interrupted-2" / "log-ra-smc.npz").is_file(), res.stderr
