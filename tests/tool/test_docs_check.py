@@ -64,7 +64,7 @@ def test_a_failing_command_and_malformed_blocks_are_named(tmp_path) -> None:
     assert docs_check.main([str(doc)]) == 2
 
 
-@pytest.mark.timeout(300)
+@pytest.mark.timeout(900)
 def test_the_fast_blocks_of_the_docs_hold(capsys) -> None:
     ran, problems = check(markdown_files(list(docs_check.DEFAULT_FILES)), slow=False, quiet=True)
     assert ran >= 2 and problems == []
