@@ -10,9 +10,12 @@ import shlex
 import sys
 from pathlib import Path
 
+from runtime.bag import write_bags
 from runtime.base.errors import FormationError
 from runtime.base.owned_dir import owned_dir, unowned_files
 from runtime.cli.models import resolve
+from runtime.pil.machines import DEFAULT as DEFAULT_TARGET
+from runtime.pil.machines import MACHINES
 from runtime.results import write_results
 from runtime.scenario import load_scenario
 from runtime.simulate import BACKENDS, Run, simulate, with_overrides
@@ -59,8 +62,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         choices=BACKENDS,
         default="python",
         help="python: CasADi's virtual machine (default); c: the whole loop in C, "
-        "compiled on first use into a cache; pil: each follower's controller (float) "
-        "on an emulated Cortex-M4 (qemu-system-arm -M mps2-an386), the plant here",
+        "compiled on first use into a cache; pil: each follower's controller on an "
+        "emulated Cortex-M board (qemu-system-arm, --target), the plant here",
+    )
+    p.add_argument(
+        "--target",
+        choices=tuple(MACHINES),
+        metavar="MACHINE",
+        help="with --backend pil: the QEMU board the controllers run on "
+        f"({', '.join(MACHINES)}; default {DEFAULT_TARGET}; see docs/targets.md)",
+    )
+    p.add_argument(
+        "--real",
+        choices=("float", "double"),
+        help="with --backend pil: the controller's real type on the target (default float)",
     )
     p.add_argument(
         "--log-every",
@@ -75,6 +90,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="also write <scenario>_animation.mp4, the formation moving (R-A SMC, else the "
         "first controller run)",
+    )
+    p.add_argument(
+        "--bag",
+        action="store_true",
+        help="also write run.mcap (run-<controller>.mcap for several), a ROS 2 bag of the run, "
+        "and foxglove-layout.json (docs/fmi.md; needs rosbags)",
     )
     p.add_argument(
         "--plant",
@@ -128,6 +149,8 @@ def _command(args: argparse.Namespace) -> str:
         args.controller,
         "--backend",
         args.backend,
+        *(("--target", args.target) if args.target else ()),
+        *(("--real", args.real) if args.real else ()),
     ]
     for flag, value in (("--duration", args.duration), ("--dt", args.dt), ("--seed", args.seed)):
         if value is not None:
@@ -138,6 +161,8 @@ def _command(args: argparse.Namespace) -> str:
         parts.append("--no-figures")
     if args.animate:
         parts.append("--animate")
+    if args.bag:
+        parts.append("--bag")
     if args.plant != "model":
         parts += ["--plant", args.plant]
     if args.barriers:
@@ -151,6 +176,8 @@ def _num(value: float | None, spec: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.backend != "pil" and (args.target or args.real):
+        raise FormationError("--target and --real are for --backend pil only")
     if args.plant == "robotarium":
         from runtime.cli.robotarium_plant import run_robotarium_plant
 
@@ -178,6 +205,8 @@ def run(args: argparse.Namespace) -> int:
                     progress=not args.json,
                     backend=args.backend,
                     log_every=args.log_every,
+                    target=args.target,
+                    real=args.real,
                 )
                 if runs[v].interrupted:  # Ctrl-C: --out stays as it was
                     raise _Interrupted(runs)
@@ -191,6 +220,8 @@ def run(args: argparse.Namespace) -> int:
                 )
             except KeyboardInterrupt:  # Ctrl-C while drawing: the runs are kept, undrawn
                 raise _Interrupted(runs) from None
+            if args.bag:
+                write_bags({v: r.log for v, r in runs.items()}, staging)
     except _Interrupted as exc:
         runs, stopped_by_user = exc.runs, True
         out = interrupted_dir(out)
