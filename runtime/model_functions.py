@@ -22,6 +22,7 @@ functions the paper's controller and the export take by name.
 
 from __future__ import annotations
 
+import shlex
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -108,7 +109,7 @@ def load_scheme_functions(
     if not folder.is_dir():
         raise FormationError(
             f"no generated functions for model {label!r} ({display_path(folder)} missing): "
-            f"run `formation generate --model {label}`"
+            f"run `{shlex.join(['formation', 'generate', '--model', str(label)])}`"
         )
     order = 1 if (folder / "robot_kinematics.casadi").is_file() else 2
     rel = _load(folder, label, "relative_state")

@@ -379,6 +379,8 @@ def _scenario(data: dict, source: str) -> Scenario:
         if x < sys.float_info.min:  # fsmc_init's isnormal
             raise top.error(key, f"must be a normal number, got the subnormal {x!r}")
     ratio = period / dt
+    if not ratio <= 1e6:  # also infinite: dt = 5e-324
+        raise top.error("dt", f"gives {ratio:.3g} plant steps per controller period; at most 1e6")
     if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6 * ratio:
         raise top.error(
             "controller_period", f"must be a whole multiple of dt = {dt!r}, got {period!r}"
@@ -493,6 +495,8 @@ def _communication(t: Table, base: CommunicationSpec, period: float) -> Communic
     ``loss``, the probability that a period's message is lost."""
     delay = t.number("delay", base.delay, at_least=0.0)
     k = delay / period
+    if not k < 2**31:
+        raise t.error("delay", f"must be at most {2**31 - 1} controller periods, got {delay!r} s")
     if abs(k - round(k)) > 1e-9 * max(1.0, k):
         raise t.error(
             "delay",

@@ -26,7 +26,7 @@ from runtime.model_functions import ModelFunctions
 from runtime.scenario import Scenario
 from runtime.sim.plants import Plant
 from runtime.sim.registry import names
-from runtime.sim.resources import check_resources, n_periods_of
+from runtime.sim.resources import MAX_SUBSTEPS, check_resources, n_periods_of
 from runtime.sliding_mode import VARIANTS, ControllerConfig
 from runtime.step import TeamLayout, robot_parameters, team_layout
 from runtime.team import (
@@ -238,7 +238,7 @@ def with_overrides(
         if not 0 < dt < math.inf:
             raise FormationError(f"{prefix}dt must be a finite number > 0, got {dt}")
         ratio = scenario.controller_period / dt
-        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        if not ratio <= MAX_SUBSTEPS or abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise FormationError(
                 f"{prefix}dt {dt}: the controller period {scenario.controller_period} s must "
                 "be a whole multiple of the plant step"

@@ -18,11 +18,21 @@ from runtime.step import team_layout
 #: Most RK4 steps of the plant per controller period (``T / dt``; the plant Function
 #: unrolls them).
 MAX_SUBSTEPS = 10_000
+#: Most controller periods of a run (2**53: every count below is a float exactly).
+MAX_PERIODS = float(2**53)
 
 
 def n_periods_of(scenario: Scenario) -> int:
-    """Controller periods of the run: ``duration / T`` rounded, at least one."""
-    return max(int(round(scenario.duration / scenario.controller_period)), 1)
+    """Controller periods of the run: ``duration / T`` rounded, at least one (a count
+    beyond any float's integer, e.g. ``--duration 1e308``, is refused in one line)."""
+    periods = scenario.duration / scenario.controller_period
+    if not math.isfinite(periods) or periods > MAX_PERIODS:
+        raise FormationError(
+            f"scenario {scenario.name!r}: duration {scenario.duration:g} s is "
+            f"{periods:.3g} controller periods of {scenario.controller_period:g} s; "
+            f"at most {MAX_PERIODS:.0e}"
+        )
+    return max(int(round(periods)), 1)
 
 
 def log_bytes(scenario: Scenario, every: int) -> int:
