@@ -3,12 +3,14 @@
 :func:`run_campaign` plans every draw (:mod:`runtime.campaign.plan`), takes the output
 folder through :func:`runtime.base.owned_dir.owned_dir` (a folder the tool did not
 write is refused, as for every command), reads the rows already computed (the folder's
-``runs.parquet`` and the journal of a killed run, :mod:`runtime.campaign.store`) and
-submits one Dask task per draw that still misses a row
+``runs.parquet`` and the journal of a killed run, :mod:`runtime.campaign.store`;
+rows that another ``--backend`` computed are refused, not mixed in) and submits one Dask
+task per draw that still misses a row
 (:func:`runtime.campaign.worker.run_draw`). Rows are flushed to the journal every
 ``batch`` rows (or :data:`FLUSH_SECONDS`), and at Ctrl-C. A task whose worker died is
 one row per controller with the error; so is a run that raised (the worker's row). When
-every row is there, the folder receives ``runs.parquet``, ``summary.json``
+every row is there (one per run of the plan, checked: two runs with one run key are
+refused before anything runs), the folder receives ``runs.parquet``, ``summary.json``
 (:mod:`runtime.campaign.summary`), ``report.html`` (:mod:`runtime.campaign.report`),
 the scenario file of each worst draw under ``worst/`` and a copy of the campaign file,
 and the journal is removed.
@@ -21,11 +23,12 @@ import math
 import os
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from contextlib import suppress
 from dataclasses import dataclass
 from pathlib import Path
 
+from runtime.base.errors import FormationError
 from runtime.base.owned_dir import owned_dir
 from runtime.campaign.cluster import START_SECONDS, connect
 from runtime.campaign.plan import Draw, code_fingerprint, draws
@@ -71,11 +74,19 @@ def jsonable(value: object) -> object:
 def _tasks(
     campaign: Campaign, plan: list[Draw], code: str, have: set[str]
 ) -> tuple[list[Task], dict[str, Draw]]:
+    """The draws that miss a row of ``have`` as tasks, and every run's draw by run key
+    (two runs of the plan with one key, which would be one row, are an error)."""
     tasks = []
     by_key: dict[str, Draw] = {}
     for d in plan:
         runs = tuple((c, d.run_key(c, code)) for c in campaign.controllers)
         for _, k in runs:
+            if k in by_key:
+                raise FormationError(
+                    f"campaign {campaign.name!r}: draws g{by_key[k].point}-d{by_key[k].draw} "
+                    f"and g{d.point}-d{d.draw} are the same run (one scenario text); "
+                    "nothing was run"
+                )
             by_key[k] = d
         missing = tuple((c, k) for c, k in runs if k not in have)
         if missing:
@@ -242,6 +253,23 @@ def execute(
             client.cancel(submitted)  # type: ignore[attr-defined]
 
 
+def _refuse_another_backend(campaign: Campaign, kept: Iterable[dict], out: Path) -> None:
+    """Rows of ``out`` that this run would reuse but another backend computed: an error
+    (the folder's rows and summary name one backend)."""
+    other: dict[str, int] = {}
+    for row in kept:
+        backend = row.get("backend")
+        if backend is not None and backend != campaign.backend:
+            other[str(backend)] = other.get(str(backend), 0) + 1
+    if other:
+        found = ", ".join(f"{n} with --backend {b}" for b, n in sorted(other.items()))
+        first = sorted(other)[0]
+        raise FormationError(
+            f"{out} holds rows of this campaign computed {found}, and this run asks for "
+            f"--backend {campaign.backend}: resume with --backend {first}, or give another --out"
+        )
+
+
 def _load_report() -> None:
     """Import :mod:`runtime.campaign.report` (and matplotlib, ~1 s), in a thread."""
     with suppress(Exception):  # an import error is raised where the report is written
@@ -288,6 +316,7 @@ def run_campaign(
             key = str(row.get("run_key"))
             if key in by_key and not (retry_failed and row.get("error")):
                 kept[key] = row
+        _refuse_another_backend(campaign, kept.values(), out)
         tasks, _ = _tasks(campaign, plan, code, set(kept))
         done.reused = len(kept)
         rows = dict(kept)
@@ -331,6 +360,11 @@ def run_campaign(
             if bar:
                 bar.close()
         ordered = _order(campaign, list(rows.values()))
+        if len(ordered) != campaign.n_runs:  # the journal keeps every row computed
+            raise FormationError(
+                f"campaign {campaign.name!r}: {len(ordered)} rows for its "
+                f"{campaign.n_runs} runs; {out} was not written"
+            )
         for row in ordered:
             row["success"] = succeeded(row, campaign.success)
         write_parquet(ordered, staging / RUNS)

@@ -9,10 +9,13 @@ the ``d``-th child of the ``g``-th child of ``SeedSequence(seed).spawn`` (the sa
 sequence): it depends on ``(seed, g, d)`` only, never on the worker or on the order in
 which runs end, so a campaign gives the same rows on 1, 2 or 50 workers. From it:
 
-- the run's ``seed`` (``generate_state(1)[0]`` below 2^31), the scenario's
-  ``delta.seed``: eq. (30) draws each robot's ``Delta`` from ``(seed, robot number)``
-  (:mod:`runtime.disturbances`), so ``formation simulate <scenario> --seed <seed>``
-  re-draws the same ``Delta``;
+- the run's ``seed`` (:func:`run_seed`), the scenario's ``delta.seed``: eq. (30) draws
+  each robot's ``Delta`` from ``(seed, robot number)`` (:mod:`runtime.disturbances`), so
+  ``formation simulate <scenario> --seed <seed>`` re-draws the same ``Delta``. It is
+  ``(a * (g * 2^31 + d) + b) mod 2^63``, ``a`` odd and ``b`` drawn from
+  ``SeedSequence(seed)``: a one-to-one map of ``(g, d)``, so two draws of a campaign
+  never share a seed (a hash of ``(g, d)`` cut to 31 bits did, once in ~60 000 draws,
+  and two draws with the same scenario text were one row);
 - a generator on its first child that draws the ``[vary]`` values in the sorted order
   of their keys, then the initial-pose jitter of each follower (x, y, theta).
 
@@ -97,15 +100,31 @@ def _shown(value: object) -> str:
     return f"{value:g}" if isinstance(value, float) else str(value)
 
 
+#: Bits of a run's seed (an int64 column of runs.parquet, a TOML integer).
+SEED_BITS = 63
+#: Draws of one grid point and grid points that :func:`run_seed` maps one-to-one.
+MAX_DRAWS, MAX_POINTS = 2**31, 2**32
+
+
 def draw_seed(campaign_seed: int, point: int, draw: int) -> np.random.SeedSequence:
     """The seed sequence of draw ``draw`` of grid point ``point`` (module docstring)."""
     return np.random.SeedSequence(campaign_seed, spawn_key=(point, draw))
 
 
+def run_seed(campaign_seed: int, point: int, draw: int) -> int:
+    """The ``delta.seed`` of draw ``draw`` of grid point ``point``: a one-to-one map of
+    ``(point, draw)`` onto ``[0, 2^63)`` keyed by the campaign's seed (module docstring)."""
+    if not (0 <= draw < MAX_DRAWS and 0 <= point < MAX_POINTS):
+        raise ValueError(f"draw {draw} of grid point {point}: out of the seeds' range")
+    a, b = (int(v) for v in np.random.SeedSequence(campaign_seed).generate_state(2, np.uint64))
+    mask = (1 << SEED_BITS) - 1
+    return ((a | 1) * (point * MAX_DRAWS + draw) + b) & mask
+
+
 def make_draw(campaign: Campaign, point: int, values: dict[str, object], draw: int) -> Draw:
     """Draw ``draw`` of grid point ``point`` (whose grid values are ``values``)."""
     ss = draw_seed(campaign.seed, point, draw)
-    seed = int(ss.generate_state(1)[0] & 0x7FFFFFFF)
+    seed = run_seed(campaign.seed, point, draw)
     rng = np.random.default_rng(ss.spawn(1)[0])
     changes: dict[str, object] = {"delta.seed": seed}
     shown: dict[str, object] = {}

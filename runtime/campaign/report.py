@@ -44,6 +44,16 @@ def _label(c: str) -> str:
     return CONTROLLER_LABELS.get(c, c)
 
 
+def _both_failed(w: dict) -> str:
+    """The draws left out of a win rate because both runs failed: their count and names."""
+    n = int(w.get("both_failed", 0))
+    if not n:
+        return "0"
+    names = ", ".join(w.get("both_failed_draws", []))
+    more = n - len(w.get("both_failed_draws", []))
+    return html.escape(f"{n} ({names}{', ...' if more > 0 else ''})")
+
+
 def _fmt(x: object, digits: int = 3) -> str:
     if x is None or (isinstance(x, float) and math.isnan(x)):
         return "–"
@@ -264,11 +274,15 @@ def render(campaign: Campaign, rows: list[dict], summary: dict, worst: list[dict
                     e(w["metric"]),
                     str(w["draws"]),
                     f"{_fmt(w['win_rate'])} [{_fmt(w['ci95'][0], 2)}, {_fmt(w['ci95'][1], 2)}]",
+                    _both_failed(w),
                 ]
             )
     if body:
         parts.append(
-            _table(["grid point", "pair", "metric", "draws", "win rate of the first"], body)
+            _table(
+                ["grid point", "pair", "metric", "draws", "win rate of the first", "both failed"],
+                body,
+            )
         )
     parts.append("<h2>Metrics per grid point</h2>")
     parts += _box_plots(campaign, rows, labels)

@@ -10,9 +10,13 @@ Per grid point and controller (and ``overall``, every grid point pooled):
 - ``paired``: for each ordered pair of controllers (a, b) and each metric of
   ``compare``, the win rate of a over b over the draws both ran: a wins a draw when its
   score is lower, a tie counts one half; a run that did not complete (or whose metric is
-  not a number) scores +inf. The 95 % interval is the percentile bootstrap over the
-  draws (:data:`BOOTSTRAP` resamples, a generator seeded by the campaign's seed and the
-  grid point, so the summary is the same on every machine).
+  not a number) fails: it loses to a run that did not fail. A draw where both runs
+  failed compares nothing: it is left out of the win rate (``compared`` is the rest of
+  ``draws``) and counted apart in ``both_failed``, with the first
+  :data:`NAMED_FAILURES` such draws named ``g<point>-d<draw>`` in ``both_failed_draws``.
+  The 95 % interval is the percentile bootstrap over the compared draws
+  (:data:`BOOTSTRAP` resamples, a generator seeded by the campaign's seed and the grid
+  point, so the summary is the same on every machine).
 """
 
 from __future__ import annotations
@@ -26,6 +30,8 @@ from runtime.campaign.plan import grid_points, point_label
 from runtime.campaign.spec import Campaign, metric_names
 
 BOOTSTRAP = 2000
+#: Draws named in ``both_failed_draws`` (the count is always whole).
+NAMED_FAILURES = 20
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 #: z of the two-sided 95 % normal interval
 Z95 = 1.959963984540054
@@ -54,7 +60,7 @@ def wilson(k: int, n: int) -> tuple[float, float]:
 
 
 def score(row: dict, metric: str) -> float:
-    """The paired comparison's score: the metric of a completed run, else +inf."""
+    """The paired comparison's score: the metric of a completed run, else +inf (failed)."""
     value = row.get(metric)
     if not row.get("completed") or row.get("error") or value is None or math.isnan(value):
         return math.inf
@@ -112,15 +118,19 @@ def _paired(by: dict[str, dict[tuple, dict]], campaign: Campaign, rng_key: int) 
             common = sorted(set(by[a]) & set(by[b]))
             for metric in campaign.compare:
                 rng = np.random.default_rng([campaign.seed, rng_key, i, len(out)])
-                sa = [score(by[a][k], metric) for k in common]
-                sb = [score(by[b][k], metric) for k in common]
-                rate, ci = win_rate(sa, sb, rng)
+                scores = [(score(by[a][k], metric), score(by[b][k], metric)) for k in common]
+                failed = [k for k, (x, y) in zip(common, scores, strict=True) if x == y == math.inf]
+                kept = [(x, y) for x, y in scores if not x == y == math.inf]
+                rate, ci = win_rate([x for x, _ in kept], [y for _, y in kept], rng)
                 out.append(
                     {
                         "a": a,
                         "b": b,
                         "metric": metric,
                         "draws": len(common),
+                        "compared": len(kept),
+                        "both_failed": len(failed),
+                        "both_failed_draws": [f"g{g}-d{d}" for g, d in failed[:NAMED_FAILURES]],
                         "win_rate": rate,
                         "ci95": list(ci),
                     }

@@ -123,9 +123,12 @@ def run(args: argparse.Namespace) -> int:
             lo, hi = w["ci95"]
             if w["win_rate"] is None:
                 continue
+            both = w.get("both_failed", 0)
             print(
                 f"{w['a']} beats {w['b']} on {w['metric']} in {100 * w['win_rate']:.1f} % of "
-                f"{w['draws']} paired draws (95 % CI {100 * (lo or 0):.1f}-{100 * (hi or 0):.1f} %)"
+                f"{w.get('compared', w['draws'])} paired draws (95 % CI "
+                f"{100 * (lo or 0):.1f}-{100 * (hi or 0):.1f} %)"
+                + (f"; {both} draws where both failed left out" if both else "")
             )
         print(f"results in {out}/ ({RUNS}, {SUMMARY}, {REPORT})")
     if summary["errors"]:

@@ -19,9 +19,11 @@ import psutil
 import pyarrow.parquet as pq
 import pytest
 
+from runtime.base.errors import FormationError
 from runtime.campaign import execute as ex
 from runtime.campaign.cluster import LOCALHOST, START_SECONDS, connect
 from runtime.campaign.execute import run_campaign
+from runtime.campaign.plan import draws
 from runtime.campaign.spec import load_campaign
 from runtime.campaign.store import journal_dir
 from runtime.campaign.worker import Task
@@ -252,6 +254,41 @@ def test_a_cluster_left_without_workers_is_failed_rows_not_a_hang(tmp_path, monk
         "again); --retry-failed runs this draw again"
     }
     assert 2.0 <= waited < 60
+
+
+def test_resuming_with_another_backend_is_refused_and_keeps_the_rows(client, tmp_path):
+    """Rows of the python backend, resumed with --backend c: refused in one line, not
+    reused under the other backend's name."""
+    import dataclasses
+
+    campaign = _campaign(tmp_path, SMALL.replace("duration = 2.0", "duration = 0.1"))
+    out = tmp_path / "out"
+    run_campaign(campaign, out, client=client, progress=False)
+    before = _rows(out)
+    with pytest.raises(FormationError) as err:
+        run_campaign(dataclasses.replace(campaign, backend="c"), out, client=client, progress=False)
+    text = str(err.value)
+    assert "\n" not in text
+    assert "8 with --backend python" in text and "asks for --backend c" in text
+    assert "resume with --backend python" in text
+    assert _rows(out) == before
+
+
+def test_two_runs_with_one_run_key_are_refused_before_running(client, tmp_path, monkeypatch):
+    """A plan whose draws 0 and 1 have one scenario text would be one row for two runs:
+    the campaign stops before running anything and writes nothing."""
+    import dataclasses
+
+    def twinned(campaign):
+        plan = list(draws(campaign))
+        twin = dataclasses.replace(plan[1], scenario_text=plan[0].scenario_text)
+        return [plan[0], twin, *plan[2:]]
+
+    monkeypatch.setattr(ex, "draws", twinned)
+    out = tmp_path / "out"
+    with pytest.raises(FormationError, match="draws g0-d0 and g0-d1 are the same run"):
+        run_campaign(_campaign(tmp_path, SMALL), out, client=client, progress=False)
+    assert not out.exists() and not journal_dir(out).exists()
 
 
 def test_resume_after_a_kill_runs_only_the_missing_rows(tmp_path):

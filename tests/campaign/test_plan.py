@@ -12,9 +12,9 @@ import pytest
 
 from runtime.base.errors import InputFileError
 from runtime.campaign.overrides import KeyProblem, set_key
-from runtime.campaign.plan import draw_seed, draws, grid_points
+from runtime.campaign.plan import draw_seed, draws, grid_points, make_draw, run_seed
 from runtime.campaign.spec import load_campaign
-from runtime.campaign.summary import succeeded, wilson, win_rate
+from runtime.campaign.summary import succeeded, summarise, wilson, win_rate
 from runtime.campaign.toml_text import dumps
 from runtime.scenario import load_scenario, parse_scenario
 
@@ -156,3 +156,49 @@ def test_chunks_group_consecutive_draws(n, workers, sizes):
     assert [len(c) for c in got] == sizes
     assert [x for c in got for x in c] == list(range(n))  # every draw once, in order
     assert all(len(c) <= MAX_CHUNK for c in got)
+
+
+def test_two_draws_of_a_campaign_never_share_a_seed(tmp_path):
+    """Draws 22683 and 31650 of seed 7 once shared delta.seed 11837980 (a 31-bit hash of
+    (g, d)): with no other [vary] value their scenario texts, run keys and rows were one."""
+    campaign, _ = _load(tmp_path, BASE.replace("seed = 11", "seed = 7"))
+    a, b = (make_draw(campaign, 0, {}, d) for d in (22683, 31650))
+    assert a.seed != b.seed and a.scenario_text != b.scenario_text
+    assert parse_scenario(a.scenario_text).delta.seed == a.seed
+
+
+def test_run_seeds_are_one_to_one_in_63_bits():
+    """run_seed(s, g, d) = (a (g 2^31 + d) + b) mod 2^63 with a odd: distinct pairs,
+    distinct seeds (checked on a block and on pairs that differ only in high bits)."""
+    pairs = [(g, d) for g in range(4) for d in range(5000)]
+    pairs += [(2**32 - 1, 2**31 - 1), (0, 2**31 - 1), (2**32 - 1, 0), (1, 0), (0, 1)]
+    seeds = [run_seed(7, g, d) for g, d in pairs]
+    assert len(set(seeds)) == len(set(pairs)) and all(0 <= s < 2**63 for s in seeds)
+    key = np.random.SeedSequence(7).generate_state(2, np.uint64)
+    assert run_seed(7, 3, 5) == ((int(key[0]) | 1) * (3 * 2**31 + 5) + int(key[1])) % 2**63
+    assert run_seed(8, 3, 5) != run_seed(7, 3, 5)
+    with pytest.raises(ValueError):
+        run_seed(7, 0, 2**31)
+
+
+def _row(draw: int, controller: str, rms_l: float | None) -> dict:
+    done = rms_l is not None
+    return {"point": 0, "draw": draw, "controller": controller, "completed": done,
+            "error": None, "rms_l": rms_l, "rms_psi": rms_l}  # fmt: skip
+
+
+def test_a_draw_where_both_runs_failed_is_counted_apart_not_half_a_win(tmp_path):
+    """ra-smc wins draws 0 and 2; in draw 1 both runs failed: the win rate is 2 of 2
+    (not 2.5 of 3), and draw 1 is named among the failures."""
+    campaign, _ = _load(tmp_path, BASE)
+    rows = [
+        _row(0, "ra-smc", 0.1), _row(0, "smc", 0.2),
+        _row(1, "ra-smc", None), _row(1, "smc", None),
+        _row(2, "ra-smc", 0.3), _row(2, "smc", 0.4),
+    ]  # fmt: skip
+    summary = summarise(campaign, rows)
+    for block in (summary["points"][0], summary["overall"]):
+        pair = next(p for p in block["paired"] if p["metric"] == "rms_l")
+        assert (pair["a"], pair["b"]) == ("ra-smc", "smc")
+        assert (pair["draws"], pair["compared"], pair["win_rate"]) == (3, 2, 1.0)
+        assert (pair["both_failed"], pair["both_failed_draws"]) == (1, ["g0-d1"])
