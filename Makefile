@@ -1,6 +1,7 @@
 # formation-smc: two commands on a fresh machine (Python 3.11, pip, gcc):
 #   make demo   creates .venv, installs, runs `formation reproduce`
-#   make test   creates .venv, installs, runs lint, format check, mypy + the whole test suite
+#   make test   creates .venv, installs, runs lint, format check, mypy + the test suite
+#               (every test not marked slow; the slow ones, long variants, run in make bench)
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
@@ -19,10 +20,10 @@ TOOLCHAIN_PKGS = arm-none-eabi-gcc:gcc-arm-none-eabi arm-none-eabi-gcc:libnewlib
 
 help:
 	@echo "make demo     - install into .venv and run 'formation reproduce' (results in $(OUT)/)"
-	@echo "make test     - install into .venv, lint, check formatting and types (mypy), run every test"
-	@echo "make test-fast - the tests not marked slow (under a minute), for the edit-test loop"
+	@echo "make test     - install into .venv, lint, check formatting and types (mypy), run the tests not marked slow"
+	@echo "make test-fast - the same tests without lint, mypy and the toolchain check, stopping at the first failure"
 	@echo "make format   - format the tree with ruff format"
-	@echo "make bench    - run the benchmarks and print their numbers (see docs/benchmarks.md)"
+	@echo "make bench    - the slow tests (long variants, the full model matrix), then the benchmarks and their numbers (docs/benchmarks.md)"
 	@echo "make generate - regenerate generated/ from derive/models/*.toml"
 	@echo "make toolchains - install the ARM cross toolchains, qemu-user, qemu-system-arm, valgrind, cppcheck, clang-tidy, chromium (apt-get)"
 
@@ -42,10 +43,10 @@ test: $(STAMP) toolchains
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
-	$(BIN)/python -m pytest -n auto
+	$(BIN)/python -m pytest -n auto -m "not slow"
 
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -n auto -m "not slow"
+	$(BIN)/python -m pytest -n auto -m "not slow" -x
 
 format: $(STAMP)
 	$(BIN)/ruff format .
@@ -60,7 +61,8 @@ toolchains:
 	  || echo "toolchains: apt-get failed; the cross-toolchain tests will be skipped"; \
 	else echo "toolchains: need root and apt-get; the cross-toolchain tests will be skipped"; fi
 
-bench: $(STAMP)
+bench: $(STAMP) toolchains
+	FORMATION_MATRIX=full $(BIN)/python -m pytest -n auto -m slow
 	$(BIN)/python tests/benchmarks/run.py
 
 generate: $(STAMP)

@@ -9,7 +9,9 @@
   controller variant and duration.
 
 What these return is shared by every test of the session: tests read it, never modify it.
-The ``slow`` marker (registered in pyproject.toml) tags the tests ``make test-fast`` skips.
+The ``slow`` marker (registered in pyproject.toml) tags the long variants of a behaviour
+that a test of the default run also covers: ``make test`` and ``make test-fast`` skip
+them, ``make bench`` runs them.
 """
 
 from __future__ import annotations

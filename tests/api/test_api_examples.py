@@ -15,12 +15,14 @@ import pytest
 import derive
 import runtime
 
-#: Examples of more than about a second (a whole derivation and audit, a generation).
+#: Long examples (a whole derivation and audit, a generation, a cluster, every figure)
+#: whose function the default run tests on its own; they run in make bench.
 SLOW = {
-    "runtime.api.run_campaign",  # a local Dask cluster
-    "derive.api.check_model",
-    "derive.api.generate_model",
-    "derive.api.check_generated",
+    "runtime.api.run_campaign",  # a local Dask cluster: tests/campaign/
+    "derive.api.check_model",  # tests/derive/test_check_cli.py
+    "derive.api.generate_model",  # tests/derive/test_generate_cli.py
+    "derive.api.check_generated",  # tests/derive/test_generate_cli.py
+    "runtime.api.plot",  # the figures: tests/runtime/test_metrics.py
 }
 
 MODULES = ("runtime.api", "derive.api")

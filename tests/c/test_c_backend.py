@@ -70,8 +70,12 @@ CASES = [
 ]
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize(("name", "variant"), CASES)
+#: line-circle with R-A SMC by default; the other scenarios and variants in ``make bench``
+#: (each a 20 s run in both backends).
+EQUALITY_CASES = [CASES[0], *(pytest.param(*c, marks=pytest.mark.slow) for c in CASES[1:])]
+
+
+@pytest.mark.parametrize(("name", "variant"), EQUALITY_CASES)
 def test_c_backend_equals_python_backend(funcs, paper_run, name, variant):
     """The whole 20 s of the paper's scenario (§4), 20 000 periods: with the sign law a
     difference of one rounding grows by orders of magnitude over that horizon, so 1e-9
@@ -149,8 +153,9 @@ def _singular(tmp_path: Path) -> Path:
     return _single(tmp_path, "singular", [0.3, 0.0, 3.14159], [0.052, 0.5])
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("gains", ["kappa = [1e300, 1e300]", "eta = 1e300"])
+@pytest.mark.parametrize(
+    "gains", ["kappa = [1e300, 1e300]", pytest.param("eta = 1e300", marks=pytest.mark.slow)]
+)
 def test_non_finite_stop_matches_the_python_backend(funcs, tmp_path, gains):
     path = _single(tmp_path, "absurd", [0.6, 0.0, 0.0], [0.3, 0.5], f"[controller]\n{gains}\n")
     sc = load_scenario(path)
@@ -161,7 +166,6 @@ def test_non_finite_stop_matches_the_python_backend(funcs, tmp_path, gains):
     assert c.log.t.size == py.log.t.size and _max_rel(py.log, c.log) <= 1e-9
 
 
-@pytest.mark.slow
 def test_the_library_is_cached_by_content(funcs, cache):
     sc = _short("line-circle", 0.2)
     # a library loaded by an earlier test (from another cache folder) would serve this run
@@ -184,7 +188,6 @@ def test_the_library_is_cached_by_content(funcs, cache):
     assert len(list(Path(cache).iterdir())) == len(entries) + 1
 
 
-@pytest.mark.slow
 def test_singular_stop_matches_the_python_backend(funcs, tmp_path):
     sc = load_scenario(_singular(tmp_path))
     py = simulate(sc, "smc", funcs, progress=False)
@@ -200,7 +203,6 @@ def test_singular_stop_matches_the_python_backend(funcs, tmp_path):
     assert np.all(np.isfinite(c.log.u))
 
 
-@pytest.mark.slow
 def test_cli_backend_c_writes_the_same_metrics(tmp_path, capsys):
     outs = {}
     for backend in ("python", "c"):
@@ -270,8 +272,7 @@ def test_failing_compiler_is_a_readable_cli_error(tmp_path, monkeypatch, capsys,
     assert sorted(p.name for p in Path(cache).iterdir()) == before  # no half-built entry
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("every", [7, 100])
+@pytest.mark.parametrize("every", [7, pytest.param(100, marks=pytest.mark.slow)])
 def test_decimated_log_and_stop_match_the_python_backend(funcs, tmp_path, every):
     """--log-every K keeps periods 0, K, 2K, ... in both backends, also up to a stop."""
     sc = _short("pentagon-line", 2.0)
@@ -286,7 +287,6 @@ def test_decimated_log_and_stop_match_the_python_backend(funcs, tmp_path, every)
     assert c.log.t.size == py.log.t.size and _max_rel(py.log, c.log) <= 1e-9
 
 
-@pytest.mark.slow
 def test_other_fuzzy_grids_match_too(funcs, tmp_path):
     """The template is generic in the levels per input: 3 levels (81 rules), 5 s."""
     text = (

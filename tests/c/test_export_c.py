@@ -38,6 +38,9 @@ HAVE_CC = shutil.which("gcc") is not None and shutil.which("make") is not None
 pytestmark = pytest.mark.skipif(not HAVE_CC, reason="gcc and make are needed to build the export")
 
 REALS = ex.REALS
+#: The checks whose float run repeats the double one on the float build (``make bench``);
+#: the float build's strict compile and selftest run by default.
+DOUBLE_THEN_FLOAT = [pytest.param("double"), pytest.param("float", marks=pytest.mark.slow)]
 GOLDEN_STEPS = 2000
 CODE = {c.name: c.value for c in ex.CODES}
 SANITIZE = "-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
@@ -81,7 +84,6 @@ def rel_err(a: np.ndarray, b: np.ndarray) -> float:
 # --------------------------------------------------------------------------- self-test
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("real", REALS)
 def test_selftest_passes_and_prints_documented_sizes(exports, real):
     proc = subprocess.run(
@@ -97,7 +99,6 @@ def test_selftest_passes_and_prints_documented_sizes(exports, real):
     assert str(sizes["fsmc_controller"]) in (exports[real] / "fsmc_controller.h").read_text()
 
 
-@pytest.mark.slow
 def test_example_runs(exports):
     for real in REALS:
         exe = exports[real] / "build" / "fsmc_example"
@@ -130,9 +131,8 @@ def goldens(fns, defaults) -> dict[str, ex.Golden]:
     return out
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("variant", ["ra-smc", "smc", "ra-smc-sat", "ra-smc-ff"])
-@pytest.mark.parametrize("real", REALS)
+@pytest.mark.parametrize("real", DOUBLE_THEN_FLOAT)
 def test_golden_vectors(exports, goldens, variant, real):
     g = goldens[variant]
     assert np.all(g.codes == 0)
@@ -160,7 +160,6 @@ def test_golden_vectors(exports, goldens, variant, real):
         assert np.max(np.abs(g.theta)) > 1.0  # Theta really adapted
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("variant", ["ra-smc", "ra-smc-ff"])
 def test_double_is_equivalent_to_rounding(exports, goldens, variant):
     """Not just 1e-9: the double C follows the CasADi step's order of operations (for
@@ -177,8 +176,7 @@ def test_double_is_equivalent_to_rounding(exports, goldens, variant):
     assert np.max(np.abs(out.theta - g.theta)) / (1 + np.max(np.abs(g.theta))) < 1e-13
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("follower", [0, 1])
+@pytest.mark.parametrize("follower", [0, pytest.param(1, marks=pytest.mark.slow)])
 def test_closed_loop_vectors(exports, fns, defaults, follower):
     """The simulator's closed-loop line-circle run (the other golden source): its logged
     states give its logged u through fsmc_reference_step, and the C reproduces them."""
@@ -365,8 +363,7 @@ def python_codes(rows: np.ndarray, defaults, fns) -> tuple[np.ndarray, np.ndarra
     return np.array(codes), theta, ls
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("real", REALS)
+@pytest.mark.parametrize("real", DOUBLE_THEN_FLOAT)
 def test_fuzz_codes(exports, fuzz, defaults, fns, real):
     rows, labels = fuzz
     text = ex.replay_text(rows[:, :6], rows[:, 6:12], rows[:, 12:])
@@ -448,8 +445,7 @@ int main(void)
 """
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("real", REALS)
+@pytest.mark.parametrize("real", DOUBLE_THEN_FLOAT)
 def test_theta_bound_rescan_white_box(exports, real, tmp_path):
     src = tmp_path / "white_box.c"
     src.write_text(WHITE_BOX)
@@ -493,7 +489,6 @@ def sanitized(exports) -> Path:
     return folder
 
 
-@pytest.mark.slow
 def test_sanitizers_selftest_and_fuzz(sanitized, fuzz):
     proc = subprocess.run(
         [str(sanitized / "build-asan" / "fsmc_selftest")],
@@ -535,7 +530,6 @@ def test_valgrind_memcheck(exports, fuzz):
     assert proc.returncode == 0, proc.stderr[-2000:]
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("real", REALS)
 def test_no_mutable_static_data_no_allocator(exports, real):
     if shutil.which("nm") is None:
@@ -553,7 +547,6 @@ def test_no_mutable_static_data_no_allocator(exports, real):
     assert external <= libm | {"memset", "memcpy", "memmove"}
 
 
-@pytest.mark.slow
 def test_stack_usage_is_static_and_small_and_nothing_recurses(exports):
     ex.make(
         exports["double"],
@@ -661,7 +654,6 @@ def test_model_checks(tmp_path):
     assert not (tmp_path / "x").exists()
 
 
-@pytest.mark.slow
 def test_cli(tmp_path, capsys):
     out = tmp_path / "lib"
     assert cli.main(["export-c", "--out", str(out), "--real", "float", "--json"]) == 0
@@ -976,8 +968,7 @@ def run_config_harness(exe: Path, text: str):
     return inits, steps
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("real", REALS)
+@pytest.mark.parametrize("real", DOUBLE_THEN_FLOAT)
 def test_config_fuzz_init_verdict_steps_and_aliasing(exports, defaults, fns, real, tmp_path):
     """Random configs (zero, negative, NaN/inf, subnormal, huge finite fields) and steps
     (subnormal and finite extreme entries, bad desired states), u aliased into the inputs:
@@ -1058,8 +1049,7 @@ def test_config_fuzz_under_sanitizers(sanitized, defaults, tmp_path):
     assert len(inits) == len(cases) and all(ok for s in steps for *_, ok in s)
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("real", REALS)
+@pytest.mark.parametrize("real", DOUBLE_THEN_FLOAT)
 def test_bad_desired_and_u_overflow_codes(exports, defaults, real, tmp_path):
     """l^d <= r, l^d = 0, NaN and inf l^d or psi^d: FSMC_ERR_BAD_DESIRED, also at l <= r
     (the command is checked before the state); NaN states stay FSMC_ERR_NONFINITE_INPUT;

@@ -55,6 +55,7 @@ def float_export(tmp_path_factory):
     return ex.export_c(tmp_path_factory.mktemp("sa") / "fsmc", real="float", verify=False)
 
 
+@pytest.mark.timeout(600)  # cppcheck and clang-tidy over the export: ~2 min beside other work
 def test_findings_are_the_deviation_record(float_export):
     folder = float_export.out_dir
     got = findings(folder)

@@ -82,7 +82,6 @@ def _eval_det(text: str, values: dict[str, float]) -> float:
     return float(expr.subs({syms[k]: v for k, v in values.items()}))
 
 
-@pytest.mark.slow
 def test_paper_json(paper_json):
     data = paper_json
     _check_shape(data, "paper")
@@ -111,7 +110,6 @@ def test_paper_json(paper_json):
     assert by_key[("line-circle", 2)]["matches"] == []
 
 
-@pytest.mark.slow
 def test_l_l_json(ll_json):
     data = ll_json
     _check_shape(data, "l-l")
@@ -140,7 +138,6 @@ def test_l_l_json(ll_json):
         assert _eval_det(r4["det_G"], values) == pytest.approx(expect, rel=1e-12)
 
 
-@pytest.mark.slow
 def test_report_written_and_reproducible(paper_run, derivations):
     """The command's report and JSON are byte-identical to those of a second, independent
     derivation and audit of the same model file (the session's)."""
@@ -166,7 +163,6 @@ def _mutate_f1(monkeypatch) -> None:
     )
 
 
-@pytest.mark.slow
 def test_strict_fails_on_a_differing_term(monkeypatch, capsys):
     _mutate_f1(monkeypatch)
     rc = cli.main(["check", "--json", "--strict"])
@@ -180,7 +176,6 @@ def test_strict_fails_on_a_differing_term(monkeypatch, capsys):
     assert "F1" in cap.err and "Traceback" not in cap.err
 
 
-@pytest.mark.slow
 def test_without_strict_a_differing_term_is_reported_not_fatal(monkeypatch, capsys):
     _mutate_f1(monkeypatch)
     rc = cli.main(["check"])
@@ -251,7 +246,6 @@ def test_help(capsys):
     assert "check" in capsys.readouterr().out
 
 
-@pytest.mark.slow
 def test_text_output_kinematic(derivations):
     """The table `check --model kinematic` prints (the CLI prints summary_lines)."""
     out = "\n".join(summary_lines(derivations.check("kinematic")))

@@ -488,7 +488,6 @@ def test_makefile_builds_library_and_runs_check(generated: Path, tmp_path: Path)
 @pytest.mark.skipif(
     shutil.which("cmake") is None or shutil.which("gcc") is None, reason="cmake or gcc missing"
 )
-@pytest.mark.slow
 def test_cmake_builds_library_and_selftest(generated: Path, tmp_path: Path) -> None:
     build = tmp_path / "build"
     env = {**os.environ, "CC": "gcc"}

@@ -184,11 +184,20 @@ def test_residual_of_eq7_is_identically_zero(models, name):
     assert models[name].residual_zero is True
 
 
+#: The paper's assumptions (l-psi, second order, parameter variation, additive d) run by
+#: default; the other 15 combinations are derived in ``make bench`` (``slow``).
+PAPER_ASSUMPTIONS = ("l-psi", 2, "true", "additive")
+
+
 @pytest.mark.parametrize(
     "scheme, order, pv, dist",
-    list(itertools.product(["l-psi", "l-l"], [1, 2], ["true", "false"], ["additive", "none"])),
+    [
+        c if c == PAPER_ASSUMPTIONS else pytest.param(*c, marks=pytest.mark.slow)
+        for c in itertools.product(
+            ["l-psi", "l-l"], [1, 2], ["true", "false"], ["additive", "none"]
+        )
+    ],
 )
-@pytest.mark.slow
 def test_residual_zero_for_every_combination_of_assumptions(tmp_path, scheme, order, pv, dist):
     text = (
         f'name = "combo"\nscheme = "{scheme}"\norder = {order}\n[robot]\ncastor_offset = 0.07\n'
@@ -204,7 +213,6 @@ def test_residual_zero_for_every_combination_of_assumptions(tmp_path, scheme, or
         assert all(e == 0 for e in model.F)
 
 
-@pytest.mark.slow
 def test_prover_accepts_true_identities(models):
     m = models["paper"]
     canon = CanonicalForm.for_model(m)
@@ -225,7 +233,6 @@ def test_prover_accepts_true_identities(models):
     assert all(canon.is_zero(e) for e in res)
 
 
-@pytest.mark.slow
 def test_prover_rejects_false_identities(models):
     """Mutation: the prover can say no, also to changes far below any numeric tolerance."""
     m = models["paper"]
@@ -251,7 +258,6 @@ def test_prover_rejects_false_identities(models):
 TERMS = ("G", "L", "F1", "F2", "P1", "P2")
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("name", TERMS)
 def test_paper_term_verdict_and_our_own_evaluation(models, name):
     m = models["paper"]
@@ -265,7 +271,6 @@ def test_paper_term_verdict_and_our_own_evaluation(models, name):
     assert max_printed_error(m, name, constrained=False) < NUM_TOL
 
 
-@pytest.mark.slow
 def test_l_l_verdicts(models):
     m = models["l-l"]
     verdicts = {n: compare_term(m, n).verdict for n in TERMS}
@@ -289,7 +294,6 @@ def test_l_l_verdicts(models):
         assert np.allclose(got, expect, rtol=0, atol=1e-12)
 
 
-@pytest.mark.slow
 def test_kinematic_verdicts(models):
     m = models["kinematic"]
     verdicts = {n: compare_term(m, n).verdict for n in TERMS}
@@ -309,7 +313,6 @@ def _mutated(monkeypatch, name: str, expr: sp.Expr) -> None:
     monkeypatch.setitem(paper.PRINTED_TERMS, name, new)
 
 
-@pytest.mark.slow
 def test_mutated_printed_term_differs(models, monkeypatch):
     """2 psi' theta_i' l -> -2 psi' theta_i' l in F1: the tool and our evaluation both object."""
     m = models["paper"]
@@ -324,7 +327,6 @@ def test_mutated_printed_term_differs(models, monkeypatch):
     assert max_printed_error(m, "F1", constrained=False) > 1e-3
 
 
-@pytest.mark.slow
 def test_mutation_that_only_rolling_hides_differs_when_slipping(models, monkeypatch):
     """Add theta_k' * (-sin(theta_k) x_k' + cos(theta_k) y_k'), zero under eq. (2)."""
     m = models["paper"]
@@ -339,7 +341,6 @@ def test_mutation_that_only_rolling_hides_differs_when_slipping(models, monkeypa
     assert max_printed_error(m, "F2", constrained=False) > 1e-3
 
 
-@pytest.mark.slow
 def test_mutated_matrix_entry_differs(models, monkeypatch):
     m = models["paper"]
     old = paper.PRINTED_TERMS["G"]
@@ -357,7 +358,6 @@ def _G_at(model, st: dict) -> np.ndarray:
     return np.array([[derived_value(model.G[a, b], model, st) for b in range(2)] for a in range(2)])
 
 
-@pytest.mark.slow
 def test_det_G_equals_r_over_l(models, remarks):
     m, rem = models["paper"], remarks["paper"]
     assert rem.paper_claim_holds is True
@@ -369,7 +369,6 @@ def test_det_G_equals_r_over_l(models, remarks):
         assert derived_value(rem.det_G_state, m, st) == pytest.approx(st[m.r] / l_ik, rel=1e-12)
 
 
-@pytest.mark.slow
 def test_castor_offset_other_than_r_breaks_the_papers_det(offset_model):
     m = offset_model
     rem = analyse(m)
@@ -386,7 +385,6 @@ def test_castor_offset_other_than_r_breaks_the_papers_det(offset_model):
         assert det == pytest.approx(2 * st[m.r] / l_01, rel=1e-12)  # not r / l
 
 
-@pytest.mark.slow
 def test_l_l_det_vanishes_when_castor_collinear_with_leaders(models, remarks):
     m, rem = models["l-l"], remarks["l-l"]
     assert rem.paper_claim_holds is False and rem.singular_everywhere is False
@@ -447,7 +445,6 @@ def test_the_l_l_prover_rejects_a_wrong_determinant(models, remarks):
     assert not canon.is_zero(det - m.d * (exi * eyj + eyi * exj) / (li * lj))
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("name", ["paper", "l-l", "kinematic"])
 def test_G_inverse_times_G_is_identity(models, remarks, name):
     m, rem = models[name], remarks[name]

@@ -42,7 +42,6 @@ def one_error_line(capsys: pytest.CaptureFixture[str]) -> str:
 # --- the up-to-date check ----------------------------------------------------------------
 
 
-@pytest.mark.slow
 def test_check_passes_on_the_checked_in_tree(capsys: pytest.CaptureFixture[str]) -> None:
     before = snapshot(generated_dir("paper").parent)
     assert main(["generate", "--check"]) == 0
@@ -51,7 +50,6 @@ def test_check_passes_on_the_checked_in_tree(capsys: pytest.CaptureFixture[str])
     assert snapshot(generated_dir("paper").parent) == before
 
 
-@pytest.mark.slow
 def test_a_modified_generated_file_is_reported_stale_with_a_diff(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -95,7 +93,6 @@ def float_out(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
-@pytest.mark.slow
 def test_out_float_writes_a_complete_folder(float_out: Path) -> None:
     files = snapshot(float_out)
     manifest = json.loads(files.pop("manifest.json"))
@@ -131,7 +128,6 @@ def test_out_float_writes_a_complete_folder(float_out: Path) -> None:
     assert b"Real type of the C code: `float`" in files["API.md"]
 
 
-@pytest.mark.slow
 def test_output_is_byte_identical_across_runs(
     float_out: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -168,7 +164,6 @@ def _generate_into(out: Path, *extra: str) -> int:
     return main(["generate", *model, "--out", str(out), *extra])
 
 
-@pytest.mark.slow
 def test_singular_model_is_refused(
     existing: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -183,7 +178,6 @@ def test_singular_model_is_refused(
     assert snapshot(existing) == before
 
 
-@pytest.mark.slow
 def test_missing_compiler_is_refused(
     existing: Path,
     tmp_path: Path,
@@ -200,7 +194,6 @@ def test_missing_compiler_is_refused(
     assert snapshot(existing) == before
 
 
-@pytest.mark.slow
 def test_failing_compiler_is_refused(
     existing: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -215,7 +208,6 @@ def test_failing_compiler_is_refused(
     assert snapshot(existing) == before
 
 
-@pytest.mark.slow
 def test_unconvertible_function_is_refused(
     existing: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:

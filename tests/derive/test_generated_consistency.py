@@ -69,7 +69,7 @@ from __future__ import annotations
 
 import ctypes
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -93,9 +93,20 @@ from runtime.ccode.reals import model_flags, strict_flags
 if TYPE_CHECKING:
     from conftest import Derivations
 
-pytestmark = pytest.mark.slow  # the three models' C built in double and float, compared at length
-
 MODELS = ("paper", "l-l", "kinematic")
+
+
+def paper_default(cases: Iterable[object]) -> list[object]:
+    """``cases`` (model names or (model, function) pairs) with the paper model's in the
+    default run and the other models' behind ``slow`` (``make bench``): the same
+    checks, on l-l and kinematic, of C built in double and float."""
+    out: list[object] = []
+    for case in cases:
+        values = case if isinstance(case, tuple) else (case,)
+        out.append(case if values[0] == "paper" else pytest.param(*values, marks=pytest.mark.slow))
+    return out
+
+
 ANGLE_OUTPUTS = ("psi", "phi")
 U = {"double": 2.0**-53, "float": 2.0**-24}
 RTOL = {"double": 1e-10, "float": 1e-4}
@@ -434,14 +445,14 @@ def function_cases() -> list[tuple[str, str]]:
 CASES = function_cases()
 
 
-def test_the_cases_cover_every_generated_function(models: Models) -> None:
-    for m in MODELS:
-        assert sorted(models[m].specs) == sorted(f for mm, f in CASES if mm == m)
-        files = sorted(p.stem for p in (generated_dir(m) / "casadi").glob("*.casadi"))
-        assert files == sorted(models[m].specs)
+@pytest.mark.parametrize("m", paper_default(MODELS))
+def test_the_cases_cover_every_generated_function(models: Models, m: str) -> None:
+    assert sorted(models[m].specs) == sorted(f for mm, f in CASES if mm == m)
+    files = sorted(p.stem for p in (generated_dir(m) / "casadi").glob("*.casadi"))
+    assert files == sorted(models[m].specs)
 
 
-@pytest.mark.parametrize(("model", "function"), CASES)
+@pytest.mark.parametrize(("model", "function"), paper_default(CASES))
 @HYPOTHESIS
 @given(data=st.data())
 def test_sympy_casadi_and_c_agree_in_double(
@@ -466,7 +477,7 @@ def test_sympy_casadi_and_c_agree_in_double(
     assert not problems, "\n".join(problems)
 
 
-@pytest.mark.parametrize(("model", "function"), CASES)
+@pytest.mark.parametrize(("model", "function"), paper_default(CASES))
 @HYPOTHESIS
 @given(data=st.data())
 def test_float_c_agrees_with_double_to_float_precision(
@@ -491,7 +502,7 @@ def test_float_c_agrees_with_double_to_float_precision(
     assert not problems, "\n".join(problems)
 
 
-@pytest.mark.parametrize("model", ["paper", "kinematic"])
+@pytest.mark.parametrize("model", paper_default(["paper", "kinematic"]))
 def test_psi_and_phi_lie_in_the_documented_half_open_range(models: Models, model: str) -> None:
     """Leader and follower in column, both heading theta = pi (west), 1 m apart.
 
@@ -548,7 +559,7 @@ def _G(g: Generated, v: dict[str, np.ndarray], impl: str) -> tuple[np.ndarray, n
     return lib(terms, v)[0].astype(float), lib(inv, v)[0].astype(float)
 
 
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("model", paper_default(MODELS))
 @HYPOTHESIS
 @given(data=st.data())
 def test_G_inv_times_G_is_identity(models: Models, model: str, data: st.DataObject) -> None:
@@ -594,7 +605,7 @@ def _random_states(g: Generated, n: int, seed: int) -> list[dict[str, np.ndarray
     return states
 
 
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("model", paper_default(MODELS))
 def test_det_G_is_remark_4s_closed_form(models: Models, model: str) -> None:
     """det G of the generated formation_terms equals r/l (l-psi) or r (e_i x e_j)/(l_i l_j) (l-l).
 
@@ -665,7 +676,7 @@ def _outputs(poses: dict[str, np.ndarray], r: float, scheme: str) -> np.ndarray:
     return np.stack([np.linalg.norm(rel, axis=1), np.unwrap(psi)], axis=1)
 
 
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("model", paper_default(MODELS))
 def test_formation_rate_matches_a_simulation_of_the_generated_plant(
     models: Models, model: str
 ) -> None:
@@ -744,7 +755,7 @@ def test_formation_rate_matches_a_simulation_of_the_generated_plant(
     assert err.max() < SIM_RTOL, f"relative error per row {err}"
 
 
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("model", paper_default(MODELS))
 def test_generated_plant_is_eq_3(models: Models, model: str) -> None:
     """robot_dynamics / robot_kinematics equal eq. (3) / eq. (1) written out here."""
     g = models[model]
@@ -777,7 +788,7 @@ def test_model_flags_are_casadis() -> None:
     )
 
 
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("model", paper_default(MODELS))
 def test_checked_in_c_builds_strictly_and_passes_its_selftest(model: str, tmp_path: Path) -> None:
     result = c_build.compile_and_run_selftest(
         generated_dir(model) / "c", real="double", build_dir=tmp_path
@@ -785,7 +796,7 @@ def test_checked_in_c_builds_strictly_and_passes_its_selftest(model: str, tmp_pa
     assert result.executable.is_file()
 
 
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("model", paper_default(MODELS))
 def test_float_variant_builds_with_double_promotion_warnings_and_passes(
     models: Models, model: str, tmp_path: Path
 ) -> None:

@@ -210,7 +210,6 @@ def zero_offset_file(tmp_path_factory) -> Path:
     return p
 
 
-@pytest.mark.slow
 def test_zero_castor_offset_is_reported_singular(zero_offset_file):
     spec = load_model(str(zero_offset_file))
     assert spec.castor_offset == 0.0
@@ -227,7 +226,6 @@ def test_zero_castor_offset_is_reported_singular(zero_offset_file):
     assert any("singular" in c for c in data["remark4"]["conditions"])
 
 
-@pytest.mark.slow
 def test_generate_refuses_a_singular_model(zero_offset_file, capsys):
     generated = Path(__file__).resolve().parents[2] / "generated" / "zero-offset"
     existed = generated.exists()

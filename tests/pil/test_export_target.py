@@ -44,7 +44,6 @@ def test_a_target_needs_float(tmp_path, capsys):
     assert "invalid choice" in capsys.readouterr().err
 
 
-@pytest.mark.slow
 def test_a_verified_target_export_boots_on_qemu(tmp_path):
     need(*TOOLS)
     res = ex.export_c(tmp_path / "fw", real="float", target="mps2-an386", verify=True)

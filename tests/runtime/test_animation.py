@@ -51,8 +51,9 @@ def test_the_players_frames_are_the_decimated_poses():
     assert b < 1.2 * a
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("suffix, magic", [(".gif", b"GIF89a"), (".mp4", b"ftyp")])
+@pytest.mark.parametrize(
+    "suffix, magic", [(".gif", b"GIF89a"), pytest.param(".mp4", b"ftyp", marks=pytest.mark.slow)]
+)
 def test_write_animation(tmp_path, suffix, magic):
     log = synthetic_log(n_t=201, duration=2.0)
     path = animation.write_animation(log, tmp_path / f"a{suffix}", fps=10, max_frames=8)

@@ -121,7 +121,6 @@ def test_closed_loop_converges_to_the_circle_of_section_4_1():
     assert np.all(np.isfinite(us))
 
 
-@pytest.mark.slow
 def test_closed_loop_from_an_offset_pose_sine_reference():
     """§4.2 line-sine reference, leader started 0.3 m off and turned by 0.5 rad."""
     ref = Reference((0.0, 0.0, 0.0), Signal.constant(1.0), Signal(amplitude=1.0, omega=1.0))

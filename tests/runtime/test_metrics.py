@@ -166,7 +166,6 @@ def test_metrics_table_compares_controllers():
 # ----------------------------------------------------------------- figures (smoke)
 
 
-@pytest.mark.slow
 def test_figures_render_and_are_deterministic(tmp_path):
     from runtime import figures
 
@@ -193,7 +192,6 @@ def test_figures_render_and_are_deterministic(tmp_path):
         assert p.read_bytes() == q.read_bytes(), p.name
 
 
-@pytest.mark.slow
 def test_each_figure_function(tmp_path):
     from runtime import figures
 

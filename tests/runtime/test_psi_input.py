@@ -89,7 +89,6 @@ def test_the_scenario_key():
         fuzzy.FuzzyConfig(psi_input="x")
 
 
-@pytest.mark.slow
 def test_pentagon_follower_3_before_and_after(tmp_path, monkeypatch):
     """The 20 s of pentagon-line (§4.3) on the C backend: follower 3 (psi^d = pi) crosses
     the wrap hundreds of times in the second half. With the wrapped input each crossing

@@ -15,8 +15,6 @@ import pytest
 
 from runtime.cli import main
 
-pytestmark = pytest.mark.slow  # the whole formation reproduce command
-
 SCENARIOS = ("line-circle", "triangle-circle", "line-sine", "pentagon-line")
 CONTROLLERS = ("ra-smc", "ra-smc-sat", "smc")
 TERMS = ("G", "L", "F1", "F2", "P1", "P2")

@@ -15,8 +15,6 @@ import json
 import subprocess
 import sys
 
-import pytest
-
 HEAVY = ("sympy", "jinja2")
 
 RUN = """
@@ -78,7 +76,6 @@ rc = main(["simulate", "line-circle", "--duration", "0.1", "--no-figures", "--ba
 """
 
 
-@pytest.mark.slow
 def test_c_backend_from_the_cache_never_imports_sympy_or_jinja2(tmp_path, monkeypatch):
     """A cache miss renders the exported controller (runtime.export: Jinja2); a hit
     loads the compiled library and nothing of the derive side."""

@@ -382,7 +382,6 @@ def test_parse_scenario_from_string():
         parse_scenario("[leader\n", source="inline")
 
 
-@pytest.mark.slow
 def test_runtime_modules_stay_light():
     """The runtime's leaf modules load neither SymPy nor Jinja2 nor pyplot
     (docs/ARCHITECTURE.md)."""

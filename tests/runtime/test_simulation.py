@@ -85,9 +85,17 @@ ARRAY_KEYS = ("q", "dq", "l", "psi", "s", "u", "d", "d_hat", "u_leader")
 
 @pytest.mark.parametrize(
     ("name", "variant"),
-    [*(("line-circle", v) for v in VARIANTS), ("pentagon-line", "ra-smc")],
+    [
+        ("line-circle", "ra-smc"),  # the other variants and scenario in make bench
+        *(
+            pytest.param(*c, marks=pytest.mark.slow)
+            for c in [
+                *(("line-circle", v) for v in VARIANTS if v != "ra-smc"),
+                ("pentagon-line", "ra-smc"),
+            ]
+        ),
+    ],
 )
-@pytest.mark.slow
 def test_runtime_equals_numpy_loop(funcs, paper_run, name, variant):
     sc = with_overrides(load_scenario(name), duration=0.5)
     run = paper_run(name, variant, 0.5)
@@ -328,8 +336,16 @@ def test_discretised_adaptive_law_in_the_step_function(funcs, variant):
 E_L_MAX, E_PSI_MAX = 2e-3, 0.02
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("name", ["line-circle", "triangle-circle", "line-sine", "pentagon-line"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "line-circle",  # the other three scenarios (20 s in both controllers) in make bench
+        *(
+            pytest.param(n, marks=pytest.mark.slow)
+            for n in ("triangle-circle", "line-sine", "pentagon-line")
+        ),
+    ],
+)
 def test_paper_scenarios_reach_their_formation(paper_run, name):
     """The first 6 s of the 20 s run (the same periods a 6 s run computes)."""
     assert name in scenario_names()
@@ -375,8 +391,9 @@ SINGULAR = {
 }
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("case", SINGULAR)
+@pytest.mark.parametrize(
+    "case", [c if c == "overshoot" else pytest.param(c, marks=pytest.mark.slow) for c in SINGULAR]
+)
 def test_singular_state_stops_cleanly(funcs, tmp_path, case):
     c = SINGULAR[case]
     sc = load_scenario(_single(tmp_path, f"singular-{case}", c["pose"], c["l_d"]))
@@ -497,7 +514,6 @@ def test_json_metrics(tmp_path, capsys):
 # ----------------------------------------------------------------- (g) R-A SMC vs SMC, §4.1
 
 
-@pytest.mark.slow
 def test_ra_smc_beats_smc_on_line_circle(paper_run):
     """Second-half RMS of l and psi errors, 20 s at 1 kHz (§4.1, Fig. 6).
 

@@ -329,8 +329,10 @@ def test_casadi_wrap_twin():
         assert float(f(v)) == pytest.approx(float(wrap_angle(v)), abs=1e-12)
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("variant", sm.VARIANTS)
+@pytest.mark.parametrize(
+    "variant",  # R-A SMC by default, the other variants in make bench
+    [v if v == "ra-smc" else pytest.param(v, marks=pytest.mark.slow) for v in sm.VARIANTS],
+)
 def test_closed_loop_formation_with_paper_G(variant):
     """§4.1 follower 2 behind an ideal circling leader, with Delta and pi (eq. 30, 31).
 

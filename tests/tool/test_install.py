@@ -202,6 +202,7 @@ def installed(tmp_path_factory):
     return python, site, wheel
 
 
+@pytest.mark.timeout(600)  # its fixture builds and installs the wheel
 def test_the_wheel_holds_the_templates_the_generated_models_and_the_data(installed):
     _, _, wheel = installed
     names = set(zipfile.ZipFile(wheel).namelist())
@@ -213,6 +214,7 @@ def test_the_wheel_holds_the_templates_the_generated_models_and_the_data(install
     assert "runtime/generated/paper/casadi/G_inv.casadi" in names
 
 
+@pytest.mark.timeout(600)  # every command from the wheel, in subprocesses
 def test_every_command_runs_from_the_installed_wheel_in_any_folder(installed, tmp_path):
     python, site, _ = installed
     formation = python.parent / "formation"

@@ -113,6 +113,8 @@ _BENCH_ONLY = (
     pytest.mark.slow,
     pytest.mark.skipif(not FULL, reason="the full model matrix runs in make bench"),
 )
+#: A row's first test derives and generates its model (54-82 s quiet): its time limit.
+ROW_SECONDS = 900
 
 
 def rows() -> list:
@@ -215,6 +217,7 @@ def castor_reading(leader, follower, offset: float) -> tuple[float, float]:
 
 
 @pytest.mark.parametrize("case", rows())
+@pytest.mark.timeout(ROW_SECONDS)
 def test_check(matrix: Matrix, case: ModelCase, capsys) -> None:
     """The initial-state table of ``formation check`` and of the REPORT reads the castor at
     the model's own offset."""
@@ -234,6 +237,7 @@ def test_check(matrix: Matrix, case: ModelCase, capsys) -> None:
 
 
 @pytest.mark.parametrize("case", rows())
+@pytest.mark.timeout(ROW_SECONDS)
 def test_generate_out_gives_a_folder_usable_as_model(matrix: Matrix, case: ModelCase) -> None:
     folder = matrix.folder(case)
     out = folder / "generated"
@@ -250,6 +254,7 @@ def test_generate_out_gives_a_folder_usable_as_model(matrix: Matrix, case: Model
 
 
 @pytest.mark.parametrize("case", rows())
+@pytest.mark.timeout(ROW_SECONDS)
 def test_simulate_python_and_c_give_identical_logs(matrix: Matrix, case: ModelCase) -> None:
     py = matrix.simulate(case, "python")
     c = matrix.simulate(case, "c")
@@ -262,6 +267,7 @@ def test_simulate_python_and_c_give_identical_logs(matrix: Matrix, case: ModelCa
 
 
 @pytest.mark.parametrize("case", rows())
+@pytest.mark.timeout(ROW_SECONDS)
 def test_export_checks_itself_and_replays_the_closed_loop(matrix: Matrix, case: ModelCase):
     out = matrix.export(case)
     castor = "cfg.radius" if case.castor_offset == 0.05 else f"{case.castor_offset!r}"
