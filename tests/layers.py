@@ -44,9 +44,9 @@ LAYERS: tuple[Layer, ...] = (
     Layer("fsmc", ("runtime.fsmc.*",), ("base", "ccode", "core"), "the controller's C"),
     Layer(
         "backends",
-        ("runtime.c_backend", "runtime.simulate", "runtime.pil.*"),
+        ("runtime.c_backend", "runtime.simulate", "runtime.pil.*", "runtime.sim.*"),
         ("base", "ccode", "core", "fsmc"),
-        "the runner and its Python and C backends",
+        "the run plan, the runner and its backends (python, c, pil), the plant seam",
     ),
     Layer(
         "results",
@@ -57,15 +57,17 @@ LAYERS: tuple[Layer, ...] = (
             "runtime.long_horizon",
             "runtime.feedforward_report",
             "runtime.beyond_paper",
+            "runtime.bag.*",
         ),
         ("base", "ccode", "core", "fsmc", "backends"),
-        "runs written to disk: logs, metrics, figures, the reproduction and its report",
+        "runs written to disk: logs, metrics, figures, the reproduction and its report, ROS 2 bags",
     ),
     Layer(
         "export",
         ("runtime.export.*",),
         ("base", "ccode", "core", "fsmc", "backends"),
-        "formation export-c, export-py, export-robotarium, compare-run",
+        "formation export-c, export-py, export-robotarium, compare-run, export-fmu "
+        "(runtime.export.fmu)",
     ),
     Layer(
         "campaign",
@@ -105,6 +107,8 @@ RESTRICTED: dict[str, tuple[str, ...]] = {
     "dask": ("campaign",),
     "distributed": ("campaign",),
     "pyarrow": ("campaign",),
+    "rosbags": ("results",),
+    "fmpy": ("export",),
 }
 
 #: third-party packages -> the only modules that may import them.

@@ -11,6 +11,7 @@ from pathlib import Path
 from runtime.base.paths import display_path
 from runtime.cli.models import resolve
 from runtime.export import REALS, export_c
+from runtime.model_ref import shipped_models
 from runtime.pil.firmware import TARGETS
 from runtime.scenario import load_scenario
 
@@ -19,10 +20,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--model",
         metavar="NAME|PATH",
-        help="the model: a shipped name, a model file (generated on first use into the user "
-        "cache) or a folder written by `formation generate --out` (default: the "
-        "scenario's, paper); any scheme and order (an l-l model takes ll-triangle's "
-        "gains by default)",
+        help=f"the model: a shipped name ({', '.join(shipped_models())}), a model file "
+        "(generated on first use into the user cache) or a folder written by `formation "
+        "generate --out` (default: the scenario's, paper); it replaces the scenario's model, "
+        "as in `formation simulate --model`; any scheme and order (an l-l model takes "
+        "ll-triangle's gains by default)",
     )
     p.add_argument(
         "--scenario",
@@ -57,8 +59,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--target",
         choices=TARGETS,
-        help="also write a bare-metal processor-in-the-loop firmware for this board "
-        "(mps2-an386: the Cortex-M4 of QEMU's mps2-an386; needs --real float)",
+        metavar="MACHINE",
+        help="also write a bare-metal processor-in-the-loop firmware for this QEMU board "
+        f"({', '.join(TARGETS)}; see docs/targets.md), and give the Makefile and the "
+        "CMake toolchain file its core's flags",
     )
     p.add_argument("--json", action="store_true", help="print the result as JSON")
 

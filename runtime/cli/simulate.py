@@ -9,8 +9,16 @@ import shlex
 import sys
 from pathlib import Path
 
+from runtime.bag import write_bags
+from runtime.base.errors import FormationError
 from runtime.base.owned_dir import owned_dir
 from runtime.cli.models import resolve
+from runtime.cli.run_notes import default_out, earlier_run, say_conditions
+from runtime.metrics import METRIC_LABELS
+from runtime.model_facts import model_facts
+from runtime.model_ref import shipped_models
+from runtime.pil.machines import DEFAULT as DEFAULT_TARGET
+from runtime.pil.machines import MACHINES
 from runtime.results import write_results
 from runtime.scenario import load_scenario
 from runtime.simulate import BACKENDS, Run, simulate, with_overrides
@@ -28,7 +36,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--model",
         metavar="NAME|PATH",
         help="the model to simulate, instead of the scenario's `model`: a shipped name "
-        "(paper, paper-damped), a model file (generated on first use into the user cache) "
+        f"({', '.join(shipped_models())}), a model file (generated on first use into the "
+        "user cache) "
         "or a folder written by `formation generate --out`",
     )
     p.add_argument(
@@ -44,8 +53,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--out",
         type=Path,
         metavar="DIR",
-        help="output folder (default: results/<scenario>/); replaced as a whole, "
-        "only if formation wrote everything in it",
+        help="output folder (default: results/<scenario file's stem>/, with -<model> added "
+        "when --model is not the scenario's own); replaced as a whole, only if formation "
+        "wrote everything in it (a line says what was replaced)",
     )
     p.add_argument(
         "--force",
@@ -57,8 +67,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         choices=BACKENDS,
         default="python",
         help="python: CasADi's virtual machine (default); c: the whole loop in C, "
-        "compiled on first use into a cache; pil: each follower's controller (float) "
-        "on an emulated Cortex-M4 (qemu-system-arm -M mps2-an386), the plant here",
+        "compiled on first use into a cache; pil: each follower's controller on an "
+        "emulated Cortex-M board (qemu-system-arm, --target), the plant here",
+    )
+    p.add_argument(
+        "--target",
+        choices=tuple(MACHINES),
+        metavar="MACHINE",
+        help="with --backend pil: the QEMU board the controllers run on "
+        f"({', '.join(MACHINES)}; default {DEFAULT_TARGET}; see docs/targets.md)",
+    )
+    p.add_argument(
+        "--real",
+        choices=("float", "double"),
+        help="with --backend pil: the controller's real type on the target (default float)",
     )
     p.add_argument(
         "--log-every",
@@ -73,6 +95,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="also write <scenario>_animation.mp4, the formation moving (R-A SMC, else the "
         "first controller run)",
+    )
+    p.add_argument(
+        "--bag",
+        action="store_true",
+        help="also write run.mcap (run-<controller>.mcap for several), a ROS 2 bag of the run, "
+        "and foxglove-layout.json (docs/fmi.md; needs rosbags)",
     )
     p.add_argument(
         "--plant",
@@ -115,6 +143,8 @@ def _command(args: argparse.Namespace) -> str:
         args.controller,
         "--backend",
         args.backend,
+        *(("--target", args.target) if args.target else ()),
+        *(("--real", args.real) if args.real else ()),
     ]
     for flag, value in (("--duration", args.duration), ("--dt", args.dt), ("--seed", args.seed)):
         if value is not None:
@@ -125,6 +155,8 @@ def _command(args: argparse.Namespace) -> str:
         parts.append("--no-figures")
     if args.animate:
         parts.append("--animate")
+    if args.bag:
+        parts.append("--bag")
     if args.plant != "model":
         parts += ["--plant", args.plant]
     if args.barriers:
@@ -133,6 +165,8 @@ def _command(args: argparse.Namespace) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.backend != "pil" and (args.target or args.real):
+        raise FormationError("--target and --real are for --backend pil only")
     if args.plant == "robotarium":
         from runtime.cli.robotarium_plant import run_robotarium_plant
 
@@ -140,16 +174,21 @@ def run(args: argparse.Namespace) -> int:
     scenario = with_overrides(
         load_scenario(args.scenario), duration=args.duration, dt=args.dt, seed=args.seed
     )
+    own = resolve(scenario.model)
     if args.model:
         scenario = dataclasses.replace(scenario, model=str(args.model))
-    resolve(scenario.model)  # a model file is generated into its cache on first use
+    ref = resolve(scenario.model)  # a model file is generated into its cache on first use
     if scenario.has_ll:
         resolve(scenario.model_ll)
+    facts = model_facts(ref, scenario.radius)
     funcs = paper_functions(scenario)  # None: l-l followers or a first-order model
     variants = VARIANTS if args.controller == "all" else (args.controller,)
-    out = args.out or Path("results") / scenario.name
+    other_model = ref.folder.resolve() != own.folder.resolve()
+    out = args.out or default_out(scenario, ref.name if other_model else None)
+    earlier = earlier_run(out)
     try:
         with owned_dir(out, command=_command(args), force=args.force) as staging:
+            say_conditions(scenario, facts, quiet=args.json)  # once --out is accepted
             runs: dict[str, Run] = {}
             for v in variants:
                 runs[v] = simulate(
@@ -159,12 +198,16 @@ def run(args: argparse.Namespace) -> int:
                     progress=not args.json,
                     backend=args.backend,
                     log_every=args.log_every,
+                    target=args.target,
+                    real=args.real,
                 )
                 if runs[v].interrupted:  # Ctrl-C: --out stays as it was
                     raise _Interrupted(runs)
             metrics = write_results(
                 runs, staging, figures_too=not args.no_figures, shown_as=out, animate=args.animate
             )
+            if args.bag:
+                write_bags({v: r.log for v, r in runs.items()}, staging)
     except _Interrupted as exc:
         runs = exc.runs
         out = interrupted_dir(out)
@@ -178,10 +221,14 @@ def run(args: argparse.Namespace) -> int:
         for row in metrics["metrics"]:
             print(
                 f"{row['controller']:<11} follower {row['follower']}: "
-                f"RMS e_l {row['rms_l']:.3e} m, RMS e_psi {row['rms_psi']:.3e} rad "
-                f"(second half), peak e_l {row['peak_l_all']:.3f} m"
+                f"{METRIC_LABELS['rms_l']} {row['rms_l']:.3e} m, "
+                f"{METRIC_LABELS['rms_psi']} {row['rms_psi']:.3e} rad, "
+                f"{METRIC_LABELS['peak_l_all']} {row['peak_l_all']:.3f} m"
             )
         print(f"results in {out}/")
+    if earlier is not None and not any(r.interrupted for r in runs.values()):
+        what = "files" if earlier == "files" else f"the results of `{earlier}`"
+        print(f"formation simulate: replaced {what} in {out}/", file=sys.stderr)
     stopped = [(v, r.stop) for v, r in runs.items() if r.stop]
     for v, stop in stopped:
         print(

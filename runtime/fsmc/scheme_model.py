@@ -2,7 +2,7 @@
 
 The counterpart of :func:`runtime.fsmc.model.load_controller_model` (the paper's l-psi
 models of order 2) for every other generated model: ``relative_state`` and ``G_inv`` as
-generated, and the nominal ``d_0`` of :func:`runtime.scheme_control.scheme_nominal_d_function`
+generated, and the nominal ``d_0`` of :func:`runtime.control.law.nominal_d_of`
 (``ra-smc-ff``). The C of ``fsmc_step`` for these models takes the reference robots'
 states one after the other in ``leader[]`` (``FSMC_N_REFS`` of them: 2 for l-l) and, at
 order 1, poses only (``FSMC_STATE_SIZE = 3``); :func:`scheme_of` says which.
@@ -10,17 +10,16 @@ order 1, poses only (``FSMC_STATE_SIZE = 3``); :func:`scheme_of` says which.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
-import numpy as np
 
-from runtime.fsmc.model import PROBE, ControllerModel
+from runtime.control.law import nominal_d_of
+from runtime.fsmc.model import ControllerModel
+from runtime.model.loader import load_model
+from runtime.model_facts import castor_offset_of
 from runtime.model_ref import ModelRef
-from runtime.scheme_control import scheme_nominal_d_function
-from runtime.scheme_models import load_scheme_functions
 
 
 @dataclass(frozen=True)
@@ -56,12 +55,12 @@ def scheme_of(relative_state: ca.Function) -> ControllerScheme:
 def load_scheme_controller_model(model: str | Path | ModelRef) -> ControllerModel:
     """``relative_state``, ``G_inv`` and ``nominal_d`` of any generated model (``model``:
     anything :func:`runtime.model_ref.resolve_model` takes), named by the model's own name."""
-    funcs = load_scheme_functions(model)
+    funcs = load_model(model).functions
     return ControllerModel(
         funcs.name,
         funcs.relative_state,
         funcs.G_inv,
-        scheme_nominal_d_function(funcs),
+        nominal_d_of(funcs),
         scheme_functions=funcs,
     )
 
@@ -73,21 +72,4 @@ def scheme_castor_offset(fns: ControllerModel, r: float) -> float | None:
     :data:`PROBE` m to the side), so that output is ``PROBE - offset``; to 12 digits, None
     when the offset is the radius itself (the paper's castor on the rim). The counterpart of
     :meth:`runtime.fsmc.model.ControllerModel.castor_offset` for every scheme and order."""
-    f = fns.relative_state
-    slots = {
-        "q_i": [PROBE, 0.0, 0.0],
-        "q_j": [0.0, PROBE, 0.0],
-        "q_k": [0.0, 0.0, 0.0],
-        "dq_i": [0.0] * 3,
-        "dq_j": [0.0] * 3,
-        "dq_k": [0.0] * 3,
-    }
-    offsets = []
-    for radius in (r, 2.0 * r):
-        args = [np.array(slots[n]) if n != "r" else np.array([radius]) for n in f.name_in()]
-        offsets.append(round(PROBE - float(f(*args)[0]), 12))
-    if math.isclose(offsets[0], r, abs_tol=1e-12) and math.isclose(
-        offsets[1], 2.0 * r, abs_tol=1e-12
-    ):
-        return None
-    return offsets[0]
+    return castor_offset_of(fns.relative_state, r)

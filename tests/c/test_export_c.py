@@ -246,7 +246,8 @@ def test_fsmc_reference_step_is_the_runtime(fns, defaults, variant):
     numbers to rounding."""
     from runtime.model_functions import load_model_functions
     from runtime.simulate import initial_state
-    from runtime.step import initial_step_state, quiet_period, run_constants, team_step_function
+    from runtime.step import initial_step_state, quiet_period, run_constants
+    from runtime.team import team_step_function
     from tests.oracles.controller import controller_step
     from tests.oracles.feedforward import nominal_d
 
@@ -647,8 +648,6 @@ def test_model_checks(tmp_path):
         ex.load_controller_model("no-such-model")
     with pytest.raises(ex.FormationError, match="not found"):
         ex.load_controller_model(tmp_path / "no-such-model.toml")
-    with pytest.raises(ex.FormationError, match="is for model 'paper'"):
-        ex.export_c(tmp_path / "x", model="kinematic", scenario="line-circle", verify=False)
     with pytest.raises(ex.FormationError, match="no follower of the l-l scheme"):
         ex.export_c(tmp_path / "x", model="l-l", scenario="line-circle", verify=False)
     assert not (tmp_path / "x").exists()

@@ -127,6 +127,10 @@ def _digests(python: Path, cwd: Path, env: dict[str, str]) -> dict:
     return json.loads(out)
 
 
+#: What building the wheel printed (the ``installed`` fixture).
+BUILD_OUTPUT: list[str] = []
+
+
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory):
     """(venv python, its site-packages, the wheel) of this checkout, pip-installed."""
@@ -150,13 +154,12 @@ def installed(tmp_path_factory):
             ".hypothesis",
         ),
     )
-    subprocess.run(
+    build = subprocess.run(
         [
             sys.executable,
             "-m",
             "pip",
             "wheel",
-            "-q",
             "--no-deps",
             "--no-build-isolation",
             "-w",
@@ -166,7 +169,9 @@ def installed(tmp_path_factory):
         check=True,
         env=env,
         capture_output=True,
+        text=True,
     )
+    BUILD_OUTPUT.append(build.stdout + build.stderr)
     (wheel,) = (tmp / "dist").glob("formation_smc-*.whl")
     venv = tmp / "venv"
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
@@ -200,6 +205,14 @@ def installed(tmp_path_factory):
     (site / "_test_venv.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
     print(f"wheel built and installed in {time.perf_counter() - start:.1f} s")
     return python, site, wheel
+
+
+def test_building_the_wheel_prints_no_setuptools_warning(installed):
+    """No deprecated license table, no data folder taken for an undeclared package."""
+    (output,) = BUILD_OUTPUT
+    assert "Successfully built formation-smc" in output or "Saved " in output, output[-2000:]
+    for word in ("Warning", "deprecated", "absent from the `packages`"):
+        assert word not in output, output[-4000:]
 
 
 @pytest.mark.timeout(600)  # its fixture builds and installs the wheel
@@ -250,7 +263,16 @@ def test_every_command_runs_from_the_installed_wheel_in_any_folder(installed, tm
         "generate": ["generate", "--model", "paper", "--out", "X"],
         "generate-user": ["generate", "--model", str(mine), "--no-compile"],
         "generate-shipped": ["generate", "--model", "paper"],
-        "simulate": ["simulate", "line-circle", "--duration", "0.2", "--no-figures", "--out", "Y"],
+        "simulate": [
+            "simulate",
+            "line-circle",
+            "--duration",
+            "0.2",
+            "--no-figures",
+            "--bag",
+            "--out",
+            "Y",
+        ],
         "simulate-c": [
             "simulate",
             "line-circle",
@@ -263,6 +285,7 @@ def test_every_command_runs_from_the_installed_wheel_in_any_folder(installed, tm
             "Yc",
         ],
         "export-c": ["export-c", "--out", "Z"],
+        "export-fmu": ["export-fmu", "--fmi", "3", "--out", "F"],
         "export-py": ["export-py", "--model", "kinematic", "--out", "P"],
         "export-robotarium": ["export-robotarium", "robotarium-line-circle", "--out", "R"],
         "animate": [
@@ -294,6 +317,7 @@ def test_every_command_runs_from_the_installed_wheel_in_any_folder(installed, tm
     }
     assert not failed, failed
     assert (work / "A.gif").read_bytes()[:6] == b"GIF89a"  # formation animate, ffmpeg-free
+    assert (work / "F" / "fsmc_paper.fmu").is_file() and (work / "Y" / "run-smc.mcap").is_file()
 
     # the shipped models are the installed package's: one line, exit 2, a hint to --out
     rc, _, err = done["generate-shipped"]
