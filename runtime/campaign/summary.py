@@ -10,8 +10,12 @@ Per grid point and controller (and ``overall``, every grid point pooled):
 - ``paired``: for each ordered pair of controllers (a, b) and each metric of
   ``compare``, the win rate of a over b over the draws both ran: a wins a draw when its
   score is lower, a tie counts one half; a run that did not complete (or whose metric is
-  not a number) scores +inf. The 95 % interval is the Wilson score interval of the wins
-  over the draws (:func:`win_rate`).
+  not a number) fails: it loses to a run that did not fail. A draw where both runs
+  failed compares nothing: it is left out of the win rate (``compared`` is the rest of
+  ``draws``) and counted apart in ``both_failed``, with the first
+  :data:`NAMED_FAILURES` such draws named ``g<point>-d<draw>`` in ``both_failed_draws``.
+  The 95 % interval is the Wilson score interval of the wins over the compared draws
+  (:func:`win_rate`).
 """
 
 from __future__ import annotations
@@ -24,6 +28,8 @@ import numpy as np
 from runtime.campaign.plan import grid_points, point_label
 from runtime.campaign.spec import Campaign, metric_names
 
+#: Draws named in ``both_failed_draws`` (the count is always whole).
+NAMED_FAILURES = 20
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 #: z of the two-sided 95 % normal interval
 Z95 = 1.959963984540054
@@ -106,15 +112,19 @@ def _paired(by: dict[str, dict[tuple, dict]], campaign: Campaign) -> list[dict]:
         for b in campaign.controllers[i + 1 :]:
             common = sorted(set(by[a]) & set(by[b]))
             for metric in campaign.compare:
-                sa = [score(by[a][k], metric) for k in common]
-                sb = [score(by[b][k], metric) for k in common]
-                rate, ci = win_rate(sa, sb)
+                scores = [(score(by[a][k], metric), score(by[b][k], metric)) for k in common]
+                failed = [k for k, (x, y) in zip(common, scores, strict=True) if x == y == math.inf]
+                kept = [(x, y) for x, y in scores if not x == y == math.inf]
+                rate, ci = win_rate([x for x, _ in kept], [y for _, y in kept])
                 out.append(
                     {
                         "a": a,
                         "b": b,
                         "metric": metric,
                         "draws": len(common),
+                        "compared": len(kept),
+                        "both_failed": len(failed),
+                        "both_failed_draws": [f"g{g}-d{d}" for g, d in failed[:NAMED_FAILURES]],
                         "win_rate": rate,
                         "ci95": list(ci),
                     }
