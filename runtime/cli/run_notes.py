@@ -36,9 +36,10 @@ def earlier_run(out: Path) -> str | None:
 
 
 def say_conditions(scenario: Scenario, facts: ModelFacts, *, quiet: bool) -> None:
-    """The conditions line on stderr (not when ``quiet``) and the warnings (always)."""
+    """The conditions line, the first of the run's summary on stdout (not when ``quiet``:
+    ``--json``), and the warnings on stderr (always)."""
     if not quiet:
-        print(summary_line(scenario, facts), file=sys.stderr)
+        print(summary_line(scenario, facts), flush=True)
     for message in ignored_by_model(scenario, facts):
         print(f"formation simulate: warning: {message}", file=sys.stderr)
 

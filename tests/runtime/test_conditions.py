@@ -86,9 +86,10 @@ def test_simulate_names_the_model_and_warns_once(tmp_path, monkeypatch, capsys):
     argv = ["simulate", "line-circle", "--model", "nodist.toml", "--duration", "0.02",
             "--no-figures"]  # fmt: skip
     assert main(argv) == 0
-    err = capsys.readouterr().err
+    printed = capsys.readouterr()
+    err = printed.err
     assert err.count("warning:") == 1 and 'has disturbance = "none": it is ignored' in err
-    assert "line-circle on model nodist (sha256 " in err
+    assert printed.out.startswith("line-circle on model nodist (sha256 ")
     out = tmp_path / "results" / "line-circle-nodist"  # the scenario's stem and the model
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["model"]["name"] == "nodist" and metrics["model"]["disturbance"] == "none"
