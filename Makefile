@@ -1,13 +1,14 @@
 # formation-smc: two commands on a fresh machine (Python 3.11, pip, gcc):
 #   make demo   creates .venv, installs, runs `formation reproduce`
-#   make test   creates .venv, installs, runs lint, format check, mypy + the whole test suite
+#   make test   creates .venv, installs, runs lint, format check, mypy + the test suite
+#               (every test not marked slow; the slow ones, long variants, run in make bench)
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= results
 
-.PHONY: demo test test-fast lint format bench generate check clean help toolchains
+.PHONY: demo test test-fast lint format bench generate check clean help toolchains docs-check docs-check-fast
 
 # Cross toolchains and checkers for the embedded-C tests (tool:Debian package), installed
 # with apt-get when missing and possible (root); otherwise those tests are skipped.
@@ -19,17 +20,28 @@ TOOLCHAIN_PKGS = arm-none-eabi-gcc:gcc-arm-none-eabi arm-none-eabi-gcc:libnewlib
 
 help:
 	@echo "make demo     - install into .venv and run 'formation reproduce' (results in $(OUT)/)"
-	@echo "make test     - install into .venv, lint, check formatting and types (mypy), run every test"
-	@echo "make test-fast - the tests not marked slow (under a minute), for the edit-test loop"
+	@echo "make test     - install into .venv, lint, check formatting and types (mypy), run the tests not marked slow"
+	@echo "make test-fast - the same tests without lint, mypy and the toolchain check, stopping at the first failure"
 	@echo "make format   - format the tree with ruff format"
-	@echo "make bench    - run the benchmarks and print their numbers (see docs/benchmarks.md)"
+	@echo "make bench    - the slow tests (long variants, the full model matrix), then the benchmarks and their numbers (docs/benchmarks.md)"
+	@echo "make docs-check - re-run the commands behind the numbers of docs/ and README.md (docs-check-fast: not the slow ones)"
 	@echo "make generate - regenerate generated/ from derive/models/*.toml"
 	@echo "make toolchains - install the ARM cross toolchains, qemu-user, qemu-system-arm, valgrind, cppcheck, clang-tidy, chromium (apt-get)"
 
+# pip's progress on a terminal: its status lines (Collecting, Installing, ...) one at a time,
+# each replacing the last; anything else it prints (a warning, an error) in full.
+SHELL := /bin/bash
+PIP_STATUS = ^ *(━|Collecting|Using cached|Downloading|Installing|Getting|Preparing|Building|Created|Stored|Attempting|Found|Uninstalling|Successfully|Obtaining|Requirement already|Looking in|Processing|Checking)
+# $(call pip_install,ARGS): pip install ARGS through that filter (its exit status kept)
+pip_install = set -o pipefail; if [ -t 1 ]; then tty=1; else tty=; fi; \
+  $(BIN)/python -m pip install $(1) 2>&1 | awk -v tty=$$tty '/$(PIP_STATUS)/ { if (tty) { printf "\r\033[K  pip: %.90s", $$0; fflush() } next } { if (tty) printf "\r\033[K"; print; fflush() } END { if (tty) printf "\r\033[K" }'
+
 $(STAMP): pyproject.toml
-	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	@test -x $(BIN)/python || { echo "creating $(VENV) with $(PYTHON)"; $(PYTHON) -m venv $(VENV); }
+	@echo "installing formation-smc and its pinned dependencies into $(VENV) (a minute or more)"
+	@$(call pip_install,--upgrade pip)
+	@$(call pip_install,-e '.[test]')
+	@echo "installed: $$($(BIN)/formation --version)"
 	@touch $(STAMP)
 
 demo: $(STAMP)
@@ -42,10 +54,10 @@ test: $(STAMP) toolchains
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
-	$(BIN)/python -m pytest -n auto
+	$(BIN)/python -m pytest -n auto -m "not slow"
 
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -n auto -m "not slow"
+	$(BIN)/python -m pytest -n auto -m "not slow" -x
 
 format: $(STAMP)
 	$(BIN)/ruff format .
@@ -60,8 +72,15 @@ toolchains:
 	  || echo "toolchains: apt-get failed; the cross-toolchain tests will be skipped"; \
 	else echo "toolchains: need root and apt-get; the cross-toolchain tests will be skipped"; fi
 
-bench: $(STAMP)
+bench: $(STAMP) toolchains
+	FORMATION_MATRIX=full $(BIN)/python -m pytest -n auto -m slow
 	$(BIN)/python tests/benchmarks/run.py
+
+docs-check: $(STAMP)
+	$(BIN)/python tests/docs_check.py --slow
+
+docs-check-fast: $(STAMP)
+	$(BIN)/python tests/docs_check.py
 
 generate: $(STAMP)
 	@for m in derive/models/*.toml; do $(BIN)/formation generate --model $$m || exit 1; done

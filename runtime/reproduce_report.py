@@ -21,26 +21,35 @@ from runtime.document import (
     to_html,
     to_markdown,
 )
+from runtime.figures import RMS_WINDOW, describe_styles
+from runtime.metrics import METRIC_LABELS
 from runtime.reproduce import EXTENSIONS, REACHED_L, REACHED_PSI, TRACKS_BELOW, ScenarioResult
 from runtime.sliding_mode import VARIANTS
 
-_STYLES = (
-    "R-A SMC wide solid blue, R-A SMC (sat) dashed green drawn over it, SMC thin red; "
-    "right of each panel the second half, the window of metrics.json, with its numbers"
-)
+_STYLES = "{styles}; right of each panel the second half, the window of metrics.json"
 _FIGURES = (
-    ("trajectory", "trajectories of R-A SMC (robots at intervals, formation links, start squares)"),
+    (
+        "trajectory",
+        "trajectories of R-A SMC: circles are the robots (radius r, a tick for the heading) "
+        "at intervals, dashed lines the formation links, squares the start positions",
+    ),
     (
         "formation_shape",
-        "the formation's shape at six instants in the leader's frame (R-A SMC); crosses: "
-        "where each follower's castor point should be",
+        "the formation's shape at six instants in the leader's frame (R-A SMC): circles are "
+        "the robots (radius r, numbered, a tick for the heading), dashed lines the links to "
+        "each follower's leader, crosses where each follower's castor point should be",
     ),
     (
         "formation_states",
-        "l_ik [m] and psi_ik [rad] of every follower (i its leader), all controllers, "
-        f"desired dashed; {_STYLES}",
+        "l_ik [m] and psi_ik [rad] of every follower (i its leader), desired dashed, and over "
+        f"the second half their errors with the RMS; {_STYLES}",
     ),
-    ("controls", f"follower inputs alpha [m/s^2], beta [rad/s^2]; {_STYLES}"),
+    (
+        "controls",
+        "follower inputs alpha [m/s^2], beta [rad/s^2], and over the second half their "
+        f"moving RMS over {RMS_WINDOW * 1000:g} ms (the 1 kHz chattering averaged) with the "
+        f"chattering index; {_STYLES}",
+    ),
     ("sliding_surfaces", "sliding surfaces s_1 [m/s], s_2 [rad/s] and the 3-D s-trajectory"),
     (
         "compensator",
@@ -135,6 +144,16 @@ def _scenario_blocks(res: ScenarioResult) -> list[Block]:
     blocks: list[Block] = [
         Heading(f"{sc.name} (§{sc.section}, {res.figures_of_paper}): {sc.title}", 3)
     ]
+    model = res.metrics.get("model")
+    if model:
+        blocks.append(
+            Paragraph(
+                f"Model `{model['name']}` (model file sha256 "
+                f"{(model['source_sha256'] or '?')[:12]}): "
+                f"scheme {model['scheme']}, order {model['order']}, castor offset "
+                f"{model['castor_offset']}, disturbance {model['disturbance']}."
+            )
+        )
     for name, run in res.runs.items():
         if run.stop:
             blocks.append(
@@ -170,10 +189,10 @@ def _scenario_blocks(res: ScenarioResult) -> list[Block]:
             (
                 "follower",
                 "controller",
-                "RMS e_l [m]",
-                "RMS e_psi [rad]",
-                "peak e_l [m]",
-                "peak e_psi [rad]",
+                f"{METRIC_LABELS['rms_l']} [m]",
+                f"{METRIC_LABELS['rms_psi']} [rad]",
+                f"{METRIC_LABELS['peak_l']} [m]",
+                f"{METRIC_LABELS['peak_psi']} [rad]",
                 "RMS ||u|| [m/s^2, rad/s^2]",
                 "chattering beta [rad/s^3]",
                 "d ratio 1 / 2 [-]",
@@ -208,15 +227,17 @@ def _scenario_blocks(res: ScenarioResult) -> list[Block]:
                 "R-A SMC beats SMC in l (ratio of RMS e_l, SMC / R-A)",
                 "... in psi (ratio of RMS e_psi)",
                 f"d_hat tracks d: d ratio < {TRACKS_BELOW} (1 / 2)",
-                f"formation reached (peak e_l < {REACHED_L} m, e_psi < {REACHED_PSI} rad)",
+                f"formation reached ({METRIC_LABELS['peak_l']} < {REACHED_L} m, "
+                f"{METRIC_LABELS['peak_psi']} < {REACHED_PSI} rad)",
             ),
             tuple(claim_rows),
         )
     )
+    styles = describe_styles(list(res.runs))
     for key, caption in _FIGURES:
         path = res.out / f"{sc.name}_{key}.png"
         if path.exists():
-            blocks.append(Image(path, f"{sc.name}: {caption}"))
+            blocks.append(Image(path, f"{sc.name}: {caption.replace('{styles}', styles)}"))
     shown = res.runs.get("ra-smc") or next(iter(res.runs.values()), None)
     if shown is not None and shown.log.n_samples > 1:
         from runtime.animation import animation_frames

@@ -15,6 +15,7 @@ from __future__ import annotations
 import html
 import io
 import math
+import shlex
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +43,16 @@ def controller_colour(c: str, j: int) -> str:
 
 def _label(c: str) -> str:
     return CONTROLLER_LABELS.get(c, c)
+
+
+def _both_failed(w: dict) -> str:
+    """The draws left out of a win rate because both runs failed: their count and names."""
+    n = int(w.get("both_failed", 0))
+    if not n:
+        return "0"
+    names = ", ".join(w.get("both_failed_draws", []))
+    more = n - len(w.get("both_failed_draws", []))
+    return html.escape(f"{n} ({names}{', ...' if more > 0 else ''})")
 
 
 def _fmt(x: object, digits: int = 3) -> str:
@@ -205,9 +216,9 @@ def write_worst(
                     f"of campaign {campaign.name!r}, seed {draw.seed}.\n"
                 )
                 path.write_text(head.replace("\n", " ").rstrip() + "\n" + draw.scenario_text)
-            command = (
-                f"formation simulate {shown / WORST_DIR / name} --controller {c} "
-                f"--backend {campaign.backend}"
+            command = shlex.join(
+                ["formation", "simulate", str(shown / WORST_DIR / name), "--controller", c]
+                + ["--backend", campaign.backend]
             )
             listed.append({"row": r, "file": f"{WORST_DIR}/{name}", "command": command})
     return listed
@@ -253,7 +264,7 @@ def render(campaign: Campaign, rows: list[dict], summary: dict, worst: list[dict
             row.append(f"{_fmt(b['success_rate'])} [{_fmt(ci[0], 2)}, {_fmt(ci[1], 2)}]")
         body.append(row)
     parts.append(_table(["grid point", *(e(_label(c)) for c in campaign.controllers)], body))
-    parts.append("<h2>Paired win rates (lower metric wins; bootstrap 95 % interval)</h2>")
+    parts.append("<h2>Paired win rates (lower metric wins; Wilson 95 % interval)</h2>")
     body = []
     for p in [*summary["points"], {"label": "all points", **summary["overall"]}]:
         for w in p["paired"]:
@@ -264,11 +275,15 @@ def render(campaign: Campaign, rows: list[dict], summary: dict, worst: list[dict
                     e(w["metric"]),
                     str(w["draws"]),
                     f"{_fmt(w['win_rate'])} [{_fmt(w['ci95'][0], 2)}, {_fmt(w['ci95'][1], 2)}]",
+                    _both_failed(w),
                 ]
             )
     if body:
         parts.append(
-            _table(["grid point", "pair", "metric", "draws", "win rate of the first"], body)
+            _table(
+                ["grid point", "pair", "metric", "draws", "win rate of the first", "both failed"],
+                body,
+            )
         )
     parts.append("<h2>Metrics per grid point</h2>")
     parts += _box_plots(campaign, rows, labels)

@@ -5,14 +5,19 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import shlex
 import sys
 from pathlib import Path
 
 from runtime.bag import write_bags
 from runtime.base.errors import FormationError
-from runtime.base.owned_dir import owned_dir
+from runtime.base.owned_dir import owned_dir, unowned_files
 from runtime.cli.models import resolve
+from runtime.cli.run_notes import default_out, earlier_run, say_conditions
+from runtime.metrics import METRIC_LABELS
+from runtime.model_facts import model_facts
+from runtime.model_ref import shipped_models
 from runtime.pil.machines import DEFAULT as DEFAULT_TARGET
 from runtime.pil.machines import MACHINES
 from runtime.results import write_results
@@ -32,7 +37,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--model",
         metavar="NAME|PATH",
         help="the model to simulate, instead of the scenario's `model`: a shipped name "
-        "(paper, paper-damped), a model file (generated on first use into the user cache) "
+        f"({', '.join(shipped_models())}), a model file (generated on first use into the "
+        "user cache) "
         "or a folder written by `formation generate --out`",
     )
     p.add_argument(
@@ -48,8 +54,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--out",
         type=Path,
         metavar="DIR",
-        help="output folder (default: results/<scenario>/); replaced as a whole, "
-        "only if formation wrote everything in it",
+        help="output folder (default: results/<scenario file's stem>/, with -<model> added "
+        "when --model is not the scenario's own); replaced as a whole, only if formation "
+        "wrote everything in it (a line says what was replaced)",
     )
     p.add_argument(
         "--force",
@@ -125,8 +132,19 @@ class _Interrupted(Exception):
 
 def interrupted_dir(out: Path) -> Path:
     """Where an interrupted run's results go: ``<out>.interrupted`` beside ``--out``, which
-    an interrupted run leaves as it was."""
-    return out.with_name(out.name + ".interrupted")
+    an interrupted run leaves as it was; ``<out>.interrupted-2``, ``-3``, ... when that
+    one holds files formation did not write (``--force`` never applies to it)."""
+    for n in range(1, 1000):
+        candidate = out.with_name(out.name + ".interrupted" + (f"-{n}" if n > 1 else ""))
+        if not os.path.lexists(candidate):
+            return candidate
+        if (
+            candidate.is_dir()
+            and not candidate.is_symlink()
+            and unowned_files(candidate) == ([], [])
+        ):
+            return candidate
+    raise FormationError(f"no free folder for the interrupted run beside {out}")
 
 
 def _command(args: argparse.Namespace) -> str:
@@ -161,6 +179,11 @@ def _command(args: argparse.Namespace) -> str:
     return shlex.join(parts)
 
 
+def _num(value: float | None, spec: str) -> str:
+    """A metric as printed; ``null`` in metrics.json (not finite) prints as ``n/a``."""
+    return "n/a" if value is None else format(value, spec)
+
+
 def run(args: argparse.Namespace) -> int:
     if args.backend != "pil" and (args.target or args.real):
         raise FormationError("--target and --real are for --backend pil only")
@@ -171,16 +194,22 @@ def run(args: argparse.Namespace) -> int:
     scenario = with_overrides(
         load_scenario(args.scenario), duration=args.duration, dt=args.dt, seed=args.seed
     )
+    own = resolve(scenario.model)
     if args.model:
         scenario = dataclasses.replace(scenario, model=str(args.model))
-    resolve(scenario.model)  # a model file is generated into its cache on first use
+    ref = resolve(scenario.model)  # a model file is generated into its cache on first use
     if scenario.has_ll:
         resolve(scenario.model_ll)
+    facts = model_facts(ref, scenario.radius)
     funcs = paper_functions(scenario)  # None: l-l followers or a first-order model
     variants = VARIANTS if args.controller == "all" else (args.controller,)
-    out = args.out or Path("results") / scenario.name
+    other_model = ref.folder.resolve() != own.folder.resolve()
+    out = args.out or default_out(scenario, ref.name if other_model else None)
+    earlier = earlier_run(out)
+    stopped_by_user = False
     try:
         with owned_dir(out, command=_command(args), force=args.force) as staging:
+            say_conditions(scenario, facts, quiet=args.json)  # once --out is accepted
             runs: dict[str, Run] = {}
             for v in variants:
                 runs[v] = simulate(
@@ -196,28 +225,38 @@ def run(args: argparse.Namespace) -> int:
                 )
                 if runs[v].interrupted:  # Ctrl-C: --out stays as it was
                     raise _Interrupted(runs)
-            metrics = write_results(
-                runs, staging, figures_too=not args.no_figures, shown_as=out, animate=args.animate
-            )
+            try:
+                metrics = write_results(
+                    runs,
+                    staging,
+                    figures_too=not args.no_figures,
+                    shown_as=out,
+                    animate=args.animate,
+                )
+            except KeyboardInterrupt:  # Ctrl-C while drawing: the runs are kept, undrawn
+                raise _Interrupted(runs) from None
             if args.bag:
                 write_bags({v: r.log for v, r in runs.items()}, staging)
     except _Interrupted as exc:
-        runs = exc.runs
+        runs, stopped_by_user = exc.runs, True
         out = interrupted_dir(out)
-        with owned_dir(out, command=_command(args), force=args.force) as staging:
-            metrics = write_results(
-                runs, staging, figures_too=not args.no_figures, shown_as=out, animate=args.animate
-            )
+        # the logs and metrics only: drawing the figures would hold Ctrl-C for seconds
+        with owned_dir(out, command=_command(args)) as staging:  # never --force
+            metrics = write_results(runs, staging, figures_too=False, shown_as=out)
     if args.json:
         print(json.dumps(metrics, indent=2, sort_keys=True))
     else:
         for row in metrics["metrics"]:
             print(
                 f"{row['controller']:<11} follower {row['follower']}: "
-                f"RMS e_l {row['rms_l']:.3e} m, RMS e_psi {row['rms_psi']:.3e} rad "
-                f"(second half), peak e_l {row['peak_l_all']:.3f} m"
+                f"{METRIC_LABELS['rms_l']} {_num(row['rms_l'], '.3e')} m, "
+                f"{METRIC_LABELS['rms_psi']} {_num(row['rms_psi'], '.3e')} rad, "
+                f"{METRIC_LABELS['peak_l_all']} {_num(row['peak_l_all'], '.3f')} m"
             )
         print(f"results in {out}/")
+    if earlier is not None and not any(r.interrupted for r in runs.values()):
+        what = "files" if earlier == "files" else f"the results of `{earlier}`"
+        print(f"formation simulate: replaced {what} in {out}/", file=sys.stderr)
     stopped = [(v, r.stop) for v, r in runs.items() if r.stop]
     for v, stop in stopped:
         print(
@@ -225,10 +264,10 @@ def run(args: argparse.Namespace) -> int:
             f"log kept up to there in {out}/",
             file=sys.stderr,
         )
-    if any(r.interrupted for r in runs.values()):
+    if stopped_by_user:
         print(
             f"formation simulate: interrupted; {args.out or 'the output folder'} is left as it "
-            f"was, the periods run are in {out}/",
+            f"was, the periods run are in {out}/ (no figures)",
             file=sys.stderr,
         )
         return 130

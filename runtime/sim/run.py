@@ -25,6 +25,7 @@ import numpy as np
 from runtime.log import SimulationLog
 from runtime.outcome import INTERRUPTED, Stop, stop_of
 from runtime.progress import Progress
+from runtime.scenario import Scenario
 from runtime.sim.plan import RunPlan
 from runtime.sim.recording import Recording
 from runtime.sim.registry import backend
@@ -39,6 +40,7 @@ class Run:
     log: SimulationLog
     stop: Stop | None
     seconds: float
+    settings: Scenario | None = None  # the scenario as run (its model included)
     #: What the robots ran on: "model" (eq. 1 or 3), "mujoco", or a plant's ``name``.
     plant: str = "model"
     #: The team's MJCF of a run on MuJoCo (:mod:`runtime.sim.plants.mjcf`), else None.
@@ -105,7 +107,7 @@ def execute(plan: RunPlan, progress: bool = True) -> Run:
         lost=sc.streams().lost_count(ending.done)[::every],
     )
     mjcf = getattr(plan.plant, "xml", None)
-    return Run(sc.name, plan.variant, log, stop, seconds, plan.plant_name, mjcf, rec.cost)
+    return Run(sc.name, plan.variant, log, stop, seconds, sc, plan.plant_name, mjcf, rec.cost)
 
 
 __all__ = ["Run", "execute", "sigint_flag"]

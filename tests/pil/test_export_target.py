@@ -71,7 +71,6 @@ def test_an_unknown_target_is_refused(tmp_path, capsys):
     assert not (tmp_path / "y").exists()
 
 
-@pytest.mark.slow
 def test_a_verified_target_export_boots_on_qemu(tmp_path):
     need(*TOOLS)
     res = ex.export_c(tmp_path / "fw", real="float", target="mps2-an386", verify=True)

@@ -127,6 +127,10 @@ def _digests(python: Path, cwd: Path, env: dict[str, str]) -> dict:
     return json.loads(out)
 
 
+#: What building the wheel printed (the ``installed`` fixture).
+BUILD_OUTPUT: list[str] = []
+
+
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory):
     """(venv python, its site-packages, the wheel) of this checkout, pip-installed."""
@@ -150,13 +154,12 @@ def installed(tmp_path_factory):
             ".hypothesis",
         ),
     )
-    subprocess.run(
+    build = subprocess.run(
         [
             sys.executable,
             "-m",
             "pip",
             "wheel",
-            "-q",
             "--no-deps",
             "--no-build-isolation",
             "-w",
@@ -166,7 +169,9 @@ def installed(tmp_path_factory):
         check=True,
         env=env,
         capture_output=True,
+        text=True,
     )
+    BUILD_OUTPUT.append(build.stdout + build.stderr)
     (wheel,) = (tmp / "dist").glob("formation_smc-*.whl")
     venv = tmp / "venv"
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
@@ -202,6 +207,15 @@ def installed(tmp_path_factory):
     return python, site, wheel
 
 
+def test_building_the_wheel_prints_no_setuptools_warning(installed):
+    """No deprecated license table, no data folder taken for an undeclared package."""
+    (output,) = BUILD_OUTPUT
+    assert "Successfully built formation-smc" in output or "Saved " in output, output[-2000:]
+    for word in ("Warning", "deprecated", "absent from the `packages`"):
+        assert word not in output, output[-4000:]
+
+
+@pytest.mark.timeout(600)  # its fixture builds and installs the wheel
 def test_the_wheel_holds_the_templates_the_generated_models_and_the_data(installed):
     _, _, wheel = installed
     names = set(zipfile.ZipFile(wheel).namelist())
@@ -213,6 +227,7 @@ def test_the_wheel_holds_the_templates_the_generated_models_and_the_data(install
     assert "runtime/generated/paper/casadi/G_inv.casadi" in names
 
 
+@pytest.mark.timeout(600)  # every command from the wheel, in subprocesses
 def test_every_command_runs_from_the_installed_wheel_in_any_folder(installed, tmp_path):
     python, site, _ = installed
     formation = python.parent / "formation"
