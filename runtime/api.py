@@ -206,6 +206,7 @@ def simulate_scenario(
     model_functions: ModelFunctions | None = None,
     log_every: int = 1,
     progress: bool = False,
+    plant: str | None = None,
 ) -> Run:
     """Simulate one scenario under one controller.
 
@@ -228,12 +229,16 @@ def simulate_scenario(
         Keep every k-th controller period in the log.
     progress : bool
         Print a progress bar on stderr.
+    plant : {"model", "mujoco"}, optional
+        The robots (default: the scenario's ``plant``): ``"model"``, eq. (3);
+        ``"mujoco"``, wheels, castors and contacts on MuJoCo (docs/physics.md; the Python
+        backend; the run's ``.mjcf`` is the team's MJCF, ``.cost`` where its time went).
 
     Returns
     -------
     Run
         ``.log`` (a :class:`SimulationLog`), ``.stop`` (None when it completed, else the
-        reason, time and follower), ``.seconds``.
+        reason, time and follower), ``.seconds``, ``.plant``.
 
     Examples
     --------
@@ -248,7 +253,7 @@ def simulate_scenario(
     """
     sc = _scenario_of(scenario)
     _warn_ignored(sc)
-    return _simulate_one(sc, controller, backend, model_functions, log_every, progress)
+    return _simulate_one(sc, controller, backend, model_functions, log_every, progress, plant)
 
 
 def _warn_ignored(sc: Scenario) -> None:
@@ -265,11 +270,18 @@ def _simulate_one(
     model_functions: ModelFunctions | None,
     log_every: int,
     progress: bool,
+    plant: str | None = None,
 ) -> Run:
     if model_functions is not None and backend != "python":
         raise FormationError("model_functions applies to the Python backend only")
     return simulate(
-        sc, controller, model_functions, progress=progress, backend=backend, log_every=log_every
+        sc,
+        controller,
+        model_functions,
+        progress=progress,
+        backend=backend,
+        log_every=log_every,
+        plant=plant,
     )
 
 

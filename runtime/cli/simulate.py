@@ -105,11 +105,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--plant",
-        choices=("model", "robotarium"),
-        default="model",
-        help="model: the model's own plant (default); robotarium: the Robotarium's "
-        "simulator (rps: its Euler step, clipping and checks), the scenario's experiment "
-        "as `formation export-robotarium` writes it, in a process of its own",
+        choices=("model", "mujoco", "robotarium"),
+        default=None,
+        help="model: the model's own plant (the default, unless the scenario's `plant` says "
+        "otherwise); mujoco: wheels, castors and contacts on MuJoCo ([plant.mujoco] "
+        "options; docs/physics.md), the team's MJCF written beside the logs; robotarium: "
+        "the Robotarium's simulator (rps: its Euler step, clipping and checks), the "
+        "scenario's experiment as `formation export-robotarium` writes it, in a process of "
+        "its own",
     )
     p.add_argument(
         "--barriers",
@@ -169,7 +172,7 @@ def _command(args: argparse.Namespace) -> str:
         parts.append("--animate")
     if args.bag:
         parts.append("--bag")
-    if args.plant != "model":
+    if args.plant is not None:
         parts += ["--plant", args.plant]
     if args.barriers:
         parts.append("--barriers")
@@ -216,6 +219,7 @@ def run(args: argparse.Namespace) -> int:
                     progress=not args.json,
                     backend=args.backend,
                     log_every=args.log_every,
+                    plant=args.plant,
                     target=args.target,
                     real=args.real,
                 )

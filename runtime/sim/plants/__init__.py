@@ -4,7 +4,9 @@ A plant replaces eq. (3)'s RK4 (:mod:`runtime.plant`) in a run: the Python backe
 (:mod:`runtime.sim.backends.python`) then calls the controllers' period step without the
 plant (:class:`runtime.sim.controller.TeamController`) and hands its inputs to the plant,
 one controller period ``T`` at a time. Modules ``runtime/sim/plants/<name>.py`` implement
-:class:`Plant`.
+:class:`Plant`: :mod:`.mujoco` (the team on MuJoCo: wheels, castors, contacts; its MJCF
+from :mod:`.mjcf`, its options :mod:`.options`) and :mod:`.robotarium` (the Robotarium's
+simulator).
 """
 
 from __future__ import annotations
