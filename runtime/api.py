@@ -252,7 +252,8 @@ def simulate_scenario(
     True
     """
     sc = _scenario_of(scenario)
-    _warn_ignored(sc)
+    if model_functions is None:  # the caller's functions need not be the scenario's model
+        _warn_ignored(sc)
     return _simulate_one(sc, controller, backend, model_functions, log_every, progress, plant)
 
 
@@ -318,7 +319,8 @@ def compare(
     (['ra-smc', 'smc'], True)
     """
     sc = _scenario_of(scenario)
-    _warn_ignored(sc)
+    if model_functions is None:  # the caller's functions need not be the scenario's model
+        _warn_ignored(sc)
     return {
         c: _simulate_one(sc, c, backend, model_functions, log_every, False) for c in controllers
     }

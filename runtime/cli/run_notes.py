@@ -30,7 +30,10 @@ def earlier_run(out: Path) -> str | None:
     try:
         doc = json.loads((out / MANIFEST_NAME).read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, ValueError):
-        return "files" if out.is_dir() and any(out.iterdir()) else None
+        try:
+            return "files" if out.is_dir() and any(out.iterdir()) else None
+        except OSError:  # a name the system refuses (too long): owned_dir says so
+            return None
     command = doc.get("command") if isinstance(doc, dict) else None
     return command if isinstance(command, str) else "files"
 

@@ -284,7 +284,12 @@ def with_overrides(
         if not 0 < dt < math.inf:
             raise FormationError(f"{prefix}dt must be a finite number > 0, got {dt}")
         ratio = scenario.controller_period / dt
-        if not ratio <= MAX_SUBSTEPS or abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        if not ratio <= MAX_SUBSTEPS:  # also a ratio that overflows to inf
+            raise FormationError(
+                f"{prefix}dt {dt}: gives {ratio:.3g} plant steps per controller period of "
+                f"{scenario.controller_period:g} s; at most {MAX_SUBSTEPS}"
+            )
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise FormationError(
                 f"{prefix}dt {dt}: the controller period {scenario.controller_period} s must "
                 "be a whole multiple of the plant step"

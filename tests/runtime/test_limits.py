@@ -128,7 +128,7 @@ def test_a_tiny_plant_step_is_one_line(tmp_path, capsys):
     line = _cli_error(
         ["simulate", str(path), "--no-figures", "--out", str(tmp_path / "out")], capsys
     )
-    assert "dt = 1e-300 s gives 1e+297 plant steps per controller period" in line
+    assert "key 'dt'" in line and "1e+297 plant steps per controller period" in line
     line = _cli_error(
         [
             "simulate",

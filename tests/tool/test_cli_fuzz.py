@@ -650,12 +650,13 @@ _MEMO: dict[tuple, object] = {}
 _real_run_check = derive.check.run_check
 
 
-def _memo_run_check(spec):  # noqa: ANN001, ANN202
-    """``run_check`` computed once per set of assumptions (it depends on nothing else);
-    the result carries the caller's spec (its name, text and file)."""
+def _memo_run_check(spec, **options):  # noqa: ANN001, ANN003, ANN202
+    """``run_check`` computed once per set of assumptions (it depends on nothing else; the
+    options only report progress); the result carries the caller's spec (its name, text
+    and file)."""
     key = (spec.scheme, spec.order, spec.castor_offset, spec.parameter_variation, spec.disturbance)
     if key not in _MEMO:
-        _MEMO[key] = _real_run_check(spec)
+        _MEMO[key] = _real_run_check(spec, **options)
     result = _MEMO[key]
     return replace(result, spec=spec, model=replace(result.model, spec=spec))
 

@@ -82,7 +82,7 @@ class Stub:
 
 
 _TYPEDEF = re.compile(r"typedef\s+(fmi[23]\w+)\s+(fmi[23]\w+)TYPE\s*\(([^;]*?)\)\s*;", re.S)
-_PARAM_NAME = re.compile(r"([A-Za-z_]\w*)\s*(\[[^\]]*\])?\s*$")
+_PARAM_NAME = re.compile(r"([A-Za-z_]\w*)\s*(\[[^\]]*\])?\s*\Z")
 
 
 def unsupported_functions(fmi: int, folder: Path, implemented: set[str]) -> list[Stub]:
