@@ -51,7 +51,7 @@ def simulate(
     progress: bool = True,
     backend: str = "python",
     log_every: int = 1,
-    plant: Plant | None = None,
+    plant: Plant | str | None = None,
     target: str | None = None,
     real: str | None = None,
 ) -> Run:
@@ -65,7 +65,9 @@ def simulate(
     ``mps2-an386``) and the plant on the host. ``log_every = k`` keeps every k-th
     period in the log (large teams); the stop checks still see every period.
     ``model`` runs the scenario on another l-psi model (e.g. ``"kinematic"``);
-    ``plant`` steps the team instead of eq. 3 (:class:`runtime.sim.plants.Plant`).
+    ``plant`` steps the team instead of eq. 3 (:class:`runtime.sim.plants.Plant`), or names
+    the plant (default: the scenario's ``plant``): ``"model"`` (eq. 1 or 3) or ``"mujoco"``
+    (the team on MuJoCo, :mod:`runtime.sim.plants.mujoco`; the Python backend).
     ``target`` and ``real`` choose the PIL backend's board (:mod:`runtime.pil.machines`,
     default ``mps2-an386``) and its controller's real type (default float).
     """

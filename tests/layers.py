@@ -37,7 +37,7 @@ LAYERS: tuple[Layer, ...] = (
     Layer("ccode", ("runtime.ccode.*",), ("base",), "C from CasADi Functions, the compiler"),
     Layer(
         "core",
-        ("runtime.*",),
+        ("runtime.*", "runtime.sim.plants.options"),
         ("base", "ccode"),
         "the paper's runtime: model functions, fuzzy, sliding mode, leader, plant, step",
     ),
@@ -57,6 +57,7 @@ LAYERS: tuple[Layer, ...] = (
             "runtime.long_horizon",
             "runtime.feedforward_report",
             "runtime.beyond_paper",
+            "runtime.physics_report",
             "runtime.bag.*",
         ),
         ("base", "ccode", "core", "fsmc", "backends"),
@@ -114,6 +115,7 @@ RESTRICTED: dict[str, tuple[str, ...]] = {
 #: third-party packages -> the only modules that may import them.
 ONLY_IN: dict[str, tuple[str, ...]] = {
     "jinja2": ("runtime.base.templating",),
+    "mujoco": ("runtime.sim.plants.mujoco",),
 }
 
 #: the top-level packages of the project.

@@ -53,6 +53,12 @@ def _campaign() -> ModuleType:
     return campaign
 
 
+def _export_mjcf() -> ModuleType:
+    from runtime.cli import export_mjcf
+
+    return export_mjcf
+
+
 def _export_c() -> ModuleType:
     from runtime.cli import export_c
 
@@ -97,6 +103,7 @@ COMMANDS: dict[str, tuple[Callable[[], ModuleType], str]] = {
     "simulate": (_simulate, "simulate a scenario with one or all controllers"),
     "reproduce": (_reproduce, "audit + the paper's four scenarios + report"),
     "export-c": (_export_c, "export the follower controller as embedded C"),
+    "export-mjcf": (_export_mjcf, "write a scenario's team as MuJoCo MJCF"),
     "export-fmu": (_export_fmu, "export the controller or a plant as an FMI co-simulation FMU"),
     "bag": (_bag, "write a ROS 2 bag (MCAP) and a Foxglove layout of runs written"),
     "export-py": (_export_py, "export the follower controller as a NumPy-only Python module"),

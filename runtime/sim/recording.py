@@ -39,6 +39,9 @@ class Recording:
         self.every = every
         self.bar = bar
         self.poll: Callable[[], bool] = lambda: False
+        #: A backend's split of its wall time [s] (``plant_s``, ``controller_s``,
+        #: ``overhead_s``, ``total_s``), where it measures one.
+        self.cost: dict[str, float] | None = None
 
     def keep(self, rows: dict[str, np.ndarray], first: int, count: int) -> None:
         """Copy periods ``first .. first + count - 1`` of ``rows`` into the (decimated) log."""

@@ -41,6 +41,12 @@ class Run:
     stop: Stop | None
     seconds: float
     settings: Scenario | None = None  # the scenario as run (its model included)
+    #: What the robots ran on: "model" (eq. 1 or 3), "mujoco", or a plant's ``name``.
+    plant: str = "model"
+    #: The team's MJCF of a run on MuJoCo (:mod:`runtime.sim.plants.mjcf`), else None.
+    mjcf: str | None = None
+    #: Where a run with a plant outside CasADi spent its time (:class:`Recording` ``cost``).
+    cost: dict | None = None
 
     @property
     def completed(self) -> bool:
@@ -100,7 +106,8 @@ def execute(plan: RunPlan, progress: bool = True) -> Run:
         delta=plan.delta,
         lost=sc.streams().lost_count(ending.done)[::every],
     )
-    return Run(sc.name, plan.variant, log, stop, seconds, sc)
+    mjcf = getattr(plan.plant, "xml", None)
+    return Run(sc.name, plan.variant, log, stop, seconds, sc, plan.plant_name, mjcf, rec.cost)
 
 
 __all__ = ["Run", "execute", "sigint_flag"]
