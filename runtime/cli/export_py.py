@@ -26,6 +26,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="scenario whose gains, memberships, period and radius are baked in "
         "(default: line-circle, ll-triangle for an l-l model)",
     )
+    add_output_arguments(p)
+
+
+def add_output_arguments(p: argparse.ArgumentParser) -> None:
+    """``--out DIR`` (required), ``--force`` and ``--json`` of an export command."""
     p.add_argument(
         "--out",
         type=Path,

@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 import shlex
-from pathlib import Path
 
 from runtime.base.paths import display_path
+from runtime.cli.export_py import add_output_arguments
 from runtime.export.robotarium import export_robotarium
 
 
@@ -20,21 +20,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "e.g. robotarium-line-circle",
     )
     p.add_argument(
-        "--out",
-        type=Path,
-        required=True,
-        metavar="DIR",
-        help="output folder: new, empty or an earlier export (replaced as a whole)",
-    )
-    p.add_argument(
         "--barriers",
         action="store_true",
         help="turn the Robotarium's barrier certificates on by default in main.py",
     )
-    p.add_argument(
-        "--force", action="store_true", help="replace --out even when it holds foreign files"
-    )
-    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    add_output_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:
