@@ -21,9 +21,48 @@ literal standing alone (``-0.5``, ``1.2e-3``, ``57``); digits inside a word (``x
 ``eq7``, ``l-psi``), inside inline code (`` `--duration 40` ``) and in HTML comments are
 not numbers of the block.
 
-Exit status 0 when every block matches, 1 when one does not (each mismatch is one line:
-the file, the line, the number expected from the doc and the number printed nearest to
-it), 2 for a malformed block.
+A range ``LOW - HIGH`` (or ``LOW–HIGH``) of a block, e.g. a timing over several runs,
+counts as one number: it matches a printed number within ``[LOW, HIGH]`` widened by
+``tol``.
+
+**The rule: which numbers of docs/ and README.md must be in a block.** Every number the
+tool or a measurement produces (a result: an error, a time, a count, a ratio, a size) is
+inside a docs-check block whose command prints it. A measured timing is in a ``slow``
+block with ``tol=0.5`` (timings vary by a factor on a shared machine), or better, its
+command prints the ratio or the bound the text claims and the block states that. A
+chaotic quantity (a long-horizon stop time) is reported over draws (median and range over
+at least 10 seeds). The numbers that are not results need no block:
+
+1. code: fenced or indented code blocks and inline code (commands, options, file
+   contents, program text: what the reader types); an output excerpt is a result;
+2. HTML comments, link targets and URLs, headings, the markers of ordered lists;
+3. labels: the numbers after ``eq.``, ``Eq.``, ``eqs.``, ``Fig.``, ``§``, ``Remark``,
+   ``Table``, ``Section``, ``Theorem``, ``Lemma``, ``Assumption``, ``step``, ``issue``,
+   ``#``, ``order``, ``row``, ``column``, reference brackets ``[11]``, and robot names
+   (``robot 2``, ``followers 2 and 3``),
+   lists and ranges of them included (``eq. (4)–(6)``, ``Fig. 5-12``);
+4. versions and dates: after ``Python``, ``QEMU``, ``FMI``, ``ROS``, ``Debian``, ``Linux``,
+   ``glibc``, ``MISRA C:``, ``version``; ISO dates and clock times;
+5. inputs: a number the user or the paper gives the tool rather than one it computes (a
+   scenario's parameter, a gain, a tolerance a test asserts, an exit status, a hardware
+   fact of a board), either inside a region::
+
+       <!-- docs-inputs: REASON -->
+       ... text whose numbers are inputs ...
+       <!-- /docs-inputs -->
+
+   (REASON says what they are), or matching one of the phrases of ``INPUT_PHRASES`` below
+   (inputs recurring across the docs: the paper's 1 ms period and 20 s horizon, a 2-core
+   machine, exit statuses, the 95 % level of an interval).
+
+Any other number is a *stray*. ``--strays`` lists them (file, line, number and the line's
+text); ``check`` fails on a file with more strays than its allowance in ``PENDING`` (the
+numbers of older docs still to be put in blocks: an allowance only ever goes down, and a
+file not listed has none).
+
+Exit status 0 when every block matches and no file exceeds its allowance, 1 when one does
+not (each problem is one line: the file, the line, the number expected from the doc and
+the number printed nearest to it), 2 for a malformed block.
 """
 
 from __future__ import annotations
@@ -47,7 +86,53 @@ _OPEN = re.compile(r"<!--\s*docs-check(?P<opts>(?:\s+[^:\s]+)*)\s*:\s*(?P<cmd>.*
 _CLOSE = re.compile(r"<!--\s*/docs-check\s*-->")
 _NUMBER = re.compile(r"(?<![\w.\-])-?(?:\d+(?:\.\d+)?|\.\d+)(?:[eE][-+]?\d+)?(?![\w])(?!\.\d)")
 _COMMENT = re.compile(r"<!--.*?-->", re.S)
-_CODE = re.compile(r"`[^`\n]*`")
+_CODE = re.compile(r"`[^`\n]*(?:\n[^`\n]+)?`")
+_RANGE = re.compile(
+    r"(?<![\w.\-])(?P<low>-?\d+(?:\.\d+)?(?:[eE][-+]?\d+)?)\s*(?:-|–|to)\s*"
+    r"(?P<high>\d+(?:\.\d+)?(?:[eE][-+]?\d+)?)(?![\w])(?!\.\d)"
+)
+
+# The rule's exemptions (module docstring): what is blanked before strays are counted.
+_REGION = re.compile(r"<!--\s*docs-(?P<kind>check|inputs)\b.*?<!--\s*/docs-(?P=kind)\s*-->", re.S)
+_FENCE = re.compile(r"^ *(```|~~~).*?^ *\1", re.S | re.M)
+_INDENTED = re.compile(r"(?:^[ \t]*\n)((?:(?: {4}|\t).*\n|[ \t]*\n)+)", re.M)
+_LINK = re.compile(r"\]\([^)]*\)|<?https?://[^\s>]+>?|\[\d+(?:\s*[,–-]\s*\d+)*\]")
+_HEADING = re.compile(r"^#+ .*$|^\s*\d+[.)](?=\s)", re.M)
+_DATE = re.compile(r"\b\d{4}-\d{2}-\d{2}\b|\b\d{1,2}:\d{2}(?::\d{2})?\b")
+_LABEL_NUM = r"\(?-?(?:\d+(?:\.\d+)*|\.\d+)[a-z]?\)?"
+_LABEL = re.compile(
+    r"(?<![\w-])(?:eqs?\.|Eqs?\.|[Ee]quations?|Figs?\.|Figures?|§|Remarks?|Tables?|"
+    r"Sections?|Theorems?|Lemmas?|Assumptions?|[Ss]teps?|[Ii]ssues?|#|[Rr]obots?|"
+    r"[Ff]ollowers?|[Oo]rders?|[Rr]ows?|[Cc]olumns?|"
+    r"Python|QEMU|FMI|ROS|Debian|Linux|glibc|MISRA C:|[Vv]ersion)"
+    rf"\s*{_LABEL_NUM}(?:\s*(?:–|—|-|,|and|or|to|&|/)\s*{_LABEL_NUM})*"
+)
+# Inputs recurring across the docs (rule 5): each phrase is a regular expression.
+INPUT_PHRASES = (
+    r"\b1 ms\b",  # the paper's control period (§4)
+    r"\b1 kHz\b",  # the same as a rate
+    r"\b20 s\b",  # the paper's horizon (§4)
+    r"\b2[ -](?:cores?|vCPUs)\b",  # the machine the budget is set for
+    r"\bexits? (?:status )?\d+\b|\bexit (?:code|status) \d+\b|\brc \d+\b",
+    r"\b95 %",  # the level of every interval
+)
+_INPUT = re.compile("|".join(f"(?:{p})" for p in INPUT_PHRASES))
+# Numbers outside blocks that older docs still hold (rule above): the allowance of each
+# file, which only ever goes down as they are put in blocks.
+PENDING: dict[str, int] = {
+    "docs/ARCHITECTURE.md": 14,
+    "docs/adaptation.md": 238,
+    "docs/benchmarks.md": 1033,
+    "docs/feedforward.md": 102,
+    "docs/fmi.md": 13,
+    "docs/fuzzing.md": 79,
+    "docs/models.md": 17,
+    "docs/physics.md": 22,
+    "docs/pil.md": 214,
+    "docs/reliability.md": 37,
+    "docs/robotarium.md": 35,
+    "docs/targets.md": 54,
+}
 
 
 class BlockError(ValueError):
@@ -61,6 +146,7 @@ class Number:
     value: float
     text: str
     line: int
+    high: float | None = None  # the upper end of a range ``LOW - HIGH`` (``ranges`` blocks)
 
     @property
     def half_unit(self) -> float:
@@ -80,20 +166,75 @@ class Block:
     slow: bool
     timeout: float
     numbers: tuple[Number, ...]
+    ranges: bool = False
 
 
-def numbers_of(text: str, first_line: int = 1) -> list[Number]:
-    """The numbers of ``text`` (module docstring), with their lines."""
-    blanked = _COMMENT.sub(lambda m: re.sub(r"[^\n]", " ", m.group()), text)
-    blanked = _CODE.sub(lambda m: " " * len(m.group()), blanked)
-    return [
-        Number(float(m.group()), m.group(), first_line + blanked.count("\n", 0, m.start()))
+def _blank(m: re.Match[str]) -> str:
+    return re.sub(r"[^\n]", " ", m.group())
+
+
+def numbers_of(text: str, first_line: int = 1, *, ranges: bool = False) -> list[Number]:
+    """The numbers of ``text`` (module docstring), with their lines; with ``ranges``, a
+    range ``LOW - HIGH`` is one number."""
+    blanked = _COMMENT.sub(_blank, text)
+    blanked = _CODE.sub(_blank, blanked)
+    found: list[tuple[int, Number]] = []
+    if ranges:
+        for m in _RANGE.finditer(blanked):
+            line = first_line + blanked.count("\n", 0, m.start())
+            low, high = float(m.group("low")), float(m.group("high"))
+            found.append((m.start(), Number(low, m.group("low"), line, high)))
+        blanked = _RANGE.sub(_blank, blanked)
+    found += [
+        (
+            m.start(),
+            Number(float(m.group()), m.group(), first_line + blanked.count("\n", 0, m.start())),
+        )
         for m in _NUMBER.finditer(blanked)
     ]
+    return [n for _, n in sorted(found, key=lambda pair: pair[0])]
 
 
-def _options(raw: str, where: str) -> tuple[float, bool, float | None]:
-    tol, slow, timeout = DEFAULT_TOL, False, None
+def strays_of(text: str) -> list[Number]:
+    """The numbers of a Markdown text that the rule (module docstring) wants in a block
+    but that are in none."""
+    for rx in (_REGION, _FENCE, _COMMENT, _INDENTED, _CODE, _LINK, _HEADING, _DATE, _LABEL):
+        text = rx.sub(_blank, text)
+    text = _INPUT.sub(_blank, text)
+    return numbers_of(text)
+
+
+def stray_problems(files: list[Path]) -> tuple[list[str], list[str]]:
+    """(problems, listing): a problem for each file with more strays than its allowance
+    (``PENDING``), and one listing line per stray."""
+    problems: list[str] = []
+    listing: list[str] = []
+    for path in files:
+        text = path.read_text(encoding="utf-8")
+        found = strays_of(text)
+        name = path.relative_to(ROOT).as_posix() if path.is_relative_to(ROOT) else str(path)
+        lines = text.splitlines()
+        listing += [f"{name}:{n.line}: {n.text}: {lines[n.line - 1].strip()[:120]}" for n in found]
+        allowed = PENDING.get(name, 0)
+        if len(found) > allowed:
+            first = found[allowed] if allowed == 0 else found[0]
+            problems.append(
+                f"{name}:{first.line}: {len(found)} number(s) outside any docs-check block "
+                f"(allowed {allowed}; the first: {first.text}); put each in a block whose "
+                "command prints it, or in a docs-inputs region if it is an input "
+                "(tests/docs_check.py --strays lists them)"
+            )
+        elif len(found) < allowed:
+            problems.append(
+                f"{name}: {len(found)} number(s) outside any docs-check block, fewer than its "
+                f"allowance {allowed}: lower PENDING[{name!r}] in tests/docs_check.py to "
+                f"{len(found)}"
+            )
+    return problems, listing
+
+
+def _options(raw: str, where: str) -> tuple[float, bool, float | None, bool]:
+    tol, slow, timeout, ranges = DEFAULT_TOL, False, None, False
     for word in raw.split():
         key, _, value = word.partition("=")
         try:
@@ -101,16 +242,16 @@ def _options(raw: str, where: str) -> tuple[float, bool, float | None]:
                 tol = float(value)
             elif key == "timeout" and value:
                 timeout = float(value)
-            elif key == "slow" and not value:
-                slow = True
+            elif key in ("slow", "ranges") and not value:
+                slow, ranges = slow or key == "slow", ranges or key == "ranges"
             else:
                 raise ValueError(word)
         except ValueError:
-            msg = f"{where}: unknown option {word!r} (tol=REL, slow, timeout=S)"
+            msg = f"{where}: unknown option {word!r} (tol=REL, slow, ranges, timeout=S)"
             raise BlockError(msg) from None
         if not (math.isfinite(tol) and tol >= 0):
             raise BlockError(f"{where}: tol must be a finite number >= 0, got {value}")
-    return tol, slow, timeout
+    return tol, slow, timeout, ranges
 
 
 def blocks_of(path: Path) -> list[Block]:
@@ -137,7 +278,7 @@ def blocks_of(path: Path) -> list[Block]:
         command = m.group("cmd").strip()
         if not command:
             raise BlockError(f"{where}: the block names no command")
-        tol, slow, timeout = _options(m.group("opts"), where)
+        tol, slow, timeout, ranges = _options(m.group("opts"), where)
         body = text[m.end() : end.start()]
         first = line + text.count("\n", m.start(), m.end())
         out.append(
@@ -148,7 +289,8 @@ def blocks_of(path: Path) -> list[Block]:
                 tol,
                 slow,
                 timeout if timeout is not None else (SLOW_TIMEOUT if slow else FAST_TIMEOUT),
-                tuple(numbers_of(body, first)),
+                tuple(numbers_of(body, first, ranges=ranges)),
+                ranges,
             )  # fmt: skip
         )
         pos = end.end()
@@ -158,6 +300,9 @@ def matches(doc: Number, printed: float, tol: float) -> bool:
     """Whether the doc's number is the printed one (module docstring)."""
     if math.isnan(printed):
         return False
+    if doc.high is not None:
+        low, high = sorted((doc.value, doc.high))
+        return low - tol * abs(low) <= printed <= high + tol * abs(high)
     diff = abs(doc.value - printed)
     return diff <= tol * max(abs(doc.value), abs(printed)) or diff <= doc.half_unit * (1 + 1e-9)
 
@@ -176,9 +321,10 @@ def compare(block: Block, printed: list[float]) -> list[str]:
         rest = printed[at:] or printed
         nearest = min(rest, key=lambda v: abs(v - number.value)) if rest else None
         shown = "nothing" if nearest is None else f"{nearest:.6g}"
+        expected = number.text if number.high is None else f"{number.text} - {number.high:g}"
         problems.append(
             f"{block.path.relative_to(ROOT) if block.path.is_relative_to(ROOT) else block.path}:"
-            f"{number.line}: expected {number.text} (the doc), printed {shown} nearest "
+            f"{number.line}: expected {expected} (the doc), printed {shown} nearest "
             f"(tol {block.tol:g}; command of line {block.line}: {block.command})"
         )
     return problems
@@ -239,9 +385,19 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--slow", action="store_true", help="also run the blocks marked slow")
     parser.add_argument("--list", action="store_true", help="list the blocks, run nothing")
+    parser.add_argument(
+        "--strays",
+        action="store_true",
+        help="list the numbers outside any block (the rule of tests/docs_check.py), run nothing",
+    )
     args = parser.parse_args(argv)
     try:
         files = markdown_files(args.files or list(DEFAULT_FILES))
+        stray, listing = stray_problems(files)
+        if args.strays:
+            print("\n".join(listing + stray))
+            print(f"docs-check: {len(listing)} numbers outside blocks, {len(stray)} files over")
+            return 1 if stray else 0
         if args.list:
             for path in files:
                 for b in blocks_of(path):
@@ -249,6 +405,7 @@ def main(argv: list[str] | None = None) -> int:
                     print(f"{path}:{b.line}: {len(b.numbers)} numbers{flag}: {b.command}")
             return 0
         ran, problems = check(files, slow=args.slow)
+        problems += stray
     except (BlockError, OSError) as exc:
         print(f"docs-check: error: {exc}", file=sys.stderr)
         return 2

@@ -10,7 +10,16 @@ import pytest
 
 from runtime.base.paths import REPO_ROOT
 from tests import docs_check
-from tests.docs_check import BlockError, blocks_of, check, markdown_files, numbers_of
+from tests.docs_check import (
+    PENDING,
+    BlockError,
+    blocks_of,
+    check,
+    markdown_files,
+    numbers_of,
+    stray_problems,
+    strays_of,
+)
 
 DOC = """# Notes
 
@@ -86,3 +95,52 @@ def test_a_deliberately_changed_number_of_a_shipped_doc_fails(tmp_path) -> None:
 def test_the_slow_blocks_of_the_docs_hold() -> None:
     ran, problems = check(markdown_files(list(docs_check.DEFAULT_FILES)), slow=True, quiet=True)
     assert problems == []
+
+
+STRAYS = """# 3. Results
+
+Eq. (4)–(6), Fig. 5-12, §4.1, Remark 4, follower 3, robots 2 and 3, order 1, ref. [11],
+Python 3.11, QEMU 7.2, 2026-12-23 at 15:10, a 1 ms period over 20 s, exits 2, 95 %:
+none of these is a result. `--duration 40` is code.
+
+    formation simulate line-circle --duration 5
+
+<!-- docs-inputs: the gains the example sets -->
+The example sets kappa = 15 and eta = 0.5.
+<!-- /docs-inputs -->
+
+<!-- docs-check: printf '0.018\\n' -->
+RMS 0.018 m.
+<!-- /docs-check -->
+
+The RMS is 0.018 m and the run takes 8.7 s.
+"""
+
+
+def test_the_rule_exempts_labels_code_and_inputs_and_reports_the_results(tmp_path) -> None:
+    assert [n.text for n in strays_of(STRAYS)] == ["0.018", "8.7"]
+    doc = tmp_path / "results.md"
+    doc.write_text(STRAYS)
+    problems, listing = stray_problems([doc])
+    assert len(listing) == 2 and listing[0].endswith("The RMS is 0.018 m and the run takes 8.7 s.")
+    assert (
+        len(problems) == 1 and "2 number(s) outside any docs-check block (allowed 0" in problems[0]
+    )
+    doc.write_text(STRAYS.replace("0.018 m and the run takes 8.7 s", "as the block says"))
+    assert stray_problems([doc])[0] == []
+    assert docs_check.main(["--strays", str(doc)]) == 0
+
+
+def test_a_range_of_a_ranges_block_is_one_number() -> None:
+    doc = next(iter(numbers_of("142 - 155 us and 1.9–2.0", ranges=True)))
+    assert (doc.value, doc.high) == (142.0, 155.0)
+    assert docs_check.matches(doc, 150.0, 0.0) and not docs_check.matches(doc, 160.0, 0.0)
+    assert docs_check.matches(doc, 160.0, 0.5)
+    assert [n.text for n in numbers_of("142 - 155 us")] == ["142", "155"]
+
+
+def test_no_doc_holds_more_numbers_outside_blocks_than_its_allowance() -> None:
+    """The tree's docs follow the rule: a new number outside a block fails here."""
+    problems, _ = stray_problems(markdown_files(list(docs_check.DEFAULT_FILES)))
+    assert problems == []
+    assert all(count > 0 for count in PENDING.values())
