@@ -11,14 +11,15 @@ task per draw that still misses a row
 one row per controller with the error; so is a run that raised (the worker's row). When
 every row is there (one per run of the plan, checked: two runs with one run key are
 refused before anything runs), the folder receives ``runs.parquet``, ``summary.json``
-(:mod:`runtime.campaign.summary`), ``report.html`` (:mod:`runtime.campaign.report`),
+(:mod:`runtime.campaign.summary`; strict JSON: a non-finite number is ``null``, named in
+its ``non_finite`` section, :mod:`runtime.base.strict_json`), ``report.html``
+(:mod:`runtime.campaign.report`),
 the scenario file of each worst draw under ``worst/`` and a copy of the campaign file,
 and the journal is removed.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import threading
@@ -30,6 +31,7 @@ from pathlib import Path
 
 from runtime.base.errors import FormationError
 from runtime.base.owned_dir import owned_dir
+from runtime.base.strict_json import dumps, strict_document
 from runtime.campaign.cluster import START_SECONDS, connect
 from runtime.campaign.plan import Draw, code_fingerprint, draws
 from runtime.campaign.progress import CampaignProgress
@@ -58,17 +60,6 @@ class Progressed:
     reused: int = 0
     seconds: float = 0.0
     workers: int = 0
-
-
-def jsonable(value: object) -> object:
-    """``value`` with every non-finite float as None (summary.json is strict JSON)."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [jsonable(v) for v in value]
-    return value
 
 
 def _tasks(
@@ -372,7 +363,7 @@ def run_campaign(
             row["success"] = succeeded(row, campaign.success)
         write_parquet(ordered, staging / RUNS)
         done.seconds = time.perf_counter() - start
-        summary = jsonable(
+        summary = strict_document(
             summarise(
                 campaign,
                 ordered,
@@ -387,8 +378,7 @@ def run_campaign(
                 },
             )
         )
-        assert isinstance(summary, dict)
-        (staging / SUMMARY).write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+        (staging / SUMMARY).write_text(dumps(summary, indent=2, sort_keys=True) + "\n")
         (staging / "campaign.toml").write_text(campaign.text or "")
         preload.join(timeout=REPORT_IMPORT_SECONDS)
         from runtime.campaign.report import write_report

@@ -119,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
         )
         return 130
     if args.json:
-        print(json.dumps(summary, indent=2, sort_keys=True))
+        print(json.dumps(summary, indent=2, sort_keys=True, allow_nan=False))
     else:
         rate = summary.get("runs_per_second")
         print(

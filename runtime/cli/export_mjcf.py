@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 from pathlib import Path
 
 from runtime.base.errors import FormationError
@@ -65,6 +66,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(
             f"{display_path(out)}: the team of {scenario.name} (Delta of seed "
-            f"{scenario.delta.seed}); open it with python -m mujoco.viewer --mjcf={out}"
+            f"{scenario.delta.seed}); open it with "
+            f"{shlex.join(['python', '-m', 'mujoco.viewer', f'--mjcf={out}'])}"
         )
     return 0

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import shlex
 import sys
 import time
 from pathlib import Path
@@ -138,7 +139,7 @@ def _is_shipped(spec: ModelSpec) -> bool:
             f"derive/models/{spec.name}.toml but differs from it, and generating it would "
             f"overwrite generated/{spec.name}/: give it a name of its own (its `name` key), "
             f"or write it elsewhere with --out DIR and use it as --model DIR; "
-            f"`formation simulate SCENARIO --model {src}` also uses it as it is"
+            f"`formation simulate SCENARIO --model {shlex.quote(src)}` also uses it as it is"
         )
     return False
 

@@ -23,12 +23,15 @@ one line saying what.
 
 from __future__ import annotations
 
+import shlex
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
+from runtime.base.paths import display_path
 from runtime.fsmc.codes import CODE
 from runtime.fsmc.defaults import controller_defaults
 from runtime.fsmc.model import ControllerModel
@@ -38,7 +41,7 @@ from runtime.pil import protocol
 from runtime.pil.firmware import Firmware, built_firmware
 from runtime.pil.machines import DEFAULT, MACHINES
 from runtime.pil.target import REPLY_TIMEOUT, LinkError, Target, qemu_command
-from runtime.scenario import Scenario
+from runtime.scenario import SCENARIO_DIR, Scenario
 from runtime.sim.plan import RunPlan
 from runtime.sim.recording import Ending, Recording
 from runtime.sliding_mode import VARIANTS, nominal_d_function
@@ -67,6 +70,18 @@ class Link:
         return Target(cmd, f"the PIL target (QEMU {board})", self.timeout, fmt)
 
 
+def rerun_command(scenario: Scenario, target: str, real: str) -> str:
+    """The ``formation simulate`` command the firmware records as its maker, each word
+    shell-quoted: the scenario by its shipped name, or by its file when it is not the
+    shipped one of that name."""
+    shipped = SCENARIO_DIR / f"{scenario.name}.toml"
+    source = Path(scenario.source) if scenario.source else shipped
+    same = source.exists() and shipped.exists() and source.resolve() == shipped.resolve()
+    named = scenario.name if same or not scenario.source else display_path(source)
+    words = ["formation", "simulate", named, "--backend", "pil", "--target", target]
+    return shlex.join([*words, "--real", real])
+
+
 def firmware_for(
     scenario: Scenario, funcs: ModelFunctions, target: str = DEFAULT, real: str = "float"
 ) -> Firmware:
@@ -77,7 +92,7 @@ def firmware_for(
             funcs.name, funcs.relative_state, funcs.G_inv, nominal_d_function(funcs.uncertainty_d)
         ),
         controller_defaults(scenario),
-        f"formation simulate {scenario.name} --backend pil --target {target} --real {real}",
+        rerun_command(scenario, target, real),
         target,
         real,
     )

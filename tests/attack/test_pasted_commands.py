@@ -8,6 +8,7 @@ import shlex
 import subprocess
 from pathlib import Path
 
+from runtime.base.paths import REPO_ROOT
 from runtime.campaign.plan import draws
 from runtime.campaign.report import write_worst
 from runtime.campaign.spec import load_campaign
@@ -74,3 +75,42 @@ def test_a_generated_folders_recorded_command_is_quoted(tmp_path) -> None:
     model = str(tmp_path / "my model; touch PWNED.toml")
     line = generate_command(model, "float")
     assert _pasted(tmp_path, line) == ["formation", "generate", "--model", model, "--real", "float"]
+
+
+def test_the_pil_firmwares_recorded_command_is_quoted(tmp_path) -> None:
+    """The firmware's files name the command that made them: a scenario file of the
+    user's is named by its path, quoted; a shipped one by its name."""
+    from runtime.pil.backend import rerun_command
+    from runtime.scenario import load_scenario
+    from tests.attack._helpers import SCENARIO
+
+    shipped = rerun_command(load_scenario("line-circle"), "mps2-an386", "float")
+    assert (
+        shipped == "formation simulate line-circle --backend pil --target mps2-an386 --real float"
+    )
+    mine = write(tmp_path / "my $(touch PWNED) runs" / "line-circle.toml", SCENARIO.read_text())
+    line = rerun_command(load_scenario(str(mine)), "mps2-an386", "double")
+    words = _pasted(tmp_path, line)
+    assert words == [
+        "formation", "simulate", str(mine), "--backend", "pil", "--target", "mps2-an386",
+        "--real", "double",
+    ]  # fmt: skip
+
+
+def test_the_viewer_line_of_export_mjcf_and_generates_refusal_are_quoted(tmp_path, capsys) -> None:
+    from tests.attack._helpers import cli, one_line
+
+    folder = tmp_path / "my `touch PWNED` scenes"
+    folder.mkdir()
+    rc, out, _ = cli(capsys, "export-mjcf", "line-circle", "--out", folder / "t.xml")
+    assert rc == 0
+    line = out.strip().split("open it with ", 1)[1]
+    assert _pasted(tmp_path, line) == ["python", "-m", "mujoco.viewer", f"--mjcf={folder}/t.xml"]
+    model = write(
+        folder / "paper.toml", (REPO_ROOT / "derive/models/paper.toml").read_text() + "#\n"
+    )
+    rc, _, err = cli(capsys, "generate", "--model", model)
+    assert rc == 2
+    text = one_line(err)  # ...; `formation simulate SCENARIO --model PATH` also uses it ...
+    line = text[text.index("`formation simulate") + 1 : text.rindex("` also uses it")]
+    assert _pasted(tmp_path, line) == ["formation", "simulate", "SCENARIO", "--model", str(model)]

@@ -7,6 +7,7 @@ so a cluster's start dominates; one module-scoped 2-worker cluster serves most t
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -165,6 +166,13 @@ def test_a_raising_run_is_a_failed_row(client, tmp_path):
         assert "FormationError" in r["error"] and "plant steps per controller period" in r["error"]
         assert not r["completed"] and not r["success"] and r["rms_l"] is None
     assert all(r["error"] is None for r in rows if r["point"] == 0)
+    # no run of point 1 completed: its quantiles are null with a reason, never NaN
+    text = (out / "summary.json").read_text()
+    doc = json.loads(text, parse_constant=lambda name: pytest.fail(f"{name} in summary.json"))
+    reasons = doc["non_finite"]["values"]
+    assert reasons and set(reasons.values()) == {"nan"}
+    assert all(key.startswith("points[1].") for key in reasons), reasons
+    assert summary["non_finite"] == doc["non_finite"]
 
 
 def _dies_on_draw_one(task: Task) -> list[dict]:
