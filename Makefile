@@ -8,7 +8,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= results
 
-.PHONY: demo test test-fast lint format bench generate check clean help toolchains docs-check docs-check-fast
+.PHONY: demo test test-fast lint static format bench generate check clean help toolchains docs-check docs-check-fast
 
 # Cross toolchains and checkers for the embedded-C tests (tool:Debian package), installed
 # with apt-get when missing and possible (root); otherwise those tests are skipped.
@@ -50,11 +50,17 @@ demo: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check .
 
-test: $(STAMP) toolchains
+# The toolchains' installation (apt-get: about 300 MB of packages, mostly unpacking) runs
+# beside the venv's installation and the static checks, which do not need them; the tests
+# start when both are done.
+test:
+	@$(MAKE) --no-print-directory -j2 toolchains static
+	$(BIN)/python -m pytest -n auto -m "not slow"
+
+static: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
-	$(BIN)/python -m pytest -n auto -m "not slow"
 
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -n auto -m "not slow" -x
@@ -62,13 +68,18 @@ test-fast: $(STAMP)
 format: $(STAMP)
 	$(BIN)/ruff format .
 
+# dpkg without an fsync per file, and without the packages' documentation and man pages
+APT_FAST = -o Dpkg::Use-Pty=0 -o Dpkg::Options::=--force-unsafe-io \
+  -o 'Dpkg::Options::=--path-exclude=/usr/share/doc/*' -o 'Dpkg::Options::=--path-exclude=/usr/share/man/*'
+
 toolchains:
 	@missing=""; for pair in $(TOOLCHAIN_PKGS); do tool=$${pair%%:*}; pkg=$${pair#*:}; \
 	  command -v $$tool >/dev/null 2>&1 || missing="$$missing $$pkg"; done; \
 	if [ -z "$$missing" ]; then echo "toolchains: all present"; exit 0; fi; \
 	echo "toolchains: installing$$missing"; \
 	if command -v apt-get >/dev/null 2>&1 && [ "$$(id -u)" = 0 ]; then \
-	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $$missing) \
+	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+	    $(APT_FAST) $$missing) \
 	  || echo "toolchains: apt-get failed; the cross-toolchain tests will be skipped"; \
 	else echo "toolchains: need root and apt-get; the cross-toolchain tests will be skipped"; fi
 
