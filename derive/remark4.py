@@ -24,7 +24,7 @@ Heron's identity
 
 (also proved) says when a desired pair ``(l_ik^d, l_jk^d)`` is regular: exactly when the
 strict triangle inequality ``|l_ik^d - l_jk^d| < l_ij < l_ik^d + l_jk^d`` holds. The
-runtime stops a run when ``|sin gamma_k|`` falls below a bound (``runtime/ll_scheme.py``).
+runtime stops a run when ``|sin gamma_k|`` falls below a bound (``runtime/control/ll_scheme.py``).
 """
 
 from __future__ import annotations
@@ -144,7 +144,7 @@ def analyse(model: FormationModel) -> Remark4:
                 )
             conditions.append(
                 "a simulation stops where |sin gamma_k| falls below its bound "
-                "(runtime/ll_scheme.py, SIN_GAMMA_MIN)"
+                "(runtime/control/ll_scheme.py, SIN_GAMMA_MIN)"
             )
             conditions.append("the paper's det(G) = r/l_ik does not apply to the l-l scheme")
     return Remark4(

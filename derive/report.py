@@ -1,6 +1,6 @@
 """The derivation report ``generated/<model>/REPORT.md`` (deterministic).
 
-Python decides every value; ``templates/REPORT.md.jinja`` only lays it out.
+Python decides every value; ``templates/derive/REPORT.md.jinja`` only lays it out.
 """
 
 from __future__ import annotations
@@ -102,7 +102,7 @@ def report_text(result: CheckResult) -> str:
         for c in result.initial_states
     ]
     return render(
-        "REPORT.md.jinja",
+        "derive/REPORT.md.jinja",
         generator="formation check",
         model_file=Path(spec.source).name,
         name=spec.name,

@@ -31,20 +31,20 @@ from runtime.base.owned_dir import owned_dir
 from runtime.campaign.execute import run_campaign as _run_campaign
 from runtime.campaign.spec import Campaign
 from runtime.campaign.spec import load_campaign as _load_campaign
-from runtime.conditions import ignored_by_model
+from runtime.control.sliding_mode import VARIANTS
 from runtime.export.export import ExportResult
 from runtime.export.export import export_c as _export_c
-from runtime.log import SimulationLog
-from runtime.metrics import metrics_table
-from runtime.model_facts import model_facts
-from runtime.model_functions import ModelFunctions
-from runtime.model_functions import load_model_functions as _load_model_functions
-from runtime.results import write_results
-from runtime.scenario import Scenario
-from runtime.scenario import load_scenario as _load_scenario
-from runtime.scenario import scenario_names as _scenario_names
-from runtime.simulate import BACKENDS, Run, simulate, with_overrides
-from runtime.sliding_mode import VARIANTS
+from runtime.model.facts import model_facts
+from runtime.model.functions import ModelFunctions
+from runtime.model.functions import load_model_functions as _load_model_functions
+from runtime.results.metrics import metrics_table
+from runtime.results.write import write_results
+from runtime.scenario.conditions import ignored_by_model
+from runtime.scenario.spec import Scenario
+from runtime.scenario.spec import load_scenario as _load_scenario
+from runtime.scenario.spec import scenario_names as _scenario_names
+from runtime.sim.simulate import BACKENDS, Run, simulate, with_overrides
+from runtime.team.log import SimulationLog
 
 __all__ = [
     "BACKENDS",
@@ -259,7 +259,7 @@ def simulate_scenario(
 
 def _warn_ignored(sc: Scenario) -> None:
     """A :class:`UserWarning` for each scenario value the model ignores
-    (:func:`runtime.conditions.ignored_by_model`)."""
+    (:func:`runtime.scenario.conditions.ignored_by_model`)."""
     for message in ignored_by_model(sc, model_facts(sc.model, sc.radius)):
         warnings.warn(message, UserWarning, stacklevel=3)
 
@@ -481,7 +481,7 @@ def plot(
     ...     [p.name for p in rt.plot(runs, d)][:2]
     ['line-circle_trajectory.png', 'line-circle_formation_shape.png']
     """
-    from runtime import figures  # matplotlib, only when drawing
+    from runtime.results import figures  # matplotlib, only when drawing
 
     logs = _logs(runs)
     name = prefix or next(iter(logs.values())).scenario
@@ -523,7 +523,7 @@ def animate(
     ...     p.read_bytes()[:6]
     b'GIF89a'
     """
-    from runtime.animation import write_animation  # matplotlib, only when drawing
+    from runtime.results.animation import write_animation  # matplotlib, only when drawing
 
     log = run.log if isinstance(run, Run) else run
     return write_animation(log, Path(path), fps=fps, max_frames=max_frames)

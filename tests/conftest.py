@@ -25,9 +25,9 @@ from derive.check import CheckResult, check_model
 from derive.formation import FormationModel, derive
 from derive.model_file import load_model
 from derive.remark4 import Remark4, analyse
-from runtime.model_functions import ModelFunctions, load_model_functions
-from runtime.scenario import load_scenario
-from runtime.simulate import Run, simulate, with_overrides
+from runtime.model.functions import ModelFunctions, load_model_functions
+from runtime.scenario.spec import load_scenario
+from runtime.sim.simulate import Run, simulate, with_overrides
 
 MODELS = ("paper", "l-l", "kinematic")
 

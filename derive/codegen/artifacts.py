@@ -40,11 +40,11 @@ __all__ = ["write_artifacts"]
 
 # file in c/ (MODEL stands for the model prefix) -> (template, comment style of its banner)
 _C_TEMPLATES = {
-    "MODEL.h": ("formation_MODEL.h.jinja", "c"),
-    "MODEL.c": ("formation_MODEL.c.jinja", "c"),
-    "selftest.c": ("selftest.c.jinja", "c"),
-    "Makefile": ("Makefile.jinja", "hash"),
-    "CMakeLists.txt": ("CMakeLists.txt.jinja", "hash"),
+    "MODEL.h": ("derive/formation_MODEL.h.jinja", "c"),
+    "MODEL.c": ("derive/formation_MODEL.c.jinja", "c"),
+    "selftest.c": ("derive/selftest.c.jinja", "c"),
+    "Makefile": ("derive/Makefile.jinja", "hash"),
+    "CMakeLists.txt": ("derive/CMakeLists.txt.jinja", "hash"),
 }
 
 
@@ -169,8 +169,8 @@ def _fill(
     for pattern, (template, style) in _C_TEMPLATES.items():
         text = render(template, banner=banner(style, source, template_label(template)), **context)
         _write(tmp / "c" / pattern.replace("MODEL", names.prefix), text)
-    api_banner = banner("markdown", source, template_label("API.md.jinja"))
-    _write(tmp / "API.md", render("API.md.jinja", banner=api_banner, **context))
+    api_banner = banner("markdown", source, template_label("derive/API.md.jinja"))
+    _write(tmp / "API.md", render("derive/API.md.jinja", banner=api_banner, **context))
     for name, text in sorted(extra_files.items()):
         _write(tmp / name, text)
     manifest = manifest_text(

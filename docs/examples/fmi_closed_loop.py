@@ -145,9 +145,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--controller-variant", default="ra-smc")
     p.add_argument("--compare", action="store_true", help="compare with formation simulate")
     args = p.parse_args(argv)
-    from runtime.scenario import load_scenario
-    from runtime.simulate import simulate, with_overrides
-    from runtime.sliding_mode import VARIANTS
+    from runtime.control.sliding_mode import VARIANTS
+    from runtime.scenario.spec import load_scenario
+    from runtime.sim.simulate import simulate, with_overrides
 
     sc = with_overrides(load_scenario(args.scenario), duration=args.duration)
     ids = sc.robot_ids

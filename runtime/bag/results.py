@@ -17,7 +17,7 @@ from pathlib import Path
 from runtime.bag.layout import foxglove_layout
 from runtime.bag.writer import ROSBAGS_REQUIREMENT, write_bag
 from runtime.base.errors import FormationError
-from runtime.log import SimulationLog
+from runtime.team.log import SimulationLog
 
 BAG_REQUIREMENT = ROSBAGS_REQUIREMENT
 LAYOUT = "foxglove-layout.json"

@@ -27,7 +27,7 @@ import numpy as np
 
 from runtime.base.angles import wrap_angle
 from runtime.base.errors import FormationError
-from runtime.log import SimulationLog
+from runtime.team.log import SimulationLog
 
 #: The pinned rosbags (runtime dependency of the bags).
 ROSBAGS_REQUIREMENT = "rosbags==0.11.9"

@@ -13,8 +13,8 @@ Two layouts hold the same data:
 
 The installed package is read-only. What a user generates goes to user folders: a
 model file given by path is generated into ``$FORMATION_CACHE/models/<key>/``
-(:func:`user_cache_dir`; ``runtime/model_ref.py``), beside the C backend's compiled
-libraries (``runtime/c_backend.py``); ``$FORMATION_DATA/generated/<model>/`` (default
+(:func:`user_cache_dir`; ``runtime/model/reference.py``), beside the C backend's compiled
+libraries (``runtime/sim/csim.py``); ``$FORMATION_DATA/generated/<model>/`` (default
 ``$XDG_DATA_HOME/formation-smc``, i.e. ``~/.local/share/formation-smc``) is where
 :func:`model_dir` also looks for a model by name.
 """
@@ -77,7 +77,7 @@ def display_path(path: str | Path) -> str:
 
 def project_files(pattern: str) -> list[Path]:
     """The installed files matching a project-relative glob (``runtime/fsmc/*.py``,
-    ``templates/csim_driver.c.jinja``), sorted; the first part names a folder of
+    ``templates/csim/driver.c.jinja``), sorted; the first part names a folder of
     :data:`_NAMED`."""
     head, _, rest = pattern.partition("/")
     roots = dict(_NAMED)

@@ -6,7 +6,7 @@ errors name them: ``duration``, ``disturbance.follower.amplitude``,
 ``communication.delay``. :func:`set_key` writes a value into the parsed TOML dictionary
 of the scenario file, making the tables on the way (``[communication]`` need not be in
 the file); :func:`check_keys` proves every key and value against the scenario's own
-validation (:func:`runtime.scenario.parse_scenario`), so a key exists exactly when the
+validation (:func:`runtime.scenario.spec.parse_scenario`), so a key exists exactly when the
 scenario accepts it: nothing here lists the scenario's keys, and a table the scenario
 gains is variable with no change here. A key the scenario refuses is one
 :class:`~runtime.base.errors.InputFileError` naming the campaign file, the campaign's
@@ -22,7 +22,7 @@ from collections.abc import Iterable, Mapping
 from runtime.base.errors import FormationError, InputFileError
 from runtime.base.paths import display_path
 from runtime.campaign.toml_text import dumps
-from runtime.scenario import Scenario, parse_scenario
+from runtime.scenario.spec import Scenario, parse_scenario
 
 _PART = re.compile(r"([A-Za-z0-9_-]+)((?:\[\d+\])*)")
 _INDEX = re.compile(r"\[(\d+)\]")

@@ -10,7 +10,7 @@ sequence): it depends on ``(seed, g, d)`` only, never on the worker or on the or
 which runs end, so a campaign gives the same rows on 1, 2 or 50 workers. From it:
 
 - the run's ``seed`` (:func:`run_seed`), the scenario's ``delta.seed``: eq. (30) draws
-  each robot's ``Delta`` from ``(seed, robot number)`` (:mod:`runtime.disturbances`), so
+  each robot's ``Delta`` from ``(seed, robot number)`` (:mod:`runtime.scenario.disturbances`), so
   ``formation simulate <scenario> --seed <seed>`` re-draws the same ``Delta``. It is
   ``(a * (g * 2^31 + d) + b) mod 2^63``, ``a`` odd and ``b`` drawn from
   ``SeedSequence(seed)``: a one-to-one map of ``(g, d)``, so two draws of a campaign
@@ -49,9 +49,15 @@ CODE_FILES = (
     "runtime/*.py",
     "runtime/base/*.py",
     "runtime/ccode/*.py",
+    "runtime/model/*.py",
+    "runtime/control/*.py",
+    "runtime/scenario/*.py",
+    "runtime/team/*.py",
+    "runtime/sim/**/*.py",
+    "runtime/results/metrics.py",
     "runtime/fsmc/*.py",
     "runtime/campaign/worker.py",
-    "templates/*.jinja",
+    "templates/**/*.jinja",
     "generated/*/manifest.json",
 )
 

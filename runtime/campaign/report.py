@@ -25,7 +25,7 @@ from matplotlib.figure import Figure
 from runtime.campaign.plan import Draw, grid_points, point_label
 from runtime.campaign.spec import Campaign
 from runtime.campaign.summary import score, succeeded, wilson
-from runtime.figures import CONTROLLER_COLOURS, CONTROLLER_LABELS
+from runtime.results.figures import CONTROLLER_COLOURS, CONTROLLER_LABELS
 
 WORST_DIR = "worst"
 

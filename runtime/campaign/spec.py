@@ -4,7 +4,7 @@ Layout (``runtime/campaigns/robustness.toml`` is a complete example)::
 
     name = "robustness"                 # default: the file's stem
     scenario = "line-circle"            # a shipped name, or a path (relative to this file)
-    controllers = ["ra-smc", "smc"]     # variants of runtime.sliding_mode.VARIANTS
+    controllers = ["ra-smc", "smc"]     # variants of runtime.control.sliding_mode.VARIANTS
     draws = 200                         # Monte Carlo draws per grid point
     seed = 0                            # the campaign's root seed
     duration = 20.0                     # optional: the scenario's duration [s]
@@ -45,8 +45,8 @@ campaign is loaded, with two names of the campaign's own:
   ``(-angle, angle)`` in theta [rad].
 
 Success. A run holds the formation when it completed (no stop of
-:mod:`runtime.outcome`, no error) and, for each bound of ``[success]``, its worst
-follower's metric of :func:`runtime.metrics.follower_metrics` is at most the bound. The
+:mod:`runtime.team.stops`, no error) and, for each bound of ``[success]``, its worst
+follower's metric of :func:`runtime.results.metrics.follower_metrics` is at most the bound. The
 defaults: over the second half of the run, ``|l - l^d| <= 0.02 m`` and
 ``|psi - psi^d| <= 0.1 rad`` at every logged period (``peak_l``, ``peak_psi``).
 
@@ -68,11 +68,11 @@ from runtime.base.config import Table, describe, read_toml
 from runtime.base.errors import InputFileError
 from runtime.base.paths import shipped_or_path
 from runtime.campaign.overrides import apply, check_keys, scenario_of
-from runtime.log import SimulationLog, row_buffers
-from runtime.metrics import follower_metrics
-from runtime.scenario import scenario_path
-from runtime.simulate import BACKENDS
-from runtime.sliding_mode import VARIANTS
+from runtime.control.sliding_mode import VARIANTS
+from runtime.results.metrics import follower_metrics
+from runtime.scenario.spec import scenario_path
+from runtime.sim.simulate import BACKENDS
+from runtime.team.log import SimulationLog, row_buffers
 
 #: Folder of the campaign files shipped with the runtime.
 CAMPAIGNS_DIR = paths.RUNTIME_DIR / "campaigns"
@@ -164,7 +164,7 @@ def campaign_path(name_or_path: str | Path) -> Path:
 
 
 def metric_names() -> tuple[str, ...]:
-    """The metrics of :func:`runtime.metrics.follower_metrics`, by name (from a log of two
+    """The metrics of :func:`runtime.results.metrics.follower_metrics`, by name (from a log of two
     samples at rest)."""
     log = SimulationLog.from_rows(
         row_buffers(2, 2, 1),

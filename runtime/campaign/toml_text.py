@@ -2,7 +2,7 @@
 
 A campaign changes a scenario as data (the parsed TOML dictionary of the scenario file,
 :mod:`runtime.campaign.overrides`) and hands each run the TOML text of the changed
-dictionary, which :func:`runtime.scenario.parse_scenario` validates as it validates any
+dictionary, which :func:`runtime.scenario.spec.parse_scenario` validates as it validates any
 scenario file; the same text is the scenario file written for a worst draw of the report.
 :func:`dumps` writes tables as ``[section]`` headers, arrays of tables as ``[[section]]``
 and tables inside arrays inline; floats by ``repr`` (which round-trips exactly through

@@ -1,14 +1,14 @@
 """What a Dask worker runs: one draw of a campaign under each of its controllers.
 
-:func:`run_draw` parses the draw's scenario text (:func:`runtime.scenario.parse_scenario`),
-simulates it once per controller (:func:`runtime.simulate.simulate`, the Python or the C
+:func:`run_draw` parses the draw's scenario text (:func:`runtime.scenario.spec.parse_scenario`),
+simulates it once per controller (:func:`runtime.sim.simulate.simulate`, the Python or the C
 backend) and returns one row per run: how the run ended, its wall time, the ``Delta`` of
-eq. (30) it drew and its metrics (:func:`runtime.metrics.follower_metrics`), each per
+eq. (30) it drew and its metrics (:func:`runtime.results.metrics.follower_metrics`), each per
 follower (``rms_l.f2``) and for the worst follower (``rms_l``, the largest over the
 followers). A run that raises is a row with its error, never an exception: the other
 controllers of the draw still run. The model's CasADi Functions are loaded once per
 worker process (:data:`_FUNCTIONS`); the C backend keeps its compiled library loaded per
-process (:mod:`runtime.c_backend`), one library for every draw of a campaign, built once
+process (:mod:`runtime.sim.csim`), one library for every draw of a campaign, built once
 beforehand by :func:`warm_c_library`.
 """
 
@@ -21,11 +21,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from runtime.metrics import follower_metrics
+from runtime.model.functions import ModelFunctions
 from runtime.model.loader import load_model
-from runtime.model_functions import ModelFunctions
-from runtime.scenario import Scenario, parse_scenario
-from runtime.simulate import simulate
+from runtime.results.metrics import follower_metrics
+from runtime.scenario.spec import Scenario, parse_scenario
+from runtime.sim.simulate import simulate
 
 _FUNCTIONS: dict[str, ModelFunctions] = {}
 #: Longest error text kept in a row.

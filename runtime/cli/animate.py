@@ -2,7 +2,7 @@
 ``formation simulate``), or of a scenario simulated on the spot.
 
 Robots with their headings, the formation links, trails and the time, in an overview and
-a close-up around the team's centre (:mod:`runtime.animation`); a long run is decimated to
+a close-up around the team's centre (:mod:`runtime.results.animation`); a long run is decimated to
 at most ``--max-frames`` frames, so the file's size stays bounded. The file is written
 beside itself and renamed into place; an existing file is replaced only with ``--force``.
 """
@@ -15,10 +15,10 @@ import os
 import secrets
 from pathlib import Path
 
-from runtime.animation import FORMATS, MAX_FRAMES, write_animation
 from runtime.base.errors import FormationError
-from runtime.log import SimulationLog
-from runtime.sliding_mode import VARIANTS
+from runtime.control.sliding_mode import VARIANTS
+from runtime.results.animation import FORMATS, MAX_FRAMES, write_animation
+from runtime.team.log import SimulationLog
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -72,8 +72,8 @@ def _log(args: argparse.Namespace) -> SimulationLog:
                 f"{src}: no log-{args.controller}.npz (a formation simulate folder?)"
             )
         return SimulationLog.from_npz(path)
-    from runtime.scenario import load_scenario
-    from runtime.simulate import simulate, with_overrides
+    from runtime.scenario.spec import load_scenario
+    from runtime.sim.simulate import simulate, with_overrides
 
     scenario = with_overrides(load_scenario(args.source), duration=args.duration)
     run = simulate(scenario, args.controller, progress=not args.json, backend=args.backend)

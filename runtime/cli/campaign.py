@@ -12,7 +12,7 @@ from runtime.base.errors import FormationError
 from runtime.campaign.execute import BATCH, REPORT, SUMMARY, run_campaign
 from runtime.campaign.spec import load_campaign
 from runtime.campaign.store import RUNS, journal_dir
-from runtime.figures import CONTROLLER_LABELS
+from runtime.results.figures import CONTROLLER_LABELS
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -10,8 +10,8 @@ from pathlib import Path
 from derive.check import run_check, summary_lines
 from derive.model_file import load_model
 from derive.report import report_text
+from runtime.base.progress import Steps
 from runtime.base.report_file import check_report_target, write_report
-from runtime.progress import Steps
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

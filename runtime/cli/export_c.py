@@ -11,9 +11,9 @@ from pathlib import Path
 from runtime.base.paths import display_path
 from runtime.cli.models import resolve
 from runtime.export import REALS, export_c
-from runtime.model_ref import shipped_models
+from runtime.model.reference import shipped_models
 from runtime.pil.firmware import TARGETS
-from runtime.scenario import load_scenario
+from runtime.scenario.spec import load_scenario
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

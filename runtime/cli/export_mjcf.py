@@ -8,8 +8,8 @@ from pathlib import Path
 
 from runtime.base.errors import FormationError
 from runtime.base.paths import display_path
-from runtime.scenario import load_scenario
-from runtime.simulate import with_overrides
+from runtime.scenario.spec import load_scenario
+from runtime.sim.simulate import with_overrides
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -37,8 +37,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from runtime.scenario.plant_options import OPTION_DOCS
     from runtime.sim.plants.mjcf import mujoco_options, team_mjcf
-    from runtime.sim.plants.options import OPTION_DOCS
 
     scenario = with_overrides(load_scenario(args.scenario), seed=args.seed)
     if args.options:

@@ -10,7 +10,7 @@ from pathlib import Path
 from runtime.base.paths import display_path
 from runtime.cli.models import resolve
 from runtime.export.py_export import export_py
-from runtime.scenario import load_scenario
+from runtime.scenario.spec import load_scenario
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -3,7 +3,7 @@
 Where it writes: ``--out DIR`` when given; a shipped model (``--model paper``, or its
 file ``derive/models/paper.toml``) writes its ``generated/<name>/``; any other model file
 is generated into the user cache entry that ``formation simulate --model FILE`` and
-``formation export-c --model FILE`` use (:mod:`runtime.model_ref`), never into the
+``formation export-c --model FILE`` use (:mod:`runtime.model.reference`), never into the
 package's ``generated/``. A model file named like a shipped model but with other
 contents is refused unless ``--out`` says where it goes.
 """
@@ -23,7 +23,7 @@ from runtime.base.errors import FormationError
 from runtime.base.paths import display_path, generate_target, generated_dir
 from runtime.ccode.reals import REALS
 from runtime.cli.models import resolve
-from runtime.model_ref import cache_entry, entry_problem
+from runtime.model.reference import cache_entry, entry_problem
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

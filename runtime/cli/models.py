@@ -1,4 +1,4 @@
-"""Models by name or by path for every command: :func:`runtime.model_ref.resolve_model`
+"""Models by name or by path for every command: :func:`runtime.model.reference.resolve_model`
 with the derivation as the builder of a model file's cache entry.
 
 The command line is the one place that may import both the runtime and :mod:`derive`
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from runtime.model_ref import ModelRef, resolve_model
+from runtime.model.reference import ModelRef, resolve_model
 
 __all__ = ["build_into", "resolve"]
 

@@ -10,11 +10,11 @@ from pathlib import Path
 
 from runtime.base import strict_json
 from runtime.base.owned_dir import owned_dir
-from runtime.progress import Steps
-from runtime.reproduce import PAPER_SCENARIOS, REPORT_SECTIONS, run_scenario
-from runtime.reproduce_report import LONG_HORIZON_DIR, build_report
-from runtime.scenario import load_scenario
-from runtime.simulate import check_resources, with_overrides
+from runtime.base.progress import Steps
+from runtime.report.reproduce import PAPER_SCENARIOS, REPORT_SECTIONS, run_scenario
+from runtime.report.reproduction import LONG_HORIZON_DIR, build_report
+from runtime.scenario.spec import load_scenario
+from runtime.sim.simulate import check_resources, with_overrides
 
 
 def run_audit(model: str = "paper", progress: bool = False) -> dict:
@@ -137,14 +137,14 @@ def _reproduce(args: argparse.Namespace, staging: Path) -> tuple[dict, list, lis
         for b in sec(staging, duration=args.duration, seed=args.seed, progress=progress)
     ]
     if args.physics:
-        from runtime.physics_report import physics_section
+        from runtime.report.physics import physics_section
 
         if progress:
             print("on a physics engine: the four scenarios on MuJoCo", file=sys.stderr)
         extra += physics_section(results, staging, progress=progress)
     long_runs = None
     if args.long_horizon:
-        from runtime.long_horizon import run_long_horizon
+        from runtime.report.long_horizon import run_long_horizon
 
         if progress:
             print("the long horizon: 1 h per run on the C backend", file=sys.stderr)

@@ -12,7 +12,7 @@ from runtime.base.errors import FormationError
 from runtime.base.owned_dir import owned_dir
 from runtime.base.paths import display_path
 from runtime.export.robotarium_run import run_in_own_process
-from runtime.scenario import load_scenario
+from runtime.scenario.spec import load_scenario
 
 #: The record's name in the output folder (that of the exported experiment's).
 RECORD = "formation_record.npz"

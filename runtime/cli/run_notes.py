@@ -1,5 +1,5 @@
 """What ``formation simulate`` says besides its results: the run's conditions in one line
-(:func:`runtime.conditions.summary_line`), a warning for each scenario value the model
+(:func:`runtime.scenario.conditions.summary_line`), a warning for each scenario value the model
 ignores, where the results go by default and what an earlier run left there.
 
 The default output folder is ``results/<stem>`` for a scenario file ``<stem>.toml`` (a
@@ -14,9 +14,9 @@ import sys
 from pathlib import Path
 
 from runtime.base.owned_dir import MANIFEST_NAME
-from runtime.conditions import ignored_by_model, summary_line
-from runtime.model_facts import ModelFacts
-from runtime.scenario import Scenario
+from runtime.model.facts import ModelFacts
+from runtime.scenario.conditions import ignored_by_model, summary_line
+from runtime.scenario.spec import Scenario
 
 
 def default_out(scenario: Scenario, model_name: str | None) -> Path:

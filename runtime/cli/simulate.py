@@ -15,16 +15,16 @@ from runtime.base.errors import FormationError
 from runtime.base.owned_dir import owned_dir, unowned_files
 from runtime.cli.models import resolve
 from runtime.cli.run_notes import default_out, earlier_run, say_conditions
-from runtime.metrics import METRIC_LABELS
-from runtime.model_facts import model_facts
-from runtime.model_ref import shipped_models
+from runtime.control.sliding_mode import VARIANTS
+from runtime.model.facts import model_facts
+from runtime.model.reference import shipped_models
 from runtime.pil.machines import DEFAULT as DEFAULT_TARGET
 from runtime.pil.machines import MACHINES
-from runtime.results import write_results
-from runtime.scenario import load_scenario
-from runtime.simulate import BACKENDS, Run, simulate, with_overrides
-from runtime.sliding_mode import VARIANTS
-from runtime.team import paper_functions
+from runtime.results.metrics import METRIC_LABELS
+from runtime.results.write import write_results
+from runtime.scenario.spec import load_scenario
+from runtime.sim.simulate import BACKENDS, Run, simulate, with_overrides
+from runtime.team.step import paper_functions
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

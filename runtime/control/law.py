@@ -3,13 +3,13 @@ generated functions (CasADi).
 
 Second order (accelerations in, eq. 3), the paper's law of eq. 16-21 on the outputs
 ``x = [x_1, x_2]`` of the scheme (l-psi: ``[l, psi]``; l-l: ``[l_ik, l_jk]``,
-:mod:`runtime.ll_scheme`):
+:mod:`runtime.control.ll_scheme`):
 
 - ``x_e = x - x^d`` (the psi entry wrapped to ``(-pi, pi]`` for l-psi, eq. 16 text; both
   entries distances for l-l), ``s = dx_e + lambda x_e`` (eq. 16),
   ``u = -G^{-1} [d_hat + lambda dx_e + kappa s + eta sw(s)]`` (eq. 19-20, constant
   ``x^d``), ``d_hat = Theta^T xi(a)`` (eq. 13) with ``a = [x_1, x_2', dx_1, dx_2]``
-  (``x_2'`` the psi input of :func:`runtime.fuzzy.fis_psi` for l-psi, ``x_2`` for l-l) and
+  (``x_2'`` the psi input of :func:`runtime.control.fuzzy.fis_psi` for l-psi, ``x_2`` for l-l) and
   the adaptive law of eq. 21 on ``s``.
 
 First order (velocities in, eq. 1; docs/kinematic.md), either scheme:
@@ -23,7 +23,7 @@ First order (velocities in, eq. 1; docs/kinematic.md), either scheme:
 (``ra-smc-sat``); ``smc`` has ``d_hat = 0`` and no adaptation; ``ra-smc-ff`` adds the
 nominal ``d_0`` (the model's ``d`` at ``Delta = 0``, ``pi = 0``: ``sum_m L_m u_m + F``,
 ``F = 0`` at order 1; :func:`nominal_d_of`) to the FIS output. ``d_hat`` and
-``Theta_{n+1}`` come from :func:`runtime.compensator.fuzzy_compensation`, in the order of
+``Theta_{n+1}`` come from :func:`runtime.control.compensator.fuzzy_compensation`, in the order of
 operations of the exported C, so the C backend gives the same bits.
 
 One signature, whatever the scheme and order: ``(Q_ref[3 x n], dQ_ref[3 x n], q_k, dq_k,
@@ -40,19 +40,19 @@ from typing import Protocol
 
 import casadi as ca
 
-from runtime import fuzzy
 from runtime.base.angles import Symbolic, wrap_angle_mx
-from runtime.compensator import AdaptationGains, fuzzy_compensation
-from runtime.model_functions import SchemeFunctions
+from runtime.control import fuzzy
+from runtime.control.compensator import AdaptationGains, fuzzy_compensation
+from runtime.model.functions import SchemeFunctions
 
-#: The variants this law implements (the names of :data:`runtime.sliding_mode.VARIANTS`).
+#: The variants this law implements (the names of :data:`runtime.control.sliding_mode.VARIANTS`).
 LAW_VARIANTS: tuple[str, ...] = ("ra-smc", "smc", "ra-smc-sat", "ra-smc-ff")
 IN = ["Q_ref", "dQ_ref", "q_k", "dq_k", "x_d", "Theta", "r", "U_ref"]
 OUT = ["u", "s", "d_hat", "Theta_next", "x"]
 
 
 class LawGains(AdaptationGains, Protocol):
-    """The gains and variant of the law (:class:`runtime.sliding_mode.ControllerConfig`)."""
+    """The gains and variant of the law (:class:`runtime.control.sliding_mode.ControllerConfig`)."""
 
     @property
     def variant(self) -> str: ...

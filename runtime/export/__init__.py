@@ -4,8 +4,9 @@
 ``generated/<model>/``: the leader-relative state (eq. 4-6), ``G^{-1}`` (eq. 7) and the
 nominal ``d_0 = L u_i + F`` of eq. (8) (``ra-smc-ff``, from the leader's input
 ``leader_input`` of ``fsmc_step``) as CasADi-generated C, and the controller of
-:mod:`runtime.sliding_mode` and
-:mod:`runtime.fuzzy` rendered from ``templates/fsmc_*.jinja``:
+:mod:`runtime.control.sliding_mode` and
+:mod:`runtime.control.fuzzy` rendered from
+``templates/fsmc/`` and ``templates/export_c/``:
 
 - fuzzy basis ``xi`` (eq. 11-12): the per-input max-shifted softmax of the
   Gaussian exponents, and the Kronecker product ``head`` of all but the last
@@ -20,9 +21,9 @@ nominal ``d_0 = L u_i + F`` of eq. (8) (``ra-smc-ff``, from the leader's input
   ``Theta_{n+1}[k K + j][q] = Theta_n[k K + j][q] + head[k] (n_4[j] (T s_q / Gamma_q))``.
 
 Every sum runs in ascending index, in the order of the runtime's CasADi step
-(:func:`runtime.sliding_mode.controller_step_function`), so the double build
+(:func:`runtime.control.sliding_mode.controller_step_function`), so the double build
 computes the Python backend's numbers bit for bit (the C simulation backend,
-:mod:`runtime.c_backend`, runs this very controller); the golden vectors are that
+:mod:`runtime.sim.csim`, runs this very controller); the golden vectors are that
 step's numbers (tested to 1e-9 in double, to the documented tolerance in float).
 
 One module per concept:
@@ -39,7 +40,7 @@ One module per concept:
   come from;
 - :mod:`~runtime.export.replay`: the text I/O of ``fsmc_replay``;
 - :mod:`~runtime.fsmc.struct_sizes`: the ``sizeof`` of the public structs;
-- :mod:`~runtime.export.render`: the files, from ``templates/fsmc_*.jinja``;
+- :mod:`~runtime.export.render`: the files, from ``templates/fsmc/`` and ``templates/export_c/``;
 - :mod:`~runtime.export.export`: :func:`export_c`, writing them into a folder;
 - :mod:`~runtime.export.build`: the export's Makefile, the Cortex-M4F flags,
   section sizes.

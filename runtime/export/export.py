@@ -25,12 +25,12 @@ from runtime.fsmc.defaults import ControllerDefaults, controller_defaults
 from runtime.fsmc.model import ControllerModel, load_controller_model
 from runtime.fsmc.scheme_model import load_scheme_controller_model
 from runtime.fsmc.struct_sizes import struct_sizes
+from runtime.model.facts import facts_of, source_sha256
+from runtime.model.functions import SchemeFunctions
 from runtime.model.loader import load_model
-from runtime.model_facts import facts_of, source_sha256
-from runtime.model_functions import SchemeFunctions
-from runtime.model_ref import ModelRef, resolve_model
+from runtime.model.reference import ModelRef, resolve_model
 from runtime.pil.firmware import check_target, firmware_files, missing_tools
-from runtime.scenario import Scenario, load_scenario
+from runtime.scenario.spec import Scenario, load_scenario
 
 
 @dataclass(frozen=True)
@@ -63,10 +63,10 @@ def export_c(
     ``out_dir`` must be new, empty or the tool's own (its manifest lists every
     file, unchanged); ``force`` replaces it anyway.
 
-    ``scenario`` (a :class:`~runtime.scenario.Scenario`, a name or a path; default
+    ``scenario`` (a :class:`~runtime.scenario.spec.Scenario`, a name or a path; default
     ``line-circle``, ``ll-triangle`` for an l-l model) gives the defaults of
     ``fsmc_default_config``; ``model`` (a shipped name, a model file whose cache entry
-    exists, a generated folder: :func:`runtime.model_ref.resolve_model`) defaults to the
+    exists, a generated folder: :func:`runtime.model.reference.resolve_model`) defaults to the
     scenario's ``model`` and, when given, replaces it (the scenario's ``model_ll`` for an
     l-l model), as ``formation simulate --model`` does. Any scheme and order: an l-l or
     first-order model is exported through :mod:`runtime.fsmc.scheme_model`, its golden

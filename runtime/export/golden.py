@@ -17,16 +17,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from runtime import fuzzy
 from runtime.base.errors import FormationError
 from runtime.ccode.reals import SIGN_MARGIN
+from runtime.control import fuzzy
+from runtime.control.leader import Reference, reference_step_function
 from runtime.export.reference import fsmc_reference_step
 from runtime.export.scheme_reference import scheme_reference_step
 from runtime.fsmc.defaults import ControllerDefaults
 from runtime.fsmc.model import ControllerModel
 from runtime.fsmc.scheme_model import scheme_of
-from runtime.leader import Reference, reference_step_function
-from runtime.scenario import Scenario
+from runtime.scenario.spec import Scenario
 
 
 @dataclass(frozen=True)
@@ -58,7 +58,7 @@ def open_loop_inputs(scenario: Scenario, n_steps: int) -> GoldenInputs:
     """A smooth synthetic (leader, follower) pair, no feedback (:data:`GOLDEN_SOURCE`).
 
     The leader moves on the scenario's reference unicycle (line-circle: v = 0.5,
-    w = 1) as the simulator integrates it (:func:`runtime.leader.reference_step_function`,
+    w = 1) as the simulator integrates it (:func:`runtime.control.leader.reference_step_function`,
     one RK4 step of eq. 1 per period), its rates those of eq. (1). The follower is placed
     by the relative state it should show, ``l(t) = l^d + 0.12 + 0.06 sin(1.7 t + 0.2)``,
     ``psi(t) = psi^d + 0.5 cos(1.1 t)``, heading ``theta_1 + 0.3 sin(0.9 t + 0.4)``,
@@ -118,12 +118,12 @@ def _reference_poses(ref: Reference, T: float, n_steps: int) -> np.ndarray:
 
 
 def closed_loop_inputs(scenario: Scenario, n_steps: int, follower: int = 0) -> GoldenInputs:
-    """The states a closed-loop run of :func:`runtime.simulate.simulate` logged (the
+    """The states a closed-loop run of :func:`runtime.sim.simulate.simulate` logged (the
     scenario's variant, uncertainties and disturbances) for follower index ``follower``
     and its leader, ``n_steps`` controller periods. The logged states are the
     controller's inputs of each period: :func:`fsmc_reference_step` on them gives the
     simulator's logged ``u`` (tested)."""
-    from runtime.simulate import simulate, with_overrides  # the simulator only when asked
+    from runtime.sim.simulate import simulate, with_overrides  # the simulator only when asked
 
     T = float(scenario.controller_period)
     run = simulate(
@@ -154,7 +154,7 @@ def scheme_closed_loop_inputs(
     first follower of the model's scheme, ``n_steps`` controller periods. ``leader`` holds
     the reference robots' states one after the other, each (like ``follower``) the pose
     and, at order 2, the rates: the rows of ``fsmc_step``'s ``leader[]`` and ``follower[]``."""
-    from runtime.simulate import simulate, with_overrides  # the simulator only when asked
+    from runtime.sim.simulate import simulate, with_overrides  # the simulator only when asked
 
     sch = scheme_of(fns.relative_state)
     scheme = "l-l" if sch.ll else "l-psi"

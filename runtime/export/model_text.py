@@ -2,14 +2,14 @@
 
 A firmware engineer reads the export's README and ``fsmc_controller.h``, not the model
 file: they state the model's scheme, order, castor offset (eq. 4) and uncertainty
-structure (eq. 3), as :func:`runtime.model_facts.facts_of` reads them off the generated
+structure (eq. 3), as :func:`runtime.model.facts.facts_of` reads them off the generated
 functions, and which of them are baked into the generated C (a re-export changes them)
 and which are run-time configuration (``fsmc_config``).
 """
 
 from __future__ import annotations
 
-from runtime.model_facts import ModelFacts
+from runtime.model.facts import ModelFacts
 
 #: What each disturbance structure of eq. (3) means, in a sentence.
 DISTURBANCES = {

@@ -1,6 +1,6 @@
 """``formation export-py``: the follower controller as one Python module needing only NumPy.
 
-The module (``templates/fsmc_numpy.py.jinja``) holds the model's generated functions
+The module (``templates/export_py/fsmc_numpy.py.jinja``) holds the model's generated functions
 (``relative_state`` eq. 4-6, ``G_inv`` eq. 7, the nominal ``d_0`` of eq. 8) and the
 controller step of the Python backend (:func:`runtime.control.law.follower_step_function`:
 eq. 13, 16, 19-21, or the first-order law of docs/kinematic.md), each printed from its
@@ -25,15 +25,15 @@ from runtime.base.owned_dir import owned_dir
 from runtime.base.templating import render
 from runtime.ccode.casadi_c import CASADI_VERSION
 from runtime.control.law import follower_step_function
+from runtime.control.ll_scheme import SIN_GAMMA_MIN
 from runtime.export.py_printer import CONVERSIONS, HELPERS, python_function
 from runtime.fsmc.codes import CODE, STEP_CHECKS
 from runtime.fsmc.defaults import ControllerDefaults
 from runtime.fsmc.scheme_model import scheme_of
-from runtime.ll_scheme import SIN_GAMMA_MIN
-from runtime.model_functions import SchemeFunctions
-from runtime.model_ref import ModelRef
+from runtime.model.functions import SchemeFunctions
+from runtime.model.reference import ModelRef
 
-TEMPLATE = "fsmc_numpy.py.jinja"
+TEMPLATE = "export_py/fsmc_numpy.py.jinja"
 
 
 @dataclass(frozen=True)
@@ -134,7 +134,7 @@ def export_py(
     name = module_name(funcs.name)
     text = numpy_module_source(funcs, defaults, source=f"model {ref.label}", command=command)
     readme = render(
-        "fsmc_numpy_README.md.jinja",
+        "export_py/README.md.jinja",
         module=name,
         model=funcs.name,
         scenario=defaults.scenario.name,
@@ -142,7 +142,7 @@ def export_py(
         order=scheme_of(funcs.relative_state).order,
         command=command,
         banner=banner(
-            "markdown", f"model {ref.label}", template_label("fsmc_numpy_README.md.jinja")
+            "markdown", f"model {ref.label}", template_label("export_py/README.md.jinja")
         ),
     )
     files = {f"{name}.py": text, "README.md": readme}

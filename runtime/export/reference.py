@@ -2,10 +2,10 @@
 
 The checks of :data:`~runtime.fsmc.codes.STEP_CHECKS` in their order (those of the
 C arguments aside), then the product's controller step,
-:func:`runtime.sliding_mode.controller_step_function` (relative state eq. 4-6,
+:func:`runtime.control.sliding_mode.controller_step_function` (relative state eq. 4-6,
 ``G^{-1}`` eq. 7, sliding surface eq. 16, ``d_hat`` eq. 13, law eq. 20, adaptive
 law eq. 21), evaluated in double by CasADi: the Python simulation backend's step,
-whose every sum runs in the order of ``templates/fsmc_controller.c.jinja``.
+whose every sum runs in the order of ``templates/fsmc/controller.c.jinja``.
 """
 
 from __future__ import annotations
@@ -19,11 +19,11 @@ from functools import cached_property, lru_cache
 import casadi as ca
 import numpy as np
 
+from runtime.control.fuzzy import FuzzyConfig
+from runtime.control.sliding_mode import ControllerConfig, controller_step_function
 from runtime.fsmc.codes import CODE, STEP_CHECKS
 from runtime.fsmc.defaults import ControllerDefaults
 from runtime.fsmc.model import ControllerModel
-from runtime.fuzzy import FuzzyConfig
-from runtime.sliding_mode import ControllerConfig, controller_step_function
 
 
 @dataclass(frozen=True)
@@ -42,7 +42,7 @@ class StepResult:
 def step_function(
     fns: ControllerModel, cfg: ControllerConfig, fz: FuzzyConfig, period: float
 ) -> ca.Function:
-    """:func:`~runtime.sliding_mode.controller_step_function` of the model's functions."""
+    """:func:`~runtime.control.sliding_mode.controller_step_function` of the model's functions."""
     return controller_step_function(
         fns.relative_state, fns.G_inv, period, cfg, fz, nominal_d=fns.nominal_d
     )

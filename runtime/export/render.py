@@ -1,4 +1,4 @@
-"""The export's files, rendered from ``templates/fsmc_*.jinja``.
+"""The export's files, rendered from ``templates/fsmc/`` and ``templates/export_c/``.
 
 :func:`export_context` adds to the controller's context
 (:func:`runtime.fsmc.render.controller_context`) the golden vectors of the
@@ -29,7 +29,7 @@ from runtime.fsmc.model import (
 )
 from runtime.fsmc.render import FILES_TEMPLATES, controller_context
 from runtime.fsmc.scheme_model import scheme_castor_offset, scheme_of
-from runtime.model_facts import ModelFacts
+from runtime.model.facts import ModelFacts
 from runtime.pil.cost import CLOCKS_MHZ, MEASURED_INSNS, MEASURED_STACK_STEP
 from runtime.pil.firmware import MAX_FOLLOWERS
 from runtime.pil.machines import DEFAULT as DEFAULT_MACHINE

@@ -1,6 +1,6 @@
 """``formation export-robotarium``: a scenario as an experiment folder for the Robotarium.
 
-The folder holds ``main.py`` (``templates/robotarium_main.py.jinja``, against the
+The folder holds ``main.py`` (``templates/robotarium/main.py.jinja``, against the
 Robotarium's ``rps`` API), the controller module of the scenario's first-order model
 (:func:`runtime.export.py_export.numpy_module_source`: the law K1-K3 of docs/kinematic.md
 with the scenario's gains), ``formation_loop.py`` (a copy of
@@ -23,12 +23,12 @@ from runtime.export import robotarium_loop
 from runtime.export.py_export import module_name, numpy_module_source
 from runtime.export.robotarium_fit import RobotariumSetup, robotarium_setup
 from runtime.fsmc.defaults import controller_defaults
-from runtime.model_functions import SchemeFunctions, load_scheme_functions
-from runtime.model_ref import resolve_model
-from runtime.scenario import Scenario, load_scenario
+from runtime.model.functions import SchemeFunctions, load_scheme_functions
+from runtime.model.reference import resolve_model
+from runtime.scenario.spec import Scenario, load_scenario
 
-MAIN_TEMPLATE = "robotarium_main.py.jinja"
-README_TEMPLATE = "robotarium_README.md.jinja"
+MAIN_TEMPLATE = "robotarium/main.py.jinja"
+README_TEMPLATE = "robotarium/README.md.jinja"
 
 
 @dataclass(frozen=True)

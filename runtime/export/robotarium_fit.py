@@ -27,7 +27,7 @@ import numpy as np
 
 from runtime.base.errors import FormationError
 from runtime.export import robotarium_loop as lim
-from runtime.scenario import Scenario
+from runtime.scenario.spec import Scenario
 
 #: Formation spacing asked for, in robot diameters (centres; the collision is at 1).
 SPACING = 1.5

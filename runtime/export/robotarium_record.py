@@ -6,7 +6,7 @@ or in its simulator) or ``formation simulate --plant robotarium`` writes
 commands asked for and sent, the controllers' codes and the errors ``e_l = l - l^d``,
 ``e_psi = wrap(psi - psi^d)`` (eq. 4-6). :func:`compare_run` reads one, checks it is of
 the scenario, and computes the RMS of ``e_l`` and ``e_psi`` over the second half for the
-record and for the scenario's run in :func:`runtime.simulate.simulate` (the model's
+record and for the scenario's run in :func:`runtime.sim.simulate.simulate` (the model's
 plant, RK4 of eq. 1, with the scenario's Delta draws and disturbances).
 """
 
@@ -20,7 +20,7 @@ import numpy as np
 
 from runtime.base.angles import wrap_angle
 from runtime.base.errors import FormationError
-from runtime.scenario import Scenario, load_scenario
+from runtime.scenario.spec import Scenario, load_scenario
 
 #: The arrays a record must hold.
 RECORD_KEYS = ("t", "poses", "u_sent", "codes", "e_l", "e_psi", "desired")
@@ -73,7 +73,7 @@ def record_rms(rec: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
 
 def compare_run(path: Path, scenario: str | Path | Scenario) -> RunComparison:
     """The record at ``path`` beside the scenario's simulation (module docstring)."""
-    from runtime.simulate import simulate
+    from runtime.sim.simulate import simulate
 
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     rec = read_record(path)

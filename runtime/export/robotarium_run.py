@@ -30,7 +30,7 @@ class _CasadiController:
     """One follower's ``fsmc_step`` on CasADi (the Python backend's step), Theta held."""
 
     def __init__(self, defaults: Any, fns: Any) -> None:
-        from runtime import fuzzy
+        from runtime.control import fuzzy
 
         self.defaults, self.fns = defaults, fns
         self.theta = fuzzy.initial_theta(defaults.fuzzy)
@@ -163,7 +163,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def loop_scenario_name(scenario: str | Path) -> str:
-    from runtime.scenario import load_scenario
+    from runtime.scenario.spec import load_scenario
 
     return load_scenario(scenario).name
 

@@ -18,17 +18,17 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from runtime.control.fuzzy import FuzzyConfig
 from runtime.control.law import follower_step_function
+from runtime.control.ll_scheme import SIN_GAMMA_MIN
+from runtime.control.sliding_mode import ControllerConfig
 from runtime.export.reference import StepResult
 from runtime.fsmc.codes import CODE, STEP_CHECKS
 from runtime.fsmc.defaults import ControllerDefaults
 from runtime.fsmc.model import ControllerModel
 from runtime.fsmc.scheme_model import scheme_of
-from runtime.fuzzy import FuzzyConfig
-from runtime.ll_scheme import SIN_GAMMA_MIN
+from runtime.model.functions import SchemeFunctions
 from runtime.model.loader import load_model
-from runtime.model_functions import SchemeFunctions
-from runtime.sliding_mode import ControllerConfig
 
 
 @lru_cache(maxsize=16)

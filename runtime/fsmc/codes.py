@@ -19,16 +19,16 @@ values every step divides by or multiplies with a number that has lost its preci
   :func:`~runtime.export.reference.fsmc_reference_step` runs the checks in this order;
   a test reads the order back out of the rendered C;
 - :data:`SIM_CODES`: the codes of ``formation_sim_run``
-  (``templates/csim_driver.c.jinja``, the C simulation backend's loop) and what
-  :mod:`runtime.c_backend` makes of each: a stop of the run
-  (:mod:`runtime.outcome` kinds) or an error.
+  (``templates/csim/driver.c.jinja``, the C simulation backend's loop) and what
+  :mod:`runtime.sim.csim` makes of each: a stop of the run
+  (:mod:`runtime.team.stops` kinds) or an error.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from runtime.outcome import CLOSE, NONFINITE, SEEN_CLOSE, SINGULAR, SPEED
+from runtime.team.stops import CLOSE, NONFINITE, SEEN_CLOSE, SINGULAR, SPEED
 
 
 @dataclass(frozen=True)
@@ -169,7 +169,7 @@ INIT_CHECKS: tuple[Check, ...] = (
 @dataclass(frozen=True)
 class SimCode:
     """A return code of ``formation_sim_run``: C macro name, value, meaning, and either
-    the kind of stop it reports (``runtime.outcome``) or the error it is."""
+    the kind of stop it reports (``runtime.team.stops``) or the error it is."""
 
     name: str
     value: int

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from runtime import fuzzy
 from runtime.base.errors import FormationError
-from runtime.scenario import Scenario
-from runtime.sliding_mode import ControllerConfig
+from runtime.control import fuzzy
+from runtime.control.sliding_mode import ControllerConfig
+from runtime.scenario.spec import Scenario
 
 
 @dataclass(frozen=True)

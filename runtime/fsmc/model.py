@@ -3,9 +3,9 @@ and the nominal ``d_0 = L u_i + F`` of eq. (8) (``ra-smc-ff``).
 
 ``relative_state`` and ``G_inv`` are loaded from ``generated/<model>/casadi/*.casadi``
 with their signatures checked (the l-psi scheme of order 2); ``nominal_d`` is
-:func:`runtime.sliding_mode.nominal_d_function` of the generated ``uncertainty_d``.
+:func:`runtime.control.sliding_mode.nominal_d_function` of the generated ``uncertainty_d``.
 They are evaluated in Python by :func:`~runtime.export.reference.fsmc_reference_step`,
-and exported as C. Not through :mod:`runtime.model_functions`: that loader needs the
+and exported as C. Not through :mod:`runtime.model.functions`: that loader needs the
 simulator's functions (``robot_dynamics`` too) with exact output names and words its
 errors for the simulator; the export needs these three only.
 
@@ -35,9 +35,9 @@ from runtime.base.names import c_identifier
 from runtime.base.paths import display_path
 from runtime.ccode.casadi_c import CASADI_VERSION, casadi_c_sources
 from runtime.ccode.context import ModelNames
-from runtime.model_functions import SchemeFunctions
-from runtime.model_ref import ModelRef, resolve_model
-from runtime.sliding_mode import nominal_d_function
+from runtime.control.sliding_mode import nominal_d_function
+from runtime.model.functions import SchemeFunctions
+from runtime.model.reference import ModelRef, resolve_model
 
 #: Inputs of ``relative_state`` and ``G_inv``, in order: name -> length.
 MODEL_INPUTS = (("q_i", 3), ("dq_i", 3), ("q_k", 3), ("dq_k", 3), ("r", 1))
@@ -73,7 +73,7 @@ class ExportNames(ModelNames):
 class ControllerModel:
     """The model functions the controller calls: two generated ones, loaded from
     ``generated/<model>/``, and ``nominal_d`` (eq. 8 at Delta = 0, pi = 0) built from a
-    third (:func:`runtime.sliding_mode.nominal_d_function`). ``scheme_functions`` is the
+    third (:func:`runtime.control.sliding_mode.nominal_d_function`). ``scheme_functions`` is the
     whole model for the l-l scheme and first-order models
     (:func:`runtime.fsmc.scheme_model.load_scheme_controller_model`), None for the paper's."""
 
@@ -119,7 +119,7 @@ def _model_args(leader: np.ndarray, follower: np.ndarray, r: float) -> list[np.n
 
 def load_controller_model(model: str | Path | ModelRef) -> ControllerModel:
     """``relative_state``, ``G_inv`` and ``uncertainty_d`` of the model's ``casadi/``
-    (``model``: anything :func:`runtime.model_ref.resolve_model` takes), signatures
+    (``model``: anything :func:`runtime.model.reference.resolve_model` takes), signatures
     checked; ``nominal_d`` built from the last.
 
     The controller needs the l-psi scheme of order 2: both functions of

@@ -1,4 +1,4 @@
-"""The controller's C, rendered from ``templates/fsmc_controller.{h,c}.jinja``.
+"""The controller's C, rendered from ``templates/fsmc/controller.{h,c}.jinja``.
 
 :func:`controller_context` decides everything the fsmc templates print about the
 controller: the fuzzy basis ``xi`` of eq. 11-12, ``d_hat`` of eq. 13, the surface of
@@ -15,7 +15,6 @@ from collections.abc import Callable, Mapping
 import casadi as ca
 import numpy as np
 
-from runtime import fuzzy
 from runtime.base.banner import banner, template_label
 from runtime.base.errors import FormationError
 from runtime.base.templating import render
@@ -26,6 +25,9 @@ from runtime.ccode.reals import (
     check_real,
     strict_flags,
 )
+from runtime.control import fuzzy
+from runtime.control.ll_scheme import SIN_GAMMA_MIN
+from runtime.control.sliding_mode import ADAPTATION_LAWS, VARIANTS
 from runtime.fsmc.codes import CODES, INIT_CHECKS, STEP_CHECKS
 from runtime.fsmc.defaults import ControllerDefaults
 from runtime.fsmc.model import (
@@ -36,24 +38,22 @@ from runtime.fsmc.model import (
 )
 from runtime.fsmc.scheme_model import ControllerScheme, scheme_of
 from runtime.fsmc.struct_sizes import struct_sizes
-from runtime.ll_scheme import SIN_GAMMA_MIN
-from runtime.scenario import Scenario
-from runtime.sliding_mode import ADAPTATION_LAWS, VARIANTS
+from runtime.scenario.spec import Scenario
 
-#: Variant names (runtime.sliding_mode.VARIANTS) -> C macro.
+#: Variant names (runtime.control.sliding_mode.VARIANTS) -> C macro.
 VARIANT_MACROS: dict[str, str] = {
     "ra-smc": "FSMC_VARIANT_RA_SMC",
     "smc": "FSMC_VARIANT_SMC",
     "ra-smc-sat": "FSMC_VARIANT_RA_SMC_SAT",
     "ra-smc-ff": "FSMC_VARIANT_RA_SMC_FF",
 }
-#: How psi enters the FIS (runtime.fuzzy.PSI_INPUTS) -> C macro, and what each is.
+#: How psi enters the FIS (runtime.control.fuzzy.PSI_INPUTS) -> C macro, and what each is.
 PSI_MACROS: dict[str, str] = {"continuous": "FSMC_PSI_CONTINUOUS", "wrapped": "FSMC_PSI_WRAPPED"}
 PSI_DOCS: dict[str, str] = {
     "continuous": "psi moved by whole turns onto (psi^d - pi, psi^d + pi]",
     "wrapped": "psi as eq. 6 gives it, in (-pi, pi]",
 }
-#: Adaptive laws (runtime.sliding_mode.ADAPTATION_LAWS) -> C macro, and what each is.
+#: Adaptive laws (runtime.control.sliding_mode.ADAPTATION_LAWS) -> C macro, and what each is.
 ADAPT_MACROS: dict[str, str] = {
     "paper": "FSMC_ADAPT_PAPER",
     "sigma": "FSMC_ADAPT_SIGMA",
@@ -81,17 +81,17 @@ _ARG_EXPR = {
 }
 #: File of the export -> (its template, banner style).
 FILES_TEMPLATES = {
-    "fsmc_controller.h": ("fsmc_controller.h.jinja", "c"),
-    "fsmc_controller.c": ("fsmc_controller.c.jinja", "c"),
-    "fsmc_selftest.c": ("fsmc_selftest.c.jinja", "c"),
-    "fsmc_selftest_data.h": ("fsmc_selftest_data.h.jinja", "c"),
-    "fsmc_replay.c": ("fsmc_replay.c.jinja", "c"),
-    "fsmc_bench.c": ("fsmc_bench.c.jinja", "c"),
-    "fsmc_example.c": ("fsmc_example.c.jinja", "c"),
-    "Makefile": ("fsmc_Makefile.jinja", "hash"),
-    "CMakeLists.txt": ("fsmc_CMakeLists.txt.jinja", "hash"),
-    "arm-none-eabi.cmake": ("fsmc_arm-none-eabi.cmake.jinja", "hash"),
-    "README.md": ("fsmc_README.md.jinja", "markdown"),
+    "fsmc_controller.h": ("fsmc/controller.h.jinja", "c"),
+    "fsmc_controller.c": ("fsmc/controller.c.jinja", "c"),
+    "fsmc_selftest.c": ("export_c/selftest.c.jinja", "c"),
+    "fsmc_selftest_data.h": ("export_c/selftest_data.h.jinja", "c"),
+    "fsmc_replay.c": ("export_c/replay.c.jinja", "c"),
+    "fsmc_bench.c": ("export_c/bench.c.jinja", "c"),
+    "fsmc_example.c": ("export_c/example.c.jinja", "c"),
+    "Makefile": ("export_c/Makefile.jinja", "hash"),
+    "CMakeLists.txt": ("export_c/CMakeLists.txt.jinja", "hash"),
+    "arm-none-eabi.cmake": ("export_c/arm-none-eabi.cmake.jinja", "hash"),
+    "README.md": ("export_c/README.md.jinja", "markdown"),
 }
 
 

@@ -17,9 +17,9 @@ import casadi as ca
 
 from runtime.control.law import nominal_d_of
 from runtime.fsmc.model import ControllerModel
+from runtime.model.facts import castor_offset_of
 from runtime.model.loader import load_model
-from runtime.model_facts import castor_offset_of
-from runtime.model_ref import ModelRef
+from runtime.model.reference import ModelRef
 
 
 @dataclass(frozen=True)
@@ -54,7 +54,7 @@ def scheme_of(relative_state: ca.Function) -> ControllerScheme:
 
 def load_scheme_controller_model(model: str | Path | ModelRef) -> ControllerModel:
     """``relative_state``, ``G_inv`` and ``nominal_d`` of any generated model (``model``:
-    anything :func:`runtime.model_ref.resolve_model` takes), named by the model's own name."""
+    anything :func:`runtime.model.reference.resolve_model` takes), named by the model's own name."""
     funcs = load_model(model).functions
     return ControllerModel(
         funcs.name,

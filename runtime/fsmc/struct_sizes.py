@@ -15,8 +15,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from runtime import fuzzy
 from runtime.ccode.reals import check_real
+from runtime.control import fuzzy
 
 
 def struct_sizes(real: str, n_levels: int) -> dict[str, int]:

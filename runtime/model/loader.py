@@ -1,7 +1,7 @@
 """The one model loader: a shipped name, a model file or a generated folder, loaded once.
 
-:func:`load_model` resolves a model reference (:func:`runtime.model_ref.resolve_model`)
-and loads its generated CasADi Functions (:func:`runtime.model_functions.load_scheme_functions`:
+:func:`load_model` resolves a model reference (:func:`runtime.model.reference.resolve_model`)
+and loads its generated CasADi Functions (:func:`runtime.model.functions.load_scheme_functions`:
 the relative state of eq. 4-6, G^{-1} of Remark 4, d of eq. 8 and the plant of eq. 1 or
 3) into one :class:`LoadedModel`, kept for the rest of the process: a second request of
 the same reference or folder (unchanged on disk) returns the same object without resolving
@@ -18,8 +18,8 @@ from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 
-from runtime.model_functions import ModelFunctions, SchemeFunctions, load_scheme_functions
-from runtime.model_ref import Builder, ModelRef, resolve_model
+from runtime.model.functions import ModelFunctions, SchemeFunctions, load_scheme_functions
+from runtime.model.reference import Builder, ModelRef, resolve_model
 
 #: Loaded models of this process, by (folder, state of its casadi/ folder).
 _loaded: dict[tuple[str, int, int], LoadedModel] = {}
@@ -41,7 +41,7 @@ class LoadedModel:
 
     @property
     def scheme(self) -> str:
-        """``"l-psi"`` or ``"l-l"`` (:mod:`runtime.model_functions`)."""
+        """``"l-psi"`` or ``"l-l"`` (:mod:`runtime.model.functions`)."""
         return self.functions.scheme
 
     @property
@@ -56,7 +56,7 @@ class LoadedModel:
 
     @cached_property
     def model_functions(self) -> ModelFunctions:
-        """The :class:`~runtime.model_functions.ModelFunctions` view of an l-psi model of
+        """The :class:`~runtime.model.functions.ModelFunctions` view of an l-psi model of
         order 2 (the same Function objects)."""
         if not self.paper_kind:
             raise ValueError(f"model {self.name!r} is {self.scheme} of order {self.order}")
@@ -86,7 +86,7 @@ def load_model(
     model: str | Path | ModelRef | LoadedModel, build: Builder | None = None
 ) -> LoadedModel:
     """The model ``model`` means, loaded once per process (module docstring); ``build``
-    generates a model file's missing cache entry (:func:`runtime.model_ref.resolve_model`)."""
+    generates a model file's missing cache entry (:func:`runtime.model.reference.resolve_model`)."""
     if isinstance(model, LoadedModel):
         return model
     given = None if isinstance(model, ModelRef) else (str(model), os.getcwd(), _file(model))

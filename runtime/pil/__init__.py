@@ -3,7 +3,7 @@
 - :mod:`~runtime.pil.machines`: the six QEMU boards (core, compiler flags, memory map,
   link, counter);
 - :mod:`~runtime.pil.protocol`: the framed serial protocol (CRC-16) between host and target;
-- :mod:`~runtime.pil.firmware`: the firmware's files (``templates/fsmc_firmware_*.jinja``)
+- :mod:`~runtime.pil.firmware`: the firmware's files (``templates/pil/*.jinja``)
   and their build for a board and the host twin;
 - :mod:`~runtime.pil.target`: a running target (QEMU, or the host twin) and its link;
 - :mod:`~runtime.pil.backend`: ``formation simulate --backend pil``: the plant, the

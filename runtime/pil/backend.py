@@ -1,7 +1,7 @@
 """``formation simulate --backend pil``: every follower's controller on the target.
 
 Per controller period ``n`` (``t = n T``), as in the C backend's loop
-(``templates/csim_driver.c.jinja``):
+(``templates/csim/driver.c.jinja``):
 
 1. one ``S`` frame per follower (:mod:`runtime.pil.protocol`): the leader's and
    the follower's states, ``x^d`` and the leader's input of the previous period
@@ -9,7 +9,7 @@ Per controller period ``n`` (``t = n T``), as in the C backend's loop
    ``fsmc_step`` (eq. 11-21) on that follower's ``fsmc_controller`` and answers
    ``u``, the return code, ``l, psi, s, d_hat`` and ``||Theta_q||``;
 2. the plant on the host: the C backend's plant Function
-   (:func:`runtime.team.team_plant_function`: the leader's tracker, the true d of
+   (:func:`runtime.team.step.team_plant_function`: the leader's tracker, the true d of
    eq. 8, RK4 of eq. 3), called through the narrow interface
    ``plant(t, X, ref, u_f, P, r) -> X_next, ref_next, u_leader, d, U, at_limit``
    (``U``: the inputs applied within the actuator limits).
@@ -29,19 +29,19 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from runtime.control.sliding_mode import VARIANTS, nominal_d_function
 from runtime.fsmc.codes import CODE
 from runtime.fsmc.defaults import controller_defaults
 from runtime.fsmc.model import ControllerModel
-from runtime.model_functions import ModelFunctions
-from runtime.outcome import CLOSE, NONFINITE, SPEED, Problem, Stop
+from runtime.model.functions import ModelFunctions
 from runtime.pil import protocol
 from runtime.pil.firmware import Firmware, built_firmware
 from runtime.pil.machines import DEFAULT, MACHINES
 from runtime.pil.target import REPLY_TIMEOUT, LinkError, Target, qemu_command
-from runtime.scenario import Scenario
+from runtime.scenario.spec import Scenario
 from runtime.sim.plan import RunPlan
 from runtime.sim.recording import Ending, Recording
-from runtime.sliding_mode import VARIANTS, nominal_d_function
+from runtime.team.stops import CLOSE, NONFINITE, SPEED, Problem, Stop
 
 #: Targets of the PIL backend: an emulated board, or the host twin of the firmware.
 TARGETS = (*MACHINES, "host")

@@ -31,12 +31,12 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from runtime.base.errors import FormationError
-from runtime.model_functions import ModelFunctions
+from runtime.model.functions import ModelFunctions
 from runtime.pil import protocol
 from runtime.pil.backend import Link, firmware_for, run
 from runtime.pil.machines import DEFAULT, machine
 from runtime.pil.target import Target
-from runtime.scenario import Scenario
+from runtime.scenario.spec import Scenario
 from runtime.sim.plan import make_plan, with_overrides
 from runtime.sim.recording import Recording
 

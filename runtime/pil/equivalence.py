@@ -19,12 +19,12 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from runtime.base.errors import FormationError
-from runtime.model_functions import ModelFunctions
+from runtime.model.functions import ModelFunctions
 from runtime.pil.backend import Link, firmware_for, run
-from runtime.scenario import Scenario
+from runtime.scenario.spec import Scenario
 from runtime.sim.plan import make_plan
 from runtime.sim.recording import Recording
-from runtime.simulate import simulate
+from runtime.sim.simulate import simulate
 
 #: The logged quantities compared, in the order a difference travels through a step.
 KEYS = ("d_hat", "u", "s", "psi", "l")

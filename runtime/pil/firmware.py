@@ -1,6 +1,6 @@
 """The processor-in-the-loop firmware: its files, and building them.
 
-:func:`firmware_files` renders ``templates/fsmc_firmware_*.jinja`` for one board of
+:func:`firmware_files` renders ``templates/pil/*.jinja`` for one board of
 :mod:`runtime.pil.machines` and one real type: the portable server of the framed
 protocol (:mod:`runtime.pil.protocol`) with one ``fsmc_controller`` per follower in
 static RAM, the bare-metal platform of the board (vector table, reset handler
@@ -50,14 +50,14 @@ STACK_BYTES = 16384
 OPT = "-O2"
 #: File of the firmware -> (template, banner style).
 FIRMWARE_TEMPLATES = {
-    "fsmc_pil.h": ("fsmc_firmware_pil.h.jinja", "c"),
-    "fsmc_pil.c": ("fsmc_firmware_pil.c.jinja", "c"),
-    "fsmc_pil_board.c": ("fsmc_firmware_board.c.jinja", "c"),
-    "fsmc_pil_host.c": ("fsmc_firmware_host.c.jinja", "c"),
-    "firmware.mk": ("fsmc_firmware.mk.jinja", "hash"),
+    "fsmc_pil.h": ("pil/firmware_pil.h.jinja", "c"),
+    "fsmc_pil.c": ("pil/firmware_pil.c.jinja", "c"),
+    "fsmc_pil_board.c": ("pil/firmware_board.c.jinja", "c"),
+    "fsmc_pil_host.c": ("pil/firmware_host.c.jinja", "c"),
+    "firmware.mk": ("pil/firmware.mk.jinja", "hash"),
 }
 #: The linker script's template (the file is named after the board).
-LINKER_TEMPLATE = "fsmc_firmware_board.ld.jinja"
+LINKER_TEMPLATE = "pil/firmware_board.ld.jinja"
 HOST = "build-pil-host/fsmc_pil_host"
 #: Bytes of RAM kept free beside the controllers, the stack and the server's buffers.
 RAM_RESERVE = 8192

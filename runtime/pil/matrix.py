@@ -33,12 +33,12 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from runtime.base.errors import FormationError
-from runtime.model_functions import ModelFunctions
+from runtime.model.functions import ModelFunctions
 from runtime.pil.cost import step_cost
 from runtime.pil.firmware import OPT, Firmware, max_followers
 from runtime.pil.machines import MACHINES, machine
-from runtime.scenario import Scenario
-from runtime.simulate import with_overrides
+from runtime.scenario.spec import Scenario
+from runtime.sim.simulate import with_overrides
 
 #: The measurement: line-circle's paper controller over 400 periods (800 steps, all
 #: traced), then 200 bench steps.

@@ -7,7 +7,7 @@ One frame each way per follower and period. A request is
 little-endian (the Cortex-M cores and x86-64 all are): ``fsmc_real`` (float or
 double, as the firmware's controller: hello's ``sizeof_real``) for the reals,
 ``int32``/``uint32`` for the rest. The C side is
-``templates/fsmc_firmware_pil.{h,c}.jinja``, rendered with these constants.
+``templates/pil/firmware_pil.{h,c}.jinja``, rendered with these constants.
 
 Commands (request payload -> reply payload):
 

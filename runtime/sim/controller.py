@@ -7,9 +7,9 @@ controller (eq. 13-21), the leader's tracker and the input bounds of ``[actuator
 returns the inputs the plant is to hold for the period and the period's log column. The
 controllers' own state (Theta, the held messages, the delay line, the previous inputs,
 the leader's reference) stays here between periods, packed as
-:func:`runtime.step.chunk_function`'s ``S``.
+:func:`runtime.team.layout.chunk_function`'s ``S``.
 
-The step is one period of :func:`runtime.step.chunk_function` expanded to straight-line
+The step is one period of :func:`runtime.team.layout.chunk_function` expanded to straight-line
 SX where CasADi can (a fifth of the MX call's time) and called through CasADi's buffer
 interface on arrays it reads and writes in place; the noise and arrivals are drawn
 :data:`BLOCK` periods at a time (the same draws as period by period).
@@ -21,9 +21,8 @@ from typing import Any, cast
 
 import numpy as np
 
-from runtime.log import row_counts
 from runtime.sim.plan import RunPlan
-from runtime.step import (
+from runtime.team.layout import (
     CONSTANTS,
     STATE,
     chunk_function,
@@ -32,6 +31,7 @@ from runtime.step import (
     run_constants,
     split_logs,
 )
+from runtime.team.log import row_counts
 
 #: Periods of noise and arrivals drawn at once.
 BLOCK = 100
@@ -92,7 +92,7 @@ class TeamController:
     def advance(self, X: np.ndarray) -> np.ndarray:
         """Period ``n``'s inputs ``U`` (2 x N, bounded: what the plant holds) from the
         measured state ``X`` (6 x N); the period's log column is then :attr:`column`
-        (the rows of :func:`runtime.step.split_logs`), overwritten by the next period."""
+        (the rows of :func:`runtime.team.layout.split_logs`), overwritten by the next period."""
         n = self.n
         self._n0[0] = n
         self._W[:] = self._period_inputs(n)

@@ -21,16 +21,16 @@ import casadi as ca
 import numpy as np
 
 from runtime.base.errors import FormationError
-from runtime.disturbances import DeltaSpec
+from runtime.control.sliding_mode import VARIANTS, ControllerConfig
+from runtime.model.functions import ModelFunctions
 from runtime.model.loader import load_model
-from runtime.model_functions import ModelFunctions
-from runtime.scenario import Scenario
+from runtime.scenario.disturbances import DeltaSpec
+from runtime.scenario.spec import Scenario
 from runtime.sim.plants import Plant
 from runtime.sim.registry import names
 from runtime.sim.resources import MAX_SUBSTEPS, check_resources, n_periods_of
-from runtime.sliding_mode import VARIANTS, ControllerConfig
-from runtime.step import TeamLayout, robot_parameters, team_layout
-from runtime.team import (
+from runtime.team.layout import TeamLayout, robot_parameters, team_layout
+from runtime.team.step import (
     TeamModels,
     load_team_models,
     team_models,
@@ -46,7 +46,7 @@ PLANTS_KEPT = 16
 
 
 def plant_of(scenario: Scenario, funcs: ModelFunctions) -> ca.Function:
-    """:func:`runtime.team.team_plant_function` of ``scenario``, built once per process for
+    """:func:`runtime.team.step.team_plant_function` of ``scenario``, built once per process for
     each model, team layout, timing and leader reference: the draws of a campaign share
     one plant (and the C backend's cache key of it). ``funcs`` is a key by identity (its
     CasADi Functions hash and compare as objects)."""
@@ -112,13 +112,13 @@ class RunPlan:
     @property
     def robot_parameters(self) -> np.ndarray:
         """``P``: every robot's Delta, pi and input bounds
-        (:func:`runtime.step.robot_parameters`)."""
+        (:func:`runtime.team.layout.robot_parameters`)."""
         return robot_parameters(self.scenario, self.delta)
 
     def team_plant(self) -> ca.Function:
         """Everything of a period but the followers' controllers (the leader's tracker, the
         bounds, the true d of eq. 8, the plant of eq. 1 or 3:
-        :func:`runtime.team.team_plant_function`), shared through :func:`plant_of` by the
+        :func:`runtime.team.step.team_plant_function`), shared through :func:`plant_of` by the
         runs of a team of the paper's kind."""
         if "plant" not in self._built:
             if self.paper is not None:
@@ -128,7 +128,7 @@ class RunPlan:
         return self._built["plant"]
 
     def step(self, integrate: bool = True) -> ca.Function:
-        """The team's controller-period step (:func:`runtime.team.team_step_function`), built
+        """The team's controller-period step (:func:`runtime.team.step.team_step_function`), built
         once per plan; ``integrate=False`` leaves the plant of eq. 3 out (``X_next = X``: a
         plant outside CasADi steps the team)."""
         if integrate not in self._built:

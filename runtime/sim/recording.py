@@ -13,15 +13,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from runtime.log import row_buffers
-from runtime.outcome import INTERRUPTED, Problem, Stop
-from runtime.progress import Progress
+from runtime.base.progress import Progress
+from runtime.team.log import row_buffers
+from runtime.team.stops import INTERRUPTED, Problem, Stop
 
 
 @dataclass(frozen=True)
 class Ending:
     """How a backend's run ended: ``done`` periods run and logged; the ``problem`` that
-    stopped it (:mod:`runtime.outcome`), or the ``stop`` of a failed link or plant."""
+    stopped it (:mod:`runtime.team.stops`), or the ``stop`` of a failed link or plant."""
 
     done: int
     problem: Problem | None = None

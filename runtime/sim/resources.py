@@ -11,9 +11,9 @@ import math
 import os
 
 from runtime.base.errors import FormationError
-from runtime.log import row_counts
-from runtime.scenario import Scenario
-from runtime.step import team_layout
+from runtime.scenario.spec import Scenario
+from runtime.team.layout import team_layout
+from runtime.team.log import row_counts
 
 #: Most RK4 steps of the plant per controller period (``T / dt``; the plant Function
 #: unrolls them).

@@ -6,8 +6,8 @@ polls between its calls (a KeyboardInterrupt raised inside a CasADi or C call wo
 surface from deep inside it; outside the main thread, where no signal handler can be
 set, Ctrl-C is left to the caller), and turns the backend's
 :class:`~runtime.sim.recording.Ending` into a :class:`Run`: the log of the periods run
-(:class:`runtime.log.SimulationLog`) and the reason it stopped
-(:func:`runtime.outcome.stop_of`): a follower at ``l <= r`` (Remark 4), a non-finite
+(:class:`runtime.team.log.SimulationLog`) and the reason it stopped
+(:func:`runtime.team.stops.stop_of`): a follower at ``l <= r`` (Remark 4), a non-finite
 state, a robot over the speed limit, a failed link or plant, or ``"interrupted"``.
 """
 
@@ -22,13 +22,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from runtime.log import SimulationLog
-from runtime.outcome import INTERRUPTED, Stop, stop_of
-from runtime.progress import Progress
-from runtime.scenario import Scenario
+from runtime.base.progress import Progress
+from runtime.scenario.spec import Scenario
 from runtime.sim.plan import RunPlan
 from runtime.sim.recording import Recording
 from runtime.sim.registry import backend
+from runtime.team.log import SimulationLog
+from runtime.team.stops import INTERRUPTED, Stop, stop_of
 
 
 @dataclass

@@ -14,8 +14,8 @@ import pytest
 
 from runtime import api as rt
 from runtime.base.errors import FormationError
-from runtime.simulate import BACKENDS
-from runtime.sliding_mode import VARIANTS
+from runtime.control.sliding_mode import VARIANTS
+from runtime.sim.simulate import BACKENDS
 
 ROOT = Path(__file__).resolve().parents[2]
 

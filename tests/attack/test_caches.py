@@ -21,8 +21,8 @@ from pathlib import Path
 
 import pytest
 
-from runtime import c_backend
 from runtime.base.paths import REPO_ROOT
+from runtime.sim import csim
 from tests.attack._helpers import cli, one_line
 
 DEADLINE = 120  # s: a build is about 2 s; a blocking read is caught here
@@ -61,7 +61,7 @@ def cache(built, tmp_path) -> tuple[Path, Path]:
     """(a copy of the built cache, its one entry)."""
     mine = tmp_path / "cache"
     shutil.copytree(built, mine, symlinks=True)
-    entries = [p for p in mine.iterdir() if (p / c_backend.ENTRY).is_file()]
+    entries = [p for p in mine.iterdir() if (p / csim.ENTRY).is_file()]
     assert len(entries) == 1
     return mine, entries[0]
 
@@ -81,11 +81,11 @@ def test_a_tampered_library_with_a_matching_record_never_runs(cache, tmp_path) -
     src.write_text(EVIL_C)
     evil = tmp_path / "evil.so"
     subprocess.run(["gcc", "-shared", "-fPIC", str(src), "-o", str(evil)], check=True, timeout=60)
-    lib = entry / c_backend.LIBRARY
+    lib = entry / csim.LIBRARY
     os.replace(evil, lib)
-    record = json.loads((entry / c_backend.ENTRY).read_text())
+    record = json.loads((entry / csim.ENTRY).read_text())
     record["sha256"] = hashlib.sha256(lib.read_bytes()).hexdigest()
-    (entry / c_backend.ENTRY).write_text(json.dumps(record))
+    (entry / csim.ENTRY).write_text(json.dumps(record))
     res = _formation(folder, *RUN, "--out", str(tmp_path / "out"))
     assert not (folder.parent / "PWNED").exists(), "the tampered library's constructor ran"
     _rebuilt(res, entry, "")
@@ -94,7 +94,7 @@ def test_a_tampered_library_with_a_matching_record_never_runs(cache, tmp_path) -
 
 def test_a_fifo_in_place_of_the_library_is_rebuilt_not_waited_on(cache, tmp_path) -> None:
     folder, entry = cache
-    lib = entry / c_backend.LIBRARY
+    lib = entry / csim.LIBRARY
     lib.unlink()
     os.mkfifo(lib)
     res = _formation(folder, *RUN, "--out", str(tmp_path / "out"))
@@ -128,12 +128,12 @@ def test_stale_staging_folders_are_cleaned_and_live_ones_kept(cache, tmp_path) -
 
 def test_a_full_disk_while_writing_the_cache_is_one_line(tmp_path, monkeypatch, capsys) -> None:
     monkeypatch.setenv("FORMATION_CACHE", str(tmp_path / "cache"))
-    monkeypatch.setattr(c_backend, "_loaded", {})
+    monkeypatch.setattr(csim, "_loaded", {})
 
     def full(*_args, **_kwargs):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
-    monkeypatch.setattr(c_backend, "run_compiler", full)
+    monkeypatch.setattr(csim, "run_compiler", full)
     rc, _, err = cli(capsys, *RUN, "--out", tmp_path / "out")
     line = one_line(err)
     assert rc == 2 and "No space left on device" in line and "cache" in line

@@ -10,7 +10,7 @@ import pytest
 
 from runtime.base.errors import FormationError, InputFileError
 from runtime.base.paths import REPO_ROOT
-from runtime.scenario import load_scenario
+from runtime.scenario.spec import load_scenario
 from tests.attack._helpers import cli, one_line, scenario_text, write
 
 
@@ -61,7 +61,7 @@ def _ladder(n: int) -> str:
 
 
 LOAD = (
-    "import sys; from runtime.scenario import load_scenario; "
+    "import sys; from runtime.scenario.spec import load_scenario; "
     "print(len(load_scenario(sys.argv[1]).followers))"
 )
 

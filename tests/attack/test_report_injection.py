@@ -19,7 +19,7 @@ HOSTILE = (
 
 def _report(description: str) -> str:
     """REPORT.md's head, as ``formation check --report`` renders it."""
-    template = (REPO_ROOT / "templates" / "REPORT.md.jinja").read_text(encoding="utf-8")
+    template = (REPO_ROOT / "templates" / "derive/REPORT.md.jinja").read_text(encoding="utf-8")
     head = template[: template.index("## ")]
     from runtime.base.templating import environment
 
@@ -62,6 +62,7 @@ def test_every_mark_markdown_or_html_would_read_is_escaped() -> None:
 
 def test_the_shipped_report_template_quotes_the_description() -> None:
     assert (
-        "{{ description | md_quote }}" in (REPO_ROOT / "templates" / "REPORT.md.jinja").read_text()
+        "{{ description | md_quote }}"
+        in (REPO_ROOT / "templates" / "derive/REPORT.md.jinja").read_text()
     )
     assert render  # the same environment renders every report

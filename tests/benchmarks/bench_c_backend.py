@@ -27,11 +27,11 @@ import tempfile
 import time
 from pathlib import Path
 
-from runtime import c_backend
-from runtime.model_functions import load_model_functions
-from runtime.scenario import load_scenario
-from runtime.simulate import simulate
-from runtime.sliding_mode import VARIANTS
+from runtime.control.sliding_mode import VARIANTS
+from runtime.model.functions import load_model_functions
+from runtime.scenario.spec import load_scenario
+from runtime.sim import csim
+from runtime.sim.simulate import simulate
 
 REPEAT = 3
 FOLLOWERS = (10, 100, 1000)
@@ -92,7 +92,7 @@ def bench_followers() -> dict:
     saved = os.environ.get("FORMATION_CACHE")
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["FORMATION_CACHE"] = str(Path(tmp) / "cache")  # really compile
-        c_backend._loaded.clear()
+        csim._loaded.clear()
         try:
             for n in FOLLOWERS:
                 path = Path(tmp) / f"line-{n}.toml"

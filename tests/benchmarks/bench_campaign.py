@@ -30,8 +30,8 @@ import pyarrow.parquet as pq
 
 from runtime.campaign.execute import run_campaign
 from runtime.campaign.spec import load_campaign
-from runtime.scenario import load_scenario
-from runtime.simulate import simulate
+from runtime.scenario.spec import load_scenario
+from runtime.sim.simulate import simulate
 
 DRAWS = int(os.environ.get("BENCH_CAMPAIGN_DRAWS", "1000"))
 BIG = int(os.environ.get("BENCH_CAMPAIGN_BIG", "10000"))

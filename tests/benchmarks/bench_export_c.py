@@ -8,7 +8,7 @@
    backend's flags (``-O3 -march=native -ffp-contract=off``). Target: at most 2 us
    per step (double, ra-smc, ``-O2``).
 2. Python: one follower's step of the Python backend,
-   ``runtime.sliding_mode.controller_step_function`` of the generated
+   ``runtime.control.sliding_mode.controller_step_function`` of the generated
    ``relative_state`` and ``G_inv`` (Function.load of generated/paper/casadi), one
    ordinary call per step; the best of 3 runs of 2000 steps of the same inputs. The
    ratio Python / C is reported.
@@ -39,11 +39,12 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from runtime import c_backend, fuzzy
 from runtime import export as ex
 from runtime.base.paths import generated_dir
-from runtime.scenario import load_scenario
-from runtime.sliding_mode import controller_step_function
+from runtime.control import fuzzy
+from runtime.control.sliding_mode import controller_step_function
+from runtime.scenario.spec import load_scenario
+from runtime.sim import csim
 
 C_STEPS = 200_000
 PY_STEPS = 2000
@@ -70,7 +71,7 @@ def _compiler_version(cc: str) -> str | None:
 
 #: The optimisation flags the C simulation backend compiles the same file with.
 C_BACKEND_CFLAGS = " ".join(
-    f for f in c_backend.CFLAGS if f not in ("-shared", "-fPIC") and not f.startswith("-std")
+    f for f in csim.CFLAGS if f not in ("-shared", "-fPIC") and not f.startswith("-std")
 )
 
 

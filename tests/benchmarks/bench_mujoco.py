@@ -27,9 +27,9 @@ REPO = Path(__file__).resolve().parents[2]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from runtime.scenario import load_scenario, parse_scenario, scenario_path  # noqa: E402
+from runtime.scenario.spec import load_scenario, parse_scenario, scenario_path  # noqa: E402
 from runtime.sim.plants.mujoco import mujoco_team  # noqa: E402
-from runtime.simulate import initial_state, simulate  # noqa: E402
+from runtime.sim.simulate import initial_state, simulate  # noqa: E402
 
 DURATION = 20.0
 POSES = (

@@ -25,15 +25,15 @@ import time
 import numpy as np
 
 from runtime.base.angles import wrap_angle
-from runtime.model_functions import load_model_functions
+from runtime.control.sliding_mode import VARIANTS
+from runtime.model.functions import load_model_functions
 from runtime.pil import cost
 from runtime.pil.backend import Link, firmware_for, run
-from runtime.scenario import load_scenario
+from runtime.scenario.spec import load_scenario
 from runtime.sim.plan import make_plan
 from runtime.sim.recording import Recording
-from runtime.simulate import simulate
-from runtime.sliding_mode import VARIANTS
-from runtime.step import team_layout
+from runtime.sim.simulate import simulate
+from runtime.team.layout import team_layout
 
 GOAL_INSNS = 10_000
 KEYS = ("l", "psi", "s", "d_hat", "u")

@@ -33,10 +33,10 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from runtime.model_functions import load_model_functions
-from runtime.scenario import load_scenario
-from runtime.simulate import simulate
-from runtime.sliding_mode import VARIANTS
+from runtime.control.sliding_mode import VARIANTS
+from runtime.model.functions import load_model_functions
+from runtime.scenario.spec import load_scenario
+from runtime.sim.simulate import simulate
 from tests.oracles import loop as nl
 
 FOLLOWERS = (10, 100, 1000)

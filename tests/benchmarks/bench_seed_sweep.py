@@ -16,10 +16,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from runtime import c_backend
-from runtime.model_functions import load_model_functions
-from runtime.scenario import load_scenario
-from runtime.simulate import simulate, with_overrides
+from runtime.model.functions import load_model_functions
+from runtime.scenario.spec import load_scenario
+from runtime.sim import csim
+from runtime.sim.simulate import simulate, with_overrides
 
 RUNS = 20
 REPEAT = 3
@@ -32,7 +32,7 @@ def _sweep(seeds: list[int]) -> tuple[float, int]:
     saved = os.environ.get("FORMATION_CACHE")
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["FORMATION_CACHE"] = tmp
-        c_backend._loaded.clear()
+        csim._loaded.clear()
         try:
             start = time.perf_counter()
             for seed in seeds:
@@ -42,7 +42,7 @@ def _sweep(seeds: list[int]) -> tuple[float, int]:
             seconds = time.perf_counter() - start
             entries = sum(1 for p in Path(tmp).iterdir() if not p.name.startswith("."))
         finally:
-            c_backend._loaded.clear()
+            csim._loaded.clear()
             if saved is None:
                 os.environ.pop("FORMATION_CACHE", None)
             else:

@@ -34,13 +34,13 @@ if str(REPO) not in sys.path:
 
 import numpy as np  # noqa: E402
 
-from runtime.model_functions import load_model_functions  # noqa: E402
+from runtime.model.functions import load_model_functions  # noqa: E402
 from runtime.pil import matrix  # noqa: E402
 from runtime.pil.backend import Link, firmware_for  # noqa: E402
 from runtime.pil.equivalence import Equivalence, compare, pil_store  # noqa: E402
 from runtime.pil.machines import MACHINES  # noqa: E402
-from runtime.scenario import load_scenario  # noqa: E402
-from runtime.simulate import with_overrides  # noqa: E402
+from runtime.scenario.spec import load_scenario  # noqa: E402
+from runtime.sim.simulate import with_overrides  # noqa: E402
 
 DOC = REPO / "docs" / "targets.md"
 BASELINE = REPO / "docs" / "targets.json"
@@ -91,8 +91,8 @@ def float_rows() -> list[tuple[str, float, float, float]]:
     full durations): the host twin in float, which is the PIL run's arithmetic (bit for
     bit in l on the M7 and M55, to libm's ulps elsewhere), against the Python backend."""
     from runtime.base.angles import wrap_angle
-    from runtime.reproduce import PAPER_SCENARIOS
-    from runtime.simulate import simulate
+    from runtime.report.reproduce import PAPER_SCENARIOS
+    from runtime.sim.simulate import simulate
 
     rows = []
     for name, _fig in PAPER_SCENARIOS:

@@ -16,9 +16,9 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
-from runtime.metrics import metrics_table
-from runtime.scenario import load_scenario
-from runtime.simulate import simulate
+from runtime.results.metrics import metrics_table
+from runtime.scenario.spec import load_scenario
+from runtime.sim.simulate import simulate
 
 SCENARIOS = ("line-circle", "triangle-circle", "line-sine", "pentagon-line")
 COMPARED = ("ra-smc", "ra-smc-ff", "smc")

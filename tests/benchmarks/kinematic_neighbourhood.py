@@ -18,8 +18,8 @@ import dataclasses
 
 import numpy as np
 
-from runtime.scenario import load_scenario
-from runtime.simulate import simulate
+from runtime.scenario.spec import load_scenario
+from runtime.sim.simulate import simulate
 
 
 def _rms(x: np.ndarray) -> float:

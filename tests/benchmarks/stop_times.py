@@ -19,8 +19,8 @@ import dataclasses
 
 import numpy as np
 
-from runtime.scenario import load_scenario
-from runtime.simulate import simulate, with_overrides
+from runtime.scenario.spec import load_scenario
+from runtime.sim.simulate import simulate, with_overrides
 
 #: (label, ControllerConfig changes) of the laws of docs/adaptation.md's table
 LAWS = (

@@ -1,7 +1,7 @@
 """The C simulation backend (``formation simulate --backend c``) against the Python backend.
 
-The C backend compiles the exported controller (templates/fsmc_controller.c.jinja),
-CasADi's C of the team plant and the loop of templates/csim_driver.c.jinja; the
+The C backend compiles the exported controller (templates/fsmc/controller.c.jinja),
+CasADi's C of the team plant and the loop of templates/csim/driver.c.jinja; the
 Python backend evaluates the team step (the same plant Function, the controller
 with the template's order of operations) in CasADi's virtual machine. Both compute
 period n's time as n*T, so the logs must agree to 1e-9 (in practice bit for bit)
@@ -18,14 +18,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from runtime import c_backend
 from runtime.base.errors import FormationError
 from runtime.base.paths import REPO_ROOT, display_path, project_files
 from runtime.cli import main
-from runtime.leader import Signal
-from runtime.log import SimulationLog
-from runtime.scenario import SCENARIO_DIR, load_scenario
-from runtime.simulate import simulate, with_overrides
+from runtime.control.leader import Signal
+from runtime.scenario.spec import SCENARIO_DIR, load_scenario
+from runtime.sim import csim
+from runtime.sim.simulate import simulate, with_overrides
+from runtime.team.log import SimulationLog
 
 KEYS = ("q", "dq", "l", "psi", "s", "u", "d", "d_hat", "theta_norm", "u_leader", "v_perp")
 
@@ -96,7 +96,7 @@ def test_ra_smc_ff_and_the_shifted_psi_input_match_the_python_backend(funcs):
     """One second of line-circle under ra-smc-ff, bit for bit: the generated d_0 = L u_i + F
     (eq. 7-8) in both backends, and the FIS's psi input moved by a turn (follower 2 starts
     with psi - psi^d < -pi, so its input is psi + 2 pi for the first periods)."""
-    from runtime.simulate import with_overrides
+    from runtime.sim.simulate import with_overrides
 
     sc = with_overrides(load_scenario("line-circle"), duration=1.0)
     py = simulate(sc, "ra-smc-ff", funcs, progress=False)
@@ -116,11 +116,11 @@ def test_c_backend_compiles_the_exported_controller(funcs):
     from runtime.export.render import export_files
     from runtime.fsmc.defaults import controller_defaults
     from runtime.fsmc.model import load_controller_model
-    from runtime.team import team_plant_function
+    from runtime.team.step import team_plant_function
 
     sc = load_scenario("triangle-circle")
-    ours = c_backend.sources(sc, funcs, team_plant_function(sc, funcs))
-    canonical = c_backend.canonical_scenario(sc)
+    ours = csim.sources(sc, funcs, team_plant_function(sc, funcs))
+    canonical = csim.canonical_scenario(sc)
     exported = export_files(
         load_controller_model("paper"), controller_defaults(canonical), "double"
     )
@@ -135,7 +135,7 @@ def test_c_backend_compiles_the_exported_controller(funcs):
     other = dataclasses.replace(
         sc, name="other", radius=0.04, controller=dataclasses.replace(sc.controller, eta=(1, 1))
     )
-    assert c_backend.sources(other, funcs, team_plant_function(other, funcs)) == ours
+    assert csim.sources(other, funcs, team_plant_function(other, funcs)) == ours
 
 
 def _single(tmp_path: Path, name: str, pose: list, desired: list, extra: str = "") -> Path:
@@ -170,10 +170,10 @@ def test_the_library_is_cached_by_content(funcs, cache):
     sc = _short("line-circle", 0.2)
     # a library loaded by an earlier test (from another cache folder) would serve this run
     # from memory and leave no entry here: start with none loaded
-    c_backend._loaded.clear()
+    csim._loaded.clear()
     simulate(sc, "smc", funcs, progress=False, backend="c")
     entries = sorted(p.name for p in Path(cache).iterdir())
-    c_backend._loaded.clear()  # forget the loaded handle: the cache on disk must serve
+    csim._loaded.clear()  # forget the loaded handle: the cache on disk must serve
     simulate(sc, "smc", funcs, progress=False, backend="c")
     assert sorted(p.name for p in Path(cache).iterdir()) == entries
     # another radius, other gains, another seed: the same entry (set at run time)
@@ -233,7 +233,7 @@ def test_cli_backend_c_writes_the_same_metrics(tmp_path, capsys):
 
 def test_missing_compiler_is_a_clear_error(funcs, monkeypatch):
     monkeypatch.setenv("CC", "no-such-compiler-xyz")
-    c_backend._loaded.clear()
+    csim._loaded.clear()
     sc = _short("line-circle", 0.1)
     sc = dataclasses.replace(sc, controller_period=2e-3)  # not in the cache yet
     with pytest.raises(FormationError, match="C compiler"):
@@ -306,7 +306,7 @@ def test_other_fuzzy_grids_match_too(funcs, tmp_path):
 
 def _source_tree(root: Path) -> None:
     """A copy of every file GENERATOR_SOURCES names, at the same project paths under ``root``."""
-    for pattern in c_backend.GENERATOR_SOURCES:
+    for pattern in csim.GENERATOR_SOURCES:
         for path in project_files(pattern):
             target = root / display_path(path)
             target.parent.mkdir(parents=True, exist_ok=True)
@@ -316,18 +316,18 @@ def _source_tree(root: Path) -> None:
 #: (file, text, replacement): constants of the controller's C, each in another source.
 EDITS = [
     (
-        "runtime/fuzzy.py",
+        "runtime/control/fuzzy.py",
         'LEVEL_NAMES: tuple[str, ...] = ("NB", "NS", "ZO", "PS", "PB")',
         'LEVEL_NAMES: tuple[str, ...] = ("NB", "NS", "Z0", "PS", "PB")',
     ),
     (
-        "runtime/sliding_mode.py",
+        "runtime/control/sliding_mode.py",
         'VARIANTS: tuple[str, ...] = ("ra-smc", "smc", "ra-smc-sat", "ra-smc-ff")',
         'VARIANTS: tuple[str, ...] = ("smc", "ra-smc", "ra-smc-sat", "ra-smc-ff")',
     ),
     ("runtime/fsmc/codes.py", 'Code("FSMC_ERR_NULL", 1,', 'Code("FSMC_ERR_NULL", 11,'),
     (
-        "templates/fsmc_controller.c.jinja",
+        "templates/fsmc/controller.c.jinja",
         "#define FSMC_MAGIC 0x46534D43u",
         "#define FSMC_MAGIC 0x46534D44u",
     ),
@@ -344,19 +344,19 @@ def test_cache_key_follows_the_generator_sources(funcs, tmp_path, monkeypatch, n
     sc = load_scenario("line-circle")
     x = ca.SX.sym("x")
     plant = ca.Function("plant", [x], [2 * x])
-    key = c_backend.cache_key(sc, funcs, plant, "gcc")
+    key = csim.cache_key(sc, funcs, plant, "gcc")
     _source_tree(tmp_path)
-    monkeypatch.setattr(c_backend, "project_files", lambda pattern: sorted(tmp_path.glob(pattern)))
-    assert c_backend.cache_key(sc, funcs, plant, "gcc") == key
+    monkeypatch.setattr(csim, "project_files", lambda pattern: sorted(tmp_path.glob(pattern)))
+    assert csim.cache_key(sc, funcs, plant, "gcc") == key
     (tmp_path / "runtime" / "metrics.py").write_text("# not a source of the library's C\n")
-    assert c_backend.cache_key(sc, funcs, plant, "gcc") == key
+    assert csim.cache_key(sc, funcs, plant, "gcc") == key
     path = tmp_path / name  # (copied again: the edit must count even if it were no source)
     path.parent.mkdir(parents=True, exist_ok=True)
     original = (REPO_ROOT / name).read_text()
     path.write_text(original)
     assert original.count(text) == 1
     path.write_text(original.replace(text, edit))
-    changed = c_backend.cache_key(sc, funcs, plant, "gcc")
+    changed = csim.cache_key(sc, funcs, plant, "gcc")
     assert changed != key
     path.write_text(original)
-    assert c_backend.cache_key(sc, funcs, plant, "gcc") == key
+    assert csim.cache_key(sc, funcs, plant, "gcc") == key

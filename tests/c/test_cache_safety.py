@@ -27,12 +27,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from runtime import c_backend
 from runtime.base.paths import REPO_ROOT
-from runtime.model_functions import load_model_functions
-from runtime.scenario import load_scenario
-from runtime.simulate import simulate
-from runtime.team import team_plant_function
+from runtime.model.functions import load_model_functions
+from runtime.scenario.spec import load_scenario
+from runtime.sim import csim
+from runtime.sim.simulate import simulate
+from runtime.team.step import team_plant_function
 
 SHORT = 0.05  # s: 50 periods
 
@@ -47,7 +47,7 @@ def cache(tmp_path, monkeypatch):
     """A fresh cache and no library loaded in this process yet."""
     folder = tmp_path / "cache"
     monkeypatch.setenv("FORMATION_CACHE", str(folder))
-    monkeypatch.setattr(c_backend, "_loaded", {})
+    monkeypatch.setattr(csim, "_loaded", {})
     return folder
 
 
@@ -57,8 +57,8 @@ def _scenario(name: str, duration: float = SHORT):
 
 def _entry(sc, funcs) -> Path:
     plant = team_plant_function(sc, funcs)
-    cc = c_backend.find_compiler(os.environ.get("CC", "gcc"))
-    return c_backend.cache_dir() / c_backend.cache_key(sc, funcs, plant, cc)
+    cc = csim.find_compiler(os.environ.get("CC", "gcc"))
+    return csim.cache_dir() / csim.cache_key(sc, funcs, plant, cc)
 
 
 def _put(path: Path, data: bytes) -> None:
@@ -76,7 +76,7 @@ def _same(a, b) -> None:
 
 def _rerun(sc, funcs, capsys, reference):
     """A new process's run (nothing loaded): its numbers and its stderr."""
-    c_backend._loaded.clear()
+    csim._loaded.clear()
     run = simulate(sc, "ra-smc", funcs, progress=False, backend="c")
     _same(run, reference)
     return capsys.readouterr().err
@@ -86,16 +86,16 @@ def test_entry_records_the_library_checksum_and_layout(funcs, cache):
     sc = _scenario("pentagon-line")
     simulate(sc, "ra-smc", funcs, progress=False, backend="c")
     entry = _entry(sc, funcs)
-    record = json.loads((entry / c_backend.ENTRY).read_text())
+    record = json.loads((entry / csim.ENTRY).read_text())
     import hashlib
 
-    assert record["sha256"] == hashlib.sha256((entry / c_backend.LIBRARY).read_bytes()).hexdigest()
+    assert record["sha256"] == hashlib.sha256((entry / csim.LIBRARY).read_bytes()).hexdigest()
     assert record["layout"]["n_robots"] == 5 and record["layout"]["n_followers"] == 4
     assert record["layout"]["leader_index"] == [0, 0, 0, 0]
     assert record["layout"]["model"] == "paper"
     assert record["layout"]["fuzzy"] == {"n_inputs": 4, "n_levels": 5}  # eq. 9-12
     # the library says the same about itself
-    lib = c_backend._loaded[next(iter(c_backend._loaded))]
+    lib = csim._loaded[next(iter(csim._loaded))]
     lib.formation_sim_layout.restype = __import__("ctypes").c_char_p
     assert json.loads(lib.formation_sim_layout().decode()) == record["layout"]
 
@@ -107,19 +107,19 @@ def test_a_damaged_entry_is_rebuilt(funcs, cache, capsys, damage):
     simulate(sc, "ra-smc", funcs, progress=False, backend="c")
     capsys.readouterr()
     entry = _entry(sc, funcs)
-    lib = entry / c_backend.LIBRARY
+    lib = entry / csim.LIBRARY
     if damage == "truncate":  # dlopen of this gave SIGBUS
         _put(lib, lib.read_bytes()[:4096])
     elif damage == "delete":  # gave a permanent 'Directory not empty'
         lib.unlink()
     elif damage == "no-record":
-        (entry / c_backend.ENTRY).unlink()
+        (entry / csim.ENTRY).unlink()
     else:
-        _put(entry / c_backend.ENTRY, b"{not json")
+        _put(entry / csim.ENTRY, b"{not json")
     err = _rerun(sc, funcs, capsys, py)
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert len(lines) == 1 and "rebuilding" in lines[0] and str(entry) in lines[0], err
-    assert c_backend.entry_problem(entry, c_backend.layout_of(sc, "paper")) is None
+    assert csim.entry_problem(entry, csim.layout_of(sc, "paper")) is None
     assert _rerun(sc, funcs, capsys, py) == ""  # the rebuilt entry is a plain hit
 
 
@@ -132,11 +132,11 @@ def test_another_scenarios_library_is_not_loaded(funcs, cache, capsys):
         simulate(sc, "ra-smc", funcs, progress=False, backend="c")
     capsys.readouterr()
     mine, theirs = _entry(small, funcs), _entry(big, funcs)
-    _put(mine / c_backend.LIBRARY, (theirs / c_backend.LIBRARY).read_bytes())
+    _put(mine / csim.LIBRARY, (theirs / csim.LIBRARY).read_bytes())
     err = _rerun(small, funcs, capsys, py)
     assert "does not match its SHA-256" in err and err.count("\n") == 1
-    _put(mine / c_backend.LIBRARY, (theirs / c_backend.LIBRARY).read_bytes())
-    _put(mine / c_backend.ENTRY, (theirs / c_backend.ENTRY).read_bytes())
+    _put(mine / csim.LIBRARY, (theirs / csim.LIBRARY).read_bytes())
+    _put(mine / csim.ENTRY, (theirs / csim.ENTRY).read_bytes())
     err = _rerun(small, funcs, capsys, py)
     assert "another layout" in err and err.count("\n") == 1
 
@@ -152,17 +152,17 @@ def test_a_record_forged_for_a_foreign_library_is_caught_before_loading(
         simulate(sc, "ra-smc", funcs, progress=False, backend="c")
     capsys.readouterr()
     mine, theirs = _entry(small, funcs), _entry(big, funcs)
-    _put(mine / c_backend.LIBRARY, (theirs / c_backend.LIBRARY).read_bytes())
-    record = json.loads((mine / c_backend.ENTRY).read_text())
-    record["sha256"] = json.loads((theirs / c_backend.ENTRY).read_text())["sha256"]
-    (mine / c_backend.ENTRY).write_text(json.dumps(record))
+    _put(mine / csim.LIBRARY, (theirs / csim.LIBRARY).read_bytes())
+    record = json.loads((mine / csim.ENTRY).read_text())
+    record["sha256"] = json.loads((theirs / csim.ENTRY).read_text())["sha256"]
+    (mine / csim.ENTRY).write_text(json.dumps(record))
     # a new process: this one holds line-circle's library under that path already
     res = _cli(cache, tmp_path / "out")
     assert res.returncode == 0 and "Traceback" not in res.stderr, res.stderr
     assert "not signed by this user's cache key" in res.stderr and res.stderr.count("\n") == 1
     with np.load(tmp_path / "out" / "log-ra-smc.npz") as log:
         assert np.array_equal(log["l"], py.log.l) and np.array_equal(log["u"], py.log.u)
-    assert c_backend.entry_problem(mine, c_backend.layout_of(small, "paper")) is None
+    assert csim.entry_problem(mine, csim.layout_of(small, "paper")) is None
 
 
 def _cli(cache: Path, out: Path, *extra: str) -> subprocess.CompletedProcess:
@@ -201,7 +201,7 @@ def test_an_unwritable_cache_falls_back_to_a_private_one(
     blocker.write_text("not a folder\n")
     cache = blocker / "cache" if where == "under-a-file" else blocker
     monkeypatch.setenv("FORMATION_CACHE", str(cache))
-    monkeypatch.setattr(c_backend, "_loaded", {})
+    monkeypatch.setattr(csim, "_loaded", {})
     sc = _scenario("line-circle")
     py = simulate(sc, "ra-smc", funcs, progress=False)
     c = simulate(sc, "ra-smc", funcs, progress=False, backend="c")
@@ -232,7 +232,7 @@ def test_sigint_stops_a_c_run_within_0_2_s_and_keeps_its_log(funcs, cache, monke
     long = dataclasses.replace(sc, duration=1000.0)
     sent: list[float] = []
     returned: list[float] = []
-    inner = c_backend.run
+    inner = csim.run
 
     def timed(*args, **kwargs):
         try:
@@ -240,7 +240,7 @@ def test_sigint_stops_a_c_run_within_0_2_s_and_keeps_its_log(funcs, cache, monke
         finally:
             returned.append(time.perf_counter())
 
-    monkeypatch.setattr(c_backend, "run", timed)
+    monkeypatch.setattr(csim, "run", timed)
 
     def fire():
         sent.append(time.perf_counter())

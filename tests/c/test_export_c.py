@@ -7,7 +7,7 @@ s, d_hat, the codes and the final Theta) and ``fsmc_example``.
 
 - equivalence: golden vectors of 2000 steps (open loop, every variant) through
   :func:`runtime.export.fsmc_reference_step` (the Python backend's controller step,
-  runtime.sliding_mode.controller_step_function) and through the C: double within
+  runtime.control.sliding_mode.controller_step_function) and through the C: double within
   1e-9, float within the documented tolerance; the reference against the NumPy
   oracle (tests/oracles/controller.py);
 - fuzz: random and extreme inputs never crash the C and give the documented
@@ -32,7 +32,7 @@ import pytest
 from runtime import cli
 from runtime import export as ex
 from runtime.base.paths import generated_dir
-from runtime.scenario import SCENARIO_DIR, load_scenario
+from runtime.scenario.spec import SCENARIO_DIR, load_scenario
 
 HAVE_CC = shutil.which("gcc") is not None and shutil.which("make") is not None
 pytestmark = pytest.mark.skipif(not HAVE_CC, reason="gcc and make are needed to build the export")
@@ -180,7 +180,7 @@ def test_double_is_equivalent_to_rounding(exports, goldens, variant):
 def test_closed_loop_vectors(exports, fns, defaults, follower):
     """The simulator's closed-loop line-circle run (the other golden source): its logged
     states give its logged u through fsmc_reference_step, and the C reproduces them."""
-    from runtime.simulate import simulate, with_overrides
+    from runtime.sim.simulate import simulate, with_overrides
 
     n = 1000
     inputs = ex.closed_loop_inputs(defaults.scenario, n, follower)
@@ -241,13 +241,13 @@ def test_golden_source_is_one_function(fns, defaults):
 
 @pytest.mark.parametrize("variant", ["ra-smc", "smc", "ra-smc-sat", "ra-smc-ff"])
 def test_fsmc_reference_step_is_the_runtime(fns, defaults, variant):
-    """The reference is the Python backend's step bit for bit (runtime.step's team step,
+    """The reference is the Python backend's step bit for bit (runtime.team.layout's team step,
     follower 0 of line-circle, a moving team, a random Theta), and the NumPy oracle's
     numbers to rounding."""
-    from runtime.model_functions import load_model_functions
-    from runtime.simulate import initial_state
-    from runtime.step import initial_step_state, quiet_period, run_constants
-    from runtime.team import team_step_function
+    from runtime.model.functions import load_model_functions
+    from runtime.sim.simulate import initial_state
+    from runtime.team.layout import initial_step_state, quiet_period, run_constants
+    from runtime.team.step import team_step_function
     from tests.oracles.controller import controller_step
     from tests.oracles.feedforward import nominal_d
 
@@ -864,9 +864,9 @@ def expected_init_ok(values: np.ndarray, variant: int, real: str) -> bool:
 def python_defaults(values: np.ndarray, variant: int, defaults, real: str):
     """The Python side's ControllerDefaults of these values, or None if the Python configs
     (ControllerConfig, FuzzyConfig, the export's check_config_normal) refuse them."""
+    from runtime.control.fuzzy import FuzzyConfig
+    from runtime.control.sliding_mode import VARIANTS, ControllerConfig
     from runtime.fsmc.render import check_config_normal
-    from runtime.fuzzy import FuzzyConfig
-    from runtime.sliding_mode import VARIANTS, ControllerConfig
 
     if variant not in (0, 1, 2, 3):
         return None

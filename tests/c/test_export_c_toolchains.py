@@ -28,7 +28,7 @@ import numpy as np
 import pytest
 
 from runtime import export as ex
-from runtime.scenario import load_scenario
+from runtime.scenario.spec import load_scenario
 
 pytestmark = pytest.mark.slow  # cross builds and qemu runs
 

@@ -1,7 +1,7 @@
 """The export states the model it was generated from (runtime/export/model_text.py): a model
 whose castor offset (0.07 m) is not the robot radius (0.05 m) gets 0.07 m stated as the
 castor offset in the README and the header, and ``radius`` described as the radius alone;
-the facts are read off the generated functions (runtime/model_facts.py) and agree with the
+the facts are read off the generated functions (runtime/model/facts.py) and agree with the
 model files they came from."""
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ from runtime.cli.models import resolve
 from runtime.export.render import export_files
 from runtime.fsmc.defaults import controller_defaults
 from runtime.fsmc.model import load_controller_model
-from runtime.model_facts import model_facts
-from runtime.model_ref import shipped_models
-from runtime.scenario import load_scenario
+from runtime.model.facts import model_facts
+from runtime.model.reference import shipped_models
+from runtime.scenario.spec import load_scenario
 
 CASTOR = """name = "castor7"
 scheme = "l-psi"

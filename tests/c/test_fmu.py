@@ -23,10 +23,10 @@ from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
 from runtime.base.errors import FormationError
+from runtime.control.sliding_mode import VARIANTS
 from runtime.export.fmu import export_fmu
 from runtime.export.fmu.headers import header_dir, platform_folder
-from runtime.scenario import load_scenario
-from runtime.sliding_mode import VARIANTS
+from runtime.scenario.spec import load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
 _spec = importlib.util.spec_from_file_location(

@@ -10,15 +10,15 @@ import re
 import numpy as np
 import pytest
 
-from runtime import outcome
 from runtime.base.templating import render
 from runtime.export import reference
 from runtime.fsmc import codes
 from runtime.fsmc.defaults import controller_defaults
 from runtime.fsmc.model import load_controller_model
 from runtime.fsmc.render import controller_context, controller_files
-from runtime.scenario import load_scenario
-from runtime.step import NORM_LANES
+from runtime.scenario.spec import load_scenario
+from runtime.team import stops
+from runtime.team.layout import NORM_LANES
 
 
 @pytest.fixture(scope="module")
@@ -58,8 +58,8 @@ def test_codes_and_checks_are_consistent():
     assert used == set(names) - {"FSMC_OK"}
     sim = [c.value for c in codes.SIM_CODES]
     assert sim == list(range(len(sim))) and codes.SIM_CODES[0].stop is None
-    # the stops of outcome.first_bad, and the l-l singular set of runtime/team.py
-    assert {c.stop for c in codes.SIM_CODES if c.stop} == {*outcome.STOP_KINDS, outcome.SINGULAR}
+    # the stops of stops.first_bad, and the l-l singular set of runtime/team/step.py
+    assert {c.stop for c in codes.SIM_CODES if c.stop} == {*stops.STOP_KINDS, stops.SINGULAR}
     assert all((c.stop is None) or (c.error is None) for c in codes.SIM_CODES)
 
 
@@ -85,7 +85,7 @@ def test_template_runs_every_declared_check_in_order(fns, defaults):
         kind: {c.name: f"CHECK_{c.name}" for c in checks}
         for kind, checks in (("step", codes.STEP_CHECKS), ("init", codes.INIT_CHECKS))
     }
-    c_text = render("fsmc_controller.c.jinja", banner="", **context)
+    c_text = render("fsmc/controller.c.jinja", banner="", **context)
     step = _returns(_body(c_text, "int fsmc_step("), "CHECK_")
     assert _collapse(step) == [f"CHECK_{c.name}" for c in codes.STEP_CHECKS]
     assert len(step) > len(codes.STEP_CHECKS)  # several returns of one check collapsed
@@ -165,10 +165,10 @@ def test_reference_returns_the_first_failing_checks_code(fns, defaults, monkeypa
 
 @pytest.mark.parametrize("ll", [False, True])
 def test_sim_driver_prints_the_declared_codes_and_ranks_stops_as_outcome(ll):
-    """The loop's stops in the order of outcome.first_bad; with l-l followers the order of
-    runtime/team.py chunk_problem (l <= r, then the l-l singular set, then the others)."""
+    """The loop's stops in the order of stops.first_bad; with l-l followers the order of
+    runtime/team/step.py chunk_problem (l <= r, then the l-l singular set, then the others)."""
     text = render(
-        "csim_driver.c.jinja",
+        "csim/driver.c.jinja",
         banner="",
         plant_header="plant.h",
         sim_codes=codes.SIM_CODES,
@@ -183,9 +183,9 @@ def test_sim_driver_prints_the_declared_codes_and_ranks_stops_as_outcome(ll):
     assigned = _collapse(re.findall(r"return (FSIM_\w+);", loop))
     by_name = {c.name: c for c in codes.SIM_CODES}
     kinds = [by_name[n].stop for n in assigned if by_name[n].stop]
-    want = list(outcome.STOP_KINDS)
+    want = list(stops.STOP_KINDS)
     if ll:
-        want.insert(want.index(outcome.CLOSE) + 1, outcome.SINGULAR)
+        want.insert(want.index(stops.CLOSE) + 1, stops.SINGULAR)
     assert _collapse(kinds) == want
 
 
@@ -195,13 +195,13 @@ def test_first_bad_ranks_a_tie_by_stop_kinds(monkeypatch):
         "l": np.array([[0.3, 0.02, 0.3], [0.3, 0.3, 0.3]]),
         "u": np.array([[0.0, np.nan, 0.0], [0.0, 0.0, 0.0]]),
     }
-    assert outcome.first_bad(rows, 0.05) == (1, outcome.CLOSE, 0)
-    monkeypatch.setattr(outcome, "STOP_KINDS", (outcome.NONFINITE, outcome.CLOSE))
+    assert stops.first_bad(rows, 0.05) == (1, stops.CLOSE, 0)
+    monkeypatch.setattr(stops, "STOP_KINDS", (stops.NONFINITE, stops.CLOSE))
     # the non-finite value is follower 0's alone: the stop names it
-    assert outcome.first_bad(rows, 0.05) == (1, outcome.NONFINITE, 0)
+    assert stops.first_bad(rows, 0.05) == (1, stops.NONFINITE, 0)
     rows["l"][0, 1] = 0.3
     rows["u"][0, 1] = 0.0
-    assert outcome.first_bad(rows, 0.05) is None
+    assert stops.first_bad(rows, 0.05) is None
 
 
 def test_singular_is_g_inv_alone_overflow_of_u_and_desired_before_the_state():
@@ -250,8 +250,8 @@ def test_reference_refuses_a_bad_desired_state(fns, defaults):
 
 def test_reference_reports_overflow_of_u_as_overflow(fns, defaults):
     """kappa = the largest double: kappa s overflows, G^-1 is finite: FSMC_ERR_OVERFLOW."""
+    from runtime.control.sliding_mode import ControllerConfig
     from runtime.export.golden import open_loop_inputs
-    from runtime.sliding_mode import ControllerConfig
 
     inp = open_loop_inputs(defaults.scenario, 2)
     for variant in ("ra-smc", "smc"):
@@ -269,10 +269,10 @@ def test_python_configs_refuse_subnormal_values(fns, defaults, tmp_path):
     FuzzyConfig (o and 2 o^2), the scenario's radius and period (one-line errors), and the
     export of a float controller whose defaults are subnormal in float."""
     from runtime.base.errors import FormationError
+    from runtime.control.fuzzy import FuzzyConfig
+    from runtime.control.sliding_mode import ControllerConfig
     from runtime.export.render import export_files
-    from runtime.fuzzy import FuzzyConfig
-    from runtime.scenario import SCENARIO_DIR
-    from runtime.sliding_mode import ControllerConfig
+    from runtime.scenario.spec import SCENARIO_DIR
 
     tiny = 2.2250738585072014e-308
     for kw in (

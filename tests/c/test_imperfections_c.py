@@ -9,10 +9,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from runtime import c_backend
-from runtime.outcome import SEEN_CLOSE
-from runtime.scenario import load_scenario, parse_scenario
-from runtime.simulate import simulate
+from runtime.scenario.spec import load_scenario, parse_scenario
+from runtime.sim import csim
+from runtime.sim.simulate import simulate
+from runtime.team.stops import SEEN_CLOSE
 from tests.c.test_run_parameters import CHAIN
 
 
@@ -20,7 +20,7 @@ from tests.c.test_run_parameters import CHAIN
 def cache(tmp_path_factory):
     mp = pytest.MonkeyPatch()
     mp.setenv("FORMATION_CACHE", str(tmp_path_factory.mktemp("formation-cache")))
-    mp.setattr(c_backend, "_loaded", {})
+    mp.setattr(csim, "_loaded", {})
     yield
     mp.undo()
 

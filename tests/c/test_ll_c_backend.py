@@ -16,16 +16,16 @@ import subprocess
 import numpy as np
 import pytest
 
-from runtime import c_backend
 from runtime.ccode.reals import strict_flags
-from runtime.scenario import Scenario, load_scenario
-from runtime.simulate import simulate, with_overrides
-from runtime.sliding_mode import VARIANTS
-from runtime.team import load_team_models, team_plant_function
+from runtime.control.sliding_mode import VARIANTS
+from runtime.scenario.spec import Scenario, load_scenario
+from runtime.sim import csim
+from runtime.sim.simulate import simulate, with_overrides
+from runtime.team.step import load_team_models, team_plant_function
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
 
-#: Every array of the log (runtime/log.py) the two backends fill.
+#: Every array of the log (runtime/team/log.py) the two backends fill.
 LOGGED = (
     "t", "q", "dq", "l", "psi", "s", "u", "d", "d_hat", "theta_norm", "u_leader",
     "l_seen", "psi_seen", "x_seen", "leader_seen", "u_plant", "at_limit",
@@ -79,7 +79,7 @@ def test_the_ll_unit_compiles_with_the_strict_flags(tmp_path):
     """csim_driver.c and csim_ll.c of a mixed team: -std=c99 -pedantic -Wall -Wextra -Werror."""
     sc = load_scenario("ll-triangle")
     team = load_team_models(sc)
-    files = c_backend.sources(sc, team.lpsi, team_plant_function(sc, team), team.ll)
+    files = csim.sources(sc, team.lpsi, team_plant_function(sc, team), team.ll)
     assert "ll/fsmc_controller.h" in files and "csim_ll.c" in files
     for name, text in files.items():
         (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)

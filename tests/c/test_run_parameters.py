@@ -17,10 +17,10 @@ import hashlib
 import numpy as np
 import pytest
 
-from runtime import c_backend
-from runtime.log import SimulationLog
-from runtime.scenario import load_scenario, parse_scenario
-from runtime.simulate import simulate, with_overrides
+from runtime.scenario.spec import load_scenario, parse_scenario
+from runtime.sim import csim
+from runtime.sim.simulate import simulate, with_overrides
+from runtime.team.log import SimulationLog
 
 #: A chain of three followers (5 follows 2, 4 follows 5) with other gains, the sigma law,
 #: a fixed Delta, a follower without disturbance and a varying leader reference.
@@ -100,8 +100,8 @@ bound = 50.0
 FIELDS = ("t", "q", "dq", "l", "psi", "s", "u", "d", "d_hat", "theta_norm", "u_leader", "delta")
 #: ``digest`` of the 0.5 s logs written by the implementation with the values compiled in
 #: (regenerated when the memberships of equally spaced centres became a recurrence,
-#: runtime.fuzzy._spaced_exponentials: the logs moved by at most 7e-14 relative; and when
-#: ||Theta_q|| came to be summed in lanes, runtime.step.theta_norm_function: theta_norm
+#: runtime.control.fuzzy._spaced_exponentials: the logs moved by at most 7e-14 relative; and when
+#: ||Theta_q|| came to be summed in lanes, runtime.team.layout.theta_norm_function: theta_norm
 #: moved by at most 1.7e-15 relative, every other field kept its bits).
 BEFORE = {
     ("line-circle", "ra-smc", "python"): "2eeb723e0703ab41ffab39744ba1f1fb",
@@ -119,7 +119,7 @@ def cache(tmp_path_factory):
     mp = pytest.MonkeyPatch()
     folder = tmp_path_factory.mktemp("formation-cache")
     mp.setenv("FORMATION_CACHE", str(folder))
-    mp.setattr(c_backend, "_loaded", {})
+    mp.setattr(csim, "_loaded", {})
     yield folder
     mp.undo()
 
@@ -162,7 +162,7 @@ def test_a_seed_sweep_compiles_one_library(funcs, tmp_path, monkeypatch):
     """Seeds 0..3 (other Delta each) and other gains, radius and desired states, from an
     empty cache: one cache entry, and every run is the Python backend's bit for bit."""
     monkeypatch.setenv("FORMATION_CACHE", str(tmp_path / "cache"))
-    monkeypatch.setattr(c_backend, "_loaded", {})
+    monkeypatch.setattr(csim, "_loaded", {})
     base = dataclasses.replace(load_scenario("line-circle"), duration=0.05)
     deltas = set()
     for seed in range(4):

@@ -20,15 +20,15 @@ import pytest
 from runtime.base.banner import banner, template_label
 from runtime.base.templating import render
 from runtime.ccode.reals import strict_flags
+from runtime.control.fuzzy import initial_theta
 from runtime.export.replay import parse_replay, replay_text
 from runtime.export.scheme_reference import scheme_reference_step
 from runtime.fsmc.codes import CODE
 from runtime.fsmc.defaults import ControllerDefaults
 from runtime.fsmc.render import FILES_TEMPLATES, controller_context, controller_files
 from runtime.fsmc.scheme_model import load_scheme_controller_model, scheme_of
-from runtime.fuzzy import initial_theta
-from runtime.scenario import load_scenario
-from runtime.simulate import simulate, with_overrides
+from runtime.scenario.spec import load_scenario
+from runtime.sim.simulate import simulate, with_overrides
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
 

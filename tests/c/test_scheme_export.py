@@ -25,8 +25,8 @@ from runtime.export import export_c, make, parse_replay, replay_text
 from runtime.export.golden import golden_vectors, scheme_closed_loop_inputs
 from runtime.fsmc.defaults import controller_defaults
 from runtime.fsmc.scheme_model import load_scheme_controller_model, scheme_castor_offset
-from runtime.scenario import load_scenario
-from runtime.simulate import simulate, with_overrides
+from runtime.scenario.spec import load_scenario
+from runtime.sim.simulate import simulate, with_overrides
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
 

@@ -28,9 +28,9 @@ from runtime.campaign.spec import load_campaign
 from runtime.campaign.store import journal_dir
 from runtime.campaign.worker import Task
 from runtime.cli import main
-from runtime.metrics import follower_metrics
-from runtime.scenario import load_scenario
-from runtime.simulate import simulate
+from runtime.results.metrics import follower_metrics
+from runtime.scenario.spec import load_scenario
+from runtime.sim.simulate import simulate
 
 SMALL = """
 scenario = "line-circle"

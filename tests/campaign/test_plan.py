@@ -16,7 +16,7 @@ from runtime.campaign.plan import draw_seed, draws, grid_points, make_draw, run_
 from runtime.campaign.spec import load_campaign
 from runtime.campaign.summary import succeeded, summarise, wilson, win_rate
 from runtime.campaign.toml_text import dumps
-from runtime.scenario import load_scenario, parse_scenario
+from runtime.scenario.spec import load_scenario, parse_scenario
 
 BASE = """
 scenario = "line-circle"

@@ -235,12 +235,12 @@ def test_layout(generated: Path) -> None:
 
 def test_every_text_file_has_a_banner(generated: Path) -> None:
     template_of = {
-        f"c/{PREFIX}.h": "templates/formation_MODEL.h.jinja",
-        f"c/{PREFIX}.c": "templates/formation_MODEL.c.jinja",
-        "c/selftest.c": "templates/selftest.c.jinja",
-        "c/Makefile": "templates/Makefile.jinja",
-        "c/CMakeLists.txt": "templates/CMakeLists.txt.jinja",
-        "API.md": "templates/API.md.jinja",
+        f"c/{PREFIX}.h": "templates/derive/formation_MODEL.h.jinja",
+        f"c/{PREFIX}.c": "templates/derive/formation_MODEL.c.jinja",
+        "c/selftest.c": "templates/derive/selftest.c.jinja",
+        "c/Makefile": "templates/derive/Makefile.jinja",
+        "c/CMakeLists.txt": "templates/derive/CMakeLists.txt.jinja",
+        "API.md": "templates/derive/API.md.jinja",
         f"c/{PREFIX}_casadi.c": "casadi.CodeGenerator",
         f"c/{PREFIX}_casadi.h": "casadi.CodeGenerator",
     }

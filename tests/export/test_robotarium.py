@@ -190,7 +190,7 @@ def test_names_reach_the_generated_python_escaped(tmp_path: Path) -> None:
     import ast
     import dataclasses
 
-    from runtime.scenario import load_scenario
+    from runtime.scenario.spec import load_scenario
 
     name = "x\"\"\"\n__import__('os').system('touch SENT')  # '''"
     sc = dataclasses.replace(load_scenario("robotarium-line-circle"), name=name)

@@ -12,7 +12,7 @@ input is ``[l, psi_a, dl, dpsi]`` with ``psi_a = psi^d + wrap(psi - psi^d)`` for
 continuous psi input (:func:`fis_input`), ``psi`` for the wrapped one.
 
 It forms ``xi`` (:mod:`tests.oracles.fuzzy`) and uses NumPy's sums, so it agrees
-with the product (:func:`runtime.sliding_mode.controller_step_function`, whose sums
+with the product (:func:`runtime.control.sliding_mode.controller_step_function`, whose sums
 run in the exported C's order) to rounding, not bit for bit.
 
 Every function works on one follower (vectors ``(2,)``, ``G_inv (2, 2)``,
@@ -26,8 +26,8 @@ from typing import NamedTuple
 import numpy as np
 
 from runtime.base.angles import wrap_angle
-from runtime.fuzzy import FuzzyConfig
-from runtime.sliding_mode import ControllerConfig
+from runtime.control.fuzzy import FuzzyConfig
+from runtime.control.sliding_mode import ControllerConfig
 from tests.oracles import fuzzy
 
 

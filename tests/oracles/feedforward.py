@@ -8,7 +8,7 @@ from eq. (3) by hand (:func:`tests.oracles.plant.robot_rhs`), the poses moved al
 ``q(tau) = q + tau dq + tau^2 / 2 ddq`` (the path with the same position, rate and
 acceleration at ``tau = 0``), ``x(q(tau))`` from the geometry of eq. (4)-(6) in NumPy, and
 the second derivative at ``tau = 0`` by a central difference. It checks the generated
-``uncertainty_d`` at ``Delta = 0, pi = 0`` (:func:`runtime.sliding_mode.nominal_d_function`)
+``uncertainty_d`` at ``Delta = 0, pi = 0`` (:func:`runtime.control.sliding_mode.nominal_d_function`)
 to about ``1e-7`` (the difference's truncation and rounding), for the paper's model
 (eq. 3 without lateral damping).
 """

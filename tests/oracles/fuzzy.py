@@ -5,7 +5,7 @@ normalised memberships ``n_p = mu_p / sum(mu_p)`` (the denominator of eq. 11
 factorises under product inference), each ``n_p`` a max-shifted softmax of the
 Gaussian exponents of eq. 12 so it stays finite far outside the centres. Rule
 order: first input slowest, ``l = ((i_1 K + i_2) K + i_3) K + i_4``. The product
-(:func:`runtime.fuzzy.basis_parts_sx`) never forms ``xi``; ``tests/runtime/test_fuzzy.py``
+(:func:`runtime.control.fuzzy.basis_parts_sx`) never forms ``xi``; ``tests/runtime/test_fuzzy.py``
 holds this oracle to a direct 625-rule evaluation and the product to this oracle.
 """
 
@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from runtime.fuzzy import FuzzyConfig
+from runtime.control.fuzzy import FuzzyConfig
 
 
 def normalised_memberships(a: np.ndarray, cfg: FuzzyConfig) -> np.ndarray:

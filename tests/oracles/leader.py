@@ -1,10 +1,11 @@
-"""NumPy oracle of the leader's reference unicycle and tracker (the law of runtime/leader.py).
+"""NumPy oracle of the leader's reference unicycle and tracker (the law of
+runtime/control/leader.py).
 
-The design is documented in :mod:`runtime.leader` (Kanayama error, kinematic
+The design is documented in :mod:`runtime.control.leader` (Kanayama error, kinematic
 sliding mode outer loop, inner loop on the accelerations of eq. 3); this is the
 same law written again over floats, to check the product's CasADi
-:func:`runtime.leader.leader_control_function` and
-:func:`runtime.leader.reference_step_function`.
+:func:`runtime.control.leader.leader_control_function` and
+:func:`runtime.control.leader.reference_step_function`.
 
 Glossary: ``ReferenceState`` the reference at one instant (pose ``[x_r, y_r,
 theta_r]``, ``v_r``, ``w_r`` and their rates); ``e = [e_x, e_y, e_theta]`` the
@@ -19,7 +20,7 @@ from typing import NamedTuple
 import numpy as np
 
 from runtime.base.angles import wrap_angle
-from runtime.leader import LeaderConfig, Reference
+from runtime.control.leader import LeaderConfig, Reference
 
 
 class ReferenceState(NamedTuple):
@@ -117,7 +118,7 @@ def _sw(z: float, phi: float) -> float:
 def velocity_commands(
     q: np.ndarray, dq: np.ndarray, ref_state: ReferenceState, cfg: LeaderConfig
 ) -> tuple[float, float, np.ndarray]:
-    """Outer kinematic sliding mode loop: ``(v_c, w_c, e)`` (runtime/leader.py docstring),
+    """Outer kinematic sliding mode loop: ``(v_c, w_c, e)`` (runtime/control/leader.py docstring),
     the commands bounded by ``v_max``, ``w_max``."""
     e_x, e_y, e_th = e = leader_tracking_error(q, ref_state.pose)
     _, w = body_velocity(q, dq)

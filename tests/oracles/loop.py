@@ -1,4 +1,4 @@
-"""The closed loop of :func:`runtime.simulate.simulate`, one controller period at a time.
+"""The closed loop of :func:`runtime.sim.simulate.simulate`, one controller period at a time.
 
 A second, independent implementation of the same simulated team, used as the
 baseline of ``tests/benchmarks/bench_runtime.py`` and as the oracle of
@@ -14,10 +14,11 @@ The controller (eq. 13, 16, 19-21, batched over the followers, as NumPy naturall
 is), the leader's tracker and reference unicycle, ``pi(t)`` of eq. 31 and the RK4 of
 eq. 3 are the oracles beside this module (:mod:`tests.oracles.controller`,
 :mod:`tests.oracles.leader`, :mod:`tests.oracles.plant`). Nothing of
-``runtime/step.py``, ``runtime/plant.py``, ``runtime/sliding_mode.py``'s step, the
-leader's CasADi law or ``runtime/simulate.py`` is used: the loop over periods, the
+``runtime/team/layout.py``, ``runtime/team/plant.py``,
+``runtime/control/sliding_mode.py``'s step, the
+leader's CasADi law or ``runtime/sim/simulate.py`` is used: the loop over periods, the
 zero-order hold, the log and the stop rules are written here again. Per period ``n``
-(``t = n T``), like ``runtime.step``:
+(``t = n T``), like ``runtime.team.layout``:
 
 1. leader input from its tracker at the reference pose of ``t``;
 2. per follower ``k`` of leader ``i``: ``x, dx`` and ``G^{-1}`` (generated), then
@@ -26,7 +27,7 @@ zero-order hold, the log and the stop rules are written here again. Per period `
 4. RK4 of every robot's eq. (3), ``T / dt`` steps of ``dt``, inputs held; the
    reference unicycle by one RK4 step of ``T``.
 
-The log (a :class:`runtime.log.SimulationLog`, the container only) holds the
+The log (a :class:`runtime.team.log.SimulationLog`, the container only) holds the
 values at the start of each period. A period whose logged values are not all
 finite ends the run before that row; a follower with ``l <= r`` ends it after that
 row (as in the runtime).
@@ -47,9 +48,9 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from runtime.log import SimulationLog
-from runtime.model_functions import ModelFunctions, load_model_functions
-from runtime.scenario import Scenario
+from runtime.model.functions import ModelFunctions, load_model_functions
+from runtime.scenario.spec import Scenario
+from runtime.team.log import SimulationLog
 from tests.oracles.controller import controller_step
 from tests.oracles.leader import leader_control, reference_state, reference_step
 from tests.oracles.plant import external_disturbance, team_rk4
@@ -88,7 +89,7 @@ class _Generated:
 
 @dataclass
 class NumpyRun:
-    """The same fields as :class:`runtime.simulate.Run` that the tests compare."""
+    """The same fields as :class:`runtime.sim.simulate.Run` that the tests compare."""
 
     log: SimulationLog
     stop: tuple[str, float, int | None] | None  # (kind "close"/"nonfinite", time, follower id)

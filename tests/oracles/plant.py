@@ -6,7 +6,7 @@ thetadot, 0] + B (I + Delta) u + pi`` with ``B = [[cos theta, 0], [sin theta, 0]
 (the generated ``robot_dynamics`` in :mod:`tests.oracles.loop`);
 :func:`external_disturbance` is ``pi_n(t)`` of eq. (31) and :func:`delta_matrix`
 ``Delta_n`` of eq. (3) as NumPy arrays (the product builds both in CasADi,
-:func:`runtime.plant.disturbance_mx`).
+:func:`runtime.team.plant.disturbance_mx`).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from runtime.disturbances import ExternalDisturbance
+from runtime.scenario.disturbances import ExternalDisturbance
 
 
 def external_disturbance(t: float, specs: Sequence[ExternalDisturbance]) -> np.ndarray:

@@ -17,8 +17,8 @@ import math
 import numpy as np
 
 from runtime.base.angles import wrap_angle
-from runtime.fuzzy import FuzzyConfig
-from runtime.sliding_mode import ControllerConfig
+from runtime.control.fuzzy import FuzzyConfig
+from runtime.control.sliding_mode import ControllerConfig
 from tests.oracles import controller as oc
 from tests.oracles import fuzzy
 

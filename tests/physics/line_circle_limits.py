@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from runtime.scenario import load_scenario, parse_scenario, scenario_path
-from runtime.simulate import simulate
+from runtime.scenario.spec import load_scenario, parse_scenario, scenario_path
+from runtime.sim.simulate import simulate
 
 
 def _bounded(alpha: float, beta: float) -> object:

@@ -16,7 +16,7 @@ from runtime.campaign.execute import run_campaign  # noqa: E402
 from runtime.campaign.spec import load_campaign  # noqa: E402
 from runtime.campaign.store import table_of  # noqa: E402
 from runtime.campaign.worker import Task, run_draw  # noqa: E402
-from runtime.scenario import scenario_path  # noqa: E402
+from runtime.scenario.spec import scenario_path  # noqa: E402
 
 CAMPAIGN = """
 scenario = "{scenario}"

@@ -17,7 +17,7 @@ pytest.importorskip("mujoco")
 
 from runtime.base.errors import FormationError, InputFileError  # noqa: E402
 from runtime.cli import main  # noqa: E402
-from runtime.scenario import load_scenario, parse_scenario, scenario_path  # noqa: E402
+from runtime.scenario.spec import load_scenario, parse_scenario, scenario_path  # noqa: E402
 from runtime.sim.plants.mjcf import castor_offset, mujoco_options, team_mjcf  # noqa: E402
 from runtime.sim.plants.mujoco import (  # noqa: E402
     import_mujoco,
@@ -25,7 +25,7 @@ from runtime.sim.plants.mujoco import (  # noqa: E402
     mujoco_team,
     wheel_torques,
 )
-from runtime.simulate import Run, initial_state, simulate  # noqa: E402
+from runtime.sim.simulate import Run, initial_state, simulate  # noqa: E402
 
 #: The ideal robot of the cross-check: (almost) massless wheels without armature,
 #: frictionless castors, wheels that do not slip (friction 10, MuJoCo's no-slip solver,

@@ -11,10 +11,10 @@ import pytest
 pytest.importorskip("mujoco")
 
 from runtime.base.errors import FormationError  # noqa: E402
-from runtime.scenario import load_scenario  # noqa: E402
+from runtime.scenario.spec import load_scenario  # noqa: E402
 from runtime.sim.plan import make_plan  # noqa: E402
 from runtime.sim.plants.mujoco import MujocoPlant, mujoco_team  # noqa: E402
-from runtime.simulate import initial_state  # noqa: E402
+from runtime.sim.simulate import initial_state  # noqa: E402
 
 
 def _measured_points(plant: MujocoPlant, qpos: np.ndarray) -> np.ndarray:

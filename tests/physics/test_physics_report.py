@@ -9,9 +9,9 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-from runtime.document import Heading, Paragraph, Table  # noqa: E402
-from runtime.physics_report import physics_section  # noqa: E402
-from runtime.reproduce import run_scenario  # noqa: E402
+from runtime.base.markup import Heading, Paragraph, Table  # noqa: E402
+from runtime.report.physics import physics_section  # noqa: E402
+from runtime.report.reproduce import run_scenario  # noqa: E402
 
 
 @pytest.mark.timeout(300)

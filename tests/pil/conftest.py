@@ -6,10 +6,10 @@ import shutil
 
 import pytest
 
-from runtime.model_functions import load_model_functions
+from runtime.model.functions import load_model_functions
 from runtime.pil.backend import firmware_for
 from runtime.pil.firmware import Firmware
-from runtime.scenario import load_scenario
+from runtime.scenario.spec import load_scenario
 
 TOOLS = ("arm-none-eabi-gcc", "qemu-system-arm", "make", "gcc")
 

@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import pytest
 
-from runtime.model_functions import load_model_functions
+from runtime.model.functions import load_model_functions
 from runtime.pil import cost
-from runtime.scenario import load_scenario
+from runtime.scenario.spec import load_scenario
 
 
 def _measure(variant: str, periods: int = 100):

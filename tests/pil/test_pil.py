@@ -17,14 +17,14 @@ import struct
 import numpy as np
 import pytest
 
-from runtime.model_functions import load_model_functions
+from runtime.model.functions import load_model_functions
 from runtime.pil import protocol
 from runtime.pil.backend import Link, run
 from runtime.pil.target import LinkError, Target
-from runtime.scenario import load_scenario
+from runtime.scenario.spec import load_scenario
 from runtime.sim.plan import make_plan
 from runtime.sim.recording import Recording
-from runtime.simulate import simulate, with_overrides
+from runtime.sim.simulate import simulate, with_overrides
 
 
 def crc_ccitt_false(data: bytes) -> int:

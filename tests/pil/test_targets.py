@@ -22,14 +22,14 @@ from pathlib import Path
 
 import pytest
 
-from runtime.model_functions import load_model_functions
+from runtime.model.functions import load_model_functions
 from runtime.pil import firmware as fw_module
 from runtime.pil import matrix
 from runtime.pil.backend import firmware_for
 from runtime.pil.equivalence import compare
 from runtime.pil.machines import MACHINES
-from runtime.scenario import load_scenario
-from runtime.simulate import with_overrides
+from runtime.scenario.spec import load_scenario
+from runtime.sim.simulate import with_overrides
 
 from .conftest import TOOLS, need
 

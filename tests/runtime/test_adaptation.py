@@ -15,9 +15,9 @@ import pytest
 from runtime import cli
 from runtime import export as ex
 from runtime.base.errors import FormationError
-from runtime.scenario import SCENARIO_DIR, load_scenario, parse_scenario
-from runtime.simulate import simulate, with_overrides
-from runtime.sliding_mode import ControllerConfig, controller_step_function
+from runtime.control.sliding_mode import ControllerConfig, controller_step_function
+from runtime.scenario.spec import SCENARIO_DIR, load_scenario, parse_scenario
+from runtime.sim.simulate import simulate, with_overrides
 from tests.oracles import controller as oc
 from tests.oracles import fuzzy as of
 

@@ -1,5 +1,5 @@
-"""The animation (runtime/animation.py), its HTML player block (runtime/document.py), the
-figure labels of chains (runtime/figures.py) and ``formation animate``."""
+"""The animation (runtime/results/animation.py), its HTML player block (runtime/base/markup.py), the
+figure labels of chains (runtime/results/figures.py) and ``formation animate``."""
 
 from __future__ import annotations
 
@@ -10,8 +10,9 @@ import math
 import numpy as np
 import pytest
 
-from runtime import animation, document, figures
+from runtime.base import markup
 from runtime.cli import main
+from runtime.results import animation, figures
 from tests.runtime.test_metrics import synthetic_log
 
 
@@ -73,23 +74,23 @@ def test_the_html_player_and_the_markdown_link(tmp_path):
     frames = animation.animation_frames(log, max_frames=20)
     video = tmp_path / "x_animation.mp4"
     blocks = [
-        document.Heading("line-circle (§4.1)", 3),
-        document.Animation(frames, "moving", video),
-        document.Animation(frames, "again"),
+        markup.Heading("line-circle (§4.1)", 3),
+        markup.Animation(frames, "moving", video),
+        markup.Animation(frames, "again"),
     ]
-    page = document.to_html(blocks, "t")
+    page = markup.to_html(blocks, "t")
     assert page.count('<canvas class="formation-animation"') == 2
-    assert page.count("<script>") == 1 and document.PLAYER_JS in page
+    assert page.count("<script>") == 1 and markup.PLAYER_JS in page
     assert '<h3 id="line-circle">' in page
     start = page.index('data-frames="') + len('data-frames="')
     import html
 
     attr = page[start : page.index('"', start)]
     assert json.loads(html.unescape(attr)) == json.loads(json.dumps(frames))
-    md = document.to_markdown(blocks, tmp_path)
+    md = markup.to_markdown(blocks, tmp_path)
     assert "[moving (MP4)](x_animation.mp4)" in md
     assert "*again: animated in report.html*" in md
-    assert "<script>" not in document.to_html(blocks[:1], "t")
+    assert "<script>" not in markup.to_html(blocks[:1], "t")
 
 
 def test_chain_subscripts_name_each_followers_own_leader():

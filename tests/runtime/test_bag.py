@@ -19,7 +19,7 @@ from rosbags.typesys import Stores, get_typestore
 from runtime.bag.writer import write_bag
 from runtime.base.errors import FormationError
 from runtime.cli import main
-from runtime.log import SimulationLog
+from runtime.team.log import SimulationLog
 
 TOPIC_TYPES = {
     "/robot_1/pose": "geometry_msgs/msg/PoseStamped",

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import json
 
-from runtime.beyond_paper import CASES, FOLDER, run_beyond_paper
-from runtime.document import Heading, Table
-from runtime.reproduce import REPORT_SECTIONS
+from runtime.base.markup import Heading, Table
+from runtime.report.beyond_paper import CASES, FOLDER, run_beyond_paper
+from runtime.report.reproduce import REPORT_SECTIONS
 
 
 def test_beyond_the_paper_runs_both_cases_and_reports_their_metrics(tmp_path):

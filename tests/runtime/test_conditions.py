@@ -1,7 +1,7 @@
-"""The conditions a run had, defaults included (runtime/conditions.py), in metrics.json and
+"""The conditions a run had, defaults included (runtime/scenario/conditions.py), in metrics.json and
 in simulate's summary line; a warning, once, for a scenario value the model ignores; the
 default output folder per scenario file and model, and a line for what was replaced
-(runtime/cli/run_notes.py); the progress of steps without a bar (runtime/progress.py)."""
+(runtime/cli/run_notes.py); the progress of steps without a bar (runtime/base/progress.py)."""
 
 from __future__ import annotations
 
@@ -15,12 +15,12 @@ from pathlib import Path
 import pytest
 
 from derive.model_file import load_model
+from runtime.base.progress import Steps
 from runtime.cli import main
-from runtime.conditions import effective_conditions, ignored_by_model, summary_line
-from runtime.disturbances import PAPER_FOLLOWER_PI, PAPER_LEADER_PI
-from runtime.model_facts import model_facts
-from runtime.progress import Steps
-from runtime.scenario import load_scenario
+from runtime.model.facts import model_facts
+from runtime.scenario.conditions import effective_conditions, ignored_by_model, summary_line
+from runtime.scenario.disturbances import PAPER_FOLLOWER_PI, PAPER_LEADER_PI
+from runtime.scenario.spec import load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -12,10 +12,10 @@ from derive.model_file import load_model
 from runtime import cli
 from runtime.base.config import MAX_DEPTH, Table, parse_toml, read_toml
 from runtime.base.errors import InputFileError
-from runtime.fuzzy import FuzzyConfig
-from runtime.leader import LeaderConfig
-from runtime.scenario import load_scenario
-from runtime.sliding_mode import ControllerConfig
+from runtime.control.fuzzy import FuzzyConfig
+from runtime.control.leader import LeaderConfig
+from runtime.control.sliding_mode import ControllerConfig
+from runtime.scenario.spec import load_scenario
 
 MODEL = """\
 name = "variant"

@@ -1,6 +1,6 @@
 """The nominal feed-forward of ``ra-smc-ff`` (docs/feedforward.md): ``d_0 = L u_i + F``.
 
-:func:`runtime.sliding_mode.nominal_d_function` evaluates the generated ``uncertainty_d``
+:func:`runtime.control.sliding_mode.nominal_d_function` evaluates the generated ``uncertainty_d``
 (eq. 8) at ``Delta = 0`` and ``pi = 0``. It is held to two independent computations:
 the NumPy oracle :mod:`tests.oracles.feedforward` (the output's acceleration with
 ``u_k = 0``, by a central difference along eq. 3, no symbolic algebra) and the generated
@@ -15,11 +15,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from runtime import sliding_mode as sm
 from runtime.base.errors import InputFileError
 from runtime.base.paths import GENERATED_DIR
-from runtime.scenario import SCENARIO_DIR, parse_scenario
-from runtime.sliding_mode import ControllerConfig
+from runtime.control import sliding_mode as sm
+from runtime.control.sliding_mode import ControllerConfig
+from runtime.scenario.spec import SCENARIO_DIR, parse_scenario
 from tests.oracles import feedforward as off
 
 R = 0.05  # the paper's robot radius

@@ -1,14 +1,14 @@
-"""The report's ra-smc-ff section (runtime/feedforward_report.py)."""
+"""The report's ra-smc-ff section (runtime/report/feedforward.py)."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 
-from runtime import feedforward_report as fr
-from runtime.document import Paragraph, Table
-from runtime.scenario import Scenario, load_scenario
-from runtime.simulate import with_overrides
+from runtime.base.markup import Paragraph, Table
+from runtime.report import feedforward as fr
+from runtime.scenario.spec import Scenario, load_scenario
+from runtime.sim.simulate import with_overrides
 
 
 @dataclass

@@ -1,8 +1,8 @@
-"""What the rendered figures show (runtime/figures.py), checked on the drawn Figure: the
+"""What the rendered figures show (runtime/results/figures.py), checked on the drawn Figure: the
 legend names every controller drawn, the second-half panels of the controls figure draw a
 moving RMS (no 1 kHz band), the zoomed formation-state axes draw the error with no offset
 notation, every figure names the model, and the report's captions name the controllers
-and styles the figures draw (runtime/reproduce_report.py)."""
+and styles the figures draw (runtime/report/reproduction.py)."""
 
 from __future__ import annotations
 
@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-from runtime import figures
-from runtime.reproduce_report import _FIGURES
-from runtime.sliding_mode import VARIANTS
+from runtime.control.sliding_mode import VARIANTS
+from runtime.report.reproduction import _FIGURES
+from runtime.results import figures
 
 NOTE = "model paper (sha256 0123456789ab)"
 

@@ -13,9 +13,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from runtime import fuzzy
 from runtime.base.errors import InputFileError
-from runtime.fuzzy import FuzzyConfig
+from runtime.control import fuzzy
+from runtime.control.fuzzy import FuzzyConfig
 from tests.oracles import fuzzy as ofz
 
 
@@ -207,8 +207,8 @@ def test_config_validation_and_from_mapping():
 
 
 def test_equally_spaced_centres_are_detected_exactly():
-    """The recurrence (runtime.fuzzy._spaced_exponentials) is used only for centres c_0 + j h
-    with one width; any other input keeps its own exponentials (fsmc_init's same test)."""
+    """The recurrence (runtime.control.fuzzy._spaced_exponentials) is used only for centres
+    c_0 + j h with one width; any other input keeps its own exponentials (fsmc_init's same test)."""
     paper = FuzzyConfig()
     assert all(fuzzy.equal_spacing(paper, p) == math.pi / 4 for p in range(4))
     moved = [list(row) for row in paper.centres]

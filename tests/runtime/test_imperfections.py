@@ -1,4 +1,4 @@
-"""Sensing noise, the communication link and actuator limits (runtime/imperfections.py).
+"""Sensing noise, the communication link and actuator limits (runtime/scenario/imperfections.py).
 
 Each setting changes what it should and nothing else: a delay of k periods shows each
 follower its leader's state of k periods before, exactly; a lost message leaves the
@@ -17,13 +17,13 @@ import math
 import numpy as np
 import pytest
 
-from runtime import imperfections as imp
 from runtime.base.errors import FormationError, InputFileError
 from runtime.cli import main
-from runtime.metrics import follower_metrics
-from runtime.outcome import CLOSE, SEEN_CLOSE, first_bad
-from runtime.scenario import SCENARIO_DIR, load_scenario, parse_scenario
-from runtime.simulate import simulate
+from runtime.results.metrics import follower_metrics
+from runtime.scenario import imperfections as imp
+from runtime.scenario.spec import SCENARIO_DIR, load_scenario, parse_scenario
+from runtime.sim.simulate import simulate
+from runtime.team.stops import CLOSE, SEEN_CLOSE, first_bad
 
 T = 1e-3
 

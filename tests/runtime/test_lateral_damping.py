@@ -19,9 +19,9 @@ import math
 import numpy as np
 import pytest
 
-from runtime.model_functions import load_model_functions
-from runtime.scenario import load_scenario
-from runtime.simulate import simulate
+from runtime.model.functions import load_model_functions
+from runtime.scenario.spec import load_scenario
+from runtime.sim.simulate import simulate
 
 C_DAMPING = 10.0  # derive/models/paper-damped.toml
 

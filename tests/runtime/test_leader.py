@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from runtime.leader import (
+from runtime.control.leader import (
     LeaderConfig,
     Reference,
     Signal,

@@ -25,11 +25,11 @@ import pytest
 
 from runtime.base.errors import FormationError
 from runtime.cli import main
-from runtime.model_functions import load_model_functions
-from runtime.scenario import SCENARIO_DIR, load_scenario, parse_scenario
+from runtime.model.functions import load_model_functions
+from runtime.scenario.spec import SCENARIO_DIR, load_scenario, parse_scenario
 from runtime.sim import resources
 from runtime.sim.backends import python as python_backend
-from runtime.simulate import log_bytes, simulate
+from runtime.sim.simulate import log_bytes, simulate
 
 LINE_CIRCLE = (SCENARIO_DIR / "line-circle.toml").read_text()
 

@@ -10,9 +10,9 @@ import pytest
 
 from runtime.base.errors import FormationError
 from runtime.cli import main
-from runtime.log import LOG_NAMES, SimulationLog, row_buffers
-from runtime.scenario import load_scenario
-from runtime.simulate import simulate, with_overrides
+from runtime.scenario.spec import load_scenario
+from runtime.sim.simulate import simulate, with_overrides
+from runtime.team.log import LOG_NAMES, SimulationLog, row_buffers
 
 #: The NPZ entries of a log file of the paper's line-circle team (3 robots), in file
 #: order: name, dtype, shape (``n`` samples). The on-disk format of every log file
@@ -289,14 +289,14 @@ def test_the_run_log_is_the_team_of_the_scenario(run):
 
 
 def test_reading_a_log_needs_numpy_only(run, tmp_path):
-    """``runtime.log`` loads no CasADi, SymPy, Jinja2 or matplotlib: a log file is read
+    """``runtime.team.log`` loads no CasADi, SymPy, Jinja2 or matplotlib: a log file is read
     with NumPy alone."""
     import subprocess
     import sys
 
     path = run.log.to_npz(tmp_path / "log.npz")
     code = (
-        "import sys\nfrom runtime.log import SimulationLog\n"
+        "import sys\nfrom runtime.team.log import SimulationLog\n"
         f"log = SimulationLog.from_npz({str(path)!r})\n"
         "print(log.n_samples, sorted(m for m in ('casadi', 'sympy', 'jinja2', 'matplotlib')"
         " if m in sys.modules))"

@@ -16,18 +16,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from runtime import long_horizon, metrics
 from runtime.base.errors import FormationError, InputFileError
 from runtime.cli import main
-from runtime.leader import LeaderConfig, leader_control_function
-from runtime.log import SimulationLog
-from runtime.model_functions import load_model_functions
-from runtime.reproduce_report import _long_horizon_blocks
-from runtime.scenario import load_scenario, parse_scenario
-from runtime.simulate import initial_state, simulate
-from runtime.sliding_mode import ControllerConfig
-from runtime.step import STATE, initial_step_state, quiet_period, run_constants
-from runtime.team import team_step_function
+from runtime.control.leader import LeaderConfig, leader_control_function
+from runtime.control.sliding_mode import ControllerConfig
+from runtime.model.functions import load_model_functions
+from runtime.report import long_horizon
+from runtime.report.reproduction import _long_horizon_blocks
+from runtime.results import metrics
+from runtime.scenario.spec import load_scenario, parse_scenario
+from runtime.sim.simulate import initial_state, simulate
+from runtime.team.layout import STATE, initial_step_state, quiet_period, run_constants
+from runtime.team.log import SimulationLog
+from runtime.team.step import team_step_function
 from tests.oracles import leader as oracle
 
 

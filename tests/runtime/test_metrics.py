@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from runtime import metrics
-from runtime.log import SimulationLog
+from runtime.results import metrics
+from runtime.team.log import SimulationLog
 
 
 def synthetic_log(n_t=401, n_f=2, duration=4.0, variant="ra-smc", seed=0):
@@ -167,7 +167,7 @@ def test_metrics_table_compares_controllers():
 
 
 def test_figures_render_and_are_deterministic(tmp_path):
-    from runtime import figures
+    from runtime.results import figures
 
     logs = {"ra-smc": synthetic_log(), "smc": synthetic_log(variant="smc", seed=1)}
     paths = figures.render_all(logs, tmp_path / "a", prefix="synthetic")
@@ -193,7 +193,7 @@ def test_figures_render_and_are_deterministic(tmp_path):
 
 
 def test_each_figure_function(tmp_path):
-    from runtime import figures
+    from runtime.results import figures
 
     log = synthetic_log(n_f=4)
     out = [

@@ -1,4 +1,4 @@
-"""Models by name or by path (runtime/model_ref.py): shipped names, model files and their
+"""Models by name or by path (runtime/model/reference.py): shipped names, model files and their
 content-keyed cache, generated folders, and the advice of every refusal.
 
 The builder here copies ``generated/paper/`` and records the model file it was given
@@ -22,8 +22,8 @@ import pytest
 from runtime.base.errors import FormationError
 from runtime.base.paths import GENERATED_DIR, MODELS_DIR
 from runtime.export.export import selftest_failures
-from runtime.model_ref import ENTRY, cache_entry, entry_problem, resolve_model
-from runtime.scenario import load_scenario
+from runtime.model.reference import ENTRY, cache_entry, entry_problem, resolve_model
+from runtime.scenario.spec import load_scenario
 
 PAPER_TEXT = (MODELS_DIR / "paper.toml").read_text(encoding="utf-8")
 
@@ -263,16 +263,16 @@ def test_a_lock_held_too_long_is_an_error_not_a_hang(tmp_path, monkeypatch):
     """Another holder of a model entry's lock: the wait ends after LOCK_SECONDS."""
     import fcntl
 
-    from runtime import model_ref
+    from runtime.model import reference
 
-    monkeypatch.setattr(model_ref, "LOCK_SECONDS", 0.3)
+    monkeypatch.setattr(reference, "LOCK_SECONDS", 0.3)
     path = tmp_path / ".key.lock"
     with open(path, "a") as other:
         fcntl.flock(other, fcntl.LOCK_EX)
         start = time.monotonic()
         with pytest.raises(FormationError, match="has held .*key.lock for 0.3 s"):
-            with model_ref._locked(path):
+            with reference._locked(path):
                 pass
         assert 0.3 <= time.monotonic() - start < 5
-    with model_ref._locked(path):  # released: taken at once
+    with reference._locked(path):  # released: taken at once
         pass

@@ -1,4 +1,4 @@
-"""The psi input of the fuzzy system (runtime.fuzzy.fis_psi, ``[fuzzy] psi_input``).
+"""The psi input of the fuzzy system (runtime.control.fuzzy.fis_psi, ``[fuzzy] psi_input``).
 
 ``psi`` of eq. (6) is wrapped to ``(-pi, pi]``; a follower with ``psi^d = pi`` sits on the
 wrap. The continuous input (the default) moves psi by whole turns onto
@@ -15,12 +15,12 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from runtime import fuzzy
-from runtime import sliding_mode as sm
 from runtime.base.angles import wrap_angle
 from runtime.base.errors import InputFileError
-from runtime.scenario import SCENARIO_DIR, load_scenario, parse_scenario
-from runtime.simulate import simulate
+from runtime.control import fuzzy
+from runtime.control import sliding_mode as sm
+from runtime.scenario.spec import SCENARIO_DIR, load_scenario, parse_scenario
+from runtime.sim.simulate import simulate
 
 R = 0.05
 

@@ -20,7 +20,7 @@ HEAVY = ("sympy", "jinja2")
 RUN = """
 import argparse, json, sys
 from pathlib import Path
-import runtime.simulate, runtime.cli.simulate, runtime.results
+import runtime.sim.simulate, runtime.cli.simulate, runtime.results.write
 out = Path(sys.argv[1])
 {call}
 print(json.dumps({{"rc": rc, "heavy": sorted(m for m in {heavy!r} if m in sys.modules),

@@ -8,10 +8,10 @@ import textwrap
 import numpy as np
 import pytest
 
-from runtime import disturbances as dist
 from runtime.base.errors import InputFileError
-from runtime.leader import Signal
-from runtime.scenario import SCENARIO_DIR, load_scenario, parse_scenario, scenario_names
+from runtime.control.leader import Signal
+from runtime.scenario import disturbances as dist
+from runtime.scenario.spec import SCENARIO_DIR, load_scenario, parse_scenario, scenario_names
 from tests.oracles import plant as oracle_plant
 
 PI = math.pi
@@ -389,7 +389,10 @@ def test_runtime_modules_stay_light():
     import subprocess
     import sys
 
-    mods = "fuzzy sliding_mode leader scenario disturbances metrics figures".split()
+    mods = (
+        "control.fuzzy control.sliding_mode control.leader scenario.spec"
+        " scenario.disturbances results.metrics results.figures"
+    ).split()
     code = "import sys\n" + "".join(f"import runtime.{m}\n" for m in mods)
     code += "print(sorted(m for m in ('sympy', 'jinja2', 'matplotlib.pyplot') if m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

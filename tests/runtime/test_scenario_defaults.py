@@ -1,5 +1,5 @@
 """docs/scenarios.md's table of defaults is what a scenario file with only the required
-keys gets (runtime/scenario.py)."""
+keys gets (runtime/scenario/spec.py)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import re
 from pathlib import Path
 
-from runtime.scenario import load_scenario
+from runtime.scenario.spec import load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
 MINIMAL = """name = "minimal"

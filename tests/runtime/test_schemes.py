@@ -11,16 +11,16 @@ import numpy as np
 import pytest
 
 from runtime.base.errors import FormationError, InputFileError
+from runtime.control.fuzzy import FuzzyConfig
 from runtime.control.law import follower_step_function
-from runtime.fuzzy import FuzzyConfig
-from runtime.imperfections import SensingSpec
-from runtime.ll_scheme import LL_CENTRES, SIN_GAMMA_MIN, ll_fuzzy_defaults
-from runtime.model_functions import load_scheme_functions
-from runtime.scenario import load_scenario, parse_scenario
-from runtime.simulate import simulate, with_overrides
-from runtime.sliding_mode import ControllerConfig
-from runtime.step import robot_parameters
-from runtime.team import load_team_models, team_plant_function
+from runtime.control.ll_scheme import LL_CENTRES, SIN_GAMMA_MIN, ll_fuzzy_defaults
+from runtime.control.sliding_mode import ControllerConfig
+from runtime.model.functions import load_scheme_functions
+from runtime.scenario.imperfections import SensingSpec
+from runtime.scenario.spec import load_scenario, parse_scenario
+from runtime.sim.simulate import simulate, with_overrides
+from runtime.team.layout import robot_parameters
+from runtime.team.step import load_team_models, team_plant_function
 from tests.oracles import schemes as osc
 
 BASE = """
@@ -288,7 +288,7 @@ def test_a_castor_collinear_with_its_references_stops_the_run():
     # just off the line the run goes on
     text2 = text.replace(on_line, on_line.replace("0.5,", "0.56,"))
     sc2 = with_overrides(parse_scenario(text2, "t.toml"), duration=0.01)
-    from runtime.team import ll_sin_gamma
+    from runtime.team.step import ll_sin_gamma
 
     run2 = simulate(sc2, "ra-smc", progress=False)
     X0 = np.vstack([sc2.initial_poses().T, np.zeros((3, 3))]).T.reshape(-1, 1)

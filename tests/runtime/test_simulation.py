@@ -1,4 +1,4 @@
-"""The closed loop of runtime.simulate: an independent NumPy oracle, eq. (16)-(21) with the
+"""The closed loop of runtime.sim.simulate: an independent NumPy oracle, eq. (16)-(21) with the
 plant's true accelerations, sliding-mode invariance (eq. 18), the discretised adaptive law,
 the paper's four scenarios, clean stops, and ``formation simulate`` on the command line.
 """
@@ -14,16 +14,15 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from runtime import fuzzy
-from runtime import sliding_mode as sm
 from runtime.base.paths import GENERATED_DIR
 from runtime.cli import main
-from runtime.log import SimulationLog
-from runtime.metrics import follower_metrics, formation_error
-from runtime.scenario import load_scenario, scenario_names
-from runtime.simulate import initial_state, simulate, with_overrides
-from runtime.sliding_mode import VARIANTS, ControllerConfig
-from runtime.step import (
+from runtime.control import fuzzy
+from runtime.control import sliding_mode as sm
+from runtime.control.sliding_mode import VARIANTS, ControllerConfig
+from runtime.results.metrics import follower_metrics, formation_error
+from runtime.scenario.spec import load_scenario, scenario_names
+from runtime.sim.simulate import initial_state, simulate, with_overrides
+from runtime.team.layout import (
     CONSTANTS,
     STATE,
     chunk_function,
@@ -35,7 +34,8 @@ from runtime.step import (
     team_layout,
     unpack,
 )
-from runtime.team import team_step_function
+from runtime.team.log import SimulationLog
+from runtime.team.step import team_step_function
 from tests.oracles import controller as oc
 from tests.oracles import fuzzy as ofz
 from tests.oracles import loop as nl
@@ -68,7 +68,7 @@ def pose_at(l: float, psi: float, theta_k: float, leader=(0.0, 0.0, 0.0)) -> lis
 
 # ----------------------------------------------------------------- runtime == NumPy oracle
 
-#: Agreement of runtime.simulate with tests/oracles/loop.py, per log key
+#: Agreement of runtime.sim.simulate with tests/oracles/loop.py, per log key
 #: ``max |a - b| / (1 + max |b|)``. Both evaluate the same expressions, in a different
 #: order (CasADi's virtual machine vs NumPy), so they differ by rounding: ~1e-16 per
 #: operation, grown by the loop (gains up to 15 1/s, adaptation 2e4) to a measured
@@ -272,7 +272,7 @@ def test_sliding_mode_invariance_to_matched_uncertainty(funcs, tmp_path, v):
 def test_discretised_adaptive_law_in_the_step_function(funcs, variant):
     """Theta_{n+1} = Theta_n + T xi_n s_n^T diag(1/Gamma) from the logged s and own xi.
 
-    One period of runtime.team.team_step_function and three of chunk_function, from a
+    One period of runtime.team.step.team_step_function and three of chunk_function, from a
     moving team (random velocities) and a random Theta_0; xi from tests.oracles.fuzzy.basis of
     the FIS input [l, psi_a, dl, dpsi] (tests.oracles.controller.fis_input) with
     dx = s - lambda x_e recovered from the log.

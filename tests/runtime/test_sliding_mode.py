@@ -12,12 +12,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from runtime import fuzzy
-from runtime import sliding_mode as sm
 from runtime.base.angles import wrap_angle, wrap_angle_mx
 from runtime.base.errors import InputFileError
-from runtime.model_functions import load_model_functions
-from runtime.sliding_mode import ControllerConfig
+from runtime.control import fuzzy
+from runtime.control import sliding_mode as sm
+from runtime.control.sliding_mode import ControllerConfig
+from runtime.model.functions import load_model_functions
 from tests.oracles import controller as oc
 from tests.oracles import feedforward as off
 from tests.oracles import fuzzy as ofz

@@ -11,12 +11,12 @@ import math
 import numpy as np
 import pytest
 
-from runtime import simulate as sim
-from runtime import team
-from runtime.model_functions import load_model_functions
-from runtime.scenario import load_scenario
-from runtime.step import NORM_LANES, robot_parameters, team_layout, theta_norm_function
-from runtime.team import EXPAND_ROBOTS, team_plant_function
+from runtime.model.functions import load_model_functions
+from runtime.scenario.spec import load_scenario
+from runtime.sim import simulate as sim
+from runtime.team import step
+from runtime.team.layout import NORM_LANES, robot_parameters, team_layout, theta_norm_function
+from runtime.team.step import EXPAND_ROBOTS, team_plant_function
 
 
 def _lanes(col: list[float]) -> float:
@@ -52,7 +52,7 @@ def test_the_expanded_plant_gives_the_mx_plant_s_bits(model, monkeypatch):
     funcs = load_model_functions(model)
     plant = team_plant_function(sc, funcs)
     assert plant.is_a("SXFunction") and team_layout(sc).n_robots <= EXPAND_ROBOTS
-    monkeypatch.setattr(team, "EXPAND_ROBOTS", 0)  # what a large team gets
+    monkeypatch.setattr(step, "EXPAND_ROBOTS", 0)  # what a large team gets
     mx = team_plant_function(sc, funcs)
     assert mx.is_a("MXFunction")
     rng = np.random.default_rng(5)

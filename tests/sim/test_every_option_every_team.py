@@ -11,14 +11,14 @@ import pytest
 
 from runtime.base.errors import FormationError
 from runtime.cli import main
-from runtime.scenario import load_scenario
-from runtime.simulate import simulate, with_overrides
+from runtime.scenario.spec import load_scenario
+from runtime.sim.simulate import simulate, with_overrides
 from tests.sim.teams import KINEMATIC, MIXED, write
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
 
 
-#: Every array of the log (runtime/log.py) the two backends fill.
+#: Every array of the log (runtime/team/log.py) the two backends fill.
 LOGGED = (
     "t", "q", "dq", "l", "psi", "s", "u", "d", "d_hat", "theta_norm", "u_leader",
     "l_seen", "psi_seen", "x_seen", "leader_seen", "u_plant", "at_limit", "lost",

@@ -8,10 +8,10 @@ import shutil
 from runtime.base.paths import model_dir
 from runtime.model import loader
 from runtime.model.loader import load_model
-from runtime.model_ref import resolve_model
-from runtime.scenario import load_scenario
+from runtime.model.reference import resolve_model
+from runtime.scenario.spec import load_scenario
 from runtime.sim.plan import make_plan
-from runtime.simulate import with_overrides
+from runtime.sim.simulate import with_overrides
 
 
 def test_a_reference_is_loaded_once_and_by_any_of_its_names():

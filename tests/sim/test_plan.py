@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 
 from runtime.base.errors import FormationError
-from runtime.plant import team_rk4_function
-from runtime.scenario import load_scenario
+from runtime.scenario.spec import load_scenario
 from runtime.sim import registry
 from runtime.sim.backends import python as python_backend
 from runtime.sim.plan import make_plan
 from runtime.sim.plants import Plant
-from runtime.simulate import simulate, with_overrides
+from runtime.sim.simulate import simulate, with_overrides
+from runtime.team.plant import team_rk4_function
 
 
 class _RK4Plant:

@@ -292,7 +292,7 @@ def restricted_imports(edges: list[Edge], contract=layers.LAYERS, rules=layers.R
         mine = layer_of(e.source, contract)
         if top in rules and mine not in rules[top]:
             lines.append(
-                f"{e.where()}: {e.source} ({mine}) imports {e.target} [{e.how}]; "
+                f"{e.where()}: {e.source} ({mine or 'no layer'}) imports {e.target} [{e.how}]; "
                 f"only {', '.join(rules[top])} may import {top}"
             )
     return lines
@@ -308,9 +308,11 @@ def test_the_graph_covers_every_module_and_the_known_imports():
     modules = project_modules(ROOT)
     assert set(GRAPH) == set(modules) and len(modules) > 60
     # a top-level import, a lazy one inside a function, a package re-export
-    assert "runtime.scenario" in GRAPH["runtime.simulate"]
-    assert "runtime.figures" in GRAPH["runtime.results"]  # matplotlib only when drawing
-    assert GRAPH["runtime.results"]["runtime.figures"].line > 20
+    assert "runtime.scenario.spec" in GRAPH["runtime.sim.simulate"]
+    assert (
+        "runtime.results.figures" in GRAPH["runtime.results.write"]
+    )  # matplotlib only when drawing
+    assert GRAPH["runtime.results.write"]["runtime.results.figures"].line > 20
     assert "runtime.export.export" in GRAPH["runtime.export"]
     assert {"derive.check", "derive.generate"} <= set().union(
         *(GRAPH[m] for m in modules if m.startswith("runtime.cli"))
@@ -320,8 +322,9 @@ def test_the_graph_covers_every_module_and_the_known_imports():
 def test_every_module_has_a_layer():
     assert [m for m in project_modules(ROOT) if layer_of(m) is None] == []
     assert layer_of("runtime") == "base" and layer_of("runtime.base.angles") == "base"
-    assert layer_of("runtime.fuzzy") == "core" and layer_of("runtime.fsmc.model") == "fsmc"
-    assert layer_of("runtime.simulate") == "backends" and layer_of("runtime.cli") == "cli"
+    assert layer_of("runtime.control.fuzzy") == "control"
+    assert layer_of("runtime.fsmc.model") == "fsmc"
+    assert layer_of("runtime.sim.simulate") == "sim" and layer_of("runtime.cli") == "cli"
     assert layer_of("derive.codegen.artifacts") == "derive"
 
 
@@ -437,7 +440,7 @@ def test_the_graph_sees_every_form_of_import(tmp_path):
     }
     assert how["sympy"] == "subprocess -c"
     assert restricted_imports(edges) == [
-        "runtime/a.py:13: runtime.a (core) imports sympy [subprocess -c]; "
+        "runtime/a.py:13: runtime.a (no layer) imports sympy [subprocess -c]; "
         "only derive, cli may import sympy"
     ]
 
@@ -501,26 +504,26 @@ def _inject(root: Path, rel: str, line: str) -> None:
 
 
 def test_the_checker_reports_a_base_module_importing_the_runner(tmp_path):
-    """What the tree would give if runtime/base/angles.py imported runtime.simulate."""
+    """What the tree would give if runtime/base/angles.py imported runtime.sim.simulate."""
     root = _copy_of_the_tree(tmp_path)
-    _inject(root, "runtime/base/angles.py", "from runtime.simulate import simulate")
+    _inject(root, "runtime/base/angles.py", "from runtime.sim.simulate import simulate")
     graph = project_graph(root)
     violations = layer_violations(graph)
     assert len(violations) == 1
     assert violations[0].startswith("runtime/base/angles.py:")
-    assert "runtime.base.angles (base) imports runtime.simulate (backends)" in violations[0]
+    assert "runtime.base.angles (base) imports runtime.sim.simulate (sim)" in violations[0]
     found = cycles(graph)
-    assert len(found) == 1 and "runtime.simulate (runtime/base/angles.py:" in found[0]
+    assert len(found) == 1 and "runtime.sim.simulate (runtime/base/angles.py:" in found[0]
     assert found[0].startswith("runtime.base.angles -> ")
 
 
 @pytest.mark.parametrize(
     ("rel", "line", "message"),
     [
-        ("derive/robot.py", "from runtime.sliding_mode import VARIANTS",
-         "derive.robot (derive) imports runtime.sliding_mode (core)"),
-        ("runtime/fuzzy.py", "from runtime.fsmc.codes import CODES",
-         "runtime.fuzzy (core) imports runtime.fsmc.codes (fsmc)"),
+        ("derive/robot.py", "from runtime.control.sliding_mode import VARIANTS",
+         "derive.robot (derive) imports runtime.control.sliding_mode (control)"),
+        ("runtime/control/fuzzy.py", "from runtime.fsmc.codes import CODES",
+         "runtime.control.fuzzy (control) imports runtime.fsmc.codes (fsmc)"),
         ("runtime/export/replay.py", "from derive.model_file import load_model_file",
          "runtime.export.replay (export) imports derive.model_file (derive)"),
     ],
@@ -534,6 +537,7 @@ def test_the_checker_reports_an_upward_import(tmp_path, rel, line, message):
 
 def test_the_checker_reports_sympy_in_the_runtime(tmp_path):
     root = _copy_of_the_tree(tmp_path)
-    _inject(root, "runtime/fuzzy.py", "def _lazy():\n    import sympy.core")
+    _inject(root, "runtime/control/fuzzy.py", "def _lazy():\n    import sympy.core")
     found = restricted_imports(import_edges(root))
-    assert len(found) == 1 and "runtime.fuzzy (core) imports sympy.core [import]" in found[0]
+    assert len(found) == 1
+    assert "runtime.control.fuzzy (control) imports sympy.core [import]" in found[0]

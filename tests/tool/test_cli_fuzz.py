@@ -45,7 +45,7 @@ import runtime.cli.check
 from derive.model_file import MODELS_DIR
 from runtime.base.paths import GENERATED_DIR, REPO_ROOT
 from runtime.cli import main
-from runtime.scenario import SCENARIO_DIR
+from runtime.scenario.spec import SCENARIO_DIR
 
 PROFILE = os.environ.get("FORMATION_FUZZ", "ci")
 LONG = PROFILE == "long"

@@ -22,7 +22,7 @@ from derive.model_file import MODELS_DIR, parse_model
 from runtime.base.banner import banner, comment_text, markdown_code, markdown_text
 from runtime.base.errors import FormationError
 from runtime.cli import main
-from runtime.scenario import SCENARIO_DIR
+from runtime.scenario.spec import SCENARIO_DIR
 
 #: Directory and file name parts: each line a Make rule or command if it escaped.
 EVIL_DIR = "d\n$(shell touch SENT-dir)\nall:;touch SENT-dir-rule *"  # + "/": a C comment's end

@@ -27,7 +27,7 @@ import pytest
 
 from runtime.base import paths
 from runtime.base.errors import FormationError
-from runtime.c_backend import GENERATOR_SOURCES
+from runtime.sim.csim import GENERATOR_SOURCES
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -73,8 +73,8 @@ def test_every_source_of_the_c_backend_cache_key_exists():
         found = paths.project_files(pattern)
         assert found, pattern
         assert all(p.is_file() and p.is_relative_to(ROOT) for p in found)
-    assert paths.project_files("templates/csim_driver.c.jinja") == [
-        ROOT / "templates" / "csim_driver.c.jinja"
+    assert paths.project_files("templates/csim/driver.c.jinja") == [
+        ROOT / "templates" / "csim/driver.c.jinja"
     ]
     with pytest.raises(ValueError):
         paths.project_files("tests/*.py")
@@ -115,7 +115,7 @@ def _digests(python: Path, cwd: Path, env: dict[str, str]) -> dict:
     script = (
         "import hashlib, json, runtime, derive\n"
         "from runtime.base import paths\n"
-        "from runtime.c_backend import GENERATOR_SOURCES\n"
+        "from runtime.sim.csim import GENERATOR_SOURCES\n"
         "print(json.dumps({'installed': paths.INSTALLED, 'runtime': runtime.__file__,\n"
         "  'derive': derive.__file__, 'templates': str(paths.TEMPLATES_DIR),\n"
         "  'sources': [[p.name, hashlib.sha256(p.read_bytes()).hexdigest()]\n"
@@ -223,7 +223,7 @@ def test_the_wheel_holds_the_templates_the_generated_models_and_the_data(install
     expected |= set(_git_files("derive/models", "runtime/scenarios"))
     assert expected <= names, sorted(expected - names)[:10]
     assert not [n for n in names if n.endswith((".so", ".o", ".pyc"))]
-    assert "runtime/templates/REPORT.md.jinja" in names
+    assert "runtime/templates/derive/REPORT.md.jinja" in names
     assert "runtime/generated/paper/casadi/G_inv.casadi" in names
 
 

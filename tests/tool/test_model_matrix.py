@@ -38,10 +38,10 @@ from derive.paper import PRINTED_INITIAL_STATES
 from runtime.base.paths import GENERATED_DIR, MODELS_DIR, REPO_ROOT, SCENARIOS_DIR
 from runtime.cli import main
 from runtime.export import make, parse_replay, replay_text
-from runtime.log import SimulationLog
-from runtime.model_functions import load_scheme_functions
-from runtime.model_ref import resolve_model
-from runtime.scenario import load_scenario
+from runtime.model.functions import load_scheme_functions
+from runtime.model.reference import resolve_model
+from runtime.scenario.spec import load_scenario
+from runtime.team.log import SimulationLog
 
 PAPER = (MODELS_DIR / "paper.toml").read_text(encoding="utf-8")
 DURATION = 2.0

@@ -25,7 +25,7 @@ from pathlib import Path
 import pytest
 
 import derive.generate
-import runtime.results
+import runtime.results.write
 from runtime import cli
 from runtime.base import owned_dir
 from runtime.base.paths import GENERATED_DIR, REPO_ROOT, generated_dir
@@ -215,7 +215,7 @@ def test_simulate_interrupted_while_writing_leaves_the_old_folder(tmp_path, monk
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(runtime.results, "scenario_metrics", interrupted)  # after the logs
+    monkeypatch.setattr(runtime.results.write, "scenario_metrics", interrupted)  # after the logs
     assert (
         cli.main(
             ["simulate", "line-circle", "--duration", "0.3", "--no-figures", "--out", str(out)]

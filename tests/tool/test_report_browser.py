@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from runtime.reproduce import run_scenario
-from runtime.reproduce_report import build_report
+from runtime.report.reproduce import run_scenario
+from runtime.report.reproduction import build_report
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 pytestmark = [

@@ -16,11 +16,11 @@ from __future__ import annotations
 
 import sys
 
-from runtime import fuzzy
+from runtime.control import fuzzy
+from runtime.control.sliding_mode import ADAPTATION_LAWS, VARIANTS
 from runtime.export.fmu.variables import Group, Layout
 from runtime.fsmc.defaults import ControllerDefaults
 from runtime.fsmc.scheme_model import ControllerScheme
-from runtime.sliding_mode import ADAPTATION_LAWS, VARIANTS
 
 #: Smallest positive normal double: the lower end of the gains' ranges (``fsmc_init``
 #: refuses subnormal gains).

@@ -37,9 +37,9 @@ from runtime.export.fmu.plant import PLANT_STATUS, plant_function, plant_layout
 from runtime.export.fmu.render import FmuSpec, check_identifier, fmu_files
 from runtime.fsmc.render import controller_files
 from runtime.fsmc.scheme_model import scheme_of
-from runtime.model_ref import ModelRef
-from runtime.scenario import load_scenario
-from runtime.team import load_team_models, paper_functions
+from runtime.model.reference import ModelRef
+from runtime.scenario.spec import load_scenario
+from runtime.team.step import load_team_models, paper_functions
 
 
 @dataclass(frozen=True)

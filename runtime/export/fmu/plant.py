@@ -1,7 +1,7 @@
 """The plant FMU's variables and Function: the team of a scenario under eq. (3).
 
 The Function is the runner's own plant of one controller period
-(:func:`runtime.team.team_plant_function`, for every team): the leader's input from its
+(:func:`runtime.team.step.team_plant_function`, for every team): the leader's input from its
 tracker, every robot's input bounded at its actuators, and RK4 of eq. (3) over T with the
 inputs held and the disturbance pi(t) of eq. (31); the FMU's ``doStep`` calls its CasADi C
 once per period.
@@ -12,7 +12,7 @@ Inputs: every follower's commanded input ``robot_<id>.u``. Outputs: every robot'
 controller FMU's ``leader_input``), and ``status`` (0: stepped; 1: an input not finite;
 2: the state would not be finite). Parameters (fixed): every robot's initial state, its
 Delta (eq. 30, the scenario's draw), pi's amplitudes, frequency and phase (eq. 31) and
-its input bounds (:data:`runtime.step.ROBOT_ROWS`), and the radius. The leader's
+its input bounds (:data:`runtime.team.layout.ROBOT_ROWS`), and the radius. The leader's
 reference starts at its initial pose. Measurement noise and lossy links are not in the
 plant: they are the master's (between the plant's outputs and the controllers' inputs).
 """
@@ -22,10 +22,10 @@ from __future__ import annotations
 import casadi as ca
 
 from runtime.export.fmu.variables import Group, Layout
-from runtime.scenario import Scenario
-from runtime.simulate import initial_state, plant_of
-from runtime.step import ROBOT_ROWS, robot_parameters
-from runtime.team import load_team_models, paper_functions, team_plant_function
+from runtime.scenario.spec import Scenario
+from runtime.sim.simulate import initial_state, plant_of
+from runtime.team.layout import ROBOT_ROWS, robot_parameters
+from runtime.team.step import load_team_models, paper_functions, team_plant_function
 
 #: ``status`` of the plant FMU.
 PLANT_STATUS = {"ok": 0, "nonfinite_input": 1, "nonfinite_state": 2}
@@ -54,7 +54,7 @@ def plant_function(scenario: Scenario) -> ca.Function:
 
 def plant_layout(scenario: Scenario) -> Layout:
     """The plant FMU's variables; the parameters start with the scenario's values (its
-    Delta draw: the runner's, :meth:`runtime.scenario.Scenario.draw_delta`)."""
+    Delta draw: the runner's, :meth:`runtime.scenario.spec.Scenario.draw_delta`)."""
     ids = scenario.robot_ids
     X0 = initial_state(scenario)
     P = robot_parameters(scenario, scenario.draw_delta())

@@ -1,6 +1,6 @@
-"""The C backend: the plan's whole closed loop in C (:mod:`runtime.c_backend`: the exported
+"""The C backend: the plan's whole closed loop in C (:mod:`runtime.sim.csim`: the exported
 controller ``fsmc_step`` of every follower, the CasADi C of the team plant, the loop of
-``templates/csim_driver.c.jinja``), the Python backend's numbers bit for bit."""
+``templates/csim/driver.c.jinja``), the Python backend's numbers bit for bit."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ from runtime.sim.backends import Ending, Entry, Recording, RunPlan
 
 
 def run(plan: RunPlan, recording: Recording) -> Ending:
-    from runtime import c_backend  # compiles on first use
+    from runtime.sim import csim  # compiles on first use
 
-    return c_backend.run(plan, recording)
+    return csim.run(plan, recording)
 
 
 BACKEND = Entry("c", run)

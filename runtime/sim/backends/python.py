@@ -1,9 +1,9 @@
 """The Python backend: the plan's team step in CasADi's virtual machine.
 
 The loop advances in chunks of ``K`` controller periods
-(:func:`runtime.step.chunk_function`: the periods unrolled into one Function, entered
+(:func:`runtime.team.layout.chunk_function`: the periods unrolled into one Function, entered
 once per chunk); after each chunk the log rows are checked
-(:func:`runtime.team.chunk_problem`), and a bad period stops the run with the log of the
+(:func:`runtime.team.step.chunk_problem`), and a bad period stops the run with the log of the
 periods before. With a plant outside CasADi (:class:`runtime.sim.plants.Plant`) the loop
 goes one period at a time: the step without the plant
 (:class:`runtime.sim.controller.TeamController`) gives the inputs, the plant the next
@@ -17,13 +17,12 @@ import time
 
 import numpy as np
 
-from runtime.imperfections import Streams
-from runtime.outcome import NONFINITE, Problem, Stop
+from runtime.scenario.imperfections import Streams
 from runtime.sim.backends import Entry
 from runtime.sim.controller import TeamController
 from runtime.sim.plan import RunPlan
 from runtime.sim.recording import Ending, Recording
-from runtime.step import (
+from runtime.team.layout import (
     CONSTANTS,
     STATE,
     chunk_function,
@@ -33,12 +32,13 @@ from runtime.step import (
     split_logs,
     unpack,
 )
-from runtime.team import chunk_problem
+from runtime.team.step import chunk_problem
+from runtime.team.stops import NONFINITE, Problem, Stop
 
 
 def chunk_inputs(streams: Streams, start: int, count: int) -> np.ndarray:
     """Column ``k``: period ``start + k``'s noise ``e`` (6 x N, column-major) and arrivals
-    (F): the ``W`` of :func:`runtime.step.chunk_function`."""
+    (F): the ``W`` of :func:`runtime.team.layout.chunk_function`."""
     e = streams.noise(start, count)  # (count, N, 6): row k is e of period k, column-major
     arrive = streams.arrivals(start, count)
     return np.hstack([e.reshape(count, -1), arrive.astype(float)]).T
@@ -86,7 +86,7 @@ def team_state(measured: np.ndarray, before: np.ndarray, T: float) -> np.ndarray
     return np.vstack([measured, change / T])
 
 
-#: Periods a plant run holds before its stop checks (:func:`runtime.team.chunk_problem`) and
+#: Periods a plant run holds before its stop checks (:func:`runtime.team.step.chunk_problem`) and
 #: its log copy; a bad period among them truncates the log at it, as a chunk's does.
 CHECK_EVERY = 100
 

@@ -1,6 +1,6 @@
 """Plants outside CasADi: the protocol a physics engine or a robot simulator implements.
 
-A plant replaces eq. (3)'s RK4 (:mod:`runtime.plant`) in a run: the Python backend
+A plant replaces eq. (3)'s RK4 (:mod:`runtime.team.plant`) in a run: the Python backend
 (:mod:`runtime.sim.backends.python`) then calls the controllers' period step without the
 plant (:class:`runtime.sim.controller.TeamController`) and hands its inputs to the plant,
 one controller period ``T`` at a time. Modules ``runtime/sim/plants/<name>.py`` implement

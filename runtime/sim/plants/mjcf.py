@@ -34,8 +34,8 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from runtime.fsmc.scheme_model import load_scheme_controller_model, scheme_castor_offset
-from runtime.scenario import Scenario
-from runtime.sim.plants.options import MujocoOptions, parse_mujoco_options
+from runtime.scenario.plant_options import MujocoOptions, parse_mujoco_options
+from runtime.scenario.spec import Scenario
 
 #: Half height of the chassis cylinder [m].
 CHASSIS_HALF_HEIGHT = 0.012

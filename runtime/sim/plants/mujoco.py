@@ -36,10 +36,10 @@ import casadi as ca
 import numpy as np
 
 from runtime.base.errors import FormationError
-from runtime.disturbances import ExternalDisturbance
-from runtime.scenario import Scenario
+from runtime.scenario.disturbances import ExternalDisturbance
+from runtime.scenario.plant_options import INSTALL, MujocoOptions
+from runtime.scenario.spec import Scenario
 from runtime.sim.plants.mjcf import castor_offset, mujoco_options, robot_body, team_mjcf
-from runtime.sim.plants.options import INSTALL, MujocoOptions
 
 #: How long the team settles on the floor before t = 0 [s] (:meth:`MujocoPlant.reset`).
 SETTLE = 0.05
