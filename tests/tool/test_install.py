@@ -139,21 +139,23 @@ def installed(tmp_path_factory):
     start = time.perf_counter()
     # from a copy without build products: setuptools would reuse a stale build/ folder
     source = tmp / "source"
-    shutil.copytree(
-        ROOT,
-        source,
-        ignore=shutil.ignore_patterns(
-            ".git",
-            ".venv",
-            "build",
-            "results",
-            "out",
-            "*.egg-info",
-            "__pycache__",
-            ".*_cache",
-            ".hypothesis",
-        ),
+    products = shutil.ignore_patterns(
+        ".git",
+        ".venv",
+        "build",
+        "out",
+        "*.egg-info",
+        "__pycache__",
+        ".*_cache",
+        ".hypothesis",
     )
+
+    def ignore(folder: str, names: list[str]) -> set[str]:
+        # results/ at the top is a run's output; runtime/results/ is a package
+        top = {"results"} & set(names) if Path(folder) == ROOT else set()
+        return set(products(folder, names)) | top
+
+    shutil.copytree(ROOT, source, ignore=ignore)
     build = subprocess.run(
         [
             sys.executable,
