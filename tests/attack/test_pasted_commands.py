@@ -81,7 +81,7 @@ def test_the_pil_firmwares_recorded_command_is_quoted(tmp_path) -> None:
     """The firmware's files name the command that made them: a scenario file of the
     user's is named by its path, quoted; a shipped one by its name."""
     from runtime.pil.backend import rerun_command
-    from runtime.scenario import load_scenario
+    from runtime.scenario.spec import load_scenario
     from tests.attack._helpers import SCENARIO
 
     shipped = rerun_command(load_scenario("line-circle"), "mps2-an386", "float")
