@@ -131,7 +131,6 @@ PENDING: dict[str, int] = {
     "docs/pil.md": 214,
     "docs/reliability.md": 37,
     "docs/robotarium.md": 35,
-    "docs/targets.md": 54,
 }
 
 
