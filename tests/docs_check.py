@@ -40,7 +40,9 @@ at least 10 seeds). The numbers that are not results need no block:
    ``Table``, ``Section``, ``Theorem``, ``Lemma``, ``Assumption``, ``step``, ``issue``,
    ``#``, ``order``, ``row``, ``column``, reference brackets ``[11]``, and robot names
    (``robot 2``, ``followers 2 and 3``),
-   lists and ranges of them included (``eq. (4)–(6)``, ``Fig. 5-12``);
+   lists and ranges of them included (``eq. (4)–(6)``, ``Fig. 5-12``); an integer alone
+   in parentheses (``constraint (2)``: the paper's equation numbers) and an exponent
+   (``G^{-1}``, ``10^4``);
 4. versions and dates: after ``Python``, ``QEMU``, ``FMI``, ``ROS``, ``Debian``, ``Linux``,
    ``glibc``, ``MISRA C:``, ``version``; ISO dates and clock times;
 5. inputs: a number the user or the paper gives the tool rather than one it computes (a
@@ -98,6 +100,7 @@ _FENCE = re.compile(r"^ *(```|~~~).*?^ *\1", re.S | re.M)
 _INDENTED = re.compile(r"(?:^[ \t]*\n)((?:(?: {4}|\t).*\n|[ \t]*\n)+)", re.M)
 _LINK = re.compile(r"\]\([^)]*\)|<?https?://[^\s>]+>?|\[\d+(?:\s*[,–-]\s*\d+)*\]")
 _HEADING = re.compile(r"^#+ .*$|^\s*\d+[.)](?=\s)", re.M)
+_NOTATION = re.compile(r"\^\{?-?\d+\}?|(?<![\w(])\(\d{1,2}\)(?![\w)])")
 _DATE = re.compile(r"\b\d{4}-\d{2}-\d{2}\b|\b\d{1,2}:\d{2}(?::\d{2})?\b")
 _LABEL_NUM = r"\(?-?(?:\d+(?:\.\d+)*|\.\d+)[a-z]?\)?"
 _LABEL = re.compile(
@@ -113,20 +116,17 @@ INPUT_PHRASES = (
     r"\b1 kHz\b",  # the same as a rate
     r"\b20 s\b",  # the paper's horizon (§4)
     r"\b2[ -](?:cores?|vCPUs)\b",  # the machine the budget is set for
-    r"\bexits? (?:status )?\d+\b|\bexit (?:code|status) \d+\b|\brc \d+\b",
+    r"\b[Ee]xits?(?: status| code)?:?\s*\d+\b|\brc \d+\b",
     r"\b95 %",  # the level of every interval
 )
 _INPUT = re.compile("|".join(f"(?:{p})" for p in INPUT_PHRASES))
 # Numbers outside blocks that older docs still hold (rule above): the allowance of each
 # file, which only ever goes down as they are put in blocks.
 PENDING: dict[str, int] = {
-    "docs/ARCHITECTURE.md": 14,
-    "docs/adaptation.md": 238,
-    "docs/benchmarks.md": 1033,
-    "docs/feedforward.md": 102,
-    "docs/fmi.md": 13,
-    "docs/fuzzing.md": 79,
-    "docs/models.md": 17,
+    "docs/adaptation.md": 233,
+    "docs/benchmarks.md": 1015,
+    "docs/feedforward.md": 92,
+    "docs/fuzzing.md": 78,
     "docs/physics.md": 22,
     "docs/pil.md": 214,
     "docs/reliability.md": 37,
@@ -197,7 +197,18 @@ def numbers_of(text: str, first_line: int = 1, *, ranges: bool = False) -> list[
 def strays_of(text: str) -> list[Number]:
     """The numbers of a Markdown text that the rule (module docstring) wants in a block
     but that are in none."""
-    for rx in (_REGION, _FENCE, _COMMENT, _INDENTED, _CODE, _LINK, _HEADING, _DATE, _LABEL):
+    for rx in (
+        _REGION,
+        _FENCE,
+        _COMMENT,
+        _INDENTED,
+        _CODE,
+        _LINK,
+        _HEADING,
+        _DATE,
+        _LABEL,
+        _NOTATION,
+    ):
         text = rx.sub(_blank, text)
     text = _INPUT.sub(_blank, text)
     return numbers_of(text)
