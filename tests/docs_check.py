@@ -377,12 +377,16 @@ def check(files: list[Path], *, slow: bool, quiet: bool = False) -> tuple[int, l
             ran += 1
             if rc != 0:
                 tail = err.strip().splitlines()[-1:] or ["no output"]
-                problems.append(
+                found = [
                     f"{path}:{block.line}: the command failed (exit {rc}): {block.command}: "
                     f"{tail[0]}"
-                )
-                continue
-            problems += compare(block, [n.value for n in numbers_of(out)])
+                ]
+            else:
+                found = compare(block, [n.value for n in numbers_of(out)])
+            if not quiet:  # as they come: a long run shows its mismatches before its end
+                for line in found:
+                    print(f"docs-check: {line}", file=sys.stderr, flush=True)
+            problems += found
     return ran, problems
 
 
@@ -415,14 +419,16 @@ def main(argv: list[str] | None = None) -> int:
                     print(f"{path}:{b.line}: {len(b.numbers)} numbers{flag}: {b.command}")
             return 0
         ran, problems = check(files, slow=args.slow)
-        problems += stray
     except (BlockError, OSError) as exc:
         print(f"docs-check: error: {exc}", file=sys.stderr)
         return 2
-    for line in problems:
+    for line in stray:
         print(f"docs-check: {line}", file=sys.stderr)
-    print(f"docs-check: {ran} blocks, {len(problems)} mismatches")
-    return 1 if problems else 0
+    print(
+        f"docs-check: {ran} blocks, {len(problems)} mismatches, "
+        f"{len(stray)} file(s) over their allowance of numbers outside blocks"
+    )
+    return 1 if problems or stray else 0
 
 
 if __name__ == "__main__":
