@@ -129,8 +129,6 @@ PENDING: dict[str, int] = {
     "docs/fuzzing.md": 78,
     "docs/physics.md": 22,
     "docs/pil.md": 214,
-    "docs/reliability.md": 37,
-    "docs/robotarium.md": 35,
 }
 
 
