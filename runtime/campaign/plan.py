@@ -38,36 +38,26 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from runtime.base.paths import project_files
+from runtime.base.key_sources import sources_digest
+from runtime.base.paths import display_path, project_files
 from runtime.campaign.overrides import apply
 from runtime.campaign.spec import DELTA, JITTER, Campaign, delta_range
 from runtime.campaign.toml_text import dumps
+from runtime.sim import registry
 
-#: The files whose text decides a run's numbers: the simulator, the controller's C and
-#: the generated models (hashed into every run key).
-CODE_FILES = (
-    "runtime/*.py",
-    "runtime/base/*.py",
-    "runtime/ccode/*.py",
-    "runtime/model/*.py",
-    "runtime/control/*.py",
-    "runtime/scenario/*.py",
-    "runtime/team/*.py",
-    "runtime/sim/**/*.py",
-    "runtime/results/metrics.py",
-    "runtime/fsmc/*.py",
-    "runtime/campaign/worker.py",
-    "templates/**/*.jinja",
-    "generated/*/manifest.json",
-)
+#: The modules whose code decides a run's numbers: the worker and every backend (loaded by
+#: name, :mod:`runtime.sim.registry`), with what they import and render
+#: (:func:`runtime.base.key_sources.key_sources`); and the generated models' manifests.
+#: Hashed into every run key.
+CODE_ROOTS = ("runtime.campaign.worker", *registry.modules())
+MODEL_FILES = "generated/*/manifest.json"
 
 
 def code_fingerprint() -> str:
-    """SHA-256 (16 hex digits) of :data:`CODE_FILES`."""
-    h = hashlib.sha256()
-    for pattern in CODE_FILES:
-        for path in project_files(pattern):
-            h.update(str(path.name).encode() + b"\0" + path.read_bytes() + b"\0")
+    """SHA-256 (16 hex digits) of :data:`CODE_ROOTS`' sources and :data:`MODEL_FILES`."""
+    h = hashlib.sha256(sources_digest(CODE_ROOTS).encode() + b"\0")
+    for path in project_files(MODEL_FILES):
+        h.update(display_path(path).encode() + b"\0" + path.read_bytes() + b"\0")
     return h.hexdigest()[:16]
 
 

@@ -52,20 +52,20 @@ from pathlib import Path
 
 from runtime.base.config import read_toml
 from runtime.base.errors import FormationError
+from runtime.base.key_sources import sources_digest
 from runtime.base.owned_dir import file_sha256
 from runtime.base.paths import (
     GENERATED_DIR,
     MODELS_DIR,
     display_path,
     model_dir,
-    project_files,
     user_cache_dir,
 )
 from runtime.base.special_files import read_regular_bytes, regular_file_problem
 
 __all__ = [
     "ENTRY",
-    "GENERATOR_SOURCES",
+    "GENERATOR_ROOTS",
     "KINDS",
     "Builder",
     "ModelRef",
@@ -82,21 +82,12 @@ Builder = Callable[[Path, Path], None]
 KINDS = ("shipped", "file", "folder")
 MANIFEST = "manifest.json"
 ENTRY = "entry.json"
-#: The generator's sources and templates: hashed into a cached model's key, so a change
-#: of the derivation or of the generated files' templates regenerates the entry.
-GENERATOR_SOURCES = (
-    "derive/*.py",
-    "derive/codegen/*.py",
-    "runtime/base/*.py",
-    "runtime/ccode/*.py",
-    "templates/derive/API.md.jinja",
-    "templates/derive/CMakeLists.txt.jinja",
-    "templates/derive/Makefile.jinja",
-    "templates/derive/REPORT.md.jinja",
-    "templates/derive/formation_MODEL.c.jinja",
-    "templates/derive/formation_MODEL.h.jinja",
-    "templates/derive/selftest.c.jinja",
-)
+#: The derivation's entry points: with every module they import and every template they
+#: render (:func:`runtime.base.key_sources.key_sources`: ``derive/``, ``runtime/base``,
+#: ``runtime/ccode``, ``templates/derive/``), hashed into a cached model's key, so a change
+#: of the derivation or of the generated files' templates regenerates the entry. Read as
+#: text: the runtime never imports the derivation.
+GENERATOR_ROOTS = ("derive.generate", "derive.model_file")
 _TOOLS = ("casadi", "sympy", "jinja2")
 _NAME_RE = re.compile(r"[A-Za-z][A-Za-z0-9_-]*\Z")
 
@@ -136,12 +127,10 @@ def shipped_models() -> list[str]:
 
 def generator_fingerprint() -> str:
     """SHA-256 of what shapes a model's generated files besides the model file: the
-    sources of :data:`GENERATOR_SOURCES` and the versions of CasADi, SymPy, Jinja2 and
+    sources behind :data:`GENERATOR_ROOTS` and the versions of CasADi, SymPy, Jinja2 and
     Python (read from the installed metadata: nothing is imported)."""
     h = hashlib.sha256()
-    for pattern in GENERATOR_SOURCES:
-        for path in project_files(pattern):
-            h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    h.update(sources_digest(GENERATOR_ROOTS).encode() + b"\0")
     for tool in _TOOLS:
         try:
             h.update(f"{tool} {metadata.version(tool)}\0".encode())

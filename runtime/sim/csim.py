@@ -86,8 +86,9 @@ import casadi as ca
 import numpy as np
 
 from runtime.base.errors import FormationError
+from runtime.base.key_sources import INSTALLED, Tree, key_sources, sources_digest
 from runtime.base.owned_dir import file_sha256
-from runtime.base.paths import project_files, user_cache_dir
+from runtime.base.paths import user_cache_dir
 from runtime.base.special_files import read_regular_bytes
 from runtime.ccode.build_dirs import clean_stale, release, staging_dir
 from runtime.ccode.cache_verify import EntryProblem, entry_mac, library_problem, load_verified
@@ -118,22 +119,21 @@ from runtime.team.stops import (
 #: Entries of ``fsim_params.gains`` (:func:`gains_of`).
 N_GAINS = 11
 
-#: Sources whose text or constants reach the library's C besides the Functions (the
-#: controller's rendering and defaults, the fuzzy grid and the variants of eq. 11-21,
-#: the C helpers, the templates): hashed into the cache key.
-GENERATOR_SOURCES = (
-    "runtime/base/*.py",
-    "runtime/ccode/*.py",
-    "runtime/fsmc/*.py",
-    "runtime/control/*.py",
-    "runtime/scenario/spec.py",
-    "runtime/sim/csim.py",
-    "templates/fsmc/controller.c.jinja",
-    "templates/fsmc/controller.h.jinja",
-    "templates/csim/driver.c.jinja",
-    "templates/csim/ll.c.jinja",
-    "templates/csim/theta_norm.c.jinja",
-)
+#: The module whose code builds the library's C (the controller's rendering and defaults,
+#: the fuzzy grid and the variants of eq. 11-21, the driver's templates): with every
+#: module it imports and every template they render (:func:`generator_sources`), hashed
+#: into the cache key.
+KEY_ROOTS = ("runtime.sim.csim",)
+#: Where the sources are read: the installed packages (a test points it at a copy).
+SOURCE_TREE: Tree = INSTALLED
+
+
+def generator_sources() -> tuple[Path, ...]:
+    """The files behind the library's cache key: :data:`KEY_ROOTS`, what they import and
+    what they render, read off the code (:func:`runtime.base.key_sources.key_sources`)."""
+    return key_sources(KEY_ROOTS, SOURCE_TREE)
+
+
 #: ``-ffp-contract=off`` and, on x86-64, ``-mno-fma``: CasADi's virtual machine never fuses a
 #: multiply and an add, and GCC 12's SLP vectoriser forms ``vfmaddsub`` from straight-line
 #: code even under ``-ffp-contract=off`` (seen in the expanded plant: one X_next in 3000 off
@@ -238,9 +238,7 @@ def cache_key(
         for part in (repr((ll.name, fz.n_inputs, fz.n_levels)), ll.relative_state.serialize(),
                      ll.G_inv.serialize(), ll.uncertainty_d.serialize()):  # fmt: skip
             h.update(part.encode() + b"\0")
-    for pattern in GENERATOR_SOURCES:
-        for path in project_files(pattern):
-            h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    h.update(sources_digest(KEY_ROOTS, SOURCE_TREE).encode() + b"\0")
     for part in (
         CASADI_VERSION,
         cc,
@@ -359,29 +357,13 @@ def _private_cache() -> Path:
     return _private[0]
 
 
-#: pattern -> (its files, (folder, mtime) of their folders): a glob is run again only when
-#: one of its folders changed (a file added or removed).
-_globbed: dict[str, tuple[list[Path], list[tuple[Path, int]]]] = {}
-
-
-def _sources(pattern: str) -> list[Path]:
-    hit = _globbed.get(pattern)
-    if hit is not None and all(os.stat(d).st_mtime_ns == m for d, m in hit[1]):
-        return hit[0]
-    paths = project_files(pattern)
-    folders = sorted({p.parent for p in paths})
-    _globbed[pattern] = (paths, [(d, os.stat(d).st_mtime_ns) for d in folders])
-    return paths
-
-
 def _sources_stamp() -> tuple:
     """Path, size and modification time of every generator source (a change of any of
     them is a change of :func:`cache_key`)."""
     stamp = []
-    for pattern in GENERATOR_SOURCES:
-        for path in _sources(pattern):
-            st = os.stat(path)
-            stamp.append((str(path), st.st_size, st.st_mtime_ns))
+    for path in generator_sources():
+        st = os.stat(path)
+        stamp.append((str(path), st.st_size, st.st_mtime_ns))
     return tuple(stamp)
 
 

@@ -29,6 +29,11 @@ def names() -> tuple[str, ...]:
     return tuple(_MODULES)
 
 
+def modules() -> tuple[str, ...]:
+    """The registered backends' modules, in registration order."""
+    return tuple(_MODULES.values())
+
+
 def backend(name: str) -> Any:
     """The backend ``name`` (its module's ``BACKEND``)."""
     module = importlib.import_module(_MODULES[name])

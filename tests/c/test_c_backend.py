@@ -19,7 +19,8 @@ import numpy as np
 import pytest
 
 from runtime.base.errors import FormationError
-from runtime.base.paths import REPO_ROOT, display_path, project_files
+from runtime.base.key_sources import INSTALLED, Tree
+from runtime.base.paths import REPO_ROOT
 from runtime.cli import main
 from runtime.control.leader import Signal
 from runtime.scenario.spec import SCENARIO_DIR, load_scenario
@@ -304,13 +305,14 @@ def test_other_fuzzy_grids_match_too(funcs, tmp_path):
     assert np.max(np.abs(c.log.d_hat)) > 0.1
 
 
-def _source_tree(root: Path) -> None:
-    """A copy of every file GENERATOR_SOURCES names, at the same project paths under ``root``."""
-    for pattern in csim.GENERATOR_SOURCES:
-        for path in project_files(pattern):
-            target = root / display_path(path)
-            target.parent.mkdir(parents=True, exist_ok=True)
-            target.write_bytes(path.read_bytes())
+def _source_tree(root: Path) -> Tree:
+    """A copy of every source of the library's key, at the same project paths under
+    ``root``: the tree it is read from."""
+    for path in csim.generator_sources():
+        target = root / INSTALLED.label(path)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_bytes(path.read_bytes())
+    return Tree((("runtime", root / "runtime"), ("derive", root / "derive")), root / "templates")
 
 
 #: (file, text, replacement): constants of the controller's C, each in another source.
@@ -338,17 +340,18 @@ EDITS = [
 def test_cache_key_follows_the_generator_sources(funcs, tmp_path, monkeypatch, name, text, edit):
     """The key of a copy of the sources is the key of the tree; changing a constant that
     reaches the C in one of them (the fuzzy levels, the order of the variants, a code,
-    the template) gives a new key; a file outside GENERATOR_SOURCES does not count."""
+    the template) gives a new key; a module the library's code does not import does not
+    count."""
     import casadi as ca
 
     sc = load_scenario("line-circle")
     x = ca.SX.sym("x")
     plant = ca.Function("plant", [x], [2 * x])
     key = csim.cache_key(sc, funcs, plant, "gcc")
-    _source_tree(tmp_path)
-    monkeypatch.setattr(csim, "project_files", lambda pattern: sorted(tmp_path.glob(pattern)))
+    monkeypatch.setattr(csim, "SOURCE_TREE", _source_tree(tmp_path))
     assert csim.cache_key(sc, funcs, plant, "gcc") == key
-    (tmp_path / "runtime" / "metrics.py").write_text("# not a source of the library's C\n")
+    (tmp_path / "runtime" / "results").mkdir()
+    (tmp_path / "runtime" / "results" / "metrics.py").write_text("# not imported by the C's code\n")
     assert csim.cache_key(sc, funcs, plant, "gcc") == key
     path = tmp_path / name  # (copied again: the edit must count even if it were no source)
     path.parent.mkdir(parents=True, exist_ok=True)

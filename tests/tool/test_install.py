@@ -27,7 +27,8 @@ import pytest
 
 from runtime.base import paths
 from runtime.base.errors import FormationError
-from runtime.sim.csim import GENERATOR_SOURCES
+from runtime.base.key_sources import INSTALLED
+from runtime.sim.csim import generator_sources
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -69,10 +70,10 @@ def test_a_checkout_reads_the_repository_top_level_folders():
 
 
 def test_every_source_of_the_c_backend_cache_key_exists():
-    for pattern in GENERATOR_SOURCES:
-        found = paths.project_files(pattern)
-        assert found, pattern
-        assert all(p.is_file() and p.is_relative_to(ROOT) for p in found)
+    found = generator_sources()
+    assert all(p.is_file() and p.is_relative_to(ROOT) for p in found)
+    labels = {INSTALLED.label(p) for p in found}
+    assert {"runtime/sim/csim.py", "templates/csim/driver.c.jinja"} <= labels
     assert paths.project_files("templates/csim/driver.c.jinja") == [
         ROOT / "templates" / "csim/driver.c.jinja"
     ]
@@ -115,11 +116,12 @@ def _digests(python: Path, cwd: Path, env: dict[str, str]) -> dict:
     script = (
         "import hashlib, json, runtime, derive\n"
         "from runtime.base import paths\n"
-        "from runtime.sim.csim import GENERATOR_SOURCES\n"
+        "from runtime.base.key_sources import INSTALLED\n"
+        "from runtime.sim.csim import generator_sources\n"
         "print(json.dumps({'installed': paths.INSTALLED, 'runtime': runtime.__file__,\n"
         "  'derive': derive.__file__, 'templates': str(paths.TEMPLATES_DIR),\n"
-        "  'sources': [[p.name, hashlib.sha256(p.read_bytes()).hexdigest()]\n"
-        "              for g in GENERATOR_SOURCES for p in paths.project_files(g)]}))\n"
+        "  'sources': [[INSTALLED.label(p), hashlib.sha256(p.read_bytes()).hexdigest()]\n"
+        "              for p in generator_sources()]}))\n"
     )
     out = subprocess.run(
         [str(python), "-c", script], cwd=cwd, env=env, check=True, capture_output=True, text=True
@@ -249,9 +251,8 @@ def test_every_command_runs_from_the_installed_wheel_in_any_folder(installed, tm
     assert Path(info["templates"]).is_relative_to(site / "runtime"), info
     # the cache key hashes the installed copies of the same sources, byte for byte
     here = [
-        [p.name, hashlib.sha256(p.read_bytes()).hexdigest()]
-        for g in GENERATOR_SOURCES
-        for p in paths.project_files(g)
+        [INSTALLED.label(p), hashlib.sha256(p.read_bytes()).hexdigest()]
+        for p in generator_sources()
     ]
     assert info["sources"] == here
 
