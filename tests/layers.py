@@ -3,7 +3,8 @@
 Each layer names its modules (dotted patterns: ``runtime.ccode.*`` is that package and
 everything in it) and the layers it may import; a module may always import modules of
 its own layer. ``tests/tool/test_architecture.py`` checks every module of the tree
-against it, and that no module imports one that imports it back (no import cycle).
+against it, that no module imports one that imports it back (no import cycle), and that
+the modules column of docs/ARCHITECTURE.md lists exactly the modules of the tree.
 
 The runtime's layers follow the data of a run down the stack:
 

@@ -358,6 +358,81 @@ def test_the_documented_table_is_the_contract():
     assert table == {layer.name: set(layer.may_import) for layer in layers.LAYERS}
 
 
+def _outside_parentheses(text: str) -> str:
+    """``text`` without its parenthesised parts (nested too); unbalanced is an error."""
+    out, depth = [], 0
+    for ch in text:
+        if ch == "(":
+            depth += 1
+        elif ch == ")":
+            depth -= 1
+            assert depth >= 0, f"unbalanced ')' in {text[:80]!r}..."
+        elif depth == 0:
+            out.append(ch)
+    assert depth == 0, f"unbalanced '(' in {text[:80]!r}..."
+    return "".join(out)
+
+
+def documented_modules(doc: str) -> dict[str, str]:
+    """Module -> the layer whose row of the table lists it. In a row's modules cell,
+    outside parentheses: ```runtime/x/``` names the package ``runtime.x`` (its
+    ``__init__``) and makes it the package of the bare names after it (```plan```
+    -> ``runtime.x.plan``); ```runtime/api.py``` names a module by its path."""
+    listed: dict[str, str] = {}
+    for row in doc.splitlines():
+        cells = [c.strip() for c in row.strip().strip("|").split("|")]
+        if not (row.startswith("| **") and len(cells) == 4):
+            continue
+        layer, package = cells[0].strip("*"), None
+        for token in _outside_parentheses(cells[1]).split("`")[1::2]:
+            if token.endswith("/"):
+                package = token.rstrip("/").replace("/", ".")
+                name = package
+            elif token.endswith(".py"):
+                parts = token[: -len(".py")].split("/")
+                name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+            else:
+                assert package is not None, f"{layer}: {token!r} before any package"
+                name = package if token == "__init__" else f"{package}.{token}"
+            assert name not in listed, f"{name} listed twice"
+            listed[name] = layer
+    return listed
+
+
+def test_the_module_table_is_the_tree():
+    """docs/ARCHITECTURE.md's modules column names every module of derive/ and runtime/,
+    each in its layer's row, and nothing that does not exist."""
+    listed = documented_modules((ROOT / "docs" / "ARCHITECTURE.md").read_text(encoding="utf-8"))
+    tree = set(project_modules(ROOT))
+    assert sorted(tree - set(listed)) == [], "modules missing from the table"
+    assert sorted(set(listed) - tree) == [], "listed, but not in the tree"
+    wrong = {m: (row, layer_of(m)) for m, row in listed.items() if layer_of(m) != row}
+    assert wrong == {}, "listed in another layer's row (row, layer)"
+
+
+def test_the_module_table_reader(tmp_path):
+    doc = (
+        "| **base** | `runtime/__init__.py` (the package, `not_a_module`); `runtime/base/`: "
+        "`errors` (FormationError (and InputFileError)), `paths` | — | — |\n"
+        "| **api** | `runtime/api.py` | base | — |\n"
+        "| a | `not/in/a/layer/row` | | |\n"
+    )
+    assert documented_modules(doc) == {
+        "runtime": "base",
+        "runtime.base": "base",
+        "runtime.base.errors": "base",
+        "runtime.base.paths": "base",
+        "runtime.api": "api",
+    }
+    with pytest.raises(AssertionError, match="unbalanced"):
+        documented_modules("| **base** | `runtime/base/`: `angles` (to (-pi, pi]) | — | — |")
+
+
+def test_runtime_keeps_at_most_eight_modules_at_its_top_level():
+    top = sorted(p.name for p in (ROOT / "runtime").glob("*.py"))
+    assert len(top) <= 8, top
+
+
 def test_no_import_cycle():
     found = cycles(GRAPH)
     assert found == [], "import cycles:\n" + "\n".join(found)
