@@ -1,14 +1,27 @@
-"""A small document model rendered to Markdown and to self-contained HTML.
+"""The one writer of the tool's documents: blocks rendered to Markdown and to
+self-contained HTML.
 
-The reproduction report is built from a few block types and printed by two
-tiny writers, with no template engine: writing results loads no Jinja2
-(docs/ARCHITECTURE.md). A document is a list of blocks; a report is a list of
-sections, each a list of blocks, so a new section is one more list.
-Images are embedded in the HTML as base64 data URIs. An :class:`Animation` is the
-decimated poses of a run (:func:`runtime.results.animation.animation_frames`) drawn on an HTML
-canvas by a small script in the page (:data:`PLAYER_JS`: robots with headings, the
-formation links, trails, the time; an overview and a close-up around the team's centre;
-a click pauses it); in Markdown it links the run's video when there is one.
+Every report is a list of blocks printed by the two writers below, with no template
+engine (writing results loads no Jinja2, docs/ARCHITECTURE.md): the reproduction report
+(:mod:`runtime.report.reproduction` and its sections) in both, a campaign's page
+(:mod:`runtime.campaign.report`) in HTML. A report is a list of sections, each a list of
+blocks, so a new section is one more list.
+
+Blocks: :class:`Heading`, :class:`Paragraph`, :class:`Bullets`, :class:`Table`,
+:class:`Quote` (a user's free text, quoted), :class:`Image` (a PNG, embedded in the HTML
+as a base64 data URI), :class:`Svg` (a figure drawn as SVG, inline in the HTML) and
+:class:`Animation`.
+
+Text: a string is read as a little markup, the same in both writers: ```code``` and
+``**bold**``. The spans :class:`Code`, :class:`Link`, :class:`Literal` (a user's text:
+nothing of it is read as markup, in Markdown or in HTML), :class:`Break` and
+:class:`Span` (parts in a row) build text from parts that must not be read.
+
+An :class:`Animation` is the decimated poses of a run
+(:func:`runtime.results.animation.animation_frames`) drawn on an HTML canvas by a small
+script in the page (:data:`PLAYER_JS`: robots with headings, the formation links,
+trails, the time; an overview and a close-up around the team's centre; a click pauses
+it); in Markdown it links the run's video when there is one.
 """
 
 from __future__ import annotations
@@ -20,27 +33,79 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from runtime.base.user_text import markdown_literal, markdown_quote
+
+
+@dataclass(frozen=True)
+class Code:
+    """A code span, shown as written."""
+
+    text: str
+
+
+@dataclass(frozen=True)
+class Literal:
+    """A user's text (a name, a reason, a file name): shown as typed, nothing of it read
+    as markup or as HTML."""
+
+    text: str
+
+
+@dataclass(frozen=True)
+class Link:
+    """A link to ``href`` (a relative path of the report's folder, say)."""
+
+    text: Text
+    href: str
+
+
+@dataclass(frozen=True)
+class Break:
+    """A line break (inside a table cell too)."""
+
+
+@dataclass(frozen=True)
+class Span:
+    """Text of several parts, in a row."""
+
+    parts: tuple[Text, ...]
+
+
+Text = str | Code | Literal | Link | Break | Span
+
+
+def span(*parts: Text) -> Span:
+    """:class:`Span` of ``parts``."""
+    return Span(parts)
+
 
 @dataclass(frozen=True)
 class Heading:
-    text: str
+    text: Text
     level: int = 2
 
 
 @dataclass(frozen=True)
 class Paragraph:
-    text: str
+    text: Text
 
 
 @dataclass(frozen=True)
 class Bullets:
-    items: tuple[str, ...]
+    items: tuple[Text, ...]
 
 
 @dataclass(frozen=True)
 class Table:
-    header: tuple[str, ...]
-    rows: tuple[tuple[str, ...], ...]
+    header: tuple[Text, ...]
+    rows: tuple[tuple[Text, ...], ...]
+
+
+@dataclass(frozen=True)
+class Quote:
+    """A user's free text (a description), quoted: every line of it literal."""
+
+    text: str
 
 
 @dataclass(frozen=True)
@@ -59,24 +124,54 @@ class Animation:
     video: Path | None = None
 
 
-Block = Heading | Paragraph | Bullets | Table | Image | Animation
+@dataclass(frozen=True)
+class Svg:
+    """A figure drawn as SVG (``<svg ...>...</svg>``), inline in the HTML."""
+
+    svg: str
+    caption: str = ""
 
 
-def to_markdown(blocks: list[Block], base: Path) -> str:
+Block = Heading | Paragraph | Bullets | Table | Quote | Image | Svg | Animation
+
+
+def _md(text: Text) -> str:
+    """``text`` in Markdown."""
+    if isinstance(text, str):
+        return text
+    if isinstance(text, Code):
+        fence = "``" if "`" in text.text else "`"
+        pad = " " if fence == "``" else ""
+        return f"{fence}{pad}{text.text}{pad}{fence}"
+    if isinstance(text, Literal):
+        return markdown_literal(text.text)
+    if isinstance(text, Link):
+        return f"[{_md(text.text)}](<{text.href.replace('>', '%3E')}>)"
+    if isinstance(text, Break):
+        return "<br>"
+    return "".join(_md(part) for part in text.parts)
+
+
+def to_markdown(blocks: list[Block], base: Path = Path(".")) -> str:
     """Markdown, with images linked relative to ``base`` (the report's folder)."""
     out: list[str] = []
     for b in blocks:
         if isinstance(b, Heading):
-            out += ["#" * b.level + " " + b.text, ""]
+            out += ["#" * b.level + " " + _md(b.text), ""]
         elif isinstance(b, Paragraph):
-            out += [b.text, ""]
+            out += [_md(b.text), ""]
         elif isinstance(b, Bullets):
-            out += [f"- {item}" for item in b.items] + [""]
+            out += [f"- {_md(item)}" for item in b.items] + [""]
         elif isinstance(b, Table):
-            out.append("| " + " | ".join(b.header) + " |")
+            out.append("| " + " | ".join(_md(h) for h in b.header) + " |")
             out.append("|" + "---|" * len(b.header))
-            out += ["| " + " | ".join(row) + " |" for row in b.rows]
+            out += ["| " + " | ".join(_md(c) for c in row) + " |" for row in b.rows]
             out.append("")
+        elif isinstance(b, Quote):
+            quoted = markdown_quote(b.text)
+            out += [quoted, ""] if quoted else []
+        elif isinstance(b, Svg):
+            out += [f"*{b.caption or 'a figure'}: in the HTML page*", ""]
         elif isinstance(b, Image):
             rel = os.path.relpath(b.path, base)
             out += [f"![{b.caption}]({rel})", "", f"*{b.caption}*", ""]
@@ -177,8 +272,11 @@ PLAYER_JS = """
 """
 
 
-def _inline(text: str) -> str:
-    """Escape, then render ``code`` spans and **bold** as in the Markdown."""
+def _inline(text: Text) -> str:
+    """``text`` in HTML: a string escaped, then its ``code`` spans and **bold** rendered
+    as in the Markdown; the spans as they say."""
+    if not isinstance(text, str):
+        return _html_span(text)
     parts = html.escape(text).split("`")
     for i in range(1, len(parts), 2):
         parts[i] = f"<code>{parts[i]}</code>"
@@ -189,19 +287,44 @@ def _inline(text: str) -> str:
     return "".join(bold)
 
 
-def _anchor(text: str) -> str:
+def _html_span(text: Code | Literal | Link | Break | Span) -> str:
+    if isinstance(text, Code):
+        return f"<code>{html.escape(text.text)}</code>"
+    if isinstance(text, Literal):
+        return html.escape(text.text)
+    if isinstance(text, Link):
+        return f'<a href="{html.escape(text.href, quote=True)}">{_inline(text.text)}</a>'
+    if isinstance(text, Break):
+        return "<br>"
+    return "".join(_inline(part) for part in text.parts)
+
+
+def plain(text: Text) -> str:
+    """``text`` without its markup: what a title or an anchor is made of."""
+    if isinstance(text, str):
+        return text
+    if isinstance(text, (Code, Literal)):
+        return text.text
+    if isinstance(text, Link):
+        return plain(text.text)
+    if isinstance(text, Break):
+        return " "
+    return "".join(plain(part) for part in text.parts)
+
+
+def _anchor(text: Text) -> str:
     """A heading's id: its first word, lower case, letters, digits and '-' only
     (``line-circle (§4.1, ...)`` -> ``line-circle``)."""
-    word = text.split(" ")[0].lower()
+    word = plain(text).split(" ")[0].lower()
     return "".join(c for c in word if c.isascii() and (c.isalnum() or c == "-")) or "section"
 
 
-def to_html(blocks: list[Block], title: str) -> str:
-    """One self-contained HTML page (figures embedded)."""
+def to_html(blocks: list[Block], title: str, css: str = _CSS) -> str:
+    """One self-contained HTML page (figures embedded), styled by ``css``."""
     out = [
         "<!DOCTYPE html>",
         '<html lang="en"><head><meta charset="utf-8">',
-        f"<title>{html.escape(title)}</title><style>{_CSS}</style></head><body>",
+        f"<title>{html.escape(title)}</title><style>{css}</style></head><body>",
     ]
     for b in blocks:
         if isinstance(b, Heading):
@@ -216,6 +339,12 @@ def to_html(blocks: list[Block], title: str) -> str:
                 "<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in row) + "</tr>" for row in b.rows
             )
             out.append(f'<div class="table-wrap"><table><tr>{head}</tr>{body}</table></div>')
+        elif isinstance(b, Quote):
+            lines = "<br>".join(html.escape(line) for line in b.text.strip().splitlines())
+            out.append(f"<blockquote>{lines}</blockquote>")
+        elif isinstance(b, Svg):
+            caption = f"<figcaption>{_inline(b.caption)}</figcaption>" if b.caption else ""
+            out.append(f"<figure>{b.svg}{caption}</figure>")
         elif isinstance(b, Image):
             data = base64.b64encode(Path(b.path).read_bytes()).decode("ascii")
             out.append(

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import re
 
-__all__ = ["markdown_quote"]
+__all__ = ["markdown_literal", "markdown_quote"]
 
 _ESCAPED = frozenset("\\`*_[]<>#|!&~")
 _LINE_START = re.compile(r"([-+=]|\d+[.)])")
@@ -44,3 +44,9 @@ def markdown_quote(text: str) -> str:
     while lines and not lines[0]:
         lines.pop(0)
     return "\n".join(f"> {line}" if line else ">" for line in lines)
+
+
+def markdown_literal(text: str) -> str:
+    """``text`` as literal Markdown inside a line (a table cell, a heading): every mark
+    escaped as in :func:`markdown_quote`, its lines joined by spaces."""
+    return " ".join(_line(line) for line in str(text).splitlines() if line.strip())

@@ -7,12 +7,13 @@ against each grid axis (the other axes pooled); a heat map of the success rate o
 two axes when the grid has two; the worst draws of each controller (failed first, then
 the largest first metric of ``compare``), each with its scenario file under ``worst/``
 and the ``formation simulate`` command that re-runs it. Figures are drawn with
-matplotlib's Agg-free SVG canvas into the page; every text of the page is escaped.
+matplotlib's Agg-free SVG canvas into the page. The page is written by the one document
+writer, :mod:`runtime.base.markup`: every name and text a campaign or a run brings is
+literal there, escaped.
 """
 
 from __future__ import annotations
 
-import html
 import io
 import math
 import shlex
@@ -22,6 +23,20 @@ import numpy as np
 from matplotlib.backends.backend_svg import FigureCanvasSVG
 from matplotlib.figure import Figure
 
+from runtime.base.markup import (
+    Block,
+    Break,
+    Code,
+    Heading,
+    Link,
+    Literal,
+    Paragraph,
+    Svg,
+    Table,
+    Text,
+    span,
+    to_html,
+)
 from runtime.campaign.plan import Draw, grid_points, point_label
 from runtime.campaign.spec import Campaign
 from runtime.campaign.summary import score, succeeded, wilson
@@ -52,7 +67,7 @@ def _both_failed(w: dict) -> str:
         return "0"
     names = ", ".join(w.get("both_failed_draws", []))
     more = n - len(w.get("both_failed_draws", []))
-    return html.escape(f"{n} ({names}{', ...' if more > 0 else ''})")
+    return f"{n} ({names}{', ...' if more > 0 else ''})"
 
 
 def _fmt(x: object, digits: int = 3) -> str:
@@ -60,7 +75,7 @@ def _fmt(x: object, digits: int = 3) -> str:
         return "–"
     if isinstance(x, float):
         return f"{x:.{digits}g}"
-    return html.escape(str(x))
+    return str(x)
 
 
 def _box_plots(campaign: Campaign, rows: list[dict], labels: list[str]) -> list[str]:
@@ -224,112 +239,109 @@ def write_worst(
     return listed
 
 
-_CSS = """
-body{font-family:DejaVu Sans,Helvetica,Arial,sans-serif;max-width:1100px;margin:2em auto;
-color:#222}table{border-collapse:collapse;margin:0.5em 0 1.5em}td,th{border:1px solid #ccc;
-padding:2px 6px;font-size:13px;text-align:right}th{background:#f3f3f3}td.l,th.l{text-align:left}
-code{background:#f6f6f6;padding:1px 3px;font-size:12px}svg{max-width:100%;height:auto}
-"""
+#: The page's style: numbers right-aligned, figures as wide as the page.
+CSS = (
+    "body{font-family:DejaVu Sans,Helvetica,Arial,sans-serif;max-width:1100px;margin:2em auto;"
+    "color:#222}table{border-collapse:collapse;margin:0.5em 0 1.5em}td,th{border:1px solid #ccc;"
+    "padding:2px 6px;font-size:13px;text-align:right}th{background:#f3f3f3}"
+    "code{background:#f6f6f6;padding:1px 3px;font-size:12px}svg{max-width:100%;height:auto}"
+    "figure{margin:0}.table-wrap{overflow-x:auto;max-width:100%}"
+)
 
 
-def _table(head: list[str], body: list[list[str]]) -> str:
-    h = "".join(f"<th>{x}</th>" for x in head)
-    b = "".join("<tr>" + "".join(f"<td>{x}</td>" for x in row) + "</tr>" for row in body)
-    return f"<table><tr>{h}</tr>{b}</table>"
+def _interval(rate: object, ci: list | tuple) -> str:
+    return f"{_fmt(rate)} [{_fmt(ci[0], 2)}, {_fmt(ci[1], 2)}]"
 
 
-def render(campaign: Campaign, rows: list[dict], summary: dict, worst: list[dict]) -> str:
-    """The page's HTML."""
+def blocks(campaign: Campaign, rows: list[dict], summary: dict, worst: list[dict]) -> list[Block]:
+    """The page, as blocks of :mod:`runtime.base.markup` (every name and text of the
+    campaign's or of a run's is :class:`~runtime.base.markup.Literal`)."""
     labels = [p["label"] for p in summary["points"]]
-    e = html.escape
-    parts = [
-        "<!DOCTYPE html><html><head><meta charset='utf-8'>",
-        f"<title>Campaign {e(campaign.name)}</title><style>{_CSS}</style></head><body>",
-        f"<h1>Campaign {e(campaign.name)}</h1>",
-        f"<p>Scenario <code>{e(campaign.scenario_name)}</code>, controllers "
-        f"{e(', '.join(_label(c) for c in campaign.controllers))}, {campaign.draws} draws per "
-        f"grid point, {len(labels)} grid point(s), {summary['runs']} runs "
-        f"({summary.get('errors', 0)} with an error), seed {campaign.seed}, backend "
-        f"{e(campaign.backend)}. A run holds the formation when it completed and its worst "
-        f"follower meets {e(', '.join(f'{k} <= {v:g}' for k, v in campaign.success.items()))}."
-        "</p>",
-        "<h2>Success rate</h2>",
+    controllers = ", ".join(_label(c) for c in campaign.controllers)
+    success = ", ".join(f"{k} <= {v:g}" for k, v in campaign.success.items())
+    out: list[Block] = [
+        Heading(span("Campaign ", Literal(campaign.name)), 1),
+        Paragraph(
+            span(
+                "Scenario ",
+                Code(campaign.scenario_name),
+                ", controllers ",
+                Literal(controllers),
+                f", {campaign.draws} draws per grid point, {len(labels)} grid point(s), "
+                f"{summary['runs']} runs ({summary.get('errors', 0)} with an error), seed "
+                f"{campaign.seed}, backend ",
+                Literal(campaign.backend),
+                ". A run holds the formation when it completed and its worst follower meets ",
+                Literal(success),
+                ".",
+            )
+        ),  # fmt: skip
+        Heading("Success rate"),
     ]
-    body = []
+    body: list[tuple[Text, ...]] = []
     for p in summary["points"]:
-        row = [e(p["label"])]
+        cells: list[Text] = [Literal(p["label"])]
         for c in campaign.controllers:
             b = p["controllers"][c]
-            ci = b["success_ci95"] or [None, None]
-            row.append(f"{_fmt(b['success_rate'])} [{_fmt(ci[0], 2)}, {_fmt(ci[1], 2)}]")
-        body.append(row)
-    parts.append(_table(["grid point", *(e(_label(c)) for c in campaign.controllers)], body))
-    parts.append("<h2>Paired win rates (lower metric wins; Wilson 95 % interval)</h2>")
+            cells.append(_interval(b["success_rate"], b["success_ci95"] or [None, None]))
+        body.append(tuple(cells))
+    header: tuple[Text, ...] = ("grid point", *(Literal(_label(c)) for c in campaign.controllers))
+    out.append(Table(header, tuple(body)))
+    out.append(Heading("Paired win rates (lower metric wins; Wilson 95 % interval)"))
     body = []
     for p in [*summary["points"], {"label": "all points", **summary["overall"]}]:
         for w in p["paired"]:
             body.append(
-                [
-                    e(p["label"]),
-                    f"{e(_label(w['a']))} vs {e(_label(w['b']))}",
-                    e(w["metric"]),
+                (
+                    Literal(p["label"]),
+                    Literal(f"{_label(w['a'])} vs {_label(w['b'])}"),
+                    Literal(w["metric"]),
                     str(w["draws"]),
-                    f"{_fmt(w['win_rate'])} [{_fmt(w['ci95'][0], 2)}, {_fmt(w['ci95'][1], 2)}]",
-                    _both_failed(w),
-                ]
+                    _interval(w["win_rate"], w["ci95"]),
+                    Literal(_both_failed(w)),
+                )
             )
     if body:
-        parts.append(
-            _table(
-                ["grid point", "pair", "metric", "draws", "win rate of the first", "both failed"],
-                body,
-            )
-        )
-    parts.append("<h2>Metrics per grid point</h2>")
-    parts += _box_plots(campaign, rows, labels)
+        paired: tuple[Text, ...] = (
+            "grid point", "pair", "metric", "draws", "win rate of the first", "both failed",
+        )  # fmt: skip
+        out.append(Table(paired, tuple(body)))
+    out.append(Heading("Metrics per grid point"))
+    out += [Svg(svg) for svg in _box_plots(campaign, rows, labels)]
     if campaign.grid:
-        parts.append("<h2>Success rate against each grid axis</h2>")
-        parts += _axis_plots(campaign, rows)
+        out.append(Heading("Success rate against each grid axis"))
+        out += [Svg(svg) for svg in _axis_plots(campaign, rows)]
     heat = _heat_maps(campaign, rows)
     if heat:
-        parts += ["<h2>Success rate over the two grid axes</h2>", heat]
+        out += [Heading("Success rate over the two grid axes"), Svg(heat)]
     if worst:
-        parts.append("<h2>Worst draws</h2>")
+        out.append(Heading("Worst draws"))
         metric = campaign.compare[0]
         body = []
         for w in worst:
             r = w["row"]
-            why = r.get("error") or r.get("stop_reason") or ""
+            why = str(r.get("error") or r.get("stop_reason") or "")[:300]
             body.append(
-                [
-                    e(_label(str(r["controller"]))),
-                    e(labels[int(r["point"])]),
+                (
+                    Literal(_label(str(r["controller"]))),
+                    Literal(labels[int(r["point"])]),
                     str(r["draw"]),
                     str(r["seed"]),
                     "yes" if succeeded(r, campaign.success) else "no",
-                    _fmt(r.get(metric)),
-                    e(str(why))[:300],
-                    f"<a href='{e(w['file'])}'>{e(w['file'])}</a><br>"
-                    f"<code>{e(w['command'])}</code>",
-                ]
+                    Literal(_fmt(r.get(metric))),
+                    Literal(why),
+                    span(Link(Literal(w["file"]), w["file"]), Break(), Code(w["command"])),
+                )
             )
-        parts.append(
-            _table(
-                [
-                    "controller",
-                    "grid point",
-                    "draw",
-                    "seed",
-                    "holds",
-                    e(metric),
-                    "stop / error",
-                    "re-run",
-                ],
-                body,
-            )  # fmt: skip
-        )
-    parts.append("</body></html>\n")
-    return "\n".join(parts)
+        head = ("controller", "grid point", "draw", "seed", "holds", Literal(metric),
+                "stop / error", "re-run")  # fmt: skip
+        out.append(Table(head, tuple(body)))
+    return out
+
+
+def render(campaign: Campaign, rows: list[dict], summary: dict, worst: list[dict]) -> str:
+    """The page's HTML (:func:`blocks`, written by :func:`runtime.base.markup.to_html`)."""
+    return to_html(blocks(campaign, rows, summary, worst), f"Campaign {campaign.name}", CSS)
 
 
 def write_report(

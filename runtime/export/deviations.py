@@ -15,6 +15,8 @@ from __future__ import annotations
 
 from collections import Counter
 
+from runtime.base.markup import Code, Heading, Paragraph, Table, to_markdown
+
 #: Rule -> why its findings are safe here.
 WHY: dict[str, str] = {
     "MISRA C:2012 2.2": "CasADi's work-size queries write `0*sizeof(...)` for empty work "
@@ -273,33 +275,31 @@ def deviations_markdown(casadi_base: str) -> str:
     per_rule: Counter[tuple[str, str]] = Counter()
     for tool, rule, _file, _function, n in RECORD:
         per_rule[(tool, rule)] += n
-    lines = [
-        "# Static-analysis deviations of the library",
-        "",
-        "`cppcheck --addon=misra --std=c99` (MISRA C:2012) and `clang-tidy "
-        "-checks=-*,bugprone-*,cert-*,clang-analyzer-*` over `fsmc_controller.c` (with "
-        f"`fsmc_controller.h`) and `{casadi_base}.c`. Every finding is listed; the "
-        "project's tests run both tools and compare. "
-        f"{sum(per_rule.values())} findings in {len(per_rule)} rules; no cert-* or "
-        "clang-analyzer-* finding.",
-        "",
-        "| tool | rule | findings | why it is safe |",
-        "|---|---|---|---|",
-    ]
-    for (tool, rule), n in sorted(per_rule.items(), key=lambda kv: rule_order(*kv[0])):
-        lines.append(f"| {tool} | {rule} | {n} | {WHY[rule]} |")
-    lines += [
-        "",
-        "## Locations",
-        "",
-        "| tool | rule | file | function | findings |",
-        "|---|---|---|---|---|",
-    ]
-    for tool, rule, file, function, n in RECORD:
-        f = file.format(casadi=casadi_base)
-        fn = function.format(casadi=casadi_base)
-        lines.append(f"| {tool} | {rule} | `{f}` | `{fn}` | {n} |")
-    return "\n".join(lines) + "\n"
+    rules = sorted(per_rule.items(), key=lambda kv: rule_order(*kv[0]))
+    locations = [
+        (tool, rule, Code(file.format(casadi=casadi_base)),
+         Code(function.format(casadi=casadi_base)), str(n))
+        for tool, rule, file, function, n in RECORD
+    ]  # fmt: skip
+    return to_markdown(
+        [
+            Heading("Static-analysis deviations of the library", 1),
+            Paragraph(
+                "`cppcheck --addon=misra --std=c99` (MISRA C:2012) and `clang-tidy "
+                "-checks=-*,bugprone-*,cert-*,clang-analyzer-*` over `fsmc_controller.c` (with "
+                f"`fsmc_controller.h`) and `{casadi_base}.c`. Every finding is listed; the "
+                "project's tests run both tools and compare. "
+                f"{sum(per_rule.values())} findings in {len(per_rule)} rules; no cert-* or "
+                "clang-analyzer-* finding."
+            ),
+            Table(
+                ("tool", "rule", "findings", "why it is safe"),
+                tuple((tool, rule, str(n), WHY[rule]) for (tool, rule), n in rules),
+            ),
+            Heading("Locations"),
+            Table(("tool", "rule", "file", "function", "findings"), tuple(locations)),
+        ]
+    )
 
 
 def rule_order(tool: str, rule: str) -> tuple:

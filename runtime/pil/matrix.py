@@ -33,6 +33,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from runtime.base.errors import FormationError
+from runtime.base.markup import Table, to_markdown
 from runtime.model.functions import ModelFunctions
 from runtime.pil.cost import step_cost
 from runtime.pil.firmware import OPT, Firmware, max_followers
@@ -230,20 +231,20 @@ def changes_table(found: list[Change]) -> str:
 def markdown(rows: list[Row]) -> str:
     """The table of docs/targets.md."""
     head = (
-        "| board | core | real | insns/step median | max | .text | .data | .bss "
-        "| controller .text | stack of fsmc_step | stack high-water | clock [MHz] "
-        "| us/step | share of 1 ms | team in 1 ms | fastest rate [Hz] |\n"
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
-    )
-    lines = [head]
-    for r in rows:
-        lines.append(
-            f"| {r.board} | {r.core} | {r.real} | {r.insns_median:.0f} | {r.insns_max:.0f} "
-            f"| {r.text} | {r.data} | {r.bss} | {r.controller_text} | {r.stack_step} "
-            f"| {r.stack_used} | {r.clock_mhz} | {r.us_per_step:.1f} | {100 * r.share:.1f} % "
-            f"| {r.team} | {r.rate_hz:.0f} |"
+        "board", "core", "real", "insns/step median", "max", ".text", ".data", ".bss",
+        "controller .text", "stack of fsmc_step", "stack high-water", "clock [MHz]",
+        "us/step", "share of 1 ms", "team in 1 ms", "fastest rate [Hz]",
+    )  # fmt: skip
+    body = tuple(
+        (
+            r.board, r.core, r.real, f"{r.insns_median:.0f}", f"{r.insns_max:.0f}",
+            str(r.text), str(r.data), str(r.bss), str(r.controller_text), str(r.stack_step),
+            str(r.stack_used), str(r.clock_mhz), f"{r.us_per_step:.1f}",
+            f"{100 * r.share:.1f} %", str(r.team), f"{r.rate_hz:.0f}",
         )
-    return "\n".join(lines)
+        for r in rows
+    )  # fmt: skip
+    return to_markdown([Table(head, body)]).rstrip("\n")
 
 
 __all__ = ["MACHINES", "Row", "changes", "markdown", "measure"]
