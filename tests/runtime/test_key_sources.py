@@ -179,3 +179,12 @@ def test_an_edit_of_a_source_changes_the_digest_and_no_other_does(tmp_path, edit
     path = tmp_path / edit
     path.write_text(path.read_text() + ("// edited\n" if edit.endswith(".jinja") else "X = 1\n"))
     assert (sources_digest(("runtime.pkg.a",), tree) != before) is counts
+
+
+def test_every_shipped_template_is_named_by_the_code_or_included_by_a_template():
+    """No template is rendered by a name built at run time: each is reached as a literal
+    of some module or an include of another template, so each is in some key."""
+    everything = tuple(_architecture().project_modules(ROOT))
+    reached = _templates(key_sources(everything))
+    shipped = {INSTALLED.label(p) for p in INSTALLED.templates.rglob("*.jinja")}
+    assert reached == shipped
