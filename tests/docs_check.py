@@ -223,6 +223,13 @@ def stray_problems(files: list[Path]) -> tuple[list[str], list[str]]:
         name = path.relative_to(ROOT).as_posix() if path.is_relative_to(ROOT) else str(path)
         lines = text.splitlines()
         listing += [f"{name}:{n.line}: {n.text}: {lines[n.line - 1].strip()[:120]}" for n in found]
+        opened = len(re.findall(r"<!--\s*docs-inputs\b", text))
+        closed = len(re.findall(r"<!--\s*/docs-inputs\s*-->", text))
+        if opened != closed or re.search(r"<!--\s*docs-inputs\s*(?::\s*)?-->", text):
+            problems.append(
+                f"{name}: {opened} docs-inputs region(s) opened, {closed} closed; each is "
+                "<!-- docs-inputs: REASON --> ... <!-- /docs-inputs -->, with its reason"
+            )
         allowed = PENDING.get(name, 0)
         if len(found) > allowed:
             first = found[allowed] if allowed == 0 else found[0]

@@ -129,6 +129,10 @@ def test_the_rule_exempts_labels_code_and_inputs_and_reports_the_results(tmp_pat
     doc.write_text(STRAYS.replace("0.018 m and the run takes 8.7 s", "as the block says"))
     assert stray_problems([doc])[0] == []
     assert docs_check.main(["--strays", str(doc)]) == 0
+    doc.write_text("<!-- docs-inputs: gains -->\nkappa = 15\n")  # never closed
+    assert "1 docs-inputs region(s) opened, 0 closed" in stray_problems([doc])[0][0]
+    doc.write_text("<!-- docs-inputs -->\nkappa = 15\n<!-- /docs-inputs -->\n")  # no reason
+    assert "with its reason" in stray_problems([doc])[0][0]
 
 
 def test_a_range_of_a_ranges_block_is_one_number() -> None:
