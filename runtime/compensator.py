@@ -70,3 +70,34 @@ def fuzzy_compensation(
             col = col * (cfg.bound / ca.fmax(n_q, cfg.bound))
         next_q.append(col)
     return ca.vertcat(*dh_q), ca.horzcat(*next_q)
+
+
+def group_compensation(
+    theta: ca.MX, head: ca.MX, last: ca.MX, lt: ca.MX, cfg: AdaptationGains, T: float
+) -> tuple[ca.MX, ca.MX]:
+    """``(d_hat[2 x n], Theta_next[M x 2n])`` of :func:`fuzzy_compensation` for ``n``
+    followers at once, for the laws ``"paper"`` and ``"sigma"``: ``theta`` holds every
+    follower's two columns (``2f + q``), ``head`` (``K^(m-1) x n``) and ``last`` (``K x n``)
+    each follower's factors of xi, ``lt`` (``K x 2n``) ``last tg_q`` of each column. The
+    same products and sums in the same order, as a few vector operations of CasADi's virtual
+    machine for the whole group:
+
+    - ``acc_j = sum_k head_k Theta[k K + j, q]`` of every column at once:
+      ``reshape(Theta, K, K^(m-1) 2n)`` times the block diagonal of the heads (``mtimes``
+      adds in ascending ``k``, from an exact zero), then ``d_hat_q = sum_j last_j acc_j``
+      (the products, then ``1^T`` times them: ascending ``j`` from an exact zero);
+    - eq. 21: ``Theta[l, q] + (last_j tg_q) head_k`` (``leak Theta`` for ``"sigma"``), one
+      ``mtimes`` of ``lt`` and the heads' block diagonal transposed, accumulated onto
+      ``Theta`` (one product per entry; a product of two numbers is the same either way
+      round)."""
+    M, cols = theta.shape
+    K = last.shape[0]
+    H = M // K
+    heads = ca.diagcat(*(head[:, c // 2] for c in range(cols)))  # (H cols) x cols
+    flat = ca.reshape(theta, K, H * cols)
+    acc = ca.mtimes(flat, heads)  # K x cols: acc[j, c] of column c
+    lasts = ca.horzcat(*(last[:, c // 2] for c in range(cols)))
+    dh = ca.mtimes(ca.MX(ca.DM.ones(1, K)), lasts * acc)  # 1 x cols
+    base = flat * (1.0 - T * cfg.sigma) if cfg.adaptation == "sigma" else flat
+    theta_next = ca.reshape(ca.mac(lt, heads.T, base), M, cols)
+    return ca.reshape(dh, 2, cols // 2), theta_next

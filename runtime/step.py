@@ -137,6 +137,25 @@ def theta_norm_function(n_rules: int) -> ca.Function:
     return ca.Function("theta_norm", [col], [ca.sqrt(acc)], ["theta"], ["norm"])
 
 
+def theta_norms(theta: ca.MX) -> ca.MX:
+    """``||Theta_q||`` of every column of ``theta`` (M x C), a ``1 x C`` row: the sums of
+    :func:`theta_norm_function` in its very order, as three vector operations of CasADi's
+    virtual machine instead of ``2 M`` scalar ones per column. ``A`` (L x M, ``L`` =
+    :data:`NORM_LANES` or ``M`` if fewer) holds one 1 per column, in row ``l mod L``: the
+    product ``A (theta * theta)`` adds rule ``l``'s square to lane ``l mod L`` in ascending
+    ``l`` (CasADi's ``mtimes`` loops over the right factor's rows in order, starting from an
+    exact zero), and ``1_L^T`` times the lanes adds them in order 0, 1, ..., L - 1: the same
+    bits (tested against :func:`theta_norm_function`)."""
+    M = theta.shape[0]
+    if M == 1:  # CasADi simplifies the one rule's sqrt(theta * theta) to |theta|
+        return ca.fabs(theta)
+    lanes = min(NORM_LANES, M)
+    rules = list(range(M))
+    A = ca.DM(ca.Sparsity.triplet(lanes, M, [m % lanes for m in rules], rules), 1.0)
+    sums = ca.mtimes(ca.MX(A), theta * theta)
+    return ca.sqrt(ca.mtimes(ca.MX(ca.DM.ones(1, lanes)), sums))
+
+
 def run_constants(scenario: Scenario, delta: np.ndarray) -> dict[str, np.ndarray | float]:
     """The team step's run-time constants (:data:`CONSTANTS`) of a run with ``delta``."""
     return {
@@ -213,33 +232,25 @@ def chunk_function(step: ca.Function, K: int, T: float) -> ca.Function:
     ``e`` (column-major) then ``arrive``; column ``k`` of ``L`` is the step's logs of
     period ``k`` (:data:`runtime.log.LOG_NAMES`, each in its rows, one after the other).
     ``n0`` is the index of the chunk's first period; period ``n`` starts at ``t = n * T``
-    (the product, rounded once, exactly as the C backend computes it). One packed call
-    per period keeps the unrolled Function quick to build.
+    (the product, rounded once, exactly as the C backend computes it). ``S`` and ``C`` are
+    unpacked once per chunk and ``S_K`` packed once: between periods the state's parts pass
+    from one call of ``step`` to the next as they are (no copy of Theta per period).
     """
-    syms = {n: ca.MX.sym(n, step.size_in(n)) for n in (*STATE, *CONSTANTS, *PER_PERIOD)}
-    S = ca.MX.sym("S", sum(syms[n].numel() for n in STATE))
-    C = ca.MX.sym("C", sum(syms[n].numel() for n in CONSTANTS))
-    w = sum(syms[n].numel() for n in PER_PERIOD)
-    t = ca.MX.sym("t")
-    Wk = ca.MX.sym("W", w)
-    args = {"t": t} | _split(S, step, STATE) | _split(C, step, CONSTANTS)
-    res = step.call(args | _split(Wk, step, PER_PERIOD))
-    n_state = len(STATE)
-    names = step.name_out()
-    packed = ca.Function(
-        "team_step_packed",
-        [t, S, C, Wk],
-        [
-            ca.vertcat(*(ca.vec(res[n]) for n in names[:n_state])),
-            ca.vertcat(*(ca.vec(res[n]) for n in names[n_state:])),
-        ],
-    )
+    S = ca.MX.sym("S", sum(step.numel_in(n) for n in STATE))
+    C = ca.MX.sym("C", sum(step.numel_in(n) for n in CONSTANTS))
+    w = sum(step.numel_in(n) for n in PER_PERIOD)
     n0, W = ca.MX.sym("n0"), ca.MX.sym("W", w, K)
-    cur, logs = S, []
+    cur = _split(S, step, STATE)
+    consts = _split(C, step, CONSTANTS)
+    names = step.name_out()
+    n_state = len(STATE)
+    logs = []
     for k in range(K):
-        cur, L = packed((n0 + k) * T, cur, C, W[:, k])
-        logs.append(L)
+        res = step.call({"t": (n0 + k) * T} | cur | consts | _split(W[:, k], step, PER_PERIOD))
+        cur = {n: res[f"{n}_next"] for n in STATE}
+        logs.append(ca.vertcat(*(ca.vec(res[n]) for n in names[n_state:])))
+    S_K = ca.vertcat(*(ca.vec(cur[n]) for n in STATE))
     return ca.Function(
-        f"team_chunk_{K}", [n0, S, C, W], [cur, ca.horzcat(*logs)],
+        f"team_chunk_{K}", [n0, S, C, W], [S_K, ca.horzcat(*logs)],
         ["n0", "S", "C", "W"], ["S_K", "L"],
     )  # fmt: skip

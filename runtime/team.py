@@ -37,7 +37,7 @@ import casadi as ca
 import numpy as np
 
 from runtime.base.errors import FormationError
-from runtime.control.law import follower_step_function
+from runtime.control.law import group_step_function
 from runtime.leader import (
     leader_control_function,
     leader_velocity_function,
@@ -59,7 +59,7 @@ from runtime.step import (
     STATE,
     TeamLayout,
     team_layout,
-    theta_norm_function,
+    theta_norms,
 )
 
 
@@ -181,7 +181,12 @@ def _references(scenario: Scenario, scheme: str, fs: list[int]) -> list[list[int
 
 
 def _reorder(parts: dict[str, ca.MX], groups: dict[str, list[int]], F: int, w: int) -> ca.MX:
-    """Columns (``w`` per follower) of each group's output put back in follower order."""
+    """Columns (``w`` per follower) of each group's output put back in follower order (one
+    group of every follower in order: its output as it is)."""
+    if len(groups) == 1:
+        ((scheme, fs),) = groups.items()
+        if fs == list(range(F)):
+            return parts[scheme]
     cols: dict[int, ca.MX] = {}
     for scheme, fs in groups.items():
         for n, f in enumerate(fs):
@@ -191,6 +196,11 @@ def _reorder(parts: dict[str, ca.MX], groups: dict[str, list[int]], F: int, w: i
 
 def _theta_cols(fs: list[int]) -> list[int]:
     return [c for f in fs for c in (2 * f, 2 * f + 1)]
+
+
+def _columns(block: ca.MX, cols: list[int]) -> ca.MX:
+    """Columns ``cols`` of ``block``: the block itself when they are all of them in order."""
+    return block if cols == list(range(block.shape[1])) else block[:, cols]
 
 
 def _per_follower(block: ca.MX, refs: list[list[int]], n: int) -> ca.MX:
@@ -361,16 +371,16 @@ def team_step_function(
     for scheme, fs in groups.items():
         fcfg = scenario.fuzzy if scheme == "l-psi" else scenario.fuzzy_ll
         funcs = models.of(scheme)
-        try:
-            ctrl = follower_step_function(funcs, T, cfg, fcfg)
-        except ValueError as exc:
-            raise FormationError(f"scenario {scenario.name!r}: {exc}") from None
         cols = _view_columns(lay, fs, scheme)
         n = len(fs)
         ks = [f + 1 for f in fs]
-        res = ctrl.map(n)(
+        try:
+            ctrl = group_step_function(funcs, T, cfg, fcfg, n)
+        except ValueError as exc:
+            raise FormationError(f"scenario {scenario.name!r}: {exc}") from None
+        res = ctrl(
             _per_follower(V_next[0:3, :], cols, n), _per_follower(V_next[3:6, :], cols, n),
-            own[0:3, fs], own[3:6, fs], x_d[:, fs], Theta[:, _theta_cols(fs)], r,
+            own[0:3, fs], own[3:6, fs], x_d[:, fs], _columns(Theta, _theta_cols(fs)), r,
             _per_follower(V_next[6:8, :], cols, n),
         )  # fmt: skip
         outs[scheme] = dict(zip(["u", "s", "d_hat", "Theta_next", "x"], res, strict=True))
@@ -390,7 +400,7 @@ def team_step_function(
     theta_next = _reorder({k: o["Theta_next"] for k, o in outs.items()}, groups, F, 2)
     plant = team_plant_function(scenario, models, integrate)
     x_next, ref_next, u_lead, d, U, at_limit = plant(t, X, ref, u_f, P, r)
-    theta_norm = theta_norm_function(M).map(2 * F)(theta_next)
+    theta_norm = theta_norms(theta_next)
     outputs = [
         ca.densify(o)
         for o in (

@@ -42,7 +42,7 @@ import casadi as ca
 
 from runtime import fuzzy
 from runtime.base.angles import Symbolic, wrap_angle_mx
-from runtime.compensator import AdaptationGains, fuzzy_compensation
+from runtime.compensator import AdaptationGains, fuzzy_compensation, group_compensation
 from runtime.model_functions import SchemeFunctions
 
 #: The variants this law implements (the names of :data:`runtime.sliding_mode.VARIANTS`).
@@ -184,6 +184,103 @@ def law_function(
     )
 
 
+def _scalar_part(
+    model: LawModel, T: float, cfg: LawGains, fuzzy_cfg: fuzzy.FuzzyConfig
+) -> ca.Function:
+    """Everything of :func:`law_function` but the sums over ``Theta`` and the input, as one SX
+    Function of one follower: ``(Q_ref, dQ_ref, q_k, dq_k, x_d, r, U_ref) -> s, x, ginv[2 x
+    2], terms[2 x 3], d_0, head, lt[K x 2]``: ``terms`` the columns ``lambda dx_e`` (order 2;
+    zeros at order 1), ``kappa s``, ``eta sw(s)``; ``d_0`` the nominal ``d`` (ra-smc-ff, else
+    zeros); ``head`` and ``last tg_q`` (``tg_q = T s_q / Gamma_q``) the factors of eq. 13
+    and 21 (:func:`runtime.compensator.group_compensation`; zeros when not compensated). The
+    same operations as the MX law, in its order."""
+    n = model.n_references
+    Q, dQ = ca.SX.sym("Q_ref", 3, n), ca.SX.sym("dQ_ref", 3, n)
+    q_k, dq_k = ca.SX.sym("q_k", 3), ca.SX.sym("dq_k", 3)
+    x_d, r, U = ca.SX.sym("x_d", 2), ca.SX.sym("r"), ca.SX.sym("U_ref", 2, n)
+    args = pose_args(model, Q, dQ, q_k, dq_k)
+    rel = model.relative_state(*args, r)
+    ginv = model.G_inv(*args, r)
+    ginv = ginv[0] if isinstance(ginv, list | tuple) else ginv
+    lpsi = model.scheme == "l-psi"
+    err2 = wrap_angle_mx(rel[1] - x_d[1]) if lpsi else rel[1] - x_d[1]
+    x_e = ca.vertcat(rel[0] - x_d[0], err2)
+    a2 = fuzzy.fis_psi(rel[1], x_d[1], fuzzy_cfg) if lpsi else rel[1]
+    lam, kappa, eta = (ca.DM(list(v)) for v in (cfg.lam, cfg.kappa, cfg.eta))
+    if model.order == 2:
+        dx_e = ca.vertcat(rel[2], rel[3])
+        s = dx_e + lam * x_e
+        fis_input = ca.vertcat(rel[0], a2, rel[2], rel[3])
+        lam_term = lam * dx_e
+    else:
+        s = x_e
+        fis_input = ca.vertcat(rel[0], a2, s[0], s[1])
+        lam_term = ca.SX.zeros(2, 1)
+    if cfg.saturated:
+        sw = ca.fmin(ca.fmax(s / cfg.boundary, -1.0), 1.0)
+    else:
+        sw = ca.sign(s)
+    K, H = fuzzy_cfg.n_levels, fuzzy_cfg.n_rules // fuzzy_cfg.n_levels
+    head, last, lt = ca.SX.zeros(H, 1), ca.SX.zeros(K, 1), ca.SX.zeros(K, 2)
+    if cfg.compensated:
+        head, last = fuzzy.basis_parts_function(fuzzy_cfg)(fis_input)
+        lt = ca.horzcat(*(last * (T * (s[q] / cfg.gamma[q])) for q in range(2)))
+    d0 = ca.SX.zeros(2, 1)
+    if cfg.feedforward:
+        assert model.nominal_d is not None
+        d0 = model.nominal_d(*args, *(U[:, m] for m in range(n)), r)
+        d0 = d0[0] if isinstance(d0, list | tuple) else d0
+    terms = ca.horzcat(lam_term, kappa * s, eta * sw)
+    x = ca.vertcat(rel[0], rel[1])
+    return ca.Function(
+        "law_scalars", [Q, dQ, q_k, dq_k, x_d, r, U], [s, x, ginv, terms, d0, head, last, lt],
+        ["Q_ref", "dQ_ref", "q_k", "dq_k", "x_d", "r", "U_ref"],
+        ["s", "x", "ginv", "terms", "d_0", "head", "last", "lt"],
+    )  # fmt: skip
+
+
+def group_law_function(
+    model: LawModel, T: float, cfg: LawGains, fuzzy_cfg: fuzzy.FuzzyConfig, n: int
+) -> ca.Function:
+    """The controllers of ``n`` followers of one scheme and order in one Function, with the
+    signature of ``law_function(...).map(n)`` and its very numbers: the scalar part of each
+    follower (:func:`_scalar_part`) mapped, then the sums over every ``Theta`` column of the
+    group at once (:func:`runtime.compensator.group_compensation`: a few vector operations
+    of CasADi's virtual machine instead of a dozen per column), then ``u = -G^{-1} [d_hat +
+    lambda dx_e + kappa s + eta sw(s)]`` (eq. 20; order 1 without the lambda term) as one
+    block-diagonal product. The projection law keeps the mapped :func:`law_function`."""
+    if cfg.feedforward and model.nominal_d is None:
+        raise ValueError("variant 'ra-smc-ff' needs the model's nominal_d")
+    if cfg.compensated and cfg.adaptation == "projection":
+        return law_function(model, T, cfg, fuzzy_cfg).map(n)
+    R, M = model.n_references, fuzzy_cfg.n_rules
+    Q, dQ = ca.MX.sym("Q_ref", 3, R * n), ca.MX.sym("dQ_ref", 3, R * n)
+    q_k, dq_k = ca.MX.sym("q_k", 3, n), ca.MX.sym("dq_k", 3, n)
+    x_d, r = ca.MX.sym("x_d", 2, n), ca.MX.sym("r", 1, n)
+    theta, U = ca.MX.sym("Theta", M, 2 * n), ca.MX.sym("U_ref", 2, R * n)
+    parts = _scalar_part(model, T, cfg, fuzzy_cfg).map(n)(Q, dQ, q_k, dq_k, x_d, r, U)
+    s, x, ginv, terms, d0, head, last, lt = parts
+    dh: ca.MX | None = None
+    theta_next = theta
+    if cfg.compensated:
+        dh, theta_next = group_compensation(theta, head, last, lt, cfg, T)
+    if cfg.feedforward:
+        dh = d0 if dh is None else dh + d0
+    lam_term, kappa_term, eta_term = (terms[:, k::3] for k in range(3))
+    # (((d_hat + lambda dx_e) + kappa s) + eta sw) as the law adds them (no d_hat: smc)
+    v = [kappa_term, eta_term] if model.order == 1 else [lam_term, kappa_term, eta_term]
+    acc = v[0] if dh is None else dh + v[0]
+    for term in v[1:]:
+        acc = acc + term
+    blocks = ca.diagcat(*(ginv[:, 2 * f : 2 * f + 2] for f in range(n)))
+    u = -ca.reshape(ca.mtimes(blocks, ca.vec(acc)), 2, n)
+    if dh is None:
+        dh = ca.MX.zeros(2, n)
+    return ca.Function(
+        f"group_step_{n}", [Q, dQ, q_k, dq_k, x_d, theta, r, U], [u, s, dh, theta_next, x], IN, OUT
+    )
+
+
 def follower_step_function(
     funcs: SchemeFunctions, T: float, cfg: LawGains, fuzzy_cfg: fuzzy.FuzzyConfig
 ) -> ca.Function:
@@ -198,3 +295,15 @@ def follower_step_function(
     nominal = nominal_d_of(funcs) if cfg.feedforward else None
     model = LawModel(funcs.scheme, funcs.order, funcs.relative_state, funcs.G_inv, nominal)
     return law_function(model, T, cfg, fuzzy_cfg)
+
+
+def group_step_function(
+    funcs: SchemeFunctions, T: float, cfg: LawGains, fuzzy_cfg: fuzzy.FuzzyConfig, n: int
+) -> ca.Function:
+    """The controllers of ``n`` followers on the model ``funcs`` in one Function: the numbers
+    of :func:`follower_step_function` mapped over them (:func:`group_law_function`); a
+    variant the law does not define is refused as there."""
+    follower_step_function(funcs, T, cfg, fuzzy_cfg)  # the same checks, the same errors
+    nominal = nominal_d_of(funcs) if cfg.feedforward else None
+    model = LawModel(funcs.scheme, funcs.order, funcs.relative_state, funcs.G_inv, nominal)
+    return group_law_function(model, T, cfg, fuzzy_cfg, n)
