@@ -224,7 +224,9 @@ def unpack(vec: np.ndarray, step: ca.Function, names: tuple[str, ...]) -> dict[s
     return out
 
 
-def chunk_function(step: ca.Function, K: int, T: float) -> ca.Function:
+def chunk_function(
+    step: ca.Function, K: int, T: float, state_rows: tuple[str, ...] = ()
+) -> ca.Function:
     """``K`` periods of ``step`` unrolled: ``team_chunk(n0, S, C, W[w x K]) -> S_K, L[l x K]``.
 
     ``S`` is the step's state (:data:`STATE`) and ``C`` its constants
@@ -232,24 +234,33 @@ def chunk_function(step: ca.Function, K: int, T: float) -> ca.Function:
     ``e`` (column-major) then ``arrive``; column ``k`` of ``L`` is the step's logs of
     period ``k`` (:data:`runtime.log.LOG_NAMES`, each in its rows, one after the other).
     ``n0`` is the index of the chunk's first period; period ``n`` starts at ``t = n * T``
-    (the product, rounded once, exactly as the C backend computes it). ``S`` and ``C`` are
+    (the product, rounded once, exactly as the C backend computes it). ``state_rows`` adds
+    the parts of the state after the period (e.g. ``("Theta",)``) to each column of ``L``,
+    after the logs (:func:`runtime.sim.channels.split_rows`). ``S`` and ``C`` are
     unpacked once per chunk and ``S_K`` packed once: between periods the state's parts pass
     from one call of ``step`` to the next as they are (no copy of Theta per period).
     """
     S = ca.MX.sym("S", sum(step.numel_in(n) for n in STATE))
     C = ca.MX.sym("C", sum(step.numel_in(n) for n in CONSTANTS))
     w = sum(step.numel_in(n) for n in PER_PERIOD)
+    # one period: the state's parts in and out as they are, the constants and the period's
+    # inputs packed, the log column (and state_rows) stacked
+    parts = [ca.MX.sym(n, step.sparsity_in(n)) for n in STATE]
+    t, Ck, Wk = ca.MX.sym("t"), ca.MX.sym("C", C.numel()), ca.MX.sym("W", w)
+    res = step.call({"t": t} | dict(zip(STATE, parts, strict=True)) | _split(Ck, step, CONSTANTS)
+                    | _split(Wk, step, PER_PERIOD))  # fmt: skip
+    after = [res[f"{n}_next"] for n in STATE]
+    column = [ca.vec(res[n]) for n in step.name_out()[len(STATE) :]]
+    column += [ca.vec(after[STATE.index(n)]) for n in state_rows]
+    period = ca.Function("team_period", [t, *parts, Ck, Wk], [*after, ca.vertcat(*column)])
     n0, W = ca.MX.sym("n0"), ca.MX.sym("W", w, K)
-    cur = _split(S, step, STATE)
-    consts = _split(C, step, CONSTANTS)
-    names = step.name_out()
-    n_state = len(STATE)
+    cur = list(_split(S, step, STATE).values())
     logs = []
     for k in range(K):
-        res = step.call({"t": (n0 + k) * T} | cur | consts | _split(W[:, k], step, PER_PERIOD))
-        cur = {n: res[f"{n}_next"] for n in STATE}
-        logs.append(ca.vertcat(*(ca.vec(res[n]) for n in names[n_state:])))
-    S_K = ca.vertcat(*(ca.vec(cur[n]) for n in STATE))
+        out = period((n0 + k) * T, *cur, C, W[:, k])
+        cur, col = out[:-1], out[-1]
+        logs.append(col)
+    S_K = ca.vertcat(*(ca.vec(p) for p in cur))
     return ca.Function(
         f"team_chunk_{K}", [n0, S, C, W], [S_K, ca.horzcat(*logs)],
         ["n0", "S", "C", "W"], ["S_K", "L"],

@@ -323,6 +323,7 @@ def team_step_function(
     cfg: ControllerConfig,
     models: TeamModels | ModelFunctions,
     integrate: bool = True,
+    channels: tuple[str, ...] = LOG_NAMES,
 ) -> ca.Function:
     """``team_step(t, X, ref, Theta, U_prev, V, H, P, x_d, r, e, arrive) -> X_next,
     ref_next, Theta_next, U_prev_next, V_next, H_next, logs`` of any team (module
@@ -348,7 +349,9 @@ def team_step_function(
     ``l_seen, psi_seen [F]``, ``x_seen [6F]`` (own state), ``leader_seen [8F]`` (the
     message held from the first reference robot), and ``u_plant [2N]``, ``at_limit [N]``)
     are columns, follower-major (entry ``2f + j`` is component ``j`` of follower ``f``),
-    taken at the start of the period."""
+    taken at the start of the period. ``channels`` (a subsequence of
+    :data:`runtime.log.LOG_NAMES`) are the logs it outputs, in that order: the Python
+    backend's step leaves out those :mod:`runtime.sim.channels` derives."""
     models = team_models(models)
     lay = team_layout(scenario)
     N, F, M, D = lay.n_robots, lay.n_followers, lay.n_rules, lay.history
@@ -400,20 +403,22 @@ def team_step_function(
     theta_next = _reorder({k: o["Theta_next"] for k, o in outs.items()}, groups, F, 2)
     plant = team_plant_function(scenario, models, integrate)
     x_next, ref_next, u_lead, d, U, at_limit = plant(t, X, ref, u_f, P, r)
-    theta_norm = theta_norms(theta_next)
-    outputs = [
-        ca.densify(o)
-        for o in (
-            x_next, ref_next, theta_next, U, V_next, H_next,
-            x_true[0, :].T, x_true[1, :].T, ca.vec(s), ca.vec(u_f), d, ca.vec(d_hat),
-            ca.vec(theta_norm), u_lead, ca.vec(X),
-            x_rel[0, :].T, x_rel[1, :].T, ca.vec(own), ca.vec(V_next[:, :F]), ca.vec(U),
-            at_limit,
-        )
-    ]  # fmt: skip
+    logs = {
+        "l": x_true[0, :].T, "psi": x_true[1, :].T, "s": ca.vec(s), "u": ca.vec(u_f), "d": d,
+        "d_hat": ca.vec(d_hat), "u_leader": u_lead, "X_log": ca.vec(X),
+        "l_seen": x_rel[0, :].T, "psi_seen": x_rel[1, :].T, "x_seen": ca.vec(own),
+        "leader_seen": ca.vec(V_next[:, :F]), "u_plant": ca.vec(U), "at_limit": at_limit,
+    }  # fmt: skip
+    if "theta_norm" in channels:
+        logs["theta_norm"] = ca.vec(theta_norms(theta_next))
+    unknown = [n for n in channels if n not in LOG_NAMES]
+    if unknown or list(channels) != [n for n in LOG_NAMES if n in channels]:
+        raise ValueError(f"channels {channels} are not in the order of {LOG_NAMES}")
+    state_next = (x_next, ref_next, theta_next, U, V_next, H_next)
+    outputs = [ca.densify(o) for o in (*state_next, *(logs[n] for n in channels))]
     inputs = [t, X, ref, Theta, U_prev, V, H, P, x_d, r, e, arrive]
     names_in = ["t", *STATE, *CONSTANTS, *PER_PERIOD]
-    names_out = [f"{n}_next" for n in STATE] + list(LOG_NAMES)
+    names_out = [f"{n}_next" for n in STATE] + list(channels)
     return ca.Function("team_step", inputs, outputs, names_in, names_out)
 
 

@@ -10,7 +10,6 @@ import shlex
 import sys
 from pathlib import Path
 
-from runtime.bag import write_bags
 from runtime.base.errors import FormationError
 from runtime.base.owned_dir import owned_dir, unowned_files
 from runtime.cli.models import resolve
@@ -236,6 +235,8 @@ def run(args: argparse.Namespace) -> int:
             except KeyboardInterrupt:  # Ctrl-C while drawing: the runs are kept, undrawn
                 raise _Interrupted(runs) from None
             if args.bag:
+                from runtime.bag import write_bags  # rosbags, only for --bag
+
                 write_bags({v: r.log for v, r in runs.items()}, staging)
     except _Interrupted as exc:
         runs, stopped_by_user = exc.runs, True

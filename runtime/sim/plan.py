@@ -22,9 +22,11 @@ import numpy as np
 
 from runtime.base.errors import FormationError
 from runtime.disturbances import DeltaSpec
+from runtime.log import LOG_NAMES
 from runtime.model.loader import load_model
 from runtime.model_functions import ModelFunctions
 from runtime.scenario import Scenario
+from runtime.sim.channels import vm_channels
 from runtime.sim.plants import Plant
 from runtime.sim.registry import names
 from runtime.sim.resources import MAX_SUBSTEPS, check_resources, n_periods_of
@@ -127,15 +129,23 @@ class RunPlan:
                 self._built["plant"] = team_plant_function(self.scenario, self.models)
         return self._built["plant"]
 
-    def step(self, integrate: bool = True) -> ca.Function:
-        """The team's controller-period step (:func:`runtime.team.team_step_function`), built
-        once per plan; ``integrate=False`` leaves the plant of eq. 3 out (``X_next = X``: a
-        plant outside CasADi steps the team)."""
-        if integrate not in self._built:
+    @property
+    def channels(self) -> tuple[str, ...]:
+        """The log channels the Python backend's step computes in the VM
+        (:func:`runtime.sim.channels.vm_channels`: the others are derived from them)."""
+        limited = bool(np.isfinite(self.robot_parameters[7:9]).any())
+        return vm_channels(self.layout, limited)
+
+    def step(self, integrate: bool = True, channels: tuple[str, ...] = LOG_NAMES) -> ca.Function:
+        """The team's controller-period step (:func:`runtime.team.team_step_function`) with
+        the log ``channels``, built once per plan; ``integrate=False`` leaves the plant of
+        eq. 3 out (``X_next = X``: a plant outside CasADi steps the team)."""
+        key = (integrate, channels)
+        if key not in self._built:
             sc, cfg = self.scenario, self.controller
             models = self.models if self.paper is None else self.paper
-            self._built[integrate] = team_step_function(sc, cfg, models, integrate)
-        return self._built[integrate]
+            self._built[key] = team_step_function(sc, cfg, models, integrate, channels)
+        return self._built[key]
 
 
 def _refuse(scenario: Scenario, why: str) -> FormationError:

@@ -45,6 +45,10 @@ class Recording:
 
     def keep(self, rows: dict[str, np.ndarray], first: int, count: int) -> None:
         """Copy periods ``first .. first + count - 1`` of ``rows`` into the (decimated) log."""
+        if self.every == 1:
+            for n, arr in self.store.items():
+                arr[:, first : first + count] = rows[n][:, :count]
+            return
         periods = np.arange(first, first + count)
         sel = periods[periods % self.every == 0]
         for n, arr in self.store.items():

@@ -14,24 +14,27 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from typing import Any, cast
 
+import casadi as ca
 import numpy as np
 
 from runtime.imperfections import Streams
 from runtime.outcome import NONFINITE, Problem, Stop
 from runtime.sim.backends import Entry
+from runtime.sim.channels import complete_rows, split_rows
 from runtime.sim.controller import TeamController
 from runtime.sim.plan import RunPlan
 from runtime.sim.recording import Ending, Recording
 from runtime.step import (
     CONSTANTS,
+    PER_PERIOD,
     STATE,
     chunk_function,
     initial_step_state,
     pack,
     run_constants,
     split_logs,
-    unpack,
 )
 from runtime.team import chunk_problem
 
@@ -44,35 +47,73 @@ def chunk_inputs(streams: Streams, start: int, count: int) -> np.ndarray:
     return np.hstack([e.reshape(count, -1), arrive.astype(float)]).T
 
 
+class _Chunk:
+    """``chunk_function(step, K, T, ("Theta",))`` evaluated through CasADi's buffer
+    interface on arrays it reads and writes in place (no conversion of its outputs)."""
+
+    def __init__(self, step: ca.Function, K: int, T: float, n_s: int, n_c: int, n_w: int):
+        fn = chunk_function(step, K, T, ("Theta",))
+        self.n0, self.S, self.C = np.zeros(1), np.zeros(n_s), np.zeros(n_c)
+        self.W = np.zeros((n_w, K), order="F")
+        self.S_next = np.zeros(n_s)
+        self.L = np.zeros((fn.size1_out(1), K), order="F")
+        buffer, self.evaluate = fn.buffer()
+        mem = cast(Any, buffer)  # the stubs know only the C++ overload with a size
+        for i, arr in enumerate((self.n0, self.S, self.C, self.W)):
+            mem.set_arg(i, memoryview(cast(Any, arr.reshape(-1, order="F"))))
+        mem.set_res(0, memoryview(cast(Any, self.S_next)))
+        mem.set_res(1, memoryview(cast(Any, self.L.reshape(-1, order="F"))))
+        self._buffer = buffer  # keeps the arrays' views alive with the evaluator
+
+
 def _chunks(plan: RunPlan, rec: Recording) -> Ending:
-    sc, step = plan.scenario, plan.step()
+    sc, lay, channels = plan.scenario, plan.layout, plan.channels
+    step = plan.step(channels=channels)
     n_periods, T = plan.n_periods, plan.period
     K = max(1, min(plan.chunk, n_periods))
-    chunks = {K: chunk_function(step, K, T)}
     streams = sc.streams()
     state = initial_step_state(sc, plan.X0)
     S, C = pack(state, STATE), pack(run_constants(sc, plan.delta), CONSTANTS)
+    n_w = sum(step.numel_in(n) for n in PER_PERIOD)
+    chunks: dict[int, _Chunk] = {}
+    x_rows, u_rows = _state_slice(step, "X"), _state_slice(step, "U_prev")
     done = 0
     while done < n_periods:
         k = min(K, n_periods - done)
         if k not in chunks:
-            chunks[k] = chunk_function(step, k, T)
-        S_next, L = chunks[k](done, S, C, chunk_inputs(streams, done, k))
-        rows = split_logs(np.array(L), sc)
+            chunks[k] = _Chunk(step, k, T, S.size, C.size, n_w)
+        ch = chunks[k]
+        ch.n0[0] = done
+        ch.S[:] = S
+        ch.C[:] = C
+        ch.W[:] = chunk_inputs(streams, done, k)
+        ch.evaluate()
+        vm_rows, theta = split_rows(ch.L, lay, channels)
+        rows = complete_rows(vm_rows, theta, lay, S[u_rows])
         bad = chunk_problem(rows, sc)
         if bad is not None:  # the log keeps the periods before the bad one
             rec.keep(rows, done, bad.period)
             return Ending(done + bad.period, dataclasses.replace(bad, period=done + bad.period))
         rec.keep(rows, done, k)
-        S = np.array(S_next).ravel()
+        S = ch.S_next.copy()
         done += k
-        if not np.all(np.isfinite(unpack(S, step, ("X",))["X"])):
+        if not np.all(np.isfinite(S[x_rows])):
             return Ending(done, Problem(done, NONFINITE, None))
         rec.update(done)
         stopped = rec.interrupted(done)
         if stopped is not None:  # Ctrl-C: the periods logged so far are the run
             return stopped
     return Ending(done)
+
+
+def _state_slice(step: ca.Function, name: str) -> slice:
+    """Where the state part ``name`` sits in the packed state (:func:`runtime.step.pack`)."""
+    i = 0
+    for n in STATE:
+        if n == name:
+            return slice(i, i + step.numel_in(n))
+        i += step.numel_in(n)
+    raise KeyError(name)
 
 
 def team_state(measured: np.ndarray, before: np.ndarray, T: float) -> np.ndarray:

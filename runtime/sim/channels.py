@@ -1,0 +1,113 @@
+"""The log channels a run computes in CasADi's VM, and those NumPy derives from them.
+
+Every run logs every channel of :data:`runtime.log.LOG_NAMES`. The Python backend's step
+(:meth:`runtime.sim.plan.RunPlan.step`) computes only :func:`vm_channels` of them; the
+others follow from what it computes, exactly (the same IEEE operations in the same order,
+so the log holds the bits the full step gives):
+
+- ``theta_norm`` (``||Theta_q||`` of eq. 13 after the update of eq. 21): from the chunk's
+  ``Theta_{n+1}`` columns, the squares summed in :data:`runtime.step.NORM_LANES` lanes in
+  the order of :func:`runtime.step.theta_norm_function` (:func:`theta_norm_rows`), for
+  the logged periods only;
+- with ideal ``[sensing]`` and ``[communication]`` (what a controller sees is the true
+  state): ``l_seen, psi_seen`` are ``l, psi``, ``x_seen`` the followers' rows of ``X``,
+  ``leader_seen`` the leader's state and the input it applied the period before;
+- with no ``[actuators]`` limit: ``u_plant`` is ``[u_leader, u]`` through the plant's
+  bounds ``fmin(fmax(u, -inf), inf)`` (a NaN becomes ``-inf``, as in the plant), and
+  ``at_limit`` is 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from runtime.log import LOG_NAMES, row_counts
+from runtime.step import NORM_LANES, TeamLayout
+
+#: What the controllers saw: equal to the true values when the views cannot differ.
+SEEN = ("l_seen", "psi_seen", "x_seen", "leader_seen")
+#: The inputs at the plant and the limit flags: derived when no limit is set.
+AT_PLANT = ("u_plant", "at_limit")
+
+
+def vm_channels(layout: TeamLayout, limited: bool) -> tuple[str, ...]:
+    """The log channels the VM computes for a team of ``layout`` (``limited``: some robot
+    has a finite input bound), in the order of :data:`runtime.log.LOG_NAMES`."""
+    derived = {"theta_norm"}
+    if not layout.views_differ:
+        derived.update(SEEN)
+    if not limited:
+        derived.update(AT_PLANT)
+    return tuple(n for n in LOG_NAMES if n not in derived)
+
+
+def split_rows(
+    L: np.ndarray, layout: TeamLayout, channels: tuple[str, ...]
+) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The rows of a chunk's ``L`` by channel (views into ``L``), and the ``Theta_{n+1}``
+    rows after them as ``(M, 2F, K)``."""
+    counts = row_counts(layout.n_robots, layout.n_followers)
+    rows, i = {}, 0
+    for n in channels:
+        rows[n] = L[i : i + counts[n]]
+        i += counts[n]
+    theta = L[i:].reshape(layout.n_rules, 2 * layout.n_followers, L.shape[1], order="F")
+    return rows, theta
+
+
+def theta_norm_rows(theta: np.ndarray) -> np.ndarray:
+    """``||Theta_q||`` ``(C, K)`` of ``theta`` ``(M, C, K)``: lane ``k`` sums the squares of
+    rules ``k, k + L, ...`` in ascending order, the lanes are added in order 0, 1, ...
+    (:func:`runtime.step.theta_norm_function`; one rule: ``|theta|``, as CasADi simplifies
+    that function)."""
+    M = theta.shape[0]
+    if M == 1:
+        return np.abs(theta[0])
+    lanes = min(NORM_LANES, M)
+    rest = theta.shape[1:]
+    flat = np.ascontiguousarray(theta.reshape(M, -1))  # rule-major: each rule's row contiguous
+    with np.errstate(over="ignore", invalid="ignore"):  # inf and NaN stay as CasADi has them
+        sq = flat * flat
+    acc = sq[:lanes].copy()
+    for start in range(lanes, M, lanes):  # rules start + k go to lane k, in ascending order
+        part = sq[start : start + lanes]
+        acc[: part.shape[0]] += part
+    total = acc[0].copy()
+    for k in range(1, lanes):
+        total += acc[k]
+    return np.sqrt(total).reshape(rest)
+
+
+def complete_rows(
+    rows: dict[str, np.ndarray],
+    theta: np.ndarray,
+    layout: TeamLayout,
+    u_prev: np.ndarray,
+) -> dict[str, np.ndarray]:
+    """Every channel of :data:`runtime.log.LOG_NAMES`, in its order: ``rows`` (what the VM
+    computed for ``K`` periods) and the derived ones (module docstring). ``theta`` is
+    ``(M, 2F, K)``; ``u_prev`` (``2 x N``) the inputs the plant applied in the period before
+    the first of these."""
+    N, F = layout.n_robots, layout.n_followers
+    K = rows["l"].shape[1]
+    out = dict(rows)
+    out["theta_norm"] = theta_norm_rows(theta)
+    if "u_plant" not in rows:
+        u_cmd = np.vstack([rows["u_leader"], rows["u"]])  # vec of [u_leader, u_f] per period
+        out["u_plant"] = np.fmin(np.fmax(u_cmd, -np.inf), np.inf)
+        out["at_limit"] = np.zeros((N, K))
+    if "l_seen" not in rows:
+        X = rows["X_log"]
+        out["l_seen"], out["psi_seen"] = rows["l"], rows["psi"]
+        out["x_seen"] = X[6:]
+        applied = np.hstack([np.asarray(u_prev, dtype=float).reshape(-1, 1, order="F"),
+                             out["u_plant"][:, : K - 1]])  # fmt: skip
+        seen = np.empty((8 * F, K))
+        for f, j in enumerate(layout.leader_index):
+            seen[8 * f : 8 * f + 6] = X[6 * j : 6 * j + 6]
+            seen[8 * f + 6 : 8 * f + 8] = applied[2 * j : 2 * j + 2]
+        out["leader_seen"] = seen
+    return {n: out[n] for n in LOG_NAMES}
+
+
+__all__ = ["AT_PLANT", "SEEN", "complete_rows", "split_rows", "theta_norm_rows", "vm_channels"]
