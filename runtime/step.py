@@ -244,11 +244,12 @@ def chunk_function(
     C = ca.MX.sym("C", sum(step.numel_in(n) for n in CONSTANTS))
     w = sum(step.numel_in(n) for n in PER_PERIOD)
     # one period: the state's parts in and out as they are, the constants and the period's
-    # inputs packed, the log column (and state_rows) stacked
+    # inputs packed, the log column (and state_rows) stacked; the step's graph inlined (no
+    # copy of Theta into and out of a call)
     parts = [ca.MX.sym(n, step.sparsity_in(n)) for n in STATE]
     t, Ck, Wk = ca.MX.sym("t"), ca.MX.sym("C", C.numel()), ca.MX.sym("W", w)
     res = step.call({"t": t} | dict(zip(STATE, parts, strict=True)) | _split(Ck, step, CONSTANTS)
-                    | _split(Wk, step, PER_PERIOD))  # fmt: skip
+                    | _split(Wk, step, PER_PERIOD), True, False)  # fmt: skip
     after = [res[f"{n}_next"] for n in STATE]
     column = [ca.vec(res[n]) for n in step.name_out()[len(STATE) :]]
     column += [ca.vec(after[STATE.index(n)]) for n in state_rows]

@@ -381,11 +381,17 @@ def team_step_function(
             ctrl = group_step_function(funcs, T, cfg, fcfg, n)
         except ValueError as exc:
             raise FormationError(f"scenario {scenario.name!r}: {exc}") from None
-        res = ctrl(
-            _per_follower(V_next[0:3, :], cols, n), _per_follower(V_next[3:6, :], cols, n),
-            own[0:3, fs], own[3:6, fs], x_d[:, fs], _columns(Theta, _theta_cols(fs)), r,
+        group_args = [
+            _per_follower(V_next[0:3, :], cols, n),
+            _per_follower(V_next[3:6, :], cols, n),
+            own[0:3, fs],
+            own[3:6, fs],
+            x_d[:, fs],
+            _columns(Theta, _theta_cols(fs)),
+            ca.repmat(r, 1, n),
             _per_follower(V_next[6:8, :], cols, n),
-        )  # fmt: skip
+        ]
+        res = ctrl.call(group_args, True, False)  # inlined: no copy of Theta into a call
         outs[scheme] = dict(zip(["u", "s", "d_hat", "Theta_next", "x"], res, strict=True))
         if lay.views_differ:
             refs = _references(scenario, scheme, fs)

@@ -57,13 +57,20 @@ class _Chunk:
         self.W = np.zeros((n_w, K), order="F")
         self.S_next = np.zeros(n_s)
         self.L = np.zeros((fn.size1_out(1), K), order="F")
-        buffer, self.evaluate = fn.buffer()
+        buffer, trigger = fn.buffer()
+        # the evaluator itself, not the partial around it: a profile then names the VM's time
+        # (casadi's _function_buffer_eval, beside Function_call)
+        self._eval, self._eval_args = trigger.func, trigger.args
         mem = cast(Any, buffer)  # the stubs know only the C++ overload with a size
         for i, arr in enumerate((self.n0, self.S, self.C, self.W)):
             mem.set_arg(i, memoryview(cast(Any, arr.reshape(-1, order="F"))))
         mem.set_res(0, memoryview(cast(Any, self.S_next)))
         mem.set_res(1, memoryview(cast(Any, self.L.reshape(-1, order="F"))))
         self._buffer = buffer  # keeps the arrays' views alive with the evaluator
+
+    def evaluate(self) -> None:
+        """One evaluation: reads the input arrays, writes ``S_next`` and ``L``."""
+        self._eval(*self._eval_args)
 
 
 def _chunks(plan: RunPlan, rec: Recording) -> Ending:
