@@ -283,13 +283,19 @@ def _spaced_exponentials(
     two_h, hh = 2.0 * h, h * h
     first = []  # first[i]: z_i is the first largest exponent (the C's strict > scan)
     earlier = None
+    earlier_but_last = None  # some z_i, i < k - 1, is the largest
     for i in range(k):
         top = z[i] == zmax
         first.append(top if earlier is None else ca.logic_and(top, ca.logic_not(earlier)))
+        if i == k - 1:
+            earlier_but_last = earlier
         earlier = top if earlier is None else ca.logic_or(earlier, top)
-    d_star = d[k - 1]
-    for i in range(k - 2, -1, -1):
-        d_star = ca.if_else(first[i], d[i], d_star)
+    # the selections as sums of one-hot terms: exactly one of picked[] is 1 (the first
+    # largest, or the last level when no exponent is the largest: NaN), every other term is
+    # an exact 0 (if_else_zero does not multiply), and x + 0 = x for every selected value but
+    # -0 (which only d_star can be, and where it makes no difference)
+    picked = [*first[:-1], ca.logic_not(earlier_but_last)]
+    d_star = _select(picked, d)
     up: list[ca.SX] = [ca.SX(1.0)]  # up[t] = e_{j*+t}, down[t] = e_{j*-t}
     down: list[ca.SX] = [ca.SX(1.0)]
     # both exponents are <= 0 (mu_{j*} is the largest); min(., 0) keeps r <= 1 when rounding
@@ -301,11 +307,17 @@ def _spaced_exponentials(
         down.append(down[-1] * (r_down * ratios[t]))
     e: list[ca.SX] = []
     for j in range(k):
-        e_j = up[j - (k - 1)] if j >= k - 1 else down[k - 1 - j]
-        for i in range(k - 2, -1, -1):
-            e_j = ca.if_else(first[i], up[j - i] if j >= i else down[i - j], e_j)
-        e.append(e_j)
+        e.append(_select(picked, [up[j - i] if j >= i else down[i - j] for i in range(k)]))
     return e
+
+
+def _select(picked: list[ca.SX], values: list[ca.SX]) -> ca.SX:
+    """``values[i]`` of the one ``picked[i]`` that is 1: ``sum_i if_else_zero(picked_i,
+    values_i)`` in ascending ``i``."""
+    out = ca.if_else(picked[0], values[0], 0.0)
+    for p, v in zip(picked[1:], values[1:], strict=True):
+        out = out + ca.if_else(p, v, 0.0)
+    return out
 
 
 def basis_parts_function(cfg: FuzzyConfig | None = None) -> ca.Function:

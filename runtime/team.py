@@ -224,8 +224,49 @@ def team_models(models: TeamModels | ModelFunctions) -> TeamModels:
     return TeamModels(lpsi, None)
 
 
+def _true_d(
+    scenario: Scenario, models: TeamModels, t: ca.MX, X: ca.MX, U: ca.MX, P: ca.MX, r: ca.MX
+) -> ca.MX:
+    """The true ``d`` of eq. (8) of every follower (``2 x F``, follower order) from its own
+    model: the generated ``uncertainty_d`` with the true Delta and ``pi(t)`` (eq. 30, 31),
+    the robots' states ``X`` and the inputs ``U`` the plant applies."""
+    q, dq = X[0:3, :], X[3:6, :]
+    Delta, amp, omega, phase = P[0:2, :], P[2:5, :], P[5, :], P[6, :]
+    pi_t = disturbance_mx(t, amp, omega, phase)
+    groups = _groups(scenario)
+    d_parts: dict[str, ca.MX] = {}
+    for scheme, fs in groups.items():
+        funcs = models.of(scheme)
+        refs = _references(scenario, scheme, fs)
+        ks = [f + 1 for f in fs]
+        args: list = []
+        for idx in refs:
+            args += [q[:, idx], dq[:, idx]] if models.order == 2 else [q[:, idx]]
+        args += [q[:, ks], dq[:, ks]] if models.order == 2 else [q[:, ks]]
+        for block in (U, Delta, pi_t):
+            args += [block[:, idx] for idx in refs] + [block[:, ks]]
+        d_parts[scheme] = funcs.uncertainty_d.map(len(fs))(*args, r)
+    return _reorder(d_parts, groups, len(scenario.followers), 1)
+
+
+def true_d_function(scenario: Scenario, models: TeamModels | ModelFunctions) -> ca.Function:
+    """``true_d(t, X[6 x N], U[2 x N], P, r) -> d[2F]``: the log's ``d`` of one period
+    (:func:`team_plant_function`'s, the same operations expanded the same way: the same
+    bits), for the periods a run logs."""
+    models = team_models(models)
+    N = len(scenario.robot_ids)
+    t, X, U = ca.MX.sym("t"), ca.MX.sym("X", 6, N), ca.MX.sym("U", 2, N)
+    P, r = ca.MX.sym("P", len(ROBOT_ROWS), N), ca.MX.sym("r")
+    d = ca.densify(ca.vec(_true_d(scenario, models, t, X, U, P, r)))
+    fn = ca.Function("true_d", [t, X, U, P, r], [d], ["t", "X", "U", "P", "r"], ["d"])
+    return fn.expand() if N <= EXPAND_ROBOTS else fn
+
+
 def team_plant_function(
-    scenario: Scenario, models: TeamModels | ModelFunctions, integrate: bool = True
+    scenario: Scenario,
+    models: TeamModels | ModelFunctions,
+    integrate: bool = True,
+    with_d: bool = True,
 ) -> ca.Function:
     """Everything of a period but the followers' controllers:
     ``team_plant(t, X[6 x N], ref[3], u_f[2 x F], P[9 x N], r) -> X_next, ref_next,
@@ -241,7 +282,9 @@ def team_plant_function(
     (:data:`runtime.step.ROBOT_ROWS`). A team of at most :data:`EXPAND_ROBOTS` robots gets
     its SX expansion: the same operations as straight-line code, evaluated by both
     backends (its C runs a 20 s line-circle ~10 % faster); a larger team keeps the MX
-    Function, whose mapped calls keep the C of 1000 robots small."""
+    Function, whose mapped calls keep the C of 1000 robots small. ``with_d=False`` leaves
+    ``d`` out (zeros): the Python backend computes it for the logged periods only
+    (:func:`true_d_function`)."""
     models = team_models(models)
     lay = team_layout(scenario)
     N, F = lay.n_robots, lay.n_followers
@@ -263,21 +306,7 @@ def team_plant_function(
     U = ca.fmin(ca.fmax(U_cmd, -limit), limit)
     clipped = ca.fabs(U_cmd) > limit
     at_limit = ca.logic_or(clipped[0, :], clipped[1, :])
-    pi_t = disturbance_mx(t, amp, omega, phase)
-    groups = _groups(scenario)
-    d_parts: dict[str, ca.MX] = {}
-    for scheme, fs in groups.items():
-        funcs = models.of(scheme)
-        refs = _references(scenario, scheme, fs)
-        ks = [f + 1 for f in fs]
-        args: list = []
-        for idx in refs:
-            args += [q[:, idx], dq[:, idx]] if models.order == 2 else [q[:, idx]]
-        args += [q[:, ks], dq[:, ks]] if models.order == 2 else [q[:, ks]]
-        for block in (U, Delta, pi_t):
-            args += [block[:, idx] for idx in refs] + [block[:, ks]]
-        d_parts[scheme] = funcs.uncertainty_d.map(len(fs))(*args, r)
-    d = _reorder(d_parts, groups, F, 1)
+    d = _true_d(scenario, models, t, X, U, P, r) if with_d else ca.MX.zeros(2, F)
     x_next = X if plant is None else plant(t, X, U, Delta, amp, omega, phase)
     outputs = [
         ca.densify(o) for o in (x_next, ref_step(t, ref), u_lead, ca.vec(d), U, ca.vec(at_limit))
@@ -407,7 +436,7 @@ def team_step_function(
     x_rel = _reorder(pick["x"], groups, F, 1)
     x_true = _reorder(true_rel, groups, F, 1) if lay.views_differ else x_rel
     theta_next = _reorder({k: o["Theta_next"] for k, o in outs.items()}, groups, F, 2)
-    plant = team_plant_function(scenario, models, integrate)
+    plant = team_plant_function(scenario, models, integrate, "d" in channels)
     x_next, ref_next, u_lead, d, U, at_limit = plant(t, X, ref, u_f, P, r)
     logs = {
         "l": x_true[0, :].T, "psi": x_true[1, :].T, "s": ca.vec(s), "u": ca.vec(u_f), "d": d,

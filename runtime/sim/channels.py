@@ -9,6 +9,9 @@ so the log holds the bits the full step gives):
   ``Theta_{n+1}`` columns, the squares summed in :data:`runtime.step.NORM_LANES` lanes in
   the order of :func:`runtime.step.theta_norm_function` (:func:`theta_norm_rows`), for
   the logged periods only;
+- ``d`` (the true uncertainty of eq. 8, for the log only): from the logged states and the
+  inputs at the plant, by the team plant's own operations (:class:`TrueD`), in one mapped
+  call per chunk;
 - with ideal ``[sensing]`` and ``[communication]`` (what a controller sees is the true
   state): ``l_seen, psi_seen`` are ``l, psi``, ``x_seen`` the followers' rows of ``X``,
   ``leader_seen`` the leader's state and the input it applied the period before;
@@ -19,6 +22,7 @@ so the log holds the bits the full step gives):
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 
 from runtime.log import LOG_NAMES, row_counts
@@ -33,7 +37,7 @@ AT_PLANT = ("u_plant", "at_limit")
 def vm_channels(layout: TeamLayout, limited: bool) -> tuple[str, ...]:
     """The log channels the VM computes for a team of ``layout`` (``limited``: some robot
     has a finite input bound), in the order of :data:`runtime.log.LOG_NAMES`."""
-    derived = {"theta_norm"}
+    derived = {"theta_norm", "d"}
     if not layout.views_differ:
         derived.update(SEEN)
     if not limited:
@@ -78,24 +82,50 @@ def theta_norm_rows(theta: np.ndarray) -> np.ndarray:
     return np.sqrt(total).reshape(rest)
 
 
+class TrueD:
+    """The log's ``d`` (eq. 8) of the periods of a chunk, from their logged states and inputs:
+    :func:`runtime.team.true_d_function` mapped over the periods (the very operations of the
+    team plant's ``d``), for a run with the robots' parameters ``P`` and radius ``r``."""
+
+    def __init__(self, fn: ca.Function, P: np.ndarray, r: float, T: float) -> None:
+        self.fn, self.P, self.r, self.T = fn, np.asarray(P, dtype=float), float(r), T
+        self._maps: dict[int, ca.Function] = {}
+
+    def __call__(self, rows: dict[str, np.ndarray], first: int) -> np.ndarray:
+        """``d`` (2F x K) of periods ``first .. first + K - 1``."""
+        K = rows["X_log"].shape[1]
+        if K not in self._maps:
+            self._maps[K] = self.fn.map(K)
+        t = (first + np.arange(K, dtype=float)) * self.T  # (n0 + k) T, as the chunk has it
+        X = rows["X_log"].reshape(6, -1, order="F")
+        U = rows["u_plant"].reshape(2, -1, order="F")
+        d = self._maps[K](t[None, :], X, U, np.tile(self.P, (1, K)), np.full((1, K), self.r))
+        return np.array(d).reshape(-1, K, order="F")
+
+
 def complete_rows(
     rows: dict[str, np.ndarray],
     theta: np.ndarray,
     layout: TeamLayout,
     u_prev: np.ndarray,
+    true_d: TrueD,
+    first: int,
 ) -> dict[str, np.ndarray]:
     """Every channel of :data:`runtime.log.LOG_NAMES`, in its order: ``rows`` (what the VM
-    computed for ``K`` periods) and the derived ones (module docstring). ``theta`` is
-    ``(M, 2F, K)``; ``u_prev`` (``2 x N``) the inputs the plant applied in the period before
-    the first of these."""
+    computed for the ``K`` periods from ``first`` on) and the derived ones (module
+    docstring). ``theta`` is ``(M, 2F, K)``; ``u_prev`` (``2 x N``) the inputs the plant
+    applied in the period before the first of these."""
     N, F = layout.n_robots, layout.n_followers
     K = rows["l"].shape[1]
     out = dict(rows)
-    out["theta_norm"] = theta_norm_rows(theta)
+    if "theta_norm" not in rows:
+        out["theta_norm"] = theta_norm_rows(theta)
     if "u_plant" not in rows:
         u_cmd = np.vstack([rows["u_leader"], rows["u"]])  # vec of [u_leader, u_f] per period
         out["u_plant"] = np.fmin(np.fmax(u_cmd, -np.inf), np.inf)
         out["at_limit"] = np.zeros((N, K))
+    if "d" not in rows:
+        out["d"] = true_d(out, first)
     if "l_seen" not in rows:
         X = rows["X_log"]
         out["l_seen"], out["psi_seen"] = rows["l"], rows["psi"]
@@ -110,4 +140,12 @@ def complete_rows(
     return {n: out[n] for n in LOG_NAMES}
 
 
-__all__ = ["AT_PLANT", "SEEN", "complete_rows", "split_rows", "theta_norm_rows", "vm_channels"]
+__all__ = [
+    "AT_PLANT",
+    "SEEN",
+    "TrueD",
+    "complete_rows",
+    "split_rows",
+    "theta_norm_rows",
+    "vm_channels",
+]

@@ -38,6 +38,7 @@ from runtime.team import (
     team_models,
     team_plant_function,
     team_step_function,
+    true_d_function,
 )
 
 #: Controller periods the Python backend unrolls into one CasADi call.
@@ -135,6 +136,14 @@ class RunPlan:
         (:func:`runtime.sim.channels.vm_channels`: the others are derived from them)."""
         limited = bool(np.isfinite(self.robot_parameters[7:9]).any())
         return vm_channels(self.layout, limited)
+
+    def true_d(self) -> ca.Function:
+        """The log's ``d`` of one period (:func:`runtime.team.true_d_function`), built once
+        per plan."""
+        if "true_d" not in self._built:
+            models = self.models if self.paper is None else self.paper
+            self._built["true_d"] = true_d_function(self.scenario, models)
+        return self._built["true_d"]
 
     def step(self, integrate: bool = True, channels: tuple[str, ...] = LOG_NAMES) -> ca.Function:
         """The team's controller-period step (:func:`runtime.team.team_step_function`) with

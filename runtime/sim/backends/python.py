@@ -22,7 +22,7 @@ import numpy as np
 from runtime.imperfections import Streams
 from runtime.outcome import NONFINITE, Problem, Stop
 from runtime.sim.backends import Entry
-from runtime.sim.channels import complete_rows, split_rows
+from runtime.sim.channels import TrueD, complete_rows, split_rows
 from runtime.sim.controller import TeamController
 from runtime.sim.plan import RunPlan
 from runtime.sim.recording import Ending, Recording
@@ -84,6 +84,7 @@ def _chunks(plan: RunPlan, rec: Recording) -> Ending:
     n_w = sum(step.numel_in(n) for n in PER_PERIOD)
     chunks: dict[int, _Chunk] = {}
     x_rows, u_rows = _state_slice(step, "X"), _state_slice(step, "U_prev")
+    true_d = TrueD(plan.true_d(), plan.robot_parameters, sc.radius, T)
     done = 0
     while done < n_periods:
         k = min(K, n_periods - done)
@@ -96,7 +97,7 @@ def _chunks(plan: RunPlan, rec: Recording) -> Ending:
         ch.W[:] = chunk_inputs(streams, done, k)
         ch.evaluate()
         vm_rows, theta = split_rows(ch.L, lay, channels)
-        rows = complete_rows(vm_rows, theta, lay, S[u_rows])
+        rows = complete_rows(vm_rows, theta, lay, S[u_rows], true_d, done)
         bad = chunk_problem(rows, sc)
         if bad is not None:  # the log keeps the periods before the bad one
             rec.keep(rows, done, bad.period)
