@@ -22,6 +22,8 @@ so the log holds the bits the full step gives):
 
 from __future__ import annotations
 
+from typing import Any, cast
+
 import casadi as ca
 import numpy as np
 
@@ -85,22 +87,38 @@ def theta_norm_rows(theta: np.ndarray) -> np.ndarray:
 class TrueD:
     """The log's ``d`` (eq. 8) of the periods of a chunk, from their logged states and inputs:
     :func:`runtime.team.true_d_function` mapped over the periods (the very operations of the
-    team plant's ``d``), for a run with the robots' parameters ``P`` and radius ``r``."""
+    team plant's ``d``), for a run with the robots' parameters ``P`` and radius ``r``;
+    evaluated through CasADi's buffers on arrays kept per chunk length."""
 
     def __init__(self, fn: ca.Function, P: np.ndarray, r: float, T: float) -> None:
         self.fn, self.P, self.r, self.T = fn, np.asarray(P, dtype=float), float(r), T
-        self._maps: dict[int, ca.Function] = {}
+        self._maps: dict[int, tuple] = {}
+
+    def _map(self, K: int) -> tuple:
+        if K not in self._maps:
+            fn = self.fn.map(K)
+            N = self.P.shape[1]
+            t, X, U = np.zeros(K), np.zeros((6, N * K), order="F"), np.zeros((2, N * K), order="F")
+            P, r = np.asfortranarray(np.tile(self.P, (1, K))), np.full(K, self.r)
+            d = np.zeros((fn.size1_out(0), K), order="F")
+            buffer, trigger = fn.buffer()
+            mem = cast(Any, buffer)  # the stubs know only the C++ overload with a size
+            for i, arr in enumerate((t, X, U, P, r)):
+                mem.set_arg(i, memoryview(cast(Any, arr.reshape(-1, order="F"))))
+            mem.set_res(0, memoryview(cast(Any, d.reshape(-1, order="F"))))
+            # the buffer holds raw pointers: every array stays referenced here
+            self._maps[K] = (buffer, trigger.func, trigger.args, t, X, U, d, P, r)
+        return self._maps[K]
 
     def __call__(self, rows: dict[str, np.ndarray], first: int) -> np.ndarray:
         """``d`` (2F x K) of periods ``first .. first + K - 1``."""
         K = rows["X_log"].shape[1]
-        if K not in self._maps:
-            self._maps[K] = self.fn.map(K)
-        t = (first + np.arange(K, dtype=float)) * self.T  # (n0 + k) T, as the chunk has it
-        X = rows["X_log"].reshape(6, -1, order="F")
-        U = rows["u_plant"].reshape(2, -1, order="F")
-        d = self._maps[K](t[None, :], X, U, np.tile(self.P, (1, K)), np.full((1, K), self.r))
-        return np.array(d).reshape(-1, K, order="F")
+        _, evaluate, args, t, X, U, d, _, _ = self._map(K)
+        t[:] = (first + np.arange(K, dtype=float)) * self.T  # (n0 + k) T, as the chunk has it
+        X.reshape(-1, order="F")[:] = rows["X_log"].reshape(-1, order="F")
+        U.reshape(-1, order="F")[:] = rows["u_plant"].reshape(-1, order="F")
+        evaluate(*args)  # casadi's _function_buffer_eval
+        return d.copy()
 
 
 def complete_rows(
