@@ -1,13 +1,13 @@
 """The log channels a run computes in CasADi's VM, and those NumPy derives from them.
 
-Every run logs every channel of :data:`runtime.log.LOG_NAMES`. The Python backend's step
+Every run logs every channel of :data:`runtime.team.log.LOG_NAMES`. The Python backend's step
 (:meth:`runtime.sim.plan.RunPlan.step`) computes only :func:`vm_channels` of them; the
 others follow from what it computes, exactly (the same IEEE operations in the same order,
 so the log holds the bits the full step gives):
 
 - ``theta_norm`` (``||Theta_q||`` of eq. 13 after the update of eq. 21): from the chunk's
-  ``Theta_{n+1}`` columns, the squares summed in :data:`runtime.step.NORM_LANES` lanes in
-  the order of :func:`runtime.step.theta_norm_function` (:func:`theta_norm_rows`), for
+  ``Theta_{n+1}`` columns, the squares summed in :data:`runtime.team.layout.NORM_LANES` lanes in
+  the order of :func:`runtime.team.layout.theta_norm_function` (:func:`theta_norm_rows`), for
   the logged periods only;
 - ``d`` (the true uncertainty of eq. 8, for the log only): from the logged states and the
   inputs at the plant, by the team plant's own operations (:class:`TrueD`), in one mapped
@@ -27,8 +27,8 @@ from typing import Any, cast
 import casadi as ca
 import numpy as np
 
-from runtime.log import LOG_NAMES, row_counts
-from runtime.step import NORM_LANES, TeamLayout
+from runtime.team.layout import NORM_LANES, TeamLayout
+from runtime.team.log import LOG_NAMES, row_counts
 
 #: What the controllers saw: equal to the true values when the views cannot differ.
 SEEN = ("l_seen", "psi_seen", "x_seen", "leader_seen")
@@ -38,7 +38,7 @@ AT_PLANT = ("u_plant", "at_limit")
 
 def vm_channels(layout: TeamLayout, limited: bool) -> tuple[str, ...]:
     """The log channels the VM computes for a team of ``layout`` (``limited``: some robot
-    has a finite input bound), in the order of :data:`runtime.log.LOG_NAMES`."""
+    has a finite input bound), in the order of :data:`runtime.team.log.LOG_NAMES`."""
     derived = {"theta_norm", "d"}
     if not layout.views_differ:
         derived.update(SEEN)
@@ -64,7 +64,7 @@ def split_rows(
 def theta_norm_rows(theta: np.ndarray) -> np.ndarray:
     """``||Theta_q||`` ``(C, K)`` of ``theta`` ``(M, C, K)``: lane ``k`` sums the squares of
     rules ``k, k + L, ...`` in ascending order, the lanes are added in order 0, 1, ...
-    (:func:`runtime.step.theta_norm_function`; one rule: ``|theta|``, as CasADi simplifies
+    (:func:`runtime.team.layout.theta_norm_function`; one rule: ``|theta|``, as CasADi simplifies
     that function)."""
     M = theta.shape[0]
     if M == 1:
@@ -86,7 +86,7 @@ def theta_norm_rows(theta: np.ndarray) -> np.ndarray:
 
 class TrueD:
     """The log's ``d`` (eq. 8) of the periods of a chunk, from their logged states and inputs:
-    :func:`runtime.team.true_d_function` mapped over the periods (the very operations of the
+    :func:`runtime.team.step.true_d_function` mapped over the periods (the very operations of the
     team plant's ``d``), for a run with the robots' parameters ``P`` and radius ``r``;
     evaluated through CasADi's buffers on arrays kept per chunk length."""
 
@@ -129,7 +129,7 @@ def complete_rows(
     true_d: TrueD,
     first: int,
 ) -> dict[str, np.ndarray]:
-    """Every channel of :data:`runtime.log.LOG_NAMES`, in its order: ``rows`` (what the VM
+    """Every channel of :data:`runtime.team.log.LOG_NAMES`, in its order: ``rows`` (what the VM
     computed for the ``K`` periods from ``first`` on) and the derived ones (module
     docstring). ``theta`` is ``(M, 2F, K)``; ``u_prev`` (``2 x N``) the inputs the plant
     applied in the period before the first of these."""

@@ -33,11 +33,11 @@ import tempfile
 import time
 from pathlib import Path
 
-from runtime.model_functions import ModelFunctions, load_model_functions
-from runtime.scenario import Scenario, load_scenario
+from runtime.control.sliding_mode import VARIANTS
+from runtime.model.functions import ModelFunctions, load_model_functions
+from runtime.scenario.spec import Scenario, load_scenario
 from runtime.sim.plan import make_plan
-from runtime.simulate import simulate
-from runtime.sliding_mode import VARIANTS
+from runtime.sim.simulate import simulate
 from tests.oracles import loop as nl
 
 REPEAT = 3

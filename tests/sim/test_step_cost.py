@@ -12,15 +12,15 @@ import numpy as np
 import pytest
 
 from runtime.control.law import follower_step_function, group_step_function
-from runtime.log import LOG_NAMES
+from runtime.control.sliding_mode import ControllerConfig
 from runtime.model.loader import load_model
-from runtime.scenario import load_scenario
+from runtime.scenario.spec import load_scenario
 from runtime.sim import plan as plan_module
 from runtime.sim.channels import theta_norm_rows, vm_channels
 from runtime.sim.plan import make_plan
 from runtime.sim.run import execute
-from runtime.sliding_mode import ControllerConfig
-from runtime.step import theta_norm_function, theta_norms
+from runtime.team.layout import theta_norm_function, theta_norms
+from runtime.team.log import LOG_NAMES
 
 #: SX instructions of the paper's team step at 84a7eec (line-circle, ra-smc, expanded:
 #: ``team_step_function(...).expand().n_instructions()`` of that commit).
