@@ -294,6 +294,7 @@ def _spaced_exponentials(
     # largest, or the last level when no exponent is the largest: NaN), every other term is
     # an exact 0 (if_else_zero does not multiply), and x + 0 = x for every selected value but
     # -0 (which only d_star can be, and where it makes no difference)
+    assert earlier_but_last is not None  # k >= 2: equal_spacing needs two centres
     picked = [*first[:-1], ca.logic_not(earlier_but_last)]
     d_star = _select(picked, d)
     up: list[ca.SX] = [ca.SX(1.0)]  # up[t] = e_{j*+t}, down[t] = e_{j*-t}

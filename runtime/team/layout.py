@@ -259,8 +259,8 @@ def chunk_function(
     logs = []
     for k in range(K):
         out = period((n0 + k) * T, *cur, C, W[:, k])
-        cur, col = out[:-1], out[-1]
-        logs.append(col)
+        cur = list(out[:-1])
+        logs.append(out[-1])
     S_K = ca.vertcat(*(ca.vec(p) for p in cur))
     return ca.Function(
         f"team_chunk_{K}", [n0, S, C, W], [S_K, ca.horzcat(*logs)],
