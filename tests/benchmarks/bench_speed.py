@@ -34,11 +34,16 @@ import time
 from pathlib import Path
 
 from runtime.control.sliding_mode import VARIANTS
-from runtime.model.functions import ModelFunctions, load_model_functions
-from runtime.scenario.spec import Scenario, load_scenario
-from runtime.sim.plan import make_plan
-from runtime.sim.simulate import simulate
-from tests.oracles import loop as nl
+
+REPO = Path(__file__).resolve().parents[2]
+if str(REPO) not in sys.path:  # run as a script
+    sys.path.insert(0, str(REPO))
+
+from runtime.model.functions import ModelFunctions, load_model_functions  # noqa: E402
+from runtime.scenario.spec import Scenario, load_scenario  # noqa: E402
+from runtime.sim.plan import make_plan  # noqa: E402
+from runtime.sim.simulate import simulate  # noqa: E402
+from tests.oracles import loop as nl  # noqa: E402
 
 REPEAT = 3
 #: The CasADi entry points whose time is the VM's.
@@ -138,4 +143,11 @@ def _agreement(sc: Scenario, funcs: ModelFunctions) -> float:
 
 
 if __name__ == "__main__":
-    print(json.dumps(main(), indent=2))
+    if sys.argv[1:] == ["sizes"]:  # item 5 alone (docs/run-plan.md)
+        from tests.sim.test_step_cost import STEP_84A7EEC
+
+        n = step_sizes()
+        print(f"every option off: {n['every_option_off']} SX instructions; the paper's step of "
+              f"84a7eec: {STEP_84A7EEC}; every log channel: {n['every_log_channel']}")  # fmt: skip
+    else:
+        print(json.dumps(main(), indent=2))
