@@ -46,6 +46,8 @@ DEFAULT_CHUNK = 100
 #: Team plants built in this process (:func:`plant_of`), at most :data:`PLANTS_KEPT`.
 _plants: dict[tuple, ca.Function] = {}
 PLANTS_KEPT = 16
+#: The log's d of the teams run in this process (:meth:`RunPlan.true_d`), as many.
+_true_d: dict[tuple, ca.Function] = {}
 
 
 def plant_of(scenario: Scenario, funcs: ModelFunctions) -> ca.Function:
@@ -139,11 +141,15 @@ class RunPlan:
 
     def true_d(self) -> ca.Function:
         """The log's ``d`` of one period (:func:`runtime.team.step.true_d_function`), built once
-        per plan."""
-        if "true_d" not in self._built:
-            models = self.models if self.paper is None else self.paper
-            self._built["true_d"] = true_d_function(self.scenario, models)
-        return self._built["true_d"]
+        per process for each model and team layout (every controller of a comparison, every
+        draw of a campaign: it depends on neither)."""
+        models = self.models if self.paper is None else self.paper
+        key = (models, self.layout)
+        if key not in _true_d:
+            if len(_true_d) >= PLANTS_KEPT:
+                _true_d.pop(next(iter(_true_d)))
+            _true_d[key] = true_d_function(self.scenario, models)
+        return _true_d[key]
 
     def step(self, integrate: bool = True, channels: tuple[str, ...] = LOG_NAMES) -> ca.Function:
         """The team's controller-period step (:func:`runtime.team.step.team_step_function`) with
