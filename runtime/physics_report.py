@@ -45,9 +45,12 @@ def _claim(ra: Run, smc: Run, f: int) -> str:
     return "holds" if holds else "does not hold"
 
 
-def physics_section(results: list[ScenarioResult], out: Path, *, progress: bool) -> list[Block]:
+def physics_section(
+    results: list[ScenarioResult], out: Path, *, progress: bool, figures: bool = True
+) -> list[Block]:
     """Run the reproduction's scenarios on MuJoCo into ``out/physics/`` and return the
-    report's section "on a physics engine"."""
+    report's section "on a physics engine"; ``figures=False`` writes the logs, metrics
+    and MJCF without the figures (and the section without its images)."""
     blocks: list[Block] = [
         Heading("On a physics engine (MuJoCo)"),
         Paragraph(
@@ -66,7 +69,7 @@ def physics_section(results: list[ScenarioResult], out: Path, *, progress: bool)
             if runs[v].interrupted:
                 raise KeyboardInterrupt
         folder = out / FOLDER / r.scenario.name
-        write_results(runs, folder, figures_too=True)
+        write_results(runs, folder, figures_too=figures)
         blocks.append(Heading(f"{r.scenario.name} ({r.figures_of_paper}) on MuJoCo", 3))
         for v, run in runs.items():
             if run.stop is not None:
