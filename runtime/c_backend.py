@@ -80,6 +80,7 @@ import shutil
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import casadi as ca
@@ -149,6 +150,28 @@ CFLAGS = (
 #: order 2, or a first-order model (:mod:`runtime.model_functions`).
 ControllerFunctions = ModelFunctions | SchemeFunctions
 PLANT = "team_plant"
+
+
+@dataclasses.dataclass(frozen=True)
+class Extension:
+    """What a plant outside eq. (3) adds to a library (the MuJoCo plant's
+    :mod:`runtime.sim.plants.mujoco_c`): ``files`` added or replacing the rendered ones,
+    ``appended`` text appended to rendered files, ``flags`` for the compiler's command
+    (include folders, libraries), ``key`` everything else its C depends on (hashed into
+    :func:`cache_key`)."""
+
+    files: tuple[tuple[str, str], ...] = ()
+    appended: tuple[tuple[str, str], ...] = ()
+    flags: tuple[str, ...] = ()
+    key: str = ""
+
+    def apply(self, files: dict[str, str]) -> dict[str, str]:
+        out = files | dict(self.files)
+        for name, tail in self.appended:
+            out[name] = out[name] + tail
+        return out
+
+
 LIBRARY = "libformation_sim.so"
 ENTRY = "entry.json"
 #: Wall-clock seconds of one C call: the longest Ctrl-C waits for a run to stop.
@@ -233,9 +256,13 @@ def cache_key(
     plant: ca.Function,
     cc: str,
     ll: SchemeFunctions | None = None,
+    extension: Extension | None = None,
 ) -> str:
     """The SHA-256 (24 hex digits) of everything the library's C and build depend on."""
     h = hashlib.sha256()
+    if extension is not None:
+        for part in (extension.key, *extension.flags, *(n + t for n, t in extension.files)):
+            h.update(part.encode() + b"\0")
     if ll is not None:  # the l-l followers' controller
         fz = scenario.fuzzy_ll
         for part in (repr((ll.name, fz.n_inputs, fz.n_levels)), ll.relative_state.serialize(),
@@ -394,6 +421,7 @@ def _memo_key(
     plant: ca.Function,
     cc: str,
     ll: SchemeFunctions | None,
+    extension: Extension | None = None,
 ) -> str:
     """:func:`cache_key`, computed once per process for the same Function objects (keys by
     identity), controller grid, compiler and unchanged generator sources (the draws of a
@@ -401,12 +429,12 @@ def _memo_key(
     fz = scenario.fuzzy_ll
     memo = (
         funcs, plant, ll, _controller_key(scenario, funcs.name), cc,
-        None if ll is None else (fz.n_inputs, fz.n_levels), _sources_stamp(),
+        None if ll is None else (fz.n_inputs, fz.n_levels), _sources_stamp(), extension,
     )  # fmt: skip
     if memo not in _keys:
         if len(_keys) >= KEYS_KEPT:
             _keys.pop(next(iter(_keys)))
-        _keys[memo] = cache_key(scenario, funcs, plant, cc, ll)
+        _keys[memo] = cache_key(scenario, funcs, plant, cc, ll, extension)
     return _keys[memo]
 
 
@@ -415,12 +443,13 @@ def library(
     funcs: ControllerFunctions,
     plant: ca.Function,
     ll: SchemeFunctions | None = None,
+    extension: Extension | None = None,
 ) -> ctypes.CDLL:
     """The compiled library for this scenario's controller and plant (``ll``: the l-l
-    followers' model): cached or built now, its checksum and layout verified before it is
-    loaded and before it is used."""
+    followers' model; ``extension``: what a plant outside eq. 3 adds): cached or built
+    now, its checksum and layout verified before it is loaded and before it is used."""
     cc = find_compiler(os.environ.get("CC", "gcc"))
-    key = _memo_key(scenario, funcs, plant, cc, ll)
+    key = _memo_key(scenario, funcs, plant, cc, ll, extension)
     if key in _loaded:
         return _loaded[key]
     want = layout_of(scenario, funcs.name, ll.name if ll else None)
@@ -430,7 +459,11 @@ def library(
         if problem is not None:
             if problem != "absent":
                 _say(f"the C backend's cache entry {folder} is {problem}; rebuilding it")
-            folder = _build_entry(sources(scenario, funcs, plant, ll), cc, folder, want)
+            files = sources(scenario, funcs, plant, ll)
+            if extension is not None:
+                files = extension.apply(files)
+            flags = () if extension is None else extension.flags
+            folder = _build_entry(files, cc, folder, want, flags)
         record = _record(folder)
         try:
             if isinstance(record, str) or record.get("layout") != want:
@@ -459,7 +492,9 @@ def _unload(lib: ctypes.CDLL) -> None:
     _ctypes.dlclose(lib._handle)
 
 
-def _build_entry(files: dict[str, str], cc: str, folder: Path, want: dict) -> Path:
+def _build_entry(
+    files: dict[str, str], cc: str, folder: Path, want: dict, flags: tuple[str, ...] = ()
+) -> Path:
     """Build the entry ``folder`` (replacing what is there); in a private temporary cache
     when the cache cannot be written. Returns the entry's folder."""
     try:
@@ -477,7 +512,7 @@ def _build_entry(files: dict[str, str], cc: str, folder: Path, want: dict) -> Pa
         staged = staging_dir(private.parent)
         folder = private
     try:
-        _build(files, cc, staged, folder, want)
+        _build(files, cc, staged, folder, want, flags)
     except OSError as exc:
         raise FormationError(
             f"cannot write the C backend's cache {folder.parent}: {exc.strerror or exc}"
@@ -485,7 +520,14 @@ def _build_entry(files: dict[str, str], cc: str, folder: Path, want: dict) -> Pa
     return folder
 
 
-def _build(files: dict[str, str], cc: str, staged: Path, folder: Path, want: dict) -> None:
+def _build(
+    files: dict[str, str],
+    cc: str,
+    staged: Path,
+    folder: Path,
+    want: dict,
+    flags: tuple[str, ...] = (),
+) -> None:
     """Compile ``files`` in the staging folder ``staged``, record the library's SHA-256
     and layout, then rename it into place as ``folder`` (replacing a broken entry)."""
     try:
@@ -511,6 +553,7 @@ def _build(files: dict[str, str], cc: str, staged: Path, folder: Path, want: dic
             "-o",
             str(staged / LIBRARY),
             "-lm",
+            *flags,
         ]
         run_compiler(cmd, f"{cc}: compiling the C backend")
         sha = file_sha256(staged / LIBRARY)
@@ -594,13 +637,23 @@ def _functions(lib: ctypes.CDLL) -> tuple:
     return open_, steps, close
 
 
-def run(plan: RunPlan, rec: Recording) -> Ending:
+def run(
+    plan: RunPlan,
+    rec: Recording,
+    *,
+    lib: ctypes.CDLL | None = None,
+    plant_stop: Callable[[int], Ending | None] | None = None,
+) -> Ending:
     """The plan's run in C, in chunks of periods; fills ``rec.store`` like the Python
     backend, polls ``rec`` for Ctrl-C between chunks (the problem ``"interrupted"`` with
-    the log of the periods run) and returns how the run ended."""
+    the log of the periods run) and returns how the run ended. ``lib`` is a library of
+    :func:`library` with another plant (default: the plan's team plant), ``plant_stop``
+    (given the periods the loop ran) that plant's own ending, which comes before the
+    loop's codes."""
     scenario, variant = plan.scenario, plan.variant
     funcs: ControllerFunctions = plan.paper if plan.paper is not None else plan.models.lpsi
-    lib = library(scenario, funcs, plan.team_plant(), plan.models.ll)
+    if lib is None:
+        lib = library(scenario, funcs, plan.team_plant(), plan.models.ll)
     open_, steps, close = _functions(lib)
     lay = plan.layout
     n_periods, every, P = plan.n_periods, plan.log_every, plan.robot_parameters
@@ -679,6 +732,9 @@ def run(plan: RunPlan, rec: Recording) -> Ending:
                 return Ending(done.value, Problem(done.value, INTERRUPTED, None))
     finally:
         close(ctx)
+    ended = None if plant_stop is None else plant_stop(done.value)
+    if ended is not None:
+        return ended
     sim = _sim_code(code)
     if sim.error is not None:
         raise FormationError(sim.error)

@@ -45,7 +45,7 @@ _plants: dict[tuple, ca.Function] = {}
 PLANTS_KEPT = 16
 
 
-def plant_of(scenario: Scenario, funcs: ModelFunctions) -> ca.Function:
+def plant_of(scenario: Scenario, funcs: ModelFunctions, integrate: bool = True) -> ca.Function:
     """:func:`runtime.team.team_plant_function` of ``scenario``, built once per process for
     each model, team layout, timing and leader reference: the draws of a campaign share
     one plant (and the C backend's cache key of it). ``funcs`` is a key by identity (its
@@ -59,11 +59,12 @@ def plant_of(scenario: Scenario, funcs: ModelFunctions) -> ca.Function:
         scenario.controller_every,
         scenario.leader.reference,
         scenario.leader_controller,
+        integrate,
     )
     if key not in _plants:
         if len(_plants) >= PLANTS_KEPT:
             _plants.pop(next(iter(_plants)))
-        _plants[key] = team_plant_function(scenario, funcs)
+        _plants[key] = team_plant_function(scenario, funcs, integrate)
     return _plants[key]
 
 
@@ -145,7 +146,8 @@ def _refuse(scenario: Scenario, why: str) -> FormationError:
 def _check(plan: RunPlan) -> None:
     """The combinations no backend runs, each refused in one line saying why."""
     sc, lay = plan.scenario, plan.layout
-    if plan.plant is not None and plan.backend != "python":
+    outside = _PLANT_BACKENDS.get(plan.plant_name, ("python",))
+    if plan.plant is not None and plan.backend not in outside:
         raise _refuse(
             sc,
             f"a plant outside CasADi runs on --backend python, not {plan.backend} (plant "
@@ -237,6 +239,9 @@ def make_plan(
 #: The plants a run names (``plant`` of a scenario, ``--plant``): eq. 1 or 3 in CasADi, or
 #: the team on MuJoCo (:mod:`runtime.sim.plants.mujoco`).
 PLANT_NAMES = ("model", "mujoco")
+#: The backends that close the loop over a plant outside CasADi: the Python loop, and for
+#: MuJoCo also the C backend's (:mod:`runtime.sim.plants.mujoco_c`).
+_PLANT_BACKENDS = {"mujoco": ("python", "c")}
 
 
 def plant_named(
@@ -249,16 +254,18 @@ def plant_named(
         raise FormationError(f"unknown plant {name!r} (choose from {', '.join(PLANT_NAMES)})")
     if name == "model":
         return None
-    if backend != "python":
+    if backend not in _PLANT_BACKENDS[name]:
         raise _refuse(
             scenario,
-            f"plant {name!r}: a plant outside CasADi runs on --backend python, not {backend}",
+            f"plant {name!r} runs on --backend {' or '.join(_PLANT_BACKENDS[name])}, not {backend}",
         )
     if order != 2:
         raise _refuse(
             scenario,
             f"plant {name!r} drives the wheels with the torques of u = [alpha, beta] (eq. 3, "
-            f"§2); model {scenario.model!r} is of order 1 (u = [v, w]): use a second-order model",
+            f"§2); model {scenario.model!r} is of order 1 (u = [v, w], velocities a wheel-speed "
+            "servo would have to track, its gains not the controller setting the result): "
+            "use a second-order model",
         )
     from runtime.sim.plants.mujoco import mujoco_team  # imports MuJoCo
 

@@ -8,6 +8,10 @@ from runtime.sim.backends import Ending, Entry, Recording, RunPlan
 
 
 def run(plan: RunPlan, recording: Recording) -> Ending:
+    if plan.plant is not None:  # the team on MuJoCo, MuJoCo's C API in the loop
+        from runtime.sim.plants import mujoco_c
+
+        return mujoco_c.run(plan, recording)
     from runtime import c_backend  # compiles on first use
 
     return c_backend.run(plan, recording)

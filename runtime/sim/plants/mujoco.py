@@ -199,7 +199,8 @@ class MujocoPlant:
         Without the motor model the torques are the period's (one ``mj_step`` call for
         its substeps, or one per substep to update pi)."""
         mj, m, dat = self.mj, self.model, self.data
-        asked = self._torques @ np.asarray(U, dtype=float)  # wheel_torques, as one product
+        A, U = self._torques, np.asarray(U, dtype=float)  # wheel_torques, entry by entry
+        asked = np.vstack([A[0, 0] * U[0] + A[0, 1] * U[1], A[1, 0] * U[0] + A[1, 1] * U[1]])
         ctrl = dat.ctrl
         if not self.opts.motor:
             ctrl[:] = np.clip(asked, -self.opts.torque_limit, self.opts.torque_limit).ravel("F")
@@ -238,18 +239,38 @@ class MujocoPlant:
         self._theta = X[2].copy()
         return X
 
+    def reason(self, kind: str | None, a: int, b: int, value: float) -> str | None:
+        """The words of a physics stop (``kind``: "state", "qacc", "contact", "tipped",
+        "slip"; ``a``, ``b``: the robots' team indices, or a wheel's side and robot;
+        ``value``: the time, the chassis axis' vertical component or the slip ratio)."""
+        if kind == "state":
+            return f"{NONFINITE_PHYSICS}: MuJoCo's state is not finite"
+        if kind == "qacc":  # MuJoCo resets the state it cannot integrate
+            return (
+                f"{NONFINITE_PHYSICS}: MuJoCo's accelerations became non-finite or huge at "
+                f"t = {value:.4g} s (unstable: a smaller timestep, heavier wheels or "
+                "more armature)"
+            )
+        if kind == "contact":
+            return f"{CONTACT}: robots {self.ids[a]} and {self.ids[b]} touch"
+        if kind == "tipped":
+            tilt = math.degrees(math.acos(max(-1.0, min(1.0, value))))
+            return f"{TIPPED}: robot {self.ids[a]} tilted {tilt:.1f} deg (max_tilt)"
+        if kind == "slip":
+            return (
+                f"{SLIP}: robot {self.ids[b]}'s {('left', 'right')[a]} wheel slips, ratio "
+                f"{value:.3g} > max_slip = {self.opts.max_slip:g} for more than "
+                f"slip_time = {self.opts.slip_time:g} s"
+            )
+        return None
+
     def _check(self, X: np.ndarray) -> str | None:
         """The first physics stop of this period, or None."""
         dat = self.data
         if not (np.all(np.isfinite(dat.qpos)) and np.all(np.isfinite(dat.qvel))):
-            return f"{NONFINITE_PHYSICS}: MuJoCo's state is not finite"
+            return self.reason("state", 0, 0, 0.0)
         if dat.warning[self._bad_qacc].number > self._bad_seen:
-            # MuJoCo resets the state it cannot integrate (a non-finite or huge qacc)
-            return (
-                f"{NONFINITE_PHYSICS}: MuJoCo's accelerations became non-finite or huge at "
-                f"t = {dat.time:.4g} s (unstable: a smaller timestep, heavier wheels or "
-                "more armature)"
-            )
+            return self.reason("qacc", 0, 0, float(dat.time))
         ncon = dat.ncon
         if ncon and self.opts.stop_on_contact:
             g1, g2 = dat.contact.geom1[:ncon], dat.contact.geom2[:ncon]
@@ -257,13 +278,12 @@ class MujocoPlant:
             hit = (r1 >= 0) & (r2 >= 0) & (r1 != r2)
             if hit.any():
                 i = int(np.argmax(hit))
-                return f"{CONTACT}: robots {self.ids[r1[i]]} and {self.ids[r2[i]]} touch"
+                return self.reason("contact", int(r1[i]), int(r2[i]), 0.0)
         up = dat.xmat[self.bodies, 8]  # the chassis z axis' vertical component
         tilted = up < math.cos(self.opts.max_tilt)
         if tilted.any():
             k = int(np.argmax(tilted))
-            tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(up[k])))))
-            return f"{TIPPED}: robot {self.ids[k]} tilted {tilt:.1f} deg (max_tilt)"
+            return self.reason("tipped", k, 0, float(up[k]))
         return self._slip(X)
 
     def _slip(self, X: np.ndarray) -> str | None:
@@ -282,11 +302,7 @@ class MujocoPlant:
         if not bad.any():
             return None
         side, k = np.unravel_index(int(np.argmax(bad)), bad.shape)
-        return (
-            f"{SLIP}: robot {self.ids[int(k)]}'s {('left', 'right')[int(side)]} wheel slips, ratio "
-            f"{float(ratio[side, k]):.3g} > max_slip = {self.opts.max_slip:g} for more than "
-            f"slip_time = {self.opts.slip_time:g} s"
-        )
+        return self.reason("slip", int(side), int(k), float(ratio[side, k]))
 
 
 class _MeasuredState:
@@ -335,6 +351,8 @@ class _MeasuredState:
                 )
             )
         fn = ca.Function("measured_state", [qpos, qvel, prev], [ca.vertcat(*cols)])
+        #: the measurement as a CasADi Function (the C loop's, runtime/sim/plants/mujoco_c.py)
+        self.function = fn
         self._prev = np.zeros(n)
         self._out = np.zeros((6, n), order="F")
         self._buffer, self._evaluate = fn.buffer()
