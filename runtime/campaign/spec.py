@@ -10,7 +10,7 @@ Layout (``runtime/campaigns/robustness.toml`` is a complete example)::
     duration = 20.0                     # optional: the scenario's duration [s]
     backend = "c"                       # "c" (default) or "python"
     plant = "mujoco"                    # optional: the scenario's plant instead ("model" or
-                                        # "mujoco", with backend = "python")
+                                        # "mujoco": MuJoCo's C API in the C loop)
     compare = ["rms_l", "rms_psi"]      # metrics of the paired win rates (lower wins)
     worst = 5                           # worst draws listed per controller in the report
 
@@ -211,8 +211,8 @@ def parse_campaign(data: dict, source: str, *, text: str = "", base_dir: Path) -
     seed = top.integer("seed", 0, minimum=0)
     backend = top.choice("backend", BACKENDS, "c")
     plant = top.choice("plant", ("model", "mujoco")) if "plant" in top else None
-    if plant == "mujoco" and backend != "python":
-        raise top.error("plant", 'plant = "mujoco" runs on backend = "python"')
+    if plant == "mujoco" and backend not in ("python", "c"):
+        raise top.error("plant", 'plant = "mujoco" runs on backend = "c" or "python"')
     fixed: dict[str, object] = {}
     if "duration" in top:
         fixed["duration"] = top.number("duration", above=0.0)

@@ -24,7 +24,7 @@ controllers = ["ra-smc"]
 draws = 20
 seed = 3
 duration = 0.3
-backend = "python"
+backend = "c"
 plant = "mujoco"
 
 [vary]
@@ -52,9 +52,9 @@ def test_a_delta_campaign_runs_on_mujoco(tmp_path: Path) -> None:
     assert {"run_key", "backend", "completed", "rms_l", "delta.max_abs"} <= set(rows[0])
 
 
-def test_mujoco_campaign_needs_the_python_backend(tmp_path: Path) -> None:
-    spec = tmp_path / "c.toml"
-    spec.write_text(CAMPAIGN.format(scenario="line-circle").replace('"python"', '"c"'))
+def test_mujoco_campaign_refuses_the_pil_backend(tmp_path: Path) -> None:
+    spec = tmp_path / "pil.toml"
+    spec.write_text(CAMPAIGN.format(scenario="line-circle").replace('"c"', '"pil"'))
     with pytest.raises(InputFileError, match="plant"):
         load_campaign(spec)
 
@@ -63,8 +63,9 @@ def test_a_draw_on_mujoco_is_a_row_with_its_plant() -> None:
     """The worker's side of the campaign above (in the default run; the Dask campaign is
     behind the slow marker)."""
     text = scenario_path("line-circle").read_text().replace("duration = 20.0", "duration = 0.05")
-    task = Task(0, 0, 5, text, "g0-d0.toml", "python", (("ra-smc", "k"),), "mujoco")
-    rows = run_draw(task)
-    assert len(rows) == 1 and rows[0]["error"] is None and rows[0]["completed"]
-    assert rows[0]["plant"] == "mujoco"
-    assert str(table_of(rows).schema.field("plant").type) == "string"
+    for backend in ("python", "c"):
+        task = Task(0, 0, 5, text, "g0-d0.toml", backend, (("ra-smc", "k"),), "mujoco")
+        rows = run_draw(task)
+        assert len(rows) == 1 and rows[0]["error"] is None and rows[0]["completed"]
+        assert rows[0]["plant"] == "mujoco" and rows[0]["backend"] == backend
+        assert str(table_of(rows).schema.field("plant").type) == "string"

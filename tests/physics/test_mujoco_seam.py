@@ -62,7 +62,7 @@ def test_a_name_in_the_plan_is_a_mujoco_plant_and_its_refusals_are_one_line() ->
     assert isinstance(plan.plant, MujocoPlant) and plan.plant_name == "mujoco"
     assert make_plan(scenario, "ra-smc").plant is None  # the scenario's own: eq. 3
     for kwargs, words in (
-        ({"backend": "c", "plant": "mujoco"}, "runs on --backend python, not c"),
+        ({"backend": "pil", "plant": "mujoco"}, "runs on --backend python or c, not pil"),
         ({"plant": "bullet"}, "unknown plant 'bullet' (choose from model, mujoco)"),
     ):
         with pytest.raises(FormationError) as err:

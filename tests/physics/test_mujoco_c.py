@@ -1,0 +1,78 @@
+"""The team on MuJoCo in C (runtime/sim/plants/mujoco_c.py) against the Python loop over
+the same plant (runtime/sim/backends/python.py): the same mj_step sequence on the same
+MJCF, the C backend's controller (the Python backend's bits), the same arithmetic around
+MuJoCo, so every logged array is the same, bit for bit, and so is every stop."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+
+from runtime.scenario import Scenario, parse_scenario, scenario_path  # noqa: E402
+from runtime.simulate import Run, simulate  # noqa: E402
+from tests.physics.test_mujoco_plant import MIXED  # noqa: E402
+
+#: line-circle at rest in its formation (the poses of the eq. 3 run at t = 10 s), with
+#: eq. (30)'s Delta and eq. (31)'s pi as forces.
+STEADY = (
+    ("[0.5, 0.0, { pi = 0.5 }]", "[-0.4198, -0.2716, -0.9966]"),
+    ("[0.8, -0.4, 0.0]", "[-0.3319, -0.1557, -1.1322]"),
+    ("[1.0, 0.5, { pi = 1.0 }]", "[-0.2193, -0.0836, -1.2065]"),
+)
+
+
+def _line_circle(duration: float, poses: tuple = STEADY, options: str = "") -> Scenario:
+    """line-circle on MuJoCo for ``duration`` s from ``poses``, ``options`` its
+    ``[plant.mujoco]``."""
+    text = scenario_path("line-circle").read_text()
+    text = text.replace("duration = 20.0", f"duration = {duration}")
+    for old, new in poses:
+        text = text.replace(f"pose = {old}", f"pose = {new}")
+    plant = f'\n[plant]\nuse = "mujoco"\n[plant.mujoco]\n{options}\n'
+    return parse_scenario(text + plant, str(scenario_path("line-circle")))
+
+
+def _both(scenario: Scenario) -> tuple[Run, Run]:
+    python = simulate(scenario, "ra-smc", progress=False, backend="python")
+    c = simulate(scenario, "ra-smc", progress=False, backend="c")
+    return python, c
+
+
+def _assert_same(python: Run, c: Run) -> None:
+    assert python.plant == c.plant == "mujoco"
+    assert python.stop == c.stop and python.completed == c.completed
+    assert python.log.n_samples == c.log.n_samples > 0
+    a, b = python.log.arrays(), c.log.arrays()
+    assert set(a) == set(b)
+    for name in a:
+        x, y = np.asarray(a[name]), np.asarray(b[name])
+        if x.dtype.kind == "f":
+            assert np.array_equal(x, y, equal_nan=True), name
+    assert python.mjcf == c.mjcf
+
+
+@pytest.mark.timeout(120)
+def test_the_c_loop_logs_the_python_loops_numbers() -> None:
+    python, c = _both(_line_circle(1.0))
+    assert python.stop is None and python.log.n_samples == 1000
+    _assert_same(python, c)
+    assert c.cost is not None
+    assert 0.0 < c.cost["physics_s"] <= c.cost["plant_s"] <= c.cost["total_s"]
+
+
+@pytest.mark.timeout(120)
+def test_the_c_loop_stops_where_the_python_loop_does() -> None:
+    """Follower 3 starts with its body against follower 2's: a contact stop."""
+    touching = (("[1.0, 0.5, { pi = 1.0 }]", "[0.89, -0.4, 0.0]"),)
+    python, c = _both(_line_circle(1.0, touching))
+    assert python.stop is not None and python.stop.reason.startswith("contact: robots 2 and 3")
+    _assert_same(python, c)
+
+
+@pytest.mark.timeout(120)
+def test_the_c_loop_with_the_motor_model_and_a_mixed_ll_team() -> None:
+    _assert_same(*_both(_line_circle(0.5, options="motor = true")))
+    mixed = parse_scenario(MIXED.replace("duration = 6.0", "duration = 0.5"), "<physics>")
+    _assert_same(*_both(mixed))
