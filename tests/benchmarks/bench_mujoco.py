@@ -3,20 +3,32 @@
 1. ``closed_loop``: 20 s of line-circle's team on MuJoCo (the default robot, eq. 30's
    Delta and eq. 31's pi as forces), started at rest in its formation (the
    cross-check's poses, tests/physics/test_mujoco_plant.py) so that the run completes,
-   ra-smc, the Python backend: the run's wall time and its split (MuJoCo's steps and the
-   plant's Python around them; the controller's CasADi step; the rest).
-2. ``constant_controls``: the same MJCF stepped for the same 20 s with the motors' torques
+   ra-smc, the C loop over MuJoCo's C API (``--backend c``, its library built
+   beforehand): the run's wall time (``simulate`` called to returned) and its split:
+   ``physics_s`` MuJoCo's ``mj_step`` calls, ``plant_s`` those and the plant's C around
+   them (torques, pi, measurement, stops), the rest the controllers' C, the logs and the
+   Python between chunks.
+2. ``closed_loop_python``: the same run in the Python loop (the reference the C loop
+   equals bit for bit, tests/physics/test_mujoco_c.py), its wall time and split.
+3. ``constant_controls``: the same MJCF stepped for the same 20 s with the motors' torques
    held constant, one ``mj_step`` call per controller period from Python (the loop a
    user writes) and one ``mj_step(nstep)`` call for the whole run (MuJoCo alone).
-3. ``model_c``: the 20 s line-circle of eq. (3) on the C backend (its library compiled
+4. ``model_c``: the 20 s line-circle of eq. (3) on the C backend (its library compiled
    beforehand), the run's own time.
+5. ``campaign``: draws of a campaign's worker (``runtime.campaign.worker.run_draw``, each
+   its own Delta of eq. 30) of that 20 s run on MuJoCo in C, one after another in this
+   process: runs per second on one core.
 
-Targets of the issue: the whole run at most 1.3 x the constant-control stepping, and at
-most 10 x the eq. (3) C run.
+Every timing but the Python loop's is the least of :data:`REPEATS` (the campaign's rate
+the best of as many rounds): the load of a shared machine only adds time.
+
+Targets of the issue: the whole run at most 1.3 x the constant-control stepping, at most
+10 x the eq. (3) C run, and campaigns at 1 run/s/core or more on 20 s runs.
 """
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from pathlib import Path
@@ -46,55 +58,98 @@ def steady_line_circle() -> str:
     return text
 
 
-def main() -> dict:
-    scenario = parse_scenario(steady_line_circle(), str(scenario_path("line-circle")))
+DRAWS = 5
+#: Each timing is the least of this many repeats (a shared machine's load only adds time).
+REPEATS = 3
+
+
+def _closed_loop(scenario: object, backend: str) -> tuple[float, dict]:
     start = time.perf_counter()
-    run = simulate(scenario, "ra-smc", progress=False, plant="mujoco")
+    run = simulate(scenario, "ra-smc", progress=False, plant="mujoco", backend=backend)
     whole = time.perf_counter() - start
-    cost = run.cost or {}
-    e = run.log.l[run.log.n_samples // 2 :] - scenario.desired()[:, 0]
+    e = run.log.l[run.log.n_samples // 2 :] - scenario.desired()[:, 0]  # type: ignore[attr-defined]
+    return whole, {
+        "wall_s": whole,
+        **{k: v for k, v in (run.cost or {}).items() if k != "overhead_s" or backend == "python"},
+        "completed": run.completed,
+        "rms_l_second_half": np.sqrt(np.mean(e**2, axis=0)).tolist(),
+    }
+
+
+def _campaign(text: str) -> dict:
+    from runtime.campaign.worker import Task, run_draw
+
+    start = time.perf_counter()
+    rows = []
+    for k in range(DRAWS):
+        task = Task(0, k, 1000 + k, text, f"g0-d{k}.toml", "c", (("ra-smc", f"k{k}"),), "mujoco")
+        rows += run_draw(task)
+    seconds = time.perf_counter() - start
+    return {
+        "runs": len(rows),
+        "completed": sum(bool(r["completed"]) for r in rows),
+        "seconds": seconds,
+        "runs_per_s_per_core": len(rows) / seconds,
+    }
+
+
+def main() -> dict:
+    """The figures above, as one dict (printed as JSON)."""
+    scenario = parse_scenario(steady_line_circle(), str(scenario_path("line-circle")))
+    run = simulate(scenario, "ra-smc", progress=False, plant="mujoco", backend="c")  # the library
+    whole, closed = min((_closed_loop(scenario, "c") for _ in range(REPEATS)), key=lambda r: r[0])
+    python_whole, closed_python = _closed_loop(scenario, "python")
 
     plant = mujoco_team(scenario, run.delta)
     n = int(round(DURATION / scenario.controller_period))
-    plant.reset(initial_state(scenario))
     m, d, mj = plant.model, plant.data, plant.mj
-    d.ctrl[:] = 0.01
-    t0 = time.perf_counter()
-    for _ in range(n):
-        mj.mj_step(m, d, plant.substeps)
-    python_loop = time.perf_counter() - t0
-    plant.reset(initial_state(scenario))
-    d.ctrl[:] = 0.01
-    t0 = time.perf_counter()
-    mj.mj_step(m, d, n * plant.substeps)
-    one_call = time.perf_counter() - t0
+    python_loop = one_call = math.inf
+    for _ in range(REPEATS):
+        plant.reset(initial_state(scenario))
+        d.ctrl[:] = 0.01
+        t0 = time.perf_counter()
+        for _ in range(n):
+            mj.mj_step(m, d, plant.substeps)
+        python_loop = min(python_loop, time.perf_counter() - t0)
+        plant.reset(initial_state(scenario))
+        d.ctrl[:] = 0.01
+        t0 = time.perf_counter()
+        mj.mj_step(m, d, n * plant.substeps)
+        one_call = min(one_call, time.perf_counter() - t0)
 
     lc = load_scenario("line-circle")
     simulate(lc, "ra-smc", progress=False, backend="c")  # the library, built or loaded
-    c_run = simulate(lc, "ra-smc", progress=False, backend="c")
+    model_c = min(
+        simulate(lc, "ra-smc", progress=False, backend="c").seconds for _ in range(REPEATS)
+    )
+    campaign = max(
+        (_campaign(steady_line_circle()) for _ in range(REPEATS)),
+        key=lambda c: c["runs_per_s_per_core"],
+    )
     return {
-        "closed_loop": {
-            "wall_s": whole,
-            "loop_s": cost.get("total_s"),
-            "plant_s": cost.get("plant_s"),
-            "controller_s": cost.get("controller_s"),
-            "overhead_s": cost.get("overhead_s"),
-            "completed": run.completed,
-            "rms_l_second_half": np.sqrt(np.mean(e**2, axis=0)).tolist(),
-        },
+        "closed_loop": closed,
+        "closed_loop_python": closed_python,
         "constant_controls": {"python_loop_s": python_loop, "one_call_s": one_call},
-        "model_c": {"run_s": c_run.seconds},
+        "model_c": {"run_s": model_c},
+        "campaign": campaign,
         "targets": {
             "whole_vs_constant_controls": {
                 "ratio": whole / python_loop,
+                "ratio_to_one_call": whole / one_call,
                 "target": 1.3,
                 "met": whole <= 1.3 * python_loop,
             },
             "whole_vs_model_c": {
-                "ratio": whole / c_run.seconds,
+                "ratio": whole / model_c,
                 "target": 10.0,
-                "met": whole <= 10.0 * c_run.seconds,
+                "met": whole <= 10.0 * model_c,
             },
+            "campaign_runs_per_s_per_core": {
+                "rate": campaign["runs_per_s_per_core"],
+                "target": 1.0,
+                "met": campaign["runs_per_s_per_core"] >= 1.0,
+            },
+            "python_loop_vs_c_loop": python_whole / whole,
         },
     }
 

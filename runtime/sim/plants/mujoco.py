@@ -321,36 +321,18 @@ class _MeasuredState:
         self, model: Any, data: Any, free_qpos: np.ndarray, free_dof: np.ndarray, d: float
     ) -> None:
         n = len(free_qpos)
-        qpos, qvel = ca.SX.sym("qpos", model.nq), ca.SX.sym("qvel", model.nv)
-        prev = ca.SX.sym("theta_prev", n)
-        cols = []
-        for k in range(n):
-            a, v0 = int(free_qpos[k]), int(free_dof[k])
-            w0, w1, w2, w3 = (qpos[a + i] for i in range(3, 7))
-            b0, b1, b2 = (qvel[v0 + i] for i in range(3, 6))
-            r00 = 1 - 2 * (w2 * w2 + w3 * w3)
-            r10 = 2 * (w1 * w2 + w0 * w3)
-            r20 = 2 * (w1 * w3 - w0 * w2)
-            wx = r00 * b0 + 2 * (w1 * w2 - w0 * w3) * b1 + 2 * (w1 * w3 + w0 * w2) * b2
-            wy = r10 * b0 + (1 - 2 * (w1 * w1 + w3 * w3)) * b1 + 2 * (w2 * w3 - w0 * w1) * b2
-            wz = r20 * b0 + 2 * (w2 * w3 + w0 * w1) * b1 + (1 - 2 * (w1 * w1 + w2 * w2)) * b2
-            change = ca.atan2(r10, r00) - prev[k]
-            th = prev[k] + ca.atan2(ca.sin(change), ca.cos(change))
-            ox, oy, oz = d * r00, d * r10, d * r20  # R [d, 0, 0]
-            vx = qvel[v0] + wy * oz - wz * oy
-            vy = qvel[v0 + 1] + wz * ox - wx * oz
-            c, s = ca.cos(th), ca.sin(th)
-            cols.append(
-                ca.vertcat(
-                    qpos[a] + ox - d * c,
-                    qpos[a + 1] + oy - d * s,
-                    th,
-                    vx + d * s * wz,
-                    vy - d * c * wz,
-                    wz,
-                )
-            )
-        fn = ca.Function("measured_state", [qpos, qvel, prev], [ca.vertcat(*cols)])
+        key = (
+            int(model.nq),
+            int(model.nv),
+            tuple(map(int, free_qpos)),
+            tuple(map(int, free_dof)),
+            float(d),
+        )
+        fn = _MEASURES.get(key)
+        if fn is None:
+            if len(_MEASURES) >= 16:
+                _MEASURES.pop(next(iter(_MEASURES)))
+            fn = _MEASURES[key] = _measure_function(*key)
         #: the measurement as a CasADi Function (the C loop's, runtime/sim/plants/mujoco_c.py)
         self.function = fn
         self._prev = np.zeros(n)
@@ -369,6 +351,47 @@ class _MeasuredState:
         self._prev[:] = theta_prev
         self._evaluate()
         return self._out.copy()
+
+
+#: :func:`_measure_function` of each team layout built in this process.
+_MEASURES: dict[tuple, ca.Function] = {}
+
+
+def _measure_function(
+    nq: int, nv: int, free_qpos: tuple[int, ...], free_dof: tuple[int, ...], d: float
+) -> ca.Function:
+    """The SX Function ``(qpos, qvel, theta_prev) -> X`` of :class:`_MeasuredState`."""
+    n = len(free_qpos)
+    qpos, qvel = ca.SX.sym("qpos", nq), ca.SX.sym("qvel", nv)
+    prev = ca.SX.sym("theta_prev", n)
+    cols = []
+    for k in range(n):
+        a, v0 = int(free_qpos[k]), int(free_dof[k])
+        w0, w1, w2, w3 = (qpos[a + i] for i in range(3, 7))
+        b0, b1, b2 = (qvel[v0 + i] for i in range(3, 6))
+        r00 = 1 - 2 * (w2 * w2 + w3 * w3)
+        r10 = 2 * (w1 * w2 + w0 * w3)
+        r20 = 2 * (w1 * w3 - w0 * w2)
+        wx = r00 * b0 + 2 * (w1 * w2 - w0 * w3) * b1 + 2 * (w1 * w3 + w0 * w2) * b2
+        wy = r10 * b0 + (1 - 2 * (w1 * w1 + w3 * w3)) * b1 + 2 * (w2 * w3 - w0 * w1) * b2
+        wz = r20 * b0 + 2 * (w2 * w3 + w0 * w1) * b1 + (1 - 2 * (w1 * w1 + w2 * w2)) * b2
+        change = ca.atan2(r10, r00) - prev[k]
+        th = prev[k] + ca.atan2(ca.sin(change), ca.cos(change))
+        ox, oy, oz = d * r00, d * r10, d * r20  # R [d, 0, 0]
+        vx = qvel[v0] + wy * oz - wz * oy
+        vy = qvel[v0 + 1] + wz * ox - wx * oz
+        c, s = ca.cos(th), ca.sin(th)
+        cols.append(
+            ca.vertcat(
+                qpos[a] + ox - d * c,
+                qpos[a + 1] + oy - d * s,
+                th,
+                vx + d * s * wz,
+                vy - d * c * wz,
+                wz,
+            )
+        )
+    return ca.Function("measured_state", [qpos, qvel, prev], [ca.vertcat(*cols)])
 
 
 def mujoco_team(scenario: Scenario, delta: np.ndarray) -> MujocoPlant:

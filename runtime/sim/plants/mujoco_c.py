@@ -144,8 +144,23 @@ def _generated(fn: ca.Function) -> dict[str, str]:
         return {f"{name}.{e}": (Path(tmp) / f"{name}.{e}").read_text() for e in ("c", "h")}
 
 
+_extensions: dict[tuple[int, int], tuple[ca.Function, ca.Function, c_backend.Extension]] = {}
+
+
 def extension(measure: ca.Function, inputs: ca.Function) -> c_backend.Extension:
-    """The MuJoCo plant's part of a C backend library (module docstring)."""
+    """The MuJoCo plant's part of a C backend library (module docstring), built once per
+    process for the same Functions (a campaign's draws share them)."""
+    hit = _extensions.get((id(measure), id(inputs)))
+    if hit is not None and hit[0] is measure and hit[1] is inputs:
+        return hit[2]
+    if len(_extensions) >= 16:
+        _extensions.pop(next(iter(_extensions)))
+    ext = _extension(measure, inputs)
+    _extensions[(id(measure), id(inputs))] = (measure, inputs, ext)
+    return ext
+
+
+def _extension(measure: ca.Function, inputs: ca.Function) -> c_backend.Extension:
     from runtime.base.banner import banner, template_label
     from runtime.base.templating import render
 
