@@ -149,6 +149,7 @@ def main() -> dict:
                 "target": 1.0,
                 "met": campaign["runs_per_s_per_core"] >= 1.0,
             },
+            "whole_vs_its_own_physics": whole / closed["physics_s"],
             "python_loop_vs_c_loop": python_whole / whole,
         },
     }
