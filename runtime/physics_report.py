@@ -1,7 +1,8 @@
 """``formation reproduce --physics``: the paper's four scenarios on a physics engine.
 
 For every scenario of the reproduction, R-A SMC and SMC run again with
-``plant = "mujoco"`` (:mod:`runtime.sim.plants`: the default robot of docs/physics.md,
+``plant = "mujoco"`` in the C loop over MuJoCo's C API (:mod:`runtime.sim.plants.mujoco_c`,
+the Python loop's numbers; :mod:`runtime.sim.plants`: the default robot of docs/physics.md,
 the same Delta draws of eq. 30, pi of eq. 31 as forces), their results (logs, figures,
 the team's MJCF) written to ``<out>/physics/<scenario>/``. The section sets each
 follower's second-half RMS errors on MuJoCo beside those of eq. (3), says whether the
@@ -65,7 +66,7 @@ def physics_section(
     for r in results:
         runs: dict[str, Run] = {}
         for v in CONTROLLERS:
-            runs[v] = simulate(r.scenario, v, progress=progress, plant="mujoco")
+            runs[v] = simulate(r.scenario, v, progress=progress, plant="mujoco", backend="c")
             if runs[v].interrupted:
                 raise KeyboardInterrupt
         folder = out / FOLDER / r.scenario.name

@@ -146,6 +146,11 @@ class MujocoPlant:
         self._push_scale = (np.vstack([self.mass, self.mass, self.inertia]) * self.amp).ravel()
         self._push_omega = np.tile(self.omega, 3)
         self._push_phase = np.tile(self.phase, 3)
+        self._push_terms = (
+            self._push_scale.tolist(),
+            self._push_omega.tolist(),
+            self._push_phase.tolist(),
+        )
         #: :func:`wheel_torques` as a matrix: ``[tau_L; tau_R] = A [alpha; beta]``
         self._torques = wheel_torques(np.eye(2), opts)
         self._measure = _MeasuredState(self.model, self.data, self.free_qpos, self.free_dof, offset)
@@ -228,9 +233,11 @@ class MujocoPlant:
     def _push(self, t: float) -> None:
         """pi (eq. 31) at ``t`` as forces and torques on the chassis (``xfrc_applied``:
         ``m_true pi_x``, ``m_true pi_y``, ``J_true pi_theta``)."""
-        self._push_flat[self._push_idx] = self._push_scale * np.sin(
-            self._push_omega * t + self._push_phase
-        )
+        # libm's sin entry by entry (as the C loop's), not NumPy's vectorised one
+        sin = math.sin
+        self._push_flat[self._push_idx] = [
+            k * sin(w * t + p) for k, w, p in zip(*self._push_terms, strict=True)
+        ]
 
     def measure(self) -> np.ndarray:
         """The team state (6 x N) from the measured points' poses and velocities

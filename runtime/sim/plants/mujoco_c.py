@@ -125,7 +125,7 @@ def inputs_function(plan: RunPlan) -> ca.Function:
         inner = team_plant_function(plan.scenario, plan.models, integrate=False)
     hit = _inputs.get(id(inner))
     if hit is None or hit[0] is not inner:
-        args = inner.sx_in() if inner.is_a("SXFunction") else inner.mx_in()
+        args: Any = inner.sx_in() if inner.is_a("SXFunction") else inner.mx_in()
         named = ca.Function(INPUTS, args, inner.call(args), inner.name_in(), inner.name_out())
         if len(_inputs) >= 16:
             _inputs.pop(next(iter(_inputs)))
@@ -262,7 +262,9 @@ def _struct(plant: MujocoPlant, keep: list) -> PlantStruct:
 def _reason(plant: MujocoPlant, s: PlantStruct) -> str:
     """The stop's reason, worded as :meth:`MujocoPlant.stop_reason`'s."""
     kinds = (None, "state", "qacc", "contact", "tipped", "slip")
-    return plant.reason(kinds[s.stop], s.stop_a, s.stop_b, s.stop_value)
+    words = plant.reason(kinds[s.stop], s.stop_a, s.stop_b, s.stop_value)
+    assert words is not None
+    return words
 
 
 def run(plan: RunPlan, rec: Recording) -> Ending:
