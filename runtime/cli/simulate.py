@@ -109,7 +109,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         help="model: the model's own plant (the default, unless the scenario's `plant` says "
         "otherwise); mujoco: wheels, castors and contacts on MuJoCo ([plant.mujoco] "
-        "options; docs/physics.md), the team's MJCF written beside the logs; robotarium: "
+        "options; docs/physics.md; --backend c: MuJoCo's C API in the C loop), the team's "
+        "MJCF written beside the logs; robotarium: "
         "the Robotarium's simulator (rps: its Euler step, clipping and checks), the "
         "scenario's experiment as `formation export-robotarium` writes it, in a process of "
         "its own",
