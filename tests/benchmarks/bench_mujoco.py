@@ -70,7 +70,7 @@ def _closed_loop(scenario: object, backend: str) -> tuple[float, dict]:
     e = run.log.l[run.log.n_samples // 2 :] - scenario.desired()[:, 0]  # type: ignore[attr-defined]
     return whole, {
         "wall_s": whole,
-        **{k: v for k, v in (run.cost or {}).items() if k != "overhead_s" or backend == "python"},
+        **(run.cost or {}),
         "completed": run.completed,
         "rms_l_second_half": np.sqrt(np.mean(e**2, axis=0)).tolist(),
     }

@@ -73,6 +73,6 @@ def test_the_c_loop_stops_where_the_python_loop_does() -> None:
 
 @pytest.mark.timeout(120)
 def test_the_c_loop_with_the_motor_model_and_a_mixed_ll_team() -> None:
-    _assert_same(*_both(_line_circle(0.5, options="motor = true")))
+    _assert_same(*_both(_line_circle(0.5, options="motor = true\nsubsteps = 2")))
     mixed = parse_scenario(MIXED.replace("duration = 6.0", "duration = 0.5"), "<physics>")
     _assert_same(*_both(mixed))

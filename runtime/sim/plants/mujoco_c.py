@@ -268,7 +268,10 @@ def _reason(plant: MujocoPlant, s: PlantStruct) -> str:
 
 
 def run(plan: RunPlan, rec: Recording) -> Ending:
-    """The plan's run on MuJoCo in C (module docstring); ``rec.cost`` gets its split."""
+    """The plan's run on MuJoCo in C (module docstring); ``rec.cost`` gets its split:
+    ``physics_s`` in ``mj_step``, ``plant_s`` that and the plant's C around it (torques,
+    pi, measurement, stops), ``controller_s`` the rest of ``total_s`` (the controllers'
+    C, the logs, the Python between chunks)."""
     plant = plan.plant
     assert isinstance(plant, MujocoPlant)
     funcs = plan.paper if plan.paper is not None else plan.models.lpsi
@@ -304,7 +307,6 @@ def run(plan: RunPlan, rec: Recording) -> Ending:
                 "plant_s": s.plant_s,
                 "physics_s": s.physics_s,
                 "controller_s": max(total - s.plant_s, 0.0),
-                "overhead_s": 0.0,
                 "total_s": total,
             }
     return ended
