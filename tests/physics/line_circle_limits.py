@@ -34,6 +34,14 @@ ROBOTS = [
     for mu in (1.0, 1.5)
 ]
 
+#: The default robot under other numerics: stiff contacts with the no-slip solver,
+#: MuJoCo's implicit integrator, four physics steps per controller period.
+NUMERICS = [
+    "contact_time = 0.004\nnoslip_iterations = 20\n",
+    'integrator = "implicitfast"\n',
+    "substeps = 4\n",
+]
+
 
 def _scenario(limit: tuple[float, float] | None = None, plant: str | None = None) -> Scenario:
     text = scenario_path("line-circle").read_text()
@@ -88,7 +96,7 @@ def main() -> None:
         f"mujoco: follower 2 asks up to |alpha| {np.abs(a['u'][late, 0, 0]).max():.0f} m/s^2, "
         f"|beta| {np.abs(a['u'][late, 0, 1]).max():.0f} rad/s^2 between 1 and 2.6 s"
     )
-    for robot in ROBOTS:
+    for robot in ROBOTS + NUMERICS:
         run = simulate(_scenario(plant=robot), "ra-smc", progress=False, backend="c")
         words = robot.strip().replace("\n", ", ")
         print(f"mujoco {words}: {_end(run, lc)}")
