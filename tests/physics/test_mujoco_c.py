@@ -76,3 +76,16 @@ def test_the_c_loop_with_the_motor_model_and_a_mixed_ll_team() -> None:
     _assert_same(*_both(_line_circle(0.5, options="motor = true\nsubsteps = 2")))
     mixed = parse_scenario(MIXED.replace("duration = 6.0", "duration = 0.5"), "<physics>")
     _assert_same(*_both(mixed))
+
+
+@pytest.mark.timeout(120)
+def test_the_papers_line_circle_on_mujoco_stops_in_its_transient() -> None:
+    """docs/physics.md: from §4.1's poses the default robot cannot follow the transient
+    the paper's gains ask for; followers 2 and 3 meet within the first three seconds,
+    the log and the MJCF kept up to there."""
+    scenario = _line_circle(20.0, poses=())
+    run = simulate(scenario, "ra-smc", progress=False, backend="c")
+    assert run.stop is not None and run.stop.reason == "contact: robots 2 and 3 touch"
+    assert 1.0 < run.stop.time < 3.0
+    assert run.log.n_samples == round(run.stop.time / scenario.controller_period)
+    assert run.mjcf is not None and "robot3_chassis" in run.mjcf
