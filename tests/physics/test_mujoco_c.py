@@ -5,6 +5,8 @@ MuJoCo, so every logged array is the same, bit for bit, and so is every stop."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -89,3 +91,25 @@ def test_the_papers_line_circle_on_mujoco_stops_in_its_transient() -> None:
     assert 1.0 < run.stop.time < 3.0
     assert run.log.n_samples == round(run.stop.time / scenario.controller_period)
     assert run.mjcf is not None and "robot3_chassis" in run.mjcf
+
+
+@pytest.mark.timeout(120)
+def test_the_plants_c_compiles_strictly(tmp_path: Path) -> None:
+    """The C loop's plant (templates/mujoco_plant.c.jinja, beside CasADi's C of the team
+    step and the measurement): ISO C99, no warnings."""
+    from runtime.ccode.compiler import find_compiler, run_compiler
+    from runtime.sim.plan import make_plan
+    from runtime.sim.plants.mujoco_c import extension, inputs_function
+
+    plan = make_plan(_line_circle(0.1), "ra-smc", backend="c")
+    ext = extension(plan.plant._measure.function, inputs_function(plan))  # type: ignore[union-attr]
+    for name, text in ext.files:
+        (tmp_path / name).write_text(text)
+    system = ext.flags[ext.flags.index("-isystem") + 1]
+    cc = find_compiler("gcc")
+    for unit in ("team_plant.c",):
+        run_compiler(
+            [cc, "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-fsyntax-only",
+             "-I", str(tmp_path), "-isystem", system, str(tmp_path / unit)],
+            f"{cc}: {unit}",
+        )  # fmt: skip

@@ -174,28 +174,21 @@ def _extension(measure: ca.Function, inputs: ca.Function) -> c_backend.Extension
         measure_w=int(measure.sz_w()),
         measure_iw=int(measure.sz_iw()),
     )
-    plant_c = _generated(inputs)
-    files = {
-        **{f"team_plant_inputs.{k.rsplit('.', 1)[1]}": v for k, v in plant_c.items()},
-        **_generated(measure),
-        "mujoco_plant.c": loop,
-    }
-    files["team_plant_inputs.c"] = files["team_plant_inputs.c"].replace(
-        f'#include "{INPUTS}.h"', '#include "team_plant_inputs.h"'
-    )
-    header = (
-        '#include "team_plant_inputs.h"\n'
+    if measure.sz_arg() > 3 or measure.sz_res() > 1:
+        raise RuntimeError("internal: the measurement needs more arguments than the C loop's")
+    files = {**_generated(inputs), **_generated(measure)}
+    files[f"{c_backend.PLANT}.c"] = loop  # in place of CasADi's team plant
+    files[f"{c_backend.PLANT}.h"] = (
+        f'#include "{INPUTS}.h"\n'
         "int team_plant_work(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz_iw, "
         "casadi_int *sz_w);\n"
         "int team_plant(const casadi_real **arg, casadi_real **res, casadi_int *iw, "
         "casadi_real *w, int mem);\n"
     )
-    files[f"{c_backend.PLANT}.h"] = header
-    files[f"{c_backend.PLANT}.c"] = "/* the team plant is mujoco_plant.c */\n"
     return c_backend.Extension(
         files=tuple(sorted(files.items())),
         flags=(
-            "-I",
+            "-isystem",  # MuJoCo's headers are not ISO C99 themselves
             str(here / "include"),
             "-L",
             str(here),
