@@ -150,8 +150,8 @@ def _check(plan: RunPlan) -> None:
     if plan.plant is not None and plan.backend not in outside:
         raise _refuse(
             sc,
-            f"a plant outside CasADi ({plan.plant_name!r}) runs on --backend "
-            f"{' or '.join(outside)}, not {plan.backend}",
+            f"a plant outside CasADi runs on --backend {' or '.join(outside)}, not "
+            f"{plan.backend} (plant {plan.plant_name!r})",
         )
     if plan.backend == "pil":
         if plan.paper is None:
