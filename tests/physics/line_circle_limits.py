@@ -15,8 +15,8 @@ REPO = Path(__file__).resolve().parents[2]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from runtime.scenario import Scenario, load_scenario, parse_scenario, scenario_path  # noqa: E402
-from runtime.simulate import Run, simulate  # noqa: E402
+from runtime.scenario.spec import Scenario, load_scenario, parse_scenario, scenario_path  # noqa: E402
+from runtime.sim.simulate import Run, simulate  # noqa: E402
 
 #: The cross-check's ideal robot (tests/physics/test_mujoco_plant.py): wheels that neither
 #: slip nor saturate, almost massless, small (they do not tip the robot).

@@ -12,8 +12,8 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-from runtime.scenario import Scenario, parse_scenario, scenario_path  # noqa: E402
-from runtime.simulate import Run, simulate  # noqa: E402
+from runtime.scenario.spec import Scenario, parse_scenario, scenario_path  # noqa: E402
+from runtime.sim.simulate import Run, simulate  # noqa: E402
 from tests.physics.test_mujoco_plant import MIXED  # noqa: E402
 
 #: line-circle at rest in its formation (the poses of the eq. 3 run at t = 10 s), with
@@ -95,7 +95,7 @@ def test_the_papers_line_circle_on_mujoco_stops_in_its_transient() -> None:
 
 @pytest.mark.timeout(120)
 def test_the_plants_c_compiles_strictly(tmp_path: Path) -> None:
-    """The C loop's plant (templates/mujoco_plant.c.jinja, beside CasADi's C of the team
+    """The C loop's plant (templates/csim/mujoco_plant.c.jinja, beside CasADi's C of the team
     step and the measurement): ISO C99, no warnings."""
     from runtime.ccode.compiler import find_compiler, run_compiler
     from runtime.sim.plan import make_plan

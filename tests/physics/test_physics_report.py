@@ -13,11 +13,11 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-from runtime.document import Block, Heading, Image, Paragraph, Table  # noqa: E402
-from runtime.physics_report import CONTROLLERS, physics_section  # noqa: E402
-from runtime.reproduce import ScenarioResult, run_scenario  # noqa: E402
-from runtime.scenario import load_scenario  # noqa: E402
-from runtime.simulate import simulate, with_overrides  # noqa: E402
+from runtime.base.markup import Block, Heading, Image, Paragraph, Table  # noqa: E402
+from runtime.report.physics import CONTROLLERS, physics_section  # noqa: E402
+from runtime.report.reproduce import ScenarioResult, run_scenario  # noqa: E402
+from runtime.scenario.spec import load_scenario  # noqa: E402
+from runtime.sim.simulate import simulate, with_overrides  # noqa: E402
 
 DURATION = 0.3
 

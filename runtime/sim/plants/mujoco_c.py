@@ -1,10 +1,10 @@
 """The team on MuJoCo in C: the C backend's loop with MuJoCo as its plant.
 
 ``formation simulate --plant mujoco --backend c`` runs the C backend's closed loop
-(:mod:`runtime.c_backend`: ``templates/csim_driver.c.jinja``, the generated ``fsmc_step``
-of every follower) with ``team_plant`` replaced by ``templates/mujoco_plant.c.jinja``:
+(:mod:`runtime.sim.csim`: ``templates/csim/driver.c.jinja``, the generated ``fsmc_step``
+of every follower) with ``team_plant`` replaced by ``templates/csim/mujoco_plant.c.jinja``:
 the leader's tracker, the ``[actuators]`` bounds and the true d of eq. (8) (CasADi's C of
-:func:`runtime.team.team_plant_function` without eq. 3's integration), then the wheel
+:func:`runtime.team.step.team_plant_function` without eq. 3's integration), then the wheel
 torques, pi and the substeps of ``mj_step`` over MuJoCo's C API on the Python plant's
 own ``mjModel`` and ``mjData`` (:class:`runtime.sim.plants.mujoco.MujocoPlant`, which
 builds, settles and resets the team), then the measured state (CasADi's C of the
@@ -13,7 +13,7 @@ plant's measurement) and the physics' stops.
 The operations are those of the Python loop (:mod:`runtime.sim.backends.python` over
 :meth:`MujocoPlant.step`) in its order, so the two give the same log: the same
 ``mj_step`` sequence on the same data, the C backend's controller (the Python backend's
-numbers bit for bit, :mod:`runtime.c_backend`) and the same arithmetic around MuJoCo
+numbers bit for bit, :mod:`runtime.sim.csim`) and the same arithmetic around MuJoCo
 (``tests/physics/test_mujoco_c.py`` compares them). MuJoCo's library and headers come
 with its wheel (``mujoco/libmujoco.so.*``, ``mujoco/include``); the library built here
 links the one the ``mujoco`` module has loaded.
@@ -31,14 +31,14 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from runtime import c_backend
-from runtime.outcome import Stop
+from runtime.sim import csim
 from runtime.sim.plan import RunPlan, plant_of
 from runtime.sim.plants.mujoco import CHECK_EVERY, MujocoPlant, import_mujoco
 from runtime.sim.recording import Ending, Recording
-from runtime.team import team_plant_function
+from runtime.team.step import team_plant_function
+from runtime.team.stops import Stop
 
-TEMPLATE = "mujoco_plant.c.jinja"
+TEMPLATE = "csim/mujoco_plant.c.jinja"
 #: The C name of the team step without eq. 3's integration in the library.
 INPUTS = "team_inputs"
 MEASURE = "measured_state"
@@ -51,7 +51,7 @@ _INT = ctypes.POINTER(ctypes.c_int)
 
 
 class PlantStruct(ctypes.Structure):
-    """``fmj_plant`` of ``templates/mujoco_plant.c.jinja``."""
+    """``fmj_plant`` of ``templates/csim/mujoco_plant.c.jinja``."""
 
     _fields_ = [
         ("m", ctypes.c_void_p),
@@ -117,7 +117,7 @@ def _mujoco_library() -> Path:
 
 
 def inputs_function(plan: RunPlan) -> ca.Function:
-    """:func:`runtime.team.team_plant_function` of the plan without eq. 3's integration,
+    """:func:`runtime.team.step.team_plant_function` of the plan without eq. 3's integration,
     named :data:`INPUTS` (shared by the runs of one team, as :func:`plant_of`)."""
     if plan.paper is not None:
         inner = plant_of(plan.scenario, plan.paper, integrate=False)
@@ -144,10 +144,10 @@ def _generated(fn: ca.Function) -> dict[str, str]:
         return {f"{name}.{e}": (Path(tmp) / f"{name}.{e}").read_text() for e in ("c", "h")}
 
 
-_extensions: dict[tuple[int, int], tuple[ca.Function, ca.Function, c_backend.Extension]] = {}
+_extensions: dict[tuple[int, int], tuple[ca.Function, ca.Function, csim.Extension]] = {}
 
 
-def extension(measure: ca.Function, inputs: ca.Function) -> c_backend.Extension:
+def extension(measure: ca.Function, inputs: ca.Function) -> csim.Extension:
     """The MuJoCo plant's part of a C backend library (module docstring), built once per
     process for the same Functions (a campaign's draws share them)."""
     hit = _extensions.get((id(measure), id(inputs)))
@@ -160,7 +160,7 @@ def extension(measure: ca.Function, inputs: ca.Function) -> c_backend.Extension:
     return ext
 
 
-def _extension(measure: ca.Function, inputs: ca.Function) -> c_backend.Extension:
+def _extension(measure: ca.Function, inputs: ca.Function) -> csim.Extension:
     from runtime.base.banner import banner, template_label
     from runtime.base.templating import render
 
@@ -177,15 +177,15 @@ def _extension(measure: ca.Function, inputs: ca.Function) -> c_backend.Extension
     if measure.sz_arg() > 3 or measure.sz_res() > 1:
         raise RuntimeError("internal: the measurement needs more arguments than the C loop's")
     files = {**_generated(inputs), **_generated(measure)}
-    files[f"{c_backend.PLANT}.c"] = loop  # in place of CasADi's team plant
-    files[f"{c_backend.PLANT}.h"] = (
+    files[f"{csim.PLANT}.c"] = loop  # in place of CasADi's team plant
+    files[f"{csim.PLANT}.h"] = (
         f'#include "{INPUTS}.h"\n'
         "int team_plant_work(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz_iw, "
         "casadi_int *sz_w);\n"
         "int team_plant(const casadi_real **arg, casadi_real **res, casadi_int *iw, "
         "casadi_real *w, int mem);\n"
     )
-    return c_backend.Extension(
+    return csim.Extension(
         files=tuple(sorted(files.items())),
         flags=(
             "-isystem",  # MuJoCo's headers are not ISO C99 themselves
@@ -270,7 +270,7 @@ def run(plan: RunPlan, rec: Recording) -> Ending:
     funcs = plan.paper if plan.paper is not None else plan.models.lpsi
     inputs = inputs_function(plan)
     ext = extension(plant._measure.function, inputs)
-    lib = c_backend.library(plan.scenario, funcs, inputs, plan.models.ll, ext)
+    lib = csim.library(plan.scenario, funcs, inputs, plan.models.ll, ext)
     attach = lib.formation_mujoco_attach
     attach.restype = ctypes.c_longlong
     attach.argtypes = [ctypes.c_void_p]
@@ -292,7 +292,7 @@ def run(plan: RunPlan, rec: Recording) -> Ending:
             return Ending(n, stop=Stop(_reason(plant, s), n * plan.period, None))
 
         try:
-            ended = c_backend.run(plan, rec, lib=lib, plant_stop=physics_stop)
+            ended = csim.run(plan, rec, lib=lib, plant_stop=physics_stop)
         finally:
             attach(None)
             total = time.perf_counter() - start
