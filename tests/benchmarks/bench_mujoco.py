@@ -17,10 +17,13 @@
    beforehand), the run's own time.
 5. ``campaign``: draws of a campaign's worker (``runtime.campaign.worker.run_draw``, each
    its own Delta of eq. 30) of that 20 s run on MuJoCo in C, one after another in this
-   process: runs per second on one core.
+   process: runs per second of wall time on one core, and per second of the process's
+   CPU time (what the load of other processes does not inflate).
 
 Every timing but the Python loop's is the least of :data:`REPEATS` (the campaign's rate
-the best of as many rounds): the load of a shared machine only adds time.
+the best of as many rounds): the load of a shared machine only adds time. Beside the wall
+times, the process's CPU times (``cpu_s``, ``cpu_ratio``): what a loaded machine inflates
+least (a run is one thread). The targets' ``met`` are on the wall times.
 
 Targets of the issue: the whole run at most 1.3 x the constant-control stepping, at most
 10 x the eq. (3) C run, and campaigns at 1 run/s/core or more on 20 s runs.
@@ -64,12 +67,13 @@ REPEATS = 3
 
 
 def _closed_loop(scenario: object, backend: str) -> tuple[float, dict]:
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     run = simulate(scenario, "ra-smc", progress=False, plant="mujoco", backend=backend)
-    whole = time.perf_counter() - start
+    whole, cpu = time.perf_counter() - start, time.process_time() - cpu
     e = run.log.l[run.log.n_samples // 2 :] - scenario.desired()[:, 0]  # type: ignore[attr-defined]
     return whole, {
         "wall_s": whole,
+        "cpu_s": cpu,
         **(run.cost or {}),
         "completed": run.completed,
         "rms_l_second_half": np.sqrt(np.mean(e**2, axis=0)).tolist(),
@@ -79,17 +83,19 @@ def _closed_loop(scenario: object, backend: str) -> tuple[float, dict]:
 def _campaign(text: str) -> dict:
     from runtime.campaign.worker import Task, run_draw
 
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     rows = []
     for k in range(DRAWS):
         task = Task(0, k, 1000 + k, text, f"g0-d{k}.toml", "c", (("ra-smc", f"k{k}"),), "mujoco")
         rows += run_draw(task)
-    seconds = time.perf_counter() - start
+    seconds, cpu_seconds = time.perf_counter() - start, time.process_time() - cpu
     return {
         "runs": len(rows),
         "completed": sum(bool(r["completed"]) for r in rows),
         "seconds": seconds,
         "runs_per_s_per_core": len(rows) / seconds,
+        "cpu_seconds": cpu_seconds,
+        "runs_per_cpu_s": len(rows) / cpu_seconds,
     }
 
 
@@ -103,14 +109,15 @@ def main() -> dict:
     plant = mujoco_team(scenario, run.delta)
     n = int(round(DURATION / scenario.controller_period))
     m, d, mj = plant.model, plant.data, plant.mj
-    python_loop = one_call = math.inf
+    python_loop = one_call = python_loop_cpu = math.inf
     for _ in range(REPEATS):
         plant.reset(initial_state(scenario))
         d.ctrl[:] = 0.01
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(n):
             mj.mj_step(m, d, plant.substeps)
         python_loop = min(python_loop, time.perf_counter() - t0)
+        python_loop_cpu = min(python_loop_cpu, time.process_time() - c0)
         plant.reset(initial_state(scenario))
         d.ctrl[:] = 0.01
         t0 = time.perf_counter()
@@ -119,9 +126,11 @@ def main() -> dict:
 
     lc = load_scenario("line-circle")
     simulate(lc, "ra-smc", progress=False, backend="c")  # the library, built or loaded
-    model_c = min(
-        simulate(lc, "ra-smc", progress=False, backend="c").seconds for _ in range(REPEATS)
-    )
+    model_c = model_c_cpu = math.inf
+    for _ in range(REPEATS):
+        c0 = time.process_time()
+        model_c = min(model_c, simulate(lc, "ra-smc", progress=False, backend="c").seconds)
+        model_c_cpu = min(model_c_cpu, time.process_time() - c0)
     campaign = max(
         (_campaign(steady_line_circle()) for _ in range(REPEATS)),
         key=lambda c: c["runs_per_s_per_core"],
@@ -129,18 +138,24 @@ def main() -> dict:
     return {
         "closed_loop": closed,
         "closed_loop_python": closed_python,
-        "constant_controls": {"python_loop_s": python_loop, "one_call_s": one_call},
-        "model_c": {"run_s": model_c},
+        "constant_controls": {
+            "python_loop_s": python_loop,
+            "one_call_s": one_call,
+            "python_loop_cpu_s": python_loop_cpu,
+        },
+        "model_c": {"run_s": model_c, "cpu_s": model_c_cpu},
         "campaign": campaign,
         "targets": {
             "whole_vs_constant_controls": {
                 "ratio": whole / python_loop,
                 "ratio_to_one_call": whole / one_call,
+                "cpu_ratio": closed["cpu_s"] / python_loop_cpu,
                 "target": 1.3,
                 "met": whole <= 1.3 * python_loop,
             },
             "whole_vs_model_c": {
                 "ratio": whole / model_c,
+                "cpu_ratio": closed["cpu_s"] / model_c_cpu,
                 "target": 10.0,
                 "met": whole <= 10.0 * model_c,
             },
