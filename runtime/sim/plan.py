@@ -26,16 +26,19 @@ from runtime.model.functions import ModelFunctions
 from runtime.model.loader import load_model
 from runtime.scenario.disturbances import DeltaSpec
 from runtime.scenario.spec import Scenario
+from runtime.sim.channels import vm_channels
 from runtime.sim.plants import Plant
 from runtime.sim.registry import names
 from runtime.sim.resources import MAX_SUBSTEPS, check_resources, n_periods_of
 from runtime.team.layout import TeamLayout, robot_parameters, team_layout
+from runtime.team.log import LOG_NAMES
 from runtime.team.step import (
     TeamModels,
     load_team_models,
     team_models,
     team_plant_function,
     team_step_function,
+    true_d_function,
 )
 
 #: Controller periods the Python backend unrolls into one CasADi call.
@@ -43,9 +46,11 @@ DEFAULT_CHUNK = 100
 #: Team plants built in this process (:func:`plant_of`), at most :data:`PLANTS_KEPT`.
 _plants: dict[tuple, ca.Function] = {}
 PLANTS_KEPT = 16
+#: The log's d of the teams run in this process (:meth:`RunPlan.true_d`), as many.
+_true_d: dict[tuple, ca.Function] = {}
 
 
-def plant_of(scenario: Scenario, funcs: ModelFunctions) -> ca.Function:
+def plant_of(scenario: Scenario, funcs: ModelFunctions, integrate: bool = True) -> ca.Function:
     """:func:`runtime.team.step.team_plant_function` of ``scenario``, built once per process for
     each model, team layout, timing and leader reference: the draws of a campaign share
     one plant (and the C backend's cache key of it). ``funcs`` is a key by identity (its
@@ -59,11 +64,12 @@ def plant_of(scenario: Scenario, funcs: ModelFunctions) -> ca.Function:
         scenario.controller_every,
         scenario.leader.reference,
         scenario.leader_controller,
+        integrate,
     )
     if key not in _plants:
         if len(_plants) >= PLANTS_KEPT:
             _plants.pop(next(iter(_plants)))
-        _plants[key] = team_plant_function(scenario, funcs)
+        _plants[key] = team_plant_function(scenario, funcs, integrate)
     return _plants[key]
 
 
@@ -127,15 +133,35 @@ class RunPlan:
                 self._built["plant"] = team_plant_function(self.scenario, self.models)
         return self._built["plant"]
 
-    def step(self, integrate: bool = True) -> ca.Function:
-        """The team's controller-period step (:func:`runtime.team.step.team_step_function`), built
-        once per plan; ``integrate=False`` leaves the plant of eq. 3 out (``X_next = X``: a
-        plant outside CasADi steps the team)."""
-        if integrate not in self._built:
+    @property
+    def channels(self) -> tuple[str, ...]:
+        """The log channels the Python backend's step computes in the VM
+        (:func:`runtime.sim.channels.vm_channels`: the others are derived from them)."""
+        limited = bool(np.isfinite(self.robot_parameters[7:9]).any())
+        return vm_channels(self.layout, limited)
+
+    def true_d(self) -> ca.Function:
+        """The log's ``d`` of one period (:func:`runtime.team.step.true_d_function`), built once
+        per process for each model and team layout (every controller of a comparison, every
+        draw of a campaign: it depends on neither)."""
+        models = self.models if self.paper is None else self.paper
+        key = (models, self.layout)
+        if key not in _true_d:
+            if len(_true_d) >= PLANTS_KEPT:
+                _true_d.pop(next(iter(_true_d)))
+            _true_d[key] = true_d_function(self.scenario, models)
+        return _true_d[key]
+
+    def step(self, integrate: bool = True, channels: tuple[str, ...] = LOG_NAMES) -> ca.Function:
+        """The team's controller-period step (:func:`runtime.team.step.team_step_function`) with
+        the log ``channels``, built once per plan; ``integrate=False`` leaves the plant of
+        eq. 3 out (``X_next = X``: a plant outside CasADi steps the team)."""
+        key = (integrate, channels)
+        if key not in self._built:
             sc, cfg = self.scenario, self.controller
             models = self.models if self.paper is None else self.paper
-            self._built[integrate] = team_step_function(sc, cfg, models, integrate)
-        return self._built[integrate]
+            self._built[key] = team_step_function(sc, cfg, models, integrate, channels)
+        return self._built[key]
 
 
 def _refuse(scenario: Scenario, why: str) -> FormationError:
@@ -145,11 +171,12 @@ def _refuse(scenario: Scenario, why: str) -> FormationError:
 def _check(plan: RunPlan) -> None:
     """The combinations no backend runs, each refused in one line saying why."""
     sc, lay = plan.scenario, plan.layout
-    if plan.plant is not None and plan.backend != "python":
+    outside = _PLANT_BACKENDS.get(plan.plant_name, ("python",))
+    if plan.plant is not None and plan.backend not in outside:
         raise _refuse(
             sc,
-            f"a plant outside CasADi runs on --backend python, not {plan.backend} (plant "
-            f"{plan.plant_name!r})",
+            f"a plant outside CasADi runs on --backend {' or '.join(outside)}, not "
+            f"{plan.backend} (plant {plan.plant_name!r})",
         )
     if plan.backend == "pil":
         if plan.paper is None:
@@ -237,6 +264,9 @@ def make_plan(
 #: The plants a run names (``plant`` of a scenario, ``--plant``): eq. 1 or 3 in CasADi, or
 #: the team on MuJoCo (:mod:`runtime.sim.plants.mujoco`).
 PLANT_NAMES = ("model", "mujoco")
+#: The backends that close the loop over a plant outside CasADi: the Python loop, and for
+#: MuJoCo also the C backend's (:mod:`runtime.sim.plants.mujoco_c`).
+_PLANT_BACKENDS = {"mujoco": ("python", "c")}
 
 
 def plant_named(
@@ -249,16 +279,18 @@ def plant_named(
         raise FormationError(f"unknown plant {name!r} (choose from {', '.join(PLANT_NAMES)})")
     if name == "model":
         return None
-    if backend != "python":
+    if backend not in _PLANT_BACKENDS[name]:
         raise _refuse(
             scenario,
-            f"plant {name!r}: a plant outside CasADi runs on --backend python, not {backend}",
+            f"plant {name!r} runs on --backend {' or '.join(_PLANT_BACKENDS[name])}, not {backend}",
         )
     if order != 2:
         raise _refuse(
             scenario,
             f"plant {name!r} drives the wheels with the torques of u = [alpha, beta] (eq. 3, "
-            f"§2); model {scenario.model!r} is of order 1 (u = [v, w]): use a second-order model",
+            f"§2); model {scenario.model!r} is of order 1 (u = [v, w], velocities a wheel-speed "
+            "servo would have to track, its gains not the controller setting the result): "
+            "use a second-order model",
         )
     from runtime.sim.plants.mujoco import mujoco_team  # imports MuJoCo
 

@@ -37,7 +37,7 @@ import casadi as ca
 import numpy as np
 
 from runtime.base.errors import FormationError
-from runtime.control.law import follower_step_function
+from runtime.control.law import group_step_function
 from runtime.control.leader import (
     leader_control_function,
     leader_velocity_function,
@@ -56,7 +56,7 @@ from runtime.team.layout import (
     STATE,
     TeamLayout,
     team_layout,
-    theta_norm_function,
+    theta_norms,
 )
 from runtime.team.log import LOG_NAMES
 from runtime.team.plant import disturbance_mx, rk4, team_rk4_function
@@ -181,7 +181,12 @@ def _references(scenario: Scenario, scheme: str, fs: list[int]) -> list[list[int
 
 
 def _reorder(parts: dict[str, ca.MX], groups: dict[str, list[int]], F: int, w: int) -> ca.MX:
-    """Columns (``w`` per follower) of each group's output put back in follower order."""
+    """Columns (``w`` per follower) of each group's output put back in follower order (one
+    group of every follower in order: its output as it is)."""
+    if len(groups) == 1:
+        ((scheme, fs),) = groups.items()
+        if fs == list(range(F)):
+            return parts[scheme]
     cols: dict[int, ca.MX] = {}
     for scheme, fs in groups.items():
         for n, f in enumerate(fs):
@@ -191,6 +196,11 @@ def _reorder(parts: dict[str, ca.MX], groups: dict[str, list[int]], F: int, w: i
 
 def _theta_cols(fs: list[int]) -> list[int]:
     return [c for f in fs for c in (2 * f, 2 * f + 1)]
+
+
+def _columns(block: ca.MX, cols: list[int]) -> ca.MX:
+    """Columns ``cols`` of ``block``: the block itself when they are all of them in order."""
+    return block if cols == list(range(block.shape[1])) else block[:, cols]
 
 
 def _per_follower(block: ca.MX, refs: list[list[int]], n: int) -> ca.MX:
@@ -214,8 +224,49 @@ def team_models(models: TeamModels | ModelFunctions) -> TeamModels:
     return TeamModels(lpsi, None)
 
 
+def _true_d(
+    scenario: Scenario, models: TeamModels, t: ca.MX, X: ca.MX, U: ca.MX, P: ca.MX, r: ca.MX
+) -> ca.MX:
+    """The true ``d`` of eq. (8) of every follower (``2 x F``, follower order) from its own
+    model: the generated ``uncertainty_d`` with the true Delta and ``pi(t)`` (eq. 30, 31),
+    the robots' states ``X`` and the inputs ``U`` the plant applies."""
+    q, dq = X[0:3, :], X[3:6, :]
+    Delta, amp, omega, phase = P[0:2, :], P[2:5, :], P[5, :], P[6, :]
+    pi_t = disturbance_mx(t, amp, omega, phase)
+    groups = _groups(scenario)
+    d_parts: dict[str, ca.MX] = {}
+    for scheme, fs in groups.items():
+        funcs = models.of(scheme)
+        refs = _references(scenario, scheme, fs)
+        ks = [f + 1 for f in fs]
+        args: list = []
+        for idx in refs:
+            args += [q[:, idx], dq[:, idx]] if models.order == 2 else [q[:, idx]]
+        args += [q[:, ks], dq[:, ks]] if models.order == 2 else [q[:, ks]]
+        for block in (U, Delta, pi_t):
+            args += [block[:, idx] for idx in refs] + [block[:, ks]]
+        d_parts[scheme] = funcs.uncertainty_d.map(len(fs))(*args, r)
+    return _reorder(d_parts, groups, len(scenario.followers), 1)
+
+
+def true_d_function(scenario: Scenario, models: TeamModels | ModelFunctions) -> ca.Function:
+    """``true_d(t, X[6 x N], U[2 x N], P, r) -> d[2F]``: the log's ``d`` of one period
+    (:func:`team_plant_function`'s, the same operations expanded the same way: the same
+    bits), for the periods a run logs."""
+    models = team_models(models)
+    N = len(scenario.robot_ids)
+    t, X, U = ca.MX.sym("t"), ca.MX.sym("X", 6, N), ca.MX.sym("U", 2, N)
+    P, r = ca.MX.sym("P", len(ROBOT_ROWS), N), ca.MX.sym("r")
+    d = ca.densify(ca.vec(_true_d(scenario, models, t, X, U, P, r)))
+    fn = ca.Function("true_d", [t, X, U, P, r], [d], ["t", "X", "U", "P", "r"], ["d"])
+    return fn.expand() if N <= EXPAND_ROBOTS else fn
+
+
 def team_plant_function(
-    scenario: Scenario, models: TeamModels | ModelFunctions, integrate: bool = True
+    scenario: Scenario,
+    models: TeamModels | ModelFunctions,
+    integrate: bool = True,
+    with_d: bool = True,
 ) -> ca.Function:
     """Everything of a period but the followers' controllers:
     ``team_plant(t, X[6 x N], ref[3], u_f[2 x F], P[9 x N], r) -> X_next, ref_next,
@@ -231,7 +282,9 @@ def team_plant_function(
     (:data:`runtime.team.layout.ROBOT_ROWS`). A team of at most :data:`EXPAND_ROBOTS` robots gets
     its SX expansion: the same operations as straight-line code, evaluated by both
     backends (its C runs a 20 s line-circle ~10 % faster); a larger team keeps the MX
-    Function, whose mapped calls keep the C of 1000 robots small."""
+    Function, whose mapped calls keep the C of 1000 robots small. ``with_d=False`` leaves
+    ``d`` out (zeros): the Python backend computes it for the logged periods only
+    (:func:`true_d_function`)."""
     models = team_models(models)
     lay = team_layout(scenario)
     N, F = lay.n_robots, lay.n_followers
@@ -253,21 +306,7 @@ def team_plant_function(
     U = ca.fmin(ca.fmax(U_cmd, -limit), limit)
     clipped = ca.fabs(U_cmd) > limit
     at_limit = ca.logic_or(clipped[0, :], clipped[1, :])
-    pi_t = disturbance_mx(t, amp, omega, phase)
-    groups = _groups(scenario)
-    d_parts: dict[str, ca.MX] = {}
-    for scheme, fs in groups.items():
-        funcs = models.of(scheme)
-        refs = _references(scenario, scheme, fs)
-        ks = [f + 1 for f in fs]
-        args: list = []
-        for idx in refs:
-            args += [q[:, idx], dq[:, idx]] if models.order == 2 else [q[:, idx]]
-        args += [q[:, ks], dq[:, ks]] if models.order == 2 else [q[:, ks]]
-        for block in (U, Delta, pi_t):
-            args += [block[:, idx] for idx in refs] + [block[:, ks]]
-        d_parts[scheme] = funcs.uncertainty_d.map(len(fs))(*args, r)
-    d = _reorder(d_parts, groups, F, 1)
+    d = _true_d(scenario, models, t, X, U, P, r) if with_d else ca.MX.zeros(2, F)
     x_next = X if plant is None else plant(t, X, U, Delta, amp, omega, phase)
     outputs = [
         ca.densify(o) for o in (x_next, ref_step(t, ref), u_lead, ca.vec(d), U, ca.vec(at_limit))
@@ -313,6 +352,7 @@ def team_step_function(
     cfg: ControllerConfig,
     models: TeamModels | ModelFunctions,
     integrate: bool = True,
+    channels: tuple[str, ...] = LOG_NAMES,
 ) -> ca.Function:
     """``team_step(t, X, ref, Theta, U_prev, V, H, P, x_d, r, e, arrive) -> X_next,
     ref_next, Theta_next, U_prev_next, V_next, H_next, logs`` of any team (module
@@ -338,7 +378,9 @@ def team_step_function(
     ``l_seen, psi_seen [F]``, ``x_seen [6F]`` (own state), ``leader_seen [8F]`` (the
     message held from the first reference robot), and ``u_plant [2N]``, ``at_limit [N]``)
     are columns, follower-major (entry ``2f + j`` is component ``j`` of follower ``f``),
-    taken at the start of the period."""
+    taken at the start of the period. ``channels`` (a subsequence of
+    :data:`runtime.team.log.LOG_NAMES`) are the logs it outputs, in that order: the Python
+    backend's step leaves out those :mod:`runtime.sim.channels` derives."""
     models = team_models(models)
     lay = team_layout(scenario)
     N, F, M, D = lay.n_robots, lay.n_followers, lay.n_rules, lay.history
@@ -361,18 +403,24 @@ def team_step_function(
     for scheme, fs in groups.items():
         fcfg = scenario.fuzzy if scheme == "l-psi" else scenario.fuzzy_ll
         funcs = models.of(scheme)
-        try:
-            ctrl = follower_step_function(funcs, T, cfg, fcfg)
-        except ValueError as exc:
-            raise FormationError(f"scenario {scenario.name!r}: {exc}") from None
         cols = _view_columns(lay, fs, scheme)
         n = len(fs)
         ks = [f + 1 for f in fs]
-        res = ctrl.map(n)(
-            _per_follower(V_next[0:3, :], cols, n), _per_follower(V_next[3:6, :], cols, n),
-            own[0:3, fs], own[3:6, fs], x_d[:, fs], Theta[:, _theta_cols(fs)], r,
+        try:
+            ctrl = group_step_function(funcs, T, cfg, fcfg, n)
+        except ValueError as exc:
+            raise FormationError(f"scenario {scenario.name!r}: {exc}") from None
+        group_args = [
+            _per_follower(V_next[0:3, :], cols, n),
+            _per_follower(V_next[3:6, :], cols, n),
+            own[0:3, fs],
+            own[3:6, fs],
+            x_d[:, fs],
+            _columns(Theta, _theta_cols(fs)),
+            ca.repmat(r, 1, n),
             _per_follower(V_next[6:8, :], cols, n),
-        )  # fmt: skip
+        ]
+        res = ctrl.call(group_args, True, False)  # inlined: no copy of Theta into a call
         outs[scheme] = dict(zip(["u", "s", "d_hat", "Theta_next", "x"], res, strict=True))
         if lay.views_differ:
             refs = _references(scenario, scheme, fs)
@@ -388,22 +436,24 @@ def team_step_function(
     x_rel = _reorder(pick["x"], groups, F, 1)
     x_true = _reorder(true_rel, groups, F, 1) if lay.views_differ else x_rel
     theta_next = _reorder({k: o["Theta_next"] for k, o in outs.items()}, groups, F, 2)
-    plant = team_plant_function(scenario, models, integrate)
+    plant = team_plant_function(scenario, models, integrate, "d" in channels)
     x_next, ref_next, u_lead, d, U, at_limit = plant(t, X, ref, u_f, P, r)
-    theta_norm = theta_norm_function(M).map(2 * F)(theta_next)
-    outputs = [
-        ca.densify(o)
-        for o in (
-            x_next, ref_next, theta_next, U, V_next, H_next,
-            x_true[0, :].T, x_true[1, :].T, ca.vec(s), ca.vec(u_f), d, ca.vec(d_hat),
-            ca.vec(theta_norm), u_lead, ca.vec(X),
-            x_rel[0, :].T, x_rel[1, :].T, ca.vec(own), ca.vec(V_next[:, :F]), ca.vec(U),
-            at_limit,
-        )
-    ]  # fmt: skip
+    logs = {
+        "l": x_true[0, :].T, "psi": x_true[1, :].T, "s": ca.vec(s), "u": ca.vec(u_f), "d": d,
+        "d_hat": ca.vec(d_hat), "u_leader": u_lead, "X_log": ca.vec(X),
+        "l_seen": x_rel[0, :].T, "psi_seen": x_rel[1, :].T, "x_seen": ca.vec(own),
+        "leader_seen": ca.vec(V_next[:, :F]), "u_plant": ca.vec(U), "at_limit": at_limit,
+    }  # fmt: skip
+    if "theta_norm" in channels:
+        logs["theta_norm"] = ca.vec(theta_norms(theta_next))
+    unknown = [n for n in channels if n not in LOG_NAMES]
+    if unknown or list(channels) != [n for n in LOG_NAMES if n in channels]:
+        raise ValueError(f"channels {channels} are not in the order of {LOG_NAMES}")
+    state_next = (x_next, ref_next, theta_next, U, V_next, H_next)
+    outputs = [ca.densify(o) for o in (*state_next, *(logs[n] for n in channels))]
     inputs = [t, X, ref, Theta, U_prev, V, H, P, x_d, r, e, arrive]
     names_in = ["t", *STATE, *CONSTANTS, *PER_PERIOD]
-    names_out = [f"{n}_next" for n in STATE] + list(LOG_NAMES)
+    names_out = [f"{n}_next" for n in STATE] + list(channels)
     return ca.Function("team_step", inputs, outputs, names_in, names_out)
 
 
