@@ -272,22 +272,24 @@ def _options(raw: str, where: str) -> tuple[float, bool, float | None, bool]:
 def blocks_of(path: Path) -> list[Block]:
     """The docs-check blocks of the Markdown file ``path``."""
     text = path.read_text(encoding="utf-8")
+    # markers inside code blocks are examples of the form, not blocks
+    search = _INDENTED.sub(_blank, _FENCE.sub(_blank, text))
     out: list[Block] = []
     pos = 0
     while True:
-        m = _OPEN.search(text, pos)
+        m = _OPEN.search(search, pos)
         if m is None:
-            stray = _CLOSE.search(text, pos)
+            stray = _CLOSE.search(search, pos)
             if stray is not None:
                 line = text.count("\n", 0, stray.start()) + 1
                 raise BlockError(f"{path}:{line}: a closing docs-check marker without an opening")
             return out
         line = text.count("\n", 0, m.start()) + 1
         where = f"{path}:{line}"
-        end = _CLOSE.search(text, m.end())
+        end = _CLOSE.search(search, m.end())
         if end is None:
             raise BlockError(f"{where}: no closing <!-- /docs-check --> after this block")
-        inner = _OPEN.search(text, m.end(), end.start())
+        inner = _OPEN.search(search, m.end(), end.start())
         if inner is not None:
             raise BlockError(f"{where}: a block opens inside it, before its closing marker")
         command = m.group("cmd").strip()

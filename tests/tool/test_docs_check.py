@@ -148,3 +148,12 @@ def test_no_doc_holds_more_numbers_outside_blocks_than_its_allowance() -> None:
     problems, _ = stray_problems(markdown_files(list(docs_check.DEFAULT_FILES)))
     assert problems == []
     assert all(count > 0 for count in PENDING.values())
+
+
+def test_a_marker_inside_a_code_block_is_an_example_not_a_block(tmp_path) -> None:
+    doc = tmp_path / "rule.md"
+    doc.write_text(
+        "The form:\n\n    <!-- docs-check [tol=REL]: CMD -->\n    ...\n\n"
+        "```\n<!-- /docs-check -->\n```\n"
+    )
+    assert blocks_of(doc) == []
