@@ -32,10 +32,11 @@ the messages ``[count][F]`` (:mod:`runtime.imperfections`; NULL when unused).
 
 Two schemes in one library. A team with l-l followers (``leader = [i, j]``,
 :mod:`runtime.team`) gets a second controller: ``fsmc_controller.{h,c}`` rendered for
-its l-l model into ``ll/``, compiled as its own translation unit ``csim_ll.c``
-(``templates/csim_ll.c.jinja``), which renames the controller's external functions
-``fsim_ll_fsmc_*`` and gives the loop ``fsim_ll_init`` and ``fsim_ll_step`` on double
-arrays; its types and static functions never meet the l-psi controller's.
+its l-l model into ``ll/``, compiled as its own translation unit ``csim_ll.c`` (the
+loop's template ``templates/csim_driver.c.jinja`` rendered for its unit ``"ll"``), which
+renames the controller's external functions ``fsim_ll_fsmc_*`` and gives the loop
+``fsim_ll_init`` and ``fsim_ll_step`` on double arrays; its types and static functions
+never meet the l-psi controller's.
 
 The library is compiled on first use and called through
 :mod:`ctypes` in chunks of periods of about :data:`CHUNK_SECONDS` each on one context
@@ -134,8 +135,6 @@ GENERATOR_SOURCES = (
     "templates/fsmc_controller.c.jinja",
     "templates/fsmc_controller.h.jinja",
     "templates/csim_driver.c.jinja",
-    "templates/csim_ll.c.jinja",
-    "templates/csim_theta_norm.c.jinja",
 )
 #: ``-ffp-contract=off`` and, on x86-64, ``-mno-fma``: CasADi's virtual machine never fuses a
 #: multiply and an add, and GCC 12's SLP vectoriser forms ``vfmaddsub`` from straight-line
@@ -266,23 +265,17 @@ def sources(
 ) -> dict[str, str]:
     """``{file name: text}`` of the library: controller, model C, plant C, loop; with ``ll``
     (a team with l-l followers) the l-l controller too, in ``ll/`` with its own header, behind
-    ``csim_ll.c`` (``templates/csim_ll.c.jinja``: its own translation unit, its external
-    functions renamed ``fsim_ll_fsmc_*``)."""
+    ``csim_ll.c`` (the loop's template for its unit ``"ll"``: a translation unit of its
+    own, its external functions renamed ``fsim_ll_fsmc_*``)."""
     from runtime.base.banner import banner, template_label
     from runtime.base.templating import render
-    from runtime.control.law import nominal_d_of
     from runtime.fsmc.defaults import controller_defaults
-    from runtime.fsmc.model import ControllerModel
+    from runtime.fsmc.model import controller_model
     from runtime.fsmc.render import controller_files
-    from runtime.sliding_mode import nominal_d_function
 
     command = "formation simulate --backend c"
-    if isinstance(funcs, SchemeFunctions) and funcs.order == 1:  # runtime/team.py
-        nominal = nominal_d_of(funcs)
-    else:
-        nominal = nominal_d_function(funcs.uncertainty_d)
     files = controller_files(
-        ControllerModel(funcs.name, funcs.relative_state, funcs.G_inv, nominal),
+        controller_model(funcs),
         controller_defaults(canonical_scenario(scenario)),
         "double",
         command=command,
@@ -293,27 +286,25 @@ def sources(
         gen.generate(str(Path(tmp)) + os.sep)
         for ext in ("c", "h"):
             files[f"{PLANT}.{ext}"] = (Path(tmp) / f"{PLANT}.{ext}").read_text(encoding="utf-8")
+    template = "csim_driver.c.jinja"
     if ll is not None:
         ll_scenario = canonical_scenario(dataclasses.replace(scenario, fuzzy=scenario.fuzzy_ll))
         ll_files = controller_files(
-            ControllerModel(ll.name, ll.relative_state, ll.G_inv, nominal_d_of(ll)),
-            controller_defaults(ll_scenario),
-            "double",
-            command=command,
+            controller_model(ll), controller_defaults(ll_scenario), "double", command=command
         )
         files |= {f"ll/{name}": text for name, text in ll_files.items()}
-        wrapper = "csim_ll.c.jinja"
         files["csim_ll.c"] = render(
-            wrapper,
-            banner=banner("c", f"model {ll.name!r}", template_label(wrapper)),
+            template,
+            banner=banner("c", f"model {ll.name!r}, unit ll", template_label(template)),
+            unit="ll",
             model=ll.name,
             norm_lanes=NORM_LANES,
         )
-    template = "csim_driver.c.jinja"
     text = json.dumps(layout_of(scenario, funcs.name, ll.name if ll else None), sort_keys=True)
     files["csim_driver.c"] = render(
         template,
         banner=banner("c", f"model {funcs.name!r}", template_label(template)),
+        unit="loop",
         plant_header=f"{PLANT}.h",
         sim_codes=SIM_CODES,
         robot_rows=len(ROBOT_ROWS),

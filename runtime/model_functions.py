@@ -84,6 +84,17 @@ class SchemeFunctions:
         return 1 if self.scheme == "l-psi" else 2
 
 
+def as_scheme_functions(funcs: ModelFunctions | SchemeFunctions) -> SchemeFunctions:
+    """``funcs`` as :class:`SchemeFunctions` (an l-psi model of order 2 given as its
+    :class:`ModelFunctions` view: the same Functions)."""
+    if isinstance(funcs, SchemeFunctions):
+        return funcs
+    f = funcs
+    return SchemeFunctions(
+        f.name, "l-psi", 2, f.relative_state, f.G_inv, f.uncertainty_d, f.robot_dynamics
+    )
+
+
 def _load(folder: Path, model: str, name: str) -> ca.Function:
     path = folder / f"{name}.casadi"
     if not path.is_file():

@@ -26,7 +26,7 @@ controller sees its reference robots' messages ``[X + e; U_prev]`` over its link
 follower's two messages share the link: both arrive or neither), the log's ``l, psi`` are
 the true ones. The C backend runs these teams too (its plant is
 :func:`team_plant_function`, its controllers the C of
-:mod:`runtime.fsmc.scheme_model`, the l-l one in a translation unit of its own).
+:mod:`runtime.fsmc.model`, the l-l one in a translation unit of its own).
 """
 
 from __future__ import annotations

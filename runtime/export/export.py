@@ -22,8 +22,7 @@ from runtime.ccode.reals import check_real
 from runtime.export.build import make
 from runtime.export.render import export_files
 from runtime.fsmc.defaults import ControllerDefaults, controller_defaults
-from runtime.fsmc.model import ControllerModel, load_controller_model
-from runtime.fsmc.scheme_model import load_scheme_controller_model
+from runtime.fsmc.model import ControllerModel, controller_model
 from runtime.fsmc.struct_sizes import struct_sizes
 from runtime.model.loader import load_model
 from runtime.model_facts import facts_of, source_sha256
@@ -69,7 +68,7 @@ def export_c(
     exists, a generated folder: :func:`runtime.model_ref.resolve_model`) defaults to the
     scenario's ``model`` and, when given, replaces it (the scenario's ``model_ll`` for an
     l-l model), as ``formation simulate --model`` does. Any scheme and order: an l-l or
-    first-order model is exported through :mod:`runtime.fsmc.scheme_model`, its golden
+    first-order model is exported as the paper's (:mod:`runtime.fsmc.model`), its golden
     vectors from the Python backend's closed loop of the scenario on that model
     (:func:`runtime.export.golden.scheme_closed_loop_inputs`). With ``verify``, the export
     is built with its own Makefile and its self-test run before the folder is swapped in.
@@ -142,10 +141,8 @@ def resolve_controller(
         ref = resolve_model(sc.model)
         funcs = load_model(ref).functions
     assert funcs is not None
-    if funcs.scheme == "l-psi" and funcs.order == 2:
-        fns = load_controller_model(ref)
-    else:
-        fns = load_scheme_controller_model(ref)
+    fns = controller_model(funcs)
+    if (funcs.scheme, funcs.order) != ("l-psi", 2):
         # the golden run's team: the scenario with this model in its place
         if ll:
             sc = dataclasses.replace(sc, model_ll=_model_key(ref))

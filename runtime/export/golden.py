@@ -21,10 +21,8 @@ from runtime import fuzzy
 from runtime.base.errors import FormationError
 from runtime.ccode.reals import SIGN_MARGIN
 from runtime.export.reference import fsmc_reference_step
-from runtime.export.scheme_reference import scheme_reference_step
 from runtime.fsmc.defaults import ControllerDefaults
-from runtime.fsmc.model import ControllerModel
-from runtime.fsmc.scheme_model import scheme_of
+from runtime.fsmc.model import ControllerModel, scheme_of
 from runtime.leader import Reference, reference_step_function
 from runtime.scenario import Scenario
 
@@ -148,7 +146,7 @@ def closed_loop_inputs(scenario: Scenario, n_steps: int, follower: int = 0) -> G
 def scheme_closed_loop_inputs(
     scenario: Scenario, n_steps: int, fns: ControllerModel
 ) -> GoldenInputs:
-    """The golden inputs of an l-l or first-order model (:mod:`runtime.fsmc.scheme_model`):
+    """The golden inputs of an l-l or first-order model (:mod:`runtime.fsmc.model`):
     the states a closed-loop run of the scenario (its variant, uncertainties and
     disturbances; the model as the scenario's ``model`` or ``model_ll``) logged for its
     first follower of the model's scheme, ``n_steps`` controller periods. ``leader`` holds
@@ -225,8 +223,7 @@ def golden_vectors(
 ) -> Golden:
     """Run :func:`fsmc_reference_step` over ``source(scenario, n_steps)`` from Theta = 0.
 
-    For an l-l or first-order model the step is
-    :func:`~runtime.export.scheme_reference.scheme_reference_step` and the default source
+    For an l-l or first-order model the default source is
     :func:`scheme_closed_loop_inputs` (the Python backend's closed loop of the model)."""
     if variant is not None:
         defaults = ControllerDefaults(
@@ -237,7 +234,7 @@ def golden_vectors(
             defaults.scenario,
         )
     extended = scheme_of(fns.relative_state).extended
-    step = scheme_reference_step if extended else fsmc_reference_step
+    step = fsmc_reference_step
     if source is not None:
         inputs = source(defaults.scenario, n_steps)
     elif extended:

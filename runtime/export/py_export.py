@@ -28,7 +28,7 @@ from runtime.control.law import follower_step_function
 from runtime.export.py_printer import CONVERSIONS, HELPERS, python_function
 from runtime.fsmc.codes import CODE, STEP_CHECKS
 from runtime.fsmc.defaults import ControllerDefaults
-from runtime.fsmc.scheme_model import scheme_of
+from runtime.fsmc.model import scheme_of
 from runtime.ll_scheme import SIN_GAMMA_MIN
 from runtime.model_functions import SchemeFunctions
 from runtime.model_ref import ModelRef

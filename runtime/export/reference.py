@@ -1,11 +1,18 @@
-"""``fsmc_step`` in Python: the reference the exported C is compared with.
+"""``fsmc_step`` in Python: the reference the exported C is compared with, for every
+scheme and order.
 
-The checks of :data:`~runtime.fsmc.codes.STEP_CHECKS` in their order (those of the
-C arguments aside), then the product's controller step,
-:func:`runtime.sliding_mode.controller_step_function` (relative state eq. 4-6,
-``G^{-1}`` eq. 7, sliding surface eq. 16, ``d_hat`` eq. 13, law eq. 20, adaptive
-law eq. 21), evaluated in double by CasADi: the Python simulation backend's step,
-whose every sum runs in the order of ``templates/fsmc_controller.c.jinja``.
+The checks of :data:`~runtime.fsmc.codes.STEP_CHECKS` in their order (those of the C
+arguments aside), as the C runs them for the model's scheme and order (both distances
+for ``desired`` and ``too_close`` in the l-l scheme, no rates at order 1, the l-l
+singular set ``|sin gamma_k| < SIN_GAMMA_MIN`` with ``g_inv``), then the Python
+backend's controller step, :func:`runtime.control.law.follower_step_function` (relative
+state eq. 4-6, ``G^{-1}`` eq. 7, sliding surface eq. 16, ``d_hat`` eq. 13, law eq. 20,
+adaptive law eq. 21), evaluated in double by CasADi, whose every sum runs in the order
+of ``templates/fsmc_controller.c.jinja``.
+
+The arrays are the C's: ``leader`` the reference robots' states one after the other
+(``FSMC_N_REFS`` of them, poses only at order 1: :class:`~runtime.fsmc.model.ControllerScheme`),
+``follower`` the follower's, ``leader_input`` the reference robots' inputs as received.
 """
 
 from __future__ import annotations
@@ -19,11 +26,13 @@ from functools import cached_property, lru_cache
 import casadi as ca
 import numpy as np
 
+from runtime.control.law import follower_step_function
 from runtime.fsmc.codes import CODE, STEP_CHECKS
 from runtime.fsmc.defaults import ControllerDefaults
-from runtime.fsmc.model import ControllerModel
+from runtime.fsmc.model import ControllerModel, ControllerScheme
 from runtime.fuzzy import FuzzyConfig
-from runtime.sliding_mode import ControllerConfig, controller_step_function
+from runtime.ll_scheme import SIN_GAMMA_MIN
+from runtime.sliding_mode import ControllerConfig
 
 
 @dataclass(frozen=True)
@@ -42,10 +51,8 @@ class StepResult:
 def step_function(
     fns: ControllerModel, cfg: ControllerConfig, fz: FuzzyConfig, period: float
 ) -> ca.Function:
-    """:func:`~runtime.sliding_mode.controller_step_function` of the model's functions."""
-    return controller_step_function(
-        fns.relative_state, fns.G_inv, period, cfg, fz, nominal_d=fns.nominal_d
-    )
+    """:func:`~runtime.control.law.follower_step_function` of the model's functions."""
+    return follower_step_function(fns.functions, period, cfg, fz)
 
 
 class _Step:
@@ -65,10 +72,12 @@ class _Step:
         self.leader_input = leader_input
         self.theta, self.defaults, self.fns = theta, defaults, fns
         self.r = defaults.radius
+        self.scheme: ControllerScheme = fns.scheme
 
     @cached_property
     def rel(self) -> np.ndarray:
-        """``[l, psi, dl, dpsi]`` (eq. 4-6)."""
+        """``[l, psi, dl, dpsi]`` (eq. 4-6; ``[l_ik, l_jk, ...]`` for l-l, no rates at
+        order 1)."""
         return self.fns.relative(self.leader, self.follower, self.r)
 
     @cached_property
@@ -79,17 +88,21 @@ class _Step:
     @cached_property
     def out(self) -> dict[str, np.ndarray]:
         """``u``, ``s``, ``d_hat``, ``Theta_next`` of the controller step (eq. 13-21)."""
-        d = self.defaults
+        d, sch = self.defaults, self.scheme
         f = step_function(self.fns, d.controller, d.fuzzy, d.period)
+        size, n = sch.state_size, sch.n_refs
+        refs = self.leader.reshape(n, size).T
+        rates = refs[3:6] if size == 6 else np.zeros((3, n))
+        fol_rates = self.follower[3:6] if size == 6 else np.zeros(3)
         res = f(
-            self.leader[:3],
-            self.leader[3:],
-            self.follower[:3],
-            self.follower[3:],
+            refs[0:3],
+            rates,
+            self.follower[0:3],
+            fol_rates,
             self.desired,
             self.theta,
             self.r,
-            self.leader_input,
+            self.leader_input.reshape(n, 2).T,
         )
         return {
             "u": res[0].full().ravel(),
@@ -102,7 +115,9 @@ class _Step:
 def _g_inv_bad(st: _Step) -> bool:
     g = st.g
     det = g[0, 0] * g[1, 1] - g[0, 1] * g[1, 0]  # the C's order (column-major g_inv)
-    return not (np.all(np.isfinite(g)) and math.isfinite(det) and det != 0.0)
+    if not (np.all(np.isfinite(g)) and math.isfinite(det) and det != 0.0):
+        return True
+    return st.scheme.ll and not (abs(det) * (st.r * SIN_GAMMA_MIN) <= 1.0)
 
 
 def _theta_bad(st: _Step) -> bool:
@@ -110,6 +125,11 @@ def _theta_bad(st: _Step) -> bool:
     inc = np.abs(st.defaults.period * (st.out["s"] / np.asarray(cfg.gamma)))
     amax = np.max(np.abs(st.theta), axis=0)
     return not np.all(amax + inc <= sys.float_info.max / 2)
+
+
+def _desired_bad(st: _Step) -> bool:
+    need = st.desired[: 2 if st.scheme.ll else 1]
+    return not (np.all(np.isfinite(st.desired)) and np.all(need > st.r))
 
 
 #: Check name (:data:`~runtime.fsmc.codes.STEP_CHECKS`) -> "does it fail?", for every
@@ -122,9 +142,9 @@ FAILS: dict[str, Callable[[_Step], bool]] = {
             and np.all(np.isfinite(st.leader_input))
         )
     ),
-    "desired": lambda st: not (np.all(np.isfinite(st.desired)) and st.desired[0] > st.r),
+    "desired": _desired_bad,
     "l": lambda st: not math.isfinite(st.rel[0]),
-    "too_close": lambda st: st.rel[0] <= st.r,
+    "too_close": lambda st: st.rel[0] <= st.r or (st.scheme.ll and st.rel[1] <= st.r),
     "rates": lambda st: not np.all(np.isfinite(st.rel[1:])),
     "g_inv": _g_inv_bad,
     # the basis overflowed: every (a_p - c_p)^2 of an input is inf, so d_hat is NaN
@@ -143,16 +163,22 @@ def fsmc_reference_step(
     fns: ControllerModel,
     leader_input: np.ndarray | None = None,
 ) -> StepResult:
-    """``fsmc_step`` in Python (double): the checks of
+    """``fsmc_step`` in Python (double), for the model's scheme and order: the checks of
     :data:`~runtime.fsmc.codes.STEP_CHECKS` in order (the first that fails gives its
     code and leaves ``theta``), then the controller step of the Python backend.
-    ``leader_input`` is the leader's input as received (zeros when not given)."""
+    ``leader`` holds the reference robots' states one after the other, ``leader_input``
+    their inputs as received (zeros when not given)."""
+    sch = fns.scheme
+    size, n = sch.state_size, sch.n_refs
     leader = np.asarray(leader, dtype=float).ravel()
     follower = np.asarray(follower, dtype=float).ravel()
     desired = np.asarray(desired, dtype=float).ravel()
-    ui = np.zeros(2) if leader_input is None else np.asarray(leader_input, dtype=float).ravel()
-    if leader.shape != (6,) or follower.shape != (6,) or desired.shape != (2,) or ui.shape != (2,):
-        raise ValueError("leader and follower need 6 entries, desired and leader_input 2")
+    ui = np.zeros(2 * n) if leader_input is None else np.asarray(leader_input, float).ravel()
+    shapes = ((n * size,), (size,), (2,), (2 * n,))
+    if (leader.shape, follower.shape, desired.shape, ui.shape) != shapes:
+        raise ValueError(
+            f"leader needs {n * size} entries, follower {size}, desired 2, leader_input {2 * n}"
+        )
     theta = np.asarray(theta, dtype=float)
     st = _Step(leader, follower, desired, ui, theta, defaults, fns)
     compensated = defaults.controller.compensated

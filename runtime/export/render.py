@@ -28,7 +28,6 @@ from runtime.fsmc.model import (
     model_c_sources_names,
 )
 from runtime.fsmc.render import FILES_TEMPLATES, controller_context
-from runtime.fsmc.scheme_model import scheme_castor_offset, scheme_of
 from runtime.model_facts import ModelFacts
 from runtime.pil.cost import CLOCKS_MHZ, MEASURED_INSNS, MEASURED_STACK_STEP
 from runtime.pil.firmware import MAX_FOLLOWERS
@@ -64,10 +63,7 @@ def rows(table: np.ndarray, real: str, per_line: int = 4) -> list[str]:
 def _castor_expression(fns: ControllerModel, defaults: ControllerDefaults, real: str) -> str:
     """The C expression of the follower's castor offset (eq. 4) in the self-test: the
     configured radius for the paper's castor on the rim, else the model's own number."""
-    if scheme_of(fns.relative_state).extended:
-        offset = scheme_castor_offset(fns, defaults.radius)
-    else:
-        offset = fns.castor_offset(defaults.radius)
+    offset = fns.castor_offset(defaults.radius)
     return "cfg.radius" if offset is None else c_real_literal(offset, real)
 
 

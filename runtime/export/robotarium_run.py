@@ -2,7 +2,7 @@
 
 :func:`run_closed_loop` is the experiment of ``formation export-robotarium`` with our
 controller in place of the exported module: the Python backend's controller step
-(:func:`runtime.export.scheme_reference.scheme_reference_step`, ``fsmc_step`` on CasADi's
+(:func:`runtime.export.reference.fsmc_reference_step`, ``fsmc_step`` on CasADi's
 virtual machine) in the same :class:`~runtime.export.robotarium_loop.FormationLoop`, against
 :class:`runtime.sim.plants.robotarium.RobotariumPlant`; its record has the layout of the
 experiment's ``formation_record.npz``. ``rps`` keeps its error counts in a mutable default
@@ -38,9 +38,9 @@ class _CasadiController:
     def step(
         self, leader: np.ndarray, follower: np.ndarray, desired: np.ndarray, ui: np.ndarray
     ) -> Any:
-        from runtime.export.scheme_reference import scheme_reference_step
+        from runtime.export.reference import fsmc_reference_step
 
-        res = scheme_reference_step(
+        res = fsmc_reference_step(
             leader, follower, desired, self.theta, self.defaults, self.fns, ui
         )
         self.theta = res.theta
@@ -53,12 +53,12 @@ def run_closed_loop(scenario: str | Path, *, barriers: bool = False) -> tuple[An
     from runtime.export.robotarium import robotarium_inputs
     from runtime.export.robotarium_loop import FormationLoop
     from runtime.fsmc.defaults import controller_defaults
-    from runtime.fsmc.scheme_model import load_scheme_controller_model
+    from runtime.fsmc.model import load_controller_model
 
     setup, funcs = robotarium_inputs(scenario)
     sc = setup.scenario
     defaults = controller_defaults(sc)
-    fns = load_scheme_controller_model(sc.model)
+    fns = load_controller_model(sc.model, any_scheme=True)
     r = float(defaults.radius)
 
     def relative(q_i: np.ndarray, q_k: np.ndarray) -> tuple[float, float]:

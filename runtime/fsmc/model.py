@@ -1,13 +1,14 @@
-"""The model functions the controller calls: ``relative_state`` (eq. 4-6), ``G_inv`` (eq. 7)
-and the nominal ``d_0 = L u_i + F`` of eq. (8) (``ra-smc-ff``).
+"""The model functions the controller calls, for every scheme and order: ``relative_state``
+(eq. 4-6, or the l-l scheme's distances), ``G_inv`` (eq. 7) and the nominal ``d_0`` of
+eq. (8) (``ra-smc-ff``: :func:`runtime.control.law.nominal_d_of`).
 
-``relative_state`` and ``G_inv`` are loaded from ``generated/<model>/casadi/*.casadi``
-with their signatures checked (the l-psi scheme of order 2); ``nominal_d`` is
-:func:`runtime.sliding_mode.nominal_d_function` of the generated ``uncertainty_d``.
-They are evaluated in Python by :func:`~runtime.export.reference.fsmc_reference_step`,
-and exported as C. Not through :mod:`runtime.model_functions`: that loader needs the
-simulator's functions (``robot_dynamics`` too) with exact output names and words its
-errors for the simulator; the export needs these three only.
+:func:`load_controller_model` takes them from the model's loaded functions
+(:func:`runtime.model.loader.load_model`: ``generated/<model>/casadi/*.casadi``);
+:func:`controller_model` builds them from functions already loaded. The C of
+``fsmc_step`` takes the reference robots' states one after the other in ``leader[]``
+(``FSMC_N_REFS`` of them: 1 for l-psi, 2 for l-l) and, at order 1, poses only
+(``FSMC_STATE_SIZE = 3``); :func:`scheme_of` says which. They are evaluated in Python by
+:func:`~runtime.export.reference.fsmc_reference_step`, and exported as C.
 
 Model C. CasADi's C of the three functions the controller needs is regenerated,
 for either real type, from ``generated/<model>/casadi/*.casadi`` through the
@@ -22,7 +23,6 @@ double.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,29 +32,14 @@ import numpy as np
 from runtime.base.banner import banner
 from runtime.base.errors import FormationError
 from runtime.base.names import c_identifier
-from runtime.base.paths import display_path
 from runtime.ccode.casadi_c import CASADI_VERSION, casadi_c_sources
 from runtime.ccode.context import ModelNames
-from runtime.model_functions import SchemeFunctions
-from runtime.model_ref import ModelRef, resolve_model
-from runtime.sliding_mode import nominal_d_function
+from runtime.control.law import nominal_d_of
+from runtime.model.loader import load_model
+from runtime.model_facts import castor_offset_of
+from runtime.model_functions import ModelFunctions, SchemeFunctions, as_scheme_functions
+from runtime.model_ref import ModelRef
 
-#: Inputs of ``relative_state`` and ``G_inv``, in order: name -> length.
-MODEL_INPUTS = (("q_i", 3), ("dq_i", 3), ("q_k", 3), ("dq_k", 3), ("r", 1))
-#: How far ahead [m] :meth:`ControllerModel.castor_offset` puts the leader: beyond any
-#: castor offset a model file allows (derive/model_file.py MAX_CASTOR_OFFSET = 10 m).
-PROBE = 100.0
-#: Inputs of ``uncertainty_d`` (eq. 8), in order: name -> length.
-D_INPUTS = (
-    *MODEL_INPUTS[:4],
-    ("u_i", 2),
-    ("u_k", 2),
-    ("Delta_i", 2),
-    ("Delta_k", 2),
-    ("pi_i", 3),
-    ("pi_k", 3),
-    ("r", 1),
-)
 #: The C functions of the model, in the order of the export's CasADi C.
 MODEL_FUNCTIONS = ("relative_state", "G_inv", "nominal_d")
 #: Outputs of ``relative_state`` the controller uses, in the order of ``rel[]``.
@@ -70,99 +55,119 @@ class ExportNames(ModelNames):
 
 
 @dataclass(frozen=True)
+class ControllerScheme:
+    """The scheme and order of a controller model, told by its ``relative_state``."""
+
+    ll: bool
+    order: int
+
+    @property
+    def extended(self) -> bool:
+        """Anything but the paper's l-psi scheme of order 2."""
+        return self.ll or self.order == 1
+
+    @property
+    def n_refs(self) -> int:
+        """The reference robots whose states ``leader[]`` holds: 2 for l-l, else 1."""
+        return 2 if self.ll else 1
+
+    @property
+    def state_size(self) -> int:
+        """Entries of a robot's state in the C: a pose (order 1) or pose and rates."""
+        return 6 if self.order == 2 else 3
+
+
+def scheme_of(relative_state: ca.Function) -> ControllerScheme:
+    """The scheme (l-l when the outputs are ``l_ik, l_jk, ...``) and order (1 when the
+    follower's rates ``dq_k`` are no input) of a generated ``relative_state``."""
+    return ControllerScheme(
+        ll="l_ik" in relative_state.name_out(),
+        order=2 if "dq_k" in relative_state.name_in() else 1,
+    )
+
+
+@dataclass(frozen=True)
 class ControllerModel:
-    """The model functions the controller calls: two generated ones, loaded from
-    ``generated/<model>/``, and ``nominal_d`` (eq. 8 at Delta = 0, pi = 0) built from a
-    third (:func:`runtime.sliding_mode.nominal_d_function`). ``scheme_functions`` is the
-    whole model for the l-l scheme and first-order models
-    (:func:`runtime.fsmc.scheme_model.load_scheme_controller_model`), None for the paper's."""
+    """The model functions the controller calls: ``relative_state`` and ``G_inv`` as
+    generated, and ``nominal_d`` (eq. 8 at Delta = 0, pi = 0,
+    :func:`runtime.control.law.nominal_d_of`); ``functions`` the whole loaded model."""
 
     model: str
     relative_state: ca.Function
     G_inv: ca.Function
     nominal_d: ca.Function
-    scheme_functions: SchemeFunctions | None = None
+    functions: SchemeFunctions
+
+    @property
+    def scheme(self) -> ControllerScheme:
+        """The scheme and order of the model (:func:`scheme_of`)."""
+        return scheme_of(self.relative_state)
 
     def relative(self, leader: np.ndarray, follower: np.ndarray, r: float) -> np.ndarray:
-        """``[l, psi, dl, dpsi]`` (eq. 4-6) of states ``[x, y, theta, xdot, ydot, thetadot]``."""
-        out = self.relative_state(*_model_args(leader, follower, r))
-        names = [self.relative_state.name_out(i) for i in range(self.relative_state.n_out())]
-        return np.array([float(out[names.index(n)]) for n in REL_OUTPUTS])
+        """The relative state of ``follower`` to the reference robots ``leader`` (their
+        states one after the other, as ``fsmc_step`` takes them): ``[l, psi, dl, dpsi]``
+        (eq. 4-6; ``[l_ik, l_jk, ...]`` for l-l), the rates left out at order 1."""
+        out = self.relative_state(*_model_args(self.relative_state, leader, follower, r))
+        return np.array([float(v) for v in out[: 4 if self.scheme.order == 2 else 2]])
 
     def castor_offset(self, r: float) -> float | None:
         """The distance from the follower's centre to its measured point (eq. 4) for the
-        radius ``r``, read off ``relative_state`` (leader :data:`PROBE` m ahead of a follower
-        at the origin heading along x, at rest: ``l = PROBE - offset``), to 12 digits; None
+        radius ``r`` (:func:`runtime.model_facts.castor_offset_of`), to 12 digits; None
         when the offset is the radius itself (the paper's castor on the rim)."""
-        leader = np.array([PROBE, 0.0, 0.0, 0.0, 0.0, 0.0])
-        offsets = [
-            round(PROBE - float(self.relative(leader, np.zeros(6), radius)[0]), 12)
-            for radius in (r, 2.0 * r)
-        ]
-        if math.isclose(offsets[0], r, abs_tol=1e-12) and math.isclose(
-            offsets[1], 2.0 * r, abs_tol=1e-12
-        ):
-            return None
-        return offsets[0]
+        return castor_offset_of(self.relative_state, r)
 
     def g_inv(self, leader: np.ndarray, follower: np.ndarray, r: float) -> np.ndarray:
         """``G^{-1}`` (2 x 2) of eq. (7)."""
-        out = self.G_inv(*_model_args(leader, follower, r))
+        out = self.G_inv(*_model_args(self.G_inv, leader, follower, r))
         return np.array(out if not isinstance(out, list | tuple) else out[0], dtype=float)
 
 
-def _model_args(leader: np.ndarray, follower: np.ndarray, r: float) -> list[np.ndarray]:
-    leader = np.asarray(leader, dtype=float)
-    follower = np.asarray(follower, dtype=float)
-    return [leader[:3], leader[3:], follower[:3], follower[3:], np.array([r])]
+def _model_args(f: ca.Function, leader: np.ndarray, follower: np.ndarray, r: float) -> list:
+    """The generated function's arguments (by input name) from ``fsmc_step``'s arrays:
+    the reference robots' states one after the other, the follower's state, ``r``."""
+    leader = np.asarray(leader, dtype=float).ravel()
+    follower = np.asarray(follower, dtype=float).ravel()
+    size = follower.size
+    slots = {
+        "q_i": leader[0:3],
+        "dq_i": leader[3:6],
+        "q_j": leader[size : size + 3],
+        "dq_j": leader[size + 3 : size + 6],
+        "q_k": follower[0:3],
+        "dq_k": follower[3:6],
+        "r": np.array([r]),
+    }
+    return [slots[f.name_in(i)] for i in range(f.n_in())]
 
 
-def load_controller_model(model: str | Path | ModelRef) -> ControllerModel:
-    """``relative_state``, ``G_inv`` and ``uncertainty_d`` of the model's ``casadi/``
-    (``model``: anything :func:`runtime.model_ref.resolve_model` takes), signatures
-    checked; ``nominal_d`` built from the last.
-
-    The controller needs the l-psi scheme of order 2: both functions of
-    ``(q_i[3], dq_i[3], q_k[3], dq_k[3], r)``, ``relative_state`` giving at least
-    ``l, psi, dl, dpsi`` and ``G_inv`` one 2 x 2 matrix. Anything else (the l-l
-    scheme, the kinematic model) is a :class:`FormationError` here:
-    :func:`runtime.fsmc.scheme_model.load_scheme_controller_model` loads those.
-    """
-    ref = resolve_model(model)
-    folder = ref.casadi_dir
-    model = ref.label
-    if not folder.is_dir():
-        raise FormationError(f"model {model!r}: {display_path(folder)} not found")
-    loaded = {}
-    for name in ("relative_state", "G_inv", "uncertainty_d"):
-        path = folder / f"{name}.casadi"
-        if not path.is_file():
-            raise FormationError(f"model {model!r}: {display_path(path)} not found")
-        loaded[name] = ca.Function.load(str(path))
-    for name, f in loaded.items():
-        got = [(f.name_in(i), f.size_in(i)) for i in range(f.n_in())]
-        inputs = D_INPUTS if name == "uncertainty_d" else MODEL_INPUTS
-        if got != [(n, (k, 1)) for n, k in inputs]:
-            raise FormationError(
-                f"model {model!r} does not fit the follower controller: {name} takes "
-                f"{', '.join(n for n, _ in got)}, not {', '.join(n for n, _ in inputs)} "
-                "(this loader takes the l-psi scheme of order 2; runtime.fsmc.scheme_model "
-                "loads the others)"
-            )
-    rs = loaded["relative_state"]
-    outs = {rs.name_out(i): rs.size_out(i) for i in range(rs.n_out())}
-    if any(outs.get(n) != (1, 1) for n in REL_OUTPUTS):
-        raise FormationError(
-            f"model {model!r} does not fit the follower controller: relative_state gives "
-            f"{', '.join(outs)}, not l, psi, dl, dpsi"
-        )
-    g = loaded["G_inv"]
+def controller_model(loaded: SchemeFunctions | ModelFunctions) -> ControllerModel:
+    """The controller's functions of a loaded model (any scheme and order), checked: one
+    2 x 2 ``G_inv`` and one 2-vector ``uncertainty_d``."""
+    funcs = as_scheme_functions(loaded)
+    what = f"model {funcs.name!r}"
+    g, d = funcs.G_inv, funcs.uncertainty_d
     if g.n_out() != 1 or g.size_out(0) != (2, 2):
-        raise FormationError(f"model {model!r}: G_inv must give one 2 x 2 matrix")
-    d = loaded["uncertainty_d"]
+        raise FormationError(f"{what}: G_inv must give one 2 x 2 matrix")
     if d.n_out() != 1 or d.size_out(0) != (2, 1):
-        raise FormationError(f"model {model!r}: uncertainty_d must give one 2-vector")
-    return ControllerModel(ref.name, rs, g, nominal_d_function(d))
+        raise FormationError(f"{what}: uncertainty_d must give one 2-vector")
+    return ControllerModel(funcs.name, funcs.relative_state, g, nominal_d_of(funcs), funcs)
+
+
+def load_controller_model(
+    model: str | Path | ModelRef, *, any_scheme: bool = False
+) -> ControllerModel:
+    """The controller's functions of the model (``model``: anything
+    :func:`runtime.model_ref.resolve_model` takes, loaded once per process by
+    :func:`runtime.model.loader.load_model`). Without ``any_scheme`` the model must be of
+    the paper's l-psi scheme of order 2 (the firmware's and the paper's export); with it,
+    any generated scheme and order."""
+    funcs = load_model(model).functions
+    if not any_scheme and (funcs.scheme, funcs.order) != ("l-psi", 2):
+        raise FormationError(
+            f"model {funcs.name!r} is {funcs.scheme} of order {funcs.order}: this needs the "
+            "l-psi scheme of order 2"
+        )
+    return controller_model(funcs)
 
 
 def model_c_sources(fns: ControllerModel, real: str, source: str) -> dict[str, str]:

@@ -31,10 +31,11 @@ from runtime.fsmc.defaults import ControllerDefaults
 from runtime.fsmc.model import (
     REL_OUTPUTS,
     ControllerModel,
+    ControllerScheme,
     ExportNames,
     model_c_sources,
+    scheme_of,
 )
-from runtime.fsmc.scheme_model import ControllerScheme, scheme_of
 from runtime.fsmc.struct_sizes import struct_sizes
 from runtime.ll_scheme import SIN_GAMMA_MIN
 from runtime.scenario import Scenario

@@ -31,7 +31,7 @@ import numpy as np
 
 from runtime.fsmc.codes import CODE
 from runtime.fsmc.defaults import controller_defaults
-from runtime.fsmc.model import ControllerModel
+from runtime.fsmc.model import controller_model
 from runtime.model_functions import ModelFunctions
 from runtime.outcome import CLOSE, NONFINITE, SPEED, Problem, Stop
 from runtime.pil import protocol
@@ -41,7 +41,7 @@ from runtime.pil.target import REPLY_TIMEOUT, LinkError, Target, qemu_command
 from runtime.scenario import Scenario
 from runtime.sim.plan import RunPlan
 from runtime.sim.recording import Ending, Recording
-from runtime.sliding_mode import VARIANTS, nominal_d_function
+from runtime.sliding_mode import VARIANTS
 
 #: Targets of the PIL backend: an emulated board, or the host twin of the firmware.
 TARGETS = (*MACHINES, "host")
@@ -73,9 +73,7 @@ def firmware_for(
     """The firmware with this scenario's controller defaults for board ``target`` in
     ``real`` (built or cached)."""
     return built_firmware(
-        ControllerModel(
-            funcs.name, funcs.relative_state, funcs.G_inv, nominal_d_function(funcs.uncertainty_d)
-        ),
+        controller_model(funcs),
         controller_defaults(scenario),
         f"formation simulate {scenario.name} --backend pil --target {target} --real {real}",
         target,

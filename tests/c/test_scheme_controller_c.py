@@ -20,12 +20,12 @@ import pytest
 from runtime.base.banner import banner, template_label
 from runtime.base.templating import render
 from runtime.ccode.reals import strict_flags
+from runtime.export.reference import fsmc_reference_step
 from runtime.export.replay import parse_replay, replay_text
-from runtime.export.scheme_reference import scheme_reference_step
 from runtime.fsmc.codes import CODE
 from runtime.fsmc.defaults import ControllerDefaults
+from runtime.fsmc.model import load_controller_model, scheme_of
 from runtime.fsmc.render import FILES_TEMPLATES, controller_context, controller_files
-from runtime.fsmc.scheme_model import load_scheme_controller_model, scheme_of
 from runtime.fuzzy import initial_theta
 from runtime.scenario import load_scenario
 from runtime.simulate import simulate, with_overrides
@@ -46,7 +46,7 @@ def _defaults(model: str) -> ControllerDefaults:
 
 
 def _build(model: str, real: str, folder: Path) -> Path:
-    fns = load_scheme_controller_model(model)
+    fns = load_controller_model(model, any_scheme=True)
     defaults = _defaults(model)
     files = controller_files(fns, defaults, real, command="test")
     context = controller_context(fns, defaults, real, "test")
@@ -77,9 +77,9 @@ def tools(tmp_path_factory) -> dict[tuple[str, str], Path]:
 
 
 def test_the_schemes_are_told_by_the_functions():
-    ll = scheme_of(load_scheme_controller_model("l-l").relative_state)
-    kin = scheme_of(load_scheme_controller_model("kinematic").relative_state)
-    paper = scheme_of(load_scheme_controller_model("paper").relative_state)
+    ll = scheme_of(load_controller_model("l-l", any_scheme=True).relative_state)
+    kin = scheme_of(load_controller_model("kinematic", any_scheme=True).relative_state)
+    paper = scheme_of(load_controller_model("paper", any_scheme=True).relative_state)
     assert (ll.ll, ll.order, ll.n_refs, ll.state_size) == (True, 2, 2, 6)
     assert (kin.ll, kin.order, kin.n_refs, kin.state_size) == (False, 1, 1, 3)
     assert not paper.extended
@@ -114,12 +114,12 @@ def _closed_loop(model: str):
 
 def _reference(model: str, leader, follower, desired):
     """Codes and u of the Python ``fsmc_step`` over the rows, from Theta = 0."""
-    fns = load_scheme_controller_model(model)
+    fns = load_controller_model(model, any_scheme=True)
     defaults = _defaults(model)
     theta = initial_theta(defaults.fuzzy)
     codes, us = [], []
     for k in range(len(desired)):
-        res = scheme_reference_step(leader[k], follower[k], desired[k], theta, defaults, fns)
+        res = fsmc_reference_step(leader[k], follower[k], desired[k], theta, defaults, fns)
         codes.append(res.code)
         us.append(res.u if res.u is not None else [np.nan, np.nan])
         theta = res.theta
@@ -181,10 +181,10 @@ def test_the_ll_controller_refuses_its_singular_set_and_close_robots(tools):
     text = "".join(" ".join(repr(float(v)) for v in row) + "\n" for row in rows)
     out = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True)
     codes = parse_replay(out.stdout, 625).codes.tolist()
-    fns, defaults = load_scheme_controller_model("l-l"), _defaults("l-l")
+    fns, defaults = load_controller_model("l-l", any_scheme=True), _defaults("l-l")
     theta = initial_theta(defaults.fuzzy)
     ref = [
-        scheme_reference_step(row[:12], row[12:18], row[18:20], theta, defaults, fns).code
+        fsmc_reference_step(row[:12], row[12:18], row[18:20], theta, defaults, fns).code
         for row in np.array(rows, dtype=float)
     ]
     assert ref == codes

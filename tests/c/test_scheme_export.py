@@ -5,7 +5,7 @@ The export of ``generated/l-l`` (gains of ll-triangle) and ``generated/kinematic
 (golden vectors from the Python backend's closed loop of that model, every return code,
 the l-l singular set and distances), its example runs, and its ``fsmc_replay`` replays a
 closed loop of the Python backend: ``u``, ``s`` and ``d_hat`` bit for bit in double, and the
-Python ``fsmc_step`` (:func:`runtime.export.scheme_reference.scheme_reference_step`) to
+Python ``fsmc_step`` (:func:`runtime.export.reference.fsmc_reference_step`) to
 1e-9.
 """
 
@@ -24,7 +24,7 @@ from runtime.cli import main
 from runtime.export import export_c, make, parse_replay, replay_text
 from runtime.export.golden import golden_vectors, scheme_closed_loop_inputs
 from runtime.fsmc.defaults import controller_defaults
-from runtime.fsmc.scheme_model import load_scheme_controller_model, scheme_castor_offset
+from runtime.fsmc.model import load_controller_model
 from runtime.scenario import load_scenario
 from runtime.simulate import simulate, with_overrides
 
@@ -116,7 +116,7 @@ def test_the_replay_gives_the_python_closed_loop(exports, model, tmp_path):
 def test_the_golden_vectors_are_the_closed_loop_through_the_python_fsmc_step(model):
     scenario, f = MODELS[model]
     sc = load_scenario(scenario)
-    fns = load_scheme_controller_model(model)
+    fns = load_controller_model(model, any_scheme=True)
     if model == "kinematic":
         sc = dataclasses.replace(sc, model="kinematic")
     defaults = controller_defaults(sc, ll=model == "l-l")
@@ -129,7 +129,7 @@ def test_the_golden_vectors_are_the_closed_loop_through_the_python_fsmc_step(mod
     size = 6 if model == "l-l" else 3
     assert inputs.leader.shape == (40, size * (2 if model == "l-l" else 1))
     assert inputs.follower.shape == (40, size)
-    assert scheme_castor_offset(fns, 0.05) is None  # the castor on the rim, as the paper's
+    assert fns.castor_offset(0.05) is None  # the castor on the rim, as the paper's
 
 
 def test_the_scenario_must_fit_the_model(tmp_path, capsys):

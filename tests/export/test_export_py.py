@@ -2,9 +2,9 @@
 
 The golden test runs each shipped model's closed loop (the Python backend's run of its
 golden scenario) through both the exported module's ``Controller.step`` and the Python
-reference of ``fsmc_step`` (CasADi: :func:`runtime.export.reference.fsmc_reference_step`
-or :func:`runtime.export.scheme_reference.scheme_reference_step`) and holds ``u``, ``s``,
-``d_hat``, the codes and the final ``Theta`` to 1e-12.
+reference of ``fsmc_step`` (CasADi: :func:`runtime.export.reference.fsmc_reference_step`,
+every scheme and order) and holds ``u``, ``s``, ``d_hat``, the codes and the final
+``Theta`` to 1e-12.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from runtime.export.export import resolve_controller
 from runtime.export.golden import closed_loop_inputs, golden_vectors, open_loop_inputs
 from runtime.export.py_export import export_py, load_module
 from runtime.export.py_printer import python_function
-from runtime.fsmc.scheme_model import scheme_of
+from runtime.fsmc.model import scheme_of
 
 SHIPPED = ("paper", "paper-damped", "kinematic", "l-l")
 TOL = 1e-12

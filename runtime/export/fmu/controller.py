@@ -19,7 +19,7 @@ import sys
 from runtime import fuzzy
 from runtime.export.fmu.variables import Group, Layout
 from runtime.fsmc.defaults import ControllerDefaults
-from runtime.fsmc.scheme_model import ControllerScheme
+from runtime.fsmc.model import ControllerScheme
 from runtime.sliding_mode import ADAPTATION_LAWS, VARIANTS
 
 #: Smallest positive normal double: the lower end of the gains' ranges (``fsmc_init``

@@ -35,8 +35,8 @@ from runtime.export.fmu.headers import (
 )
 from runtime.export.fmu.plant import PLANT_STATUS, plant_function, plant_layout
 from runtime.export.fmu.render import FmuSpec, check_identifier, fmu_files
+from runtime.fsmc.model import scheme_of
 from runtime.fsmc.render import controller_files
-from runtime.fsmc.scheme_model import scheme_of
 from runtime.model_ref import ModelRef
 from runtime.scenario import load_scenario
 from runtime.team import load_team_models, paper_functions

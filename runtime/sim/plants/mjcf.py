@@ -33,7 +33,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from runtime.fsmc.scheme_model import load_scheme_controller_model, scheme_castor_offset
+from runtime.fsmc.model import load_controller_model
 from runtime.scenario import Scenario
 from runtime.sim.plants.options import MujocoOptions, parse_mujoco_options
 
@@ -81,7 +81,7 @@ def mujoco_options(scenario: Scenario) -> MujocoOptions:
 def castor_offset(scenario: Scenario) -> float:
     """The measured point's distance ahead of a robot's centre: the model's castor offset
     (eq. 4), the radius for the paper's model."""
-    offset = scheme_castor_offset(load_scheme_controller_model(scenario.model), scenario.radius)
+    offset = load_controller_model(scenario.model, any_scheme=True).castor_offset(scenario.radius)
     return scenario.radius if offset is None else offset
 
 
