@@ -74,12 +74,15 @@ def check_target(target: str, real: str) -> Machine:
     return machine(target)
 
 
-def max_followers(m: Machine, real: str, n_levels: int) -> int:
+def max_followers(
+    m: Machine, real: str, n_levels: int, step_in_reals: int = protocol.STEP_IN_REALS
+) -> int:
     """Controllers the firmware holds: :data:`MAX_FOLLOWERS`, or fewer where the RAM
-    of ``m`` has no room for them (each: ``fsmc_controller`` and its last inputs; one
-    more for the bench's copy; the stack and :data:`RAM_RESERVE` beside)."""
+    of ``m`` has no room for them (each: ``fsmc_controller`` and its last inputs, of
+    ``step_in_reals`` reals; one more for the bench's copy; the stack and
+    :data:`RAM_RESERVE` beside)."""
     size = struct_sizes(real, n_levels)["fsmc_controller"]
-    per = size + protocol.STEP_IN_REALS * (8 if real == "double" else 4)
+    per = size + step_in_reals * (8 if real == "double" else 4)
     room = m.ram[1] - STACK_BYTES - RAM_RESERVE - size
     return max(0, min(MAX_FOLLOWERS, room // per))
 
@@ -94,14 +97,16 @@ def firmware_files(
     for the board ``target`` and controllers in ``real``."""
     m = check_target(target, real)
     source = f"model {fns.model!r} and {defaults.source}"
-    n_followers = max_followers(m, real, defaults.fuzzy.n_levels)
+    sch = fns.scheme
+    layout = protocol.step_layout(sch.n_refs, sch.state_size)
+    n_followers = max_followers(m, real, defaults.fuzzy.n_levels, layout.n_reals)
     if n_followers < 1:
         raise FormationError(
             f"--target {target}: one {real} controller does not fit in its "
             f"{m.ram[1] // 1024} KiB of RAM"
         )
     context = {
-        **protocol.context(),
+        **protocol.context(layout),
         "m": m,
         "real": real,
         "real_size": 8 if real == "double" else 4,

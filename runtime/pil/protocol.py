@@ -14,8 +14,10 @@ Commands (request payload -> reply payload):
 - ``H`` hello: ``()`` -> :data:`HELLO_FIELDS` (protocol version, rules, sizes);
 - ``I`` init: ``(variant, n_followers)`` -> ``(rc)``: ``fsmc_init`` of each follower's
   controller with ``fsmc_default_config`` and the variant;
-- ``S`` step (follower in the header): ``leader[6], follower[6], desired[2],
-  leader_input[2]`` ->
+- ``S`` step (follower in the header): ``leader[n_refs * state], follower[state],
+  desired[2], leader_input[2 n_refs]`` (the reference robots' states one after the other
+  and their inputs as received: :func:`step_layout`; ``leader[6], follower[6],
+  desired[2], leader_input[2]`` for the paper's l-psi followers of order 2) ->
   ``rc, u[2], l, psi, s[2], d_hat[2], theta_norm[2]`` (``fsmc_step``, eq. 11-21,
   then ``||Theta_q||`` for the log);
 - ``Q`` query: ``()`` -> :data:`STATS_FIELDS` (steps, timer ticks in ``fsmc_step``,
@@ -39,11 +41,13 @@ import binascii
 import struct
 from dataclasses import dataclass
 
+import numpy as np
+
 VERSION = 1
 SYNC_REQUEST = 0xA5
 SYNC_REPLY = 0x5A
-#: Largest payload of a frame (bytes): a step request in double.
-MAX_PAYLOAD = 128
+#: Largest payload of a frame (bytes): a step request of an l-l follower in double.
+MAX_PAYLOAD = 192
 HELLO, INIT, STEP, QUERY, BENCH, CALIBRATE, TRACE = b"H", b"I", b"S", b"Q", b"B", b"C", b"T"
 REFUSED, FAULT = b"E", b"F"
 COMMANDS = {
@@ -82,9 +86,41 @@ CALIBRATION_INSNS_PER_ITERATION = 2
 #: Closed-loop steps whose ticks the target keeps, and ticks per ``T`` reply.
 TRACE_STEPS = 1024
 TRACE_WORDS = 32
-#: Reals of a step's request and of its reply (after the int32 rc).
+#: Reals of a step's request for the paper's l-psi followers of order 2 (:func:`step_layout`)
+#: and of every step's reply (after the int32 rc).
 STEP_IN_REALS = 16
 STEP_OUT_REALS = 10
+
+
+@dataclass(frozen=True)
+class StepLayout:
+    """Where the arrays of ``fsmc_step`` sit in a step request's reals, for a controller
+    of ``n_refs`` reference robots whose states have ``state_size`` entries."""
+
+    n_refs: int
+    state_size: int
+
+    @property
+    def follower_at(self) -> int:
+        return self.n_refs * self.state_size
+
+    @property
+    def desired_at(self) -> int:
+        return self.follower_at + self.state_size
+
+    @property
+    def input_at(self) -> int:
+        return self.desired_at + 2
+
+    @property
+    def n_reals(self) -> int:
+        return self.input_at + 2 * self.n_refs
+
+
+def step_layout(n_refs: int = 1, state_size: int = 6) -> StepLayout:
+    """The step request of a controller of ``n_refs`` reference robots (2: l-l) and states
+    of ``state_size`` entries (3: order 1)."""
+    return StepLayout(n_refs, state_size)
 
 
 def crc16(data: bytes) -> int:
@@ -132,11 +168,12 @@ def parse_reply(data: bytes) -> Reply:
 
 
 def step_request(
-    follower: int, reals: list[float] | tuple[float, ...], real_format: str = "f"
+    follower: int, reals: list[float] | tuple[float, ...] | np.ndarray, real_format: str = "f"
 ) -> bytes:
-    """The ``S`` frame of one follower: leader[6], follower[6], desired[2], the leader's
-    input as received [2], as float (``real_format`` ``f``) or double (``d``)."""
-    return frame(STEP, follower, struct.pack(f"<{STEP_IN_REALS}{real_format}", *reals))
+    """The ``S`` frame of one follower: the reals of :func:`step_layout` (the reference
+    robots' states, the follower's, desired[2], the reference robots' inputs as received),
+    as float (``real_format`` ``f``) or double (``d``)."""
+    return frame(STEP, follower, struct.pack(f"<{len(reals)}{real_format}", *reals))
 
 
 def step_reply(reply: Reply, real_format: str = "f") -> tuple[int, tuple[float, ...]]:
@@ -148,8 +185,10 @@ def step_reply(reply: Reply, real_format: str = "f") -> tuple[int, tuple[float, 
     return rc, struct.unpack(f"<{STEP_OUT_REALS}{real_format}", reply.payload[4:])
 
 
-def context() -> dict[str, object]:
-    """The constants the C side is rendered with."""
+def context(layout: StepLayout | None = None) -> dict[str, object]:
+    """The constants the C side is rendered with, for a controller of ``layout`` (default:
+    the paper's l-psi followers of order 2)."""
+    lay = layout or step_layout()
     return {
         "version": VERSION,
         "sync_request": f"0x{SYNC_REQUEST:02X}u",
@@ -157,7 +196,10 @@ def context() -> dict[str, object]:
         "max_payload": MAX_PAYLOAD,
         "commands": {k: f"'{v.decode()}'" for k, v in COMMANDS.items()},
         "refusals": REFUSALS,
-        "step_in_reals": STEP_IN_REALS,
+        "step_in_reals": lay.n_reals,
+        "step_follower_at": lay.follower_at,
+        "step_desired_at": lay.desired_at,
+        "step_input_at": lay.input_at,
         "step_out_reals": STEP_OUT_REALS,
         "trace_steps": TRACE_STEPS,
         "trace_words": TRACE_WORDS,

@@ -144,26 +144,13 @@ def _refuse(scenario: Scenario, why: str) -> FormationError:
 
 def _check(plan: RunPlan) -> None:
     """The combinations no backend runs, each refused in one line saying why."""
-    sc, lay = plan.scenario, plan.layout
+    sc = plan.scenario
     if plan.plant is not None and plan.backend != "python":
         raise _refuse(
             sc,
             f"a plant outside CasADi runs on --backend python, not {plan.backend} (plant "
             f"{plan.plant_name!r})",
         )
-    if plan.backend == "pil":
-        if plan.paper is None:
-            raise _refuse(
-                sc,
-                "the PIL backend runs l-psi teams of second-order models (its firmware holds "
-                "the l-psi controller only); use --backend python or c",
-            )
-        if lay.views_differ:
-            raise _refuse(
-                sc,
-                "the PIL backend runs ideal sensing and links only (no [sensing] noise, no "
-                "[communication] delays or losses); use --backend c",
-            )
 
 
 def make_plan(

@@ -207,12 +207,3 @@ def test_without_the_toolchain_the_pil_backend_says_what_is_missing(monkeypatch,
     assert rc != 0 and len(err.splitlines()) == 1
     assert "needs qemu-system-arm" in err and "make toolchains" in err
     assert not (tmp_path / "o").exists()
-
-
-def test_imperfect_sensing_or_links_are_refused_in_one_line():
-    from runtime.base.errors import FormationError
-
-    sc = with_overrides(load_scenario("line-circle-degraded"), duration=0.01)
-    with pytest.raises(FormationError, match="ideal sensing and links only") as err:
-        simulate(sc, "ra-smc", backend="pil", progress=False)
-    assert "\n" not in str(err.value)

@@ -1,6 +1,7 @@
 """Every option on every team: a mixed l-psi / l-l team and a first-order team under
 sensing noise, a delayed lossy link and input bounds give the same logs, bit for bit, on
-``formation simulate --backend python`` and ``--backend c`` (docs/run-plan.md)."""
+``formation simulate --backend python`` and ``--backend c`` (docs/run-plan.md); on
+``--backend pil`` within PIL's tolerance (tests/pil/test_every_team.py)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,6 @@ import shutil
 import numpy as np
 import pytest
 
-from runtime.base.errors import FormationError
 from runtime.cli import main
 from runtime.scenario import load_scenario
 from runtime.simulate import simulate, with_overrides
@@ -65,10 +65,3 @@ def test_a_first_order_team_with_noise_and_a_lossy_link_is_bit_identical(tmp_pat
     for name in LOGGED:
         np.testing.assert_array_equal(getattr(py, name), getattr(c, name), err_msg=name)
     assert float(np.max(np.abs(py.l_seen - py.l))) > 1e-4 and float(py.lost[-1].min()) > 25
-
-
-def test_the_pil_backend_refuses_the_mixed_team_in_one_line(tmp_path):
-    sc = load_scenario(write(tmp_path, MIXED, "mixed"))
-    with pytest.raises(FormationError, match="PIL backend runs l-psi teams") as err:
-        simulate(sc, "ra-smc", progress=False, backend="pil")
-    assert "\n" not in str(err.value)

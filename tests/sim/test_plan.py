@@ -100,7 +100,7 @@ def test_backends_are_registered_by_name(monkeypatch):
     "kwargs, why",
     [
         ({"backend": "c", "plant": object()}, "a plant outside CasADi runs on --backend python"),
-        ({"backend": "pil"}, "the PIL backend runs ideal sensing and links only"),
+        ({"backend": "c", "target": "mps2-an386"}, "are for --backend pil only"),
         ({"backend": "gpu"}, "unknown backend 'gpu' (choose from python, c, pil)"),
         ({"log_every": 0}, "log_every must be a whole number >= 1"),
     ],
