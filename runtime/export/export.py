@@ -70,7 +70,7 @@ def export_c(
     l-l model), as ``formation simulate --model`` does. Any scheme and order: an l-l or
     first-order model is exported as the paper's (:mod:`runtime.fsmc.model`), its golden
     vectors from the Python backend's closed loop of the scenario on that model
-    (:func:`runtime.export.golden.scheme_closed_loop_inputs`). With ``verify``, the export
+    (:func:`runtime.export.golden.closed_loop_inputs`). With ``verify``, the export
     is built with its own Makefile and its self-test run before the folder is swapped in.
 
     ``target`` (a board of :mod:`runtime.pil.machines`, e.g. ``mps2-an386``) adds the

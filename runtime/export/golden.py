@@ -29,9 +29,11 @@ from runtime.scenario import Scenario
 
 @dataclass(frozen=True)
 class GoldenInputs:
-    """A sequence of controller inputs: ``leader`` and ``follower`` ``(N, 6)`` states
-    ``[x, y, theta, xdot, ydot, thetadot]``, ``desired`` ``(N, 2)`` ``[l^d, psi^d]``,
-    ``leader_input`` ``(N, 2)`` the leader's input as received (zeros when not given)."""
+    """A sequence of controller inputs: ``leader`` ``(N, n_refs * size)`` the reference
+    robots' states one after the other and ``follower`` ``(N, size)`` its own (``size``
+    6: ``[x, y, theta, xdot, ydot, thetadot]``; 3 at order 1: the pose), ``desired``
+    ``(N, 2)`` ``[l^d, psi^d]`` (``[l_ik^d, l_jk^d]``), ``leader_input``
+    ``(N, 2 n_refs)`` the reference robots' inputs as received (zeros when not given)."""
 
     leader: np.ndarray
     follower: np.ndarray
@@ -115,55 +117,42 @@ def _reference_poses(ref: Reference, T: float, n_steps: int) -> np.ndarray:
     return poses
 
 
-def closed_loop_inputs(scenario: Scenario, n_steps: int, follower: int = 0) -> GoldenInputs:
-    """The states a closed-loop run of :func:`runtime.simulate.simulate` logged (the
-    scenario's variant, uncertainties and disturbances) for follower index ``follower``
-    and its leader, ``n_steps`` controller periods. The logged states are the
-    controller's inputs of each period: :func:`fsmc_reference_step` on them gives the
-    simulator's logged ``u`` (tested)."""
-    from runtime.simulate import simulate, with_overrides  # the simulator only when asked
-
-    T = float(scenario.controller_period)
-    run = simulate(
-        with_overrides(scenario, duration=n_steps * T),
-        scenario.controller.variant,
-        progress=False,
-    )
-    log = run.log
-    if log.n_samples < n_steps:
-        raise FormationError(f"the closed-loop run stopped early: {run.stop}")
-    lead = int(log.leader_index[follower])
-    states = log.states[:n_steps]
-    desired = np.tile(log.desired[follower], (n_steps, 1))
-    return GoldenInputs(
-        states[:, lead].copy(),
-        states[:, follower + 1].copy(),
-        desired,
-        f"closed loop {scenario.name}, follower {scenario.followers[follower].id}, {n_steps} steps",
-    )
-
-
-def scheme_closed_loop_inputs(
-    scenario: Scenario, n_steps: int, fns: ControllerModel
+def closed_loop_inputs(
+    scenario: Scenario,
+    n_steps: int,
+    follower: int | None = None,
+    fns: ControllerModel | None = None,
 ) -> GoldenInputs:
-    """The golden inputs of an l-l or first-order model (:mod:`runtime.fsmc.model`):
-    the states a closed-loop run of the scenario (its variant, uncertainties and
-    disturbances; the model as the scenario's ``model`` or ``model_ll``) logged for its
-    first follower of the model's scheme, ``n_steps`` controller periods. ``leader`` holds
-    the reference robots' states one after the other, each (like ``follower``) the pose
-    and, at order 2, the rates: the rows of ``fsmc_step``'s ``leader[]`` and ``follower[]``."""
+    """The controller's inputs of each period of a closed-loop run of
+    :func:`runtime.simulate.simulate` (the scenario's variant, uncertainties,
+    disturbances, ``[sensing]`` noise, ``[communication]`` delays and losses,
+    ``[actuators]`` bounds), ``n_steps`` controller periods, of follower index
+    ``follower`` (default: the first follower of the scheme of ``fns``, else 0): what it
+    saw (:class:`runtime.sim.views.Views` over the logged states and applied inputs),
+    ``leader`` its reference robots' states as received one after the other, each (like
+    ``follower``) the pose and, at order 2, the rates, ``leader_input`` their inputs as
+    received: the rows of ``fsmc_step``'s ``leader[]``, ``follower[]`` and
+    ``leader_input[]``. :func:`fsmc_reference_step` on them gives the simulator's logged
+    ``u`` bit for bit (tested)."""
+    from runtime.model.loader import load_model
+    from runtime.sim.views import Views
     from runtime.simulate import simulate, with_overrides  # the simulator only when asked
+    from runtime.step import team_layout
 
-    sch = scheme_of(fns.relative_state)
-    scheme = "l-l" if sch.ll else "l-psi"
-    fs = [k for k, f in enumerate(scenario.followers) if f.scheme == scheme]
-    if not fs:
-        raise FormationError(
-            f"scenario {scenario.name!r} has no follower of the {scheme} scheme, which the "
-            f"golden run of model {fns.model!r} needs"
-            + ("; give a scenario with leader = [i, j], e.g. ll-triangle" if sch.ll else "")
-        )
-    f = fs[0]
+    second = scenario.second_leader_indices()
+    if follower is None:
+        ll = fns is not None and fns.scheme.ll
+        fs = [k for k, j in enumerate(second) if (j >= 0) == ll]
+        if not fs:
+            scheme = "l-l" if ll else "l-psi"
+            model = fns.model if fns is not None else scenario.model
+            raise FormationError(
+                f"scenario {scenario.name!r} has no follower of the {scheme} scheme, which "
+                f"the golden run of model {model!r} needs"
+                + ("; give a scenario with leader = [i, j], e.g. ll-triangle" if ll else "")
+            )
+        follower = fs[0]
+    f = follower
     T = float(scenario.controller_period)
     run = simulate(
         with_overrides(scenario, duration=n_steps * T),
@@ -173,16 +162,27 @@ def scheme_closed_loop_inputs(
     log = run.log
     if log.n_samples < n_steps:
         raise FormationError(f"the closed-loop run stopped early: {run.stop}")
-    states = (log.states if sch.order == 2 else log.q)[:n_steps]
-    refs = [int(scenario.leader_indices()[f])]
-    if sch.ll:
-        refs.append(int(scenario.second_leader_indices()[f]))
-    leader = np.hstack([states[:, r] for r in refs])
+    size = 6 if load_model(scenario.model).functions.order == 2 else 3
+    refs = [int(log.leader_index[f]), *([int(second[f])] if second[f] >= 0 else [])]
+    states, applied = log.states, log.u_plant
+    views = Views(team_layout(scenario), scenario.streams(), states[0].T)
+    leader = np.zeros((n_steps, size * len(refs)))
+    leader_input = np.zeros((n_steps, 2 * len(refs)))
+    own = np.zeros((n_steps, size))
+    U_prev = np.zeros((2, states.shape[1]))
+    for k in range(n_steps):
+        seen = views.sense(k, states[k].T, U_prev)
+        msgs = [views.view(f, j) for j in refs]
+        leader[k] = np.concatenate([m[:size] for m in msgs])
+        leader_input[k] = np.concatenate([m[6:8] for m in msgs])
+        own[k] = seen[:size, f + 1]
+        U_prev = applied[k].T
     return GoldenInputs(
         leader,
-        states[:, f + 1].copy(),
+        own,
         np.tile(log.desired[f], (n_steps, 1)),
         f"closed loop {scenario.name}, follower {scenario.followers[f].id}, {n_steps} steps",
+        leader_input,
     )
 
 
@@ -224,7 +224,7 @@ def golden_vectors(
     """Run :func:`fsmc_reference_step` over ``source(scenario, n_steps)`` from Theta = 0.
 
     For an l-l or first-order model the default source is
-    :func:`scheme_closed_loop_inputs` (the Python backend's closed loop of the model)."""
+    :func:`closed_loop_inputs` (the Python backend's closed loop of the model)."""
     if variant is not None:
         defaults = ControllerDefaults(
             defaults.controller.with_variant(variant),
@@ -238,7 +238,7 @@ def golden_vectors(
     if source is not None:
         inputs = source(defaults.scenario, n_steps)
     elif extended:
-        inputs = scheme_closed_loop_inputs(defaults.scenario, n_steps, fns)
+        inputs = closed_loop_inputs(defaults.scenario, n_steps, fns=fns)
     else:
         inputs = GOLDEN_SOURCE(defaults.scenario, n_steps)
     n = inputs.n_steps

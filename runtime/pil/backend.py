@@ -3,7 +3,7 @@
 Per controller period ``n`` (``t = n T``), as in the C backend's loop
 (``templates/csim_driver.c.jinja``):
 
-1. what every follower sees (:mod:`runtime.pil.views`: the measured states under the
+1. what every follower sees (:mod:`runtime.sim.views`: the measured states under the
    scenario's ``[sensing]`` noise, the reference robots' messages ``[X + e, U_prev]``
    over its ``[communication]`` link with its delay and losses);
 2. one ``S`` frame per follower (:mod:`runtime.pil.protocol`): its reference robots'
@@ -46,10 +46,10 @@ from runtime.pil import protocol
 from runtime.pil.firmware import Firmware, built_firmware
 from runtime.pil.machines import DEFAULT, MACHINES
 from runtime.pil.target import REPLY_TIMEOUT, LinkError, Target, qemu_command
-from runtime.pil.views import Views
 from runtime.scenario import Scenario
 from runtime.sim.plan import RunPlan
 from runtime.sim.recording import Ending, Recording
+from runtime.sim.views import Views
 from runtime.sliding_mode import VARIANTS
 from runtime.team import chunk_problem
 

@@ -194,3 +194,43 @@ def test_the_ll_controller_refuses_its_singular_set_and_close_robots(tools):
         CODE["FSMC_ERR_TOO_CLOSE"].value,
         CODE["FSMC_ERR_BAD_DESIRED"].value,
     ]
+
+
+@pytest.mark.parametrize(
+    ("team", "model", "followers"), [("mixed", "l-l", (1, 2)), ("kinematic", "kinematic", (0,))]
+)
+def test_the_closed_loop_replay_holds_under_every_imperfection(
+    tools, tmp_path, team, model, followers
+):
+    """The export's closed-loop golden inputs (runtime.export.golden.closed_loop_inputs:
+    what each follower saw under sensing noise, a delayed lossy link and input bounds,
+    tests/sim/teams.py) through the exported fsmc_step in double give the logged u, s,
+    d_hat bit for bit, and the Python reference (the golden vectors') gives the same u."""
+    from runtime.export.golden import closed_loop_inputs
+    from tests.sim.teams import KINEMATIC, MIXED, write
+
+    n = 150
+    text = {"mixed": MIXED, "kinematic": KINEMATIC}[team]
+    sc = with_overrides(load_scenario(write(tmp_path, text, team)), duration=n * 1e-3)
+    log = simulate(sc, "ra-smc", progress=False).log
+    fns, defaults = load_controller_model(model, any_scheme=True), _defaults(model)
+    for f in followers:
+        inp = closed_loop_inputs(sc, n, f)
+        assert float(np.max(np.abs(inp.follower[:, :2] - log.q[:n, f + 1, :2]))) > 1e-4
+        rows = replay_text(inp.leader, inp.follower, inp.desired, inp.leader_inputs)
+        out = subprocess.run(
+            [str(tools[(model, "double")])], input=rows, capture_output=True, text=True, check=True
+        )
+        rep = parse_replay(out.stdout, 625)
+        assert np.all(rep.codes == 0) and rep.codes.size == n
+        np.testing.assert_array_equal(rep.u, log.u[:n, f])
+        np.testing.assert_array_equal(rep.s, log.s[:n, f])
+        np.testing.assert_array_equal(rep.d_hat, log.d_hat[:n, f])
+        theta = initial_theta(defaults.fuzzy)
+        for k in (0, 1, 2):
+            res = fsmc_reference_step(
+                inp.leader[k], inp.follower[k], inp.desired[k], theta, defaults, fns,
+                inp.leader_inputs[k],
+            )  # fmt: skip
+            np.testing.assert_array_equal(res.u, log.u[k, f])
+            theta = res.theta

@@ -22,7 +22,7 @@ import pytest
 from runtime.base.errors import FormationError
 from runtime.cli import main
 from runtime.export import export_c, make, parse_replay, replay_text
-from runtime.export.golden import golden_vectors, scheme_closed_loop_inputs
+from runtime.export.golden import closed_loop_inputs, golden_vectors
 from runtime.fsmc.defaults import controller_defaults
 from runtime.fsmc.model import load_controller_model
 from runtime.scenario import load_scenario
@@ -122,7 +122,7 @@ def test_the_golden_vectors_are_the_closed_loop_through_the_python_fsmc_step(mod
     defaults = controller_defaults(sc, ll=model == "l-l")
     golden = golden_vectors(defaults, fns, 40)
     assert np.all(golden.codes == 0)
-    inputs = scheme_closed_loop_inputs(sc, 40, fns)
+    inputs = closed_loop_inputs(sc, 40, fns=fns)
     np.testing.assert_array_equal(golden.inputs.leader, inputs.leader)
     run = simulate(with_overrides(sc, duration=0.04), sc.controller.variant, progress=False)
     np.testing.assert_array_equal(golden.u, run.log.u[:40, f])

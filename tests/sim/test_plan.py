@@ -148,3 +148,25 @@ def test_a_kinematic_plant_outside_casadi_closes_the_loop_of_a_first_order_team(
     step = np.stack([u[:-1, :, 0] * np.cos(th), u[:-1, :, 0] * np.sin(th), u[:-1, :, 1]], -1)
     np.testing.assert_allclose(q[1:], q[:-1] + T * step, rtol=0, atol=1e-12)
     assert float(np.max(np.abs(log.u[:, :, 0]))) > 0.01  # the followers' controllers act
+
+
+#: The most parameters a backend's entry point takes (issue: ``Backend.run(plan, recording)``
+#: and, for the PIL backend's tests and cost runs, the link and a target hook).
+MOST_PARAMETERS = 4
+
+
+def test_no_backend_entry_point_takes_more_than_four_parameters():
+    """Every registered backend's ``run`` and the modules behind them (the C loop, the
+    PIL host loop): at most four parameters, the plan and the recording first."""
+    import importlib
+    import inspect
+
+    entries = {name: registry.backend(name).run for name in registry.names()}
+    for module in ("runtime.c_backend", "runtime.pil.backend"):
+        entries[module] = importlib.import_module(module).run
+    assert {"python", "c", "pil"} <= set(entries)
+    for name, run in entries.items():
+        params = list(inspect.signature(run).parameters.values())
+        assert len(params) <= MOST_PARAMETERS, (name, [p.name for p in params])
+        assert [p.name for p in params[:2]] in (["plan", "recording"], ["plan", "rec"]), name
+        assert not any(p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD) for p in params), name

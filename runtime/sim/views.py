@@ -1,8 +1,10 @@
-"""What every follower's controller sees, on the host of a PIL run.
+"""What every follower's controller sees, period after period, in NumPy.
 
-The PIL backend steps the controllers on the target and everything else on the host;
-this is the host's share of the sensing and the links, in the order of the other
-backends (``runtime/team.py`` ``team_step_function``, ``templates/csim_driver.c.jinja``
+The sensing and the links of a run outside the team step: the PIL backend's host loop
+(its controllers on the target) and the export's closed-loop golden inputs
+(:func:`runtime.export.golden.closed_loop_inputs`, from a logged run) use it, in the
+order of the other backends (``runtime/team.py`` ``team_step_function``,
+``templates/csim_driver.c.jinja``
 ``fsim_sense``): per period ``n``, every robot's measured state ``X + e`` (the noise of
 :mod:`runtime.imperfections`) and its message ``[X + e, U_prev]``; every follower's
 view of each reference robot's message (an l-l follower holds two, over its one link):
