@@ -164,7 +164,10 @@ def closed_loop_inputs(
         raise FormationError(f"the closed-loop run stopped early: {run.stop}")
     size = 6 if load_model(scenario.model).functions.order == 2 else 3
     refs = [int(log.leader_index[f]), *([int(second[f])] if second[f] >= 0 else [])]
-    states, applied = log.states, log.u_plant
+    states = log.states
+    applied = log.u_plant  # the applied inputs; None: the commanded ones (ideal actuators)
+    if applied is None:
+        applied = np.concatenate([log.u_leader[:, None, :], log.u], axis=1)
     views = Views(team_layout(scenario), scenario.streams(), states[0].T)
     leader = np.zeros((n_steps, size * len(refs)))
     leader_input = np.zeros((n_steps, 2 * len(refs)))
