@@ -74,8 +74,8 @@ def export_c(
     is built with its own Makefile and its self-test run before the folder is swapped in.
 
     ``target`` (a board of :mod:`runtime.pil.machines`, e.g. ``mps2-an386``) adds the
-    processor-in-the-loop firmware for it (:mod:`runtime.pil.firmware`; l-psi models of
-    order 2) and gives the Makefile's comment and the CMake toolchain file that core's
+    processor-in-the-loop firmware for it (:mod:`runtime.pil.firmware`; any scheme and
+    order) and gives the Makefile's comment and the CMake toolchain file that core's
     flags; with ``verify`` the firmware is built too (image and host twin).
     """
     check_real(real)
@@ -83,11 +83,6 @@ def export_c(
         check_target(target, real)
     ref, funcs, fns, defaults = resolve_controller(model, scenario)
     sc = defaults.scenario
-    if target is not None and (funcs.scheme, funcs.order) != ("l-psi", 2):
-        raise FormationError(
-            f"--target {target}: the firmware runs the l-psi controller of order 2; model "
-            f"{ref.label!r} is {funcs.scheme} of order {funcs.order}"
-        )
     facts = facts_of(funcs, ref.label, source_sha256(ref.folder), defaults.radius)
     output = ""
     with owned_dir(Path(out_dir), command=command, force=force) as tmp:
