@@ -103,12 +103,8 @@ class Group:
     funcs: SchemeFunctions
     followers: tuple[int, ...]  # the team's follower indices, in the target's order
     link: Link
+    layout: protocol.StepLayout  # where the step frame's arrays sit
     target: Target | None = None
-
-    @property
-    def layout(self) -> protocol.StepLayout:
-        sch = controller_model(self.funcs).scheme
-        return protocol.step_layout(sch.n_refs, sch.state_size)
 
 
 def groups_of(plan: RunPlan, link: Link | Mapping[str, Link] | None) -> list[Group]:
@@ -132,7 +128,8 @@ def groups_of(plan: RunPlan, link: Link | Mapping[str, Link] | None) -> list[Gro
         else:
             board, real = plan.target or DEFAULT, plan.real or "float"
             this = Link(firmware_for(sc, funcs, board, real))
-        out.append(Group(scheme, funcs, members, this))
+        layout = protocol.step_layout(2 if scheme == "l-l" else 1, 6 if funcs.order == 2 else 3)
+        out.append(Group(scheme, funcs, members, this, layout))
     return out
 
 
