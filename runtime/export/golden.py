@@ -17,14 +17,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from runtime import fuzzy
 from runtime.base.errors import FormationError
 from runtime.ccode.reals import SIGN_MARGIN
+from runtime.control import fuzzy
+from runtime.control.leader import Reference, reference_step_function
 from runtime.export.reference import fsmc_reference_step
 from runtime.fsmc.defaults import ControllerDefaults
 from runtime.fsmc.model import ControllerModel, scheme_of
-from runtime.leader import Reference, reference_step_function
-from runtime.scenario import Scenario
+from runtime.scenario.spec import Scenario
 
 
 @dataclass(frozen=True)
@@ -58,7 +58,7 @@ def open_loop_inputs(scenario: Scenario, n_steps: int) -> GoldenInputs:
     """A smooth synthetic (leader, follower) pair, no feedback (:data:`GOLDEN_SOURCE`).
 
     The leader moves on the scenario's reference unicycle (line-circle: v = 0.5,
-    w = 1) as the simulator integrates it (:func:`runtime.leader.reference_step_function`,
+    w = 1) as the simulator integrates it (:func:`runtime.control.leader.reference_step_function`,
     one RK4 step of eq. 1 per period), its rates those of eq. (1). The follower is placed
     by the relative state it should show, ``l(t) = l^d + 0.12 + 0.06 sin(1.7 t + 0.2)``,
     ``psi(t) = psi^d + 0.5 cos(1.1 t)``, heading ``theta_1 + 0.3 sin(0.9 t + 0.4)``,
@@ -124,7 +124,7 @@ def closed_loop_inputs(
     fns: ControllerModel | None = None,
 ) -> GoldenInputs:
     """The controller's inputs of each period of a closed-loop run of
-    :func:`runtime.simulate.simulate` (the scenario's variant, uncertainties,
+    :func:`runtime.sim.simulate.simulate` (the scenario's variant, uncertainties,
     disturbances, ``[sensing]`` noise, ``[communication]`` delays and losses,
     ``[actuators]`` bounds), ``n_steps`` controller periods, of follower index
     ``follower`` (default: the first follower of the scheme of ``fns``, else 0): what it
@@ -135,9 +135,9 @@ def closed_loop_inputs(
     ``leader_input[]``. :func:`fsmc_reference_step` on them gives the simulator's logged
     ``u`` bit for bit (tested)."""
     from runtime.model.loader import load_model
+    from runtime.sim.simulate import simulate, with_overrides  # the simulator only when asked
     from runtime.sim.views import Views
-    from runtime.simulate import simulate, with_overrides  # the simulator only when asked
-    from runtime.step import team_layout
+    from runtime.team.layout import team_layout
 
     second = scenario.second_leader_indices()
     if follower is None:

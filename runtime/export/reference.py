@@ -8,7 +8,7 @@ singular set ``|sin gamma_k| < SIN_GAMMA_MIN`` with ``g_inv``), then the Python
 backend's controller step, :func:`runtime.control.law.follower_step_function` (relative
 state eq. 4-6, ``G^{-1}`` eq. 7, sliding surface eq. 16, ``d_hat`` eq. 13, law eq. 20,
 adaptive law eq. 21), evaluated in double by CasADi, whose every sum runs in the order
-of ``templates/fsmc_controller.c.jinja``.
+of ``templates/fsmc/controller.c.jinja``.
 
 The arrays are the C's: ``leader`` the reference robots' states one after the other
 (``FSMC_N_REFS`` of them, poses only at order 1: :class:`~runtime.fsmc.model.ControllerScheme`),
@@ -26,13 +26,13 @@ from functools import cached_property, lru_cache
 import casadi as ca
 import numpy as np
 
+from runtime.control.fuzzy import FuzzyConfig
 from runtime.control.law import follower_step_function
+from runtime.control.ll_scheme import SIN_GAMMA_MIN
+from runtime.control.sliding_mode import ControllerConfig
 from runtime.fsmc.codes import CODE, STEP_CHECKS
 from runtime.fsmc.defaults import ControllerDefaults
 from runtime.fsmc.model import ControllerModel, ControllerScheme
-from runtime.fuzzy import FuzzyConfig
-from runtime.ll_scheme import SIN_GAMMA_MIN
-from runtime.sliding_mode import ControllerConfig
 
 
 @dataclass(frozen=True)

@@ -35,10 +35,10 @@ from runtime.base.names import c_identifier
 from runtime.ccode.casadi_c import CASADI_VERSION, casadi_c_sources
 from runtime.ccode.context import ModelNames
 from runtime.control.law import nominal_d_of
+from runtime.model.facts import castor_offset_of
+from runtime.model.functions import ModelFunctions, SchemeFunctions, as_scheme_functions
 from runtime.model.loader import load_model
-from runtime.model_facts import castor_offset_of
-from runtime.model_functions import ModelFunctions, SchemeFunctions, as_scheme_functions
-from runtime.model_ref import ModelRef
+from runtime.model.reference import ModelRef
 
 #: The C functions of the model, in the order of the export's CasADi C.
 MODEL_FUNCTIONS = ("relative_state", "G_inv", "nominal_d")
@@ -112,7 +112,7 @@ class ControllerModel:
 
     def castor_offset(self, r: float) -> float | None:
         """The distance from the follower's centre to its measured point (eq. 4) for the
-        radius ``r`` (:func:`runtime.model_facts.castor_offset_of`), to 12 digits; None
+        radius ``r`` (:func:`runtime.model.facts.castor_offset_of`), to 12 digits; None
         when the offset is the radius itself (the paper's castor on the rim)."""
         return castor_offset_of(self.relative_state, r)
 
@@ -157,7 +157,7 @@ def load_controller_model(
     model: str | Path | ModelRef, *, any_scheme: bool = False
 ) -> ControllerModel:
     """The controller's functions of the model (``model``: anything
-    :func:`runtime.model_ref.resolve_model` takes, loaded once per process by
+    :func:`runtime.model.reference.resolve_model` takes, loaded once per process by
     :func:`runtime.model.loader.load_model`). Without ``any_scheme`` the model must be of
     the paper's l-psi scheme of order 2 (the firmware's and the paper's export); with it,
     any generated scheme and order."""

@@ -1,7 +1,7 @@
 """``formation simulate --backend pil``: every follower's controller on the target.
 
 Per controller period ``n`` (``t = n T``), as in the C backend's loop
-(``templates/csim_driver.c.jinja``):
+(``templates/csim/driver.c.jinja``):
 
 1. what every follower sees (:mod:`runtime.sim.views`: the measured states under the
    scenario's ``[sensing]`` noise, the reference robots' messages ``[X + e, U_prev]``
@@ -14,14 +14,14 @@ Per controller period ``n`` (``t = n T``), as in the C backend's loop
    for l-l) as seen, ``s, d_hat`` and ``||Theta_q||``. A team with followers of both
    schemes runs two targets, one firmware per scheme's model (:class:`Group`);
 3. the plant on the host: the C backend's plant Function
-   (:func:`runtime.team.team_plant_function`: the leader's tracker, the inputs bounded
+   (:func:`runtime.team.step.team_plant_function`: the leader's tracker, the inputs bounded
    at the plant (``[actuators]``), the true d of eq. 8, RK4 of eq. 3 or eq. 1),
    called through the narrow interface
    ``plant(t, X, ref, u_f, P, r) -> X_next, ref_next, u_leader, d, U, at_limit``.
 
 The log's ``l, psi`` are the true ones (computed here in double where what a follower
 sees may differ), its ``*_seen`` what the controllers saw. The run stops like the other
-backends (:func:`runtime.team.chunk_problem` on every period's log column: ``l <= r``,
+backends (:func:`runtime.team.step.chunk_problem` on every period's log column: ``l <= r``,
 a controller that saw ``l <= r``, the l-l singular set, a refusal or a non-finite
 value, a robot over the speed limit, Ctrl-C), keeping the log of the periods before; a
 failure of the link (:class:`~runtime.pil.target.LinkError`: a lost, garbled or refused
@@ -37,21 +37,21 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from runtime.control.sliding_mode import VARIANTS
 from runtime.fsmc.defaults import controller_defaults
 from runtime.fsmc.model import controller_model
-from runtime.log import row_counts
-from runtime.model_functions import ModelFunctions, SchemeFunctions, as_scheme_functions
-from runtime.outcome import NONFINITE, Problem, Stop
+from runtime.model.functions import ModelFunctions, SchemeFunctions, as_scheme_functions
 from runtime.pil import protocol
 from runtime.pil.firmware import Firmware, built_firmware
 from runtime.pil.machines import DEFAULT, MACHINES
 from runtime.pil.target import REPLY_TIMEOUT, LinkError, Target, qemu_command
-from runtime.scenario import Scenario
+from runtime.scenario.spec import Scenario
 from runtime.sim.plan import RunPlan
 from runtime.sim.recording import Ending, Recording
 from runtime.sim.views import Views
-from runtime.sliding_mode import VARIANTS
-from runtime.team import chunk_problem
+from runtime.team.log import row_counts
+from runtime.team.step import chunk_problem
+from runtime.team.stops import NONFINITE, Problem, Stop
 
 #: Targets of the PIL backend: an emulated board, or the host twin of the firmware.
 TARGETS = (*MACHINES, "host")

@@ -3,10 +3,10 @@
 The sensing and the links of a run outside the team step: the PIL backend's host loop
 (its controllers on the target) and the export's closed-loop golden inputs
 (:func:`runtime.export.golden.closed_loop_inputs`, from a logged run) use it, in the
-order of the other backends (``runtime/team.py`` ``team_step_function``,
-``templates/csim_driver.c.jinja``
+order of the other backends (``runtime/team/step.py`` ``team_step_function``,
+``templates/csim/driver.c.jinja``
 ``fsim_sense``): per period ``n``, every robot's measured state ``X + e`` (the noise of
-:mod:`runtime.imperfections`) and its message ``[X + e, U_prev]``; every follower's
+:mod:`runtime.scenario.imperfections`) and its message ``[X + e, U_prev]``; every follower's
 view of each reference robot's message (an l-l follower holds two, over its one link):
 the current one over an ideal link, else the one of period ``n - delay`` when it
 arrives, else the one it holds. At ``t = 0`` every follower holds its reference robots'
@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from runtime.imperfections import Streams
-from runtime.step import TeamLayout
+from runtime.scenario.imperfections import Streams
+from runtime.team.layout import TeamLayout
 
 #: Entries of a robot's message: ``[q (3), dq (3), U_prev (2)]``.
 MESSAGE = 8

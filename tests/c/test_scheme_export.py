@@ -25,8 +25,8 @@ from runtime.export import export_c, make, parse_replay, replay_text
 from runtime.export.golden import closed_loop_inputs, golden_vectors
 from runtime.fsmc.defaults import controller_defaults
 from runtime.fsmc.model import load_controller_model
-from runtime.scenario import load_scenario
-from runtime.simulate import simulate, with_overrides
+from runtime.scenario.spec import load_scenario
+from runtime.sim.simulate import simulate, with_overrides
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
 

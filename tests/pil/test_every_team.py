@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from runtime.cli import main
-from runtime.scenario import load_scenario
-from runtime.simulate import simulate, with_overrides
+from runtime.scenario.spec import load_scenario
+from runtime.sim.simulate import simulate, with_overrides
 from tests.pil.conftest import TOOLS, need
 from tests.sim.teams import KINEMATIC, MIXED, write
 

@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 
 from runtime.base.errors import FormationError
-from runtime.plant import team_rk4_function
-from runtime.scenario import load_scenario
+from runtime.scenario.spec import load_scenario
 from runtime.sim import registry
 from runtime.sim.backends import python as python_backend
 from runtime.sim.plan import make_plan
 from runtime.sim.plants import Plant
-from runtime.simulate import simulate, with_overrides
+from runtime.sim.simulate import simulate, with_overrides
+from runtime.team.plant import team_rk4_function
 
 
 class _RK4Plant:
@@ -162,7 +162,7 @@ def test_no_backend_entry_point_takes_more_than_four_parameters():
     import inspect
 
     entries = {name: registry.backend(name).run for name in registry.names()}
-    for module in ("runtime.c_backend", "runtime.pil.backend"):
+    for module in ("runtime.sim.csim", "runtime.pil.backend"):
         entries[module] = importlib.import_module(module).run
     assert {"python", "c", "pil"} <= set(entries)
     for name, run in entries.items():
