@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from runtime.base.errors import FormationError
 from runtime.control.sliding_mode import VARIANTS
 from runtime.fsmc.defaults import controller_defaults
 from runtime.fsmc.model import controller_model
@@ -113,6 +114,11 @@ def groups_of(plan: RunPlan, link: Link | Mapping[str, Link] | None) -> list[Gro
     default :data:`DEFAULT`) in its real type (``plan.real``, default float)."""
     sc = plan.scenario
     second = sc.second_leader_indices()
+    if isinstance(link, Link) and len({bool(j >= 0) for j in second}) > 1:
+        raise FormationError(
+            f"scenario {sc.name!r} mixes l-psi and l-l followers: give one link per scheme "
+            "({'l-psi': ..., 'l-l': ...}), each with its model's firmware"
+        )
     out = []
     for scheme in ("l-psi", "l-l"):
         members = tuple(f for f, j in enumerate(second) if (j >= 0) == (scheme == "l-l"))
