@@ -12,7 +12,7 @@ those modules render:
   its packages' ``__init__``, so those count too;
 - a template is a string literal of one of those modules that names a file of
   ``templates/`` (``"csim/driver.c.jinja"``), with the templates it includes or
-  imports (``{% include "fmu/fmi2_api.c.jinja" %}``), recursively.
+  imports (an ``{% include %}`` of another template), recursively.
 
 A module loaded by name at run time (``importlib.import_module``) is not followed: a
 key that depends on one names it among its roots. The closure is computed once per
