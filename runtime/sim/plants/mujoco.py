@@ -146,6 +146,11 @@ class MujocoPlant:
         self._push_scale = (np.vstack([self.mass, self.mass, self.inertia]) * self.amp).ravel()
         self._push_omega = np.tile(self.omega, 3)
         self._push_phase = np.tile(self.phase, 3)
+        self._push_terms = (
+            self._push_scale.tolist(),
+            self._push_omega.tolist(),
+            self._push_phase.tolist(),
+        )
         #: :func:`wheel_torques` as a matrix: ``[tau_L; tau_R] = A [alpha; beta]``
         self._torques = wheel_torques(np.eye(2), opts)
         self._measure = _MeasuredState(self.model, self.data, self.free_qpos, self.free_dof, offset)
@@ -199,7 +204,8 @@ class MujocoPlant:
         Without the motor model the torques are the period's (one ``mj_step`` call for
         its substeps, or one per substep to update pi)."""
         mj, m, dat = self.mj, self.model, self.data
-        asked = self._torques @ np.asarray(U, dtype=float)  # wheel_torques, as one product
+        A, U = self._torques, np.asarray(U, dtype=float)  # wheel_torques, entry by entry
+        asked = np.vstack([A[0, 0] * U[0] + A[0, 1] * U[1], A[1, 0] * U[0] + A[1, 1] * U[1]])
         ctrl = dat.ctrl
         if not self.opts.motor:
             ctrl[:] = np.clip(asked, -self.opts.torque_limit, self.opts.torque_limit).ravel("F")
@@ -227,9 +233,11 @@ class MujocoPlant:
     def _push(self, t: float) -> None:
         """pi (eq. 31) at ``t`` as forces and torques on the chassis (``xfrc_applied``:
         ``m_true pi_x``, ``m_true pi_y``, ``J_true pi_theta``)."""
-        self._push_flat[self._push_idx] = self._push_scale * np.sin(
-            self._push_omega * t + self._push_phase
-        )
+        # libm's sin entry by entry (as the C loop's), not NumPy's vectorised one
+        sin = math.sin
+        self._push_flat[self._push_idx] = [
+            k * sin(w * t + p) for k, w, p in zip(*self._push_terms, strict=True)
+        ]
 
     def measure(self) -> np.ndarray:
         """The team state (6 x N) from the measured points' poses and velocities
@@ -238,18 +246,38 @@ class MujocoPlant:
         self._theta = X[2].copy()
         return X
 
+    def reason(self, kind: str | None, a: int, b: int, value: float) -> str | None:
+        """The words of a physics stop (``kind``: "state", "qacc", "contact", "tipped",
+        "slip"; ``a``, ``b``: the robots' team indices, or a wheel's side and robot;
+        ``value``: the time, the chassis axis' vertical component or the slip ratio)."""
+        if kind == "state":
+            return f"{NONFINITE_PHYSICS}: MuJoCo's state is not finite"
+        if kind == "qacc":  # MuJoCo resets the state it cannot integrate
+            return (
+                f"{NONFINITE_PHYSICS}: MuJoCo's accelerations became non-finite or huge at "
+                f"t = {value:.4g} s (unstable: a smaller timestep, heavier wheels or "
+                "more armature)"
+            )
+        if kind == "contact":
+            return f"{CONTACT}: robots {self.ids[a]} and {self.ids[b]} touch"
+        if kind == "tipped":
+            tilt = math.degrees(math.acos(max(-1.0, min(1.0, value))))
+            return f"{TIPPED}: robot {self.ids[a]} tilted {tilt:.1f} deg (max_tilt)"
+        if kind == "slip":
+            return (
+                f"{SLIP}: robot {self.ids[b]}'s {('left', 'right')[a]} wheel slips, ratio "
+                f"{value:.3g} > max_slip = {self.opts.max_slip:g} for more than "
+                f"slip_time = {self.opts.slip_time:g} s"
+            )
+        return None
+
     def _check(self, X: np.ndarray) -> str | None:
         """The first physics stop of this period, or None."""
         dat = self.data
         if not (np.all(np.isfinite(dat.qpos)) and np.all(np.isfinite(dat.qvel))):
-            return f"{NONFINITE_PHYSICS}: MuJoCo's state is not finite"
+            return self.reason("state", 0, 0, 0.0)
         if dat.warning[self._bad_qacc].number > self._bad_seen:
-            # MuJoCo resets the state it cannot integrate (a non-finite or huge qacc)
-            return (
-                f"{NONFINITE_PHYSICS}: MuJoCo's accelerations became non-finite or huge at "
-                f"t = {dat.time:.4g} s (unstable: a smaller timestep, heavier wheels or "
-                "more armature)"
-            )
+            return self.reason("qacc", 0, 0, float(dat.time))
         ncon = dat.ncon
         if ncon and self.opts.stop_on_contact:
             g1, g2 = dat.contact.geom1[:ncon], dat.contact.geom2[:ncon]
@@ -257,13 +285,12 @@ class MujocoPlant:
             hit = (r1 >= 0) & (r2 >= 0) & (r1 != r2)
             if hit.any():
                 i = int(np.argmax(hit))
-                return f"{CONTACT}: robots {self.ids[r1[i]]} and {self.ids[r2[i]]} touch"
+                return self.reason("contact", int(r1[i]), int(r2[i]), 0.0)
         up = dat.xmat[self.bodies, 8]  # the chassis z axis' vertical component
         tilted = up < math.cos(self.opts.max_tilt)
         if tilted.any():
             k = int(np.argmax(tilted))
-            tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(up[k])))))
-            return f"{TIPPED}: robot {self.ids[k]} tilted {tilt:.1f} deg (max_tilt)"
+            return self.reason("tipped", k, 0, float(up[k]))
         return self._slip(X)
 
     def _slip(self, X: np.ndarray) -> str | None:
@@ -282,11 +309,7 @@ class MujocoPlant:
         if not bad.any():
             return None
         side, k = np.unravel_index(int(np.argmax(bad)), bad.shape)
-        return (
-            f"{SLIP}: robot {self.ids[int(k)]}'s {('left', 'right')[int(side)]} wheel slips, ratio "
-            f"{float(ratio[side, k]):.3g} > max_slip = {self.opts.max_slip:g} for more than "
-            f"slip_time = {self.opts.slip_time:g} s"
-        )
+        return self.reason("slip", int(side), int(k), float(ratio[side, k]))
 
 
 class _MeasuredState:
@@ -305,36 +328,20 @@ class _MeasuredState:
         self, model: Any, data: Any, free_qpos: np.ndarray, free_dof: np.ndarray, d: float
     ) -> None:
         n = len(free_qpos)
-        qpos, qvel = ca.SX.sym("qpos", model.nq), ca.SX.sym("qvel", model.nv)
-        prev = ca.SX.sym("theta_prev", n)
-        cols = []
-        for k in range(n):
-            a, v0 = int(free_qpos[k]), int(free_dof[k])
-            w0, w1, w2, w3 = (qpos[a + i] for i in range(3, 7))
-            b0, b1, b2 = (qvel[v0 + i] for i in range(3, 6))
-            r00 = 1 - 2 * (w2 * w2 + w3 * w3)
-            r10 = 2 * (w1 * w2 + w0 * w3)
-            r20 = 2 * (w1 * w3 - w0 * w2)
-            wx = r00 * b0 + 2 * (w1 * w2 - w0 * w3) * b1 + 2 * (w1 * w3 + w0 * w2) * b2
-            wy = r10 * b0 + (1 - 2 * (w1 * w1 + w3 * w3)) * b1 + 2 * (w2 * w3 - w0 * w1) * b2
-            wz = r20 * b0 + 2 * (w2 * w3 + w0 * w1) * b1 + (1 - 2 * (w1 * w1 + w2 * w2)) * b2
-            change = ca.atan2(r10, r00) - prev[k]
-            th = prev[k] + ca.atan2(ca.sin(change), ca.cos(change))
-            ox, oy, oz = d * r00, d * r10, d * r20  # R [d, 0, 0]
-            vx = qvel[v0] + wy * oz - wz * oy
-            vy = qvel[v0 + 1] + wz * ox - wx * oz
-            c, s = ca.cos(th), ca.sin(th)
-            cols.append(
-                ca.vertcat(
-                    qpos[a] + ox - d * c,
-                    qpos[a + 1] + oy - d * s,
-                    th,
-                    vx + d * s * wz,
-                    vy - d * c * wz,
-                    wz,
-                )
-            )
-        fn = ca.Function("measured_state", [qpos, qvel, prev], [ca.vertcat(*cols)])
+        key = (
+            int(model.nq),
+            int(model.nv),
+            tuple(map(int, free_qpos)),
+            tuple(map(int, free_dof)),
+            float(d),
+        )
+        fn = _MEASURES.get(key)
+        if fn is None:
+            if len(_MEASURES) >= 16:
+                _MEASURES.pop(next(iter(_MEASURES)))
+            fn = _MEASURES[key] = _measure_function(*key)
+        #: the measurement as a CasADi Function (the C loop's, runtime/sim/plants/mujoco_c.py)
+        self.function = fn
         self._prev = np.zeros(n)
         self._out = np.zeros((6, n), order="F")
         self._buffer, self._evaluate = fn.buffer()
@@ -351,6 +358,47 @@ class _MeasuredState:
         self._prev[:] = theta_prev
         self._evaluate()
         return self._out.copy()
+
+
+#: :func:`_measure_function` of each team layout built in this process.
+_MEASURES: dict[tuple, ca.Function] = {}
+
+
+def _measure_function(
+    nq: int, nv: int, free_qpos: tuple[int, ...], free_dof: tuple[int, ...], d: float
+) -> ca.Function:
+    """The SX Function ``(qpos, qvel, theta_prev) -> X`` of :class:`_MeasuredState`."""
+    n = len(free_qpos)
+    qpos, qvel = ca.SX.sym("qpos", nq), ca.SX.sym("qvel", nv)
+    prev = ca.SX.sym("theta_prev", n)
+    cols = []
+    for k in range(n):
+        a, v0 = int(free_qpos[k]), int(free_dof[k])
+        w0, w1, w2, w3 = (qpos[a + i] for i in range(3, 7))
+        b0, b1, b2 = (qvel[v0 + i] for i in range(3, 6))
+        r00 = 1 - 2 * (w2 * w2 + w3 * w3)
+        r10 = 2 * (w1 * w2 + w0 * w3)
+        r20 = 2 * (w1 * w3 - w0 * w2)
+        wx = r00 * b0 + 2 * (w1 * w2 - w0 * w3) * b1 + 2 * (w1 * w3 + w0 * w2) * b2
+        wy = r10 * b0 + (1 - 2 * (w1 * w1 + w3 * w3)) * b1 + 2 * (w2 * w3 - w0 * w1) * b2
+        wz = r20 * b0 + 2 * (w2 * w3 + w0 * w1) * b1 + (1 - 2 * (w1 * w1 + w2 * w2)) * b2
+        change = ca.atan2(r10, r00) - prev[k]
+        th = prev[k] + ca.atan2(ca.sin(change), ca.cos(change))
+        ox, oy, oz = d * r00, d * r10, d * r20  # R [d, 0, 0]
+        vx = qvel[v0] + wy * oz - wz * oy
+        vy = qvel[v0 + 1] + wz * ox - wx * oz
+        c, s = ca.cos(th), ca.sin(th)
+        cols.append(
+            ca.vertcat(
+                qpos[a] + ox - d * c,
+                qpos[a + 1] + oy - d * s,
+                th,
+                vx + d * s * wz,
+                vy - d * c * wz,
+                wz,
+            )
+        )
+    return ca.Function("measured_state", [qpos, qvel, prev], [ca.vertcat(*cols)])
 
 
 def mujoco_team(scenario: Scenario, delta: np.ndarray) -> MujocoPlant:
