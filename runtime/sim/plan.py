@@ -26,16 +26,19 @@ from runtime.model.functions import ModelFunctions
 from runtime.model.loader import load_model
 from runtime.scenario.disturbances import DeltaSpec
 from runtime.scenario.spec import Scenario
+from runtime.sim.channels import vm_channels
 from runtime.sim.plants import Plant
 from runtime.sim.registry import names
 from runtime.sim.resources import MAX_SUBSTEPS, check_resources, n_periods_of
 from runtime.team.layout import TeamLayout, robot_parameters, team_layout
+from runtime.team.log import LOG_NAMES
 from runtime.team.step import (
     TeamModels,
     load_team_models,
     team_models,
     team_plant_function,
     team_step_function,
+    true_d_function,
 )
 
 #: Controller periods the Python backend unrolls into one CasADi call.
@@ -43,6 +46,8 @@ DEFAULT_CHUNK = 100
 #: Team plants built in this process (:func:`plant_of`), at most :data:`PLANTS_KEPT`.
 _plants: dict[tuple, ca.Function] = {}
 PLANTS_KEPT = 16
+#: The log's d of the teams run in this process (:meth:`RunPlan.true_d`), as many.
+_true_d: dict[tuple, ca.Function] = {}
 
 
 def plant_of(scenario: Scenario, funcs: ModelFunctions, integrate: bool = True) -> ca.Function:
@@ -128,15 +133,35 @@ class RunPlan:
                 self._built["plant"] = team_plant_function(self.scenario, self.models)
         return self._built["plant"]
 
-    def step(self, integrate: bool = True) -> ca.Function:
-        """The team's controller-period step (:func:`runtime.team.step.team_step_function`), built
-        once per plan; ``integrate=False`` leaves the plant of eq. 3 out (``X_next = X``: a
-        plant outside CasADi steps the team)."""
-        if integrate not in self._built:
+    @property
+    def channels(self) -> tuple[str, ...]:
+        """The log channels the Python backend's step computes in the VM
+        (:func:`runtime.sim.channels.vm_channels`: the others are derived from them)."""
+        limited = bool(np.isfinite(self.robot_parameters[7:9]).any())
+        return vm_channels(self.layout, limited)
+
+    def true_d(self) -> ca.Function:
+        """The log's ``d`` of one period (:func:`runtime.team.step.true_d_function`), built once
+        per process for each model and team layout (every controller of a comparison, every
+        draw of a campaign: it depends on neither)."""
+        models = self.models if self.paper is None else self.paper
+        key = (models, self.layout)
+        if key not in _true_d:
+            if len(_true_d) >= PLANTS_KEPT:
+                _true_d.pop(next(iter(_true_d)))
+            _true_d[key] = true_d_function(self.scenario, models)
+        return _true_d[key]
+
+    def step(self, integrate: bool = True, channels: tuple[str, ...] = LOG_NAMES) -> ca.Function:
+        """The team's controller-period step (:func:`runtime.team.step.team_step_function`) with
+        the log ``channels``, built once per plan; ``integrate=False`` leaves the plant of
+        eq. 3 out (``X_next = X``: a plant outside CasADi steps the team)."""
+        key = (integrate, channels)
+        if key not in self._built:
             sc, cfg = self.scenario, self.controller
             models = self.models if self.paper is None else self.paper
-            self._built[integrate] = team_step_function(sc, cfg, models, integrate)
-        return self._built[integrate]
+            self._built[key] = team_step_function(sc, cfg, models, integrate, channels)
+        return self._built[key]
 
 
 def _refuse(scenario: Scenario, why: str) -> FormationError:
