@@ -1,7 +1,8 @@
 """``formation reproduce --physics``: the paper's four scenarios on a physics engine.
 
 For every scenario of the reproduction, R-A SMC and SMC run again with
-``plant = "mujoco"`` (:mod:`runtime.sim.plants`: the default robot of docs/physics.md,
+``plant = "mujoco"`` in the C loop over MuJoCo's C API (:mod:`runtime.sim.plants.mujoco_c`,
+the Python loop's numbers; :mod:`runtime.sim.plants`: the default robot of docs/physics.md,
 the same Delta draws of eq. 30, pi of eq. 31 as forces), their results (logs, figures,
 the team's MJCF) written to ``<out>/physics/<scenario>/``. The section sets each
 follower's second-half RMS errors on MuJoCo beside those of eq. (3), says whether the
@@ -45,9 +46,12 @@ def _claim(ra: Run, smc: Run, f: int) -> str:
     return "holds" if holds else "does not hold"
 
 
-def physics_section(results: list[ScenarioResult], out: Path, *, progress: bool) -> list[Block]:
+def physics_section(
+    results: list[ScenarioResult], out: Path, *, progress: bool, figures: bool = True
+) -> list[Block]:
     """Run the reproduction's scenarios on MuJoCo into ``out/physics/`` and return the
-    report's section "on a physics engine"."""
+    report's section "on a physics engine"; ``figures=False`` writes the logs, metrics
+    and MJCF without the figures (and the section without its images)."""
     blocks: list[Block] = [
         Heading("On a physics engine (MuJoCo)"),
         Paragraph(
@@ -62,11 +66,11 @@ def physics_section(results: list[ScenarioResult], out: Path, *, progress: bool)
     for r in results:
         runs: dict[str, Run] = {}
         for v in CONTROLLERS:
-            runs[v] = simulate(r.scenario, v, progress=progress, plant="mujoco")
+            runs[v] = simulate(r.scenario, v, progress=progress, plant="mujoco", backend="c")
             if runs[v].interrupted:
                 raise KeyboardInterrupt
         folder = out / FOLDER / r.scenario.name
-        write_results(runs, folder, figures_too=True)
+        write_results(runs, folder, figures_too=figures)
         blocks.append(Heading(f"{r.scenario.name} ({r.figures_of_paper}) on MuJoCo", 3))
         for v, run in runs.items():
             if run.stop is not None:
