@@ -128,7 +128,7 @@ PENDING: dict[str, int] = {
     "docs/feedforward.md": 92,
     "docs/fuzzing.md": 78,
     "docs/physics.md": 42,  # raised at a merge: its new numbers are to be put in blocks
-    "docs/pil.md": 214,
+    "docs/pil.md": 220,  # raised at a merge: its new numbers are to be put in blocks
 }
 
 

@@ -22,8 +22,7 @@ from runtime.ccode.reals import check_real
 from runtime.export.build import make
 from runtime.export.render import export_files
 from runtime.fsmc.defaults import ControllerDefaults, controller_defaults
-from runtime.fsmc.model import ControllerModel, load_controller_model
-from runtime.fsmc.scheme_model import load_scheme_controller_model
+from runtime.fsmc.model import ControllerModel, controller_model
 from runtime.fsmc.struct_sizes import struct_sizes
 from runtime.model.facts import facts_of, source_sha256
 from runtime.model.functions import SchemeFunctions
@@ -69,14 +68,14 @@ def export_c(
     exists, a generated folder: :func:`runtime.model.reference.resolve_model`) defaults to the
     scenario's ``model`` and, when given, replaces it (the scenario's ``model_ll`` for an
     l-l model), as ``formation simulate --model`` does. Any scheme and order: an l-l or
-    first-order model is exported through :mod:`runtime.fsmc.scheme_model`, its golden
+    first-order model is exported as the paper's (:mod:`runtime.fsmc.model`), its golden
     vectors from the Python backend's closed loop of the scenario on that model
-    (:func:`runtime.export.golden.scheme_closed_loop_inputs`). With ``verify``, the export
+    (:func:`runtime.export.golden.closed_loop_inputs`). With ``verify``, the export
     is built with its own Makefile and its self-test run before the folder is swapped in.
 
     ``target`` (a board of :mod:`runtime.pil.machines`, e.g. ``mps2-an386``) adds the
-    processor-in-the-loop firmware for it (:mod:`runtime.pil.firmware`; l-psi models of
-    order 2) and gives the Makefile's comment and the CMake toolchain file that core's
+    processor-in-the-loop firmware for it (:mod:`runtime.pil.firmware`; any scheme and
+    order) and gives the Makefile's comment and the CMake toolchain file that core's
     flags; with ``verify`` the firmware is built too (image and host twin).
     """
     check_real(real)
@@ -84,11 +83,6 @@ def export_c(
         check_target(target, real)
     ref, funcs, fns, defaults = resolve_controller(model, scenario)
     sc = defaults.scenario
-    if target is not None and (funcs.scheme, funcs.order) != ("l-psi", 2):
-        raise FormationError(
-            f"--target {target}: the firmware runs the l-psi controller of order 2; model "
-            f"{ref.label!r} is {funcs.scheme} of order {funcs.order}"
-        )
     facts = facts_of(funcs, ref.label, source_sha256(ref.folder), defaults.radius)
     output = ""
     with owned_dir(Path(out_dir), command=command, force=force) as tmp:
@@ -142,10 +136,8 @@ def resolve_controller(
         ref = resolve_model(sc.model)
         funcs = load_model(ref).functions
     assert funcs is not None
-    if funcs.scheme == "l-psi" and funcs.order == 2:
-        fns = load_controller_model(ref)
-    else:
-        fns = load_scheme_controller_model(ref)
+    fns = controller_model(funcs)
+    if (funcs.scheme, funcs.order) != ("l-psi", 2):
         # the golden run's team: the scenario with this model in its place
         if ll:
             sc = dataclasses.replace(sc, model_ll=_model_key(ref))

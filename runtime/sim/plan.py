@@ -170,7 +170,7 @@ def _refuse(scenario: Scenario, why: str) -> FormationError:
 
 def _check(plan: RunPlan) -> None:
     """The combinations no backend runs, each refused in one line saying why."""
-    sc, lay = plan.scenario, plan.layout
+    sc = plan.scenario
     outside = _PLANT_BACKENDS.get(plan.plant_name, ("python",))
     if plan.plant is not None and plan.backend not in outside:
         raise _refuse(
@@ -178,19 +178,6 @@ def _check(plan: RunPlan) -> None:
             f"a plant outside CasADi runs on --backend {' or '.join(outside)}, not "
             f"{plan.backend} (plant {plan.plant_name!r})",
         )
-    if plan.backend == "pil":
-        if plan.paper is None:
-            raise _refuse(
-                sc,
-                "the PIL backend runs l-psi teams of second-order models (its firmware holds "
-                "the l-psi controller only); use --backend python or c",
-            )
-        if lay.views_differ:
-            raise _refuse(
-                sc,
-                "the PIL backend runs ideal sensing and links only (no [sensing] noise, no "
-                "[communication] delays or losses); use --backend c",
-            )
 
 
 def make_plan(

@@ -20,7 +20,7 @@ from runtime.control import fuzzy
 from runtime.control.sliding_mode import ADAPTATION_LAWS, VARIANTS
 from runtime.export.fmu.variables import Group, Layout
 from runtime.fsmc.defaults import ControllerDefaults
-from runtime.fsmc.scheme_model import ControllerScheme
+from runtime.fsmc.model import ControllerScheme
 
 #: Smallest positive normal double: the lower end of the gains' ranges (``fsmc_init``
 #: refuses subnormal gains).
