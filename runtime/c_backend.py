@@ -176,9 +176,11 @@ def _cpu_tag() -> str:
 
 
 def _controller_key(scenario: Scenario, model: str) -> str:
-    """What the controller's C takes from the scenario: the model and the fuzzy grid's
-    size (eq. 9-12); gains, memberships, period and radius come at run time."""
-    return repr((model, scenario.fuzzy.n_inputs, scenario.fuzzy.n_levels))
+    """What the controller's C takes from the scenario: the model, the fuzzy grid's
+    size (eq. 9-12) and the levels kept per input (``[fuzzy] truncate``); gains,
+    memberships, period and radius come at run time."""
+    fz = scenario.fuzzy
+    return repr((model, fz.n_inputs, fz.n_levels, fz.n_kept))
 
 
 def layout_of(scenario: Scenario, model: str, ll_model: str | None = None) -> dict:
@@ -209,14 +211,17 @@ def layout_of(scenario: Scenario, model: str, ll_model: str | None = None) -> di
 def canonical_scenario(scenario: Scenario) -> Scenario:
     """The scenario the library's controller C is rendered for: nothing of ``scenario``
     but its fuzzy grid's size, so every run of one team shares the library
-    (``fsmc_default_config`` is overwritten by the run's parameters)."""
+    (``fsmc_default_config`` is overwritten by the run's parameters); the levels kept per
+    input (``truncate``) are compiled in."""
     m, k = scenario.fuzzy.n_inputs, scenario.fuzzy.n_levels
-    paper = FuzzyConfig()
+    paper = FuzzyConfig(truncate=scenario.fuzzy.truncate)
     if (paper.n_inputs, paper.n_levels) == (m, k):
         fz = paper
     else:
         row = tuple(float(x) for x in np.linspace(-1.0, 1.0, k))
-        fz = FuzzyConfig(centres=(row,) * m, widths=((1.0,) * k,) * m)
+        fz = FuzzyConfig(
+            centres=(row,) * m, widths=((1.0,) * k,) * m, truncate=scenario.fuzzy.truncate
+        )
     still = Reference((0.0, 0.0, 0.0), Signal.constant(0.0), Signal.constant(0.0))
     return Scenario(
         name="c-backend",
@@ -238,7 +243,7 @@ def cache_key(
     h = hashlib.sha256()
     if ll is not None:  # the l-l followers' controller
         fz = scenario.fuzzy_ll
-        for part in (repr((ll.name, fz.n_inputs, fz.n_levels)), ll.relative_state.serialize(),
+        for part in (repr((ll.name, fz.n_inputs, fz.n_levels, fz.n_kept)), ll.relative_state.serialize(),
                      ll.G_inv.serialize(), ll.uncertainty_d.serialize()):  # fmt: skip
             h.update(part.encode() + b"\0")
     for pattern in GENERATOR_SOURCES:

@@ -95,11 +95,19 @@ class FuzzyConfig:
     centres: tuple[tuple[float, ...], ...] = field(default_factory=_default_centres)
     widths: tuple[tuple[float, ...], ...] = field(default_factory=_default_widths)
     psi_input: str = "continuous"
+    truncate: int | None = None
 
     def __post_init__(self) -> None:
         if self.psi_input not in PSI_INPUTS:
             raise ValueError(f"psi_input {self.psi_input!r} is not one of {', '.join(PSI_INPUTS)}")
         c = np.asarray(self.centres, dtype=float)
+        if self.truncate is not None and not (
+            isinstance(self.truncate, int) and 1 <= self.truncate <= max(c.shape[-1], 1)
+        ):
+            raise ValueError(
+                f"truncate must be a whole number of levels from 1 to {c.shape[-1]}, "
+                f"got {self.truncate!r}"
+            )
         o = np.asarray(self.widths, dtype=float)
         if c.ndim != 2 or c.shape[0] < 1 or c.shape[1] < 1:
             raise ValueError(f"centres must be a non-empty (inputs x levels) table, got {c.shape}")
@@ -129,8 +137,23 @@ class FuzzyConfig:
 
     @property
     def n_rules(self) -> int:
-        """Rule count ``M = K ** m`` (625 for the paper)."""
+        """Rule count ``M = K ** m`` (625 for the paper): the size of ``Theta``."""
         return self.n_levels**self.n_inputs
+
+    @property
+    def n_kept(self) -> int:
+        """Levels kept per input at each step (:func:`kept_window`): ``truncate``, or ``K``."""
+        return self.truncate if self.truncate is not None else self.n_levels
+
+    @property
+    def truncated(self) -> bool:
+        """Whether fewer than ``K`` levels per input are kept (``n_kept < K``)."""
+        return self.n_kept < self.n_levels
+
+    @property
+    def n_active(self) -> int:
+        """Rules evaluated and adapted at each step, ``n_kept ** m`` (625, 81 or 16)."""
+        return self.n_kept**self.n_inputs
 
     def centre_array(self) -> np.ndarray:
         """Centres as a float array ``(m, K)``."""
@@ -150,12 +173,19 @@ class FuzzyConfig:
         ``n_inputs`` such lists. ``widths``: a number (every level of every
         input), a list of K numbers (every input), or a list of lists.
         ``psi_input``: ``"continuous"`` (default) or ``"wrapped"`` (:func:`fis_psi`).
+        ``truncate``: the number of levels kept per input at each step (1 to K;
+        absent: all K, the paper's full rule base; docs/truncation.md).
         Errors are :class:`InputFileError` naming ``source`` and the dotted key.
         """
         t = Table(
-            data, source, prefix, allowed=("centres", "widths", "psi_input"), pi_multiples=True
+            data,
+            source,
+            prefix,
+            allowed=("centres", "widths", "psi_input", "truncate"),
+            pi_multiples=True,
         )
         psi_input = t.choice("psi_input", PSI_INPUTS, "continuous")
+        truncate = t.integer("truncate", 0, minimum=1) if "truncate" in t else None
         m = len(INPUT_NAMES)
         what = f" (one per input {INPUT_NAMES})"
         centres = t.rows("centres", m, _default_centres(), what=what)
@@ -165,8 +195,10 @@ class FuzzyConfig:
             widths = (t.vector("widths", k, (PAPER_WIDTH,) * k, broadcast=True, above=0.0),) * m
         else:
             widths = t.rows("widths", m, what=f"{what} or one number", above=0.0)
+        if truncate is not None and truncate > k:
+            raise t.error("truncate", f"must be at most the {k} levels per input, got {truncate}")
         try:
-            return cls(centres=centres, widths=widths, psi_input=psi_input)
+            return cls(centres=centres, widths=widths, psi_input=psi_input, truncate=truncate)
         except ValueError as exc:
             raise t.error(None, str(exc)) from None
 
@@ -223,16 +255,68 @@ def basis_parts_sx(a: ca.SX, cfg: FuzzyConfig | None = None) -> tuple[ca.SX, ca.
             e = [ca.exp(z_j - zmax) for z_j in z]
         else:
             e = _spaced_exponentials(d, z, zmax, spacing, den[0])
+        kept = _kept_sx(z, zmax, e, cfg.n_kept) if cfg.truncated else None
+        if kept is not None:
+            e = [ca.if_else(in_j, e_j, 0.0) for in_j, e_j in zip(kept, e, strict=True)]
         total = e[0]
         for e_j in e[1:]:
             total = total + e_j
         if spacing is not None:  # every z_j = -inf: NaN, as exp(z_j - zmax) gives
             total = ca.if_else(zmax > -math.inf, total, math.nan)
-        parts.append(ca.vertcat(*[e_j / total for e_j in e]))
+        if kept is None:
+            parts.append(ca.vertcat(*[e_j / total for e_j in e]))
+        else:  # the kept levels renormalised (eq. 11 over the kept rules), the others 0
+            n_p = [ca.if_else(in_j, e_j / total, 0.0) for in_j, e_j in zip(kept, e, strict=True)]
+            parts.append(ca.vertcat(*n_p))
     head = ca.SX.ones(1, 1) if len(parts) == 1 else parts[0]
     for n_p in parts[1:-1]:
         head = ca.kron(head, n_p)
     return head, parts[-1]
+
+
+def kept_window(e: np.ndarray, k: int) -> tuple[int, int]:
+    """The levels ``lo .. hi`` (``hi - lo + 1 = k``) kept of one input whose memberships
+    are ``e`` (eq. 12, any positive scale): grown from the first largest one level at a
+    time, to the lower side when its membership is at least the upper side's (or the upper
+    side is used up), else to the upper side. For memberships that fall off away from the
+    largest (one width for all levels, e.g. the paper's) these are the ``k`` largest, the
+    ``k`` nearest centres. The C controller's ``fsmc_basis`` keeps the same levels."""
+    K = len(e)
+    top = int(np.argmax(e))
+    lo = hi = top
+    for _ in range(k - 1):
+        if lo > 0 and (hi == K - 1 or e[lo - 1] >= e[hi + 1]):
+            lo -= 1
+        else:
+            hi += 1
+    return lo, hi
+
+
+def _kept_sx(z: list[ca.SX], zmax: ca.SX, e: list[ca.SX], k: int) -> list[ca.SX]:
+    """Per level, whether :func:`kept_window` keeps it, as SX (the first largest exponent
+    ``z_j`` is the top, as the C's strict ``>`` scan; the window then grows on ``e``)."""
+    K = len(e)
+    top: ca.SX = ca.SX(K - 1)
+    for i in range(K - 2, -1, -1):
+        earlier = ca.SX(0)
+        for t in range(i):
+            earlier = ca.logic_or(earlier, z[t] == zmax)
+        top = ca.if_else(ca.logic_and(z[i] == zmax, ca.logic_not(earlier)), i, top)
+
+    def at(idx: ca.SX) -> ca.SX:
+        out = ca.SX(0.0)
+        for j in range(K):
+            out = ca.if_else(idx == j, e[j], out)
+        return out
+
+    lo, hi = top, top
+    for _ in range(k - 1):
+        down = ca.logic_and(
+            lo > 0, ca.logic_or(hi >= K - 1, at(lo - 1) >= at(hi + 1))
+        )
+        lo = ca.if_else(down, lo - 1, lo)
+        hi = ca.if_else(down, hi, hi + 1)
+    return [ca.logic_and(lo <= j, j <= hi) for j in range(K)]
 
 
 def equal_spacing(cfg: FuzzyConfig, p: int) -> float | None:

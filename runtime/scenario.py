@@ -439,6 +439,7 @@ def _scenario(data: dict, source: str) -> Scenario:
     fuzzy_ll = ll_fuzzy_from_mapping(
         raw_ll, source=source, prefix=f"fuzzy.{FUZZY_KEY}", levels=fuzzy_cfg.n_levels
     )
+    fuzzy_ll = dataclasses.replace(fuzzy_ll, truncate=fuzzy_cfg.truncate)  # [fuzzy] truncate
     if fuzzy_cfg.n_inputs != len(LL_INPUT_NAMES) and any(f.leader_j for f in followers):
         raise top.error("fuzzy", "an l-l follower needs four FIS inputs, as [fuzzy.l-l]")
     return Scenario(
