@@ -255,7 +255,7 @@ def basis_parts_sx(a: ca.SX, cfg: FuzzyConfig | None = None) -> tuple[ca.SX, ca.
             e = [ca.exp(z_j - zmax) for z_j in z]
         else:
             e = _spaced_exponentials(d, z, zmax, spacing, den[0])
-        kept = _kept_sx(z, zmax, e, cfg.n_kept) if cfg.truncated else None
+        kept = _kept_sx(z, zmax, cfg.n_kept) if cfg.truncated else None
         if kept is not None:
             e = [ca.if_else(in_j, e_j, 0.0) for in_j, e_j in zip(kept, e, strict=True)]
         total = e[0]
@@ -274,28 +274,29 @@ def basis_parts_sx(a: ca.SX, cfg: FuzzyConfig | None = None) -> tuple[ca.SX, ca.
     return head, parts[-1]
 
 
-def kept_window(e: np.ndarray, k: int) -> tuple[int, int]:
-    """The levels ``lo .. hi`` (``hi - lo + 1 = k``) kept of one input whose memberships
-    are ``e`` (eq. 12, any positive scale): grown from the first largest one level at a
-    time, to the lower side when its membership is at least the upper side's (or the upper
-    side is used up), else to the upper side. For memberships that fall off away from the
-    largest (one width for all levels, e.g. the paper's) these are the ``k`` largest, the
-    ``k`` nearest centres. The C controller's ``fsmc_basis`` keeps the same levels."""
-    K = len(e)
-    top = int(np.argmax(e))
+def kept_window(z: np.ndarray, k: int) -> tuple[int, int]:
+    """The levels ``lo .. hi`` (``hi - lo + 1 = k``) kept of one input whose membership
+    exponents are ``z`` (eq. 12: ``z_j = -(a - c_j)^2 / (2 o_j^2)``): grown from the first
+    largest one level at a time, to the lower side when its exponent is at least the upper
+    side's (or the upper side is used up), else to the upper side. For memberships that
+    fall off away from the largest (one width for all levels, e.g. the paper's) these are
+    the ``k`` largest, the ``k`` nearest centres. The C controller's ``fsmc_memberships``
+    keeps the same levels."""
+    K = len(z)
+    top = int(np.argmax(z))
     lo = hi = top
     for _ in range(k - 1):
-        if lo > 0 and (hi == K - 1 or e[lo - 1] >= e[hi + 1]):
+        if lo > 0 and (hi == K - 1 or z[lo - 1] >= z[hi + 1]):
             lo -= 1
         else:
             hi += 1
     return lo, hi
 
 
-def _kept_sx(z: list[ca.SX], zmax: ca.SX, e: list[ca.SX], k: int) -> list[ca.SX]:
+def _kept_sx(z: list[ca.SX], zmax: ca.SX, k: int) -> list[ca.SX]:
     """Per level, whether :func:`kept_window` keeps it, as SX (the first largest exponent
-    ``z_j`` is the top, as the C's strict ``>`` scan; the window then grows on ``e``)."""
-    K = len(e)
+    ``z_j`` is the top, as the C's strict ``>`` scan)."""
+    K = len(z)
     top: ca.SX = ca.SX(K - 1)
     for i in range(K - 2, -1, -1):
         earlier = ca.SX(0)
@@ -306,7 +307,7 @@ def _kept_sx(z: list[ca.SX], zmax: ca.SX, e: list[ca.SX], k: int) -> list[ca.SX]
     def at(idx: ca.SX) -> ca.SX:
         out = ca.SX(0.0)
         for j in range(K):
-            out = ca.if_else(idx == j, e[j], out)
+            out = ca.if_else(idx == j, z[j], out)
         return out
 
     lo, hi = top, top
