@@ -75,3 +75,28 @@ def estimate_bound(cfg: FuzzyConfig, a: np.ndarray, theta: np.ndarray) -> np.nda
     theta = np.asarray(theta, dtype=float)
     spread = np.max(theta, axis=0) - np.min(theta, axis=0)
     return (1.0 - kept_mass(cfg, a)) * spread
+
+
+def window_gap(cfg: FuzzyConfig, a: np.ndarray) -> float:
+    """The smallest gap between two exponents :func:`~runtime.fuzzy.kept_window` compares
+    at input ``a`` (the largest against the next for the top level, then each growth
+    step's two sides), over the inputs: where it is within rounding, a controller in
+    another real type may keep other levels (``inf`` for the full rule base)."""
+    if not cfg.truncated:
+        return float("inf")
+    z = exponents(cfg, a)
+    gap = float("inf")
+    K = cfg.n_levels
+    for p in range(cfg.n_inputs):
+        zs = np.sort(z[p])
+        gap = min(gap, float(zs[-1] - zs[-2]))
+        top = int(np.argmax(z[p]))
+        lo = hi = top
+        for _ in range(cfg.n_kept - 1):
+            if lo > 0 and hi < K - 1:
+                gap = min(gap, abs(float(z[p][lo - 1] - z[p][hi + 1])))
+            if lo > 0 and (hi == K - 1 or z[p][lo - 1] >= z[p][hi + 1]):
+                lo -= 1
+            else:
+                hi += 1
+    return gap

@@ -20,6 +20,7 @@ import numpy as np
 from runtime import fuzzy
 from runtime.base.errors import FormationError
 from runtime.ccode.reals import SIGN_MARGIN
+from runtime.control.truncation import window_gap
 from runtime.export.reference import fsmc_reference_step
 from runtime.export.scheme_reference import scheme_reference_step
 from runtime.fsmc.defaults import ControllerDefaults
@@ -195,11 +196,20 @@ def scheme_closed_loop_inputs(
 GOLDEN_SOURCE: Callable[[Scenario, int], GoldenInputs] = open_loop_inputs
 
 
+#: The smallest gap between two compared membership exponents (runtime.control.truncation
+#: window_gap) at which a truncated controller in ``real`` keeps the double reference's
+#: levels for sure.
+WINDOW_MARGIN = {"double": 1e-12, "float": 1e-4}
+
+
 @dataclass(frozen=True)
 class Golden:
     """Golden vectors: the inputs and, per step, the code, ``u``, ``s``, ``d_hat``; the
     final Theta; ``check[n]`` is False where a sign variant's ``|s_q|`` is under the
-    margin of ``real`` (u is then left to rounding and not compared)."""
+    margin of ``real`` (u is then left to rounding and not compared); with a truncated
+    compensator (``[fuzzy] truncate``) also where the kept levels are a choice within
+    :data:`WINDOW_MARGIN` of ``real`` (``window_gap``: another real type may keep other
+    levels there; it would then adapt other rules of Theta, which later steps would show)."""
 
     inputs: GoldenInputs
     variant: str
@@ -208,11 +218,15 @@ class Golden:
     s: np.ndarray
     d_hat: np.ndarray
     theta: np.ndarray
+    window_gap: np.ndarray | None = None
 
     def check(self, real: str) -> np.ndarray:
+        ok = self.codes == 0
+        if self.window_gap is not None:
+            ok = ok & (self.window_gap > WINDOW_MARGIN[real])
         if self.variant == "ra-smc-sat":
-            return self.codes == 0
-        return (self.codes == 0) & (np.min(np.abs(self.s), axis=1) > SIGN_MARGIN[real])
+            return ok
+        return ok & (np.min(np.abs(self.s), axis=1) > SIGN_MARGIN[real])
 
 
 def golden_vectors(
@@ -244,6 +258,9 @@ def golden_vectors(
         inputs = scheme_closed_loop_inputs(defaults.scenario, n_steps, fns)
     else:
         inputs = GOLDEN_SOURCE(defaults.scenario, n_steps)
+    gaps = None
+    if defaults.fuzzy.truncated and not extended:
+        inputs, gaps = _after_last_tie(inputs, defaults, fns)
     n = inputs.n_steps
     theta = fuzzy.initial_theta(defaults.fuzzy)
     codes = np.zeros(n, dtype=int)
@@ -257,4 +274,47 @@ def golden_vectors(
         if res.code == 0:
             u[k], s[k], dh[k] = res.u, res.s, res.d_hat
         theta = res.theta
-    return Golden(inputs, defaults.controller.variant, codes, u, s, dh, theta)
+    return Golden(inputs, defaults.controller.variant, codes, u, s, dh, theta, gaps)
+
+
+def _window_gaps(
+    inputs: GoldenInputs, defaults: ControllerDefaults, fns: ControllerModel
+) -> np.ndarray:
+    """Per step, :func:`~runtime.control.truncation.window_gap` of the l-psi FIS input
+    ``[l, psi_a, dl, dpsi]`` (``inf`` where the relative state is not finite)."""
+    gaps = np.full(inputs.n_steps, np.inf)
+    for k in range(inputs.n_steps):
+        rel = np.asarray(fns.relative(inputs.leader[k], inputs.follower[k], defaults.radius))
+        if not np.all(np.isfinite(rel[:4])):
+            continue
+        psi_a = float(rel[1])
+        if defaults.fuzzy.psi_input == "continuous":
+            turns = math.ceil((psi_a - float(inputs.desired[k][1]) - math.pi) / (2 * math.pi))
+            psi_a = psi_a - 2 * math.pi * turns
+        gaps[k] = window_gap(defaults.fuzzy, np.array([rel[0], psi_a, rel[2], rel[3]]))
+    return gaps
+
+
+def _after_last_tie(
+    inputs: GoldenInputs, defaults: ControllerDefaults, fns: ControllerModel
+) -> tuple[GoldenInputs, np.ndarray]:
+    """A truncated controller's golden inputs from the step after the last near-tie of its
+    kept levels (``window_gap <= WINDOW_MARGIN["float"]``) when that leaves at least half
+    of them, so that a float or double build keeps the reference's levels at every step
+    from Theta = 0 (a run from rest starts at such a tie: ``dl = dpsi = 0`` is a centre);
+    else unchanged (then :meth:`Golden.check` leaves the near-ties out). With the gaps."""
+    gaps = _window_gaps(inputs, defaults, fns)
+    ties = np.flatnonzero(gaps <= WINDOW_MARGIN["float"])
+    start = int(ties[-1]) + 1 if ties.size else 0
+    if start == 0 or start > inputs.n_steps // 2:
+        return inputs, gaps
+    cut = slice(start, None)
+    ui = None if inputs.leader_input is None else np.asarray(inputs.leader_input)[cut]
+    trimmed = GoldenInputs(
+        inputs.leader[cut],
+        inputs.follower[cut],
+        inputs.desired[cut],
+        f"{inputs.description}, from step {start} (after the kept levels' last near-tie)",
+        ui,
+    )
+    return trimmed, gaps[cut]
