@@ -5,7 +5,8 @@ simulates it once per controller (:func:`runtime.simulate.simulate`, the Python 
 backend) and returns one row per run: how the run ended, its wall time, the ``Delta`` of
 eq. (30) it drew and its metrics (:func:`runtime.metrics.follower_metrics`), each per
 follower (``rms_l.f2``) and for the worst follower (``rms_l``, the largest over the
-followers). A run that raises is a row with its error, never an exception: the other
+followers), and the peaks of ``|u|`` over the whole run (:func:`peak_inputs`:
+``peak_alpha``, ``peak_beta``). A run that raises is a row with its error, never an exception: the other
 controllers of the draw still run. The model's CasADi Functions are loaded once per
 worker process (:data:`_FUNCTIONS`); the C backend keeps its compiled library loaded per
 process (:mod:`runtime.c_backend`), one library for every draw of a campaign, built once
@@ -65,6 +66,16 @@ def metric_columns(scenario: Scenario, metrics: dict[str, np.ndarray]) -> dict[s
         for fid, v in zip(scenario.follower_ids, arr.tolist(), strict=True):
             out[f"{name}.f{fid}"] = float(v)
     return out
+
+
+def peak_inputs(u: np.ndarray) -> dict[str, np.ndarray]:
+    """``peak_alpha``, ``peak_beta``: each follower's largest ``|u|`` of each channel
+    (eq. 20) over the whole run, from the log's ``u`` ``(n, F, 2)``."""
+    if u.shape[0] == 0:
+        return {}
+    with np.errstate(all="ignore"):
+        peak = np.max(np.abs(u), axis=0)
+    return {"peak_alpha": peak[:, 0], "peak_beta": peak[:, 1]}
 
 
 def _error(exc: BaseException) -> str:
@@ -133,6 +144,7 @@ def run_draw(task: Task) -> list[dict[str, object]]:
                 row[f"delta.r{rid}.eps_prime"] = float(eps_p)
             row["delta.max_abs"] = float(np.max(np.abs(run.delta)))
             row |= metric_columns(scenario, metrics)
+            row |= metric_columns(scenario, peak_inputs(run.log.u))
         except Exception as exc:
             row["error"] = _error(exc)
         row["wall_time"] = time.perf_counter() - start

@@ -360,3 +360,28 @@ def test_cache_key_follows_the_generator_sources(funcs, tmp_path, monkeypatch, n
     assert changed != key
     path.write_text(original)
     assert c_backend.cache_key(sc, funcs, plant, "gcc") == key
+
+
+def _truncated(k: int, duration: float, **controller):
+    sc = _short("line-circle", duration)
+    cc = dataclasses.replace(sc.controller, **controller)
+    return dataclasses.replace(sc, controller=cc, fuzzy=dataclasses.replace(sc.fuzzy, truncate=k))
+
+
+@pytest.mark.parametrize(
+    "k, controller",
+    [
+        (3, {}),
+        pytest.param(2, {"adaptation": "sigma", "sigma": 0.5}, marks=pytest.mark.slow),
+        pytest.param(1, {"adaptation": "projection", "bound": 2.0}, marks=pytest.mark.slow),
+    ],
+)
+def test_the_truncated_compensator_matches_the_python_backend(funcs, k, controller):
+    """``[fuzzy] truncate`` (docs/truncation.md): the C's pass over the kept rules alone
+    gives the Python backend's numbers, whose basis is 0 off them (1 s)."""
+    sc = _truncated(k, 1.0, **controller)
+    py = simulate(sc, "ra-smc", funcs, progress=False)
+    c = simulate(sc, "ra-smc", funcs, progress=False, backend="c")
+    assert py.completed and c.completed and _max_rel(py.log, c.log) == 0.0
+    full = simulate(_short("line-circle", 1.0), "ra-smc", funcs, progress=False)
+    assert np.max(np.abs(c.log.d_hat - full.log.d_hat)) > 1e-3  # truncation changed d_hat
