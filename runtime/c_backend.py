@@ -243,7 +243,8 @@ def cache_key(
     h = hashlib.sha256()
     if ll is not None:  # the l-l followers' controller
         fz = scenario.fuzzy_ll
-        for part in (repr((ll.name, fz.n_inputs, fz.n_levels, fz.n_kept)), ll.relative_state.serialize(),
+        key = repr((ll.name, fz.n_inputs, fz.n_levels, fz.n_kept))
+        for part in (key, ll.relative_state.serialize(),
                      ll.G_inv.serialize(), ll.uncertainty_d.serialize()):  # fmt: skip
             h.update(part.encode() + b"\0")
     for pattern in GENERATOR_SOURCES:

@@ -312,9 +312,7 @@ def _kept_sx(z: list[ca.SX], zmax: ca.SX, k: int) -> list[ca.SX]:
 
     lo, hi = top, top
     for _ in range(k - 1):
-        down = ca.logic_and(
-            lo > 0, ca.logic_or(hi >= K - 1, at(lo - 1) >= at(hi + 1))
-        )
+        down = ca.logic_and(lo > 0, ca.logic_or(hi >= K - 1, at(lo - 1) >= at(hi + 1)))
         lo = ca.if_else(down, lo - 1, lo)
         hi = ca.if_else(down, hi, hi + 1)
     return [ca.logic_and(lo <= j, j <= hi) for j in range(K)]

@@ -6,11 +6,11 @@ backend) and returns one row per run: how the run ended, its wall time, the ``De
 eq. (30) it drew and its metrics (:func:`runtime.metrics.follower_metrics`), each per
 follower (``rms_l.f2``) and for the worst follower (``rms_l``, the largest over the
 followers), and the peaks of ``|u|`` over the whole run (:func:`peak_inputs`:
-``peak_alpha``, ``peak_beta``). A run that raises is a row with its error, never an exception: the other
-controllers of the draw still run. The model's CasADi Functions are loaded once per
-worker process (:data:`_FUNCTIONS`); the C backend keeps its compiled library loaded per
-process (:mod:`runtime.c_backend`), one library for every draw of a campaign, built once
-beforehand by :func:`warm_c_library`.
+``peak_alpha``, ``peak_beta``). A run that raises is a row with its error, never an
+exception: the other controllers of the draw still run. The model's CasADi Functions are
+loaded once per worker process (:data:`_FUNCTIONS`); the C backend keeps its compiled
+library loaded per process (:mod:`runtime.c_backend`), one library for every draw of a
+campaign, built once beforehand by :func:`warm_c_library`.
 """
 
 from __future__ import annotations

@@ -152,9 +152,7 @@ def measured_markdown() -> str:
             gap, bound, ratio, dmax, replay = replay_gaps(sc, run.log, funcs)
             if replay > 1e-6 * max(dmax, 1.0):
                 raise SystemExit(f"{name}, truncate {k}: the replay is not the run ({replay})")
-            lines.append(
-                f"| {name} | {k} | {gap:.3g} | {bound:.3g} | {ratio:.3f} | {dmax:.3g} |"
-            )
+            lines.append(f"| {name} | {k} | {gap:.3g} | {bound:.3g} | {ratio:.3f} | {dmax:.3g} |")
     return "\n".join(lines)
 
 
