@@ -1,7 +1,7 @@
 """The truncated compensator's error against the full rule base (docs/truncation.md).
 
 With ``[fuzzy] truncate = k`` each input ``p`` keeps ``k`` of its ``K`` levels
-(:func:`runtime.fuzzy.kept_window`) and the basis is renormalised over the kept rules:
+(:func:`runtime.control.fuzzy.kept_window`) and the basis is renormalised over the kept rules:
 ``xi'_l = xi_l / S`` on the kept rules, 0 elsewhere, ``xi`` the full basis of eq. 11 and
 ``S = prod_p (1 - r_p)`` its kept mass, ``r_p`` the share of input ``p``'s normalised
 memberships (eq. 12) that is dropped. Then, per output ``q`` (docs/truncation.md)::
@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from runtime.fuzzy import FuzzyConfig, kept_window
+from runtime.control.fuzzy import FuzzyConfig, kept_window
 
 
 def exponents(cfg: FuzzyConfig, a: np.ndarray) -> np.ndarray:
@@ -78,7 +78,7 @@ def estimate_bound(cfg: FuzzyConfig, a: np.ndarray, theta: np.ndarray) -> np.nda
 
 
 def window_gap(cfg: FuzzyConfig, a: np.ndarray) -> float:
-    """The smallest gap between two exponents :func:`~runtime.fuzzy.kept_window` compares
+    """The smallest gap between two exponents :func:`~runtime.control.fuzzy.kept_window` compares
     at input ``a`` (the largest against the next for the top level, then each growth
     step's two sides), over the inputs: where it is within rounding, a controller in
     another real type may keep other levels (``inf`` for the full rule base)."""

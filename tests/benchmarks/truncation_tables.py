@@ -44,9 +44,9 @@ if str(REPO) not in sys.path:
 import numpy as np  # noqa: E402
 
 from runtime.control import truncation  # noqa: E402
-from runtime.fuzzy import FuzzyConfig, basis_parts_function  # noqa: E402
-from runtime.reproduce import PAPER_SCENARIOS  # noqa: E402
-from runtime.scenario import Scenario, load_scenario  # noqa: E402
+from runtime.control.fuzzy import FuzzyConfig, basis_parts_function  # noqa: E402
+from runtime.report.reproduce import PAPER_SCENARIOS  # noqa: E402
+from runtime.scenario.spec import Scenario, load_scenario  # noqa: E402
 
 CAMPAIGN = REPO / "runtime" / "campaigns" / "truncation.toml"
 DESIGNED_WIDTH = math.sqrt(2.0) * math.pi / 4.0
@@ -135,8 +135,8 @@ def _xi(parts) -> np.ndarray:
 
 
 def measured_markdown() -> str:
-    from runtime.model_functions import load_model_functions
-    from runtime.simulate import simulate
+    from runtime.model.functions import load_model_functions
+    from runtime.sim.simulate import simulate
 
     lines = [
         "| scenario | levels kept | max abs(d_hat - d_hat') | max bound | max gap / bound "
@@ -160,11 +160,11 @@ def measured_markdown() -> str:
 
 
 def cost_rows() -> list[tuple[str, str, int, float, float]]:
-    from runtime.model_functions import load_model_functions
+    from runtime.model.functions import load_model_functions
     from runtime.pil import matrix
     from runtime.pil.cost import step_cost
     from runtime.pil.machines import MACHINES
-    from runtime.simulate import with_overrides
+    from runtime.sim.simulate import with_overrides
 
     base = load_scenario("line-circle")
     funcs = load_model_functions(base.model)

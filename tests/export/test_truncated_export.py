@@ -16,7 +16,7 @@ import pytest
 from runtime.export import export as ex
 from runtime.export.golden import closed_loop_inputs, golden_vectors
 from runtime.export.py_export import export_py, load_module
-from runtime.scenario import SCENARIO_DIR
+from runtime.scenario.spec import SCENARIO_DIR
 
 
 def _scenario(tmp: Path) -> Path:

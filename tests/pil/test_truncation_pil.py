@@ -13,12 +13,12 @@ import dataclasses
 
 import pytest
 
-from runtime.model_functions import load_model_functions
+from runtime.model.functions import load_model_functions
 from runtime.pil import matrix
 from runtime.pil.cost import step_cost
 from runtime.pil.equivalence import compare
-from runtime.scenario import load_scenario
-from runtime.simulate import with_overrides
+from runtime.scenario.spec import load_scenario
+from runtime.sim.simulate import with_overrides
 
 from .conftest import TOOLS, need
 from .test_targets import BASELINE

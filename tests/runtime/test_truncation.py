@@ -19,10 +19,10 @@ import pytest
 
 from runtime.base.errors import InputFileError
 from runtime.control import truncation
-from runtime.fuzzy import FuzzyConfig, basis_parts_function
-from runtime.scenario import SCENARIO_DIR, load_scenario, parse_scenario
-from runtime.simulate import simulate, with_overrides
-from runtime.sliding_mode import controller_step_function
+from runtime.control.fuzzy import FuzzyConfig, basis_parts_function
+from runtime.scenario.spec import SCENARIO_DIR, load_scenario, parse_scenario
+from runtime.sim.simulate import simulate, with_overrides
+from runtime.control.sliding_mode import controller_step_function
 from tests.oracles import fuzzy as oracle
 
 
@@ -105,7 +105,7 @@ def test_the_bound_holds_per_period_on_a_closed_loop(paper_functions, k):
             )
             np.testing.assert_array_equal(dh.ravel(), log.d_hat[n, f])  # the run's Theta_n
             rel = [float(v) for v in paper_functions.relative_state(*args, sc.radius)[:4]]
-            psi_d = float(log.desired[f, 1])  # the FIS's psi input (runtime.fuzzy.fis_psi)
+            psi_d = float(log.desired[f, 1])  # the FIS's psi input (runtime.control.fuzzy.fis_psi)
             psi_a = rel[1] - 2 * np.pi * np.ceil((rel[1] - psi_d - np.pi) / (2 * np.pi))
             a = np.array([rel[0], psi_a, rel[2], rel[3]])
             xi = oracle.basis(a, full)
