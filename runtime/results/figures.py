@@ -49,8 +49,8 @@ from matplotlib.typing import RcKeyType
 from mpl_toolkits.mplot3d.axes3d import Axes3D
 
 from runtime.base.angles import wrap_angle
-from runtime.team.log import SimulationLog
 from runtime.results.metrics import follower_metrics, window_mask
+from runtime.team.log import SimulationLog
 
 #: Colours per robot (index 0 the leader) and per controller.
 ROBOT_COLOURS = ("#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2")

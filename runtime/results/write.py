@@ -9,9 +9,9 @@ from runtime.base import strict_json
 from runtime.base.errors import FormationError
 from runtime.base.paths import display_path
 from runtime.base.strict_json import strict_document
-from runtime.scenario.conditions import effective_conditions
-from runtime.results.metrics import METRIC_DEFINITIONS, metrics_table, windowed_metrics
 from runtime.model.facts import model_facts
+from runtime.results.metrics import METRIC_DEFINITIONS, metrics_table, windowed_metrics
+from runtime.scenario.conditions import effective_conditions
 from runtime.sim.simulate import Run
 
 

@@ -20,9 +20,9 @@ import pytest
 from runtime.base.errors import InputFileError
 from runtime.control import truncation
 from runtime.control.fuzzy import FuzzyConfig, basis_parts_function
+from runtime.control.sliding_mode import controller_step_function
 from runtime.scenario.spec import SCENARIO_DIR, load_scenario, parse_scenario
 from runtime.sim.simulate import simulate, with_overrides
-from runtime.control.sliding_mode import controller_step_function
 from tests.oracles import fuzzy as oracle
 
 
