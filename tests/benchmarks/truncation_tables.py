@@ -159,9 +159,10 @@ def measured_markdown() -> str:
 # --------------------------------------------------------------------------- cost
 
 
-def cost_rows() -> list[tuple[str, str, int, float, float]]:
+def cost_rows(
+    boards: list[str] | None = None, periods: int = 400
+) -> list[tuple[str, str, int, float, float]]:
     from runtime.model.functions import load_model_functions
-    from runtime.pil import matrix
     from runtime.pil.cost import step_cost
     from runtime.pil.machines import MACHINES
     from runtime.sim.simulate import with_overrides
@@ -169,11 +170,11 @@ def cost_rows() -> list[tuple[str, str, int, float, float]]:
     base = load_scenario("line-circle")
     funcs = load_model_functions(base.model)
     rows = []
-    for board in MACHINES:
+    for board in boards or list(MACHINES):
         for name, (_lines, cfg) in BASES.items():
-            sc = with_overrides(with_base(base, cfg), duration=matrix.PERIODS * 1e-3)
+            sc = with_overrides(with_base(base, cfg), duration=periods * 1e-3)
             c, _cal = step_cost(
-                sc, funcs, "ra-smc", periods=matrix.PERIODS, bench_steps=20, target=board,
+                sc, funcs, "ra-smc", periods=periods, bench_steps=20, target=board,
                 real="float",
             )  # fmt: skip
             rows.append((board, name, cfg.n_active, c.median_closed_loop, c.max_closed_loop))
@@ -246,7 +247,7 @@ def campaign_markdown(rows: dict[tuple[str, str], list[dict]]) -> str:
         "| R-A SMC below SMC: e_l | e_psi |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for scenario, _fig in PAPER_SCENARIOS:
+    for scenario in dict.fromkeys(sc for sc, _base in rows):
         full = _means(rows[(scenario, "full")])
         for base, (_lines, cfg) in BASES.items():
             ra = _by_draw(rows[(scenario, base)], "ra-smc")
@@ -307,14 +308,17 @@ def _means(rows: list[dict]) -> tuple[float, float]:
 
 
 def read_campaigns(out: Path) -> dict[tuple[str, str], list[dict]]:
-    """The rows of campaigns run before into ``out`` (``--from``)."""
+    """The rows of campaigns run before into ``out`` (``--from``): the scenarios whose
+    campaigns of every rule base are there, in the paper's order."""
     import pyarrow.parquet as pq
 
-    return {
-        (scenario, base): pq.read_table(out / _slug(scenario, base) / "runs.parquet").to_pylist()
-        for scenario, _fig in PAPER_SCENARIOS
-        for base in BASES
-    }
+    found = {}
+    for scenario, _fig in PAPER_SCENARIOS:
+        paths = {b: out / _slug(scenario, b) / "runs.parquet" for b in BASES}
+        if all(p.is_file() for p in paths.values()):
+            for base, path in paths.items():
+                found[(scenario, base)] = pq.read_table(path).to_pylist()
+    return found
 
 
 def cli() -> None:
@@ -323,6 +327,8 @@ def cli() -> None:
     for flag in ("window", "measured", "cost", "campaign"):
         g.add_argument(f"--{flag}", action="store_true")
     p.add_argument("--draws", type=int, default=100, help="draws per campaign (--campaign)")
+    p.add_argument("--boards", help="comma-separated boards (--cost; default: all six)")
+    p.add_argument("--periods", type=int, default=400, help="closed-loop periods (--cost)")
     p.add_argument("--workers", type=int, default=2, help="local Dask workers (--campaign)")
     p.add_argument("--out", type=Path, help="keep the campaigns' folders here (--campaign)")
     p.add_argument("--from", dest="source", type=Path, help="read the campaigns of --out DIR")
@@ -332,7 +338,8 @@ def cli() -> None:
     elif args.measured:
         print(measured_markdown())
     elif args.cost:
-        print(cost_markdown(cost_rows()))
+        boards = args.boards.split(",") if args.boards else None
+        print(cost_markdown(cost_rows(boards, args.periods)))
     elif args.source is not None:
         print(campaign_markdown(read_campaigns(args.source)))
     elif args.out is not None:
