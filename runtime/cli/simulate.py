@@ -10,7 +10,6 @@ import shlex
 import sys
 from pathlib import Path
 
-from runtime.bag import write_bags
 from runtime.base.errors import FormationError
 from runtime.base.owned_dir import owned_dir, unowned_files
 from runtime.cli.models import resolve
@@ -109,7 +108,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         help="model: the model's own plant (the default, unless the scenario's `plant` says "
         "otherwise); mujoco: wheels, castors and contacts on MuJoCo ([plant.mujoco] "
-        "options; docs/physics.md), the team's MJCF written beside the logs; robotarium: "
+        "options; docs/physics.md; --backend c: MuJoCo's C API in the C loop), the team's "
+        "MJCF written beside the logs; robotarium: "
         "the Robotarium's simulator (rps: its Euler step, clipping and checks), the "
         "scenario's experiment as `formation export-robotarium` writes it, in a process of "
         "its own",
@@ -236,6 +236,8 @@ def run(args: argparse.Namespace) -> int:
             except KeyboardInterrupt:  # Ctrl-C while drawing: the runs are kept, undrawn
                 raise _Interrupted(runs) from None
             if args.bag:
+                from runtime.bag import write_bags  # rosbags, only for --bag
+
                 write_bags({v: r.log for v, r in runs.items()}, staging)
     except _Interrupted as exc:
         runs, stopped_by_user = exc.runs, True

@@ -80,14 +80,16 @@ import shutil
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
 from runtime.base.errors import FormationError
+from runtime.base.key_sources import INSTALLED, Tree, key_sources, sources_digest
 from runtime.base.owned_dir import file_sha256
-from runtime.base.paths import project_files, user_cache_dir
+from runtime.base.paths import user_cache_dir
 from runtime.base.special_files import read_regular_bytes
 from runtime.ccode.build_dirs import clean_stale, release, staging_dir
 from runtime.ccode.cache_verify import EntryProblem, entry_mac, library_problem, load_verified
@@ -118,22 +120,21 @@ from runtime.team.stops import (
 #: Entries of ``fsim_params.gains`` (:func:`gains_of`).
 N_GAINS = 11
 
-#: Sources whose text or constants reach the library's C besides the Functions (the
-#: controller's rendering and defaults, the fuzzy grid and the variants of eq. 11-21,
-#: the C helpers, the templates): hashed into the cache key.
-GENERATOR_SOURCES = (
-    "runtime/base/*.py",
-    "runtime/ccode/*.py",
-    "runtime/fsmc/*.py",
-    "runtime/control/*.py",
-    "runtime/scenario/spec.py",
-    "runtime/sim/csim.py",
-    "templates/fsmc/controller.c.jinja",
-    "templates/fsmc/controller.h.jinja",
-    "templates/csim/driver.c.jinja",
-    "templates/csim/ll.c.jinja",
-    "templates/csim/theta_norm.c.jinja",
-)
+#: The module whose code builds the library's C (the controller's rendering and defaults,
+#: the fuzzy grid and the variants of eq. 11-21, the driver's templates): with every
+#: module it imports and every template they render (:func:`generator_sources`), hashed
+#: into the cache key.
+KEY_ROOTS = ("runtime.sim.csim",)
+#: Where the sources are read: the installed packages (a test points it at a copy).
+SOURCE_TREE: Tree = INSTALLED
+
+
+def generator_sources() -> tuple[Path, ...]:
+    """The files behind the library's cache key: :data:`KEY_ROOTS`, what they import and
+    what they render, read off the code (:func:`runtime.base.key_sources.key_sources`)."""
+    return key_sources(KEY_ROOTS, SOURCE_TREE)
+
+
 #: ``-ffp-contract=off`` and, on x86-64, ``-mno-fma``: CasADi's virtual machine never fuses a
 #: multiply and an add, and GCC 12's SLP vectoriser forms ``vfmaddsub`` from straight-line
 #: code even under ``-ffp-contract=off`` (seen in the expanded plant: one X_next in 3000 off
@@ -146,6 +147,28 @@ CFLAGS = (
 #: order 2, or a first-order model (:mod:`runtime.model.functions`).
 ControllerFunctions = ModelFunctions | SchemeFunctions
 PLANT = "team_plant"
+
+
+@dataclasses.dataclass(frozen=True)
+class Extension:
+    """What a plant outside eq. (3) adds to a library (the MuJoCo plant's
+    :mod:`runtime.sim.plants.mujoco_c`): ``files`` added or replacing the rendered ones,
+    ``appended`` text appended to rendered files, ``flags`` for the compiler's command
+    (include folders, libraries), ``key`` everything else its C depends on (hashed into
+    :func:`cache_key`)."""
+
+    files: tuple[tuple[str, str], ...] = ()
+    appended: tuple[tuple[str, str], ...] = ()
+    flags: tuple[str, ...] = ()
+    key: str = ""
+
+    def apply(self, files: dict[str, str]) -> dict[str, str]:
+        out = files | dict(self.files)
+        for name, tail in self.appended:
+            out[name] = out[name] + tail
+        return out
+
+
 LIBRARY = "libformation_sim.so"
 ENTRY = "entry.json"
 #: Wall-clock seconds of one C call: the longest Ctrl-C waits for a run to stop.
@@ -235,18 +258,20 @@ def cache_key(
     plant: ca.Function,
     cc: str,
     ll: SchemeFunctions | None = None,
+    extension: Extension | None = None,
 ) -> str:
     """The SHA-256 (24 hex digits) of everything the library's C and build depend on."""
     h = hashlib.sha256()
+    if extension is not None:
+        for part in (extension.key, *extension.flags, *(n + t for n, t in extension.files)):
+            h.update(part.encode() + b"\0")
     if ll is not None:  # the l-l followers' controller
         fz = scenario.fuzzy_ll
         key = repr((ll.name, fz.n_inputs, fz.n_levels, fz.n_kept))
         for part in (key, ll.relative_state.serialize(),
                      ll.G_inv.serialize(), ll.uncertainty_d.serialize()):  # fmt: skip
             h.update(part.encode() + b"\0")
-    for pattern in GENERATOR_SOURCES:
-        for path in project_files(pattern):
-            h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    h.update(sources_digest(KEY_ROOTS, SOURCE_TREE).encode() + b"\0")
     for part in (
         CASADI_VERSION,
         cc,
@@ -365,29 +390,13 @@ def _private_cache() -> Path:
     return _private[0]
 
 
-#: pattern -> (its files, (folder, mtime) of their folders): a glob is run again only when
-#: one of its folders changed (a file added or removed).
-_globbed: dict[str, tuple[list[Path], list[tuple[Path, int]]]] = {}
-
-
-def _sources(pattern: str) -> list[Path]:
-    hit = _globbed.get(pattern)
-    if hit is not None and all(os.stat(d).st_mtime_ns == m for d, m in hit[1]):
-        return hit[0]
-    paths = project_files(pattern)
-    folders = sorted({p.parent for p in paths})
-    _globbed[pattern] = (paths, [(d, os.stat(d).st_mtime_ns) for d in folders])
-    return paths
-
-
 def _sources_stamp() -> tuple:
     """Path, size and modification time of every generator source (a change of any of
     them is a change of :func:`cache_key`)."""
     stamp = []
-    for pattern in GENERATOR_SOURCES:
-        for path in _sources(pattern):
-            st = os.stat(path)
-            stamp.append((str(path), st.st_size, st.st_mtime_ns))
+    for path in generator_sources():
+        st = os.stat(path)
+        stamp.append((str(path), st.st_size, st.st_mtime_ns))
     return tuple(stamp)
 
 
@@ -397,6 +406,7 @@ def _memo_key(
     plant: ca.Function,
     cc: str,
     ll: SchemeFunctions | None,
+    extension: Extension | None = None,
 ) -> str:
     """:func:`cache_key`, computed once per process for the same Function objects (keys by
     identity), controller grid, compiler and unchanged generator sources (the draws of a
@@ -404,12 +414,12 @@ def _memo_key(
     fz = scenario.fuzzy_ll
     memo = (
         funcs, plant, ll, _controller_key(scenario, funcs.name), cc,
-        None if ll is None else (fz.n_inputs, fz.n_levels), _sources_stamp(),
+        None if ll is None else (fz.n_inputs, fz.n_levels), _sources_stamp(), extension,
     )  # fmt: skip
     if memo not in _keys:
         if len(_keys) >= KEYS_KEPT:
             _keys.pop(next(iter(_keys)))
-        _keys[memo] = cache_key(scenario, funcs, plant, cc, ll)
+        _keys[memo] = cache_key(scenario, funcs, plant, cc, ll, extension)
     return _keys[memo]
 
 
@@ -418,12 +428,13 @@ def library(
     funcs: ControllerFunctions,
     plant: ca.Function,
     ll: SchemeFunctions | None = None,
+    extension: Extension | None = None,
 ) -> ctypes.CDLL:
     """The compiled library for this scenario's controller and plant (``ll``: the l-l
-    followers' model): cached or built now, its checksum and layout verified before it is
-    loaded and before it is used."""
+    followers' model; ``extension``: what a plant outside eq. 3 adds): cached or built
+    now, its checksum and layout verified before it is loaded and before it is used."""
     cc = find_compiler(os.environ.get("CC", "gcc"))
-    key = _memo_key(scenario, funcs, plant, cc, ll)
+    key = _memo_key(scenario, funcs, plant, cc, ll, extension)
     if key in _loaded:
         return _loaded[key]
     want = layout_of(scenario, funcs.name, ll.name if ll else None)
@@ -433,7 +444,11 @@ def library(
         if problem is not None:
             if problem != "absent":
                 _say(f"the C backend's cache entry {folder} is {problem}; rebuilding it")
-            folder = _build_entry(sources(scenario, funcs, plant, ll), cc, folder, want)
+            files = sources(scenario, funcs, plant, ll)
+            if extension is not None:
+                files = extension.apply(files)
+            flags = () if extension is None else extension.flags
+            folder = _build_entry(files, cc, folder, want, flags)
         record = _record(folder)
         try:
             if isinstance(record, str) or record.get("layout") != want:
@@ -462,7 +477,9 @@ def _unload(lib: ctypes.CDLL) -> None:
     _ctypes.dlclose(lib._handle)
 
 
-def _build_entry(files: dict[str, str], cc: str, folder: Path, want: dict) -> Path:
+def _build_entry(
+    files: dict[str, str], cc: str, folder: Path, want: dict, flags: tuple[str, ...] = ()
+) -> Path:
     """Build the entry ``folder`` (replacing what is there); in a private temporary cache
     when the cache cannot be written. Returns the entry's folder."""
     try:
@@ -480,7 +497,7 @@ def _build_entry(files: dict[str, str], cc: str, folder: Path, want: dict) -> Pa
         staged = staging_dir(private.parent)
         folder = private
     try:
-        _build(files, cc, staged, folder, want)
+        _build(files, cc, staged, folder, want, flags)
     except OSError as exc:
         raise FormationError(
             f"cannot write the C backend's cache {folder.parent}: {exc.strerror or exc}"
@@ -488,7 +505,14 @@ def _build_entry(files: dict[str, str], cc: str, folder: Path, want: dict) -> Pa
     return folder
 
 
-def _build(files: dict[str, str], cc: str, staged: Path, folder: Path, want: dict) -> None:
+def _build(
+    files: dict[str, str],
+    cc: str,
+    staged: Path,
+    folder: Path,
+    want: dict,
+    flags: tuple[str, ...] = (),
+) -> None:
     """Compile ``files`` in the staging folder ``staged``, record the library's SHA-256
     and layout, then rename it into place as ``folder`` (replacing a broken entry)."""
     try:
@@ -514,6 +538,7 @@ def _build(files: dict[str, str], cc: str, staged: Path, folder: Path, want: dic
             "-o",
             str(staged / LIBRARY),
             "-lm",
+            *flags,
         ]
         run_compiler(cmd, f"{cc}: compiling the C backend")
         sha = file_sha256(staged / LIBRARY)
@@ -597,13 +622,23 @@ def _functions(lib: ctypes.CDLL) -> tuple:
     return open_, steps, close
 
 
-def run(plan: RunPlan, rec: Recording) -> Ending:
+def run(
+    plan: RunPlan,
+    rec: Recording,
+    *,
+    lib: ctypes.CDLL | None = None,
+    plant_stop: Callable[[int], Ending | None] | None = None,
+) -> Ending:
     """The plan's run in C, in chunks of periods; fills ``rec.store`` like the Python
     backend, polls ``rec`` for Ctrl-C between chunks (the problem ``"interrupted"`` with
-    the log of the periods run) and returns how the run ended."""
+    the log of the periods run) and returns how the run ended. ``lib`` is a library of
+    :func:`library` with another plant (default: the plan's team plant), ``plant_stop``
+    (given the periods the loop ran) that plant's own ending, which comes before the
+    loop's codes."""
     scenario, variant = plan.scenario, plan.variant
     funcs: ControllerFunctions = plan.paper if plan.paper is not None else plan.models.lpsi
-    lib = library(scenario, funcs, plan.team_plant(), plan.models.ll)
+    if lib is None:
+        lib = library(scenario, funcs, plan.team_plant(), plan.models.ll)
     open_, steps, close = _functions(lib)
     lay = plan.layout
     n_periods, every, P = plan.n_periods, plan.log_every, plan.robot_parameters
@@ -682,6 +717,9 @@ def run(plan: RunPlan, rec: Recording) -> Ending:
                 return Ending(done.value, Problem(done.value, INTERRUPTED, None))
     finally:
         close(ctx)
+    ended = None if plant_stop is None else plant_stop(done.value)
+    if ended is not None:
+        return ended
     sim = _sim_code(code)
     if sim.error is not None:
         raise FormationError(sim.error)
