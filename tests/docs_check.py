@@ -124,8 +124,8 @@ _INPUT = re.compile("|".join(f"(?:{p})" for p in INPUT_PHRASES))
 # file, which only ever goes down as they are put in blocks.
 PENDING: dict[str, int] = {
     # raised at the merge of the targets stream: their new numbers are to be put in blocks
-    "docs/scenarios.md": 2,
-    "docs/targets.md": 17,
+    "docs/scenarios.md": 0,
+    "docs/targets.md": 0,
     "docs/truncation.md": 85,
     "docs/adaptation.md": 233,
     "docs/benchmarks.md": 1008,
