@@ -130,7 +130,7 @@ PENDING: dict[str, int] = {
     "docs/adaptation.md": 233,
     "docs/benchmarks.md": 1008,
     "docs/feedforward.md": 92,
-    "docs/fuzzing.md": 78,
+    "docs/fuzzing.md": 0,
     "docs/physics.md": 0,
     "docs/pil.md": 220,  # raised at a merge: its new numbers are to be put in blocks
 }
