@@ -126,7 +126,7 @@ PENDING: dict[str, int] = {
     # raised at the merge of the targets stream: their new numbers are to be put in blocks
     "docs/scenarios.md": 0,
     "docs/targets.md": 0,
-    "docs/truncation.md": 85,
+    "docs/truncation.md": 0,
     "docs/adaptation.md": 233,
     "docs/benchmarks.md": 1008,
     "docs/feedforward.md": 92,
