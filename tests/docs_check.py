@@ -129,7 +129,7 @@ PENDING: dict[str, int] = {
     "docs/truncation.md": 0,
     "docs/adaptation.md": 233,
     "docs/benchmarks.md": 1008,
-    "docs/feedforward.md": 92,
+    "docs/feedforward.md": 0,
     "docs/fuzzing.md": 0,
     "docs/physics.md": 0,
     "docs/pil.md": 220,  # raised at a merge: its new numbers are to be put in blocks
