@@ -17,8 +17,8 @@ import math
 
 import numpy as np
 
-from runtime.control import fuzzy
 from runtime.base.angles import wrap_angle
+from runtime.control import fuzzy
 from runtime.results.metrics import metrics_table
 from runtime.scenario.spec import load_scenario
 from runtime.sim.simulate import simulate
