@@ -132,7 +132,7 @@ PENDING: dict[str, int] = {
     "docs/feedforward.md": 0,
     "docs/fuzzing.md": 0,
     "docs/physics.md": 0,
-    "docs/pil.md": 220,  # raised at a merge: its new numbers are to be put in blocks
+    "docs/pil.md": 170,  # the measured cost, equivalence and analysis figures are still to be put in blocks
 }
 
 
