@@ -123,16 +123,9 @@ _INPUT = re.compile("|".join(f"(?:{p})" for p in INPUT_PHRASES))
 # Numbers outside blocks that older docs still hold (rule above): the allowance of each
 # file, which only ever goes down as they are put in blocks.
 PENDING: dict[str, int] = {
-    # raised at the merge of the targets stream: their new numbers are to be put in blocks
-    "docs/scenarios.md": 0,
-    "docs/targets.md": 0,
-    "docs/truncation.md": 0,
     "docs/adaptation.md": 233,
     "docs/benchmarks.md": 1008,
-    "docs/feedforward.md": 0,
-    "docs/fuzzing.md": 0,
-    "docs/physics.md": 0,
-    "docs/pil.md": 170,  # the measured cost, equivalence and analysis figures are still to be put in blocks
+    "docs/pil.md": 170,  # its measured cost, equivalence and analysis figures: to be put in blocks
 }
 
 
