@@ -2,15 +2,17 @@
 
 For line-circle (20 s at 1 kHz, three robots, 20 000 periods):
 
-1. ``formation simulate line-circle --controller ra-smc --backend B --no-figures`` as a
-   subprocess, wall time, for B = python and c (the best of :data:`REPEAT`; the C backend
-   warmed up once, so its library is cached);
-2. ``--controller all`` on the Python backend: wall time, and per controller;
+1. ``python -m runtime.cli simulate line-circle --controller ra-smc --backend B
+   --no-figures`` as a subprocess, wall and CPU time (user + system), for B = python and c
+   (the best of :data:`REPEAT`; the C backend warmed up once, so its library is cached);
+2. ``--controller all`` on the Python backend, per controller (wall and CPU);
 3. the time inside CasADi's VM of the Python run: ``python -m cProfile -m runtime.cli
    simulate line-circle --controller ra-smc --backend python --no-figures``, the total
    time of ``casadi._casadi.Function_call`` and ``casadi._casadi._function_buffer_eval``
    (the backend evaluates its chunks through CasADi's buffers), the best of
-   :data:`REPEAT`;
+   :data:`REPEAT`. With ``--against CHECKOUT`` (a checkout of an older commit, e.g.
+   ``git worktree add /tmp/old84 84a7eec``) items 1-3 are also taken for that tree by the
+   same Python, the two trees' runs interleaved, so the pair shares the machine's load;
 4. the plain NumPy loop of the same closed loop (``tests.oracles.loop.simulate_numpy``,
    ra-smc, the generated functions called the ordinary way, ``plain``, and through
    CasADi's buffers, ``buffer``) against the Python backend's loop (``Run.seconds`` of an
@@ -19,14 +21,17 @@ For line-circle (20 s at 1 kHz, three robots, 20 000 periods):
    with the channels the backend computes, expanded: ``Function.n_instructions()``), and
    that of the full step (every log channel).
 
-``main() -> dict`` (called by tests/benchmarks/run.py); run directly to print JSON.
+``main() -> dict`` (called by tests/benchmarks/run.py); run directly to print JSON:
+``bench_speed.py [--against CHECKOUT]``, or ``bench_speed.py sizes`` for item 5 alone.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import pstats
+import resource
 import subprocess
 import sys
 import tempfile
@@ -50,43 +55,86 @@ REPEAT = 3
 VM_CALLS = ("Function_call", "_function_buffer_eval")
 
 
-def _formation() -> list[str]:
-    exe = Path(sys.executable).with_name("formation")
-    return [str(exe)] if exe.is_file() else [sys.executable, "-m", "runtime.cli"]
-
-
 def _simulate_args(backend: str, controller: str, out: str) -> list[str]:
-    return ["simulate", "line-circle", "--controller", controller, "--backend", backend,
-            "--no-figures", "--out", out, "--force"]  # fmt: skip
+    return ["-m", "runtime.cli", "simulate", "line-circle", "--controller", controller,
+            "--backend", backend, "--no-figures", "--out", out]  # fmt: skip
 
 
-def _wall(cmd: list[str]) -> float:
-    """The best of :data:`REPEAT` wall times of ``cmd``."""
-    walls = []
-    for _ in range(REPEAT):
+@dataclasses.dataclass
+class Tree:
+    """A source tree to time: this one, or a checkout of an older commit (``--against``),
+    run by this venv's Python with the tree first on ``PYTHONPATH``, from a scratch folder
+    (so that neither tree's working directory shadows the other)."""
+
+    root: Path
+    scratch: Path
+    runs: int = 0
+
+    def command(self, args: list[str]) -> tuple[list[str], dict[str, str]]:
+        """``python ARGS`` for this tree, each run writing to a folder of its own."""
+        env = dict(os.environ, PYTHONPATH=str(self.root))
+        return [sys.executable, *args], env
+
+    def out(self) -> str:
+        self.runs += 1
+        return str(self.scratch / f"run-{self.runs}")
+
+    def run(self, args: list[str]) -> tuple[float, float]:
+        """Wall and CPU seconds (user + system of the child) of one ``python ARGS``."""
+        cmd, env = self.command(args)
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         start = time.perf_counter()
-        subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=600)
-        walls.append(time.perf_counter() - start)
-    return min(walls)
+        subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=900,
+                       env=env, cwd=self.scratch)  # fmt: skip
+        wall = time.perf_counter() - start
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+        return wall, cpu
+
+    def simulate(self, backend: str, controller: str) -> tuple[float, float]:
+        return self.run(_simulate_args(backend, controller, self.out()))
+
+    def vm(self) -> float:
+        """Item 3 of the module docstring, one run."""
+        prof = self.scratch / f"prof-{self.runs}.out"
+        args = _simulate_args("python", "ra-smc", self.out())
+        self.run(["-m", "cProfile", "-o", str(prof), *args])
+        stats = pstats.Stats(str(prof)).stats  # type: ignore[attr-defined]
+        return float(sum(
+            row[2]  # tottime
+            for (_, _, name), row in stats.items()
+            if any(name == f"<built-in method casadi._casadi.{c}>" for c in VM_CALLS)
+        ))  # fmt: skip
 
 
-def vm_seconds(out: str) -> float:
-    """Item 3 of the module docstring."""
-    best = float("inf")
+def _best(pairs: list[tuple[float, float]]) -> dict[str, float]:
+    return {"wall": round(min(w for w, _ in pairs), 3), "cpu": round(min(c for _, c in pairs), 3)}
+
+
+def paired(trees: dict[str, Tree]) -> dict[str, dict]:
+    """Items 1-3 for every tree, the trees' runs interleaved (each repeat runs every tree
+    once, so that a change of load hits them alike): the best of :data:`REPEAT`."""
+    for t in trees.values():  # the C backend compiles or hits its cache
+        t.simulate("c", "ra-smc")
+    runs: dict[str, dict[str, list[tuple[float, float]]]] = {
+        n: {"python": [], "c": [], "all": [], "vm": []} for n in trees
+    }
     for _ in range(REPEAT):
-        with tempfile.TemporaryDirectory() as tmp:
-            prof = Path(tmp) / "prof.out"
-            cmd = [sys.executable, "-m", "cProfile", "-o", str(prof), "-m", "runtime.cli",
-                   *_simulate_args("python", "ra-smc", out)]  # fmt: skip
-            subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=600)
-            stats = pstats.Stats(str(prof)).stats  # type: ignore[attr-defined]
-            total = sum(
-                row[2]  # tottime
-                for (_, _, name), row in stats.items()
-                if any(name == f"<built-in method casadi._casadi.{c}>" for c in VM_CALLS)
-            )
-        best = min(best, total)
-    return best
+        for name, t in trees.items():
+            runs[name]["python"].append(t.simulate("python", "ra-smc"))
+            runs[name]["c"].append(t.simulate("c", "ra-smc"))
+            runs[name]["all"].append(t.simulate("python", "all"))
+            runs[name]["vm"].append((t.vm(), 0.0))
+    figures = {}
+    for name, r in runs.items():
+        every = _best(r["all"])
+        figures[name] = {
+            "vm_s": round(min(v for v, _ in r["vm"]), 3),
+            "ra_smc_python_s": _best(r["python"]),
+            "ra_smc_c_s": _best(r["c"]),
+            "all_per_controller_s": {k: round(v / len(VARIANTS), 3) for k, v in every.items()},
+        }
+    return figures
 
 
 def step_sizes() -> dict[str, int]:
@@ -98,36 +146,29 @@ def step_sizes() -> dict[str, int]:
     }
 
 
-def main() -> dict:
-    """The figures of the module docstring."""
+def main(against: Path | None = None) -> dict:
+    """The figures of the module docstring; ``against`` (a checkout of an older commit,
+    e.g. 84a7eec) adds its items 1-3, taken in the same run."""
     with tempfile.TemporaryDirectory() as tmp:
-        out = str(Path(tmp) / "run")
-        subprocess.run(
-            [*_formation(), *_simulate_args("c", "ra-smc", out)],
-            check=True,
-            capture_output=True,
-            timeout=600,
-        )  # fmt: skip  (compiles or hits the cache)
-        walls = {
-            b: _wall([*_formation(), *_simulate_args(b, "ra-smc", out)]) for b in ("python", "c")
-        }
-        all_wall = _wall([*_formation(), *_simulate_args("python", "all", out)])
-        vm = vm_seconds(out)
+        trees = {"this tree": Tree(REPO, Path(tmp) / "new")}
+        if against is not None:
+            trees[f"against {against}"] = Tree(against.resolve(), Path(tmp) / "old")
+        for t in trees.values():
+            t.scratch.mkdir()
+        figures = paired(trees)
     sc = load_scenario("line-circle")
     funcs = load_model_functions(sc.model)
     run = min((simulate(sc, "ra-smc", funcs, progress=False) for _ in range(REPEAT)),
               key=lambda r: r.seconds)  # fmt: skip
     numpy_s = {c: nl.simulate_numpy(sc, "ra-smc", funcs, calls=c).seconds for c in nl.CALLS}
+    wall = figures["this tree"]["ra_smc_python_s"]["wall"]
     return {
         "scenario": "line-circle, 20 s at 1 kHz (20000 periods), 3 robots",
-        "wall_ra_smc_s": {b: round(w, 3) for b, w in walls.items()},
-        "wall_all_s": round(all_wall, 3),
-        "wall_all_per_controller_s": round(all_wall / len(VARIANTS), 3),
-        "vm_s": round(vm, 3),
+        **figures,
         "python_loop_s": round(run.seconds, 3),
         "numpy_loop_s": {c: round(t, 2) for c, t in numpy_s.items()},
         "numpy_over_python_loop": {c: round(t / run.seconds, 1) for c, t in numpy_s.items()},
-        "numpy_over_python_wall": {c: round(t / walls["python"], 1) for c, t in numpy_s.items()},
+        "numpy_over_python_wall": {c: round(t / wall, 1) for c, t in numpy_s.items()},
         "step_instructions": step_sizes(),
         "max_log_difference_0.5s": _agreement(sc, funcs),
     }
@@ -149,5 +190,9 @@ if __name__ == "__main__":
         n = step_sizes()
         print(f"every option off: {n['every_option_off']} SX instructions; the paper's step of "
               f"84a7eec: {STEP_84A7EEC}; every log channel: {n['every_log_channel']}")  # fmt: skip
+    elif sys.argv[1:2] == ["--against"] and len(sys.argv) == 3:
+        print(json.dumps(main(Path(sys.argv[2])), indent=2))
+    elif sys.argv[1:]:
+        sys.exit("usage: bench_speed.py [sizes | --against CHECKOUT]")
     else:
         print(json.dumps(main(), indent=2))
