@@ -19,8 +19,11 @@ each function with a runnable example):
 - campaigns (Monte Carlo draws and grids on Dask): :func:`load_campaign`,
   :func:`run_campaign`.
 
-This package's own module is empty: every module of the package imports it, so it
+This package's own module holds only the version (``__version__``, the distribution's
+version: pyproject.toml reads it from here): every module of the package imports it, so it
 imports none of them (layers import one way, docs/ARCHITECTURE.md), and ``import
 runtime.base.errors`` stays free of CasADi, matplotlib and SymPy. The model side (load,
 derive, check, generate a model) is :mod:`derive`'s API.
 """
+
+__version__ = "0.1.0"

@@ -45,9 +45,9 @@ import shutil
 import stat
 from collections.abc import Iterator
 from contextlib import contextmanager, suppress
-from importlib import metadata
 from pathlib import Path
 
+import runtime
 from runtime.base.errors import FormationError
 from runtime.base.paths import GENERATED_DIR
 from runtime.base.sibling_journal import Journal, nested_writer, sibling_name
@@ -73,11 +73,8 @@ SHOWN = 4  # foreign or edited files named in a refusal
 
 
 def tool_version() -> str:
-    """The installed version of formation-smc."""
-    try:
-        return metadata.version(TOOL_NAME)
-    except metadata.PackageNotFoundError:
-        return "unknown"
+    """The version of formation-smc (``runtime.__version__``, the distribution's version)."""
+    return runtime.__version__
 
 
 def file_sha256(path: Path) -> str:

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import tempfile
 from collections.abc import Mapping, Sequence
-from importlib import metadata
 from pathlib import Path
 
 import casadi as ca
@@ -25,7 +24,7 @@ from runtime.ccode.context import ModelNames
 __all__ = ["CASADI_VERSION", "CODEGEN_OPTIONS", "casadi_c_sources"]
 
 #: The installed CasADi's version (banners, manifests and cache keys name it).
-CASADI_VERSION: str = metadata.version("casadi")
+CASADI_VERSION: str = ca.__version__
 
 # Options passed to casadi.CodeGenerator (CasADi 3.8); casadi_real is added per build.
 CODEGEN_OPTIONS: dict[str, bool] = {

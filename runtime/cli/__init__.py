@@ -11,9 +11,9 @@ import argparse
 import difflib
 import sys
 from collections.abc import Callable
-from importlib import metadata
 from types import ModuleType
 
+import runtime
 from runtime.base.errors import FormationError
 
 
@@ -139,11 +139,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
 
 
 def version() -> str:
-    """The installed distribution's version (``formation-smc``), else ``unknown``."""
-    try:
-        return metadata.version("formation-smc")
-    except metadata.PackageNotFoundError:
-        return "unknown (not installed)"
+    """The distribution's version (``runtime.__version__``)."""
+    return runtime.__version__
 
 
 def _unknown_options(parser: argparse.ArgumentParser, extras: list[str]) -> str:

@@ -47,7 +47,6 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
-from importlib import metadata
 from pathlib import Path
 
 from runtime.base.config import read_toml
@@ -129,6 +128,8 @@ def generator_fingerprint() -> str:
     """SHA-256 of what shapes a model's generated files besides the model file: the
     sources behind :data:`GENERATOR_ROOTS` and the versions of CasADi, SymPy, Jinja2 and
     Python (read from the installed metadata: nothing is imported)."""
+    from importlib import metadata  # here: it costs a run that loads a built model its import
+
     h = hashlib.sha256()
     h.update(sources_digest(GENERATOR_ROOTS).encode() + b"\0")
     for tool in _TOOLS:
