@@ -21,19 +21,20 @@ from runtime.base.errors import FormationError
 from runtime.ccode.reals import SIGN_MARGIN
 from runtime.control import fuzzy
 from runtime.control.leader import Reference, reference_step_function
+from runtime.control.truncation import window_gap
 from runtime.export.reference import fsmc_reference_step
-from runtime.export.scheme_reference import scheme_reference_step
 from runtime.fsmc.defaults import ControllerDefaults
-from runtime.fsmc.model import ControllerModel
-from runtime.fsmc.scheme_model import scheme_of
+from runtime.fsmc.model import ControllerModel, scheme_of
 from runtime.scenario.spec import Scenario
 
 
 @dataclass(frozen=True)
 class GoldenInputs:
-    """A sequence of controller inputs: ``leader`` and ``follower`` ``(N, 6)`` states
-    ``[x, y, theta, xdot, ydot, thetadot]``, ``desired`` ``(N, 2)`` ``[l^d, psi^d]``,
-    ``leader_input`` ``(N, 2)`` the leader's input as received (zeros when not given)."""
+    """A sequence of controller inputs: ``leader`` ``(N, n_refs * size)`` the reference
+    robots' states one after the other and ``follower`` ``(N, size)`` its own (``size``
+    6: ``[x, y, theta, xdot, ydot, thetadot]``; 3 at order 1: the pose), ``desired``
+    ``(N, 2)`` ``[l^d, psi^d]`` (``[l_ik^d, l_jk^d]``), ``leader_input``
+    ``(N, 2 n_refs)`` the reference robots' inputs as received (zeros when not given)."""
 
     leader: np.ndarray
     follower: np.ndarray
@@ -117,55 +118,42 @@ def _reference_poses(ref: Reference, T: float, n_steps: int) -> np.ndarray:
     return poses
 
 
-def closed_loop_inputs(scenario: Scenario, n_steps: int, follower: int = 0) -> GoldenInputs:
-    """The states a closed-loop run of :func:`runtime.sim.simulate.simulate` logged (the
-    scenario's variant, uncertainties and disturbances) for follower index ``follower``
-    and its leader, ``n_steps`` controller periods. The logged states are the
-    controller's inputs of each period: :func:`fsmc_reference_step` on them gives the
-    simulator's logged ``u`` (tested)."""
-    from runtime.sim.simulate import simulate, with_overrides  # the simulator only when asked
-
-    T = float(scenario.controller_period)
-    run = simulate(
-        with_overrides(scenario, duration=n_steps * T),
-        scenario.controller.variant,
-        progress=False,
-    )
-    log = run.log
-    if log.n_samples < n_steps:
-        raise FormationError(f"the closed-loop run stopped early: {run.stop}")
-    lead = int(log.leader_index[follower])
-    states = log.states[:n_steps]
-    desired = np.tile(log.desired[follower], (n_steps, 1))
-    return GoldenInputs(
-        states[:, lead].copy(),
-        states[:, follower + 1].copy(),
-        desired,
-        f"closed loop {scenario.name}, follower {scenario.followers[follower].id}, {n_steps} steps",
-    )
-
-
-def scheme_closed_loop_inputs(
-    scenario: Scenario, n_steps: int, fns: ControllerModel
+def closed_loop_inputs(
+    scenario: Scenario,
+    n_steps: int,
+    follower: int | None = None,
+    fns: ControllerModel | None = None,
 ) -> GoldenInputs:
-    """The golden inputs of an l-l or first-order model (:mod:`runtime.fsmc.scheme_model`):
-    the states a closed-loop run of the scenario (its variant, uncertainties and
-    disturbances; the model as the scenario's ``model`` or ``model_ll``) logged for its
-    first follower of the model's scheme, ``n_steps`` controller periods. ``leader`` holds
-    the reference robots' states one after the other, each (like ``follower``) the pose
-    and, at order 2, the rates: the rows of ``fsmc_step``'s ``leader[]`` and ``follower[]``."""
+    """The controller's inputs of each period of a closed-loop run of
+    :func:`runtime.sim.simulate.simulate` (the scenario's variant, uncertainties,
+    disturbances, ``[sensing]`` noise, ``[communication]`` delays and losses,
+    ``[actuators]`` bounds), ``n_steps`` controller periods, of follower index
+    ``follower`` (default: the first follower of the scheme of ``fns``, else 0): what it
+    saw (:class:`runtime.sim.views.Views` over the logged states and applied inputs),
+    ``leader`` its reference robots' states as received one after the other, each (like
+    ``follower``) the pose and, at order 2, the rates, ``leader_input`` their inputs as
+    received: the rows of ``fsmc_step``'s ``leader[]``, ``follower[]`` and
+    ``leader_input[]``. :func:`fsmc_reference_step` on them gives the simulator's logged
+    ``u`` bit for bit (tested)."""
+    from runtime.model.loader import load_model
     from runtime.sim.simulate import simulate, with_overrides  # the simulator only when asked
+    from runtime.sim.views import Views
+    from runtime.team.layout import team_layout
 
-    sch = scheme_of(fns.relative_state)
-    scheme = "l-l" if sch.ll else "l-psi"
-    fs = [k for k, f in enumerate(scenario.followers) if f.scheme == scheme]
-    if not fs:
-        raise FormationError(
-            f"scenario {scenario.name!r} has no follower of the {scheme} scheme, which the "
-            f"golden run of model {fns.model!r} needs"
-            + ("; give a scenario with leader = [i, j], e.g. ll-triangle" if sch.ll else "")
-        )
-    f = fs[0]
+    second = scenario.second_leader_indices()
+    if follower is None:
+        ll = fns is not None and fns.scheme.ll
+        fs = [k for k, j in enumerate(second) if (j >= 0) == ll]
+        if not fs:
+            scheme = "l-l" if ll else "l-psi"
+            model = fns.model if fns is not None else scenario.model
+            raise FormationError(
+                f"scenario {scenario.name!r} has no follower of the {scheme} scheme, which "
+                f"the golden run of model {model!r} needs"
+                + ("; give a scenario with leader = [i, j], e.g. ll-triangle" if ll else "")
+            )
+        follower = fs[0]
+    f = follower
     T = float(scenario.controller_period)
     run = simulate(
         with_overrides(scenario, duration=n_steps * T),
@@ -175,16 +163,30 @@ def scheme_closed_loop_inputs(
     log = run.log
     if log.n_samples < n_steps:
         raise FormationError(f"the closed-loop run stopped early: {run.stop}")
-    states = (log.states if sch.order == 2 else log.q)[:n_steps]
-    refs = [int(scenario.leader_indices()[f])]
-    if sch.ll:
-        refs.append(int(scenario.second_leader_indices()[f]))
-    leader = np.hstack([states[:, r] for r in refs])
+    size = 6 if load_model(scenario.model).functions.order == 2 else 3
+    refs = [int(log.leader_index[f]), *([int(second[f])] if second[f] >= 0 else [])]
+    states = log.states
+    applied = log.u_plant  # the applied inputs; None: the commanded ones (ideal actuators)
+    if applied is None:
+        applied = np.concatenate([log.u_leader[:, None, :], log.u], axis=1)
+    views = Views(team_layout(scenario), scenario.streams(), states[0].T)
+    leader = np.zeros((n_steps, size * len(refs)))
+    leader_input = np.zeros((n_steps, 2 * len(refs)))
+    own = np.zeros((n_steps, size))
+    U_prev = np.zeros((2, states.shape[1]))
+    for k in range(n_steps):
+        seen = views.sense(k, states[k].T, U_prev)
+        msgs = [views.view(f, j) for j in refs]
+        leader[k] = np.concatenate([m[:size] for m in msgs])
+        leader_input[k] = np.concatenate([m[6:8] for m in msgs])
+        own[k] = seen[:size, f + 1]
+        U_prev = applied[k].T
     return GoldenInputs(
         leader,
-        states[:, f + 1].copy(),
+        own,
         np.tile(log.desired[f], (n_steps, 1)),
         f"closed loop {scenario.name}, follower {scenario.followers[f].id}, {n_steps} steps",
+        leader_input,
     )
 
 
@@ -195,11 +197,20 @@ def scheme_closed_loop_inputs(
 GOLDEN_SOURCE: Callable[[Scenario, int], GoldenInputs] = open_loop_inputs
 
 
+#: The smallest gap between two compared membership exponents (runtime.control.truncation
+#: window_gap) at which a truncated controller in ``real`` keeps the double reference's
+#: levels for sure.
+WINDOW_MARGIN = {"double": 1e-12, "float": 1e-4}
+
+
 @dataclass(frozen=True)
 class Golden:
     """Golden vectors: the inputs and, per step, the code, ``u``, ``s``, ``d_hat``; the
     final Theta; ``check[n]`` is False where a sign variant's ``|s_q|`` is under the
-    margin of ``real`` (u is then left to rounding and not compared)."""
+    margin of ``real`` (u is then left to rounding and not compared); with a truncated
+    compensator (``[fuzzy] truncate``) also where the kept levels are a choice within
+    :data:`WINDOW_MARGIN` of ``real`` (``window_gap``: another real type may keep other
+    levels there; it would then adapt other rules of Theta, which later steps would show)."""
 
     inputs: GoldenInputs
     variant: str
@@ -208,11 +219,15 @@ class Golden:
     s: np.ndarray
     d_hat: np.ndarray
     theta: np.ndarray
+    window_gap: np.ndarray | None = None
 
     def check(self, real: str) -> np.ndarray:
+        ok = self.codes == 0
+        if self.window_gap is not None:
+            ok = ok & (self.window_gap > WINDOW_MARGIN[real])
         if self.variant == "ra-smc-sat":
-            return self.codes == 0
-        return (self.codes == 0) & (np.min(np.abs(self.s), axis=1) > SIGN_MARGIN[real])
+            return ok
+        return ok & (np.min(np.abs(self.s), axis=1) > SIGN_MARGIN[real])
 
 
 def golden_vectors(
@@ -225,9 +240,8 @@ def golden_vectors(
 ) -> Golden:
     """Run :func:`fsmc_reference_step` over ``source(scenario, n_steps)`` from Theta = 0.
 
-    For an l-l or first-order model the step is
-    :func:`~runtime.export.scheme_reference.scheme_reference_step` and the default source
-    :func:`scheme_closed_loop_inputs` (the Python backend's closed loop of the model)."""
+    For an l-l or first-order model the default source is
+    :func:`closed_loop_inputs` (the Python backend's closed loop of the model)."""
     if variant is not None:
         defaults = ControllerDefaults(
             defaults.controller.with_variant(variant),
@@ -237,13 +251,16 @@ def golden_vectors(
             defaults.scenario,
         )
     extended = scheme_of(fns.relative_state).extended
-    step = scheme_reference_step if extended else fsmc_reference_step
+    step = fsmc_reference_step
     if source is not None:
         inputs = source(defaults.scenario, n_steps)
     elif extended:
-        inputs = scheme_closed_loop_inputs(defaults.scenario, n_steps, fns)
+        inputs = closed_loop_inputs(defaults.scenario, n_steps, fns=fns)
     else:
         inputs = GOLDEN_SOURCE(defaults.scenario, n_steps)
+    gaps = None
+    if defaults.fuzzy.truncated and not extended:
+        inputs, gaps = _after_last_tie(inputs, defaults, fns)
     n = inputs.n_steps
     theta = fuzzy.initial_theta(defaults.fuzzy)
     codes = np.zeros(n, dtype=int)
@@ -257,4 +274,47 @@ def golden_vectors(
         if res.code == 0:
             u[k], s[k], dh[k] = res.u, res.s, res.d_hat
         theta = res.theta
-    return Golden(inputs, defaults.controller.variant, codes, u, s, dh, theta)
+    return Golden(inputs, defaults.controller.variant, codes, u, s, dh, theta, gaps)
+
+
+def _window_gaps(
+    inputs: GoldenInputs, defaults: ControllerDefaults, fns: ControllerModel
+) -> np.ndarray:
+    """Per step, :func:`~runtime.control.truncation.window_gap` of the l-psi FIS input
+    ``[l, psi_a, dl, dpsi]`` (``inf`` where the relative state is not finite)."""
+    gaps = np.full(inputs.n_steps, np.inf)
+    for k in range(inputs.n_steps):
+        rel = np.asarray(fns.relative(inputs.leader[k], inputs.follower[k], defaults.radius))
+        if not np.all(np.isfinite(rel[:4])):
+            continue
+        psi_a = float(rel[1])
+        if defaults.fuzzy.psi_input == "continuous":
+            turns = math.ceil((psi_a - float(inputs.desired[k][1]) - math.pi) / (2 * math.pi))
+            psi_a = psi_a - 2 * math.pi * turns
+        gaps[k] = window_gap(defaults.fuzzy, np.array([rel[0], psi_a, rel[2], rel[3]]))
+    return gaps
+
+
+def _after_last_tie(
+    inputs: GoldenInputs, defaults: ControllerDefaults, fns: ControllerModel
+) -> tuple[GoldenInputs, np.ndarray]:
+    """A truncated controller's golden inputs from the step after the last near-tie of its
+    kept levels (``window_gap <= WINDOW_MARGIN["float"]``) when that leaves at least half
+    of them, so that a float or double build keeps the reference's levels at every step
+    from Theta = 0 (a run from rest starts at such a tie: ``dl = dpsi = 0`` is a centre);
+    else unchanged (then :meth:`Golden.check` leaves the near-ties out). With the gaps."""
+    gaps = _window_gaps(inputs, defaults, fns)
+    ties = np.flatnonzero(gaps <= WINDOW_MARGIN["float"])
+    start = int(ties[-1]) + 1 if ties.size else 0
+    if start == 0 or start > inputs.n_steps // 2:
+        return inputs, gaps
+    cut = slice(start, None)
+    ui = None if inputs.leader_input is None else np.asarray(inputs.leader_input)[cut]
+    trimmed = GoldenInputs(
+        inputs.leader[cut],
+        inputs.follower[cut],
+        inputs.desired[cut],
+        f"{inputs.description}, from step {start} (after the kept levels' last near-tie)",
+        ui,
+    )
+    return trimmed, gaps[cut]

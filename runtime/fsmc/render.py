@@ -33,10 +33,11 @@ from runtime.fsmc.defaults import ControllerDefaults
 from runtime.fsmc.model import (
     REL_OUTPUTS,
     ControllerModel,
+    ControllerScheme,
     ExportNames,
     model_c_sources,
+    scheme_of,
 )
-from runtime.fsmc.scheme_model import ControllerScheme, scheme_of
 from runtime.fsmc.struct_sizes import struct_sizes
 from runtime.scenario.spec import Scenario
 
@@ -242,6 +243,9 @@ def controller_context(
         "n_levels": k,
         "n_rules": fz.n_rules,
         "n_head": k ** (m - 1),
+        "n_kept": fz.n_kept,
+        "truncated": fz.truncated,
+        "n_head_kept": fz.n_kept ** (m - 1),
         "input_names": list(fuzzy.INPUT_NAMES),
         "level_names": list(fuzzy.LEVEL_NAMES) if k == 5 else [f"L{j}" for j in range(k)],
         "codes": [{"name": c.name, "value": c.value, "doc": c.doc} for c in CODES],

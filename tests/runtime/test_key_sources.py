@@ -74,7 +74,7 @@ def test_the_modules_behind_a_key_are_the_import_closure_of_its_roots(roots):
     assert _module_names(key_sources(roots)) == _ast_closure(roots)
 
 
-def test_the_c_library_key_covers_its_controller_driver_and_what_they_include():
+def test_the_c_library_key_covers_its_controller_and_driver():
     files = key_sources(KEY_ROOTS)
     names = _module_names(files)
     assert {"runtime.control.fuzzy", "runtime.control.sliding_mode", "runtime.fsmc.codes"} <= names
@@ -82,9 +82,7 @@ def test_the_c_library_key_covers_its_controller_driver_and_what_they_include():
     assert {
         "templates/fsmc/controller.c.jinja",
         "templates/fsmc/controller.h.jinja",
-        "templates/csim/driver.c.jinja",
-        "templates/csim/ll.c.jinja",
-        "templates/csim/theta_norm.c.jinja",  # only through {% include %}
+        "templates/csim/driver.c.jinja",  # the loop and the l-l followers' unit
     } <= _templates(files)
     assert not any(t.startswith(("templates/derive/", "templates/fmu/")) for t in _templates(files))
 
