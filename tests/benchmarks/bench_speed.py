@@ -10,9 +10,9 @@ For line-circle (20 s at 1 kHz, three robots, 20 000 periods):
    simulate line-circle --controller ra-smc --backend python --no-figures``, the total
    time of ``casadi._casadi.Function_call`` and ``casadi._casadi._function_buffer_eval``
    (the backend evaluates its chunks through CasADi's buffers), the best of
-   :data:`REPEAT`. With ``--against CHECKOUT`` (a checkout of an older commit, e.g.
-   ``git worktree add /tmp/old84 84a7eec``) items 1-3 are also taken for that tree by the
-   same Python, the two trees' runs interleaved, so the pair shares the machine's load;
+   :data:`REPEAT`. With ``--against COMMIT`` (e.g. ``84a7eec``, written out by ``git
+   archive``; or a folder holding a checkout of one) items 1-3 are also taken for that tree
+   by the same Python, the two trees' runs interleaved, so the pair shares the machine's load;
 4. the plain NumPy loop of the same closed loop (``tests.oracles.loop.simulate_numpy``,
    ra-smc, the generated functions called the ordinary way, ``plain``, and through
    CasADi's buffers, ``buffer``) against the Python backend's loop (``Run.seconds`` of an
@@ -22,7 +22,7 @@ For line-circle (20 s at 1 kHz, three robots, 20 000 periods):
    that of the full step (every log channel).
 
 ``main() -> dict`` (called by tests/benchmarks/run.py); run directly to print JSON:
-``bench_speed.py [--against CHECKOUT]``, or ``bench_speed.py sizes`` for item 5 alone.
+``bench_speed.py [--against COMMIT]``, or ``bench_speed.py sizes`` for item 5 alone.
 """
 
 from __future__ import annotations
@@ -146,13 +146,26 @@ def step_sizes() -> dict[str, int]:
     }
 
 
-def main(against: Path | None = None) -> dict:
-    """The figures of the module docstring; ``against`` (a checkout of an older commit,
-    e.g. 84a7eec) adds its items 1-3, taken in the same run."""
+def checkout(against: str, into: Path) -> Path:
+    """``against`` itself if it is a folder, else the tree of commit ``against`` of this
+    repository, written into ``into`` (``git archive``)."""
+    if Path(against).is_dir():
+        return Path(against).resolve()
+    into.mkdir()
+    tar = subprocess.run(["git", "-C", str(REPO), "archive", against], check=True,
+                         capture_output=True, timeout=120).stdout  # fmt: skip
+    subprocess.run(["tar", "-x", "-C", str(into)], input=tar, check=True, timeout=120)
+    return into
+
+
+def main(against: str | None = None) -> dict:
+    """The figures of the module docstring; ``against`` (an older commit, e.g. ``84a7eec``,
+    or a checkout of one) adds its items 1-3, taken in the same run."""
     with tempfile.TemporaryDirectory() as tmp:
-        trees = {"this tree": Tree(REPO, Path(tmp) / "new")}
+        trees = {"this_tree": Tree(REPO, Path(tmp) / "new")}
         if against is not None:
-            trees[f"against {against}"] = Tree(against.resolve(), Path(tmp) / "old")
+            old = checkout(against, Path(tmp) / "tree")
+            trees["against"] = Tree(old, Path(tmp) / "old")
         for t in trees.values():
             t.scratch.mkdir()
         figures = paired(trees)
@@ -161,7 +174,7 @@ def main(against: Path | None = None) -> dict:
     run = min((simulate(sc, "ra-smc", funcs, progress=False) for _ in range(REPEAT)),
               key=lambda r: r.seconds)  # fmt: skip
     numpy_s = {c: nl.simulate_numpy(sc, "ra-smc", funcs, calls=c).seconds for c in nl.CALLS}
-    wall = figures["this tree"]["ra_smc_python_s"]["wall"]
+    wall = figures["this_tree"]["ra_smc_python_s"]["wall"]
     return {
         "scenario": "line-circle, 20 s at 1 kHz (20000 periods), 3 robots",
         **figures,
@@ -191,8 +204,8 @@ if __name__ == "__main__":
         print(f"every option off: {n['every_option_off']} SX instructions; the paper's step of "
               f"84a7eec: {STEP_84A7EEC}; every log channel: {n['every_log_channel']}")  # fmt: skip
     elif sys.argv[1:2] == ["--against"] and len(sys.argv) == 3:
-        print(json.dumps(main(Path(sys.argv[2])), indent=2))
+        print(json.dumps(main(sys.argv[2]), indent=2))
     elif sys.argv[1:]:
-        sys.exit("usage: bench_speed.py [sizes | --against CHECKOUT]")
+        sys.exit("usage: bench_speed.py [sizes | --against COMMIT-OR-CHECKOUT]")
     else:
         print(json.dumps(main(), indent=2))
