@@ -31,13 +31,16 @@ frame, a hung or crashed target) ends it the same way, with one line saying what
 from __future__ import annotations
 
 import dataclasses
+import shlex
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
 from runtime.base.errors import FormationError
+from runtime.base.paths import display_path
 from runtime.control.sliding_mode import VARIANTS
 from runtime.fsmc.defaults import controller_defaults
 from runtime.fsmc.model import controller_model
@@ -46,7 +49,7 @@ from runtime.pil import protocol
 from runtime.pil.firmware import Firmware, built_firmware
 from runtime.pil.machines import DEFAULT, MACHINES
 from runtime.pil.target import REPLY_TIMEOUT, LinkError, Target, qemu_command
-from runtime.scenario.spec import Scenario
+from runtime.scenario.spec import SCENARIO_DIR, Scenario
 from runtime.sim.plan import RunPlan
 from runtime.sim.recording import Ending, Recording
 from runtime.sim.views import Views
@@ -77,6 +80,18 @@ class Link:
         return Target(cmd, f"the PIL target (QEMU {board})", self.timeout, fmt)
 
 
+def rerun_command(scenario: Scenario, target: str, real: str) -> str:
+    """The ``formation simulate`` command the firmware records as its maker, each word
+    shell-quoted: the scenario by its shipped name, or by its file when it is not the
+    shipped one of that name."""
+    shipped = SCENARIO_DIR / f"{scenario.name}.toml"
+    source = Path(scenario.source) if scenario.source else shipped
+    same = source.exists() and shipped.exists() and source.resolve() == shipped.resolve()
+    named = scenario.name if same or not scenario.source else display_path(source)
+    words = ["formation", "simulate", named, "--backend", "pil", "--target", target]
+    return shlex.join([*words, "--real", real])
+
+
 def firmware_for(
     scenario: Scenario,
     funcs: ModelFunctions | SchemeFunctions,
@@ -90,7 +105,7 @@ def firmware_for(
     return built_firmware(
         fns,
         controller_defaults(scenario, ll=fns.scheme.ll),
-        f"formation simulate {scenario.name} --backend pil --target {target} --real {real}",
+        rerun_command(scenario, target, real),
         target,
         real,
     )
