@@ -24,7 +24,7 @@ from runtime.ccode.context import ModelNames
 __all__ = ["CASADI_VERSION", "CODEGEN_OPTIONS", "casadi_c_sources"]
 
 #: The installed CasADi's version (banners, manifests and cache keys name it).
-CASADI_VERSION: str = ca.__version__
+CASADI_VERSION: str = ca.CasadiMeta.version()
 
 # Options passed to casadi.CodeGenerator (CasADi 3.8); casadi_real is added per build.
 CODEGEN_OPTIONS: dict[str, bool] = {
