@@ -23,8 +23,9 @@ WHY: dict[str, str] = {
     "arrays: an expression with no effect on the result, generated for uniformity.",
     "MISRA C:2012 2.3": "`fsmc_real_matches_casadi_real` is a compile-time assertion (an "
     "array of size -1 if `fsmc_real` and `casadi_real` differ); it is meant to be unused.",
-    "MISRA C:2012 2.5": "`FSMC_REAL_IS_FLOAT` is public API for the integrator's code; the "
-    "library itself need not use it.",
+    "MISRA C:2012 2.5": "`FSMC_REAL_IS_FLOAT` and the rule base's size macros (e.g. "
+    "`FSMC_N_KEEP`, the levels `[fuzzy] truncate` keeps per input) are public API for the "
+    "integrator's code; the library itself need not use them.",
     "MISRA C:2012 8.4": "CasADi's introspection functions (`_n_in`, `_name_in`, "
     "`_sparsity_in`, `_work`, ...) are declared in the generated header, which the generated "
     "C does not include; header and C come from the same Function, so the declarations "
@@ -144,7 +145,8 @@ RECORD: tuple[tuple[str, str, str, str, int], ...] = (
     ("cppcheck", "MISRA C:2012 11.9", "{casadi}.c", "casadi_f0", 5),
     ("cppcheck", "MISRA C:2012 11.9", "{casadi}.c", "casadi_f1", 4),
     ("cppcheck", "MISRA C:2012 11.9", "{casadi}.c", "casadi_f2", 2),
-    ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_basis", 8),
+    ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_basis", 2),
+    ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_memberships", 6),
     ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_config_ok", 3),
     ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_fis_psi", 1),
     ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_g_inv", 4),
@@ -156,7 +158,8 @@ RECORD: tuple[tuple[str, str, str, str, int], ...] = (
     ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_set_theta", 3),
     ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_step", 24),
     ("cppcheck", "MISRA C:2012 12.1", "fsmc_controller.c", "fsmc_theta_max", 1),
-    ("cppcheck", "MISRA C:2012 12.3", "fsmc_controller.c", "fsmc_basis", 2),
+    ("cppcheck", "MISRA C:2012 12.3", "fsmc_controller.c", "fsmc_basis", 1),
+    ("cppcheck", "MISRA C:2012 12.3", "fsmc_controller.c", "fsmc_memberships", 2),
     ("cppcheck", "MISRA C:2012 12.3", "fsmc_controller.c", "fsmc_config_normal", 1),
     ("cppcheck", "MISRA C:2012 12.3", "fsmc_controller.c", "fsmc_config_ok", 1),
     ("cppcheck", "MISRA C:2012 12.3", "fsmc_controller.c", "fsmc_copy_config", 1),
@@ -179,6 +182,7 @@ RECORD: tuple[tuple[str, str, str, str, int], ...] = (
     ("cppcheck", "MISRA C:2012 15.5", "fsmc_controller.c", "fsmc_default_config", 1),
     ("cppcheck", "MISRA C:2012 15.5", "fsmc_controller.c", "fsmc_fis_psi", 1),
     ("cppcheck", "MISRA C:2012 15.5", "fsmc_controller.c", "fsmc_init", 6),
+    ("cppcheck", "MISRA C:2012 15.5", "fsmc_controller.c", "fsmc_memberships", 1),
     ("cppcheck", "MISRA C:2012 15.5", "fsmc_controller.c", "fsmc_set_theta", 4),
     ("cppcheck", "MISRA C:2012 15.5", "fsmc_controller.c", "fsmc_step", 15),
     ("cppcheck", "MISRA C:2012 15.5", "fsmc_controller.c", "fsmc_strerror", 10),
@@ -209,7 +213,7 @@ RECORD: tuple[tuple[str, str, str, str, int], ...] = (
     ("cppcheck", "MISRA C:2012 2.2", "{casadi}.c", "{casadi}_nominal_d_work_bytes", 3),
     ("cppcheck", "MISRA C:2012 2.2", "{casadi}.c", "{casadi}_relative_state_work_bytes", 2),
     ("cppcheck", "MISRA C:2012 2.3", "fsmc_controller.c", "(file scope)", 1),
-    ("cppcheck", "MISRA C:2012 2.5", "fsmc_controller.h", "(file scope)", 1),
+    ("cppcheck", "MISRA C:2012 2.5", "fsmc_controller.h", "(file scope)", 2),
     ("cppcheck", "MISRA C:2012 20.10", "{casadi}.c", "(file scope)", 2),
     ("cppcheck", "MISRA C:2012 8.4", "{casadi}.c", "casadi_sq", 1),
     ("cppcheck", "MISRA C:2012 8.4", "{casadi}.c", "{casadi}_G_inv", 1),
