@@ -280,6 +280,7 @@ def test_a_held_lock_refuses_a_second_writer_in_one_line(tmp_path, capsys) -> No
     assert [p.name for p in out.iterdir()] == [owned_dir.MANIFEST_NAME]  # the holder's only
 
 
+@pytest.mark.slow  # three reproductions (~2 min); the simulate tests above cover the same swap
 def test_reproduce_failure_leaves_the_old_folder(tmp_path, monkeypatch, capsys) -> None:
     import runtime.cli.reproduce as rep
 
