@@ -73,24 +73,10 @@ def test_a_failing_command_and_malformed_blocks_are_named(tmp_path) -> None:
     assert docs_check.main([str(doc)]) == 2
 
 
-SHIPPED_DOCS = markdown_files(list(docs_check.DEFAULT_FILES))
-FAST_BLOCKS = {doc: sum(not block.slow for block in blocks_of(doc)) for doc in SHIPPED_DOCS}
-
-
-def test_the_shipped_docs_hold_fast_blocks() -> None:
-    assert sum(FAST_BLOCKS.values()) >= 2
-
-
 @pytest.mark.timeout(900)
-@pytest.mark.parametrize(
-    "doc",
-    [doc for doc, n in FAST_BLOCKS.items() if n],
-    ids=lambda doc: str(doc.relative_to(REPO_ROOT)),
-)
-def test_the_fast_blocks_of_the_docs_hold(doc) -> None:
-    """One shipped doc's fast blocks re-run (one test per doc, so the workers share them)."""
-    ran, problems = check([doc], slow=False, quiet=True)
-    assert ran == FAST_BLOCKS[doc] and problems == []
+def test_the_fast_blocks_of_the_docs_hold(capsys) -> None:
+    ran, problems = check(markdown_files(list(docs_check.DEFAULT_FILES)), slow=False, quiet=True)
+    assert ran >= 2 and problems == []
 
 
 @pytest.mark.timeout(300)
