@@ -6,11 +6,17 @@ A block of a Markdown file::
     ... text whose numbers CMD prints ...
     <!-- /docs-check -->
 
-names the shell command ``CMD`` (run from the repository root with ``bash -c``) that
-prints every number of the text between the two markers. Options go before the colon,
-separated by spaces: ``tol=REL`` (relative tolerance, default 1e-6), ``slow`` (the
-command is long: run only with ``--slow``), ``timeout=S`` (seconds, default 300, 3600
-with ``slow``). For example ``<!-- docs-check tol=0.05 slow: CMD -->``.
+names the shell command ``CMD`` (run with ``bash -c`` as from the repository root) that
+prints every number of the text between the two markers. A block never writes in the
+repository: the commands run in a scratch folder outside it, where each top-level entry of
+the repository is a symbolic link (``.venv/bin/formation``, ``docs/examples/...``,
+``tests/benchmarks/...`` resolve as from the root) except the output folders
+(``OUTPUT_NAMES``: ``--out results/...`` lands in the scratch folder, deleted after the
+run), and a block that changes the repository anyway (through a link or an absolute path:
+a tracked file, or a new name in a folder of tracked files) fails, naming what changed.
+Options go before the colon, separated by spaces: ``tol=REL`` (relative tolerance,
+default 1e-6), ``slow`` (the command is long: run only with ``--slow``), ``timeout=S``
+(seconds, default 300, 3600 with ``slow``). For example ``<!-- docs-check tol=0.05 slow: CMD -->``.
 
 The numbers of the block and those the command prints (stdout) are compared in order of
 appearance: each number of the block must match a printed number after the one the
@@ -72,15 +78,20 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import os
 import re
 import subprocess
 import sys
+import tempfile
 from decimal import Decimal
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_FILES = ("README.md", "docs")
 DEFAULT_TOL = 1e-6
+#: The repository's top-level output folders (the tool's default ``--out``, build
+#: folders): the scratch folder a block runs in has its own, not a link to the root's.
+OUTPUT_NAMES = frozenset({"results", "out", "build"})
 FAST_TIMEOUT = 300.0
 SLOW_TIMEOUT = 3600.0
 
@@ -344,11 +355,70 @@ def compare(block: Block, printed: list[float]) -> list[str]:
     return problems
 
 
-def run_command(command: str, timeout: float) -> tuple[int, str, str]:
-    """(exit status, stdout, stderr) of ``bash -c command`` from the repository root."""
+def scratch_root(folder: Path) -> Path:
+    """``folder`` made a stand-in for the repository root: a symbolic link to each of the
+    root's entries except the output folders (:data:`OUTPUT_NAMES`)."""
+    for entry in sorted(os.listdir(ROOT)):
+        if entry not in OUTPUT_NAMES:
+            (folder / entry).symlink_to(ROOT / entry)
+    return folder
+
+
+def _tracked() -> list[str]:
+    """The repository's tracked files (none outside a git checkout)."""
     try:
         res = subprocess.run(
-            ["bash", "-c", command], cwd=ROOT, capture_output=True, text=True, timeout=timeout
+            ["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, text=True, timeout=60
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return []
+    return res.stdout.split("\0")[:-1] if res.returncode == 0 else []
+
+
+def repository_state(tracked: list[str]) -> dict[str, object]:
+    """What a block must not change: the size and modification time of each tracked file,
+    and the names in each folder holding tracked files (the root included), but for
+    caches (names starting with a dot, ``__pycache__``)."""
+    state: dict[str, object] = {}
+    folders = {ROOT}
+    for rel in tracked:
+        path = ROOT / rel
+        folders.add(path.parent)
+        try:
+            st = path.lstat()
+            state[rel] = (st.st_mtime_ns, st.st_size)
+        except OSError:
+            state[rel] = None
+    for folder in folders:
+        try:
+            names = os.listdir(folder)
+        except OSError:
+            names = []
+        kept = sorted(n for n in names if not n.startswith(".") and n != "__pycache__")
+        state[f"{folder.relative_to(ROOT).as_posix()}/"] = tuple(kept)
+    return state
+
+
+def changed_paths(before: dict[str, object], after: dict[str, object]) -> list[str]:
+    """The tracked files and folders whose state differs (new names listed as ``DIR/NAME``)."""
+    out: list[str] = []
+    for key in sorted(before.keys() | after.keys()):
+        old, new = before.get(key), after.get(key)
+        if old == new:
+            continue
+        if key.endswith("/") and isinstance(old, tuple) and isinstance(new, tuple):
+            prefix = "" if key == "./" else key
+            out += [f"{prefix}{n}" for n in sorted(set(new) ^ set(old))]
+        else:
+            out.append(key)
+    return out
+
+
+def run_command(command: str, timeout: float, cwd: Path = ROOT) -> tuple[int, str, str]:
+    """(exit status, stdout, stderr) of ``bash -c command`` in ``cwd``."""
+    try:
+        res = subprocess.run(
+            ["bash", "-c", command], cwd=cwd, capture_output=True, text=True, timeout=timeout
         )
     except subprocess.TimeoutExpired:
         return -1, "", f"timed out after {timeout:g} s"
@@ -366,9 +436,15 @@ def markdown_files(paths: list[str]) -> list[Path]:
 
 def check(files: list[Path], *, slow: bool, quiet: bool = False) -> tuple[int, list[str]]:
     """(blocks run, problems) for ``files``; the slow blocks only when ``slow``."""
+    with tempfile.TemporaryDirectory(prefix="formation-docs-check-") as scratch:
+        return _check(files, slow=slow, quiet=quiet, cwd=scratch_root(Path(scratch)))
+
+
+def _check(files: list[Path], *, slow: bool, quiet: bool, cwd: Path) -> tuple[int, list[str]]:
     problems: list[str] = []
     ran = 0
     outputs: dict[str, tuple[int, str, str]] = {}
+    tracked = _tracked()
     for path in files:
         for block in blocks_of(path):
             if block.slow and not slow:
@@ -376,7 +452,14 @@ def check(files: list[Path], *, slow: bool, quiet: bool = False) -> tuple[int, l
             if block.command not in outputs:
                 if not quiet:
                     print(f"docs-check: {path.name}:{block.line}: {block.command}", flush=True)
-                outputs[block.command] = run_command(block.command, block.timeout)
+                before = repository_state(tracked)
+                outputs[block.command] = run_command(block.command, block.timeout, cwd)
+                wrote = changed_paths(before, repository_state(tracked))
+                if wrote:
+                    rc, out, _ = outputs[block.command]
+                    shown = ", ".join(wrote[:5]) + (" ..." if len(wrote) > 5 else "")
+                    msg = f"it wrote in the repository: {shown}; write under /tmp instead"
+                    outputs[block.command] = (rc or 1, out, msg)
             rc, out, err = outputs[block.command]
             ran += 1
             if rc != 0:

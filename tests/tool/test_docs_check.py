@@ -4,6 +4,7 @@ number expected and the number printed."""
 
 from __future__ import annotations
 
+import os
 import shutil
 
 import pytest
@@ -73,10 +74,45 @@ def test_a_failing_command_and_malformed_blocks_are_named(tmp_path) -> None:
     assert docs_check.main([str(doc)]) == 2
 
 
+def test_a_block_runs_outside_the_repository_and_may_not_write_in_it(tmp_path) -> None:
+    """A block's relative ``--out results/...`` lands in its scratch folder, where the
+    repository's entries resolve; a block that writes in the repository anyway fails."""
+    probe = REPO_ROOT / "docs" / f"docs-check-probe-{os.getpid()}.txt"
+    doc = tmp_path / "writes.md"
+    doc.write_text(
+        "<!-- docs-check: mkdir -p results/x && echo 1 > results/x/a && test -f pyproject.toml"
+        ' && test -f docs/ARCHITECTURE.md && test "$(pwd -P)" != '
+        f"{REPO_ROOT.resolve()} && cat results/x/a -->\n1\n<!-- /docs-check -->\n"
+        f"<!-- docs-check: echo 2 > {probe}; echo 2 -->\n2\n<!-- /docs-check -->\n"
+    )
+    listing = sorted(os.listdir(REPO_ROOT))
+    try:
+        ran, problems = check([doc], slow=False, quiet=True)
+    finally:
+        probe.unlink(missing_ok=True)
+    assert ran == 2 and len(problems) == 1, problems
+    assert f"it wrote in the repository: docs/{probe.name}; write under /tmp" in problems[0]
+    assert sorted(os.listdir(REPO_ROOT)) == listing  # no results/ at the root
+
+
+def _docs_with_fast_blocks() -> list:
+    docs = markdown_files(list(docs_check.DEFAULT_FILES))
+    return [d for d in docs if any(not b.slow for b in blocks_of(d))]
+
+
+def test_the_docs_hold_fast_blocks() -> None:
+    assert len(_docs_with_fast_blocks()) >= 2
+
+
+# One test per doc, so that the test workers share them; each runs its doc's blocks in a
+# scratch folder of its own (check), and none writes in the repository.
 @pytest.mark.timeout(900)
-def test_the_fast_blocks_of_the_docs_hold(capsys) -> None:
-    ran, problems = check(markdown_files(list(docs_check.DEFAULT_FILES)), slow=False, quiet=True)
-    assert ran >= 2 and problems == []
+@pytest.mark.parametrize(
+    "doc", _docs_with_fast_blocks(), ids=lambda d: d.relative_to(REPO_ROOT).as_posix()
+)
+def test_the_fast_blocks_of_the_docs_hold(doc) -> None:
+    ran, problems = check([doc], slow=False, quiet=True)
+    assert ran >= 1 and problems == []
 
 
 @pytest.mark.timeout(300)
