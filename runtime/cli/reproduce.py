@@ -61,6 +61,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "report's HTML animates every scenario either way)",
     )
     p.add_argument(
+        "--no-figures",
+        action="store_true",
+        help="skip the PNG figures (the logs, metrics and report without their images; "
+        "the report's HTML still animates every scenario)",
+    )
+    p.add_argument(
         "--physics",
         action="store_true",
         help="also run the section 'on a physics engine': the four scenarios on MuJoCo "
@@ -89,6 +95,8 @@ def _command(args: argparse.Namespace) -> str:
         parts.append("--physics")
     if args.animate:
         parts.append("--animate")
+    if args.no_figures:
+        parts.append("--no-figures")
     return shlex.join(parts)
 
 
@@ -128,20 +136,27 @@ def _reproduce(args: argparse.Namespace, staging: Path) -> tuple[dict, list, lis
             seed=args.seed,
             progress=progress,
             animate=args.animate,
+            figures=not args.no_figures,
         )
         for name, figs in PAPER_SCENARIOS
     ]
     extra = [
         b
         for sec in REPORT_SECTIONS
-        for b in sec(staging, duration=args.duration, seed=args.seed, progress=progress)
+        for b in sec(
+            staging,
+            duration=args.duration,
+            seed=args.seed,
+            progress=progress,
+            figures=not args.no_figures,
+        )
     ]
     if args.physics:
         from runtime.report.physics import physics_section
 
         if progress:
             print("on a physics engine: the four scenarios on MuJoCo", file=sys.stderr)
-        extra += physics_section(results, staging, progress=progress)
+        extra += physics_section(results, staging, progress=progress, figures=not args.no_figures)
     long_runs = None
     if args.long_horizon:
         from runtime.report.long_horizon import run_long_horizon

@@ -9,9 +9,9 @@ model, each R-A SMC against the sole SMC with the paper's gains and uncertaintie
   the first-order law (K1)-(K3) with the fuzzy compensator; the leader tracked
   kinematically.
 
-Each case's logs, metrics.json and figures go to ``<out>/beyond-the-paper/<case>/``; the
-report gets a table of the second-half RMS errors with the SMC / R-A SMC factor, and the
-figures.
+Each case's logs, metrics.json and the figures the section shows (:data:`SHOWN`: the
+formation states and the paths) go to ``<out>/beyond-the-paper/<case>/``; the report gets
+a table of the second-half RMS errors with the SMC / R-A SMC factor, and the figures.
 """
 
 from __future__ import annotations
@@ -29,6 +29,9 @@ from runtime.sim.simulate import Run, simulate, with_overrides
 FOLDER = "beyond-the-paper"
 #: Controllers compared.
 CONTROLLERS = ("ra-smc", "smc")
+#: The figures of each case (:data:`runtime.results.figures.FIGURES`), those the section
+#: shows, with their captions.
+SHOWN = (("formation_states", "formation states"), ("trajectory", "paths"))
 
 
 @dataclass(frozen=True)
@@ -77,7 +80,8 @@ def run_case(
         if runs[v].interrupted:
             raise KeyboardInterrupt
     folder = out / case.name
-    metrics = write_results(runs, folder, figures_too=figures)
+    shown = tuple(name for name, _ in SHOWN)
+    metrics = write_results(runs, folder, figures_too=figures, figure_names=shown)
     return runs, metrics
 
 
@@ -152,7 +156,7 @@ def run_beyond_paper(
             )
         )
         prefix = runs[CONTROLLERS[0]].log.scenario
-        for key, caption in (("formation_states", "formation states"), ("trajectory", "paths")):
+        for key, caption in SHOWN:
             path = base / case.name / f"{prefix}_{key}.png"
             if path.exists():
                 blocks.append(Image(path, f"{case.name}: {caption}"))

@@ -34,7 +34,8 @@ PAPER_SCENARIOS: tuple[tuple[str, str], ...] = (
 #: Report sections beyond the paper, ``(results, out) -> blocks``, after section 3.
 EXTENSIONS = (feedforward_section,)
 TRACKS_BELOW = 0.5
-#: Report sections after the paper's scenarios: ``run(out, duration=, seed=, progress=) -> blocks``.
+#: Report sections after the paper's scenarios:
+#: ``run(out, duration=, seed=, progress=, figures=) -> blocks``.
 REPORT_SECTIONS = (run_beyond_paper,)
 REACHED_L = 0.01  # m
 REACHED_PSI = 0.05  # rad
@@ -116,8 +117,10 @@ def run_scenario(
     seed: int | None,
     progress: bool,
     animate: bool = False,
+    figures: bool = True,
 ) -> ScenarioResult:
-    """Simulate one paper scenario under every controller and write its results."""
+    """Simulate one paper scenario under every controller and write its results (with
+    ``figures``, its PNG figures too)."""
     scenario = with_overrides(load_scenario(name), duration=duration, seed=seed)
     funcs = load_model(scenario.model).model_functions
     runs = {}
@@ -130,7 +133,7 @@ def run_scenario(
     if steps:
         steps.step("logs, metrics and figures")
     try:
-        metrics = write_results(runs, folder, animate=animate)
+        metrics = write_results(runs, folder, animate=animate, figures_too=figures)
     finally:
         if steps:
             steps.close()

@@ -500,6 +500,18 @@ def formation_shape_figure(
         return _save(fig, path, note)
 
 
+#: The figures of :func:`render_all`, in order: ``(name, function, one log)``; ``one log``:
+#: drawn from the ``ra-smc`` log (else the first), the others overlay every controller.
+FIGURES: tuple[tuple[str, Any, bool], ...] = (
+    ("trajectory", trajectory_figure, True),
+    ("formation_shape", formation_shape_figure, True),
+    ("formation_states", formation_states_figure, False),
+    ("controls", controls_figure, False),
+    ("sliding_surfaces", sliding_surfaces_figure, False),
+    ("compensator", compensator_figure, True),
+)
+
+
 def render_all(
     logs: Mapping[str, SimulationLog],
     outdir: Path | str,
@@ -507,27 +519,32 @@ def render_all(
     prefix: str = "scenario",
     snapshots: int = 6,
     note: str | None = None,
+    only: tuple[str, ...] | None = None,
 ) -> list[Path]:
-    """Every figure of one scenario into ``outdir/<prefix>_<figure>.png``; ``note`` (the
-    model of the runs, :attr:`runtime.model.facts.ModelFacts.title`) in each one's corner.
+    """Every figure of one scenario (:data:`FIGURES`; ``only``: those named) into
+    ``outdir/<prefix>_<figure>.png``; ``note`` (the model of the runs,
+    :attr:`runtime.model.facts.ModelFacts.title`) in each one's corner.
 
-    The trajectory and compensator figures use the ``ra-smc`` log when present
-    (else the first); the others overlay every controller.
+    The trajectory, formation-shape and compensator figures use the ``ra-smc`` log when
+    present (else the first); the others overlay every controller.
     """
     if not logs:
         raise ValueError("no logs to plot")
+    unknown = sorted(set(only or ()) - {name for name, _, _ in FIGURES})
+    if unknown:
+        raise ValueError(f"no figure named {', '.join(unknown)}")
     outdir = Path(outdir)
     main = logs.get("ra-smc", next(iter(logs.values())))
-    return [
-        trajectory_figure(
-            main, outdir / f"{prefix}_trajectory.png", snapshots=snapshots, note=note
-        ),
-        formation_shape_figure(main, outdir / f"{prefix}_formation_shape.png", note=note),
-        formation_states_figure(logs, outdir / f"{prefix}_formation_states.png", note=note),
-        controls_figure(logs, outdir / f"{prefix}_controls.png", note=note),
-        sliding_surfaces_figure(logs, outdir / f"{prefix}_sliding_surfaces.png", note=note),
-        compensator_figure(main, outdir / f"{prefix}_compensator.png", note=note),
-    ]
+    paths = []
+    for name, draw, one in FIGURES:
+        if only is not None and name not in only:
+            continue
+        path = outdir / f"{prefix}_{name}.png"
+        if name == "trajectory":
+            paths.append(draw(main, path, snapshots=snapshots, note=note))
+        else:
+            paths.append(draw(main if one else logs, path, note=note))
+    return paths
 
 
 def long_horizon_figure(

@@ -62,8 +62,10 @@ def write_results(
     figures_too: bool = True,
     shown_as: Path | None = None,
     animate: bool = False,
+    figure_names: tuple[str, ...] | None = None,
 ) -> dict:
-    """Logs, metrics.json and (optionally) the figures of one scenario into ``out``; with
+    """Logs, metrics.json and (optionally) the figures of one scenario into ``out`` (all of
+    :data:`runtime.results.figures.FIGURES`, or those of ``figure_names``); with
     ``animate``, ``<scenario>_animation.mp4`` of the ``ra-smc`` run (else the first); for
     runs on MuJoCo, the team's MJCF as ``<scenario>-mujoco.xml`` (open it in MuJoCo's
     viewer: ``python -m mujoco.viewer --mjcf=FILE``).
@@ -96,7 +98,7 @@ def write_results(
             if model
             else None
         )
-        files += figures.render_all(logs, out, prefix=prefix, note=note)
+        files += figures.render_all(logs, out, prefix=prefix, note=note, only=figure_names)
     if animate and logs:
         from runtime.results.animation import write_animation  # matplotlib, only when drawing
 

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from runtime.cli import main
+from runtime.report.beyond_paper import SHOWN
 
 SCENARIOS = ("line-circle", "triangle-circle", "line-sine", "pentagon-line")
 CONTROLLERS = ("ra-smc", "ra-smc-sat", "smc")
@@ -28,7 +29,7 @@ CLAIM_KEYS = {
     "d_hat_tracks_d",
     "formation_reached",
 }
-DURATION = 0.5
+DURATION = 0.2
 
 
 def _second_half_rms(t: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -61,9 +62,17 @@ def test_exit_code_and_files(reproduced):
             assert (folder / f"log-{c}.npz").is_file(), (name, c)
         assert name in md
     assert "## 5. Beyond the paper" in md
-    for case in ("ll-triangle", "line-circle-kinematic"):
-        assert (out / "beyond-the-paper" / case / "metrics.json").is_file()
-        assert f"beyond-the-paper/{case}/" in md  # its figures
+    for case, scenario in (
+        ("ll-triangle", "ll-triangle"),
+        ("line-circle-kinematic", "line-circle"),
+    ):
+        folder = out / "beyond-the-paper" / case
+        assert (folder / "metrics.json").is_file()
+        assert f"beyond-the-paper/{case}/" in md  # its figures, the ones it shows
+        shown = {f"{scenario}_{key}.png" for key, _ in SHOWN}
+        assert {p.name for p in folder.glob("*.png")} == shown
+        assert all(f"beyond-the-paper/{case}/{name}" in md for name in shown)
+    assert len(list(out.glob("*/*.png"))) == 6 * len(SCENARIOS)
 
 
 def test_audit_section(reproduced):

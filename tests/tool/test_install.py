@@ -271,11 +271,10 @@ def test_every_command_runs_from_the_installed_wheel_in_any_folder(installed, tm
             "line-circle",
             "--duration",
             "0.2",
-            "--no-figures",
             "--bag",
             "--out",
             "Y",
-        ],
+        ],  # the figures drawn from the wheel: reproduce below skips them
         "simulate-c": [
             "simulate",
             "line-circle",
@@ -301,7 +300,8 @@ def test_every_command_runs_from_the_installed_wheel_in_any_folder(installed, tm
             "--out",
             "A.gif",
         ],  # fmt: skip
-        "reproduce": ["reproduce", "--duration", "0.2", "--out", "W"],
+        # its 28 figures are tests/runtime/test_reproduce.py's; simulate draws from the wheel
+        "reproduce": ["reproduce", "--duration", "0.2", "--no-figures", "--out", "W"],
     }
     running = {
         name: subprocess.Popen(
@@ -338,6 +338,8 @@ def test_every_command_runs_from_the_installed_wheel_in_any_folder(installed, tm
     assert list((tmp_path / "cache" / "models").glob("*/casadi/G_inv.casadi"))
     for out in ("Y", "Yc"):
         assert {p.name for p in (work / out).iterdir()} >= {"metrics.json", "log-smc.npz"}
+    assert (work / "Y" / "line-circle_formation_states.png").is_file()
+    assert (work / "W" / "report.html").is_file() and not list((work / "W").rglob("*.png"))
     assert (work / "Z" / "fsmc_controller.c").is_file()
     assert (work / "P" / "fsmc_kinematic.py").is_file()
     assert {p.name for p in (work / "R").iterdir()} >= {"main.py", "formation_loop.py"}
