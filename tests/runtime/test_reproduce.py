@@ -30,6 +30,9 @@ CLAIM_KEYS = {
     "formation_reached",
 }
 DURATION = 0.2
+# the module's fixture reproduces the paper's four scenarios and the section beyond the paper
+# with their 28 figures: over the global limit on a loaded machine
+pytestmark = pytest.mark.timeout(900)
 
 
 def _second_half_rms(t: np.ndarray, y: np.ndarray) -> np.ndarray:
