@@ -406,8 +406,19 @@ def _select(picked: list[ca.SX], values: list[ca.SX]) -> ca.SX:
 
 def basis_parts_function(cfg: FuzzyConfig | None = None) -> ca.Function:
     """``casadi.Function('fuzzy_basis_parts', [a[m]], [head[K^(m-1)], last[K]])``
-    built from :func:`basis_parts_sx`."""
+    built from :func:`basis_parts_sx`, once per process for each configuration (every
+    controller variant of a comparison shares it)."""
     cfg = cfg or FuzzyConfig()
-    a = ca.SX.sym("a", cfg.n_inputs)
-    head, last = basis_parts_sx(a, cfg)
-    return ca.Function("fuzzy_basis_parts", [a], [head, last], ["a"], ["head", "last"])
+    if cfg not in _parts:
+        if len(_parts) >= PARTS_KEPT:
+            _parts.pop(next(iter(_parts)))
+        a = ca.SX.sym("a", cfg.n_inputs)
+        head, last = basis_parts_sx(a, cfg)
+        _parts[cfg] = ca.Function("fuzzy_basis_parts", [a], [head, last], ["a"], ["head", "last"])
+    return _parts[cfg]
+
+
+#: The basis Functions built in this process (:func:`basis_parts_function`), at most
+#: :data:`PARTS_KEPT`.
+_parts: dict[FuzzyConfig, ca.Function] = {}
+PARTS_KEPT = 16

@@ -36,7 +36,7 @@ paper's ``(q_i, dq_i, q_k, dq_k, x_d, Theta, r, u_i)``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Generic, Protocol
 
 import casadi as ca
 
@@ -132,6 +132,69 @@ def nominal_d_of(funcs: SchemeFunctions) -> ca.Function:
     return ca.Function("nominal_d", inputs, [d0], names, ["d_0"])
 
 
+@dataclass(frozen=True)
+class LawHead(Generic[Symbolic]):
+    """What every form of the law computes first, on MX or SX symbols alike (CasADi's
+    operations are the same on both): the generated functions' arguments ``args``
+    (:func:`pose_args`), ``G^{-1}``, the outputs ``x = [x_1, x_2]``, the sliding variable
+    ``s`` (eq. 16; ``x_e`` at order 1), ``dx_e`` (order 2, else None), the FIS input ``a``
+    (eq. 11-12), ``sw(s)`` and the gains ``lambda, kappa, eta`` as constants."""
+
+    args: list
+    ginv: Symbolic
+    x: Symbolic
+    s: Symbolic
+    dx_e: Symbolic | None
+    fis_input: Symbolic
+    sw: Symbolic
+    lam: ca.DM
+    kappa: ca.DM
+    eta: ca.DM
+
+
+def law_head(
+    model: LawModel,
+    cfg: LawGains,
+    fuzzy_cfg: fuzzy.FuzzyConfig,
+    poses: tuple[Symbolic, Symbolic, Symbolic, Symbolic],
+    x_d: Symbolic,
+    r: Symbolic,
+) -> LawHead[Symbolic]:
+    """The head of the law (module docstring) on the symbols ``poses = (Q_ref, dQ_ref, q_k,
+    dq_k)``, ``x_d`` and ``r``: the relative state, ``G^{-1}``, ``x_e`` (the psi entry
+    wrapped for l-psi, eq. 16 text), ``s``, the FIS input and ``sw(s)``."""
+    args = pose_args(model, *poses)
+    rel = model.relative_state(*args, r)
+    ginv = model.G_inv(*args, r)
+    ginv = ginv[0] if isinstance(ginv, list | tuple) else ginv
+    lpsi = model.scheme == "l-psi"
+    err2 = wrap_angle_mx(rel[1] - x_d[1]) if lpsi else rel[1] - x_d[1]
+    x_e = ca.vertcat(rel[0] - x_d[0], err2)
+    a2 = fuzzy.fis_psi(rel[1], x_d[1], fuzzy_cfg) if lpsi else rel[1]
+    lam, kappa, eta = (ca.DM(list(v)) for v in (cfg.lam, cfg.kappa, cfg.eta))
+    dx_e = None
+    if model.order == 2:
+        dx_e = ca.vertcat(rel[2], rel[3])
+        s = dx_e + lam * x_e
+        fis_input = ca.vertcat(rel[0], a2, rel[2], rel[3])
+    else:
+        s = x_e
+        fis_input = ca.vertcat(rel[0], a2, s[0], s[1])
+    if cfg.saturated:
+        sw = ca.fmin(ca.fmax(s / cfg.boundary, -1.0), 1.0)
+    else:
+        sw = ca.sign(s)
+    x = ca.vertcat(rel[0], rel[1])
+    return LawHead(args, ginv, x, s, dx_e, fis_input, sw, lam, kappa, eta)
+
+
+def _nominal(model: LawModel, head: LawHead[Symbolic], U: Symbolic, r: Symbolic) -> Symbolic:
+    """``d_0`` of ``ra-smc-ff``: the model's nominal ``d`` at the references' inputs ``U``."""
+    assert model.nominal_d is not None
+    d0 = model.nominal_d(*head.args, *(U[:, m] for m in range(model.n_references)), r)
+    return d0[0] if isinstance(d0, list | tuple) else d0
+
+
 def law_function(
     model: LawModel,
     T: float,
@@ -149,42 +212,21 @@ def law_function(
     x_d, r = ca.MX.sym("x_d", 2), ca.MX.sym("r")
     theta = ca.MX.sym("Theta", fuzzy_cfg.n_rules, 2)
     U = ca.MX.sym("U_ref", 2, n)
-    args = pose_args(model, Q, dQ, q_k, dq_k)
-    rel = model.relative_state(*args, r)
-    ginv = model.G_inv(*args, r)
-    ginv = ginv[0] if isinstance(ginv, list | tuple) else ginv
-    lpsi = model.scheme == "l-psi"
-    err2 = wrap_angle_mx(rel[1] - x_d[1]) if lpsi else rel[1] - x_d[1]
-    x_e = ca.vertcat(rel[0] - x_d[0], err2)
-    a2 = fuzzy.fis_psi(rel[1], x_d[1], fuzzy_cfg) if lpsi else rel[1]
-    lam, kappa, eta = (ca.DM(list(v)) for v in (cfg.lam, cfg.kappa, cfg.eta))
-    if model.order == 2:
-        dx_e = ca.vertcat(rel[2], rel[3])
-        s = dx_e + lam * x_e
-        fis_input = ca.vertcat(rel[0], a2, rel[2], rel[3])
-    else:
-        s = x_e
-        fis_input = ca.vertcat(rel[0], a2, s[0], s[1])
-    if cfg.saturated:
-        sw = ca.fmin(ca.fmax(s / cfg.boundary, -1.0), 1.0)
-    else:
-        sw = ca.sign(s)
+    h = law_head(model, cfg, fuzzy_cfg, (Q, dQ, q_k, dq_k), x_d, r)
+    s = h.s
     if cfg.compensated:  # eq. 13 and eq. 21 in the C's order of operations
-        dh, theta_next = fuzzy_compensation(theta, fis_input, s, T, cfg, fuzzy_cfg)
+        dh, theta_next = fuzzy_compensation(theta, h.fis_input, s, T, cfg, fuzzy_cfg)
     else:
         dh, theta_next = ca.MX.zeros(2, 1), theta
     if cfg.feedforward:
-        assert model.nominal_d is not None
-        d0 = model.nominal_d(*args, *(U[:, m] for m in range(n)), r)
-        dh = dh + (d0[0] if isinstance(d0, list | tuple) else d0)
-    if model.order == 2:
-        u = -ca.mtimes(ginv, dh + lam * dx_e + kappa * s + eta * sw)
+        dh = dh + _nominal(model, h, U, r)
+    if h.dx_e is not None:
+        u = -ca.mtimes(h.ginv, dh + h.lam * h.dx_e + h.kappa * s + h.eta * h.sw)
     else:
-        u = -ca.mtimes(ginv, dh + kappa * s + eta * sw)
-    x = ca.vertcat(rel[0], rel[1])
+        u = -ca.mtimes(h.ginv, dh + h.kappa * s + h.eta * h.sw)
     name, names_in = names
     return ca.Function(
-        name, [Q, dQ, q_k, dq_k, x_d, theta, r, U], [u, s, dh, theta_next, x], names_in, OUT
+        name, [Q, dQ, q_k, dq_k, x_d, theta, r, U], [u, s, dh, theta_next, h.x], names_in, OUT
     )
 
 
@@ -197,47 +239,23 @@ def _scalar_part(
     zeros at order 1), ``kappa s``, ``eta sw(s)``; ``d_0`` the nominal ``d`` (ra-smc-ff, else
     zeros); ``head`` and ``last tg_q`` (``tg_q = T s_q / Gamma_q``) the factors of eq. 13
     and 21 (:func:`runtime.control.compensator.group_compensation`; zeros when not compensated). The
-    same operations as the MX law, in its order."""
+    same operations as the MX law (:func:`law_head`), in its order."""
     n = model.n_references
     Q, dQ = ca.SX.sym("Q_ref", 3, n), ca.SX.sym("dQ_ref", 3, n)
     q_k, dq_k = ca.SX.sym("q_k", 3), ca.SX.sym("dq_k", 3)
     x_d, r, U = ca.SX.sym("x_d", 2), ca.SX.sym("r"), ca.SX.sym("U_ref", 2, n)
-    args = pose_args(model, Q, dQ, q_k, dq_k)
-    rel = model.relative_state(*args, r)
-    ginv = model.G_inv(*args, r)
-    ginv = ginv[0] if isinstance(ginv, list | tuple) else ginv
-    lpsi = model.scheme == "l-psi"
-    err2 = wrap_angle_mx(rel[1] - x_d[1]) if lpsi else rel[1] - x_d[1]
-    x_e = ca.vertcat(rel[0] - x_d[0], err2)
-    a2 = fuzzy.fis_psi(rel[1], x_d[1], fuzzy_cfg) if lpsi else rel[1]
-    lam, kappa, eta = (ca.DM(list(v)) for v in (cfg.lam, cfg.kappa, cfg.eta))
-    if model.order == 2:
-        dx_e = ca.vertcat(rel[2], rel[3])
-        s = dx_e + lam * x_e
-        fis_input = ca.vertcat(rel[0], a2, rel[2], rel[3])
-        lam_term = lam * dx_e
-    else:
-        s = x_e
-        fis_input = ca.vertcat(rel[0], a2, s[0], s[1])
-        lam_term = ca.SX.zeros(2, 1)
-    if cfg.saturated:
-        sw = ca.fmin(ca.fmax(s / cfg.boundary, -1.0), 1.0)
-    else:
-        sw = ca.sign(s)
+    h = law_head(model, cfg, fuzzy_cfg, (Q, dQ, q_k, dq_k), x_d, r)
+    s = h.s
+    lam_term = ca.SX.zeros(2, 1) if h.dx_e is None else h.lam * h.dx_e
     K, H = fuzzy_cfg.n_levels, fuzzy_cfg.n_rules // fuzzy_cfg.n_levels
     head, last, lt = ca.SX.zeros(H, 1), ca.SX.zeros(K, 1), ca.SX.zeros(K, 2)
     if cfg.compensated:
-        head, last = fuzzy.basis_parts_function(fuzzy_cfg)(fis_input)
+        head, last = fuzzy.basis_parts_function(fuzzy_cfg)(h.fis_input)
         lt = ca.horzcat(*(last * (T * (s[q] / cfg.gamma[q])) for q in range(2)))
-    d0 = ca.SX.zeros(2, 1)
-    if cfg.feedforward:
-        assert model.nominal_d is not None
-        d0 = model.nominal_d(*args, *(U[:, m] for m in range(n)), r)
-        d0 = d0[0] if isinstance(d0, list | tuple) else d0
-    terms = ca.horzcat(lam_term, kappa * s, eta * sw)
-    x = ca.vertcat(rel[0], rel[1])
+    d0 = _nominal(model, h, U, r) if cfg.feedforward else ca.SX.zeros(2, 1)
+    terms = ca.horzcat(lam_term, h.kappa * s, h.eta * h.sw)
     return ca.Function(
-        "law_scalars", [Q, dQ, q_k, dq_k, x_d, r, U], [s, x, ginv, terms, d0, head, last, lt],
+        "law_scalars", [Q, dQ, q_k, dq_k, x_d, r, U], [s, h.x, h.ginv, terms, d0, head, last, lt],
         ["Q_ref", "dQ_ref", "q_k", "dq_k", "x_d", "r", "U_ref"],
         ["s", "x", "ginv", "terms", "d_0", "head", "last", "lt"],
     )  # fmt: skip
@@ -291,14 +309,19 @@ def follower_step_function(
     """One follower's controller step on the model ``funcs`` (any scheme and order), named
     ``follower_step``, with the common signature (module docstring); a variant the law
     does not define for the model's scheme and order is refused in one line."""
+    return law_function(_law_model(funcs, cfg), T, cfg, fuzzy_cfg)
+
+
+def _law_model(funcs: SchemeFunctions, cfg: LawGains) -> LawModel:
+    """The :class:`LawModel` of ``funcs`` for ``cfg``'s variant; a variant the law does not
+    define for the model's scheme and order is refused in one line."""
     if cfg.variant not in LAW_VARIANTS:
         raise ValueError(
             f"variant {cfg.variant!r} is not available for the {funcs.scheme} scheme of order "
             f"{funcs.order} (model {funcs.name!r}); choose from {', '.join(LAW_VARIANTS)}"
         )
     nominal = nominal_d_of(funcs) if cfg.feedforward else None
-    model = LawModel(funcs.scheme, funcs.order, funcs.relative_state, funcs.G_inv, nominal)
-    return law_function(model, T, cfg, fuzzy_cfg)
+    return LawModel(funcs.scheme, funcs.order, funcs.relative_state, funcs.G_inv, nominal)
 
 
 def group_step_function(
@@ -307,7 +330,4 @@ def group_step_function(
     """The controllers of ``n`` followers on the model ``funcs`` in one Function: the numbers
     of :func:`follower_step_function` mapped over them (:func:`group_law_function`); a
     variant the law does not define is refused as there."""
-    follower_step_function(funcs, T, cfg, fuzzy_cfg)  # the same checks, the same errors
-    nominal = nominal_d_of(funcs) if cfg.feedforward else None
-    model = LawModel(funcs.scheme, funcs.order, funcs.relative_state, funcs.G_inv, nominal)
-    return group_law_function(model, T, cfg, fuzzy_cfg, n)
+    return group_law_function(_law_model(funcs, cfg), T, cfg, fuzzy_cfg, n)

@@ -224,6 +224,12 @@ def unpack(vec: np.ndarray, step: ca.Function, names: tuple[str, ...]) -> dict[s
     return out
 
 
+#: Periods per block of :func:`chunk_function`: a chunk calls blocks of this many periods,
+#: so building it makes about ``2 sqrt(K)`` symbolic calls instead of ``K`` (CasADi's cost
+#: of one grows with the graph before it); the VM evaluates the same operations.
+CHUNK_BLOCK = 10
+
+
 def chunk_function(
     step: ca.Function, K: int, T: float, state_rows: tuple[str, ...] = ()
 ) -> ca.Function:
@@ -234,11 +240,13 @@ def chunk_function(
     ``e`` (column-major) then ``arrive``; column ``k`` of ``L`` is the step's logs of
     period ``k`` (:data:`runtime.team.log.LOG_NAMES`, each in its rows, one after the other).
     ``n0`` is the index of the chunk's first period; period ``n`` starts at ``t = n * T``
-    (the product, rounded once, exactly as the C backend computes it). ``state_rows`` adds
-    the parts of the state after the period (e.g. ``("Theta",)``) to each column of ``L``,
-    after the logs (:func:`runtime.sim.channels.split_rows`). ``S`` and ``C`` are
-    unpacked once per chunk and ``S_K`` packed once: between periods the state's parts pass
-    from one call of ``step`` to the next as they are (no copy of Theta per period).
+    (the product, rounded once, exactly as the C backend computes it; ``n`` is a whole
+    number, so the sums forming it are exact). ``state_rows`` adds the parts of the state
+    after the period (e.g. ``("Theta",)``) to each column of ``L``, after the logs
+    (:func:`runtime.sim.channels.split_rows`). ``S`` and ``C`` are unpacked once per chunk
+    and ``S_K`` packed once: between periods the state's parts pass from one call of
+    ``step`` to the next as they are (no copy of Theta per period). The periods are called
+    in blocks of :data:`CHUNK_BLOCK` (:func:`_block_function`).
     """
     S = ca.MX.sym("S", sum(step.numel_in(n) for n in STATE))
     C = ca.MX.sym("C", sum(step.numel_in(n) for n in CONSTANTS))
@@ -257,8 +265,12 @@ def chunk_function(
     n0, W = ca.MX.sym("n0"), ca.MX.sym("W", w, K)
     cur = list(_split(S, step, STATE).values())
     logs = []
-    for k in range(K):
-        out = period((n0 + k) * T, *cur, C, W[:, k])
+    blocks: dict[int, ca.Function] = {}
+    for first in range(0, K, CHUNK_BLOCK):
+        size = min(CHUNK_BLOCK, K - first)
+        if size not in blocks:
+            blocks[size] = _block_function(period, size, T)
+        out = blocks[size](n0 + first, *cur, C, W[:, first : first + size])
         cur = list(out[:-1])
         logs.append(out[-1])
     S_K = ca.vertcat(*(ca.vec(p) for p in cur))
@@ -266,3 +278,20 @@ def chunk_function(
         f"team_chunk_{K}", [n0, S, C, W], [S_K, ca.horzcat(*logs)],
         ["n0", "S", "C", "W"], ["S_K", "L"],
     )  # fmt: skip
+
+
+def _block_function(period: ca.Function, B: int, T: float) -> ca.Function:
+    """``B`` calls of ``period`` (:func:`chunk_function`'s), one after the other:
+    ``(n0, *state parts, C, W[w x B]) -> *state parts, L[l x B]``, period ``k`` at
+    ``t = (n0 + k) T``."""
+    n_parts = period.n_out() - 1
+    parts = [ca.MX.sym(f"s{i}", period.sparsity_in(1 + i)) for i in range(n_parts)]
+    n0 = ca.MX.sym("n0")
+    C = ca.MX.sym("C", period.sparsity_in(1 + n_parts))
+    W = ca.MX.sym("W", period.size1_in(2 + n_parts), B)
+    cur, logs = parts, []
+    for k in range(B):
+        out = period((n0 + k) * T, *cur, C, W[:, k])
+        cur = list(out[:-1])
+        logs.append(out[-1])
+    return ca.Function(f"team_block_{B}", [n0, *parts, C, W], [*cur, ca.horzcat(*logs)])
