@@ -1,14 +1,16 @@
-"""The log channels a run computes in CasADi's VM, and those NumPy derives from them.
+"""The log channels a run's step computes in CasADi's VM, and how the others are had.
 
 Every run logs every channel of :data:`runtime.team.log.LOG_NAMES`. The Python backend's step
 (:meth:`runtime.sim.plan.RunPlan.step`) computes only :func:`vm_channels` of them; the
-others follow from what it computes, exactly (the same IEEE operations in the same order,
-so the log holds the bits the full step gives):
+chunk adds ``theta_norm``, and NumPy derives the others from what they compute, exactly
+(the same IEEE operations in the same order, so the log holds the bits the full step
+gives):
 
-- ``theta_norm`` (``||Theta_q||`` of eq. 13 after the update of eq. 21): from the chunk's
-  ``Theta_{n+1}`` columns, the squares summed in :data:`runtime.team.layout.NORM_LANES` lanes in
-  the order of :func:`runtime.team.layout.theta_norm_function` (:func:`theta_norm_rows`), for
-  the logged periods only;
+- ``theta_norm`` (``||Theta_q||`` of eq. 13 after the update of eq. 21): by the chunk, from
+  each period's ``Theta_{n+1}`` as it passes to the next period
+  (:func:`runtime.team.layout.chunk_function` with ``norms``: the vector sums of
+  :func:`runtime.team.layout.theta_norms`, in the order of
+  :func:`runtime.team.layout.theta_norm_function`), after the step's channels in ``L``;
 - ``d`` (the true uncertainty of eq. 8, for the log only): from the logged states and the
   inputs at the plant, by the team plant's own operations (:class:`TrueD`), in one mapped
   call per chunk;
@@ -27,7 +29,7 @@ from typing import Any, cast
 import casadi as ca
 import numpy as np
 
-from runtime.team.layout import NORM_LANES, TeamLayout
+from runtime.team.layout import TeamLayout
 from runtime.team.log import LOG_NAMES, row_counts
 
 #: What the controllers saw: equal to the true values when the views cannot differ.
@@ -39,7 +41,7 @@ AT_PLANT = ("u_plant", "at_limit")
 def vm_channels(layout: TeamLayout, limited: bool) -> tuple[str, ...]:
     """The log channels the VM computes for a team of ``layout`` (``limited``: some robot
     has a finite input bound), in the order of :data:`runtime.team.log.LOG_NAMES`."""
-    derived = {"theta_norm", "d"}
+    derived = {"theta_norm", "d"}  # the chunk's, and NumPy's
     if not layout.views_differ:
         derived.update(SEEN)
     if not limited:
@@ -49,39 +51,16 @@ def vm_channels(layout: TeamLayout, limited: bool) -> tuple[str, ...]:
 
 def split_rows(
     L: np.ndarray, layout: TeamLayout, channels: tuple[str, ...]
-) -> tuple[dict[str, np.ndarray], np.ndarray]:
-    """The rows of a chunk's ``L`` by channel (views into ``L``), and the ``Theta_{n+1}``
-    rows after them as ``(M, 2F, K)``."""
+) -> dict[str, np.ndarray]:
+    """The rows of a chunk's ``L`` by channel (views into ``L``): the step's ``channels``,
+    then ``theta_norm`` (``2F`` rows, :func:`runtime.team.layout.chunk_function` with
+    ``norms``)."""
     counts = row_counts(layout.n_robots, layout.n_followers)
     rows, i = {}, 0
-    for n in channels:
+    for n in (*channels, "theta_norm"):
         rows[n] = L[i : i + counts[n]]
         i += counts[n]
-    theta = L[i:].reshape(layout.n_rules, 2 * layout.n_followers, L.shape[1], order="F")
-    return rows, theta
-
-
-def theta_norm_rows(theta: np.ndarray) -> np.ndarray:
-    """``||Theta_q||`` ``(C, K)`` of ``theta`` ``(M, C, K)``: lane ``k`` sums the squares of
-    rules ``k, k + L, ...`` in ascending order, the lanes are added in order 0, 1, ...
-    (:func:`runtime.team.layout.theta_norm_function`; one rule: ``|theta|``, as CasADi simplifies
-    that function)."""
-    M = theta.shape[0]
-    if M == 1:
-        return np.abs(theta[0])
-    lanes = min(NORM_LANES, M)
-    rest = theta.shape[1:]
-    flat = np.ascontiguousarray(theta.reshape(M, -1))  # rule-major: each rule's row contiguous
-    with np.errstate(over="ignore", invalid="ignore"):  # inf and NaN stay as CasADi has them
-        sq = flat * flat
-    acc = sq[:lanes].copy()
-    for start in range(lanes, M, lanes):  # rules start + k go to lane k, in ascending order
-        part = sq[start : start + lanes]
-        acc[: part.shape[0]] += part
-    total = acc[0].copy()
-    for k in range(1, lanes):
-        total += acc[k]
-    return np.sqrt(total).reshape(rest)
+    return rows
 
 
 class TrueD:
@@ -123,7 +102,6 @@ class TrueD:
 
 def complete_rows(
     rows: dict[str, np.ndarray],
-    theta: np.ndarray,
     layout: TeamLayout,
     u_prev: np.ndarray,
     true_d: TrueD,
@@ -131,13 +109,11 @@ def complete_rows(
 ) -> dict[str, np.ndarray]:
     """Every channel of :data:`runtime.team.log.LOG_NAMES`, in its order: ``rows`` (what the VM
     computed for the ``K`` periods from ``first`` on) and the derived ones (module
-    docstring). ``theta`` is ``(M, 2F, K)``; ``u_prev`` (``2 x N``) the inputs the plant
-    applied in the period before the first of these."""
+    docstring). ``u_prev`` (``2 x N``) the inputs the plant applied in the period before the
+    first of these."""
     N, F = layout.n_robots, layout.n_followers
     K = rows["l"].shape[1]
     out = dict(rows)
-    if "theta_norm" not in rows:
-        out["theta_norm"] = theta_norm_rows(theta)
     if "u_plant" not in rows:
         u_cmd = np.vstack([rows["u_leader"], rows["u"]])  # vec of [u_leader, u_f] per period
         out["u_plant"] = np.fmin(np.fmax(u_cmd, -np.inf), np.inf)
@@ -164,6 +140,5 @@ __all__ = [
     "TrueD",
     "complete_rows",
     "split_rows",
-    "theta_norm_rows",
     "vm_channels",
 ]

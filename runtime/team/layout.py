@@ -139,20 +139,27 @@ def theta_norm_function(n_rules: int) -> ca.Function:
 
 def theta_norms(theta: ca.MX) -> ca.MX:
     """``||Theta_q||`` of every column of ``theta`` (M x C), a ``1 x C`` row: the sums of
-    :func:`theta_norm_function` in its very order, as three vector operations of CasADi's
-    virtual machine instead of ``2 M`` scalar ones per column. ``A`` (L x M, ``L`` =
-    :data:`NORM_LANES` or ``M`` if fewer) holds one 1 per column, in row ``l mod L``: the
-    product ``A (theta * theta)`` adds rule ``l``'s square to lane ``l mod L`` in ascending
-    ``l`` (CasADi's ``mtimes`` loops over the right factor's rows in order, starting from an
-    exact zero), and ``1_L^T`` times the lanes adds them in order 0, 1, ..., L - 1: the same
-    bits (tested against :func:`theta_norm_function`)."""
-    M = theta.shape[0]
+    :func:`theta_norm_function` in its very order, as a few vector operations of CasADi's
+    virtual machine instead of ``2 M`` scalar ones per column. With ``L`` lanes
+    (:data:`NORM_LANES`, or ``M`` if fewer) and ``G = floor(M / L)``, the first ``G L``
+    squares of a column reshaped ``L x G`` hold rule ``l + L g`` at ``(l, g)``; times a
+    column of ones, ``mtimes`` adds them in ascending ``g`` from an exact zero (one
+    product per entry, ``x 1 = x``; ``0 + x = x`` for a square); the ``M - G L`` last
+    rules, each the last of its lane, are added to lanes ``0, 1, ...``; ``1_L^T`` times the
+    lanes adds them in order 0, 1, ..., L - 1: the same bits (tested against
+    :func:`theta_norm_function`)."""
+    M, C = theta.shape
     if M == 1:  # CasADi simplifies the one rule's sqrt(theta * theta) to |theta|
         return ca.fabs(theta)
     lanes = min(NORM_LANES, M)
-    rules = list(range(M))
-    A = ca.DM(ca.Sparsity.triplet(lanes, M, [m % lanes for m in rules], rules), 1.0)
-    sums = ca.mtimes(ca.MX(A), theta * theta)
+    G = M // lanes
+    rest = M - G * lanes
+    sq = theta * theta
+    flat = ca.reshape(sq[: G * lanes, :] if rest else sq, lanes, G * C)
+    ones = ca.Sparsity.triplet(G * C, C, list(range(G * C)), [i // G for i in range(G * C)])
+    sums = ca.mtimes(flat, ca.MX(ca.DM(ones, 1.0)))  # L x C: column c sums its G groups
+    if rest:
+        sums = ca.vertcat(sums[:rest, :] + sq[G * lanes :, :], sums[rest:, :])
     return ca.sqrt(ca.mtimes(ca.MX(ca.DM.ones(1, lanes)), sums))
 
 
@@ -230,9 +237,7 @@ def unpack(vec: np.ndarray, step: ca.Function, names: tuple[str, ...]) -> dict[s
 CHUNK_BLOCK = 10
 
 
-def chunk_function(
-    step: ca.Function, K: int, T: float, state_rows: tuple[str, ...] = ()
-) -> ca.Function:
+def chunk_function(step: ca.Function, K: int, T: float, norms: bool = False) -> ca.Function:
     """``K`` periods of ``step`` unrolled: ``team_chunk(n0, S, C, W[w x K]) -> S_K, L[l x K]``.
 
     ``S`` is the step's state (:data:`STATE`) and ``C`` its constants
@@ -241,18 +246,19 @@ def chunk_function(
     period ``k`` (:data:`runtime.team.log.LOG_NAMES`, each in its rows, one after the other).
     ``n0`` is the index of the chunk's first period; period ``n`` starts at ``t = n * T``
     (the product, rounded once, exactly as the C backend computes it; ``n`` is a whole
-    number, so the sums forming it are exact). ``state_rows`` adds the parts of the state
-    after the period (e.g. ``("Theta",)``) to each column of ``L``, after the logs
-    (:func:`runtime.sim.channels.split_rows`). ``S`` and ``C`` are unpacked once per chunk
-    and ``S_K`` packed once: between periods the state's parts pass from one call of
-    ``step`` to the next as they are (no copy of Theta per period). The periods are called
-    in blocks of :data:`CHUNK_BLOCK` (:func:`_block_function`).
+    number, so the sums forming it are exact). ``norms`` adds ``||Theta_q||`` of every
+    column of the period's ``Theta_{n+1}`` (:func:`theta_norms`, follower-major) to each
+    column of ``L``, after the logs: the log's ``theta_norm`` of a step that does not
+    compute it (:func:`runtime.sim.channels.split_rows`). ``S`` and ``C`` are unpacked
+    once per chunk and ``S_K`` packed once: between periods the state's parts pass from
+    one call of ``step`` to the next as they are (no copy of Theta per period). The
+    periods are called in blocks of :data:`CHUNK_BLOCK` (:func:`_block_function`).
     """
     S = ca.MX.sym("S", sum(step.numel_in(n) for n in STATE))
     C = ca.MX.sym("C", sum(step.numel_in(n) for n in CONSTANTS))
     w = sum(step.numel_in(n) for n in PER_PERIOD)
     # one period: the state's parts in and out as they are, the constants and the period's
-    # inputs packed, the log column (and state_rows) stacked; the step's graph inlined (no
+    # inputs packed, the log column (and the norms) stacked; the step's graph inlined (no
     # copy of Theta into and out of a call)
     parts = [ca.MX.sym(n, step.sparsity_in(n)) for n in STATE]
     t, Ck, Wk = ca.MX.sym("t"), ca.MX.sym("C", C.numel()), ca.MX.sym("W", w)
@@ -260,7 +266,8 @@ def chunk_function(
                     | _split(Wk, step, PER_PERIOD), True, False)  # fmt: skip
     after = [res[f"{n}_next"] for n in STATE]
     column = [ca.vec(res[n]) for n in step.name_out()[len(STATE) :]]
-    column += [ca.vec(after[STATE.index(n)]) for n in state_rows]
+    if norms:
+        column.append(ca.vec(theta_norms(after[STATE.index("Theta")])))
     period = ca.Function("team_period", [t, *parts, Ck, Wk], [*after, ca.vertcat(*column)])
     n0, W = ca.MX.sym("n0"), ca.MX.sym("W", w, K)
     cur = list(_split(S, step, STATE).values())

@@ -1,5 +1,5 @@
 """What the Python backend's step computes, and its size: the vector forms of eq. 13, 21 and
-of ||Theta_q|| give the very bits of the scalar ones; the channels derived in NumPy
+of ||Theta_q|| give the very bits of the scalar ones; the channels the chunk and NumPy add
 (runtime.sim.channels) equal those the full step computes; the step with every option off
 stays within its budget of SX instructions."""
 
@@ -16,7 +16,7 @@ from runtime.control.sliding_mode import ControllerConfig
 from runtime.model.loader import load_model
 from runtime.scenario.spec import load_scenario
 from runtime.sim import plan as plan_module
-from runtime.sim.channels import theta_norm_rows, vm_channels
+from runtime.sim.channels import vm_channels
 from runtime.sim.plan import make_plan
 from runtime.sim.run import execute
 from runtime.team.layout import theta_norm_function, theta_norms
@@ -27,7 +27,7 @@ from runtime.team.log import LOG_NAMES
 STEP_84A7EEC = 17387
 
 
-@pytest.mark.parametrize("m", [1, 2, 5, 16, 17, 81, 625])
+@pytest.mark.parametrize("m", [1, 2, 5, 16, 17, 32, 47, 81, 625])
 def test_the_vector_norms_are_the_lane_sums_bit_for_bit(m):
     rng = np.random.default_rng(m)
     scalar = theta_norm_function(m)
@@ -40,7 +40,6 @@ def test_the_vector_norms_are_the_lane_sums_bit_for_bit(m):
         if m > 1:
             cols[1, 2, 2] = np.nan
         expected = np.array([[float(scalar(cols[:, c, k])) for k in range(4)] for c in range(3)])
-        assert theta_norm_rows(np.asfortranarray(cols)).tobytes() == expected.tobytes()
         got = np.hstack([np.array(vector(cols[:, :, k])).T for k in range(4)])
         assert got.tobytes() == expected.tobytes()
 

@@ -48,11 +48,11 @@ def chunk_inputs(streams: Streams, start: int, count: int) -> np.ndarray:
 
 
 class _Chunk:
-    """``chunk_function(step, K, T, ("Theta",))`` evaluated through CasADi's buffer
+    """``chunk_function(step, K, T, norms=True)`` evaluated through CasADi's buffer
     interface on arrays it reads and writes in place (no conversion of its outputs)."""
 
     def __init__(self, step: ca.Function, K: int, T: float, n_s: int, n_c: int, n_w: int):
-        fn = chunk_function(step, K, T, ("Theta",))
+        fn = chunk_function(step, K, T, norms=True)
         self.n0, self.S, self.C = np.zeros(1), np.zeros(n_s), np.zeros(n_c)
         self.W = np.zeros((n_w, K), order="F")
         self.S_next = np.zeros(n_s)
@@ -96,8 +96,7 @@ def _chunks(plan: RunPlan, rec: Recording) -> Ending:
         ch.C[:] = C
         ch.W[:] = chunk_inputs(streams, done, k)
         ch.evaluate()
-        vm_rows, theta = split_rows(ch.L, lay, channels)
-        rows = complete_rows(vm_rows, theta, lay, S[u_rows], true_d, done)
+        rows = complete_rows(split_rows(ch.L, lay, channels), lay, S[u_rows], true_d, done)
         bad = chunk_problem(rows, sc)
         if bad is not None:  # the log keeps the periods before the bad one
             rec.keep(rows, done, bad.period)
