@@ -50,11 +50,13 @@ PLANTS_KEPT = 16
 _true_d: dict[tuple, ca.Function] = {}
 
 
-def plant_of(scenario: Scenario, funcs: ModelFunctions, integrate: bool = True) -> ca.Function:
+def plant_of(
+    scenario: Scenario, funcs: ModelFunctions, integrate: bool = True, with_d: bool = True
+) -> ca.Function:
     """:func:`runtime.team.step.team_plant_function` of ``scenario``, built once per process for
-    each model, team layout, timing and leader reference: the draws of a campaign share
-    one plant (and the C backend's cache key of it). ``funcs`` is a key by identity (its
-    CasADi Functions hash and compare as objects)."""
+    each model, team layout, timing and leader reference: the draws of a campaign and the
+    controllers of a comparison share one plant (and the C backend's cache key of it).
+    ``funcs`` is a key by identity (its CasADi Functions hash and compare as objects)."""
     lay = team_layout(scenario)
     key = (
         funcs,
@@ -65,11 +67,12 @@ def plant_of(scenario: Scenario, funcs: ModelFunctions, integrate: bool = True) 
         scenario.leader.reference,
         scenario.leader_controller,
         integrate,
+        with_d,
     )
     if key not in _plants:
         if len(_plants) >= PLANTS_KEPT:
             _plants.pop(next(iter(_plants)))
-        _plants[key] = team_plant_function(scenario, funcs, integrate)
+        _plants[key] = team_plant_function(scenario, funcs, integrate, with_d)
     return _plants[key]
 
 
@@ -160,7 +163,10 @@ class RunPlan:
         if key not in self._built:
             sc, cfg = self.scenario, self.controller
             models = self.models if self.paper is None else self.paper
-            self._built[key] = team_step_function(sc, cfg, models, integrate, channels)
+            plant = None  # a team of the paper's kind shares its plant (plant_of)
+            if self.paper is not None:
+                plant = plant_of(sc, self.paper, integrate, "d" in channels)
+            self._built[key] = team_step_function(sc, cfg, models, integrate, channels, plant)
         return self._built[key]
 
 

@@ -353,6 +353,7 @@ def team_step_function(
     models: TeamModels | ModelFunctions,
     integrate: bool = True,
     channels: tuple[str, ...] = LOG_NAMES,
+    plant: ca.Function | None = None,
 ) -> ca.Function:
     """``team_step(t, X, ref, Theta, U_prev, V, H, P, x_d, r, e, arrive) -> X_next,
     ref_next, Theta_next, U_prev_next, V_next, H_next, logs`` of any team (module
@@ -380,7 +381,9 @@ def team_step_function(
     are columns, follower-major (entry ``2f + j`` is component ``j`` of follower ``f``),
     taken at the start of the period. ``channels`` (a subsequence of
     :data:`runtime.team.log.LOG_NAMES`) are the logs it outputs, in that order: the Python
-    backend's step leaves out those :mod:`runtime.sim.channels` derives."""
+    backend's step leaves out those :mod:`runtime.sim.channels` derives. ``plant`` is
+    ``team_plant_function(scenario, models, integrate, "d" in channels)`` built already
+    (None: built here)."""
     models = team_models(models)
     lay = team_layout(scenario)
     N, F, M, D = lay.n_robots, lay.n_followers, lay.n_rules, lay.history
@@ -436,7 +439,8 @@ def team_step_function(
     x_rel = _reorder(pick["x"], groups, F, 1)
     x_true = _reorder(true_rel, groups, F, 1) if lay.views_differ else x_rel
     theta_next = _reorder({k: o["Theta_next"] for k, o in outs.items()}, groups, F, 2)
-    plant = team_plant_function(scenario, models, integrate, "d" in channels)
+    if plant is None:
+        plant = team_plant_function(scenario, models, integrate, "d" in channels)
     x_next, ref_next, u_lead, d, U, at_limit = plant(t, X, ref, u_f, P, r)
     logs = {
         "l": x_true[0, :].T, "psi": x_true[1, :].T, "s": ca.vec(s), "u": ca.vec(u_f), "d": d,
