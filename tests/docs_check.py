@@ -58,11 +58,9 @@ at least 10 seeds). The numbers that are not results need no block:
    machine, exit statuses, the 95 % level of an interval).
 
 Any other number is a *stray*. ``--strays`` lists them (file, line, number and the line's
-text); ``check`` fails on a file with more strays than its allowance in ``PENDING`` (the
-numbers of older docs still to be put in blocks: an allowance only ever goes down, and a
-file not listed has none).
+text); ``check`` fails on a file that holds one.
 
-Exit status 0 when every block matches and no file exceeds its allowance, 1 when one does
+Exit status 0 when every block matches and no file holds a stray, 1 when one does
 not (each problem is one line: the file, the line, the number expected from the doc and
 the number printed nearest to it), 2 for a malformed block.
 """
@@ -120,13 +118,6 @@ INPUT_PHRASES = (
     r"\b95 %",  # the level of every interval
 )
 _INPUT = re.compile("|".join(f"(?:{p})" for p in INPUT_PHRASES))
-# Numbers outside blocks that older docs still hold (rule above): the allowance of each
-# file, which only ever goes down as they are put in blocks.
-PENDING: dict[str, int] = {
-    "docs/adaptation.md": 233,
-    "docs/benchmarks.md": 1008,
-    "docs/pil.md": 170,  # its measured cost, equivalence and analysis figures: to be put in blocks
-}
 
 
 class BlockError(ValueError):
@@ -210,8 +201,8 @@ def strays_of(text: str) -> list[Number]:
 
 
 def stray_problems(files: list[Path]) -> tuple[list[str], list[str]]:
-    """(problems, listing): a problem for each file with more strays than its allowance
-    (``PENDING``), and one listing line per stray."""
+    """(problems, listing): a problem for each file that holds a stray (or an unclosed
+    docs-inputs region), and one listing line per stray."""
     problems: list[str] = []
     listing: list[str] = []
     for path in files:
@@ -227,20 +218,12 @@ def stray_problems(files: list[Path]) -> tuple[list[str], list[str]]:
                 f"{name}: {opened} docs-inputs region(s) opened, {closed} closed; each is "
                 "<!-- docs-inputs: REASON --> ... <!-- /docs-inputs -->, with its reason"
             )
-        allowed = PENDING.get(name, 0)
-        if len(found) > allowed:
-            first = found[allowed] if allowed == 0 else found[0]
+        if found:
             problems.append(
-                f"{name}:{first.line}: {len(found)} number(s) outside any docs-check block "
-                f"(allowed {allowed}; the first: {first.text}); put each in a block whose "
-                "command prints it, or in a docs-inputs region if it is an input "
+                f"{name}:{found[0].line}: {len(found)} number(s) outside any docs-check block "
+                f"(the first: {found[0].text}); put each in a block whose command prints it, "
+                "or in a docs-inputs region if it is an input "
                 "(tests/docs_check.py --strays lists them)"
-            )
-        elif len(found) < allowed:
-            problems.append(
-                f"{name}: {len(found)} number(s) outside any docs-check block, fewer than its "
-                f"allowance {allowed}: lower PENDING[{name!r}] in tests/docs_check.py to "
-                f"{len(found)}"
             )
     return problems, listing
 
@@ -414,7 +397,7 @@ def main(argv: list[str] | None = None) -> int:
         stray, listing = stray_problems(files)
         if args.strays:
             print("\n".join(listing + stray))
-            print(f"docs-check: {len(listing)} numbers outside blocks, {len(stray)} files over")
+            print(f"docs-check: {len(listing)} numbers outside blocks, in {len(stray)} file(s)")
             return 1 if stray else 0
         if args.list:
             for path in files:
@@ -430,7 +413,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"docs-check: {line}", file=sys.stderr)
     print(
         f"docs-check: {ran} blocks, {len(problems)} mismatches, "
-        f"{len(stray)} file(s) over their allowance of numbers outside blocks"
+        f"{len(stray)} file(s) with numbers outside blocks"
     )
     return 1 if problems or stray else 0
 

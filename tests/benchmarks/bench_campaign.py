@@ -117,3 +117,9 @@ def main() -> dict:
     }
     out["delta_at_run_time"] = DELTA_AT_RUN_TIME
     return out
+
+
+if __name__ == "__main__":
+    import json
+
+    print(json.dumps(main(), indent=2))

@@ -39,3 +39,9 @@ def main() -> dict:
         (ln.strip("= ") for ln in proc.stdout.splitlines() if re.search(r"\d+ passed", ln)), ""
     )
     return {"wall_s": seconds, "summary": summary, "cells_s": cells}
+
+
+if __name__ == "__main__":
+    import json
+
+    print(json.dumps(main(), indent=2))

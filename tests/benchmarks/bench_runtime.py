@@ -33,11 +33,15 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from runtime.control.sliding_mode import VARIANTS
-from runtime.model.functions import load_model_functions
-from runtime.scenario.spec import load_scenario
-from runtime.sim.simulate import simulate
-from tests.oracles import loop as nl
+REPO = Path(__file__).resolve().parents[2]
+if str(REPO) not in sys.path:  # run as a script: tests.oracles importable
+    sys.path.insert(0, str(REPO))
+
+from runtime.control.sliding_mode import VARIANTS  # noqa: E402
+from runtime.model.functions import load_model_functions  # noqa: E402
+from runtime.scenario.spec import load_scenario  # noqa: E402
+from runtime.sim.simulate import simulate  # noqa: E402
+from tests.oracles import loop as nl  # noqa: E402
 
 FOLLOWERS = (10, 100, 1000)
 REPEAT = 3  # subprocess timings: the best of REPEAT (the NumPy baseline runs once)

@@ -318,7 +318,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--wall",
         type=float,
-        help="the campaign's measured wall time [s]: print docs/benchmarks.md's row instead",
+        help="the campaign's measured wall time [s]: print its throughput row instead",
     )
     args = parser.parse_args(argv)
     summary, rows = load(args.campaign, args.src)

@@ -11,7 +11,6 @@ import pytest
 from runtime.base.paths import REPO_ROOT
 from tests import docs_check
 from tests.docs_check import (
-    PENDING,
     BlockError,
     blocks_of,
     check,
@@ -123,9 +122,8 @@ def test_the_rule_exempts_labels_code_and_inputs_and_reports_the_results(tmp_pat
     doc.write_text(STRAYS)
     problems, listing = stray_problems([doc])
     assert len(listing) == 2 and listing[0].endswith("The RMS is 0.018 m and the run takes 8.7 s.")
-    assert (
-        len(problems) == 1 and "2 number(s) outside any docs-check block (allowed 0" in problems[0]
-    )
+    assert len(problems) == 1
+    assert "2 number(s) outside any docs-check block (the first: 0.018)" in problems[0]
     doc.write_text(STRAYS.replace("0.018 m and the run takes 8.7 s", "as the block says"))
     assert stray_problems([doc])[0] == []
     assert docs_check.main(["--strays", str(doc)]) == 0
@@ -143,11 +141,10 @@ def test_a_range_of_a_ranges_block_is_one_number() -> None:
     assert [n.text for n in numbers_of("142 - 155 us")] == ["142", "155"]
 
 
-def test_no_doc_holds_more_numbers_outside_blocks_than_its_allowance() -> None:
-    """The tree's docs follow the rule: a new number outside a block fails here."""
-    problems, _ = stray_problems(markdown_files(list(docs_check.DEFAULT_FILES)))
-    assert problems == []
-    assert all(count > 0 for count in PENDING.values())
+def test_no_doc_holds_a_number_outside_blocks() -> None:
+    """The tree's docs follow the rule: a number outside a block fails here."""
+    problems, listing = stray_problems(markdown_files(list(docs_check.DEFAULT_FILES)))
+    assert problems == [] and listing == []
 
 
 def test_a_marker_inside_a_code_block_is_an_example_not_a_block(tmp_path) -> None:
