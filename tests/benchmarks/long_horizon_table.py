@@ -49,6 +49,7 @@ def main() -> None:
                     f"| {worst['psi']:.2f} |",
                     flush=True,
                 )
+    print()
     print(
         f"ratios over the {len(ratios['l'])} runs: l {min(ratios['l']):.2f} to "
         f"{max(ratios['l']):.2f}, psi {min(ratios['psi']):.2f} to {max(ratios['psi']):.2f}"
