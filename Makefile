@@ -55,7 +55,7 @@ lint: $(STAMP)
 # start when both are done.
 test:
 	@$(MAKE) --no-print-directory -j2 toolchains static
-	$(BIN)/python -m pytest -n auto -m "not slow"
+	$(BIN)/python -m pytest -n auto -m "not slow" --durations=25
 
 static: $(STAMP)
 	$(BIN)/ruff check .
