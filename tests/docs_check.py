@@ -6,11 +6,17 @@ A block of a Markdown file::
     ... text whose numbers CMD prints ...
     <!-- /docs-check -->
 
-names the shell command ``CMD`` (run from the repository root with ``bash -c``) that
-prints every number of the text between the two markers. Options go before the colon,
-separated by spaces: ``tol=REL`` (relative tolerance, default 1e-6), ``slow`` (the
-command is long: run only with ``--slow``), ``timeout=S`` (seconds, default 300, 3600
-with ``slow``). For example ``<!-- docs-check tol=0.05 slow: CMD -->``.
+names the shell command ``CMD`` (run with ``bash -c`` as from the repository root) that
+prints every number of the text between the two markers. A block never writes in the
+repository: the commands run in a scratch folder outside it, where each top-level entry of
+the repository is a symbolic link (``.venv/bin/formation``, ``docs/examples/...``,
+``tests/benchmarks/...`` resolve as from the root) except the output folders
+(``OUTPUT_NAMES``: ``--out results/...`` lands in the scratch folder, deleted after the
+run), and a block that changes the repository anyway (through a link or an absolute path:
+a tracked file, or a new name in a folder of tracked files) fails, naming what changed.
+Options go before the colon, separated by spaces: ``tol=REL`` (relative tolerance,
+default 1e-6), ``slow`` (the command is long: run only with ``--slow``), ``timeout=S``
+(seconds, default 300, 3600 with ``slow``). For example ``<!-- docs-check tol=0.05 slow: CMD -->``.
 
 The numbers of the block and those the command prints (stdout) are compared in order of
 appearance: each number of the block must match a printed number after the one the
@@ -58,11 +64,9 @@ at least 10 seeds). The numbers that are not results need no block:
    machine, exit statuses, the 95 % level of an interval).
 
 Any other number is a *stray*. ``--strays`` lists them (file, line, number and the line's
-text); ``check`` fails on a file with more strays than its allowance in ``PENDING`` (the
-numbers of older docs still to be put in blocks: an allowance only ever goes down, and a
-file not listed has none).
+text); ``check`` fails on a file that holds one.
 
-Exit status 0 when every block matches and no file exceeds its allowance, 1 when one does
+Exit status 0 when every block matches and no file holds a stray, 1 when one does
 not (each problem is one line: the file, the line, the number expected from the doc and
 the number printed nearest to it), 2 for a malformed block.
 """
@@ -72,15 +76,20 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import os
 import re
 import subprocess
 import sys
+import tempfile
 from decimal import Decimal
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_FILES = ("README.md", "docs")
 DEFAULT_TOL = 1e-6
+#: The repository's top-level output folders (the tool's default ``--out``, build
+#: folders): the scratch folder a block runs in has its own, not a link to the root's.
+OUTPUT_NAMES = frozenset({"results", "out", "build"})
 FAST_TIMEOUT = 300.0
 SLOW_TIMEOUT = 3600.0
 
@@ -120,13 +129,6 @@ INPUT_PHRASES = (
     r"\b95 %",  # the level of every interval
 )
 _INPUT = re.compile("|".join(f"(?:{p})" for p in INPUT_PHRASES))
-# Numbers outside blocks that older docs still hold (rule above): the allowance of each
-# file, which only ever goes down as they are put in blocks.
-PENDING: dict[str, int] = {
-    "docs/adaptation.md": 233,
-    "docs/benchmarks.md": 1008,
-    "docs/pil.md": 170,  # its measured cost, equivalence and analysis figures: to be put in blocks
-}
 
 
 class BlockError(ValueError):
@@ -210,8 +212,8 @@ def strays_of(text: str) -> list[Number]:
 
 
 def stray_problems(files: list[Path]) -> tuple[list[str], list[str]]:
-    """(problems, listing): a problem for each file with more strays than its allowance
-    (``PENDING``), and one listing line per stray."""
+    """(problems, listing): a problem for each file that holds a stray (or an unclosed
+    docs-inputs region), and one listing line per stray."""
     problems: list[str] = []
     listing: list[str] = []
     for path in files:
@@ -227,20 +229,12 @@ def stray_problems(files: list[Path]) -> tuple[list[str], list[str]]:
                 f"{name}: {opened} docs-inputs region(s) opened, {closed} closed; each is "
                 "<!-- docs-inputs: REASON --> ... <!-- /docs-inputs -->, with its reason"
             )
-        allowed = PENDING.get(name, 0)
-        if len(found) > allowed:
-            first = found[allowed] if allowed == 0 else found[0]
+        if found:
             problems.append(
-                f"{name}:{first.line}: {len(found)} number(s) outside any docs-check block "
-                f"(allowed {allowed}; the first: {first.text}); put each in a block whose "
-                "command prints it, or in a docs-inputs region if it is an input "
+                f"{name}:{found[0].line}: {len(found)} number(s) outside any docs-check block "
+                f"(the first: {found[0].text}); put each in a block whose command prints it, "
+                "or in a docs-inputs region if it is an input "
                 "(tests/docs_check.py --strays lists them)"
-            )
-        elif len(found) < allowed:
-            problems.append(
-                f"{name}: {len(found)} number(s) outside any docs-check block, fewer than its "
-                f"allowance {allowed}: lower PENDING[{name!r}] in tests/docs_check.py to "
-                f"{len(found)}"
             )
     return problems, listing
 
@@ -344,11 +338,70 @@ def compare(block: Block, printed: list[float]) -> list[str]:
     return problems
 
 
-def run_command(command: str, timeout: float) -> tuple[int, str, str]:
-    """(exit status, stdout, stderr) of ``bash -c command`` from the repository root."""
+def scratch_root(folder: Path) -> Path:
+    """``folder`` made a stand-in for the repository root: a symbolic link to each of the
+    root's entries except the output folders (:data:`OUTPUT_NAMES`)."""
+    for entry in sorted(os.listdir(ROOT)):
+        if entry not in OUTPUT_NAMES:
+            (folder / entry).symlink_to(ROOT / entry)
+    return folder
+
+
+def _tracked() -> list[str]:
+    """The repository's tracked files (none outside a git checkout)."""
     try:
         res = subprocess.run(
-            ["bash", "-c", command], cwd=ROOT, capture_output=True, text=True, timeout=timeout
+            ["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, text=True, timeout=60
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return []
+    return res.stdout.split("\0")[:-1] if res.returncode == 0 else []
+
+
+def repository_state(tracked: list[str]) -> dict[str, object]:
+    """What a block must not change: the size and modification time of each tracked file,
+    and the names in each folder holding tracked files (the root included), but for
+    caches (names starting with a dot, ``__pycache__``)."""
+    state: dict[str, object] = {}
+    folders = {ROOT}
+    for rel in tracked:
+        path = ROOT / rel
+        folders.add(path.parent)
+        try:
+            st = path.lstat()
+            state[rel] = (st.st_mtime_ns, st.st_size)
+        except OSError:
+            state[rel] = None
+    for folder in folders:
+        try:
+            names = os.listdir(folder)
+        except OSError:
+            names = []
+        kept = sorted(n for n in names if not n.startswith(".") and n != "__pycache__")
+        state[f"{folder.relative_to(ROOT).as_posix()}/"] = tuple(kept)
+    return state
+
+
+def changed_paths(before: dict[str, object], after: dict[str, object]) -> list[str]:
+    """The tracked files and folders whose state differs (new names listed as ``DIR/NAME``)."""
+    out: list[str] = []
+    for key in sorted(before.keys() | after.keys()):
+        old, new = before.get(key), after.get(key)
+        if old == new:
+            continue
+        if key.endswith("/") and isinstance(old, tuple) and isinstance(new, tuple):
+            prefix = "" if key == "./" else key
+            out += [f"{prefix}{n}" for n in sorted(set(new) ^ set(old))]
+        else:
+            out.append(key)
+    return out
+
+
+def run_command(command: str, timeout: float, cwd: Path = ROOT) -> tuple[int, str, str]:
+    """(exit status, stdout, stderr) of ``bash -c command`` in ``cwd``."""
+    try:
+        res = subprocess.run(
+            ["bash", "-c", command], cwd=cwd, capture_output=True, text=True, timeout=timeout
         )
     except subprocess.TimeoutExpired:
         return -1, "", f"timed out after {timeout:g} s"
@@ -366,9 +419,15 @@ def markdown_files(paths: list[str]) -> list[Path]:
 
 def check(files: list[Path], *, slow: bool, quiet: bool = False) -> tuple[int, list[str]]:
     """(blocks run, problems) for ``files``; the slow blocks only when ``slow``."""
+    with tempfile.TemporaryDirectory(prefix="formation-docs-check-") as scratch:
+        return _check(files, slow=slow, quiet=quiet, cwd=scratch_root(Path(scratch)))
+
+
+def _check(files: list[Path], *, slow: bool, quiet: bool, cwd: Path) -> tuple[int, list[str]]:
     problems: list[str] = []
     ran = 0
     outputs: dict[str, tuple[int, str, str]] = {}
+    tracked = _tracked()
     for path in files:
         for block in blocks_of(path):
             if block.slow and not slow:
@@ -376,7 +435,14 @@ def check(files: list[Path], *, slow: bool, quiet: bool = False) -> tuple[int, l
             if block.command not in outputs:
                 if not quiet:
                     print(f"docs-check: {path.name}:{block.line}: {block.command}", flush=True)
-                outputs[block.command] = run_command(block.command, block.timeout)
+                before = repository_state(tracked)
+                outputs[block.command] = run_command(block.command, block.timeout, cwd)
+                wrote = changed_paths(before, repository_state(tracked))
+                if wrote:
+                    rc, out, _ = outputs[block.command]
+                    shown = ", ".join(wrote[:5]) + (" ..." if len(wrote) > 5 else "")
+                    msg = f"it wrote in the repository: {shown}; write under /tmp instead"
+                    outputs[block.command] = (rc or 1, out, msg)
             rc, out, err = outputs[block.command]
             ran += 1
             if rc != 0:
@@ -414,7 +480,7 @@ def main(argv: list[str] | None = None) -> int:
         stray, listing = stray_problems(files)
         if args.strays:
             print("\n".join(listing + stray))
-            print(f"docs-check: {len(listing)} numbers outside blocks, {len(stray)} files over")
+            print(f"docs-check: {len(listing)} numbers outside blocks, in {len(stray)} file(s)")
             return 1 if stray else 0
         if args.list:
             for path in files:
@@ -430,7 +496,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"docs-check: {line}", file=sys.stderr)
     print(
         f"docs-check: {ran} blocks, {len(problems)} mismatches, "
-        f"{len(stray)} file(s) over their allowance of numbers outside blocks"
+        f"{len(stray)} file(s) with numbers outside blocks"
     )
     return 1 if problems or stray else 0
 
