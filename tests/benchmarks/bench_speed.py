@@ -71,8 +71,11 @@ class Tree:
     runs: int = 0
 
     def command(self, args: list[str]) -> tuple[list[str], dict[str, str]]:
-        """``python ARGS`` for this tree, each run writing to a folder of its own."""
+        """``python ARGS`` for this tree, each run writing to a folder of its own, with
+        Python's byte-code cache on as in a user's install (``PYTHONDONTWRITEBYTECODE`` in
+        the caller's environment would have every run compile the modules it imports)."""
         env = dict(os.environ, PYTHONPATH=str(self.root))
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
         return [sys.executable, *args], env
 
     def out(self) -> str:
