@@ -287,6 +287,21 @@ def cache_key(
     return h.hexdigest()[:24]
 
 
+def casadi_sources(fn: ca.Function) -> dict[str, str]:
+    """CasADi's C of ``fn`` in double, with its header: ``{"<name>.c": ..., "<name>.h": ...}``
+    (the team plant of :func:`sources`, the MuJoCo plant's Functions of
+    :mod:`runtime.sim.plants.mujoco_c`)."""
+    name = fn.name()
+    with tempfile.TemporaryDirectory() as tmp:
+        gen = ca.CodeGenerator(f"{name}.c", {"with_header": True, "casadi_real": "double"})
+        gen.add(fn)
+        gen.generate(str(Path(tmp)) + os.sep)
+        return {
+            f"{name}.{e}": (Path(tmp) / f"{name}.{e}").read_text(encoding="utf-8")
+            for e in ("c", "h")
+        }
+
+
 def sources(
     scenario: Scenario,
     funcs: ControllerFunctions,
@@ -310,12 +325,7 @@ def sources(
         "double",
         command=command,
     )
-    with tempfile.TemporaryDirectory() as tmp:
-        gen = ca.CodeGenerator(f"{PLANT}.c", {"with_header": True, "casadi_real": "double"})
-        gen.add(plant)
-        gen.generate(str(Path(tmp)) + os.sep)
-        for ext in ("c", "h"):
-            files[f"{PLANT}.{ext}"] = (Path(tmp) / f"{PLANT}.{ext}").read_text(encoding="utf-8")
+    files |= casadi_sources(plant)
     template = "csim/driver.c.jinja"
     if ll is not None:
         ll_scenario = canonical_scenario(dataclasses.replace(scenario, fuzzy=scenario.fuzzy_ll))

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import ctypes
 import math
-import os
 import threading
 from pathlib import Path
 from typing import Any
@@ -133,17 +132,6 @@ def inputs_function(plan: RunPlan) -> ca.Function:
     return hit[1]
 
 
-def _generated(fn: ca.Function) -> dict[str, str]:
-    import tempfile
-
-    name = fn.name()
-    with tempfile.TemporaryDirectory() as tmp:
-        gen = ca.CodeGenerator(f"{name}.c", {"with_header": True, "casadi_real": "double"})
-        gen.add(fn)
-        gen.generate(str(Path(tmp)) + os.sep)
-        return {f"{name}.{e}": (Path(tmp) / f"{name}.{e}").read_text() for e in ("c", "h")}
-
-
 _extensions: dict[tuple[int, int], tuple[ca.Function, ca.Function, csim.Extension]] = {}
 
 
@@ -176,7 +164,7 @@ def _extension(measure: ca.Function, inputs: ca.Function) -> csim.Extension:
     )
     if measure.sz_arg() > 3 or measure.sz_res() > 1:
         raise RuntimeError("internal: the measurement needs more arguments than the C loop's")
-    files = {**_generated(inputs), **_generated(measure)}
+    files = {**csim.casadi_sources(inputs), **csim.casadi_sources(measure)}
     files[f"{csim.PLANT}.c"] = loop  # in place of CasADi's team plant
     files[f"{csim.PLANT}.h"] = (
         f'#include "{INPUTS}.h"\n'
