@@ -271,11 +271,17 @@ def record_counter(casadi_base: str) -> Counter[tuple[str, str, str, str]]:
     return out
 
 
+def rule_counts() -> Counter[tuple[str, str]]:
+    """The findings of :data:`RECORD` per ``(tool, rule)``."""
+    out: Counter[tuple[str, str]] = Counter()
+    for tool, rule, _file, _function, n in RECORD:
+        out[(tool, rule)] += n
+    return out
+
+
 def deviations_markdown(casadi_base: str) -> str:
     """``DEVIATIONS.md``: the rules, their counts and reasons, then every location."""
-    per_rule: Counter[tuple[str, str]] = Counter()
-    for tool, rule, _file, _function, n in RECORD:
-        per_rule[(tool, rule)] += n
+    per_rule = rule_counts()
     rules = sorted(per_rule.items(), key=lambda kv: rule_order(*kv[0]))
     locations = [
         (tool, rule, Code(file.format(casadi=casadi_base)),

@@ -17,7 +17,7 @@ from runtime.base.errors import FormationError
 from runtime.base.templating import render
 from runtime.ccode.c_polish import c_real_literal, check_float_only, to_float32
 from runtime.ccode.reals import FLOAT_ONLY_FILES
-from runtime.export.deviations import RECORD, WHY, deviations_markdown, rule_order
+from runtime.export.deviations import WHY, deviations_markdown, rule_counts, rule_order
 from runtime.export.golden import Golden, golden_vectors
 from runtime.export.model_text import model_context
 from runtime.fsmc.defaults import ControllerDefaults
@@ -126,9 +126,7 @@ def cross_context(target: str | None) -> dict[str, object]:
 
 def deviation_summary() -> list[dict[str, object]]:
     """Per tool and rule: the findings of the deviation record and why they are safe."""
-    counts: dict[tuple[str, str], int] = {}
-    for tool, rule, _file, _function, n in RECORD:
-        counts[(tool, rule)] = counts.get((tool, rule), 0) + n
+    counts = rule_counts()
     return [
         {"tool": tool, "rule": rule, "n": n, "why": WHY[rule]}
         for (tool, rule), n in sorted(counts.items(), key=lambda kv: rule_order(*kv[0]))

@@ -1,6 +1,7 @@
 """The static-analysis findings of the float export, counted per tool and rule (docs/pil.md).
 
-Prints the deviation record (:data:`runtime.export.deviations.RECORD`, shipped in the export
+Prints the deviation record (:data:`runtime.export.deviations.RECORD`, counted per rule by
+:func:`~runtime.export.deviations.rule_counts`; shipped in the export
 as ``DEVIATIONS.md``): the total, the number of rules, the MISRA C:2012 and the clang-tidy
 findings, then each rule with its count, the most frequent first. ``tests/c/
 test_static_analysis.py`` runs cppcheck's MISRA addon and clang-tidy over a float export
@@ -13,13 +14,11 @@ from __future__ import annotations
 
 from collections import Counter
 
-from runtime.export.deviations import RECORD
+from runtime.export.deviations import rule_counts
 
 
 def main() -> None:
-    per_rule: Counter[tuple[str, str]] = Counter()
-    for tool, rule, _file, _function, n in RECORD:
-        per_rule[(tool, rule)] += n
+    per_rule = rule_counts()
     per_tool: Counter[str] = Counter()
     for (tool, _rule), n in per_rule.items():
         per_tool[tool] += n
