@@ -16,7 +16,12 @@ run), and a block that changes the repository anyway (through a link or an absol
 a tracked file, or a new name in a folder of tracked files) fails, naming what changed.
 Options go before the colon, separated by spaces: ``tol=REL`` (relative tolerance,
 default 1e-6), ``slow`` (the command is long: run only with ``--slow``), ``timeout=S``
-(seconds, default 300, 3600 with ``slow``). For example ``<!-- docs-check tol=0.05 slow: CMD -->``.
+(seconds, default 300, 3600 with ``slow``), ``alone`` (the command measures time: it runs
+after every other, with nothing beside it). For example ``<!-- docs-check tol=0.05 slow:
+CMD -->``. Each command runs once, however many blocks name it. ``--jobs N`` (default: the
+usable cores) runs the commands of up to ``N`` files at once, each file's in order, then the
+``alone`` ones one by one; a block that writes in the repository is then reported by every
+command that ran while it wrote.
 
 The numbers of the block and those the command prints (stdout) are compared in order of
 appearance: each number of the block must match a printed number after the one the
@@ -74,6 +79,7 @@ the number printed nearest to it), 2 for a malformed block.
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import dataclasses
 import math
 import os
@@ -81,8 +87,11 @@ import re
 import subprocess
 import sys
 import tempfile
+import threading
+import time
 from decimal import Decimal
 from pathlib import Path
+from typing import TextIO
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_FILES = ("README.md", "docs")
@@ -163,6 +172,7 @@ class Block:
     timeout: float
     numbers: tuple[Number, ...]
     ranges: bool = False
+    alone: bool = False
 
 
 def _blank(m: re.Match[str]) -> str:
@@ -239,25 +249,38 @@ def stray_problems(files: list[Path]) -> tuple[list[str], list[str]]:
     return problems, listing
 
 
-def _options(raw: str, where: str) -> tuple[float, bool, float | None, bool]:
-    tol, slow, timeout, ranges = DEFAULT_TOL, False, None, False
+@dataclasses.dataclass(frozen=True)
+class Options:
+    """The options of a block's opening marker (module docstring)."""
+
+    tol: float = DEFAULT_TOL
+    slow: bool = False
+    timeout: float | None = None
+    ranges: bool = False
+    alone: bool = False
+
+
+_FLAGS = ("slow", "ranges", "alone")
+
+
+def _options(raw: str, where: str) -> Options:
+    values: dict[str, object] = {}
     for word in raw.split():
         key, _, value = word.partition("=")
         try:
-            if key == "tol" and value:
-                tol = float(value)
-            elif key == "timeout" and value:
-                timeout = float(value)
-            elif key in ("slow", "ranges") and not value:
-                slow, ranges = slow or key == "slow", ranges or key == "ranges"
+            if key in ("tol", "timeout") and value:
+                values[key] = float(value)
+            elif key in _FLAGS and not value:
+                values[key] = True
             else:
                 raise ValueError(word)
         except ValueError:
-            msg = f"{where}: unknown option {word!r} (tol=REL, slow, ranges, timeout=S)"
+            msg = f"{where}: unknown option {word!r} (tol=REL, slow, ranges, alone, timeout=S)"
             raise BlockError(msg) from None
-        if not (math.isfinite(tol) and tol >= 0):
-            raise BlockError(f"{where}: tol must be a finite number >= 0, got {value}")
-    return tol, slow, timeout, ranges
+    options = Options(**values)  # type: ignore[arg-type]
+    if not (math.isfinite(options.tol) and options.tol >= 0):
+        raise BlockError(f"{where}: tol must be a finite number >= 0, got {options.tol}")
+    return options
 
 
 def blocks_of(path: Path) -> list[Block]:
@@ -286,19 +309,21 @@ def blocks_of(path: Path) -> list[Block]:
         command = m.group("cmd").strip()
         if not command:
             raise BlockError(f"{where}: the block names no command")
-        tol, slow, timeout, ranges = _options(m.group("opts"), where)
+        opts = _options(m.group("opts"), where)
         body = text[m.end() : end.start()]
         first = line + text.count("\n", m.start(), m.end())
+        timeout = opts.timeout
         out.append(
             Block(
                 path,
                 line,
                 command,
-                tol,
-                slow,
-                timeout if timeout is not None else (SLOW_TIMEOUT if slow else FAST_TIMEOUT),
-                tuple(numbers_of(body, first, ranges=ranges)),
-                ranges,
+                opts.tol,
+                opts.slow,
+                timeout if timeout is not None else (SLOW_TIMEOUT if opts.slow else FAST_TIMEOUT),
+                tuple(numbers_of(body, first, ranges=opts.ranges)),
+                opts.ranges,
+                opts.alone,
             )  # fmt: skip
         )
         pos = end.end()
@@ -417,47 +442,90 @@ def markdown_files(paths: list[str]) -> list[Path]:
     return found
 
 
-def check(files: list[Path], *, slow: bool, quiet: bool = False) -> tuple[int, list[str]]:
-    """(blocks run, problems) for ``files``; the slow blocks only when ``slow``."""
+def check(
+    files: list[Path], *, slow: bool, quiet: bool = False, jobs: int = 1
+) -> tuple[int, list[str]]:
+    """(blocks run, problems) for ``files``; the slow blocks only when ``slow``; up to
+    ``jobs`` files' commands at once, the ``alone`` commands one by one afterwards."""
     with tempfile.TemporaryDirectory(prefix="formation-docs-check-") as scratch:
-        return _check(files, slow=slow, quiet=quiet, cwd=scratch_root(Path(scratch)))
+        return _check(files, slow=slow, quiet=quiet, cwd=scratch_root(Path(scratch)), jobs=jobs)
 
 
-def _check(files: list[Path], *, slow: bool, quiet: bool, cwd: Path) -> tuple[int, list[str]]:
-    problems: list[str] = []
-    ran = 0
-    outputs: dict[str, tuple[int, str, str]] = {}
+def _lanes(blocks: list[Block]) -> tuple[list[list[str]], list[str]]:
+    """The commands of ``blocks``, each once: per file (in order) those that may run beside
+    others, then those of an ``alone`` block (a timing), which run with nothing beside."""
+    alone = list(dict.fromkeys(b.command for b in blocks if b.alone))
+    lanes: dict[Path, list[str]] = {}
+    seen = set(alone)
+    for b in blocks:
+        if b.command not in seen:
+            seen.add(b.command)
+            lanes.setdefault(b.path, []).append(b.command)
+    return list(lanes.values()), alone
+
+
+def _check(
+    files: list[Path], *, slow: bool, quiet: bool, cwd: Path, jobs: int = 1
+) -> tuple[int, list[str]]:
+    blocks = [b for path in files for b in blocks_of(path) if slow or not b.slow]
+    found: dict[int, list[str]] = {}
     tracked = _tracked()
-    for path in files:
-        for block in blocks_of(path):
-            if block.slow and not slow:
+    printing = threading.Lock()
+
+    def say(line: str, stream: TextIO = sys.stdout) -> None:
+        if not quiet:
+            with printing:
+                print(f"docs-check: {line}", file=stream, flush=True)
+
+    def run(command: str) -> None:
+        first = next(b for b in blocks if b.command == command)
+        where = f"{first.path.name}:{first.line}"
+        say(f"{where}: {command}")
+        before, start = repository_state(tracked), time.monotonic()
+        rc, out, err = run_command(command, first.timeout, cwd)
+        wrote = changed_paths(before, repository_state(tracked))
+        if wrote:
+            shown = ", ".join(wrote[:5]) + (" ..." if len(wrote) > 5 else "")
+            rc, err = rc or 1, f"it wrote in the repository: {shown}; write under /tmp instead"
+        say(f"{where}: done in {time.monotonic() - start:.0f} s (exit {rc})")
+        for i, block in enumerate(blocks):
+            if block.command != command:
                 continue
-            if block.command not in outputs:
-                if not quiet:
-                    print(f"docs-check: {path.name}:{block.line}: {block.command}", flush=True)
-                before = repository_state(tracked)
-                outputs[block.command] = run_command(block.command, block.timeout, cwd)
-                wrote = changed_paths(before, repository_state(tracked))
-                if wrote:
-                    rc, out, _ = outputs[block.command]
-                    shown = ", ".join(wrote[:5]) + (" ..." if len(wrote) > 5 else "")
-                    msg = f"it wrote in the repository: {shown}; write under /tmp instead"
-                    outputs[block.command] = (rc or 1, out, msg)
-            rc, out, err = outputs[block.command]
-            ran += 1
             if rc != 0:
                 tail = err.strip().splitlines()[-1:] or ["no output"]
-                found = [
-                    f"{path}:{block.line}: the command failed (exit {rc}): {block.command}: "
+                found[i] = [
+                    f"{block.path}:{block.line}: the command failed (exit {rc}): {command}: "
                     f"{tail[0]}"
                 ]
             else:
-                found = compare(block, [n.value for n in numbers_of(out)])
-            if not quiet:  # as they come: a long run shows its mismatches before its end
-                for line in found:
-                    print(f"docs-check: {line}", file=sys.stderr, flush=True)
-            problems += found
-    return ran, problems
+                found[i] = compare(block, [n.value for n in numbers_of(out)])
+            for line in found[i]:  # as they come: a long run shows them before its end
+                say(line, sys.stderr)
+
+    def run_lane(commands: list[str]) -> None:
+        for command in commands:
+            run(command)
+
+    lanes, alone = _lanes(blocks)
+    if jobs > 1 and len(lanes) > 1:
+        with concurrent.futures.ThreadPoolExecutor(max_workers=jobs) as pool:
+            for done in [pool.submit(run_lane, lane) for lane in lanes]:
+                done.result()  # each command has its timeout (run_command)
+    else:
+        run_lane([c for lane in lanes for c in lane])
+    for command in alone:
+        run(command)
+    return len(blocks), [line for i in sorted(found) for line in found[i]]
+
+
+def _jobs(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text!r}")
+    return value
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -468,6 +536,14 @@ def main(argv: list[str] | None = None) -> int:
         "files", nargs="*", help="Markdown files or folders (default: README.md docs)"
     )
     parser.add_argument("--slow", action="store_true", help="also run the blocks marked slow")
+    parser.add_argument(
+        "--jobs",
+        type=_jobs,
+        default=len(os.sched_getaffinity(0)),
+        metavar="N",
+        help="run up to N files' commands at once (default: the usable cores); "
+        "the commands of an `alone` block (timings) run with nothing beside them",
+    )
     parser.add_argument("--list", action="store_true", help="list the blocks, run nothing")
     parser.add_argument(
         "--strays",
@@ -488,7 +564,7 @@ def main(argv: list[str] | None = None) -> int:
                     flag = " (slow)" if b.slow else ""
                     print(f"{path}:{b.line}: {len(b.numbers)} numbers{flag}: {b.command}")
             return 0
-        ran, problems = check(files, slow=args.slow)
+        ran, problems = check(files, slow=args.slow, jobs=args.jobs)
     except (BlockError, OSError) as exc:
         print(f"docs-check: error: {exc}", file=sys.stderr)
         return 2

@@ -94,6 +94,43 @@ def test_a_block_runs_outside_the_repository_and_may_not_write_in_it(tmp_path) -
     assert sorted(os.listdir(REPO_ROOT)) == listing  # no results/ at the root
 
 
+def test_files_run_side_by_side_and_an_alone_command_with_nothing_beside(tmp_path) -> None:
+    """With ``jobs=2`` the commands of two files run at once (each waits, with a deadline,
+    for the other to have started, and prints 1 only then), and the ``alone`` command runs
+    after both ended (it prints how many are still running: 0, and how many started: 2)."""
+    t = tmp_path / "marks"
+    t.mkdir()
+
+    def peer(me: str, other: str) -> str:
+        return (
+            f"touch {t}/{me}.started {t}/{me}.running; "
+            f"for i in $(seq 200); do test -e {t}/{other}.started && break; sleep 0.05; done; "
+            f"rm {t}/{me}.running; test -e {t}/{other}.started && echo 1"
+        )
+
+    (tmp_path / "a.md").write_text(
+        f"<!-- docs-check: {peer('a', 'b')} -->\n1\n<!-- /docs-check -->\n"
+    )
+    (tmp_path / "b.md").write_text(
+        f"<!-- docs-check: {peer('b', 'a')} -->\n1\n<!-- /docs-check -->\n"
+    )
+    count = f"ls {t} | grep -c running; ls {t} | grep -c started"
+    (tmp_path / "c.md").write_text(
+        f"<!-- docs-check alone: {count} -->\n0 and 2\n<!-- /docs-check -->\n"
+        f"<!-- docs-check: {count} -->\n0 and 2\n<!-- /docs-check -->\n"
+    )
+    files = [tmp_path / n for n in ("c.md", "a.md", "b.md")]
+    assert [b.alone for b in blocks_of(files[0])] == [True, False]
+    assert check(files, slow=False, quiet=True, jobs=2) == (4, [])
+    for mark in t.iterdir():
+        mark.unlink()
+    ran, problems = check(files[1:], slow=False, quiet=True, jobs=1)  # one after the other
+    assert ran == 2 and len(problems) == 1 and "a.md:1: the command failed" in problems[0], problems
+    with pytest.raises(SystemExit) as exit_:
+        docs_check.main(["--jobs", "0", str(files[0])])
+    assert exit_.value.code == 2
+
+
 def _docs_with_fast_blocks() -> list:
     docs = markdown_files(list(docs_check.DEFAULT_FILES))
     return [d for d in docs if any(not b.slow for b in blocks_of(d))]
