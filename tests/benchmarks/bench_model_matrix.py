@@ -21,7 +21,7 @@ _DURATION = re.compile(r"^\s*([0-9.]+)s call\s+\S+::(\w+)\[([^\]]+)\]", re.M)
 def main() -> dict:
     start = time.perf_counter()
     proc = subprocess.run(
-        [sys.executable, "-m", "pytest", str(MATRIX), "-q", "-p", "no:cacheprovider",
+        [sys.executable, "-m", "pytest", str(MATRIX), "-p", "no:cacheprovider",
          "--durations=0", "--durations-min=0.5"],
         capture_output=True,
         text=True,
@@ -35,8 +35,13 @@ def main() -> dict:
     cells: dict[str, dict[str, float]] = {}
     for value, test, row in _DURATION.findall(proc.stdout):
         cells.setdefault(row, {})[test.removeprefix("test_")] = float(value)
-    summary = next(
-        (ln.strip("= ") for ln in proc.stdout.splitlines() if re.search(r"\d+ passed", ln)), ""
+    summary = next(  # pytest's counts, e.g. "24 passed" ("in ..." is wall_s)
+        (
+            re.sub(r" in [0-9.]+s.*", "", ln.strip("= "))
+            for ln in proc.stdout.splitlines()
+            if re.search(r"\d+ passed", ln)
+        ),
+        "",
     )
     return {"wall_s": seconds, "summary": summary, "cells_s": cells}
 

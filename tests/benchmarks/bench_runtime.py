@@ -1,9 +1,9 @@
 """Runtime benchmark: ``formation simulate`` against a NumPy per-period loop, and cost vs team size.
 
 1. ``formation simulate line-circle --controller all --no-figures --out <tmp>`` as a
-   subprocess (20 s at 1 kHz, three robots, three controllers: wall time including
+   subprocess (20 s at 1 kHz, three robots, every controller: wall time including
    interpreter start, imports, building the CasADi functions, NPZ and metrics.json),
-   against ``tests.oracles.loop.simulate_numpy`` for the same three runs in this process
+   against ``tests.oracles.loop.simulate_numpy`` for the same runs in this process
    (loop time only), with the generated functions called the ordinary way
    (``plain``) and through CasADi's zero-copy buffers (``buffer``). The runtime's
    own loop times (from metrics.json) are reported too, and the logs of the two
@@ -110,7 +110,8 @@ def bench_cli_vs_numpy() -> dict:
     loop_total = sum(loop.values())
     return {
         "command": " ".join(["formation", *cmd[len(_formation()) :]]),
-        "simulated": "20 s at 1 kHz, 3 robots, 3 controllers (60000 periods)",
+        "simulated": f"{sc.duration:g} s at 1 kHz, {1 + len(sc.followers)} robots, "
+        f"{len(VARIANTS)} controllers ({len(VARIANTS) * sc.n_steps} periods)",
         "runtime_wall_s": round(wall, 3),
         "runtime_wall_all_s": [round(w, 3) for w in walls],
         "runtime_loop_s": {v: round(t, 3) for v, t in loop.items()},
