@@ -363,34 +363,34 @@ def compare(block: Block, printed: list[float]) -> list[str]:
     return problems
 
 
-def scratch_root(folder: Path) -> Path:
-    """``folder`` made a stand-in for the repository root: a symbolic link to each of the
-    root's entries except the output folders (:data:`OUTPUT_NAMES`)."""
-    for entry in sorted(os.listdir(ROOT)):
+def scratch_root(folder: Path, root: Path = ROOT) -> Path:
+    """``folder`` made a stand-in for the repository ``root``: a symbolic link to each of
+    the root's entries except the output folders (:data:`OUTPUT_NAMES`)."""
+    for entry in sorted(os.listdir(root)):
         if entry not in OUTPUT_NAMES:
-            (folder / entry).symlink_to(ROOT / entry)
+            (folder / entry).symlink_to(root / entry)
     return folder
 
 
-def _tracked() -> list[str]:
+def _tracked(root: Path = ROOT) -> list[str]:
     """The repository's tracked files (none outside a git checkout)."""
     try:
         res = subprocess.run(
-            ["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, text=True, timeout=60
+            ["git", "ls-files", "-z"], cwd=root, capture_output=True, text=True, timeout=60
         )
     except (OSError, subprocess.TimeoutExpired):
         return []
     return res.stdout.split("\0")[:-1] if res.returncode == 0 else []
 
 
-def repository_state(tracked: list[str]) -> dict[str, object]:
+def repository_state(tracked: list[str], root: Path = ROOT) -> dict[str, object]:
     """What a block must not change: the size and modification time of each tracked file,
     and the names in each folder holding tracked files (the root included), but for
     caches (names starting with a dot, ``__pycache__``)."""
     state: dict[str, object] = {}
-    folders = {ROOT}
+    folders = {root}
     for rel in tracked:
-        path = ROOT / rel
+        path = root / rel
         folders.add(path.parent)
         try:
             st = path.lstat()
@@ -403,7 +403,7 @@ def repository_state(tracked: list[str]) -> dict[str, object]:
         except OSError:
             names = []
         kept = sorted(n for n in names if not n.startswith(".") and n != "__pycache__")
-        state[f"{folder.relative_to(ROOT).as_posix()}/"] = tuple(kept)
+        state[f"{folder.relative_to(root).as_posix()}/"] = tuple(kept)
     return state
 
 
@@ -443,12 +443,14 @@ def markdown_files(paths: list[str]) -> list[Path]:
 
 
 def check(
-    files: list[Path], *, slow: bool, quiet: bool = False, jobs: int = 1
+    files: list[Path], *, slow: bool, quiet: bool = False, jobs: int = 1, root: Path = ROOT
 ) -> tuple[int, list[str]]:
     """(blocks run, problems) for ``files``; the slow blocks only when ``slow``; up to
-    ``jobs`` files' commands at once, the ``alone`` commands one by one afterwards."""
+    ``jobs`` files' commands at once, the ``alone`` commands one by one afterwards; the
+    commands run as from ``root`` (the repository) and may not write in it."""
     with tempfile.TemporaryDirectory(prefix="formation-docs-check-") as scratch:
-        return _check(files, slow=slow, quiet=quiet, cwd=scratch_root(Path(scratch)), jobs=jobs)
+        cwd = scratch_root(Path(scratch), root)
+        return _check(files, slow=slow, quiet=quiet, cwd=cwd, jobs=jobs, root=root)
 
 
 def _lanes(blocks: list[Block]) -> tuple[list[list[str]], list[str]]:
@@ -465,11 +467,11 @@ def _lanes(blocks: list[Block]) -> tuple[list[list[str]], list[str]]:
 
 
 def _check(
-    files: list[Path], *, slow: bool, quiet: bool, cwd: Path, jobs: int = 1
+    files: list[Path], *, slow: bool, quiet: bool, cwd: Path, jobs: int, root: Path
 ) -> tuple[int, list[str]]:
     blocks = [b for path in files for b in blocks_of(path) if slow or not b.slow]
     found: dict[int, list[str]] = {}
-    tracked = _tracked()
+    tracked = _tracked(root)
     printing = threading.Lock()
 
     def say(line: str, stream: TextIO = sys.stdout) -> None:
@@ -481,9 +483,9 @@ def _check(
         first = next(b for b in blocks if b.command == command)
         where = f"{first.path.name}:{first.line}"
         say(f"{where}: {command}")
-        before, start = repository_state(tracked), time.monotonic()
+        before, start = repository_state(tracked, root), time.monotonic()
         rc, out, err = run_command(command, first.timeout, cwd)
-        wrote = changed_paths(before, repository_state(tracked))
+        wrote = changed_paths(before, repository_state(tracked, root))
         if wrote:
             shown = ", ".join(wrote[:5]) + (" ..." if len(wrote) > 5 else "")
             rc, err = rc or 1, f"it wrote in the repository: {shown}; write under /tmp instead"

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import subprocess
 
 import pytest
 
@@ -75,23 +76,29 @@ def test_a_failing_command_and_malformed_blocks_are_named(tmp_path) -> None:
 
 def test_a_block_runs_outside_the_repository_and_may_not_write_in_it(tmp_path) -> None:
     """A block's relative ``--out results/...`` lands in its scratch folder, where the
-    repository's entries resolve; a block that writes in the repository anyway fails."""
-    probe = REPO_ROOT / "docs" / f"docs-check-probe-{os.getpid()}.txt"
+    repository's entries resolve; a block that writes in the repository anyway fails.
+    The repository is a stand-in (a git repository of two tracked files): a write in the
+    real one would fail the checks the other test workers run meanwhile."""
+    repo = tmp_path / "repo"
+    (repo / "docs").mkdir(parents=True)
+    (repo / "pyproject.toml").write_text("[project]\n")
+    (repo / "docs" / "ARCHITECTURE.md").write_text("# map\n")
+    git = ["git", "-c", "user.name=t", "-c", "user.email=t@t"]
+    subprocess.run([*git, "init", "-q"], cwd=repo, check=True, timeout=60)
+    subprocess.run([*git, "add", "."], cwd=repo, check=True, timeout=60)
+    probe = repo / "docs" / "docs-check-probe.txt"
     doc = tmp_path / "writes.md"
     doc.write_text(
         "<!-- docs-check: mkdir -p results/x && echo 1 > results/x/a && test -f pyproject.toml"
         ' && test -f docs/ARCHITECTURE.md && test "$(pwd -P)" != '
-        f"{REPO_ROOT.resolve()} && cat results/x/a -->\n1\n<!-- /docs-check -->\n"
+        f"{repo.resolve()} && cat results/x/a -->\n1\n<!-- /docs-check -->\n"
         f"<!-- docs-check: echo 2 > {probe}; echo 2 -->\n2\n<!-- /docs-check -->\n"
     )
-    listing = sorted(os.listdir(REPO_ROOT))
-    try:
-        ran, problems = check([doc], slow=False, quiet=True)
-    finally:
-        probe.unlink(missing_ok=True)
+    listing = sorted(os.listdir(repo))
+    ran, problems = check([doc], slow=False, quiet=True, root=repo)
     assert ran == 2 and len(problems) == 1, problems
     assert f"it wrote in the repository: docs/{probe.name}; write under /tmp" in problems[0]
-    assert sorted(os.listdir(REPO_ROOT)) == listing  # no results/ at the root
+    assert sorted(os.listdir(repo)) == listing  # no results/ at the root
 
 
 def test_files_run_side_by_side_and_an_alone_command_with_nothing_beside(tmp_path) -> None:
