@@ -21,7 +21,8 @@ after every other, with nothing beside it). For example ``<!-- docs-check tol=0.
 CMD -->``. Each command runs once, however many blocks name it. ``--jobs N`` (default: the
 usable cores) runs the commands of up to ``N`` files at once, each file's in order, then the
 ``alone`` ones one by one; a block that writes in the repository is then reported by every
-command that ran while it wrote.
+command that ran while it wrote. ``--save DIR`` keeps each command's output (its command,
+exit status, stdout and stderr) in ``DIR/FILE-LINE.txt``, the block that names it first.
 
 The numbers of the block and those the command prints (stdout) are compared in order of
 appearance: each number of the block must match a printed number after the one the
@@ -38,9 +39,11 @@ counts as one number: it matches a printed number within ``[LOW, HIGH]`` widened
 
 **The rule: which numbers of docs/ and README.md must be in a block.** Every number the
 tool or a measurement produces (a result: an error, a time, a count, a ratio, a size) is
-inside a docs-check block whose command prints it. A measured timing is in a ``slow``
-block with ``tol=0.5`` (timings vary by a factor on a shared machine), or better, its
-command prints the ratio or the bound the text claims and the block states that. A
+inside a docs-check block whose command prints it. A measured timing is in a ``slow
+alone`` block with ``tol=0.5`` (timings vary by a factor on a shared machine; a
+microbenchmark's best time of a few microseconds varies by two between quiet runs on a
+virtual machine: ``tol=0.67``), or better, its command prints the ratio or the bound the
+text claims and the block states that. A
 chaotic quantity (a long-horizon stop time) is reported over draws (median and range over
 at least 10 seeds). The numbers that are not results need no block:
 
@@ -443,14 +446,30 @@ def markdown_files(paths: list[str]) -> list[Path]:
 
 
 def check(
-    files: list[Path], *, slow: bool, quiet: bool = False, jobs: int = 1, root: Path = ROOT
+    files: list[Path],
+    *,
+    slow: bool,
+    quiet: bool = False,
+    jobs: int = 1,
+    root: Path = ROOT,
+    save: Path | None = None,
 ) -> tuple[int, list[str]]:
     """(blocks run, problems) for ``files``; the slow blocks only when ``slow``; up to
     ``jobs`` files' commands at once, the ``alone`` commands one by one afterwards; the
-    commands run as from ``root`` (the repository) and may not write in it."""
+    commands run as from ``root`` (the repository) and may not write in it; with ``save``,
+    each command's output is written there (:func:`save_output`)."""
     with tempfile.TemporaryDirectory(prefix="formation-docs-check-") as scratch:
         cwd = scratch_root(Path(scratch), root)
-        return _check(files, slow=slow, quiet=quiet, cwd=cwd, jobs=jobs, root=root)
+        return _check(files, slow=slow, quiet=quiet, cwd=cwd, jobs=jobs, root=root, save=save)
+
+
+def save_output(folder: Path, block: Block, rc: int, out: str, err: str) -> Path:
+    """``folder/FILE-LINE.txt``: the command of ``block`` (the first naming it), its exit
+    status, standard output and standard error."""
+    path = folder / f"{block.path.stem}-{block.line}.txt"
+    text = f"$ {block.command}\n# exit {rc}\n# stdout\n{out}\n# stderr\n{err}"
+    path.write_text(text, encoding="utf-8")
+    return path
 
 
 def _lanes(blocks: list[Block]) -> tuple[list[list[str]], list[str]]:
@@ -467,7 +486,14 @@ def _lanes(blocks: list[Block]) -> tuple[list[list[str]], list[str]]:
 
 
 def _check(
-    files: list[Path], *, slow: bool, quiet: bool, cwd: Path, jobs: int, root: Path
+    files: list[Path],
+    *,
+    slow: bool,
+    quiet: bool,
+    cwd: Path,
+    jobs: int,
+    root: Path,
+    save: Path | None,
 ) -> tuple[int, list[str]]:
     blocks = [b for path in files for b in blocks_of(path) if slow or not b.slow]
     found: dict[int, list[str]] = {}
@@ -490,6 +516,8 @@ def _check(
             shown = ", ".join(wrote[:5]) + (" ..." if len(wrote) > 5 else "")
             rc, err = rc or 1, f"it wrote in the repository: {shown}; write under /tmp instead"
         say(f"{where}: done in {time.monotonic() - start:.0f} s (exit {rc})")
+        if save is not None:
+            save_output(save, first, rc, out, err)
         for i, block in enumerate(blocks):
             if block.command != command:
                 continue
@@ -546,6 +574,12 @@ def main(argv: list[str] | None = None) -> int:
         help="run up to N files' commands at once (default: the usable cores); "
         "the commands of an `alone` block (timings) run with nothing beside them",
     )
+    parser.add_argument(
+        "--save",
+        type=Path,
+        metavar="DIR",
+        help="write each command's output to DIR/FILE-LINE.txt (DIR is created)",
+    )
     parser.add_argument("--list", action="store_true", help="list the blocks, run nothing")
     parser.add_argument(
         "--strays",
@@ -566,7 +600,9 @@ def main(argv: list[str] | None = None) -> int:
                     flag = " (slow)" if b.slow else ""
                     print(f"{path}:{b.line}: {len(b.numbers)} numbers{flag}: {b.command}")
             return 0
-        ran, problems = check(files, slow=args.slow, jobs=args.jobs)
+        if args.save is not None:
+            args.save.mkdir(parents=True, exist_ok=True)
+        ran, problems = check(files, slow=args.slow, jobs=args.jobs, save=args.save)
     except (BlockError, OSError) as exc:
         print(f"docs-check: error: {exc}", file=sys.stderr)
         return 2

@@ -104,7 +104,8 @@ def test_a_block_runs_outside_the_repository_and_may_not_write_in_it(tmp_path) -
 def test_files_run_side_by_side_and_an_alone_command_with_nothing_beside(tmp_path) -> None:
     """With ``jobs=2`` the commands of two files run at once (each waits, with a deadline,
     for the other to have started, and prints 1 only then), and the ``alone`` command runs
-    after both ended (it prints how many are still running: 0, and how many started: 2)."""
+    after both ended (it prints how many are still running: 0, and how many started: 2),
+    once for the two blocks that name it; ``save`` keeps each command's output."""
     t = tmp_path / "marks"
     t.mkdir()
 
@@ -128,7 +129,11 @@ def test_files_run_side_by_side_and_an_alone_command_with_nothing_beside(tmp_pat
     )
     files = [tmp_path / n for n in ("c.md", "a.md", "b.md")]
     assert [b.alone for b in blocks_of(files[0])] == [True, False]
-    assert check(files, slow=False, quiet=True, jobs=2) == (4, [])
+    saved = tmp_path / "saved"
+    saved.mkdir()
+    assert check(files, slow=False, quiet=True, jobs=2, save=saved) == (4, [])
+    assert sorted(p.name for p in saved.iterdir()) == ["a-1.txt", "b-1.txt", "c-1.txt"]
+    assert (saved / "c-1.txt").read_text().startswith(f"$ {count}\n# exit 0\n# stdout\n0\n2\n")
     for mark in t.iterdir():
         mark.unlink()
     ran, problems = check(files[1:], slow=False, quiet=True, jobs=1)  # one after the other
