@@ -19,7 +19,8 @@ For ``formation_terms`` of the paper model (eq. 7: G, L, F, P; 19 scalar inputs,
 
 Targets (from the code-generation issue): C >= 50x faster than lambdify per
 evaluation, map >= 20x faster than the lambdify loop, generate < 60 s. Times are
-the best of ``REPEATS`` runs (the timeit convention: the least disturbed run).
+the best of several runs (the timeit convention: the least disturbed run):
+``PER_CALL_REPEATS`` of each way called from Python, ``REPEATS`` of the rest.
 """
 
 from __future__ import annotations
@@ -51,6 +52,9 @@ N_STATES = 256
 N_C_CALLS = 1_000_000
 N_BATCH = 100_000
 REPEATS = 5
+#: Runs of each Python-side way (256 calls each, a millisecond for the C through ctypes),
+#: the best kept: a call of a few microseconds needs many runs for one undisturbed one.
+PER_CALL_REPEATS = 25
 SEED = 2024
 
 HARNESS = r"""
@@ -120,10 +124,10 @@ def _states(rng: np.random.Generator, n: int) -> np.ndarray:
 
 
 def _best_per_call(run: Callable[[], None], calls: int) -> float:
-    """Seconds per call: the best of REPEATS runs of ``run`` (which makes ``calls`` calls)."""
+    """Seconds per call: the best of PER_CALL_REPEATS runs of ``run`` (``calls`` calls each)."""
     run()  # warm up
     best = np.inf
-    for _ in range(REPEATS):
+    for _ in range(PER_CALL_REPEATS):
         t0 = time.perf_counter()
         run()
         best = min(best, time.perf_counter() - t0)
@@ -273,7 +277,7 @@ def main() -> dict:
         openmp = "openmp" in flags
         threads = os.cpu_count() or 1
         # the loop runs once (~15-25 s); under load it is slowed more than the short,
-        # best-of-REPEATS per-call time, so the target uses the smaller of the two
+        # best-of-PER_CALL_REPEATS per-call time, so the target uses the smaller of the two
         loop_best_s = min(loop_s, N_BATCH * per_call["lambdify_s"])
         batch: dict = {
             "states": N_BATCH,
