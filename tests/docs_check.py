@@ -40,10 +40,10 @@ counts as one number: it matches a printed number within ``[LOW, HIGH]`` widened
 **The rule: which numbers of docs/ and README.md must be in a block.** Every number the
 tool or a measurement produces (a result: an error, a time, a count, a ratio, a size) is
 inside a docs-check block whose command prints it. A measured timing is in a ``slow
-alone`` block with ``tol=0.5`` (timings vary by a factor on a shared machine; a
-microbenchmark's best time of a few microseconds varies by two between quiet runs on a
-virtual machine: ``tol=0.67``), or better, its command prints the ratio or the bound the
-text claims and the block states that. A
+alone`` block with ``tol=0.67``, a factor of three (the same benchmark on one quiet
+virtual machine varied by two between runs an hour apart; a shared machine varies more),
+or better, its command prints the ratio or the bound the text claims and the block
+states that. A
 chaotic quantity (a long-horizon stop time) is reported over draws (median and range over
 at least 10 seeds). The numbers that are not results need no block:
 

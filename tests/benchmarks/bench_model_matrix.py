@@ -43,7 +43,9 @@ def main() -> dict:
         ),
         "",
     )
-    return {"wall_s": seconds, "summary": summary, "cells_s": cells}
+    # pytest lists durations slowest first: sorted, the rows and cells keep one order
+    ordered = {row: dict(sorted(cells[row].items())) for row in sorted(cells)}
+    return {"wall_s": seconds, "summary": summary, "cells_s": ordered}
 
 
 if __name__ == "__main__":
